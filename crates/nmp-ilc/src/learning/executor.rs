@@ -1,0 +1,297 @@
+//! The executor of Algorithm 1.
+
+use super::{IterationData, LearningContext, LearningLaw};
+use crate::error::{Error, Result};
+use crate::inversion::PeriodicStableInversion;
+use crate::simulation::{PeriodRecord, RepetitiveProcess};
+
+/// Settings of the learning loop.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LoopSettings {
+    /// Iterations k = 0 .. iterations-1.
+    pub iterations: usize,
+    /// n_k: periods waited before the recorded one (Algorithm 1, S2); each iteration runs n_k + 1 periods.
+    pub wait_periods: usize,
+    /// Stop when ||x_e||_T exceeds this factor times the best so far (None: never).
+    pub divergence_factor: Option<f64>,
+}
+
+impl Default for LoopSettings {
+    fn default() -> Self {
+        Self { iterations: 30, wait_periods: 2, divergence_factor: None }
+    }
+}
+
+/// The per-iteration figures of merit, over the recorded period of iteration k (v^k applied).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct IterationMetrics {
+    /// k.
+    pub iteration: usize,
+    /// ||x_e||_T: RMS of x_c - x_cd [m].
+    pub xe_rms_m: f64,
+    /// ||e_y||_T: RMS of y - y_d.
+    pub ye_rms: f64,
+    /// max |x_e| [m].
+    pub xe_max_m: f64,
+    /// max |theta| [rad] (the plant's excursion).
+    pub theta_max_rad: f64,
+    /// max |u| [N].
+    pub u_max_n: f64,
+    /// ||v^k||_T [N].
+    pub v_rms_n: f64,
+    /// ||psi^k||_T.
+    pub psi_rms: f64,
+}
+
+impl IterationMetrics {
+    fn from_record(iteration: usize, record: &PeriodRecord, psi: &[f64]) -> Self {
+        Self {
+            iteration,
+            xe_rms_m: rms(&record.tracking_error),
+            ye_rms: rms(&record.output_error),
+            xe_max_m: max_abs(&record.tracking_error),
+            theta_max_rad: max_abs(&record.excursion),
+            u_max_n: max_abs(&record.control),
+            v_rms_n: rms(&record.feedforward),
+            psi_rms: rms(psi),
+        }
+    }
+}
+
+/// RMS over one period, the T-norm of Appendix A for samples.
+pub fn rms(x: &[f64]) -> f64 {
+    if x.is_empty() {
+        return 0.0;
+    }
+    (x.iter().map(|v| v * v).sum::<f64>() / x.len() as f64).sqrt()
+}
+
+fn max_abs(x: &[f64]) -> f64 {
+    x.iter().fold(0.0, |m: f64, v| m.max(v.abs()))
+}
+
+/// Everything an observer gets at the end of an iteration.
+#[derive(Debug, Clone, Copy)]
+pub struct IterationRecord<'a> {
+    /// The figures of merit.
+    pub metrics: IterationMetrics,
+    /// The recorded (last) period of the iteration.
+    pub period: &'a PeriodRecord,
+    /// e_eta1+ over the recorded period (21).
+    pub eta: &'a [f64],
+    /// psi^k (21b).
+    pub psi: &'a [f64],
+}
+
+/// Why a run stopped early.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Stop {
+    /// The iteration during which it stopped.
+    pub iteration: usize,
+    /// What happened, with the numbers.
+    pub error: Error,
+}
+
+/// The result of a run: what was computed, and why it stopped early if it did.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunReport {
+    /// The metrics of every completed iteration.
+    pub iterations: Vec<IterationMetrics>,
+    /// Some if the run stopped before all iterations (diverged or left the design region).
+    pub stop: Option<Stop>,
+    /// The feedforward after the last update, v^{K} [N].
+    pub final_feedforward: Vec<f64>,
+}
+
+impl RunReport {
+    /// Whether the run stopped early.
+    pub fn diverged(&self) -> bool {
+        self.stop.is_some()
+    }
+
+    /// ||x_e||_T of the last completed iteration.
+    pub fn final_xe_rms_m(&self) -> Option<f64> {
+        self.iterations.last().map(|m| m.xe_rms_m)
+    }
+
+    /// The first iteration with ||x_e||_T below `threshold_m`.
+    pub fn first_iteration_below(&self, threshold_m: f64) -> Option<usize> {
+        self.iterations.iter().find(|m| m.xe_rms_m < threshold_m).map(|m| m.iteration)
+    }
+
+    /// The iteration with the smallest ||x_e||_T.
+    pub fn best(&self) -> Option<IterationMetrics> {
+        self.iterations.iter().copied().min_by(|a, b| a.xe_rms_m.total_cmp(&b.xe_rms_m))
+    }
+}
+
+/// Receives the loop's records; every method defaults to doing nothing.
+pub trait Observer {
+    /// After every period (waiting or recorded) of iteration `iteration`, `period` in 0..=n_k.
+    fn observe_period(&mut self, _iteration: usize, _period: usize, _record: &PeriodRecord) {}
+    /// After every iteration, with its recorded period and inversion.
+    fn observe_iteration(&mut self, _record: &IterationRecord<'_>) {}
+    /// At the end.
+    fn observe_final(&mut self, _report: &RunReport) {}
+}
+
+/// An observer that does nothing.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct NoObserver;
+
+impl Observer for NoObserver {}
+
+impl<A: Observer, B: Observer> Observer for (A, B) {
+    fn observe_period(&mut self, iteration: usize, period: usize, record: &PeriodRecord) {
+        self.0.observe_period(iteration, period, record);
+        self.1.observe_period(iteration, period, record);
+    }
+    fn observe_iteration(&mut self, record: &IterationRecord<'_>) {
+        self.0.observe_iteration(record);
+        self.1.observe_iteration(record);
+    }
+    fn observe_final(&mut self, report: &RunReport) {
+        self.0.observe_final(report);
+        self.1.observe_final(report);
+    }
+}
+
+impl<O: Observer + ?Sized> Observer for &mut O {
+    fn observe_period(&mut self, iteration: usize, period: usize, record: &PeriodRecord) {
+        (**self).observe_period(iteration, period, record);
+    }
+    fn observe_iteration(&mut self, record: &IterationRecord<'_>) {
+        (**self).observe_iteration(record);
+    }
+    fn observe_final(&mut self, report: &RunReport) {
+        (**self).observe_final(report);
+    }
+}
+
+/// Algorithm 1: the plant starts where the process is, v^0 from the law (0 by default); iteration k applies
+/// v^k for n_k + 1 periods, records the last, computes psi^k by (21) and v^{k+1} by the law.
+#[derive(Debug, Clone)]
+pub struct LearningLoop<P, L> {
+    process: P,
+    inversion: PeriodicStableInversion,
+    law: L,
+    context: LearningContext,
+    settings: LoopSettings,
+}
+
+impl<P: RepetitiveProcess, L: LearningLaw> LearningLoop<P, L> {
+    /// A loop over `process` with the stable inversion `inversion` (of the nominal design) and `law`;
+    /// `b0`, `rho` describe the nominal learning map (23) for laws that use it.
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] if the divergence factor is not > 1.
+    pub fn new(
+        process: P,
+        inversion: PeriodicStableInversion,
+        law: L,
+        learning_map: (f64, f64),
+        settings: LoopSettings,
+    ) -> Result<Self> {
+        if let Some(f) = settings.divergence_factor {
+            if !(f.is_finite() && f > 1.0) {
+                return Err(Error::InvalidParameter {
+                    name: "divergence_factor",
+                    value: f,
+                    requirement: "must be finite and > 1",
+                });
+            }
+        }
+        let context = LearningContext {
+            step_s: process.step_s(),
+            samples: process.samples_per_period(),
+            b0: learning_map.0,
+            rho: learning_map.1,
+        };
+        Ok(Self { process, inversion, law, context, settings })
+    }
+
+    /// The process (e.g. to read the final plant state).
+    pub fn process(&self) -> &P {
+        &self.process
+    }
+
+    /// The learning law.
+    pub fn law(&self) -> &L {
+        &self.law
+    }
+
+    /// What the law sees of the loop.
+    pub fn context(&self) -> &LearningContext {
+        &self.context
+    }
+
+    /// Runs all iterations, or until the process leaves the design region or the error diverges; what was
+    /// computed so far is kept in the report.
+    pub fn run(&mut self, observer: &mut dyn Observer) -> RunReport {
+        let n = self.context.samples;
+        let h = self.context.step_s;
+        let mut v = vec![0.0; n];
+        let mut eta = vec![0.0; n];
+        let mut psi = vec![0.0; n];
+        let mut record = PeriodRecord::with_capacity(n, self.process.state_dim());
+        let mut report = RunReport {
+            iterations: Vec::with_capacity(self.settings.iterations),
+            stop: None,
+            final_feedforward: Vec::new(),
+        };
+        if let Err(error) = self.law.initialize(&self.context, &mut v) {
+            report.stop = Some(Stop { iteration: 0, error });
+        }
+        let mut best: Option<(usize, f64)> = None;
+        'iterations: for k in 0..self.settings.iterations {
+            if report.stop.is_some() {
+                break;
+            }
+            for p in 0..=self.settings.wait_periods {
+                if let Err(error) = self.process.run_period(&v, &mut record) {
+                    report.stop = Some(Stop { iteration: k, error });
+                    break 'iterations;
+                }
+                observer.observe_period(k, p, &record);
+            }
+            if let Err(error) = self.inversion.invert(&record.output_error, h, &mut eta, &mut psi) {
+                report.stop = Some(Stop { iteration: k, error });
+                break;
+            }
+            let metrics = IterationMetrics::from_record(k, &record, &psi);
+            observer.observe_iteration(&IterationRecord { metrics, period: &record, eta: &eta, psi: &psi });
+            report.iterations.push(metrics);
+            if let (Some(factor), Some((best_iteration, best_m))) = (self.settings.divergence_factor, best) {
+                if metrics.xe_rms_m > factor * best_m {
+                    report.stop = Some(Stop {
+                        iteration: k,
+                        error: Error::ErrorGrowth {
+                            iteration: k,
+                            error_m: metrics.xe_rms_m,
+                            best_m,
+                            best_iteration,
+                            factor,
+                        },
+                    });
+                    break;
+                }
+            }
+            if best.is_none_or(|(_, b)| metrics.xe_rms_m < b) {
+                best = Some((k, metrics.xe_rms_m));
+            }
+            let data = IterationData {
+                iteration: k,
+                output_error: &record.output_error,
+                psi: &psi,
+                feedforward: &record.feedforward,
+            };
+            if let Err(error) = self.law.update(&self.context, &data, &mut v) {
+                report.stop = Some(Stop { iteration: k, error });
+                break;
+            }
+        }
+        report.final_feedforward = v;
+        observer.observe_final(&report);
+        report
+    }
+}

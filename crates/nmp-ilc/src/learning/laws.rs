@@ -1,0 +1,62 @@
+//! The learning laws.
+
+use super::{IterationData, LearningContext, LearningLaw};
+use crate::error::{Error, Result, finite};
+
+/// The paper's update (24): `v^{k+1} = v^k + k_l psi^k`.
+///
+/// Convergence: per harmonic w_k of T the linearized mismatch phi = v - v_d contracts by
+/// `|1 + k_l H(j w_k)|`, `H(s) = b0 / (s + rho)` (23); with `k_l < 0` this is
+/// `sqrt((w^2 + (rho + k_l b0)^2) / (w^2 + rho^2)) < 1` for `-2 rho / b0 < k_l < 0`, tending to 1 as w grows.
+///
+/// # Example
+/// ```
+/// use nmp_ilc::{PaperLaw, LearningLaw, LearningContext, IterationData};
+/// let mut law = PaperLaw::new(-8.0)?;
+/// let ctx = LearningContext { step_s: 0.5, samples: 2, b0: 1.0, rho: 10.0 };
+/// let mut v = vec![1.0, 2.0];
+/// let data = IterationData { iteration: 0, output_error: &[0.0, 0.0], psi: &[0.5, -0.25], feedforward: &[1.0, 2.0] };
+/// law.update(&ctx, &data, &mut v)?;
+/// assert_eq!(v, vec![-3.0, 4.0]);
+/// # Ok::<(), nmp_ilc::Error>(())
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PaperLaw {
+    gain: f64,
+}
+
+impl PaperLaw {
+    /// The law with learning gain `k_l`. The paper uses -8; a positive gain diverges (the run reports it).
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] (`learning_gain`) if the gain is not finite or is zero.
+    pub fn new(learning_gain: f64) -> Result<Self> {
+        finite("learning_gain", learning_gain)?;
+        if learning_gain == 0.0 {
+            return Err(Error::InvalidParameter {
+                name: "learning_gain",
+                value: learning_gain,
+                requirement: "must be non-zero (negative to converge)",
+            });
+        }
+        Ok(Self { gain: learning_gain })
+    }
+
+    /// k_l.
+    pub fn gain(&self) -> f64 {
+        self.gain
+    }
+}
+
+impl LearningLaw for PaperLaw {
+    fn name(&self) -> &'static str {
+        "paper"
+    }
+
+    fn update(&mut self, _context: &LearningContext, data: &IterationData<'_>, feedforward: &mut [f64]) -> Result<()> {
+        for (v, &p) in feedforward.iter_mut().zip(data.psi) {
+            *v += self.gain * p;
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,69 @@
+//! Learning laws and the learning loop (Algorithm 1).
+//!
+//! The loop is the executor: it owns the iterations, runs the [`RepetitiveProcess`], computes the stable
+//! inversion psi (21) of each recorded period, hands every record to an [`Observer`] (progress, CSV,
+//! plots: the numerics never write files) and asks the [`LearningLaw`] for the next feedforward.
+
+mod executor;
+mod laws;
+
+pub use executor::{
+    IterationMetrics, IterationRecord, LearningLoop, LoopSettings, NoObserver, Observer, RunReport, Stop,
+};
+pub use laws::PaperLaw;
+
+use crate::error::Result;
+
+/// What a learning law may know about the loop it runs in.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LearningContext {
+    /// Sample period h [s].
+    pub step_s: f64,
+    /// Samples per period N.
+    pub samples: usize,
+    /// b0 of the nominal learning map H(s) = b0 / (s + rho) (23).
+    pub b0: f64,
+    /// rho [1/s] of the nominal learning map (23).
+    pub rho: f64,
+}
+
+impl LearningContext {
+    /// Period T = N h [s].
+    pub fn period_s(&self) -> f64 {
+        self.samples as f64 * self.step_s
+    }
+}
+
+/// What one iteration recorded, as a learning law sees it.
+#[derive(Debug, Clone, Copy)]
+pub struct IterationData<'a> {
+    /// Iteration k.
+    pub iteration: usize,
+    /// The steady-state output error e_y over the recorded period.
+    pub output_error: &'a [f64],
+    /// psi^k = H_+(e_y) (21).
+    pub psi: &'a [f64],
+    /// The feedforward v^k that was applied.
+    pub feedforward: &'a [f64],
+}
+
+/// A learning law: maps what one iteration recorded to the next feedforward, `v^k -> v^{k+1}`.
+pub trait LearningLaw {
+    /// A short name (`"paper"`).
+    fn name(&self) -> &'static str;
+
+    /// Sets v^0; the default is v^0 = 0 (Algorithm 1, S1).
+    ///
+    /// # Errors
+    /// A law that cannot start returns the reason.
+    fn initialize(&mut self, _context: &LearningContext, feedforward: &mut [f64]) -> Result<()> {
+        feedforward.fill(0.0);
+        Ok(())
+    }
+
+    /// Updates `feedforward` in place from v^k to v^{k+1} (Algorithm 1, S5).
+    ///
+    /// # Errors
+    /// A law that cannot update (e.g. a singular estimate) returns the reason; the loop stops.
+    fn update(&mut self, context: &LearningContext, data: &IterationData<'_>, feedforward: &mut [f64]) -> Result<()>;
+}

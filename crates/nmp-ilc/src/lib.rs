@@ -1,0 +1,60 @@
+//! # nmp-ilc
+//!
+//! Exact asymptotic output tracking of non-minimum-phase nonlinear systems by iterative learning control
+//! with periodic stable inversion (N. G. Kim, 2022), for the inverted pendulum on a cart and any plant that
+//! fits the same normal form.
+//!
+//! The pieces, each in its module:
+//! - [`plant`]: the true plant, eq. (2), with input disturbance and friction (Fig. 9);
+//! - [`normal_form`]: output redefinition (4), transforms (5), linearization (7)-(8);
+//! - [`design`]: state feedback K (15), closed loop A_c (16b);
+//! - [`inversion`]: periodic stable inversion (21)/(30);
+//! - [`reference`]: periodic references with analytic derivatives;
+//! - [`simulation`]: the sampled closed loop, RK4 with the input held between samples;
+//! - [`learning`]: learning laws and the loop of Algorithm 1 (an executor with observers).
+//!
+//! The numerics never touch files: observers receive the records.
+//!
+//! ## Quick start
+//! ```
+//! use nmp_ilc::*;
+//! use nalgebra::Vector4;
+//! let sigma = CartPoleParameters::PAPER;
+//! let plant = CartPole::new(sigma, InputDisturbance::NONE, Friction::NONE)?;
+//! let controller = StateFeedbackController::new(CartPoleNormalForm::new(sigma, 10.0)?, 10.0)?;
+//! let design = *controller.feedback();
+//! let reference = PeriodicReference::new(ReferenceShape::SCurve, 2.0, 0.1, 0.5)?;
+//! let z0 = Vector4::new(0.13, -0.13, -0.1, 0.2);
+//! let sim = ClosedLoopSimulation::new(plant, controller, &reference, z0, SimulationSettings::default())?;
+//! let settings = LoopSettings { iterations: 5, ..LoopSettings::default() };
+//! let mut ilc = LearningLoop::new(sim, design.inversion(), PaperLaw::new(-8.0)?, (design.b0(), design.rho()), settings)?;
+//! let report = ilc.run(&mut NoObserver);
+//! assert!(!report.diverged());
+//! assert!(report.iterations[4].xe_rms_m < report.iterations[0].xe_rms_m);
+//! # Ok::<(), nmp_ilc::Error>(())
+//! ```
+#![deny(missing_docs)]
+#![deny(clippy::float_cmp)]
+
+pub mod design;
+mod error;
+pub mod inversion;
+pub mod learning;
+pub mod normal_form;
+pub mod plant;
+pub mod reference;
+pub mod simulation;
+
+pub use design::{StateFeedback, StateFeedbackController};
+pub use error::{Error, Result};
+pub use inversion::PeriodicStableInversion;
+pub use learning::{
+    IterationData, IterationMetrics, IterationRecord, LearningContext, LearningLaw, LearningLoop, LoopSettings,
+    NoObserver, Observer, PaperLaw, RunReport, Stop,
+};
+pub use normal_form::{CartPoleBlocks, CartPoleNormalForm, NormalForm, NormalFormLinearization};
+pub use plant::{CartPole, CartPoleParameters, Friction, InputDisturbance, Plant};
+pub use reference::{PeriodicReference, ReferenceSample, ReferenceShape};
+pub use simulation::{
+    ClosedLoopSimulation, PeriodRecord, RepetitiveProcess, SimulationSettings, rk4_step, samples_per_period,
+};

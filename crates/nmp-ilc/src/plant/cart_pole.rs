@@ -1,0 +1,186 @@
+//! The inverted pendulum on a cart, eq. (2).
+
+use nalgebra::SVector;
+
+use super::{Friction, InputDisturbance, Plant};
+use crate::error::{Result, positive};
+
+/// Physical parameters sigma = [m_c, m_p, g, l] (1b), unchecked; [`CartPoleParameters::validate`] checks them.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CartPoleParameters {
+    /// Cart mass m_c [kg].
+    pub cart_mass_kg: f64,
+    /// Pendulum (point) mass m_p [kg].
+    pub pendulum_mass_kg: f64,
+    /// Gravity g [m/s^2].
+    pub gravity_m_s2: f64,
+    /// Pendulum length l [m] (pivot to mass).
+    pub pendulum_length_m: f64,
+}
+
+impl CartPoleParameters {
+    /// The paper's values (Section 4): m_c 1.378 kg, m_p 0.051 kg, g 9.81 m/s^2, l 0.352 m.
+    pub const PAPER: Self =
+        Self { cart_mass_kg: 1.378, pendulum_mass_kg: 0.051, gravity_m_s2: 9.81, pendulum_length_m: 0.352 };
+
+    /// Checks every parameter is finite and > 0.
+    ///
+    /// # Errors
+    /// [`crate::Error::InvalidParameter`] naming the first bad parameter.
+    pub fn validate(&self) -> Result<Self> {
+        positive("cart_mass_kg", self.cart_mass_kg)?;
+        positive("pendulum_mass_kg", self.pendulum_mass_kg)?;
+        positive("gravity_m_s2", self.gravity_m_s2)?;
+        positive("pendulum_length_m", self.pendulum_length_m)?;
+        Ok(*self)
+    }
+
+    /// q1 = sqrt(g/l) [1/s], the unstable eigenvalue of the zero dynamics (8f).
+    pub fn q1(&self) -> f64 {
+        (self.gravity_m_s2 / self.pendulum_length_m).sqrt()
+    }
+
+    /// These parameters with m_c, m_p, l scaled by the given ratios (g unchanged).
+    pub fn scaled(&self, cart_mass_ratio: f64, pendulum_mass_ratio: f64, pendulum_length_ratio: f64) -> Self {
+        Self {
+            cart_mass_kg: self.cart_mass_kg * cart_mass_ratio,
+            pendulum_mass_kg: self.pendulum_mass_kg * pendulum_mass_ratio,
+            gravity_m_s2: self.gravity_m_s2,
+            pendulum_length_m: self.pendulum_length_m * pendulum_length_ratio,
+        }
+    }
+
+    /// The frictionless, undisturbed vector field of eq. (2), z = [x_c, x_c', theta, theta'], with
+    /// `force_n` the total horizontal force on the cart.
+    ///
+    /// `M(z) = m_c + m_p sin^2 theta`,
+    /// `x_c'' = (-m_p g sin(theta) cos(theta) + m_p l theta'^2 sin(theta) + F) / M`,
+    /// `theta'' = ((m_c + m_p) g/l sin(theta) - m_p theta'^2 sin(theta) cos(theta) - F cos(theta)/l) / M`.
+    #[inline]
+    pub fn vector_field(&self, z: &SVector<f64, 4>, force_n: f64) -> SVector<f64, 4> {
+        let (m_c, m_p, g, l) = (self.cart_mass_kg, self.pendulum_mass_kg, self.gravity_m_s2, self.pendulum_length_m);
+        let (s, c) = z[2].sin_cos();
+        let w2 = z[3] * z[3];
+        let inv_m = 1.0 / (m_c + m_p * s * s);
+        let x_acc = (-m_p * g * s * c + m_p * l * w2 * s + force_n) * inv_m;
+        let th_acc = ((m_c + m_p) * g / l * s - m_p * w2 * s * c - force_n * c / l) * inv_m;
+        SVector::<f64, 4>::new(z[1], x_acc, z[3], th_acc)
+    }
+
+    /// Total mechanical energy [J] of the frictionless plant (kinetic + potential, zero at theta = pi/2):
+    /// `T = (m_c + m_p) x'^2 / 2 + m_p l x' theta' cos(theta) + m_p l^2 theta'^2 / 2`, `V = m_p g l cos(theta)`.
+    /// Conserved by eq. (2) when the force is zero: an independent check of (2).
+    pub fn energy_j(&self, z: &SVector<f64, 4>) -> f64 {
+        let (m_c, m_p, g, l) = (self.cart_mass_kg, self.pendulum_mass_kg, self.gravity_m_s2, self.pendulum_length_m);
+        let (x_dot, th, th_dot) = (z[1], z[2], z[3]);
+        0.5 * (m_c + m_p) * x_dot * x_dot
+            + m_p * l * x_dot * th_dot * th.cos()
+            + 0.5 * m_p * l * l * th_dot * th_dot
+            + m_p * g * l * th.cos()
+    }
+}
+
+/// The true cart-pole plant: parameters, input disturbance and friction (Fig. 9).
+/// The force on the cart is `u + d(t) - F_fr(x_c')`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CartPole {
+    parameters: CartPoleParameters,
+    disturbance: InputDisturbance,
+    friction: Friction,
+}
+
+impl CartPole {
+    /// A cart-pole with the given (checked) parameters, disturbance and friction.
+    ///
+    /// # Errors
+    /// [`crate::Error::InvalidParameter`] if a parameter is not finite and > 0.
+    ///
+    /// # Example
+    /// ```
+    /// use nmp_ilc::{CartPole, CartPoleParameters, Friction, InputDisturbance, Plant};
+    /// use nalgebra::Vector4;
+    /// let plant = CartPole::new(CartPoleParameters::PAPER, InputDisturbance::NONE, Friction::NONE)?;
+    /// // Upright at rest is an equilibrium.
+    /// assert_eq!(plant.derivative(0.0, &Vector4::zeros(), 0.0), Vector4::zeros());
+    /// # Ok::<(), nmp_ilc::Error>(())
+    /// ```
+    pub fn new(parameters: CartPoleParameters, disturbance: InputDisturbance, friction: Friction) -> Result<Self> {
+        Ok(Self { parameters: parameters.validate()?, disturbance, friction })
+    }
+
+    /// The physical parameters.
+    pub fn parameters(&self) -> &CartPoleParameters {
+        &self.parameters
+    }
+
+    /// The input disturbance.
+    pub fn disturbance(&self) -> &InputDisturbance {
+        &self.disturbance
+    }
+
+    /// The friction model.
+    pub fn friction(&self) -> &Friction {
+        &self.friction
+    }
+}
+
+impl Plant<4> for CartPole {
+    #[inline]
+    fn derivative(&self, t_s: f64, z: &SVector<f64, 4>, u: f64) -> SVector<f64, 4> {
+        let force = u + self.disturbance.force_n(t_s) - self.friction.force_n(z[1]);
+        self.parameters.vector_field(z, force)
+    }
+
+    fn tracked_output(&self, z: &SVector<f64, 4>) -> f64 {
+        z[0]
+    }
+
+    fn excursion_name(&self) -> &'static str {
+        "theta [rad]"
+    }
+
+    fn excursion(&self, z: &SVector<f64, 4>) -> f64 {
+        z[2]
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use approx::assert_relative_eq;
+    use nalgebra::Vector4;
+
+    /// Eq. (2) against the Lagrangian by hand: (m_c + m_p) x'' + m_p l (theta'' cos - theta'^2 sin) = F and
+    /// x'' cos(theta) + l theta'' = g sin(theta).
+    #[test]
+    fn eq2_satisfies_the_euler_lagrange_equations() {
+        let p = CartPoleParameters::PAPER;
+        for &(th, thd, f) in &[(0.3, -1.2, 2.0), (-1.0, 0.5, -3.0), (2.5, 4.0, 0.7)] {
+            let z = Vector4::new(0.1, 0.4, th, thd);
+            let dz = p.vector_field(&z, f);
+            let (xa, ta) = (dz[1], dz[3]);
+            let (m_c, m_p, g, l) = (p.cart_mass_kg, p.pendulum_mass_kg, p.gravity_m_s2, p.pendulum_length_m);
+            let r1 = (m_c + m_p) * xa + m_p * l * (ta * th.cos() - thd * thd * th.sin()) - f;
+            let r2 = xa * th.cos() + l * ta - g * th.sin();
+            assert!(r1.abs() < 1e-12 && r2.abs() < 1e-12, "residuals {r1} {r2}");
+        }
+    }
+
+    #[test]
+    fn rejects_a_negative_mass() {
+        let p = CartPoleParameters { cart_mass_kg: -1.0, ..CartPoleParameters::PAPER };
+        let e = CartPole::new(p, InputDisturbance::NONE, Friction::NONE).unwrap_err();
+        assert!(e.to_string().contains("cart_mass_kg = -1"), "{e}");
+    }
+
+    #[test]
+    fn friction_and_disturbance_enter_as_force_on_the_cart() {
+        let p = CartPoleParameters::PAPER;
+        let plant = CartPole::new(p, InputDisturbance::sine(0.5, 1.0).unwrap(), Friction::new(0.5, 0.05, 0.0).unwrap())
+            .unwrap();
+        let z = Vector4::new(0.0, 1.0, 0.2, 0.0);
+        let t = 0.25; // d = 0.5
+        let expected = p.vector_field(&z, 1.0 + 0.5 - (0.5 + 0.05));
+        assert_relative_eq!(plant.derivative(t, &z, 1.0), expected, epsilon = 1e-12);
+    }
+}

@@ -1,0 +1,28 @@
+//! Plants: the true dynamics that the simulation integrates.
+//!
+//! A plant is anything with `z' = f(t, z, u)` for a scalar input force `u`; it also names its tracked
+//! (physical) output and the quantity whose size bounds the region where the design holds.
+
+mod cart_pole;
+mod disturbance;
+
+pub use cart_pole::{CartPole, CartPoleParameters};
+pub use disturbance::{Friction, InputDisturbance};
+
+use nalgebra::SVector;
+
+/// A single-input plant with `N` states, integrated by [`crate::simulation`].
+pub trait Plant<const N: usize> {
+    /// The vector field `z' = f(t, z, u)` of the true plant, including any disturbance and friction.
+    fn derivative(&self, t_s: f64, z: &SVector<f64, N>, u: f64) -> SVector<f64, N>;
+
+    /// The physical output to track (cart position `x_c` [m] for the cart-pole).
+    fn tracked_output(&self, z: &SVector<f64, N>) -> f64;
+
+    /// Name and unit of [`Plant::excursion`], for messages (e.g. `theta [rad]`).
+    fn excursion_name(&self) -> &'static str;
+
+    /// The quantity whose magnitude must stay below the design-region limit (`theta` [rad] for the
+    /// cart-pole: the linearization (7) and the transform (5) hold near upright).
+    fn excursion(&self, z: &SVector<f64, N>) -> f64;
+}
