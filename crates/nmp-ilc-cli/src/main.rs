@@ -1,3 +1,74 @@
-fn main() {
-    println!("Hello, world!");
+//! `nmp-ilc`: the command-line tool. Exit codes: 0 success, 2 bad input, 3 the run diverged or left the
+//! design region (its results up to that point are written).
+
+mod commands;
+mod config;
+mod output;
+
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+/// Exact asymptotic output tracking of non-minimum-phase systems by iterative learning control with
+/// periodic stable inversion (N. G. Kim, 2022): the inverted pendulum on a cart.
+#[derive(Debug, Parser)]
+#[command(name = "nmp-ilc", version, about, long_about = None)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Run one learning experiment (the `paper` preset by default); write results and figures.
+    Run(commands::RunArgs),
+    /// Print a preset as a complete, commented TOML config file to start from.
+    Config(commands::ConfigArgs),
+}
+
+/// How a command failed.
+#[derive(Debug)]
+pub enum Failure {
+    /// Bad config, arguments or files: exit 2.
+    BadInput(anyhow::Error),
+    /// The run diverged or left the design region: exit 3 (results written).
+    Diverged(String),
+    /// Anything else (e.g. an output file could not be written): exit 1.
+    Other(anyhow::Error),
+}
+
+impl From<anyhow::Error> for Failure {
+    fn from(e: anyhow::Error) -> Self {
+        Failure::Other(e)
+    }
+}
+
+fn main() -> ExitCode {
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) => {
+            let code = if e.use_stderr() { 2 } else { 0 };
+            let _ = e.print();
+            return ExitCode::from(code);
+        }
+    };
+    let result = match cli.command {
+        Command::Run(args) => commands::run(&args),
+        Command::Config(args) => commands::config(&args),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(Failure::BadInput(e)) => {
+            eprintln!("error: {e:#}");
+            ExitCode::from(2)
+        }
+        Err(Failure::Diverged(msg)) => {
+            eprintln!("stopped: {msg}");
+            ExitCode::from(3)
+        }
+        Err(Failure::Other(e)) => {
+            eprintln!("error: {e:#}");
+            ExitCode::from(1)
+        }
+    }
 }

@@ -11,7 +11,8 @@
 //! - [`inversion`]: periodic stable inversion (21)/(30);
 //! - [`reference`]: periodic references with analytic derivatives;
 //! - [`simulation`]: the sampled closed loop, RK4 with the input held between samples;
-//! - [`learning`]: learning laws and the loop of Algorithm 1 (an executor with observers).
+//! - [`learning`]: learning laws and the loop of Algorithm 1 (an executor with observers);
+//! - [`experiment`]: the paper's experiments as data.
 //!
 //! The numerics never touch files: observers receive the records.
 //!
@@ -38,6 +39,7 @@
 
 pub mod design;
 mod error;
+pub mod experiment;
 pub mod inversion;
 pub mod learning;
 pub mod normal_form;
@@ -47,6 +49,7 @@ pub mod simulation;
 
 pub use design::{StateFeedback, StateFeedbackController};
 pub use error::{Error, Result};
+pub use experiment::{CartPoleExperiment, ControllerSpec, PlantSpec, ReferenceSpec, SimulationSpec};
 pub use inversion::PeriodicStableInversion;
 pub use learning::{
     IterationData, IterationMetrics, IterationRecord, LearningContext, LearningLaw, LearningLoop, LoopSettings,

@@ -1,0 +1,168 @@
+//! The subcommands.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use anyhow::{Context, Result};
+use clap::Args;
+use nmp_ilc::{CartPoleExperiment, IterationRecord, Observer, RunReport};
+
+use crate::config::{self, ConfigFile};
+use crate::output::{self, history::ReferenceSeries, history::RunHistory, DesignSummary, Summary};
+use crate::Failure;
+
+/// Where an experiment comes from.
+#[derive(Debug, Args, Clone)]
+pub struct Source {
+    /// A named preset (`paper`).
+    #[arg(long, value_name = "NAME")]
+    pub preset: Option<String>,
+    /// A TOML config file; its keys override the preset (`paper` when --preset is not given).
+    #[arg(long, value_name = "FILE.toml")]
+    pub config: Option<PathBuf>,
+}
+
+impl Source {
+    /// The resolved experiment and a name for it (the preset or the config file's stem).
+    pub fn resolve(&self) -> Result<(CartPoleExperiment, String), Failure> {
+        let preset_name = self.preset.clone().unwrap_or_else(|| "paper".to_string());
+        let mut experiment = config::preset(&preset_name).map_err(Failure::BadInput)?;
+        let mut name = preset_name;
+        if let Some(path) = &self.config {
+            let text = std::fs::read_to_string(path)
+                .with_context(|| format!("cannot read config file {}", path.display()))
+                .map_err(Failure::BadInput)?;
+            let file = ConfigFile::parse(&text, &path.display().to_string()).map_err(Failure::BadInput)?;
+            experiment = file
+                .apply(&experiment)
+                .with_context(|| format!("in config file {}", path.display()))
+                .map_err(Failure::BadInput)?;
+            name = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or(name);
+        }
+        config::validate(&experiment).map_err(Failure::BadInput)?;
+        Ok((experiment, name))
+    }
+}
+
+/// `nmp-ilc run`.
+#[derive(Debug, Args)]
+pub struct RunArgs {
+    #[command(flatten)]
+    pub source: Source,
+    /// Output folder (default `results/<preset-or-config-name>`).
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    /// Override `[simulation] iterations`.
+    #[arg(long, value_name = "N")]
+    pub iterations: Option<usize>,
+}
+
+/// `nmp-ilc config`.
+#[derive(Debug, Args)]
+pub struct ConfigArgs {
+    /// The preset to print.
+    #[arg(long, value_name = "NAME", default_value = "paper")]
+    pub preset: String,
+}
+
+/// Prints one line per iteration as the run goes.
+struct Progress;
+
+impl Observer for Progress {
+    fn observe_iteration(&mut self, r: &IterationRecord<'_>) {
+        let m = r.metrics;
+        println!(
+            "k = {:3}  ||x_e||_T = {:.3e} m  ||y_e||_T = {:.3e}  max|theta| = {:.4} rad  max|u| = {:.3} N",
+            m.iteration, m.xe_rms_m, m.ye_rms, m.theta_max_rad, m.u_max_n
+        );
+    }
+}
+
+pub fn config(args: &ConfigArgs) -> Result<(), Failure> {
+    let e = config::preset(&args.preset).map_err(Failure::BadInput)?;
+    print!("{}", config::to_toml(&e, &format!("preset {:?}", args.preset)));
+    Ok(())
+}
+
+fn design_summary(e: &CartPoleExperiment) -> Result<DesignSummary> {
+    let d = e.design()?;
+    let mut eig: Vec<f64> = d.closed_loop().complex_eigenvalues().iter().map(|l| l.re).collect();
+    eig.sort_by(f64::total_cmp);
+    Ok(DesignSummary {
+        q1_rad_s: d.q1(),
+        b0_per_kg: d.b0(),
+        feedback_gain_k: d.gain().iter().copied().collect(),
+        closed_loop_eigenvalues_re: eig,
+        s1_bar: d.s1_bar(),
+        p1_bar: d.p1_bar(),
+    })
+}
+
+pub fn run(args: &RunArgs) -> Result<(), Failure> {
+    let (mut experiment, name) = args.source.resolve()?;
+    if let Some(n) = args.iterations {
+        if n == 0 {
+            return Err(Failure::BadInput(anyhow::anyhow!("invalid --iterations 0: must be at least 1")));
+        }
+        experiment.simulation.iterations = n;
+    }
+    let out = args.out.clone().unwrap_or_else(|| Path::new("results").join(&name));
+    output::prepare_dir(&out).map_err(Failure::BadInput)?;
+
+    let reference = experiment.reference().map_err(|e| Failure::BadInput(e.into()))?;
+    let n = nmp_ilc::samples_per_period(reference.period_s(), experiment.simulation.step_s)
+        .map_err(|e| Failure::BadInput(e.into()))?;
+    let mut history = RunHistory::new(ReferenceSeries::sample(&reference, experiment.simulation.step_s, n));
+    println!(
+        "nmp-ilc run: {name}, {} iterations x {} periods of {} s, h = {} s -> {}",
+        experiment.simulation.iterations,
+        experiment.controller.wait_periods + 1,
+        experiment.reference.period_s,
+        experiment.simulation.step_s,
+        out.display()
+    );
+    let start = Instant::now();
+    let report = experiment.run(&mut (&mut history, Progress)).map_err(|e| Failure::BadInput(e.into()))?;
+    let compute_s = start.elapsed().as_secs_f64();
+
+    write_run(&out, &name, &experiment, &report, &history, compute_s)?;
+    print_summary(&report, compute_s, &out);
+    match &report.stop {
+        Some(stop) => Err(Failure::Diverged(format!("iteration {}: {}", stop.iteration, stop.error))),
+        None => Ok(()),
+    }
+}
+
+fn write_run(
+    out: &Path,
+    name: &str,
+    e: &CartPoleExperiment,
+    report: &RunReport,
+    history: &RunHistory,
+    compute_s: f64,
+) -> Result<()> {
+    output::write_atomic(&out.join("config.toml"), config::to_toml(e, name).as_bytes())?;
+    output::write_iterations(out, report)?;
+    let summary = Summary::new(name, e.simulation.iterations, report, compute_s, design_summary(e)?);
+    output::write_json(&out.join("summary.json"), &summary)?;
+    output::write_time_histories(out, history)?;
+    output::plots::write_all(out, history)?;
+    Ok(())
+}
+
+fn print_summary(report: &RunReport, compute_s: f64, out: &Path) {
+    let fmt = |x: Option<usize>| x.map_or("never".to_string(), |k| format!("iteration {k}"));
+    println!("---");
+    if let (Some(first), Some(last)) = (report.iterations.first(), report.iterations.last()) {
+        println!(
+            "||x_e||_T: {:.3e} m at iteration 0 -> {:.3e} m at iteration {}",
+            first.xe_rms_m, last.xe_rms_m, last.iteration
+        );
+    }
+    println!("below 1e-3 m: {}; below 1e-4 m: {}", fmt(report.first_iteration_below(1e-3)), fmt(report.first_iteration_below(1e-4)));
+    println!("compute: {:.1} ms (simulation and learning)", compute_s * 1e3);
+    if let Some(stop) = &report.stop {
+        println!("STOPPED at iteration {}: {}", stop.iteration, stop.error);
+    }
+    println!("results and figures in {}", out.display());
+}

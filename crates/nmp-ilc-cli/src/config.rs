@@ -1,0 +1,299 @@
+//! The TOML configuration: every key optional (the preset's value when missing), unknown keys rejected,
+//! values checked with errors that name the key and the value.
+
+use anyhow::{bail, Context, Result};
+use nmp_ilc::{CartPoleExperiment, CartPoleParameters, ReferenceShape};
+use serde::Deserialize;
+
+/// `[plant]`: the true plant.
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlantSection {
+    pub cart_mass_kg: Option<f64>,
+    pub pendulum_mass_kg: Option<f64>,
+    pub gravity_m_s2: Option<f64>,
+    pub pendulum_length_m: Option<f64>,
+    pub initial_state: Option<[f64; 4]>,
+    pub disturbance_amplitude_n: Option<f64>,
+    pub disturbance_frequency_hz: Option<f64>,
+    pub coulomb_friction_n: Option<f64>,
+    pub viscous_friction_n_s_per_m: Option<f64>,
+    pub coulomb_smoothing_m_s: Option<f64>,
+}
+
+/// `[model]`: nominal parameters of the controller; a missing key takes the plant's value.
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ModelSection {
+    pub cart_mass_kg: Option<f64>,
+    pub pendulum_mass_kg: Option<f64>,
+    pub gravity_m_s2: Option<f64>,
+    pub pendulum_length_m: Option<f64>,
+}
+
+/// `[controller]`.
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ControllerSection {
+    pub c0: Option<f64>,
+    pub rho: Option<f64>,
+    pub learning_gain: Option<f64>,
+    pub wait_periods: Option<i64>,
+}
+
+/// `[reference]`.
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ReferenceSection {
+    pub shape: Option<String>,
+    pub period_s: Option<f64>,
+    pub peak_to_peak_m: Option<f64>,
+    pub transition_s: Option<f64>,
+}
+
+/// `[simulation]`.
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SimulationSection {
+    pub step_s: Option<f64>,
+    pub iterations: Option<i64>,
+    pub max_angle_rad: Option<f64>,
+}
+
+/// A whole config file.
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ConfigFile {
+    #[serde(default)]
+    pub plant: PlantSection,
+    #[serde(default)]
+    pub model: ModelSection,
+    #[serde(default)]
+    pub controller: ControllerSection,
+    #[serde(default)]
+    pub reference: ReferenceSection,
+    #[serde(default)]
+    pub simulation: SimulationSection,
+}
+
+impl ConfigFile {
+    /// Parses TOML text; `origin` names the file in errors.
+    pub fn parse(text: &str, origin: &str) -> Result<Self> {
+        toml::from_str(text).map_err(|e| anyhow::anyhow!("{origin}: {}", e.to_string().trim_end()))
+    }
+
+    /// Applies the file over `base`; a missing `[model]` key takes the (resolved) plant's value.
+    pub fn apply(&self, base: &CartPoleExperiment) -> Result<CartPoleExperiment> {
+        let mut e = *base;
+        let p = &self.plant;
+        let pp = &mut e.plant.parameters;
+        set(&mut pp.cart_mass_kg, p.cart_mass_kg);
+        set(&mut pp.pendulum_mass_kg, p.pendulum_mass_kg);
+        set(&mut pp.gravity_m_s2, p.gravity_m_s2);
+        set(&mut pp.pendulum_length_m, p.pendulum_length_m);
+        set(&mut e.plant.initial_state, p.initial_state);
+        set(&mut e.plant.disturbance_amplitude_n, p.disturbance_amplitude_n);
+        set(&mut e.plant.disturbance_frequency_hz, p.disturbance_frequency_hz);
+        set(&mut e.plant.coulomb_friction_n, p.coulomb_friction_n);
+        set(&mut e.plant.viscous_friction_n_s_per_m, p.viscous_friction_n_s_per_m);
+        set(&mut e.plant.coulomb_smoothing_m_s, p.coulomb_smoothing_m_s);
+        let m = &self.model;
+        let plant = e.plant.parameters;
+        e.model = CartPoleParameters {
+            cart_mass_kg: m.cart_mass_kg.unwrap_or(plant.cart_mass_kg),
+            pendulum_mass_kg: m.pendulum_mass_kg.unwrap_or(plant.pendulum_mass_kg),
+            gravity_m_s2: m.gravity_m_s2.unwrap_or(plant.gravity_m_s2),
+            pendulum_length_m: m.pendulum_length_m.unwrap_or(plant.pendulum_length_m),
+        };
+        let c = &self.controller;
+        set(&mut e.controller.c0, c.c0);
+        set(&mut e.controller.rho, c.rho);
+        set(&mut e.controller.learning_gain, c.learning_gain);
+        if let Some(n) = c.wait_periods {
+            e.controller.wait_periods = count("controller", "wait_periods", n, 0)?;
+        }
+        let r = &self.reference;
+        if let Some(name) = &r.shape {
+            e.reference.shape = ReferenceShape::from_name(name).with_context(|| {
+                format!("invalid [reference] shape = {name:?}: must be one of \"s-curve\", \"quintic\", \"cubic\", \"sine\"")
+            })?;
+        }
+        set(&mut e.reference.period_s, r.period_s);
+        set(&mut e.reference.peak_to_peak_m, r.peak_to_peak_m);
+        set(&mut e.reference.transition_s, r.transition_s);
+        let s = &self.simulation;
+        set(&mut e.simulation.step_s, s.step_s);
+        set(&mut e.simulation.max_angle_rad, s.max_angle_rad);
+        if let Some(n) = s.iterations {
+            e.simulation.iterations = count("simulation", "iterations", n, 1)?;
+        }
+        Ok(e)
+    }
+}
+
+fn set<T: Copy>(target: &mut T, value: Option<T>) {
+    if let Some(v) = value {
+        *target = v;
+    }
+}
+
+fn count(section: &str, key: &str, value: i64, min: i64) -> Result<usize> {
+    if value < min || value > 1_000_000 {
+        bail!("invalid [{section}] {key} = {value}: must be an integer in {min} ..= 1000000");
+    }
+    Ok(value as usize)
+}
+
+/// Checks every value of a resolved experiment, naming the section and key of the first bad one.
+pub fn validate(e: &CartPoleExperiment) -> Result<()> {
+    use nmp_ilc::Error;
+    let name_in = |section: &str, err: Error| -> anyhow::Error {
+        match err {
+            Error::InvalidParameter { name, value, requirement } => {
+                anyhow::anyhow!("invalid [{section}] {name} = {value}: {requirement}")
+            }
+            other => anyhow::anyhow!("[{section}]: {other}"),
+        }
+    };
+    e.plant.parameters.validate().map_err(|x| name_in("plant", x))?;
+    if let Some(bad) = e.plant.initial_state.iter().find(|v| !v.is_finite()) {
+        bail!("invalid [plant] initial_state: {bad} is not finite");
+    }
+    e.true_plant().map_err(|x| name_in("plant", x))?;
+    e.model.validate().map_err(|x| name_in("model", x))?;
+    e.nominal_model().map_err(|x| name_in("controller", x))?;
+    e.design().map_err(|x| name_in("controller", x))?;
+    nmp_ilc::PaperLaw::new(e.controller.learning_gain).map_err(|x| name_in("controller", x))?;
+    e.reference().map_err(|x| name_in("reference", x))?;
+    e.simulation().map_err(|x| name_in("simulation", x))?;
+    e.validate().map_err(|x| name_in("simulation", x))?;
+    let t0 = e.plant.initial_state[2].abs();
+    if t0 > e.simulation.max_angle_rad {
+        bail!(
+            "invalid [plant] initial_state: |theta0| = {t0} rad is beyond [simulation] max_angle_rad = {}",
+            e.simulation.max_angle_rad
+        );
+    }
+    Ok(())
+}
+
+/// The experiment as a complete, commented TOML file (`nmp-ilc config`, and `config.toml` of a run).
+pub fn to_toml(e: &CartPoleExperiment, title: &str) -> String {
+    let p = &e.plant;
+    let z = p.initial_state;
+    format!(
+        r#"# nmp-ilc configuration: {title}
+# Every key is optional (the preset's value when missing); unknown keys are an error.
+# Run it with: nmp-ilc run --config FILE.toml
+
+[plant]                          # the true plant, eq. (2)
+cart_mass_kg = {mc:?}
+pendulum_mass_kg = {mp:?}
+gravity_m_s2 = {g:?}
+pendulum_length_m = {l:?}
+initial_state = [{z0:?}, {z1:?}, {z2:?}, {z3:?}]   # x_c [m], x_c' [m/s], theta [rad], theta' [rad/s]
+disturbance_amplitude_n = {da:?}              # d(t) = A sin(2 pi f t), added to the force on the cart
+disturbance_frequency_hz = {df:?}
+coulomb_friction_n = {fc:?}                   # F_fr(v) = F_c sgn(v) + b v, opposing the motion
+viscous_friction_n_s_per_m = {fv:?}
+coulomb_smoothing_m_s = {fs:?}                # 0: exact sgn; > 0: tanh(v / eps)
+
+[model]                          # nominal parameters used by the controller; a missing key takes the plant's value
+cart_mass_kg = {nmc:?}
+pendulum_mass_kg = {nmp:?}
+gravity_m_s2 = {ng:?}
+pendulum_length_m = {nl:?}
+
+[controller]
+c0 = {c0:?}                        # output redefinition y = c0 x_c + x_c' (4) [1/s]; must differ from sqrt(g/l)
+rho = {rho:?}                       # closed-loop pole of the learning map b0/(s + rho) (15), (23) [1/s]
+learning_gain = {kl:?}             # k_l of v <- v + k_l psi (24); negative
+wait_periods = {nk}                 # n_k: periods waited before the recorded one (Algorithm 1)
+
+[reference]
+shape = "{shape}"                # "s-curve" | "quintic" | "cubic" | "sine"
+period_s = {t:?}                  # T [s]
+peak_to_peak_m = {a:?}
+transition_s = {tau:?}              # rise/fall time [s], at most T/2; not used by "sine"
+
+[simulation]
+step_s = {h:?}                  # RK4 step = sample period [s]; T must be a whole number of steps
+iterations = {it}
+max_angle_rad = {ma:?}              # the run stops when |theta| exceeds this
+"#,
+        mc = p.parameters.cart_mass_kg,
+        mp = p.parameters.pendulum_mass_kg,
+        g = p.parameters.gravity_m_s2,
+        l = p.parameters.pendulum_length_m,
+        z0 = z[0],
+        z1 = z[1],
+        z2 = z[2],
+        z3 = z[3],
+        da = p.disturbance_amplitude_n,
+        df = p.disturbance_frequency_hz,
+        fc = p.coulomb_friction_n,
+        fv = p.viscous_friction_n_s_per_m,
+        fs = p.coulomb_smoothing_m_s,
+        nmc = e.model.cart_mass_kg,
+        nmp = e.model.pendulum_mass_kg,
+        ng = e.model.gravity_m_s2,
+        nl = e.model.pendulum_length_m,
+        c0 = e.controller.c0,
+        rho = e.controller.rho,
+        kl = e.controller.learning_gain,
+        nk = e.controller.wait_periods,
+        shape = e.reference.shape.name(),
+        t = e.reference.period_s,
+        a = e.reference.peak_to_peak_m,
+        tau = e.reference.transition_s,
+        h = e.simulation.step_s,
+        it = e.simulation.iterations,
+        ma = e.simulation.max_angle_rad,
+    )
+}
+
+/// The named presets.
+pub fn preset(name: &str) -> Result<CartPoleExperiment> {
+    match name {
+        "paper" => Ok(CartPoleExperiment::paper()),
+        other => bail!("unknown preset {other:?}; available: {}", PRESETS.join(", ")),
+    }
+}
+
+/// Names of the presets.
+pub const PRESETS: &[&str] = &["paper"];
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn preset_round_trips_through_toml() {
+        let e = CartPoleExperiment::paper();
+        let text = to_toml(&e, "paper");
+        let back = ConfigFile::parse(&text, "x").unwrap().apply(&CartPoleExperiment::paper()).unwrap();
+        assert_eq!(back, e);
+    }
+
+    #[test]
+    fn unknown_keys_and_bad_values_are_named() {
+        let err = ConfigFile::parse("[plant]\nno_such_key = 1\n", "f.toml").unwrap_err().to_string();
+        assert!(err.contains("no_such_key"), "{err}");
+        let err = ConfigFile::parse("[plant]\ncart_mass_kg = \"heavy\"\n", "f.toml").unwrap_err().to_string();
+        assert!(err.contains("cart_mass_kg"), "{err}");
+        let cfg = ConfigFile::parse("[plant]\ncart_mass_kg = -1.0\n", "f.toml").unwrap();
+        let err = validate(&cfg.apply(&CartPoleExperiment::paper()).unwrap()).unwrap_err().to_string();
+        assert!(err.contains("[plant] cart_mass_kg = -1"), "{err}");
+        let cfg = ConfigFile::parse("[reference]\nperiod_s = 0.0\n", "f.toml").unwrap();
+        let err = validate(&cfg.apply(&CartPoleExperiment::paper()).unwrap()).unwrap_err().to_string();
+        assert!(err.contains("period_s = 0"), "{err}");
+    }
+
+    #[test]
+    fn missing_model_keys_take_the_plant_value() {
+        let cfg = ConfigFile::parse("[plant]\npendulum_length_m = 0.5\n[model]\ncart_mass_kg = 2.0\n", "f").unwrap();
+        let e = cfg.apply(&CartPoleExperiment::paper()).unwrap();
+        assert_eq!(e.model.pendulum_length_m, 0.5);
+        assert_eq!(e.model.cart_mass_kg, 2.0);
+    }
+}

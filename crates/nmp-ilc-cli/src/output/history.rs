@@ -1,0 +1,123 @@
+//! An observer that keeps what the figures and the time-history CSVs need.
+
+use nmp_ilc::{IterationMetrics, IterationRecord, Observer, PeriodRecord, PeriodicReference, RunReport};
+
+/// One period of the reference, sampled at the simulation step.
+#[derive(Debug, Clone, Default)]
+pub struct ReferenceSeries {
+    /// Time within the period [s].
+    pub t_s: Vec<f64>,
+    /// x_cd [m].
+    pub position_m: Vec<f64>,
+    /// x_cd' [m/s].
+    pub velocity_m_s: Vec<f64>,
+    /// x_cd'' [m/s^2].
+    pub acceleration_m_s2: Vec<f64>,
+}
+
+impl ReferenceSeries {
+    /// Samples one period of `reference` with step `step_s`.
+    pub fn sample(reference: &PeriodicReference, step_s: f64, samples: usize) -> Self {
+        let mut s = Self::default();
+        for i in 0..=samples {
+            let t = i as f64 * step_s;
+            let r = reference.sample(t);
+            s.t_s.push(t);
+            s.position_m.push(r.position);
+            s.velocity_m_s.push(r.velocity);
+            s.acceleration_m_s2.push(r.acceleration);
+        }
+        s
+    }
+}
+
+/// The recorded period of one iteration k (v^k applied).
+#[derive(Debug, Clone, Default)]
+pub struct IterationTrace {
+    /// Its metrics.
+    pub metrics: Option<IterationMetrics>,
+    /// Time within the period [s], 0 .. T - h.
+    pub t_s: Vec<f64>,
+    /// x_c [m].
+    pub x_c_m: Vec<f64>,
+    /// x_c' [m/s].
+    pub x_c_dot_m_s: Vec<f64>,
+    /// theta [rad].
+    pub theta_rad: Vec<f64>,
+    /// theta' [rad/s].
+    pub theta_dot_rad_s: Vec<f64>,
+    /// e_y = y - y_d.
+    pub e_y: Vec<f64>,
+    /// x_e = x_c - x_cd [m].
+    pub x_e_m: Vec<f64>,
+    /// u [N].
+    pub u_n: Vec<f64>,
+    /// v^k [N].
+    pub v_n: Vec<f64>,
+    /// psi^k.
+    pub psi: Vec<f64>,
+    /// e_eta1+ (21).
+    pub e_eta1: Vec<f64>,
+}
+
+/// x_e and e_y at every sample of the whole run (all periods, waiting ones included).
+#[derive(Debug, Clone, Default)]
+pub struct WholeRun {
+    /// Time since the start [s].
+    pub t_s: Vec<f64>,
+    /// x_e [m].
+    pub x_e_m: Vec<f64>,
+    /// e_y.
+    pub e_y: Vec<f64>,
+}
+
+/// Everything the figures need, filled by the observer during the run.
+#[derive(Debug, Clone, Default)]
+pub struct RunHistory {
+    /// One period of the reference (N + 1 samples, closing the period).
+    pub reference: ReferenceSeries,
+    /// The recorded period of every iteration.
+    pub iterations: Vec<IterationTrace>,
+    /// The whole run.
+    pub whole_run: WholeRun,
+}
+
+impl RunHistory {
+    /// An empty history for a run of `reference`.
+    pub fn new(reference: ReferenceSeries) -> Self {
+        Self { reference, ..Self::default() }
+    }
+}
+
+impl Observer for RunHistory {
+    fn observe_period(&mut self, _iteration: usize, _period: usize, record: &PeriodRecord) {
+        for i in 0..record.len() {
+            self.whole_run.t_s.push(record.time_s(i));
+            self.whole_run.x_e_m.push(record.tracking_error[i]);
+            self.whole_run.e_y.push(record.output_error[i]);
+        }
+    }
+
+    fn observe_iteration(&mut self, record: &IterationRecord<'_>) {
+        let p = record.period;
+        let n = p.len();
+        let mut tr = IterationTrace { metrics: Some(record.metrics), ..IterationTrace::default() };
+        for i in 0..n {
+            let z = p.state(i);
+            tr.t_s.push(i as f64 * p.step_s);
+            tr.x_c_m.push(z[0]);
+            tr.x_c_dot_m_s.push(z[1]);
+            tr.theta_rad.push(z[2]);
+            tr.theta_dot_rad_s.push(z[3]);
+        }
+        tr.e_y = p.output_error.clone();
+        tr.x_e_m = p.tracking_error.clone();
+        tr.u_n = p.control.clone();
+        tr.v_n = p.feedforward.clone();
+        tr.psi = record.psi.to_vec();
+        tr.e_eta1 = record.eta.to_vec();
+        self.iterations.push(tr);
+    }
+
+    fn observe_final(&mut self, _report: &RunReport) {}
+}

@@ -1,0 +1,207 @@
+//! Files: every output is written whole (to a temporary file in the same folder, then renamed) or not at all.
+
+pub mod history;
+pub mod plots;
+
+use std::fs;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result};
+use nmp_ilc::{IterationMetrics, RunReport};
+use serde::Serialize;
+
+use history::RunHistory;
+
+/// Writes `bytes` to `path` atomically: a temporary sibling file, flushed, then renamed over `path`.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+    let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    let name = path.file_name().with_context(|| format!("{} has no file name", path.display()))?;
+    let tmp: PathBuf = dir.join(format!(".{}.tmp", name.to_string_lossy()));
+    let result = (|| -> std::io::Result<()> {
+        let mut f = fs::File::create(&tmp)?;
+        f.write_all(bytes)?;
+        f.sync_all()?;
+        fs::rename(&tmp, path)
+    })();
+    if result.is_err() {
+        let _ = fs::remove_file(&tmp);
+    }
+    result.with_context(|| format!("cannot write {}", path.display()))
+}
+
+/// Builds a CSV in memory from a header and rows, then writes it atomically.
+pub fn write_csv<R, I>(path: &Path, header: &[&str], rows: I) -> Result<()>
+where
+    I: IntoIterator<Item = R>,
+    R: IntoIterator,
+    R::Item: AsRef<[u8]>,
+{
+    let mut w = csv::Writer::from_writer(Vec::new());
+    w.write_record(header)?;
+    for r in rows {
+        w.write_record(r)?;
+    }
+    let bytes = w.into_inner().map_err(|e| anyhow::anyhow!("csv: {e}"))?;
+    write_atomic(path, &bytes)
+}
+
+/// Creates the output folder (and parents), with a clear error if it cannot.
+pub fn prepare_dir(dir: &Path) -> Result<()> {
+    fs::create_dir_all(dir).with_context(|| format!("cannot create output folder {}", dir.display()))?;
+    let probe = dir.join(".nmp-ilc-write-test");
+    fs::write(&probe, b"").with_context(|| format!("output folder {} is not writable", dir.display()))?;
+    let _ = fs::remove_file(probe);
+    Ok(())
+}
+
+/// A float in CSV: shortest round-trip representation.
+pub fn num(x: f64) -> String {
+    format!("{x:e}")
+}
+
+/// The columns of `iterations.csv`, shared with the robustness and compare tables.
+pub const ITERATION_COLUMNS: [&str; 8] =
+    ["iteration", "xe_rms_m", "ye_rms", "xe_max_m", "theta_max_rad", "u_max_n", "v_rms_n", "psi_rms"];
+
+/// The values of one row of [`ITERATION_COLUMNS`].
+pub fn iteration_row(m: &IterationMetrics) -> Vec<String> {
+    vec![
+        m.iteration.to_string(),
+        num(m.xe_rms_m),
+        num(m.ye_rms),
+        num(m.xe_max_m),
+        num(m.theta_max_rad),
+        num(m.u_max_n),
+        num(m.v_rms_n),
+        num(m.psi_rms),
+    ]
+}
+
+/// `summary.json` of a run.
+#[derive(Debug, Serialize)]
+pub struct Summary {
+    pub preset: String,
+    pub iterations: usize,
+    pub iterations_requested: usize,
+    pub final_xe_rms_m: Option<f64>,
+    pub final_ye_rms: Option<f64>,
+    pub min_xe_rms_m: Option<f64>,
+    pub min_iteration: Option<usize>,
+    pub diverged: bool,
+    pub reason: Option<String>,
+    pub stopped_iteration: Option<usize>,
+    #[serde(rename = "first_iteration_below_1e-3")]
+    pub first_below_1e3: Option<usize>,
+    #[serde(rename = "first_iteration_below_1e-4")]
+    pub first_below_1e4: Option<usize>,
+    #[serde(rename = "first_iteration_below_1e-5")]
+    pub first_below_1e5: Option<usize>,
+    pub compute_s: f64,
+    pub design: DesignSummary,
+}
+
+/// The design's numbers, for the record.
+#[derive(Debug, Serialize)]
+pub struct DesignSummary {
+    pub q1_rad_s: f64,
+    pub b0_per_kg: f64,
+    pub feedback_gain_k: Vec<f64>,
+    pub closed_loop_eigenvalues_re: Vec<f64>,
+    pub s1_bar: f64,
+    pub p1_bar: f64,
+}
+
+impl Summary {
+    /// From a run's report.
+    pub fn new(
+        preset: &str,
+        requested: usize,
+        report: &RunReport,
+        compute_s: f64,
+        design: DesignSummary,
+    ) -> Self {
+        let best = report.best();
+        Self {
+            preset: preset.to_string(),
+            iterations: report.iterations.len(),
+            iterations_requested: requested,
+            final_xe_rms_m: report.final_xe_rms_m(),
+            final_ye_rms: report.iterations.last().map(|m| m.ye_rms),
+            min_xe_rms_m: best.map(|m| m.xe_rms_m),
+            min_iteration: best.map(|m| m.iteration),
+            diverged: report.diverged(),
+            reason: report.stop.as_ref().map(|s| s.error.to_string()),
+            stopped_iteration: report.stop.as_ref().map(|s| s.iteration),
+            first_below_1e3: report.first_iteration_below(1e-3),
+            first_below_1e4: report.first_iteration_below(1e-4),
+            first_below_1e5: report.first_iteration_below(1e-5),
+            compute_s,
+            design,
+        }
+    }
+}
+
+/// Writes `iterations.csv`.
+pub fn write_iterations(dir: &Path, report: &RunReport) -> Result<()> {
+    write_csv(&dir.join("iterations.csv"), &ITERATION_COLUMNS, report.iterations.iter().map(iteration_row))
+}
+
+/// Writes the time histories behind the figures: `reference.csv`, `traces.csv` (the recorded period of
+/// every iteration), `whole-run.csv` (x_e and e_y at every sample).
+pub fn write_time_histories(dir: &Path, h: &RunHistory) -> Result<()> {
+    let r = &h.reference;
+    write_csv(
+        &dir.join("reference.csv"),
+        &["t_s", "x_cd_m", "x_cd_dot_m_s", "x_cd_ddot_m_s2"],
+        (0..r.t_s.len()).map(|i| {
+            [num(r.t_s[i]), num(r.position_m[i]), num(r.velocity_m_s[i]), num(r.acceleration_m_s2[i])]
+        }),
+    )?;
+    let header = [
+        "iteration",
+        "t_s",
+        "x_c_m",
+        "x_c_dot_m_s",
+        "theta_rad",
+        "theta_dot_rad_s",
+        "x_e_m",
+        "e_y",
+        "u_n",
+        "v_n",
+        "psi",
+        "e_eta1",
+    ];
+    let rows = h.iterations.iter().enumerate().flat_map(|(k, tr)| {
+        (0..tr.t_s.len()).map(move |i| {
+            [
+                k.to_string(),
+                num(tr.t_s[i]),
+                num(tr.x_c_m[i]),
+                num(tr.x_c_dot_m_s[i]),
+                num(tr.theta_rad[i]),
+                num(tr.theta_dot_rad_s[i]),
+                num(tr.x_e_m[i]),
+                num(tr.e_y[i]),
+                num(tr.u_n[i]),
+                num(tr.v_n[i]),
+                num(tr.psi[i]),
+                num(tr.e_eta1[i]),
+            ]
+        })
+    });
+    write_csv(&dir.join("traces.csv"), &header, rows)?;
+    let w = &h.whole_run;
+    write_csv(
+        &dir.join("whole-run.csv"),
+        &["t_s", "x_e_m", "e_y"],
+        (0..w.t_s.len()).map(|i| [num(w.t_s[i]), num(w.x_e_m[i]), num(w.e_y[i])]),
+    )
+}
+
+/// Writes a JSON value atomically.
+pub fn write_json<T: Serialize>(path: &Path, value: &T) -> Result<()> {
+    let mut text = serde_json::to_string_pretty(value)?;
+    text.push('\n');
+    write_atomic(path, text.as_bytes())
+}

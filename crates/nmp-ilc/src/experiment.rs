@@ -1,0 +1,214 @@
+//! The paper's experiments as data: a complete, plain description of one cart-pole learning run
+//! (true plant, nominal model, controller, reference, simulation), and its construction.
+
+use nalgebra::Vector4;
+
+use crate::design::{StateFeedback, StateFeedbackController};
+use crate::error::{Error, Result};
+use crate::learning::{LearningLaw, LearningLoop, LoopSettings, Observer, PaperLaw, RunReport};
+use crate::normal_form::{CartPoleNormalForm, NormalForm};
+use crate::plant::{CartPole, CartPoleParameters, Friction, InputDisturbance};
+use crate::reference::{PeriodicReference, ReferenceShape};
+use crate::simulation::{ClosedLoopSimulation, SimulationSettings};
+
+/// The true plant of an experiment: parameters, initial state, disturbance and friction.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PlantSpec {
+    /// True sigma.
+    pub parameters: CartPoleParameters,
+    /// z0 = [x_c [m], x_c' [m/s], theta [rad], theta' [rad/s]].
+    pub initial_state: [f64; 4],
+    /// d(t) amplitude [N].
+    pub disturbance_amplitude_n: f64,
+    /// d(t) frequency [Hz].
+    pub disturbance_frequency_hz: f64,
+    /// Coulomb friction level [N].
+    pub coulomb_friction_n: f64,
+    /// Viscous friction [N s/m].
+    pub viscous_friction_n_s_per_m: f64,
+    /// tanh smoothing of sgn [m/s]; 0: exact sgn.
+    pub coulomb_smoothing_m_s: f64,
+}
+
+/// Controller design parameters.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ControllerSpec {
+    /// c0 [1/s] of the output redefinition (4).
+    pub c0: f64,
+    /// rho [1/s] of the design (15).
+    pub rho: f64,
+    /// k_l of (24).
+    pub learning_gain: f64,
+    /// n_k of Algorithm 1.
+    pub wait_periods: usize,
+}
+
+/// The reference.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ReferenceSpec {
+    /// Shape.
+    pub shape: ReferenceShape,
+    /// T [s].
+    pub period_s: f64,
+    /// Peak-to-peak amplitude [m].
+    pub peak_to_peak_m: f64,
+    /// Transition time [s] (rectangular shapes).
+    pub transition_s: f64,
+}
+
+/// Integration and run-length settings.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SimulationSpec {
+    /// h [s].
+    pub step_s: f64,
+    /// Iterations.
+    pub iterations: usize,
+    /// |theta| limit [rad] of the design region.
+    pub max_angle_rad: f64,
+    /// Stop when ||x_e||_T grows above this factor times the best so far (None: never).
+    pub divergence_factor: Option<f64>,
+}
+
+/// A complete cart-pole experiment.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CartPoleExperiment {
+    /// The true plant.
+    pub plant: PlantSpec,
+    /// Nominal parameters sigma_hat used by the controller.
+    pub model: CartPoleParameters,
+    /// The controller.
+    pub controller: ControllerSpec,
+    /// The reference.
+    pub reference: ReferenceSpec,
+    /// The simulation.
+    pub simulation: SimulationSpec,
+}
+
+/// The closed-loop simulation type of a cart-pole experiment.
+pub type CartPoleSimulation = ClosedLoopSimulation<CartPole, CartPoleNormalForm, 4>;
+
+impl CartPoleExperiment {
+    /// The paper's nominal experiment (Sections 2-4): sigma = sigma_hat = [1.378, 0.051, 9.81, 0.352],
+    /// c0 = rho = 10, k_l = -8, n_k = 2, z0 = [0.13, -0.13, -0.1, 0.2], a 0.1 m peak-to-peak S-curve
+    /// rectangular wave of period 2 s with 0.5 s transitions, h = 1 ms, 30 iterations.
+    pub fn paper() -> Self {
+        Self {
+            plant: PlantSpec {
+                parameters: CartPoleParameters::PAPER,
+                initial_state: [0.13, -0.13, -0.1, 0.2],
+                disturbance_amplitude_n: 0.0,
+                disturbance_frequency_hz: 1.0,
+                coulomb_friction_n: 0.0,
+                viscous_friction_n_s_per_m: 0.0,
+                coulomb_smoothing_m_s: 0.0,
+            },
+            model: CartPoleParameters::PAPER,
+            controller: ControllerSpec { c0: 10.0, rho: 10.0, learning_gain: -8.0, wait_periods: 2 },
+            reference: ReferenceSpec {
+                shape: ReferenceShape::SCurve,
+                period_s: 2.0,
+                peak_to_peak_m: 0.1,
+                transition_s: 0.5,
+            },
+            simulation: SimulationSpec { step_s: 1e-3, iterations: 30, max_angle_rad: 1.0, divergence_factor: None },
+        }
+    }
+
+    /// The true plant.
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] for a bad parameter.
+    pub fn true_plant(&self) -> Result<CartPole> {
+        let p = &self.plant;
+        CartPole::new(
+            p.parameters,
+            InputDisturbance::sine(p.disturbance_amplitude_n, p.disturbance_frequency_hz)?,
+            Friction::new(p.coulomb_friction_n, p.viscous_friction_n_s_per_m, p.coulomb_smoothing_m_s)?,
+        )
+    }
+
+    /// The nominal normal form (controller side).
+    ///
+    /// # Errors
+    /// As [`CartPoleNormalForm::new`].
+    pub fn nominal_model(&self) -> Result<CartPoleNormalForm> {
+        CartPoleNormalForm::new(self.model, self.controller.c0)
+    }
+
+    /// The state-feedback design on the nominal model.
+    ///
+    /// # Errors
+    /// As [`StateFeedback::new`].
+    pub fn design(&self) -> Result<StateFeedback<4>> {
+        StateFeedback::new(&self.nominal_model()?.linearization(), self.controller.rho)
+    }
+
+    /// The reference.
+    ///
+    /// # Errors
+    /// As [`PeriodicReference::new`].
+    pub fn reference(&self) -> Result<PeriodicReference> {
+        let r = &self.reference;
+        PeriodicReference::new(r.shape, r.period_s, r.peak_to_peak_m, r.transition_s)
+    }
+
+    /// The closed-loop simulation, at t = 0 with the plant at z0.
+    ///
+    /// # Errors
+    /// Any invalid parameter of the plant, the model, the design, the reference or the simulation.
+    pub fn simulation(&self) -> Result<CartPoleSimulation> {
+        let controller = StateFeedbackController::new(self.nominal_model()?, self.controller.rho)?;
+        let settings = SimulationSettings { step_s: self.simulation.step_s, max_excursion: self.simulation.max_angle_rad };
+        ClosedLoopSimulation::new(
+            self.true_plant()?,
+            controller,
+            &self.reference()?,
+            Vector4::from(self.plant.initial_state),
+            settings,
+        )
+    }
+
+    /// Loop settings.
+    pub fn loop_settings(&self) -> LoopSettings {
+        LoopSettings {
+            iterations: self.simulation.iterations,
+            wait_periods: self.controller.wait_periods,
+            divergence_factor: self.simulation.divergence_factor,
+        }
+    }
+
+    /// Checks every part can be built, without running.
+    ///
+    /// # Errors
+    /// The first invalid parameter.
+    pub fn validate(&self) -> Result<()> {
+        self.simulation()?;
+        PaperLaw::new(self.controller.learning_gain)?;
+        if self.simulation.iterations == 0 {
+            return Err(Error::InvalidParameter {
+                name: "iterations",
+                value: 0.0,
+                requirement: "must be at least 1",
+            });
+        }
+        Ok(())
+    }
+
+    /// The learning loop with the given law.
+    ///
+    /// # Errors
+    /// Any invalid parameter.
+    pub fn learning_loop<L: LearningLaw>(&self, law: L) -> Result<LearningLoop<CartPoleSimulation, L>> {
+        let design = self.design()?;
+        LearningLoop::new(self.simulation()?, design.inversion(), law, (design.b0(), design.rho()), self.loop_settings())
+    }
+
+    /// Runs the experiment with the paper's law (24).
+    ///
+    /// # Errors
+    /// Invalid parameters only; a run that diverges returns `Ok` with [`RunReport::stop`] set.
+    pub fn run(&self, observer: &mut dyn Observer) -> Result<RunReport> {
+        self.validate()?;
+        Ok(self.learning_loop(PaperLaw::new(self.controller.learning_gain)?)?.run(observer))
+    }
+}
