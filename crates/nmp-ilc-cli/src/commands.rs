@@ -7,9 +7,9 @@ use anyhow::{Context, Result};
 use clap::Args;
 use nmp_ilc::{CartPoleExperiment, IterationRecord, Observer, RunReport};
 
-use crate::config::{self, ConfigFile};
-use crate::output::{self, history::ReferenceSeries, history::RunHistory, DesignSummary, Summary};
 use crate::Failure;
+use crate::config::{self, ConfigFile};
+use crate::output::{self, DesignSummary, Summary, history::ReferenceSeries, history::RunHistory};
 
 /// Where an experiment comes from.
 #[derive(Debug, Args, Clone)]
@@ -159,7 +159,11 @@ fn print_summary(report: &RunReport, compute_s: f64, out: &Path) {
             first.xe_rms_m, last.xe_rms_m, last.iteration
         );
     }
-    println!("below 1e-3 m: {}; below 1e-4 m: {}", fmt(report.first_iteration_below(1e-3)), fmt(report.first_iteration_below(1e-4)));
+    println!(
+        "below 1e-3 m: {}; below 1e-4 m: {}",
+        fmt(report.first_iteration_below(1e-3)),
+        fmt(report.first_iteration_below(1e-4))
+    );
     println!("compute: {:.1} ms (simulation and learning)", compute_s * 1e3);
     if let Some(stop) = &report.stop {
         println!("STOPPED at iteration {}: {}", stop.iteration, stop.error);

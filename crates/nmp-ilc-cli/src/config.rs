@@ -1,7 +1,7 @@
 //! The TOML configuration: every key optional (the preset's value when missing), unknown keys rejected,
 //! values checked with errors that name the key and the value.
 
-use anyhow::{bail, Context, Result};
+use anyhow::{Context, Result, bail};
 use nmp_ilc::{CartPoleExperiment, CartPoleParameters, ReferenceShape};
 use serde::Deserialize;
 
@@ -115,7 +115,9 @@ impl ConfigFile {
         let r = &self.reference;
         if let Some(name) = &r.shape {
             e.reference.shape = ReferenceShape::from_name(name).with_context(|| {
-                format!("invalid [reference] shape = {name:?}: must be one of \"s-curve\", \"quintic\", \"cubic\", \"sine\"")
+                format!(
+                    "invalid [reference] shape = {name:?}: must be one of \"s-curve\", \"quintic\", \"cubic\", \"sine\""
+                )
             })?;
         }
         set(&mut e.reference.period_s, r.period_s);

@@ -11,8 +11,13 @@ fn main() -> Result<()> {
     let reference = PeriodicReference::new(ReferenceShape::SCurve, 2.0, 0.1, 0.5)?;
     let z0 = Vector4::new(0.13, -0.13, -0.1, 0.2);
     let sim = ClosedLoopSimulation::new(plant, controller, &reference, z0, SimulationSettings::default())?;
-    let mut ilc =
-        LearningLoop::new(sim, design.inversion(), PaperLaw::new(-8.0)?, (design.b0(), design.rho()), LoopSettings::default())?;
+    let mut ilc = LearningLoop::new(
+        sim,
+        design.inversion(),
+        PaperLaw::new(-8.0)?,
+        (design.b0(), design.rho()),
+        LoopSettings::default(),
+    )?;
     let t = std::time::Instant::now();
     let report = ilc.run(&mut NoObserver);
     let dt = t.elapsed();

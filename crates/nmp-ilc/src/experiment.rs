@@ -158,7 +158,8 @@ impl CartPoleExperiment {
     /// Any invalid parameter of the plant, the model, the design, the reference or the simulation.
     pub fn simulation(&self) -> Result<CartPoleSimulation> {
         let controller = StateFeedbackController::new(self.nominal_model()?, self.controller.rho)?;
-        let settings = SimulationSettings { step_s: self.simulation.step_s, max_excursion: self.simulation.max_angle_rad };
+        let settings =
+            SimulationSettings { step_s: self.simulation.step_s, max_excursion: self.simulation.max_angle_rad };
         ClosedLoopSimulation::new(
             self.true_plant()?,
             controller,
@@ -185,11 +186,7 @@ impl CartPoleExperiment {
         self.simulation()?;
         PaperLaw::new(self.controller.learning_gain)?;
         if self.simulation.iterations == 0 {
-            return Err(Error::InvalidParameter {
-                name: "iterations",
-                value: 0.0,
-                requirement: "must be at least 1",
-            });
+            return Err(Error::InvalidParameter { name: "iterations", value: 0.0, requirement: "must be at least 1" });
         }
         Ok(())
     }
@@ -200,7 +197,13 @@ impl CartPoleExperiment {
     /// Any invalid parameter.
     pub fn learning_loop<L: LearningLaw>(&self, law: L) -> Result<LearningLoop<CartPoleSimulation, L>> {
         let design = self.design()?;
-        LearningLoop::new(self.simulation()?, design.inversion(), law, (design.b0(), design.rho()), self.loop_settings())
+        LearningLoop::new(
+            self.simulation()?,
+            design.inversion(),
+            law,
+            (design.b0(), design.rho()),
+            self.loop_settings(),
+        )
     }
 
     /// Runs the experiment with the paper's law (24).

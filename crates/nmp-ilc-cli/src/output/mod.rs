@@ -114,13 +114,7 @@ pub struct DesignSummary {
 
 impl Summary {
     /// From a run's report.
-    pub fn new(
-        preset: &str,
-        requested: usize,
-        report: &RunReport,
-        compute_s: f64,
-        design: DesignSummary,
-    ) -> Self {
+    pub fn new(preset: &str, requested: usize, report: &RunReport, compute_s: f64, design: DesignSummary) -> Self {
         let best = report.best();
         Self {
             preset: preset.to_string(),
@@ -154,9 +148,8 @@ pub fn write_time_histories(dir: &Path, h: &RunHistory) -> Result<()> {
     write_csv(
         &dir.join("reference.csv"),
         &["t_s", "x_cd_m", "x_cd_dot_m_s", "x_cd_ddot_m_s2"],
-        (0..r.t_s.len()).map(|i| {
-            [num(r.t_s[i]), num(r.position_m[i]), num(r.velocity_m_s[i]), num(r.acceleration_m_s2[i])]
-        }),
+        (0..r.t_s.len())
+            .map(|i| [num(r.t_s[i]), num(r.position_m[i]), num(r.velocity_m_s[i]), num(r.acceleration_m_s2[i])]),
     )?;
     let header = [
         "iteration",

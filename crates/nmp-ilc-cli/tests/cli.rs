@@ -1,0 +1,133 @@
+//! The command line end to end: outputs, exit codes, bad input.
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_nmp-ilc"))
+}
+
+fn run(args: &[&str]) -> Output {
+    bin().args(args).output().expect("the binary runs")
+}
+
+fn text(o: &Output) -> String {
+    format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr))
+}
+
+fn write_config(dir: &Path, body: &str) -> String {
+    let p = dir.join("case.toml");
+    std::fs::write(&p, body).unwrap();
+    p.to_string_lossy().into_owned()
+}
+
+#[test]
+fn paper_preset_writes_every_output() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("paper");
+    let o = run(&["run", "--out", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", text(&o));
+    let log = text(&o);
+    assert!(log.contains("k =  29"), "one line per iteration: {log}");
+    for f in ["iterations.csv", "summary.json", "config.toml", "traces.csv", "whole-run.csv", "reference.csv"] {
+        assert!(out.join(f).metadata().map(|m| m.len() > 0).unwrap_or(false), "{f} missing");
+    }
+    for f in ["fig4-reference", "fig5-error", "fig6-cart", "fig7-pendulum", "fig8-inversion-feedforward", "convergence"]
+    {
+        for ext in ["svg", "png"] {
+            assert!(out.join(format!("{f}.{ext}")).exists(), "{f}.{ext} missing");
+        }
+    }
+    let csv = std::fs::read_to_string(out.join("iterations.csv")).unwrap();
+    let mut lines = csv.lines();
+    assert_eq!(lines.next(), Some("iteration,xe_rms_m,ye_rms,xe_max_m,theta_max_rad,u_max_n,v_rms_n,psi_rms"));
+    let xe: Vec<f64> = lines.map(|l| l.split(',').nth(1).unwrap().parse().unwrap()).collect();
+    assert_eq!(xe.len(), 30);
+    assert!(xe.windows(2).all(|w| w[1] < w[0]), "||x_e||_T falls at every iteration: {xe:?}");
+    assert!(xe[29] < 2e-4, "final {:e}", xe[29]);
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["diverged"], serde_json::Value::Bool(false));
+    assert!(summary["reason"].is_null());
+    assert_eq!(summary["iterations"], 30);
+    assert!(summary["compute_s"].as_f64().unwrap() > 0.0);
+    assert!(summary["first_iteration_below_1e-3"].as_u64().is_some());
+    assert!(!out.read_dir().unwrap().any(|e| e.unwrap().file_name().to_string_lossy().contains(".tmp")));
+}
+
+#[test]
+fn printed_preset_round_trips_and_gives_the_same_numbers() {
+    let tmp = tempfile::tempdir().unwrap();
+    let o = run(&["config", "--preset", "paper"]);
+    assert!(o.status.success());
+    let cfg = write_config(tmp.path(), &String::from_utf8_lossy(&o.stdout));
+    let (a, b) = (tmp.path().join("a"), tmp.path().join("b"));
+    let oa = run(&["run", "--iterations", "3", "--out", a.to_str().unwrap()]);
+    let ob = run(&["run", "--config", &cfg, "--iterations", "3", "--out", b.to_str().unwrap()]);
+    assert!(oa.status.success() && ob.status.success(), "{}{}", text(&oa), text(&ob));
+    let read = |d: &Path| std::fs::read_to_string(d.join("iterations.csv")).unwrap();
+    assert_eq!(read(&a), read(&b), "same config, same numbers");
+    // The resolved config written by the run is itself a valid config.
+    let oc = run(&[
+        "run",
+        "--config",
+        b.join("config.toml").to_str().unwrap(),
+        "--iterations",
+        "1",
+        "--out",
+        tmp.path().join("c").to_str().unwrap(),
+    ]);
+    assert!(oc.status.success(), "{}", text(&oc));
+}
+
+#[test]
+fn bad_input_exits_2_names_the_problem_and_writes_nothing() {
+    let q1 = (9.81f64 / 0.352).sqrt();
+    let cases: Vec<(String, &str)> = vec![
+        ("[plant]\ncart_mass_kg = -1.0\n".into(), "cart_mass_kg"),
+        ("[reference]\nperiod_s = 0.0\n".into(), "period_s"),
+        (format!("[controller]\nc0 = {q1:?}\n"), "c0"),
+        ("[plant]\nno_such_key = 1\n".into(), "no_such_key"),
+        ("[controller]\nrho = \"fast\"\n".into(), "rho"),
+        ("[reference]\nshape = \"square\"\n".into(), "shape"),
+        ("[simulation]\nstep_s = 0.0007\n".into(), "step"),
+        ("[oops]\nx = 1\n".into(), "oops"),
+    ];
+    for (body, needle) in cases {
+        let tmp = tempfile::tempdir().unwrap();
+        let cfg = write_config(tmp.path(), &body);
+        let out = tmp.path().join("out");
+        let o = run(&["run", "--config", &cfg, "--out", out.to_str().unwrap()]);
+        assert_eq!(o.status.code(), Some(2), "{body}: {}", text(&o));
+        assert!(text(&o).contains(needle), "{body}: message should name {needle}: {}", text(&o));
+        assert!(!out.exists(), "{body}: nothing written");
+    }
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("out");
+    let o = run(&["run", "--config", "/no/such/file.toml", "--out", out.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(text(&o).contains("/no/such/file.toml"), "{}", text(&o));
+    assert!(!out.exists());
+    let o = run(&["run", "--preset", "nope", "--out", out.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(text(&o).contains("nope"));
+    let o = run(&["run", "--bogus-flag"]);
+    assert_eq!(o.status.code(), Some(2));
+}
+
+#[test]
+fn a_diverging_run_exits_3_and_keeps_what_it_had() {
+    let tmp = tempfile::tempdir().unwrap();
+    let cfg = write_config(tmp.path(), "[controller]\nlearning_gain = 8.0\n[simulation]\niterations = 60\n");
+    let out = tmp.path().join("out");
+    let o = run(&["run", "--config", &cfg, "--out", out.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(3), "{}", text(&o));
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["diverged"], serde_json::Value::Bool(true));
+    let reason = summary["reason"].as_str().unwrap();
+    assert!(reason.contains("t = "), "says when: {reason}");
+    let rows = std::fs::read_to_string(out.join("iterations.csv")).unwrap().lines().count() - 1;
+    assert!(rows >= 1 && rows < 60, "kept {rows} iterations");
+    assert_eq!(summary["iterations"].as_u64(), Some(rows as u64));
+}
