@@ -59,7 +59,7 @@ impl<const N: usize> StateFeedback<N> {
             }
         }
         let (a0, s1, p1, q1, b0) = (lin.a0(), lin.s1(), lin.p1(), lin.q1(), lin.b0);
-        if !(q1 > 0.0) {
+        if q1.is_nan() || q1 <= 0.0 {
             return Err(Error::NotNonMinimumPhase { q1 });
         }
         if p1 == 0.0 || !p1.is_finite() {

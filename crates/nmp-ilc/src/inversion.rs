@@ -157,8 +157,8 @@ mod tests {
 
     #[test]
     fn phi1_series_matches_closed_form() {
-        for &x in &[0.49, 0.3, 0.1, 0.0053] {
-            let closed = (1.0 - (-x as f64).exp() * (1.0 + x)) / (x * x);
+        for x in [0.49f64, 0.3, 0.1, 0.0053] {
+            let closed = (1.0 - (-x).exp() * (1.0 + x)) / (x * x);
             assert_relative_eq!(phi1(x), closed, max_relative = 1e-9);
         }
         assert_relative_eq!(phi1(0.5), phi1(0.4999999), max_relative = 1e-6);

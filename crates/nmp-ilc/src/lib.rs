@@ -37,6 +37,7 @@
 #![deny(missing_docs)]
 #![deny(clippy::float_cmp)]
 
+pub mod campaign;
 pub mod design;
 mod error;
 pub mod experiment;

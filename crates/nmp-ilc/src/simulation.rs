@@ -264,10 +264,9 @@ impl<P: Plant<N>, M: NormalForm<N>, const N: usize> RepetitiveProcess for Closed
         record.step_s = h;
         let model = self.controller.model();
         let mut z = self.state;
-        for i in 0..n {
+        for (i, &v) in feedforward.iter().enumerate() {
             let t = (first + i as u64) as f64 * h;
             self.check(t, &z)?;
-            let v = feedforward[i];
             let u = self.controller.control(&z, v);
             record.output_error[i] = model.output(&z) - self.reference_output[i];
             record.tracking_error[i] = self.plant.tracked_output(&z) - self.reference_position[i];

@@ -192,14 +192,14 @@ impl<P: RepetitiveProcess, L: LearningLaw> LearningLoop<P, L> {
         learning_map: (f64, f64),
         settings: LoopSettings,
     ) -> Result<Self> {
-        if let Some(f) = settings.divergence_factor {
-            if !(f.is_finite() && f > 1.0) {
-                return Err(Error::InvalidParameter {
-                    name: "divergence_factor",
-                    value: f,
-                    requirement: "must be finite and > 1",
-                });
-            }
+        if let Some(f) = settings.divergence_factor
+            && !(f.is_finite() && f > 1.0)
+        {
+            return Err(Error::InvalidParameter {
+                name: "divergence_factor",
+                value: f,
+                requirement: "must be finite and > 1",
+            });
         }
         let context = LearningContext {
             step_s: process.step_s(),
@@ -261,8 +261,10 @@ impl<P: RepetitiveProcess, L: LearningLaw> LearningLoop<P, L> {
             let metrics = IterationMetrics::from_record(k, &record, &psi);
             observer.observe_iteration(&IterationRecord { metrics, period: &record, eta: &eta, psi: &psi });
             report.iterations.push(metrics);
-            if let (Some(factor), Some((best_iteration, best_m))) = (self.settings.divergence_factor, best) {
-                if metrics.xe_rms_m > factor * best_m {
+            if let (Some(factor), Some((best_iteration, best_m))) = (self.settings.divergence_factor, best)
+                && metrics.xe_rms_m > factor * best_m
+            {
+                {
                     report.stop = Some(Stop {
                         iteration: k,
                         error: Error::ErrorGrowth {

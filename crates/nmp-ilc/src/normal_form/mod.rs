@@ -47,6 +47,7 @@ pub trait NormalForm<const N: usize> {
     fn to_normal(&self, z: &SVector<f64, N>) -> SVector<f64, N>;
 
     /// z = xTz^{-1}(sigma_hat, x).
+    #[allow(clippy::wrong_self_convention)] // the inverse of `to_normal`; `self` is the model, not the source
     fn from_normal(&self, x: &SVector<f64, N>) -> SVector<f64, N>;
 
     /// The redefined output y = h(z) (4a); equals `to_normal(z)[0]`.

@@ -121,7 +121,7 @@ mod tests {
         let f = Friction::new(0.5, 0.05, 0.0).unwrap();
         assert_relative_eq!(f.force_n(2.0), 0.5 + 0.1, epsilon = 1e-15);
         assert_relative_eq!(f.force_n(-2.0), -0.6, epsilon = 1e-15);
-        assert_eq!(f.force_n(0.0), 0.0);
+        assert!(f.force_n(0.0).abs() < 1e-300);
         let smooth = Friction::new(0.5, 0.0, 0.01).unwrap();
         assert_relative_eq!(smooth.force_n(0.01), 0.5 * 1f64.tanh(), epsilon = 1e-15);
     }

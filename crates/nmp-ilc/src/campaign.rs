@@ -1,0 +1,275 @@
+//! Robustness campaigns as data: the +-spread corners of Fig. 9 and Monte Carlo draws of the true plant,
+//! with one outcome per case. Deterministic: sample `i` depends only on `(seed, i)`.
+
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rand_distr::StandardNormal;
+
+use crate::error::{Error, Result};
+use crate::experiment::CartPoleExperiment;
+use crate::learning::RunReport;
+
+/// Ratios of the true m_c, m_p, l to the experiment's plant values.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ParameterRatios {
+    /// True m_c / base m_c.
+    pub cart_mass: f64,
+    /// True m_p / base m_p.
+    pub pendulum_mass: f64,
+    /// True l / base l.
+    pub pendulum_length: f64,
+}
+
+impl ParameterRatios {
+    /// All ratios 1.
+    pub const NOMINAL: Self = Self { cart_mass: 1.0, pendulum_mass: 1.0, pendulum_length: 1.0 };
+}
+
+/// One named case of a robustness campaign.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Case {
+    /// `nominal`, or the signs of the corner, e.g. `m_c+ m_p- l+`.
+    pub name: String,
+    /// The true-parameter ratios.
+    pub ratios: ParameterRatios,
+}
+
+/// Checks a relative spread is in (0, 1).
+///
+/// # Errors
+/// [`Error::InvalidParameter`] (`spread`) otherwise.
+pub fn check_spread(spread: f64) -> Result<f64> {
+    if spread.is_finite() && spread > 0.0 && spread < 1.0 {
+        Ok(spread)
+    } else {
+        Err(Error::InvalidParameter { name: "spread", value: spread, requirement: "must be in (0, 1)" })
+    }
+}
+
+/// The nominal case and the 8 corners of m_c, m_p, l at `1 +- spread` (Fig. 9 speaks of four corners;
+/// three parameters have eight).
+///
+/// # Errors
+/// [`Error::InvalidParameter`] if the spread is not in (0, 1).
+///
+/// # Example
+/// ```
+/// let cases = nmp_ilc::campaign::corner_cases(0.3)?;
+/// assert_eq!(cases.len(), 9);
+/// assert_eq!(cases[0].name, "nominal");
+/// assert_eq!(cases[8].name, "m_c+ m_p+ l+");
+/// assert!((cases[8].ratios.pendulum_length - 1.3).abs() < 1e-15);
+/// # Ok::<(), nmp_ilc::Error>(())
+/// ```
+pub fn corner_cases(spread: f64) -> Result<Vec<Case>> {
+    check_spread(spread)?;
+    let mut cases = vec![Case { name: "nominal".into(), ratios: ParameterRatios::NOMINAL }];
+    let sign = |up: bool| if up { ('+', 1.0 + spread) } else { ('-', 1.0 - spread) };
+    for bits in 0..8u8 {
+        let (sc, c) = sign(bits & 4 != 0);
+        let (sp, p) = sign(bits & 2 != 0);
+        let (sl, l) = sign(bits & 1 != 0);
+        cases.push(Case {
+            name: format!("m_c{sc} m_p{sp} l{sl}"),
+            ratios: ParameterRatios { cart_mass: c, pendulum_mass: p, pendulum_length: l },
+        });
+    }
+    Ok(cases)
+}
+
+impl CartPoleExperiment {
+    /// This experiment with the TRUE plant's m_c, m_p, l scaled by `ratios`; the nominal model (the
+    /// controller side) is left as it is.
+    pub fn with_true_ratios(&self, ratios: ParameterRatios) -> Self {
+        let mut e = *self;
+        e.plant.parameters =
+            self.plant.parameters.scaled(ratios.cart_mass, ratios.pendulum_mass, ratios.pendulum_length);
+        e
+    }
+}
+
+/// How sweep ratios are drawn.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Distribution {
+    /// Uniform on `[1 - spread, 1 + spread]`.
+    Uniform,
+    /// Normal around 1 with standard deviation `spread / 2`, truncated (redrawn) to `[1 - spread, 1 + spread]`.
+    Normal,
+}
+
+impl Distribution {
+    /// Parses `uniform` or `normal`.
+    pub fn from_name(name: &str) -> Option<Self> {
+        match name {
+            "uniform" => Some(Self::Uniform),
+            "normal" => Some(Self::Normal),
+            _ => None,
+        }
+    }
+
+    /// The name.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Self::Uniform => "uniform",
+            Self::Normal => "normal",
+        }
+    }
+}
+
+/// A Monte Carlo sweep: what is drawn and how.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SweepSpec {
+    /// Relative spread in (0, 1).
+    pub spread: f64,
+    /// Distribution of the ratios.
+    pub distribution: Distribution,
+    /// Seed; sample `i` uses ChaCha8 stream `i` of this seed.
+    pub seed: u64,
+    /// Also draw the disturbance amplitude (as a ratio of the config's value).
+    pub vary_disturbance: bool,
+    /// Also draw the Coulomb and viscous friction coefficients (as ratios of the config's values).
+    pub vary_friction: bool,
+}
+
+/// The values drawn for one sample.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Draw {
+    /// Sample index.
+    pub index: u64,
+    /// Ratios of m_c, m_p, l.
+    pub ratios: ParameterRatios,
+    /// Ratio of the disturbance amplitude (1 unless varied).
+    pub disturbance_ratio: f64,
+    /// Ratio of the Coulomb friction level (1 unless varied).
+    pub coulomb_ratio: f64,
+    /// Ratio of the viscous friction coefficient (1 unless varied).
+    pub viscous_ratio: f64,
+}
+
+impl SweepSpec {
+    /// Checks the spread.
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] (`spread`).
+    pub fn validate(&self) -> Result<()> {
+        check_spread(self.spread).map(|_| ())
+    }
+
+    /// The draw of sample `index`: six ratios from its own random stream, always drawn in the same order
+    /// (m_c, m_p, l, disturbance, Coulomb, viscous) so that enabling an option does not change the others.
+    pub fn draw(&self, index: u64) -> Draw {
+        let mut rng = ChaCha8Rng::seed_from_u64(self.seed);
+        rng.set_stream(index);
+        let mut next = || -> f64 {
+            match self.distribution {
+                Distribution::Uniform => 1.0 + self.spread * (2.0 * rng.random::<f64>() - 1.0),
+                Distribution::Normal => loop {
+                    let z: f64 = rng.sample(StandardNormal);
+                    if z.abs() <= 2.0 {
+                        break 1.0 + 0.5 * self.spread * z;
+                    }
+                },
+            }
+        };
+        let ratios = ParameterRatios { cart_mass: next(), pendulum_mass: next(), pendulum_length: next() };
+        let (d, c, v) = (next(), next(), next());
+        Draw {
+            index,
+            ratios,
+            disturbance_ratio: if self.vary_disturbance { d } else { 1.0 },
+            coulomb_ratio: if self.vary_friction { c } else { 1.0 },
+            viscous_ratio: if self.vary_friction { v } else { 1.0 },
+        }
+    }
+
+    /// `base` with the true plant of draw `draw` (the nominal model unchanged).
+    pub fn apply(&self, base: &CartPoleExperiment, draw: &Draw) -> CartPoleExperiment {
+        let mut e = base.with_true_ratios(draw.ratios);
+        e.plant.disturbance_amplitude_n *= draw.disturbance_ratio;
+        e.plant.coulomb_friction_n *= draw.coulomb_ratio;
+        e.plant.viscous_friction_n_s_per_m *= draw.viscous_ratio;
+        e
+    }
+}
+
+/// The outcome of one case, without time histories.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Outcome {
+    /// Iterations completed.
+    pub iterations: usize,
+    /// ||x_e||_T of the last completed iteration [m].
+    pub final_xe_rms_m: f64,
+    /// The smallest ||x_e||_T [m].
+    pub min_xe_rms_m: f64,
+    /// Its iteration.
+    pub min_iteration: usize,
+    /// First iteration below 1e-3 m.
+    pub first_below_1e3: Option<usize>,
+    /// First iteration below 1e-4 m.
+    pub first_below_1e4: Option<usize>,
+    /// First iteration below 1e-6 m.
+    pub first_below_1e6: Option<usize>,
+    /// Whether the run stopped early.
+    pub diverged: bool,
+    /// The iteration it stopped at.
+    pub stopped_iteration: Option<usize>,
+    /// Why.
+    pub reason: Option<String>,
+}
+
+impl From<&RunReport> for Outcome {
+    fn from(r: &RunReport) -> Self {
+        let best = r.best();
+        Self {
+            iterations: r.iterations.len(),
+            final_xe_rms_m: r.final_xe_rms_m().unwrap_or(f64::NAN),
+            min_xe_rms_m: best.map_or(f64::NAN, |m| m.xe_rms_m),
+            min_iteration: best.map_or(0, |m| m.iteration),
+            first_below_1e3: r.first_iteration_below(1e-3),
+            first_below_1e4: r.first_iteration_below(1e-4),
+            first_below_1e6: r.first_iteration_below(1e-6),
+            diverged: r.diverged(),
+            stopped_iteration: r.stop.as_ref().map(|s| s.iteration),
+            reason: r.stop.as_ref().map(|s| s.error.to_string()),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn draws_depend_only_on_seed_and_index() {
+        let spec = SweepSpec {
+            spread: 0.3,
+            distribution: Distribution::Uniform,
+            seed: 7,
+            vary_disturbance: false,
+            vary_friction: true,
+        };
+        let a: Vec<Draw> = (0..50).map(|i| spec.draw(i)).collect();
+        let b: Vec<Draw> = (0..50).rev().map(|i| spec.draw(i)).collect();
+        assert!(a.iter().zip(b.iter().rev()).all(|(x, y)| x == y));
+        assert!(
+            a.iter().all(|d| (d.ratios.cart_mass - 1.0).abs() <= 0.3 && (d.disturbance_ratio - 1.0).abs() < 1e-300)
+        );
+        assert_ne!(a[0], a[1]);
+        let other_seed = SweepSpec { seed: 8, ..spec };
+        assert_ne!(other_seed.draw(0), a[0]);
+        // Enabling an option leaves the mass draws unchanged.
+        let more = SweepSpec { vary_disturbance: true, ..spec };
+        assert_eq!(more.draw(3).ratios, a[3].ratios);
+        let normal = SweepSpec { distribution: Distribution::Normal, ..spec };
+        assert!((0..200).map(|i| normal.draw(i)).all(|d| (d.ratios.pendulum_length - 1.0).abs() <= 0.3));
+    }
+
+    #[test]
+    fn spread_is_checked() {
+        assert!(corner_cases(0.0).is_err());
+        assert!(corner_cases(1.0).is_err());
+        assert!(corner_cases(f64::NAN).is_err());
+        let e = check_spread(1.5).unwrap_err().to_string();
+        assert!(e.contains("spread = 1.5"), "{e}");
+    }
+}
