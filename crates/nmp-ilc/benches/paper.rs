@@ -2,7 +2,7 @@
 //! `cargo bench -p nmp-ilc --bench paper`
 use std::hint::black_box;
 
-use criterion::{Criterion, criterion_group, criterion_main};
+use criterion::{BatchSize, Criterion, criterion_group, criterion_main};
 use nmp_ilc::{CartPoleExperiment, NoObserver, PeriodRecord, RepetitiveProcess};
 
 fn paper_preset(c: &mut Criterion) {
@@ -16,13 +16,19 @@ fn paper_preset(c: &mut Criterion) {
         })
     });
     group.bench_function("one period (2000 steps)", |b| {
-        let mut sim = experiment.simulation().expect("valid preset");
+        // Each sample starts from z0: a simulation left running with v = 0 decays into subnormal numbers,
+        // which would measure the floating-point unit's slow path instead of the integrator.
+        let sim = experiment.simulation().expect("valid preset");
         let v = vec![0.0; sim.samples_per_period()];
         let mut record = PeriodRecord::with_capacity(v.len(), 4);
-        b.iter(|| {
-            sim.run_period(black_box(&v), &mut record).expect("stays upright");
-            black_box(record.tracking_error[0])
-        })
+        b.iter_batched_ref(
+            || sim.clone(),
+            |sim| {
+                sim.run_period(black_box(&v), &mut record).expect("stays upright");
+                black_box(record.tracking_error[0])
+            },
+            BatchSize::SmallInput,
+        )
     });
     group.finish();
 }
