@@ -128,6 +128,6 @@ fn a_diverging_run_exits_3_and_keeps_what_it_had() {
     let reason = summary["reason"].as_str().unwrap();
     assert!(reason.contains("t = "), "says when: {reason}");
     let rows = std::fs::read_to_string(out.join("iterations.csv")).unwrap().lines().count() - 1;
-    assert!(rows >= 1 && rows < 60, "kept {rows} iterations");
+    assert!((1..60).contains(&rows), "kept {rows} iterations");
     assert_eq!(summary["iterations"].as_u64(), Some(rows as u64));
 }
