@@ -110,6 +110,30 @@ pub enum Error {
         /// The allowed growth factor.
         factor: f64,
     },
+    /// An iterative computation did not converge within its iteration cap.
+    #[error("{what} did not converge in {iterations} iterations: residual {residual:e} > tolerance {tolerance:e}")]
+    NotConverged {
+        /// What was being computed.
+        what: &'static str,
+        /// Iterations done.
+        iterations: usize,
+        /// The last residual (relative change).
+        residual: f64,
+        /// The tolerance it had to reach.
+        tolerance: f64,
+    },
+    /// The linearized internal (zero) dynamics have a mode on the imaginary axis at a harmonic of T, so the
+    /// periodic inverse (18) is not unique.
+    #[error(
+        "the internal dynamics are singular at harmonic {harmonic} (omega = {omega_rad_s} rad/s): \
+         no unique bounded periodic inverse"
+    )]
+    SingularZeroDynamics {
+        /// The harmonic k of the period.
+        harmonic: usize,
+        /// Its angular frequency 2 pi k / T [rad/s].
+        omega_rad_s: f64,
+    },
 }
 
 /// `Result` with the crate's [`Error`].

@@ -9,6 +9,7 @@
 //! - [`normal_form`]: output redefinition (4), transforms (5), linearization (7)-(8);
 //! - [`design`]: state feedback K (15), closed loop A_c (16b);
 //! - [`inversion`]: periodic stable inversion (21)/(30);
+//! - [`model_inverse`]: exact periodic inversion (18) of the nominal model;
 //! - [`reference`]: periodic references with analytic derivatives;
 //! - [`simulation`]: the sampled closed loop, RK4 with the input held between samples;
 //! - [`learning`]: learning laws and the loop of Algorithm 1 (an executor with observers);
@@ -43,6 +44,7 @@ mod error;
 pub mod experiment;
 pub mod inversion;
 pub mod learning;
+pub mod model_inverse;
 pub mod normal_form;
 pub mod plant;
 pub mod reference;
@@ -56,6 +58,7 @@ pub use learning::{
     IterationData, IterationMetrics, IterationRecord, LearningContext, LearningLaw, LearningLoop, LoopSettings,
     NoObserver, Observer, PaperLaw, RunReport, Stop,
 };
+pub use model_inverse::{HoldRule, ModelInverse, ModelInverseSettings};
 pub use normal_form::{CartPoleBlocks, CartPoleNormalForm, NormalForm, NormalFormLinearization};
 pub use plant::{CartPole, CartPoleParameters, Friction, InputDisturbance, Plant};
 pub use reference::{PeriodicReference, ReferenceSample, ReferenceShape};
