@@ -26,6 +26,9 @@ pub struct PaperLaw {
 }
 
 impl PaperLaw {
+    /// The paper's gain, k_l = -8 (Section 4).
+    pub const DEFAULT_GAIN: f64 = -8.0;
+
     /// The law with learning gain `k_l`. The paper uses -8; a positive gain diverges (the run reports it).
     ///
     /// # Errors

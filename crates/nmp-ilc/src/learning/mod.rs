@@ -4,11 +4,18 @@
 //! inversion psi (21) of each recorded period, hands every record to an [`Observer`] (progress, CSV,
 //! plots: the numerics never write files) and asks the [`LearningLaw`] for the next feedforward.
 
+mod basic;
 mod executor;
+mod harmonic;
 mod laws;
 
+pub use basic::{ModelInverseLaw, NaiveLaw, NoLearning, WithInitialFeedforward};
 pub use executor::{
     IterationMetrics, IterationRecord, LearningLoop, LoopSettings, NoObserver, Observer, RunReport, Stop,
+};
+pub use harmonic::{
+    HarmonicInverseLaw, HarmonicInverseSettings, HarmonicNewtonLaw, HarmonicNewtonSettings, NominalMap,
+    SampledLearningMap,
 };
 pub use laws::PaperLaw;
 
@@ -66,4 +73,19 @@ pub trait LearningLaw {
     /// # Errors
     /// A law that cannot update (e.g. a singular estimate) returns the reason; the loop stops.
     fn update(&mut self, context: &LearningContext, data: &IterationData<'_>, feedforward: &mut [f64]) -> Result<()>;
+}
+
+/// A boxed law is a law, so `LearningLoop<_, Box<dyn LearningLaw + Send>>` runs a law chosen at run time.
+impl<L: LearningLaw + ?Sized> LearningLaw for Box<L> {
+    fn name(&self) -> &'static str {
+        (**self).name()
+    }
+
+    fn initialize(&mut self, context: &LearningContext, feedforward: &mut [f64]) -> Result<()> {
+        (**self).initialize(context, feedforward)
+    }
+
+    fn update(&mut self, context: &LearningContext, data: &IterationData<'_>, feedforward: &mut [f64]) -> Result<()> {
+        (**self).update(context, data, feedforward)
+    }
 }
