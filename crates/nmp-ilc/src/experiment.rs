@@ -5,11 +5,16 @@ use nalgebra::Vector4;
 
 use crate::design::{StateFeedback, StateFeedbackController};
 use crate::error::{Error, Result};
-use crate::learning::{LearningLaw, LearningLoop, LoopSettings, Observer, PaperLaw, RunReport};
+use crate::learning::{
+    HarmonicInverseLaw, HarmonicNewtonLaw, InitialFeedforward, LawSpec, LearningLaw, LearningLoop, LoopSettings,
+    ModelInverseLaw, NaiveLaw, NoLearning, NominalMap, NominalMapKind, Observer, PaperLaw, RunReport,
+    SampledLearningMap, WithInitialFeedforward,
+};
+use crate::model_inverse::ModelInverse;
 use crate::normal_form::{CartPoleNormalForm, NormalForm};
 use crate::plant::{CartPole, CartPoleParameters, Friction, InputDisturbance};
 use crate::reference::{PeriodicReference, ReferenceShape};
-use crate::simulation::{ClosedLoopSimulation, SimulationSettings};
+use crate::simulation::{ClosedLoopSimulation, SimulationSettings, samples_per_period};
 
 /// The true plant of an experiment: parameters, initial state, disturbance and friction.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -213,5 +218,86 @@ impl CartPoleExperiment {
     pub fn run(&self, observer: &mut dyn Observer) -> Result<RunReport> {
         self.validate()?;
         Ok(self.learning_loop(PaperLaw::new(self.controller.learning_gain)?)?.run(observer))
+    }
+
+    /// The exact periodic inverse (18) of the nominal model under the nominal design, sampled at h.
+    ///
+    /// # Errors
+    /// As [`ModelInverse::new`], and any invalid parameter of the model, design or reference.
+    pub fn model_inverse(&self) -> Result<ModelInverse<4>> {
+        ModelInverse::new(&self.nominal_model()?, &self.design()?, &self.reference()?, self.simulation.step_s)
+    }
+
+    /// The nominal learning map of the given kind for this experiment's design and step.
+    ///
+    /// # Errors
+    /// Any invalid parameter of the model or the design.
+    pub fn nominal_map(&self, kind: NominalMapKind) -> Result<NominalMap> {
+        Ok(match kind {
+            NominalMapKind::Continuous => NominalMap::Continuous,
+            NominalMapKind::Sampled => {
+                NominalMap::Sampled(SampledLearningMap::new(&self.design()?, self.simulation.step_s)?)
+            }
+        })
+    }
+
+    /// Builds the law `spec` for this experiment, starting from `initial` (the model inverse is computed
+    /// from the nominal model, never from the true plant).
+    ///
+    /// # Errors
+    /// [`crate::Error::InvalidParameter`] naming the config key of a bad law parameter; the errors of
+    /// [`CartPoleExperiment::model_inverse`] when it is needed.
+    pub fn build_law(&self, spec: &LawSpec, initial: InitialFeedforward) -> Result<Box<dyn LearningLaw + Send>> {
+        spec.validate()?;
+        let max_harmonic = match spec {
+            LawSpec::HarmonicInverse { settings, .. } => Some(settings.max_harmonic),
+            LawSpec::HarmonicNewton { settings, .. } => Some(settings.max_harmonic),
+            _ => None,
+        };
+        if let Some(k) = max_harmonic {
+            let n = samples_per_period(self.reference.period_s, self.simulation.step_s)?;
+            if 2 * k >= n {
+                return Err(Error::InvalidParameter {
+                    name: "max_harmonic",
+                    value: k as f64,
+                    requirement: "must be below N/2, the Nyquist harmonic of the samples per period T/h",
+                });
+            }
+        }
+        let needs_inverse = matches!(spec, LawSpec::ModelInverse) || initial == InitialFeedforward::ModelInverse;
+        let inverse = if needs_inverse { Some(self.model_inverse()?.feedforward()) } else { None };
+        let law: Box<dyn LearningLaw + Send> = match *spec {
+            LawSpec::None => Box::new(NoLearning),
+            LawSpec::Naive { learning_gain } => Box::new(NaiveLaw::new(learning_gain)?),
+            LawSpec::Paper { learning_gain } => Box::new(PaperLaw::new(learning_gain)?),
+            LawSpec::ModelInverse => {
+                return Ok(Box::new(ModelInverseLaw::new(inverse.expect("computed above"))?));
+            }
+            LawSpec::HarmonicInverse { settings, nominal_map } => {
+                Box::new(HarmonicInverseLaw::with_map(settings, self.nominal_map(nominal_map)?)?)
+            }
+            LawSpec::HarmonicNewton { settings, nominal_map } => {
+                Box::new(HarmonicNewtonLaw::with_map(settings, self.nominal_map(nominal_map)?)?)
+            }
+        };
+        Ok(match inverse {
+            Some(v0) => Box::new(WithInitialFeedforward::new(law, v0)?),
+            None => law,
+        })
+    }
+
+    /// Runs the experiment with the law `spec` started from `initial`.
+    ///
+    /// # Errors
+    /// Invalid parameters only; a run that diverges returns `Ok` with [`RunReport::stop`] set.
+    pub fn run_with_law(
+        &self,
+        spec: &LawSpec,
+        initial: InitialFeedforward,
+        observer: &mut dyn Observer,
+    ) -> Result<RunReport> {
+        self.validate()?;
+        let law = self.build_law(spec, initial)?;
+        Ok(self.learning_loop(law)?.run(observer))
     }
 }

@@ -55,10 +55,10 @@ pub use error::{Error, Result};
 pub use experiment::{CartPoleExperiment, ControllerSpec, PlantSpec, ReferenceSpec, SimulationSpec};
 pub use inversion::PeriodicStableInversion;
 pub use learning::{
-    HarmonicInverseLaw, HarmonicInverseSettings, HarmonicNewtonLaw, HarmonicNewtonSettings, IterationData,
-    IterationMetrics, IterationRecord, LearningContext, LearningLaw, LearningLoop, LoopSettings, ModelInverseLaw,
-    NaiveLaw, NoLearning, NoObserver, NominalMap, Observer, PaperLaw, RunReport, SampledLearningMap, Stop,
-    WithInitialFeedforward,
+    HarmonicInverseLaw, HarmonicInverseSettings, HarmonicNewtonLaw, HarmonicNewtonSettings, InitialFeedforward,
+    IterationData, IterationMetrics, IterationRecord, LawSpec, LearningContext, LearningLaw, LearningLoop,
+    LoopSettings, ModelInverseLaw, NaiveLaw, NoLearning, NoObserver, NominalMap, NominalMapKind, Observer, PaperLaw,
+    RunReport, SampledLearningMap, Stop, WithInitialFeedforward,
 };
 pub use model_inverse::{HoldRule, ModelInverse, ModelInverseSettings};
 pub use normal_form::{CartPoleBlocks, CartPoleNormalForm, NormalForm, NormalFormLinearization};

@@ -123,7 +123,7 @@ impl<const N: usize> ModelInverse<N> {
     ) -> Result<Self> {
         let samples = samples_per_period(reference.period_s(), step_s)?;
         let os = settings.oversampling;
-        if os < 2 || os % 2 != 0 {
+        if os < 2 || !os.is_multiple_of(2) {
             return Err(Error::InvalidParameter {
                 name: "oversampling",
                 value: os as f64,

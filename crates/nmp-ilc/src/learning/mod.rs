@@ -8,6 +8,7 @@ mod basic;
 mod executor;
 mod harmonic;
 mod laws;
+mod spec;
 
 pub use basic::{ModelInverseLaw, NaiveLaw, NoLearning, WithInitialFeedforward};
 pub use executor::{
@@ -18,6 +19,7 @@ pub use harmonic::{
     SampledLearningMap,
 };
 pub use laws::PaperLaw;
+pub use spec::{InitialFeedforward, LawSpec, NominalMapKind};
 
 use crate::error::Result;
 
