@@ -8,7 +8,7 @@ use clap::Args;
 use nmp_ilc::{CartPoleExperiment, IterationRecord, Observer, RunReport};
 
 use crate::Failure;
-use crate::config::{self, ConfigFile};
+use crate::config::{self, ConfigFile, Setup};
 use crate::output::{self, DesignSummary, Summary, history::ReferenceSeries, history::RunHistory};
 
 /// Where an experiment comes from.
@@ -23,24 +23,24 @@ pub struct Source {
 }
 
 impl Source {
-    /// The resolved experiment and a name for it (the preset or the config file's stem).
-    pub fn resolve(&self) -> Result<(CartPoleExperiment, String), Failure> {
+    /// The resolved setup and a name for it (the preset or the config file's stem).
+    pub fn resolve(&self) -> Result<(Setup, String), Failure> {
         let preset_name = self.preset.clone().unwrap_or_else(|| "paper".to_string());
-        let mut experiment = config::preset(&preset_name).map_err(Failure::BadInput)?;
+        let mut setup = config::preset(&preset_name).map_err(Failure::BadInput)?;
         let mut name = preset_name;
         if let Some(path) = &self.config {
             let text = std::fs::read_to_string(path)
                 .with_context(|| format!("cannot read config file {}", path.display()))
                 .map_err(Failure::BadInput)?;
             let file = ConfigFile::parse(&text, &path.display().to_string()).map_err(Failure::BadInput)?;
-            experiment = file
-                .apply(&experiment)
+            setup = file
+                .apply(&setup)
                 .with_context(|| format!("in config file {}", path.display()))
                 .map_err(Failure::BadInput)?;
             name = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or(name);
         }
-        config::validate(&experiment).map_err(Failure::BadInput)?;
-        Ok((experiment, name))
+        config::validate(&setup).map_err(Failure::BadInput)?;
+        Ok((setup, name))
     }
 }
 
@@ -79,8 +79,8 @@ impl Observer for Progress {
 }
 
 pub fn config(args: &ConfigArgs) -> Result<(), Failure> {
-    let e = config::preset(&args.preset).map_err(Failure::BadInput)?;
-    print!("{}", config::to_toml(&e, &format!("preset {:?}", args.preset)));
+    let setup = config::preset(&args.preset).map_err(Failure::BadInput)?;
+    print!("{}", config::to_toml(&setup, &format!("preset {:?}", args.preset)));
     Ok(())
 }
 
@@ -99,13 +99,14 @@ fn design_summary(e: &CartPoleExperiment) -> Result<DesignSummary> {
 }
 
 pub fn run(args: &RunArgs) -> Result<(), Failure> {
-    let (mut experiment, name) = args.source.resolve()?;
+    let (mut setup, name) = args.source.resolve()?;
     if let Some(n) = args.iterations {
         if n == 0 {
             return Err(Failure::BadInput(anyhow::anyhow!("invalid --iterations 0: must be at least 1")));
         }
-        experiment.simulation.iterations = n;
+        setup.experiment.simulation.iterations = n;
     }
+    let experiment = setup.experiment;
     let out = args.out.clone().unwrap_or_else(|| Path::new("results").join(&name));
     output::prepare_dir(&out).map_err(Failure::BadInput)?;
 
@@ -114,7 +115,9 @@ pub fn run(args: &RunArgs) -> Result<(), Failure> {
         .map_err(|e| Failure::BadInput(e.into()))?;
     let mut history = RunHistory::new(ReferenceSeries::sample(&reference, experiment.simulation.step_s, n));
     println!(
-        "nmp-ilc run: {name}, {} iterations x {} periods of {} s, h = {} s -> {}",
+        "nmp-ilc run: {name}, law {}{}, {} iterations x {} periods of {} s, h = {} s -> {}",
+        setup.law,
+        if setup.initial == nmp_ilc::InitialFeedforward::ModelInverse { " from the model inverse" } else { "" },
         experiment.simulation.iterations,
         experiment.controller.wait_periods + 1,
         experiment.reference.period_s,
@@ -122,10 +125,10 @@ pub fn run(args: &RunArgs) -> Result<(), Failure> {
         out.display()
     );
     let start = Instant::now();
-    let report = experiment.run(&mut (&mut history, Progress)).map_err(|e| Failure::BadInput(e.into()))?;
+    let report = setup.run_on(&experiment, &mut (&mut history, Progress)).map_err(Failure::BadInput)?;
     let compute_s = start.elapsed().as_secs_f64();
 
-    write_run(&out, &name, &experiment, &report, &history, compute_s)?;
+    write_run(&out, &name, &setup, &report, &history, compute_s)?;
     print_summary(&report, compute_s, &out);
     match &report.stop {
         Some(stop) => Err(Failure::Diverged(format!("iteration {}: {}", stop.iteration, stop.error))),
@@ -136,14 +139,15 @@ pub fn run(args: &RunArgs) -> Result<(), Failure> {
 fn write_run(
     out: &Path,
     name: &str,
-    e: &CartPoleExperiment,
+    setup: &Setup,
     report: &RunReport,
     history: &RunHistory,
     compute_s: f64,
 ) -> Result<()> {
-    output::write_atomic(&out.join("config.toml"), config::to_toml(e, name).as_bytes())?;
+    let e = &setup.experiment;
+    output::write_atomic(&out.join("config.toml"), config::to_toml(setup, name).as_bytes())?;
     output::write_iterations(out, report)?;
-    let summary = Summary::new(name, e.simulation.iterations, report, compute_s, design_summary(e)?);
+    let summary = Summary::new(name, setup.law, e.simulation.iterations, report, compute_s, design_summary(e)?);
     output::write_json(&out.join("summary.json"), &summary)?;
     output::write_time_histories(out, history)?;
     output::plots::write_all(out, history)?;

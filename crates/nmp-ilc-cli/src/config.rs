@@ -2,7 +2,10 @@
 //! values checked with errors that name the key and the value.
 
 use anyhow::{Context, Result, bail};
-use nmp_ilc::{CartPoleExperiment, CartPoleParameters, ReferenceShape};
+use nmp_ilc::{
+    CartPoleExperiment, CartPoleParameters, HarmonicInverseSettings, HarmonicNewtonSettings, InitialFeedforward,
+    LawSpec, NominalMapKind, Observer, ReferenceShape, RunReport,
+};
 use serde::Deserialize;
 
 /// `[plant]`: the true plant.
@@ -39,6 +42,15 @@ pub struct ControllerSection {
     pub rho: Option<f64>,
     pub learning_gain: Option<f64>,
     pub wait_periods: Option<i64>,
+    pub law: Option<String>,
+    pub initial_feedforward: Option<String>,
+    pub gamma: Option<f64>,
+    pub max_harmonic: Option<i64>,
+    pub regularization: Option<f64>,
+    pub forgetting: Option<f64>,
+    pub max_step_ratio: Option<f64>,
+    pub backtracking: Option<f64>,
+    pub nominal_map: Option<String>,
 }
 
 /// `[reference]`.
@@ -83,7 +95,55 @@ impl ConfigFile {
     }
 
     /// Applies the file over `base`; a missing `[model]` key takes the (resolved) plant's value.
-    pub fn apply(&self, base: &CartPoleExperiment) -> Result<CartPoleExperiment> {
+    pub fn apply(&self, base: &Setup) -> Result<Setup> {
+        let mut setup = base.clone();
+        let c = &self.controller;
+        if let Some(name) = &c.law {
+            setup.law = LawSpec::ALL_NAMES.into_iter().find(|n| n == name).with_context(|| {
+                format!("invalid [controller] law = {name:?}: must be one of {}", quoted(&LawSpec::ALL_NAMES))
+            })?;
+        }
+        if let Some(name) = &c.initial_feedforward {
+            setup.initial = InitialFeedforward::from_name(name).with_context(|| {
+                format!(
+                    "invalid [controller] initial_feedforward = {name:?}: must be one of {}",
+                    quoted(&InitialFeedforward::ALL_NAMES)
+                )
+            })?;
+        }
+        let k = &mut setup.keys;
+        set_opt(&mut k.gamma, c.gamma);
+        set_opt(&mut k.regularization, c.regularization);
+        set_opt(&mut k.forgetting, c.forgetting);
+        set_opt(&mut k.max_step_ratio, c.max_step_ratio);
+        set_opt(&mut k.backtracking, c.backtracking);
+        if let Some(n) = c.max_harmonic {
+            k.max_harmonic = Some(count("controller", "max_harmonic", n, 1)?);
+        }
+        if let Some(name) = &c.nominal_map {
+            k.nominal_map = Some(NominalMapKind::from_name(name).with_context(|| {
+                format!(
+                    "invalid [controller] nominal_map = {name:?}: must be one of {}",
+                    quoted(&NominalMapKind::ALL_NAMES)
+                )
+            })?);
+        }
+        // A law key the chosen law does not take is misplaced: say so rather than ignore it.
+        let accepted = LawSpec::keys_of(setup.law).unwrap_or(&[]);
+        for (key, given) in self.controller.law_keys_given() {
+            if given && !accepted.contains(&key) {
+                bail!(
+                    "[controller] {key} is not a key of law {:?} (its keys: {})",
+                    setup.law,
+                    if accepted.is_empty() { "none".to_string() } else { accepted.join(", ") }
+                );
+            }
+        }
+        setup.experiment = self.apply_experiment(&setup.experiment)?;
+        Ok(setup)
+    }
+
+    fn apply_experiment(&self, base: &CartPoleExperiment) -> Result<CartPoleExperiment> {
         let mut e = *base;
         let p = &self.plant;
         let pp = &mut e.plant.parameters;
@@ -133,6 +193,115 @@ impl ConfigFile {
     }
 }
 
+impl ControllerSection {
+    /// The law-specific keys and whether the file gives them (`learning_gain` is a key of every setup).
+    fn law_keys_given(&self) -> [(&'static str, bool); 7] {
+        [
+            ("gamma", self.gamma.is_some()),
+            ("max_harmonic", self.max_harmonic.is_some()),
+            ("regularization", self.regularization.is_some()),
+            ("forgetting", self.forgetting.is_some()),
+            ("max_step_ratio", self.max_step_ratio.is_some()),
+            ("backtracking", self.backtracking.is_some()),
+            ("nominal_map", self.nominal_map.is_some()),
+        ]
+    }
+}
+
+fn quoted(names: &[&str]) -> String {
+    names.iter().map(|n| format!("{n:?}")).collect::<Vec<_>>().join(", ")
+}
+
+fn set_opt<T: Copy>(target: &mut Option<T>, value: Option<T>) {
+    if value.is_some() {
+        *target = value;
+    }
+}
+
+/// The law-specific keys given in `[controller]` (a missing key takes the law's default).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct LawKeys {
+    pub gamma: Option<f64>,
+    pub max_harmonic: Option<usize>,
+    pub regularization: Option<f64>,
+    pub forgetting: Option<f64>,
+    pub max_step_ratio: Option<f64>,
+    pub backtracking: Option<f64>,
+    pub nominal_map: Option<NominalMapKind>,
+}
+
+/// A resolved setup: the experiment, the learning law and its start.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Setup {
+    pub experiment: CartPoleExperiment,
+    pub law: &'static str,
+    pub keys: LawKeys,
+    pub initial: InitialFeedforward,
+}
+
+impl Setup {
+    /// The paper's law (24) on `experiment`, from v = 0.
+    pub fn paper_law(experiment: CartPoleExperiment) -> Self {
+        Self { experiment, law: "paper", keys: LawKeys::default(), initial: InitialFeedforward::Zero }
+    }
+
+    /// The configured law.
+    pub fn spec(&self) -> Result<LawSpec> {
+        self.spec_of(self.law)
+    }
+
+    /// The law `name` with the keys of this setup that it takes (defaults for the others).
+    pub fn spec_of(&self, name: &str) -> Result<LawSpec> {
+        let k = &self.keys;
+        let spec = match LawSpec::from_name(name) {
+            Some(LawSpec::Naive { .. }) => LawSpec::Naive { learning_gain: self.experiment.controller.learning_gain },
+            Some(LawSpec::Paper { .. }) => LawSpec::Paper { learning_gain: self.experiment.controller.learning_gain },
+            Some(LawSpec::HarmonicInverse { .. }) => {
+                let d = HarmonicInverseSettings::default();
+                LawSpec::HarmonicInverse {
+                    settings: HarmonicInverseSettings {
+                        gamma: k.gamma.unwrap_or(d.gamma),
+                        max_harmonic: k.max_harmonic.unwrap_or(d.max_harmonic),
+                    },
+                    nominal_map: k.nominal_map.unwrap_or_default(),
+                }
+            }
+            Some(LawSpec::HarmonicNewton { .. }) => {
+                let d = HarmonicNewtonSettings::default();
+                LawSpec::HarmonicNewton {
+                    settings: HarmonicNewtonSettings {
+                        gamma: k.gamma.unwrap_or(d.gamma),
+                        max_harmonic: k.max_harmonic.unwrap_or(d.max_harmonic),
+                        regularization: k.regularization.unwrap_or(d.regularization),
+                        forgetting: k.forgetting.unwrap_or(d.forgetting),
+                        max_step_ratio: k.max_step_ratio.unwrap_or(d.max_step_ratio),
+                        backtracking: k.backtracking.unwrap_or(d.backtracking),
+                    },
+                    nominal_map: k.nominal_map.unwrap_or_default(),
+                }
+            }
+            Some(other) => other,
+            None => bail!("unknown law {name:?}: must be one of {}", quoted(&LawSpec::ALL_NAMES)),
+        };
+        spec.validate().map_err(|e| name_error("controller", e))?;
+        Ok(spec)
+    }
+
+    /// Runs the configured law on the experiment (or on `experiment` in its place).
+    pub fn run_on(&self, experiment: &CartPoleExperiment, observer: &mut dyn Observer) -> Result<RunReport> {
+        Ok(experiment.run_with_law(&self.spec()?, self.initial, observer)?)
+    }
+}
+
+fn name_error(section: &str, err: nmp_ilc::Error) -> anyhow::Error {
+    match err {
+        nmp_ilc::Error::InvalidParameter { name, value, requirement } => {
+            anyhow::anyhow!("invalid [{section}] {name} = {value}: {requirement}")
+        }
+        other => anyhow::anyhow!("[{section}]: {other}"),
+    }
+}
+
 fn set<T: Copy>(target: &mut T, value: Option<T>) {
     if let Some(v) = value {
         *target = v;
@@ -146,17 +315,10 @@ fn count(section: &str, key: &str, value: i64, min: i64) -> Result<usize> {
     Ok(value as usize)
 }
 
-/// Checks every value of a resolved experiment, naming the section and key of the first bad one.
-pub fn validate(e: &CartPoleExperiment) -> Result<()> {
-    use nmp_ilc::Error;
-    let name_in = |section: &str, err: Error| -> anyhow::Error {
-        match err {
-            Error::InvalidParameter { name, value, requirement } => {
-                anyhow::anyhow!("invalid [{section}] {name} = {value}: {requirement}")
-            }
-            other => anyhow::anyhow!("[{section}]: {other}"),
-        }
-    };
+/// Checks every value of a resolved setup, naming the section and key of the first bad one.
+pub fn validate(setup: &Setup) -> Result<()> {
+    let e = &setup.experiment;
+    let name_in = name_error;
     e.plant.parameters.validate().map_err(|x| name_in("plant", x))?;
     if let Some(bad) = e.plant.initial_state.iter().find(|v| !v.is_finite()) {
         bail!("invalid [plant] initial_state: {bad} is not finite");
@@ -176,11 +338,14 @@ pub fn validate(e: &CartPoleExperiment) -> Result<()> {
             e.simulation.max_angle_rad
         );
     }
+    let spec = setup.spec()?;
+    e.build_law(&spec, setup.initial).map_err(|x| name_in("controller", x))?;
     Ok(())
 }
 
 /// The experiment as a complete, commented TOML file (`nmp-ilc config`, and `config.toml` of a run).
-pub fn to_toml(e: &CartPoleExperiment, title: &str) -> String {
+pub fn to_toml(setup: &Setup, title: &str) -> String {
+    let e = &setup.experiment;
     let p = &e.plant;
     let z = p.initial_state;
     format!(
@@ -211,7 +376,9 @@ c0 = {c0:?}                        # output redefinition y = c0 x_c + x_c' (4) [
 rho = {rho:?}                       # closed-loop pole of the learning map b0/(s + rho) (15), (23) [1/s]
 learning_gain = {kl:?}             # k_l of v <- v + k_l psi (24); negative
 wait_periods = {nk}                 # n_k: periods waited before the recorded one (Algorithm 1)
-
+law = "{law}"                  # "none" | "naive" | "paper" | "model-inverse" | "harmonic-inverse" | "harmonic-newton"
+initial_feedforward = "{init}"       # v^0: "zero" | "model-inverse" (v_d of the nominal model, eq. (18))
+{law_keys}
 [reference]
 shape = "{shape}"                # "s-curve" | "quintic" | "cubic" | "sine"
 period_s = {t:?}                  # T [s]
@@ -244,6 +411,9 @@ max_angle_rad = {ma:?}              # the run stops when |theta| exceeds this
         rho = e.controller.rho,
         kl = e.controller.learning_gain,
         nk = e.controller.wait_periods,
+        law = setup.law,
+        init = setup.initial.name(),
+        law_keys = law_keys_toml(setup),
         shape = e.reference.shape.name(),
         t = e.reference.period_s,
         a = e.reference.peak_to_peak_m,
@@ -254,16 +424,76 @@ max_angle_rad = {ma:?}              # the run stops when |theta| exceeds this
     )
 }
 
+/// The keys of the configured law with their values, as TOML lines.
+fn law_keys_toml(setup: &Setup) -> String {
+    let comment = |k: &str| match k {
+        "gamma" => "step in (0, 1]; 1: full inverse step",
+        "max_harmonic" => "highest harmonic of T learned (Q-filter); below N/2",
+        "regularization" => "ridge weight toward the nominal map, relative to the excitation",
+        "forgetting" => "weight of older iterations in the estimate, in [0, 1)",
+        "max_step_ratio" => "no harmonic steps more than this times its nominal step",
+        "backtracking" => "step shrink factor after a rejected step, in (0, 1)",
+        "nominal_map" => "\"continuous\" b0/(s + rho) or \"sampled\" (exact for the zero-order hold)",
+        _ => "",
+    };
+    let mut out = String::new();
+    let line = |out: &mut String, key: &str, value: String| {
+        out.push_str(&format!(
+            "{key} = {value}{}# {}\n",
+            " ".repeat(27usize.saturating_sub(key.len() + value.len() + 3)),
+            comment(key)
+        ));
+    };
+    match setup.spec() {
+        Ok(LawSpec::HarmonicInverse { settings, nominal_map }) => {
+            line(&mut out, "gamma", format!("{:?}", settings.gamma));
+            line(&mut out, "max_harmonic", settings.max_harmonic.to_string());
+            line(&mut out, "nominal_map", format!("{:?}", nominal_map.name()));
+        }
+        Ok(LawSpec::HarmonicNewton { settings, nominal_map }) => {
+            line(&mut out, "gamma", format!("{:?}", settings.gamma));
+            line(&mut out, "max_harmonic", settings.max_harmonic.to_string());
+            line(&mut out, "regularization", format!("{:?}", settings.regularization));
+            line(&mut out, "forgetting", format!("{:?}", settings.forgetting));
+            line(&mut out, "max_step_ratio", format!("{:?}", settings.max_step_ratio));
+            line(&mut out, "backtracking", format!("{:?}", settings.backtracking));
+            line(&mut out, "nominal_map", format!("{:?}", nominal_map.name()));
+        }
+        _ => {}
+    }
+    out
+}
+
 /// The named presets.
-pub fn preset(name: &str) -> Result<CartPoleExperiment> {
+pub fn preset(name: &str) -> Result<Setup> {
+    preset_experiment(name).map(Setup::paper_law)
+}
+
+fn preset_experiment(name: &str) -> Result<CartPoleExperiment> {
     match name {
         "paper" => Ok(CartPoleExperiment::paper()),
+        "paper-fig9" => {
+            // Fig. 9: the paper preset under d(t) = 0.5 sin(2 pi t) and F_fr = 0.5 sgn(x_c') + 0.05 x_c'
+            // (exact sgn); `nmp-ilc robustness` puts the true plant at the corners, the model stays nominal.
+            let mut e = CartPoleExperiment::paper();
+            e.plant.disturbance_amplitude_n = 0.5;
+            e.plant.disturbance_frequency_hz = 1.0;
+            e.plant.coulomb_friction_n = 0.5;
+            e.plant.viscous_friction_n_s_per_m = 0.05;
+            Ok(e)
+        }
+        "paper-fig9-viscous" => {
+            // Fig. 9 without the Coulomb term: d(t) = 0.5 sin(2 pi t), F_fr = 0.05 x_c'.
+            let mut e = preset_experiment("paper-fig9")?;
+            e.plant.coulomb_friction_n = 0.0;
+            Ok(e)
+        }
         other => bail!("unknown preset {other:?}; available: {}", PRESETS.join(", ")),
     }
 }
 
 /// Names of the presets.
-pub const PRESETS: &[&str] = &["paper"];
+pub const PRESETS: &[&str] = &["paper", "paper-fig9", "paper-fig9-viscous"];
 
 #[cfg(test)]
 mod tests {
@@ -271,10 +501,17 @@ mod tests {
 
     #[test]
     fn preset_round_trips_through_toml() {
-        let e = CartPoleExperiment::paper();
+        let e = preset("paper").unwrap();
         let text = to_toml(&e, "paper");
-        let back = ConfigFile::parse(&text, "x").unwrap().apply(&CartPoleExperiment::paper()).unwrap();
+        let back = ConfigFile::parse(&text, "x").unwrap().apply(&e).unwrap();
         assert_eq!(back, e);
+        for law in LawSpec::ALL_NAMES {
+            let mut other = e.clone();
+            other.law = law;
+            let text = to_toml(&other, law);
+            let back = ConfigFile::parse(&text, "x").unwrap().apply(&e).unwrap();
+            assert_eq!(back.spec().unwrap(), other.spec().unwrap(), "{text}");
+        }
     }
 
     #[test]
@@ -284,17 +521,34 @@ mod tests {
         let err = ConfigFile::parse("[plant]\ncart_mass_kg = \"heavy\"\n", "f.toml").unwrap_err().to_string();
         assert!(err.contains("cart_mass_kg"), "{err}");
         let cfg = ConfigFile::parse("[plant]\ncart_mass_kg = -1.0\n", "f.toml").unwrap();
-        let err = validate(&cfg.apply(&CartPoleExperiment::paper()).unwrap()).unwrap_err().to_string();
+        let err = validate(&cfg.apply(&preset("paper").unwrap()).unwrap()).unwrap_err().to_string();
         assert!(err.contains("[plant] cart_mass_kg = -1"), "{err}");
         let cfg = ConfigFile::parse("[reference]\nperiod_s = 0.0\n", "f.toml").unwrap();
-        let err = validate(&cfg.apply(&CartPoleExperiment::paper()).unwrap()).unwrap_err().to_string();
+        let err = validate(&cfg.apply(&preset("paper").unwrap()).unwrap()).unwrap_err().to_string();
         assert!(err.contains("period_s = 0"), "{err}");
+    }
+
+    #[test]
+    fn law_keys_are_checked_and_misplaced_ones_rejected() {
+        let base = preset("paper").unwrap();
+        let parse = |t: &str| ConfigFile::parse(t, "f").unwrap().apply(&base);
+        let err = parse("[controller]\ngamma = 0.5\n").unwrap_err().to_string();
+        assert!(err.contains("gamma") && err.contains("paper"), "{err}");
+        let err = parse("[controller]\nlaw = \"fastest\"\n").unwrap_err().to_string();
+        assert!(err.contains("fastest"), "{err}");
+        let s = parse("[controller]\nlaw = \"harmonic-inverse\"\ngamma = 1.5\n").unwrap();
+        let err = validate(&s).unwrap_err().to_string();
+        assert!(err.contains("gamma = 1.5"), "{err}");
+        let err = parse("[controller]\nlaw = \"harmonic-newton\"\nmax_harmonic = -3\n").unwrap_err().to_string();
+        assert!(err.contains("max_harmonic = -3"), "{err}");
+        let s = parse("[controller]\nlaw = \"harmonic-newton\"\nforgetting = 0.5\n").unwrap();
+        assert!(validate(&s).is_ok());
     }
 
     #[test]
     fn missing_model_keys_take_the_plant_value() {
         let cfg = ConfigFile::parse("[plant]\npendulum_length_m = 0.5\n[model]\ncart_mass_kg = 2.0\n", "f").unwrap();
-        let e = cfg.apply(&CartPoleExperiment::paper()).unwrap();
+        let e = cfg.apply(&preset("paper").unwrap()).unwrap().experiment;
         assert_eq!(e.model.pendulum_length_m, 0.5);
         assert_eq!(e.model.cart_mass_kg, 2.0);
     }

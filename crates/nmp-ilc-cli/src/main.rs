@@ -1,7 +1,9 @@
-//! `nmp-ilc`: the command-line tool. Exit codes: 0 success, 2 bad input, 3 the run diverged or left the
-//! design region (its results up to that point are written).
+//! `nmp-ilc`: the command-line tool. Exit codes: 0 success, 1 an output could not be written, 2 bad input,
+//! 3 the run diverged or left the design region (its results up to that point are written), 130 interrupted.
 
+mod campaigns;
 mod commands;
+mod compare;
 mod config;
 mod output;
 
@@ -24,6 +26,15 @@ enum Command {
     Run(commands::RunArgs),
     /// Print a preset as a complete, commented TOML config file to start from.
     Config(commands::ConfigArgs),
+    /// Fig. 9 at every corner: the nominal case and the 8 corners of m_c, m_p, l at +-spread, in parallel.
+    Robustness(campaigns::RobustnessArgs),
+    /// A Monte Carlo campaign over the true m_c, m_p, l (and optionally disturbance and friction), in
+    /// parallel and in shards.
+    Sweep(campaigns::SweepArgs),
+    /// Merge the folders of sharded sweeps into one campaign.
+    Merge(campaigns::MergeArgs),
+    /// Learning laws side by side, on the case and with --corners on its +-spread corners, in parallel.
+    Compare(compare::CompareArgs),
 }
 
 /// How a command failed.
@@ -33,6 +44,8 @@ pub enum Failure {
     BadInput(anyhow::Error),
     /// The run diverged or left the design region: exit 3 (results written).
     Diverged(String),
+    /// Interrupted by Ctrl-C; what was finished is written: exit 130.
+    Interrupted,
     /// Anything else (e.g. an output file could not be written): exit 1.
     Other(anyhow::Error),
 }
@@ -55,6 +68,10 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Run(args) => commands::run(&args),
         Command::Config(args) => commands::config(&args),
+        Command::Robustness(args) => campaigns::robustness(&args),
+        Command::Sweep(args) => campaigns::sweep(&args),
+        Command::Merge(args) => campaigns::merge(&args),
+        Command::Compare(args) => compare::compare(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -66,6 +83,7 @@ fn main() -> ExitCode {
             eprintln!("stopped: {msg}");
             ExitCode::from(3)
         }
+        Err(Failure::Interrupted) => ExitCode::from(130),
         Err(Failure::Other(e)) => {
             eprintln!("error: {e:#}");
             ExitCode::from(1)

@@ -82,6 +82,7 @@ pub fn iteration_row(m: &IterationMetrics) -> Vec<String> {
 #[derive(Debug, Serialize)]
 pub struct Summary {
     pub preset: String,
+    pub law: String,
     pub iterations: usize,
     pub iterations_requested: usize,
     pub final_xe_rms_m: Option<f64>,
@@ -114,10 +115,18 @@ pub struct DesignSummary {
 
 impl Summary {
     /// From a run's report.
-    pub fn new(preset: &str, requested: usize, report: &RunReport, compute_s: f64, design: DesignSummary) -> Self {
+    pub fn new(
+        preset: &str,
+        law: &str,
+        requested: usize,
+        report: &RunReport,
+        compute_s: f64,
+        design: DesignSummary,
+    ) -> Self {
         let best = report.best();
         Self {
             preset: preset.to_string(),
+            law: law.to_string(),
             iterations: report.iterations.len(),
             iterations_requested: requested,
             final_xe_rms_m: report.final_xe_rms_m(),

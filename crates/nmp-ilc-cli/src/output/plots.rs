@@ -95,6 +95,8 @@ pub fn fig4_reference(dir: &Path, h: &RunHistory) -> Result<()> {
         ..Panel::time()
     };
     let fig = Figure {
+        columns: 1,
+        share_y: false,
         title: format!("Fig. 4  Desired trajectory over one period (T = {} s)", fmt_short(period(h))),
         height: 1300,
         panels: vec![
@@ -118,6 +120,8 @@ pub fn fig5_error(dir: &Path, h: &RunHistory) -> Result<()> {
         ..Panel::time()
     };
     let fig = Figure {
+        columns: 1,
+        share_y: false,
         title: format!("Fig. 5  Tracking errors over the whole run ({})", plural(h.iterations.len(), "iteration")),
         height: 1000,
         panels: vec![
@@ -132,6 +136,8 @@ pub fn fig5_error(dir: &Path, h: &RunHistory) -> Result<()> {
 pub fn fig6_cart(dir: &Path, h: &RunHistory) -> Result<()> {
     let r = &h.reference;
     let fig = Figure {
+        columns: 1,
+        share_y: false,
         title: "Fig. 6  Cart position (top) and velocity (bottom) per iteration".to_string(),
         height: 1000,
         panels: vec![
@@ -151,6 +157,8 @@ pub fn fig6_cart(dir: &Path, h: &RunHistory) -> Result<()> {
 /// Fig. 7: pendulum angle and angular velocity per iteration (`fig7-pendulum.{svg,png}`).
 pub fn fig7_pendulum(dir: &Path, h: &RunHistory) -> Result<()> {
     let fig = Figure {
+        columns: 1,
+        share_y: false,
         title: "Fig. 7  Pendulum angle (top) and angular velocity (bottom) per iteration".to_string(),
         height: 1000,
         panels: vec![
@@ -165,6 +173,8 @@ pub fn fig7_pendulum(dir: &Path, h: &RunHistory) -> Result<()> {
 /// (`fig8-inversion-feedforward.{svg,png}`).
 pub fn fig8_inversion_feedforward(dir: &Path, h: &RunHistory) -> Result<()> {
     let fig = Figure {
+        columns: 1,
+        share_y: false,
         title: "Fig. 8  Stable inversion (top) and feedforward input (bottom) per iteration".to_string(),
         height: 1000,
         panels: vec![
@@ -191,6 +201,55 @@ pub fn convergence(dir: &Path, h: &RunHistory) -> Result<()> {
 /// then repeated), markers at the points, and a cross at the last point of every stopped curve
 /// ("diverged: stopped here" in the legend). Non-positive and non-finite values are skipped.
 pub fn log_curves(dir: &Path, name: &str, title: &str, y_label: &str, curves: &[Curve]) -> Result<()> {
+    let fig = Figure {
+        columns: 1,
+        share_y: false,
+        title: title.to_string(),
+        height: 900,
+        panels: vec![curves_panel(String::new(), y_label, curves)],
+    };
+    save(dir, name, &fig)
+}
+
+/// Like [`log_curves`], one panel per `(caption, curves)`: three panels to a row (one row for up to three
+/// panels), all on one y range so the panels compare at a glance. Curves keep their colour across panels
+/// by their position in each list; the legend is drawn once, in the first panel.
+pub fn log_curve_panels(
+    dir: &Path,
+    name: &str,
+    title: &str,
+    y_label: &str,
+    panels: &[(String, Vec<Curve>)],
+) -> Result<()> {
+    if panels.len() <= 1 {
+        let curves = panels.first().map(|(_, c)| c.as_slice()).unwrap_or(&[]);
+        return log_curves(dir, name, title, y_label, curves);
+    }
+    let columns = 3.min(panels.len());
+    let rows = panels.len().div_ceil(columns);
+    let fig = Figure {
+        columns,
+        share_y: true,
+        title: title.to_string(),
+        height: (420 * rows as u32).max(900),
+        // One legend, in the first panel: the colours are the same in every panel.
+        panels: panels
+            .iter()
+            .enumerate()
+            .map(|(i, (caption, curves))| {
+                let mut panel = curves_panel(caption.clone(), y_label, curves);
+                if i > 0 {
+                    panel.legend.clear();
+                }
+                panel
+            })
+            .collect(),
+    };
+    save(dir, name, &fig)
+}
+
+/// A log-y panel of curves against the iteration, a palette colour each, a cross where a curve stopped.
+fn curves_panel(caption: String, y_label: &str, curves: &[Curve]) -> Panel {
     let mut series = Vec::with_capacity(curves.len());
     let mut legend = Vec::with_capacity(curves.len() + 1);
     let max_points = curves.iter().map(|c| c.points.len()).max().unwrap_or(0);
@@ -209,21 +268,227 @@ pub fn log_curves(dir: &Path, name: &str, title: &str, y_label: &str, curves: &[
     if curves.iter().any(|c| c.stopped) {
         legend.push(("diverged: stopped here".to_string(), Glyph::Cross(REFERENCE)));
     }
+    Panel {
+        caption,
+        x_desc: "iteration".to_string(),
+        y_desc: y_label.to_string(),
+        log_y: true,
+        iteration_axis: true,
+        series,
+        legend,
+        ..Panel::time()
+    }
+}
+
+/// One sample of a Monte Carlo sweep.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SweepPoint {
+    /// ||x_e||_T of the sample's last iteration [m].
+    pub final_xe_rms_m: f64,
+    /// True over nominal pendulum length, l / l_nominal.
+    pub pendulum_length_ratio: f64,
+    /// True over nominal cart mass, m_c / m_c,nominal.
+    pub cart_mass_ratio: f64,
+    /// Whether the sample's run diverged.
+    pub diverged: bool,
+}
+
+/// Writes `sweep-histogram.{svg,png}` and `sweep-scatter.{svg,png}` into `dir` (created if missing).
+///
+/// The histogram shows the final ||x_e||_T of the samples that did not diverge, in logarithmic bins; the
+/// scatter plot shows it against the pendulum-length and cart-mass ratios, with the diverged samples as
+/// crosses in a band at the top (above a dashed line). Final values that are not positive and finite are left out (and counted).
+pub fn sweep_figures(dir: &Path, points: &[SweepPoint]) -> Result<()> {
+    sweep_histogram(dir, points)?;
+    sweep_scatter(dir, points)
+}
+
+/// Whether a value can be drawn on a log axis.
+fn positive(v: f64) -> bool {
+    v.is_finite() && v > 0.0
+}
+
+/// `sweep-histogram.{svg,png}`.
+fn sweep_histogram(dir: &Path, points: &[SweepPoint]) -> Result<()> {
+    let total = points.len();
+    let diverged = points.iter().filter(|p| p.diverged).count();
+    let values: Vec<f64> =
+        points.iter().filter(|p| !p.diverged && positive(p.final_xe_rms_m)).map(|p| p.final_xe_rms_m).collect();
+    let skipped = total - diverged - values.len();
+    let hist = log_histogram(&values);
+    let (color, alpha) = (PALETTE[0], 0.55);
+    let series: Vec<Series> =
+        hist.bins.iter().filter(|b| b.2 > 0).map(|&(lo, hi, n)| Series::bar(lo, hi, n as f64, color, alpha)).collect();
+    let highest = hist.bins.iter().map(|b| b.2).max().unwrap_or(0).max(1);
+    let x_range = match (hist.bins.first(), hist.bins.last()) {
+        (Some(first), Some(last)) => Some(log_span(first.0.log10(), last.1.log10())),
+        _ => None,
+    };
+    let mut legend = Vec::new();
+    if !values.is_empty() {
+        legend.push((plural(values.len(), "converged sample"), Glyph::Bar { color, alpha }));
+    }
+    if skipped > 0 {
+        let what = if values.is_empty() { "converged sample" } else { "more converged sample" };
+        legend.push((format!("{} without a positive final value (not shown)", plural(skipped, what)), Glyph::Text));
+    }
+    let caption = match (total, values.len()) {
+        (0, _) => "no samples".to_string(),
+        (_, 0) => "no converged sample to show".to_string(),
+        _ => String::new(),
+    };
     let fig = Figure {
-        title: title.to_string(),
-        height: 900,
+        title: format!("Sweep: final ‖x_e‖_T of the samples that did not diverge ({})", diverged_note(diverged, total)),
+        columns: 1,
+        share_y: false,
+        height: 800,
         panels: vec![Panel {
-            caption: String::new(),
-            x_desc: "iteration".to_string(),
-            y_desc: y_label.to_string(),
-            log_y: true,
-            iteration_axis: true,
-            x_range: None,
+            caption,
+            x_desc: if hist.bins.is_empty() {
+                "final ‖x_e‖_T [m]".to_string()
+            } else {
+                format!("final ‖x_e‖_T [m]   ({})", hist.bin_note())
+            },
+            y_desc: "samples".to_string(),
+            log_x: true,
+            integer_y: true,
+            x_range,
+            y_range: Some((0.0, highest as f64 * 1.08)),
             series,
             legend,
+            ..Panel::time()
         }],
     };
-    save(dir, name, &fig)
+    save(dir, "sweep-histogram", &fig)
+}
+
+/// "12 of 200 diverged, not shown" and the like.
+fn diverged_note(diverged: usize, total: usize) -> String {
+    match (diverged, total) {
+        (_, 0) => "no samples".to_string(),
+        (0, _) => format!("none of {total} diverged"),
+        (d, t) if d == t => format!("all {t} diverged, not shown"),
+        (d, t) => format!("{d} of {t} diverged, not shown"),
+    }
+}
+
+/// `sweep-scatter.{svg,png}`: two side-by-side panels, against l / l_nominal and m_c / m_c,nominal.
+fn sweep_scatter(dir: &Path, points: &[SweepPoint]) -> Result<()> {
+    let converged = |p: &&SweepPoint| !p.diverged && positive(p.final_xe_rms_m);
+    let (t0, t1) = bounds(points.iter().filter(converged).map(|p| p.final_xe_rms_m.log10()))
+        .map_or((-3.0, 0.0), |(a, b)| log_span(a, b));
+    // The diverged samples go in a band above the data, with no tick labels.
+    let any_diverged = points.iter().any(|p| p.diverged);
+    let band = if any_diverged { 0.1 * (t1 - t0) } else { 0.0 };
+    let band_y = 10f64.powf(t1 + 0.5 * band);
+    let skipped = points.iter().filter(|p| !p.diverged && !positive(p.final_xe_rms_m)).count();
+
+    let panel = |caption: &str, x_desc: &str, ratio: fn(&SweepPoint) -> f64, with_legend: bool| {
+        let ok: Vec<(f64, f64)> =
+            points.iter().filter(converged).map(|p| (ratio(p), p.final_xe_rms_m)).filter(|q| q.0.is_finite()).collect();
+        let bad: Vec<(f64, f64)> =
+            points.iter().filter(|p| p.diverged).map(|p| (ratio(p), band_y)).filter(|q| q.0.is_finite()).collect();
+        let x_range = bounds(ok.iter().chain(&bad).map(|q| q.0)).map(|(a, b)| {
+            if b > a {
+                let pad = 0.04 * (b - a);
+                (a - pad, b + pad)
+            } else {
+                let pad = if a == 0.0 { 1.0 } else { 0.05 * a.abs() };
+                (a - pad, a + pad)
+            }
+        });
+        let mut series = Vec::new();
+        if any_diverged {
+            let (x0, x1) = x_range.unwrap_or((0.0, 1.0));
+            let edge = 10f64.powf(t1);
+            series.push(Series::line(vec![(x0, edge), (x1, edge)], RGBColor(160, 160, 160), 1).dashed());
+        }
+        let mut legend = Vec::new();
+        if with_legend {
+            let mut converged_label = plural(ok.len(), "converged sample");
+            if skipped > 0 {
+                converged_label.push_str(&format!(" ({skipped} without a positive final value not shown)"));
+            }
+            if !ok.is_empty() || skipped > 0 {
+                legend.push((converged_label, Glyph::Marker { color: PALETTE[0], marker: 4, alpha: 0.7 }));
+            }
+            if any_diverged {
+                legend
+                    .push((format!("{} diverged (drawn above the dashed line)", bad.len()), Glyph::Cross(PALETTE[3])));
+            }
+        }
+        series.push(Series::scatter(ok, PALETTE[0], Mark::Circle, 4, 0.7));
+        series.push(Series::scatter(bad, PALETTE[3], Mark::Cross, 6, 0.85));
+        Panel {
+            caption: caption.to_string(),
+            x_desc: x_desc.to_string(),
+            y_desc: "final ‖x_e‖_T [m]".to_string(),
+            log_y: true,
+            x_range,
+            y_range: Some((t0, t1 + band)),
+            y_label_max: any_diverged.then_some(t1),
+            series,
+            legend,
+            ..Panel::time()
+        }
+    };
+    let fig = Figure {
+        title: format!(
+            "Sweep: final ‖x_e‖_T against the plant mismatch ({})",
+            diverged_note(points.iter().filter(|p| p.diverged).count(), points.len()).replace(", not shown", "")
+        ),
+        columns: 2,
+        share_y: true,
+        height: 800,
+        panels: vec![
+            panel("Pendulum length", "l / l_nominal", |p| p.pendulum_length_ratio, true),
+            panel("Cart mass", "m_c / m_c,nominal", |p| p.cart_mass_ratio, false),
+        ],
+    };
+    save(dir, "sweep-scatter", &fig)
+}
+
+/// A histogram with logarithmic bins, aligned to the powers of ten.
+#[derive(Debug, Clone, PartialEq)]
+struct LogHistogram {
+    /// Bins per decade (below 1 when a bin spans several decades).
+    per_decade: f64,
+    /// `(lower edge, upper edge, count)` of every bin from the lowest to the highest value, empty ones too.
+    bins: Vec<(f64, f64, usize)>,
+}
+
+impl LogHistogram {
+    fn bin_note(&self) -> String {
+        if self.per_decade >= 1.0 {
+            format!("{} bins per decade", fmt_short(self.per_decade))
+        } else {
+            format!("one bin per {} decades", fmt_short(1.0 / self.per_decade))
+        }
+    }
+}
+
+/// Bins the positive finite `values` (the others are skipped): 5 bins per decade, fewer (down to one per
+/// many decades) when the values span so many decades that there would be more than 60 bins.
+fn log_histogram(values: &[f64]) -> LogHistogram {
+    const MAX_BINS: f64 = 60.0;
+    let logs: Vec<f64> = values.iter().copied().filter(|&v| positive(v)).map(f64::log10).collect();
+    let Some((a, b)) = bounds(logs.iter().copied()) else {
+        return LogHistogram { per_decade: 5.0, bins: Vec::new() };
+    };
+    let per_decade =
+        [5.0, 2.0, 1.0, 0.5, 0.2, 0.1, 0.05, 0.02, 0.01].into_iter().find(|&p| (b - a) * p <= MAX_BINS).unwrap_or(0.01);
+    // A hair of slack, so a value on an edge (10^-3) falls in the bin above it.
+    let index = |l: f64| (l * per_decade + 1e-9).floor() as i64;
+    let (k0, k1) = (index(a), index(b));
+    let mut counts = vec![0usize; (k1 - k0 + 1) as usize];
+    for &l in &logs {
+        if let Some(c) = usize::try_from(index(l) - k0).ok().and_then(|i| counts.get_mut(i)) {
+            *c += 1;
+        }
+    }
+    let edge = |k: i64| 10f64.powf(k as f64 / per_decade);
+    let bins = counts.into_iter().zip(k0..).map(|(n, k)| (edge(k), edge(k + 1), n)).collect();
+    LogHistogram { per_decade, bins }
 }
 
 // ---------------------------------------------------------------------------------------------------------
@@ -232,9 +497,36 @@ pub fn log_curves(dir: &Path, name: &str, title: &str, y_label: &str, curves: &[
 /// How a legend entry is drawn.
 #[derive(Debug, Clone, Copy)]
 enum Glyph {
-    Line { color: RGBColor, width: u32, dashed: bool },
-    LineMarker { color: RGBColor, marker: u32 },
+    Line {
+        color: RGBColor,
+        width: u32,
+        dashed: bool,
+    },
+    LineMarker {
+        color: RGBColor,
+        marker: u32,
+    },
+    /// A filled circle alone (a scatter series).
+    Marker {
+        color: RGBColor,
+        marker: u32,
+        alpha: f64,
+    },
     Cross(RGBColor),
+    /// A filled box (a histogram).
+    Bar {
+        color: RGBColor,
+        alpha: f64,
+    },
+    /// Text only.
+    Text,
+}
+
+/// The shape of a series' point markers.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Mark {
+    Circle,
+    Cross,
 }
 
 /// One drawn series.
@@ -242,22 +534,49 @@ enum Glyph {
 struct Series {
     points: Vec<(f64, f64)>,
     color: RGBColor,
+    /// Line width [px]; 0 for no line (markers only).
     width: u32,
     dashed: bool,
-    /// Radius of a filled circle at every point; 0 for none.
+    /// Size of a marker at every point (circle radius, cross half-size) [px]; 0 for none.
     marker: u32,
+    mark: Mark,
+    /// Opacity of filled markers and fills.
+    alpha: f64,
+    /// The points are a closed outline, filled (at `alpha`) and stroked at `width`.
+    fill: bool,
     /// A cross at the last point.
     end_cross: bool,
 }
 
 impl Series {
     fn line(points: Vec<(f64, f64)>, color: RGBColor, width: u32) -> Self {
-        Self { points, color, width, dashed: false, marker: 0, end_cross: false }
+        Self {
+            points,
+            color,
+            width,
+            dashed: false,
+            marker: 0,
+            mark: Mark::Circle,
+            alpha: 1.0,
+            fill: false,
+            end_cross: false,
+        }
     }
 
     fn dashed(mut self) -> Self {
         self.dashed = true;
         self
+    }
+
+    /// Markers only, no line.
+    fn scatter(points: Vec<(f64, f64)>, color: RGBColor, mark: Mark, marker: u32, alpha: f64) -> Self {
+        Self { marker, mark, alpha, ..Self::line(points, color, 0) }
+    }
+
+    /// A histogram bar over `[x0, x1]` from 0 to `height`.
+    fn bar(x0: f64, x1: f64, height: f64, color: RGBColor, alpha: f64) -> Self {
+        let outline = vec![(x0, 0.0), (x0, height), (x1, height), (x1, 0.0), (x0, 0.0)];
+        Self { alpha, fill: true, ..Self::line(outline, color, 1) }
     }
 }
 
@@ -268,11 +587,18 @@ struct Panel {
     caption: String,
     x_desc: String,
     y_desc: String,
+    log_x: bool,
     log_y: bool,
     /// Integer tick labels on x.
     iteration_axis: bool,
-    /// The x range; from the data if `None`.
+    /// Integer tick labels on y (counts).
+    integer_y: bool,
+    /// The x range, in axis units (log10 of the value on a log axis); from the data if `None`.
     x_range: Option<(f64, f64)>,
+    /// The y range, in axis units (log10 of the value on a log axis); from the data if `None`.
+    y_range: Option<(f64, f64)>,
+    /// No y tick labels above this (in axis units), e.g. over a band of out-of-range markers.
+    y_label_max: Option<f64>,
     series: Vec<Series>,
     /// Legend entries, in order; no legend if empty.
     legend: Vec<(String, Glyph)>,
@@ -285,19 +611,27 @@ impl Panel {
             caption: String::new(),
             x_desc: "t [s]".to_string(),
             y_desc: String::new(),
+            log_x: false,
             log_y: false,
             iteration_axis: false,
+            integer_y: false,
             x_range: None,
+            y_range: None,
+            y_label_max: None,
             series: Vec::new(),
             legend: Vec::new(),
         }
     }
 }
 
-/// Stacked panels under a title.
+/// Panels in a grid (filled row by row) under a title.
 #[derive(Debug, Clone)]
 struct Figure {
     title: String,
+    /// Panels per row: 1 stacks them.
+    columns: usize,
+    /// One y range for all panels (the union of theirs).
+    share_y: bool,
     /// Height [px]; the width is [`WIDTH`].
     height: u32,
     panels: Vec<Panel>,
@@ -490,9 +824,27 @@ fn render<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, fig: &Figure, targe
     root.fill(&WHITE).map_err(de)?;
     let body = root.margin(10, 0, 0, 0).titled(&fig.title, (FONT, TITLE_PX)).map_err(de)?;
     let y_area = y_label_area(fig)?;
-    let areas = body.split_evenly((fig.panels.len().max(1), 1));
+    let columns = fig.columns.clamp(1, fig.panels.len().max(1));
+    let areas = body.split_evenly((fig.panels.len().div_ceil(columns).max(1), columns));
+    let mut laid_out = Vec::with_capacity(fig.panels.len());
     for (area, panel) in areas.iter().zip(&fig.panels) {
-        draw_panel(area, panel, y_area, target)?;
+        let inner = if panel.caption.is_empty() {
+            area.clone()
+        } else {
+            area.titled(&panel.caption, (FONT, CAPTION_PX)).map_err(de)?
+        };
+        let layout = layout_panel(&inner, panel, y_area)?;
+        laid_out.push((inner, panel, layout));
+    }
+    if fig.share_y {
+        let t0 = laid_out.iter().map(|l| l.2.frame.t0).fold(f64::INFINITY, f64::min);
+        let t1 = laid_out.iter().map(|l| l.2.frame.t1).fold(f64::NEG_INFINITY, f64::max);
+        for (_, _, layout) in &mut laid_out {
+            (layout.frame.t0, layout.frame.t1) = (t0, t1);
+        }
+    }
+    for (inner, panel, layout) in laid_out {
+        draw_panel(&inner, panel, y_area, layout, target)?;
     }
     Ok(())
 }
@@ -506,6 +858,8 @@ fn y_label_area(fig: &Figure) -> Result<u32> {
         let (t0, t1) = y_bounds(p);
         let labels: Vec<String> = if p.log_y {
             log_ticks(t0, t1).into_iter().map(fmt_log).collect()
+        } else if p.integer_y {
+            LinearTicks::new(t0, t1, Y_LABELS).values.into_iter().map(fmt_iteration).collect()
         } else {
             let ticks = LinearTicks::new(t0, t1, Y_LABELS);
             ticks.values.iter().map(|&v| ticks.format(v)).collect()
@@ -518,7 +872,8 @@ fn y_label_area(fig: &Figure) -> Result<u32> {
     Ok(widest + slack + DESC_PX + 24)
 }
 
-/// Maps data to plotting-area pixels (y in "t-space": the value, or its log10 on a log axis).
+/// Maps data to plotting-area pixels (in "axis units": the value, or its log10 on a log axis; `x0`, `x1`
+/// in x's, `t0`, `t1` in y's).
 #[derive(Debug, Clone, Copy)]
 struct Frame {
     x0: f64,
@@ -527,7 +882,9 @@ struct Frame {
     t1: f64,
     w: f64,
     h: f64,
+    /// Log y.
     log: bool,
+    log_x: bool,
 }
 
 impl Frame {
@@ -535,16 +892,44 @@ impl Frame {
         if self.log { (y > 0.0).then(|| y.log10()) } else { Some(y) }
     }
 
+    fn s(&self, x: f64) -> Option<f64> {
+        if self.log_x { (x > 0.0).then(|| x.log10()) } else { Some(x) }
+    }
+
     fn px(&self, (x, y): (f64, f64)) -> Option<(f64, f64)> {
-        let t = self.t(y)?;
-        Some(((x - self.x0) / (self.x1 - self.x0) * self.w, (1.0 - (t - self.t0) / (self.t1 - self.t0)) * self.h))
+        let (s, t) = (self.s(x)?, self.t(y)?);
+        Some(((s - self.x0) / (self.x1 - self.x0) * self.w, (1.0 - (t - self.t0) / (self.t1 - self.t0)) * self.h))
+    }
+
+    /// The point if it can be drawn (finite, positive on a log axis), moved to at most 10^4 plot sizes
+    /// outside the plot: the backends map to `i32` pixels, which far-away points overflow.
+    fn clamp(&self, q: (f64, f64)) -> Option<(f64, f64)> {
+        let (s, t) = (self.s(q.0)?, self.t(q.1)?);
+        if !(s.is_finite() && t.is_finite()) {
+            return None;
+        }
+        let limit = |v: f64, log: bool, a: f64, b: f64, orig: f64| {
+            let d = 1e4 * (b - a).abs();
+            let c = v.clamp(a.min(b) - d, a.max(b) + d);
+            if c == v {
+                orig
+            } else if log {
+                10f64.powf(c)
+            } else {
+                c
+            }
+        };
+        Some((limit(s, self.log_x, self.x0, self.x1, q.0), limit(t, self.log, self.t0, self.t1, q.1)))
     }
 }
 
-fn draw_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, p: &Panel, y_area: u32, target: Target) -> Result<()> {
-    let inner =
-        if p.caption.is_empty() { area.clone() } else { area.titled(&p.caption, (FONT, CAPTION_PX)).map_err(de)? };
-    let mut builder = ChartBuilder::on(&inner);
+/// A panel's chart builder on its area (below its caption).
+fn chart_builder<'a, 'b, DB: DrawingBackend>(
+    inner: &'a DrawingArea<DB, Shift>,
+    p: &Panel,
+    y_area: u32,
+) -> ChartBuilder<'a, 'b, DB> {
+    let mut builder = ChartBuilder::on(inner);
     builder
         .margin_left(8)
         .margin_right(36)
@@ -552,42 +937,106 @@ fn draw_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, p: &Panel, y_ar
         .margin_bottom(6)
         .x_label_area_size(X_LABEL_AREA)
         .y_label_area_size(y_area);
+    builder
+}
+
+/// Where a panel's data go: its frame, what is drawn of every series, and the legend's position.
+struct Layout {
+    frame: Frame,
+    drawn: Vec<Vec<(f64, f64)>>,
+    legend: Option<Corner>,
+}
+
+fn layout_panel<DB: DrawingBackend>(inner: &DrawingArea<DB, Shift>, p: &Panel, y_area: u32) -> Result<Layout> {
+    let mut builder = chart_builder(inner, p, y_area);
     let (w, h) = builder.build_cartesian_2d(0f64..1f64, 0f64..1f64).map_err(de)?.plotting_area().dim_in_pixel();
     let (x0, x1) = x_bounds(p);
     let (t0, t1) = y_bounds(p);
-    let mut frame = Frame { x0, x1, t0, t1, w: f64::from(w.max(1)), h: f64::from(h.max(1)), log: p.log_y };
+    let mut frame =
+        Frame { x0, x1, t0, t1, w: f64::from(w.max(1)), h: f64::from(h.max(1)), log: p.log_y, log_x: p.log_x };
 
-    // What is drawn: long series reduced to a min/max envelope per pixel column.
+    // What is drawn: the drawable points; the lines reduced to a min/max envelope per pixel column.
     let drawn: Vec<Vec<(f64, f64)>> = p
         .series
         .iter()
         .map(|s| {
-            let pts: Vec<(f64, f64)> = s.points.iter().copied().filter(|&(_, y)| frame.t(y).is_some()).collect();
-            simplify(&pixel_envelope(&pts, &frame), &frame, SIMPLIFY_PX)
+            let pts: Vec<(f64, f64)> = s.points.iter().filter_map(|&q| frame.clamp(q)).collect();
+            if s.width == 0 || s.fill { pts } else { simplify(&pixel_envelope(&pts, &frame), &frame, SIMPLIFY_PX) }
         })
         .collect();
 
     let legend = if p.legend.is_empty() { None } else { Some(place_legend(p, &drawn, &mut frame)?) };
+    Ok(Layout { frame, drawn, legend })
+}
+
+fn draw_panel<DB: DrawingBackend>(
+    inner: &DrawingArea<DB, Shift>,
+    p: &Panel,
+    y_area: u32,
+    layout: Layout,
+    target: Target,
+) -> Result<()> {
+    let Layout { mut frame, drawn, legend } = layout;
+    let mut builder = chart_builder(inner, p, y_area);
+    if frame.log {
+        (frame.t0, frame.t1) = log_axis(frame.t0, frame.t1);
+    }
+    if frame.log_x {
+        (frame.x0, frame.x1) = log_axis(frame.x0, frame.x1);
+    }
 
     let x_ticks = LinearTicks::new(frame.x0, frame.x1, X_LABELS);
-    let iteration_axis = p.iteration_axis;
-    let xf = move |v: &f64| if iteration_axis { fmt_iteration(*v) } else { x_ticks.format(*v) };
-    if p.log_y {
-        let yf = |v: &f64| fmt_log(*v);
-        let y_range = (10f64.powf(frame.t0)..10f64.powf(frame.t1)).log_scale();
-        let mut chart = builder.build_cartesian_2d(frame.x0..frame.x1, y_range).map_err(de)?;
-        draw_body(&mut chart, p, &drawn, &xf, &yf, legend, target)
-    } else {
-        let y_ticks = LinearTicks::new(frame.t0, frame.t1, Y_LABELS);
-        let yf = move |v: &f64| y_ticks.format(*v);
-        let mut chart = builder.build_cartesian_2d(frame.x0..frame.x1, frame.t0..frame.t1).map_err(de)?;
-        draw_body(&mut chart, p, &drawn, &xf, &yf, legend, target)
+    let (log_x, iteration_axis) = (p.log_x, p.iteration_axis);
+    let xf = move |v: &f64| {
+        if log_x {
+            fmt_log(*v)
+        } else if iteration_axis {
+            fmt_iteration(*v)
+        } else {
+            x_ticks.format(*v)
+        }
+    };
+    let y_ticks = LinearTicks::new(frame.t0, frame.t1, Y_LABELS);
+    let (log_y, integer_y, label_max) = (p.log_y, p.integer_y, p.y_label_max);
+    let yf = move |v: &f64| {
+        let t = if log_y { v.log10() } else { *v };
+        if label_max.is_some_and(|m| t > m + 1e-9) {
+            String::new()
+        } else if log_y {
+            fmt_log(*v)
+        } else if integer_y {
+            fmt_iteration(*v)
+        } else {
+            y_ticks.format(*v)
+        }
+    };
+    let (xs, ys) = (frame.x0..frame.x1, frame.t0..frame.t1);
+    let pow = |r: std::ops::Range<f64>| (10f64.powf(r.start)..10f64.powf(r.end)).log_scale();
+    match (p.log_x, p.log_y) {
+        (false, false) => {
+            let mut chart = builder.build_cartesian_2d(xs, ys).map_err(de)?;
+            draw_body(&mut chart, p, &frame, &drawn, &xf, &yf, legend, target)
+        }
+        (false, true) => {
+            let mut chart = builder.build_cartesian_2d(xs, pow(ys)).map_err(de)?;
+            draw_body(&mut chart, p, &frame, &drawn, &xf, &yf, legend, target)
+        }
+        (true, false) => {
+            let mut chart = builder.build_cartesian_2d(pow(xs), ys).map_err(de)?;
+            draw_body(&mut chart, p, &frame, &drawn, &xf, &yf, legend, target)
+        }
+        (true, true) => {
+            let mut chart = builder.build_cartesian_2d(pow(xs), pow(ys)).map_err(de)?;
+            draw_body(&mut chart, p, &frame, &drawn, &xf, &yf, legend, target)
+        }
     }
 }
 
-fn draw_body<'a, DB, Y>(
-    chart: &mut ChartContext<'a, DB, Cartesian2d<RangedCoordf64, Y>>,
+#[allow(clippy::too_many_arguments)]
+fn draw_body<'a, DB, X, Y>(
+    chart: &mut ChartContext<'a, DB, Cartesian2d<X, Y>>,
     p: &Panel,
+    frame: &Frame,
     drawn: &[Vec<(f64, f64)>],
     xf: &dyn Fn(&f64) -> String,
     yf: &dyn Fn(&f64) -> String,
@@ -596,15 +1045,21 @@ fn draw_body<'a, DB, Y>(
 ) -> Result<()>
 where
     DB: DrawingBackend + 'a,
+    X: Ranged<ValueType = f64> + ValueFormatter<f64>,
     Y: Ranged<ValueType = f64> + ValueFormatter<f64>,
 {
-    // On an iteration axis, no more labels than integers (so no unlabelled ticks between them).
+    // On an integer axis, no more labels than integers (so no unlabelled ticks between them). On a log
+    // axis, few enough that only powers of ten are labelled.
+    let integers =
+        |r: std::ops::Range<f64>, most: usize| ((r.end - r.start).floor().max(0.0) as usize + 1).clamp(2, most);
     let x_labels = if p.iteration_axis {
-        let r = chart.x_range();
-        ((r.end - r.start).floor().max(0.0) as usize + 1).clamp(2, X_LABELS)
+        integers(chart.x_range(), X_LABELS)
+    } else if p.log_x {
+        Y_LABELS
     } else {
         X_LABELS
     };
+    let y_labels = if p.integer_y { integers(chart.y_range(), Y_LABELS) } else { Y_LABELS };
     chart
         .configure_mesh()
         .x_desc(p.x_desc.as_str())
@@ -612,12 +1067,12 @@ where
         .label_style((FONT, TICK_PX))
         .axis_desc_style((FONT, DESC_PX))
         .x_labels(x_labels)
-        .y_labels(Y_LABELS)
+        .y_labels(y_labels)
         .x_label_formatter(xf)
         .y_label_formatter(yf)
         .bold_line_style(BLACK.mix(0.14))
         .light_line_style(BLACK.mix(0.05))
-        .x_max_light_lines(4)
+        .x_max_light_lines(if p.log_x { 10 } else { 4 })
         .y_max_light_lines(if p.log_y { 10 } else { 4 })
         .draw()
         .map_err(de)?;
@@ -651,17 +1106,43 @@ where
                         + Circle::new((g / 2, 0), marker.max(3), color.filled())
                 });
             }
+            Glyph::Marker { color, marker, alpha } => {
+                anno.legend(move |(x, y)| {
+                    EmptyElement::at((x, y + dy)) + Circle::new((g / 2, 0), marker.max(3), color.mix(alpha).filled())
+                });
+            }
             Glyph::Cross(color) => {
                 anno.legend(move |(x, y)| {
                     EmptyElement::at((x, y + dy)) + Cross::new((g / 2, 0), 8, color.stroke_width(3))
                 });
+            }
+            Glyph::Bar { color, alpha } => {
+                anno.legend(move |(x, y)| {
+                    EmptyElement::at((x, y + dy))
+                        + Rectangle::new([(4, -8), (g - 4, 8)], color.mix(alpha).filled())
+                        + Rectangle::new([(4, -8), (g - 4, 8)], color.stroke_width(1))
+                });
+            }
+            Glyph::Text => {
+                anno.legend(move |(x, y)| EmptyElement::at((x, y)));
             }
         }
     }
 
     for (s, pts) in p.series.iter().zip(drawn) {
         let style = s.color.stroke_width(s.width);
-        if s.dashed {
+        if s.fill {
+            if pts.len() > 2 {
+                chart
+                    .draw_series(std::iter::once(Polygon::new(pts.clone(), s.color.mix(s.alpha).filled())))
+                    .map_err(de)?;
+                if s.width > 0 {
+                    chart.draw_series(std::iter::once(PathElement::new(pts.clone(), style))).map_err(de)?;
+                }
+            }
+        } else if s.width == 0 {
+            // Markers only.
+        } else if s.dashed {
             chart.draw_series(DashedLineSeries::new(pts.iter().copied(), 14, 9, style)).map_err(de)?;
         } else if target.split_paths && s.width > 1 {
             chart.draw_series(pts.windows(2).map(|w| PathElement::new(vec![w[0], w[1]], style))).map_err(de)?;
@@ -669,9 +1150,17 @@ where
             chart.draw_series(LineSeries::new(pts.iter().copied(), style)).map_err(de)?;
         }
         // Markers at every data point (the line may have been simplified).
-        let finite = || s.points.iter().copied().filter(|q| q.0.is_finite() && q.1.is_finite());
-        if s.marker > 0 {
-            chart.draw_series(finite().map(|q| Circle::new(q, s.marker, s.color.filled()))).map_err(de)?;
+        let finite = || s.points.iter().filter_map(|&q| frame.clamp(q));
+        match s.mark {
+            _ if s.marker == 0 => {}
+            Mark::Circle => {
+                let fill = s.color.mix(s.alpha).filled();
+                chart.draw_series(finite().map(|q| Circle::new(q, s.marker, fill))).map_err(de)?;
+            }
+            Mark::Cross => {
+                let stroke = s.color.mix(s.alpha).stroke_width(2);
+                chart.draw_series(finite().map(|q| Cross::new(q, s.marker, stroke))).map_err(de)?;
+            }
         }
         if s.end_cross
             && let Some(q) = finite().next_back()
@@ -704,8 +1193,11 @@ fn x_bounds(p: &Panel) -> (f64, f64) {
     if let Some(r) = p.x_range {
         return r;
     }
-    let b = bounds(p.series.iter().flat_map(|s| s.points.iter().map(|q| q.0)));
-    match b {
+    let xs = p.series.iter().flat_map(|s| s.points.iter().map(|q| q.0));
+    if p.log_x {
+        return bounds(xs.filter(|&x| x > 0.0).map(f64::log10)).map_or((-3.0, 0.0), |(a, b)| log_span(a, b));
+    }
+    match bounds(xs) {
         None => (0.0, 1.0),
         Some((a, b)) if p.iteration_axis => {
             let pad = if b - a <= 10.0 { 0.5 } else { 0.03 * (b - a) };
@@ -718,21 +1210,12 @@ fn x_bounds(p: &Panel) -> (f64, f64) {
 
 /// The y range in t-space (log10 on a log axis, then snapped to whole decades), with a little padding.
 fn y_bounds(p: &Panel) -> (f64, f64) {
+    if let Some(r) = p.y_range {
+        return r;
+    }
     let ys = p.series.iter().flat_map(|s| s.points.iter().map(|q| q.1));
     if p.log_y {
-        match bounds(ys.filter(|&y| y > 0.0).map(f64::log10)) {
-            None => (-3.0, 0.0),
-            Some((a, b)) => {
-                let pad = (0.04 * (b - a)).max(0.05);
-                let (lo, hi) = (a - pad, b + pad);
-                // At least two labelled powers of ten (a hair beyond, so rounding keeps the end labels).
-                if hi.floor() - lo.ceil() >= 1.0 {
-                    (lo, hi)
-                } else {
-                    (lo.floor() - 1e-9, hi.ceil().max(lo.floor() + 1.0) + 1e-9)
-                }
-            }
-        }
+        bounds(ys.filter(|&y| y > 0.0).map(f64::log10)).map_or((-3.0, 0.0), |(a, b)| log_span(a, b))
     } else {
         match bounds(ys) {
             None => (-1.0, 1.0),
@@ -747,6 +1230,23 @@ fn y_bounds(p: &Panel) -> (f64, f64) {
             }
         }
     }
+}
+
+/// A log10 range around `[a, b]` with a little padding, snapped to whole decades when it would otherwise
+/// hold fewer than two powers of ten (a hair beyond, so rounding keeps the end labels).
+fn log_span(a: f64, b: f64) -> (f64, f64) {
+    let pad = (0.04 * (b - a)).max(0.05);
+    let (lo, hi) = (a - pad, b + pad);
+    if hi.floor() - lo.ceil() >= 1.0 { (lo, hi) } else { (lo.floor() - 1e-9, hi.ceil().max(lo.floor() + 1.0) + 1e-9) }
+}
+
+/// A log axis range `[lo, hi]` (log10) that plotters can draw: ends within +-300 (normal numbers), at most
+/// 300 decades apart (a finite ratio; plotters loops near forever on an infinite one), `lo < hi`.
+fn log_axis(lo: f64, hi: f64) -> (f64, f64) {
+    const LIMIT: f64 = 300.0;
+    let hi = if hi.is_nan() { 0.0 } else { hi.clamp(-LIMIT + 1.0, LIMIT) };
+    let lo = if lo.is_nan() { hi - 1.0 } else { lo.max(-LIMIT).max(hi - LIMIT) };
+    if lo < hi { (lo, hi) } else { (hi - 1.0, hi) }
 }
 
 /// Min and max of the finite values, clamped to +-1e100 so that spans and paddings stay finite.
@@ -838,7 +1338,7 @@ fn pixel_envelope(pts: &[(f64, f64)], f: &Frame) -> Vec<(f64, f64)> {
     if pts.len() <= 2 * columns {
         return pts.to_vec();
     }
-    let column = |x: f64| ((x - f.x0) / (f.x1 - f.x0) * f.w).floor() as i64;
+    let column = |x: f64| f.s(x).map_or(i64::MIN, |s| ((s - f.x0) / (f.x1 - f.x0) * f.w).floor() as i64);
     let pixel = |q: (f64, f64)| f.px(q).map(|(x, y)| (x.round() as i64, y.round() as i64));
     let mut out = Vec::with_capacity(2 * columns + 2);
     let mut last_px = None;
@@ -992,8 +1492,14 @@ fn place_legend(p: &Panel, drawn: &[Vec<(f64, f64)>], frame: &mut Frame) -> Resu
                 let pad = f64::from(s.marker) + 2.0;
                 let r = [r[0] - pad, r[1] - pad, r[2] + pad, r[3] + pad];
                 let points = pts.iter().filter(|q| inside(**q, &r)).count();
-                let segments = pts.windows(2).filter(|w| segment_hits(w[0], w[1], &r)).count();
-                points + segments
+                let segments =
+                    if s.width == 0 { 0 } else { pts.windows(2).filter(|w| segment_hits(w[0], w[1], &r)).count() };
+                // A fill covers its bounding box (the histogram's bars are boxes).
+                let covered = s.fill
+                    && bounds(pts.iter().map(|q| q.0))
+                        .zip(bounds(pts.iter().map(|q| q.1)))
+                        .is_some_and(|((x0, x1), (y0, y1))| x0 < r[2] && x1 > r[0] && y0 < r[3] && y1 > r[1]);
+                points + segments + usize::from(covered)
             })
             .sum();
         if hits < best.0 {
@@ -1167,13 +1673,95 @@ mod tests {
         check_dir(dir.path(), &["robust"]);
     }
 
+    /// `n` pseudo-random sweep samples: the error grows away from the nominal plant, and the samples far
+    /// from it diverge (about 1 in 12).
+    fn sweep_samples(n: usize) -> Vec<SweepPoint> {
+        let mut state = 0x2545_f491_4f6c_dd1du64;
+        let mut uniform = move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        (0..n)
+            .map(|_| {
+                let l = 0.7 + 0.6 * uniform();
+                let mc = 0.8 + 0.4 * uniform();
+                let mismatch = (l - 1.0).abs() + 0.5 * (mc - 1.0).abs();
+                let diverged = mismatch > 0.26 && uniform() < 0.7;
+                let xe = 1e-6 * (14.0 * mismatch).exp() * 10f64.powf(1.5 * uniform());
+                SweepPoint {
+                    final_xe_rms_m: if diverged { f64::INFINITY } else { xe },
+                    pendulum_length_ratio: l,
+                    cart_mass_ratio: mc,
+                    diverged,
+                }
+            })
+            .collect()
+    }
+
+    const SWEEP: [&str; 2] = ["sweep-histogram", "sweep-scatter"];
+
+    #[test]
+    fn sweep_figures_write_four_files() {
+        let dir = tempfile::tempdir().unwrap();
+        let points = sweep_samples(200);
+        let diverged = points.iter().filter(|p| p.diverged).count();
+        assert!(diverged > 0 && diverged < 100, "{diverged} diverged");
+        sweep_figures(dir.path(), &points).unwrap();
+        check_dir(dir.path(), &SWEEP);
+        assert_eq!(fs::read_dir(dir.path()).unwrap().count(), 4);
+        let svg = fs::read_to_string(dir.path().join("sweep-histogram.svg")).unwrap();
+        assert!(svg.contains(&format!("{diverged} of 200 diverged")));
+    }
+
+    #[test]
+    fn degenerate_sweeps_still_draw() {
+        let point = |x: f64, diverged: bool| SweepPoint {
+            final_xe_rms_m: x,
+            pendulum_length_ratio: 1.0,
+            cart_mass_ratio: 1.0,
+            diverged,
+        };
+        let cases: Vec<Vec<SweepPoint>> = vec![
+            Vec::new(),
+            vec![point(1e-4, false)],
+            vec![point(f64::NAN, true), point(1e300, true)],
+            vec![point(3e-5, false); 50],
+            vec![point(f64::NAN, false), point(f64::INFINITY, false), point(0.0, false), point(-1.0, false)],
+            vec![point(1e-300, false), point(1e300, false), point(f64::MIN_POSITIVE, false), point(1.0, true)],
+            vec![SweepPoint { pendulum_length_ratio: f64::NAN, cart_mass_ratio: f64::INFINITY, ..point(1e-3, false) }],
+        ];
+        for points in cases {
+            let dir = tempfile::tempdir().unwrap();
+            sweep_figures(dir.path(), &points).unwrap();
+            check_dir(dir.path(), &SWEEP);
+        }
+    }
+
+    #[test]
+    fn log_histogram_bins() {
+        let h = log_histogram(&[1e-3, 1.5e-3, 9.9e-3, 1e-2, f64::NAN, 0.0, -1.0, f64::INFINITY]);
+        assert_eq!(h.per_decade, 5.0);
+        assert_eq!(h.bins.len(), 6);
+        assert_eq!(h.bins.iter().map(|b| b.2).collect::<Vec<_>>(), [2, 0, 0, 0, 1, 1]);
+        assert!((h.bins[0].0 - 1e-3).abs() < 1e-15 && (h.bins[5].1 / 10f64.powf(-1.8) - 1.0).abs() < 1e-12);
+        let one = log_histogram(&[2e-4; 3]);
+        assert_eq!(one.bins.len(), 1);
+        assert_eq!(one.bins[0].2, 3);
+        assert!(log_histogram(&[]).bins.is_empty());
+        let wide = log_histogram(&[1e-300, 1e300]);
+        assert!(wide.bins.len() <= 61 && wide.per_decade < 1.0);
+        assert_eq!(wide.bins.iter().map(|b| b.2).sum::<usize>(), 2);
+    }
+
     #[test]
     fn envelopes_keep_spikes() {
         let pts: Vec<(f64, f64)> = (0..100_000).map(|i| (i as f64, if i == 54_321 { 9.0 } else { 0.0 })).collect();
         let e = envelope(&pts, 2000);
         assert!(e.len() <= 4000);
         assert!(e.iter().any(|q| q.1 == 9.0));
-        let f = Frame { x0: 0.0, x1: 100_000.0, t0: -1.0, t1: 10.0, w: 1000.0, h: 300.0, log: false };
+        let f = Frame { x0: 0.0, x1: 100_000.0, t0: -1.0, t1: 10.0, w: 1000.0, h: 300.0, log: false, log_x: false };
         let p = pixel_envelope(&pts, &f);
         assert!(p.len() <= 2002);
         assert!(p.iter().any(|q| q.1 == 9.0));

@@ -1,0 +1,732 @@
+//! `robustness`, `sweep` and `merge`: campaigns of many learning runs, in parallel (rayon) and in shards.
+
+use std::collections::BTreeMap;
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::time::{Duration, Instant};
+
+use anyhow::{Context, Result, bail};
+use clap::Args;
+use indicatif::{ProgressBar, ProgressStyle};
+use nmp_ilc::campaign::{self, Distribution, Draw, Outcome, SweepSpec};
+use nmp_ilc::{CartPoleExperiment, NoObserver, RunReport};
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use crate::Failure;
+use crate::commands::Source;
+use crate::config::Setup;
+use crate::output::{self, ITERATION_COLUMNS, iteration_row, num, plots};
+
+/// Options shared by the campaign commands.
+#[derive(Debug, Args, Clone)]
+pub struct CampaignOptions {
+    /// Relative spread of the true m_c, m_p, l around the config's values, in (0, 1).
+    #[arg(long, default_value_t = 0.3, allow_negative_numbers = true)]
+    pub spread: f64,
+    /// A case diverges when ||x_e||_T exceeds this factor times its best iteration.
+    #[arg(long, value_name = "FACTOR", default_value_t = 100.0)]
+    pub growth_factor: f64,
+}
+
+impl CampaignOptions {
+    pub fn check(&self) -> Result<(), Failure> {
+        campaign::check_spread(self.spread).map_err(|e| Failure::BadInput(anyhow::anyhow!("invalid --spread: {e}")))?;
+        if !(self.growth_factor.is_finite() && self.growth_factor > 1.0) {
+            return Err(Failure::BadInput(anyhow::anyhow!(
+                "invalid --growth-factor {}: must be finite and > 1",
+                self.growth_factor
+            )));
+        }
+        Ok(())
+    }
+}
+
+/// `nmp-ilc robustness`.
+#[derive(Debug, Args)]
+pub struct RobustnessArgs {
+    #[command(flatten)]
+    pub source: Source,
+    #[command(flatten)]
+    pub options: CampaignOptions,
+    /// Output folder (default `results/<name>-robustness`).
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+}
+
+fn with_growth(e: &CartPoleExperiment, factor: f64) -> CartPoleExperiment {
+    let mut e = *e;
+    e.simulation.divergence_factor = Some(factor);
+    e
+}
+
+/// Runs one case with the configured law, without keeping time histories.
+fn run_case(setup: &Setup, e: &CartPoleExperiment) -> Result<RunReport, Failure> {
+    setup.run_on(e, &mut NoObserver).map_err(Failure::BadInput)
+}
+
+fn opt(x: Option<usize>) -> String {
+    x.map_or(String::new(), |k| k.to_string())
+}
+
+pub fn robustness(args: &RobustnessArgs) -> Result<(), Failure> {
+    let mut source = args.source.clone();
+    if source.preset.is_none() && source.config.is_none() {
+        source.preset = Some("paper-fig9".into());
+    }
+    let (setup, name) = source.resolve()?;
+    args.options.check()?;
+    let base = setup.experiment;
+    let cases = campaign::corner_cases(args.options.spread).map_err(|e| Failure::BadInput(e.into()))?;
+    let out = args.out.clone().unwrap_or_else(|| Path::new("results").join(format!("{name}-robustness")));
+    output::prepare_dir(&out).map_err(Failure::BadInput)?;
+    let base = with_growth(&base, args.options.growth_factor);
+    println!(
+        "nmp-ilc robustness: {name}, law {}, {} cases (nominal + 8 corners at +-{:.0} %), {} iterations each -> {}",
+        setup.law,
+        cases.len(),
+        100.0 * args.options.spread,
+        base.simulation.iterations,
+        out.display()
+    );
+    let start = Instant::now();
+    let reports: Vec<RunReport> =
+        cases.par_iter().map(|c| run_case(&setup, &base.with_true_ratios(c.ratios))).collect::<Result<_, _>>()?;
+    let wall_s = start.elapsed().as_secs_f64();
+
+    let mut header = vec!["case", "cart_mass_ratio", "pendulum_mass_ratio", "pendulum_length_ratio"];
+    header.extend(ITERATION_COLUMNS);
+    let rows = cases.iter().zip(&reports).flat_map(|(c, r)| {
+        r.iterations.iter().map(move |m| {
+            let mut row = vec![
+                c.name.clone(),
+                num(c.ratios.cart_mass),
+                num(c.ratios.pendulum_mass),
+                num(c.ratios.pendulum_length),
+            ];
+            row.extend(iteration_row(m));
+            row
+        })
+    });
+    output::write_csv(&out.join("robustness.csv"), &header, rows)?;
+    let outcomes: Vec<Outcome> = reports.iter().map(Outcome::from).collect();
+    let summary_header = [
+        "case",
+        "cart_mass_ratio",
+        "pendulum_mass_ratio",
+        "pendulum_length_ratio",
+        "final_xe_rms_m",
+        "min_xe_rms_m",
+        "min_iteration",
+        "diverged",
+        "stopped_iteration",
+        "reason",
+    ];
+    let summary_rows = cases.iter().zip(&outcomes).map(|(c, o)| {
+        vec![
+            c.name.clone(),
+            num(c.ratios.cart_mass),
+            num(c.ratios.pendulum_mass),
+            num(c.ratios.pendulum_length),
+            num(o.final_xe_rms_m),
+            num(o.min_xe_rms_m),
+            o.min_iteration.to_string(),
+            o.diverged.to_string(),
+            opt(o.stopped_iteration),
+            o.reason.clone().unwrap_or_default(),
+        ]
+    });
+    output::write_csv(&out.join("robustness-summary.csv"), &summary_header, summary_rows)?;
+    let resolved = Setup { experiment: base, ..setup.clone() };
+    output::write_atomic(&out.join("config.toml"), crate::config::to_toml(&resolved, &name).as_bytes())?;
+    let curves: Vec<plots::Curve> = cases
+        .iter()
+        .zip(&reports)
+        .map(|(c, r)| plots::Curve {
+            label: c.name.clone(),
+            points: r.iterations.iter().map(|m| (m.iteration as f64, m.xe_rms_m)).collect(),
+            stopped: r.diverged(),
+        })
+        .collect();
+    plots::log_curves(
+        &out,
+        "fig9-robustness",
+        &format!("||x_e||_T per iteration, true m_c, m_p, l at +-{:.0} % ({name})", 100.0 * args.options.spread),
+        "||x_e||_T [m]",
+        &curves,
+    )?;
+
+    println!(
+        "{:<16} {:>5} {:>5} {:>5} {:>12} {:>12} {:>5}  outcome",
+        "case", "m_c", "m_p", "l", "final [m]", "min [m]", "at k"
+    );
+    for (c, o) in cases.iter().zip(&outcomes) {
+        let outcome = match (&o.reason, o.stopped_iteration) {
+            (Some(reason), Some(k)) => format!("DIVERGED at iteration {k}: {reason}"),
+            _ => "ran all iterations".to_string(),
+        };
+        println!(
+            "{:<16} {:>5.2} {:>5.2} {:>5.2} {:>12.3e} {:>12.3e} {:>5}  {}",
+            c.name,
+            c.ratios.cart_mass,
+            c.ratios.pendulum_mass,
+            c.ratios.pendulum_length,
+            o.final_xe_rms_m,
+            o.min_xe_rms_m,
+            o.min_iteration,
+            outcome
+        );
+    }
+    let diverged = outcomes.iter().filter(|o| o.diverged).count();
+    println!(
+        "---\n{diverged} of {} cases diverged; wall time {:.2} s; results in {}",
+        cases.len(),
+        wall_s,
+        out.display()
+    );
+    Ok(())
+}
+
+/// `nmp-ilc sweep`.
+#[derive(Debug, Args)]
+pub struct SweepArgs {
+    #[command(flatten)]
+    pub source: Source,
+    #[command(flatten)]
+    pub options: CampaignOptions,
+    /// Number of samples in the whole campaign (all shards).
+    #[arg(long)]
+    pub samples: Option<u64>,
+    /// Distribution of the ratios: `uniform` on [1-s, 1+s], or `normal` (sd s/2, truncated to [1-s, 1+s]).
+    #[arg(long, default_value = "uniform")]
+    pub distribution: String,
+    /// Seed: sample i depends only on (seed, i).
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Run only shard I of N (1-based): the samples i with i mod N = I - 1.
+    #[arg(long, value_name = "I/N")]
+    pub shard: Option<String>,
+    /// Worker threads (default: all cores).
+    #[arg(long, value_name = "K")]
+    pub threads: Option<usize>,
+    /// Also draw the disturbance amplitude around the config's value.
+    #[arg(long)]
+    pub vary_disturbance: bool,
+    /// Also draw the Coulomb and viscous friction coefficients around the config's values.
+    #[arg(long)]
+    pub vary_friction: bool,
+    /// Output folder (default `results/<name>-sweep`).
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    /// Continue an interrupted sweep in DIR: skip the samples already in DIR/samples.csv.
+    #[arg(long, value_name = "DIR", conflicts_with = "out")]
+    pub resume: Option<PathBuf>,
+}
+
+/// What identifies a campaign, stored as `sweep.json` beside `samples.csv` (for --resume and merge).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SweepRecord {
+    pub name: String,
+    pub samples: u64,
+    pub spread: f64,
+    pub distribution: String,
+    pub seed: u64,
+    pub vary_disturbance: bool,
+    pub vary_friction: bool,
+    pub growth_factor: f64,
+    pub shard_index: u64,
+    pub shard_count: u64,
+    pub config_toml: String,
+}
+
+impl SweepRecord {
+    fn same_campaign(&self, other: &Self) -> bool {
+        let strip = |r: &Self| Self { shard_index: 0, shard_count: 0, ..r.clone() };
+        strip(self) == strip(other)
+    }
+}
+
+/// Parses `I/N` with 1 <= I <= N.
+pub fn parse_shard(text: &str) -> Result<(u64, u64)> {
+    let (i, n) = text.split_once('/').with_context(|| format!("invalid --shard {text:?}: expected I/N, e.g. 2/8"))?;
+    let i: u64 = i.trim().parse().with_context(|| format!("invalid --shard {text:?}: I is not a whole number"))?;
+    let n: u64 = n.trim().parse().with_context(|| format!("invalid --shard {text:?}: N is not a whole number"))?;
+    if n == 0 || i == 0 || i > n {
+        bail!("invalid --shard {text:?}: need 1 <= I <= N");
+    }
+    Ok((i, n))
+}
+
+/// One row of `samples.csv`.
+#[derive(Debug, Clone)]
+struct SampleRow {
+    index: u64,
+    fields: Vec<String>,
+    final_xe_rms_m: f64,
+    diverged: bool,
+    ratio_l: f64,
+    ratio_mc: f64,
+}
+
+fn sample_header(spec: &SweepSpec) -> Vec<&'static str> {
+    let mut h = vec!["sample", "cart_mass_kg", "pendulum_mass_kg", "pendulum_length_m"];
+    if spec.vary_disturbance {
+        h.push("disturbance_amplitude_n");
+    }
+    if spec.vary_friction {
+        h.extend(["coulomb_friction_n", "viscous_friction_n_s_per_m"]);
+    }
+    h.extend([
+        "cart_mass_ratio",
+        "pendulum_length_ratio",
+        "final_xe_rms_m",
+        "min_xe_rms_m",
+        "first_below_1e-3",
+        "first_below_1e-4",
+        "diverged",
+        "reason",
+    ]);
+    h
+}
+
+fn sample_row(spec: &SweepSpec, e: &CartPoleExperiment, d: &Draw, o: &Outcome) -> SampleRow {
+    let p = &e.plant;
+    let mut f = vec![
+        d.index.to_string(),
+        num(p.parameters.cart_mass_kg),
+        num(p.parameters.pendulum_mass_kg),
+        num(p.parameters.pendulum_length_m),
+    ];
+    if spec.vary_disturbance {
+        f.push(num(p.disturbance_amplitude_n));
+    }
+    if spec.vary_friction {
+        f.extend([num(p.coulomb_friction_n), num(p.viscous_friction_n_s_per_m)]);
+    }
+    f.extend([
+        num(d.ratios.cart_mass),
+        num(d.ratios.pendulum_length),
+        num(o.final_xe_rms_m),
+        num(o.min_xe_rms_m),
+        opt(o.first_below_1e3),
+        opt(o.first_below_1e4),
+        o.diverged.to_string(),
+        o.reason.clone().unwrap_or_default(),
+    ]);
+    SampleRow {
+        index: d.index,
+        fields: f,
+        final_xe_rms_m: o.final_xe_rms_m,
+        diverged: o.diverged,
+        ratio_l: d.ratios.pendulum_length,
+        ratio_mc: d.ratios.cart_mass,
+    }
+}
+
+/// Reads a `samples.csv` back.
+fn read_samples(path: &Path) -> Result<(Vec<String>, Vec<SampleRow>)> {
+    let mut r = csv::Reader::from_path(path).with_context(|| format!("cannot read {}", path.display()))?;
+    let header: Vec<String> = r.headers()?.iter().map(str::to_string).collect();
+    let col = |name: &str| {
+        header.iter().position(|h| h == name).with_context(|| format!("{} has no column {name}", path.display()))
+    };
+    let (ci, cf, cd, cl, cm) = (
+        col("sample")?,
+        col("final_xe_rms_m")?,
+        col("diverged")?,
+        col("pendulum_length_ratio")?,
+        col("cart_mass_ratio")?,
+    );
+    let mut rows = Vec::new();
+    for (line, rec) in r.records().enumerate() {
+        let rec = rec.with_context(|| format!("{}: malformed row {}", path.display(), line + 2))?;
+        let parse = |c: usize| -> Result<f64> {
+            rec.get(c)
+                .unwrap_or("")
+                .parse::<f64>()
+                .with_context(|| format!("{}: bad number in row {}", path.display(), line + 2))
+        };
+        rows.push(SampleRow {
+            index: rec
+                .get(ci)
+                .unwrap_or("")
+                .parse()
+                .with_context(|| format!("{}: bad sample index in row {}", path.display(), line + 2))?,
+            fields: rec.iter().map(str::to_string).collect(),
+            final_xe_rms_m: parse(cf)?,
+            diverged: rec.get(cd) == Some("true"),
+            ratio_l: parse(cl)?,
+            ratio_mc: parse(cm)?,
+        });
+    }
+    Ok((header, rows))
+}
+
+fn write_samples(dir: &Path, header: &[&str], rows: &BTreeMap<u64, SampleRow>) -> Result<()> {
+    output::write_csv(&dir.join("samples.csv"), header, rows.values().map(|r| r.fields.clone()))
+}
+
+/// `sweep-summary.json`.
+#[derive(Debug, Serialize)]
+struct SweepSummary {
+    count: usize,
+    #[serde(rename = "fraction_below_1e-3")]
+    fraction_below_1e3: f64,
+    #[serde(rename = "fraction_below_1e-4")]
+    fraction_below_1e4: f64,
+    fraction_diverged: f64,
+    percentiles_of: &'static str,
+    final_xe_rms_m_p5: Option<f64>,
+    final_xe_rms_m_p50: Option<f64>,
+    final_xe_rms_m_p95: Option<f64>,
+    complete: bool,
+    samples_expected: u64,
+}
+
+fn percentile(sorted: &[f64], p: f64) -> Option<f64> {
+    if sorted.is_empty() {
+        return None;
+    }
+    let pos = p / 100.0 * (sorted.len() - 1) as f64;
+    let (lo, hi) = (pos.floor() as usize, pos.ceil() as usize);
+    Some(sorted[lo] + (sorted[hi] - sorted[lo]) * (pos - lo as f64))
+}
+
+fn summarize(rows: &BTreeMap<u64, SampleRow>, expected: u64) -> SweepSummary {
+    let n = rows.len();
+    let frac = |f: &dyn Fn(&SampleRow) -> bool| {
+        if n == 0 { 0.0 } else { rows.values().filter(|r| f(r)).count() as f64 / n as f64 }
+    };
+    let mut finals: Vec<f64> =
+        rows.values().filter(|r| !r.diverged && r.final_xe_rms_m.is_finite()).map(|r| r.final_xe_rms_m).collect();
+    finals.sort_by(f64::total_cmp);
+    SweepSummary {
+        count: n,
+        fraction_below_1e3: frac(&|r| !r.diverged && r.final_xe_rms_m < 1e-3),
+        fraction_below_1e4: frac(&|r| !r.diverged && r.final_xe_rms_m < 1e-4),
+        fraction_diverged: frac(&|r| r.diverged),
+        percentiles_of: "final_xe_rms_m of the samples that did not diverge",
+        final_xe_rms_m_p5: percentile(&finals, 5.0),
+        final_xe_rms_m_p50: percentile(&finals, 50.0),
+        final_xe_rms_m_p95: percentile(&finals, 95.0),
+        complete: n as u64 == expected,
+        samples_expected: expected,
+    }
+}
+
+fn write_sweep_outputs(dir: &Path, header: &[&str], rows: &BTreeMap<u64, SampleRow>, expected: u64) -> Result<()> {
+    write_samples(dir, header, rows)?;
+    let summary = summarize(rows, expected);
+    output::write_json(&dir.join("sweep-summary.json"), &summary)?;
+    let points: Vec<plots::SweepPoint> = rows
+        .values()
+        .map(|r| plots::SweepPoint {
+            final_xe_rms_m: r.final_xe_rms_m,
+            pendulum_length_ratio: r.ratio_l,
+            cart_mass_ratio: r.ratio_mc,
+            diverged: r.diverged,
+        })
+        .collect();
+    plots::sweep_figures(dir, &points)?;
+    Ok(())
+}
+
+/// Set by Ctrl-C; workers start no new sample once it is set.
+static INTERRUPTED: AtomicBool = AtomicBool::new(false);
+
+pub fn sweep(args: &SweepArgs) -> Result<(), Failure> {
+    let bad = |e: anyhow::Error| Failure::BadInput(e);
+    let (setup, name) = args.source.resolve()?;
+    args.options.check()?;
+    let base = setup.experiment;
+    let samples = args.samples.ok_or_else(|| bad(anyhow::anyhow!("--samples N is required")))?;
+    if samples == 0 {
+        return Err(bad(anyhow::anyhow!("invalid --samples 0: need at least one sample")));
+    }
+    let distribution = Distribution::from_name(&args.distribution).ok_or_else(|| {
+        bad(anyhow::anyhow!("invalid --distribution {:?}: must be uniform or normal", args.distribution))
+    })?;
+    let (shard_index, shard_count) = match &args.shard {
+        Some(s) => parse_shard(s).map_err(bad)?,
+        None => (1, 1),
+    };
+    if args.threads == Some(0) {
+        return Err(bad(anyhow::anyhow!("invalid --threads 0: need at least one thread")));
+    }
+    let spec = SweepSpec {
+        spread: args.options.spread,
+        distribution,
+        seed: args.seed,
+        vary_disturbance: args.vary_disturbance,
+        vary_friction: args.vary_friction,
+    };
+    let base = with_growth(&base, args.options.growth_factor);
+    let record = SweepRecord {
+        name: name.clone(),
+        samples,
+        spread: spec.spread,
+        distribution: distribution.name().into(),
+        seed: spec.seed,
+        vary_disturbance: spec.vary_disturbance,
+        vary_friction: spec.vary_friction,
+        growth_factor: args.options.growth_factor,
+        shard_index,
+        shard_count,
+        config_toml: crate::config::to_toml(&Setup { experiment: base, ..setup.clone() }, &name),
+    };
+    let header = sample_header(&spec);
+    let mut done: BTreeMap<u64, SampleRow> = BTreeMap::new();
+    let out = match &args.resume {
+        Some(dir) => {
+            let text = std::fs::read_to_string(dir.join("sweep.json"))
+                .with_context(|| format!("--resume {}: no sweep.json there", dir.display()))
+                .map_err(bad)?;
+            let previous: SweepRecord = serde_json::from_str(&text)
+                .with_context(|| format!("--resume {}: unreadable sweep.json", dir.display()))
+                .map_err(bad)?;
+            if previous != record {
+                return Err(bad(anyhow::anyhow!(
+                    "--resume {}: that sweep was started with other settings (seed, spread, samples, shard, flags or config); \
+                     give the same arguments as the interrupted run",
+                    dir.display()
+                )));
+            }
+            if dir.join("samples.csv").exists() {
+                let (h, rows) = read_samples(&dir.join("samples.csv")).map_err(bad)?;
+                if h != header {
+                    return Err(bad(anyhow::anyhow!("--resume {}: samples.csv has other columns", dir.display())));
+                }
+                done.extend(rows.into_iter().map(|r| (r.index, r)));
+            }
+            dir.clone()
+        }
+        None => args.out.clone().unwrap_or_else(|| Path::new("results").join(format!("{name}-sweep"))),
+    };
+    output::prepare_dir(&out).map_err(bad)?;
+    output::write_json(&out.join("sweep.json"), &record)?;
+
+    let todo: Vec<u64> = (0..samples).filter(|i| i % shard_count == shard_index - 1 && !done.contains_key(i)).collect();
+    let shard_total = (0..samples).filter(|i| i % shard_count == shard_index - 1).count() as u64;
+    let threads = args.threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().context("cannot start worker threads")?;
+    let _ = ctrlc::set_handler(|| INTERRUPTED.store(true, Ordering::SeqCst));
+    println!(
+        "nmp-ilc sweep: {name}, {} samples ({} in shard {shard_index}/{shard_count}, {} to run), spread +-{:.0} % {}, seed {}, {threads} threads -> {}",
+        samples,
+        shard_total,
+        todo.len(),
+        100.0 * spec.spread,
+        distribution.name(),
+        spec.seed,
+        out.display()
+    );
+    let progress = Progress::new(todo.len() as u64);
+    let start = Instant::now();
+    let results: Mutex<Vec<SampleRow>> = Mutex::new(Vec::new());
+    let failure: Mutex<Option<Failure>> = Mutex::new(None);
+    // Chunks, so that finished samples are checkpointed to samples.csv as the campaign goes.
+    let chunk = (threads * 8).max(16);
+    for ids in todo.chunks(chunk) {
+        if INTERRUPTED.load(Ordering::SeqCst) {
+            break;
+        }
+        pool.install(|| {
+            ids.par_iter().for_each(|&i| {
+                if INTERRUPTED.load(Ordering::SeqCst) {
+                    return;
+                }
+                let draw = spec.draw(i);
+                let e = spec.apply(&base, &draw);
+                match run_case(&setup, &e) {
+                    Ok(report) => {
+                        let row = sample_row(&spec, &e, &draw, &Outcome::from(&report));
+                        if let Ok(mut r) = results.lock() {
+                            r.push(row);
+                        }
+                    }
+                    Err(f) => {
+                        if let Ok(mut slot) = failure.lock() {
+                            slot.get_or_insert(f);
+                        }
+                    }
+                }
+                progress.tick();
+            })
+        });
+        if let Some(f) = failure.lock().ok().and_then(|mut f| f.take()) {
+            return Err(f);
+        }
+        if let Ok(mut r) = results.lock() {
+            done.extend(r.drain(..).map(|row| (row.index, row)));
+        }
+        write_samples(&out, &header, &done)?;
+    }
+    progress.finish();
+    let wall_s = start.elapsed().as_secs_f64();
+    write_sweep_outputs(&out, &header, &done, shard_total)?;
+    let s = summarize(&done, shard_total);
+    let ran = done.len() as u64;
+    println!(
+        "---\n{} samples: {:.1} % below 1e-3 m, {:.1} % below 1e-4 m, {:.1} % diverged; median final error {}",
+        s.count,
+        100.0 * s.fraction_below_1e3,
+        100.0 * s.fraction_below_1e4,
+        100.0 * s.fraction_diverged,
+        s.final_xe_rms_m_p50.map_or("n/a".into(), |v| format!("{v:.3e} m"))
+    );
+    println!(
+        "wall time {wall_s:.2} s ({:.1} samples/s); results in {}",
+        todo.len() as f64 / wall_s.max(1e-9),
+        out.display()
+    );
+    if ran < shard_total {
+        let mut cmd: Vec<String> = std::env::args().collect();
+        if let Some(pos) = cmd.iter().position(|a| a == "--out") {
+            cmd.drain(pos..(pos + 2).min(cmd.len()));
+        }
+        if !cmd.iter().any(|a| a == "--resume") {
+            cmd.push("--resume".into());
+            cmd.push(out.display().to_string());
+        }
+        println!(
+            "interrupted: {ran} of {shard_total} samples are in {}/samples.csv; resume with:\n  {}",
+            out.display(),
+            cmd.join(" ")
+        );
+        return Err(Failure::Interrupted);
+    }
+    Ok(())
+}
+
+/// A progress bar on a terminal, plain periodic lines otherwise.
+struct Progress {
+    bar: Option<ProgressBar>,
+    total: u64,
+    count: AtomicUsize,
+    last_line: Mutex<Instant>,
+    start: Instant,
+}
+
+impl Progress {
+    fn new(total: u64) -> Self {
+        let bar = std::io::stderr().is_terminal().then(|| {
+            let b = ProgressBar::new(total);
+            if let Ok(style) = ProgressStyle::with_template("{bar:40} {pos}/{len} samples  {per_sec}  ETA {eta}") {
+                b.set_style(style);
+            }
+            b
+        });
+        Self { bar, total, count: AtomicUsize::new(0), last_line: Mutex::new(Instant::now()), start: Instant::now() }
+    }
+
+    fn tick(&self) {
+        let n = self.count.fetch_add(1, Ordering::SeqCst) + 1;
+        if let Some(b) = &self.bar {
+            b.inc(1);
+            return;
+        }
+        if let Ok(mut last) = self.last_line.lock()
+            && (last.elapsed() >= Duration::from_secs(5) || n as u64 == self.total)
+        {
+            *last = Instant::now();
+            let el = self.start.elapsed().as_secs_f64();
+            let rate = n as f64 / el.max(1e-9);
+            let eta = (self.total as f64 - n as f64) / rate.max(1e-9);
+            eprintln!("  {n}/{} samples  {rate:.1}/s  ETA {eta:.0} s", self.total);
+        }
+    }
+
+    fn finish(&self) {
+        if let Some(b) = &self.bar {
+            b.finish();
+        }
+    }
+}
+
+/// `nmp-ilc merge`.
+#[derive(Debug, Args)]
+pub struct MergeArgs {
+    /// The shard folders (each with samples.csv and sweep.json).
+    #[arg(required = true, value_name = "DIR")]
+    pub dirs: Vec<PathBuf>,
+    /// Output folder for the merged campaign.
+    #[arg(long, value_name = "DIR", default_value = "results/merged-sweep")]
+    pub out: PathBuf,
+}
+
+pub fn merge(args: &MergeArgs) -> Result<(), Failure> {
+    let bad = |e: anyhow::Error| Failure::BadInput(e);
+    let mut first: Option<(SweepRecord, Vec<String>)> = None;
+    let mut rows: BTreeMap<u64, SampleRow> = BTreeMap::new();
+    let mut shards = std::collections::BTreeSet::new();
+    for dir in &args.dirs {
+        let text = std::fs::read_to_string(dir.join("sweep.json"))
+            .with_context(|| format!("{}: no sweep.json (not a sweep folder?)", dir.display()))
+            .map_err(bad)?;
+        let rec: SweepRecord = serde_json::from_str(&text)
+            .with_context(|| format!("{}: unreadable sweep.json", dir.display()))
+            .map_err(bad)?;
+        let (header, part) = read_samples(&dir.join("samples.csv")).map_err(bad)?;
+        match &first {
+            None => first = Some((rec.clone(), header)),
+            Some((r0, h0)) => {
+                if !r0.same_campaign(&rec) || *h0 != header {
+                    return Err(bad(anyhow::anyhow!(
+                        "{}: a different campaign than {}",
+                        dir.display(),
+                        args.dirs[0].display()
+                    )));
+                }
+            }
+        }
+        shards.insert((rec.shard_index, rec.shard_count));
+        for r in part {
+            if rows.insert(r.index, r).is_some() {
+                return Err(bad(anyhow::anyhow!("{}: sample appears in two folders", dir.display())));
+            }
+        }
+    }
+    let Some((rec, header)) = first else { return Err(bad(anyhow::anyhow!("no folders to merge"))) };
+    output::prepare_dir(&args.out).map_err(bad)?;
+    let header: Vec<&str> = header.iter().map(String::as_str).collect();
+    write_sweep_outputs(&args.out, &header, &rows, rec.samples)?;
+    let merged = SweepRecord { shard_index: 1, shard_count: 1, ..rec.clone() };
+    output::write_json(&args.out.join("sweep.json"), &merged)?;
+    println!(
+        "merged {} folders ({} shards): {} of {} samples -> {}",
+        args.dirs.len(),
+        shards.len(),
+        rows.len(),
+        rec.samples,
+        args.out.display()
+    );
+    if (rows.len() as u64) < rec.samples {
+        println!("note: {} samples are missing (shards not run or interrupted)", rec.samples - rows.len() as u64);
+    }
+    Ok(())
+}
+
+/// Keeps the growth-factor helper testable.
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn shards_parse() {
+        assert_eq!(parse_shard("2/8").unwrap(), (2, 8));
+        for bad in ["3/2", "0/2", "1/0", "a/b", "12", "1/2/3"] {
+            assert!(parse_shard(bad).is_err(), "{bad}");
+        }
+    }
+
+    #[test]
+    fn percentiles_interpolate() {
+        let v = [1.0, 2.0, 3.0, 4.0, 5.0];
+        assert_eq!(percentile(&v, 50.0), Some(3.0));
+        assert_eq!(percentile(&v, 0.0), Some(1.0));
+        assert!((percentile(&v, 95.0).unwrap() - 4.8).abs() < 1e-12);
+        assert_eq!(percentile(&[], 50.0), None);
+    }
+}

@@ -1,0 +1,178 @@
+//! `nmp-ilc compare`: learning laws side by side, on the case and optionally its +-spread corners.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use anyhow::anyhow;
+use clap::Args;
+use nmp_ilc::campaign::{self, Case, Outcome};
+use nmp_ilc::{InitialFeedforward, LawSpec, NoObserver, RunReport};
+use rayon::prelude::*;
+
+use crate::Failure;
+use crate::campaigns::CampaignOptions;
+use crate::commands::Source;
+use crate::config::Setup;
+use crate::output::{self, ITERATION_COLUMNS, iteration_row, num, plots};
+
+/// `nmp-ilc compare`.
+#[derive(Debug, Args)]
+pub struct CompareArgs {
+    #[command(flatten)]
+    pub source: Source,
+    /// Comma-separated laws (default: all): none, naive, paper, model-inverse, harmonic-inverse, harmonic-newton.
+    #[arg(long, value_name = "A,B,...", value_delimiter = ',')]
+    pub laws: Option<Vec<String>>,
+    /// Also run the 8 corners of the true m_c, m_p, l at +-spread.
+    #[arg(long)]
+    pub corners: bool,
+    #[command(flatten)]
+    pub options: CampaignOptions,
+    /// Output folder (default `results/<name>-compare`).
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+}
+
+fn opt(x: Option<usize>) -> String {
+    x.map_or(String::new(), |k| k.to_string())
+}
+
+pub fn compare(args: &CompareArgs) -> Result<(), Failure> {
+    let bad = Failure::BadInput;
+    let (setup, name) = args.source.resolve()?;
+    args.options.check()?;
+    let names: Vec<&'static str> = match &args.laws {
+        None => LawSpec::ALL_NAMES.to_vec(),
+        Some(list) => list
+            .iter()
+            .map(|l| {
+                LawSpec::ALL_NAMES.iter().copied().find(|n| n == &l.trim()).ok_or_else(|| {
+                    bad(anyhow!("invalid --laws entry {l:?}: must be one of {}", LawSpec::ALL_NAMES.join(", ")))
+                })
+            })
+            .collect::<Result<_, _>>()?,
+    };
+    if names.is_empty() {
+        return Err(bad(anyhow!("--laws is empty")));
+    }
+    let mut specs = Vec::new();
+    for n in &names {
+        let spec = setup.spec_of(n).map_err(bad)?;
+        setup.experiment.build_law(&spec, setup.initial).map_err(|e| bad(e.into()))?;
+        specs.push(spec);
+    }
+    let all_cases = campaign::corner_cases(args.options.spread).map_err(|e| bad(e.into()))?;
+    let cases: Vec<Case> = if args.corners { all_cases } else { all_cases.into_iter().take(1).collect() };
+    let out = args.out.clone().unwrap_or_else(|| Path::new("results").join(format!("{name}-compare")));
+    output::prepare_dir(&out).map_err(bad)?;
+    let mut base = setup.experiment;
+    base.simulation.divergence_factor = Some(args.options.growth_factor);
+    let start_note =
+        if setup.initial == InitialFeedforward::ModelInverse { ", each from v^0 = v_d (model inverse)" } else { "" };
+    println!(
+        "nmp-ilc compare: {name}, {} laws x {} cases{start_note}, {} iterations -> {}",
+        specs.len(),
+        cases.len(),
+        base.simulation.iterations,
+        out.display()
+    );
+    let jobs: Vec<(usize, usize)> = (0..specs.len()).flat_map(|l| (0..cases.len()).map(move |c| (l, c))).collect();
+    let start = Instant::now();
+    let reports: Vec<RunReport> = jobs
+        .par_iter()
+        .map(|&(l, c)| {
+            base.with_true_ratios(cases[c].ratios)
+                .run_with_law(&specs[l], setup.initial, &mut NoObserver)
+                .map_err(|e| Failure::BadInput(e.into()))
+        })
+        .collect::<Result<_, _>>()?;
+    let wall_s = start.elapsed().as_secs_f64();
+
+    let mut header = vec!["law", "case"];
+    header.extend(ITERATION_COLUMNS);
+    let rows = jobs.iter().zip(&reports).flat_map(|(&(l, c), r)| {
+        let (law, case) = (names[l], cases[c].name.clone());
+        r.iterations.iter().map(move |m| {
+            let mut row = vec![law.to_string(), case.clone()];
+            row.extend(iteration_row(m));
+            row
+        })
+    });
+    output::write_csv(&out.join("compare.csv"), &header, rows)?;
+    let outcomes: Vec<Outcome> = reports.iter().map(Outcome::from).collect();
+    let summary_header = [
+        "law",
+        "case",
+        "cart_mass_ratio",
+        "pendulum_mass_ratio",
+        "pendulum_length_ratio",
+        "final_xe_rms_m",
+        "min_xe_rms_m",
+        "first_below_1e-3",
+        "first_below_1e-4",
+        "first_below_1e-6",
+        "diverged",
+        "reason",
+    ];
+    let summary_rows = jobs.iter().zip(&outcomes).map(|(&(l, c), o)| {
+        let r = cases[c].ratios;
+        vec![
+            names[l].to_string(),
+            cases[c].name.clone(),
+            num(r.cart_mass),
+            num(r.pendulum_mass),
+            num(r.pendulum_length),
+            num(o.final_xe_rms_m),
+            num(o.min_xe_rms_m),
+            opt(o.first_below_1e3),
+            opt(o.first_below_1e4),
+            opt(o.first_below_1e6),
+            o.diverged.to_string(),
+            o.reason.clone().unwrap_or_default(),
+        ]
+    });
+    output::write_csv(&out.join("compare-summary.csv"), &summary_header, summary_rows)?;
+    let resolved = Setup { experiment: base, ..setup.clone() };
+    output::write_atomic(&out.join("config.toml"), crate::config::to_toml(&resolved, &name).as_bytes())?;
+    let panels: Vec<(String, Vec<plots::Curve>)> = (0..cases.len())
+        .map(|c| {
+            let curves = (0..specs.len())
+                .map(|l| {
+                    let r = &reports[l * cases.len() + c];
+                    plots::Curve {
+                        label: names[l].to_string(),
+                        points: r.iterations.iter().map(|m| (m.iteration as f64, m.xe_rms_m)).collect(),
+                        stopped: r.diverged(),
+                    }
+                })
+                .collect();
+            (cases[c].name.clone(), curves)
+        })
+        .collect();
+    plots::log_curve_panels(&out, "compare", &format!("Learning laws compared ({name})"), "||x_e||_T [m]", &panels)?;
+
+    let fmt_k = |x: Option<usize>| x.map_or("-".to_string(), |k| k.to_string());
+    println!(
+        "{:<17} {:<14} {:>11} {:>11} {:>5} {:>5} {:>5}  outcome",
+        "law", "case", "final [m]", "min [m]", "<1e-3", "<1e-4", "<1e-6"
+    );
+    for (&(l, c), o) in jobs.iter().zip(&outcomes) {
+        let outcome = match (&o.reason, o.stopped_iteration) {
+            (Some(reason), Some(k)) => format!("DIVERGED at iteration {k}: {reason}"),
+            _ => "ran all iterations".to_string(),
+        };
+        println!(
+            "{:<17} {:<14} {:>11.3e} {:>11.3e} {:>5} {:>5} {:>5}  {}",
+            names[l],
+            cases[c].name,
+            o.final_xe_rms_m,
+            o.min_xe_rms_m,
+            fmt_k(o.first_below_1e3),
+            fmt_k(o.first_below_1e4),
+            fmt_k(o.first_below_1e6),
+            outcome
+        );
+    }
+    println!("---\nwall time {wall_s:.2} s; results in {}", out.display());
+    Ok(())
+}
