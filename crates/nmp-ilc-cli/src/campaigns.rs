@@ -524,44 +524,48 @@ pub fn sweep(args: &SweepArgs) -> Result<(), Failure> {
     );
     let progress = Progress::new(todo.len() as u64);
     let start = Instant::now();
-    let results: Mutex<Vec<SampleRow>> = Mutex::new(Vec::new());
-    let failure: Mutex<Option<Failure>> = Mutex::new(None);
-    // Chunks, so that finished samples are checkpointed to samples.csv as the campaign goes.
-    let chunk = (threads * 8).max(16);
-    for ids in todo.chunks(chunk) {
-        if INTERRUPTED.load(Ordering::SeqCst) {
-            break;
-        }
-        pool.install(|| {
-            ids.par_iter().for_each(|&i| {
-                if INTERRUPTED.load(Ordering::SeqCst) {
-                    return;
-                }
-                let draw = spec.draw(i);
-                let e = spec.apply(&base, &draw);
-                match run_case(&setup, &e) {
-                    Ok(report) => {
-                        let row = sample_row(&spec, &e, &draw, &Outcome::from(&report));
-                        if let Ok(mut r) = results.lock() {
-                            r.push(row);
-                        }
+    // Workers send each finished sample to this thread, which checkpoints samples.csv every few seconds
+    // (no barrier between samples, so both cores stay busy).
+    let stop = AtomicBool::new(false);
+    let mut failure: Option<Failure> = None;
+    let (tx, rx) = std::sync::mpsc::channel::<Result<SampleRow, Failure>>();
+    let checkpoint_result = std::thread::scope(|scope| -> Result<()> {
+        let (spec, base, setup, stop, todo, pool) = (&spec, &base, &setup, &stop, &todo, &pool);
+        scope.spawn(move || {
+            pool.install(|| {
+                todo.par_iter().for_each_with(tx, |tx, &i| {
+                    if INTERRUPTED.load(Ordering::SeqCst) || stop.load(Ordering::SeqCst) {
+                        return;
                     }
-                    Err(f) => {
-                        if let Ok(mut slot) = failure.lock() {
-                            slot.get_or_insert(f);
-                        }
-                    }
-                }
-                progress.tick();
+                    let draw = spec.draw(i);
+                    let e = spec.apply(base, &draw);
+                    let row = run_case(setup, &e).map(|report| sample_row(spec, &e, &draw, &Outcome::from(&report)));
+                    let _ = tx.send(row);
+                })
             })
         });
-        if let Some(f) = failure.lock().ok().and_then(|mut f| f.take()) {
-            return Err(f);
+        let mut last_checkpoint = Instant::now();
+        for message in rx {
+            match message {
+                Ok(row) => {
+                    done.insert(row.index, row);
+                    progress.tick();
+                    if last_checkpoint.elapsed() >= Duration::from_secs(2) {
+                        write_samples(&out, &header, &done)?;
+                        last_checkpoint = Instant::now();
+                    }
+                }
+                Err(f) => {
+                    stop.store(true, Ordering::SeqCst);
+                    failure.get_or_insert(f);
+                }
+            }
         }
-        if let Ok(mut r) = results.lock() {
-            done.extend(r.drain(..).map(|row| (row.index, row)));
-        }
-        write_samples(&out, &header, &done)?;
+        Ok(())
+    });
+    checkpoint_result?;
+    if let Some(f) = failure {
+        return Err(f);
     }
     progress.finish();
     let wall_s = start.elapsed().as_secs_f64();
