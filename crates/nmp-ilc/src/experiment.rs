@@ -271,7 +271,11 @@ impl CartPoleExperiment {
             LawSpec::Naive { learning_gain } => Box::new(NaiveLaw::new(learning_gain)?),
             LawSpec::Paper { learning_gain } => Box::new(PaperLaw::new(learning_gain)?),
             LawSpec::ModelInverse => {
-                return Ok(Box::new(ModelInverseLaw::new(inverse.expect("computed above"))?));
+                let v_d = match inverse {
+                    Some(v) => v,
+                    None => self.model_inverse()?.feedforward(),
+                };
+                return Ok(Box::new(ModelInverseLaw::new(v_d)?));
             }
             LawSpec::HarmonicInverse { settings, nominal_map } => {
                 Box::new(HarmonicInverseLaw::with_map(settings, self.nominal_map(nominal_map)?)?)

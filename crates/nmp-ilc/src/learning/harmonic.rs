@@ -308,10 +308,11 @@ impl HarmonicInverseLaw {
     }
 
     fn band(&mut self, context: &LearningContext) -> Result<&mut Band> {
-        if self.band.as_ref().is_none_or(|b| b.spectrum.samples != context.samples) {
-            self.band = Some(Band::new(context, self.settings.max_harmonic, &self.map)?);
-        }
-        Ok(self.band.as_mut().expect("set above"))
+        let band = match self.band.take() {
+            Some(b) if b.spectrum.samples == context.samples => b,
+            _ => Band::new(context, self.settings.max_harmonic, &self.map)?,
+        };
+        Ok(self.band.insert(band))
     }
 }
 
@@ -568,11 +569,11 @@ impl HarmonicNewtonLaw {
     }
 
     fn estimator(&mut self, context: &LearningContext) -> Result<&mut Estimator> {
-        if self.estimator.as_ref().is_none_or(|e| e.band.spectrum.samples != context.samples) {
-            let band = Band::new(context, self.settings.max_harmonic, &self.map)?;
-            self.estimator = Some(Estimator::new(band, context.samples));
-        }
-        Ok(self.estimator.as_mut().expect("set above"))
+        let estimator = match self.estimator.take() {
+            Some(e) if e.band.spectrum.samples == context.samples => e,
+            _ => Estimator::new(Band::new(context, self.settings.max_harmonic, &self.map)?, context.samples),
+        };
+        Ok(self.estimator.insert(estimator))
     }
 }
 
