@@ -67,8 +67,17 @@ fn run_case(setup: &Setup, e: &CartPoleExperiment) -> Result<RunReport, Failure>
     setup.run_on(e, &mut NoObserver).map_err(Failure::BadInput)
 }
 
-fn opt(x: Option<usize>) -> String {
+/// An optional iteration as a CSV field (empty for none).
+pub fn opt(x: Option<usize>) -> String {
     x.map_or(String::new(), |k| k.to_string())
+}
+
+/// What happened to a case, for the printed tables.
+pub fn outcome_text(o: &Outcome) -> String {
+    match (&o.reason, o.stopped_iteration) {
+        (Some(reason), Some(k)) => format!("DIVERGED at iteration {k}: {reason}"),
+        _ => "ran all iterations".to_string(),
+    }
 }
 
 pub fn robustness(args: &RobustnessArgs) -> Result<(), Failure> {
@@ -163,10 +172,7 @@ pub fn robustness(args: &RobustnessArgs) -> Result<(), Failure> {
         "case", "m_c", "m_p", "l", "final [m]", "min [m]", "at k"
     );
     for (c, o) in cases.iter().zip(&outcomes) {
-        let outcome = match (&o.reason, o.stopped_iteration) {
-            (Some(reason), Some(k)) => format!("DIVERGED at iteration {k}: {reason}"),
-            _ => "ran all iterations".to_string(),
-        };
+        let outcome = outcome_text(o);
         println!(
             "{:<16} {:>5.2} {:>5.2} {:>5.2} {:>12.3e} {:>12.3e} {:>5}  {}",
             c.name,

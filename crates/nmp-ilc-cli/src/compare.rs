@@ -10,7 +10,7 @@ use nmp_ilc::{InitialFeedforward, LawSpec, NoObserver, RunReport};
 use rayon::prelude::*;
 
 use crate::Failure;
-use crate::campaigns::CampaignOptions;
+use crate::campaigns::{CampaignOptions, opt, outcome_text};
 use crate::commands::Source;
 use crate::config::Setup;
 use crate::output::{self, ITERATION_COLUMNS, iteration_row, num, plots};
@@ -31,10 +31,6 @@ pub struct CompareArgs {
     /// Output folder (default `results/<name>-compare`).
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
-}
-
-fn opt(x: Option<usize>) -> String {
-    x.map_or(String::new(), |k| k.to_string())
 }
 
 pub fn compare(args: &CompareArgs) -> Result<(), Failure> {
@@ -157,10 +153,7 @@ pub fn compare(args: &CompareArgs) -> Result<(), Failure> {
         "law", "case", "final [m]", "min [m]", "<1e-3", "<1e-4", "<1e-6"
     );
     for (&(l, c), o) in jobs.iter().zip(&outcomes) {
-        let outcome = match (&o.reason, o.stopped_iteration) {
-            (Some(reason), Some(k)) => format!("DIVERGED at iteration {k}: {reason}"),
-            _ => "ran all iterations".to_string(),
-        };
+        let outcome = outcome_text(o);
         println!(
             "{:<17} {:<14} {:>11.3e} {:>11.3e} {:>5} {:>5} {:>5}  {}",
             names[l],
