@@ -326,15 +326,15 @@ fn sweep_histogram(dir: &Path, points: &[SweepPoint]) -> Result<()> {
     };
     let mut legend = Vec::new();
     if !values.is_empty() {
-        legend.push((plural(values.len(), "converged sample"), Glyph::Bar { color, alpha }));
+        legend.push((plural(values.len(), "non-diverged sample"), Glyph::Bar { color, alpha }));
     }
     if skipped > 0 {
-        let what = if values.is_empty() { "converged sample" } else { "more converged sample" };
+        let what = if values.is_empty() { "non-diverged sample" } else { "more non-diverged sample" };
         legend.push((format!("{} without a positive final value (not shown)", plural(skipped, what)), Glyph::Text));
     }
     let caption = match (total, values.len()) {
         (0, _) => "no samples".to_string(),
-        (_, 0) => "no converged sample to show".to_string(),
+        (_, 0) => "no non-diverged sample to show".to_string(),
         _ => String::new(),
     };
     let fig = Figure {
@@ -405,7 +405,7 @@ fn sweep_scatter(dir: &Path, points: &[SweepPoint]) -> Result<()> {
         }
         let mut legend = Vec::new();
         if with_legend {
-            let mut converged_label = plural(ok.len(), "converged sample");
+            let mut converged_label = plural(ok.len(), "non-diverged sample");
             if skipped > 0 {
                 converged_label.push_str(&format!(" ({skipped} without a positive final value not shown)"));
             }
