@@ -72,6 +72,11 @@ pub fn opt(x: Option<usize>) -> String {
     x.map_or(String::new(), |k| k.to_string())
 }
 
+/// A number as a CSV field, empty when it does not exist (a case that completed no iteration).
+pub fn finite(x: f64) -> String {
+    if x.is_finite() { num(x) } else { String::new() }
+}
+
 /// What happened to a case, for the printed tables.
 pub fn outcome_text(o: &Outcome) -> String {
     match (&o.reason, o.stopped_iteration) {
@@ -82,7 +87,8 @@ pub fn outcome_text(o: &Outcome) -> String {
 
 pub fn robustness(args: &RobustnessArgs) -> Result<(), Failure> {
     let mut source = args.source.clone();
-    if source.preset.is_none() && source.config.is_none() {
+    if source.preset.is_none() {
+        // Fig. 9 is the default base, with or without a config file over it.
         source.preset = Some("paper-fig9".into());
     }
     let (setup, name) = source.resolve()?;
@@ -139,9 +145,9 @@ pub fn robustness(args: &RobustnessArgs) -> Result<(), Failure> {
             num(c.ratios.cart_mass),
             num(c.ratios.pendulum_mass),
             num(c.ratios.pendulum_length),
-            num(o.final_xe_rms_m),
-            num(o.min_xe_rms_m),
-            o.min_iteration.to_string(),
+            finite(o.final_xe_rms_m),
+            finite(o.min_xe_rms_m),
+            if o.iterations == 0 { String::new() } else { o.min_iteration.to_string() },
             o.diverged.to_string(),
             opt(o.stopped_iteration),
             o.reason.clone().unwrap_or_default(),
@@ -314,8 +320,8 @@ fn sample_row(spec: &SweepSpec, e: &CartPoleExperiment, d: &Draw, o: &Outcome) -
     f.extend([
         num(d.ratios.cart_mass),
         num(d.ratios.pendulum_length),
-        num(o.final_xe_rms_m),
-        num(o.min_xe_rms_m),
+        finite(o.final_xe_rms_m),
+        finite(o.min_xe_rms_m),
         opt(o.first_below_1e3),
         opt(o.first_below_1e4),
         o.diverged.to_string(),
@@ -349,10 +355,12 @@ fn read_samples(path: &Path) -> Result<(Vec<String>, Vec<SampleRow>)> {
     for (line, rec) in r.records().enumerate() {
         let rec = rec.with_context(|| format!("{}: malformed row {}", path.display(), line + 2))?;
         let parse = |c: usize| -> Result<f64> {
-            rec.get(c)
-                .unwrap_or("")
-                .parse::<f64>()
-                .with_context(|| format!("{}: bad number in row {}", path.display(), line + 2))
+            match rec.get(c).unwrap_or("") {
+                "" => Ok(f64::NAN), // a case that completed no iteration
+                field => {
+                    field.parse::<f64>().with_context(|| format!("{}: bad number in row {}", path.display(), line + 2))
+                }
+            }
         };
         rows.push(SampleRow {
             index: rec
@@ -439,6 +447,9 @@ fn write_sweep_outputs(dir: &Path, header: &[&str], rows: &BTreeMap<u64, SampleR
     Ok(())
 }
 
+/// Most worker threads a sweep starts.
+const MAX_THREADS: usize = 512;
+
 /// Set by Ctrl-C; workers start no new sample once it is set.
 static INTERRUPTED: AtomicBool = AtomicBool::new(false);
 
@@ -458,8 +469,10 @@ pub fn sweep(args: &SweepArgs) -> Result<(), Failure> {
         Some(s) => parse_shard(s).map_err(bad)?,
         None => (1, 1),
     };
-    if args.threads == Some(0) {
-        return Err(bad(anyhow::anyhow!("invalid --threads 0: need at least one thread")));
+    if let Some(k) = args.threads
+        && !(1..=MAX_THREADS).contains(&k)
+    {
+        return Err(bad(anyhow::anyhow!("invalid --threads {k}: must be between 1 and {MAX_THREADS}")));
     }
     let spec = SweepSpec {
         spread: args.options.spread,
@@ -513,8 +526,11 @@ pub fn sweep(args: &SweepArgs) -> Result<(), Failure> {
     output::prepare_dir(&out).map_err(bad)?;
     output::write_json(&out.join("sweep.json"), &record)?;
 
-    let todo: Vec<u64> = (0..samples).filter(|i| i % shard_count == shard_index - 1 && !done.contains_key(i)).collect();
-    let shard_total = (0..samples).filter(|i| i % shard_count == shard_index - 1).count() as u64;
+    // The shard's samples, i = shard_index - 1 + j * shard_count, counted and visited without listing them all.
+    let first = shard_index - 1;
+    let shard_total = if first < samples { (samples - 1 - first) / shard_count + 1 } else { 0 };
+    let already = done.keys().filter(|&&i| i < samples && i % shard_count == first).count() as u64;
+    let to_run = shard_total - already;
     let threads = args.threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
     let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().context("cannot start worker threads")?;
     let _ = ctrlc::set_handler(|| INTERRUPTED.store(true, Ordering::SeqCst));
@@ -522,13 +538,13 @@ pub fn sweep(args: &SweepArgs) -> Result<(), Failure> {
         "nmp-ilc sweep: {name}, {} samples ({} in shard {shard_index}/{shard_count}, {} to run), spread +-{:.0} % {}, seed {}, {threads} threads -> {}",
         samples,
         shard_total,
-        todo.len(),
+        to_run,
         100.0 * spec.spread,
         distribution.name(),
         spec.seed,
         out.display()
     );
-    let progress = Progress::new(todo.len() as u64);
+    let progress = Progress::new(to_run);
     let start = Instant::now();
     // Workers send each finished sample to this thread, which checkpoints samples.csv every few seconds
     // (no barrier between samples, so both cores stay busy).
@@ -536,11 +552,12 @@ pub fn sweep(args: &SweepArgs) -> Result<(), Failure> {
     let mut failure: Option<Failure> = None;
     let (tx, rx) = std::sync::mpsc::channel::<Result<SampleRow, Failure>>();
     let checkpoint_result = std::thread::scope(|scope| -> Result<()> {
-        let (spec, base, setup, stop, todo, pool) = (&spec, &base, &setup, &stop, &todo, &pool);
+        let (spec, base, setup, stop, pool) = (&spec, &base, &setup, &stop, &pool);
+        let skip: std::collections::BTreeSet<u64> = done.keys().copied().collect();
         scope.spawn(move || {
             pool.install(|| {
-                todo.par_iter().for_each_with(tx, |tx, &i| {
-                    if INTERRUPTED.load(Ordering::SeqCst) || stop.load(Ordering::SeqCst) {
+                (0..shard_total).into_par_iter().map(|j| first + j * shard_count).for_each_with(tx, |tx, i| {
+                    if INTERRUPTED.load(Ordering::SeqCst) || stop.load(Ordering::SeqCst) || skip.contains(&i) {
                         return;
                     }
                     let draw = spec.draw(i);
@@ -588,7 +605,7 @@ pub fn sweep(args: &SweepArgs) -> Result<(), Failure> {
     );
     println!(
         "wall time {wall_s:.2} s ({:.1} samples/s); results in {}",
-        todo.len() as f64 / wall_s.max(1e-9),
+        (ran - already) as f64 / wall_s.max(1e-9),
         out.display()
     );
     if ran < shard_total {
@@ -668,6 +685,15 @@ pub struct MergeArgs {
 
 pub fn merge(args: &MergeArgs) -> Result<(), Failure> {
     let bad = |e: anyhow::Error| Failure::BadInput(e);
+    let canonical = |p: &Path| std::fs::canonicalize(p).ok();
+    if let Some(out) = canonical(&args.out)
+        && args.dirs.iter().any(|d| canonical(d).as_ref() == Some(&out))
+    {
+        return Err(bad(anyhow::anyhow!(
+            "--out {} is one of the folders to merge: choose a new folder",
+            args.out.display()
+        )));
+    }
     let mut first: Option<(SweepRecord, Vec<String>)> = None;
     let mut rows: BTreeMap<u64, SampleRow> = BTreeMap::new();
     let mut shards = std::collections::BTreeSet::new();

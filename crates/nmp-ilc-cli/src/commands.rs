@@ -40,6 +40,9 @@ impl Source {
             name = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or(name);
         }
         config::validate(&setup).map_err(Failure::BadInput)?;
+        for w in config::warnings(&setup) {
+            eprintln!("warning: {w}");
+        }
         Ok((setup, name))
     }
 }
@@ -101,12 +104,22 @@ fn design_summary(e: &CartPoleExperiment) -> Result<DesignSummary> {
 pub fn run(args: &RunArgs) -> Result<(), Failure> {
     let (mut setup, name) = args.source.resolve()?;
     if let Some(n) = args.iterations {
-        if n == 0 {
-            return Err(Failure::BadInput(anyhow::anyhow!("invalid --iterations 0: must be at least 1")));
+        if !(1..=1_000_000).contains(&n) {
+            return Err(Failure::BadInput(anyhow::anyhow!("invalid --iterations {n}: must be in 1 ..= 1000000")));
         }
         setup.experiment.simulation.iterations = n;
     }
     let experiment = setup.experiment;
+    // `run` keeps every sample for its figures and CSVs: refuse runs that would not fit.
+    let (k, n_k) = (experiment.simulation.iterations as f64, experiment.controller.wait_periods as f64);
+    let samples = experiment.reference.period_s / experiment.simulation.step_s;
+    let history_gib = k * samples * (3.0 * (n_k + 1.0) + 11.0) * 8.0 * 3.5 / f64::from(1u32 << 30);
+    if history_gib > 4.0 {
+        return Err(Failure::BadInput(anyhow::anyhow!(
+            "this run would keep about {history_gib:.0} GiB of time histories (in memory and in its CSV files): use \
+             fewer iterations or a coarser step, or `nmp-ilc robustness`/`sweep`, which keep none"
+        )));
+    }
     let out = args.out.clone().unwrap_or_else(|| Path::new("results").join(&name));
     output::prepare_dir(&out).map_err(Failure::BadInput)?;
 

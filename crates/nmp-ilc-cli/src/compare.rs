@@ -10,7 +10,7 @@ use nmp_ilc::{InitialFeedforward, LawSpec, NoObserver, RunReport};
 use rayon::prelude::*;
 
 use crate::Failure;
-use crate::campaigns::{CampaignOptions, opt, outcome_text};
+use crate::campaigns::{CampaignOptions, finite, opt, outcome_text};
 use crate::commands::Source;
 use crate::config::Setup;
 use crate::output::{self, ITERATION_COLUMNS, iteration_row, num, plots};
@@ -118,8 +118,8 @@ pub fn compare(args: &CompareArgs) -> Result<(), Failure> {
             num(r.cart_mass),
             num(r.pendulum_mass),
             num(r.pendulum_length),
-            num(o.final_xe_rms_m),
-            num(o.min_xe_rms_m),
+            finite(o.final_xe_rms_m),
+            finite(o.min_xe_rms_m),
             opt(o.first_below_1e3),
             opt(o.first_below_1e4),
             opt(o.first_below_1e6),

@@ -253,6 +253,13 @@ impl Setup {
     /// The law `name` with the keys of this setup that it takes (defaults for the others).
     pub fn spec_of(&self, name: &str) -> Result<LawSpec> {
         let k = &self.keys;
+        // The default highest harmonic is 200, or the highest below Nyquist for coarse steps.
+        let nyquist_cap =
+            nmp_ilc::samples_per_period(self.experiment.reference.period_s, self.experiment.simulation.step_s)
+                .ok()
+                .filter(|&n| n >= 4)
+                .map(|n| n / 2 - 1);
+        let default_harmonic = |d: usize| nyquist_cap.map_or(d, |cap| d.min(cap));
         let spec = match LawSpec::from_name(name) {
             Some(LawSpec::Naive { .. }) => LawSpec::Naive { learning_gain: self.experiment.controller.learning_gain },
             Some(LawSpec::Paper { .. }) => LawSpec::Paper { learning_gain: self.experiment.controller.learning_gain },
@@ -261,7 +268,7 @@ impl Setup {
                 LawSpec::HarmonicInverse {
                     settings: HarmonicInverseSettings {
                         gamma: k.gamma.unwrap_or(d.gamma),
-                        max_harmonic: k.max_harmonic.unwrap_or(d.max_harmonic),
+                        max_harmonic: k.max_harmonic.unwrap_or(default_harmonic(d.max_harmonic)),
                     },
                     nominal_map: k.nominal_map.unwrap_or_default(),
                 }
@@ -271,7 +278,7 @@ impl Setup {
                 LawSpec::HarmonicNewton {
                     settings: HarmonicNewtonSettings {
                         gamma: k.gamma.unwrap_or(d.gamma),
-                        max_harmonic: k.max_harmonic.unwrap_or(d.max_harmonic),
+                        max_harmonic: k.max_harmonic.unwrap_or(default_harmonic(d.max_harmonic)),
                         regularization: k.regularization.unwrap_or(d.regularization),
                         forgetting: k.forgetting.unwrap_or(d.forgetting),
                         max_step_ratio: k.max_step_ratio.unwrap_or(d.max_step_ratio),
@@ -422,6 +429,46 @@ max_angle_rad = {ma:?}              # the run stops when |theta| exceeds this
         it = e.simulation.iterations,
         ma = e.simulation.max_angle_rad,
     )
+}
+
+/// Values that are valid but unlikely to do what the user wants, as warning lines.
+pub fn warnings(setup: &Setup) -> Vec<String> {
+    let e = &setup.experiment;
+    let mut w = Vec::new();
+    if let Ok(d) = e.design() {
+        let bound = -2.0 * d.rho() / d.b0();
+        let k_l = e.controller.learning_gain;
+        if matches!(setup.law, "paper") && !(bound < k_l && k_l < 0.0) {
+            w.push(format!(
+                "[controller] learning_gain = {k_l} is outside ({bound:.3}, 0), where (24) contracts every harmonic of \
+                 the nominal model: expect divergence"
+            ));
+        }
+        let slowest = d.q1().min(d.rho()).min(e.controller.c0);
+        let wait_s = e.controller.wait_periods as f64 * e.reference.period_s;
+        if wait_s < 5.0 / slowest {
+            w.push(format!(
+                "[controller] wait_periods x period_s = {wait_s} s is shorter than 5 time constants of the slowest \
+                 closed-loop mode ({:.3} s): the recorded period may not be the steady state",
+                5.0 / slowest
+            ));
+        }
+    }
+    let (a, f, t) = (e.plant.disturbance_amplitude_n, e.plant.disturbance_frequency_hz, e.reference.period_s);
+    if a > 0.0 && ((f * t) - (f * t).round()).abs() > 1e-9 * (f * t).max(1.0) {
+        w.push(format!(
+            "[plant] disturbance_frequency_hz = {f}: f T = {} is not a whole number, so d(t) is not T-periodic and \
+             learning cannot cancel it exactly",
+            f * t
+        ));
+    }
+    if e.reference.shape != ReferenceShape::Sine && e.reference.transition_s < 10.0 * e.simulation.step_s {
+        w.push(format!(
+            "[reference] transition_s = {} s spans fewer than 10 steps of {} s: the reference is barely resolved",
+            e.reference.transition_s, e.simulation.step_s
+        ));
+    }
+    w
 }
 
 /// The keys of the configured law with their values, as TOML lines.

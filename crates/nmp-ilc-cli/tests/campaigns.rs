@@ -139,6 +139,8 @@ fn sweeps_are_deterministic_across_threads_and_shards() {
         "sample,cart_mass_kg,pendulum_mass_kg,pendulum_length_m,coulomb_friction_n,viscous_friction_n_s_per_m,"
     ));
     assert_eq!(one, read(&d("t2").join("samples.csv")), "same seed, same bytes, whatever the thread count");
+    let o = run(&["merge", p(&d("s1")), p(&d("s2")), "--out", p(&d("s1"))]);
+    assert_eq!(o.status.code(), Some(2), "merging into an input folder is refused: {}", text(&o));
     let o = run(&["merge", p(&d("s1")), p(&d("s2")), "--out", p(&d("m"))]);
     assert!(o.status.success(), "{}", text(&o));
     assert_eq!(one, read(&d("m").join("samples.csv")), "merged shards equal the unsharded run");
@@ -209,6 +211,7 @@ fn campaign_bad_input_exits_2() {
         (vec!["sweep", "--samples", "4", "--spread", "-0.1"], "spread"),
         (vec!["sweep", "--samples", "4", "--distribution", "cauchy"], "distribution"),
         (vec!["sweep", "--samples", "4", "--threads", "0"], "threads"),
+        (vec!["sweep", "--samples", "4", "--threads", "100000"], "threads"),
     ];
     for (args, needle) in cases {
         let o = run(&[&args[..], &["--out", p(&out)]].concat());

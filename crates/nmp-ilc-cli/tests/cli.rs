@@ -92,6 +92,8 @@ fn bad_input_exits_2_names_the_problem_and_writes_nothing() {
         ("[reference]\nshape = \"square\"\n".into(), "shape"),
         ("[simulation]\nstep_s = 0.0007\n".into(), "step"),
         ("[oops]\nx = 1\n".into(), "oops"),
+        ("[reference]\nperiod_s = 1e6\n".into(), "steps per period"),
+        ("[simulation]\nstep_s = 2.0\n".into(), "steps per period"),
     ];
     for (body, needle) in cases {
         let tmp = tempfile::tempdir().unwrap();
@@ -111,6 +113,12 @@ fn bad_input_exits_2_names_the_problem_and_writes_nothing() {
     let o = run(&["run", "--preset", "nope", "--out", out.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(2));
     assert!(text(&o).contains("nope"));
+    let o = run(&["run", "--iterations", "99999999999", "--out", out.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(text(&o).contains("--iterations"));
+    let o = run(&["run", "--iterations", "200000", "--out", out.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2), "too much history: {}", text(&o));
+    assert!(!out.exists());
     let o = run(&["run", "--bogus-flag"]);
     assert_eq!(o.status.code(), Some(2));
 }

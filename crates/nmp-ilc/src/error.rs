@@ -65,6 +65,20 @@ pub enum Error {
         /// T / h.
         ratio: f64,
     },
+    /// The period holds too few or too many integration steps.
+    #[error("period {period_s} s at step {step_s} s gives {steps} steps per period: must be between {min} and {max}")]
+    StepsPerPeriodOutOfRange {
+        /// Period T [s].
+        period_s: f64,
+        /// Step h [s].
+        step_s: f64,
+        /// T / h.
+        steps: f64,
+        /// Fewest steps allowed.
+        min: usize,
+        /// Most steps allowed.
+        max: usize,
+    },
     /// A signal has the wrong number of samples.
     #[error("{what} has {got} samples, expected {expected} (one period)")]
     LengthMismatch {

@@ -35,16 +35,29 @@ where
     z + (k1 + (k2 + k3) * 2.0 + k4) * (h / 6.0)
 }
 
+/// Most integration steps in one period: the buffers of one period stay below about a gigabyte.
+pub const MAX_SAMPLES_PER_PERIOD: usize = 10_000_000;
+
 /// The number of steps in one period, checking that T is a whole multiple of h.
 ///
 /// # Errors
-/// [`Error::InvalidParameter`] if h or T is not > 0, [`Error::PeriodNotMultipleOfStep`] otherwise.
+/// [`Error::InvalidParameter`] if h or T is not > 0, [`Error::StepsPerPeriodOutOfRange`] for fewer than 2 or more
+/// than [`MAX_SAMPLES_PER_PERIOD`] steps, [`Error::PeriodNotMultipleOfStep`] if T / h is not a whole number.
 pub fn samples_per_period(period_s: f64, step_s: f64) -> Result<usize> {
     positive("step_s", step_s)?;
     positive("period_s", period_s)?;
     let ratio = period_s / step_s;
     let n = ratio.round();
-    if n < 2.0 || (ratio - n).abs() > 1e-9 * ratio || n > 1e9 {
+    if !(2.0..=MAX_SAMPLES_PER_PERIOD as f64).contains(&n) {
+        return Err(Error::StepsPerPeriodOutOfRange {
+            period_s,
+            step_s,
+            steps: ratio,
+            min: 2,
+            max: MAX_SAMPLES_PER_PERIOD,
+        });
+    }
+    if (ratio - n).abs() > 1e-9 * ratio {
         return Err(Error::PeriodNotMultipleOfStep { period_s, step_s, ratio });
     }
     Ok(n as usize)

@@ -126,7 +126,7 @@ pub fn fig5_error(dir: &Path, h: &RunHistory) -> Result<()> {
         height: 1000,
         panels: vec![
             panel("Cart position error x_e = x_c − x_cd", "x_e [m]", &w.x_e_m),
-            panel("Output (redefined) error e_y = y − y_d", "e_y", &w.e_y),
+            panel("Output (redefined) error e_y = y − y_d", "e_y [m/s]", &w.e_y),
         ],
     };
     save(dir, "fig5-error", &fig)
@@ -193,7 +193,7 @@ pub fn convergence(dir: &Path, h: &RunHistory) -> Result<()> {
         points: metrics.iter().map(|m| (m.iteration as f64, f(m))).collect(),
         stopped: false,
     };
-    let curves = [curve("‖x_e‖_T [m]", |m| m.xe_rms_m), curve("‖e_y‖_T", |m| m.ye_rms)];
+    let curves = [curve("‖x_e‖_T [m]", |m| m.xe_rms_m), curve("‖e_y‖_T [m/s]", |m| m.ye_rms)];
     log_curves(dir, "convergence", "Convergence: RMS errors over the recorded period", "RMS over one period", &curves)
 }
 

@@ -235,7 +235,7 @@ impl<P: RepetitiveProcess, L: LearningLaw> LearningLoop<P, L> {
         let mut psi = vec![0.0; n];
         let mut record = PeriodRecord::with_capacity(n, self.process.state_dim());
         let mut report = RunReport {
-            iterations: Vec::with_capacity(self.settings.iterations),
+            iterations: Vec::with_capacity(self.settings.iterations.min(4096)),
             stop: None,
             final_feedforward: Vec::new(),
         };
