@@ -138,4 +138,9 @@ fn a_diverging_run_exits_3_and_keeps_what_it_had() {
     let rows = std::fs::read_to_string(out.join("iterations.csv")).unwrap().lines().count() - 1;
     assert!((1..60).contains(&rows), "kept {rows} iterations");
     assert_eq!(summary["iterations"].as_u64(), Some(rows as u64));
+    // The whole-run history reaches the stop (within a sample), not just the last complete period.
+    let stop_t: f64 = reason.split("t = ").nth(1).unwrap().split(' ').next().unwrap().parse().unwrap();
+    let whole = std::fs::read_to_string(out.join("whole-run.csv")).unwrap();
+    let last_t: f64 = whole.lines().last().unwrap().split(',').next().unwrap().parse().unwrap();
+    assert!((stop_t - last_t).abs() < 0.0025, "history ends at {last_t} s, the run stopped at {stop_t} s");
 }

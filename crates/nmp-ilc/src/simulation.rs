@@ -102,6 +102,16 @@ impl PeriodRecord {
         }
     }
 
+    /// Keeps the first `samples` samples (what a period that stopped early recorded).
+    pub fn truncate(&mut self, samples: usize) {
+        self.output_error.truncate(samples);
+        self.tracking_error.truncate(samples);
+        self.excursion.truncate(samples);
+        self.control.truncate(samples);
+        self.feedforward.truncate(samples);
+        self.states.truncate(samples * self.state_dim);
+    }
+
     /// Number of samples.
     pub fn len(&self) -> usize {
         self.output_error.len()
@@ -133,7 +143,7 @@ pub trait RepetitiveProcess {
     /// Size of the recorded state.
     fn state_dim(&self) -> usize;
     /// Applies `feedforward` (N samples) for one period, continuing from where the previous period ended,
-    /// and fills `record`.
+    /// and fills `record`; when it stops early, `record` holds the samples up to the stop.
     ///
     /// # Errors
     /// [`Error::LeftDesignRegion`] or [`Error::NonFiniteState`] when the state leaves the design region;
@@ -266,6 +276,7 @@ impl<P: Plant<N>, M: NormalForm<N>, const N: usize> RepetitiveProcess for Closed
     fn run_period(&mut self, feedforward: &[f64], record: &mut PeriodRecord) -> Result<()> {
         let n = self.reference_output.len();
         if feedforward.len() != n {
+            record.truncate(0);
             return Err(Error::LengthMismatch { what: "feedforward", expected: n, got: feedforward.len() });
         }
         if record.len() != n || record.state_dim != N || record.states.len() != n * N {
@@ -279,7 +290,10 @@ impl<P: Plant<N>, M: NormalForm<N>, const N: usize> RepetitiveProcess for Closed
         let mut z = self.state;
         for (i, &v) in feedforward.iter().enumerate() {
             let t = (first + i as u64) as f64 * h;
-            self.check(t, &z)?;
+            if let Err(e) = self.check(t, &z) {
+                record.truncate(i);
+                return Err(e);
+            }
             let u = self.controller.control(&z, v);
             record.output_error[i] = model.output(&z) - self.reference_output[i];
             record.tracking_error[i] = self.plant.tracked_output(&z) - self.reference_position[i];

@@ -127,7 +127,8 @@ impl RunReport {
 
 /// Receives the loop's records; every method defaults to doing nothing.
 pub trait Observer {
-    /// After every period (waiting or recorded) of iteration `iteration`, `period` in 0..=n_k.
+    /// After every period (waiting or recorded) of iteration `iteration`, `period` in 0..=n_k; a period that
+    /// stopped the run early comes with the samples it recorded up to the stop.
     fn observe_period(&mut self, _iteration: usize, _period: usize, _record: &PeriodRecord) {}
     /// After every iteration, with its recorded period and inversion.
     fn observe_iteration(&mut self, _record: &IterationRecord<'_>) {}
@@ -249,6 +250,9 @@ impl<P: RepetitiveProcess, L: LearningLaw> LearningLoop<P, L> {
             }
             for p in 0..=self.settings.wait_periods {
                 if let Err(error) = self.process.run_period(&v, &mut record) {
+                    if !record.is_empty() {
+                        observer.observe_period(k, p, &record); // what the period recorded up to the stop
+                    }
                     report.stop = Some(Stop { iteration: k, error });
                     break 'iterations;
                 }
