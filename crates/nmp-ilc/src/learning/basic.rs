@@ -2,7 +2,7 @@
 //! an adapter that starts any law from a given feedforward.
 
 use super::{IterationData, LearningContext, LearningLaw};
-use crate::error::{Error, Result, finite};
+use crate::error::{Error, Result};
 
 /// `none`: no learning, `v^{k+1} = v^k` (with v^0 = 0: the state feedback (15) alone).
 ///
@@ -64,15 +64,7 @@ impl NaiveLaw {
     /// # Ok::<(), nmp_ilc::Error>(())
     /// ```
     pub fn new(learning_gain: f64) -> Result<Self> {
-        finite("learning_gain", learning_gain)?;
-        if learning_gain == 0.0 {
-            return Err(Error::InvalidParameter {
-                name: "learning_gain",
-                value: learning_gain,
-                requirement: "must be non-zero",
-            });
-        }
-        Ok(Self { gain: learning_gain })
+        Ok(Self { gain: super::laws::checked_gain(learning_gain, "must be non-zero")? })
     }
 
     /// k_l.
@@ -87,11 +79,7 @@ impl LearningLaw for NaiveLaw {
     }
 
     fn update(&mut self, _context: &LearningContext, data: &IterationData<'_>, feedforward: &mut [f64]) -> Result<()> {
-        check_len("output_error", feedforward.len(), data.output_error.len())?;
-        for (v, &e) in feedforward.iter_mut().zip(data.output_error) {
-            *v += self.gain * e;
-        }
-        Ok(())
+        super::laws::add_scaled(feedforward, self.gain, "output_error", data.output_error)
     }
 }
 

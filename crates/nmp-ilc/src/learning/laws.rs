@@ -34,15 +34,7 @@ impl PaperLaw {
     /// # Errors
     /// [`Error::InvalidParameter`] (`learning_gain`) if the gain is not finite or is zero.
     pub fn new(learning_gain: f64) -> Result<Self> {
-        finite("learning_gain", learning_gain)?;
-        if learning_gain == 0.0 {
-            return Err(Error::InvalidParameter {
-                name: "learning_gain",
-                value: learning_gain,
-                requirement: "must be non-zero (negative to converge)",
-            });
-        }
-        Ok(Self { gain: learning_gain })
+        Ok(Self { gain: checked_gain(learning_gain, "must be non-zero (negative to converge)")? })
     }
 
     /// k_l.
@@ -57,9 +49,24 @@ impl LearningLaw for PaperLaw {
     }
 
     fn update(&mut self, _context: &LearningContext, data: &IterationData<'_>, feedforward: &mut [f64]) -> Result<()> {
-        for (v, &p) in feedforward.iter_mut().zip(data.psi) {
-            *v += self.gain * p;
-        }
-        Ok(())
+        add_scaled(feedforward, self.gain, "psi", data.psi)
     }
+}
+
+/// A finite, non-zero learning gain (`learning_gain`), shared by the gain laws.
+pub(super) fn checked_gain(learning_gain: f64, requirement: &'static str) -> Result<f64> {
+    finite("learning_gain", learning_gain)?;
+    if learning_gain == 0.0 {
+        return Err(Error::InvalidParameter { name: "learning_gain", value: learning_gain, requirement });
+    }
+    Ok(learning_gain)
+}
+
+/// `v += gain * signal`, sample by sample, after checking the lengths agree.
+pub(super) fn add_scaled(feedforward: &mut [f64], gain: f64, what: &'static str, signal: &[f64]) -> Result<()> {
+    super::basic::check_len(what, feedforward.len(), signal.len())?;
+    for (v, &s) in feedforward.iter_mut().zip(signal) {
+        *v += gain * s;
+    }
+    Ok(())
 }
