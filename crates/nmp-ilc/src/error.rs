@@ -95,7 +95,7 @@ pub enum Error {
         /// Time [s].
         t_s: f64,
         /// What was monitored (e.g. `theta [rad]`).
-        quantity: &'static str,
+        quantity: String,
         /// Its magnitude.
         value: f64,
         /// The limit.
@@ -148,6 +148,232 @@ pub enum Error {
         /// Its angular frequency 2 pi k / T [rad/s].
         omega_rad_s: f64,
     },
+
+    /// A matrix argument has the wrong shape.
+    #[error("{what} is {rows}x{cols}, expected {expected_rows}x{expected_cols}")]
+    DimensionMismatch {
+        /// Which matrix (e.g. `B`).
+        what: &'static str,
+        /// Rows given.
+        rows: usize,
+        /// Columns given.
+        cols: usize,
+        /// Rows expected.
+        expected_rows: usize,
+        /// Columns expected.
+        expected_cols: usize,
+    },
+    /// A matrix argument has a NaN or infinite entry.
+    #[error("{what}[{row}][{col}] = {value} is not finite")]
+    NonFiniteEntry {
+        /// Which matrix.
+        what: &'static str,
+        /// Row of the entry.
+        row: usize,
+        /// Column of the entry.
+        col: usize,
+        /// The entry.
+        value: f64,
+    },
+    /// The linear design handles one input so far.
+    #[error("B has {inputs} columns: only single-input plants (one column) are supported so far")]
+    UnsupportedInputCount {
+        /// Columns of B.
+        inputs: usize,
+    },
+    /// `C_p A^(k-1) B` vanishes for every k = 1..n: the input never reaches the tracked output.
+    #[error(
+        "undefined relative degree: |C_p A^(k-1) B| <= {tolerance:e} ||C_p|| max(||A||, 1)^(k-1) ||B|| for \
+         every k = 1..={states}; the input does not reach the tracked output"
+    )]
+    UndefinedRelativeDegree {
+        /// States n.
+        states: usize,
+        /// The relative tolerance.
+        tolerance: f64,
+    },
+    /// (A, B) is not controllable (orthogonal staircase test).
+    #[error(
+        "(A, B) is not controllable: the controllable subspace has dimension {controllable} of {states} \
+         (orthogonal staircase test, new directions below {tolerance:e} ||A||_F are taken as zero)"
+    )]
+    Uncontrollable {
+        /// Dimension of the controllable subspace found.
+        controllable: usize,
+        /// States n.
+        states: usize,
+        /// The relative tolerance of the staircase rank decisions.
+        tolerance: f64,
+    },
+    /// The number of output poles does not match the relative degree.
+    #[error("{got} output poles given, but the relative degree {relative_degree} needs r - 1 = {expected}")]
+    OutputPoleCount {
+        /// The relative degree r of p.
+        relative_degree: usize,
+        /// r - 1.
+        expected: usize,
+        /// Poles given.
+        got: usize,
+    },
+    /// An output pole is not finite or not in the open left half-plane.
+    #[error("output pole {re} + {im}i is not finite and in the open left half-plane (Re < 0)")]
+    OutputPoleNotStable {
+        /// Real part [1/s].
+        re: f64,
+        /// Imaginary part [rad/s].
+        im: f64,
+    },
+    /// A complex output pole has no conjugate partner, so the output polynomial would not be real.
+    #[error("output pole {re} + {im}i has no complex-conjugate partner: the output polynomial must be real")]
+    OutputPolesNotConjugate {
+        /// Real part [1/s].
+        re: f64,
+        /// Imaginary part [rad/s].
+        im: f64,
+    },
+    /// A transmission zero of (A, B, C_y) is too close to the imaginary axis for a bounded stable inversion.
+    #[error(
+        "zero {re} + {im}i of (A, B, C_y) has |Re| < {margin:e} 1/s: too close to the imaginary axis to split \
+         the zero dynamics into stable and unstable parts"
+    )]
+    ZeroNearImaginaryAxis {
+        /// Real part [1/s].
+        re: f64,
+        /// Imaginary part [rad/s].
+        im: f64,
+        /// The required margin |Re| >= margin.
+        margin: f64,
+    },
+    /// The matrix Qu handed to the stable inversion has an eigenvalue that is not unstable.
+    #[error("Qu has the eigenvalue {re} + {im}i: the stable inversion needs every eigenvalue of Qu with Re > {margin:e}")]
+    NotAntiStable {
+        /// Real part [1/s].
+        re: f64,
+        /// Imaginary part [rad/s].
+        im: f64,
+        /// The required margin Re > margin.
+        margin: f64,
+    },
+    /// The unstable zero dynamics are not reachable from the output: Y of `Qu Y + Y Qu^T = P P^T` is singular.
+    #[error(
+        "an unstable zero is not reachable from the output xi: Y solving Qu Y + Y Qu^T = P P^T is singular \
+         (smallest/largest eigenvalue {ratio:e})"
+    )]
+    UnreachableUnstableZeros {
+        /// Smallest over largest eigenvalue of Y.
+        ratio: f64,
+    },
+    /// A matrix that must be inverted is (numerically) singular.
+    #[error("{what} is singular")]
+    SingularMatrix {
+        /// Which matrix.
+        what: &'static str,
+    },
+    /// The stable/unstable split of the zero dynamics is inconsistent.
+    #[error(
+        "the zero dynamics split is inconsistent: {eigenvalues} eigenvalues with Re > 0 but the sign function \
+         gives an unstable subspace of dimension {sign_function:.3}"
+    )]
+    SplitMismatch {
+        /// Unstable eigenvalues counted from the Schur form.
+        eigenvalues: usize,
+        /// (d + trace sign(Q)) / 2.
+        sign_function: f64,
+    },
+    /// A harmonic outside 0..=samples/2, or fewer than 2 samples per period.
+    #[error("harmonic {harmonic} of a period of {samples} samples: need samples >= 2 and harmonic <= samples / 2")]
+    InvalidHarmonic {
+        /// Samples per period.
+        samples: usize,
+        /// The harmonic asked for.
+        harmonic: usize,
+    },
+    /// An expression of the equations format could not be compiled (the key, what and where).
+    #[error(transparent)]
+    Expression(#[from] crate::expr::ExprError),
+    /// The equations of a plant are malformed (wrong sizes, names used twice, ...).
+    #[error("{key}: {message}")]
+    InvalidEquations {
+        /// The config key (e.g. `plant.mass_matrix`).
+        key: String,
+        /// What is wrong.
+        message: String,
+    },
+    /// The given point is not an equilibrium of the nominal model.
+    #[error(
+        "the equilibrium (equilibrium_state, equilibrium_input) is not one: the rate of {state} is {rate:e}, not 0"
+    )]
+    NotAnEquilibrium {
+        /// The state whose rate does not vanish.
+        state: String,
+        /// Its rate there.
+        rate: f64,
+    },
+    /// The mass matrix M(q) of a plant is singular (t_s is NaN when no time applies, e.g. at the design).
+    #[error("the mass matrix is singular at t = {t_s:.3} s (pivot {pivot:e} against entries of size {scale:e})")]
+    SingularMassMatrix {
+        /// Time [s].
+        t_s: f64,
+        /// The smallest pivot of the elimination.
+        pivot: f64,
+        /// The size of the matrix entries.
+        scale: f64,
+    },
+    /// The input gain of the redefined output, L_g L_f^(r-1) h, vanished or changed sign: the relative degree
+    /// is not constant there and the output cannot be controlled as designed.
+    #[error(
+        "the input gain of the redefined output, L_g L_f^(r-1) h = {gain:e}, vanished or changed sign at          t = {t_s:.3} s (b0 = {nominal:e} at the equilibrium): the relative degree is not constant there"
+    )]
+    RelativeDegreeLost {
+        /// Time [s].
+        t_s: f64,
+        /// The gain at that state.
+        gain: f64,
+        /// b0, its value at the equilibrium.
+        nominal: f64,
+    },
+    /// The sampled (zero-order hold) closed loop of the nominal design is not stable at this step.
+    #[error(
+        "the sampled closed loop (input held over each step of {step_s} s) has spectral radius {spectral_radius} >= 1: \
+         the design is unstable at this step (a fast pole or stable zero); use a smaller step_s"
+    )]
+    SampledLoopUnstable {
+        /// Largest |eigenvalue| of the sampled closed loop.
+        spectral_radius: f64,
+        /// The step h [s].
+        step_s: f64,
+    },
+    /// The model-inverse feedforward of a general plant could not be learned on its nominal model.
+    #[error("the model inverse could not be learned on the simulated nominal model: {reason}")]
+    ModelInverseFailed {
+        /// Why the nominal run stopped.
+        reason: String,
+    },
+    /// A reference shape is not smooth enough for the plant's relative degree.
+    #[error(
+        "reference shape {shape:?} has continuous derivatives up to order {has}, but the plant's relative degree \
+         needs order {needed}: use \"smooth\" (C^4) or \"sine\""
+    )]
+    ReferenceTooRough {
+        /// The shape's config name.
+        shape: &'static str,
+        /// The derivative order needed (r - 1).
+        needed: usize,
+        /// The shape's continuity.
+        has: usize,
+    },
+}
+
+impl Error {
+    /// The same error with its time set to `t_s` where it carries a time that is not known yet (NaN).
+    pub fn at_time(self, t_s: f64) -> Self {
+        match self {
+            Self::SingularMassMatrix { t_s: old, pivot, scale } if old.is_nan() => {
+                Self::SingularMassMatrix { t_s, pivot, scale }
+            }
+            other => other,
+        }
+    }
 }
 
 /// `Result` with the crate's [`Error`].

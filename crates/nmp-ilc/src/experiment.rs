@@ -5,10 +5,10 @@ use nalgebra::Vector4;
 
 use crate::design::{StateFeedback, StateFeedbackController};
 use crate::error::{Error, Result};
+use crate::learning::spec::{LawInputs, build_law};
 use crate::learning::{
-    HarmonicInverseLaw, HarmonicNewtonLaw, InitialFeedforward, LawSpec, LearningLaw, LearningLoop, LoopSettings,
-    ModelInverseLaw, NaiveLaw, NoLearning, NominalMap, NominalMapKind, Observer, PaperLaw, RunReport,
-    SampledLearningMap, WithInitialFeedforward,
+    InitialFeedforward, LawSpec, LearningLaw, LearningLoop, LoopSettings, NominalMap, NominalMapKind, Observer,
+    PaperLaw, RunReport, SampledLearningMap,
 };
 use crate::model_inverse::ModelInverse;
 use crate::normal_form::{CartPoleNormalForm, NormalForm};
@@ -248,46 +248,12 @@ impl CartPoleExperiment {
     /// [`crate::Error::InvalidParameter`] naming the config key of a bad law parameter; the errors of
     /// [`CartPoleExperiment::model_inverse`] when it is needed.
     pub fn build_law(&self, spec: &LawSpec, initial: InitialFeedforward) -> Result<Box<dyn LearningLaw + Send>> {
-        spec.validate()?;
-        let max_harmonic = match spec {
-            LawSpec::HarmonicInverse { settings, .. } => Some(settings.max_harmonic),
-            LawSpec::HarmonicNewton { settings, .. } => Some(settings.max_harmonic),
-            _ => None,
+        let inputs = LawInputs {
+            samples: samples_per_period(self.reference.period_s, self.simulation.step_s)?,
+            model_inverse: &|| Ok(self.model_inverse()?.feedforward()),
+            nominal_map: &|kind, _| self.nominal_map(kind),
         };
-        if let Some(k) = max_harmonic {
-            let n = samples_per_period(self.reference.period_s, self.simulation.step_s)?;
-            if 2 * k >= n {
-                return Err(Error::InvalidParameter {
-                    name: "max_harmonic",
-                    value: k as f64,
-                    requirement: "must be below N/2, the Nyquist harmonic of the samples per period T/h",
-                });
-            }
-        }
-        let needs_inverse = matches!(spec, LawSpec::ModelInverse) || initial == InitialFeedforward::ModelInverse;
-        let inverse = if needs_inverse { Some(self.model_inverse()?.feedforward()) } else { None };
-        let law: Box<dyn LearningLaw + Send> = match *spec {
-            LawSpec::None => Box::new(NoLearning),
-            LawSpec::Naive { learning_gain } => Box::new(NaiveLaw::new(learning_gain)?),
-            LawSpec::Paper { learning_gain } => Box::new(PaperLaw::new(learning_gain)?),
-            LawSpec::ModelInverse => {
-                let v_d = match inverse {
-                    Some(v) => v,
-                    None => self.model_inverse()?.feedforward(),
-                };
-                return Ok(Box::new(ModelInverseLaw::new(v_d)?));
-            }
-            LawSpec::HarmonicInverse { settings, nominal_map } => {
-                Box::new(HarmonicInverseLaw::with_map(settings, self.nominal_map(nominal_map)?)?)
-            }
-            LawSpec::HarmonicNewton { settings, nominal_map } => {
-                Box::new(HarmonicNewtonLaw::with_map(settings, self.nominal_map(nominal_map)?)?)
-            }
-        };
-        Ok(match inverse {
-            Some(v0) => Box::new(WithInitialFeedforward::new(law, v0)?),
-            None => law,
-        })
+        build_law(spec, initial, &inputs)
     }
 
     /// Runs the experiment with the law `spec` started from `initial`.

@@ -12,6 +12,30 @@
 
 use crate::error::{Error, Result, positive};
 
+/// A periodic stable inversion as the learning loop uses it: from one recorded period of e_y, the bounded
+/// T-periodic solution of the unstable internal dynamics it drives and the learning signal psi.
+pub trait StableInversion {
+    /// Values of the periodic solution per sample (the number of unstable zeros).
+    fn components(&self) -> usize;
+
+    /// Writes the periodic solution (`components()` values per sample, sample after sample) into
+    /// `solution_out` and psi into `psi_out`, for `e_y` sampled with step `step_s` over one period.
+    ///
+    /// # Errors
+    /// [`Error::LengthMismatch`] for buffers of the wrong size, [`Error::InvalidParameter`] for a bad step.
+    fn invert(&mut self, e_y: &[f64], step_s: f64, solution_out: &mut [f64], psi_out: &mut [f64]) -> Result<()>;
+}
+
+impl StableInversion for PeriodicStableInversion {
+    fn components(&self) -> usize {
+        1
+    }
+
+    fn invert(&mut self, e_y: &[f64], step_s: f64, solution_out: &mut [f64], psi_out: &mut [f64]) -> Result<()> {
+        PeriodicStableInversion::invert(self, e_y, step_s, solution_out, psi_out)
+    }
+}
+
 /// The periodic stable inversion H_+ of (21b): `e' = q e + p e_y`, `psi = e_y - s e`, with `q > 0`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PeriodicStableInversion {

@@ -13,7 +13,12 @@
 //! - [`reference`]: periodic references with analytic derivatives;
 //! - [`simulation`]: the sampled closed loop, RK4 with the input held between samples;
 //! - [`learning`]: learning laws and the loop of Algorithm 1 (an executor with observers);
-//! - [`experiment`]: the paper's experiments as data.
+//! - [`experiment`]: the paper's experiments as data;
+//! - [`linear`]: the closed-form design for any controllable single-input linearization (normal form,
+//!   feedback, vector stable inversion, sampled learning map);
+//! - [`system`]: any single-input plant from its equations (a Rust trait or the text format of [`expr`]),
+//!   exact linearization and Lie derivatives, the general controller, closed loop and experiment;
+//! - [`scalar`], [`expr`]: the scalar types (f64, Taylor jets) and the expression compiler behind them.
 //!
 //! The numerics never touch files: observers receive the records.
 //!
@@ -43,22 +48,35 @@ pub mod design;
 mod error;
 pub mod experiment;
 pub mod inversion;
+pub mod expr;
 pub mod learning;
+pub mod linear;
 pub mod model_inverse;
 pub mod normal_form;
 pub mod plant;
 pub mod reference;
+pub mod scalar;
 pub mod simulation;
+pub mod system;
 
 pub use design::{StateFeedback, StateFeedbackController};
 pub use error::{Error, Result};
 pub use experiment::{CartPoleExperiment, ControllerSpec, PlantSpec, ReferenceSpec, SimulationSpec};
-pub use inversion::PeriodicStableInversion;
+pub use inversion::{PeriodicStableInversion, StableInversion};
 pub use learning::{
     HarmonicInverseLaw, HarmonicInverseSettings, HarmonicNewtonLaw, HarmonicNewtonSettings, InitialFeedforward,
     IterationData, IterationMetrics, IterationRecord, LawSpec, LearningContext, LearningLaw, LearningLoop,
     LoopSettings, ModelInverseLaw, NaiveLaw, NoLearning, NoObserver, NominalMap, NominalMapKind, Observer, PaperLaw,
     RunReport, SampledLearningMap, Stop, WithInitialFeedforward,
+};
+pub use expr::{ExprError, Program};
+pub use linear::{
+    DesignSpec, LinearDesign, LinearNormalForm, SampledMap, VectorStableInversion, ZeroDynamicsSplit, relative_degree,
+};
+pub use scalar::{JET_CAPACITY, Jet, Scalar};
+pub use system::{
+    EquationsForm, EquationsPlant, EquationsSpec, GeneralClosedLoop, GeneralController, GeneralExperiment,
+    Linearization, OutputDerivatives, SmoothPlant, Workspace, linearize,
 };
 pub use model_inverse::{HoldRule, ModelInverse, ModelInverseSettings};
 pub use normal_form::{CartPoleBlocks, CartPoleNormalForm, NormalForm, NormalFormLinearization};

@@ -26,6 +26,9 @@ pub enum ReferenceShape {
     Cubic,
     /// Raised cosine, C^∞.
     Sine,
+    /// Rectangular wave with transitions by the degree-9 polynomial whose first four derivatives vanish at
+    /// both ends (`126 s^5 - 420 s^6 + 540 s^7 - 315 s^8 + 70 s^9`), C^4: for relative degrees up to 5.
+    Smooth,
 }
 
 impl ReferenceShape {
@@ -36,11 +39,23 @@ impl ReferenceShape {
             Self::Quintic => "quintic",
             Self::Cubic => "cubic",
             Self::Sine => "sine",
+            Self::Smooth => "smooth",
+        }
+    }
+
+    /// The highest order k for which the k-th derivative is continuous (`usize::MAX` for the sine). A plant
+    /// of relative degree r needs `r - 1` (the redefined desired output y_d is then continuous).
+    pub fn continuity(&self) -> usize {
+        match self {
+            Self::Cubic => 1,
+            Self::SCurve | Self::Quintic => 2,
+            Self::Smooth => 4,
+            Self::Sine => usize::MAX,
         }
     }
 
     /// All shapes.
-    pub const ALL: [Self; 4] = [Self::SCurve, Self::Quintic, Self::Cubic, Self::Sine];
+    pub const ALL: [Self; 5] = [Self::SCurve, Self::Quintic, Self::Cubic, Self::Sine, Self::Smooth];
 
     /// Parses a config name.
     pub fn from_name(name: &str) -> Option<Self> {
@@ -121,8 +136,60 @@ impl PeriodicReference {
         self.transition_s
     }
 
+    /// The k-th time derivative of the reference at `t_s`, for `k <= shape().continuity()` (exact; above
+    /// it, for the piecewise shapes, the derivative of the piece `t_s` falls in, 0 in the holds).
+    ///
+    /// # Example
+    /// ```
+    /// use nmp_ilc::{PeriodicReference, ReferenceShape};
+    /// let r = PeriodicReference::new(ReferenceShape::Sine, 2.0, 0.1, 0.5)?;
+    /// assert!((r.derivative(0.3, 2) - r.sample(0.3).acceleration).abs() < 1e-15);
+    /// # Ok::<(), nmp_ilc::Error>(())
+    /// ```
+    pub fn derivative(&self, t_s: f64, k: usize) -> f64 {
+        let t = t_s.rem_euclid(self.period_s);
+        let a = self.peak_to_peak_m;
+        if self.shape == ReferenceShape::Sine {
+            if k == 0 {
+                return 0.5 * a * (1.0 - (2.0 * PI * t / self.period_s).cos());
+            }
+            let w = 2.0 * PI / self.period_s;
+            return -0.5 * a * w.powi(k as i32) * (w * t + k as f64 * 0.5 * PI).cos();
+        }
+        if k <= 2 && self.shape != ReferenceShape::Smooth {
+            let r = self.sample(t_s);
+            return [r.position, r.velocity, r.acceleration][k];
+        }
+        let tau = self.transition_s;
+        let half = 0.5 * self.period_s;
+        let (sign, offset, local) = if t < tau {
+            (1.0, 0.0, Some(t / tau))
+        } else if t < half {
+            (1.0, a, None)
+        } else if t < half + tau {
+            (-1.0, a, Some((t - half) / tau))
+        } else {
+            (1.0, 0.0, None)
+        };
+        match local {
+            None if k == 0 => offset,
+            None => 0.0,
+            Some(s) => {
+                let d = polynomial_profile(self.shape, s, k) * sign * a / tau.powi(k as i32);
+                if k == 0 { offset + d } else { d }
+            }
+        }
+    }
+
     /// x_cd, x_cd', x_cd'' at time `t_s`.
     pub fn sample(&self, t_s: f64) -> ReferenceSample {
+        if self.shape == ReferenceShape::Smooth {
+            return ReferenceSample {
+                position: self.derivative(t_s, 0),
+                velocity: self.derivative(t_s, 1),
+                acceleration: self.derivative(t_s, 2),
+            };
+        }
         let t = t_s.rem_euclid(self.period_s);
         let a = self.peak_to_peak_m;
         if self.shape == ReferenceShape::Sine {
@@ -159,6 +226,36 @@ impl PeriodicReference {
     }
 }
 
+/// The k-th derivative of the normalized polynomial transition at s (the cubic, quintic and smooth
+/// profiles; the s-curve's pieces; the sine's half wave is handled in closed form by the caller).
+fn polynomial_profile(shape: ReferenceShape, s: f64, k: usize) -> f64 {
+    // Coefficients c_j of p(s) = sum_j c_j s^j.
+    let coefficients: &[f64] = match shape {
+        ReferenceShape::Cubic => &[0.0, 0.0, 3.0, -2.0],
+        ReferenceShape::Quintic => &[0.0, 0.0, 0.0, 10.0, -15.0, 6.0],
+        ReferenceShape::Smooth => &[0.0, 0.0, 0.0, 0.0, 0.0, 126.0, -420.0, 540.0, -315.0, 70.0],
+        ReferenceShape::SCurve => {
+            // Piecewise cubic: p''' = 32 on [0, 1/4] and [3/4, 1], -32 on [1/4, 3/4].
+            return match k {
+                0..=2 => {
+                    let (p, dp, ddp) = s_curve(s);
+                    [p, dp, ddp][k]
+                }
+                3 if (0.25..0.75).contains(&s) => -32.0,
+                3 => 32.0,
+                _ => 0.0,
+            };
+        }
+        ReferenceShape::Sine => return 0.0,
+    };
+    let mut value = 0.0;
+    for (j, &c) in coefficients.iter().enumerate().skip(k).rev() {
+        let falling: f64 = (0..k).map(|i| (j - i) as f64).product();
+        value = value * s + c * falling;
+    }
+    value
+}
+
 /// Normalized transition p(s), p'(s), p''(s) on s in [0, 1].
 fn profile(shape: ReferenceShape, s: f64) -> (f64, f64, f64) {
     match shape {
@@ -172,6 +269,9 @@ fn profile(shape: ReferenceShape, s: f64) -> (f64, f64, f64) {
             )
         }
         ReferenceShape::SCurve => s_curve(s),
+        ReferenceShape::Smooth => {
+            (polynomial_profile(shape, s, 0), polynomial_profile(shape, s, 1), polynomial_profile(shape, s, 2))
+        }
         // A raised-cosine half wave; `sample` evaluates the sine reference in closed form instead.
         ReferenceShape::Sine => {
             let (sn, cs) = (PI * s).sin_cos();
@@ -220,6 +320,30 @@ mod tests {
                 assert_relative_eq!(a.velocity, b.velocity, epsilon = 1e-6);
                 if shape != ReferenceShape::Cubic {
                     assert_relative_eq!(a.acceleration, b.acceleration, epsilon = 1e-5);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn higher_derivatives_match_finite_differences_up_to_the_continuity() {
+        for shape in ReferenceShape::ALL {
+            let r = PeriodicReference::new(shape, 2.0, 0.1, 0.5).unwrap();
+            let top = shape.continuity().min(5);
+            let h = 1e-6;
+            for i in 0..200 {
+                let t = i as f64 * 0.01 + 0.0012345;
+                for k in 1..=top {
+                    let fd = (r.derivative(t + h, k - 1) - r.derivative(t - h, k - 1)) / (2.0 * h);
+                    let exact = r.derivative(t, k);
+                    assert_relative_eq!(fd, exact, epsilon = 1e-6 * 10f64.powi(k as i32), max_relative = 1e-5);
+                }
+            }
+            // Continuity of the derivatives up to the continuity at the breakpoints.
+            for &tb in &[0.0, 0.5, 1.0, 1.5] {
+                for k in 0..=top {
+                    let (a, b) = (r.derivative(tb - 1e-10, k), r.derivative(tb + 1e-10, k));
+                    assert_relative_eq!(a, b, epsilon = 1e-6 * 10f64.powi(k as i32));
                 }
             }
         }

@@ -251,7 +251,7 @@ impl<P: Plant<N>, M: NormalForm<N>, const N: usize> ClosedLoopSimulation<P, M, N
         if ex > self.max_excursion {
             return Err(Error::LeftDesignRegion {
                 t_s,
-                quantity: self.plant.excursion_name(),
+                quantity: self.plant.excursion_name().to_string(),
                 value: ex,
                 limit: self.max_excursion,
             });

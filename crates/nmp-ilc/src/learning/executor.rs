@@ -2,7 +2,7 @@
 
 use super::{IterationData, LearningContext, LearningLaw};
 use crate::error::{Error, Result};
-use crate::inversion::PeriodicStableInversion;
+use crate::inversion::{PeriodicStableInversion, StableInversion};
 use crate::simulation::{PeriodRecord, RepetitiveProcess};
 
 /// Settings of the learning loop.
@@ -77,8 +77,11 @@ pub struct IterationRecord<'a> {
     pub metrics: IterationMetrics,
     /// The recorded (last) period of the iteration.
     pub period: &'a PeriodRecord,
-    /// e_eta1+ over the recorded period (21).
+    /// The periodic solution of the inversion over the recorded period, `eta_components` values per sample,
+    /// sample after sample: e_eta1+ (21) for one unstable zero, eps (the vector inversion) for several.
     pub eta: &'a [f64],
+    /// Values of [`IterationRecord::eta`] per sample (the number of unstable zeros).
+    pub eta_components: usize,
     /// psi^k (21b).
     pub psi: &'a [f64],
 }
@@ -172,15 +175,15 @@ impl<O: Observer + ?Sized> Observer for &mut O {
 /// Algorithm 1: the plant starts where the process is, v^0 from the law (0 by default); iteration k applies
 /// v^k for n_k + 1 periods, records the last, computes psi^k by (21) and v^{k+1} by the law.
 #[derive(Debug, Clone)]
-pub struct LearningLoop<P, L> {
+pub struct LearningLoop<P, L, I = PeriodicStableInversion> {
     process: P,
-    inversion: PeriodicStableInversion,
+    inversion: I,
     law: L,
     context: LearningContext,
     settings: LoopSettings,
 }
 
-impl<P: RepetitiveProcess, L: LearningLaw> LearningLoop<P, L> {
+impl<P: RepetitiveProcess, L: LearningLaw, I: StableInversion> LearningLoop<P, L, I> {
     /// A loop over `process` with the stable inversion `inversion` (of the nominal design) and `law`;
     /// `b0`, `rho` describe the nominal learning map (23) for laws that use it.
     ///
@@ -188,7 +191,7 @@ impl<P: RepetitiveProcess, L: LearningLaw> LearningLoop<P, L> {
     /// [`Error::InvalidParameter`] if the divergence factor is not > 1.
     pub fn new(
         process: P,
-        inversion: PeriodicStableInversion,
+        inversion: I,
         law: L,
         learning_map: (f64, f64),
         settings: LoopSettings,
@@ -232,7 +235,8 @@ impl<P: RepetitiveProcess, L: LearningLaw> LearningLoop<P, L> {
         let n = self.context.samples;
         let h = self.context.step_s;
         let mut v = vec![0.0; n];
-        let mut eta = vec![0.0; n];
+        let components = self.inversion.components();
+        let mut eta = vec![0.0; n * components];
         let mut psi = vec![0.0; n];
         let mut record = PeriodRecord::with_capacity(n, self.process.state_dim());
         let mut report = RunReport {
@@ -263,7 +267,13 @@ impl<P: RepetitiveProcess, L: LearningLaw> LearningLoop<P, L> {
                 break;
             }
             let metrics = IterationMetrics::from_record(k, &record, &psi);
-            observer.observe_iteration(&IterationRecord { metrics, period: &record, eta: &eta, psi: &psi });
+            observer.observe_iteration(&IterationRecord {
+                metrics,
+                period: &record,
+                eta: &eta,
+                eta_components: components,
+                psi: &psi,
+            });
             report.iterations.push(metrics);
             if let (Some(factor), Some((best_iteration, best_m))) = (self.settings.divergence_factor, best)
                 && metrics.xe_rms_m > factor * best_m

@@ -83,7 +83,7 @@ impl SampledLearningMap {
 }
 
 /// The nominal learning map a harmonic law inverts.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, PartialEq, Default)]
 pub enum NominalMap {
     /// `H(j w_k) = b0 / (j w_k + rho)` (23), from the loop's [`LearningContext`] (config
     /// `nominal_map = "continuous"`).
@@ -92,6 +92,15 @@ pub enum NominalMap {
     /// The exact sampled map of the linearized nominal loop ([`SampledLearningMap`]; config
     /// `nominal_map = "sampled"`): dead-beat on the linearized sampled loop.
     Sampled(SampledLearningMap),
+    /// The map tabulated at harmonics `0, 1, ..` of a period of `samples` samples (e.g. the sampled map of a
+    /// general plant's linearized nominal loop, [`crate::linear::SampledMap`]); it must cover the law's
+    /// `max_harmonic`.
+    Tabulated {
+        /// Samples per period N the table was computed for.
+        samples: usize,
+        /// `H` at harmonics `0 ..= values.len() - 1`.
+        values: std::sync::Arc<[Complex64]>,
+    },
 }
 
 impl NominalMap {
@@ -117,6 +126,16 @@ impl NominalMap {
                     });
                 }
                 (0..=max_harmonic).map(|k| map.at_harmonic(context.samples, k)).collect()
+            }
+            Self::Tabulated { samples, values } => {
+                if *samples != context.samples || values.len() <= max_harmonic {
+                    return Err(Error::InvalidParameter {
+                        name: "max_harmonic",
+                        value: max_harmonic as f64,
+                        requirement: "must be covered by the tabulated nominal map (same samples per period)",
+                    });
+                }
+                Ok(values[..=max_harmonic].to_vec())
             }
         }
     }

@@ -8,7 +8,7 @@ mod basic;
 mod executor;
 mod harmonic;
 mod laws;
-mod spec;
+pub(crate) mod spec;
 
 pub use basic::{ModelInverseLaw, NaiveLaw, NoLearning, WithInitialFeedforward};
 pub use executor::{

@@ -1,8 +1,8 @@
 //! The learning laws as plain data (what a config names), validated when a law is built from them.
 
-use super::{HarmonicInverseLaw, HarmonicNewtonLaw};
-use super::{HarmonicInverseSettings, HarmonicNewtonSettings, NaiveLaw, PaperLaw};
-use crate::error::Result;
+use super::{HarmonicInverseLaw, HarmonicNewtonLaw, LearningLaw, ModelInverseLaw, NoLearning, NominalMap};
+use super::{HarmonicInverseSettings, HarmonicNewtonSettings, NaiveLaw, PaperLaw, WithInitialFeedforward};
+use crate::error::{Error, Result};
 
 /// Which nominal learning map a harmonic law inverts (config key `nominal_map`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
@@ -204,4 +204,63 @@ impl LawSpec {
             Self::HarmonicNewton { settings, .. } => HarmonicNewtonLaw::new(settings).map(|_| ()),
         }
     }
+}
+
+/// What building a law needs from an experiment, whatever the plant.
+pub(crate) struct LawInputs<'a> {
+    /// Samples per period N.
+    pub samples: usize,
+    /// v_d of the nominal model (computed only when the law or the start needs it).
+    pub model_inverse: &'a dyn Fn() -> Result<Vec<f64>>,
+    /// The nominal map of a kind, covering harmonics `0 ..= max_harmonic`.
+    pub nominal_map: &'a dyn Fn(NominalMapKind, usize) -> Result<NominalMap>,
+}
+
+/// Builds the law `spec` started from `initial` (shared by every experiment type).
+pub(crate) fn build_law(
+    spec: &LawSpec,
+    initial: InitialFeedforward,
+    inputs: &LawInputs<'_>,
+) -> Result<Box<dyn LearningLaw + Send>> {
+    spec.validate()?;
+    let max_harmonic = match spec {
+        LawSpec::HarmonicInverse { settings, .. } => Some(settings.max_harmonic),
+        LawSpec::HarmonicNewton { settings, .. } => Some(settings.max_harmonic),
+        _ => None,
+    };
+    if let Some(k) = max_harmonic
+        && 2 * k >= inputs.samples
+    {
+        return Err(Error::InvalidParameter {
+            name: "max_harmonic",
+            value: k as f64,
+            requirement: "must be below N/2, the Nyquist harmonic of the samples per period T/h",
+        });
+    }
+    let needs_inverse = matches!(spec, LawSpec::ModelInverse) || initial == InitialFeedforward::ModelInverse;
+    let inverse = if needs_inverse { Some((inputs.model_inverse)()?) } else { None };
+    let law: Box<dyn LearningLaw + Send> = match *spec {
+        LawSpec::None => Box::new(NoLearning),
+        LawSpec::Naive { learning_gain } => Box::new(NaiveLaw::new(learning_gain)?),
+        LawSpec::Paper { learning_gain } => Box::new(PaperLaw::new(learning_gain)?),
+        LawSpec::ModelInverse => {
+            let v_d = match inverse {
+                Some(v) => v,
+                None => (inputs.model_inverse)()?,
+            };
+            return Ok(Box::new(ModelInverseLaw::new(v_d)?));
+        }
+        LawSpec::HarmonicInverse { settings, nominal_map } => Box::new(HarmonicInverseLaw::with_map(
+            settings,
+            (inputs.nominal_map)(nominal_map, settings.max_harmonic)?,
+        )?),
+        LawSpec::HarmonicNewton { settings, nominal_map } => Box::new(HarmonicNewtonLaw::with_map(
+            settings,
+            (inputs.nominal_map)(nominal_map, settings.max_harmonic)?,
+        )?),
+    };
+    Ok(match inverse {
+        Some(v0) => Box::new(WithInitialFeedforward::new(law, v0)?),
+        None => law,
+    })
 }

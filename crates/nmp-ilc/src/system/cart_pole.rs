@@ -1,0 +1,111 @@
+//! The cart-pole of eq. (2) as a [`SmoothPlant`], written in Rust: the general path's oracle and the
+//! "plant written in Rust" of the benchmarks. z = [x_c, x_c', theta, theta'].
+
+use super::{SmoothPlant, Workspace};
+use crate::error::Result;
+use crate::plant::{CartPole, CartPoleParameters};
+use crate::scalar::Scalar;
+
+/// Eq. (2) with the total horizontal force `force` on the cart, generic over the scalar.
+fn eq2<S: Scalar>(sigma: &CartPoleParameters, z: &[S], force: S, dz: &mut [S]) {
+    let c = |v: f64| S::constant(v);
+    let (m_c, m_p, g, l) = (sigma.cart_mass_kg, sigma.pendulum_mass_kg, sigma.gravity_m_s2, sigma.pendulum_length_m);
+    let (s, co) = (z[2].sin(), z[2].cos());
+    let w2 = z[3] * z[3];
+    let inv_m = S::constant(1.0) / (c(m_c) + c(m_p) * s * s);
+    dz[0] = z[1];
+    dz[1] = (c(-m_p * g) * s * co + c(m_p * l) * w2 * s + force) * inv_m;
+    dz[2] = z[3];
+    dz[3] = (c((m_c + m_p) * g / l) * s - c(m_p) * w2 * s * co - force * co / c(l)) * inv_m;
+}
+
+const NAMES: [&str; 4] = ["x_c", "x_c_dot", "theta", "theta_dot"];
+
+/// The frictionless, undisturbed eq. (2): the nominal model.
+impl SmoothPlant for CartPoleParameters {
+    fn state_dim(&self) -> usize {
+        4
+    }
+
+    fn state_names(&self) -> Vec<String> {
+        NAMES.iter().map(|s| s.to_string()).collect()
+    }
+
+    fn vector_field<S: Scalar>(&self, _t_s: f64, z: &[S], u: S, dz: &mut [S], _ws: &mut Workspace<S>) -> Result<()> {
+        eq2(self, z, u, dz);
+        Ok(())
+    }
+
+    fn tracked_output<S: Scalar>(&self, z: &[S], _ws: &mut Workspace<S>) -> S {
+        z[0]
+    }
+
+    fn excursion(&self, z: &[f64], _ws: &mut Workspace<f64>) -> f64 {
+        z[2].abs()
+    }
+
+    fn excursion_name(&self) -> String {
+        "theta [rad]".to_string()
+    }
+}
+
+/// Eq. (2) with the input disturbance d(t) and the friction of Fig. 9: `F = u + d(t) - F_fr(x_c')`.
+impl SmoothPlant for CartPole {
+    fn state_dim(&self) -> usize {
+        4
+    }
+
+    fn state_names(&self) -> Vec<String> {
+        NAMES.iter().map(|s| s.to_string()).collect()
+    }
+
+    fn vector_field<S: Scalar>(&self, t_s: f64, z: &[S], u: S, dz: &mut [S], _ws: &mut Workspace<S>) -> Result<()> {
+        let fr = self.friction();
+        let v = z[1];
+        let coulomb = if fr.smoothing_m_s() > 0.0 { (v / S::constant(fr.smoothing_m_s())).tanh() } else { v.sign() };
+        let friction = S::constant(fr.coulomb_n()) * coulomb + S::constant(fr.viscous_n_s_per_m()) * v;
+        let force = u + S::constant(self.disturbance().force_n(t_s)) - friction;
+        eq2(self.parameters(), z, force, dz);
+        Ok(())
+    }
+
+    fn tracked_output<S: Scalar>(&self, z: &[S], _ws: &mut Workspace<S>) -> S {
+        z[0]
+    }
+
+    fn excursion(&self, z: &[f64], _ws: &mut Workspace<f64>) -> f64 {
+        z[2].abs()
+    }
+
+    fn excursion_name(&self) -> String {
+        "theta [rad]".to_string()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::plant::{Friction, InputDisturbance, Plant};
+    use approx::assert_relative_eq;
+    use nalgebra::Vector4;
+
+    #[test]
+    fn generic_eq2_equals_the_hand_written_one() {
+        let plant = CartPole::new(
+            CartPoleParameters::PAPER,
+            InputDisturbance::sine(0.5, 1.0).unwrap(),
+            Friction::new(0.5, 0.05, 0.0).unwrap(),
+        )
+        .unwrap();
+        let mut ws = Workspace::default();
+        for (i, z) in [[0.1, -0.2, 0.3, 0.4], [0.0, 0.3, -0.5, 1.0], [1.0, -0.01, 0.05, -2.0]].iter().enumerate() {
+            let t = 0.37 * i as f64;
+            let mut dz = [0.0; 4];
+            plant.vector_field(t, z, 1.3, &mut dz, &mut ws).unwrap();
+            let want = Plant::derivative(&plant, t, &Vector4::from(*z), 1.3);
+            for k in 0..4 {
+                assert_relative_eq!(dz[k], want[k], max_relative = 1e-14, epsilon = 1e-15);
+            }
+        }
+    }
+}

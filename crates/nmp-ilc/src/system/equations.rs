@@ -1,0 +1,429 @@
+//! Plants from text: `M(q) q'' = F(q, q', u)` (+ a disturbance in the true plant) or `z' = f(z, u)`, each
+//! entry an expression compiled once into one shared tape ([`Program`]) and evaluated without parsing or
+//! allocation per step.
+
+use super::{SmoothPlant, Workspace};
+use crate::error::{Error, Result};
+use crate::expr::Program;
+use crate::scalar::Scalar;
+
+/// Most states an equations plant may have.
+pub const MAX_STATES: usize = 64;
+
+/// The structure of a plant's equations.
+#[derive(Debug, Clone, PartialEq)]
+pub enum EquationsForm {
+    /// `M(q) q'' = F(q, q', u)`, state `[q, q']`.
+    MassMatrix {
+        /// Generalized coordinates q (`coordinates`).
+        coordinates: Vec<String>,
+        /// Their rates q' (`velocities`).
+        velocities: Vec<String>,
+        /// M(q), row by row (`mass_matrix`).
+        mass_matrix: Vec<Vec<String>>,
+        /// F(q, q', u) (`forces`).
+        forces: Vec<String>,
+    },
+    /// `z' = f(z, u)` (`states`, `derivatives`).
+    FirstOrder {
+        /// State names.
+        states: Vec<String>,
+        /// Their derivatives.
+        derivatives: Vec<String>,
+    },
+}
+
+/// A plant written in the equations format, unchecked (text and parameter values).
+#[derive(Debug, Clone, PartialEq)]
+pub struct EquationsSpec {
+    /// The equations.
+    pub form: EquationsForm,
+    /// Named parameters and their values.
+    pub parameters: Vec<(String, f64)>,
+    /// Added to the forces (or derivatives) in the TRUE plant only; may use `t`.
+    pub disturbance: Option<Vec<String>>,
+    /// The tracked output: an expression of the coordinates (or of the states in the first-order form).
+    pub output: String,
+    /// Quantities whose magnitude bounds the design region.
+    pub excursion: Vec<String>,
+}
+
+impl EquationsSpec {
+    /// The state names, coordinates then velocities (or the first-order states).
+    pub fn state_names(&self) -> Vec<String> {
+        match &self.form {
+            EquationsForm::MassMatrix { coordinates, velocities, .. } => {
+                coordinates.iter().chain(velocities).cloned().collect()
+            }
+            EquationsForm::FirstOrder { states, .. } => states.clone(),
+        }
+    }
+
+    /// The value of parameter `name`.
+    pub fn parameter(&self, name: &str) -> Option<f64> {
+        self.parameters.iter().find(|(n, _)| n == name).map(|p| p.1)
+    }
+
+    /// These equations with parameter `name` set to `value`.
+    ///
+    /// # Errors
+    /// [`Error::InvalidEquations`] if there is no such parameter.
+    pub fn with_parameter(&self, name: &str, value: f64) -> Result<Self> {
+        let mut spec = self.clone();
+        match spec.parameters.iter_mut().find(|(n, _)| n == name) {
+            Some(p) => p.1 = value,
+            None => {
+                return Err(Error::InvalidEquations {
+                    key: "parameters".into(),
+                    message: format!(
+                        "no parameter {name:?} (the plant's parameters: {})",
+                        spec.parameters.iter().map(|p| p.0.as_str()).collect::<Vec<_>>().join(", ")
+                    ),
+                });
+            }
+        }
+        Ok(spec)
+    }
+}
+
+/// A compiled equations plant.
+#[derive(Debug, Clone)]
+pub struct EquationsPlant {
+    names: Vec<String>,
+    coordinates: Option<usize>,
+    dynamics: Program,
+    has_disturbance: bool,
+    output: Program,
+    excursion: Option<Program>,
+    excursion_name: String,
+}
+
+fn invalid(key: String, message: impl Into<String>) -> Error {
+    Error::InvalidEquations { key, message: message.into() }
+}
+
+impl EquationsPlant {
+    /// Compiles `spec`; `section` (`"plant"` or `"model"`) prefixes the keys in messages. The true plant
+    /// (`true_plant = true`) includes the disturbance and may use `t`; the model may not use `t` anywhere.
+    ///
+    /// # Errors
+    /// [`Error::Expression`] for a syntax error or an unknown name (with the key and the column);
+    /// [`Error::InvalidEquations`] for wrong sizes, a reserved or repeated state name, or `t` in the model.
+    pub fn new(spec: &EquationsSpec, section: &str, true_plant: bool) -> Result<Self> {
+        let names = spec.state_names();
+        let n = names.len();
+        if n == 0 || n > MAX_STATES {
+            return Err(invalid(format!("{section}.coordinates"), format!("{n} states: must be 1 ..= {MAX_STATES}")));
+        }
+        for reserved in ["u", "t", "pi"] {
+            if names.iter().any(|s| s == reserved) {
+                return Err(invalid(format!("{section}.coordinates"), format!("{reserved:?} is reserved")));
+            }
+        }
+        let mut variables = names.clone();
+        variables.push("u".into());
+        variables.push("t".into());
+        let mut outputs: Vec<(String, String)> = Vec::new();
+        let (coordinates, rows) = match &spec.form {
+            EquationsForm::MassMatrix { coordinates, velocities, mass_matrix, forces } => {
+                let nq = coordinates.len();
+                if velocities.len() != nq {
+                    return Err(invalid(
+                        format!("{section}.velocities"),
+                        format!("has {} names, coordinates has {nq}", velocities.len()),
+                    ));
+                }
+                if mass_matrix.len() != nq {
+                    return Err(invalid(
+                        format!("{section}.mass_matrix"),
+                        format!("has {} rows, must have {nq} (one per coordinate)", mass_matrix.len()),
+                    ));
+                }
+                for (i, row) in mass_matrix.iter().enumerate() {
+                    if row.len() != nq {
+                        return Err(invalid(
+                            format!("{section}.mass_matrix[{i}]"),
+                            format!("has {} columns, must have {nq}", row.len()),
+                        ));
+                    }
+                    for (j, text) in row.iter().enumerate() {
+                        outputs.push((format!("{section}.mass_matrix[{i}][{j}]"), text.clone()));
+                    }
+                }
+                if forces.len() != nq {
+                    return Err(invalid(
+                        format!("{section}.forces"),
+                        format!("has {} entries, must have {nq} (one per coordinate)", forces.len()),
+                    ));
+                }
+                outputs.extend(forces.iter().enumerate().map(|(i, f)| (format!("{section}.forces[{i}]"), f.clone())));
+                (Some(nq), nq)
+            }
+            EquationsForm::FirstOrder { states, derivatives } => {
+                if derivatives.len() != states.len() {
+                    return Err(invalid(
+                        format!("{section}.derivatives"),
+                        format!("has {} entries, states has {}", derivatives.len(), states.len()),
+                    ));
+                }
+                outputs.extend(
+                    derivatives.iter().enumerate().map(|(i, f)| (format!("{section}.derivatives[{i}]"), f.clone())),
+                );
+                (None, n)
+            }
+        };
+        let has_disturbance = true_plant && spec.disturbance.is_some();
+        if let (true, Some(d)) = (has_disturbance, &spec.disturbance) {
+            if d.len() != rows {
+                return Err(invalid(
+                    format!("{section}.disturbance"),
+                    format!("has {} entries, must have {rows} (one per equation)", d.len()),
+                ));
+            }
+            outputs.extend(d.iter().enumerate().map(|(i, f)| (format!("{section}.disturbance[{i}]"), f.clone())));
+        }
+        let dynamics = Program::compile(&outputs, &variables, &spec.parameters)?;
+        if !true_plant {
+            let t = variables.len() - 1;
+            if let Some(i) = (0..outputs.len()).find(|&i| dynamics.depends_on(i, t)) {
+                return Err(invalid(
+                    outputs[i].0.clone(),
+                    "uses t: the model (the controller's side) cannot depend on time; put time-varying terms in \
+                     [plant] disturbance",
+                ));
+            }
+        }
+        // The output: of the coordinates only (mass-matrix form), or of the states.
+        let output_variables: Vec<String> = match coordinates {
+            Some(nq) => names[..nq].to_vec(),
+            None => names.clone(),
+        };
+        let output =
+            Program::compile(&[(format!("{section}.output"), spec.output.clone())], &output_variables, &spec.parameters)?;
+        let excursion = if spec.excursion.is_empty() {
+            None
+        } else {
+            let ex: Vec<(String, String)> = spec
+                .excursion
+                .iter()
+                .enumerate()
+                .map(|(i, e)| (format!("{section}.excursion[{i}]"), e.clone()))
+                .collect();
+            Some(Program::compile(&ex, &names, &spec.parameters)?)
+        };
+        let excursion_name = match spec.excursion.as_slice() {
+            [] => "excursion".to_string(),
+            [one] => one.clone(),
+            many => format!("max of {}", many.join(", ")),
+        };
+        Ok(Self { names, coordinates, dynamics, has_disturbance, output, excursion, excursion_name })
+    }
+
+    /// The number of equations (coordinates, or states in the first-order form).
+    fn rows(&self) -> usize {
+        self.coordinates.unwrap_or(self.names.len())
+    }
+}
+
+/// Solves `M x = rhs` in place by Gaussian elimination with partial pivoting (pivots chosen by value); the
+/// solution replaces `rhs`. `M` is `n x n`, row-major.
+fn solve_in_place<S: Scalar>(m: &mut [S], rhs: &mut [S], n: usize, t_s: f64) -> Result<()> {
+    let scale = m.iter().fold(0.0f64, |a, v| a.max(v.value().abs()));
+    for col in 0..n {
+        let (mut best, mut best_abs) = (col, -1.0);
+        for row in col..n {
+            let a = m[row * n + col].value().abs();
+            if a > best_abs {
+                best = row;
+                best_abs = a;
+            }
+        }
+        if !(best_abs > 1e-13 * scale && best_abs.is_finite()) {
+            return Err(Error::SingularMassMatrix { t_s, pivot: best_abs.max(0.0), scale });
+        }
+        if best != col {
+            for j in 0..n {
+                m.swap(col * n + j, best * n + j);
+            }
+            rhs.swap(col, best);
+        }
+        let pivot = m[col * n + col];
+        for row in col + 1..n {
+            let factor = m[row * n + col] / pivot;
+            for j in col..n {
+                let sub = factor * m[col * n + j];
+                m[row * n + j] -= sub;
+            }
+            let sub = factor * rhs[col];
+            rhs[row] -= sub;
+        }
+    }
+    for col in (0..n).rev() {
+        let mut acc = rhs[col];
+        for j in col + 1..n {
+            acc -= m[col * n + j] * rhs[j];
+        }
+        rhs[col] = acc / m[col * n + col];
+    }
+    Ok(())
+}
+
+impl SmoothPlant for EquationsPlant {
+    fn state_dim(&self) -> usize {
+        self.names.len()
+    }
+
+    fn state_names(&self) -> Vec<String> {
+        self.names.clone()
+    }
+
+    fn vector_field<S: Scalar>(&self, t_s: f64, z: &[S], u: S, dz: &mut [S], ws: &mut Workspace<S>) -> Result<()> {
+        let n = self.names.len();
+        ws.variables.clear();
+        ws.variables.extend_from_slice(&z[..n]);
+        ws.variables.push(u);
+        ws.variables.push(S::constant(t_s));
+        ws.values.resize(self.dynamics.outputs(), S::constant(0.0));
+        self.dynamics.eval(&ws.variables, &mut ws.tape, &mut ws.values);
+        let rows = self.rows();
+        match self.coordinates {
+            Some(nq) => {
+                let (m, rest) = ws.values.split_at_mut(nq * nq);
+                if self.has_disturbance {
+                    for i in 0..nq {
+                        let d = rest[nq + i];
+                        rest[i] += d;
+                    }
+                }
+                solve_in_place(m, &mut rest[..nq], nq, t_s)?;
+                dz[..nq].copy_from_slice(&z[nq..n]);
+                dz[nq..n].copy_from_slice(&rest[..nq]);
+            }
+            None => {
+                for i in 0..rows {
+                    dz[i] = ws.values[i];
+                    if self.has_disturbance {
+                        dz[i] += ws.values[rows + i];
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+
+    fn tracked_output<S: Scalar>(&self, z: &[S], ws: &mut Workspace<S>) -> S {
+        let k = self.output.variables();
+        ws.values.resize(1, S::constant(0.0));
+        self.output.eval(&z[..k], &mut ws.tape, &mut ws.values[..1]);
+        ws.values[0]
+    }
+
+    fn excursion(&self, z: &[f64], ws: &mut Workspace<f64>) -> f64 {
+        let Some(ex) = &self.excursion else { return 0.0 };
+        ws.values.resize(ex.outputs(), 0.0);
+        ex.eval(z, &mut ws.tape, &mut ws.values);
+        ws.values.iter().fold(0.0f64, |m, v| if v.is_nan() { f64::NAN } else { m.max(v.abs()) })
+    }
+
+    fn excursion_name(&self) -> String {
+        self.excursion_name.clone()
+    }
+
+    fn coordinates(&self) -> Option<usize> {
+        self.coordinates
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::plant::CartPoleParameters;
+    use approx::assert_relative_eq;
+
+    pub(crate) fn cart_pole_spec() -> EquationsSpec {
+        let s = |v: &str| v.to_string();
+        EquationsSpec {
+            form: EquationsForm::MassMatrix {
+                coordinates: vec![s("x"), s("theta")],
+                velocities: vec![s("x_dot"), s("theta_dot")],
+                mass_matrix: vec![
+                    vec![s("m_c + m_p"), s("m_p*l*cos(theta)")],
+                    vec![s("m_p*l*cos(theta)"), s("m_p*l^2")],
+                ],
+                forces: vec![s("u + m_p*l*theta_dot^2*sin(theta)"), s("m_p*g*l*sin(theta)")],
+            },
+            parameters: vec![(s("m_c"), 1.378), (s("m_p"), 0.051), (s("l"), 0.352), (s("g"), 9.81)],
+            disturbance: Some(vec![s("0.5*sin(2*pi*t) - 0.05*x_dot"), s("0")]),
+            output: s("x"),
+            excursion: vec![s("theta")],
+        }
+    }
+
+    #[test]
+    fn cart_pole_equations_equal_eq2() {
+        let plant = EquationsPlant::new(&cart_pole_spec(), "model", false).unwrap();
+        let sigma = CartPoleParameters::PAPER;
+        let mut ws = Workspace::default();
+        for z in [[0.1, 0.3, -0.2, 0.4], [0.0, -0.5, 0.3, 1.0]] {
+            let mut dz = [0.0; 4];
+            plant.vector_field(0.0, &z, 1.3, &mut dz, &mut ws).unwrap();
+            // eq. (2) on [x, x', theta, theta'].
+            let want = sigma.vector_field(&nalgebra::Vector4::new(z[0], z[2], z[1], z[3]), 1.3);
+            assert_relative_eq!(dz[2], want[1], max_relative = 1e-13);
+            assert_relative_eq!(dz[3], want[3], max_relative = 1e-13);
+            assert_relative_eq!(dz[0], z[2]);
+        }
+        assert_relative_eq!(plant.excursion(&[0.0, -0.3, 0.0, 0.0], &mut Workspace::default()), 0.3);
+    }
+
+    #[test]
+    fn the_disturbance_enters_the_true_plant_only_and_t_is_refused_in_the_model() {
+        let spec = cart_pole_spec();
+        let truth = EquationsPlant::new(&spec, "plant", true).unwrap();
+        let model = EquationsPlant::new(&spec, "model", false).unwrap();
+        let mut ws = Workspace::default();
+        let (mut a, mut b) = ([0.0; 4], [0.0; 4]);
+        truth.vector_field(0.25, &[0.0; 4], 0.0, &mut a, &mut ws).unwrap();
+        model.vector_field(0.25, &[0.0; 4], 0.0, &mut b, &mut ws).unwrap();
+        assert_relative_eq!(a[2], 0.5 / 1.378, max_relative = 1e-12);
+        assert_relative_eq!(b[2], 0.0);
+        let mut bad = spec.clone();
+        if let EquationsForm::MassMatrix { forces, .. } = &mut bad.form {
+            forces[0] = "u + sin(t)".into();
+        }
+        let err = EquationsPlant::new(&bad, "model", false).unwrap_err().to_string();
+        assert!(err.contains("model.forces[0]") && err.contains("uses t"), "{err}");
+    }
+
+    #[test]
+    fn malformed_equations_are_named() {
+        let mut spec = cart_pole_spec();
+        if let EquationsForm::MassMatrix { mass_matrix, .. } = &mut spec.form {
+            mass_matrix[1].pop();
+        }
+        let err = EquationsPlant::new(&spec, "plant", true).unwrap_err().to_string();
+        assert!(err.contains("plant.mass_matrix[1]") && err.contains("columns"), "{err}");
+        let mut spec = cart_pole_spec();
+        if let EquationsForm::MassMatrix { mass_matrix, .. } = &mut spec.form {
+            mass_matrix[0][0] = "m_c + m_q".into();
+        }
+        let err = EquationsPlant::new(&spec, "plant", true).unwrap_err().to_string();
+        assert!(err.contains("m_q") && err.contains("plant.mass_matrix[0][0]"), "{err}");
+        let mut spec = cart_pole_spec();
+        spec.output = "x_dot".into();
+        let err = EquationsPlant::new(&spec, "plant", true).unwrap_err().to_string();
+        assert!(err.contains("plant.output"), "{err}");
+    }
+
+    #[test]
+    fn a_singular_mass_matrix_is_an_error_not_a_nan() {
+        let mut spec = cart_pole_spec();
+        if let EquationsForm::MassMatrix { mass_matrix, .. } = &mut spec.form {
+            mass_matrix[0][0] = "m_p".into();
+        }
+        let plant = EquationsPlant::new(&spec, "model", false).unwrap();
+        let mut dz = [0.0; 4];
+        let err = plant.vector_field(0.5, &[0.0; 4], 0.0, &mut dz, &mut Workspace::default()).unwrap_err();
+        assert!(matches!(err, Error::SingularMassMatrix { .. }), "{err}");
+    }
+}

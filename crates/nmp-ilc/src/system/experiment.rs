@@ -1,0 +1,245 @@
+//! A complete learning run on any single-input plant, as data: the true plant, the nominal model, the
+//! equilibrium, the design choices, the reference and the simulation.
+
+use std::sync::Arc;
+
+use num_complex::Complex64;
+
+use super::{GeneralClosedLoop, GeneralController, SmoothPlant};
+use crate::error::{Error, Result};
+use crate::experiment::{ReferenceSpec, SimulationSpec};
+use crate::inversion::StableInversion;
+use crate::learning::spec::{LawInputs, build_law};
+use crate::learning::{
+    HarmonicInverseLaw, HarmonicInverseSettings, InitialFeedforward, LawSpec, LearningLaw, LearningLoop,
+    LoopSettings, NoObserver, NominalMap, NominalMapKind, Observer, RunReport,
+};
+use crate::linear::VectorStableInversion;
+use crate::reference::PeriodicReference;
+use crate::simulation::{SimulationSettings, samples_per_period};
+
+impl StableInversion for VectorStableInversion {
+    fn components(&self) -> usize {
+        VectorStableInversion::components(self)
+    }
+
+    fn invert(&mut self, e_y: &[f64], step_s: f64, solution_out: &mut [f64], psi_out: &mut [f64]) -> Result<()> {
+        VectorStableInversion::invert(self, e_y, step_s, solution_out, psi_out)
+    }
+}
+
+/// Iterations of the harmonic-inverse law on the simulated nominal model that give the general plants'
+/// model-inverse feedforward v_d.
+pub const MODEL_INVERSE_ITERATIONS: usize = 8;
+
+/// A learning experiment on the true plant `P` with the controller designed on the nominal model `M`.
+#[derive(Debug, Clone)]
+pub struct GeneralExperiment<P, M> {
+    /// The true plant (may carry a disturbance).
+    pub plant: P,
+    /// The nominal model (the controller's side).
+    pub model: M,
+    /// z(0) of the true plant.
+    pub initial_state: Vec<f64>,
+    /// z_eq of the nominal model (the linearization point; the reference is about its output).
+    pub equilibrium_state: Vec<f64>,
+    /// u_eq.
+    pub equilibrium_input: f64,
+    /// The r - 1 roots of the output polynomial of y (Re < 0, conjugate-closed).
+    pub output_poles: Vec<Complex64>,
+    /// rho [1/s] of the learning map b0 / (s + rho).
+    pub rho: f64,
+    /// k_l of the paper's law (24) and of the naive law.
+    pub learning_gain: f64,
+    /// n_k of Algorithm 1.
+    pub wait_periods: usize,
+    /// The reference (of the tracked output, about its equilibrium value).
+    pub reference: ReferenceSpec,
+    /// Step, iterations, excursion limit, divergence factor.
+    pub simulation: SimulationSpec,
+}
+
+impl<P: SmoothPlant, M: SmoothPlant> GeneralExperiment<P, M> {
+    /// The controller on the nominal model.
+    ///
+    /// # Errors
+    /// As [`GeneralController::new`].
+    pub fn controller(&self) -> Result<GeneralController<M>> {
+        GeneralController::new(
+            self.model.clone(),
+            self.equilibrium_state.clone(),
+            self.equilibrium_input,
+            &self.output_poles,
+            self.rho,
+        )
+    }
+
+    /// The reference.
+    ///
+    /// # Errors
+    /// As [`PeriodicReference::new`].
+    pub fn reference(&self) -> Result<PeriodicReference> {
+        let r = &self.reference;
+        PeriodicReference::new(r.shape, r.period_s, r.peak_to_peak_m, r.transition_s)
+    }
+
+    fn settings(&self) -> SimulationSettings {
+        SimulationSettings { step_s: self.simulation.step_s, max_excursion: self.simulation.max_angle_rad }
+    }
+
+    /// The closed loop, at t = 0 with the true plant at z(0).
+    ///
+    /// # Errors
+    /// Any invalid part (design, reference, step, initial state).
+    pub fn simulation(&self) -> Result<GeneralClosedLoop<P, M>> {
+        GeneralClosedLoop::new(
+            self.plant.clone(),
+            self.controller()?,
+            &self.reference()?,
+            self.initial_state.clone(),
+            self.settings(),
+        )
+    }
+
+    /// Loop settings.
+    pub fn loop_settings(&self) -> LoopSettings {
+        LoopSettings {
+            iterations: self.simulation.iterations,
+            wait_periods: self.wait_periods,
+            divergence_factor: self.simulation.divergence_factor,
+        }
+    }
+
+    /// Checks the design can work at this step: the sampled (zero-order hold) nominal closed loop must be
+    /// stable (a fast stable zero can become an unstable sampled pole), and at least one iteration.
+    ///
+    /// # Errors
+    /// [`Error::SampledLoopUnstable`]; any invalid part.
+    pub fn validate(&self) -> Result<()> {
+        if self.simulation.iterations == 0 {
+            return Err(Error::InvalidParameter { name: "iterations", value: 0.0, requirement: "must be at least 1" });
+        }
+        let controller = self.controller()?;
+        let lin = controller.linearization();
+        let d = controller.design();
+        let map = crate::linear::SampledMap::with_sampled_feedback(
+            &lin.a,
+            &lin.b,
+            d.gain(),
+            d.c_y(),
+            &d.inversion(),
+            self.simulation.step_s,
+        )?;
+        if !map.is_stable() {
+            return Err(Error::SampledLoopUnstable {
+                spectral_radius: map.spectral_radius(),
+                step_s: self.simulation.step_s,
+            });
+        }
+        self.simulation()?;
+        Ok(())
+    }
+
+    /// The learning loop with `law`, on the nominal design's vector inversion.
+    ///
+    /// # Errors
+    /// Any invalid part.
+    pub fn learning_loop<L: LearningLaw>(
+        &self,
+        law: L,
+    ) -> Result<LearningLoop<GeneralClosedLoop<P, M>, L, VectorStableInversion>> {
+        let sim = self.simulation()?;
+        let design = sim.controller().design();
+        let mut inversion = design.inversion();
+        inversion.prepare(self.simulation.step_s)?;
+        let map = (design.b0(), design.rho());
+        LearningLoop::new(sim, inversion, law, map, self.loop_settings())
+    }
+
+    /// The nominal learning map of `kind` at harmonics `0 ..= max_harmonic`: the continuous b0/(s + rho) or the
+    /// sampled map of the linearized nominal loop under the zero-order hold (tabulated).
+    ///
+    /// # Errors
+    /// Any invalid part.
+    pub fn nominal_map(&self, kind: NominalMapKind, max_harmonic: usize) -> Result<NominalMap> {
+        Ok(match kind {
+            NominalMapKind::Continuous => NominalMap::Continuous,
+            NominalMapKind::Sampled => {
+                let controller = self.controller()?;
+                let (lin, d) = (controller.linearization(), controller.design());
+                let h = self.simulation.step_s;
+                let map =
+                    crate::linear::SampledMap::with_sampled_feedback(&lin.a, &lin.b, d.gain(), d.c_y(), &d.inversion(), h)?;
+                let samples = samples_per_period(self.reference.period_s, h)?;
+                let values: Vec<Complex64> =
+                    (0..=max_harmonic).map(|k| map.at_harmonic(samples, k)).collect::<Result<_>>()?;
+                NominalMap::Tabulated { samples, values: Arc::from(values) }
+            }
+        })
+    }
+
+    /// v_d of the nominal model: learned on the simulated NOMINAL model (true plant = model, started at the
+    /// equilibrium) by [`MODEL_INVERSE_ITERATIONS`] iterations of the harmonic-inverse law on the sampled
+    /// nominal map, before the true plant is touched. (The cart-pole's exact periodic inversion (18) is
+    /// [`crate::ModelInverse`]; for a general plant the periodic boundary-value problem is solved by this
+    /// learning instead.)
+    ///
+    /// # Errors
+    /// [`Error::ModelInverseFailed`] if the nominal run stops.
+    pub fn model_inverse_feedforward(&self) -> Result<Vec<f64>> {
+        let samples = samples_per_period(self.reference.period_s, self.simulation.step_s)?;
+        let max_harmonic = (samples / 2).saturating_sub(1).min(HarmonicInverseSettings::default().max_harmonic);
+        let settings = HarmonicInverseSettings { gamma: 1.0, max_harmonic };
+        let law = HarmonicInverseLaw::with_map(settings, self.nominal_map(NominalMapKind::Sampled, max_harmonic)?)?;
+        let nominal = GeneralExperiment {
+            plant: self.model.clone(),
+            model: self.model.clone(),
+            initial_state: self.equilibrium_state.clone(),
+            equilibrium_state: self.equilibrium_state.clone(),
+            equilibrium_input: self.equilibrium_input,
+            output_poles: self.output_poles.clone(),
+            rho: self.rho,
+            learning_gain: self.learning_gain,
+            wait_periods: self.wait_periods,
+            reference: self.reference,
+            simulation: SimulationSpec {
+                iterations: MODEL_INVERSE_ITERATIONS,
+                divergence_factor: None,
+                ..self.simulation
+            },
+        };
+        let report = nominal.learning_loop(law)?.run(&mut NoObserver);
+        match report.stop {
+            Some(stop) => Err(Error::ModelInverseFailed { reason: stop.error.to_string() }),
+            None => Ok(report.final_feedforward),
+        }
+    }
+
+    /// Builds the law `spec` started from `initial`.
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] naming a bad law parameter; [`Error::ModelInverseFailed`].
+    pub fn build_law(&self, spec: &LawSpec, initial: InitialFeedforward) -> Result<Box<dyn LearningLaw + Send>> {
+        let inputs = LawInputs {
+            samples: samples_per_period(self.reference.period_s, self.simulation.step_s)?,
+            model_inverse: &|| self.model_inverse_feedforward(),
+            nominal_map: &|kind, k| self.nominal_map(kind, k),
+        };
+        build_law(spec, initial, &inputs)
+    }
+
+    /// Runs the law `spec` from `initial`.
+    ///
+    /// # Errors
+    /// Invalid parameters only; a run that diverges returns `Ok` with [`RunReport::stop`] set.
+    pub fn run_with_law(
+        &self,
+        spec: &LawSpec,
+        initial: InitialFeedforward,
+        observer: &mut dyn Observer,
+    ) -> Result<RunReport> {
+        self.validate()?;
+        let law = self.build_law(spec, initial)?;
+        Ok(self.learning_loop(law)?.run(observer))
+    }
+}

@@ -1,0 +1,287 @@
+//! General single-input plants given by their equations of motion (the paper's method generalised).
+//!
+//! A plant is its vector field `z' = f(t, z, u)` and its tracked output `p = h(z)`, written once, generic
+//! over the [`Scalar`] so that every derivative the design needs is exact (Taylor-mode automatic
+//! differentiation with [`Jet`]): the linearization `A = df/dz`, `B = df/du`, `C_p = dh/dz` at the
+//! equilibrium, and the Lie derivatives `p^(k) = L_f^k h`, `k < r`, of the redefined output
+//! `y = p^(r-1) + a_(r-2) p^(r-2) + ... + a_0 p`.
+//!
+//! The pieces:
+//! - [`SmoothPlant`]: the trait a plant implements (dynamics only); [`EquationsPlant`] builds one from text
+//!   (`M(q) q'' = F(q, q', u)` or `z' = f(z, u)`), and the cart-pole of eq. (2) implements it in Rust;
+//! - [`linearize`]: `(A, B, C_p)` at an equilibrium, exactly;
+//! - [`OutputDerivatives`]: `p, p', .., p^(K)` at a state, exactly, and the input gain `L_g L_f^(r-1) h`;
+//! - [`GeneralController`]: the general design of [`crate::linear`] applied to the nonlinear plant:
+//!   `u = u_eq + K (z - z_eq) + v`, `e_y = y(z) - y_d`;
+//! - [`GeneralClosedLoop`]: the true plant under that controller, RK4 with the input held between samples;
+//! - [`GeneralExperiment`]: a whole learning run on any plant, as data.
+
+mod cart_pole;
+mod closed_loop;
+mod controller;
+mod equations;
+mod experiment;
+
+pub use closed_loop::GeneralClosedLoop;
+pub use controller::GeneralController;
+pub use equations::{EquationsForm, EquationsPlant, EquationsSpec};
+pub use experiment::GeneralExperiment;
+
+use nalgebra::DMatrix;
+
+use crate::error::{Error, Result};
+use crate::scalar::{JET_CAPACITY, Jet, Scalar};
+
+/// Scratch buffers a plant may use while it evaluates its vector field (reused: no allocation per step
+/// once they have grown to size).
+#[derive(Debug, Clone, Default)]
+pub struct Workspace<S> {
+    /// Free for the plant's use (e.g. the bound variables of an expression program).
+    pub variables: Vec<S>,
+    /// Free for the plant's use (e.g. an expression program's tape).
+    pub tape: Vec<S>,
+    /// Free for the plant's use (e.g. mass matrix and forces).
+    pub values: Vec<S>,
+}
+
+/// A single-input plant given by its dynamics, generic over the scalar so that its derivatives are exact.
+///
+/// Implement [`SmoothPlant::vector_field`] and [`SmoothPlant::tracked_output`] once with `S: Scalar`
+/// arithmetic (`S::constant`, `+ - * /`, `sin`, ...): the crate evaluates them on `f64` to simulate and on
+/// [`Jet`]s to differentiate.
+pub trait SmoothPlant: Clone + Send + Sync {
+    /// Number of states n.
+    fn state_dim(&self) -> usize;
+
+    /// Names of the states, in order (for messages, CSV headers and the external-plant protocol).
+    fn state_names(&self) -> Vec<String>;
+
+    /// `dz = f(t, z, u)`.
+    ///
+    /// # Errors
+    /// [`Error::SingularMassMatrix`] (with `t_s`) where the plant's mass matrix is singular.
+    fn vector_field<S: Scalar>(
+        &self,
+        t_s: f64,
+        z: &[S],
+        u: S,
+        dz: &mut [S],
+        workspace: &mut Workspace<S>,
+    ) -> Result<()>;
+
+    /// The tracked (physical) output `p = h(z)`.
+    fn tracked_output<S: Scalar>(&self, z: &[S], workspace: &mut Workspace<S>) -> S;
+
+    /// The magnitude that bounds the design region (largest |excursion| of the plant's listed quantities);
+    /// 0 if none.
+    fn excursion(&self, _z: &[f64], _workspace: &mut Workspace<f64>) -> f64 {
+        0.0
+    }
+
+    /// What [`SmoothPlant::excursion`] measures, for messages (e.g. `theta [rad]`).
+    fn excursion_name(&self) -> String {
+        "excursion".to_string()
+    }
+
+    /// `Some(n_q)` if the state is `[q, q']` (n = 2 n_q) with the second half exactly the rates of the
+    /// first and [`SmoothPlant::tracked_output`] a function of `q` only (mechanical plants): the Lie
+    /// derivatives then need one evaluation of `f` fewer.
+    fn coordinates(&self) -> Option<usize> {
+        None
+    }
+}
+
+/// The linearization of a plant at an equilibrium: `z' = A z + B u`, `p = C_p z` (deviations).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Linearization {
+    /// A = df/dz.
+    pub a: DMatrix<f64>,
+    /// B = df/du (n x 1).
+    pub b: DMatrix<f64>,
+    /// C_p = dh/dz (1 x n).
+    pub c_p: DMatrix<f64>,
+}
+
+/// Exact linearization of `plant` at `(z_eq, u_eq)` (first-order jets), after checking it is an
+/// equilibrium: `|f_i(z_eq, u_eq)| <= 1e-8 (1 + sum_j |A_ij z_eq_j| + |B_i u_eq|)`.
+///
+/// # Errors
+/// [`Error::NotAnEquilibrium`] naming the state whose rate is not zero; [`Error::InvalidEquations`] for a
+/// state of the wrong length or non-finite derivatives; the plant's own errors.
+pub fn linearize<P: SmoothPlant>(plant: &P, z_eq: &[f64], u_eq: f64) -> Result<Linearization> {
+    let n = plant.state_dim();
+    if z_eq.len() != n {
+        return Err(Error::InvalidEquations {
+            key: "equilibrium_state".into(),
+            message: format!("has {} values, the plant has {n} states", z_eq.len()),
+        });
+    }
+    let mut ws = Workspace::<Jet>::default();
+    let mut z: Vec<Jet> = z_eq.iter().map(|&v| Jet::constant(v)).collect();
+    let mut dz = vec![Jet::constant(0.0); n];
+    let mut a = DMatrix::zeros(n, n);
+    let mut c_p = DMatrix::zeros(1, n);
+    for j in 0..n {
+        z[j] = Jet::variable(z_eq[j], 1);
+        plant.vector_field(0.0, &z, Jet::constant(u_eq), &mut dz, &mut ws)?;
+        for i in 0..n {
+            a[(i, j)] = dz[i].coefficient(1);
+        }
+        c_p[(0, j)] = plant.tracked_output(&z, &mut ws).coefficient(1);
+        z[j] = Jet::constant(z_eq[j]);
+    }
+    plant.vector_field(0.0, &z, Jet::variable(u_eq, 1), &mut dz, &mut ws)?;
+    let b = DMatrix::from_iterator(n, 1, dz.iter().map(|d| d.coefficient(1)));
+    if !(a.iter().all(|v| v.is_finite()) && b.iter().all(|v| v.is_finite()) && c_p.iter().all(|v| v.is_finite())) {
+        return Err(Error::InvalidEquations {
+            key: "equilibrium_state".into(),
+            message: "the plant's derivatives are not finite there".into(),
+        });
+    }
+    let names = plant.state_names();
+    for i in 0..n {
+        let residual = dz[i].value();
+        let scale = 1.0 + (0..n).map(|j| (a[(i, j)] * z_eq[j]).abs()).sum::<f64>() + (b[(i, 0)] * u_eq).abs();
+        if !(residual.abs() <= 1e-8 * scale) {
+            return Err(Error::NotAnEquilibrium {
+                state: names.get(i).cloned().unwrap_or_else(|| format!("z{}", i + 1)),
+                rate: residual,
+            });
+        }
+    }
+    Ok(Linearization { a, b, c_p })
+}
+
+/// Exact time derivatives `p, p', .., p^(K)` of the tracked output along the plant's flow with the input
+/// held, by Taylor-mode differentiation of the flow: with `z(tau) = sum_k z_k tau^k`, `z_(k+1) =
+/// f_k / (k + 1)` where `f_k` is the k-th Taylor coefficient of `f(z(tau), u)`, and `p^(k) = k! h_k`.
+/// For `k < r` (the relative degree) they do not depend on the input: `p^(k) = L_f^k h`.
+#[derive(Debug, Clone, Default)]
+pub struct OutputDerivatives {
+    z: Vec<Jet>,
+    dz: Vec<Jet>,
+    workspace: Workspace<Jet>,
+    out: Vec<f64>,
+}
+
+/// Highest output derivative [`OutputDerivatives`] computes (the jets' capacity).
+pub const MAX_OUTPUT_DERIVATIVE: usize = JET_CAPACITY - 1;
+
+impl OutputDerivatives {
+    /// `[p, p', .., p^(order)]` at state `z` with input `u` held (`order <= 7`).
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] (`relative_degree`) above [`MAX_OUTPUT_DERIVATIVE`]; the plant's errors.
+    pub fn at<P: SmoothPlant>(&mut self, plant: &P, t_s: f64, z: &[f64], u: f64, order: usize) -> Result<&[f64]> {
+        if order > MAX_OUTPUT_DERIVATIVE {
+            return Err(Error::InvalidParameter {
+                name: "relative_degree",
+                value: order as f64,
+                requirement: "output derivatives are computed up to order 7 (relative degree up to 7)",
+            });
+        }
+        let n = z.len();
+        self.z.clear();
+        self.z.extend(z.iter().map(|&v| Jet::constant(v)));
+        self.dz.resize(n, Jet::constant(0.0));
+        let u = Jet::constant(u);
+        match plant.coordinates().filter(|&nq| 2 * nq == n) {
+            Some(nq) => {
+                // q_(k+1) = v_k / (k + 1); v_(k+1) = a_k / (k + 1), a = f_v: order - 1 evaluations of f.
+                for k in 0..order {
+                    for i in 0..nq {
+                        let value = self.z[nq + i].coefficient(k) / (k + 1) as f64;
+                        self.z[i].set_coefficient(k + 1, value);
+                    }
+                    if k + 1 < order {
+                        plant.vector_field(t_s, &self.z, u, &mut self.dz, &mut self.workspace)?;
+                        for i in nq..n {
+                            let value = self.dz[i].coefficient(k) / (k + 1) as f64;
+                            self.z[i].set_coefficient(k + 1, value);
+                        }
+                    }
+                }
+            }
+            None => {
+                for k in 0..order {
+                    plant.vector_field(t_s, &self.z, u, &mut self.dz, &mut self.workspace)?;
+                    for i in 0..n {
+                        let value = self.dz[i].coefficient(k) / (k + 1) as f64;
+                        self.z[i].set_coefficient(k + 1, value);
+                    }
+                }
+            }
+        }
+        let p = plant.tracked_output(&self.z, &mut self.workspace);
+        self.out.clear();
+        let mut factorial = 1.0;
+        for k in 0..=order {
+            if k > 0 {
+                factorial *= k as f64;
+            }
+            self.out.push(factorial * p.coefficient(k));
+        }
+        Ok(&self.out)
+    }
+
+    /// The input gain of the redefined output, `d y' / d u = d p^(r) / d u = L_g L_f^(r-1) h` at `z`
+    /// (central difference in u over `±1e-3 (1 + |u|)`: exact up to rounding for a plant affine in u).
+    ///
+    /// # Errors
+    /// As [`OutputDerivatives::at`].
+    pub fn input_gain<P: SmoothPlant>(
+        &mut self,
+        plant: &P,
+        t_s: f64,
+        z: &[f64],
+        u: f64,
+        relative_degree: usize,
+    ) -> Result<f64> {
+        let delta = 1e-3 * (1.0 + u.abs());
+        let plus = self.at(plant, t_s, z, u + delta, relative_degree)?[relative_degree];
+        let minus = self.at(plant, t_s, z, u - delta, relative_degree)?[relative_degree];
+        Ok((plus - minus) / (2.0 * delta))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::plant::CartPoleParameters;
+    use approx::assert_relative_eq;
+
+    #[test]
+    fn cart_pole_linearization_matches_the_closed_form() {
+        let sigma = CartPoleParameters::PAPER;
+        let lin = linearize(&sigma, &[0.0; 4], 0.0).unwrap();
+        let (mc, mp, g, l) = (1.378, 0.051, 9.81, 0.352);
+        assert_relative_eq!(lin.a[(1, 2)], -mp * g / mc, max_relative = 1e-14);
+        assert_relative_eq!(lin.a[(3, 2)], (mc + mp) * g / (l * mc), max_relative = 1e-14);
+        assert_relative_eq!(lin.b[(1, 0)], 1.0 / mc, max_relative = 1e-14);
+        assert_relative_eq!(lin.b[(3, 0)], -1.0 / (l * mc), max_relative = 1e-14);
+        assert_relative_eq!(lin.c_p[(0, 0)], 1.0);
+        assert!(matches!(linearize(&sigma, &[0.0, 0.0, 0.3, 0.0], 0.0), Err(Error::NotAnEquilibrium { .. })));
+    }
+
+    #[test]
+    fn output_derivatives_are_exact_along_the_flow() {
+        // p = x_c: p' = x_c', p'' = x_c'' of eq. (2), p''' by a finite difference of p'' along the flow.
+        let sigma = CartPoleParameters::PAPER;
+        let z = [0.1, -0.2, 0.3, 0.4];
+        let u = 0.7;
+        let mut d = OutputDerivatives::default();
+        let got = d.at(&sigma, 0.0, &z, u, 3).unwrap().to_vec();
+        let zv = nalgebra::Vector4::from(z);
+        let f = sigma.vector_field(&zv, u);
+        assert_relative_eq!(got[0], 0.1);
+        assert_relative_eq!(got[1], -0.2);
+        assert_relative_eq!(got[2], f[1], max_relative = 1e-13);
+        let h = 1e-6;
+        let fp = sigma.vector_field(&(zv + f * h), u);
+        let fm = sigma.vector_field(&(zv - f * h), u);
+        assert_relative_eq!(got[3], (fp[1] - fm[1]) / (2.0 * h), max_relative = 1e-7);
+        // The input gain of p'' is 1 / (m_c + m_p sin^2 theta).
+        let g = d.input_gain(&sigma, 0.0, &z, u, 2).unwrap();
+        assert_relative_eq!(g, 1.0 / (1.378 + 0.051 * 0.3f64.sin().powi(2)), max_relative = 1e-9);
+    }
+}
