@@ -13,7 +13,9 @@
 //! - [`reference`]: periodic references with analytic derivatives;
 //! - [`simulation`]: the sampled closed loop, RK4 with the input held between samples;
 //! - [`learning`]: learning laws and the loop of Algorithm 1 (an executor with observers);
-//! - [`experiment`]: the paper's experiments as data.
+//! - [`experiment`]: the paper's experiments as data;
+//! - [`expr`]: expressions (plants written as text) compiled to a tape;
+//! - [`scalar`]: the scalars a tape is evaluated over, `f64` and Taylor series ([`Jet`]).
 //!
 //! The numerics never touch files: observers receive the records.
 //!
@@ -42,17 +44,20 @@ pub mod campaign;
 pub mod design;
 mod error;
 pub mod experiment;
+pub mod expr;
 pub mod inversion;
 pub mod learning;
 pub mod model_inverse;
 pub mod normal_form;
 pub mod plant;
 pub mod reference;
+pub mod scalar;
 pub mod simulation;
 
 pub use design::{StateFeedback, StateFeedbackController};
 pub use error::{Error, Result};
 pub use experiment::{CartPoleExperiment, ControllerSpec, PlantSpec, ReferenceSpec, SimulationSpec};
+pub use expr::{ExprError, Program};
 pub use inversion::PeriodicStableInversion;
 pub use learning::{
     HarmonicInverseLaw, HarmonicInverseSettings, HarmonicNewtonLaw, HarmonicNewtonSettings, InitialFeedforward,
@@ -64,6 +69,7 @@ pub use model_inverse::{HoldRule, ModelInverse, ModelInverseSettings};
 pub use normal_form::{CartPoleBlocks, CartPoleNormalForm, NormalForm, NormalFormLinearization};
 pub use plant::{CartPole, CartPoleParameters, Friction, InputDisturbance, Plant};
 pub use reference::{PeriodicReference, ReferenceSample, ReferenceShape};
+pub use scalar::{JET_CAPACITY, Jet, Scalar};
 pub use simulation::{
     ClosedLoopSimulation, PeriodRecord, RepetitiveProcess, SimulationSettings, rk4_step, samples_per_period,
 };
