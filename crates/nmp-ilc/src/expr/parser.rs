@@ -50,8 +50,8 @@ impl<'a> Parser<'a> {
         let t = self.peek();
         match t.tok {
             Tok::End => Ok(v),
-            Tok::RParen => Err(Fail::at("unbalanced parenthesis: ')' without a matching '('", t.col)),
-            ref other => Err(Fail::at(format!("unexpected {} after a complete expression", other.describe()), t.col)),
+            Tok::RParen => Err(Fail::at("unbalanced parenthesis: unmatched ')'", t.col)),
+            ref other => Err(Fail::at(format!("trailing input: unexpected {}", other.describe()), t.col)),
         }
     }
 
@@ -136,10 +136,10 @@ impl<'a> Parser<'a> {
             Tok::Ident(name) => match self.scope.bindings.get(name.as_str()) {
                 Some(Binding::Var(j)) => self.builder.var(*j),
                 Some(Binding::Const(c)) => Ok(Val::Const(*c)),
-                None if Func::by_name(name).is_some() => Err(Fail::at(
-                    format!("function \"{name}\" needs its arguments in parentheses, e.g. {name}(x)"),
-                    t.col,
-                )),
+                None if Func::by_name(name).is_some() => {
+                    Err(Fail::at(format!("function \"{name}\" without arguments"), t.col)
+                        .with_note(format!("write {name}(...)")))
+                }
                 None => Err(Fail::at(format!("unknown name \"{name}\""), t.col)
                     .with_note(format!("known: {}", self.scope.known))),
             },
@@ -148,14 +148,12 @@ impl<'a> Parser<'a> {
                 let close = self.advance();
                 match close.tok {
                     Tok::RParen => Ok(v),
-                    Tok::End => Err(Fail::at("unbalanced parenthesis: '(' is never closed", t.col)),
-                    ref other => Err(Fail::at(
-                        format!("expected ')' to close the '(' at column {}, found {}", t.col, other.describe()),
-                        close.col,
-                    )),
+                    Tok::End => Err(Fail::at("unbalanced parenthesis: unclosed '('", t.col)),
+                    ref other => Err(Fail::at(format!("unexpected {}", other.describe()), close.col)
+                        .with_note(format!("expected ')' to close the '(' at column {}", t.col))),
                 }
             }
-            Tok::End => Err(Fail::at("missing operand at the end of the input", t.col)),
+            Tok::End => Err(Fail::at("missing operand", t.col).with_note("end of input".into())),
             other => Err(Fail::at(format!("missing operand before {}", other.describe()), t.col)),
         }
     }
@@ -185,24 +183,23 @@ impl<'a> Parser<'a> {
         match close.tok {
             Tok::RParen => {}
             Tok::End => {
-                return Err(Fail::at(format!("unbalanced parenthesis: '(' of {name}( is never closed"), open.col));
+                return Err(Fail::at(format!("unbalanced parenthesis: unclosed '(' of {name}"), open.col));
             }
             ref other => {
-                return Err(Fail::at(
-                    format!("expected ',' or ')' in the call of {name}, found {}", other.describe()),
-                    close.col,
-                ));
+                return Err(Fail::at(format!("unexpected {} in the arguments of {name}", other.describe()), close.col)
+                    .with_note("expected ',' or ')'".into()));
             }
         }
         let arity = func.arity();
         if args.len() != arity {
             let plural = if arity == 1 { "argument" } else { "arguments" };
-            return Err(Fail::at(format!("{name} takes {arity} {plural}, got {}", args.len()), col));
+            return Err(Fail::at(format!("wrong number of arguments to {name}"), col)
+                .with_note(format!("it takes {arity} {plural}, got {}", args.len())));
         }
         match (func, args.as_slice()) {
             (Func::One(f), &[a]) => self.builder.call1(f, a),
             (Func::Two(f), &[a, b]) => self.builder.call2(f, a, b),
-            _ => Err(Fail::at(format!("{name} takes {arity} {plural}", plural = "arguments"), col)),
+            _ => Err(Fail::at(format!("wrong number of arguments to {name}"), col)),
         }
     }
 }
