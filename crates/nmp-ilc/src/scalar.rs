@@ -389,11 +389,14 @@ impl Sub for Jet {
 impl Mul for Jet {
     type Output = Jet;
     fn mul(self, o: Jet) -> Jet {
+        // Terms j and k - j are added in pairs, so that a * b and b * a are bit-for-bit equal.
+        let (a, b) = (&self.coefficients, &o.coefficients);
         let mut w = Jet::zero(self.order.max(o.order));
         for k in 0..=w.order {
             let mut acc = 0.0;
-            for j in 0..=k {
-                acc += self.coefficients[j] * o.coefficients[k - j];
+            for j in 0..=k / 2 {
+                let i = k - j;
+                acc += if j < i { a[j] * b[i] + a[i] * b[j] } else { a[j] * b[j] };
             }
             w.coefficients[k] = acc;
         }
@@ -795,6 +798,14 @@ mod tests {
         assert_jet_eq(c, a, 1e-15);
         // Constants combine at order 0.
         assert_eq!((Jet::constant(2.0) * Jet::constant(3.0)).order(), 0);
+    }
+
+    #[test]
+    fn multiplication_commutes_exactly() {
+        let a = Jet::from_coefficients(&[0.1, 0.7, -1.3, 2.9, 0.31, -0.77, 1.0 / 3.0, 0.2]);
+        let b = Jet::from_coefficients(&[1.0 / 7.0, -0.3, 0.11, 5.0, -2.5]);
+        assert_eq!(a * b, b * a);
+        assert_eq!((a * b).order(), 7);
     }
 
     #[test]

@@ -443,3 +443,163 @@ fn check_no_panic(text: &str) {
         }
     }
 }
+
+/// A random expression tree for checking the compiler against a direct evaluation.
+#[derive(Clone, Debug)]
+enum Tree {
+    Num(f64),
+    Var(usize),
+    Neg(Box<Tree>),
+    Bin(char, Box<Tree>, Box<Tree>),
+    Call1(&'static str, Box<Tree>),
+    Call2(&'static str, Box<Tree>, Box<Tree>),
+}
+
+impl Tree {
+    /// Fully parenthesized source text.
+    fn render(&self) -> String {
+        match self {
+            Tree::Num(c) => format!("{c}"),
+            Tree::Var(j) => ["x", "y"][*j].to_string(),
+            Tree::Neg(a) => format!("(-{})", a.render()),
+            Tree::Bin(op, a, b) => format!("({}{op}{})", a.render(), b.render()),
+            Tree::Call1(f, a) => format!("{f}({})", a.render()),
+            Tree::Call2(f, a, b) => format!("{f}({}, {})", a.render(), b.render()),
+        }
+    }
+
+    fn constant(&self) -> bool {
+        match self {
+            Tree::Num(_) => true,
+            Tree::Var(_) => false,
+            Tree::Neg(a) | Tree::Call1(_, a) => a.constant(),
+            Tree::Bin(_, a, b) | Tree::Call2(_, a, b) => a.constant() && b.constant(),
+        }
+    }
+
+    /// Direct evaluation with the language's semantics (constant integer exponents are integer powers).
+    fn eval<S: Scalar>(&self, x: &[S]) -> S {
+        match self {
+            Tree::Num(c) => S::constant(*c),
+            Tree::Var(j) => x[*j],
+            Tree::Neg(a) => -a.eval(x),
+            Tree::Bin('^', a, b) if b.constant() => {
+                let e = b.eval::<f64>(&[0.0, 0.0]);
+                if e.fract() == 0.0 && e.abs() <= 64.0 {
+                    a.eval(x).powi(e as i32)
+                } else if e.to_bits() == 0.5f64.to_bits() {
+                    a.eval(x).sqrt()
+                } else {
+                    a.eval(x).powf(S::constant(e))
+                }
+            }
+            Tree::Bin(op, a, b) => {
+                let (a, b) = (a.eval(x), b.eval(x));
+                match op {
+                    '+' => a + b,
+                    '-' => a - b,
+                    '*' => a * b,
+                    '/' => a / b,
+                    _ => a.powf(b),
+                }
+            }
+            Tree::Call1(f, a) => {
+                let a = a.eval(x);
+                match *f {
+                    "sin" => a.sin(),
+                    "cos" => a.cos(),
+                    "tan" => a.tan(),
+                    "asin" => a.asin(),
+                    "acos" => a.acos(),
+                    "atan" => a.atan(),
+                    "sinh" => a.sinh(),
+                    "cosh" => a.cosh(),
+                    "tanh" => a.tanh(),
+                    "exp" => a.exp(),
+                    "ln" => a.ln(),
+                    "log10" => a.log10(),
+                    "sqrt" => a.sqrt(),
+                    "abs" => a.abs(),
+                    _ => a.sign(),
+                }
+            }
+            Tree::Call2(f, a, b) => {
+                let (a, b) = (a.eval(x), b.eval(x));
+                match *f {
+                    "atan2" => a.atan2(b),
+                    "min" => a.min(b),
+                    _ => a.max(b),
+                }
+            }
+        }
+    }
+}
+
+fn tree() -> impl Strategy<Value = Tree> {
+    let leaf = prop_oneof![
+        prop::sample::select(vec![0.0, 1.0, 2.0, 0.5, 3.7, 64.0, 65.0, 0.25]).prop_map(Tree::Num),
+        (0usize..2).prop_map(Tree::Var),
+    ];
+    leaf.prop_recursive(5, 40, 2, |inner| {
+        prop_oneof![
+            inner.clone().prop_map(|a| Tree::Neg(Box::new(a))),
+            (prop::sample::select(vec!['+', '-', '*', '/', '^']), inner.clone(), inner.clone())
+                .prop_map(|(op, a, b)| Tree::Bin(op, Box::new(a), Box::new(b))),
+            (
+                prop::sample::select(vec![
+                    "sin", "cos", "tan", "asin", "acos", "atan", "sinh", "cosh", "tanh", "exp", "ln", "log10", "sqrt",
+                    "abs", "sign"
+                ]),
+                inner.clone()
+            )
+                .prop_map(|(f, a)| Tree::Call1(f, Box::new(a))),
+            (prop::sample::select(vec!["atan2", "min", "max"]), inner.clone(), inner)
+                .prop_map(|(f, a, b)| Tree::Call2(f, Box::new(a), Box::new(b))),
+        ]
+    })
+}
+
+/// Equal as values: both NaN, or equal (signed zeros equal).
+fn same(a: f64, b: f64) -> bool {
+    (a.is_nan() && b.is_nan()) || (a - b).abs() <= 0.0 || (a.is_infinite() && a.to_bits() == b.to_bits())
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 512, ..ProptestConfig::default() })]
+
+    /// The compiled tape (shared, folded, lowered) computes exactly what the tree says, on f64 and on jets.
+    #[test]
+    fn compiled_trees_match_direct_evaluation(t in tree(), u in tree(), x in -2.0f64..2.0, y in 0.1f64..3.0) {
+        let texts = [t.render(), u.render()];
+        let p = compile(&[&texts[0], &texts[1]], &["x", "y"], &[]).unwrap_or_else(|e| panic!("{e}"));
+        let out = eval_f64(&p, &[x, y]);
+        for (o, tr) in out.iter().zip([&t, &u]) {
+            let want = tr.eval(&[x, y]);
+            prop_assert!(same(*o, want), "{}: {} vs {}", tr.render(), o, want);
+        }
+        let vars = [Jet::variable(x, 3), Jet::from_coefficients(&[y, 0.5, -0.25])];
+        let mut scratch = Vec::new();
+        let mut jets = [Jet::default(); 2];
+        p.eval(&vars, &mut scratch, &mut jets);
+        for (o, tr) in jets.iter().zip([&t, &u]) {
+            let want = tr.eval(&vars);
+            for k in 0..=3 {
+                prop_assert!(same(o.coefficient(k), want.coefficient(k)), "{}: {:?} vs {:?}", tr.render(), o, want);
+            }
+        }
+    }
+}
+
+#[test]
+fn the_tape_length_is_bounded() {
+    // Each output adds about 3 * 1000 distinct instructions (constant, product, sum).
+    let text = |o: usize| -> String { (0..1000).map(|i| format!("x*{}", o * 1000 + i)).collect::<Vec<_>>().join("+") };
+    let outs: Vec<(String, String)> = (0..MAX_TAPE_LEN / 3000 + 2).map(|o| (format!("big[{o}]"), text(o))).collect();
+    match Program::compile(&outs, &vars(&["x"]), &[]) {
+        Ok(p) => panic!("compiled a tape of {}", p.tape_len()),
+        Err(e) => {
+            assert!(e.message.contains("too large"), "{e}");
+            assert!(e.key.starts_with("big["), "{e}");
+        }
+    }
+}
