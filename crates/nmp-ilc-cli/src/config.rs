@@ -1,6 +1,8 @@
 //! The TOML configuration: every key optional (the preset's value when missing), unknown keys rejected,
 //! values checked with errors that name the key and the value.
 
+use std::collections::BTreeMap;
+
 use anyhow::{Context, Result, bail};
 use nmp_ilc::{
     CartPoleExperiment, CartPoleParameters, HarmonicInverseSettings, HarmonicNewtonSettings, InitialFeedforward,
@@ -16,12 +18,28 @@ pub struct PlantSection {
     pub pendulum_mass_kg: Option<f64>,
     pub gravity_m_s2: Option<f64>,
     pub pendulum_length_m: Option<f64>,
-    pub initial_state: Option<[f64; 4]>,
+    pub initial_state: Option<Vec<f64>>,
     pub disturbance_amplitude_n: Option<f64>,
     pub disturbance_frequency_hz: Option<f64>,
     pub coulomb_friction_n: Option<f64>,
     pub viscous_friction_n_s_per_m: Option<f64>,
     pub coulomb_smoothing_m_s: Option<f64>,
+    /// `"cart-pole"` (eq. (2), the keys above) or `"equations"` (the keys below).
+    pub model: Option<String>,
+    pub coordinates: Option<Vec<String>>,
+    pub velocities: Option<Vec<String>>,
+    pub states: Option<Vec<String>>,
+    pub derivatives: Option<Vec<String>>,
+    pub parameters: Option<BTreeMap<String, f64>>,
+    pub mass_matrix: Option<Vec<Vec<String>>>,
+    pub forces: Option<Vec<String>>,
+    pub disturbance: Option<Vec<String>>,
+    pub output: Option<String>,
+    pub output_unit: Option<String>,
+    pub input_unit: Option<String>,
+    pub excursion: Option<Vec<String>>,
+    pub equilibrium_state: Option<Vec<f64>>,
+    pub equilibrium_input: Option<f64>,
 }
 
 /// `[model]`: nominal parameters of the controller; a missing key takes the plant's value.
@@ -32,6 +50,42 @@ pub struct ModelSection {
     pub pendulum_mass_kg: Option<f64>,
     pub gravity_m_s2: Option<f64>,
     pub pendulum_length_m: Option<f64>,
+    pub parameters: Option<BTreeMap<String, f64>>,
+    pub coordinates: Option<Vec<String>>,
+    pub velocities: Option<Vec<String>>,
+    pub states: Option<Vec<String>>,
+    pub derivatives: Option<Vec<String>>,
+    pub mass_matrix: Option<Vec<Vec<String>>>,
+    pub forces: Option<Vec<String>>,
+    pub output: Option<String>,
+}
+
+impl ModelSection {
+    /// The cart-pole keys given.
+    pub fn cart_pole_keys_given(&self) -> Vec<&'static str> {
+        [
+            ("cart_mass_kg", self.cart_mass_kg.is_some()),
+            ("pendulum_mass_kg", self.pendulum_mass_kg.is_some()),
+            ("gravity_m_s2", self.gravity_m_s2.is_some()),
+            ("pendulum_length_m", self.pendulum_length_m.is_some()),
+        ]
+        .into_iter()
+        .filter(|g| g.1)
+        .map(|g| g.0)
+        .collect()
+    }
+
+    /// Whether any equations key is given.
+    fn equations_given(&self) -> bool {
+        self.parameters.is_some()
+            || self.coordinates.is_some()
+            || self.velocities.is_some()
+            || self.states.is_some()
+            || self.derivatives.is_some()
+            || self.mass_matrix.is_some()
+            || self.forces.is_some()
+            || self.output.is_some()
+    }
 }
 
 /// `[controller]`.
@@ -51,6 +105,8 @@ pub struct ControllerSection {
     pub max_step_ratio: Option<f64>,
     pub backtracking: Option<f64>,
     pub nominal_map: Option<String>,
+    /// The r - 1 roots of y's polynomial: numbers or [re, im] pairs (instead of c0).
+    pub output_poles: Option<Vec<toml::Value>>,
 }
 
 /// `[reference]`.
@@ -60,6 +116,8 @@ pub struct ReferenceSection {
     pub shape: Option<String>,
     pub period_s: Option<f64>,
     pub peak_to_peak_m: Option<f64>,
+    /// Alias of `peak_to_peak_m`, in the tracked output's unit.
+    pub peak_to_peak: Option<f64>,
     pub transition_s: Option<f64>,
 }
 
@@ -70,6 +128,18 @@ pub struct SimulationSection {
     pub step_s: Option<f64>,
     pub iterations: Option<i64>,
     pub max_angle_rad: Option<f64>,
+    /// Alias of `max_angle_rad`: the limit on the plant's excursion.
+    pub max_excursion: Option<f64>,
+}
+
+/// `[robustness]`: the uncertain parameters of `robustness` and `compare --corners`.
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RobustnessSection {
+    /// Names of the true plant's parameters varied at the corners (cart-pole: m_c, m_p, l).
+    pub parameters: Option<Vec<String>>,
+    /// Relative spread of the corners, in (0, 1).
+    pub spread: Option<f64>,
 }
 
 /// A whole config file.
@@ -86,6 +156,8 @@ pub struct ConfigFile {
     pub reference: ReferenceSection,
     #[serde(default)]
     pub simulation: SimulationSection,
+    #[serde(default)]
+    pub robustness: RobustnessSection,
 }
 
 impl ConfigFile {
@@ -139,19 +211,63 @@ impl ConfigFile {
                 );
             }
         }
-        setup.experiment = self.apply_experiment(&setup.experiment)?;
+        let equations_plant = match self.plant.model.as_deref() {
+            None => setup.equations.is_some(),
+            Some("equations") => true,
+            Some("cart-pole") => false,
+            Some(other) => bail!("invalid [plant] model = {other:?}: must be \"cart-pole\" or \"equations\""),
+        };
+        if equations_plant {
+            let base = if self.plant.model.is_some() { None } else { setup.equations.as_deref() };
+            let mut eq = crate::equations::apply(&self.plant, &self.model, base)?;
+            if let Some(poles) = &c.output_poles {
+                if c.c0.is_some() {
+                    bail!("[controller] gives both c0 and output_poles: give one (c0 puts r - 1 poles at -c0)");
+                }
+                eq.output_poles = Some(crate::equations::parse_output_poles(poles)?);
+            } else if c.c0.is_some() {
+                eq.output_poles = None;
+            }
+            setup.equations = Some(Box::new(eq));
+        } else {
+            if let Some(key) = self.plant.equations_keys_given().first() {
+                bail!("[plant] {key} is a key of model = \"equations\" (this config's plant is the cart-pole)");
+            }
+            if self.model.equations_given() {
+                bail!("[model] parameters/equations are keys of model = \"equations\" (this plant is the cart-pole)");
+            }
+            if c.output_poles.is_some() {
+                bail!("[controller] output_poles is for equations plants; the cart-pole takes c0");
+            }
+            setup.equations = None;
+        }
+        if let Some(names) = &self.robustness.parameters {
+            setup.robustness.parameters = Some(names.clone());
+        }
+        if let Some(spread) = self.robustness.spread {
+            setup.robustness.spread = Some(spread);
+        }
+        setup.experiment = self.apply_experiment(&setup.experiment, equations_plant)?;
         Ok(setup)
     }
 
-    fn apply_experiment(&self, base: &CartPoleExperiment) -> Result<CartPoleExperiment> {
+    fn apply_experiment(&self, base: &CartPoleExperiment, equations_plant: bool) -> Result<CartPoleExperiment> {
         let mut e = *base;
         let p = &self.plant;
+        if !equations_plant && let Some(z) = &p.initial_state {
+            let z: [f64; 4] = z.as_slice().try_into().map_err(|_| {
+                anyhow::anyhow!(
+                    "invalid [plant] initial_state: {} values, the cart-pole has 4 (x_c, x_c', theta, theta')",
+                    z.len()
+                )
+            })?;
+            e.plant.initial_state = z;
+        }
         let pp = &mut e.plant.parameters;
         set(&mut pp.cart_mass_kg, p.cart_mass_kg);
         set(&mut pp.pendulum_mass_kg, p.pendulum_mass_kg);
         set(&mut pp.gravity_m_s2, p.gravity_m_s2);
         set(&mut pp.pendulum_length_m, p.pendulum_length_m);
-        set(&mut e.plant.initial_state, p.initial_state);
         set(&mut e.plant.disturbance_amplitude_n, p.disturbance_amplitude_n);
         set(&mut e.plant.disturbance_frequency_hz, p.disturbance_frequency_hz);
         set(&mut e.plant.coulomb_friction_n, p.coulomb_friction_n);
@@ -181,11 +297,17 @@ impl ConfigFile {
             })?;
         }
         set(&mut e.reference.period_s, r.period_s);
-        set(&mut e.reference.peak_to_peak_m, r.peak_to_peak_m);
+        if r.peak_to_peak.is_some() && r.peak_to_peak_m.is_some() {
+            bail!("[reference] gives both peak_to_peak and its alias peak_to_peak_m: give one");
+        }
+        set(&mut e.reference.peak_to_peak_m, r.peak_to_peak_m.or(r.peak_to_peak));
         set(&mut e.reference.transition_s, r.transition_s);
         let s = &self.simulation;
         set(&mut e.simulation.step_s, s.step_s);
-        set(&mut e.simulation.max_angle_rad, s.max_angle_rad);
+        if s.max_excursion.is_some() && s.max_angle_rad.is_some() {
+            bail!("[simulation] gives both max_excursion and its alias max_angle_rad: give one");
+        }
+        set(&mut e.simulation.max_angle_rad, s.max_angle_rad.or(s.max_excursion));
         if let Some(n) = s.iterations {
             e.simulation.iterations = count("simulation", "iterations", n, 1)?;
         }
@@ -230,10 +352,22 @@ pub struct LawKeys {
     pub nominal_map: Option<NominalMapKind>,
 }
 
+/// `[robustness]` as resolved.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct RobustnessKeys {
+    pub parameters: Option<Vec<String>>,
+    pub spread: Option<f64>,
+}
+
 /// A resolved setup: the experiment, the learning law and its start.
+///
+/// For an equations plant, `equations` holds the plant and model; `experiment` then carries only the
+/// controller, reference and simulation settings (its cart-pole plant and model are unused).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Setup {
     pub experiment: CartPoleExperiment,
+    pub equations: Option<Box<crate::equations::EquationsSetup>>,
+    pub robustness: RobustnessKeys,
     pub law: &'static str,
     pub keys: LawKeys,
     pub initial: InitialFeedforward,
@@ -242,7 +376,14 @@ pub struct Setup {
 impl Setup {
     /// The paper's law (24) on `experiment`, from v = 0.
     pub fn paper_law(experiment: CartPoleExperiment) -> Self {
-        Self { experiment, law: "paper", keys: LawKeys::default(), initial: InitialFeedforward::Zero }
+        Self {
+            experiment,
+            equations: None,
+            robustness: RobustnessKeys::default(),
+            law: "paper",
+            keys: LawKeys::default(),
+            initial: InitialFeedforward::Zero,
+        }
     }
 
     /// The configured law.
@@ -294,9 +435,74 @@ impl Setup {
         Ok(spec)
     }
 
-    /// Runs the configured law on the experiment (or on `experiment` in its place).
+    /// Runs the configured law on the experiment (or on `experiment` in its place, for the cart-pole).
     pub fn run_on(&self, experiment: &CartPoleExperiment, observer: &mut dyn Observer) -> Result<RunReport> {
-        Ok(experiment.run_with_law(&self.spec()?, self.initial, observer)?)
+        self.run_law_on(&self.spec()?, experiment, observer)
+    }
+
+    /// Runs `spec` on this setup's plant with `experiment`'s controller, reference and simulation settings.
+    pub fn run_law_on(
+        &self,
+        spec: &LawSpec,
+        experiment: &CartPoleExperiment,
+        observer: &mut dyn Observer,
+    ) -> Result<RunReport> {
+        match &self.equations {
+            None => Ok(experiment.run_with_law(spec, self.initial, observer)?),
+            Some(eq) => Ok(crate::equations::experiment(eq, experiment)?.run_with_law(spec, self.initial, observer)?),
+        }
+    }
+
+    /// Runs the configured law.
+    pub fn run(&self, observer: &mut dyn Observer) -> Result<RunReport> {
+        self.run_on(&self.experiment, observer)
+    }
+
+    /// The general experiment of an equations setup.
+    pub fn general(&self) -> Result<Option<nmp_ilc::GeneralExperiment<nmp_ilc::EquationsPlant, nmp_ilc::EquationsPlant>>> {
+        self.equations.as_ref().map(|eq| crate::equations::experiment(eq, &self.experiment)).transpose()
+    }
+
+    /// Names of the uncertain parameters of robustness and compare --corners.
+    pub fn robust_parameters(&self) -> Vec<String> {
+        match (&self.robustness.parameters, &self.equations) {
+            (Some(p), _) => p.clone(),
+            (None, None) => ["m_c", "m_p", "l"].iter().map(|s| s.to_string()).collect(),
+            (None, Some(eq)) => eq.plant.parameters.iter().map(|p| p.0.clone()).filter(|n| n != "g").take(3).collect(),
+        }
+    }
+
+    /// This setup with the TRUE plant's named parameters scaled by the ratios (the model is left nominal).
+    pub fn with_true_ratios(&self, ratios: &[(String, f64)]) -> Result<Self> {
+        let mut s = self.clone();
+        match &mut s.equations {
+            None => {
+                let mut r = nmp_ilc::campaign::ParameterRatios::NOMINAL;
+                for (name, ratio) in ratios {
+                    match name.as_str() {
+                        "m_c" => r.cart_mass = *ratio,
+                        "m_p" => r.pendulum_mass = *ratio,
+                        "l" => r.pendulum_length = *ratio,
+                        other => bail!(
+                            "invalid [robustness] parameters: {other:?} is not a cart-pole parameter (m_c, m_p, l)"
+                        ),
+                    }
+                }
+                s.experiment = s.experiment.with_true_ratios(r);
+            }
+            Some(eq) => {
+                for (name, ratio) in ratios {
+                    let base = eq.plant.parameter(name).with_context(|| {
+                        format!(
+                            "invalid [robustness] parameters: {name:?} is not a parameter of the plant ({})",
+                            eq.plant.parameters.iter().map(|p| p.0.as_str()).collect::<Vec<_>>().join(", ")
+                        )
+                    })?;
+                    eq.plant = eq.plant.with_parameter(name, base * ratio)?;
+                }
+            }
+        }
+        Ok(s)
     }
 }
 
@@ -324,6 +530,9 @@ fn count(section: &str, key: &str, value: i64, min: i64) -> Result<usize> {
 
 /// Checks every value of a resolved setup, naming the section and key of the first bad one.
 pub fn validate(setup: &Setup) -> Result<()> {
+    if setup.equations.is_some() {
+        return validate_equations(setup);
+    }
     let e = &setup.experiment;
     let name_in = name_error;
     e.plant.parameters.validate().map_err(|x| name_in("plant", x))?;
@@ -350,17 +559,102 @@ pub fn validate(setup: &Setup) -> Result<()> {
     Ok(())
 }
 
+/// Checks an equations setup: the plant and model compile, the design exists and the sampled loop is
+/// stable, the reference, simulation and law are valid.
+fn validate_equations(setup: &Setup) -> Result<()> {
+    let e = &setup.experiment;
+    e.reference().map_err(|x| name_error("reference", x))?;
+    nmp_ilc::samples_per_period(e.reference.period_s, e.simulation.step_s).map_err(|x| name_error("simulation", x))?;
+    nmp_ilc::PaperLaw::new(e.controller.learning_gain).map_err(|x| name_error("controller", x))?;
+    let general = setup.general()?.context("not an equations setup")?;
+    general.validate().map_err(|x| match x {
+        nmp_ilc::Error::InvalidParameter { .. } => name_error("controller", x),
+        other => anyhow::anyhow!("{other}"),
+    })?;
+    let spec = setup.spec()?;
+    general.build_law(&spec, setup.initial).map_err(|x| name_error("controller", x))?;
+    Ok(())
+}
+
 /// The experiment as a complete, commented TOML file (`nmp-ilc config`, and `config.toml` of a run).
 pub fn to_toml(setup: &Setup, title: &str) -> String {
     let e = &setup.experiment;
-    let p = &e.plant;
-    let z = p.initial_state;
+    let (plant_model, c0_line) = match &setup.equations {
+        None => (
+            cart_pole_toml(e),
+            format!(
+                "c0 = {:?}                        # output redefinition y = c0 x_c + x_c' (4) [1/s]; must differ from sqrt(g/l)",
+                e.controller.c0
+            ),
+        ),
+        Some(eq) => (
+            crate::equations::to_toml(eq),
+            match &eq.output_poles {
+                Some(p) => format!("output_poles = {}   # roots of y's polynomial (r - 1 of them)", crate::equations::poles_toml(p)),
+                None => format!("c0 = {:?}                        # r - 1 output poles at -c0 [1/s]", e.controller.c0),
+            },
+        ),
+    };
+    let robustness = match (&setup.robustness.parameters, setup.robustness.spread) {
+        (None, None) => String::new(),
+        (params, spread) => {
+            let mut t = "\n[robustness]                     # uncertain parameters of robustness and compare --corners\n".to_string();
+            if let Some(p) = params {
+                t.push_str(&format!("parameters = [{}]\n", p.iter().map(|n| format!("{n:?}")).collect::<Vec<_>>().join(", ")));
+            }
+            if let Some(s) = spread {
+                t.push_str(&format!("spread = {s:?}\n"));
+            }
+            t
+        }
+    };
     format!(
         r#"# nmp-ilc configuration: {title}
 # Every key is optional (the preset's value when missing); unknown keys are an error.
 # Run it with: nmp-ilc run --config FILE.toml
 
-[plant]                          # the true plant, eq. (2)
+{plant_model}
+[controller]
+{c0_line}
+rho = {rho:?}                       # closed-loop pole of the learning map b0/(s + rho) (15), (23) [1/s]
+learning_gain = {kl:?}             # k_l of v <- v + k_l psi (24); negative
+wait_periods = {nk}                 # n_k: periods waited before the recorded one (Algorithm 1)
+law = "{law}"                  # "none" | "naive" | "paper" | "model-inverse" | "harmonic-inverse" | "harmonic-newton"
+initial_feedforward = "{init}"       # v^0: "zero" | "model-inverse" (v_d of the nominal model, eq. (18))
+{law_keys}
+[reference]
+shape = "{shape}"                # "s-curve" | "quintic" | "cubic" | "sine"
+period_s = {t:?}                  # T [s]
+peak_to_peak_m = {a:?}
+transition_s = {tau:?}              # rise/fall time [s], at most T/2; not used by "sine"
+
+[simulation]
+step_s = {h:?}                  # RK4 step = sample period [s]; T must be a whole number of steps
+iterations = {it}
+max_angle_rad = {ma:?}              # the run stops when |excursion| (|theta| for the cart-pole) exceeds this
+{robustness}"#,
+        rho = e.controller.rho,
+        kl = e.controller.learning_gain,
+        nk = e.controller.wait_periods,
+        law = setup.law,
+        init = setup.initial.name(),
+        law_keys = law_keys_toml(setup),
+        shape = e.reference.shape.name(),
+        t = e.reference.period_s,
+        a = e.reference.peak_to_peak_m,
+        tau = e.reference.transition_s,
+        h = e.simulation.step_s,
+        it = e.simulation.iterations,
+        ma = e.simulation.max_angle_rad,
+    )
+}
+
+/// `[plant]` and `[model]` of the cart-pole, as TOML.
+fn cart_pole_toml(e: &CartPoleExperiment) -> String {
+    let p = &e.plant;
+    let z = p.initial_state;
+    format!(
+        r#"[plant]                          # the true plant, eq. (2)
 cart_mass_kg = {mc:?}
 pendulum_mass_kg = {mp:?}
 gravity_m_s2 = {g:?}
@@ -378,24 +672,6 @@ pendulum_mass_kg = {nmp:?}
 gravity_m_s2 = {ng:?}
 pendulum_length_m = {nl:?}
 
-[controller]
-c0 = {c0:?}                        # output redefinition y = c0 x_c + x_c' (4) [1/s]; must differ from sqrt(g/l)
-rho = {rho:?}                       # closed-loop pole of the learning map b0/(s + rho) (15), (23) [1/s]
-learning_gain = {kl:?}             # k_l of v <- v + k_l psi (24); negative
-wait_periods = {nk}                 # n_k: periods waited before the recorded one (Algorithm 1)
-law = "{law}"                  # "none" | "naive" | "paper" | "model-inverse" | "harmonic-inverse" | "harmonic-newton"
-initial_feedforward = "{init}"       # v^0: "zero" | "model-inverse" (v_d of the nominal model, eq. (18))
-{law_keys}
-[reference]
-shape = "{shape}"                # "s-curve" | "quintic" | "cubic" | "sine"
-period_s = {t:?}                  # T [s]
-peak_to_peak_m = {a:?}
-transition_s = {tau:?}              # rise/fall time [s], at most T/2; not used by "sine"
-
-[simulation]
-step_s = {h:?}                  # RK4 step = sample period [s]; T must be a whole number of steps
-iterations = {it}
-max_angle_rad = {ma:?}              # the run stops when |theta| exceeds this
 "#,
         mc = p.parameters.cart_mass_kg,
         mp = p.parameters.pendulum_mass_kg,
@@ -414,20 +690,6 @@ max_angle_rad = {ma:?}              # the run stops when |theta| exceeds this
         nmp = e.model.pendulum_mass_kg,
         ng = e.model.gravity_m_s2,
         nl = e.model.pendulum_length_m,
-        c0 = e.controller.c0,
-        rho = e.controller.rho,
-        kl = e.controller.learning_gain,
-        nk = e.controller.wait_periods,
-        law = setup.law,
-        init = setup.initial.name(),
-        law_keys = law_keys_toml(setup),
-        shape = e.reference.shape.name(),
-        t = e.reference.period_s,
-        a = e.reference.peak_to_peak_m,
-        tau = e.reference.transition_s,
-        h = e.simulation.step_s,
-        it = e.simulation.iterations,
-        ma = e.simulation.max_angle_rad,
     )
 }
 
@@ -513,6 +775,10 @@ fn law_keys_toml(setup: &Setup) -> String {
 
 /// The named presets.
 pub fn preset(name: &str) -> Result<Setup> {
+    if let Some(text) = crate::equations::preset_text(name) {
+        let base = Setup::paper_law(CartPoleExperiment::paper());
+        return ConfigFile::parse(text, name)?.apply(&base).with_context(|| format!("preset {name}"));
+    }
     preset_experiment(name).map(Setup::paper_law)
 }
 
@@ -540,7 +806,8 @@ fn preset_experiment(name: &str) -> Result<CartPoleExperiment> {
 }
 
 /// Names of the presets.
-pub const PRESETS: &[&str] = &["paper", "paper-fig9", "paper-fig9-viscous"];
+pub const PRESETS: &[&str] =
+    &["paper", "paper-fig9", "paper-fig9-viscous", "cart-pole-equations", "furuta", "double-cart-pole"];
 
 #[cfg(test)]
 mod tests {

@@ -5,6 +5,7 @@ mod campaigns;
 mod commands;
 mod compare;
 mod config;
+mod equations;
 mod output;
 
 use std::process::ExitCode;

@@ -1,0 +1,457 @@
+//! The equations format of `[plant] model = "equations"`: parsing the plant and model sections into
+//! [`EquationsSetup`], printing them back as TOML, and the presets written in it.
+
+use std::collections::BTreeMap;
+
+use anyhow::{Context, Result, bail};
+use nmp_ilc::{EquationsForm, EquationsPlant, EquationsSpec, GeneralExperiment, linearize, relative_degree};
+use num_complex::Complex64;
+
+use crate::config::{ModelSection, PlantSection};
+
+/// A plant and its nominal model in the equations format, with what the config adds around them.
+#[derive(Debug, Clone, PartialEq)]
+pub struct EquationsSetup {
+    /// The true plant (with its disturbance, if any).
+    pub plant: EquationsSpec,
+    /// The nominal model (no disturbance, no `t`).
+    pub model: EquationsSpec,
+    /// Whether `[model]` repeats whole equations (else it is the plant's with its parameter overrides).
+    pub model_has_own_equations: bool,
+    /// z(0), in the order of the states (coordinates, then velocities).
+    pub initial_state: Vec<f64>,
+    /// z_eq (default zeros).
+    pub equilibrium_state: Option<Vec<f64>>,
+    /// u_eq (default 0).
+    pub equilibrium_input: f64,
+    /// Unit of the tracked output, for labels.
+    pub output_unit: String,
+    /// Unit of the input, for labels.
+    pub input_unit: String,
+    /// `[controller] output_poles`; None: r - 1 roots at -c0.
+    pub output_poles: Option<Vec<Complex64>>,
+}
+
+impl PlantSection {
+    /// The cart-pole keys given in this section.
+    pub fn cart_pole_keys_given(&self) -> Vec<&'static str> {
+        let given = [
+            ("cart_mass_kg", self.cart_mass_kg.is_some()),
+            ("pendulum_mass_kg", self.pendulum_mass_kg.is_some()),
+            ("gravity_m_s2", self.gravity_m_s2.is_some()),
+            ("pendulum_length_m", self.pendulum_length_m.is_some()),
+            ("disturbance_amplitude_n", self.disturbance_amplitude_n.is_some()),
+            ("disturbance_frequency_hz", self.disturbance_frequency_hz.is_some()),
+            ("coulomb_friction_n", self.coulomb_friction_n.is_some()),
+            ("viscous_friction_n_s_per_m", self.viscous_friction_n_s_per_m.is_some()),
+            ("coulomb_smoothing_m_s", self.coulomb_smoothing_m_s.is_some()),
+        ];
+        given.into_iter().filter(|g| g.1).map(|g| g.0).collect()
+    }
+
+    /// The equations-only keys given in this section.
+    pub fn equations_keys_given(&self) -> Vec<&'static str> {
+        let given = [
+            ("coordinates", self.coordinates.is_some()),
+            ("velocities", self.velocities.is_some()),
+            ("states", self.states.is_some()),
+            ("derivatives", self.derivatives.is_some()),
+            ("parameters", self.parameters.is_some()),
+            ("mass_matrix", self.mass_matrix.is_some()),
+            ("forces", self.forces.is_some()),
+            ("disturbance", self.disturbance.is_some()),
+            ("output", self.output.is_some()),
+            ("output_unit", self.output_unit.is_some()),
+            ("input_unit", self.input_unit.is_some()),
+            ("excursion", self.excursion.is_some()),
+            ("equilibrium_state", self.equilibrium_state.is_some()),
+            ("equilibrium_input", self.equilibrium_input.is_some()),
+        ];
+        given.into_iter().filter(|g| g.1).map(|g| g.0).collect()
+    }
+}
+
+fn form_of(
+    section: &str,
+    coordinates: &Option<Vec<String>>,
+    velocities: &Option<Vec<String>>,
+    mass_matrix: &Option<Vec<Vec<String>>>,
+    forces: &Option<Vec<String>>,
+    states: &Option<Vec<String>>,
+    derivatives: &Option<Vec<String>>,
+) -> Result<Option<EquationsForm>> {
+    let second = [coordinates.is_some(), velocities.is_some(), mass_matrix.is_some(), forces.is_some()];
+    let first = [states.is_some(), derivatives.is_some()];
+    if second.iter().any(|&g| g) && first.iter().any(|&g| g) {
+        bail!(
+            "[{section}] gives both the mass-matrix form (coordinates, velocities, mass_matrix, forces) and the \
+             first-order form (states, derivatives): use one"
+        );
+    }
+    if second.iter().any(|&g| g) {
+        let names = ["coordinates", "velocities", "mass_matrix", "forces"];
+        if let Some(i) = second.iter().position(|&g| !g) {
+            bail!("[{section}] {} is missing (the mass-matrix form needs {})", names[i], names.join(", "));
+        }
+        return Ok(Some(EquationsForm::MassMatrix {
+            coordinates: coordinates.clone().unwrap_or_default(),
+            velocities: velocities.clone().unwrap_or_default(),
+            mass_matrix: mass_matrix.clone().unwrap_or_default(),
+            forces: forces.clone().unwrap_or_default(),
+        }));
+    }
+    if first.iter().any(|&g| g) {
+        if let Some(i) = first.iter().position(|&g| !g) {
+            bail!("[{section}] {} is missing (the first-order form needs states and derivatives)", ["states", "derivatives"][i]);
+        }
+        return Ok(Some(EquationsForm::FirstOrder {
+            states: states.clone().unwrap_or_default(),
+            derivatives: derivatives.clone().unwrap_or_default(),
+        }));
+    }
+    Ok(None)
+}
+
+fn parameters_of(map: &Option<BTreeMap<String, f64>>) -> Vec<(String, f64)> {
+    map.as_ref().map(|m| m.iter().map(|(k, v)| (k.clone(), *v)).collect()).unwrap_or_default()
+}
+
+/// Applies a `[plant]` and `[model]` of the equations format over `base` (None: the file must give whole
+/// equations).
+pub fn apply(plant: &PlantSection, model: &ModelSection, base: Option<&EquationsSetup>) -> Result<EquationsSetup> {
+    if let Some(key) = plant.cart_pole_keys_given().first() {
+        bail!(
+            "[plant] {key} is a key of the cart-pole model; an equations plant (model = \"equations\") takes its \
+             parameters in [plant] parameters"
+        );
+    }
+    if let Some(key) = model.cart_pole_keys_given().first() {
+        bail!("[model] {key} is a key of the cart-pole model; an equations model takes [model] parameters");
+    }
+    let form = form_of(
+        "plant",
+        &plant.coordinates,
+        &plant.velocities,
+        &plant.mass_matrix,
+        &plant.forces,
+        &plant.states,
+        &plant.derivatives,
+    )?;
+    let mut setup = match (form, base) {
+        (Some(form), _) => {
+            let output = plant.output.clone().context("[plant] output is missing (the tracked output)")?;
+            let initial_state = plant.initial_state.clone().context("[plant] initial_state is missing")?;
+            let spec = EquationsSpec {
+                form,
+                parameters: parameters_of(&plant.parameters),
+                disturbance: plant.disturbance.clone(),
+                output,
+                excursion: plant.excursion.clone().unwrap_or_default(),
+            };
+            EquationsSetup {
+                model: EquationsSpec { disturbance: None, ..spec.clone() },
+                plant: spec,
+                model_has_own_equations: false,
+                initial_state,
+                equilibrium_state: None,
+                equilibrium_input: 0.0,
+                output_unit: String::new(),
+                input_unit: String::new(),
+                output_poles: None,
+            }
+        }
+        (None, Some(base)) => {
+            let mut s = base.clone();
+            if let Some(p) = &plant.parameters {
+                for (name, value) in p {
+                    s.plant = s.plant.with_parameter(name, *value).map_err(|e| anyhow::anyhow!("[plant] {e}"))?;
+                    if !s.model_has_own_equations && s.model.parameter(name).is_some() {
+                        s.model = s.model.with_parameter(name, *value).map_err(|e| anyhow::anyhow!("[model] {e}"))?;
+                    }
+                }
+            }
+            if let Some(d) = &plant.disturbance {
+                s.plant.disturbance = Some(d.clone());
+            }
+            if let Some(o) = &plant.output {
+                s.plant.output = o.clone();
+                s.model.output = o.clone();
+            }
+            if let Some(x) = &plant.excursion {
+                s.plant.excursion = x.clone();
+                s.model.excursion = x.clone();
+            }
+            if let Some(z) = &plant.initial_state {
+                s.initial_state = z.clone();
+            }
+            s
+        }
+        (None, None) => bail!(
+            "[plant] model = \"equations\" needs the equations: coordinates, velocities, mass_matrix, forces (or \
+             states, derivatives), output, initial_state"
+        ),
+    };
+    if let Some(z) = &plant.equilibrium_state {
+        setup.equilibrium_state = Some(z.clone());
+    }
+    if let Some(u) = plant.equilibrium_input {
+        if !u.is_finite() {
+            bail!("invalid [plant] equilibrium_input = {u}: must be finite");
+        }
+        setup.equilibrium_input = u;
+    }
+    if let Some(u) = &plant.output_unit {
+        setup.output_unit = u.clone();
+    }
+    if let Some(u) = &plant.input_unit {
+        setup.input_unit = u.clone();
+    }
+    // [model]: whole equations, or the plant's with parameter overrides.
+    let model_form = form_of(
+        "model",
+        &model.coordinates,
+        &model.velocities,
+        &model.mass_matrix,
+        &model.forces,
+        &model.states,
+        &model.derivatives,
+    )?;
+    if let Some(form) = model_form {
+        setup.model = EquationsSpec {
+            form,
+            parameters: setup.plant.parameters.clone(),
+            disturbance: None,
+            output: model.output.clone().unwrap_or_else(|| setup.plant.output.clone()),
+            excursion: setup.plant.excursion.clone(),
+        };
+        setup.model_has_own_equations = true;
+    } else if model.output.is_some() {
+        bail!("[model] output is only taken with whole model equations (coordinates, ... or states, ...)");
+    }
+    if let Some(p) = &model.parameters {
+        for (name, value) in p {
+            if setup.model_has_own_equations && setup.model.parameter(name).is_none() {
+                setup.model.parameters.push((name.clone(), *value));
+            } else {
+                setup.model = setup.model.with_parameter(name, *value).map_err(|e| anyhow::anyhow!("[model] {e}"))?;
+            }
+        }
+    }
+    Ok(setup)
+}
+
+/// Parses `[controller] output_poles`: real numbers, or `[re, im]` pairs (a complex pole and its conjugate
+/// must both be listed).
+pub fn parse_output_poles(values: &[toml::Value]) -> Result<Vec<Complex64>> {
+    let number = |v: &toml::Value| v.as_float().or_else(|| v.as_integer().map(|i| i as f64));
+    values
+        .iter()
+        .enumerate()
+        .map(|(i, v)| match v {
+            toml::Value::Array(pair) if pair.len() == 2 => match (number(&pair[0]), number(&pair[1])) {
+                (Some(re), Some(im)) => Ok(Complex64::new(re, im)),
+                _ => bail!("invalid [controller] output_poles[{i}] = {v}: a pair [re, im] of numbers"),
+            },
+            other => number(other).map(|re| Complex64::new(re, 0.0)).with_context(|| {
+                format!("invalid [controller] output_poles[{i}] = {other}: a number or a pair [re, im]")
+            }),
+        })
+        .collect()
+}
+
+/// The plant and model compiled, and the general experiment built from the setup's other sections.
+pub fn experiment(
+    eq: &EquationsSetup,
+    shared: &nmp_ilc::CartPoleExperiment,
+) -> Result<GeneralExperiment<EquationsPlant, EquationsPlant>> {
+    let plant = EquationsPlant::new(&eq.plant, "plant", true)?;
+    let model = EquationsPlant::new(&eq.model, "model", false)?;
+    let n = nmp_ilc::SmoothPlant::state_dim(&model);
+    let equilibrium_state = eq.equilibrium_state.clone().unwrap_or_else(|| vec![0.0; n]);
+    if equilibrium_state.len() != n {
+        bail!("invalid [plant] equilibrium_state: {} values for {n} states", equilibrium_state.len());
+    }
+    if eq.initial_state.len() != n {
+        bail!(
+            "invalid [plant] initial_state: {} values for {n} states ({})",
+            eq.initial_state.len(),
+            eq.plant.state_names().join(", ")
+        );
+    }
+    if let Some(bad) = eq.initial_state.iter().chain(&equilibrium_state).find(|v| !v.is_finite()) {
+        bail!("invalid [plant] initial_state or equilibrium_state: {bad} is not finite");
+    }
+    let output_poles = match &eq.output_poles {
+        Some(p) => p.clone(),
+        None => {
+            let lin = linearize(&model, &equilibrium_state, eq.equilibrium_input)?;
+            let r = relative_degree(&lin.a, &lin.b, &lin.c_p)?;
+            vec![Complex64::new(-shared.controller.c0, 0.0); r - 1]
+        }
+    };
+    Ok(GeneralExperiment {
+        plant,
+        model,
+        initial_state: eq.initial_state.clone(),
+        equilibrium_state,
+        equilibrium_input: eq.equilibrium_input,
+        output_poles,
+        rho: shared.controller.rho,
+        learning_gain: shared.controller.learning_gain,
+        wait_periods: shared.controller.wait_periods,
+        reference: shared.reference,
+        simulation: shared.simulation,
+    })
+}
+
+fn toml_strings(v: &[String]) -> String {
+    format!("[{}]", v.iter().map(|s| format!("{s:?}")).collect::<Vec<_>>().join(", "))
+}
+
+fn toml_numbers(v: &[f64]) -> String {
+    format!("[{}]", v.iter().map(|x| format!("{x:?}")).collect::<Vec<_>>().join(", "))
+}
+
+fn toml_parameters(p: &[(String, f64)]) -> String {
+    format!("{{ {} }}", p.iter().map(|(k, v)| format!("{k} = {v:?}")).collect::<Vec<_>>().join(", "))
+}
+
+fn toml_form(form: &EquationsForm) -> String {
+    match form {
+        EquationsForm::MassMatrix { coordinates, velocities, mass_matrix, forces } => format!(
+            "coordinates = {}        # generalized coordinates q\nvelocities = {}        # their rates q'; the state is [q, q']\nmass_matrix = [{}]   # M(q) q'' = F\nforces = {}\n",
+            toml_strings(coordinates),
+            toml_strings(velocities),
+            mass_matrix.iter().map(|r| toml_strings(r)).collect::<Vec<_>>().join(", "),
+            toml_strings(forces)
+        ),
+        EquationsForm::FirstOrder { states, derivatives } => {
+            format!("states = {}\nderivatives = {}\n", toml_strings(states), toml_strings(derivatives))
+        }
+    }
+}
+
+/// `[plant]` and `[model]` of an equations setup, as TOML.
+pub fn to_toml(eq: &EquationsSetup) -> String {
+    let p = &eq.plant;
+    let mut out = String::from("[plant]                          # the true plant, in the equations format\nmodel = \"equations\"\n");
+    out.push_str(&toml_form(&p.form));
+    out.push_str(&format!("parameters = {}\n", toml_parameters(&p.parameters)));
+    if let Some(d) = &p.disturbance {
+        out.push_str(&format!("disturbance = {}   # added to the forces of the TRUE plant only; may use t\n", toml_strings(d)));
+    }
+    out.push_str(&format!("output = {:?}                     # the tracked output\n", p.output));
+    if !eq.output_unit.is_empty() {
+        out.push_str(&format!("output_unit = {:?}\n", eq.output_unit));
+    }
+    if !eq.input_unit.is_empty() {
+        out.push_str(&format!("input_unit = {:?}\n", eq.input_unit));
+    }
+    out.push_str(&format!(
+        "excursion = {}                 # the run stops when any |.| exceeds [simulation] max_excursion\n",
+        toml_strings(&p.excursion)
+    ));
+    out.push_str(&format!("initial_state = {}   # {}\n", toml_numbers(&eq.initial_state), p.state_names().join(", ")));
+    if let Some(z) = &eq.equilibrium_state {
+        out.push_str(&format!("equilibrium_state = {}\n", toml_numbers(z)));
+    }
+    out.push_str(&format!("equilibrium_input = {:?}\n", eq.equilibrium_input));
+    out.push_str("\n[model]                          # the controller's nominal model (no disturbance, no t)\n");
+    if eq.model_has_own_equations {
+        out.push_str(&toml_form(&eq.model.form));
+        out.push_str(&format!("output = {:?}\n", eq.model.output));
+    }
+    let overrides: Vec<(String, f64)> = eq
+        .model
+        .parameters
+        .iter()
+        .filter(|(k, v)| eq.model_has_own_equations || p.parameter(k).is_none_or(|pv| pv.to_bits() != v.to_bits()))
+        .cloned()
+        .collect();
+    out.push_str(&format!(
+        "parameters = {}   # a missing parameter takes the plant's value\n",
+        toml_parameters(&overrides)
+    ));
+    out
+}
+
+/// The output poles as TOML (`[controller] output_poles`).
+pub fn poles_toml(poles: &[Complex64]) -> String {
+    let items: Vec<String> = poles
+        .iter()
+        .map(|p| if p.im == 0.0 { format!("{:?}", p.re) } else { format!("[{:?}, {:?}]", p.re, p.im) })
+        .collect();
+    format!("[{}]", items.join(", "))
+}
+
+/// The equations presets as TOML over the paper preset's controller, reference and simulation.
+pub fn preset_text(name: &str) -> Option<&'static str> {
+    Some(match name {
+        "cart-pole-equations" => CART_POLE,
+        "furuta" => FURUTA,
+        "double-cart-pole" => DOUBLE_CART_POLE,
+        _ => return None,
+    })
+}
+
+/// Eq. (2) in the equations format: the same plant as the `paper` preset, states [x, theta, x', theta'].
+const CART_POLE: &str = r#"
+[plant]
+model = "equations"
+coordinates = ["x", "theta"]
+velocities = ["x_dot", "theta_dot"]
+parameters = { m_c = 1.378, m_p = 0.051, l = 0.352, g = 9.81 }
+mass_matrix = [["m_c + m_p", "m_p*l*cos(theta)"], ["m_p*l*cos(theta)", "m_p*l^2"]]
+forces = ["u + m_p*l*theta_dot^2*sin(theta)", "m_p*g*l*sin(theta)"]
+output = "x"
+output_unit = "m"
+input_unit = "N"
+excursion = ["theta"]
+initial_state = [0.13, -0.1, -0.13, 0.2]
+"#;
+
+/// Quanser QUBE-Servo 2 rotary (Furuta) pendulum: arm angle theta (output), pendulum angle alpha from
+/// upright, motor voltage u. Both links uniform rods pivoted at an end: J_r = m_r L_r^2 / 3,
+/// J_p = m_p L_p^2 / 3, pendulum centre of mass at L_p / 2; motor torque k_t (u - k_m theta') / R_m.
+const FURUTA: &str = r#"
+[plant]
+model = "equations"
+coordinates = ["theta", "alpha"]
+velocities = ["theta_dot", "alpha_dot"]
+parameters = { m_r = 0.095, L_r = 0.085, m_p = 0.024, L_p = 0.129, g = 9.81, R_m = 8.4, k_t = 0.042, k_m = 0.042 }
+mass_matrix = [["m_r*L_r^2/3 + m_p*L_r^2 + m_p*L_p^2/3*sin(alpha)^2", "m_p*L_p/2*L_r*cos(alpha)"], ["m_p*L_p/2*L_r*cos(alpha)", "m_p*L_p^2/3"]]
+forces = ["k_t*(u - k_m*theta_dot)/R_m - 2*m_p*L_p^2/3*sin(alpha)*cos(alpha)*alpha_dot*theta_dot + m_p*L_p/2*L_r*sin(alpha)*alpha_dot^2", "m_p*L_p^2/3*sin(alpha)*cos(alpha)*theta_dot^2 + m_p*g*L_p/2*sin(alpha)"]
+output = "theta"
+output_unit = "rad"
+input_unit = "V"
+excursion = ["alpha"]
+initial_state = [0.0, 0.05, 0.0, 0.0]
+[controller]
+c0 = 10.0
+rho = 10.0
+learning_gain = -0.4355
+[reference]
+peak_to_peak = 0.5
+[simulation]
+max_excursion = 0.3
+"#;
+
+/// Double inverted pendulum on a cart, absolute angles from upright, point masses: two unstable zeros.
+const DOUBLE_CART_POLE: &str = r#"
+[plant]
+model = "equations"
+coordinates = ["x", "theta_1", "theta_2"]
+velocities = ["x_dot", "theta_1_dot", "theta_2_dot"]
+parameters = { m_0 = 1.0, m_1 = 0.1, m_2 = 0.1, l_1 = 0.5, l_2 = 0.5, g = 9.81 }
+mass_matrix = [["m_0 + m_1 + m_2", "(m_1 + m_2)*l_1*cos(theta_1)", "m_2*l_2*cos(theta_2)"], ["(m_1 + m_2)*l_1*cos(theta_1)", "(m_1 + m_2)*l_1^2", "m_2*l_1*l_2*cos(theta_1 - theta_2)"], ["m_2*l_2*cos(theta_2)", "m_2*l_1*l_2*cos(theta_1 - theta_2)", "m_2*l_2^2"]]
+forces = ["u + (m_1 + m_2)*l_1*sin(theta_1)*theta_1_dot^2 + m_2*l_2*sin(theta_2)*theta_2_dot^2", "-m_2*l_1*l_2*sin(theta_1 - theta_2)*theta_2_dot^2 + (m_1 + m_2)*g*l_1*sin(theta_1)", "m_2*l_1*l_2*sin(theta_1 - theta_2)*theta_1_dot^2 + m_2*g*l_2*sin(theta_2)"]
+output = "x"
+output_unit = "m"
+input_unit = "N"
+excursion = ["theta_1", "theta_2"]
+initial_state = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+[controller]
+c0 = 10.0
+rho = 10.0
+learning_gain = -8.0
+"#;
