@@ -148,6 +148,147 @@ pub enum Error {
         /// Its angular frequency 2 pi k / T [rad/s].
         omega_rad_s: f64,
     },
+    /// A matrix argument has the wrong shape.
+    #[error("{what} is {rows}x{cols}, expected {expected_rows}x{expected_cols}")]
+    DimensionMismatch {
+        /// Which matrix (e.g. `B`).
+        what: &'static str,
+        /// Rows given.
+        rows: usize,
+        /// Columns given.
+        cols: usize,
+        /// Rows expected.
+        expected_rows: usize,
+        /// Columns expected.
+        expected_cols: usize,
+    },
+    /// A matrix argument has a NaN or infinite entry.
+    #[error("{what}[{row}][{col}] = {value} is not finite")]
+    NonFiniteEntry {
+        /// Which matrix.
+        what: &'static str,
+        /// Row of the entry.
+        row: usize,
+        /// Column of the entry.
+        col: usize,
+        /// The entry.
+        value: f64,
+    },
+    /// The linear design handles one input so far.
+    #[error("B has {inputs} columns: only single-input plants (one column) are supported so far")]
+    UnsupportedInputCount {
+        /// Columns of B.
+        inputs: usize,
+    },
+    /// `C_p A^(k-1) B` vanishes for every k = 1..n: the input never reaches the tracked output.
+    #[error(
+        "undefined relative degree: |C_p A^(k-1) B| <= {tolerance:e} ||C_p|| max(||A||, 1)^(k-1) ||B|| for \
+         every k = 1..={states}; the input does not reach the tracked output"
+    )]
+    UndefinedRelativeDegree {
+        /// States n.
+        states: usize,
+        /// The relative tolerance.
+        tolerance: f64,
+    },
+    /// (A, B) is not controllable (orthogonal staircase test).
+    #[error(
+        "(A, B) is not controllable: the controllable subspace has dimension {controllable} of {states} \
+         (orthogonal staircase test, new directions below {tolerance:e} ||A||_F are taken as zero)"
+    )]
+    Uncontrollable {
+        /// Dimension of the controllable subspace found.
+        controllable: usize,
+        /// States n.
+        states: usize,
+        /// The relative tolerance of the staircase rank decisions.
+        tolerance: f64,
+    },
+    /// The number of output poles does not match the relative degree.
+    #[error("{got} output poles given, but the relative degree {relative_degree} needs r - 1 = {expected}")]
+    OutputPoleCount {
+        /// The relative degree r of p.
+        relative_degree: usize,
+        /// r - 1.
+        expected: usize,
+        /// Poles given.
+        got: usize,
+    },
+    /// An output pole is not finite or not in the open left half-plane.
+    #[error("output pole {re} + {im}i is not finite and in the open left half-plane (Re < 0)")]
+    OutputPoleNotStable {
+        /// Real part [1/s].
+        re: f64,
+        /// Imaginary part [rad/s].
+        im: f64,
+    },
+    /// A complex output pole has no conjugate partner, so the output polynomial would not be real.
+    #[error("output pole {re} + {im}i has no complex-conjugate partner: the output polynomial must be real")]
+    OutputPolesNotConjugate {
+        /// Real part [1/s].
+        re: f64,
+        /// Imaginary part [rad/s].
+        im: f64,
+    },
+    /// A transmission zero of (A, B, C_y) is too close to the imaginary axis for a bounded stable inversion.
+    #[error(
+        "zero {re} + {im}i of (A, B, C_y) has |Re| < {margin:e} 1/s: too close to the imaginary axis to split \
+         the zero dynamics into stable and unstable parts"
+    )]
+    ZeroNearImaginaryAxis {
+        /// Real part [1/s].
+        re: f64,
+        /// Imaginary part [rad/s].
+        im: f64,
+        /// The required margin |Re| >= margin.
+        margin: f64,
+    },
+    /// The matrix Qu handed to the stable inversion has an eigenvalue that is not unstable.
+    #[error(
+        "Qu has the eigenvalue {re} + {im}i: the stable inversion needs every eigenvalue of Qu with Re > {margin:e}"
+    )]
+    NotAntiStable {
+        /// Real part [1/s].
+        re: f64,
+        /// Imaginary part [rad/s].
+        im: f64,
+        /// The required margin Re > margin.
+        margin: f64,
+    },
+    /// The unstable zero dynamics are not reachable from the output: Y of `Qu Y + Y Qu^T = P P^T` is singular.
+    #[error(
+        "an unstable zero is not reachable from the output xi: Y solving Qu Y + Y Qu^T = P P^T is singular \
+         (smallest/largest eigenvalue {ratio:e})"
+    )]
+    UnreachableUnstableZeros {
+        /// Smallest over largest eigenvalue of Y.
+        ratio: f64,
+    },
+    /// A matrix that must be inverted is (numerically) singular.
+    #[error("{what} is singular")]
+    SingularMatrix {
+        /// Which matrix.
+        what: &'static str,
+    },
+    /// The stable/unstable split of the zero dynamics is inconsistent.
+    #[error(
+        "the zero dynamics split is inconsistent: {eigenvalues} eigenvalues with Re > 0 but the sign function \
+         gives an unstable subspace of dimension {sign_function:.3}"
+    )]
+    SplitMismatch {
+        /// Unstable eigenvalues counted from the Schur form.
+        eigenvalues: usize,
+        /// (d + trace sign(Q)) / 2.
+        sign_function: f64,
+    },
+    /// A harmonic outside 0..=samples/2, or fewer than 2 samples per period.
+    #[error("harmonic {harmonic} of a period of {samples} samples: need samples >= 2 and harmonic <= samples / 2")]
+    InvalidHarmonic {
+        /// Samples per period.
+        samples: usize,
+        /// The harmonic asked for.
+        harmonic: usize,
+    },
 }
 
 /// `Result` with the crate's [`Error`].

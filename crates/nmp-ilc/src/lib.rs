@@ -13,7 +13,9 @@
 //! - [`reference`]: periodic references with analytic derivatives;
 //! - [`simulation`]: the sampled closed loop, RK4 with the input held between samples;
 //! - [`learning`]: learning laws and the loop of Algorithm 1 (an executor with observers);
-//! - [`experiment`]: the paper's experiments as data.
+//! - [`experiment`]: the paper's experiments as data;
+//! - [`linear`]: the closed-form design for any controllable single-input linearization (normal form,
+//!   feedback, vector stable inversion, sampled learning map).
 //!
 //! The numerics never touch files: observers receive the records.
 //!
@@ -44,6 +46,7 @@ mod error;
 pub mod experiment;
 pub mod inversion;
 pub mod learning;
+pub mod linear;
 pub mod model_inverse;
 pub mod normal_form;
 pub mod plant;
@@ -59,6 +62,9 @@ pub use learning::{
     IterationData, IterationMetrics, IterationRecord, LawSpec, LearningContext, LearningLaw, LearningLoop,
     LoopSettings, ModelInverseLaw, NaiveLaw, NoLearning, NoObserver, NominalMap, NominalMapKind, Observer, PaperLaw,
     RunReport, SampledLearningMap, Stop, WithInitialFeedforward,
+};
+pub use linear::{
+    DesignSpec, LinearDesign, LinearNormalForm, SampledMap, VectorStableInversion, ZeroDynamicsSplit, relative_degree,
 };
 pub use model_inverse::{HoldRule, ModelInverse, ModelInverseSettings};
 pub use normal_form::{CartPoleBlocks, CartPoleNormalForm, NormalForm, NormalFormLinearization};

@@ -1,0 +1,218 @@
+//! The closed-form design of Kim (2022) for any controllable single-input linearization
+//! `z' = A z + B u`, `p = C_p z`, at run-time size (nalgebra `DMatrix`).
+//!
+//! The steps, each in its module:
+//! - [`relative_degree`], [`LinearNormalForm`]: relative degree r, output redefinition
+//!   `y = p^(r-1) + a_(r-2) p^(r-2) + .. + a_0 p` (`C_y = Σ a_k C_p A^k`, `b0 = C_y B`), normal form
+//!   `xi = C_y z`, `eta = L z` (`L B = 0`), zero dynamics `eta' = A21 xi + Q eta`, and the split of `Q`
+//!   into unstable and stable left invariant subspaces by the matrix sign function ([`ZeroDynamicsSplit`]);
+//! - [`LinearDesign`]: `Qu Y + Y Qu^T = P P^T`, `X = P^T Y^-1`, `M = -rho - X P`, `N = -X (rho I + Qu)`,
+//!   the state feedback `u = K z + v` giving `xi' = M xi + N eta_u + b0 v`;
+//! - [`VectorStableInversion`]: `psi = e_y + X eps`, eps the bounded periodic solution of
+//!   `eps' = Qu eps + P e_y`, integrated backwards in time with exact matrix-exponential steps;
+//! - [`SampledMap`]: the zero-order-hold learning map `D(z) C_y (zI - Phi)^-1 Gamma` of a linear loop.
+//!
+//! Matrices are `DMatrix<f64>` throughout (B n x m, C m x n) so that m inputs can be added later; the
+//! design itself needs m = 1 today.
+//!
+//! # Example
+//! ```
+//! use nalgebra::DMatrix;
+//! use nmp_ilc::{DesignSpec, LinearDesign};
+//! // p/u = (1 - s) / ((s + 1)(s + 2)): one unstable zero at +1, relative degree 1.
+//! let a = DMatrix::from_row_slice(2, 2, &[0.0, 1.0, -2.0, -3.0]);
+//! let b = DMatrix::from_row_slice(2, 1, &[0.0, 1.0]);
+//! let c = DMatrix::from_row_slice(1, 2, &[1.0, -1.0]);
+//! let design = LinearDesign::new(&a, &b, &c, &DesignSpec { output_poles: vec![], rho: 5.0 })?;
+//! assert_eq!(design.relative_degree(), 1);
+//! assert!((design.unstable_zeros()[0].re - 1.0).abs() < 1e-12);
+//! // Closed-loop poles {-rho, -1}: the mirrored zero.
+//! assert!((design.slowest_pole_rate() - 1.0).abs() < 1e-12);
+//! # Ok::<(), nmp_ilc::Error>(())
+//! ```
+
+mod design;
+mod inversion;
+mod normal_form;
+mod sampled;
+
+pub use design::{DesignSpec, LinearDesign};
+pub use inversion::VectorStableInversion;
+pub use normal_form::{LinearNormalForm, ZeroDynamicsSplit, relative_degree};
+pub use sampled::SampledMap;
+
+use nalgebra::{DMatrix, Schur};
+use num_complex::Complex64;
+
+use crate::error::{Error, Result};
+
+/// Zeros and eigenvalues with `|Re| <` this [1/s] count as on the imaginary axis.
+pub const IMAGINARY_AXIS_MARGIN: f64 = 1e-6;
+
+/// Checks the shape of `m` and that every entry is finite.
+pub(crate) fn check_matrix(what: &'static str, m: &DMatrix<f64>, rows: usize, cols: usize) -> Result<()> {
+    if m.nrows() != rows || m.ncols() != cols {
+        return Err(Error::DimensionMismatch {
+            what,
+            rows: m.nrows(),
+            cols: m.ncols(),
+            expected_rows: rows,
+            expected_cols: cols,
+        });
+    }
+    check_finite(what, m)
+}
+
+/// Checks every entry of `m` is finite.
+pub(crate) fn check_finite(what: &'static str, m: &DMatrix<f64>) -> Result<()> {
+    for col in 0..m.ncols() {
+        for row in 0..m.nrows() {
+            let value = m[(row, col)];
+            if !value.is_finite() {
+                return Err(Error::NonFiniteEntry { what, row, col, value });
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Sorts complex numbers by real, then imaginary part.
+pub(crate) fn sort_complex(values: &mut [Complex64]) {
+    values.sort_by(|a, b| a.re.total_cmp(&b.re).then(a.im.total_cmp(&b.im)));
+}
+
+/// The eigenvalues of a square matrix from a real Schur form (QR iteration capped at 200 n sweeps), sorted.
+pub(crate) fn eigenvalues(what: &'static str, m: &DMatrix<f64>) -> Result<Vec<Complex64>> {
+    let n = m.nrows();
+    if m.ncols() != n {
+        return Err(Error::DimensionMismatch { what, rows: n, cols: m.ncols(), expected_rows: n, expected_cols: n });
+    }
+    check_finite(what, m)?;
+    let iterations = 200 * n.max(1);
+    let schur = Schur::try_new(m.clone(), f64::EPSILON, iterations).ok_or(Error::NotConverged {
+        what,
+        iterations,
+        residual: f64::NAN,
+        tolerance: f64::EPSILON,
+    })?;
+    let mut values: Vec<Complex64> = schur.complex_eigenvalues().iter().copied().collect();
+    sort_complex(&mut values);
+    Ok(values)
+}
+
+/// The 1-norm (largest absolute column sum).
+pub(crate) fn norm1(m: &DMatrix<f64>) -> f64 {
+    m.column_iter().map(|c| c.iter().map(|v| v.abs()).sum::<f64>()).fold(0.0, f64::max)
+}
+
+/// The matrix exponential `e^A` by scaling and squaring with the degree-13 Padé approximant
+/// (Higham 2005): `A / 2^s` with `||A / 2^s||_1 <= 5.37`, `R = (V - U)^-1 (V + U)`, squared s times.
+///
+/// # Errors
+/// [`Error::NonFiniteEntry`] for a non-finite entry, [`Error::InvalidParameter`] if `||A||_1 > 1e200`,
+/// [`Error::SingularMatrix`] if the Padé denominator is singular (not for finite A).
+pub(crate) fn expm(a: &DMatrix<f64>) -> Result<DMatrix<f64>> {
+    const B: [f64; 14] = [
+        64_764_752_532_480_000.0,
+        32_382_376_266_240_000.0,
+        7_771_770_303_897_600.0,
+        1_187_353_796_428_800.0,
+        129_060_195_264_000.0,
+        10_559_470_521_600.0,
+        670_442_572_800.0,
+        33_522_128_640.0,
+        1_323_241_920.0,
+        40_840_800.0,
+        960_960.0,
+        16_380.0,
+        182.0,
+        1.0,
+    ];
+    const THETA_13: f64 = 5.371_920_351_148_152;
+    let n = a.nrows();
+    if a.ncols() != n {
+        return Err(Error::DimensionMismatch {
+            what: "exponent",
+            rows: n,
+            cols: a.ncols(),
+            expected_rows: n,
+            expected_cols: n,
+        });
+    }
+    check_finite("exponent", a)?;
+    if n == 0 {
+        return Ok(DMatrix::zeros(0, 0));
+    }
+    let norm = norm1(a);
+    if norm > 1e200 {
+        return Err(Error::InvalidParameter {
+            name: "matrix exponent 1-norm",
+            value: norm,
+            requirement: "must be <= 1e200",
+        });
+    }
+    // s <= log2(1e200 / 5.37) < 665: a bounded number of squarings.
+    let s = if norm > THETA_13 { (norm / THETA_13).log2().ceil().max(0.0) as i32 } else { 0 };
+    let a = a * 2f64.powi(-s);
+    let id = DMatrix::<f64>::identity(n, n);
+    let a2 = &a * &a;
+    let a4 = &a2 * &a2;
+    let a6 = &a4 * &a2;
+    let u_inner = &a6 * (&a6 * B[13] + &a4 * B[11] + &a2 * B[9]) + &a6 * B[7] + &a4 * B[5] + &a2 * B[3] + &id * B[1];
+    let u = &a * u_inner;
+    let v = &a6 * (&a6 * B[12] + &a4 * B[10] + &a2 * B[8]) + &a6 * B[6] + &a4 * B[4] + &a2 * B[2] + &id * B[0];
+    let mut r =
+        (&v - &u).lu().solve(&(&v + &u)).ok_or(Error::SingularMatrix { what: "the Padé denominator of expm" })?;
+    for _ in 0..s {
+        r = &r * &r;
+    }
+    check_finite("matrix exponential", &r)?;
+    Ok(r)
+}
+
+/// Real coefficients `[c_0, .., c_(d-1)]` of the monic polynomial `s^d + c_(d-1) s^(d-1) + .. + c_0` with the
+/// given roots (conjugate-closed up to rounding; the imaginary parts of the product are dropped).
+pub(crate) fn monic_from_roots(roots: &[Complex64]) -> Vec<f64> {
+    let mut c = vec![Complex64::new(1.0, 0.0)];
+    for &root in roots {
+        let mut next = vec![Complex64::new(0.0, 0.0); c.len() + 1];
+        for (i, &ci) in c.iter().enumerate() {
+            next[i + 1] += ci;
+            next[i] -= root * ci;
+        }
+        c = next;
+    }
+    c.pop();
+    c.into_iter().map(|v| v.re).collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use approx::assert_relative_eq;
+
+    #[test]
+    fn expm_matches_closed_forms() {
+        // Rotation generator: e^{[[0, w], [-w, 0]]} = [[cos w, sin w], [-sin w, cos w]].
+        for w in [1e-3, 0.7, 3.0, 40.0] {
+            let a = DMatrix::from_row_slice(2, 2, &[0.0, w, -w, 0.0]);
+            let e = expm(&a).unwrap();
+            let want = DMatrix::from_row_slice(2, 2, &[w.cos(), w.sin(), -w.sin(), w.cos()]);
+            assert_relative_eq!(e, want, epsilon = 1e-13 * w.max(1.0));
+        }
+        // Jordan block: e^{[[l, 1], [0, l]]} = e^l [[1, 1], [0, 1]].
+        let a = DMatrix::from_row_slice(2, 2, &[-2.0, 1.0, 0.0, -2.0]);
+        let e = expm(&a).unwrap();
+        let l = (-2.0f64).exp();
+        assert_relative_eq!(e, DMatrix::from_row_slice(2, 2, &[l, l, 0.0, l]), epsilon = 1e-15);
+        assert!(expm(&DMatrix::from_row_slice(1, 1, &[f64::NAN])).is_err());
+        assert!(expm(&DMatrix::zeros(1, 2)).is_err());
+    }
+
+    #[test]
+    fn monic_polynomial_of_conjugate_roots() {
+        let c = monic_from_roots(&[Complex64::new(-1.0, 2.0), Complex64::new(-1.0, -2.0), Complex64::new(-3.0, 0.0)]);
+        // (s^2 + 2 s + 5)(s + 3) = s^3 + 5 s^2 + 11 s + 15.
+        assert_relative_eq!(c.as_slice(), [15.0, 11.0, 5.0].as_slice(), epsilon = 1e-14);
+    }
+}

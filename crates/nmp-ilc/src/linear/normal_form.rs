@@ -1,0 +1,473 @@
+//! Relative degree, controllability, output redefinition, the linear normal form and the split of its zero
+//! dynamics into unstable and stable parts (matrix sign function).
+
+use nalgebra::{DMatrix, SVD};
+use num_complex::Complex64;
+
+use super::{IMAGINARY_AXIS_MARGIN, check_finite, check_matrix, eigenvalues, monic_from_roots, norm1};
+use crate::error::{Error, Result};
+
+/// Relative tolerance of the relative-degree test: `|C_p A^(k-1) B| > 1e-10 ||C_p|| max(||A||, 1)^(k-1) ||B||`.
+pub const RELATIVE_DEGREE_TOLERANCE: f64 = 1e-10;
+
+/// Relative tolerance of the staircase controllability test (new directions below `1e-10 ||A||_F` are zero).
+pub const CONTROLLABILITY_TOLERANCE: f64 = 1e-10;
+
+/// Most Newton iterations of the matrix sign function.
+pub const MAX_SIGN_ITERATIONS: usize = 100;
+
+/// Checks `A` (n x n, n >= 1), `B` (n x 1) and `C_p` (1 x n): shapes and finite entries.
+pub(crate) fn check_plant(a: &DMatrix<f64>, b: &DMatrix<f64>, c_p: &DMatrix<f64>) -> Result<usize> {
+    let n = a.nrows();
+    if n == 0 {
+        return Err(Error::DimensionMismatch {
+            what: "A",
+            rows: 0,
+            cols: a.ncols(),
+            expected_rows: 1,
+            expected_cols: 1,
+        });
+    }
+    check_matrix("A", a, n, n)?;
+    if b.ncols() != 1 && b.nrows() == n {
+        return Err(Error::UnsupportedInputCount { inputs: b.ncols() });
+    }
+    check_matrix("B", b, n, 1)?;
+    check_matrix("C_p", c_p, 1, n)?;
+    Ok(n)
+}
+
+/// The relative degree r of `p = C_p z` for `z' = A z + B u`: the first `k >= 1` with
+/// `|C_p A^(k-1) B| > 1e-10 ||C_p|| max(||A||_2, 1)^(k-1) ||B||` (the powers are normalised step by step,
+/// so nothing overflows).
+///
+/// # Errors
+/// [`Error::DimensionMismatch`], [`Error::NonFiniteEntry`], [`Error::UnsupportedInputCount`] for bad
+/// arguments; [`Error::UndefinedRelativeDegree`] if no `k <= n` qualifies.
+///
+/// # Example
+/// ```
+/// use nalgebra::DMatrix;
+/// // A double integrator with p = position: r = 2.
+/// let a = DMatrix::from_row_slice(2, 2, &[0.0, 1.0, 0.0, 0.0]);
+/// let b = DMatrix::from_row_slice(2, 1, &[0.0, 1.0]);
+/// let c = DMatrix::from_row_slice(1, 2, &[1.0, 0.0]);
+/// assert_eq!(nmp_ilc::relative_degree(&a, &b, &c)?, 2);
+/// # Ok::<(), nmp_ilc::Error>(())
+/// ```
+pub fn relative_degree(a: &DMatrix<f64>, b: &DMatrix<f64>, c_p: &DMatrix<f64>) -> Result<usize> {
+    let n = check_plant(a, b, c_p)?;
+    let undefined = Error::UndefinedRelativeDegree { states: n, tolerance: RELATIVE_DEGREE_TOLERANCE };
+    let (norm_b, norm_c) = (b.norm(), c_p.norm());
+    if norm_b == 0.0 || norm_c == 0.0 {
+        return Err(undefined);
+    }
+    let scale_a = a.clone().svd(false, false).singular_values.max().max(1.0);
+    let mut w = b / norm_b; // A^(k-1) B / (max(||A||, 1)^(k-1) ||B||)
+    for k in 1..=n {
+        let value = (c_p * &w)[(0, 0)] / norm_c;
+        if value.abs() > RELATIVE_DEGREE_TOLERANCE {
+            return Ok(k);
+        }
+        w = (a * w) / scale_a;
+    }
+    Err(undefined)
+}
+
+/// Dimension of the controllable subspace of (A, B) by the orthogonal staircase (block Arnoldi) reduction:
+/// `V_1` an orthonormal basis of range B, then repeatedly the part of `A V_j` orthogonal to all previous
+/// blocks (twice Gram-Schmidt), its rank decided by an SVD with threshold `1e-10 ||A||_F` (`1e-10 ||B||_F`
+/// for B). At most n blocks.
+pub(crate) fn controllable_dimension(a: &DMatrix<f64>, b: &DMatrix<f64>) -> Result<usize> {
+    let n = a.nrows();
+    let mut basis: Vec<DMatrix<f64>> = Vec::new(); // n x 1 columns, orthonormal
+    let mut block = b.clone();
+    let mut threshold = CONTROLLABILITY_TOLERANCE * b.norm();
+    for _ in 0..=n {
+        for _ in 0..2 {
+            for q in &basis {
+                let proj = q * (q.transpose() * &block);
+                block -= proj;
+            }
+        }
+        if block.ncols() == 0 || basis.len() == n {
+            break;
+        }
+        let svd = SVD::try_new(block.clone(), true, false, f64::EPSILON, 200 * n.max(block.ncols())).ok_or(
+            Error::NotConverged { what: "staircase SVD", iterations: 200 * n, residual: f64::NAN, tolerance: 0.0 },
+        )?;
+        let u = svd.u.as_ref().ok_or(Error::SingularMatrix { what: "staircase SVD" })?;
+        let mut new = Vec::new();
+        for (i, &sigma) in svd.singular_values.iter().enumerate() {
+            if sigma > threshold && basis.len() + new.len() < n {
+                new.push(u.column(i).into_owned());
+            }
+        }
+        if new.is_empty() {
+            break;
+        }
+        let new_block = DMatrix::from_columns(&new);
+        block = a * &new_block;
+        for col in new {
+            basis.push(DMatrix::from_column_slice(n, 1, col.as_slice()));
+        }
+        threshold = CONTROLLABILITY_TOLERANCE * a.norm();
+    }
+    Ok(basis.len())
+}
+
+/// Real coefficients `a_0 .. a_(r-2)` of the monic output polynomial with the given roots.
+///
+/// # Errors
+/// [`Error::OutputPoleNotStable`] for a non-finite pole or `Re >= 0`; [`Error::OutputPolesNotConjugate`] if a
+/// complex pole has no conjugate partner (within `1e-9 (1 + |pole|)`).
+pub(crate) fn output_polynomial(poles: &[Complex64]) -> Result<Vec<f64>> {
+    for p in poles {
+        if !(p.re.is_finite() && p.im.is_finite()) || p.re >= 0.0 {
+            return Err(Error::OutputPoleNotStable { re: p.re, im: p.im });
+        }
+    }
+    let mut used = vec![false; poles.len()];
+    for (i, p) in poles.iter().enumerate() {
+        if p.im == 0.0 || used[i] {
+            continue;
+        }
+        let partner =
+            (0..poles.len()).find(|&j| j != i && !used[j] && (poles[j] - p.conj()).norm() <= 1e-9 * (1.0 + p.norm()));
+        match partner {
+            Some(j) => {
+                used[i] = true;
+                used[j] = true;
+            }
+            None => return Err(Error::OutputPolesNotConjugate { re: p.re, im: p.im }),
+        }
+    }
+    Ok(monic_from_roots(poles))
+}
+
+/// The linear normal form of `z' = A z + B u` for the redefined output `y = C_y z` (relative degree 1).
+///
+/// `L` ((n-1) x n) has orthonormal rows spanning the left null space of B (`L B = 0`), from a Householder QR
+/// of `[B, I]`; `T = [C_y; L]`, `T^-1 = [B / b0, Π L^T]` with the oblique projector `Π = I - B C_y / b0`.
+/// In `xi = C_y z`, `eta = L z`:
+/// `xi' = A11 xi + A12 eta + b0 u`, `eta' = A21 xi + Q eta` with `A11 = C_y A B / b0`, `A12 = C_y A Π L^T`,
+/// `A21 = L A B / b0`, `Q = L A Π L^T`. The eigenvalues of Q are the transmission zeros of (A, B, C_y): the
+/// zeros of p and the output poles.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LinearNormalForm {
+    relative_degree: usize,
+    output_coefficients: Vec<f64>,
+    c_y: DMatrix<f64>,
+    b0: f64,
+    l: DMatrix<f64>,
+    a11: DMatrix<f64>,
+    a12: DMatrix<f64>,
+    a21: DMatrix<f64>,
+    q: DMatrix<f64>,
+    zeros: Vec<Complex64>,
+    split: ZeroDynamicsSplit,
+}
+
+impl LinearNormalForm {
+    /// The normal form of (A, B, C_p) with the output poles (r - 1 of them) of the redefined output.
+    ///
+    /// # Errors
+    /// Bad shapes or entries, [`Error::UndefinedRelativeDegree`], [`Error::Uncontrollable`],
+    /// [`Error::OutputPoleCount`], [`Error::OutputPoleNotStable`], [`Error::OutputPolesNotConjugate`],
+    /// [`Error::ZeroNearImaginaryAxis`], and the split's errors ([`ZeroDynamicsSplit::new`]).
+    pub fn new(a: &DMatrix<f64>, b: &DMatrix<f64>, c_p: &DMatrix<f64>, output_poles: &[Complex64]) -> Result<Self> {
+        let r = relative_degree(a, b, c_p)?;
+        let n = a.nrows();
+        let controllable = controllable_dimension(a, b)?;
+        if controllable < n {
+            return Err(Error::Uncontrollable { controllable, states: n, tolerance: CONTROLLABILITY_TOLERANCE });
+        }
+        if output_poles.len() != r - 1 {
+            return Err(Error::OutputPoleCount { relative_degree: r, expected: r - 1, got: output_poles.len() });
+        }
+        let output_coefficients = output_polynomial(output_poles)?;
+        // C_y = Σ_k a_k C_p A^k, a_(r-1) = 1.
+        let mut c_y = DMatrix::zeros(1, n);
+        let mut row = c_p.clone();
+        for k in 0..r {
+            let coefficient = if k + 1 == r { 1.0 } else { output_coefficients[k] };
+            c_y += &row * coefficient;
+            row = &row * a;
+        }
+        let b0 = (&c_y * b)[(0, 0)];
+        // L: the last n - 1 columns of the full Q of [B, I] (Q^T B is upper triangular).
+        let mut stacked = DMatrix::zeros(n, n + 1);
+        stacked.column_mut(0).copy_from(&b.column(0));
+        stacked.view_mut((0, 1), (n, n)).fill_with_identity();
+        let q_full = stacked.qr().q();
+        let l = q_full.columns(1, n - 1).transpose();
+        let pi = DMatrix::identity(n, n) - b * &c_y / b0;
+        let t_eta = &pi * l.transpose();
+        let ab = a * b / b0;
+        let a11 = &c_y * &ab;
+        let a12 = &c_y * a * &t_eta;
+        let a21 = &l * &ab;
+        let q = &l * a * &t_eta;
+        check_finite("Q", &q)?;
+        let zeros = eigenvalues("eigenvalues of Q", &q)?;
+        if let Some(z) = zeros.iter().find(|z| z.re.abs() < IMAGINARY_AXIS_MARGIN) {
+            return Err(Error::ZeroNearImaginaryAxis { re: z.re, im: z.im, margin: IMAGINARY_AXIS_MARGIN });
+        }
+        let unstable = zeros.iter().filter(|z| z.re > 0.0).count();
+        let split = ZeroDynamicsSplit::new(&q, &a21, unstable)?;
+        Ok(Self { relative_degree: r, output_coefficients, c_y, b0, l, a11, a12, a21, q, zeros, split })
+    }
+
+    /// The relative degree r of p.
+    pub fn relative_degree(&self) -> usize {
+        self.relative_degree
+    }
+
+    /// `a_0 .. a_(r-2)` of `y = p^(r-1) + a_(r-2) p^(r-2) + .. + a_0 p`.
+    pub fn output_coefficients(&self) -> &[f64] {
+        &self.output_coefficients
+    }
+
+    /// `C_y = Σ a_k C_p A^k` (1 x n).
+    pub fn c_y(&self) -> &DMatrix<f64> {
+        &self.c_y
+    }
+
+    /// `b0 = C_y B = C_p A^(r-1) B` (may be negative).
+    pub fn b0(&self) -> f64 {
+        self.b0
+    }
+
+    /// L ((n-1) x n), orthonormal rows, `L B = 0`.
+    pub fn l(&self) -> &DMatrix<f64> {
+        &self.l
+    }
+
+    /// `A11 = C_y A B / b0`.
+    pub fn a11(&self) -> &DMatrix<f64> {
+        &self.a11
+    }
+
+    /// `A12 = C_y A Π L^T`.
+    pub fn a12(&self) -> &DMatrix<f64> {
+        &self.a12
+    }
+
+    /// `A21 = L A B / b0`.
+    pub fn a21(&self) -> &DMatrix<f64> {
+        &self.a21
+    }
+
+    /// `Q = L A Π L^T`, the zero dynamics.
+    pub fn q(&self) -> &DMatrix<f64> {
+        &self.q
+    }
+
+    /// The transmission zeros of (A, B, C_y) = eig(Q), sorted by real then imaginary part.
+    pub fn zeros(&self) -> &[Complex64] {
+        &self.zeros
+    }
+
+    /// The split of the zero dynamics.
+    pub fn split(&self) -> &ZeroDynamicsSplit {
+        &self.split
+    }
+}
+
+/// The zero dynamics `eta' = A21 xi + Q eta` split into the unstable and stable left invariant subspaces of Q:
+/// `eta_u = W_u eta`, `eta_s = W_s eta` with `W_u Q = Qu W_u`, `W_s Q = Qs W_s` (orthonormal rows), so
+/// `eta_u' = P xi + Qu eta_u` and `eta_s' = Ps xi + Qs eta_s`, neither driven by the other.
+///
+/// Construction: the matrix sign function `S = sign(Q)` by the Newton iteration `S <- (mu S + (mu S)^-1) / 2`
+/// with determinant scaling `mu = |det S|^(-1/d)` (dropped once the relative change is below 1e-2; at most
+/// [`MAX_SIGN_ITERATIONS`]); the spectral projectors `(I ± S) / 2` have the left invariant subspaces as row
+/// spaces, whose orthonormal bases are the leading right singular vectors. No eigenvectors are used, so
+/// repeated, close and complex zeros are handled alike.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ZeroDynamicsSplit {
+    w_u: DMatrix<f64>,
+    w_s: DMatrix<f64>,
+    qu: DMatrix<f64>,
+    qs: DMatrix<f64>,
+    p: DMatrix<f64>,
+    ps: DMatrix<f64>,
+}
+
+impl ZeroDynamicsSplit {
+    /// Splits `eta' = A21 xi + Q eta` (Q d x d, A21 d x m), `unstable` the number of eigenvalues of Q with
+    /// Re > 0 (cross-checked against `(d + trace S) / 2`).
+    ///
+    /// # Errors
+    /// [`Error::DimensionMismatch`]/[`Error::NonFiniteEntry`] for bad arguments; [`Error::NotConverged`] if the
+    /// Newton iteration does not reach `||S^2 - I||_1 <= 1e-8 ||S||_1^2`; [`Error::SingularMatrix`] if an
+    /// iterate is singular (an eigenvalue at 0); [`Error::SplitMismatch`] if the subspace dimensions disagree.
+    pub fn new(q: &DMatrix<f64>, a21: &DMatrix<f64>, unstable: usize) -> Result<Self> {
+        let d = q.nrows();
+        check_matrix("Q", q, d, d)?;
+        check_matrix("A21", a21, d, a21.ncols())?;
+        if unstable > d {
+            return Err(Error::SplitMismatch { eigenvalues: unstable, sign_function: f64::NAN });
+        }
+        let s = sign_function(q)?;
+        let trace_dim = (d as f64 + s.trace()) / 2.0;
+        if (trace_dim - unstable as f64).abs() > 0.1 {
+            return Err(Error::SplitMismatch { eigenvalues: unstable, sign_function: trace_dim });
+        }
+        let id = DMatrix::<f64>::identity(d, d);
+        let w_u = row_space(&((&id + &s) * 0.5), unstable, trace_dim)?;
+        let w_s = row_space(&((&id - &s) * 0.5), d - unstable, trace_dim)?;
+        let qu = &w_u * q * w_u.transpose();
+        let qs = &w_s * q * w_s.transpose();
+        let p = &w_u * a21;
+        let ps = &w_s * a21;
+        Ok(Self { w_u, w_s, qu, qs, p, ps })
+    }
+
+    /// k, the number of unstable zeros.
+    pub fn unstable_dimension(&self) -> usize {
+        self.qu.nrows()
+    }
+
+    /// `W_u` (k x d): orthonormal rows spanning the left unstable invariant subspace of Q.
+    pub fn w_u(&self) -> &DMatrix<f64> {
+        &self.w_u
+    }
+
+    /// `W_s` ((d-k) x d): orthonormal rows spanning the left stable invariant subspace of Q.
+    pub fn w_s(&self) -> &DMatrix<f64> {
+        &self.w_s
+    }
+
+    /// `Qu = W_u Q W_u^T` (all eigenvalues Re > 0).
+    pub fn qu(&self) -> &DMatrix<f64> {
+        &self.qu
+    }
+
+    /// `Qs = W_s Q W_s^T` (all eigenvalues Re < 0).
+    pub fn qs(&self) -> &DMatrix<f64> {
+        &self.qs
+    }
+
+    /// `P = W_u A21` (k x m).
+    pub fn p(&self) -> &DMatrix<f64> {
+        &self.p
+    }
+
+    /// `Ps = W_s A21`.
+    pub fn ps(&self) -> &DMatrix<f64> {
+        &self.ps
+    }
+}
+
+/// `sign(Q)` by the scaled Newton iteration (see [`ZeroDynamicsSplit`]).
+fn sign_function(q: &DMatrix<f64>) -> Result<DMatrix<f64>> {
+    let d = q.nrows();
+    if d == 0 {
+        return Ok(DMatrix::zeros(0, 0));
+    }
+    let singular = Error::SingularMatrix { what: "a sign-function iterate (Q has an eigenvalue at 0)" };
+    let mut s = q.clone();
+    let mut scaling = true;
+    let mut converged_once = false;
+    let mut change = f64::INFINITY;
+    for _ in 0..MAX_SIGN_ITERATIONS {
+        let lu = s.clone().lu();
+        let u = lu.u();
+        let log_det: f64 = (0..d).map(|i| u[(i, i)].abs().ln()).sum();
+        let inverse = lu.try_inverse().ok_or(singular.clone())?;
+        let mu = if scaling && log_det.is_finite() { (-log_det / d as f64).exp() } else { 1.0 };
+        let next = (&s * mu + inverse / mu) * 0.5;
+        check_finite("sign-function iterate", &next)?;
+        change = norm1(&(&next - &s)) / norm1(&next).max(f64::MIN_POSITIVE);
+        s = next;
+        if change < 1e-2 {
+            scaling = false;
+        }
+        if change <= 1e-12 {
+            if converged_once {
+                break;
+            }
+            converged_once = true; // one more step: quadratic convergence reaches rounding level
+        }
+    }
+    let residual = norm1(&(&s * &s - DMatrix::identity(d, d))) / norm1(&s).powi(2);
+    if !(residual <= 1e-8) {
+        return Err(Error::NotConverged {
+            what: "matrix sign function of Q",
+            iterations: MAX_SIGN_ITERATIONS,
+            residual: residual.max(change),
+            tolerance: 1e-8,
+        });
+    }
+    Ok(s)
+}
+
+/// Orthonormal rows spanning the row space of the projector `proj` of rank `rank` (leading right singular
+/// vectors; the nonzero singular values of a projector are >= 1, the others at rounding level).
+fn row_space(proj: &DMatrix<f64>, rank: usize, trace_dim: f64) -> Result<DMatrix<f64>> {
+    let d = proj.nrows();
+    if rank == 0 {
+        return Ok(DMatrix::zeros(0, d));
+    }
+    let svd = SVD::try_new(proj.clone(), false, true, f64::EPSILON, 200 * d).ok_or(Error::NotConverged {
+        what: "SVD of a spectral projector",
+        iterations: 200 * d,
+        residual: f64::NAN,
+        tolerance: f64::EPSILON,
+    })?;
+    let sv = &svd.singular_values;
+    let gap_ok = sv[rank - 1] >= 0.5 && (rank == d || sv[rank] <= 1e-6 * sv[0]);
+    if !gap_ok {
+        return Err(Error::SplitMismatch { eigenvalues: rank, sign_function: trace_dim });
+    }
+    let v_t = svd.v_t.as_ref().ok_or(Error::SingularMatrix { what: "SVD of a spectral projector" })?;
+    Ok(v_t.rows(0, rank).into_owned())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use approx::assert_relative_eq;
+
+    #[test]
+    fn sign_function_of_a_jordan_block_and_a_complex_pair() {
+        // Q = blockdiag([[2, 1], [0, 2]], [[1, 3], [-3, 1]], -4): sign = blockdiag(I, I, -1).
+        let mut q = DMatrix::zeros(5, 5);
+        q[(0, 0)] = 2.0;
+        q[(0, 1)] = 1.0;
+        q[(1, 1)] = 2.0;
+        q[(2, 2)] = 1.0;
+        q[(2, 3)] = 3.0;
+        q[(3, 2)] = -3.0;
+        q[(3, 3)] = 1.0;
+        q[(4, 4)] = -4.0;
+        // A similarity mixes the blocks.
+        let t = DMatrix::from_fn(5, 5, |i, j| if i == j { 2.0 } else { 0.3 * ((i * 5 + j) as f64).sin() });
+        let q = &t * q * t.clone().try_inverse().unwrap();
+        let s = sign_function(&q).unwrap();
+        let mut want = DMatrix::identity(5, 5);
+        want[(4, 4)] = -1.0;
+        let want = &t * want * t.clone().try_inverse().unwrap();
+        assert_relative_eq!(s, want, epsilon = 1e-12);
+        let split = ZeroDynamicsSplit::new(&q, &DMatrix::from_element(5, 1, 1.0), 4).unwrap();
+        assert_relative_eq!(split.w_u() * &q, split.qu() * split.w_u(), epsilon = 1e-12);
+        assert_relative_eq!(split.w_s() * &q, split.qs() * split.w_s(), epsilon = 1e-12);
+    }
+
+    #[test]
+    fn staircase_finds_an_uncontrollable_mode() {
+        let a = DMatrix::from_row_slice(3, 3, &[1.0, 0.0, 0.0, 0.0, 2.0, 0.0, 0.0, 0.0, 3.0]);
+        let b = DMatrix::from_row_slice(3, 1, &[1.0, 1.0, 0.0]);
+        assert_eq!(controllable_dimension(&a, &b).unwrap(), 2);
+        let b = DMatrix::from_row_slice(3, 1, &[1.0, 1.0, 1.0]);
+        assert_eq!(controllable_dimension(&a, &b).unwrap(), 3);
+    }
+
+    #[test]
+    fn output_polynomial_checks_the_poles() {
+        assert!(output_polynomial(&[Complex64::new(-1.0, 1.0)]).is_err());
+        assert!(output_polynomial(&[Complex64::new(1.0, 0.0)]).is_err());
+        let c = output_polynomial(&[Complex64::new(-1.0, 1.0), Complex64::new(-1.0, -1.0)]).unwrap();
+        assert_relative_eq!(c.as_slice(), [2.0, 2.0].as_slice(), epsilon = 1e-15);
+    }
+}
