@@ -182,7 +182,7 @@ pub enum Error {
     },
     /// `C_p A^(k-1) B` vanishes for every k = 1..n: the input never reaches the tracked output.
     #[error(
-        "undefined relative degree: |C_p A^(k-1) B| <= {tolerance:e} ||C_p|| max(||A||, 1)^(k-1) ||B|| for \
+        "undefined relative degree: |C_p A^(k-1) B| <= {tolerance:e} ||C_p|| ||A^(k-1) B|| for \
          every k = 1..={states}; the input does not reach the tracked output"
     )]
     UndefinedRelativeDegree {

@@ -77,7 +77,7 @@ impl LinearDesign {
             })?;
             let (lo, hi) = (eig.eigenvalues.min(), eig.eigenvalues.max());
             let ratio = lo / hi;
-            if !(ratio > 1e-12) {
+            if ratio.is_nan() || ratio <= 1e-12 {
                 return Err(Error::UnreachableUnstableZeros { ratio });
             }
             let chol = y.clone().cholesky().ok_or(Error::UnreachableUnstableZeros { ratio })?;
@@ -227,6 +227,9 @@ impl LinearDesign {
     /// [`Error::SingularMatrix`] at an unstable zero `s = q_i`.
     pub fn inverse_all_pass(&self, s: Complex64) -> Result<Complex64> {
         let k = self.qu().nrows();
+        if k == 0 {
+            return Ok(Complex64::new(1.0, 0.0));
+        }
         let mut m = self.qu().map(|v| Complex64::new(-v, 0.0));
         for i in 0..k {
             m[(i, i)] += s;
@@ -269,4 +272,27 @@ fn solve_lyapunov(qu: &DMatrix<f64>, rhs: &DMatrix<f64>) -> Result<DMatrix<f64>>
     let sol = big.lu().solve(&vec_r).ok_or(Error::SingularMatrix { what: "the Lyapunov operator of Qu" })?;
     let y = DMatrix::from_column_slice(k, k, sol.as_slice());
     Ok((&y + y.transpose()) * 0.5)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_first_order_plant_has_no_zero_dynamics() {
+        let a = DMatrix::from_element(1, 1, 3.0);
+        let b = DMatrix::from_element(1, 1, 2.0);
+        let c = DMatrix::from_element(1, 1, -1.5);
+        let d = LinearDesign::new(&a, &b, &c, &DesignSpec { output_poles: vec![], rho: 4.0 }).unwrap();
+        assert!(d.zeros().is_empty());
+        assert!((d.closed_loop()[(0, 0)] + 4.0).abs() < 1e-14);
+        assert!((d.inverse_all_pass(Complex64::new(0.0, 1.0)).unwrap() - 1.0).norm() < 1e-15);
+        let map = d.sampled_map(0.01).unwrap();
+        assert!(map.is_stable());
+        assert!(map.at_harmonic(4, 2).is_ok());
+        let mut inv = d.inversion();
+        let mut psi = [0.0; 3];
+        inv.invert(&[1.0, 2.0, 3.0], 0.1, &mut [], &mut psi).unwrap();
+        assert!(psi.iter().zip([1.0, 2.0, 3.0]).all(|(a, b)| (a - b).abs() < 1e-15));
+    }
 }

@@ -182,7 +182,7 @@ impl VectorStableInversion {
     /// [`Error::SingularMatrix`] if `I - F^N` is singular (not for anti-stable Qu).
     pub fn invert(&mut self, e_y: &[f64], step_s: f64, eps_out: &mut [f64], psi_out: &mut [f64]) -> Result<()> {
         let (k, m) = (self.components(), self.outputs());
-        if e_y.len() % m != 0 {
+        if !e_y.len().is_multiple_of(m) {
             return Err(Error::LengthMismatch {
                 what: "e_y (a multiple of the outputs)",
                 expected: e_y.len() / m * m,
@@ -287,7 +287,7 @@ fn solve_in_place(a: &mut DMatrix<f64>, b: &mut [f64]) -> Result<()> {
         let (pivot_row, pivot) = (col..k)
             .map(|r| (r, a[(r, col)].abs()))
             .fold((col, -1.0), |best, cur| if cur.1 > best.1 { cur } else { best });
-        if !(pivot > 1e-14 * scale) {
+        if pivot.is_nan() || pivot <= 1e-14 * scale {
             return Err(Error::SingularMatrix { what: "I - F^N" });
         }
         if pivot_row != col {

@@ -88,6 +88,9 @@ pub(crate) fn eigenvalues(what: &'static str, m: &DMatrix<f64>) -> Result<Vec<Co
         return Err(Error::DimensionMismatch { what, rows: n, cols: m.ncols(), expected_rows: n, expected_cols: n });
     }
     check_finite(what, m)?;
+    if n == 0 {
+        return Ok(Vec::new()); // nalgebra's Schur does not handle 0 x 0
+    }
     let iterations = 200 * n.max(1);
     let schur = Schur::try_new(m.clone(), f64::EPSILON, iterations).ok_or(Error::NotConverged {
         what,

@@ -7,7 +7,7 @@ use num_complex::Complex64;
 use super::{IMAGINARY_AXIS_MARGIN, check_finite, check_matrix, eigenvalues, monic_from_roots, norm1};
 use crate::error::{Error, Result};
 
-/// Relative tolerance of the relative-degree test: `|C_p A^(k-1) B| > 1e-10 ||C_p|| max(||A||, 1)^(k-1) ||B||`.
+/// Relative tolerance of the relative-degree test: `|C_p A^(k-1) B| > 1e-10 ||C_p|| ||A^(k-1) B||`.
 pub const RELATIVE_DEGREE_TOLERANCE: f64 = 1e-10;
 
 /// Relative tolerance of the staircase controllability test (new directions below `1e-10 ||A||_F` are zero).
@@ -38,8 +38,11 @@ pub(crate) fn check_plant(a: &DMatrix<f64>, b: &DMatrix<f64>, c_p: &DMatrix<f64>
 }
 
 /// The relative degree r of `p = C_p z` for `z' = A z + B u`: the first `k >= 1` with
-/// `|C_p A^(k-1) B| > 1e-10 ||C_p|| max(||A||_2, 1)^(k-1) ||B||` (the powers are normalised step by step,
-/// so nothing overflows).
+/// `|C_p A^(k-1) B| > 1e-10 ||C_p|| ||A^(k-1) B||` (2-norms): the Markov parameter against the size of the
+/// operands of its last inner product, which bounds the rounding error. The bound
+/// `||C_p|| ||A||^(k-1) ||B||` would call legitimate plants with one large entry of A "undefined" (a
+/// companion form with `||A|| = 1e4` and r = 6 gives a ratio 1e-20). `A^(k-1) B` is normalised at every
+/// step, so nothing overflows.
 ///
 /// # Errors
 /// [`Error::DimensionMismatch`], [`Error::NonFiniteEntry`], [`Error::UnsupportedInputCount`] for bad
@@ -58,18 +61,22 @@ pub(crate) fn check_plant(a: &DMatrix<f64>, b: &DMatrix<f64>, c_p: &DMatrix<f64>
 pub fn relative_degree(a: &DMatrix<f64>, b: &DMatrix<f64>, c_p: &DMatrix<f64>) -> Result<usize> {
     let n = check_plant(a, b, c_p)?;
     let undefined = Error::UndefinedRelativeDegree { states: n, tolerance: RELATIVE_DEGREE_TOLERANCE };
-    let (norm_b, norm_c) = (b.norm(), c_p.norm());
-    if norm_b == 0.0 || norm_c == 0.0 {
+    let norm_c = c_p.norm();
+    if norm_c == 0.0 {
         return Err(undefined);
     }
-    let scale_a = a.clone().svd(false, false).singular_values.max().max(1.0);
-    let mut w = b / norm_b; // A^(k-1) B / (max(||A||, 1)^(k-1) ||B||)
+    let mut w = b.clone(); // A^(k-1) B, normalised
     for k in 1..=n {
+        let norm_w = w.norm();
+        if norm_w.is_nan() || norm_w <= 0.0 {
+            return Err(undefined);
+        }
+        w /= norm_w;
         let value = (c_p * &w)[(0, 0)] / norm_c;
         if value.abs() > RELATIVE_DEGREE_TOLERANCE {
             return Ok(k);
         }
-        w = (a * w) / scale_a;
+        w = a * w;
     }
     Err(undefined)
 }
@@ -190,7 +197,7 @@ impl LinearNormalForm {
         let mut c_y = DMatrix::zeros(1, n);
         let mut row = c_p.clone();
         for k in 0..r {
-            let coefficient = if k + 1 == r { 1.0 } else { output_coefficients[k] };
+            let coefficient = output_coefficients.get(k).copied().unwrap_or(1.0);
             c_y += &row * coefficient;
             row = &row * a;
         }
@@ -391,7 +398,7 @@ fn sign_function(q: &DMatrix<f64>) -> Result<DMatrix<f64>> {
         }
     }
     let residual = norm1(&(&s * &s - DMatrix::identity(d, d))) / norm1(&s).powi(2);
-    if !(residual <= 1e-8) {
+    if residual.is_nan() || residual > 1e-8 {
         return Err(Error::NotConverged {
             what: "matrix sign function of Q",
             iterations: MAX_SIGN_ITERATIONS,
