@@ -15,6 +15,47 @@ use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rustfft::FftPlanner;
 
+/// Counts this thread's heap allocations, to prove that `invert` allocates nothing once prepared.
+struct CountingAllocator;
+
+thread_local! {
+    static ALLOCATIONS: std::cell::Cell<usize> = const { std::cell::Cell::new(0) };
+}
+
+fn count_allocation() {
+    let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
+}
+
+// SAFETY: forwards every call to the system allocator unchanged; the counter is a const thread-local `Cell`.
+unsafe impl std::alloc::GlobalAlloc for CountingAllocator {
+    unsafe fn alloc(&self, layout: std::alloc::Layout) -> *mut u8 {
+        count_allocation();
+        // SAFETY: same contract as the caller's.
+        unsafe { std::alloc::System.alloc(layout) }
+    }
+    unsafe fn alloc_zeroed(&self, layout: std::alloc::Layout) -> *mut u8 {
+        count_allocation();
+        // SAFETY: same contract as the caller's.
+        unsafe { std::alloc::System.alloc_zeroed(layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: std::alloc::Layout, new_size: usize) -> *mut u8 {
+        count_allocation();
+        // SAFETY: same contract as the caller's.
+        unsafe { std::alloc::System.realloc(ptr, layout, new_size) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: std::alloc::Layout) {
+        // SAFETY: same contract as the caller's.
+        unsafe { std::alloc::System.dealloc(ptr, layout) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: CountingAllocator = CountingAllocator;
+
+fn allocations() -> usize {
+    ALLOCATIONS.with(|c| c.get())
+}
+
 fn cx(re: f64, im: f64) -> Complex64 {
     Complex64::new(re, im)
 }
@@ -666,6 +707,69 @@ fn inversion_is_exact_for_repeated_and_complex_unstable_zeros_at_qt_40() {
     check_inversion_exact(&close, 4000, 40.0);
     let (cart, _) = cart_pole_design();
     check_inversion_exact(&cart, 4000, 40.0);
+    // Far beyond what forward integration survives: e^(-q T) underflows, nothing grows.
+    check_inversion_exact(&repeated, 4000, 400.0);
+    check_inversion_exact(&complex, 4000, 700.0);
+}
+
+#[test]
+fn sampled_map_takes_the_true_plant_under_the_nominal_design() {
+    // The cart-pole with m_c, m_p, l at +30 % under the nominal K and inversion (model mismatch).
+    let (d, _) = cart_pole_design();
+    let p = CartPoleParameters::PAPER.scaled(1.3, 1.3, 1.3);
+    let (m_c, m_p, g, l) = (p.cart_mass_kg, p.pendulum_mass_kg, p.gravity_m_s2, p.pendulum_length_m);
+    let a = DMatrix::from_row_slice(
+        4,
+        4,
+        &[
+            0.0,
+            1.0,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            -m_p * g / m_c,
+            0.0,
+            0.0,
+            0.0,
+            0.0,
+            1.0,
+            0.0,
+            0.0,
+            (m_c + m_p) * g / (l * m_c),
+            0.0,
+        ],
+    );
+    let b = DMatrix::from_row_slice(4, 1, &[0.0, 1.0 / m_c, 0.0, -1.0 / (l * m_c)]);
+    let map = SampledMap::with_sampled_feedback(&a, &b, d.gain(), d.c_y(), &d.inversion(), 1e-3).unwrap();
+    let nominal = d.sampled_map(1e-3).unwrap();
+    let (h_true, h_nominal) = (map.at_harmonic(2000, 1).unwrap(), nominal.at_harmonic(2000, 1).unwrap());
+    println!(
+        "mismatch: spectral radius {}, H_true / H_nominal at k = 1: {}",
+        map.spectral_radius(),
+        h_true / h_nominal
+    );
+    assert!(h_true.is_finite() && (h_true / h_nominal - 1.0).norm() > 1e-3);
+}
+
+#[test]
+fn invert_does_not_allocate_once_prepared() {
+    let (a, b, c, _) = double_pendulum();
+    let d = LinearDesign::new(&a, &b, &c, &DesignSpec { output_poles: vec![cx(-6.0, 0.0)], rho: 8.0 }).unwrap();
+    let mut inv = d.inversion();
+    let samples = 1000;
+    let y = test_signal(samples);
+    let (mut eps, mut psi) = (vec![0.0; samples * 2], vec![0.0; samples]);
+    inv.prepare(1e-3).unwrap();
+    let before = allocations();
+    inv.invert(&y, 1e-3, &mut eps, &mut psi).unwrap();
+    inv.invert(&y[..samples / 2], 1e-3, &mut eps[..samples], &mut psi[..samples / 2]).unwrap(); // another N
+    assert_eq!(allocations() - before, 0);
+    // A new step allocates once (the step matrices), then no more.
+    inv.invert(&y, 2e-3, &mut eps, &mut psi).unwrap();
+    let before = allocations();
+    inv.invert(&y, 2e-3, &mut eps, &mut psi).unwrap();
+    assert_eq!(allocations() - before, 0);
 }
 
 #[test]
