@@ -137,6 +137,10 @@ fn set_distance(got: &[Complex64], want: &[Complex64]) -> f64 {
 struct Errors {
     zeros_set: f64,
     zeros_numerator: f64,
+    /// Relative coefficient error of det(sI - A_cl). 1e-14 for the cart-pole and the double pendulum; up to
+    /// ~2e-7 for random plants whose closed loop is strongly non-normal (||A_cl|| up to 3e5 with poles below
+    /// 20, so evaluating det(sI - A_cl) and the conditioning of the computed zeros both lose digits), while the
+    /// structural identities of K hold to 1e-12 there.
     char_poly: f64,
     all_pass: f64,
     loop_factor: f64,
@@ -157,6 +161,21 @@ impl Errors {
             feedback: self.feedback.max(o.feedback),
             split: self.split.max(o.split),
         }
+    }
+
+    /// Every error below 1e-12 (well-conditioned physical plants).
+    fn assert_tight(&self, what: &str) {
+        let all = [
+            self.zeros_set,
+            self.zeros_numerator,
+            self.char_poly,
+            self.all_pass,
+            self.loop_factor,
+            self.phi_to_psi,
+            self.feedback,
+            self.split,
+        ];
+        assert!(all.iter().all(|e| *e < 1e-12), "{what}: {self:?}");
     }
 
     fn assert_within(&self, repeated: bool, what: &str) {
@@ -321,7 +340,7 @@ fn cart_pole_design() -> (LinearDesign, Errors) {
 fn cart_pole_design_matches_the_paper() {
     let (d, e) = cart_pole_design();
     println!("cart-pole errors: {e:?}");
-    e.assert_within(false, "cart-pole");
+    e.assert_tight("cart-pole");
     let p = CartPoleParameters::PAPER;
     let q1 = p.q1();
     assert_eq!(d.relative_degree(), 2);
@@ -449,7 +468,7 @@ fn double_inverted_pendulum_has_two_unstable_zeros() {
     let spec = DesignSpec { output_poles: vec![cx(-6.0, 0.0)], rho: 8.0 };
     let (d, e) = check_design(&a, &b, &c, &spec, &zeros);
     println!("double pendulum: zeros {:?}, errors {e:?}", d.zeros());
-    e.assert_within(false, "double pendulum");
+    e.assert_tight("double pendulum");
     assert_eq!(d.relative_degree(), 2);
     assert_eq!(d.unstable_zeros().len(), 2);
     assert_eq!(d.inversion().components(), 2);
