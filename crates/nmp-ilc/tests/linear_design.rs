@@ -352,6 +352,11 @@ fn cart_pole_design_matches_the_paper() {
     }
     assert_eq!(d.unstable_zeros().len(), 1);
     assert_relative_eq!(d.slowest_pole_rate(), q1, max_relative = 1e-12);
+    // Closed-loop poles {-10, -q1, -q1, -10} (rho, the mirrored zero, the stable zeros).
+    let poles = d.closed_loop_poles();
+    for (got, want) in poles.iter().zip([-10.0, -10.0, -q1, -q1]) {
+        assert!((got - cx(want, 0.0)).norm() < 1e-12, "{poles:?}");
+    }
     // K on z, rounded.
     let k = d.gain();
     println!("K on z = {k}");

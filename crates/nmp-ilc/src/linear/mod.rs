@@ -38,7 +38,10 @@ mod sampled;
 
 pub use design::{DesignSpec, LinearDesign};
 pub use inversion::VectorStableInversion;
-pub use normal_form::{LinearNormalForm, ZeroDynamicsSplit, relative_degree};
+pub use normal_form::{
+    CONTROLLABILITY_TOLERANCE, LinearNormalForm, MAX_SIGN_ITERATIONS, RELATIVE_DEGREE_TOLERANCE, ZeroDynamicsSplit,
+    relative_degree,
+};
 pub use sampled::SampledMap;
 
 use nalgebra::{DMatrix, Schur};
