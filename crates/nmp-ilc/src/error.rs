@@ -148,7 +148,6 @@ pub enum Error {
         /// Its angular frequency 2 pi k / T [rad/s].
         omega_rad_s: f64,
     },
-
     /// A matrix argument has the wrong shape.
     #[error("{what} is {rows}x{cols}, expected {expected_rows}x{expected_cols}")]
     DimensionMismatch {
@@ -183,7 +182,7 @@ pub enum Error {
     },
     /// `C_p A^(k-1) B` vanishes for every k = 1..n: the input never reaches the tracked output.
     #[error(
-        "undefined relative degree: |C_p A^(k-1) B| <= {tolerance:e} ||C_p|| max(||A||, 1)^(k-1) ||B|| for \
+        "undefined relative degree: |C_p A^(k-1) B| <= {tolerance:e} ||C_p|| ||A^(k-1) B|| for \
          every k = 1..={states}; the input does not reach the tracked output"
     )]
     UndefinedRelativeDegree {
@@ -245,7 +244,9 @@ pub enum Error {
         margin: f64,
     },
     /// The matrix Qu handed to the stable inversion has an eigenvalue that is not unstable.
-    #[error("Qu has the eigenvalue {re} + {im}i: the stable inversion needs every eigenvalue of Qu with Re > {margin:e}")]
+    #[error(
+        "Qu has the eigenvalue {re} + {im}i: the stable inversion needs every eigenvalue of Qu with Re > {margin:e}"
+    )]
     NotAntiStable {
         /// Real part [1/s].
         re: f64,
@@ -322,7 +323,8 @@ pub enum Error {
     /// The input gain of the redefined output, L_g L_f^(r-1) h, vanished or changed sign: the relative degree
     /// is not constant there and the output cannot be controlled as designed.
     #[error(
-        "the input gain of the redefined output, L_g L_f^(r-1) h = {gain:e}, vanished or changed sign at          t = {t_s:.3} s (b0 = {nominal:e} at the equilibrium): the relative degree is not constant there"
+        "the input gain of the redefined output, L_g L_f^(r-1) h = {gain:e}, vanished or changed sign at \
+         t = {t_s:.3} s (b0 = {nominal:e} at the equilibrium): the relative degree is not constant there"
     )]
     RelativeDegreeLost {
         /// Time [s].

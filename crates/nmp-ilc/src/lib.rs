@@ -15,6 +15,7 @@
 //! - [`learning`]: learning laws and the loop of Algorithm 1 (an executor with observers);
 //! - [`experiment`]: the paper's experiments as data;
 //! - [`linear`]: the closed-form design for any controllable single-input linearization (normal form,
+//!   feedback, vector stable inversion, sampled learning map).
 //!   feedback, vector stable inversion, sampled learning map);
 //! - [`system`]: any single-input plant from its equations (a Rust trait or the text format of [`expr`]),
 //!   exact linearization and Lie derivatives, the general controller, closed loop and experiment;
@@ -69,10 +70,10 @@ pub use learning::{
     LoopSettings, ModelInverseLaw, NaiveLaw, NoLearning, NoObserver, NominalMap, NominalMapKind, Observer, PaperLaw,
     RunReport, SampledLearningMap, Stop, WithInitialFeedforward,
 };
-pub use expr::{ExprError, Program};
 pub use linear::{
     DesignSpec, LinearDesign, LinearNormalForm, SampledMap, VectorStableInversion, ZeroDynamicsSplit, relative_degree,
 };
+pub use expr::{ExprError, Program};
 pub use scalar::{JET_CAPACITY, Jet, Scalar};
 pub use system::{
     EquationsForm, EquationsPlant, EquationsSpec, GeneralClosedLoop, GeneralController, GeneralExperiment,

@@ -38,7 +38,10 @@ mod sampled;
 
 pub use design::{DesignSpec, LinearDesign};
 pub use inversion::VectorStableInversion;
-pub use normal_form::{LinearNormalForm, ZeroDynamicsSplit, relative_degree};
+pub use normal_form::{
+    CONTROLLABILITY_TOLERANCE, LinearNormalForm, MAX_SIGN_ITERATIONS, RELATIVE_DEGREE_TOLERANCE, ZeroDynamicsSplit,
+    relative_degree,
+};
 pub use sampled::SampledMap;
 
 use nalgebra::{DMatrix, Schur};
@@ -88,6 +91,9 @@ pub(crate) fn eigenvalues(what: &'static str, m: &DMatrix<f64>) -> Result<Vec<Co
         return Err(Error::DimensionMismatch { what, rows: n, cols: m.ncols(), expected_rows: n, expected_cols: n });
     }
     check_finite(what, m)?;
+    if n == 0 {
+        return Ok(Vec::new()); // nalgebra's Schur does not handle 0 x 0
+    }
     let iterations = 200 * n.max(1);
     let schur = Schur::try_new(m.clone(), f64::EPSILON, iterations).ok_or(Error::NotConverged {
         what,
@@ -131,7 +137,13 @@ pub(crate) fn expm(a: &DMatrix<f64>) -> Result<DMatrix<f64>> {
     const THETA_13: f64 = 5.371_920_351_148_152;
     let n = a.nrows();
     if a.ncols() != n {
-        return Err(Error::DimensionMismatch { what: "exponent", rows: n, cols: a.ncols(), expected_rows: n, expected_cols: n });
+        return Err(Error::DimensionMismatch {
+            what: "exponent",
+            rows: n,
+            cols: a.ncols(),
+            expected_rows: n,
+            expected_cols: n,
+        });
     }
     check_finite("exponent", a)?;
     if n == 0 {
@@ -155,7 +167,8 @@ pub(crate) fn expm(a: &DMatrix<f64>) -> Result<DMatrix<f64>> {
     let u_inner = &a6 * (&a6 * B[13] + &a4 * B[11] + &a2 * B[9]) + &a6 * B[7] + &a4 * B[5] + &a2 * B[3] + &id * B[1];
     let u = &a * u_inner;
     let v = &a6 * (&a6 * B[12] + &a4 * B[10] + &a2 * B[8]) + &a6 * B[6] + &a4 * B[4] + &a2 * B[2] + &id * B[0];
-    let mut r = (&v - &u).lu().solve(&(&v + &u)).ok_or(Error::SingularMatrix { what: "the Padé denominator of expm" })?;
+    let mut r =
+        (&v - &u).lu().solve(&(&v + &u)).ok_or(Error::SingularMatrix { what: "the Padé denominator of expm" })?;
     for _ in 0..s {
         r = &r * &r;
     }

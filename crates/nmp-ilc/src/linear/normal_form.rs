@@ -7,7 +7,7 @@ use num_complex::Complex64;
 use super::{IMAGINARY_AXIS_MARGIN, check_finite, check_matrix, eigenvalues, monic_from_roots, norm1};
 use crate::error::{Error, Result};
 
-/// Relative tolerance of the relative-degree test: `|C_p A^(k-1) B| > 1e-10 ||C_p|| max(||A||, 1)^(k-1) ||B||`.
+/// Relative tolerance of the relative-degree test: `|C_p A^(k-1) B| > 1e-10 ||C_p|| ||A^(k-1) B||`.
 pub const RELATIVE_DEGREE_TOLERANCE: f64 = 1e-10;
 
 /// Relative tolerance of the staircase controllability test (new directions below `1e-10 ||A||_F` are zero).
@@ -20,7 +20,13 @@ pub const MAX_SIGN_ITERATIONS: usize = 100;
 pub(crate) fn check_plant(a: &DMatrix<f64>, b: &DMatrix<f64>, c_p: &DMatrix<f64>) -> Result<usize> {
     let n = a.nrows();
     if n == 0 {
-        return Err(Error::DimensionMismatch { what: "A", rows: 0, cols: a.ncols(), expected_rows: 1, expected_cols: 1 });
+        return Err(Error::DimensionMismatch {
+            what: "A",
+            rows: 0,
+            cols: a.ncols(),
+            expected_rows: 1,
+            expected_cols: 1,
+        });
     }
     check_matrix("A", a, n, n)?;
     if b.ncols() != 1 && b.nrows() == n {
@@ -32,8 +38,11 @@ pub(crate) fn check_plant(a: &DMatrix<f64>, b: &DMatrix<f64>, c_p: &DMatrix<f64>
 }
 
 /// The relative degree r of `p = C_p z` for `z' = A z + B u`: the first `k >= 1` with
-/// `|C_p A^(k-1) B| > 1e-10 ||C_p|| max(||A||_2, 1)^(k-1) ||B||` (the powers are normalised step by step,
-/// so nothing overflows).
+/// `|C_p A^(k-1) B| > 1e-10 ||C_p|| ||A^(k-1) B||` (2-norms): the Markov parameter against the size of the
+/// operands of its last inner product, which bounds the rounding error. The bound
+/// `||C_p|| ||A||^(k-1) ||B||` would call legitimate plants with one large entry of A "undefined" (a
+/// companion form with `||A|| = 1e4` and r = 6 gives a ratio 1e-20). `A^(k-1) B` is normalised at every
+/// step, so nothing overflows.
 ///
 /// # Errors
 /// [`Error::DimensionMismatch`], [`Error::NonFiniteEntry`], [`Error::UnsupportedInputCount`] for bad
@@ -52,18 +61,22 @@ pub(crate) fn check_plant(a: &DMatrix<f64>, b: &DMatrix<f64>, c_p: &DMatrix<f64>
 pub fn relative_degree(a: &DMatrix<f64>, b: &DMatrix<f64>, c_p: &DMatrix<f64>) -> Result<usize> {
     let n = check_plant(a, b, c_p)?;
     let undefined = Error::UndefinedRelativeDegree { states: n, tolerance: RELATIVE_DEGREE_TOLERANCE };
-    let (norm_b, norm_c) = (b.norm(), c_p.norm());
-    if norm_b == 0.0 || norm_c == 0.0 {
+    let norm_c = c_p.norm();
+    if norm_c == 0.0 {
         return Err(undefined);
     }
-    let scale_a = a.clone().svd(false, false).singular_values.max().max(1.0);
-    let mut w = b / norm_b; // A^(k-1) B / (max(||A||, 1)^(k-1) ||B||)
+    let mut w = b.clone(); // A^(k-1) B, normalised
     for k in 1..=n {
+        let norm_w = w.norm();
+        if norm_w.is_nan() || norm_w <= 0.0 {
+            return Err(undefined);
+        }
+        w /= norm_w;
         let value = (c_p * &w)[(0, 0)] / norm_c;
         if value.abs() > RELATIVE_DEGREE_TOLERANCE {
             return Ok(k);
         }
-        w = (a * w) / scale_a;
+        w = a * w;
     }
     Err(undefined)
 }
@@ -87,8 +100,9 @@ pub(crate) fn controllable_dimension(a: &DMatrix<f64>, b: &DMatrix<f64>) -> Resu
         if block.ncols() == 0 || basis.len() == n {
             break;
         }
-        let svd = SVD::try_new(block.clone(), true, false, f64::EPSILON, 200 * n.max(block.ncols()))
-            .ok_or(Error::NotConverged { what: "staircase SVD", iterations: 200 * n, residual: f64::NAN, tolerance: 0.0 })?;
+        let svd = SVD::try_new(block.clone(), true, false, f64::EPSILON, 200 * n.max(block.ncols())).ok_or(
+            Error::NotConverged { what: "staircase SVD", iterations: 200 * n, residual: f64::NAN, tolerance: 0.0 },
+        )?;
         let u = svd.u.as_ref().ok_or(Error::SingularMatrix { what: "staircase SVD" })?;
         let mut new = Vec::new();
         for (i, &sigma) in svd.singular_values.iter().enumerate() {
@@ -125,8 +139,8 @@ pub(crate) fn output_polynomial(poles: &[Complex64]) -> Result<Vec<f64>> {
         if p.im == 0.0 || used[i] {
             continue;
         }
-        let partner = (0..poles.len())
-            .find(|&j| j != i && !used[j] && (poles[j] - p.conj()).norm() <= 1e-9 * (1.0 + p.norm()));
+        let partner =
+            (0..poles.len()).find(|&j| j != i && !used[j] && (poles[j] - p.conj()).norm() <= 1e-9 * (1.0 + p.norm()));
         match partner {
             Some(j) => {
                 used[i] = true;
@@ -168,12 +182,7 @@ impl LinearNormalForm {
     /// Bad shapes or entries, [`Error::UndefinedRelativeDegree`], [`Error::Uncontrollable`],
     /// [`Error::OutputPoleCount`], [`Error::OutputPoleNotStable`], [`Error::OutputPolesNotConjugate`],
     /// [`Error::ZeroNearImaginaryAxis`], and the split's errors ([`ZeroDynamicsSplit::new`]).
-    pub fn new(
-        a: &DMatrix<f64>,
-        b: &DMatrix<f64>,
-        c_p: &DMatrix<f64>,
-        output_poles: &[Complex64],
-    ) -> Result<Self> {
+    pub fn new(a: &DMatrix<f64>, b: &DMatrix<f64>, c_p: &DMatrix<f64>, output_poles: &[Complex64]) -> Result<Self> {
         let r = relative_degree(a, b, c_p)?;
         let n = a.nrows();
         let controllable = controllable_dimension(a, b)?;
@@ -188,7 +197,7 @@ impl LinearNormalForm {
         let mut c_y = DMatrix::zeros(1, n);
         let mut row = c_p.clone();
         for k in 0..r {
-            let coefficient = if k + 1 == r { 1.0 } else { output_coefficients[k] };
+            let coefficient = output_coefficients.get(k).copied().unwrap_or(1.0);
             c_y += &row * coefficient;
             row = &row * a;
         }
@@ -389,7 +398,7 @@ fn sign_function(q: &DMatrix<f64>) -> Result<DMatrix<f64>> {
         }
     }
     let residual = norm1(&(&s * &s - DMatrix::identity(d, d))) / norm1(&s).powi(2);
-    if !(residual <= 1e-8) {
+    if residual.is_nan() || residual > 1e-8 {
         return Err(Error::NotConverged {
             what: "matrix sign function of Q",
             iterations: MAX_SIGN_ITERATIONS,
