@@ -58,6 +58,25 @@ pub struct IterationTrace {
     pub psi: Vec<f64>,
     /// e_eta1+ (21).
     pub e_eta1: Vec<f64>,
+    /// Every state, one vector per state (a general plant's traces and figures).
+    pub states: Vec<Vec<f64>>,
+    /// The inversion's periodic solution, one vector per component (eps_1 .. eps_k).
+    pub eta: Vec<Vec<f64>>,
+}
+
+/// Names and units of a general plant, for the CSV headers and the figures (the cart-pole has its own).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct PlantLabels {
+    /// The state names.
+    pub state_names: Vec<String>,
+    /// The tracked output (its expression).
+    pub output: String,
+    /// Its unit.
+    pub output_unit: String,
+    /// The input's unit.
+    pub input_unit: String,
+    /// What bounds the design region.
+    pub excursion: String,
 }
 
 /// x_e and e_y at every sample of the whole run (all periods, waiting ones included).
@@ -80,6 +99,8 @@ pub struct RunHistory {
     pub iterations: Vec<IterationTrace>,
     /// The whole run.
     pub whole_run: WholeRun,
+    /// A general plant's names and units (None: the cart-pole of eq. (2)).
+    pub labels: Option<PlantLabels>,
 }
 
 impl RunHistory {
@@ -102,20 +123,29 @@ impl Observer for RunHistory {
         let p = record.period;
         let n = p.len();
         let mut tr = IterationTrace { metrics: Some(record.metrics), ..IterationTrace::default() };
+        let cart_pole = self.labels.is_none() && p.state_dim == 4;
+        tr.states = vec![Vec::with_capacity(n); p.state_dim];
         for i in 0..n {
             let z = p.state(i);
             tr.t_s.push(i as f64 * p.step_s);
-            tr.x_c_m.push(z[0]);
-            tr.x_c_dot_m_s.push(z[1]);
-            tr.theta_rad.push(z[2]);
-            tr.theta_dot_rad_s.push(z[3]);
+            if cart_pole {
+                tr.x_c_m.push(z[0]);
+                tr.x_c_dot_m_s.push(z[1]);
+                tr.theta_rad.push(z[2]);
+                tr.theta_dot_rad_s.push(z[3]);
+            }
+            for (s, &v) in tr.states.iter_mut().zip(z) {
+                s.push(v);
+            }
         }
+        let k = record.eta_components.max(1);
+        tr.eta = (0..record.eta_components).map(|c| record.eta.iter().skip(c).step_by(k).copied().collect()).collect();
         tr.e_y = p.output_error.clone();
         tr.x_e_m = p.tracking_error.clone();
         tr.u_n = p.control.clone();
         tr.v_n = p.feedforward.clone();
         tr.psi = record.psi.to_vec();
-        tr.e_eta1 = record.eta.to_vec();
+        tr.e_eta1 = tr.eta.first().cloned().unwrap_or_default();
         self.iterations.push(tr);
     }
 

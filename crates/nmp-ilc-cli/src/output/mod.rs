@@ -153,6 +153,9 @@ pub fn write_iterations(dir: &Path, report: &RunReport) -> Result<()> {
 /// Writes the time histories behind the figures: `reference.csv`, `traces.csv` (the recorded period of
 /// every iteration), `whole-run.csv` (x_e and e_y at every sample).
 pub fn write_time_histories(dir: &Path, h: &RunHistory) -> Result<()> {
+    if let Some(labels) = &h.labels {
+        return write_general_time_histories(dir, h, labels);
+    }
     let r = &h.reference;
     write_csv(
         &dir.join("reference.csv"),
@@ -197,6 +200,39 @@ pub fn write_time_histories(dir: &Path, h: &RunHistory) -> Result<()> {
     write_csv(
         &dir.join("whole-run.csv"),
         &["t_s", "x_e_m", "e_y"],
+        (0..w.t_s.len()).map(|i| [num(w.t_s[i]), num(w.x_e_m[i]), num(w.e_y[i])]),
+    )
+}
+
+/// [`write_time_histories`] for a general plant: the states by name, eps_1 .. eps_k.
+fn write_general_time_histories(dir: &Path, h: &RunHistory, labels: &history::PlantLabels) -> Result<()> {
+    let r = &h.reference;
+    write_csv(
+        &dir.join("reference.csv"),
+        &["t_s", "p_d", "p_d_dot", "p_d_ddot"],
+        (0..r.t_s.len())
+            .map(|i| [num(r.t_s[i]), num(r.position_m[i]), num(r.velocity_m_s[i]), num(r.acceleration_m_s2[i])]),
+    )?;
+    let components = h.iterations.iter().map(|t| t.eta.len()).max().unwrap_or(0);
+    let mut header: Vec<String> = vec!["iteration".into(), "t_s".into()];
+    header.extend(labels.state_names.iter().cloned());
+    header.extend(["x_e", "e_y", "u", "v", "psi"].map(String::from));
+    header.extend((1..=components).map(|c| format!("eps_{c}")));
+    let header_refs: Vec<&str> = header.iter().map(String::as_str).collect();
+    let rows = h.iterations.iter().enumerate().flat_map(|(k, tr)| {
+        (0..tr.t_s.len()).map(move |i| {
+            let mut row = vec![k.to_string(), num(tr.t_s[i])];
+            row.extend(tr.states.iter().map(|s| num(s[i])));
+            row.extend([num(tr.x_e_m[i]), num(tr.e_y[i]), num(tr.u_n[i]), num(tr.v_n[i]), num(tr.psi[i])]);
+            row.extend((0..components).map(|c| tr.eta.get(c).map_or(String::new(), |e| num(e[i]))));
+            row
+        })
+    });
+    write_csv(&dir.join("traces.csv"), &header_refs, rows)?;
+    let w = &h.whole_run;
+    write_csv(
+        &dir.join("whole-run.csv"),
+        &["t_s", "x_e", "e_y"],
         (0..w.t_s.len()).map(|i| [num(w.t_s[i]), num(w.x_e_m[i]), num(w.e_y[i])]),
     )
 }
