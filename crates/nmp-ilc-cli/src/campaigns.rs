@@ -67,6 +67,22 @@ fn run_case(setup: &Setup, e: &CartPoleExperiment) -> Result<RunReport, Failure>
     setup.run_on(e, &mut NoObserver).map_err(Failure::BadInput)
 }
 
+/// Checks the true plant and the simulation of every case before anything is created (bad input: exit 2).
+pub fn check_cases(cases: impl IntoIterator<Item = CartPoleExperiment>) -> Result<(), Failure> {
+    for e in cases {
+        let r = &e.plant.parameters;
+        let what = format!(
+            "the case m_c = {} kg, m_p = {} kg, l = {} m",
+            r.cart_mass_kg, r.pendulum_mass_kg, r.pendulum_length_m
+        );
+        e.true_plant()
+            .and_then(|_| e.simulation())
+            .and_then(|_| e.validate())
+            .map_err(|x| Failure::BadInput(anyhow::Error::from(x).context(what)))?;
+    }
+    Ok(())
+}
+
 /// An optional iteration as a CSV field (empty for none).
 pub fn opt(x: Option<usize>) -> String {
     x.map_or(String::new(), |k| k.to_string())
@@ -96,8 +112,9 @@ pub fn robustness(args: &RobustnessArgs) -> Result<(), Failure> {
     let base = setup.experiment;
     let cases = campaign::corner_cases(args.options.spread).map_err(|e| Failure::BadInput(e.into()))?;
     let out = args.out.clone().unwrap_or_else(|| Path::new("results").join(format!("{name}-robustness")));
-    output::prepare_dir(&out).map_err(Failure::BadInput)?;
     let base = with_growth(&base, args.options.growth_factor);
+    check_cases(cases.iter().map(|c| base.with_true_ratios(c.ratios)))?;
+    let folder = output::OutputDir::lock(&out)?;
     println!(
         "nmp-ilc robustness: {name}, law {}, {} cases (nominal + 8 corners at +-{:.0} %), {} iterations each -> {}",
         setup.law,
@@ -172,6 +189,7 @@ pub fn robustness(args: &RobustnessArgs) -> Result<(), Failure> {
         "||x_e||_T [m]",
         &curves,
     )?;
+    folder.finish()?;
 
     println!(
         "{:<16} {:>5} {:>5} {:>5} {:>12} {:>12} {:>5}  outcome",
@@ -303,7 +321,8 @@ fn sample_header(spec: &SweepSpec) -> Vec<&'static str> {
     h
 }
 
-fn sample_row(spec: &SweepSpec, e: &CartPoleExperiment, d: &Draw, o: &Outcome) -> SampleRow {
+/// The drawn columns of a sample's row (index, true parameters, ratios): a function of (seed, index) alone.
+fn drawn_fields(spec: &SweepSpec, e: &CartPoleExperiment, d: &Draw) -> Vec<String> {
     let p = &e.plant;
     let mut f = vec![
         d.index.to_string(),
@@ -317,9 +336,13 @@ fn sample_row(spec: &SweepSpec, e: &CartPoleExperiment, d: &Draw, o: &Outcome) -
     if spec.vary_friction {
         f.extend([num(p.coulomb_friction_n), num(p.viscous_friction_n_s_per_m)]);
     }
+    f.extend([num(d.ratios.cart_mass), num(d.ratios.pendulum_length)]);
+    f
+}
+
+fn sample_row(spec: &SweepSpec, e: &CartPoleExperiment, d: &Draw, o: &Outcome) -> SampleRow {
+    let mut f = drawn_fields(spec, e, d);
     f.extend([
-        num(d.ratios.cart_mass),
-        num(d.ratios.pendulum_length),
         finite(o.final_xe_rms_m),
         finite(o.min_xe_rms_m),
         opt(o.first_below_1e3),
@@ -335,6 +358,27 @@ fn sample_row(spec: &SweepSpec, e: &CartPoleExperiment, d: &Draw, o: &Outcome) -
         ratio_l: d.ratios.pendulum_length,
         ratio_mc: d.ratios.cart_mass,
     }
+}
+
+/// Checks a row of a resumed `samples.csv` against the campaign: its index is one of the shard's samples,
+/// and its drawn columns equal a re-draw from (seed, index).
+fn check_resumed_row(
+    spec: &SweepSpec,
+    base: &CartPoleExperiment,
+    samples: u64,
+    (shard_index, shard_count): (u64, u64),
+    row: &SampleRow,
+) -> Result<()> {
+    let i = row.index;
+    if i >= samples || i % shard_count != shard_index - 1 {
+        bail!("sample {i} is not one of the {samples} samples of shard {shard_index}/{shard_count}");
+    }
+    let draw = spec.draw(i);
+    let expected = drawn_fields(spec, &spec.apply(base, &draw), &draw);
+    if row.fields.get(..expected.len()) != Some(&expected[..]) {
+        bail!("the drawn values of sample {i} are not those of seed {} (row {:?})", spec.seed, row.fields);
+    }
+    Ok(())
 }
 
 /// Reads a `samples.csv` back.
@@ -450,9 +494,6 @@ fn write_sweep_outputs(dir: &Path, header: &[&str], rows: &BTreeMap<u64, SampleR
 /// Most worker threads a sweep starts.
 const MAX_THREADS: usize = 512;
 
-/// Set by Ctrl-C; workers start no new sample once it is set.
-static INTERRUPTED: AtomicBool = AtomicBool::new(false);
-
 pub fn sweep(args: &SweepArgs) -> Result<(), Failure> {
     let bad = |e: anyhow::Error| Failure::BadInput(e);
     let (setup, name) = args.source.resolve()?;
@@ -496,44 +537,91 @@ pub fn sweep(args: &SweepArgs) -> Result<(), Failure> {
         config_toml: crate::config::to_toml(&Setup { experiment: base, ..setup.clone() }, &name),
     };
     let header = sample_header(&spec);
+    // The draws can only land in the box [1 - s, 1 + s] of every ratio: check its corners now, so that no
+    // sample fails as bad input once the campaign has started.
+    let (lo, hi) = (1.0 - spec.spread, 1.0 + spec.spread);
+    let extremes = (0..64u32).map(|bits| {
+        let pick = |k: u32| if bits & (1 << k) == 0 { lo } else { hi };
+        let draw = Draw {
+            index: 0,
+            ratios: campaign::ParameterRatios { cart_mass: pick(0), pendulum_mass: pick(1), pendulum_length: pick(2) },
+            disturbance_ratio: if spec.vary_disturbance { pick(3) } else { 1.0 },
+            coulomb_ratio: if spec.vary_friction { pick(4) } else { 1.0 },
+            viscous_ratio: if spec.vary_friction { pick(5) } else { 1.0 },
+        };
+        spec.apply(&base, &draw)
+    });
+    check_cases(extremes)?;
+    let threads = args.threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .context("cannot start worker threads")
+        .map_err(Failure::Other)?;
     let mut done: BTreeMap<u64, SampleRow> = BTreeMap::new();
-    let out = match &args.resume {
-        Some(dir) => {
-            let text = std::fs::read_to_string(dir.join("sweep.json"))
-                .with_context(|| format!("--resume {}: no sweep.json there", dir.display()))
-                .map_err(bad)?;
-            let previous: SweepRecord = serde_json::from_str(&text)
-                .with_context(|| format!("--resume {}: unreadable sweep.json", dir.display()))
-                .map_err(bad)?;
-            if previous != record {
-                return Err(bad(anyhow::anyhow!(
-                    "--resume {}: that sweep was started with other settings (seed, spread, samples, shard, flags or config); \
-                     give the same arguments as the interrupted run",
-                    dir.display()
-                )));
-            }
-            if dir.join("samples.csv").exists() {
-                let (h, rows) = read_samples(&dir.join("samples.csv")).map_err(bad)?;
-                if h != header {
-                    return Err(bad(anyhow::anyhow!("--resume {}: samples.csv has other columns", dir.display())));
-                }
-                done.extend(rows.into_iter().map(|r| (r.index, r)));
-            }
-            dir.clone()
+    let out = args
+        .resume
+        .clone()
+        .unwrap_or_else(|| args.out.clone().unwrap_or_else(|| Path::new("results").join(format!("{name}-sweep"))));
+    if let Some(dir) = &args.resume
+        && !dir.join("sweep.json").is_file()
+    {
+        return Err(bad(anyhow::anyhow!("--resume {}: no sweep.json there (not a sweep folder?)", dir.display())));
+    }
+    // Everything is checked: lock the folder for the whole campaign.
+    let folder = output::OutputDir::lock(&out)?;
+    if let Some(dir) = &args.resume {
+        let text = std::fs::read_to_string(dir.join("sweep.json"))
+            .with_context(|| format!("--resume {}: cannot read sweep.json", dir.display()))
+            .map_err(bad)?;
+        let previous: SweepRecord = serde_json::from_str(&text)
+            .with_context(|| format!("--resume {}: unreadable sweep.json", dir.display()))
+            .map_err(bad)?;
+        if previous != record {
+            return Err(bad(anyhow::anyhow!(
+                "--resume {}: that sweep was started with other settings (seed, spread, samples, shard, flags or config); \
+                 give the same arguments as the interrupted run",
+                dir.display()
+            )));
         }
-        None => args.out.clone().unwrap_or_else(|| Path::new("results").join(format!("{name}-sweep"))),
-    };
-    output::prepare_dir(&out).map_err(bad)?;
+        if dir.join("samples.csv").exists() {
+            let (h, rows) = read_samples(&dir.join("samples.csv")).map_err(bad)?;
+            if h != header {
+                return Err(bad(anyhow::anyhow!("--resume {}: samples.csv has other columns", dir.display())));
+            }
+            for row in rows {
+                check_resumed_row(&spec, &base, samples, (shard_index, shard_count), &row)
+                    .with_context(|| {
+                        format!(
+                            "--resume {}: samples.csv does not belong to the campaign of sweep.json; start a new sweep \
+                             (without --resume) or use another folder",
+                            dir.display()
+                        )
+                    })
+                    .map_err(bad)?;
+                let index = row.index;
+                if done.insert(index, row).is_some() {
+                    return Err(bad(anyhow::anyhow!(
+                        "--resume {}: samples.csv holds sample {index} twice",
+                        dir.display()
+                    )));
+                }
+            }
+        }
+    } else {
+        // A new campaign: the earlier files go now, and its settings and an empty samples.csv are written
+        // before the first sample, so the folder never pairs one campaign's settings with another's samples.
+        folder.remove_previous()?;
+    }
     output::write_json(&out.join("sweep.json"), &record)?;
+    write_samples(&out, &header, &done)?;
 
     // The shard's samples, i = shard_index - 1 + j * shard_count, counted and visited without listing them all.
     let first = shard_index - 1;
     let shard_total = if first < samples { (samples - 1 - first) / shard_count + 1 } else { 0 };
-    let already = done.keys().filter(|&&i| i < samples && i % shard_count == first).count() as u64;
+    let already = done.len() as u64;
     let to_run = shard_total - already;
-    let threads = args.threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
-    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().context("cannot start worker threads")?;
-    let _ = ctrlc::set_handler(|| INTERRUPTED.store(true, Ordering::SeqCst));
+    output::finish_on_interrupt();
     println!(
         "nmp-ilc sweep: {name}, {} samples ({} in shard {shard_index}/{shard_count}, {} to run), spread +-{:.0} % {}, seed {}, {threads} threads -> {}",
         samples,
@@ -547,17 +635,17 @@ pub fn sweep(args: &SweepArgs) -> Result<(), Failure> {
     let progress = Progress::new(to_run);
     let start = Instant::now();
     // Workers send each finished sample to this thread, which checkpoints samples.csv every few seconds
-    // (no barrier between samples, so both cores stay busy).
+    // (no barrier between samples, so both cores stay busy). A failed checkpoint stops the workers at once.
     let stop = AtomicBool::new(false);
     let mut failure: Option<Failure> = None;
     let (tx, rx) = std::sync::mpsc::channel::<Result<SampleRow, Failure>>();
-    let checkpoint_result = std::thread::scope(|scope| -> Result<()> {
+    std::thread::scope(|scope| {
         let (spec, base, setup, stop, pool) = (&spec, &base, &setup, &stop, &pool);
         let skip: std::collections::BTreeSet<u64> = done.keys().copied().collect();
         scope.spawn(move || {
             pool.install(|| {
                 (0..shard_total).into_par_iter().map(|j| first + j * shard_count).for_each_with(tx, |tx, i| {
-                    if INTERRUPTED.load(Ordering::SeqCst) || stop.load(Ordering::SeqCst) || skip.contains(&i) {
+                    if output::interrupted() || stop.load(Ordering::SeqCst) || skip.contains(&i) {
                         return;
                     }
                     let draw = spec.draw(i);
@@ -574,7 +662,16 @@ pub fn sweep(args: &SweepArgs) -> Result<(), Failure> {
                     done.insert(row.index, row);
                     progress.tick();
                     if last_checkpoint.elapsed() >= Duration::from_secs(2) {
-                        write_samples(&out, &header, &done)?;
+                        if let Err(e) = write_samples(&out, &header, &done) {
+                            stop.store(true, Ordering::SeqCst);
+                            failure = Some(Failure::Other(e.context(format!(
+                                "checkpoint failed: the sweep stopped; {}/samples.csv keeps the samples of the \
+                                 last checkpoint, continue with --resume {} once the folder is writable",
+                                out.display(),
+                                out.display()
+                            ))));
+                            break;
+                        }
                         last_checkpoint = Instant::now();
                     }
                 }
@@ -584,16 +681,19 @@ pub fn sweep(args: &SweepArgs) -> Result<(), Failure> {
                 }
             }
         }
-        Ok(())
     });
-    checkpoint_result?;
     if let Some(f) = failure {
+        progress.finish();
         return Err(f);
     }
     progress.finish();
     let wall_s = start.elapsed().as_secs_f64();
     write_sweep_outputs(&out, &header, &done, shard_total)?;
     let s = summarize(&done, shard_total);
+    let ran = done.len() as u64;
+    if ran == shard_total {
+        folder.finish()?;
+    }
     let ran = done.len() as u64;
     println!(
         "---\n{} samples: {:.1} % below 1e-3 m, {:.1} % below 1e-4 m, {:.1} % diverged; median final error {}",
@@ -725,11 +825,12 @@ pub fn merge(args: &MergeArgs) -> Result<(), Failure> {
         }
     }
     let Some((rec, header)) = first else { return Err(bad(anyhow::anyhow!("no folders to merge"))) };
-    output::prepare_dir(&args.out).map_err(bad)?;
+    let folder = output::OutputDir::lock(&args.out)?;
     let header: Vec<&str> = header.iter().map(String::as_str).collect();
     write_sweep_outputs(&args.out, &header, &rows, rec.samples)?;
     let merged = SweepRecord { shard_index: 1, shard_count: 1, ..rec.clone() };
     output::write_json(&args.out.join("sweep.json"), &merged)?;
+    folder.finish()?;
     println!(
         "merged {} folders ({} shards): {} of {} samples -> {}",
         args.dirs.len(),

@@ -121,11 +121,11 @@ pub fn run(args: &RunArgs) -> Result<(), Failure> {
         )));
     }
     let out = args.out.clone().unwrap_or_else(|| Path::new("results").join(&name));
-    output::prepare_dir(&out).map_err(Failure::BadInput)?;
-
     let reference = experiment.reference().map_err(|e| Failure::BadInput(e.into()))?;
     let n = nmp_ilc::samples_per_period(reference.period_s(), experiment.simulation.step_s)
         .map_err(|e| Failure::BadInput(e.into()))?;
+    // Everything is checked: lock the folder for the whole command (a second command into it fails at once).
+    let folder = output::OutputDir::lock(&out)?;
     let mut history = RunHistory::new(ReferenceSeries::sample(&reference, experiment.simulation.step_s, n));
     println!(
         "nmp-ilc run: {name}, law {}{}, {} iterations x {} periods of {} s, h = {} s -> {}",
@@ -142,6 +142,7 @@ pub fn run(args: &RunArgs) -> Result<(), Failure> {
     let compute_s = start.elapsed().as_secs_f64();
 
     write_run(&out, &name, &setup, &report, &history, compute_s)?;
+    folder.finish()?;
     print_summary(&report, compute_s, &out);
     match &report.stop {
         Some(stop) => Err(Failure::Diverged(format!("iteration {}: {}", stop.iteration, stop.error))),

@@ -60,9 +60,10 @@ pub fn compare(args: &CompareArgs) -> Result<(), Failure> {
     let all_cases = campaign::corner_cases(args.options.spread).map_err(|e| bad(e.into()))?;
     let cases: Vec<Case> = if args.corners { all_cases } else { all_cases.into_iter().take(1).collect() };
     let out = args.out.clone().unwrap_or_else(|| Path::new("results").join(format!("{name}-compare")));
-    output::prepare_dir(&out).map_err(bad)?;
     let mut base = setup.experiment;
     base.simulation.divergence_factor = Some(args.options.growth_factor);
+    crate::campaigns::check_cases(cases.iter().map(|c| base.with_true_ratios(c.ratios)))?;
+    let folder = output::OutputDir::lock(&out)?;
     let start_note =
         if setup.initial == InitialFeedforward::ModelInverse { ", each from v^0 = v_d (model inverse)" } else { "" };
     println!(
@@ -146,6 +147,7 @@ pub fn compare(args: &CompareArgs) -> Result<(), Failure> {
         })
         .collect();
     plots::log_curve_panels(&out, "compare", &format!("Learning laws compared ({name})"), "||x_e||_T [m]", &panels)?;
+    folder.finish()?;
 
     let fmt_k = |x: Option<usize>| x.map_or("-".to_string(), |k| k.to_string());
     println!(

@@ -1,32 +1,57 @@
-//! Files: every output is written whole (to a temporary file in the same folder, then renamed) or not at all.
+//! Files: every output is written whole (to a temporary file in the same folder, then renamed) or not at all,
+//! into an output folder locked for the whole command ([`OutputDir`]).
 
 pub mod history;
 pub mod plots;
 
+mod folder;
+
 use std::fs;
 use std::io::Write;
 use std::path::{Path, PathBuf};
+use std::sync::atomic::Ordering;
 
 use anyhow::{Context, Result};
 use nmp_ilc::{IterationMetrics, RunReport};
 use serde::Serialize;
 
+pub use folder::{OutputDir, finish_on_interrupt, interrupted};
+use folder::{SESSION, TEMP_COUNTER, TEMP_MARK, TEMPS, list_in_manifest, lock};
 use history::RunHistory;
 
 /// Writes `bytes` to `path` atomically: a temporary sibling file, flushed, then renamed over `path`.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
-    let name = path.file_name().with_context(|| format!("{} has no file name", path.display()))?;
-    let tmp: PathBuf = dir.join(format!(".{}.tmp", name.to_string_lossy()));
-    let result = (|| -> std::io::Result<()> {
-        let mut f = fs::File::create(&tmp)?;
+    write_via_temp(path, "", |tmp| {
+        let mut f = fs::File::create(tmp)?;
         f.write_all(bytes)?;
         f.sync_all()?;
-        fs::rename(&tmp, path)
-    })();
+        Ok(())
+    })
+}
+
+/// Writes `path` whole or not at all: `write` fills a temporary sibling whose name is unique to this process
+/// (`.NAME.nmp-ilc-PID-N.tmp` + `suffix`), which is then renamed over `path`. The temporary file is removed
+/// when anything fails, and by Ctrl-C (see [`OutputDir`]); in the locked output folder, `path` is listed in
+/// the manifest before it appears.
+pub fn write_via_temp(path: &Path, suffix: &str, write: impl FnOnce(&Path) -> Result<()>) -> Result<()> {
+    let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    let name = path.file_name().with_context(|| format!("{} has no file name", path.display()))?;
+    let name = name.to_string_lossy().into_owned();
+    let n = TEMP_COUNTER.fetch_add(1, Ordering::SeqCst);
+    let tmp: PathBuf = dir.join(format!(".{name}{TEMP_MARK}{}-{n}.tmp{suffix}", std::process::id()));
+    lock(&TEMPS).insert(tmp.clone());
+    let result = write(&tmp).and_then(|()| {
+        list_in_manifest(path, &name)?;
+        fs::rename(&tmp, path).map_err(anyhow::Error::from)
+    });
     if result.is_err() {
         let _ = fs::remove_file(&tmp);
+    } else if let Some(s) = lock(&SESSION).as_mut()
+        && path.parent() == Some(s.dir.as_path())
+    {
+        s.written.insert(name);
     }
+    lock(&TEMPS).remove(&tmp);
     result.with_context(|| format!("cannot write {}", path.display()))
 }
 
@@ -44,15 +69,6 @@ where
     }
     let bytes = w.into_inner().map_err(|e| anyhow::anyhow!("csv: {e}"))?;
     write_atomic(path, &bytes)
-}
-
-/// Creates the output folder (and parents), with a clear error if it cannot.
-pub fn prepare_dir(dir: &Path) -> Result<()> {
-    fs::create_dir_all(dir).with_context(|| format!("cannot create output folder {}", dir.display()))?;
-    let probe = dir.join(".nmp-ilc-write-test");
-    fs::write(&probe, b"").with_context(|| format!("output folder {} is not writable", dir.display()))?;
-    let _ = fs::remove_file(probe);
-    Ok(())
 }
 
 /// A float in CSV: shortest round-trip representation.

@@ -765,7 +765,8 @@ fn de<E: std::fmt::Display>(e: E) -> anyhow::Error {
     anyhow!("drawing failed: {e}")
 }
 
-/// Renders `fig` to `<dir>/<name>.svg` and `<dir>/<name>.png`, each via a temporary sibling file.
+/// Renders `fig` to `<dir>/<name>.svg` and `<dir>/<name>.png`, each via a temporary sibling file
+/// ([`super::write_via_temp`]).
 fn save(dir: &Path, name: &str, fig: &Figure) -> Result<()> {
     ensure_font()?;
     fs::create_dir_all(dir).with_context(|| format!("cannot create the figure folder {}", dir.display()))?;
@@ -778,26 +779,14 @@ fn save(dir: &Path, name: &str, fig: &Figure) -> Result<()> {
         render(&root, fig, Target::SVG).and_then(|()| root.present().map_err(de))
     }
     .with_context(|| format!("cannot draw {}", svg_path.display()))?;
-    let svg_tmp = dir.join(format!(".{name}.tmp.svg"));
-    finish(&svg_tmp, &svg_path, fs::write(&svg_tmp, svg.as_bytes()).map_err(anyhow::Error::from))?;
+    super::write_via_temp(&svg_path, "", |tmp| fs::write(tmp, svg.as_bytes()).map_err(anyhow::Error::from))?;
 
     // BitMapBackend picks the image format from the extension: the temporary name ends in ".png".
     let png_path = dir.join(format!("{name}.png"));
-    let png_tmp = dir.join(format!(".{name}.tmp.png"));
-    let drawn = {
-        let root = BitMapBackend::new(&png_tmp, size).into_drawing_area();
+    super::write_via_temp(&png_path, ".png", |tmp| {
+        let root = BitMapBackend::new(tmp, size).into_drawing_area();
         render(&root, fig, Target::PNG).and_then(|()| root.present().map_err(de))
-    };
-    finish(&png_tmp, &png_path, drawn)
-}
-
-/// Renames `tmp` to `path` if `written` succeeded, else removes `tmp`; errors name `path`.
-fn finish(tmp: &Path, path: &Path, written: Result<()>) -> Result<()> {
-    let result = written.and_then(|()| fs::rename(tmp, path).map_err(anyhow::Error::from));
-    if result.is_err() {
-        let _ = fs::remove_file(tmp);
-    }
-    result.with_context(|| format!("cannot write {}", path.display()))
+    })
 }
 
 // ---------------------------------------------------------------------------------------------------------
