@@ -101,11 +101,25 @@ pub fn outcome_text(o: &Outcome) -> String {
     }
 }
 
+/// The preset `robustness` starts from when --preset is not given (Fig. 9), with or without a config file.
+pub const ROBUSTNESS_PRESET: &str = "paper-fig9";
+
+/// The help of `robustness` names its own default preset (the shared [`Source`] says `paper`).
+pub fn robustness_help(cmd: clap::Command) -> clap::Command {
+    cmd.mut_arg("preset", |a| a.help(format!("A named preset (default `{ROBUSTNESS_PRESET}`)"))).mut_arg(
+        "config",
+        |a| {
+            a.help(format!(
+                "A TOML config file; its keys override the preset (`{ROBUSTNESS_PRESET}` when --preset is not given)"
+            ))
+        },
+    )
+}
+
 pub fn robustness(args: &RobustnessArgs) -> Result<(), Failure> {
     let mut source = args.source.clone();
     if source.preset.is_none() {
-        // Fig. 9 is the default base, with or without a config file over it.
-        source.preset = Some("paper-fig9".into());
+        source.preset = Some(ROBUSTNESS_PRESET.into());
     }
     let (setup, name) = source.resolve()?;
     args.options.check()?;

@@ -11,11 +11,16 @@ use crate::Failure;
 use crate::config::{self, ConfigFile, Setup};
 use crate::output::{self, DesignSummary, Summary, history::ReferenceSeries, history::RunHistory};
 
+/// The values of `--preset`, from [`config::PRESETS`] (listed in the help, checked by clap).
+fn presets() -> clap::builder::PossibleValuesParser {
+    clap::builder::PossibleValuesParser::new(config::PRESETS.iter().copied())
+}
+
 /// Where an experiment comes from.
 #[derive(Debug, Args, Clone)]
 pub struct Source {
-    /// A named preset (`paper`).
-    #[arg(long, value_name = "NAME")]
+    /// A named preset (default `paper`).
+    #[arg(long, value_name = "NAME", value_parser = presets())]
     pub preset: Option<String>,
     /// A TOML config file; its keys override the preset (`paper` when --preset is not given).
     #[arg(long, value_name = "FILE.toml")]
@@ -64,7 +69,7 @@ pub struct RunArgs {
 #[derive(Debug, Args)]
 pub struct ConfigArgs {
     /// The preset to print.
-    #[arg(long, value_name = "NAME", default_value = "paper")]
+    #[arg(long, value_name = "NAME", default_value = "paper", value_parser = presets())]
     pub preset: String,
 }
 
