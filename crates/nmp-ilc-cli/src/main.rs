@@ -1,5 +1,6 @@
 //! `nmp-ilc`: the command-line tool. Exit codes: 0 success, 1 an output could not be written, 2 bad input,
 //! 3 the run diverged or left the design region (its results up to that point are written), 130 interrupted.
+#![forbid(unsafe_code)]
 
 mod campaigns;
 mod commands;

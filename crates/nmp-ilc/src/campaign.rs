@@ -197,9 +197,9 @@ impl SweepSpec {
 pub struct Outcome {
     /// Iterations completed.
     pub iterations: usize,
-    /// ||x_e||_T of the last completed iteration [m].
+    /// ||x_e||_T of the last completed iteration \[m\].
     pub final_xe_rms_m: f64,
-    /// The smallest ||x_e||_T [m].
+    /// The smallest ||x_e||_T \[m\].
     pub min_xe_rms_m: f64,
     /// Its iteration.
     pub min_iteration: usize,

@@ -58,9 +58,9 @@ pub enum Error {
     /// The period is not a whole number of integration steps.
     #[error("period {period_s} s is not a whole number of steps of {step_s} s ({ratio} steps)")]
     PeriodNotMultipleOfStep {
-        /// Period T [s].
+        /// Period T \[s\].
         period_s: f64,
-        /// Step h [s].
+        /// Step h \[s\].
         step_s: f64,
         /// T / h.
         ratio: f64,
@@ -68,9 +68,9 @@ pub enum Error {
     /// The period holds too few or too many integration steps.
     #[error("period {period_s} s at step {step_s} s gives {steps} steps per period: must be between {min} and {max}")]
     StepsPerPeriodOutOfRange {
-        /// Period T [s].
+        /// Period T \[s\].
         period_s: f64,
-        /// Step h [s].
+        /// Step h \[s\].
         step_s: f64,
         /// T / h.
         steps: f64,
@@ -92,7 +92,7 @@ pub enum Error {
     /// The state left the region where the design holds.
     #[error("left the design region at t = {t_s:.3} s: |{quantity}| = {value:.4} exceeds the limit {limit}")]
     LeftDesignRegion {
-        /// Time [s].
+        /// Time \[s\].
         t_s: f64,
         /// What was monitored (e.g. `theta [rad]`).
         quantity: &'static str,
@@ -104,7 +104,7 @@ pub enum Error {
     /// The state became NaN or infinite.
     #[error("the state became non-finite at t = {t_s:.3} s")]
     NonFiniteState {
-        /// Time [s].
+        /// Time \[s\].
         t_s: f64,
     },
     /// The tracking error grew by more than the allowed factor over the best iteration so far.
@@ -115,9 +115,9 @@ pub enum Error {
     ErrorGrowth {
         /// Iteration at which the growth was detected.
         iteration: usize,
-        /// Its RMS tracking error [m].
+        /// Its RMS tracking error \[m\].
         error_m: f64,
-        /// Best RMS tracking error so far [m].
+        /// Best RMS tracking error so far \[m\].
         best_m: f64,
         /// Iteration of the best error.
         best_iteration: usize,
@@ -150,7 +150,7 @@ pub enum Error {
     },
 }
 
-/// `Result` with the crate's [`Error`].
+/// `Result` with the crate's [`Error`](enum@Error).
 pub type Result<T, E = Error> = std::result::Result<T, E>;
 
 /// Checks `value` is finite and strictly positive.

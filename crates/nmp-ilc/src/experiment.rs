@@ -21,13 +21,13 @@ use crate::simulation::{ClosedLoopSimulation, SimulationSettings, samples_per_pe
 pub struct PlantSpec {
     /// True sigma.
     pub parameters: CartPoleParameters,
-    /// z0 = [x_c [m], x_c' [m/s], theta [rad], theta' [rad/s]].
+    /// z0 = [x_c \[m\], x_c' [m/s], theta \[rad\], theta' [rad/s]].
     pub initial_state: [f64; 4],
-    /// d(t) amplitude [N].
+    /// d(t) amplitude \[N\].
     pub disturbance_amplitude_n: f64,
-    /// d(t) frequency [Hz].
+    /// d(t) frequency \[Hz\].
     pub disturbance_frequency_hz: f64,
-    /// Coulomb friction level [N].
+    /// Coulomb friction level \[N\].
     pub coulomb_friction_n: f64,
     /// Viscous friction [N s/m].
     pub viscous_friction_n_s_per_m: f64,
@@ -53,22 +53,22 @@ pub struct ControllerSpec {
 pub struct ReferenceSpec {
     /// Shape.
     pub shape: ReferenceShape,
-    /// T [s].
+    /// T \[s\].
     pub period_s: f64,
-    /// Peak-to-peak amplitude [m].
+    /// Peak-to-peak amplitude \[m\].
     pub peak_to_peak_m: f64,
-    /// Transition time [s] (rectangular shapes).
+    /// Transition time \[s\] (rectangular shapes).
     pub transition_s: f64,
 }
 
 /// Integration and run-length settings.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SimulationSpec {
-    /// h [s].
+    /// h \[s\].
     pub step_s: f64,
     /// Iterations.
     pub iterations: usize,
-    /// |theta| limit [rad] of the design region.
+    /// |theta| limit \[rad\] of the design region.
     pub max_angle_rad: f64,
     /// Stop when ||x_e||_T grows above this factor times the best so far (None: never).
     pub divergence_factor: Option<f64>,

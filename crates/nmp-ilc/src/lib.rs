@@ -10,7 +10,7 @@
 //! - [`design`]: state feedback K (15), closed loop A_c (16b);
 //! - [`inversion`]: periodic stable inversion (21)/(30);
 //! - [`model_inverse`]: exact periodic inversion (18) of the nominal model;
-//! - [`reference`]: periodic references with analytic derivatives;
+//! - [`reference`](mod@reference): periodic references with analytic derivatives;
 //! - [`simulation`]: the sampled closed loop, RK4 with the input held between samples;
 //! - [`learning`]: learning laws and the loop of Algorithm 1 (an executor with observers);
 //! - [`experiment`]: the paper's experiments as data.
@@ -35,8 +35,8 @@
 //! assert!(report.iterations[4].xe_rms_m < report.iterations[0].xe_rms_m);
 //! # Ok::<(), nmp_ilc::Error>(())
 //! ```
-#![deny(missing_docs)]
-#![deny(clippy::float_cmp)]
+#![forbid(unsafe_code)]
+// `missing_docs` and `clippy::float_cmp` are denied for both crates in the workspace `Cargo.toml`.
 
 pub mod campaign;
 pub mod design;

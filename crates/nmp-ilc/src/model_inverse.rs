@@ -272,7 +272,7 @@ impl<const N: usize> ModelInverse<N> {
         self.samples
     }
 
-    /// Sample period h of the loop [s].
+    /// Sample period h of the loop \[s\].
     pub fn step_s(&self) -> f64 {
         self.step_s
     }
@@ -282,7 +282,7 @@ impl<const N: usize> ModelInverse<N> {
         self.oversampling
     }
 
-    /// Grid step h / oversampling [s]; grid point j is at `t = j * grid_step_s()`.
+    /// Grid step h / oversampling \[s\]; grid point j is at `t = j * grid_step_s()`.
     pub fn grid_step_s(&self) -> f64 {
         self.step_s / self.oversampling as f64
     }
@@ -292,12 +292,12 @@ impl<const N: usize> ModelInverse<N> {
         &self.states
     }
 
-    /// The desired total input u_d = (y_d' - a(x_d)) / b(x_d) on the grid [N].
+    /// The desired total input u_d = (y_d' - a(x_d)) / b(x_d) on the grid \[N\].
     pub fn desired_input(&self) -> &[f64] {
         &self.input
     }
 
-    /// v_d = u_d - K x_d (18b) on the grid [N].
+    /// v_d = u_d - K x_d (18b) on the grid \[N\].
     pub fn desired_feedforward(&self) -> Vec<f64> {
         self.input.iter().zip(&self.feedback_term).map(|(u, k)| u - k).collect()
     }

@@ -51,7 +51,7 @@ impl ReferenceShape {
 /// The desired physical output and its derivatives at one instant.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct ReferenceSample {
-    /// x_cd [m].
+    /// x_cd \[m\].
     pub position: f64,
     /// x_cd' [m/s].
     pub velocity: f64,
@@ -79,7 +79,7 @@ pub struct PeriodicReference {
 }
 
 impl PeriodicReference {
-    /// A reference of the given shape, period T [s], peak-to-peak amplitude [m] and transition time [s]
+    /// A reference of the given shape, period T \[s\], peak-to-peak amplitude \[m\] and transition time \[s\]
     /// (ignored by `Sine`).
     ///
     /// # Errors
@@ -106,17 +106,17 @@ impl PeriodicReference {
         self.shape
     }
 
-    /// Period T [s].
+    /// Period T \[s\].
     pub fn period_s(&self) -> f64 {
         self.period_s
     }
 
-    /// Peak-to-peak amplitude [m].
+    /// Peak-to-peak amplitude \[m\].
     pub fn peak_to_peak_m(&self) -> f64 {
         self.peak_to_peak_m
     }
 
-    /// Transition time tau [s].
+    /// Transition time tau \[s\].
     pub fn transition_s(&self) -> f64 {
         self.transition_s
     }

@@ -67,19 +67,19 @@ pub fn samples_per_period(period_s: f64, step_s: f64) -> Result<usize> {
 /// over which `feedforward[i]` and `control[i]` are held).
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct PeriodRecord {
-    /// Time of the first sample [s].
+    /// Time of the first sample \[s\].
     pub start_time_s: f64,
-    /// Sample period h [s].
+    /// Sample period h \[s\].
     pub step_s: f64,
     /// e_y = y - y_d, the redefined-output error (4).
     pub output_error: Vec<f64>,
-    /// x_e = x_c - x_cd, the tracking error of the physical output [m].
+    /// x_e = x_c - x_cd, the tracking error of the physical output \[m\].
     pub tracking_error: Vec<f64>,
-    /// The plant's monitored excursion (theta [rad] for the cart-pole).
+    /// The plant's monitored excursion (theta \[rad\] for the cart-pole).
     pub excursion: Vec<f64>,
-    /// The control u [N].
+    /// The control u \[N\].
     pub control: Vec<f64>,
-    /// The feedforward v [N] applied.
+    /// The feedforward v \[N\] applied.
     pub feedforward: Vec<f64>,
     /// The plant state, `state_dim` values per sample, row after row.
     pub states: Vec<f64>,
@@ -127,7 +127,7 @@ impl PeriodRecord {
         &self.states[i * self.state_dim..(i + 1) * self.state_dim]
     }
 
-    /// Time of sample `i` [s].
+    /// Time of sample `i` \[s\].
     pub fn time_s(&self, i: usize) -> f64 {
         self.start_time_s + i as f64 * self.step_s
     }
@@ -138,7 +138,7 @@ impl PeriodRecord {
 pub trait RepetitiveProcess {
     /// Samples per period N = T / h.
     fn samples_per_period(&self) -> usize;
-    /// Sample period h [s].
+    /// Sample period h \[s\].
     fn step_s(&self) -> f64;
     /// Size of the recorded state.
     fn state_dim(&self) -> usize;
@@ -154,9 +154,9 @@ pub trait RepetitiveProcess {
 /// Integration settings.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SimulationSettings {
-    /// Integration step = sample period h [s].
+    /// Integration step = sample period h \[s\].
     pub step_s: f64,
-    /// The run stops when |excursion| exceeds this (|theta| [rad] for the cart-pole).
+    /// The run stops when |excursion| exceeds this (|theta| \[rad\] for the cart-pole).
     pub max_excursion: f64,
 }
 
@@ -233,7 +233,7 @@ impl<P: Plant<N>, M: NormalForm<N>, const N: usize> ClosedLoopSimulation<P, M, N
         &self.plant
     }
 
-    /// The desired physical output x_cd at the samples of one period [m].
+    /// The desired physical output x_cd at the samples of one period \[m\].
     pub fn reference_position(&self) -> &[f64] {
         &self.reference_position
     }

@@ -5,9 +5,9 @@ use nmp_ilc::{IterationMetrics, IterationRecord, Observer, PeriodRecord, Periodi
 /// One period of the reference, sampled at the simulation step.
 #[derive(Debug, Clone, Default)]
 pub struct ReferenceSeries {
-    /// Time within the period [s].
+    /// Time within the period \[s\].
     pub t_s: Vec<f64>,
-    /// x_cd [m].
+    /// x_cd \[m\].
     pub position_m: Vec<f64>,
     /// x_cd' [m/s].
     pub velocity_m_s: Vec<f64>,
@@ -36,23 +36,23 @@ impl ReferenceSeries {
 pub struct IterationTrace {
     /// Its metrics.
     pub metrics: Option<IterationMetrics>,
-    /// Time within the period [s], 0 .. T - h.
+    /// Time within the period \[s\], 0 .. T - h.
     pub t_s: Vec<f64>,
-    /// x_c [m].
+    /// x_c \[m\].
     pub x_c_m: Vec<f64>,
     /// x_c' [m/s].
     pub x_c_dot_m_s: Vec<f64>,
-    /// theta [rad].
+    /// theta \[rad\].
     pub theta_rad: Vec<f64>,
     /// theta' [rad/s].
     pub theta_dot_rad_s: Vec<f64>,
     /// e_y = y - y_d.
     pub e_y: Vec<f64>,
-    /// x_e = x_c - x_cd [m].
+    /// x_e = x_c - x_cd \[m\].
     pub x_e_m: Vec<f64>,
-    /// u [N].
+    /// u \[N\].
     pub u_n: Vec<f64>,
-    /// v^k [N].
+    /// v^k \[N\].
     pub v_n: Vec<f64>,
     /// psi^k.
     pub psi: Vec<f64>,
@@ -63,9 +63,9 @@ pub struct IterationTrace {
 /// x_e and e_y at every sample of the whole run (all periods, waiting ones included).
 #[derive(Debug, Clone, Default)]
 pub struct WholeRun {
-    /// Time since the start [s].
+    /// Time since the start \[s\].
     pub t_s: Vec<f64>,
-    /// x_e [m].
+    /// x_e \[m\].
     pub x_e_m: Vec<f64>,
     /// e_y.
     pub e_y: Vec<f64>,

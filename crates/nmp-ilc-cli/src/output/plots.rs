@@ -19,7 +19,7 @@ use plotters::prelude::*;
 
 use super::history::{IterationTrace, RunHistory};
 
-/// Width of every figure [px] (SVG and PNG alike).
+/// Width of every figure \[px\] (SVG and PNG alike).
 const WIDTH: u32 = 1400;
 /// The family the embedded font is registered under.
 const FONT: &str = "sans-serif";
@@ -28,16 +28,16 @@ const CAPTION_PX: u32 = 24;
 const TICK_PX: u32 = 20;
 const DESC_PX: u32 = 22;
 const LEGEND_PX: u32 = 20;
-/// Width of the legend's sample glyph area, and the legend's inner margin [px].
+/// Width of the legend's sample glyph area, and the legend's inner margin \[px\].
 const LEGEND_GLYPH: u32 = 50;
 const LEGEND_MARGIN: u32 = 10;
-/// Height of the x label area (tick labels + axis description) [px].
+/// Height of the x label area (tick labels + axis description) \[px\].
 const X_LABEL_AREA: u32 = 62;
 const X_LABELS: usize = 11;
 const Y_LABELS: usize = 8;
 /// Buckets of the min/max envelope of the whole-run figure (one per pixel column at most).
 const WHOLE_RUN_BUCKETS: usize = 2000;
-/// Tolerance of the polyline simplification [px].
+/// Tolerance of the polyline simplification \[px\].
 const SIMPLIFY_PX: f64 = 0.3;
 
 /// Black, for the references.
@@ -283,7 +283,7 @@ fn curves_panel(caption: String, y_label: &str, curves: &[Curve]) -> Panel {
 /// One sample of a Monte Carlo sweep.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SweepPoint {
-    /// ||x_e||_T of the sample's last iteration [m].
+    /// ||x_e||_T of the sample's last iteration \[m\].
     pub final_xe_rms_m: f64,
     /// True over nominal pendulum length, l / l_nominal.
     pub pendulum_length_ratio: f64,
@@ -534,10 +534,10 @@ enum Mark {
 struct Series {
     points: Vec<(f64, f64)>,
     color: RGBColor,
-    /// Line width [px]; 0 for no line (markers only).
+    /// Line width \[px\]; 0 for no line (markers only).
     width: u32,
     dashed: bool,
-    /// Size of a marker at every point (circle radius, cross half-size) [px]; 0 for none.
+    /// Size of a marker at every point (circle radius, cross half-size) \[px\]; 0 for none.
     marker: u32,
     mark: Mark,
     /// Opacity of filled markers and fills.
@@ -605,7 +605,7 @@ struct Panel {
 }
 
 impl Panel {
-    /// An empty panel against "t [s]".
+    /// An empty panel against "t \[s\]".
     fn time() -> Self {
         Self {
             caption: String::new(),
@@ -632,7 +632,7 @@ struct Figure {
     columns: usize,
     /// One y range for all panels (the union of theirs).
     share_y: bool,
-    /// Height [px]; the width is [`WIDTH`].
+    /// Height \[px\]; the width is [`WIDTH`].
     height: u32,
     panels: Vec<Panel>,
 }
@@ -730,7 +730,7 @@ fn time_range(t: &[f64]) -> Option<(f64, f64)> {
     (last > first).then_some((first, last))
 }
 
-/// The period T [s] of the reference (0 if unknown).
+/// The period T \[s\] of the reference (0 if unknown).
 fn period(h: &RunHistory) -> f64 {
     time_range(&h.reference.t_s).map_or(0.0, |(a, b)| b - a)
 }
@@ -795,7 +795,7 @@ fn save(dir: &Path, name: &str, fig: &Figure) -> Result<()> {
 /// What differs between the backends.
 #[derive(Debug, Clone, Copy)]
 struct Target {
-    /// Moves the legend's sample glyphs vertically [px], to centre them on their text: plotters puts a
+    /// Moves the legend's sample glyphs vertically \[px\], to centre them on their text: plotters puts a
     /// top-anchored text's baseline 0.76 em below its anchor in SVG, but only 0.5 em below in bitmaps.
     legend_dy: i32,
     /// Draw thick polylines segment by segment. The bitmap backend fills a thick polyline as one polygon
@@ -899,8 +899,9 @@ impl Frame {
         }
         let limit = |v: f64, log: bool, a: f64, b: f64, orig: f64| {
             let d = 1e4 * (b - a).abs();
-            let c = v.clamp(a.min(b) - d, a.max(b) + d);
-            if c == v {
+            let (lo, hi) = (a.min(b) - d, a.max(b) + d);
+            let c = v.clamp(lo, hi);
+            if (lo..=hi).contains(&v) {
                 orig
             } else if log {
                 10f64.powf(c)
@@ -1451,7 +1452,7 @@ impl Corner {
     }
 }
 
-/// The legend box size [px], from the embedded font's metrics (as plotters computes it, plus slack).
+/// The legend box size \[px\], from the embedded font's metrics (as plotters computes it, plus slack).
 fn legend_size(entries: &[(String, Glyph)]) -> Result<(f64, f64)> {
     let font = (FONT, LEGEND_PX).into_font();
     let mut widest = 0u32;
@@ -1729,6 +1730,7 @@ mod tests {
     }
 
     #[test]
+    #[allow(clippy::float_cmp)] // exact values, set by the test
     fn log_histogram_bins() {
         let h = log_histogram(&[1e-3, 1.5e-3, 9.9e-3, 1e-2, f64::NAN, 0.0, -1.0, f64::INFINITY]);
         assert_eq!(h.per_decade, 5.0);
@@ -1745,6 +1747,7 @@ mod tests {
     }
 
     #[test]
+    #[allow(clippy::float_cmp)] // exact values, set by the test
     fn envelopes_keep_spikes() {
         let pts: Vec<(f64, f64)> = (0..100_000).map(|i| (i as f64, if i == 54_321 { 9.0 } else { 0.0 })).collect();
         let e = envelope(&pts, 2000);

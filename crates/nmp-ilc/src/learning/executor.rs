@@ -27,17 +27,17 @@ impl Default for LoopSettings {
 pub struct IterationMetrics {
     /// k.
     pub iteration: usize,
-    /// ||x_e||_T: RMS of x_c - x_cd [m].
+    /// ||x_e||_T: RMS of x_c - x_cd \[m\].
     pub xe_rms_m: f64,
     /// ||e_y||_T: RMS of y - y_d.
     pub ye_rms: f64,
-    /// max |x_e| [m].
+    /// max |x_e| \[m\].
     pub xe_max_m: f64,
-    /// max |theta| [rad] (the plant's excursion).
+    /// max |theta| \[rad\] (the plant's excursion).
     pub theta_max_rad: f64,
-    /// max |u| [N].
+    /// max |u| \[N\].
     pub u_max_n: f64,
-    /// ||v^k||_T [N].
+    /// ||v^k||_T \[N\].
     pub v_rms_n: f64,
     /// ||psi^k||_T.
     pub psi_rms: f64,
@@ -99,7 +99,7 @@ pub struct RunReport {
     pub iterations: Vec<IterationMetrics>,
     /// Some if the run stopped before all iterations (diverged or left the design region).
     pub stop: Option<Stop>,
-    /// The feedforward after the last update, v^{K} [N].
+    /// The feedforward after the last update, v^{K} \[N\].
     pub final_feedforward: Vec<f64>,
 }
 

@@ -57,7 +57,7 @@ impl SampledLearningMap {
         Ok(Self { phi, gamma, inversion: design.inversion(), step_s })
     }
 
-    /// The sample period h it was built for [s].
+    /// The sample period h it was built for \[s\].
     pub fn step_s(&self) -> f64 {
         self.step_s
     }

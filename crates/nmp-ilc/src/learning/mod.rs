@@ -1,6 +1,6 @@
 //! Learning laws and the learning loop (Algorithm 1).
 //!
-//! The loop is the executor: it owns the iterations, runs the [`RepetitiveProcess`], computes the stable
+//! The loop is the executor: it owns the iterations, runs the [`RepetitiveProcess`](crate::RepetitiveProcess), computes the stable
 //! inversion psi (21) of each recorded period, hands every record to an [`Observer`] (progress, CSV,
 //! plots: the numerics never write files) and asks the [`LearningLaw`] for the next feedforward.
 
@@ -26,7 +26,7 @@ use crate::error::Result;
 /// What a learning law may know about the loop it runs in.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LearningContext {
-    /// Sample period h [s].
+    /// Sample period h \[s\].
     pub step_s: f64,
     /// Samples per period N.
     pub samples: usize,
@@ -37,7 +37,7 @@ pub struct LearningContext {
 }
 
 impl LearningContext {
-    /// Period T = N h [s].
+    /// Period T = N h \[s\].
     pub fn period_s(&self) -> f64 {
         self.samples as f64 * self.step_s
     }

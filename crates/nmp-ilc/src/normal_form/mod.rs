@@ -23,19 +23,19 @@ pub struct NormalFormLinearization<const N: usize> {
 }
 
 impl<const N: usize> NormalFormLinearization<N> {
-    /// a0 = A[0][0].
+    /// a0 = `A[0][0]`.
     pub fn a0(&self) -> f64 {
         self.a[(0, 0)]
     }
-    /// s1 = A[0][1].
+    /// s1 = `A[0][1]`.
     pub fn s1(&self) -> f64 {
         self.a[(0, 1)]
     }
-    /// p1 = A[1][0].
+    /// p1 = `A[1][0]`.
     pub fn p1(&self) -> f64 {
         self.a[(1, 0)]
     }
-    /// q1 = A[1][1], the unstable zero-dynamics eigenvalue.
+    /// q1 = `A[1][1]`, the unstable zero-dynamics eigenvalue.
     pub fn q1(&self) -> f64 {
         self.a[(1, 1)]
     }

@@ -8,13 +8,13 @@ use crate::error::{Result, positive};
 /// Physical parameters sigma = [m_c, m_p, g, l] (1b), unchecked; [`CartPoleParameters::validate`] checks them.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CartPoleParameters {
-    /// Cart mass m_c [kg].
+    /// Cart mass m_c \[kg\].
     pub cart_mass_kg: f64,
-    /// Pendulum (point) mass m_p [kg].
+    /// Pendulum (point) mass m_p \[kg\].
     pub pendulum_mass_kg: f64,
     /// Gravity g [m/s^2].
     pub gravity_m_s2: f64,
-    /// Pendulum length l [m] (pivot to mass).
+    /// Pendulum length l \[m\] (pivot to mass).
     pub pendulum_length_m: f64,
 }
 
@@ -67,7 +67,7 @@ impl CartPoleParameters {
         SVector::<f64, 4>::new(z[1], x_acc, z[3], th_acc)
     }
 
-    /// Total mechanical energy [J] of the frictionless plant (kinetic + potential, zero at theta = pi/2):
+    /// Total mechanical energy \[J\] of the frictionless plant (kinetic + potential, zero at theta = pi/2):
     /// `T = (m_c + m_p) x'^2 / 2 + m_p l x' theta' cos(theta) + m_p l^2 theta'^2 / 2`, `V = m_p g l cos(theta)`.
     /// Conserved by eq. (2) when the force is zero: an independent check of (2).
     pub fn energy_j(&self, z: &SVector<f64, 4>) -> f64 {

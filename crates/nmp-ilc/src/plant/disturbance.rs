@@ -3,7 +3,7 @@
 
 use crate::error::{Result, non_negative};
 
-/// A periodic input disturbance `d(t) = A sin(2 pi f t)` [N], added to the control force.
+/// A periodic input disturbance `d(t) = A sin(2 pi f t)` \[N\], added to the control force.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct InputDisturbance {
     amplitude_n: f64,
@@ -24,17 +24,17 @@ impl InputDisturbance {
         Ok(Self { amplitude_n, angular_frequency_rad_s: 2.0 * std::f64::consts::PI * frequency_hz })
     }
 
-    /// Amplitude A [N].
+    /// Amplitude A \[N\].
     pub fn amplitude_n(&self) -> f64 {
         self.amplitude_n
     }
 
-    /// Frequency f [Hz].
+    /// Frequency f \[Hz\].
     pub fn frequency_hz(&self) -> f64 {
         self.angular_frequency_rad_s / (2.0 * std::f64::consts::PI)
     }
 
-    /// d(t) [N].
+    /// d(t) \[N\].
     #[inline]
     pub fn force_n(&self, t_s: f64) -> f64 {
         if self.amplitude_n == 0.0 { 0.0 } else { self.amplitude_n * (self.angular_frequency_rad_s * t_s).sin() }
@@ -47,7 +47,7 @@ impl Default for InputDisturbance {
     }
 }
 
-/// Coulomb plus viscous friction on the cart, `F_fr(v) = F_c sgn(v) + b v` [N], opposing the motion.
+/// Coulomb plus viscous friction on the cart, `F_fr(v) = F_c sgn(v) + b v` \[N\], opposing the motion.
 ///
 /// With `smoothing_m_s = 0` the sign is exact (`sgn(0) = 0`), as in the paper: while the reference holds
 /// still the cart then sticks and slips, which is real physics. With `smoothing_m_s = eps > 0`, `sgn(v)`
@@ -63,7 +63,7 @@ impl Friction {
     /// No friction.
     pub const NONE: Self = Self { coulomb_n: 0.0, viscous_n_s_per_m: 0.0, smoothing_m_s: 0.0 };
 
-    /// Coulomb level `F_c` [N], viscous coefficient `b` [N s/m] and sign smoothing `eps` [m/s] (0: exact).
+    /// Coulomb level `F_c` \[N\], viscous coefficient `b` [N s/m] and sign smoothing `eps` [m/s] (0: exact).
     ///
     /// # Errors
     /// [`crate::Error::InvalidParameter`] if any value is negative or not finite.
@@ -74,7 +74,7 @@ impl Friction {
         Ok(Self { coulomb_n, viscous_n_s_per_m, smoothing_m_s })
     }
 
-    /// Coulomb level F_c [N].
+    /// Coulomb level F_c \[N\].
     pub fn coulomb_n(&self) -> f64 {
         self.coulomb_n
     }
@@ -89,7 +89,7 @@ impl Friction {
         self.smoothing_m_s
     }
 
-    /// F_fr(v) [N] for cart velocity `v` [m/s].
+    /// F_fr(v) \[N\] for cart velocity `v` [m/s].
     #[inline]
     pub fn force_n(&self, velocity_m_s: f64) -> f64 {
         let sign = if self.smoothing_m_s > 0.0 {

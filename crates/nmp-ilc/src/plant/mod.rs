@@ -16,13 +16,13 @@ pub trait Plant<const N: usize> {
     /// The vector field `z' = f(t, z, u)` of the true plant, including any disturbance and friction.
     fn derivative(&self, t_s: f64, z: &SVector<f64, N>, u: f64) -> SVector<f64, N>;
 
-    /// The physical output to track (cart position `x_c` [m] for the cart-pole).
+    /// The physical output to track (cart position `x_c` \[m\] for the cart-pole).
     fn tracked_output(&self, z: &SVector<f64, N>) -> f64;
 
     /// Name and unit of [`Plant::excursion`], for messages (e.g. `theta [rad]`).
     fn excursion_name(&self) -> &'static str;
 
-    /// The quantity whose magnitude must stay below the design-region limit (`theta` [rad] for the
+    /// The quantity whose magnitude must stay below the design-region limit (`theta` \[rad\] for the
     /// cart-pole: the linearization (7) and the transform (5) hold near upright).
     fn excursion(&self, z: &SVector<f64, N>) -> f64;
 }
