@@ -23,17 +23,28 @@ use crate::output::{self, ITERATION_COLUMNS, iteration_row, num, plots};
 /// Options shared by the campaign commands.
 #[derive(Debug, Args, Clone)]
 pub struct CampaignOptions {
-    /// Relative spread of the true m_c, m_p, l around the config's values, in (0, 1).
-    #[arg(long, default_value_t = 0.3, allow_negative_numbers = true)]
-    pub spread: f64,
+    /// Relative spread of the true uncertain parameters around the config's values, in (0, 1) (default 0.3,
+    /// or `[robustness] spread`).
+    #[arg(long, allow_negative_numbers = true)]
+    pub spread: Option<f64>,
     /// A case diverges when ||x_e||_T exceeds this factor times its best iteration.
     #[arg(long, value_name = "FACTOR", default_value_t = 100.0)]
     pub growth_factor: f64,
 }
 
+/// The spread used when neither --spread nor `[robustness] spread` gives one.
+pub const DEFAULT_SPREAD: f64 = 0.3;
+
 impl CampaignOptions {
+    /// The spread: --spread, else `[robustness] spread`, else [`DEFAULT_SPREAD`].
+    pub fn spread_for(&self, setup: &Setup) -> f64 {
+        self.spread.or(setup.robustness.spread).unwrap_or(DEFAULT_SPREAD)
+    }
+
     pub fn check(&self) -> Result<(), Failure> {
-        campaign::check_spread(self.spread).map_err(|e| Failure::BadInput(anyhow::anyhow!("invalid --spread: {e}")))?;
+        if let Some(spread) = self.spread {
+            campaign::check_spread(spread).map_err(|e| Failure::BadInput(anyhow::anyhow!("invalid --spread: {e}")))?;
+        }
         if !(self.growth_factor.is_finite() && self.growth_factor > 1.0) {
             return Err(Failure::BadInput(anyhow::anyhow!(
                 "invalid --growth-factor {}: must be finite and > 1",
@@ -83,6 +94,62 @@ pub fn check_cases(cases: impl IntoIterator<Item = CartPoleExperiment>) -> Resul
     Ok(())
 }
 
+/// One case of a corner campaign: its name, the ratios of its true parameters and its resolved setup.
+#[derive(Debug, Clone)]
+pub struct CampaignCase {
+    pub name: String,
+    pub ratios: Vec<(String, f64)>,
+    pub setup: Setup,
+}
+
+/// The nominal case and the corners of the setup's uncertain parameters (`[robustness] parameters`; the
+/// cart-pole's m_c, m_p, l by default) at +-spread, each with the growth factor set; only the nominal case
+/// when `corners` is false. Every case is checked before anything is created.
+pub fn campaign_cases(setup: &Setup, spread: f64, corners: bool, growth_factor: f64) -> Result<Vec<CampaignCase>, Failure> {
+    let bad = |e: anyhow::Error| Failure::BadInput(e);
+    campaign::check_spread(spread).map_err(|e| bad(anyhow::anyhow!("invalid [robustness] spread: {e}")))?;
+    let names = setup.robust_parameters();
+    let cases = campaign::named_corner_cases(&names, spread)
+        .map_err(|e| bad(anyhow::anyhow!("invalid [robustness] parameters = {names:?}: {e}")))?;
+    let take = if corners { cases.len() } else { 1 };
+    let mut out = Vec::with_capacity(take);
+    for c in cases.into_iter().take(take) {
+        let mut case_setup = setup.with_true_ratios(&c.ratios).map_err(bad)?;
+        case_setup.experiment.simulation.divergence_factor = Some(growth_factor);
+        check_case(&case_setup).map_err(|e| bad(e.context(format!("the case {}", c.name))))?;
+        out.push(CampaignCase { name: c.name, ratios: c.ratios, setup: case_setup });
+    }
+    Ok(out)
+}
+
+/// Checks one case's true plant and simulation.
+fn check_case(setup: &Setup) -> Result<()> {
+    match setup.general()? {
+        Some(g) => {
+            g.simulation()?;
+        }
+        None => {
+            let e = &setup.experiment;
+            e.true_plant().and_then(|_| e.simulation()).and_then(|_| e.validate())?;
+        }
+    }
+    Ok(())
+}
+
+/// The ratio columns of the summaries: the cart-pole keeps `cart_mass_ratio`, `pendulum_mass_ratio`,
+/// `pendulum_length_ratio`; other parameters are `<name>_ratio`.
+pub fn ratio_columns(ratios: &[(String, f64)]) -> Vec<String> {
+    ratios
+        .iter()
+        .map(|(n, _)| match n.as_str() {
+            "m_c" => "cart_mass_ratio".to_string(),
+            "m_p" => "pendulum_mass_ratio".to_string(),
+            "l" => "pendulum_length_ratio".to_string(),
+            other => format!("{other}_ratio"),
+        })
+        .collect()
+}
+
 /// An optional iteration as a CSV field (empty for none).
 pub fn opt(x: Option<usize>) -> String {
     x.map_or(String::new(), |k| k.to_string())
@@ -123,70 +190,68 @@ pub fn robustness(args: &RobustnessArgs) -> Result<(), Failure> {
     }
     let (setup, name) = source.resolve()?;
     args.options.check()?;
-    let base = setup.experiment;
-    let cases = campaign::corner_cases(args.options.spread).map_err(|e| Failure::BadInput(e.into()))?;
+    let spread = args.options.spread_for(&setup);
+    let cases = campaign_cases(&setup, spread, true, args.options.growth_factor)?;
     let out = args.out.clone().unwrap_or_else(|| Path::new("results").join(format!("{name}-robustness")));
-    let base = with_growth(&base, args.options.growth_factor);
-    check_cases(cases.iter().map(|c| base.with_true_ratios(c.ratios)))?;
     let folder = output::OutputDir::lock(&out)?;
+    let parameters = setup.robust_parameters();
     println!(
-        "nmp-ilc robustness: {name}, law {}, {} cases (nominal + 8 corners at +-{:.0} %), {} iterations each -> {}",
+        "nmp-ilc robustness: {name}, law {}, {} cases (nominal + {} corners of {} at +-{:.0} %), {} iterations each -> {}",
         setup.law,
         cases.len(),
-        100.0 * args.options.spread,
-        base.simulation.iterations,
+        cases.len() - 1,
+        parameters.join(", "),
+        100.0 * spread,
+        setup.experiment.simulation.iterations,
         out.display()
     );
     let start = Instant::now();
-    let reports: Vec<RunReport> =
-        cases.par_iter().map(|c| run_case(&setup, &base.with_true_ratios(c.ratios))).collect::<Result<_, _>>()?;
+    let reports: Vec<RunReport> = cases
+        .par_iter()
+        .map(|c| c.setup.run(&mut NoObserver).map_err(Failure::BadInput))
+        .collect::<Result<_, _>>()?;
     let wall_s = start.elapsed().as_secs_f64();
 
-    let mut header = vec!["case", "cart_mass_ratio", "pendulum_mass_ratio", "pendulum_length_ratio"];
+    let ratio_names = ratio_columns(&cases[0].ratios);
+    let mut header: Vec<&str> = vec!["case"];
+    header.extend(ratio_names.iter().map(String::as_str));
     header.extend(ITERATION_COLUMNS);
     let rows = cases.iter().zip(&reports).flat_map(|(c, r)| {
         r.iterations.iter().map(move |m| {
-            let mut row = vec![
-                c.name.clone(),
-                num(c.ratios.cart_mass),
-                num(c.ratios.pendulum_mass),
-                num(c.ratios.pendulum_length),
-            ];
+            let mut row = vec![c.name.clone()];
+            row.extend(c.ratios.iter().map(|x| num(x.1)));
             row.extend(iteration_row(m));
             row
         })
     });
     output::write_csv(&out.join("robustness.csv"), &header, rows)?;
     let outcomes: Vec<Outcome> = reports.iter().map(Outcome::from).collect();
-    let summary_header = [
-        "case",
-        "cart_mass_ratio",
-        "pendulum_mass_ratio",
-        "pendulum_length_ratio",
+    let mut summary_header: Vec<&str> = vec!["case"];
+    summary_header.extend(ratio_names.iter().map(String::as_str));
+    summary_header.extend([
         "final_xe_rms_m",
         "min_xe_rms_m",
         "min_iteration",
         "diverged",
         "stopped_iteration",
         "reason",
-    ];
+    ]);
     let summary_rows = cases.iter().zip(&outcomes).map(|(c, o)| {
-        vec![
-            c.name.clone(),
-            num(c.ratios.cart_mass),
-            num(c.ratios.pendulum_mass),
-            num(c.ratios.pendulum_length),
+        let mut row = vec![c.name.clone()];
+        row.extend(c.ratios.iter().map(|x| num(x.1)));
+        row.extend([
             finite(o.final_xe_rms_m),
             finite(o.min_xe_rms_m),
             if o.iterations == 0 { String::new() } else { o.min_iteration.to_string() },
             o.diverged.to_string(),
             opt(o.stopped_iteration),
             o.reason.clone().unwrap_or_default(),
-        ]
+        ]);
+        row
     });
     output::write_csv(&out.join("robustness-summary.csv"), &summary_header, summary_rows)?;
-    let resolved = Setup { experiment: base, ..setup.clone() };
-    output::write_atomic(&out.join("config.toml"), crate::config::to_toml(&resolved, &name).as_bytes())?;
+    let resolved = &cases[0].setup;
+    output::write_atomic(&out.join("config.toml"), crate::config::to_toml(resolved, &name).as_bytes())?;
     let curves: Vec<plots::Curve> = cases
         .iter()
         .zip(&reports)
@@ -196,31 +261,32 @@ pub fn robustness(args: &RobustnessArgs) -> Result<(), Failure> {
             stopped: r.diverged(),
         })
         .collect();
+    let unit = setup.output_unit();
     plots::log_curves(
         &out,
         "fig9-robustness",
-        &format!("||x_e||_T per iteration, true m_c, m_p, l at +-{:.0} % ({name})", 100.0 * args.options.spread),
-        "||x_e||_T [m]",
+        &format!("||x_e||_T per iteration, true {} at +-{:.0} % ({name})", parameters.join(", "), 100.0 * spread),
+        &format!("||x_e||_T [{unit}]"),
         &curves,
     )?;
     folder.finish()?;
 
-    println!(
-        "{:<16} {:>5} {:>5} {:>5} {:>12} {:>12} {:>5}  outcome",
-        "case", "m_c", "m_p", "l", "final [m]", "min [m]", "at k"
-    );
+    let mut head = format!("{:<24}", "case");
+    for p in &parameters {
+        head.push_str(&format!(" {p:>6}"));
+    }
+    println!("{head} {:>12} {:>12} {:>5}  outcome", format!("final [{unit}]"), format!("min [{unit}]"), "at k");
     for (c, o) in cases.iter().zip(&outcomes) {
-        let outcome = outcome_text(o);
+        let mut line = format!("{:<24}", c.name);
+        for (_, r) in &c.ratios {
+            line.push_str(&format!(" {r:>6.2}"));
+        }
         println!(
-            "{:<16} {:>5.2} {:>5.2} {:>5.2} {:>12.3e} {:>12.3e} {:>5}  {}",
-            c.name,
-            c.ratios.cart_mass,
-            c.ratios.pendulum_mass,
-            c.ratios.pendulum_length,
+            "{line} {:>12.3e} {:>12.3e} {:>5}  {}",
             o.final_xe_rms_m,
             o.min_xe_rms_m,
             o.min_iteration,
-            outcome
+            outcome_text(o)
         );
     }
     let diverged = outcomes.iter().filter(|o| o.diverged).count();
@@ -512,6 +578,12 @@ pub fn sweep(args: &SweepArgs) -> Result<(), Failure> {
     let bad = |e: anyhow::Error| Failure::BadInput(e);
     let (setup, name) = args.source.resolve()?;
     args.options.check()?;
+    if setup.equations.is_some() {
+        return Err(bad(anyhow::anyhow!(
+            "sweep draws the cart-pole's m_c, m_p, l; for an equations plant use `nmp-ilc robustness` or \
+             `compare --corners` with [robustness] parameters (named Monte Carlo draws are not built yet)"
+        )));
+    }
     let base = setup.experiment;
     let samples = args.samples.ok_or_else(|| bad(anyhow::anyhow!("--samples N is required")))?;
     if samples == 0 {
@@ -530,7 +602,7 @@ pub fn sweep(args: &SweepArgs) -> Result<(), Failure> {
         return Err(bad(anyhow::anyhow!("invalid --threads {k}: must be between 1 and {MAX_THREADS}")));
     }
     let spec = SweepSpec {
-        spread: args.options.spread,
+        spread: args.options.spread_for(&setup),
         distribution,
         seed: args.seed,
         vary_disturbance: args.vary_disturbance,

@@ -5,14 +5,13 @@ use std::time::Instant;
 
 use anyhow::anyhow;
 use clap::Args;
-use nmp_ilc::campaign::{self, Case, Outcome};
+use nmp_ilc::campaign::Outcome;
 use nmp_ilc::{InitialFeedforward, LawSpec, NoObserver, RunReport};
 use rayon::prelude::*;
 
 use crate::Failure;
 use crate::campaigns::{CampaignOptions, finite, opt, outcome_text};
 use crate::commands::Source;
-use crate::config::Setup;
 use crate::output::{self, ITERATION_COLUMNS, iteration_row, num, plots};
 
 /// `nmp-ilc compare`.
@@ -54,15 +53,12 @@ pub fn compare(args: &CompareArgs) -> Result<(), Failure> {
     let mut specs = Vec::new();
     for n in &names {
         let spec = setup.spec_of(n).map_err(bad)?;
-        setup.experiment.build_law(&spec, setup.initial).map_err(|e| bad(e.into()))?;
         specs.push(spec);
     }
-    let all_cases = campaign::corner_cases(args.options.spread).map_err(|e| bad(e.into()))?;
-    let cases: Vec<Case> = if args.corners { all_cases } else { all_cases.into_iter().take(1).collect() };
+    let spread = args.options.spread_for(&setup);
+    let cases = crate::campaigns::campaign_cases(&setup, spread, args.corners, args.options.growth_factor)?;
     let out = args.out.clone().unwrap_or_else(|| Path::new("results").join(format!("{name}-compare")));
-    let mut base = setup.experiment;
-    base.simulation.divergence_factor = Some(args.options.growth_factor);
-    crate::campaigns::check_cases(cases.iter().map(|c| base.with_true_ratios(c.ratios)))?;
+    let base = cases[0].setup.experiment;
     let folder = output::OutputDir::lock(&out)?;
     let start_note =
         if setup.initial == InitialFeedforward::ModelInverse { ", each from v^0 = v_d (model inverse)" } else { "" };
@@ -78,9 +74,8 @@ pub fn compare(args: &CompareArgs) -> Result<(), Failure> {
     let reports: Vec<RunReport> = jobs
         .par_iter()
         .map(|&(l, c)| {
-            base.with_true_ratios(cases[c].ratios)
-                .run_with_law(&specs[l], setup.initial, &mut NoObserver)
-                .map_err(|e| Failure::BadInput(e.into()))
+            let case = &cases[c].setup;
+            case.run_law_on(&specs[l], &case.experiment, &mut NoObserver).map_err(Failure::BadInput)
         })
         .collect::<Result<_, _>>()?;
     let wall_s = start.elapsed().as_secs_f64();
@@ -97,12 +92,10 @@ pub fn compare(args: &CompareArgs) -> Result<(), Failure> {
     });
     output::write_csv(&out.join("compare.csv"), &header, rows)?;
     let outcomes: Vec<Outcome> = reports.iter().map(Outcome::from).collect();
-    let summary_header = [
-        "law",
-        "case",
-        "cart_mass_ratio",
-        "pendulum_mass_ratio",
-        "pendulum_length_ratio",
+    let ratio_names = crate::campaigns::ratio_columns(&cases[0].ratios);
+    let mut summary_header: Vec<&str> = vec!["law", "case"];
+    summary_header.extend(ratio_names.iter().map(String::as_str));
+    summary_header.extend([
         "final_xe_rms_m",
         "min_xe_rms_m",
         "first_below_1e-3",
@@ -110,15 +103,11 @@ pub fn compare(args: &CompareArgs) -> Result<(), Failure> {
         "first_below_1e-6",
         "diverged",
         "reason",
-    ];
+    ]);
     let summary_rows = jobs.iter().zip(&outcomes).map(|(&(l, c), o)| {
-        let r = cases[c].ratios;
-        vec![
-            names[l].to_string(),
-            cases[c].name.clone(),
-            num(r.cart_mass),
-            num(r.pendulum_mass),
-            num(r.pendulum_length),
+        let mut row = vec![names[l].to_string(), cases[c].name.clone()];
+        row.extend(cases[c].ratios.iter().map(|x| num(x.1)));
+        row.extend([
             finite(o.final_xe_rms_m),
             finite(o.min_xe_rms_m),
             opt(o.first_below_1e3),
@@ -126,11 +115,11 @@ pub fn compare(args: &CompareArgs) -> Result<(), Failure> {
             opt(o.first_below_1e6),
             o.diverged.to_string(),
             o.reason.clone().unwrap_or_default(),
-        ]
+        ]);
+        row
     });
     output::write_csv(&out.join("compare-summary.csv"), &summary_header, summary_rows)?;
-    let resolved = Setup { experiment: base, ..setup.clone() };
-    output::write_atomic(&out.join("config.toml"), crate::config::to_toml(&resolved, &name).as_bytes())?;
+    output::write_atomic(&out.join("config.toml"), crate::config::to_toml(&cases[0].setup, &name).as_bytes())?;
     let panels: Vec<(String, Vec<plots::Curve>)> = (0..cases.len())
         .map(|c| {
             let curves = (0..specs.len())
@@ -146,18 +135,18 @@ pub fn compare(args: &CompareArgs) -> Result<(), Failure> {
             (cases[c].name.clone(), curves)
         })
         .collect();
-    plots::log_curve_panels(&out, "compare", &format!("Learning laws compared ({name})"), "||x_e||_T [m]", &panels)?;
+    plots::log_curve_panels(&out, "compare", &format!("Learning laws compared ({name})"), &format!("||x_e||_T [{}]", setup.output_unit()), &panels)?;
     folder.finish()?;
 
     let fmt_k = |x: Option<usize>| x.map_or("-".to_string(), |k| k.to_string());
     println!(
-        "{:<17} {:<14} {:>11} {:>11} {:>5} {:>5} {:>5}  outcome",
-        "law", "case", "final [m]", "min [m]", "<1e-3", "<1e-4", "<1e-6"
+        "{:<17} {:<24} {:>11} {:>11} {:>5} {:>5} {:>5}  outcome",
+        "law", "case", "final", "min", "<1e-3", "<1e-4", "<1e-6"
     );
     for (&(l, c), o) in jobs.iter().zip(&outcomes) {
         let outcome = outcome_text(o);
         println!(
-            "{:<17} {:<14} {:>11.3e} {:>11.3e} {:>5} {:>5} {:>5}  {}",
+            "{:<17} {:<24} {:>11.3e} {:>11.3e} {:>5} {:>5} {:>5}  {}",
             names[l],
             cases[c].name,
             o.final_xe_rms_m,

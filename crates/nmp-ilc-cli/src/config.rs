@@ -463,6 +463,15 @@ impl Setup {
         self.equations.as_ref().map(|eq| crate::equations::experiment(eq, &self.experiment)).transpose()
     }
 
+    /// The tracked output's unit (`m` for the cart-pole).
+    pub fn output_unit(&self) -> String {
+        match &self.equations {
+            None => "m".to_string(),
+            Some(eq) if eq.output_unit.is_empty() => "output unit".to_string(),
+            Some(eq) => eq.output_unit.clone(),
+        }
+    }
+
     /// Names of the uncertain parameters of robustness and compare --corners.
     pub fn robust_parameters(&self) -> Vec<String> {
         match (&self.robustness.parameters, &self.equations) {

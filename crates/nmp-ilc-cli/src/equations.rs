@@ -426,6 +426,8 @@ output_unit = "rad"
 input_unit = "V"
 excursion = ["alpha"]
 initial_state = [0.0, 0.05, 0.0, 0.0]
+[robustness]
+parameters = ["m_p", "L_p", "L_r"]
 [controller]
 c0 = 10.0
 rho = 10.0
@@ -442,14 +444,17 @@ const DOUBLE_CART_POLE: &str = r#"
 model = "equations"
 coordinates = ["x", "theta_1", "theta_2"]
 velocities = ["x_dot", "theta_1_dot", "theta_2_dot"]
-parameters = { m_0 = 1.0, m_1 = 0.1, m_2 = 0.1, l_1 = 0.5, l_2 = 0.5, g = 9.81 }
-mass_matrix = [["m_0 + m_1 + m_2", "(m_1 + m_2)*l_1*cos(theta_1)", "m_2*l_2*cos(theta_2)"], ["(m_1 + m_2)*l_1*cos(theta_1)", "(m_1 + m_2)*l_1^2", "m_2*l_1*l_2*cos(theta_1 - theta_2)"], ["m_2*l_2*cos(theta_2)", "m_2*l_1*l_2*cos(theta_1 - theta_2)", "m_2*l_2^2"]]
+parameters = { m_c = 1.0, m_1 = 0.1, m_2 = 0.1, l_1 = 0.5, l_2 = 0.5, g = 9.81 }
+mass_matrix = [["m_c + m_1 + m_2", "(m_1 + m_2)*l_1*cos(theta_1)", "m_2*l_2*cos(theta_2)"], ["(m_1 + m_2)*l_1*cos(theta_1)", "(m_1 + m_2)*l_1^2", "m_2*l_1*l_2*cos(theta_1 - theta_2)"], ["m_2*l_2*cos(theta_2)", "m_2*l_1*l_2*cos(theta_1 - theta_2)", "m_2*l_2^2"]]
 forces = ["u + (m_1 + m_2)*l_1*sin(theta_1)*theta_1_dot^2 + m_2*l_2*sin(theta_2)*theta_2_dot^2", "-m_2*l_1*l_2*sin(theta_1 - theta_2)*theta_2_dot^2 + (m_1 + m_2)*g*l_1*sin(theta_1)", "m_2*l_1*l_2*sin(theta_1 - theta_2)*theta_1_dot^2 + m_2*g*l_2*sin(theta_2)"]
 output = "x"
 output_unit = "m"
 input_unit = "N"
 excursion = ["theta_1", "theta_2"]
 initial_state = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+[robustness]
+parameters = ["m_c", "l_1", "l_2"]
+spread = 0.15
 [controller]
 c0 = 10.0
 rho = 10.0

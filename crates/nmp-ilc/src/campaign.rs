@@ -77,6 +77,65 @@ pub fn corner_cases(spread: f64) -> Result<Vec<Case>> {
     Ok(cases)
 }
 
+/// One case of a campaign over named parameters: its name and the ratios of the true parameters.
+#[derive(Debug, Clone, PartialEq)]
+pub struct NamedCase {
+    /// `nominal`, or the signs of the corner, e.g. `m_c+ L_1-`.
+    pub name: String,
+    /// `(parameter name, true / nominal)`.
+    pub ratios: Vec<(String, f64)>,
+}
+
+/// Most named parameters of a corner campaign (2^10 = 1024 corners).
+pub const MAX_CORNER_PARAMETERS: usize = 10;
+
+/// The nominal case and the `2^k` corners of the named parameters at `1 +- spread`, the last name varying
+/// fastest; for `["m_c", "m_p", "l"]` the same cases, names and order as [`corner_cases`].
+///
+/// # Errors
+/// [`Error::InvalidParameter`] for a spread outside (0, 1), no names, more than
+/// [`MAX_CORNER_PARAMETERS`] or a name given twice.
+///
+/// # Example
+/// ```
+/// let names = ["m_c".to_string(), "L_1".to_string()];
+/// let cases = nmp_ilc::campaign::named_corner_cases(&names, 0.2)?;
+/// assert_eq!(cases.len(), 5);
+/// assert_eq!(cases[2].name, "m_c- L_1+");
+/// assert!((cases[2].ratios[1].1 - 1.2).abs() < 1e-15);
+/// # Ok::<(), nmp_ilc::Error>(())
+/// ```
+pub fn named_corner_cases(names: &[String], spread: f64) -> Result<Vec<NamedCase>> {
+    check_spread(spread)?;
+    let k = names.len();
+    if k == 0 || k > MAX_CORNER_PARAMETERS {
+        return Err(Error::InvalidParameter {
+            name: "parameters",
+            value: k as f64,
+            requirement: "must name 1 to 10 parameters of the true plant",
+        });
+    }
+    if (1..k).any(|i| names[..i].contains(&names[i])) {
+        return Err(Error::InvalidParameter {
+            name: "parameters",
+            value: k as f64,
+            requirement: "must not name a parameter twice",
+        });
+    }
+    let mut cases = vec![NamedCase { name: "nominal".into(), ratios: names.iter().map(|n| (n.clone(), 1.0)).collect() }];
+    for bits in 0..(1u32 << k) {
+        let mut label = Vec::with_capacity(k);
+        let mut ratios = Vec::with_capacity(k);
+        for (i, n) in names.iter().enumerate() {
+            let up = bits & (1 << (k - 1 - i)) != 0;
+            label.push(format!("{n}{}", if up { '+' } else { '-' }));
+            ratios.push((n.clone(), if up { 1.0 + spread } else { 1.0 - spread }));
+        }
+        cases.push(NamedCase { name: label.join(" "), ratios });
+    }
+    Ok(cases)
+}
+
 impl CartPoleExperiment {
     /// This experiment with the TRUE plant's m_c, m_p, l scaled by `ratios`; the nominal model (the
     /// controller side) is left as it is.
@@ -238,6 +297,23 @@ impl From<&RunReport> for Outcome {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn named_corners_of_the_cart_pole_are_the_corner_cases() {
+        let names: Vec<String> = ["m_c", "m_p", "l"].iter().map(|s| s.to_string()).collect();
+        let named = named_corner_cases(&names, 0.3).unwrap();
+        let old = corner_cases(0.3).unwrap();
+        assert_eq!(named.len(), old.len());
+        for (a, b) in named.iter().zip(&old) {
+            assert_eq!(a.name, b.name);
+            let r = [b.ratios.cart_mass, b.ratios.pendulum_mass, b.ratios.pendulum_length];
+            for (x, y) in a.ratios.iter().zip(r) {
+                assert!((x.1 - y).abs() < 1e-15);
+            }
+        }
+        assert!(named_corner_cases(&[], 0.3).is_err());
+        assert!(named_corner_cases(&["a".into(), "a".into()], 0.3).is_err());
+    }
 
     #[test]
     fn draws_depend_only_on_seed_and_index() {
