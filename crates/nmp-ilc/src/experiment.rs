@@ -12,7 +12,7 @@ use crate::learning::{
 };
 use crate::model_inverse::ModelInverse;
 use crate::normal_form::{CartPoleNormalForm, NormalForm};
-use crate::plant::{CartPole, CartPoleParameters, Friction, InputDisturbance};
+use crate::plant::{CartPole, CartPoleParameters, Friction, FrictionModel, InputDisturbance};
 use crate::reference::{PeriodicReference, ReferenceShape};
 use crate::simulation::{ClosedLoopSimulation, SimulationSettings, samples_per_period};
 
@@ -33,6 +33,8 @@ pub struct PlantSpec {
     pub viscous_friction_n_s_per_m: f64,
     /// tanh smoothing of sgn [m/s]; 0: exact sgn.
     pub coulomb_smoothing_m_s: f64,
+    /// How the exact sgn is integrated (switched system or sampled sign); no effect when smoothed.
+    pub friction_model: FrictionModel,
 }
 
 /// Controller design parameters.
@@ -64,8 +66,10 @@ pub struct ReferenceSpec {
 /// Integration and run-length settings.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SimulationSpec {
-    /// h [s].
+    /// Control (sample) period h [s].
     pub step_s: f64,
+    /// Integration steps per control period (>= 1), u held over the period.
+    pub substeps: usize,
     /// Iterations.
     pub iterations: usize,
     /// |theta| limit [rad] of the design region.
@@ -106,6 +110,7 @@ impl CartPoleExperiment {
                 coulomb_friction_n: 0.0,
                 viscous_friction_n_s_per_m: 0.0,
                 coulomb_smoothing_m_s: 0.0,
+                friction_model: FrictionModel::Switched,
             },
             model: CartPoleParameters::PAPER,
             controller: ControllerSpec { c0: 10.0, rho: 10.0, learning_gain: -8.0, wait_periods: 2 },
@@ -115,7 +120,13 @@ impl CartPoleExperiment {
                 peak_to_peak_m: 0.1,
                 transition_s: 0.5,
             },
-            simulation: SimulationSpec { step_s: 1e-3, iterations: 30, max_angle_rad: 1.0, divergence_factor: None },
+            simulation: SimulationSpec {
+                step_s: 1e-3,
+                substeps: 1,
+                iterations: 30,
+                max_angle_rad: 1.0,
+                divergence_factor: None,
+            },
         }
     }
 
@@ -128,7 +139,8 @@ impl CartPoleExperiment {
         CartPole::new(
             p.parameters,
             InputDisturbance::sine(p.disturbance_amplitude_n, p.disturbance_frequency_hz)?,
-            Friction::new(p.coulomb_friction_n, p.viscous_friction_n_s_per_m, p.coulomb_smoothing_m_s)?,
+            Friction::new(p.coulomb_friction_n, p.viscous_friction_n_s_per_m, p.coulomb_smoothing_m_s)?
+                .with_model(p.friction_model),
         )
     }
 
@@ -163,8 +175,11 @@ impl CartPoleExperiment {
     /// Any invalid parameter of the plant, the model, the design, the reference or the simulation.
     pub fn simulation(&self) -> Result<CartPoleSimulation> {
         let controller = StateFeedbackController::new(self.nominal_model()?, self.controller.rho)?;
-        let settings =
-            SimulationSettings { step_s: self.simulation.step_s, max_excursion: self.simulation.max_angle_rad };
+        let settings = SimulationSettings {
+            step_s: self.simulation.step_s,
+            substeps: self.simulation.substeps,
+            max_excursion: self.simulation.max_angle_rad,
+        };
         ClosedLoopSimulation::new(
             self.true_plant()?,
             controller,

@@ -62,8 +62,12 @@ pub use learning::{
 };
 pub use model_inverse::{HoldRule, ModelInverse, ModelInverseSettings};
 pub use normal_form::{CartPoleBlocks, CartPoleNormalForm, NormalForm, NormalFormLinearization};
-pub use plant::{CartPole, CartPoleParameters, Friction, InputDisturbance, Plant};
+pub use plant::{
+    CartPole, CartPoleParameters, CoulombContact, CoulombMode, Friction, FrictionModel, InputDisturbance, Plant,
+    SwitchedStep, switched_coulomb_step,
+};
 pub use reference::{PeriodicReference, ReferenceSample, ReferenceShape};
 pub use simulation::{
-    ClosedLoopSimulation, PeriodRecord, RepetitiveProcess, SimulationSettings, rk4_step, samples_per_period,
+    ClosedLoopSimulation, MAX_SUBSTEPS, PeriodRecord, RepetitiveProcess, SimulationSettings, rk4_step,
+    samples_per_period,
 };

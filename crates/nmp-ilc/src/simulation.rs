@@ -1,12 +1,14 @@
 //! Integration of the true plant under the sampled controller u = K x_hat + v (14), the input held
-//! between samples (zero-order hold), as on a real rig.
+//! between samples (zero-order hold), as on a real rig. The plant may be integrated in several steps per
+//! sample ([`SimulationSettings::substeps`]); exact Coulomb friction is integrated as a switched system by
+//! the plant ([`Plant::advance`]).
 
 use nalgebra::SVector;
 
 use crate::design::StateFeedbackController;
 use crate::error::{Error, Result, positive};
 use crate::normal_form::NormalForm;
-use crate::plant::Plant;
+use crate::plant::{CoulombMode, Plant};
 use crate::reference::PeriodicReference;
 
 /// One classical Runge-Kutta (RK4) step of `z' = f(t, z)` from `(t_s, z)` over `step_s`.
@@ -151,18 +153,24 @@ pub trait RepetitiveProcess {
     fn run_period(&mut self, feedforward: &[f64], record: &mut PeriodRecord) -> Result<()>;
 }
 
+/// Most integration steps per control period.
+pub const MAX_SUBSTEPS: usize = 1000;
+
 /// Integration settings.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SimulationSettings {
-    /// Integration step = sample period h [s].
+    /// Control (sample) period h [s]: the controller samples the state and updates u every h.
     pub step_s: f64,
+    /// Integration steps per control period (>= 1): the plant is integrated at `h / substeps` with u held
+    /// over the whole period (zero-order hold). 1: one RK4 step per sample.
+    pub substeps: usize,
     /// The run stops when |excursion| exceeds this (|theta| [rad] for the cart-pole).
     pub max_excursion: f64,
 }
 
 impl Default for SimulationSettings {
     fn default() -> Self {
-        Self { step_s: 1e-3, max_excursion: 1.0 }
+        Self { step_s: 1e-3, substeps: 1, max_excursion: 1.0 }
     }
 }
 
@@ -173,10 +181,12 @@ pub struct ClosedLoopSimulation<P, M, const N: usize> {
     plant: P,
     controller: StateFeedbackController<M, N>,
     step_s: f64,
+    substeps: usize,
     max_excursion: f64,
     reference_position: Vec<f64>,
     reference_output: Vec<f64>,
     state: SVector<f64, N>,
+    contact: CoulombMode,
     periods_done: u64,
 }
 
@@ -185,7 +195,7 @@ impl<P: Plant<N>, M: NormalForm<N>, const N: usize> ClosedLoopSimulation<P, M, N
     ///
     /// # Errors
     /// [`Error::PeriodNotMultipleOfStep`] if T is not a whole number of steps; [`Error::InvalidParameter`]
-    /// for a bad step, limit or initial state.
+    /// for a bad step, number of substeps (1 ..= [`MAX_SUBSTEPS`]), limit or initial state.
     pub fn new(
         plant: P,
         controller: StateFeedbackController<M, N>,
@@ -194,6 +204,13 @@ impl<P: Plant<N>, M: NormalForm<N>, const N: usize> ClosedLoopSimulation<P, M, N
         settings: SimulationSettings,
     ) -> Result<Self> {
         let n = samples_per_period(reference.period_s(), settings.step_s)?;
+        if !(1..=MAX_SUBSTEPS).contains(&settings.substeps) {
+            return Err(Error::InvalidParameter {
+                name: "substeps",
+                value: settings.substeps as f64,
+                requirement: "must be an integer in 1 ..= 1000",
+            });
+        }
         positive("max_angle_rad", settings.max_excursion)?;
         if let Some(&bad) = initial_state.iter().find(|v| !v.is_finite()) {
             return Err(Error::InvalidParameter { name: "initial_state", value: bad, requirement: "must be finite" });
@@ -210,10 +227,12 @@ impl<P: Plant<N>, M: NormalForm<N>, const N: usize> ClosedLoopSimulation<P, M, N
             plant,
             controller,
             step_s: h,
+            substeps: settings.substeps,
             max_excursion: settings.max_excursion,
             reference_position,
             reference_output,
             state: initial_state,
+            contact: CoulombMode::Undecided,
             periods_done: 0,
         })
     }
@@ -221,6 +240,17 @@ impl<P: Plant<N>, M: NormalForm<N>, const N: usize> ClosedLoopSimulation<P, M, N
     /// The current plant state.
     pub fn state(&self) -> &SVector<f64, N> {
         &self.state
+    }
+
+    /// Integration steps per control period.
+    pub fn substeps(&self) -> usize {
+        self.substeps
+    }
+
+    /// The mode of the plant's Coulomb contact at the current state ([`CoulombMode::Undecided`] before the
+    /// first step, and for plants without one).
+    pub fn contact_mode(&self) -> CoulombMode {
+        self.contact
     }
 
     /// The controller.
@@ -301,8 +331,15 @@ impl<P: Plant<N>, M: NormalForm<N>, const N: usize> RepetitiveProcess for Closed
             record.control[i] = u;
             record.feedforward[i] = v;
             record.states[i * N..(i + 1) * N].copy_from_slice(z.as_slice());
-            let plant = &self.plant;
-            z = rk4_step(|t, z| plant.derivative(t, z, u), t, &z, h);
+            // u is held over the whole control period; the plant is integrated in `substeps` steps.
+            if self.substeps == 1 {
+                z = self.plant.advance(t, &z, u, h, &mut self.contact);
+            } else {
+                let hs = h / self.substeps as f64;
+                for s in 0..self.substeps {
+                    z = self.plant.advance(t + s as f64 * hs, &z, u, hs, &mut self.contact);
+                }
+            }
             self.state = z;
         }
         self.periods_done += 1;

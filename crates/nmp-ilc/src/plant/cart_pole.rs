@@ -2,7 +2,7 @@
 
 use nalgebra::SVector;
 
-use super::{Friction, InputDisturbance, Plant};
+use super::{CoulombContact, CoulombMode, Friction, InputDisturbance, Plant, switched_coulomb_step};
 use crate::error::{Result, positive};
 
 /// Physical parameters sigma = [m_c, m_p, g, l] (1b), unchecked; [`CartPoleParameters::validate`] checks them.
@@ -65,6 +65,24 @@ impl CartPoleParameters {
         let x_acc = (-m_p * g * s * c + m_p * l * w2 * s + force_n) * inv_m;
         let th_acc = ((m_c + m_p) * g / l * s - m_p * w2 * s * c - force_n * c / l) * inv_m;
         SVector::<f64, 4>::new(z[1], x_acc, z[3], th_acc)
+    }
+
+    /// The dynamics with the cart held at rest (x_c' = 0, x_c'' = 0): the pendulum on a fixed pivot, and
+    /// the horizontal force on the cart that holds it there.
+    ///
+    /// From the Lagrangian `L = (m_c + m_p) x'^2 / 2 + m_p l x' theta' cos(theta) + m_p l^2 theta'^2 / 2
+    /// - m_p g l cos(theta)`, the Euler-Lagrange equations are
+    /// `(m_c + m_p) x'' + m_p l (theta'' cos(theta) - theta'^2 sin(theta)) = F` and
+    /// `x'' cos(theta) + l theta'' = g sin(theta)`. With `x'' = 0` the second gives
+    /// `theta'' = (g / l) sin(theta)` and the first the force that keeps the cart at rest,
+    /// `F_hold = m_p l (theta'' cos(theta) - theta'^2 sin(theta)) = m_p g sin(theta) cos(theta) - m_p l theta'^2 sin(theta)`.
+    /// Returns `(theta'', F_hold)`; with the total force `F = F_hold`, [`CartPoleParameters::vector_field`]
+    /// gives `x'' = 0` and the same theta''.
+    #[inline]
+    pub fn held_cart(&self, z: &SVector<f64, 4>) -> (f64, f64) {
+        let (m_p, g, l) = (self.pendulum_mass_kg, self.gravity_m_s2, self.pendulum_length_m);
+        let (s, c) = z[2].sin_cos();
+        (g / l * s, m_p * g * s * c - m_p * l * z[3] * z[3] * s)
     }
 
     /// Total mechanical energy [J] of the frictionless plant (kinetic + potential, zero at theta = pi/2):
@@ -131,6 +149,17 @@ impl Plant<4> for CartPole {
         self.parameters.vector_field(z, force)
     }
 
+    /// With exact Coulomb friction under [`crate::FrictionModel::Switched`], the switched system
+    /// ([`switched_coulomb_step`] through [`CoulombContact`]); otherwise one RK4 step of the vector field.
+    #[inline]
+    fn advance(&self, t_s: f64, z: &SVector<f64, 4>, u: f64, step_s: f64, mode: &mut CoulombMode) -> SVector<f64, 4> {
+        if self.friction.is_switched() {
+            switched_coulomb_step(self, t_s, z, u, step_s, mode).state
+        } else {
+            crate::simulation::rk4_step(|t, z| self.derivative(t, z, u), t_s, z, step_s)
+        }
+    }
+
     fn tracked_output(&self, z: &SVector<f64, 4>) -> f64 {
         z[0]
     }
@@ -141,6 +170,36 @@ impl Plant<4> for CartPole {
 
     fn excursion(&self, z: &SVector<f64, 4>) -> f64 {
         z[2]
+    }
+}
+
+/// The cart's Coulomb contact: v = x_c', kinetic friction `F_c s + b v` while sliding, the pendulum on a
+/// held cart while stuck ([`CartPoleParameters::held_cart`]).
+impl CoulombContact<4> for CartPole {
+    fn velocity_index(&self) -> usize {
+        1
+    }
+
+    fn coulomb_level_n(&self) -> f64 {
+        self.friction.coulomb_n()
+    }
+
+    #[inline]
+    fn sliding_derivative(&self, t_s: f64, z: &SVector<f64, 4>, u: f64, sign: f64) -> SVector<f64, 4> {
+        let friction = self.friction.coulomb_n() * sign + self.friction.viscous_n_s_per_m() * z[1];
+        self.parameters.vector_field(z, u + self.disturbance.force_n(t_s) - friction)
+    }
+
+    #[inline]
+    fn stuck_derivative(&self, _t_s: f64, z: &SVector<f64, 4>, _u: f64) -> SVector<f64, 4> {
+        SVector::<f64, 4>::new(0.0, 0.0, z[3], self.parameters.held_cart(z).0)
+    }
+
+    /// `R = u + d(t) - F_hold(theta, theta')`: the friction force that makes the total force on the cart
+    /// `u + d - R` equal to the holding force (the viscous term is 0 at rest).
+    #[inline]
+    fn holding_force_n(&self, t_s: f64, z: &SVector<f64, 4>, u: f64) -> f64 {
+        u + self.disturbance.force_n(t_s) - self.parameters.held_cart(z).1
     }
 }
 

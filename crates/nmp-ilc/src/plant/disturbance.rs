@@ -47,23 +47,62 @@ impl Default for InputDisturbance {
     }
 }
 
+/// How the exact sign of the Coulomb term (`smoothing_m_s = 0`) is integrated.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum FrictionModel {
+    /// The switched system: stick (v = 0, held by static friction up to F_c) and slip (kinetic friction
+    /// `F_c sgn(v)`), every switch located within the step ([`crate::plant::switched_coulomb_step`]).
+    /// Independent of the step, up to the integrator's own error.
+    #[default]
+    Switched,
+    /// `sgn(v)` evaluated at the RK4 stages, the switches not located: the velocity chatters around 0
+    /// while the cart should stick, and the results depend on the step (the model of earlier versions).
+    Sampled,
+}
+
+impl FrictionModel {
+    /// Every model.
+    pub const ALL: [Self; 2] = [Self::Switched, Self::Sampled];
+    /// Their config names.
+    pub const ALL_NAMES: [&'static str; 2] = ["switched", "sampled"];
+
+    /// The config name.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Self::Switched => "switched",
+            Self::Sampled => "sampled",
+        }
+    }
+
+    /// The model of a config name.
+    pub fn from_name(name: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|k| k.name() == name)
+    }
+}
+
 /// Coulomb plus viscous friction on the cart, `F_fr(v) = F_c sgn(v) + b v` [N], opposing the motion.
 ///
-/// With `smoothing_m_s = 0` the sign is exact (`sgn(0) = 0`), as in the paper: while the reference holds
-/// still the cart then sticks and slips, which is real physics. With `smoothing_m_s = eps > 0`, `sgn(v)`
-/// is replaced by `tanh(v / eps)`, a smooth model that is easier on a fixed-step integrator.
+/// With `smoothing_m_s = 0` the sign is exact, as in the paper: while the reference holds still the cart
+/// then sticks and slips, which is real physics. The [`FrictionModel`] says how that is integrated:
+/// `Switched` (the default) as the switched system, stick with `|F_fr| <= F_c` at v = 0 and slip, every
+/// switch located; `Sampled` with `sgn(0) = 0` at the RK4 stages ([`Friction::force_n`]).
+/// With `smoothing_m_s = eps > 0`, `sgn(v)` is replaced by `tanh(v / eps)`: a smooth model, integrated as
+/// it is whatever the [`FrictionModel`] (which then does not matter). With `F_c = 0` neither matters.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Friction {
     coulomb_n: f64,
     viscous_n_s_per_m: f64,
     smoothing_m_s: f64,
+    model: FrictionModel,
 }
 
 impl Friction {
     /// No friction.
-    pub const NONE: Self = Self { coulomb_n: 0.0, viscous_n_s_per_m: 0.0, smoothing_m_s: 0.0 };
+    pub const NONE: Self =
+        Self { coulomb_n: 0.0, viscous_n_s_per_m: 0.0, smoothing_m_s: 0.0, model: FrictionModel::Switched };
 
-    /// Coulomb level `F_c` [N], viscous coefficient `b` [N s/m] and sign smoothing `eps` [m/s] (0: exact).
+    /// Coulomb level `F_c` [N], viscous coefficient `b` [N s/m] and sign smoothing `eps` [m/s] (0: exact),
+    /// with the exact sign integrated as the switched system ([`FrictionModel::Switched`]).
     ///
     /// # Errors
     /// [`crate::Error::InvalidParameter`] if any value is negative or not finite.
@@ -71,7 +110,23 @@ impl Friction {
         non_negative("coulomb_friction_n", coulomb_n)?;
         non_negative("viscous_friction_n_s_per_m", viscous_n_s_per_m)?;
         non_negative("coulomb_smoothing_m_s", smoothing_m_s)?;
-        Ok(Self { coulomb_n, viscous_n_s_per_m, smoothing_m_s })
+        Ok(Self { coulomb_n, viscous_n_s_per_m, smoothing_m_s, model: FrictionModel::Switched })
+    }
+
+    /// The same friction with the exact sign integrated by `model`.
+    pub fn with_model(self, model: FrictionModel) -> Self {
+        Self { model, ..self }
+    }
+
+    /// How the exact sign is integrated.
+    pub fn model(&self) -> FrictionModel {
+        self.model
+    }
+
+    /// Whether the plant must be integrated as a switched system: an exact sign (`eps = 0`) with
+    /// `F_c > 0` under [`FrictionModel::Switched`].
+    pub fn is_switched(&self) -> bool {
+        self.model == FrictionModel::Switched && self.coulomb_n > 0.0 && self.smoothing_m_s == 0.0
     }
 
     /// Coulomb level F_c [N].
@@ -89,7 +144,8 @@ impl Friction {
         self.smoothing_m_s
     }
 
-    /// F_fr(v) [N] for cart velocity `v` [m/s].
+    /// F_fr(v) [N] for cart velocity `v` [m/s], with `sgn(0) = 0` (the sampled model; the switched one
+    /// uses it only off v = 0).
     #[inline]
     pub fn force_n(&self, velocity_m_s: f64) -> f64 {
         let sign = if self.smoothing_m_s > 0.0 {

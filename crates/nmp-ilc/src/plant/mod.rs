@@ -4,10 +4,14 @@
 //! (physical) output and the quantity whose size bounds the region where the design holds.
 
 mod cart_pole;
+mod coulomb;
 mod disturbance;
 
 pub use cart_pole::{CartPole, CartPoleParameters};
-pub use disturbance::{Friction, InputDisturbance};
+pub use coulomb::{
+    BREAKAWAY_MARGIN, CoulombContact, CoulombMode, MAX_EVENTS_PER_STEP, SwitchedStep, switched_coulomb_step,
+};
+pub use disturbance::{Friction, FrictionModel, InputDisturbance};
 
 use nalgebra::SVector;
 
@@ -15,6 +19,16 @@ use nalgebra::SVector;
 pub trait Plant<const N: usize> {
     /// The vector field `z' = f(t, z, u)` of the true plant, including any disturbance and friction.
     fn derivative(&self, t_s: f64, z: &SVector<f64, N>, u: f64) -> SVector<f64, N>;
+
+    /// One integration step of `step_s` from `(t_s, z)` with the input `u` held. `mode` is the discrete
+    /// state of a Coulomb contact, carried from step to step by the simulation (plants without one ignore
+    /// it). The default is one RK4 step of [`Plant::derivative`]; a plant with exact Coulomb friction
+    /// integrates the switched system instead ([`switched_coulomb_step`]).
+    #[inline]
+    fn advance(&self, t_s: f64, z: &SVector<f64, N>, u: f64, step_s: f64, mode: &mut CoulombMode) -> SVector<f64, N> {
+        let _ = mode;
+        crate::simulation::rk4_step(|t, z| self.derivative(t, z, u), t_s, z, step_s)
+    }
 
     /// The physical output to track (cart position `x_c` [m] for the cart-pole).
     fn tracked_output(&self, z: &SVector<f64, N>) -> f64;
