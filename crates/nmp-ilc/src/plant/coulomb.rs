@@ -274,13 +274,14 @@ mod tests {
 
     #[test]
     fn breakaway_and_stop_are_located_within_the_step() {
-        use std::f64::consts::{FRAC_PI_6, PI};
-        let block = Block { a: 1.0 };
+        use std::f64::consts::PI;
+        let a = 0.7;
+        let block = Block { a };
         let mut mode = CoulombMode::Undecided;
         let h = 0.01;
         let mut z = Vector2::zeros();
         let mut switches = Vec::new();
-        for i in 0..350 {
+        for i in 0..380 {
             let t = i as f64 * h;
             let before = mode;
             let step = switched_coulomb_step(&block, t, &z, 0.0, h, &mut mode);
@@ -289,16 +290,17 @@ mod tests {
                 switches.push((t, mode, step.events));
             }
         }
-        // Stuck from t = 0 until sin t = 0.5 (t = pi/6), then sliding forward with v' = sin t - 0.5:
-        // v(t) = cos(pi/6) - cos t - (t - pi/6) / 2, which is 0 again at t1 ~ 2.62 where sin t1 < 0.5, so
-        // it sticks there and stays until sin t = -0.5 (t = 7 pi/6 = 3.67).
+        // Stuck from t = 0 until a sin t = 0.5 (t_b = 0.796), then sliding forward with v' = a sin t - 0.5:
+        // v(t) = a (cos t_b - cos t) - (t - t_b) / 2, which is 0 again at t1 ~ 3.17 where |a sin t1| < 0.5,
+        // so it sticks there and stays until a sin t = -0.5 (t = pi + t_b = 3.94).
+        let t_b = (0.5 / a).asin();
         assert_eq!(switches.len(), 3, "{switches:?}");
         assert_eq!((switches[0].1, switches[0].2), (CoulombMode::Stuck, 0));
         let (t_break, m, n) = switches[1];
         assert_eq!((m, n), (CoulombMode::SlidingPositive, 1));
-        assert!(t_break < FRAC_PI_6 && FRAC_PI_6 < t_break + h);
-        let v = |t: f64| FRAC_PI_6.cos() - t.cos() - 0.5 * (t - FRAC_PI_6);
-        let (mut lo, mut hi) = (1.0, 3.0);
+        assert!(t_break < t_b && t_b < t_break + h);
+        let v = |t: f64| a * (t_b.cos() - t.cos()) - 0.5 * (t - t_b);
+        let (mut lo, mut hi) = (2.0, 3.5);
         for _ in 0..100 {
             let mid = 0.5 * (lo + hi);
             if v(mid) > 0.0 { lo = mid } else { hi = mid }
@@ -306,10 +308,10 @@ mod tests {
         let (t_stop, m, n) = switches[2];
         assert_eq!((m, n), (CoulombMode::Stuck, 1));
         assert!(t_stop < lo && lo < t_stop + h, "stop at {lo}, switch {:?}", switches[2]);
-        assert!(lo < 7.0 * PI / 6.0 && lo.sin() < 0.5);
+        assert!(lo < PI + t_b && (a * lo.sin()).abs() < 0.5);
         // Held where it stopped: x(t1) in closed form, v exactly 0. Located switches keep RK4's order:
         // the error is that of the smooth pieces (~h^4), not O(h) of a switch smeared over a step.
-        let x_stop = FRAC_PI_6.cos() * (lo - FRAC_PI_6) - (lo.sin() - 0.5) - 0.25 * (lo - FRAC_PI_6).powi(2);
+        let x_stop = a * t_b.cos() * (lo - t_b) - a * (lo.sin() - t_b.sin()) - 0.25 * (lo - t_b).powi(2);
         assert_eq!(mode, CoulombMode::Stuck);
         assert_eq!(z[1], 0.0);
         assert!((z[0] - x_stop).abs() < 1e-9, "x = {}, closed form {x_stop}", z[0]);
