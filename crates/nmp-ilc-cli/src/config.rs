@@ -3,8 +3,8 @@
 
 use anyhow::{Context, Result, bail};
 use nmp_ilc::{
-    CartPoleExperiment, CartPoleParameters, HarmonicInverseSettings, HarmonicNewtonSettings, InitialFeedforward,
-    LawSpec, NominalMapKind, Observer, ReferenceShape, RunReport,
+    CartPoleExperiment, CartPoleParameters, FrictionModel, HarmonicInverseSettings, HarmonicNewtonSettings,
+    InitialFeedforward, LawSpec, NominalMapKind, Observer, ReferenceShape, RunReport,
 };
 use serde::Deserialize;
 
@@ -22,6 +22,7 @@ pub struct PlantSection {
     pub coulomb_friction_n: Option<f64>,
     pub viscous_friction_n_s_per_m: Option<f64>,
     pub coulomb_smoothing_m_s: Option<f64>,
+    pub friction_model: Option<String>,
 }
 
 /// `[model]`: nominal parameters of the controller; a missing key takes the plant's value.
@@ -68,6 +69,7 @@ pub struct ReferenceSection {
 #[serde(deny_unknown_fields)]
 pub struct SimulationSection {
     pub step_s: Option<f64>,
+    pub substeps: Option<i64>,
     pub iterations: Option<i64>,
     pub max_angle_rad: Option<f64>,
 }
@@ -157,6 +159,14 @@ impl ConfigFile {
         set(&mut e.plant.coulomb_friction_n, p.coulomb_friction_n);
         set(&mut e.plant.viscous_friction_n_s_per_m, p.viscous_friction_n_s_per_m);
         set(&mut e.plant.coulomb_smoothing_m_s, p.coulomb_smoothing_m_s);
+        if let Some(name) = &p.friction_model {
+            e.plant.friction_model = FrictionModel::from_name(name).with_context(|| {
+                format!(
+                    "invalid [plant] friction_model = {name:?}: must be one of {}",
+                    quoted(&FrictionModel::ALL_NAMES)
+                )
+            })?;
+        }
         let m = &self.model;
         let plant = e.plant.parameters;
         e.model = CartPoleParameters {
@@ -186,6 +196,12 @@ impl ConfigFile {
         let s = &self.simulation;
         set(&mut e.simulation.step_s, s.step_s);
         set(&mut e.simulation.max_angle_rad, s.max_angle_rad);
+        if let Some(n) = s.substeps {
+            if !(1..=nmp_ilc::MAX_SUBSTEPS as i64).contains(&n) {
+                bail!("invalid [simulation] substeps = {n}: must be an integer in 1 ..= {}", nmp_ilc::MAX_SUBSTEPS);
+            }
+            e.simulation.substeps = n as usize;
+        }
         if let Some(n) = s.iterations {
             e.simulation.iterations = count("simulation", "iterations", n, 1)?;
         }
@@ -370,7 +386,8 @@ disturbance_amplitude_n = {da:?}              # d(t) = A sin(2 pi f t), added to
 disturbance_frequency_hz = {df:?}
 coulomb_friction_n = {fc:?}                   # F_fr(v) = F_c sgn(v) + b v, opposing the motion
 viscous_friction_n_s_per_m = {fv:?}
-coulomb_smoothing_m_s = {fs:?}                # 0: exact sgn; > 0: tanh(v / eps)
+coulomb_smoothing_m_s = {fs:?}                # 0: exact sgn; > 0: tanh(v / eps), smooth, integrated as it is
+friction_model = "{fm}"          # exact sgn as: "switched" (stick/slip, switches located) | "sampled" (sgn at the RK4 stages)
 
 [model]                          # nominal parameters used by the controller; a missing key takes the plant's value
 cart_mass_kg = {nmc:?}
@@ -393,7 +410,8 @@ peak_to_peak_m = {a:?}
 transition_s = {tau:?}              # rise/fall time [s], at most T/2; not used by "sine"
 
 [simulation]
-step_s = {h:?}                  # RK4 step = sample period [s]; T must be a whole number of steps
+step_s = {h:?}                  # control (sample) period [s]; T must be a whole number of periods
+substeps = {ss}                    # RK4 steps per control period (u held over the period): integration step step_s / substeps
 iterations = {it}
 max_angle_rad = {ma:?}              # the run stops when |theta| exceeds this
 "#,
@@ -410,6 +428,7 @@ max_angle_rad = {ma:?}              # the run stops when |theta| exceeds this
         fc = p.coulomb_friction_n,
         fv = p.viscous_friction_n_s_per_m,
         fs = p.coulomb_smoothing_m_s,
+        fm = p.friction_model.name(),
         nmc = e.model.cart_mass_kg,
         nmp = e.model.pendulum_mass_kg,
         ng = e.model.gravity_m_s2,
@@ -426,6 +445,7 @@ max_angle_rad = {ma:?}              # the run stops when |theta| exceeds this
         a = e.reference.peak_to_peak_m,
         tau = e.reference.transition_s,
         h = e.simulation.step_s,
+        ss = e.simulation.substeps,
         it = e.simulation.iterations,
         ma = e.simulation.max_angle_rad,
     )
@@ -590,6 +610,29 @@ mod tests {
         assert!(err.contains("max_harmonic = -3"), "{err}");
         let s = parse("[controller]\nlaw = \"harmonic-newton\"\nforgetting = 0.5\n").unwrap();
         assert!(validate(&s).is_ok());
+    }
+
+    #[test]
+    fn friction_model_and_substeps_are_parsed_validated_and_round_trip() {
+        let base = preset("paper-fig9").unwrap();
+        assert_eq!(base.experiment.plant.friction_model, FrictionModel::Switched);
+        assert_eq!(base.experiment.simulation.substeps, 1);
+        let parse = |t: &str| ConfigFile::parse(t, "f").unwrap().apply(&base);
+        let s = parse("[plant]\nfriction_model = \"sampled\"\n[simulation]\nsubsteps = 8\n").unwrap();
+        assert_eq!(s.experiment.plant.friction_model, FrictionModel::Sampled);
+        assert_eq!(s.experiment.simulation.substeps, 8);
+        assert!(validate(&s).is_ok());
+        let text = to_toml(&s, "x");
+        assert!(text.contains("friction_model = \"sampled\"") && text.contains("substeps = 8"), "{text}");
+        assert_eq!(ConfigFile::parse(&text, "x").unwrap().apply(&preset("paper").unwrap()).unwrap(), s);
+        let err = parse("[plant]\nfriction_model = \"exact\"\n").unwrap_err().to_string();
+        assert!(err.contains("[plant] friction_model = \"exact\"") && err.contains("\"switched\""), "{err}");
+        for bad in ["0", "-2", "1001"] {
+            let err = parse(&format!("[simulation]\nsubsteps = {bad}\n")).unwrap_err().to_string();
+            assert!(err.contains(&format!("[simulation] substeps = {bad}")), "{err}");
+        }
+        let err = ConfigFile::parse("[simulation]\nsubsteps = 1.5\n", "f").unwrap_err().to_string();
+        assert!(err.contains("substeps"), "{err}");
     }
 
     #[test]
