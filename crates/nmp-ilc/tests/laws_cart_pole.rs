@@ -213,7 +213,11 @@ fn exact_coulomb_friction_makes_the_steady_state_depend_on_the_history() {
         let (lo, hi) = settled.iter().fold((f64::INFINITY, 0.0f64), |(l, h), &x| (l.min(x), h.max(x)));
         hi / lo - 1.0
     };
-    println!("steady-state spread under one v: without Coulomb {:.2e}, with F_c = 0.5 N {:.2e}", spread(0.0), spread(0.5));
+    println!(
+        "steady-state spread under one v: without Coulomb {:.2e}, with F_c = 0.5 N {:.2e}",
+        spread(0.0),
+        spread(0.5)
+    );
     assert!(spread(0.0) < 1e-6, "{}", spread(0.0));
     assert!(spread(0.5) > 0.1, "{}", spread(0.5));
 }
