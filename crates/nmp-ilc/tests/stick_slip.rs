@@ -333,3 +333,34 @@ fn substeps_are_validated() {
         assert!(matches!(err, Error::InvalidParameter { name: "substeps", .. }), "{err}");
     }
 }
+
+/// Switches per integration step in the Fig. 9 nominal run (every recorded period replayed under its own
+/// held inputs): measured 249 switches in the 30 periods, at most 1 in a step; far from the cap `plant::MAX_EVENTS_PER_STEP` that bounds a grazing force.
+#[test]
+fn switches_per_step_stay_far_below_the_cap() {
+    struct Periods(Vec<(Vec<f64>, Vec<f64>, f64)>);
+    impl Observer for Periods {
+        fn observe_iteration(&mut self, r: &IterationRecord<'_>) {
+            self.0.push((r.period.control.clone(), r.period.state(0).to_vec(), r.period.start_time_s));
+        }
+    }
+    let e = fig9();
+    let plant = e.true_plant().unwrap();
+    let mut periods = Periods(Vec::new());
+    run_with(&e, &mut periods);
+    let h = e.simulation.step_s;
+    let (mut worst, mut total) = (0, 0);
+    for (controls, z0, t0) in &periods.0 {
+        let mut z = Vector4::from_column_slice(z0);
+        let mut mode = CoulombMode::Undecided;
+        for (i, &u) in controls.iter().enumerate() {
+            let step = switched_coulomb_step(&plant, t0 + i as f64 * h, &z, u, h, &mut mode);
+            worst = worst.max(step.events);
+            total += step.events;
+            z = step.state;
+        }
+    }
+    println!("switches: {total} in {} recorded periods, at most {worst} in one step", periods.0.len());
+    assert!(worst <= 2 && worst < nmp_ilc::plant::MAX_EVENTS_PER_STEP, "{worst}");
+    assert!(total >= periods.0.len(), "the cart sticks and slips in every period: {total}");
+}

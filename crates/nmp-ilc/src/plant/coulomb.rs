@@ -313,7 +313,7 @@ mod tests {
         // the error is that of the smooth pieces (~h^4), not O(h) of a switch smeared over a step.
         let x_stop = a * t_b.cos() * (lo - t_b) - a * (lo.sin() - t_b.sin()) - 0.25 * (lo - t_b).powi(2);
         assert_eq!(mode, CoulombMode::Stuck);
-        assert_eq!(z[1], 0.0);
+        assert_eq!(z[1].to_bits(), 0, "v exactly 0");
         assert!((z[0] - x_stop).abs() < 1e-9, "x = {}, closed form {x_stop}", z[0]);
     }
 
@@ -323,6 +323,6 @@ mod tests {
         assert_eq!(CoulombMode::from_state(0.0, -0.6, 0.5), CoulombMode::SlidingNegative);
         assert_eq!(CoulombMode::from_state(0.0, 0.6, 0.5), CoulombMode::SlidingPositive);
         assert_eq!(CoulombMode::from_state(-1e-9, 0.0, 0.5), CoulombMode::SlidingNegative);
-        assert_eq!(CoulombMode::Stuck.sign(), 0.0);
+        assert_eq!(CoulombMode::Stuck.sign().to_bits(), 0);
     }
 }
