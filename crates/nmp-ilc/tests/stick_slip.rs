@@ -361,6 +361,6 @@ fn switches_per_step_stay_far_below_the_cap() {
         }
     }
     println!("switches: {total} in {} recorded periods, at most {worst} in one step", periods.0.len());
-    assert!(worst <= 2 && worst < nmp_ilc::plant::MAX_EVENTS_PER_STEP, "{worst}");
+    assert!(worst <= 2, "{worst} switches in one step (cap {})", nmp_ilc::plant::MAX_EVENTS_PER_STEP);
     assert!(total >= periods.0.len(), "the cart sticks and slips in every period: {total}");
 }
