@@ -105,7 +105,12 @@ pub struct CampaignCase {
 /// The nominal case and the corners of the setup's uncertain parameters (`[robustness] parameters`; the
 /// cart-pole's m_c, m_p, l by default) at +-spread, each with the growth factor set; only the nominal case
 /// when `corners` is false. Every case is checked before anything is created.
-pub fn campaign_cases(setup: &Setup, spread: f64, corners: bool, growth_factor: f64) -> Result<Vec<CampaignCase>, Failure> {
+pub fn campaign_cases(
+    setup: &Setup,
+    spread: f64,
+    corners: bool,
+    growth_factor: f64,
+) -> Result<Vec<CampaignCase>, Failure> {
     let bad = |e: anyhow::Error| Failure::BadInput(e);
     campaign::check_spread(spread).map_err(|e| bad(anyhow::anyhow!("invalid [robustness] spread: {e}")))?;
     let names = setup.robust_parameters();
@@ -206,10 +211,8 @@ pub fn robustness(args: &RobustnessArgs) -> Result<(), Failure> {
         out.display()
     );
     let start = Instant::now();
-    let reports: Vec<RunReport> = cases
-        .par_iter()
-        .map(|c| c.setup.run(&mut NoObserver).map_err(Failure::BadInput))
-        .collect::<Result<_, _>>()?;
+    let reports: Vec<RunReport> =
+        cases.par_iter().map(|c| c.setup.run(&mut NoObserver).map_err(Failure::BadInput)).collect::<Result<_, _>>()?;
     let wall_s = start.elapsed().as_secs_f64();
 
     let ratio_names = ratio_columns(&cases[0].ratios);

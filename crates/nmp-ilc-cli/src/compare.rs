@@ -135,7 +135,13 @@ pub fn compare(args: &CompareArgs) -> Result<(), Failure> {
             (cases[c].name.clone(), curves)
         })
         .collect();
-    plots::log_curve_panels(&out, "compare", &format!("Learning laws compared ({name})"), &format!("||x_e||_T [{}]", setup.output_unit()), &panels)?;
+    plots::log_curve_panels(
+        &out,
+        "compare",
+        &format!("Learning laws compared ({name})"),
+        &format!("||x_e||_T [{}]", setup.output_unit()),
+        &panels,
+    )?;
     folder.finish()?;
 
     let fmt_k = |x: Option<usize>| x.map_or("-".to_string(), |k| k.to_string());

@@ -5,8 +5,8 @@ use std::collections::BTreeMap;
 
 use anyhow::{Context, Result, bail};
 use nmp_ilc::{
-    CartPoleExperiment, CartPoleParameters, HarmonicInverseSettings, HarmonicNewtonSettings, InitialFeedforward,
-    LawSpec, NominalMapKind, Observer, ReferenceShape, RunReport,
+    CartPoleExperiment, CartPoleParameters, FrictionModel, HarmonicInverseSettings, HarmonicNewtonSettings,
+    InitialFeedforward, LawSpec, NominalMapKind, Observer, ReferenceShape, RunReport,
 };
 use serde::Deserialize;
 
@@ -40,6 +40,7 @@ pub struct PlantSection {
     pub excursion: Option<Vec<String>>,
     pub equilibrium_state: Option<Vec<f64>>,
     pub equilibrium_input: Option<f64>,
+    pub friction_model: Option<String>,
 }
 
 /// `[model]`: nominal parameters of the controller; a missing key takes the plant's value.
@@ -126,6 +127,7 @@ pub struct ReferenceSection {
 #[serde(deny_unknown_fields)]
 pub struct SimulationSection {
     pub step_s: Option<f64>,
+    pub substeps: Option<i64>,
     pub iterations: Option<i64>,
     pub max_angle_rad: Option<f64>,
     /// Alias of `max_angle_rad`: the limit on the plant's excursion.
@@ -273,6 +275,14 @@ impl ConfigFile {
         set(&mut e.plant.coulomb_friction_n, p.coulomb_friction_n);
         set(&mut e.plant.viscous_friction_n_s_per_m, p.viscous_friction_n_s_per_m);
         set(&mut e.plant.coulomb_smoothing_m_s, p.coulomb_smoothing_m_s);
+        if let Some(name) = &p.friction_model {
+            e.plant.friction_model = FrictionModel::from_name(name).with_context(|| {
+                format!(
+                    "invalid [plant] friction_model = {name:?}: must be one of {}",
+                    quoted(&FrictionModel::ALL_NAMES)
+                )
+            })?;
+        }
         let m = &self.model;
         let plant = e.plant.parameters;
         e.model = CartPoleParameters {
@@ -308,6 +318,12 @@ impl ConfigFile {
             bail!("[simulation] gives both max_excursion and its alias max_angle_rad: give one");
         }
         set(&mut e.simulation.max_angle_rad, s.max_angle_rad.or(s.max_excursion));
+        if let Some(n) = s.substeps {
+            if !(1..=nmp_ilc::MAX_SUBSTEPS as i64).contains(&n) {
+                bail!("invalid [simulation] substeps = {n}: must be an integer in 1 ..= {}", nmp_ilc::MAX_SUBSTEPS);
+            }
+            e.simulation.substeps = n as usize;
+        }
         if let Some(n) = s.iterations {
             e.simulation.iterations = count("simulation", "iterations", n, 1)?;
         }
@@ -459,7 +475,9 @@ impl Setup {
     }
 
     /// The general experiment of an equations setup.
-    pub fn general(&self) -> Result<Option<nmp_ilc::GeneralExperiment<nmp_ilc::EquationsPlant, nmp_ilc::EquationsPlant>>> {
+    pub fn general(
+        &self,
+    ) -> Result<Option<nmp_ilc::GeneralExperiment<nmp_ilc::EquationsPlant, nmp_ilc::EquationsPlant>>> {
         self.equations.as_ref().map(|eq| crate::equations::experiment(eq, &self.experiment)).transpose()
     }
 
@@ -599,7 +617,10 @@ pub fn to_toml(setup: &Setup, title: &str) -> String {
         Some(eq) => (
             crate::equations::to_toml(eq),
             match &eq.output_poles {
-                Some(p) => format!("output_poles = {}   # roots of y's polynomial (r - 1 of them)", crate::equations::poles_toml(p)),
+                Some(p) => format!(
+                    "output_poles = {}   # roots of y's polynomial (r - 1 of them)",
+                    crate::equations::poles_toml(p)
+                ),
                 None => format!("c0 = {:?}                        # r - 1 output poles at -c0 [1/s]", e.controller.c0),
             },
         ),
@@ -607,9 +628,14 @@ pub fn to_toml(setup: &Setup, title: &str) -> String {
     let robustness = match (&setup.robustness.parameters, setup.robustness.spread) {
         (None, None) => String::new(),
         (params, spread) => {
-            let mut t = "\n[robustness]                     # uncertain parameters of robustness and compare --corners\n".to_string();
+            let mut t =
+                "\n[robustness]                     # uncertain parameters of robustness and compare --corners\n"
+                    .to_string();
             if let Some(p) = params {
-                t.push_str(&format!("parameters = [{}]\n", p.iter().map(|n| format!("{n:?}")).collect::<Vec<_>>().join(", ")));
+                t.push_str(&format!(
+                    "parameters = [{}]\n",
+                    p.iter().map(|n| format!("{n:?}")).collect::<Vec<_>>().join(", ")
+                ));
             }
             if let Some(s) = spread {
                 t.push_str(&format!("spread = {s:?}\n"));
@@ -638,7 +664,8 @@ peak_to_peak_m = {a:?}
 transition_s = {tau:?}              # rise/fall time [s], at most T/2; not used by "sine"
 
 [simulation]
-step_s = {h:?}                  # RK4 step = sample period [s]; T must be a whole number of steps
+step_s = {h:?}                  # control (sample) period [s]; T must be a whole number of periods
+substeps = {ss}                    # RK4 steps per control period (u held over the period): integration step step_s / substeps
 iterations = {it}
 max_angle_rad = {ma:?}              # the run stops when |excursion| (|theta| for the cart-pole) exceeds this
 {robustness}"#,
@@ -653,6 +680,7 @@ max_angle_rad = {ma:?}              # the run stops when |excursion| (|theta| fo
         a = e.reference.peak_to_peak_m,
         tau = e.reference.transition_s,
         h = e.simulation.step_s,
+        ss = e.simulation.substeps,
         it = e.simulation.iterations,
         ma = e.simulation.max_angle_rad,
     )
@@ -673,7 +701,8 @@ disturbance_amplitude_n = {da:?}              # d(t) = A sin(2 pi f t), added to
 disturbance_frequency_hz = {df:?}
 coulomb_friction_n = {fc:?}                   # F_fr(v) = F_c sgn(v) + b v, opposing the motion
 viscous_friction_n_s_per_m = {fv:?}
-coulomb_smoothing_m_s = {fs:?}                # 0: exact sgn; > 0: tanh(v / eps)
+coulomb_smoothing_m_s = {fs:?}                # 0: exact sgn; > 0: tanh(v / eps), smooth, integrated as it is
+friction_model = "{fm}"          # exact sgn as: "switched" (stick/slip, switches located) | "sampled" (sgn at the RK4 stages)
 
 [model]                          # nominal parameters used by the controller; a missing key takes the plant's value
 cart_mass_kg = {nmc:?}
@@ -695,6 +724,7 @@ pendulum_length_m = {nl:?}
         fc = p.coulomb_friction_n,
         fv = p.viscous_friction_n_s_per_m,
         fs = p.coulomb_smoothing_m_s,
+        fm = p.friction_model.name(),
         nmc = e.model.cart_mass_kg,
         nmp = e.model.pendulum_mass_kg,
         ng = e.model.gravity_m_s2,
@@ -870,6 +900,29 @@ mod tests {
 
     #[test]
     #[allow(clippy::float_cmp)] // exact values, parsed from the text
+    fn friction_model_and_substeps_are_parsed_validated_and_round_trip() {
+        let base = preset("paper-fig9").unwrap();
+        assert_eq!(base.experiment.plant.friction_model, FrictionModel::Switched);
+        assert_eq!(base.experiment.simulation.substeps, 1);
+        let parse = |t: &str| ConfigFile::parse(t, "f").unwrap().apply(&base);
+        let s = parse("[plant]\nfriction_model = \"sampled\"\n[simulation]\nsubsteps = 8\n").unwrap();
+        assert_eq!(s.experiment.plant.friction_model, FrictionModel::Sampled);
+        assert_eq!(s.experiment.simulation.substeps, 8);
+        assert!(validate(&s).is_ok());
+        let text = to_toml(&s, "x");
+        assert!(text.contains("friction_model = \"sampled\"") && text.contains("substeps = 8"), "{text}");
+        assert_eq!(ConfigFile::parse(&text, "x").unwrap().apply(&preset("paper").unwrap()).unwrap(), s);
+        let err = parse("[plant]\nfriction_model = \"exact\"\n").unwrap_err().to_string();
+        assert!(err.contains("[plant] friction_model = \"exact\"") && err.contains("\"switched\""), "{err}");
+        for bad in ["0", "-2", "1001"] {
+            let err = parse(&format!("[simulation]\nsubsteps = {bad}\n")).unwrap_err().to_string();
+            assert!(err.contains(&format!("[simulation] substeps = {bad}")), "{err}");
+        }
+        let err = ConfigFile::parse("[simulation]\nsubsteps = 1.5\n", "f").unwrap_err().to_string();
+        assert!(err.contains("substeps"), "{err}");
+    }
+
+    #[test]
     fn missing_model_keys_take_the_plant_value() {
         let cfg = ConfigFile::parse("[plant]\npendulum_length_m = 0.5\n[model]\ncart_mass_kg = 2.0\n", "f").unwrap();
         let e = cfg.apply(&preset("paper").unwrap()).unwrap().experiment;

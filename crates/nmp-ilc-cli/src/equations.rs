@@ -102,7 +102,10 @@ fn form_of(
     }
     if first.iter().any(|&g| g) {
         if let Some(i) = first.iter().position(|&g| !g) {
-            bail!("[{section}] {} is missing (the first-order form needs states and derivatives)", ["states", "derivatives"][i]);
+            bail!(
+                "[{section}] {} is missing (the first-order form needs states and derivatives)",
+                ["states", "derivatives"][i]
+            );
         }
         return Ok(Some(EquationsForm::FirstOrder {
             states: states.clone().unwrap_or_default(),
@@ -334,11 +337,16 @@ fn toml_form(form: &EquationsForm) -> String {
 /// `[plant]` and `[model]` of an equations setup, as TOML.
 pub fn to_toml(eq: &EquationsSetup) -> String {
     let p = &eq.plant;
-    let mut out = String::from("[plant]                          # the true plant, in the equations format\nmodel = \"equations\"\n");
+    let mut out = String::from(
+        "[plant]                          # the true plant, in the equations format\nmodel = \"equations\"\n",
+    );
     out.push_str(&toml_form(&p.form));
     out.push_str(&format!("parameters = {}\n", toml_parameters(&p.parameters)));
     if let Some(d) = &p.disturbance {
-        out.push_str(&format!("disturbance = {}   # added to the forces of the TRUE plant only; may use t\n", toml_strings(d)));
+        out.push_str(&format!(
+            "disturbance = {}   # added to the forces of the TRUE plant only; may use t\n",
+            toml_strings(d)
+        ));
     }
     out.push_str(&format!("output = {:?}                     # the tracked output\n", p.output));
     if !eq.output_unit.is_empty() {

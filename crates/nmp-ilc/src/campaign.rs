@@ -122,7 +122,8 @@ pub fn named_corner_cases(names: &[String], spread: f64) -> Result<Vec<NamedCase
             requirement: "must not name a parameter twice",
         });
     }
-    let mut cases = vec![NamedCase { name: "nominal".into(), ratios: names.iter().map(|n| (n.clone(), 1.0)).collect() }];
+    let mut cases =
+        vec![NamedCase { name: "nominal".into(), ratios: names.iter().map(|n| (n.clone(), 1.0)).collect() }];
     for bits in 0..(1u32 << k) {
         let mut label = Vec::with_capacity(k);
         let mut ratios = Vec::with_capacity(k);

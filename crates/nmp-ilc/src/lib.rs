@@ -63,6 +63,7 @@ pub mod system;
 pub use design::{StateFeedback, StateFeedbackController};
 pub use error::{Error, Result};
 pub use experiment::{CartPoleExperiment, ControllerSpec, PlantSpec, ReferenceSpec, SimulationSpec};
+pub use expr::{ExprError, Program};
 pub use inversion::{PeriodicStableInversion, StableInversion};
 pub use learning::{
     HarmonicInverseLaw, HarmonicInverseSettings, HarmonicNewtonLaw, HarmonicNewtonSettings, InitialFeedforward,
@@ -73,16 +74,19 @@ pub use learning::{
 pub use linear::{
     DesignSpec, LinearDesign, LinearNormalForm, SampledMap, VectorStableInversion, ZeroDynamicsSplit, relative_degree,
 };
-pub use expr::{ExprError, Program};
+pub use model_inverse::{HoldRule, ModelInverse, ModelInverseSettings};
+pub use normal_form::{CartPoleBlocks, CartPoleNormalForm, NormalForm, NormalFormLinearization};
+pub use plant::{
+    CartPole, CartPoleParameters, CoulombContact, CoulombMode, Friction, FrictionModel, InputDisturbance, Plant,
+    SwitchedStep, switched_coulomb_step,
+};
+pub use reference::{PeriodicReference, ReferenceSample, ReferenceShape};
 pub use scalar::{JET_CAPACITY, Jet, Scalar};
+pub use simulation::{
+    ClosedLoopSimulation, MAX_SUBSTEPS, PeriodRecord, RepetitiveProcess, SimulationSettings, rk4_step,
+    samples_per_period,
+};
 pub use system::{
     EquationsForm, EquationsPlant, EquationsSpec, GeneralClosedLoop, GeneralController, GeneralExperiment,
     Linearization, OutputDerivatives, SmoothPlant, Workspace, linearize,
-};
-pub use model_inverse::{HoldRule, ModelInverse, ModelInverseSettings};
-pub use normal_form::{CartPoleBlocks, CartPoleNormalForm, NormalForm, NormalFormLinearization};
-pub use plant::{CartPole, CartPoleParameters, Friction, InputDisturbance, Plant};
-pub use reference::{PeriodicReference, ReferenceSample, ReferenceShape};
-pub use simulation::{
-    ClosedLoopSimulation, PeriodRecord, RepetitiveProcess, SimulationSettings, rk4_step, samples_per_period,
 };

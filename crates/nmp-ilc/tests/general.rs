@@ -51,7 +51,8 @@ fn equations_cart_pole() -> GeneralExperiment<EquationsPlant, EquationsPlant> {
 #[test]
 fn equations_cart_pole_tracks_the_paper_within_one_percent_at_every_iteration() {
     let paper = CartPoleExperiment::paper().run(&mut NoObserver).unwrap();
-    let ours = equations_cart_pole().run_with_law(&LawSpec::default(), InitialFeedforward::Zero, &mut NoObserver).unwrap();
+    let ours =
+        equations_cart_pole().run_with_law(&LawSpec::default(), InitialFeedforward::Zero, &mut NoObserver).unwrap();
     assert!(ours.stop.is_none(), "{:?}", ours.stop);
     assert_eq!(ours.iterations.len(), paper.iterations.len());
     for (a, b) in ours.iterations.iter().zip(&paper.iterations) {

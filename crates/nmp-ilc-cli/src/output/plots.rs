@@ -297,7 +297,13 @@ mod general {
             stopped: false,
         };
         let curves = [curve(format!("‖x_e‖_T{ou}"), |m| m.xe_rms_m), curve("‖e_y‖_T".into(), |m| m.ye_rms)];
-        log_curves(dir, "convergence", "Convergence: RMS errors over the recorded period", "RMS over one period", &curves)
+        log_curves(
+            dir,
+            "convergence",
+            "Convergence: RMS errors over the recorded period",
+            "RMS over one period",
+            &curves,
+        )
     }
 }
 

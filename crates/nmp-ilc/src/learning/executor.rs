@@ -189,13 +189,7 @@ impl<P: RepetitiveProcess, L: LearningLaw, I: StableInversion> LearningLoop<P, L
     ///
     /// # Errors
     /// [`Error::InvalidParameter`] if the divergence factor is not > 1.
-    pub fn new(
-        process: P,
-        inversion: I,
-        law: L,
-        learning_map: (f64, f64),
-        settings: LoopSettings,
-    ) -> Result<Self> {
+    pub fn new(process: P, inversion: I, law: L, learning_map: (f64, f64), settings: LoopSettings) -> Result<Self> {
         if let Some(f) = settings.divergence_factor
             && !(f.is_finite() && f > 1.0)
         {

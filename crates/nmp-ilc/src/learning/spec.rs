@@ -250,14 +250,12 @@ pub(crate) fn build_law(
             };
             return Ok(Box::new(ModelInverseLaw::new(v_d)?));
         }
-        LawSpec::HarmonicInverse { settings, nominal_map } => Box::new(HarmonicInverseLaw::with_map(
-            settings,
-            (inputs.nominal_map)(nominal_map, settings.max_harmonic)?,
-        )?),
-        LawSpec::HarmonicNewton { settings, nominal_map } => Box::new(HarmonicNewtonLaw::with_map(
-            settings,
-            (inputs.nominal_map)(nominal_map, settings.max_harmonic)?,
-        )?),
+        LawSpec::HarmonicInverse { settings, nominal_map } => {
+            Box::new(HarmonicInverseLaw::with_map(settings, (inputs.nominal_map)(nominal_map, settings.max_harmonic)?)?)
+        }
+        LawSpec::HarmonicNewton { settings, nominal_map } => {
+            Box::new(HarmonicNewtonLaw::with_map(settings, (inputs.nominal_map)(nominal_map, settings.max_harmonic)?)?)
+        }
     };
     Ok(match inverse {
         Some(v0) => Box::new(WithInitialFeedforward::new(law, v0)?),

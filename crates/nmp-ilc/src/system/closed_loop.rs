@@ -28,6 +28,7 @@ pub struct GeneralClosedLoop<P, M> {
     plant: P,
     controller: GeneralController<M>,
     step_s: f64,
+    substeps: usize,
     max_excursion: f64,
     reference_position: Vec<f64>,
     reference_output: Vec<f64>,
@@ -55,6 +56,13 @@ impl<P: SmoothPlant, M: SmoothPlant> GeneralClosedLoop<P, M> {
     ) -> Result<Self> {
         let n = samples_per_period(reference.period_s(), settings.step_s)?;
         positive("max_excursion", settings.max_excursion)?;
+        if !(1..=crate::simulation::MAX_SUBSTEPS).contains(&settings.substeps) {
+            return Err(Error::InvalidParameter {
+                name: "substeps",
+                value: settings.substeps as f64,
+                requirement: "must be an integer in 1 ..= 1000",
+            });
+        }
         let dim = plant.state_dim();
         if initial_state.len() != dim || controller.model().state_dim() != dim {
             return Err(Error::InvalidEquations {
@@ -88,6 +96,7 @@ impl<P: SmoothPlant, M: SmoothPlant> GeneralClosedLoop<P, M> {
             plant,
             controller,
             step_s: h,
+            substeps: settings.substeps,
             max_excursion: settings.max_excursion,
             reference_position,
             reference_output,
@@ -143,9 +152,17 @@ impl<P: SmoothPlant, M: SmoothPlant> GeneralClosedLoop<P, M> {
         Ok(())
     }
 
-    /// One RK4 step of the true plant from `t_s` with `u` held.
-    fn rk4_step(&mut self, t_s: f64, u: f64) -> Result<()> {
-        let h = self.step_s;
+    /// One control period of the true plant from `t_s` with `u` held: `substeps` RK4 steps.
+    fn advance(&mut self, t_s: f64, u: f64) -> Result<()> {
+        let h = self.step_s / self.substeps as f64;
+        for j in 0..self.substeps {
+            self.rk4_step(t_s + j as f64 * h, u, h)?;
+        }
+        Ok(())
+    }
+
+    /// One RK4 step of the true plant from `t_s` over `h` with `u` held.
+    fn rk4_step(&mut self, t_s: f64, u: f64, h: f64) -> Result<()> {
         let n = self.state.len();
         let [k1, k2, k3, k4] = &mut self.stages;
         let (plant, ws, z, trial) = (&self.plant, &mut self.workspace, &mut self.state, &mut self.trial);
@@ -185,7 +202,7 @@ impl<P: SmoothPlant, M: SmoothPlant> GeneralClosedLoop<P, M> {
         record.control[i] = u;
         record.feedforward[i] = v;
         record.states[i * n..(i + 1) * n].copy_from_slice(z);
-        self.rk4_step(t, u).map_err(with_time)
+        self.advance(t, u).map_err(with_time)
     }
 }
 

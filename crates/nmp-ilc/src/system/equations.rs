@@ -198,8 +198,11 @@ impl EquationsPlant {
             Some(nq) => names[..nq].to_vec(),
             None => names.clone(),
         };
-        let output =
-            Program::compile(&[(format!("{section}.output"), spec.output.clone())], &output_variables, &spec.parameters)?;
+        let output = Program::compile(
+            &[(format!("{section}.output"), spec.output.clone())],
+            &output_variables,
+            &spec.parameters,
+        )?;
         let excursion = if spec.excursion.is_empty() {
             None
         } else {

@@ -11,8 +11,8 @@ use crate::experiment::{ReferenceSpec, SimulationSpec};
 use crate::inversion::StableInversion;
 use crate::learning::spec::{LawInputs, build_law};
 use crate::learning::{
-    HarmonicInverseLaw, HarmonicInverseSettings, InitialFeedforward, LawSpec, LearningLaw, LearningLoop,
-    LoopSettings, NoObserver, NominalMap, NominalMapKind, Observer, RunReport,
+    HarmonicInverseLaw, HarmonicInverseSettings, InitialFeedforward, LawSpec, LearningLaw, LearningLoop, LoopSettings,
+    NoObserver, NominalMap, NominalMapKind, Observer, RunReport,
 };
 use crate::linear::VectorStableInversion;
 use crate::reference::PeriodicReference;
@@ -84,7 +84,11 @@ impl<P: SmoothPlant, M: SmoothPlant> GeneralExperiment<P, M> {
     }
 
     fn settings(&self) -> SimulationSettings {
-        SimulationSettings { step_s: self.simulation.step_s, max_excursion: self.simulation.max_angle_rad }
+        SimulationSettings {
+            step_s: self.simulation.step_s,
+            substeps: self.simulation.substeps,
+            max_excursion: self.simulation.max_angle_rad,
+        }
     }
 
     /// The closed loop, at t = 0 with the true plant at z(0).
@@ -168,8 +172,14 @@ impl<P: SmoothPlant, M: SmoothPlant> GeneralExperiment<P, M> {
                 let controller = self.controller()?;
                 let (lin, d) = (controller.linearization(), controller.design());
                 let h = self.simulation.step_s;
-                let map =
-                    crate::linear::SampledMap::with_sampled_feedback(&lin.a, &lin.b, d.gain(), d.c_y(), &d.inversion(), h)?;
+                let map = crate::linear::SampledMap::with_sampled_feedback(
+                    &lin.a,
+                    &lin.b,
+                    d.gain(),
+                    d.c_y(),
+                    &d.inversion(),
+                    h,
+                )?;
                 let samples = samples_per_period(self.reference.period_s, h)?;
                 let values: Vec<Complex64> =
                     (0..=max_harmonic).map(|k| map.at_harmonic(samples, k)).collect::<Result<_>>()?;
