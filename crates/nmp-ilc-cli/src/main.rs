@@ -2,6 +2,7 @@
 //! 3 the run diverged or left the design region (its results up to that point are written), 130 interrupted.
 #![forbid(unsafe_code)]
 
+mod analyze;
 mod campaigns;
 mod commands;
 mod compare;
@@ -37,6 +38,9 @@ enum Command {
     Merge(campaigns::MergeArgs),
     /// Learning laws side by side, on the case and with --corners on its +-spread corners, in parallel.
     Compare(compare::CompareArgs),
+    /// The linear theory next to the simulation: the true plant's learning map per harmonic under the nominal
+    /// design, the paper law's contraction and its predicted convergence, on the case and its corners.
+    Analyze(analyze::AnalyzeArgs),
 }
 
 /// How a command failed.
@@ -75,6 +79,7 @@ fn main() -> ExitCode {
         Command::Sweep(args) => campaigns::sweep(&args),
         Command::Merge(args) => campaigns::merge(&args),
         Command::Compare(args) => compare::compare(&args),
+        Command::Analyze(args) => analyze::analyze(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -88,5 +88,5 @@ pub use simulation::{
 };
 pub use system::{
     EquationsForm, EquationsPlant, EquationsSpec, GeneralClosedLoop, GeneralController, GeneralExperiment,
-    Linearization, OutputDerivatives, SmoothPlant, Workspace, linearize,
+    Linearization, OutputDerivatives, SmoothPlant, Workspace, linearize, linearize_at,
 };

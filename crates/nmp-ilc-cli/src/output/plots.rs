@@ -370,6 +370,34 @@ pub fn log_curve_panels(
     save(dir, name, &fig)
 }
 
+/// Curves of `(x, y)` points on linear axes against `x_label`, with a dashed horizontal line at `level`
+/// (`<name>.{svg,png}`), e.g. the per-harmonic contraction of `nmp-ilc analyze` with the line 1.
+pub fn line_curves(
+    dir: &Path,
+    name: &str,
+    title: &str,
+    x_label: &str,
+    y_label: &str,
+    curves: &[Curve],
+    level: f64,
+) -> Result<()> {
+    let mut panel = curves_panel(String::new(), y_label, curves);
+    panel.log_y = false;
+    panel.iteration_axis = false;
+    panel.x_desc = x_label.to_string();
+    let (lo, hi) = curves
+        .iter()
+        .flat_map(|c| c.points.iter().map(|p| p.0))
+        .filter(|x| x.is_finite())
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| (a.min(x), b.max(x)));
+    if lo < hi {
+        panel.series.push(Series::line(vec![(lo, level), (hi, level)], REFERENCE, 2).dashed());
+        panel.legend.push((format!("{level}"), Glyph::Line { color: REFERENCE, width: 2, dashed: true }));
+    }
+    let fig = Figure { columns: 1, share_y: false, title: title.to_string(), height: 900, panels: vec![panel] };
+    save(dir, name, &fig)
+}
+
 /// A log-y panel of curves against the iteration, a palette colour each, a cross where a curve stopped.
 fn curves_panel(caption: String, y_label: &str, curves: &[Curve]) -> Panel {
     let mut series = Vec::with_capacity(curves.len());

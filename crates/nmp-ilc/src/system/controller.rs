@@ -148,7 +148,7 @@ impl<M: SmoothPlant> GeneralController<M> {
     pub(crate) fn check_input_gain(&mut self, t_s: f64, z: &[f64], u: f64) -> Result<()> {
         let b0 = self.design.b0();
         let gain = self.input_gain(z, u)?;
-        if !(gain * b0.signum() > 1e-6 * b0.abs()) {
+        if gain * b0.signum() <= 1e-6 * b0.abs() || gain.is_nan() {
             return Err(Error::RelativeDegreeLost { t_s, gain, nominal: b0 });
         }
         Ok(())

@@ -303,10 +303,10 @@ impl SmoothPlant for EquationsPlant {
                 dz[nq..n].copy_from_slice(&rest[..nq]);
             }
             None => {
-                for i in 0..rows {
-                    dz[i] = ws.values[i];
+                for (i, d) in dz.iter_mut().enumerate().take(rows) {
+                    *d = ws.values[i];
                     if self.has_disturbance {
-                        dz[i] += ws.values[rows + i];
+                        *d += ws.values[rows + i];
                     }
                 }
             }

@@ -109,6 +109,22 @@ pub struct Linearization {
 /// [`Error::NotAnEquilibrium`] naming the state whose rate is not zero; [`Error::InvalidEquations`] for a
 /// state of the wrong length or non-finite derivatives; the plant's own errors.
 pub fn linearize<P: SmoothPlant>(plant: &P, z_eq: &[f64], u_eq: f64) -> Result<Linearization> {
+    linearize_at(plant, z_eq, u_eq, 0.0, true)
+}
+
+/// The Jacobians of `plant` at `(z, u, t_s)`, with or without the equilibrium check (without it, e.g. for a
+/// true plant whose time-varying disturbance makes the point no equilibrium: the Jacobians are still those of
+/// its state and input dependence).
+///
+/// # Errors
+/// As [`linearize`].
+pub fn linearize_at<P: SmoothPlant>(
+    plant: &P,
+    z_eq: &[f64],
+    u_eq: f64,
+    t_s: f64,
+    check_equilibrium: bool,
+) -> Result<Linearization> {
     let n = plant.state_dim();
     if z_eq.len() != n {
         return Err(Error::InvalidEquations {
@@ -123,14 +139,14 @@ pub fn linearize<P: SmoothPlant>(plant: &P, z_eq: &[f64], u_eq: f64) -> Result<L
     let mut c_p = DMatrix::zeros(1, n);
     for j in 0..n {
         z[j] = Jet::variable(z_eq[j], 1);
-        plant.vector_field(0.0, &z, Jet::constant(u_eq), &mut dz, &mut ws)?;
+        plant.vector_field(t_s, &z, Jet::constant(u_eq), &mut dz, &mut ws)?;
         for i in 0..n {
             a[(i, j)] = dz[i].coefficient(1);
         }
         c_p[(0, j)] = plant.tracked_output(&z, &mut ws).coefficient(1);
         z[j] = Jet::constant(z_eq[j]);
     }
-    plant.vector_field(0.0, &z, Jet::variable(u_eq, 1), &mut dz, &mut ws)?;
+    plant.vector_field(t_s, &z, Jet::variable(u_eq, 1), &mut dz, &mut ws)?;
     let b = DMatrix::from_iterator(n, 1, dz.iter().map(|d| d.coefficient(1)));
     if !(a.iter().all(|v| v.is_finite()) && b.iter().all(|v| v.is_finite()) && c_p.iter().all(|v| v.is_finite())) {
         return Err(Error::InvalidEquations {
@@ -139,10 +155,10 @@ pub fn linearize<P: SmoothPlant>(plant: &P, z_eq: &[f64], u_eq: f64) -> Result<L
         });
     }
     let names = plant.state_names();
-    for i in 0..n {
+    for i in (0..n).filter(|_| check_equilibrium) {
         let residual = dz[i].value();
         let scale = 1.0 + (0..n).map(|j| (a[(i, j)] * z_eq[j]).abs()).sum::<f64>() + (b[(i, 0)] * u_eq).abs();
-        if !(residual.abs() <= 1e-8 * scale) {
+        if residual.abs() > 1e-8 * scale || residual.is_nan() {
             return Err(Error::NotAnEquilibrium {
                 state: names.get(i).cloned().unwrap_or_else(|| format!("z{}", i + 1)),
                 rate: residual,

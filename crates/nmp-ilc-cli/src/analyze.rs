@@ -1,0 +1,279 @@
+//! `nmp-ilc analyze`: the linear theory next to the simulation. For the case and each corner, the TRUE plant
+//! linearized under the NOMINAL design and inversion, its sampled learning map per harmonic and the paper
+//! law's contraction `|1 + k_l H_true(m)|`, and the linear prediction of ||x_e||_T per iteration.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result, anyhow};
+use clap::Args;
+use nmp_ilc::{
+    CartPole, EquationsPlant, Friction, GeneralController, InputDisturbance, IterationRecord, LawSpec, Observer,
+    SampledMap, SmoothPlant, linearize_at, samples_per_period,
+};
+use num_complex::Complex64;
+use rayon::prelude::*;
+use rustfft::FftPlanner;
+
+use crate::Failure;
+use crate::campaigns::{CampaignCase, CampaignOptions, campaign_cases};
+use crate::commands::Source;
+use crate::config::Setup;
+use crate::output::{self, num, plots};
+
+/// `nmp-ilc analyze`.
+#[derive(Debug, Args)]
+pub struct AnalyzeArgs {
+    #[command(flatten)]
+    pub source: Source,
+    #[command(flatten)]
+    pub options: CampaignOptions,
+    /// Highest harmonic of T tabulated (the contraction is checked up to it).
+    #[arg(long, value_name = "M", default_value_t = 20)]
+    pub max_harmonic: usize,
+    /// Output folder (default `results/<name>-analyze`).
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+}
+
+/// The analysis of one case.
+struct CaseAnalysis {
+    /// H_true at harmonics 0 ..= N/2 - 1.
+    map: Vec<Complex64>,
+    /// |1 + k_l H_true|.
+    contraction: Vec<f64>,
+    /// ||x_e||_T predicted after the last iteration.
+    predicted_final_xe_rms_m: f64,
+    /// Spectral radius of the sampled true loop under the nominal design.
+    spectral_radius: f64,
+}
+
+/// Keeps the recorded x_e of iteration 0.
+#[derive(Default)]
+struct FirstError(Vec<f64>);
+
+impl Observer for FirstError {
+    fn observe_iteration(&mut self, record: &IterationRecord<'_>) {
+        if self.0.is_empty() {
+            self.0 = record.period.tracking_error.clone();
+        }
+    }
+}
+
+/// The true plant's sampled learning map under the nominal design (linearized at the nominal equilibrium,
+/// t = 0; the Coulomb term has no linearization and drops out, viscous friction stays).
+fn true_map(setup: &Setup) -> Result<SampledMap> {
+    let e = &setup.experiment;
+    let h = e.simulation.step_s;
+    fn map_of<P: SmoothPlant, M: SmoothPlant>(truth: &P, c: &GeneralController<M>, h: f64) -> Result<SampledMap> {
+        let lin = linearize_at(truth, c.equilibrium_state(), c.equilibrium_input(), 0.0, false)?;
+        let d = c.design();
+        Ok(SampledMap::with_sampled_feedback(&lin.a, &lin.b, d.gain(), d.c_y(), &d.inversion(), h)?)
+    }
+    match setup.general()? {
+        Some(g) => map_of::<EquationsPlant, EquationsPlant>(&g.plant, &g.controller()?, h),
+        None => {
+            let poles = [Complex64::new(-e.controller.c0, 0.0)];
+            let c = GeneralController::new(e.model, vec![0.0; 4], 0.0, &poles, e.controller.rho)?;
+            let p = &e.plant;
+            let truth = CartPole::new(
+                p.parameters,
+                InputDisturbance::NONE,
+                Friction::new(0.0, p.viscous_friction_n_s_per_m, 0.0)?,
+            )?;
+            map_of(&truth, &c, h)
+        }
+    }
+}
+
+fn analyze_case(case: &CampaignCase) -> Result<CaseAnalysis> {
+    let setup = &case.setup;
+    let e = &setup.experiment;
+    let samples = samples_per_period(e.reference.period_s, e.simulation.step_s)?;
+    let map = true_map(setup)?;
+    let top = (samples / 2).saturating_sub(1);
+    let values: Vec<Complex64> = (0..=top).map(|m| map.at_harmonic(samples, m)).collect::<nmp_ilc::Result<_>>()?;
+    let k_l = e.controller.learning_gain;
+    let contraction: Vec<f64> = values.iter().map(|h| (1.0 + k_l * h).norm()).collect();
+    // Iteration 0 (v = 0) on the true plant, then each harmonic of x_e scaled by its contraction per iteration.
+    let mut one = setup.clone();
+    one.experiment.simulation.iterations = 1;
+    let mut first = FirstError::default();
+    one.run_law_on(&LawSpec::None, &one.experiment, &mut first)?;
+    let x0 = first.0;
+    let predicted_final_xe_rms_m = if x0.len() == samples {
+        let mut buf: Vec<Complex64> = x0.iter().map(|&v| Complex64::new(v, 0.0)).collect();
+        FftPlanner::<f64>::new().plan_fft_forward(samples).process(&mut buf);
+        let n = samples as f64;
+        let steps = e.simulation.iterations.saturating_sub(1) as i32;
+        let mut energy = 0.0;
+        for (m, b) in buf.iter().enumerate() {
+            let k = m.min(samples - m);
+            let rate = contraction.get(k).copied().unwrap_or(1.0);
+            energy += (b.norm() / n).powi(2) * rate.powi(2 * steps);
+        }
+        energy.sqrt()
+    } else {
+        f64::NAN
+    };
+    Ok(CaseAnalysis { map: values, contraction, predicted_final_xe_rms_m, spectral_radius: map.spectral_radius() })
+}
+
+/// The interval of k_l that contracts every harmonic up to `max_harmonic`: per harmonic
+/// `k (k |H|^2 + 2 Re H) < 0`, i.e. `(-2 Re H / |H|^2, 0)` where `Re H > 0`.
+fn gain_interval(map: &[Complex64]) -> Option<(f64, f64)> {
+    let (mut low, mut high) = (f64::NEG_INFINITY, f64::INFINITY);
+    for h in map {
+        let bound = -2.0 * h.re / h.norm_sqr();
+        if !bound.is_finite() || h.re == 0.0 {
+            return None;
+        }
+        if h.re > 0.0 {
+            low = low.max(bound);
+            high = high.min(0.0);
+        } else {
+            low = low.max(0.0);
+            high = high.min(bound);
+        }
+    }
+    (low < high).then_some((low, high))
+}
+
+pub fn analyze(args: &AnalyzeArgs) -> Result<(), Failure> {
+    let (setup, name) = args.source.resolve()?;
+    args.options.check()?;
+    let e = &setup.experiment;
+    let samples = samples_per_period(e.reference.period_s, e.simulation.step_s)
+        .map_err(|x| Failure::BadInput(anyhow!("[simulation] {x}")))?;
+    if args.max_harmonic == 0 || 2 * args.max_harmonic >= samples {
+        return Err(Failure::BadInput(anyhow!(
+            "invalid --max-harmonic {}: must be in 1 ..= {} (below N/2 for N = {samples} samples per period)",
+            args.max_harmonic,
+            (samples / 2).saturating_sub(1)
+        )));
+    }
+    let spread = args.options.spread_for(&setup);
+    let cases = campaign_cases(&setup, spread, true, args.options.growth_factor)?;
+    let out = args.out.clone().unwrap_or_else(|| Path::new("results").join(format!("{name}-analyze")));
+    let folder = output::OutputDir::lock(&out)?;
+    println!(
+        "nmp-ilc analyze: {name}, k_l = {}, {} cases, harmonics 0 ..= {} of T = {} s -> {}",
+        e.controller.learning_gain,
+        cases.len(),
+        args.max_harmonic,
+        e.reference.period_s,
+        out.display()
+    );
+    let analyses: Vec<CaseAnalysis> = cases
+        .par_iter()
+        .map(|c| analyze_case(c).with_context(|| format!("case {}", c.name)))
+        .collect::<Result<_>>()
+        .map_err(Failure::BadInput)?;
+    let period = e.reference.period_s;
+    let mh = args.max_harmonic;
+    let rows = cases.iter().zip(&analyses).flat_map(|(c, a)| {
+        (0..=mh).map(move |m| {
+            vec![
+                c.name.clone(),
+                m.to_string(),
+                num(m as f64 / period),
+                num(a.map[m].re),
+                num(a.map[m].im),
+                num(a.contraction[m]),
+            ]
+        })
+    });
+    output::write_csv(
+        &out.join("analyze.csv"),
+        &["case", "harmonic", "frequency_hz", "h_true_re", "h_true_im", "contraction"],
+        rows,
+    )?;
+    let mut printed = Vec::new();
+    let summary_rows: Vec<Vec<String>> = cases
+        .iter()
+        .zip(&analyses)
+        .map(|(c, a)| {
+            let band = &a.contraction[..=mh];
+            let (worst, max) =
+                band.iter().enumerate().fold((0, 0.0f64), |(wi, wv), (i, &v)| if v > wv { (i, v) } else { (wi, wv) });
+            let growing = a.contraction.iter().position(|&v| v >= 1.0);
+            let unstable = a.spectral_radius >= 1.0;
+            let predicted = if unstable || max >= 1.0 { "diverges" } else { "converges" };
+            let gains = gain_interval(&a.map[..=mh]);
+            printed.push((c.name.clone(), predicted, max, worst, growing, gains, a.predicted_final_xe_rms_m));
+            vec![
+                c.name.clone(),
+                predicted.to_string(),
+                num(max),
+                worst.to_string(),
+                growing.map_or(String::new(), |g| g.to_string()),
+                gains.map_or(String::new(), |g| num(g.0)),
+                gains.map_or(String::new(), |g| num(g.1)),
+                if a.predicted_final_xe_rms_m.is_finite() { num(a.predicted_final_xe_rms_m) } else { String::new() },
+            ]
+        })
+        .collect();
+    output::write_csv(
+        &out.join("analyze-summary.csv"),
+        &[
+            "case",
+            "predicted",
+            "max_contraction",
+            "worst_harmonic",
+            "first_growing_harmonic",
+            "gain_low",
+            "gain_high",
+            "predicted_final_xe_rms_m",
+        ],
+        summary_rows,
+    )?;
+    output::write_atomic(&out.join("config.toml"), crate::config::to_toml(&cases[0].setup, &name).as_bytes())?;
+    let curves: Vec<plots::Curve> = cases
+        .iter()
+        .zip(&analyses)
+        .map(|(c, a)| plots::Curve {
+            label: c.name.clone(),
+            points: (0..=mh).map(|m| (m as f64 / period, a.contraction[m])).collect(),
+            stopped: false,
+        })
+        .collect();
+    plots::line_curves(
+        &out,
+        "analyze",
+        &format!("Paper law's contraction |1 + k_l H_true| per harmonic ({name})"),
+        "frequency [Hz]",
+        "|1 + k_l H_true(j w)|",
+        &curves,
+        1.0,
+    )?;
+    folder.finish()?;
+    println!(
+        "{:<24} {:>9} {:>8} {:>6} {:>8} {:>21} {:>12}",
+        "case", "predicted", "max", "at m", "grows m", "k_l interval", "final x_e"
+    );
+    for (case, predicted, max, worst, growing, gains, fin) in printed {
+        let gains = gains.map_or("empty".to_string(), |g| format!("({:.3}, {:.3})", g.0, g.1));
+        println!(
+            "{case:<24} {predicted:>9} {max:>8.4} {worst:>6} {:>8} {gains:>21} {fin:>12.3e}",
+            growing.map_or("-".to_string(), |g| g.to_string())
+        );
+    }
+    println!("---\nresults in {}", out.display());
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_gain_interval_is_where_every_harmonic_contracts() {
+        let map = [Complex64::new(0.1, 0.0), Complex64::new(0.05, -0.05)];
+        let (lo, hi) = gain_interval(&map).unwrap();
+        assert!((lo - (-20.0)).abs() < 1e-12 && hi.abs() < 1e-15, "{lo} {hi}");
+        for k in [lo * 0.99, lo * 0.5, -1e-3] {
+            assert!(map.iter().all(|h| (1.0 + k * h).norm() < 1.0), "{k}");
+        }
+        assert!(map.iter().any(|h| (1.0 + lo * 1.01 * h).norm() >= 1.0));
+        assert!(gain_interval(&[Complex64::new(0.1, 0.0), Complex64::new(-0.1, 0.0)]).is_none());
+    }
+}
