@@ -5,7 +5,7 @@ use std::time::Instant;
 
 use anyhow::{Context, Result};
 use clap::Args;
-use nmp_ilc::{CartPoleExperiment, IterationRecord, Observer, RunReport};
+use nmp_ilc::{IterationRecord, Observer, RunReport};
 
 use crate::Failure;
 use crate::config::{self, ConfigFile, Setup};
@@ -73,14 +73,17 @@ pub struct ConfigArgs {
     pub preset: String,
 }
 
-/// Prints one line per iteration as the run goes.
-struct Progress;
+/// Prints one line per iteration as the run goes, in the plant's units (output, input, excursion).
+struct Progress {
+    units: (String, String, String),
+}
 
 impl Observer for Progress {
     fn observe_iteration(&mut self, r: &IterationRecord<'_>) {
         let m = r.metrics;
+        let (out, input, excursion) = &self.units;
         println!(
-            "k = {:3}  ||x_e||_T = {:.3e} m  ||y_e||_T = {:.3e}  max|theta| = {:.4} rad  max|u| = {:.3} N",
+            "k = {:3}  ||x_e||_T = {:.3e} {out}  ||y_e||_T = {:.3e}  max|{excursion}| = {:.4}  max|u| = {:.3} {input}",
             m.iteration, m.xe_rms_m, m.ye_rms, m.theta_max_rad, m.u_max_n
         );
     }
@@ -92,18 +95,56 @@ pub fn config(args: &ConfigArgs) -> Result<(), Failure> {
     Ok(())
 }
 
-fn design_summary(e: &CartPoleExperiment) -> Result<DesignSummary> {
-    let d = e.design()?;
-    let mut eig: Vec<f64> = d.closed_loop().complex_eigenvalues().iter().map(|l| l.re).collect();
-    eig.sort_by(f64::total_cmp);
-    Ok(DesignSummary {
-        q1_rad_s: d.q1(),
-        b0_per_kg: d.b0(),
-        feedback_gain_k: d.gain().iter().copied().collect(),
-        closed_loop_eigenvalues_re: eig,
-        s1_bar: d.s1_bar(),
-        p1_bar: d.p1_bar(),
-    })
+fn design_summary(setup: &Setup) -> Result<DesignSummary> {
+    let e = &setup.experiment;
+    let pair = |z: &num_complex::Complex64| [z.re, z.im];
+    let general = |d: &nmp_ilc::LinearDesign, names: Vec<String>| {
+        let mut poles: Vec<f64> = d.closed_loop_poles().iter().map(|p| p.re).collect();
+        poles.sort_by(f64::total_cmp);
+        DesignSummary {
+            closed_loop_eigenvalues_re: poles,
+            b0: d.b0(),
+            rho: d.rho(),
+            relative_degree: d.relative_degree(),
+            feedback_gain_on_state: d.gain().iter().copied().collect(),
+            state_names: names,
+            zeros: d.zeros().iter().map(pair).collect(),
+            unstable_zeros: d.unstable_zeros().iter().map(pair).collect(),
+            ..DesignSummary::default()
+        }
+    };
+    match setup.general()? {
+        Some(g) => {
+            let c = g.controller()?;
+            let eq = setup.equations.as_deref().context("equations setup")?;
+            Ok(DesignSummary {
+                output: eq.plant.output.clone(),
+                output_unit: eq.output_unit.clone(),
+                input_unit: eq.input_unit.clone(),
+                ..general(c.design(), nmp_ilc::SmoothPlant::state_names(&g.model))
+            })
+        }
+        None => {
+            let d = e.design()?;
+            let mut eig: Vec<f64> = d.closed_loop().complex_eigenvalues().iter().map(|l| l.re).collect();
+            eig.sort_by(f64::total_cmp);
+            let poles = [num_complex::Complex64::new(-e.controller.c0, 0.0)];
+            let c = nmp_ilc::GeneralController::new(e.model, vec![0.0; 4], 0.0, &poles, e.controller.rho)?;
+            let names = nmp_ilc::SmoothPlant::state_names(&e.model);
+            Ok(DesignSummary {
+                q1_rad_s: Some(d.q1()),
+                b0_per_kg: Some(d.b0()),
+                feedback_gain_k: Some(d.gain().iter().copied().collect()),
+                closed_loop_eigenvalues_re: eig,
+                s1_bar: Some(d.s1_bar()),
+                p1_bar: Some(d.p1_bar()),
+                output: "x_c".into(),
+                output_unit: "m".into(),
+                input_unit: "N".into(),
+                ..general(c.design(), names)
+            })
+        }
+    }
 }
 
 pub fn run(args: &RunArgs) -> Result<(), Failure> {
@@ -132,6 +173,17 @@ pub fn run(args: &RunArgs) -> Result<(), Failure> {
     // Everything is checked: lock the folder for the whole command (a second command into it fails at once).
     let folder = output::OutputDir::lock(&out)?;
     let mut history = RunHistory::new(ReferenceSeries::sample(&reference, experiment.simulation.step_s, n));
+    history.labels = setup.equations.as_deref().map(|eq| output::history::PlantLabels {
+        state_names: eq.plant.state_names(),
+        output: eq.plant.output.clone(),
+        output_unit: eq.output_unit.clone(),
+        input_unit: eq.input_unit.clone(),
+        excursion: eq.plant.excursion.join(", "),
+    });
+    let units = match setup.equations.as_deref() {
+        Some(eq) => (eq.output_unit.clone(), eq.input_unit.clone(), eq.plant.excursion.join(", ")),
+        None => ("m".to_string(), "N".to_string(), "theta".to_string()),
+    };
     println!(
         "nmp-ilc run: {name}, law {}{}, {} iterations x {} periods of {} s, h = {} s -> {}",
         setup.law,
@@ -143,7 +195,7 @@ pub fn run(args: &RunArgs) -> Result<(), Failure> {
         out.display()
     );
     let start = Instant::now();
-    let report = setup.run_on(&experiment, &mut (&mut history, Progress)).map_err(Failure::BadInput)?;
+    let report = setup.run_on(&experiment, &mut (&mut history, Progress { units })).map_err(Failure::BadInput)?;
     let compute_s = start.elapsed().as_secs_f64();
 
     write_run(&out, &name, &setup, &report, &history, compute_s)?;
@@ -166,7 +218,7 @@ fn write_run(
     let e = &setup.experiment;
     output::write_atomic(&out.join("config.toml"), config::to_toml(setup, name).as_bytes())?;
     output::write_iterations(out, report)?;
-    let summary = Summary::new(name, setup.law, e.simulation.iterations, report, compute_s, design_summary(e)?);
+    let summary = Summary::new(name, setup.law, e.simulation.iterations, report, compute_s, design_summary(setup)?);
     output::write_json(&out.join("summary.json"), &summary)?;
     output::write_time_histories(out, history)?;
     output::plots::write_all(out, history)?;

@@ -118,15 +118,39 @@ pub struct Summary {
     pub design: DesignSummary,
 }
 
-/// The design's numbers, for the record.
-#[derive(Debug, Serialize)]
+/// The design's numbers, for the record. The cart-pole keeps its fields (q1, K on the normal-form state x,
+/// s1_bar, p1_bar); every plant gets the general ones (zeros, K on the plant state z, b0, rho).
+#[derive(Debug, Serialize, Default)]
 pub struct DesignSummary {
-    pub q1_rad_s: f64,
-    pub b0_per_kg: f64,
-    pub feedback_gain_k: Vec<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub q1_rad_s: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub b0_per_kg: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub feedback_gain_k: Option<Vec<f64>>,
     pub closed_loop_eigenvalues_re: Vec<f64>,
-    pub s1_bar: f64,
-    pub p1_bar: f64,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub s1_bar: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub p1_bar: Option<f64>,
+    /// b0 = C_y B, the input gain of y [output unit / (s^(r) input unit)].
+    pub b0: f64,
+    /// rho [1/s].
+    pub rho: f64,
+    /// Relative degree r of the tracked output.
+    pub relative_degree: usize,
+    /// K on the plant state z (u = u_eq + K (z - z_eq) + v).
+    pub feedback_gain_on_state: Vec<f64>,
+    /// The state names, in the order of K.
+    pub state_names: Vec<String>,
+    /// All zeros of (A, B, C_y) as [re, im].
+    pub zeros: Vec<[f64; 2]>,
+    /// The unstable ones.
+    pub unstable_zeros: Vec<[f64; 2]>,
+    /// The tracked output and units.
+    pub output: String,
+    pub output_unit: String,
+    pub input_unit: String,
 }
 
 impl Summary {
@@ -169,8 +193,15 @@ pub fn write_iterations(dir: &Path, report: &RunReport) -> Result<()> {
 /// Writes the time histories behind the figures: `reference.csv`, `traces.csv` (the recorded period of
 /// every iteration), `whole-run.csv` (x_e and e_y at every sample).
 pub fn write_time_histories(dir: &Path, h: &RunHistory) -> Result<()> {
-    if let Some(labels) = &h.labels {
-        return write_general_time_histories(dir, h, labels);
+    let cart_pole_traces = h.iterations.iter().all(|t| t.x_c_m.len() == t.t_s.len());
+    match &h.labels {
+        Some(labels) => return write_general_time_histories(dir, h, labels),
+        None if !cart_pole_traces => {
+            let names = (1..=h.iterations.first().map_or(0, |t| t.states.len())).map(|i| format!("z{i}")).collect();
+            let labels = history::PlantLabels { state_names: names, ..history::PlantLabels::default() };
+            return write_general_time_histories(dir, h, &labels);
+        }
+        None => {}
     }
     let r = &h.reference;
     write_csv(
