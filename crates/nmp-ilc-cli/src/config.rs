@@ -923,6 +923,7 @@ mod tests {
     }
 
     #[test]
+    #[allow(clippy::float_cmp)] // exact values, parsed from the text
     fn missing_model_keys_take_the_plant_value() {
         let cfg = ConfigFile::parse("[plant]\npendulum_length_m = 0.5\n[model]\ncart_mass_kg = 2.0\n", "f").unwrap();
         let e = cfg.apply(&preset("paper").unwrap()).unwrap().experiment;

@@ -313,7 +313,7 @@ pub enum Error {
     /// The mass matrix M(q) of a plant is singular (t_s is NaN when no time applies, e.g. at the design).
     #[error("the mass matrix is singular at t = {t_s:.3} s (pivot {pivot:e} against entries of size {scale:e})")]
     SingularMassMatrix {
-        /// Time [s].
+        /// Time \[s\].
         t_s: f64,
         /// The smallest pivot of the elimination.
         pivot: f64,
@@ -327,7 +327,7 @@ pub enum Error {
          t = {t_s:.3} s (b0 = {nominal:e} at the equilibrium): the relative degree is not constant there"
     )]
     RelativeDegreeLost {
-        /// Time [s].
+        /// Time \[s\].
         t_s: f64,
         /// The gain at that state.
         gain: f64,
@@ -342,7 +342,7 @@ pub enum Error {
     SampledLoopUnstable {
         /// Largest |eigenvalue| of the sampled closed loop.
         spectral_radius: f64,
-        /// The step h [s].
+        /// The step h \[s\].
         step_s: f64,
     },
     /// The model-inverse feedforward of a general plant could not be learned on its nominal model.

@@ -66,7 +66,7 @@ pub struct ReferenceSpec {
 /// Integration and run-length settings.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SimulationSpec {
-    /// Control (sample) period h [s].
+    /// Control (sample) period h \[s\].
     pub step_s: f64,
     /// Integration steps per control period (>= 1), u held over the period.
     pub substeps: usize,

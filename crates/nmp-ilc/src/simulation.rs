@@ -159,12 +159,12 @@ pub const MAX_SUBSTEPS: usize = 1000;
 /// Integration settings.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SimulationSettings {
-    /// Control (sample) period h [s]: the controller samples the state and updates u every h.
+    /// Control (sample) period h \[s\]: the controller samples the state and updates u every h.
     pub step_s: f64,
     /// Integration steps per control period (>= 1): the plant is integrated at `h / substeps` with u held
     /// over the whole period (zero-order hold). 1: one RK4 step per sample.
     pub substeps: usize,
-    /// The run stops when |excursion| exceeds this (|theta| [rad] for the cart-pole).
+    /// The run stops when |excursion| exceeds this (|theta| \[rad\] for the cart-pole).
     pub max_excursion: f64,
 }
 

@@ -127,7 +127,8 @@ fn newton_learns_a_wrong_input_gain_where_the_nominal_inverse_diverges() {
     let d = design();
     // The true input gain is 2.5 b0: the nominal dead-beat step overshoots by 1.5 at every harmonic.
     let map = NominalMap::Sampled(SampledLearningMap::new(&d, H).unwrap());
-    let hi = HarmonicInverseLaw::with_map(HarmonicInverseSettings { gamma: 1.0, max_harmonic: 50 }, map).unwrap();
+    let hi =
+        HarmonicInverseLaw::with_map(HarmonicInverseSettings { gamma: 1.0, max_harmonic: 50 }, map.clone()).unwrap();
     let ye = run(LinearLoop::new(&d, 2.5, H, reference(N)), hi, 6);
     assert!(ye[5] > 5.0 * ye[0], "harmonic-inverse should diverge: {ye:?}");
 

@@ -1,3 +1,4 @@
+#![allow(unsafe_code)] // the counting allocator of `invert_does_not_allocate_once_prepared`; the crates themselves forbid unsafe code
 //! The closed-form linear design (`nmp_ilc::linear`) against oracles: the cart-pole of the paper, a double
 //! inverted pendulum, random plants of known zeros, and the rejections.
 

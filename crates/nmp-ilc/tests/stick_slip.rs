@@ -33,7 +33,7 @@ fn velocity_sign_changes(record: &PeriodRecord) -> usize {
     for i in 0..record.len() {
         let v = record.state(i)[1];
         if v != 0.0 {
-            if last != 0.0 && v.signum() != last {
+            if v.signum() * last < 0.0 {
                 changes += 1;
             }
             last = v.signum();

@@ -217,8 +217,8 @@ mod general {
             height: 1300,
             panels: vec![
                 panel(format!("Desired {p} (about the equilibrium)"), format!("{p}_d{ou}"), &r.position_m),
-                panel(format!("Its rate"), format!("{p}_d'"), &r.velocity_m_s),
-                panel(format!("Its second derivative"), format!("{p}_d''"), &r.acceleration_m_s2),
+                panel("Its rate".to_string(), format!("{p}_d'"), &r.velocity_m_s),
+                panel("Its second derivative".to_string(), format!("{p}_d''"), &r.acceleration_m_s2),
             ],
         };
         save(dir, "fig4-reference", &fig)?;

@@ -77,7 +77,7 @@ impl SampledMap {
         Ok(Self { phi, gamma, c_y: c_y.clone(), inversion, step_s, spectral_radius })
     }
 
-    /// The sample period h [s].
+    /// The sample period h \[s\].
     pub fn step_s(&self) -> f64 {
         self.step_s
     }

@@ -85,7 +85,7 @@ impl CartPoleParameters {
         (g / l * s, m_p * g * s * c - m_p * l * z[3] * z[3] * s)
     }
 
-    /// Total mechanical energy [J] of the frictionless plant (kinetic + potential, zero at theta = pi/2):
+    /// Total mechanical energy \[J\] of the frictionless plant (kinetic + potential, zero at theta = pi/2):
     /// `T = (m_c + m_p) x'^2 / 2 + m_p l x' theta' cos(theta) + m_p l^2 theta'^2 / 2`, `V = m_p g l cos(theta)`.
     /// Conserved by eq. (2) when the force is zero: an independent check of (2).
     pub fn energy_j(&self, z: &SVector<f64, 4>) -> f64 {

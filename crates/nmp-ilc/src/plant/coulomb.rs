@@ -93,7 +93,7 @@ pub trait CoulombContact<const N: usize> {
     /// Index in z of the velocity v on which the Coulomb term acts.
     fn velocity_index(&self) -> usize;
 
-    /// The Coulomb level `F_c` [N] (> 0).
+    /// The Coulomb level `F_c` \[N\] (> 0).
     fn coulomb_level_n(&self) -> f64;
 
     /// The vector field while sliding, with the Coulomb force fixed at `F_c sign` (`sign = ±1`), smooth in z
@@ -103,7 +103,7 @@ pub trait CoulombContact<const N: usize> {
     /// The vector field while stuck: v' = 0 and the rest of the plant under the constraint v = 0.
     fn stuck_derivative(&self, t_s: f64, z: &SVector<f64, N>, u: f64) -> SVector<f64, N>;
 
-    /// The friction force R [N] that keeps the coordinate at rest at `(t, z)` (z with v = 0): stuck while
+    /// The friction force R \[N\] that keeps the coordinate at rest at `(t, z)` (z with v = 0): stuck while
     /// `|R| <= F_c`.
     fn holding_force_n(&self, t_s: f64, z: &SVector<f64, N>, u: f64) -> f64;
 }

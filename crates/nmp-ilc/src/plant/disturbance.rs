@@ -80,7 +80,7 @@ impl FrictionModel {
     }
 }
 
-/// Coulomb plus viscous friction on the cart, `F_fr(v) = F_c sgn(v) + b v` [N], opposing the motion.
+/// Coulomb plus viscous friction on the cart, `F_fr(v) = F_c sgn(v) + b v` \[N\], opposing the motion.
 ///
 /// With `smoothing_m_s = 0` the sign is exact, as in the paper: while the reference holds still the cart
 /// then sticks and slips, which is real physics. The [`FrictionModel`] says how that is integrated:
@@ -101,7 +101,7 @@ impl Friction {
     pub const NONE: Self =
         Self { coulomb_n: 0.0, viscous_n_s_per_m: 0.0, smoothing_m_s: 0.0, model: FrictionModel::Switched };
 
-    /// Coulomb level `F_c` [N], viscous coefficient `b` [N s/m] and sign smoothing `eps` [m/s] (0: exact),
+    /// Coulomb level `F_c` \[N\], viscous coefficient `b` [N s/m] and sign smoothing `eps` [m/s] (0: exact),
     /// with the exact sign integrated as the switched system ([`FrictionModel::Switched`]).
     ///
     /// # Errors
@@ -144,7 +144,7 @@ impl Friction {
         self.smoothing_m_s
     }
 
-    /// F_fr(v) [N] for cart velocity `v` [m/s], with `sgn(0) = 0` (the sampled model; the switched one
+    /// F_fr(v) \[N\] for cart velocity `v` [m/s], with `sgn(0) = 0` (the sampled model; the switched one
     /// uses it only off v = 0).
     #[inline]
     pub fn force_n(&self, velocity_m_s: f64) -> f64 {

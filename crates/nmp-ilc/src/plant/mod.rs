@@ -30,7 +30,7 @@ pub trait Plant<const N: usize> {
         crate::simulation::rk4_step(|t, z| self.derivative(t, z, u), t_s, z, step_s)
     }
 
-    /// The physical output to track (cart position `x_c` [m] for the cart-pole).
+    /// The physical output to track (cart position `x_c` \[m\] for the cart-pole).
     fn tracked_output(&self, z: &SVector<f64, N>) -> f64;
 
     /// Name and unit of [`Plant::excursion`], for messages (e.g. `theta [rad]`).

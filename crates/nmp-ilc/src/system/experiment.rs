@@ -189,7 +189,7 @@ impl<P: SmoothPlant, M: SmoothPlant> GeneralExperiment<P, M> {
     }
 
     /// v_d of the nominal model: learned on the simulated NOMINAL model (true plant = model, started at the
-    /// equilibrium) by [`MODEL_INVERSE_ITERATIONS`] iterations of the harmonic-inverse law on the sampled
+    /// equilibrium) by \[`MODEL_INVERSE_ITERATIONS`\] iterations of the harmonic-inverse law on the sampled
     /// nominal map, before the true plant is touched. (The cart-pole's exact periodic inversion (18) is
     /// [`crate::ModelInverse`]; for a general plant the periodic boundary-value problem is solved by this
     /// learning instead.)

@@ -1,0 +1,188 @@
+//! Plants from their equations, end to end: presets, the equations format, analyze, rejections.
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+fn run(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_nmp-ilc")).args(args).output().expect("the binary runs")
+}
+
+fn text(o: &Output) -> String {
+    format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr))
+}
+
+fn write(dir: &Path, name: &str, body: &str) -> String {
+    let p = dir.join(name);
+    std::fs::write(&p, body).unwrap();
+    p.to_string_lossy().into_owned()
+}
+
+/// The `xe_rms_m` column of an iterations.csv.
+fn errors(path: &Path) -> Vec<f64> {
+    let text = std::fs::read_to_string(path).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = header.iter().position(|h| *h == "xe_rms_m").unwrap();
+    lines.map(|l| l.split(',').nth(col).unwrap().parse().unwrap()).collect()
+}
+
+#[test]
+fn every_equations_preset_prints_a_config_that_runs() {
+    let tmp = tempfile::tempdir().unwrap();
+    for preset in ["cart-pole-equations", "furuta", "double-cart-pole"] {
+        let o = run(&["config", "--preset", preset]);
+        assert!(o.status.success(), "{}", text(&o));
+        let path = write(tmp.path(), &format!("{preset}.toml"), &String::from_utf8_lossy(&o.stdout));
+        let out = tmp.path().join(preset);
+        let o = run(&["run", "--config", &path, "--iterations", "2", "--out", out.to_str().unwrap()]);
+        assert!(o.status.success(), "{preset}: {}", text(&o));
+        for f in ["iterations.csv", "summary.json", "traces.csv", "fig6-output.png", "fig7-states.png"] {
+            assert!(out.join(f).exists(), "{preset}: {f} missing");
+        }
+        // The resolved config.toml repeats the run.
+        let again = tmp.path().join(format!("{preset}-again"));
+        let cfg = out.join("config.toml");
+        let o = run(&["run", "--config", cfg.to_str().unwrap(), "--out", again.to_str().unwrap()]);
+        assert!(o.status.success(), "{preset} config.toml: {}", text(&o));
+        assert_eq!(errors(&out.join("iterations.csv")), errors(&again.join("iterations.csv")), "{preset}");
+        let summary = std::fs::read_to_string(out.join("summary.json")).unwrap();
+        assert!(summary.contains("\"unstable_zeros\"") && summary.contains("\"feedback_gain_on_state\""));
+    }
+}
+
+#[test]
+fn equations_cart_pole_matches_the_paper_run_within_one_percent() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (a, b) = (tmp.path().join("paper"), tmp.path().join("eq"));
+    assert!(run(&["run", "--preset", "paper", "--out", a.to_str().unwrap()]).status.success());
+    assert!(run(&["run", "--preset", "cart-pole-equations", "--out", b.to_str().unwrap()]).status.success());
+    let (pa, pb) = (errors(&a.join("iterations.csv")), errors(&b.join("iterations.csv")));
+    assert_eq!(pa.len(), 30);
+    for (k, (x, y)) in pa.iter().zip(&pb).enumerate() {
+        assert!((x - y).abs() < 0.01 * x, "iteration {k}: paper {x}, equations {y}");
+    }
+}
+
+#[test]
+fn double_cart_pole_paper_law_falls_100x_and_newton_beats_model_error() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("paper");
+    let o = run(&["run", "--preset", "double-cart-pole", "--out", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", text(&o));
+    let e = errors(&out.join("iterations.csv"));
+    assert!(e[29] < e[0] / 100.0, "{} -> {}", e[0], e[29]);
+    let cfg = write(
+        tmp.path(),
+        "mismatch.toml",
+        "[plant]\nparameters = { l_1 = 0.575, m_c = 0.85 }\n[controller]\nlaw = \"harmonic-newton\"\n[simulation]\niterations = 15\n",
+    );
+    let out = tmp.path().join("newton");
+    let o = run(&["run", "--preset", "double-cart-pole", "--config", &cfg, "--out", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", text(&o));
+    let e = errors(&out.join("iterations.csv"));
+    assert!(e.iter().any(|&x| x < 1e-6), "{e:?}");
+}
+
+#[test]
+fn a_first_order_plant_with_negative_b0_learns() {
+    // x1' = x2, x2' = -x1 - 2 x2 + u, p = x1 - x2: G = (1 - s) / (s + 1)^2, one zero at +1, relative degree 1,
+    // b0 = C B = -1 < 0, so the paper law's gain range flips to (0, 2 rho / |b0|).
+    let tmp = tempfile::tempdir().unwrap();
+    let cfg = write(
+        tmp.path(),
+        "first.toml",
+        r#"[plant]
+model = "equations"
+states = ["x1", "x2"]
+derivatives = ["x2", "-x1 - 2*x2 + u"]
+output = "x1 - x2"
+initial_state = [0.0, 0.0]
+[controller]
+rho = 10.0
+learning_gain = 8.0
+[reference]
+shape = "sine"
+[simulation]
+iterations = 20
+"#,
+    );
+    let out = tmp.path().join("o");
+    let o = run(&["run", "--config", &cfg, "--out", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", text(&o));
+    let e = errors(&out.join("iterations.csv"));
+    assert!(e[19] < 1e-3 * e[0], "{e:?}");
+    let summary = std::fs::read_to_string(out.join("summary.json")).unwrap();
+    assert!(summary.contains("\"relative_degree\": 1"), "{summary}");
+}
+
+#[test]
+fn bad_equations_are_named_and_write_nothing() {
+    let tmp = tempfile::tempdir().unwrap();
+    let cases = [
+        (
+            "[plant]\nmodel = \"equations\"\ncoordinates = [\"x\"]\nvelocities = [\"v\"]\nmass_matrix = [[\"m\"]]\nforces = [\"u - k*x\"]\nparameters = { m = 1.0 }\noutput = \"x\"\ninitial_state = [0.0, 0.0]\n",
+            "unknown name \"k\"",
+        ),
+        ("[plant]\nmodel = \"equations\"\ncart_mass_kg = 2.0\n", "cart_mass_kg"),
+        (
+            "[plant]\nmodel = \"equations\"\nstates = [\"a\"]\nderivatives = [\"a + (u\"]\noutput = \"a\"\ninitial_state = [0.0]\n",
+            "plant.derivatives[0]",
+        ),
+        (
+            "[plant]\nmodel = \"equations\"\nstates = [\"a\", \"b\"]\nderivatives = [\"b\"]\noutput = \"a\"\ninitial_state = [0.0, 0.0]\n",
+            "plant.derivatives",
+        ),
+        (
+            "[plant]\nmodel = \"equations\"\nstates = [\"a\"]\nderivatives = [\"a + u\"]\noutput = \"a\"\ninitial_state = [0.0]\nequilibrium_state = [1.0]\n",
+            "equilibrium",
+        ),
+        (
+            "[plant]\nmodel = \"equations\"\nstates = [\"a\"]\nderivatives = [\"-a + u\"]\noutput = \"a\"\ninitial_state = [0.0]\n[controller]\noutput_poles = [-1.0]\n",
+            "output poles",
+        ),
+    ];
+    for (i, (body, needle)) in cases.iter().enumerate() {
+        let cfg = write(tmp.path(), &format!("bad{i}.toml"), body);
+        let out = tmp.path().join(format!("o{i}"));
+        let o = run(&["run", "--config", &cfg, "--out", out.to_str().unwrap()]);
+        assert_eq!(o.status.code(), Some(2), "case {i}: {}", text(&o));
+        assert!(text(&o).contains(needle), "case {i} should name {needle:?}: {}", text(&o));
+        assert!(!out.exists(), "case {i} wrote {}", out.display());
+    }
+}
+
+#[test]
+fn analyze_predicts_what_robustness_simulates() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("a");
+    let o = run(&["analyze", "--preset", "paper-fig9-viscous", "--out", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", text(&o));
+    let summary = std::fs::read_to_string(out.join("analyze-summary.csv")).unwrap();
+    let row = |case: &str| summary.lines().find(|l| l.starts_with(&format!("{case},"))).unwrap().to_string();
+    assert!(row("nominal").contains(",converges,"), "{summary}");
+    // The heavy-cart, long-pendulum corners: the paper law diverges there (robustness: it falls).
+    assert!(row("m_c+ m_p- l+").contains(",diverges,"), "{summary}");
+    let csv = std::fs::read_to_string(out.join("analyze.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 1 + 9 * 21);
+}
+
+#[test]
+fn robustness_takes_named_parameters() {
+    let tmp = tempfile::tempdir().unwrap();
+    let cfg = write(
+        tmp.path(),
+        "r.toml",
+        "[robustness]\nparameters = [\"m_c\", \"l_1\"]\nspread = 0.1\n[simulation]\niterations = 3\n",
+    );
+    let out = tmp.path().join("r");
+    let o = run(&["robustness", "--preset", "double-cart-pole", "--config", &cfg, "--out", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", text(&o));
+    let summary = std::fs::read_to_string(out.join("robustness-summary.csv")).unwrap();
+    assert!(summary.starts_with("case,m_c_ratio,l_1_ratio,final_xe_rms_m"), "{summary}");
+    assert_eq!(summary.lines().count(), 1 + 5);
+    let cfg = write(tmp.path(), "bad.toml", "[robustness]\nparameters = [\"m_q\"]\n");
+    let out = tmp.path().join("bad");
+    let o = run(&["robustness", "--preset", "double-cart-pole", "--config", &cfg, "--out", out.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(text(&o).contains("m_q"));
+}
