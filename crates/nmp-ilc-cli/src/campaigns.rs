@@ -143,14 +143,14 @@ fn check_case(setup: &Setup) -> Result<()> {
 
 /// The ratio columns of the summaries: the cart-pole keeps `cart_mass_ratio`, `pendulum_mass_ratio`,
 /// `pendulum_length_ratio`; other parameters are `<name>_ratio`.
-pub fn ratio_columns(ratios: &[(String, f64)]) -> Vec<String> {
+pub fn ratio_columns(ratios: &[(String, f64)], cart_pole: bool) -> Vec<String> {
     ratios
         .iter()
-        .map(|(n, _)| match n.as_str() {
-            "m_c" => "cart_mass_ratio".to_string(),
-            "m_p" => "pendulum_mass_ratio".to_string(),
-            "l" => "pendulum_length_ratio".to_string(),
-            other => format!("{other}_ratio"),
+        .map(|(n, _)| match (cart_pole, n.as_str()) {
+            (true, "m_c") => "cart_mass_ratio".to_string(),
+            (true, "m_p") => "pendulum_mass_ratio".to_string(),
+            (true, "l") => "pendulum_length_ratio".to_string(),
+            (_, other) => format!("{other}_ratio"),
         })
         .collect()
 }
@@ -215,7 +215,7 @@ pub fn robustness(args: &RobustnessArgs) -> Result<(), Failure> {
         cases.par_iter().map(|c| c.setup.run(&mut NoObserver).map_err(Failure::BadInput)).collect::<Result<_, _>>()?;
     let wall_s = start.elapsed().as_secs_f64();
 
-    let ratio_names = ratio_columns(&cases[0].ratios);
+    let ratio_names = ratio_columns(&cases[0].ratios, setup.equations.is_none());
     let mut header: Vec<&str> = vec!["case"];
     header.extend(ratio_names.iter().map(String::as_str));
     header.extend(ITERATION_COLUMNS);
