@@ -181,7 +181,11 @@ pub fn run(args: &RunArgs) -> Result<(), Failure> {
         excursion: eq.plant.excursion.join(", "),
     });
     let units = match setup.equations.as_deref() {
-        Some(eq) => (eq.output_unit.clone(), eq.input_unit.clone(), eq.plant.excursion.join(", ")),
+        Some(eq) => (
+            eq.output_unit.clone(),
+            eq.input_unit.clone(),
+            if eq.plant.excursion.is_empty() { "excursion".to_string() } else { eq.plant.excursion.join(", ") },
+        ),
         None => ("m".to_string(), "N".to_string(), "theta".to_string()),
     };
     println!(
@@ -200,7 +204,7 @@ pub fn run(args: &RunArgs) -> Result<(), Failure> {
 
     write_run(&out, &name, &setup, &report, &history, compute_s)?;
     folder.finish()?;
-    print_summary(&report, compute_s, &out);
+    print_summary(&report, compute_s, &out, &setup.output_unit());
     match &report.stop {
         Some(stop) => Err(Failure::Diverged(format!("iteration {}: {}", stop.iteration, stop.error))),
         None => Ok(()),
@@ -225,17 +229,17 @@ fn write_run(
     Ok(())
 }
 
-fn print_summary(report: &RunReport, compute_s: f64, out: &Path) {
+fn print_summary(report: &RunReport, compute_s: f64, out: &Path, unit: &str) {
     let fmt = |x: Option<usize>| x.map_or("never".to_string(), |k| format!("iteration {k}"));
     println!("---");
     if let (Some(first), Some(last)) = (report.iterations.first(), report.iterations.last()) {
         println!(
-            "||x_e||_T: {:.3e} m at iteration 0 -> {:.3e} m at iteration {}",
+            "||x_e||_T: {:.3e} {unit} at iteration 0 -> {:.3e} {unit} at iteration {}",
             first.xe_rms_m, last.xe_rms_m, last.iteration
         );
     }
     println!(
-        "below 1e-3 m: {}; below 1e-4 m: {}",
+        "below 1e-3 {unit}: {}; below 1e-4 {unit}: {}",
         fmt(report.first_iteration_below(1e-3)),
         fmt(report.first_iteration_below(1e-4))
     );

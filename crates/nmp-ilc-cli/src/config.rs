@@ -736,6 +736,33 @@ pendulum_length_m = {nl:?}
 pub fn warnings(setup: &Setup) -> Vec<String> {
     let e = &setup.experiment;
     let mut w = Vec::new();
+    if setup.equations.is_some() {
+        if let Ok(Some(g)) = setup.general()
+            && let Ok(c) = g.controller()
+        {
+            let d = c.design();
+            let bound = -2.0 * d.rho() / d.b0();
+            let (lo, hi) = if bound < 0.0 { (bound, 0.0) } else { (0.0, bound) };
+            let k_l = e.controller.learning_gain;
+            if matches!(setup.law, "paper") && !(lo < k_l && k_l < hi) {
+                w.push(format!(
+                    "[controller] learning_gain = {k_l} is outside ({lo:.4}, {hi:.4}) = -2 rho / b0 .. 0 (b0 = {:.4}), \
+                     where (24) contracts every harmonic of the nominal model: expect divergence",
+                    d.b0()
+                ));
+            }
+            let slowest = d.slowest_pole_rate();
+            let wait_s = e.controller.wait_periods as f64 * e.reference.period_s;
+            if wait_s < 5.0 / slowest {
+                w.push(format!(
+                    "[controller] wait_periods x period_s = {wait_s} s is shorter than 5 time constants of the slowest \
+                     closed-loop pole ({slowest:.4} 1/s: {:.3} s): the recorded period may not be the steady state",
+                    5.0 / slowest
+                ));
+            }
+        }
+        return w;
+    }
     if let Ok(d) = e.design() {
         let bound = -2.0 * d.rho() / d.b0();
         let k_l = e.controller.learning_gain;

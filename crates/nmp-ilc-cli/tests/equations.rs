@@ -186,3 +186,31 @@ fn robustness_takes_named_parameters() {
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));
     assert!(text(&o).contains("m_q"));
 }
+
+#[test]
+fn relative_degree_three_needs_a_smooth_enough_reference() {
+    // A chain of four integrators behind (s + 1)^4 with p = x1 - x2: G = (1 - s) / (s + 1)^4, r = 3, one zero at +1.
+    let tmp = tempfile::tempdir().unwrap();
+    let body = |shape: &str| {
+        format!(
+            "[plant]\nmodel = \"equations\"\nstates = [\"x1\", \"x2\", \"x3\", \"x4\"]\n\
+             derivatives = [\"x2\", \"x3\", \"x4\", \"-x1 - 4*x2 - 6*x3 - 4*x4 + u\"]\noutput = \"x1 - x2\"\n\
+             initial_state = [0.0, 0.0, 0.0, 0.0]\n[controller]\noutput_poles = [-5.0, -5.0]\nrho = 5.0\n\
+             learning_gain = 5.0\n[reference]\nshape = \"{shape}\"\nperiod_s = 4.0\ntransition_s = 1.0\n\
+             [simulation]\niterations = 8\n"
+        )
+    };
+    let cfg = write(tmp.path(), "cubic.toml", &body("cubic"));
+    let out = tmp.path().join("cubic");
+    let o = run(&["run", "--config", &cfg, "--out", out.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(text(&o).contains("cubic") && text(&o).contains("order 2"), "{}", text(&o));
+    let cfg = write(tmp.path(), "smooth.toml", &body("smooth"));
+    let out = tmp.path().join("smooth");
+    let o = run(&["run", "--config", &cfg, "--out", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", text(&o));
+    let e = errors(&out.join("iterations.csv"));
+    assert!(e[7] < 0.05 * e[0], "{e:?}");
+    let summary = std::fs::read_to_string(out.join("summary.json")).unwrap();
+    assert!(summary.contains("\"relative_degree\": 3"), "{summary}");
+}

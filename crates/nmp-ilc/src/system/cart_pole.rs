@@ -21,6 +21,9 @@ fn eq2<S: Scalar>(sigma: &CartPoleParameters, z: &[S], force: S, dz: &mut [S]) {
 
 const NAMES: [&str; 4] = ["x_c", "x_c_dot", "theta", "theta_dot"];
 
+/// x_c' and theta' are the rates of x_c and theta.
+const RATE_PAIRS: [(usize, usize); 2] = [(0, 1), (2, 3)];
+
 /// The frictionless, undisturbed eq. (2): the nominal model.
 impl SmoothPlant for CartPoleParameters {
     fn state_dim(&self) -> usize {
@@ -46,6 +49,10 @@ impl SmoothPlant for CartPoleParameters {
 
     fn excursion_name(&self) -> String {
         "theta [rad]".to_string()
+    }
+
+    fn rate_pairs(&self) -> &[(usize, usize)] {
+        &RATE_PAIRS
     }
 }
 
@@ -79,6 +86,10 @@ impl SmoothPlant for CartPole {
 
     fn excursion_name(&self) -> String {
         "theta [rad]".to_string()
+    }
+
+    fn rate_pairs(&self) -> &[(usize, usize)] {
+        &RATE_PAIRS
     }
 }
 

@@ -22,6 +22,10 @@ pub(crate) fn reference_derivatives(reference: &PeriodicReference, t_s: f64, out
     Ok(())
 }
 
+/// The input gain of y (`L_g L_f^(r-1) h` of the model) is checked every this many samples (it costs about
+/// as much as the rest of a sample; a sign change shows up within this many control periods).
+pub const INPUT_GAIN_CHECK_SAMPLES: usize = 50;
+
 /// The true plant `P` under the controller designed on the nominal model `M`.
 #[derive(Debug, Clone)]
 pub struct GeneralClosedLoop<P, M> {
@@ -191,7 +195,9 @@ impl<P: SmoothPlant, M: SmoothPlant> GeneralClosedLoop<P, M> {
         let u = self.controller.control(z, v);
         let with_time = |e: Error| e.at_time(t);
         let y = self.controller.redefined_output(z).map_err(with_time)?;
-        self.controller.check_input_gain(t, &self.state, u)?;
+        if (self.periods_done as usize * self.reference_output.len() + i) % INPUT_GAIN_CHECK_SAMPLES == 0 {
+            self.controller.check_input_gain(t, &self.state, u)?;
+        }
         let z = &self.state;
         let n = z.len();
         record.output_error[i] = y - self.reference_output[i];

@@ -91,6 +91,7 @@ impl EquationsSpec {
 pub struct EquationsPlant {
     names: Vec<String>,
     coordinates: Option<usize>,
+    rate_pairs: Vec<(usize, usize)>,
     dynamics: Program,
     has_disturbance: bool,
     output: Program,
@@ -219,7 +220,8 @@ impl EquationsPlant {
             [one] => one.clone(),
             many => format!("max of {}", many.join(", ")),
         };
-        Ok(Self { names, coordinates, dynamics, has_disturbance, output, excursion, excursion_name })
+        let rate_pairs = coordinates.map_or(Vec::new(), |nq| (0..nq).map(|i| (i, nq + i)).collect());
+        Ok(Self { names, coordinates, rate_pairs, dynamics, has_disturbance, output, excursion, excursion_name })
     }
 
     /// The number of equations (coordinates, or states in the first-order form).
@@ -332,8 +334,8 @@ impl SmoothPlant for EquationsPlant {
         self.excursion_name.clone()
     }
 
-    fn coordinates(&self) -> Option<usize> {
-        self.coordinates
+    fn rate_pairs(&self) -> &[(usize, usize)] {
+        &self.rate_pairs
     }
 }
 

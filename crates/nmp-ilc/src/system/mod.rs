@@ -83,11 +83,12 @@ pub trait SmoothPlant: Clone + Send + Sync {
         "excursion".to_string()
     }
 
-    /// `Some(n_q)` if the state is `[q, q']` (n = 2 n_q) with the second half exactly the rates of the
-    /// first and [`SmoothPlant::tracked_output`] a function of `q` only (mechanical plants): the Lie
-    /// derivatives then need one evaluation of `f` fewer.
-    fn coordinates(&self) -> Option<usize> {
-        None
+    /// Pairs `(i, j)` of states with `z_i' = z_j` exactly (a coordinate and its rate), for a plant whose
+    /// [`SmoothPlant::tracked_output`] depends on such coordinates `z_i` only (mechanical plants): the exact
+    /// Lie derivatives then need one evaluation of `f` fewer (none for relative degree 2). Empty (the
+    /// default): no such structure is assumed.
+    fn rate_pairs(&self) -> &[(usize, usize)] {
+        &[]
     }
 }
 
@@ -201,30 +202,28 @@ impl OutputDerivatives {
         self.z.extend(z.iter().map(|&v| Jet::constant(v)));
         self.dz.resize(n, Jet::constant(0.0));
         let u = Jet::constant(u);
-        match plant.coordinates().filter(|&nq| 2 * nq == n) {
-            Some(nq) => {
-                // q_(k+1) = v_k / (k + 1); v_(k+1) = a_k / (k + 1), a = f_v: order - 1 evaluations of f.
-                for k in 0..order {
-                    for i in 0..nq {
-                        let value = self.z[nq + i].coefficient(k) / (k + 1) as f64;
-                        self.z[i].set_coefficient(k + 1, value);
-                    }
-                    if k + 1 < order {
-                        plant.vector_field(t_s, &self.z, u, &mut self.dz, &mut self.workspace)?;
-                        for i in nq..n {
-                            let value = self.dz[i].coefficient(k) / (k + 1) as f64;
-                            self.z[i].set_coefficient(k + 1, value);
-                        }
-                    }
+        let pairs = plant.rate_pairs();
+        if !pairs.is_empty() && pairs.iter().all(|&(q, v)| q < n && v < n && q != v) {
+            // q_(k+1) = v_k / (k + 1) for the pairs; the other states from f: order - 1 evaluations of f.
+            for k in 0..order {
+                for &(q, v) in pairs {
+                    let value = self.z[v].coefficient(k) / (k + 1) as f64;
+                    self.z[q].set_coefficient(k + 1, value);
                 }
-            }
-            None => {
-                for k in 0..order {
+                if k + 1 < order {
                     plant.vector_field(t_s, &self.z, u, &mut self.dz, &mut self.workspace)?;
-                    for i in 0..n {
+                    for i in (0..n).filter(|i| !pairs.iter().any(|p| p.0 == *i)) {
                         let value = self.dz[i].coefficient(k) / (k + 1) as f64;
                         self.z[i].set_coefficient(k + 1, value);
                     }
+                }
+            }
+        } else {
+            for k in 0..order {
+                plant.vector_field(t_s, &self.z, u, &mut self.dz, &mut self.workspace)?;
+                for i in 0..n {
+                    let value = self.dz[i].coefficient(k) / (k + 1) as f64;
+                    self.z[i].set_coefficient(k + 1, value);
                 }
             }
         }
@@ -277,6 +276,38 @@ mod tests {
         assert_relative_eq!(lin.b[(3, 0)], -1.0 / (l * mc), max_relative = 1e-14);
         assert_relative_eq!(lin.c_p[(0, 0)], 1.0);
         assert!(matches!(linearize(&sigma, &[0.0, 0.0, 0.3, 0.0], 0.0), Err(Error::NotAnEquilibrium { .. })));
+    }
+
+    /// The cart-pole without its rate pairs: the generic Taylor path.
+    #[derive(Clone)]
+    struct NoPairs(CartPoleParameters);
+
+    impl SmoothPlant for NoPairs {
+        fn state_dim(&self) -> usize {
+            4
+        }
+        fn state_names(&self) -> Vec<String> {
+            SmoothPlant::state_names(&self.0)
+        }
+        fn vector_field<S: Scalar>(&self, t: f64, z: &[S], u: S, dz: &mut [S], ws: &mut Workspace<S>) -> Result<()> {
+            SmoothPlant::vector_field(&self.0, t, z, u, dz, ws)
+        }
+        fn tracked_output<S: Scalar>(&self, z: &[S], ws: &mut Workspace<S>) -> S {
+            SmoothPlant::tracked_output(&self.0, z, ws)
+        }
+    }
+
+    #[test]
+    fn the_rate_pair_shortcut_equals_the_generic_taylor_path() {
+        let sigma = CartPoleParameters::PAPER;
+        let (mut a, mut b) = (OutputDerivatives::default(), OutputDerivatives::default());
+        for z in [[0.1, -0.2, 0.3, 0.4], [-0.5, 1.0, -0.2, 2.0]] {
+            let fast = a.at(&sigma, 0.0, &z, 0.3, 5).unwrap().to_vec();
+            let slow = b.at(&NoPairs(sigma), 0.0, &z, 0.3, 5).unwrap().to_vec();
+            for (x, y) in fast.iter().zip(&slow) {
+                assert_relative_eq!(x, y, max_relative = 1e-12, epsilon = 1e-12);
+            }
+        }
     }
 
     #[test]
