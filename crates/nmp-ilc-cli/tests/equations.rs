@@ -74,7 +74,8 @@ fn double_cart_pole_paper_law_falls_100x_and_newton_beats_model_error() {
     let cfg = write(
         tmp.path(),
         "mismatch.toml",
-        "[plant]\nparameters = { l_1 = 0.575, m_c = 0.85 }\n[controller]\nlaw = \"harmonic-newton\"\n[simulation]\niterations = 15\n",
+        "[plant]\nparameters = { l_1 = 0.575, m_c = 0.85 }\n[model]\nparameters = { l_1 = 0.5, m_c = 1.0 }\n\
+         [controller]\nlaw = \"harmonic-newton\"\n[simulation]\niterations = 15\n",
     );
     let out = tmp.path().join("newton");
     let o = run(&["run", "--preset", "double-cart-pole", "--config", &cfg, "--out", out.to_str().unwrap()]);

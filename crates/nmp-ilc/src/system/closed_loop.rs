@@ -195,7 +195,7 @@ impl<P: SmoothPlant, M: SmoothPlant> GeneralClosedLoop<P, M> {
         let u = self.controller.control(z, v);
         let with_time = |e: Error| e.at_time(t);
         let y = self.controller.redefined_output(z).map_err(with_time)?;
-        if (self.periods_done as usize * self.reference_output.len() + i) % INPUT_GAIN_CHECK_SAMPLES == 0 {
+        if (self.periods_done as usize * self.reference_output.len() + i).is_multiple_of(INPUT_GAIN_CHECK_SAMPLES) {
             self.controller.check_input_gain(t, &self.state, u)?;
         }
         let z = &self.state;
