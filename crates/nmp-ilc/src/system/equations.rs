@@ -234,6 +234,18 @@ impl EquationsPlant {
 /// solution replaces `rhs`. `M` is `n x n`, row-major.
 fn solve_in_place<S: Scalar>(m: &mut [S], rhs: &mut [S], n: usize, t_s: f64) -> Result<()> {
     let scale = m.iter().fold(0.0f64, |a, v| a.max(v.value().abs()));
+    if n == 2 {
+        // Cramer's rule; the determinant's size against the entries' decides singularity as the pivots would.
+        let det = m[0] * m[3] - m[1] * m[2];
+        let d = det.value().abs();
+        if !(d > 1e-13 * scale * scale && d.is_finite()) {
+            return Err(Error::SingularMassMatrix { t_s, pivot: d / scale.max(f64::MIN_POSITIVE), scale });
+        }
+        let (r0, r1) = (rhs[0], rhs[1]);
+        rhs[0] = (r0 * m[3] - m[1] * r1) / det;
+        rhs[1] = (m[0] * r1 - m[2] * r0) / det;
+        return Ok(());
+    }
     for col in 0..n {
         let (mut best, mut best_abs) = (col, -1.0);
         for row in col..n {
@@ -284,11 +296,17 @@ impl SmoothPlant for EquationsPlant {
 
     fn vector_field<S: Scalar>(&self, t_s: f64, z: &[S], u: S, dz: &mut [S], ws: &mut Workspace<S>) -> Result<()> {
         let n = self.names.len();
-        ws.variables.clear();
-        ws.variables.extend_from_slice(&z[..n]);
-        ws.variables.push(u);
-        ws.variables.push(S::constant(t_s));
-        ws.values.resize(self.dynamics.outputs(), S::constant(0.0));
+        if ws.variables.len() != n + 2 {
+            ws.variables.resize(n + 2, S::constant(0.0));
+        }
+        for (v, &x) in ws.variables.iter_mut().zip(&z[..n]) {
+            *v = x;
+        }
+        ws.variables[n] = u;
+        ws.variables[n + 1] = S::constant(t_s);
+        if ws.values.len() != self.dynamics.outputs() {
+            ws.values.resize(self.dynamics.outputs(), S::constant(0.0));
+        }
         self.dynamics.eval(&ws.variables, &mut ws.tape, &mut ws.values);
         let rows = self.rows();
         match self.coordinates {
