@@ -330,6 +330,10 @@ pub struct SweepArgs {
     /// Also draw the Coulomb and viscous friction coefficients around the config's values.
     #[arg(long)]
     pub vary_friction: bool,
+    /// The true plant's parameters to draw, comma-separated (an equations plant; default its
+    /// `[robustness] parameters`).
+    #[arg(long, value_name = "NAMES", value_delimiter = ',')]
+    pub vary: Option<Vec<String>>,
     /// Output folder (default `results/<name>-sweep`).
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
@@ -348,6 +352,8 @@ pub struct SweepRecord {
     pub seed: u64,
     pub vary_disturbance: bool,
     pub vary_friction: bool,
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub vary: Vec<String>,
     pub growth_factor: f64,
     pub shard_index: u64,
     pub shard_count: u64,
@@ -382,6 +388,96 @@ struct SampleRow {
     ratio_l: f64,
     ratio_mc: f64,
 }
+
+/// What a sweep draws: the cart-pole's m_c, m_p, l (and optionally disturbance and friction), or named
+/// parameters of an equations plant (each sample's true value = the config's value x its drawn ratio).
+#[derive(Debug, Clone)]
+enum SweepPlant {
+    CartPole(CartPoleExperiment),
+    Named { setup: Box<Setup>, names: Vec<String>, values: Vec<f64> },
+}
+
+/// One sample's plant, ready to run.
+enum SweepCase {
+    CartPole(Box<CartPoleExperiment>),
+    Named(Box<Setup>),
+}
+
+impl SweepPlant {
+    fn header(&self, spec: &SweepSpec) -> Vec<String> {
+        match self {
+            Self::CartPole(_) => sample_header(spec).into_iter().map(String::from).collect(),
+            Self::Named { names, .. } => {
+                let mut h = vec!["sample".to_string()];
+                h.extend(names.iter().cloned());
+                h.extend(names.iter().map(|n| format!("{n}_ratio")));
+                h.extend(RESULT_COLUMNS.iter().map(|c| c.to_string()));
+                h
+            }
+        }
+    }
+
+    /// The drawn fields of sample `i`, its two plotted ratios and its plant.
+    fn sample(&self, spec: &SweepSpec, i: u64) -> Result<(Vec<String>, [f64; 2], SweepCase)> {
+        match self {
+            Self::CartPole(base) => {
+                let draw = spec.draw(i);
+                let e = spec.apply(base, &draw);
+                let ratios = [draw.ratios.pendulum_length, draw.ratios.cart_mass];
+                Ok((drawn_fields(spec, &e, &draw), ratios, SweepCase::CartPole(Box::new(e))))
+            }
+            Self::Named { setup, names, values } => {
+                let r = spec.draw_ratios(i, names.len());
+                let named: Vec<(String, f64)> = names.iter().cloned().zip(r.iter().copied()).collect();
+                let case = setup.with_true_ratios(&named)?;
+                let mut f = vec![i.to_string()];
+                f.extend(values.iter().zip(&r).map(|(v, x)| num(v * x)));
+                f.extend(r.iter().map(|x| num(*x)));
+                let plotted = [r[0], *r.get(1).unwrap_or(&r[0])];
+                Ok((f, plotted, SweepCase::Named(Box::new(case))))
+            }
+        }
+    }
+
+    fn run(setup: &Setup, case: &SweepCase) -> Result<RunReport, Failure> {
+        match case {
+            SweepCase::CartPole(e) => run_case(setup, e),
+            SweepCase::Named(s) => s.run(&mut NoObserver).map_err(Failure::BadInput),
+        }
+    }
+
+    /// The scatter plot's captions and axis labels.
+    fn labels(&self) -> [(String, String); 2] {
+        match self {
+            Self::CartPole(_) => {
+                [("Pendulum length".into(), "l / l_nominal".into()), ("Cart mass".into(), "m_c / m_c,nominal".into())]
+            }
+            Self::Named { names, .. } => {
+                let second = names.get(1).unwrap_or(&names[0]);
+                [(names[0].clone(), format!("{} / nominal", names[0])), (second.clone(), format!("{second} / nominal"))]
+            }
+        }
+    }
+}
+
+/// The scatter labels of a samples.csv header: the cart-pole's, or a named sweep's first two ratios.
+fn labels_from_header(header: &[&str]) -> [(String, String); 2] {
+    let names: Vec<String> = header
+        .iter()
+        .filter_map(|h| h.strip_suffix("_ratio"))
+        .filter(|n| !matches!(*n, "cart_mass" | "pendulum_length"))
+        .map(String::from)
+        .collect();
+    if names.is_empty() || header.contains(&"pendulum_length_ratio") {
+        return SweepPlant::CartPole(CartPoleExperiment::paper()).labels();
+    }
+    SweepPlant::Named { setup: Box::new(Setup::paper_law(CartPoleExperiment::paper())), names, values: Vec::new() }
+        .labels()
+}
+
+/// The result columns of samples.csv, after the drawn ones.
+const RESULT_COLUMNS: [&str; 6] =
+    ["final_xe_rms_m", "min_xe_rms_m", "first_below_1e-3", "first_below_1e-4", "diverged", "reason"];
 
 fn sample_header(spec: &SweepSpec) -> Vec<&'static str> {
     let mut h = vec!["sample", "cart_mass_kg", "pendulum_mass_kg", "pendulum_length_m"];
@@ -423,8 +519,7 @@ fn drawn_fields(spec: &SweepSpec, e: &CartPoleExperiment, d: &Draw) -> Vec<Strin
     f
 }
 
-fn sample_row(spec: &SweepSpec, e: &CartPoleExperiment, d: &Draw, o: &Outcome) -> SampleRow {
-    let mut f = drawn_fields(spec, e, d);
+fn sample_row(mut f: Vec<String>, index: u64, ratios: [f64; 2], o: &Outcome) -> SampleRow {
     f.extend([
         finite(o.final_xe_rms_m),
         finite(o.min_xe_rms_m),
@@ -434,12 +529,12 @@ fn sample_row(spec: &SweepSpec, e: &CartPoleExperiment, d: &Draw, o: &Outcome) -
         o.reason.clone().unwrap_or_default(),
     ]);
     SampleRow {
-        index: d.index,
+        index,
         fields: f,
         final_xe_rms_m: o.final_xe_rms_m,
         diverged: o.diverged,
-        ratio_l: d.ratios.pendulum_length,
-        ratio_mc: d.ratios.cart_mass,
+        ratio_l: ratios[0],
+        ratio_mc: ratios[1],
     }
 }
 
@@ -447,7 +542,7 @@ fn sample_row(spec: &SweepSpec, e: &CartPoleExperiment, d: &Draw, o: &Outcome) -
 /// and its drawn columns equal a re-draw from (seed, index).
 fn check_resumed_row(
     spec: &SweepSpec,
-    base: &CartPoleExperiment,
+    plant: &SweepPlant,
     samples: u64,
     (shard_index, shard_count): (u64, u64),
     row: &SampleRow,
@@ -456,12 +551,17 @@ fn check_resumed_row(
     if i >= samples || i % shard_count != shard_index - 1 {
         bail!("sample {i} is not one of the {samples} samples of shard {shard_index}/{shard_count}");
     }
-    let draw = spec.draw(i);
-    let expected = drawn_fields(spec, &spec.apply(base, &draw), &draw);
+    let (expected, _, _) = plant.sample(spec, i)?;
     if row.fields.get(..expected.len()) != Some(&expected[..]) {
         bail!("the drawn values of sample {i} are not those of seed {} (row {:?})", spec.seed, row.fields);
     }
     Ok(())
+}
+
+/// The column of the k-th drawn ratio of a named sweep (the first one again when there is one).
+fn nth_ratio(header: &[String], k: usize, path: &Path) -> Result<usize> {
+    let ratios: Vec<usize> = (0..header.len()).filter(|&i| header[i].ends_with("_ratio")).collect();
+    ratios.get(k).or(ratios.first()).copied().with_context(|| format!("{} has no ratio column", path.display()))
 }
 
 /// Reads a `samples.csv` back.
@@ -475,8 +575,8 @@ fn read_samples(path: &Path) -> Result<(Vec<String>, Vec<SampleRow>)> {
         col("sample")?,
         col("final_xe_rms_m")?,
         col("diverged")?,
-        col("pendulum_length_ratio")?,
-        col("cart_mass_ratio")?,
+        col("pendulum_length_ratio").or_else(|_| nth_ratio(&header, 0, path))?,
+        col("cart_mass_ratio").or_else(|_| nth_ratio(&header, 1, path))?,
     );
     let mut rows = Vec::new();
     for (line, rec) in r.records().enumerate() {
@@ -557,7 +657,13 @@ fn summarize(rows: &BTreeMap<u64, SampleRow>, expected: u64) -> SweepSummary {
     }
 }
 
-fn write_sweep_outputs(dir: &Path, header: &[&str], rows: &BTreeMap<u64, SampleRow>, expected: u64) -> Result<()> {
+fn write_sweep_outputs(
+    dir: &Path,
+    header: &[&str],
+    rows: &BTreeMap<u64, SampleRow>,
+    expected: u64,
+    labels: &[(String, String); 2],
+) -> Result<()> {
     write_samples(dir, header, rows)?;
     let summary = summarize(rows, expected);
     output::write_json(&dir.join("sweep-summary.json"), &summary)?;
@@ -570,7 +676,8 @@ fn write_sweep_outputs(dir: &Path, header: &[&str], rows: &BTreeMap<u64, SampleR
             diverged: r.diverged,
         })
         .collect();
-    plots::sweep_figures(dir, &points)?;
+    let labels = [(labels[0].0.as_str(), labels[0].1.as_str()), (labels[1].0.as_str(), labels[1].1.as_str())];
+    plots::sweep_figures_named(dir, &points, labels)?;
     Ok(())
 }
 
@@ -581,13 +688,19 @@ pub fn sweep(args: &SweepArgs) -> Result<(), Failure> {
     let bad = |e: anyhow::Error| Failure::BadInput(e);
     let (setup, name) = args.source.resolve()?;
     args.options.check()?;
-    if setup.equations.is_some() {
+    let base = setup.experiment;
+    if setup.equations.is_some() && (args.vary_disturbance || args.vary_friction) {
         return Err(bad(anyhow::anyhow!(
-            "sweep draws the cart-pole's m_c, m_p, l; for an equations plant use `nmp-ilc robustness` or \
-             `compare --corners` with [robustness] parameters (named Monte Carlo draws are not built yet)"
+            "--vary-disturbance and --vary-friction are cart-pole options; for an equations plant name the \
+             parameters to draw with --vary"
         )));
     }
-    let base = setup.experiment;
+    if setup.equations.is_none() && args.vary.is_some() {
+        return Err(bad(anyhow::anyhow!(
+            "--vary names parameters of an equations plant; the cart-pole's sweep draws m_c, m_p, l (add \
+             --vary-disturbance, --vary-friction)"
+        )));
+    }
     let samples = args.samples.ok_or_else(|| bad(anyhow::anyhow!("--samples N is required")))?;
     if samples == 0 {
         return Err(bad(anyhow::anyhow!("invalid --samples 0: need at least one sample")));
@@ -620,12 +733,50 @@ pub fn sweep(args: &SweepArgs) -> Result<(), Failure> {
         seed: spec.seed,
         vary_disturbance: spec.vary_disturbance,
         vary_friction: spec.vary_friction,
+        vary: Vec::new(),
         growth_factor: args.options.growth_factor,
         shard_index,
         shard_count,
         config_toml: crate::config::to_toml(&Setup { experiment: base, ..setup.clone() }, &name),
     };
-    let header = sample_header(&spec);
+    let mut record = record;
+    let plant = match &setup.equations {
+        None => SweepPlant::CartPole(base),
+        Some(eq) => {
+            let names = args.vary.clone().unwrap_or_else(|| setup.robust_parameters());
+            let mut case_setup = setup.clone();
+            case_setup.experiment.simulation.divergence_factor = Some(args.options.growth_factor);
+            // Every corner of the box [1 - s, 1 + s]^k is checked now (as for the cart-pole below).
+            campaign_cases(&case_setup, spec.spread, true, args.options.growth_factor)
+                .map_err(|f| match f {
+                    Failure::BadInput(e) => bad(e.context("--vary")),
+                    other => other,
+                })
+                .and_then(|_| {
+                    if names.is_empty() { Err(bad(anyhow::anyhow!("--vary names no parameter"))) } else { Ok(()) }
+                })?;
+            let values = names
+                .iter()
+                .map(|n| {
+                    eq.plant.parameter(n).with_context(|| {
+                        format!(
+                            "invalid --vary {n:?}: not a parameter of the plant ({})",
+                            eq.plant.parameters.iter().map(|p| p.0.as_str()).collect::<Vec<_>>().join(", ")
+                        )
+                    })
+                })
+                .collect::<Result<Vec<f64>>>()
+                .map_err(bad)?;
+            let mut check = case_setup.clone();
+            check.robustness.parameters = Some(names.clone());
+            campaign_cases(&check, spec.spread, true, args.options.growth_factor)?;
+            record.vary = names.clone();
+            SweepPlant::Named { setup: Box::new(case_setup), names, values }
+        }
+    };
+    let record = record;
+    let header_owned = plant.header(&spec);
+    let header: Vec<&str> = header_owned.iter().map(String::as_str).collect();
     // The draws can only land in the box [1 - s, 1 + s] of every ratio: check its corners now, so that no
     // sample fails as bad input once the campaign has started.
     let (lo, hi) = (1.0 - spec.spread, 1.0 + spec.spread);
@@ -640,7 +791,9 @@ pub fn sweep(args: &SweepArgs) -> Result<(), Failure> {
         };
         spec.apply(&base, &draw)
     });
-    check_cases(extremes)?;
+    if matches!(plant, SweepPlant::CartPole(_)) {
+        check_cases(extremes)?;
+    }
     let threads = args.threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
@@ -679,7 +832,7 @@ pub fn sweep(args: &SweepArgs) -> Result<(), Failure> {
                 return Err(bad(anyhow::anyhow!("--resume {}: samples.csv has other columns", dir.display())));
             }
             for row in rows {
-                check_resumed_row(&spec, &base, samples, (shard_index, shard_count), &row)
+                check_resumed_row(&spec, &plant, samples, (shard_index, shard_count), &row)
                     .with_context(|| {
                         format!(
                             "--resume {}: samples.csv does not belong to the campaign of sweep.json; start a new sweep \
@@ -729,7 +882,7 @@ pub fn sweep(args: &SweepArgs) -> Result<(), Failure> {
     let mut failure: Option<Failure> = None;
     let (tx, rx) = std::sync::mpsc::channel::<Result<SampleRow, Failure>>();
     std::thread::scope(|scope| {
-        let (spec, base, setup, stop, pool) = (&spec, &base, &setup, &stop, &pool);
+        let (spec, plant, setup, stop, pool) = (&spec, &plant, &setup, &stop, &pool);
         let skip: std::collections::BTreeSet<u64> = done.keys().copied().collect();
         scope.spawn(move || {
             pool.install(|| {
@@ -737,9 +890,9 @@ pub fn sweep(args: &SweepArgs) -> Result<(), Failure> {
                     if output::interrupted() || stop.load(Ordering::SeqCst) || skip.contains(&i) {
                         return;
                     }
-                    let draw = spec.draw(i);
-                    let e = spec.apply(base, &draw);
-                    let row = run_case(setup, &e).map(|report| sample_row(spec, &e, &draw, &Outcome::from(&report)));
+                    let row = plant.sample(spec, i).map_err(Failure::BadInput).and_then(|(fields, ratios, case)| {
+                        SweepPlant::run(setup, &case).map(|r| sample_row(fields, i, ratios, &Outcome::from(&r)))
+                    });
                     let _ = tx.send(row);
                 })
             })
@@ -777,7 +930,7 @@ pub fn sweep(args: &SweepArgs) -> Result<(), Failure> {
     }
     progress.finish();
     let wall_s = start.elapsed().as_secs_f64();
-    write_sweep_outputs(&out, &header, &done, shard_total)?;
+    write_sweep_outputs(&out, &header, &done, shard_total, &plant.labels())?;
     let s = summarize(&done, shard_total);
     let ran = done.len() as u64;
     if ran == shard_total {
@@ -916,7 +1069,8 @@ pub fn merge(args: &MergeArgs) -> Result<(), Failure> {
     let Some((rec, header)) = first else { return Err(bad(anyhow::anyhow!("no folders to merge"))) };
     let folder = output::OutputDir::lock(&args.out)?;
     let header: Vec<&str> = header.iter().map(String::as_str).collect();
-    write_sweep_outputs(&args.out, &header, &rows, rec.samples)?;
+    let labels = labels_from_header(&header);
+    write_sweep_outputs(&args.out, &header, &rows, rec.samples, &labels)?;
     let merged = SweepRecord { shard_index: 1, shard_count: 1, ..rec.clone() };
     output::write_json(&args.out.join("sweep.json"), &merged)?;
     folder.finish()?;

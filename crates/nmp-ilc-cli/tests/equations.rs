@@ -215,3 +215,33 @@ fn relative_degree_three_needs_a_smooth_enough_reference() {
     let summary = std::fs::read_to_string(out.join("summary.json")).unwrap();
     assert!(summary.contains("\"relative_degree\": 3"), "{summary}");
 }
+
+#[test]
+fn sweep_draws_named_parameters_and_shards_merge_to_the_same_campaign() {
+    let tmp = tempfile::tempdir().unwrap();
+    let cfg = write(tmp.path(), "short.toml", "[simulation]\niterations = 3\n");
+    let dir = |n: &str| tmp.path().join(n).to_string_lossy().into_owned();
+    let sweep = |extra: &[&str], out: &str| {
+        let mut a = vec!["sweep", "--preset", "double-cart-pole", "--config", &cfg, "--samples", "6", "--seed", "5"];
+        a.extend_from_slice(extra);
+        a.extend_from_slice(&["--out", out]);
+        run(&a)
+    };
+    let o = sweep(&["--vary", "m_c,l_2"], &dir("all"));
+    assert!(o.status.success(), "{}", text(&o));
+    let all = std::fs::read_to_string(tmp.path().join("all/samples.csv")).unwrap();
+    assert!(all.starts_with("sample,m_c,l_2,m_c_ratio,l_2_ratio,final_xe_rms_m"), "{all}");
+    assert_eq!(all.lines().count(), 7);
+    for (i, s) in ["1/2", "2/2"].iter().enumerate() {
+        let o = sweep(&["--vary", "m_c,l_2", "--shard", s], &dir(&format!("s{i}")));
+        assert!(o.status.success(), "{}", text(&o));
+    }
+    let o = run(&["merge", &dir("s0"), &dir("s1"), "--out", &dir("merged")]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert_eq!(all, std::fs::read_to_string(tmp.path().join("merged/samples.csv")).unwrap());
+    let o = sweep(&["--vary", "m_q"], &dir("bad"));
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(text(&o).contains("m_q"), "{}", text(&o));
+    let o = sweep(&["--vary-friction"], &dir("bad2"));
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+}

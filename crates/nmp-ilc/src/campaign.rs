@@ -215,6 +215,24 @@ impl SweepSpec {
         check_spread(self.spread).map(|_| ())
     }
 
+    /// `count` ratios of sample `index`, for named parameters: the first `count` values of the same stream as
+    /// [`SweepSpec::draw`] (so for three names they are its m_c, m_p, l ratios).
+    pub fn draw_ratios(&self, index: u64, count: usize) -> Vec<f64> {
+        let mut rng = ChaCha8Rng::seed_from_u64(self.seed);
+        rng.set_stream(index);
+        (0..count)
+            .map(|_| match self.distribution {
+                Distribution::Uniform => 1.0 + self.spread * (2.0 * rng.random::<f64>() - 1.0),
+                Distribution::Normal => loop {
+                    let z: f64 = rng.sample(StandardNormal);
+                    if z.abs() <= 2.0 {
+                        break 1.0 + 0.5 * self.spread * z;
+                    }
+                },
+            })
+            .collect()
+    }
+
     /// The draw of sample `index`: six ratios from its own random stream, always drawn in the same order
     /// (m_c, m_p, l, disturbance, Coulomb, viscous) so that enabling an option does not change the others.
     pub fn draw(&self, index: u64) -> Draw {
@@ -298,6 +316,23 @@ impl From<&RunReport> for Outcome {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn named_draws_are_the_first_values_of_the_stream() {
+        let spec = SweepSpec {
+            spread: 0.3,
+            distribution: Distribution::Normal,
+            seed: 9,
+            vary_disturbance: true,
+            vary_friction: true,
+        };
+        let d = spec.draw(17);
+        let r = spec.draw_ratios(17, 6);
+        let want = [d.ratios.cart_mass, d.ratios.pendulum_mass, d.ratios.pendulum_length, d.disturbance_ratio];
+        for (a, b) in r.iter().zip(want) {
+            assert!((a - b).abs() < 1e-15);
+        }
+    }
 
     #[test]
     fn named_corners_of_the_cart_pole_are_the_corner_cases() {

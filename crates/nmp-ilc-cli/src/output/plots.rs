@@ -448,9 +448,16 @@ pub struct SweepPoint {
 /// The histogram shows the final ||x_e||_T of the samples that did not diverge, in logarithmic bins; the
 /// scatter plot shows it against the pendulum-length and cart-mass ratios, with the diverged samples as
 /// crosses in a band at the top (above a dashed line). Final values that are not positive and finite are left out (and counted).
+#[cfg(test)]
 pub fn sweep_figures(dir: &Path, points: &[SweepPoint]) -> Result<()> {
+    sweep_figures_named(dir, points, [("Pendulum length", "l / l_nominal"), ("Cart mass", "m_c / m_c,nominal")])
+}
+
+/// [`sweep_figures`] with the scatter panels' captions and axis labels (a general plant's two first drawn
+/// parameters in `pendulum_length_ratio` and `cart_mass_ratio`).
+pub fn sweep_figures_named(dir: &Path, points: &[SweepPoint], labels: [(&str, &str); 2]) -> Result<()> {
     sweep_histogram(dir, points)?;
-    sweep_scatter(dir, points)
+    sweep_scatter(dir, points, labels)
 }
 
 /// Whether a value can be drawn on a log axis.
@@ -523,7 +530,7 @@ fn diverged_note(diverged: usize, total: usize) -> String {
 }
 
 /// `sweep-scatter.{svg,png}`: two side-by-side panels, against l / l_nominal and m_c / m_c,nominal.
-fn sweep_scatter(dir: &Path, points: &[SweepPoint]) -> Result<()> {
+fn sweep_scatter(dir: &Path, points: &[SweepPoint], labels: [(&str, &str); 2]) -> Result<()> {
     let converged = |p: &&SweepPoint| !p.diverged && positive(p.final_xe_rms_m);
     let (t0, t1) = bounds(points.iter().filter(converged).map(|p| p.final_xe_rms_m.log10()))
         .map_or((-3.0, 0.0), |(a, b)| log_span(a, b));
@@ -591,8 +598,8 @@ fn sweep_scatter(dir: &Path, points: &[SweepPoint]) -> Result<()> {
         share_y: true,
         height: 800,
         panels: vec![
-            panel("Pendulum length", "l / l_nominal", |p| p.pendulum_length_ratio, true),
-            panel("Cart mass", "m_c / m_c,nominal", |p| p.cart_mass_ratio, false),
+            panel(labels[0].0, labels[0].1, |p| p.pendulum_length_ratio, true),
+            panel(labels[1].0, labels[1].1, |p| p.cart_mass_ratio, false),
         ],
     };
     save(dir, "sweep-scatter", &fig)

@@ -559,9 +559,10 @@ fn tree() -> impl Strategy<Value = Tree> {
     })
 }
 
-/// Equal as values: both NaN, or equal (signed zeros equal).
+/// Equal as values: both NaN, or equal (signed zeros equal), or both infinite (the sign of `1 / ±0` follows
+/// the sign of a zero, which folding and jet powers need not preserve: `(-0)^(-1)`).
 fn same(a: f64, b: f64) -> bool {
-    (a.is_nan() && b.is_nan()) || (a - b).abs() <= 0.0 || (a.is_infinite() && a.to_bits() == b.to_bits())
+    (a.is_nan() && b.is_nan()) || (a - b).abs() <= 0.0 || (a.is_infinite() && b.is_infinite())
 }
 
 proptest! {
