@@ -584,7 +584,8 @@ proptest! {
         p.eval(&vars, &mut scratch, &mut jets);
         for (o, tr) in jets.iter().zip([&t, &u]) {
             let want = tr.eval(&vars);
-            for k in 0..=3 {
+            // Folding may also lower a result's order (x^0 = 1 drops x's order-3 jet): compare the common orders.
+            for k in 0..=o.order().min(want.order()) {
                 // Folding may remove a dependency whose direct jet evaluation is 0 * inf = NaN (e.g. asin(x^0),
                 // x^0 = 1 folded to a constant): the folded derivative 0 is the right one.
                 let folded_away = k > 0 && want.coefficient(k).is_nan() && o.coefficient(k).is_finite();
