@@ -468,3 +468,34 @@ c0 = 10.0
 rho = 10.0
 learning_gain = -8.0
 "#;
+
+#[cfg(test)]
+mod tests {
+    use nalgebra::DMatrix;
+    use num_complex::Complex64;
+
+    /// On the linearized loop of every preset, v -> psi is b0 / (s + rho): the plant's closed loop
+    /// C_y (sI - A_cl)^-1 B times the inversion's 1 + X (sI - Qu)^-1 P, and the factor A(s) is all-pass.
+    #[test]
+    fn every_preset_has_the_learning_map_b0_over_s_plus_rho() {
+        for name in ["cart-pole-equations", "furuta", "double-cart-pole"] {
+            let setup = crate::config::preset(name).unwrap();
+            let g = setup.general().unwrap().unwrap();
+            let c = g.controller().unwrap();
+            let d = c.design();
+            let (a, b) = (d.closed_loop(), &c.linearization().b);
+            let n = a.nrows();
+            for w in [0.0, 0.3, 1.0, 3.0, 10.0, 42.0, 300.0] {
+                let s = Complex64::new(0.0, w);
+                let lhs = DMatrix::<Complex64>::identity(n, n) * s - a.map(|v| Complex64::new(v, 0.0));
+                let x = lhs.lu().solve(&b.map(|v| Complex64::new(v, 0.0))).unwrap();
+                let plant = (d.c_y().map(|v| Complex64::new(v, 0.0)) * x)[(0, 0)];
+                let inverse = d.inverse_all_pass(s).unwrap();
+                let want = Complex64::new(d.b0(), 0.0) / (s + d.rho());
+                let got = plant * inverse;
+                assert!((got - want).norm() <= 1e-9 * want.norm(), "{name} at w = {w}: {got} vs {want}");
+                assert!((inverse.norm() - 1.0).abs() < 1e-9, "{name}: |A(jw)| = {} at {w}", 1.0 / inverse.norm());
+            }
+        }
+    }
+}

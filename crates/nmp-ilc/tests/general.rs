@@ -1,41 +1,16 @@
 //! The general path (any plant from its equations) against the cart-pole oracle of the paper.
 
 use approx::assert_relative_eq;
-use nmp_ilc::experiment::{ReferenceSpec, SimulationSpec};
 use nmp_ilc::*;
 use num_complex::Complex64;
 
 fn cart_pole_spec(disturbance: bool) -> EquationsSpec {
-    let s = |v: &str| v.to_string();
-    EquationsSpec {
-        form: EquationsForm::MassMatrix {
-            coordinates: vec![s("x"), s("theta")],
-            velocities: vec![s("x_dot"), s("theta_dot")],
-            mass_matrix: vec![vec![s("m_c + m_p"), s("m_p*l*cos(theta)")], vec![s("m_p*l*cos(theta)"), s("m_p*l^2")]],
-            forces: vec![s("u + m_p*l*theta_dot^2*sin(theta)"), s("m_p*g*l*sin(theta)")],
-        },
-        parameters: vec![(s("m_c"), 1.378), (s("m_p"), 0.051), (s("l"), 0.352), (s("g"), 9.81)],
-        disturbance: disturbance.then(|| vec![s("0.5*sin(2*pi*t) - 0.05*x_dot"), s("0")]),
-        output: s("x"),
-        excursion: vec![s("theta")],
-    }
+    let d = disturbance.then(|| vec!["0.5*sin(2*pi*t) - 0.05*x_dot".to_string(), "0".to_string()]);
+    EquationsSpec { disturbance: d, ..EquationsSpec::cart_pole(&CartPoleParameters::PAPER) }
 }
 
 fn general<P: SmoothPlant, M: SmoothPlant>(plant: P, model: M, initial_state: Vec<f64>) -> GeneralExperiment<P, M> {
-    let paper = CartPoleExperiment::paper();
-    GeneralExperiment {
-        plant,
-        model,
-        initial_state,
-        equilibrium_state: vec![0.0; 4],
-        equilibrium_input: 0.0,
-        output_poles: vec![Complex64::new(-10.0, 0.0)],
-        rho: 10.0,
-        learning_gain: -8.0,
-        wait_periods: 2,
-        reference: ReferenceSpec { ..paper.reference },
-        simulation: SimulationSpec { ..paper.simulation },
-    }
+    GeneralExperiment::paper_with(plant, model, initial_state)
 }
 
 fn equations_cart_pole() -> GeneralExperiment<EquationsPlant, EquationsPlant> {

@@ -49,6 +49,33 @@ pub struct EquationsSpec {
 }
 
 impl EquationsSpec {
+    /// Eq. (2) in the equations format (`M(q) q'' = F`, q = [x, theta]; the state is [x, theta, x', theta'],
+    /// not the hand-written path's [x_c, x_c', theta, theta']), with `sigma`'s values, no disturbance, output x,
+    /// excursion theta: the general path's oracle (the preset `cart-pole-equations`).
+    pub fn cart_pole(sigma: &crate::plant::CartPoleParameters) -> Self {
+        let s = |v: &str| v.to_string();
+        Self {
+            form: EquationsForm::MassMatrix {
+                coordinates: vec![s("x"), s("theta")],
+                velocities: vec![s("x_dot"), s("theta_dot")],
+                mass_matrix: vec![
+                    vec![s("m_c + m_p"), s("m_p*l*cos(theta)")],
+                    vec![s("m_p*l*cos(theta)"), s("m_p*l^2")],
+                ],
+                forces: vec![s("u + m_p*l*theta_dot^2*sin(theta)"), s("m_p*g*l*sin(theta)")],
+            },
+            parameters: vec![
+                (s("m_c"), sigma.cart_mass_kg),
+                (s("m_p"), sigma.pendulum_mass_kg),
+                (s("l"), sigma.pendulum_length_m),
+                (s("g"), sigma.gravity_m_s2),
+            ],
+            disturbance: None,
+            output: s("x"),
+            excursion: vec![s("theta")],
+        }
+    }
+
     /// The state names, coordinates then velocities (or the first-order states).
     pub fn state_names(&self) -> Vec<String> {
         match &self.form {
@@ -364,22 +391,8 @@ mod tests {
     use approx::assert_relative_eq;
 
     pub(crate) fn cart_pole_spec() -> EquationsSpec {
-        let s = |v: &str| v.to_string();
-        EquationsSpec {
-            form: EquationsForm::MassMatrix {
-                coordinates: vec![s("x"), s("theta")],
-                velocities: vec![s("x_dot"), s("theta_dot")],
-                mass_matrix: vec![
-                    vec![s("m_c + m_p"), s("m_p*l*cos(theta)")],
-                    vec![s("m_p*l*cos(theta)"), s("m_p*l^2")],
-                ],
-                forces: vec![s("u + m_p*l*theta_dot^2*sin(theta)"), s("m_p*g*l*sin(theta)")],
-            },
-            parameters: vec![(s("m_c"), 1.378), (s("m_p"), 0.051), (s("l"), 0.352), (s("g"), 9.81)],
-            disturbance: Some(vec![s("0.5*sin(2*pi*t) - 0.05*x_dot"), s("0")]),
-            output: s("x"),
-            excursion: vec![s("theta")],
-        }
+        let disturbance = Some(vec!["0.5*sin(2*pi*t) - 0.05*x_dot".to_string(), "0".to_string()]);
+        EquationsSpec { disturbance, ..EquationsSpec::cart_pole(&CartPoleParameters::PAPER) }
     }
 
     #[test]

@@ -60,6 +60,38 @@ pub struct GeneralExperiment<P, M> {
 }
 
 impl<P: SmoothPlant, M: SmoothPlant> GeneralExperiment<P, M> {
+    /// The paper's controller, reference and simulation (Section 4: one output pole at -10, rho = 10,
+    /// k_l = -8, n_k = 2, the S-curve reference, h = 1 ms, 30 iterations) on `plant` and `model`, from
+    /// `initial_state`, about the equilibrium z = 0, u = 0.
+    ///
+    /// # Example
+    /// ```
+    /// use nmp_ilc::*;
+    /// let sigma = CartPoleParameters::PAPER;
+    /// let mut e = GeneralExperiment::paper_with(sigma, sigma, vec![0.13, -0.13, -0.1, 0.2]);
+    /// e.simulation.iterations = 3;
+    /// let r = e.run_with_law(&LawSpec::default(), InitialFeedforward::Zero, &mut NoObserver)?;
+    /// assert!(r.iterations[2].xe_rms_m < r.iterations[0].xe_rms_m);
+    /// # Ok::<(), nmp_ilc::Error>(())
+    /// ```
+    pub fn paper_with(plant: P, model: M, initial_state: Vec<f64>) -> Self {
+        let paper = crate::experiment::CartPoleExperiment::paper();
+        let n = model.state_dim();
+        Self {
+            plant,
+            model,
+            initial_state,
+            equilibrium_state: vec![0.0; n],
+            equilibrium_input: 0.0,
+            output_poles: vec![Complex64::new(-paper.controller.c0, 0.0)],
+            rho: paper.controller.rho,
+            learning_gain: paper.controller.learning_gain,
+            wait_periods: paper.controller.wait_periods,
+            reference: paper.reference,
+            simulation: paper.simulation,
+        }
+    }
+
     /// The controller on the nominal model.
     ///
     /// # Errors
