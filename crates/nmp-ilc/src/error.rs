@@ -364,6 +364,34 @@ pub enum Error {
         /// The shape's continuity.
         has: usize,
     },
+    /// A law that learns from extra experiments was updated without the probe API.
+    #[error("law {law:?} needs probe experiments (LearningLaw::update_probing), but was updated without them")]
+    ProbeRequired {
+        /// The law's config name.
+        law: &'static str,
+    },
+    /// A probe experiment measured nothing to learn from (e.g. the error and the feedforward are both zero).
+    #[error("law {law:?}: the probe after iteration {iteration} is degenerate ({reason})")]
+    DegenerateProbe {
+        /// The law's config name.
+        law: &'static str,
+        /// The iteration k the probe followed.
+        iteration: usize,
+        /// What was zero or not finite, with the number.
+        reason: String,
+    },
+    /// The nominal map is zero or not finite where a law needs to divide by it.
+    #[error("the nominal plant map is {value} at {frequency_hz} Hz: {law:?} cannot take its default {key} from it")]
+    DegenerateNominalMap {
+        /// The law's config name.
+        law: &'static str,
+        /// The key whose default needs the map.
+        key: &'static str,
+        /// Frequency \[Hz\].
+        frequency_hz: f64,
+        /// |G| there.
+        value: f64,
+    },
 }
 
 impl Error {

@@ -7,8 +7,8 @@ use crate::design::{StateFeedback, StateFeedbackController};
 use crate::error::{Error, Result};
 use crate::learning::spec::{LawInputs, build_law};
 use crate::learning::{
-    InitialFeedforward, LawSpec, LearningLaw, LearningLoop, LoopSettings, NominalMap, NominalMapKind, Observer,
-    PaperLaw, RunReport, SampledLearningMap,
+    InitialFeedforward, LawSpec, LearningLaw, LearningLoop, LoopSettings, NominalMap, NominalMapKind, NominalPlantMap,
+    Observer, PaperLaw, RunReport, SampledLearningMap,
 };
 use crate::model_inverse::ModelInverse;
 use crate::normal_form::{CartPoleNormalForm, NormalForm};
@@ -256,6 +256,24 @@ impl CartPoleExperiment {
         })
     }
 
+    /// The nominal closed loop v -> e_y (no inversion) of the given kind, for the laws that act on e_y
+    /// (`norm-optimal`, `gradient`, `q-filtered`): the general design on the nominal parameters, which
+    /// equals the paper's (one unstable zero, the output pole at -c0).
+    ///
+    /// # Errors
+    /// Any invalid parameter of the model or the design.
+    pub fn nominal_plant(&self, kind: NominalMapKind) -> Result<NominalPlantMap> {
+        let poles = [num_complex::Complex64::new(-self.controller.c0, 0.0)];
+        let controller = crate::GeneralController::new(self.model, vec![0.0; 4], 0.0, &poles, self.controller.rho)?;
+        let design = controller.design();
+        Ok(match kind {
+            NominalMapKind::Continuous => NominalPlantMap::Continuous(std::sync::Arc::new(design.clone())),
+            NominalMapKind::Sampled => {
+                NominalPlantMap::Sampled(std::sync::Arc::new(design.sampled_map(self.simulation.step_s)?))
+            }
+        })
+    }
+
     /// Builds the law `spec` for this experiment, starting from `initial` (the model inverse is computed
     /// from the nominal model, never from the true plant).
     ///
@@ -267,6 +285,8 @@ impl CartPoleExperiment {
             samples: samples_per_period(self.reference.period_s, self.simulation.step_s)?,
             model_inverse: &|| Ok(self.model_inverse()?.feedforward()),
             nominal_map: &|kind, _| self.nominal_map(kind),
+            nominal_plant: &|kind| self.nominal_plant(kind),
+            step_s: self.simulation.step_s,
         };
         build_law(spec, initial, &inputs)
     }

@@ -57,7 +57,7 @@ impl NaiveLaw {
     /// let mut law = NaiveLaw::new(2.0)?;
     /// let ctx = LearningContext { step_s: 0.5, samples: 2, b0: 1.0, rho: 10.0 };
     /// let mut v = vec![1.0, 2.0];
-    /// let data = IterationData { iteration: 0, output_error: &[0.5, -1.0], psi: &[9.0, 9.0], feedforward: &[1.0, 2.0] };
+    /// let data = IterationData { iteration: 0, output_error: &[0.5, -1.0], psi: &[9.0, 9.0], feedforward: &[1.0, 2.0], control: &[0.0, 0.0] };
     /// law.update(&ctx, &data, &mut v)?;
     /// assert_eq!(v, vec![2.0, 0.0]);
     /// assert!(NaiveLaw::new(0.0).unwrap_err().to_string().contains("learning_gain"));
@@ -178,6 +178,16 @@ impl<L: LearningLaw> LearningLaw for WithInitialFeedforward<L> {
     fn update(&mut self, context: &LearningContext, data: &IterationData<'_>, feedforward: &mut [f64]) -> Result<()> {
         self.law.update(context, data, feedforward)
     }
+
+    fn update_probing(
+        &mut self,
+        context: &LearningContext,
+        data: &IterationData<'_>,
+        probe: &mut dyn super::Probe,
+        feedforward: &mut [f64],
+    ) -> Result<()> {
+        self.law.update_probing(context, data, probe, feedforward)
+    }
 }
 
 fn check_feedforward(v: &[f64]) -> Result<()> {
@@ -201,7 +211,7 @@ mod tests {
     const CTX: LearningContext = LearningContext { step_s: 0.5, samples: 3, b0: 1.0, rho: 10.0 };
 
     fn data<'a>(e: &'a [f64], v: &'a [f64]) -> IterationData<'a> {
-        IterationData { iteration: 0, output_error: e, psi: e, feedforward: v }
+        IterationData { iteration: 0, output_error: e, psi: e, feedforward: v, control: v }
     }
 
     #[test]

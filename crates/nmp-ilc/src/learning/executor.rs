@@ -1,6 +1,6 @@
 //! The executor of Algorithm 1.
 
-use super::{IterationData, LearningContext, LearningLaw};
+use super::{IterationData, LearningContext, LearningLaw, Probe};
 use crate::error::{Error, Result};
 use crate::inversion::{PeriodicStableInversion, StableInversion};
 use crate::simulation::{PeriodRecord, RepetitiveProcess};
@@ -104,6 +104,10 @@ pub struct RunReport {
     pub stop: Option<Stop>,
     /// The feedforward after the last update, v^{K} \[N\].
     pub final_feedforward: Vec<f64>,
+    /// Plant periods of operation up to the end of each completed iteration's recorded period, one entry per
+    /// [`RunReport::iterations`]: the n_k + 1 periods of every iteration so far plus the probe periods of
+    /// the updates before it (what a rig pays).
+    pub periods: Vec<usize>,
 }
 
 impl RunReport {
@@ -120,6 +124,12 @@ impl RunReport {
     /// The first iteration with ||x_e||_T below `threshold_m`.
     pub fn first_iteration_below(&self, threshold_m: f64) -> Option<usize> {
         self.iterations.iter().find(|m| m.xe_rms_m < threshold_m).map(|m| m.iteration)
+    }
+
+    /// Plant periods of operation until ||x_e||_T first went below `threshold_m` (waiting and probe periods
+    /// included, up to the end of that iteration's recorded period).
+    pub fn periods_to(&self, threshold_m: f64) -> Option<usize> {
+        self.iterations.iter().zip(&self.periods).find(|(m, _)| m.xe_rms_m < threshold_m).map(|(_, &p)| p)
     }
 
     /// The iteration with the smallest ||x_e||_T.
@@ -237,7 +247,9 @@ impl<P: RepetitiveProcess, L: LearningLaw, I: StableInversion> LearningLoop<P, L
             iterations: Vec::with_capacity(self.settings.iterations.min(4096)),
             stop: None,
             final_feedforward: Vec::new(),
+            periods: Vec::with_capacity(self.settings.iterations.min(4096)),
         };
+        let mut periods = 0usize;
         if let Err(error) = self.law.initialize(&self.context, &mut v) {
             report.stop = Some(Stop { iteration: 0, error });
         }
@@ -255,6 +267,7 @@ impl<P: RepetitiveProcess, L: LearningLaw, I: StableInversion> LearningLoop<P, L
                     break 'iterations;
                 }
                 observer.observe_period(k, p, &record);
+                periods += 1;
             }
             if let Err(error) = self.inversion.invert(&record.output_error, h, &mut eta, &mut psi) {
                 report.stop = Some(Stop { iteration: k, error });
@@ -269,6 +282,7 @@ impl<P: RepetitiveProcess, L: LearningLaw, I: StableInversion> LearningLoop<P, L
                 psi: &psi,
             });
             report.iterations.push(metrics);
+            report.periods.push(periods);
             if let (Some(factor), Some((best_iteration, best_m))) = (self.settings.divergence_factor, best)
                 && metrics.xe_rms_m > factor * best_m
             {
@@ -294,8 +308,15 @@ impl<P: RepetitiveProcess, L: LearningLaw, I: StableInversion> LearningLoop<P, L
                 output_error: &record.output_error,
                 psi: &psi,
                 feedforward: &record.feedforward,
+                control: &record.control,
             };
-            if let Err(error) = self.law.update(&self.context, &data, &mut v) {
+            let mut probe = ProcessProbe {
+                process: &mut self.process,
+                record: None,
+                wait_periods: self.settings.wait_periods,
+                periods: &mut periods,
+            };
+            if let Err(error) = self.law.update_probing(&self.context, &data, &mut probe, &mut v) {
                 report.stop = Some(Stop { iteration: k, error });
                 break;
             }
@@ -303,5 +324,31 @@ impl<P: RepetitiveProcess, L: LearningLaw, I: StableInversion> LearningLoop<P, L
         report.final_feedforward = v;
         observer.observe_final(&report);
         report
+    }
+}
+
+/// The loop's [`Probe`]: runs the process for a law's extra experiments and counts their periods.
+struct ProcessProbe<'a, P> {
+    process: &'a mut P,
+    record: Option<PeriodRecord>,
+    wait_periods: usize,
+    periods: &'a mut usize,
+}
+
+impl<P: RepetitiveProcess> Probe for ProcessProbe<'_, P> {
+    fn wait_periods(&self) -> usize {
+        self.wait_periods
+    }
+
+    fn run(&mut self, feedforward: &[f64], periods: usize) -> Result<Vec<f64>> {
+        let n = self.process.samples_per_period();
+        super::basic::check_len("probe feedforward", n, feedforward.len())?;
+        let dim = self.process.state_dim();
+        let record = self.record.get_or_insert_with(|| PeriodRecord::with_capacity(n, dim));
+        for _ in 0..periods.max(1) {
+            self.process.run_period(feedforward, record)?;
+            *self.periods += 1;
+        }
+        Ok(record.output_error.clone())
     }
 }

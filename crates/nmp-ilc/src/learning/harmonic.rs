@@ -143,8 +143,8 @@ impl NominalMap {
 
 /// FFT of one period, planned once for N samples, with its buffers.
 #[derive(Clone)]
-struct Spectrum {
-    samples: usize,
+pub(super) struct Spectrum {
+    pub(super) samples: usize,
     forward: Arc<dyn Fft<f64>>,
     inverse: Arc<dyn Fft<f64>>,
     buffer: Vec<Complex64>,
@@ -158,7 +158,7 @@ impl fmt::Debug for Spectrum {
 }
 
 impl Spectrum {
-    fn new(samples: usize) -> Self {
+    pub(super) fn new(samples: usize) -> Self {
         let mut planner = FftPlanner::<f64>::new();
         let forward = planner.plan_fft_forward(samples);
         let inverse = planner.plan_fft_inverse(samples);
@@ -173,7 +173,7 @@ impl Spectrum {
     }
 
     /// `out[k] = X_k = DFT(x)_k / N` for `k = 0 .. out.len()`.
-    fn analyze(&mut self, x: &[f64], out: &mut [Complex64]) {
+    pub(super) fn analyze(&mut self, x: &[f64], out: &mut [Complex64]) {
         for (b, &v) in self.buffer.iter_mut().zip(x) {
             *b = Complex64::new(v, 0.0);
         }
@@ -185,7 +185,7 @@ impl Spectrum {
     }
 
     /// `v_i += sum_{|k| <= K} B_k e^{j w_k t_i}` for the real signal with `B_k = bins[k]`, `k = 0 ..= K`.
-    fn add_synthesis(&mut self, bins: &[Complex64], v: &mut [f64]) {
+    pub(super) fn add_synthesis(&mut self, bins: &[Complex64], v: &mut [f64]) {
         let n = self.samples;
         self.buffer.fill(Complex64::default());
         self.buffer[0] = Complex64::new(bins[0].re, 0.0);
@@ -665,7 +665,7 @@ mod tests {
         let mut v = vec![0.0; N];
         law.initialize(&CTX, &mut v).unwrap();
         let applied = v.clone();
-        let data = IterationData { iteration: 0, output_error: psi, psi, feedforward: &applied };
+        let data = IterationData { iteration: 0, output_error: psi, psi, feedforward: &applied, control: &applied };
         law.update(&CTX, &data, &mut v).unwrap();
         v
     }
@@ -763,7 +763,8 @@ mod tests {
             let psi = psi_of(&v, &mut spectrum);
             norms.push(crate::learning::executor::rms(&psi));
             let applied = v.clone();
-            let data = IterationData { iteration: k, output_error: &psi, psi: &psi, feedforward: &applied };
+            let data =
+                IterationData { iteration: k, output_error: &psi, psi: &psi, feedforward: &applied, control: &applied };
             law.update(&CTX, &data, &mut v).unwrap();
         }
         assert_eq!(law.data_points(), 4);

@@ -9,6 +9,7 @@ mod executor;
 mod harmonic;
 mod laws;
 pub(crate) mod spec;
+mod standard;
 
 pub use basic::{ModelInverseLaw, NaiveLaw, NoLearning, WithInitialFeedforward};
 pub use executor::{
@@ -19,7 +20,11 @@ pub use harmonic::{
     SampledLearningMap,
 };
 pub use laws::PaperLaw;
-pub use spec::{InitialFeedforward, LawSpec, NominalMapKind};
+pub use spec::{InitialFeedforward, KeyKind, LawDescription, LawKey, LawSpec, NominalMapKind};
+pub use standard::{
+    GradientLaw, GradientSettings, ModelFreeLaw, ModelFreeSettings, NominalPlantMap, NormOptimalLaw,
+    NormOptimalSettings, QFilteredLaw, QFilteredSettings,
+};
 
 use crate::error::Result;
 
@@ -54,6 +59,27 @@ pub struct IterationData<'a> {
     pub psi: &'a [f64],
     /// The feedforward v^k that was applied.
     pub feedforward: &'a [f64],
+    /// The plant input u over the recorded period (feedback plus feedforward); a scale for probes.
+    pub control: &'a [f64],
+}
+
+/// Extra experiments a law may ask for between iterations (the probe API, [`LearningLaw::update_probing`]).
+///
+/// A probe applies a feedforward of the law's choosing to the plant, from wherever the plant is, for a number
+/// of periods, and returns the output error e_y of the last. Probe periods are plant periods of operation:
+/// they count in [`RunReport::periods`](crate::RunReport::periods) (what a rig pays) but are not iterations
+/// (no row, no observer call).
+pub trait Probe {
+    /// n_k: the periods the loop waits before it records (a probe of `wait_periods() + 1` periods records
+    /// the steady state of its input, as an iteration does).
+    fn wait_periods(&self) -> usize;
+
+    /// Applies `feedforward` (one period of samples) for `periods` >= 1 periods and returns e_y over the last.
+    ///
+    /// # Errors
+    /// The process's errors (the plant left the design region); [`crate::Error::LengthMismatch`] for a
+    /// feedforward of the wrong length.
+    fn run(&mut self, feedforward: &[f64], periods: usize) -> Result<Vec<f64>>;
 }
 
 /// A learning law: maps what one iteration recorded to the next feedforward, `v^k -> v^{k+1}`.
@@ -75,6 +101,21 @@ pub trait LearningLaw {
     /// # Errors
     /// A law that cannot update (e.g. a singular estimate) returns the reason; the loop stops.
     fn update(&mut self, context: &LearningContext, data: &IterationData<'_>, feedforward: &mut [f64]) -> Result<()>;
+
+    /// As [`LearningLaw::update`], with `probe` to run extra experiments first; the loop calls this one. The
+    /// default ignores the probe (every law that learns from the iterations alone).
+    ///
+    /// # Errors
+    /// As [`LearningLaw::update`], and the probe's errors.
+    fn update_probing(
+        &mut self,
+        context: &LearningContext,
+        data: &IterationData<'_>,
+        _probe: &mut dyn Probe,
+        feedforward: &mut [f64],
+    ) -> Result<()> {
+        self.update(context, data, feedforward)
+    }
 }
 
 /// A boxed law is a law, so `LearningLoop<_, Box<dyn LearningLaw + Send>>` runs a law chosen at run time.
@@ -89,5 +130,15 @@ impl<L: LearningLaw + ?Sized> LearningLaw for Box<L> {
 
     fn update(&mut self, context: &LearningContext, data: &IterationData<'_>, feedforward: &mut [f64]) -> Result<()> {
         (**self).update(context, data, feedforward)
+    }
+
+    fn update_probing(
+        &mut self,
+        context: &LearningContext,
+        data: &IterationData<'_>,
+        probe: &mut dyn Probe,
+        feedforward: &mut [f64],
+    ) -> Result<()> {
+        (**self).update_probing(context, data, probe, feedforward)
     }
 }

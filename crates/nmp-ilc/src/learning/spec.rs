@@ -1,8 +1,11 @@
 //! The learning laws as plain data (what a config names), validated when a law is built from them.
 
+use super::standard::check_order;
+use super::{GradientLaw, GradientSettings, ModelFreeLaw, ModelFreeSettings, NominalPlantMap, NormOptimalLaw};
 use super::{HarmonicInverseLaw, HarmonicNewtonLaw, LearningLaw, ModelInverseLaw, NoLearning, NominalMap};
 use super::{HarmonicInverseSettings, HarmonicNewtonSettings, NaiveLaw, PaperLaw, WithInitialFeedforward};
-use crate::error::{Error, Result};
+use super::{NormOptimalSettings, QFilteredLaw, QFilteredSettings};
+use crate::error::{Error, Result, positive};
 
 /// Which nominal learning map a harmonic law inverts (config key `nominal_map`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
@@ -77,6 +80,15 @@ impl InitialFeedforward {
 /// | `model-inverse` | |
 /// | `harmonic-inverse` | `gamma` (1), `max_harmonic` (200), `nominal_map` ("continuous") |
 /// | `harmonic-newton` | `gamma` (1), `max_harmonic` (200), `regularization` (1e-3), `forgetting` (0.2), `max_step_ratio` (3), `backtracking` (0.5), `nominal_map` ("continuous") |
+/// | `norm-optimal` | `weight` (1e-3), `max_harmonic` (200), `nominal_map` ("continuous") |
+/// | `gradient` | `gamma` (1 / max \|G\|^2), `max_harmonic` (200), `nominal_map` ("continuous") |
+/// | `q-filtered` | `gamma` (1 / G(0)), `order` (4), `cutoff_hz` (sign change of Re(G / G(0))), `nominal_map` ("continuous") |
+/// | `model-free` | `gamma` (measured line search), `perturbation_scale` (0.1) |
+///
+/// `gamma` means a different thing in each law: a step in (0, 1] on a map's inverse (`harmonic-*`), a
+/// gradient step in (unit of v / unit of e_y)^2 (`gradient`, `model-free`), a P-type gain in unit of v /
+/// unit of e_y (`q-filtered`). The one description per law with the keys' units, defaults, ranges and
+/// docs is [`LawSpec::DESCRIPTIONS`]; the config parsing, validation and the commented TOML come from it.
 ///
 /// Any law also takes `initial_feedforward` (`"zero"` or `"model-inverse"`), passed separately as
 /// [`InitialFeedforward`].
@@ -121,6 +133,280 @@ pub enum LawSpec {
         /// `nominal_map`.
         nominal_map: NominalMapKind,
     },
+    /// `norm-optimal`: [`crate::NormOptimalLaw`] (L1).
+    NormOptimal {
+        /// `weight`, `max_harmonic`.
+        settings: NormOptimalSettings,
+        /// `nominal_map`: which G.
+        nominal_map: NominalMapKind,
+    },
+    /// `gradient`: [`crate::GradientLaw`] (L2).
+    Gradient {
+        /// `gamma`, `max_harmonic`.
+        settings: GradientSettings,
+        /// `nominal_map`: which G.
+        nominal_map: NominalMapKind,
+    },
+    /// `q-filtered`: [`crate::QFilteredLaw`] (L3).
+    QFiltered {
+        /// `gamma`, `order`, `cutoff_hz`.
+        settings: QFilteredSettings,
+        /// `nominal_map`: the G the defaults come from.
+        nominal_map: NominalMapKind,
+    },
+    /// `model-free`: [`crate::ModelFreeLaw`] (L4).
+    ModelFree {
+        /// `gamma`, `perturbation_scale`.
+        settings: ModelFreeSettings,
+    },
+}
+
+/// What a law key's value is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum KeyKind {
+    /// A real number.
+    Real,
+    /// A whole number >= 1.
+    Count,
+    /// One of the names.
+    Choice(&'static [&'static str]),
+}
+
+/// A law key's value.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum KeyValue {
+    /// For [`KeyKind::Real`].
+    Real(f64),
+    /// For [`KeyKind::Count`].
+    Count(usize),
+    /// For [`KeyKind::Choice`].
+    Choice(&'static str),
+}
+
+/// One config key of a law: the description the config parsing, validation and the commented TOML use.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LawKey {
+    /// The config key (`gamma`).
+    pub name: &'static str,
+    /// What its value is.
+    pub kind: KeyKind,
+    /// Its unit (`""` for a pure number).
+    pub unit: &'static str,
+    /// Its default, as text (a number or how it is computed).
+    pub default: &'static str,
+    /// The accepted range, as text (checked by [`LawSpec::validate`] and when the law is built).
+    pub range: &'static str,
+    /// What it does, for this law.
+    pub doc: &'static str,
+}
+
+/// One law: its config name, update, convergence condition and keys.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LawDescription {
+    /// The config name.
+    pub name: &'static str,
+    /// The update, with its equation number.
+    pub update: &'static str,
+    /// When it converges (linear theory).
+    pub convergence: &'static str,
+    /// Its keys (besides `law` and `initial_feedforward`).
+    pub keys: &'static [LawKey],
+}
+
+const NOMINAL_MAP_NAMES: &[&str] = &["continuous", "sampled"];
+
+const fn key(
+    name: &'static str,
+    kind: KeyKind,
+    unit: &'static str,
+    default: &'static str,
+    range: &'static str,
+    doc: &'static str,
+) -> LawKey {
+    LawKey { name, kind, unit, default, range, doc }
+}
+
+const MAX_HARMONIC: LawKey = key(
+    "max_harmonic",
+    KeyKind::Count,
+    "",
+    "200 (or N/2 - 1 if lower)",
+    ">= 1, < N/2",
+    "highest harmonic of T learned (a Q-filter: the harmonics above keep their error)",
+);
+const NOMINAL_MAP_H: LawKey = key(
+    "nominal_map",
+    KeyKind::Choice(NOMINAL_MAP_NAMES),
+    "",
+    "\"continuous\"",
+    "\"continuous\" | \"sampled\"",
+    "the nominal v -> psi map: \"continuous\" b0/(s + rho) (23) or \"sampled\" (exact for the zero-order hold)",
+);
+const NOMINAL_MAP_G: LawKey = key(
+    "nominal_map",
+    KeyKind::Choice(NOMINAL_MAP_NAMES),
+    "",
+    "\"continuous\"",
+    "\"continuous\" | \"sampled\"",
+    "the nominal v -> e_y map G: \"continuous\" b0/(s + rho) A(s) or \"sampled\" C_y (zI - Phi)^-1 Gamma",
+);
+const LEARNING_GAIN: LawKey =
+    key("learning_gain", KeyKind::Real, "unit of v / unit of psi", "-8", "finite, non-zero", "k_l");
+const HARMONIC_GAMMA: LawKey =
+    key("gamma", KeyKind::Real, "", "1", "(0, 1]", "step on the map's inverse; 1: a full (dead-beat) step");
+
+impl LawSpec {
+    /// One description per law, in the order of the comparison: the config names, updates, convergence
+    /// conditions and keys with units, defaults and ranges.
+    pub const DESCRIPTIONS: [LawDescription; 10] = [
+        LawDescription {
+            name: "none",
+            update: "v = 0 (state feedback alone)",
+            convergence: "nothing is learned",
+            keys: &[],
+        },
+        LawDescription {
+            name: "naive",
+            update: "v += k_l e_y (classical ILC, no inversion)",
+            convergence: "|1 + k_l G(jw)| < 1 at every harmonic; fails on an NMP plant whatever k_l",
+            keys: &[LEARNING_GAIN],
+        },
+        LawDescription {
+            name: "paper",
+            update: "v += k_l psi (24)",
+            convergence: "|1 + k_l b0/(jw + rho)| < 1 (23): -2 rho/b0 < k_l < 0; the rate tends to 1 as w grows",
+            keys: &[LEARNING_GAIN],
+        },
+        LawDescription {
+            name: "model-inverse",
+            update: "v = v_d of the nominal model (18), no learning",
+            convergence: "exact only on the nominal plant",
+            keys: &[],
+        },
+        LawDescription {
+            name: "harmonic-inverse",
+            update: "V_m -= gamma Psi_m / H(jw_m), m <= max_harmonic",
+            convergence: "|1 - gamma H_true/H| < 1 per harmonic; dead-beat on the nominal loop",
+            keys: &[HARMONIC_GAMMA, MAX_HARMONIC, NOMINAL_MAP_H],
+        },
+        LawDescription {
+            name: "harmonic-newton",
+            update: "V_m -= gamma Psi_m / H_hat_m, H_hat estimated from the iterations",
+            convergence: "|1 - gamma H_true/H_hat| < 1 per harmonic: the estimate's error",
+            keys: &[
+                HARMONIC_GAMMA,
+                MAX_HARMONIC,
+                key(
+                    "regularization",
+                    KeyKind::Real,
+                    "",
+                    "1e-3",
+                    "finite, > 0",
+                    "ridge weight toward the nominal map, relative to the excitation",
+                ),
+                key("forgetting", KeyKind::Real, "", "0.2", "(0, 1]", "weight of older iterations in the estimate"),
+                key(
+                    "max_step_ratio",
+                    KeyKind::Real,
+                    "",
+                    "3",
+                    "finite, >= 1",
+                    "no harmonic steps more than this times its nominal step",
+                ),
+                key("backtracking", KeyKind::Real, "", "0.5", "(0, 1]", "step shrink factor after a rejected step"),
+                NOMINAL_MAP_H,
+            ],
+        },
+        LawDescription {
+            name: "norm-optimal",
+            update: "V_m -= conj(G_m) E_m / (|G_m|^2 + w) (L1), m <= max_harmonic",
+            convergence: "per harmonic by w/(|G|^2 + w) on the nominal plant; |1 - r |G|^2/(|G|^2 + w)| < 1, r = G_true/G",
+            keys: &[
+                key(
+                    "weight",
+                    KeyKind::Real,
+                    "",
+                    "1e-3",
+                    "finite, > 0",
+                    "w of ||E||^2 + w ||dV||^2, relative to max |G|^2",
+                ),
+                MAX_HARMONIC,
+                NOMINAL_MAP_G,
+            ],
+        },
+        LawDescription {
+            name: "gradient",
+            update: "V_m -= gamma conj(G_m) E_m (L2), m <= max_harmonic",
+            convergence: "per harmonic by |1 - gamma |G|^2|: contracts for 0 < gamma < 2/max |G|^2",
+            keys: &[
+                key(
+                    "gamma",
+                    KeyKind::Real,
+                    "(unit of v / unit of e_y)^2",
+                    "1 / max |G|^2",
+                    "finite, > 0 (contracts below 2 / max |G|^2)",
+                    "steepest-descent step on ||E||^2",
+                ),
+                MAX_HARMONIC,
+                NOMINAL_MAP_G,
+            ],
+        },
+        LawDescription {
+            name: "q-filtered",
+            update: "V_m = Q_m (V_m - gamma E_m) (L3), Q = |Butterworth(order, cutoff_hz)|^2",
+            convergence: "per harmonic by |Q (1 - gamma G)| < 1; leaves a floor where Q < 1",
+            keys: &[
+                key(
+                    "gamma",
+                    KeyKind::Real,
+                    "unit of v / unit of e_y",
+                    "1 / G(0)",
+                    "finite, non-zero",
+                    "P-type gain on e_y",
+                ),
+                key(
+                    "order",
+                    KeyKind::Count,
+                    "",
+                    "4",
+                    "1 ..= 16",
+                    "order of the Butterworth low-pass Q is the square of",
+                ),
+                key(
+                    "cutoff_hz",
+                    KeyKind::Real,
+                    "Hz",
+                    "first sign change of Re(G / G(0))",
+                    "finite, > 0",
+                    "cutoff of the Butterworth low-pass",
+                ),
+                NOMINAL_MAP_G,
+            ],
+        },
+        LawDescription {
+            name: "model-free",
+            update: "v -= gamma R (e(v + alpha R e) - e) / alpha (L4): G^T e measured by an adjoint probe",
+            convergence: "per harmonic by |1 - gamma |G_true|^2|, no model; 2 (n_k + 1) periods per iteration",
+            keys: &[
+                key(
+                    "gamma",
+                    KeyKind::Real,
+                    "(unit of v / unit of e_y)^2",
+                    "measured line search after iteration 0",
+                    "finite, > 0",
+                    "gradient step on the measured G^T e",
+                ),
+                key(
+                    "perturbation_scale",
+                    KeyKind::Real,
+                    "",
+                    "0.1",
+                    "finite, > 0",
+                    "the probe's RMS relative to the feedforward's (to u's while v = 0)",
+                ),
+            ],
+        },
+    ];
 }
 
 impl Default for LawSpec {
@@ -131,9 +417,27 @@ impl Default for LawSpec {
 }
 
 impl LawSpec {
-    /// The config names of all laws, in the order of the comparison.
-    pub const ALL_NAMES: [&'static str; 6] =
-        ["none", "naive", "paper", "model-inverse", "harmonic-inverse", "harmonic-newton"];
+    /// The config names of all laws, in the order of the comparison (from [`LawSpec::DESCRIPTIONS`]).
+    pub const ALL_NAMES: [&'static str; 10] = {
+        let mut names = [""; 10];
+        let mut i = 0;
+        while i < names.len() {
+            names[i] = Self::DESCRIPTIONS[i].name;
+            i += 1;
+        }
+        names
+    };
+
+    /// The description of the law named `name`.
+    pub fn describe(name: &str) -> Option<&'static LawDescription> {
+        Self::DESCRIPTIONS.iter().find(|d| d.name == name)
+    }
+
+    /// This law's description.
+    pub fn description(&self) -> &'static LawDescription {
+        // Every variant's name is in DESCRIPTIONS (a unit test checks it); `none` is the fallback.
+        Self::describe(self.name()).unwrap_or(&Self::DESCRIPTIONS[0])
+    }
 
     /// The law's config name.
     pub fn name(&self) -> &'static str {
@@ -144,6 +448,10 @@ impl LawSpec {
             Self::ModelInverse => "model-inverse",
             Self::HarmonicInverse { .. } => "harmonic-inverse",
             Self::HarmonicNewton { .. } => "harmonic-newton",
+            Self::NormOptimal { .. } => "norm-optimal",
+            Self::Gradient { .. } => "gradient",
+            Self::QFiltered { .. } => "q-filtered",
+            Self::ModelFree { .. } => "model-free",
         }
     }
 
@@ -162,8 +470,151 @@ impl LawSpec {
                 settings: HarmonicNewtonSettings::default(),
                 nominal_map: NominalMapKind::default(),
             },
+            "norm-optimal" => {
+                Self::NormOptimal { settings: NormOptimalSettings::default(), nominal_map: NominalMapKind::default() }
+            }
+            "gradient" => Self::Gradient {
+                settings: GradientSettings { gamma: None, max_harmonic: NormOptimalSettings::default().max_harmonic },
+                nominal_map: NominalMapKind::default(),
+            },
+            "q-filtered" => {
+                Self::QFiltered { settings: QFilteredSettings::default(), nominal_map: NominalMapKind::default() }
+            }
+            "model-free" => Self::ModelFree { settings: ModelFreeSettings::default() },
             _ => return None,
         })
+    }
+
+    /// The law `name` with the keys `value(key)` gives, defaults for the others (`learning_gain` too:
+    /// callers that keep k_l elsewhere pass it in).
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] naming a key whose value has the wrong kind or is out of range, or
+    /// `law` for an unknown name.
+    pub fn from_keys(name: &str, value: &dyn Fn(&'static str) -> Option<KeyValue>) -> Result<Self> {
+        let unknown = Error::InvalidParameter { name: "law", value: f64::NAN, requirement: "unknown law name" };
+        let mut spec = Self::from_name(name).ok_or(unknown)?;
+        let real = |k: &'static str, d: f64| -> Result<f64> {
+            match value(k) {
+                None => Ok(d),
+                Some(KeyValue::Real(x)) => Ok(x),
+                Some(KeyValue::Count(n)) => Ok(n as f64),
+                Some(KeyValue::Choice(_)) => Err(wrong_kind(k)),
+            }
+        };
+        let real_opt = |k: &'static str, d: Option<f64>| -> Result<Option<f64>> {
+            match value(k) {
+                None => Ok(d),
+                Some(_) => real(k, 0.0).map(Some),
+            }
+        };
+        let count = |k: &'static str, d: usize| -> Result<usize> {
+            match value(k) {
+                None => Ok(d),
+                Some(KeyValue::Count(n)) => Ok(n),
+                Some(_) => Err(wrong_kind(k)),
+            }
+        };
+        let map = |d: NominalMapKind| -> Result<NominalMapKind> {
+            match value("nominal_map") {
+                None => Ok(d),
+                Some(KeyValue::Choice(c)) => NominalMapKind::from_name(c).ok_or(wrong_kind("nominal_map")),
+                Some(_) => Err(wrong_kind("nominal_map")),
+            }
+        };
+        match &mut spec {
+            Self::None | Self::ModelInverse => {}
+            Self::Naive { learning_gain } | Self::Paper { learning_gain } => {
+                *learning_gain = real("learning_gain", *learning_gain)?;
+            }
+            Self::HarmonicInverse { settings, nominal_map } => {
+                settings.gamma = real("gamma", settings.gamma)?;
+                settings.max_harmonic = count("max_harmonic", settings.max_harmonic)?;
+                *nominal_map = map(*nominal_map)?;
+            }
+            Self::HarmonicNewton { settings, nominal_map } => {
+                settings.gamma = real("gamma", settings.gamma)?;
+                settings.max_harmonic = count("max_harmonic", settings.max_harmonic)?;
+                settings.regularization = real("regularization", settings.regularization)?;
+                settings.forgetting = real("forgetting", settings.forgetting)?;
+                settings.max_step_ratio = real("max_step_ratio", settings.max_step_ratio)?;
+                settings.backtracking = real("backtracking", settings.backtracking)?;
+                *nominal_map = map(*nominal_map)?;
+            }
+            Self::NormOptimal { settings, nominal_map } => {
+                settings.weight = real("weight", settings.weight)?;
+                settings.max_harmonic = count("max_harmonic", settings.max_harmonic)?;
+                *nominal_map = map(*nominal_map)?;
+            }
+            Self::Gradient { settings, nominal_map } => {
+                settings.gamma = real_opt("gamma", settings.gamma)?;
+                settings.max_harmonic = count("max_harmonic", settings.max_harmonic)?;
+                *nominal_map = map(*nominal_map)?;
+            }
+            Self::QFiltered { settings, nominal_map } => {
+                settings.gamma = real_opt("gamma", settings.gamma)?;
+                settings.order = count("order", settings.order)?;
+                settings.cutoff_hz = real_opt("cutoff_hz", settings.cutoff_hz)?;
+                *nominal_map = map(*nominal_map)?;
+            }
+            Self::ModelFree { settings } => {
+                settings.gamma = real_opt("gamma", settings.gamma)?;
+                settings.perturbation_scale = real("perturbation_scale", settings.perturbation_scale)?;
+            }
+        }
+        spec.validate()?;
+        Ok(spec)
+    }
+
+    /// The value of each of this law's keys, in the order of its description; `None` for a default that is
+    /// computed when the law is built (e.g. `gradient`'s `gamma`).
+    pub fn key_values(&self) -> Vec<(&'static str, Option<KeyValue>)> {
+        let r = |x: f64| Some(KeyValue::Real(x));
+        let ro = |x: Option<f64>| x.map(KeyValue::Real);
+        let c = |n: usize| Some(KeyValue::Count(n));
+        let m = |k: NominalMapKind| Some(KeyValue::Choice(k.name()));
+        match *self {
+            Self::None | Self::ModelInverse => vec![],
+            Self::Naive { learning_gain } | Self::Paper { learning_gain } => vec![("learning_gain", r(learning_gain))],
+            Self::HarmonicInverse { settings: s, nominal_map } => {
+                vec![("gamma", r(s.gamma)), ("max_harmonic", c(s.max_harmonic)), ("nominal_map", m(nominal_map))]
+            }
+            Self::HarmonicNewton { settings: s, nominal_map } => vec![
+                ("gamma", r(s.gamma)),
+                ("max_harmonic", c(s.max_harmonic)),
+                ("regularization", r(s.regularization)),
+                ("forgetting", r(s.forgetting)),
+                ("max_step_ratio", r(s.max_step_ratio)),
+                ("backtracking", r(s.backtracking)),
+                ("nominal_map", m(nominal_map)),
+            ],
+            Self::NormOptimal { settings: s, nominal_map } => {
+                vec![("weight", r(s.weight)), ("max_harmonic", c(s.max_harmonic)), ("nominal_map", m(nominal_map))]
+            }
+            Self::Gradient { settings: s, nominal_map } => {
+                vec![("gamma", ro(s.gamma)), ("max_harmonic", c(s.max_harmonic)), ("nominal_map", m(nominal_map))]
+            }
+            Self::QFiltered { settings: s, nominal_map } => vec![
+                ("gamma", ro(s.gamma)),
+                ("order", c(s.order)),
+                ("cutoff_hz", ro(s.cutoff_hz)),
+                ("nominal_map", m(nominal_map)),
+            ],
+            Self::ModelFree { settings: s } => {
+                vec![("gamma", ro(s.gamma)), ("perturbation_scale", r(s.perturbation_scale))]
+            }
+        }
+    }
+
+    /// `max_harmonic` of a law that takes it.
+    pub fn max_harmonic(&self) -> Option<usize> {
+        match self {
+            Self::HarmonicInverse { settings, .. } => Some(settings.max_harmonic),
+            Self::HarmonicNewton { settings, .. } => Some(settings.max_harmonic),
+            Self::NormOptimal { settings, .. } => Some(settings.max_harmonic),
+            Self::Gradient { settings, .. } => Some(settings.max_harmonic),
+            _ => None,
+        }
     }
 
     /// The config keys this law takes (besides `law` and `initial_feedforward`).
@@ -171,23 +622,43 @@ impl LawSpec {
         Self::keys_of(self.name()).unwrap_or(&[])
     }
 
-    /// The config keys of the law named `name`, `None` for an unknown law.
+    /// The config keys of the law named `name`, `None` for an unknown law (from [`LawSpec::DESCRIPTIONS`]).
     pub fn keys_of(name: &str) -> Option<&'static [&'static str]> {
-        Some(match name {
-            "none" | "model-inverse" => &[],
-            "naive" | "paper" => &["learning_gain"],
-            "harmonic-inverse" => &["gamma", "max_harmonic", "nominal_map"],
-            "harmonic-newton" => &[
-                "gamma",
-                "max_harmonic",
-                "regularization",
-                "forgetting",
-                "max_step_ratio",
-                "backtracking",
-                "nominal_map",
-            ],
-            _ => return None,
-        })
+        const fn names<const K: usize>(d: &LawDescription) -> [&'static str; K] {
+            let mut out = [""; K];
+            let mut i = 0;
+            while i < K {
+                out[i] = d.keys[i].name;
+                i += 1;
+            }
+            out
+        }
+        const KEYS: [&[&str]; 10] = [
+            &names::<0>(&LawSpec::DESCRIPTIONS[0]),
+            &names::<1>(&LawSpec::DESCRIPTIONS[1]),
+            &names::<1>(&LawSpec::DESCRIPTIONS[2]),
+            &names::<0>(&LawSpec::DESCRIPTIONS[3]),
+            &names::<3>(&LawSpec::DESCRIPTIONS[4]),
+            &names::<7>(&LawSpec::DESCRIPTIONS[5]),
+            &names::<3>(&LawSpec::DESCRIPTIONS[6]),
+            &names::<3>(&LawSpec::DESCRIPTIONS[7]),
+            &names::<4>(&LawSpec::DESCRIPTIONS[8]),
+            &names::<2>(&LawSpec::DESCRIPTIONS[9]),
+        ];
+        Self::DESCRIPTIONS.iter().position(|d| d.name == name).map(|i| KEYS[i])
+    }
+
+    /// Every key any law takes, each once, in the order of first appearance.
+    pub fn all_keys() -> Vec<&'static LawKey> {
+        let mut out: Vec<&'static LawKey> = Vec::new();
+        for d in &Self::DESCRIPTIONS {
+            for k in d.keys {
+                if !out.iter().any(|o| o.name == k.name) {
+                    out.push(k);
+                }
+            }
+        }
+        out
     }
 
     /// Checks the parameters (what can be checked without the loop: `max_harmonic` below N/2 is checked
@@ -202,7 +673,46 @@ impl LawSpec {
             Self::Paper { learning_gain } => PaperLaw::new(learning_gain).map(|_| ()),
             Self::HarmonicInverse { settings, .. } => HarmonicInverseLaw::new(settings).map(|_| ()),
             Self::HarmonicNewton { settings, .. } => HarmonicNewtonLaw::new(settings).map(|_| ()),
+            Self::NormOptimal { settings, .. } => {
+                positive("weight", settings.weight)?;
+                at_least_one(settings.max_harmonic)
+            }
+            Self::Gradient { settings, .. } => {
+                if let Some(g) = settings.gamma {
+                    positive("gamma", g)?;
+                }
+                at_least_one(settings.max_harmonic)
+            }
+            Self::QFiltered { settings, .. } => {
+                if let Some(g) = settings.gamma
+                    && !(g.is_finite() && g != 0.0)
+                {
+                    return Err(Error::InvalidParameter {
+                        name: "gamma",
+                        value: g,
+                        requirement: "must be finite and non-zero",
+                    });
+                }
+                check_order(settings.order)?;
+                if let Some(f) = settings.cutoff_hz {
+                    positive("cutoff_hz", f)?;
+                }
+                Ok(())
+            }
+            Self::ModelFree { settings } => ModelFreeLaw::new(settings).map(|_| ()),
         }
+    }
+}
+
+fn wrong_kind(key: &'static str) -> Error {
+    Error::InvalidParameter { name: key, value: f64::NAN, requirement: "has the wrong kind of value for this key" }
+}
+
+fn at_least_one(max_harmonic: usize) -> Result<()> {
+    if max_harmonic >= 1 {
+        Ok(())
+    } else {
+        Err(Error::InvalidParameter { name: "max_harmonic", value: 0.0, requirement: "must be at least 1" })
     }
 }
 
@@ -214,6 +724,10 @@ pub(crate) struct LawInputs<'a> {
     pub model_inverse: &'a dyn Fn() -> Result<Vec<f64>>,
     /// The nominal map of a kind, covering harmonics `0 ..= max_harmonic`.
     pub nominal_map: &'a dyn Fn(NominalMapKind, usize) -> Result<NominalMap>,
+    /// The nominal closed loop v -> e_y (no inversion) of a kind.
+    pub nominal_plant: &'a dyn Fn(NominalMapKind) -> Result<NominalPlantMap>,
+    /// Sample period h \[s\].
+    pub step_s: f64,
 }
 
 /// Builds the law `spec` started from `initial` (shared by every experiment type).
@@ -223,12 +737,7 @@ pub(crate) fn build_law(
     inputs: &LawInputs<'_>,
 ) -> Result<Box<dyn LearningLaw + Send>> {
     spec.validate()?;
-    let max_harmonic = match spec {
-        LawSpec::HarmonicInverse { settings, .. } => Some(settings.max_harmonic),
-        LawSpec::HarmonicNewton { settings, .. } => Some(settings.max_harmonic),
-        _ => None,
-    };
-    if let Some(k) = max_harmonic
+    if let Some(k) = spec.max_harmonic()
         && 2 * k >= inputs.samples
     {
         return Err(Error::InvalidParameter {
@@ -237,6 +746,7 @@ pub(crate) fn build_law(
             requirement: "must be below N/2, the Nyquist harmonic of the samples per period T/h",
         });
     }
+    let period = inputs.samples as f64 * inputs.step_s;
     let needs_inverse = matches!(spec, LawSpec::ModelInverse) || initial == InitialFeedforward::ModelInverse;
     let inverse = if needs_inverse { Some((inputs.model_inverse)()?) } else { None };
     let law: Box<dyn LearningLaw + Send> = match *spec {
@@ -256,9 +766,58 @@ pub(crate) fn build_law(
         LawSpec::HarmonicNewton { settings, nominal_map } => {
             Box::new(HarmonicNewtonLaw::with_map(settings, (inputs.nominal_map)(nominal_map, settings.max_harmonic)?)?)
         }
+        LawSpec::NormOptimal { settings, nominal_map } => {
+            let g = (inputs.nominal_plant)(nominal_map)?.harmonics(period, settings.max_harmonic)?;
+            Box::new(NormOptimalLaw::new(settings, g)?)
+        }
+        LawSpec::Gradient { settings, nominal_map } => {
+            let g = (inputs.nominal_plant)(nominal_map)?.harmonics(period, settings.max_harmonic)?;
+            Box::new(GradientLaw::new(settings, g)?)
+        }
+        LawSpec::QFiltered { settings, nominal_map } => {
+            let (gamma, cutoff_hz) = q_filter_defaults(&settings, nominal_map, inputs, period)?;
+            Box::new(QFilteredLaw::new(gamma, settings.order, cutoff_hz)?)
+        }
+        LawSpec::ModelFree { settings } => Box::new(ModelFreeLaw::new(settings)?),
     };
     Ok(match inverse {
         Some(v0) => Box::new(WithInitialFeedforward::new(law, v0)?),
         None => law,
     })
+}
+
+/// `q-filtered`'s gamma and cutoff, the defaults from the nominal G: `gamma = 1 / G(0)`, the cutoff at the
+/// first sign change of `Re(G / G(0))` (the Nyquist frequency if there is none).
+pub(crate) fn q_filter_defaults(
+    settings: &QFilteredSettings,
+    kind: NominalMapKind,
+    inputs: &LawInputs<'_>,
+    period_s: f64,
+) -> Result<(f64, f64)> {
+    if let (Some(g), Some(f)) = (settings.gamma, settings.cutoff_hz) {
+        return Ok((g, f));
+    }
+    let map = (inputs.nominal_plant)(kind)?;
+    let g0 = map.at(0.0)?;
+    let gamma = match settings.gamma {
+        Some(g) => g,
+        None => {
+            let g = 1.0 / g0.re;
+            if !(g.is_finite() && g != 0.0) {
+                return Err(Error::DegenerateNominalMap {
+                    law: "q-filtered",
+                    key: "gamma",
+                    frequency_hz: 0.0,
+                    value: g0.norm(),
+                });
+            }
+            g
+        }
+    };
+    let nyquist = 0.5 / inputs.step_s;
+    let cutoff = match settings.cutoff_hz {
+        Some(f) => f,
+        None => map.first_sign_change_hz(period_s, nyquist)?.unwrap_or(nyquist),
+    };
+    Ok((gamma, cutoff))
 }

@@ -113,6 +113,29 @@ impl SampledMap {
         }
         let theta = 2.0 * std::f64::consts::PI * harmonic as f64 / samples as f64;
         let z = Complex64::from_polar(1.0, theta);
+        let plant = self.plant_at(z)?;
+        let d = self.inversion.discrete_response(z, self.step_s)?;
+        Ok(d[(0, 0)] * plant)
+    }
+
+    /// The sampled plant part `G_h(z) = C_y (zI - Phi)^-1 Gamma` alone, from the held `v_i` to the sampled
+    /// `e_y,i`, without the inversion's `D(z)`, at harmonic `harmonic` of a period of `samples` samples.
+    ///
+    /// # Errors
+    /// As [`SampledMap::at_harmonic`].
+    pub fn plant_at_harmonic(&self, samples: usize, harmonic: usize) -> Result<Complex64> {
+        if samples < 2 || harmonic > samples / 2 {
+            return Err(Error::InvalidHarmonic { samples, harmonic });
+        }
+        let theta = 2.0 * std::f64::consts::PI * harmonic as f64 / samples as f64;
+        self.plant_at(Complex64::from_polar(1.0, theta))
+    }
+
+    /// `G_h(z) = C_y (zI - Phi)^-1 Gamma` at any z (`z = e^(j w h)` for the frequency w).
+    ///
+    /// # Errors
+    /// [`Error::SingularMatrix`] if `zI - Phi` is singular.
+    pub fn plant_at(&self, z: Complex64) -> Result<Complex64> {
         let n = self.phi.nrows();
         let mut lhs = self.phi.map(|v| Complex64::new(-v, 0.0));
         for i in 0..n {
@@ -120,9 +143,7 @@ impl SampledMap {
         }
         let gamma = self.gamma.map(|v| Complex64::new(v, 0.0));
         let sol = lhs.lu().solve(&gamma).ok_or(Error::SingularMatrix { what: "zI - Phi" })?;
-        let plant = (self.c_y.map(|v| Complex64::new(v, 0.0)) * sol)[(0, 0)];
-        let d = self.inversion.discrete_response(z, self.step_s)?;
-        Ok(d[(0, 0)] * plant)
+        Ok((self.c_y.map(|v| Complex64::new(v, 0.0)) * sol)[(0, 0)])
     }
 }
 

@@ -12,7 +12,7 @@ use crate::inversion::StableInversion;
 use crate::learning::spec::{LawInputs, build_law};
 use crate::learning::{
     HarmonicInverseLaw, HarmonicInverseSettings, InitialFeedforward, LawSpec, LearningLaw, LearningLoop, LoopSettings,
-    NoObserver, NominalMap, NominalMapKind, Observer, RunReport,
+    NoObserver, NominalMap, NominalMapKind, NominalPlantMap, Observer, RunReport,
 };
 use crate::linear::VectorStableInversion;
 use crate::reference::PeriodicReference;
@@ -188,6 +188,21 @@ impl<P: SmoothPlant, M: SmoothPlant> GeneralExperiment<P, M> {
         })
     }
 
+    /// The nominal closed loop v -> e_y (no inversion) of the given kind, for the laws that act on e_y
+    /// (`norm-optimal`, `gradient`, `q-filtered`): `b0 / (s + rho) A(s)` or the sampled
+    /// `C_y (zI - Phi)^-1 Gamma` of the nominal linearization under the nominal K.
+    ///
+    /// # Errors
+    /// Any invalid part.
+    pub fn nominal_plant(&self, kind: NominalMapKind) -> Result<NominalPlantMap> {
+        let controller = self.controller()?;
+        let design = controller.design();
+        Ok(match kind {
+            NominalMapKind::Continuous => NominalPlantMap::Continuous(Arc::new(design.clone())),
+            NominalMapKind::Sampled => NominalPlantMap::Sampled(Arc::new(design.sampled_map(self.simulation.step_s)?)),
+        })
+    }
+
     /// v_d of the nominal model: learned on the simulated NOMINAL model (true plant = model, started at the
     /// equilibrium) by \[`MODEL_INVERSE_ITERATIONS`\] iterations of the harmonic-inverse law on the sampled
     /// nominal map, before the true plant is touched. (The cart-pole's exact periodic inversion (18) is
@@ -234,6 +249,8 @@ impl<P: SmoothPlant, M: SmoothPlant> GeneralExperiment<P, M> {
             samples: samples_per_period(self.reference.period_s, self.simulation.step_s)?,
             model_inverse: &|| self.model_inverse_feedforward(),
             nominal_map: &|kind, k| self.nominal_map(kind, k),
+            nominal_plant: &|kind| self.nominal_plant(kind),
+            step_s: self.simulation.step_s,
         };
         build_law(spec, initial, &inputs)
     }
