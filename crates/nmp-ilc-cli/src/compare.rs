@@ -19,7 +19,8 @@ use crate::output::{self, ITERATION_COLUMNS, iteration_row, num, plots};
 pub struct CompareArgs {
     #[command(flatten)]
     pub source: Source,
-    /// Comma-separated laws (default: all): none, naive, paper, model-inverse, harmonic-inverse, harmonic-newton.
+    /// Comma-separated laws (default: all): none, naive, paper, model-inverse, harmonic-inverse, harmonic-newton,
+    /// norm-optimal, gradient, q-filtered, model-free.
     #[arg(long, value_name = "A,B,...", value_delimiter = ',')]
     pub laws: Option<Vec<String>>,
     /// Also run the 8 corners of the true m_c, m_p, l at +-spread.
@@ -103,8 +104,10 @@ pub fn compare(args: &CompareArgs) -> Result<(), Failure> {
         "first_below_1e-6",
         "diverged",
         "reason",
+        "periods_to_1e-4",
+        "periods_to_1e-6",
     ]);
-    let summary_rows = jobs.iter().zip(&outcomes).map(|(&(l, c), o)| {
+    let summary_rows = jobs.iter().zip(&outcomes).zip(&reports).map(|((&(l, c), o), r)| {
         let mut row = vec![names[l].to_string(), cases[c].name.clone()];
         row.extend(cases[c].ratios.iter().map(|x| num(x.1)));
         row.extend([
@@ -115,6 +118,8 @@ pub fn compare(args: &CompareArgs) -> Result<(), Failure> {
             opt(o.first_below_1e6),
             o.diverged.to_string(),
             o.reason.clone().unwrap_or_default(),
+            opt(r.periods_to(1e-4)),
+            opt(r.periods_to(1e-6)),
         ]);
         row
     });
@@ -145,14 +150,19 @@ pub fn compare(args: &CompareArgs) -> Result<(), Failure> {
     folder.finish()?;
 
     let fmt_k = |x: Option<usize>| x.map_or("-".to_string(), |k| k.to_string());
+    println!("laws (update; converges when):");
+    for spec in &specs {
+        let d = spec.description();
+        println!("  {:<17} {}; {}", d.name, d.update, d.convergence);
+    }
     println!(
-        "{:<17} {:<24} {:>11} {:>11} {:>5} {:>5} {:>5}  outcome",
-        "law", "case", "final", "min", "<1e-3", "<1e-4", "<1e-6"
+        "{:<17} {:<24} {:>11} {:>11} {:>5} {:>5} {:>5} {:>6} {:>6}  outcome",
+        "law", "case", "final", "min", "<1e-3", "<1e-4", "<1e-6", "T<1e-4", "T<1e-6"
     );
-    for (&(l, c), o) in jobs.iter().zip(&outcomes) {
+    for ((&(l, c), o), r) in jobs.iter().zip(&outcomes).zip(&reports) {
         let outcome = outcome_text(o);
         println!(
-            "{:<17} {:<24} {:>11.3e} {:>11.3e} {:>5} {:>5} {:>5}  {}",
+            "{:<17} {:<24} {:>11.3e} {:>11.3e} {:>5} {:>5} {:>5} {:>6} {:>6}  {}",
             names[l],
             cases[c].name,
             o.final_xe_rms_m,
@@ -160,9 +170,12 @@ pub fn compare(args: &CompareArgs) -> Result<(), Failure> {
             fmt_k(o.first_below_1e3),
             fmt_k(o.first_below_1e4),
             fmt_k(o.first_below_1e6),
+            fmt_k(r.periods_to(1e-4)),
+            fmt_k(r.periods_to(1e-6)),
             outcome
         );
     }
+    println!("(T<1e-x: plant periods of operation until ||x_e||_T < 1e-x, waiting and probe periods included)");
     println!("---\nwall time {wall_s:.2} s; results in {}", out.display());
     Ok(())
 }

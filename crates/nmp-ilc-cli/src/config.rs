@@ -5,8 +5,8 @@ use std::collections::BTreeMap;
 
 use anyhow::{Context, Result, bail};
 use nmp_ilc::{
-    CartPoleExperiment, CartPoleParameters, FrictionModel, HarmonicInverseSettings, HarmonicNewtonSettings,
-    InitialFeedforward, LawSpec, NominalMapKind, Observer, ReferenceShape, RunReport,
+    CartPoleExperiment, CartPoleParameters, FrictionModel, InitialFeedforward, KeyKind, KeyValue, LawSpec, Observer,
+    ReferenceShape, RunReport,
 };
 use serde::Deserialize;
 
@@ -106,6 +106,10 @@ pub struct ControllerSection {
     pub max_step_ratio: Option<f64>,
     pub backtracking: Option<f64>,
     pub nominal_map: Option<String>,
+    pub weight: Option<f64>,
+    pub order: Option<i64>,
+    pub cutoff_hz: Option<f64>,
+    pub perturbation_scale: Option<f64>,
     /// The r - 1 roots of y's polynomial: numbers or [re, im] pairs (instead of c0).
     pub output_poles: Option<Vec<toml::Value>>,
 }
@@ -185,22 +189,20 @@ impl ConfigFile {
                 )
             })?;
         }
-        let k = &mut setup.keys;
-        set_opt(&mut k.gamma, c.gamma);
-        set_opt(&mut k.regularization, c.regularization);
-        set_opt(&mut k.forgetting, c.forgetting);
-        set_opt(&mut k.max_step_ratio, c.max_step_ratio);
-        set_opt(&mut k.backtracking, c.backtracking);
-        if let Some(n) = c.max_harmonic {
-            k.max_harmonic = Some(count("controller", "max_harmonic", n, 1)?);
-        }
-        if let Some(name) = &c.nominal_map {
-            k.nominal_map = Some(NominalMapKind::from_name(name).with_context(|| {
-                format!(
-                    "invalid [controller] nominal_map = {name:?}: must be one of {}",
-                    quoted(&NominalMapKind::ALL_NAMES)
-                )
-            })?);
+        // The law keys, parsed by their descriptions (LawSpec::DESCRIPTIONS: kind, range).
+        for key in LawSpec::all_keys().into_iter().filter(|k| k.name != "learning_gain") {
+            let Some(given) = c.law_key(key.name) else { continue };
+            let value = match (key.kind, given) {
+                (KeyKind::Real, Given::Real(x)) => KeyValue::Real(x),
+                (KeyKind::Count, Given::Count(n)) => KeyValue::Count(count("controller", key.name, n, 1)?),
+                (KeyKind::Choice(names), Given::Text(t)) => {
+                    KeyValue::Choice(names.iter().copied().find(|n| *n == t).with_context(|| {
+                        format!("invalid [controller] {} = {t:?}: must be one of {}", key.name, quoted(names))
+                    })?)
+                }
+                _ => bail!("[controller] {}: the config field has another kind than its description", key.name),
+            };
+            setup.keys.insert(key.name, value);
         }
         // A law key the chosen law does not take is misplaced: say so rather than ignore it.
         let accepted = LawSpec::keys_of(setup.law).unwrap_or(&[]);
@@ -332,41 +334,52 @@ impl ConfigFile {
 }
 
 impl ControllerSection {
-    /// The law-specific keys and whether the file gives them (`learning_gain` is a key of every setup).
-    fn law_keys_given(&self) -> [(&'static str, bool); 7] {
-        [
-            ("gamma", self.gamma.is_some()),
-            ("max_harmonic", self.max_harmonic.is_some()),
-            ("regularization", self.regularization.is_some()),
-            ("forgetting", self.forgetting.is_some()),
-            ("max_step_ratio", self.max_step_ratio.is_some()),
-            ("backtracking", self.backtracking.is_some()),
-            ("nominal_map", self.nominal_map.is_some()),
-        ]
+    /// The law-specific keys of [`LawSpec::DESCRIPTIONS`] and whether the file gives them (`learning_gain`
+    /// is a key of every setup).
+    fn law_keys_given(&self) -> Vec<(&'static str, bool)> {
+        LawSpec::all_keys()
+            .into_iter()
+            .filter(|k| k.name != "learning_gain")
+            .map(|k| (k.name, self.law_key(k.name).is_some()))
+            .collect()
     }
+
+    /// The value of the law key `name` as the file gives it. The only per-key list here is this mirror of
+    /// the serde fields (serde needs them); kinds, ranges, defaults and docs come from the descriptions, and a
+    /// unit test checks every described key has its field.
+    fn law_key(&self, name: &str) -> Option<Given<'_>> {
+        let real = |x: Option<f64>| x.map(Given::Real);
+        match name {
+            "gamma" => real(self.gamma),
+            "regularization" => real(self.regularization),
+            "forgetting" => real(self.forgetting),
+            "max_step_ratio" => real(self.max_step_ratio),
+            "backtracking" => real(self.backtracking),
+            "weight" => real(self.weight),
+            "cutoff_hz" => real(self.cutoff_hz),
+            "perturbation_scale" => real(self.perturbation_scale),
+            "max_harmonic" => self.max_harmonic.map(Given::Count),
+            "order" => self.order.map(Given::Count),
+            "nominal_map" => self.nominal_map.as_deref().map(Given::Text),
+            _ => None,
+        }
+    }
+}
+
+/// A law key's value as the file gives it.
+#[derive(Debug, Clone, Copy)]
+enum Given<'a> {
+    Real(f64),
+    Count(i64),
+    Text(&'a str),
 }
 
 fn quoted(names: &[&str]) -> String {
     names.iter().map(|n| format!("{n:?}")).collect::<Vec<_>>().join(", ")
 }
 
-fn set_opt<T: Copy>(target: &mut Option<T>, value: Option<T>) {
-    if value.is_some() {
-        *target = value;
-    }
-}
-
 /// The law-specific keys given in `[controller]` (a missing key takes the law's default).
-#[derive(Debug, Clone, Copy, Default, PartialEq)]
-pub struct LawKeys {
-    pub gamma: Option<f64>,
-    pub max_harmonic: Option<usize>,
-    pub regularization: Option<f64>,
-    pub forgetting: Option<f64>,
-    pub max_step_ratio: Option<f64>,
-    pub backtracking: Option<f64>,
-    pub nominal_map: Option<NominalMapKind>,
-}
+pub type LawKeys = BTreeMap<&'static str, KeyValue>;
 
 /// `[robustness]` as resolved.
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -407,48 +420,31 @@ impl Setup {
         self.spec_of(self.law)
     }
 
-    /// The law `name` with the keys of this setup that it takes (defaults for the others).
+    /// The law `name` with the keys of this setup that it takes (defaults for the others). `gamma` means a
+    /// different thing in each law, so it applies to the configured law only; the other keys mean the same
+    /// in every law that takes them and apply to all of them (e.g. `max_harmonic` in `compare`).
     pub fn spec_of(&self, name: &str) -> Result<LawSpec> {
-        let k = &self.keys;
+        let Some(default) = LawSpec::from_name(name) else {
+            bail!("unknown law {name:?}: must be one of {}", quoted(&LawSpec::ALL_NAMES))
+        };
         // The default highest harmonic is 200, or the highest below Nyquist for coarse steps.
         let nyquist_cap =
             nmp_ilc::samples_per_period(self.experiment.reference.period_s, self.experiment.simulation.step_s)
                 .ok()
                 .filter(|&n| n >= 4)
                 .map(|n| n / 2 - 1);
-        let default_harmonic = |d: usize| nyquist_cap.map_or(d, |cap| d.min(cap));
-        let spec = match LawSpec::from_name(name) {
-            Some(LawSpec::Naive { .. }) => LawSpec::Naive { learning_gain: self.experiment.controller.learning_gain },
-            Some(LawSpec::Paper { .. }) => LawSpec::Paper { learning_gain: self.experiment.controller.learning_gain },
-            Some(LawSpec::HarmonicInverse { .. }) => {
-                let d = HarmonicInverseSettings::default();
-                LawSpec::HarmonicInverse {
-                    settings: HarmonicInverseSettings {
-                        gamma: k.gamma.unwrap_or(d.gamma),
-                        max_harmonic: k.max_harmonic.unwrap_or(default_harmonic(d.max_harmonic)),
-                    },
-                    nominal_map: k.nominal_map.unwrap_or_default(),
+        let value = |key: &'static str| -> Option<KeyValue> {
+            match key {
+                "learning_gain" => Some(KeyValue::Real(self.experiment.controller.learning_gain)),
+                "gamma" if name != self.law => None,
+                "max_harmonic" if !self.keys.contains_key(key) => {
+                    let d = default.max_harmonic()?;
+                    Some(KeyValue::Count(nyquist_cap.map_or(d, |cap| d.min(cap))))
                 }
+                _ => self.keys.get(key).copied(),
             }
-            Some(LawSpec::HarmonicNewton { .. }) => {
-                let d = HarmonicNewtonSettings::default();
-                LawSpec::HarmonicNewton {
-                    settings: HarmonicNewtonSettings {
-                        gamma: k.gamma.unwrap_or(d.gamma),
-                        max_harmonic: k.max_harmonic.unwrap_or(default_harmonic(d.max_harmonic)),
-                        regularization: k.regularization.unwrap_or(d.regularization),
-                        forgetting: k.forgetting.unwrap_or(d.forgetting),
-                        max_step_ratio: k.max_step_ratio.unwrap_or(d.max_step_ratio),
-                        backtracking: k.backtracking.unwrap_or(d.backtracking),
-                    },
-                    nominal_map: k.nominal_map.unwrap_or_default(),
-                }
-            }
-            Some(other) => other,
-            None => bail!("unknown law {name:?}: must be one of {}", quoted(&LawSpec::ALL_NAMES)),
         };
-        spec.validate().map_err(|e| name_error("controller", e))?;
-        Ok(spec)
+        LawSpec::from_keys(name, &value).map_err(|e| name_error("controller", e))
     }
 
     /// Runs the configured law on the experiment (or on `experiment` in its place, for the cart-pole).
@@ -654,7 +650,7 @@ pub fn to_toml(setup: &Setup, title: &str) -> String {
 rho = {rho:?}                       # closed-loop pole of the learning map b0/(s + rho) (15), (23) [1/s]
 learning_gain = {kl:?}             # k_l of v <- v + k_l psi (24); negative
 wait_periods = {nk}                 # n_k: periods waited before the recorded one (Algorithm 1)
-law = "{law}"                  # "none" | "naive" | "paper" | "model-inverse" | "harmonic-inverse" | "harmonic-newton"
+law = "{law}"                  # {law_names}
 initial_feedforward = "{init}"       # v^0: "zero" | "model-inverse" (v_d of the nominal model, eq. (18))
 {law_keys}
 [reference]
@@ -673,6 +669,7 @@ max_angle_rad = {ma:?}              # the run stops when |excursion| (|theta| fo
         kl = e.controller.learning_gain,
         nk = e.controller.wait_periods,
         law = setup.law,
+        law_names = LawSpec::ALL_NAMES.iter().map(|n| format!("{n:?}")).collect::<Vec<_>>().join(" | "),
         init = setup.initial.name(),
         law_keys = law_keys_toml(setup),
         shape = e.reference.shape.name(),
@@ -772,42 +769,27 @@ pub fn warnings(setup: &Setup) -> Vec<String> {
     w
 }
 
-/// The keys of the configured law with their values, as TOML lines.
+/// The keys of the configured law with their values, as TOML lines commented from the law's description
+/// (a default computed when the law is built is written as a comment).
 fn law_keys_toml(setup: &Setup) -> String {
-    let comment = |k: &str| match k {
-        "gamma" => "step in (0, 1]; 1: full inverse step",
-        "max_harmonic" => "highest harmonic of T learned (Q-filter); below N/2",
-        "regularization" => "ridge weight toward the nominal map, relative to the excitation",
-        "forgetting" => "weight of older iterations in the estimate, in [0, 1)",
-        "max_step_ratio" => "no harmonic steps more than this times its nominal step",
-        "backtracking" => "step shrink factor after a rejected step, in (0, 1)",
-        "nominal_map" => "\"continuous\" b0/(s + rho) or \"sampled\" (exact for the zero-order hold)",
-        _ => "",
-    };
     let mut out = String::new();
-    let line = |out: &mut String, key: &str, value: String| {
-        out.push_str(&format!(
-            "{key} = {value}{}# {}\n",
-            " ".repeat(27usize.saturating_sub(key.len() + value.len() + 3)),
-            comment(key)
-        ));
-    };
-    match setup.spec() {
-        Ok(LawSpec::HarmonicInverse { settings, nominal_map }) => {
-            line(&mut out, "gamma", format!("{:?}", settings.gamma));
-            line(&mut out, "max_harmonic", settings.max_harmonic.to_string());
-            line(&mut out, "nominal_map", format!("{:?}", nominal_map.name()));
+    let Ok(spec) = setup.spec() else { return out };
+    let description = spec.description();
+    for (name, value) in spec.key_values() {
+        let Some(key) = description.keys.iter().find(|k| k.name == name) else { continue };
+        if name == "learning_gain" {
+            continue; // written with the controller's keys
         }
-        Ok(LawSpec::HarmonicNewton { settings, nominal_map }) => {
-            line(&mut out, "gamma", format!("{:?}", settings.gamma));
-            line(&mut out, "max_harmonic", settings.max_harmonic.to_string());
-            line(&mut out, "regularization", format!("{:?}", settings.regularization));
-            line(&mut out, "forgetting", format!("{:?}", settings.forgetting));
-            line(&mut out, "max_step_ratio", format!("{:?}", settings.max_step_ratio));
-            line(&mut out, "backtracking", format!("{:?}", settings.backtracking));
-            line(&mut out, "nominal_map", format!("{:?}", nominal_map.name()));
-        }
-        _ => {}
+        let unit = if key.unit.is_empty() { String::new() } else { format!(" [{}]", key.unit) };
+        let comment = format!("{}{unit}; {}; default {}", key.doc, key.range, key.default);
+        let (prefix, text) = match value {
+            Some(KeyValue::Real(x)) => ("", format!("{x:?}")),
+            Some(KeyValue::Count(n)) => ("", n.to_string()),
+            Some(KeyValue::Choice(c)) => ("", format!("{c:?}")),
+            None => ("# ", "...".to_string()),
+        };
+        let line = format!("{prefix}{name} = {text}");
+        out.push_str(&format!("{line}{}# {comment}\n", " ".repeat(32usize.saturating_sub(line.len()).max(1))));
     }
     out
 }

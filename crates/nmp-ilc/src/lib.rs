@@ -67,7 +67,7 @@ pub use expr::{ExprError, Program};
 pub use inversion::{PeriodicStableInversion, StableInversion};
 pub use learning::{
     GradientLaw, GradientSettings, HarmonicInverseLaw, HarmonicInverseSettings, HarmonicNewtonLaw,
-    HarmonicNewtonSettings, InitialFeedforward, IterationData, IterationMetrics, IterationRecord, KeyKind,
+    HarmonicNewtonSettings, InitialFeedforward, IterationData, IterationMetrics, IterationRecord, KeyKind, KeyValue,
     LawDescription, LawKey, LawSpec, LearningContext, LearningLaw, LearningLoop, LoopSettings, ModelFreeLaw,
     ModelFreeSettings, ModelInverseLaw, NaiveLaw, NoLearning, NoObserver, NominalMap, NominalMapKind, NominalPlantMap,
     NormOptimalLaw, NormOptimalSettings, Observer, PaperLaw, Probe, QFilteredLaw, QFilteredSettings, RunReport,

@@ -141,3 +141,119 @@ fn newton_learns_a_wrong_input_gain_where_the_nominal_inverse_diverges() {
     assert!(ye[3] < 1e-4 * ye[0], "{ye:?}");
     assert!(ye[7] < 1e-12 * ye[0], "{ye:?}");
 }
+
+// ---- The standard laws (L1)-(L4) against the linear theory, per harmonic. ----
+
+use num_complex::Complex64;
+
+/// G_h at harmonic m of the linear loop: `e1^T (zI - Phi)^-1 Gamma` (e_y = x_0 sampled before v_i acts).
+fn loop_plant(process: &LinearLoop, m: usize) -> Complex64 {
+    let n = process.reference.len();
+    let z = Complex64::from_polar(1.0, 2.0 * std::f64::consts::PI * m as f64 / n as f64);
+    let lhs = Matrix4::<Complex64>::identity() * z - process.phi.map(|v| Complex64::new(v, 0.0));
+    let sol = lhs.lu().solve(&process.gamma.map(|v| Complex64::new(v, 0.0))).expect("regular");
+    sol[0]
+}
+
+/// Keeps e_y of every iteration.
+#[derive(Default)]
+struct Errors(Vec<Vec<f64>>);
+
+impl Observer for Errors {
+    fn observe_iteration(&mut self, record: &IterationRecord<'_>) {
+        self.0.push(record.period.output_error.clone());
+    }
+}
+
+/// `X_m = DFT(x)_m / N`.
+fn bin(x: &[f64], m: usize) -> Complex64 {
+    let n = x.len() as f64;
+    x.iter()
+        .enumerate()
+        .map(|(i, &v)| v * Complex64::from_polar(1.0, -2.0 * std::f64::consts::PI * (m * i) as f64 / n))
+        .sum::<Complex64>()
+        / n
+}
+
+/// Runs `law` on the nominal linear loop; e_y per iteration, the periods per iteration and the law back.
+fn run_errors<L: LearningLaw + Clone>(law: L, iterations: usize, wait_periods: usize) -> (Vec<Vec<f64>>, RunReport, L) {
+    let d = design();
+    let settings = LoopSettings { iterations, wait_periods, divergence_factor: None };
+    let process = LinearLoop::new(&d, 1.0, H, reference(N));
+    let mut ilc = LearningLoop::new(process, d.inversion(), law, (d.b0(), d.rho()), settings).unwrap();
+    let mut errors = Errors::default();
+    let report = ilc.run(&mut errors);
+    assert!(report.stop.is_none(), "{:?}", report.stop);
+    (errors.0, report, ilc.law().clone())
+}
+
+fn table(max_harmonic: usize) -> Vec<Complex64> {
+    let process = LinearLoop::new(&design(), 1.0, H, reference(N));
+    (0..=max_harmonic).map(|m| loop_plant(&process, m)).collect()
+}
+
+/// The measured per-harmonic ratio `(E^{k+1}_m - E^k_m) / (E^k_m - E^{k-1}_m)` (k >= 1) or `E^1_m / E^0_m`
+/// (k = 0) against `predicted`, within 1 %, at the harmonics 0..=5 of y_d.
+fn assert_rates(errors: &[Vec<f64>], k: usize, predicted: impl Fn(usize) -> Complex64) {
+    for m in 0..=5 {
+        let measured = if k == 0 {
+            bin(&errors[1], m) / bin(&errors[0], m)
+        } else {
+            (bin(&errors[k + 1], m) - bin(&errors[k], m)) / (bin(&errors[k], m) - bin(&errors[k - 1], m))
+        };
+        let p = predicted(m);
+        assert!((measured - p).norm() <= 0.01 * p.norm() + 1e-9, "harmonic {m}: measured {measured}, theory {p}");
+    }
+}
+
+#[test]
+fn norm_optimal_contracts_each_harmonic_by_w_over_g2_plus_w() {
+    let g = table(50);
+    let max = g.iter().map(|x| x.norm_sqr()).fold(0.0, f64::max);
+    for weight in [1e-3, 0.3] {
+        let law = NormOptimalLaw::new(NormOptimalSettings { weight, max_harmonic: 50 }, g.clone()).unwrap();
+        let (errors, _, law) = run_errors(law, 2, 0);
+        let w = weight * max;
+        assert_rates(&errors, 0, |m| Complex64::new(w / (g[m].norm_sqr() + w), 0.0));
+        let c = law.nominal_contraction();
+        assert!((c[0] - w / (g[0].norm_sqr() + w)).abs() < 1e-15);
+    }
+}
+
+#[test]
+fn gradient_contracts_each_harmonic_by_one_minus_gamma_g2() {
+    let g = table(50);
+    let law = GradientLaw::new(GradientSettings { gamma: None, max_harmonic: 50 }, g.clone()).unwrap();
+    let gamma = law.gamma();
+    let max = g.iter().map(|x| x.norm_sqr()).fold(0.0, f64::max);
+    assert!((gamma * max - 1.0).abs() < 1e-12, "default gamma = 1 / max |G|^2");
+    let (errors, _, _) = run_errors(law, 2, 0);
+    assert_rates(&errors, 0, |m| Complex64::new(1.0 - gamma * g[m].norm_sqr(), 0.0));
+}
+
+#[test]
+fn q_filtered_contracts_each_harmonic_by_q_times_one_minus_gamma_g() {
+    let g = table(10);
+    let (gamma, cutoff_hz) = (1.0 / g[0].re, 1.3);
+    let law = QFilteredLaw::new(gamma, 4, cutoff_hz).unwrap();
+    let period = N as f64 * H;
+    let (errors, _, law) = run_errors(law, 3, 0);
+    assert_rates(&errors, 1, |m| law.q(m as f64 / period) * (1.0 - gamma * g[m]));
+}
+
+#[test]
+fn model_free_measures_the_gradient_and_contracts_like_gradient_on_the_true_map() {
+    let g = table(10);
+    let law = ModelFreeLaw::new(ModelFreeSettings::default()).unwrap();
+    let wait = 1;
+    let (errors, report, law) = run_errors(law, 3, wait);
+    let gamma = law.gamma().expect("measured after iteration 0");
+    // The measured line search on the linear loop: gamma = <e, G g> / ||G g||^2 with g = G^T e.
+    assert!(gamma > 0.0);
+    assert_rates(&errors, 0, |m| Complex64::new(1.0 - gamma * g[m].norm_sqr(), 0.0));
+    assert_rates(&errors, 1, |m| Complex64::new(1.0 - gamma * g[m].norm_sqr(), 0.0));
+    // Periods: every iteration n_k + 1, every update one probe of n_k + 1, the first one more (line search).
+    let p = wait + 1;
+    assert_eq!(report.periods, vec![p, 2 * p + 2 * p, 2 * p + 2 * p + 2 * p]);
+    assert_eq!(law.probes(), 2 + 2);
+}

@@ -20,7 +20,7 @@ pub use harmonic::{
     SampledLearningMap,
 };
 pub use laws::PaperLaw;
-pub use spec::{InitialFeedforward, KeyKind, LawDescription, LawKey, LawSpec, NominalMapKind};
+pub use spec::{InitialFeedforward, KeyKind, KeyValue, LawDescription, LawKey, LawSpec, NominalMapKind};
 pub use standard::{
     GradientLaw, GradientSettings, ModelFreeLaw, ModelFreeSettings, NominalPlantMap, NormOptimalLaw,
     NormOptimalSettings, QFilteredLaw, QFilteredSettings,

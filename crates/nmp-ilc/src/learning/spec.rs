@@ -402,7 +402,7 @@ impl LawSpec {
                     "",
                     "0.1",
                     "finite, > 0",
-                    "the probe's RMS relative to the feedforward's (to u's while v = 0)",
+                    "the probe's RMS relative to the largest RMS of v, u and e_y",
                 ),
             ],
         },

@@ -126,8 +126,8 @@ pub struct ModelFreeSettings {
     /// `gamma`: the step of (L4) \[(unit of v / unit of e_y)^2\], finite and > 0; `None` (default): from a
     /// measured line search after iteration 0 (one more probe), never from the model.
     pub gamma: Option<f64>,
-    /// `perturbation_scale`: alpha, the probe's RMS relative to the feedforward's (to the input u's while
-    /// v = 0), finite and > 0 (default 0.1).
+    /// `perturbation_scale`: the probe's RMS relative to the largest RMS of v, of the input u and of e_y (read
+    /// in units of v), finite and > 0 (default 0.1).
     pub perturbation_scale: f64,
 }
 
@@ -450,7 +450,8 @@ impl LearningLaw for QFilteredLaw {
 /// (L4) `v^{k+1} = v^k - gamma R (e^p - e^k) / alpha`,
 ///
 /// per harmonic `V_m <- V_m - gamma conj(G_true,m) E_m`: the gradient law (L2) on the TRUE map. alpha is
-/// set so the probe's RMS is `perturbation_scale` times the feedforward's (the input u's while v = 0).
+/// set so the probe's RMS is `perturbation_scale` times the largest of the RMS of v, of the input u and of
+/// e_y (read in units of v: the floor that gives the probe from v = 0 a scale, where u may vanish too).
 /// An iteration costs 2 (n_k + 1) periods. Default gamma: a measured line search after iteration 0, one more
 /// probe `v^0 + beta g` (g the measured gradient) gives `G g`, and `gamma = <e, G g> / ||G g||^2` minimises
 /// `||e - gamma G g||` on the true plant; it is then kept.
@@ -555,9 +556,12 @@ impl LearningLaw for ModelFreeLaw {
         let degenerate =
             |reason: String| Error::DegenerateProbe { law: "model-free", iteration: data.iteration, reason };
         let v_rms = rms(v);
-        let reference = if v_rms > 0.0 { v_rms } else { rms(data.control) };
-        if !(reference.is_finite() && reference > 0.0) {
-            return Err(degenerate(format!("RMS of v and of u are {reference}: no scale for the probe")));
+        let u_rms = rms(data.control);
+        // The probe's RMS: relative to the largest of v's, u's and e_y's (one unit of v per unit of e_y), so a
+        // probe from v = 0, where u may be zero too, still stands above the integration's rounding.
+        let reference = v_rms.max(u_rms).max(e_rms);
+        if !reference.is_finite() {
+            return Err(degenerate(format!("the probe's reference scale is {reference}")));
         }
         let target = self.settings.perturbation_scale * reference;
         // The adjoint experiment: G^T e = R (e(v + alpha R e) - e) / alpha.
