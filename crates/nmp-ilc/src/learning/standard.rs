@@ -456,6 +456,9 @@ impl LearningLaw for QFilteredLaw {
 /// probe `v^0 + beta g` (g the measured gradient) gives `G g`, and `gamma = <e, G g> / ||G g||^2` minimises
 /// `||e - gamma G g||` on the true plant; it is then kept.
 ///
+/// Safeguard: when `||e_y||_T` grows from one iteration to the next, gamma is halved (a fixed step too long
+/// for some harmonic of the true map, e.g. a resonance the line search did not weigh; no extra probe).
+///
 /// Convergence: per harmonic `|1 - gamma |G_true,m|^2| < 1`, i.e. `0 < gamma < 2 / max |G_true|^2`, whatever
 /// the model error; slow where |G_true| is small (high harmonics for b0 / (s + rho)). Needs a repeatable
 /// plant whose steady state depends smoothly on v (no stick-slip), and a probe small enough to stay linear.
@@ -466,6 +469,7 @@ pub struct ModelFreeLaw {
     settings: ModelFreeSettings,
     gamma: Option<f64>,
     probes: usize,
+    previous_error_rms: f64,
 }
 
 impl ModelFreeLaw {
@@ -488,7 +492,7 @@ impl ModelFreeLaw {
             positive("gamma", g)?;
         }
         positive("perturbation_scale", settings.perturbation_scale)?;
-        Ok(Self { settings, gamma: settings.gamma, probes: 0 })
+        Ok(Self { settings, gamma: settings.gamma, probes: 0, previous_error_rms: f64::INFINITY })
     }
 
     /// The step in use: the configured one, or the measured one once iteration 0 has been probed.
@@ -525,6 +529,7 @@ impl LearningLaw for ModelFreeLaw {
     fn initialize(&mut self, _context: &LearningContext, feedforward: &mut [f64]) -> Result<()> {
         self.gamma = self.settings.gamma;
         self.probes = 0;
+        self.previous_error_rms = f64::INFINITY;
         feedforward.fill(0.0);
         Ok(())
     }
@@ -571,6 +576,14 @@ impl LearningLaw for ModelFreeLaw {
         check_len("probe output_error", e.len(), measured.len())?;
         let diff: Vec<f64> = measured.iter().zip(e).map(|(p, q)| (p - q) / alpha).collect();
         let gradient = flip(&diff);
+        // Safeguard: a fixed step that makes ||e_y|| grow is too long for some harmonic of the true map
+        // (|1 - gamma |G_true|^2| > 1, e.g. a resonance the line search did not weigh): halve it.
+        if e_rms > self.previous_error_rms
+            && let Some(g) = self.gamma.as_mut()
+        {
+            *g *= 0.5;
+        }
+        self.previous_error_rms = e_rms;
         let gamma = match self.gamma {
             Some(g) => g,
             None => {
