@@ -290,8 +290,8 @@ fn law_construction_validates_and_names_the_keys() {
             assert_eq!(e.build_law(&spec, init).unwrap().name(), name);
         }
     }
-    assert_eq!(LawSpec::from_name("gradient"), None);
-    assert_eq!(LawSpec::keys_of("gradient"), None);
+    assert_eq!(LawSpec::from_name("fastest"), None);
+    assert_eq!(LawSpec::keys_of("fastest"), None);
     assert_eq!(InitialFeedforward::from_name("model-inverse"), Some(InitialFeedforward::ModelInverse));
     assert_eq!(NominalMapKind::from_name("sampled"), Some(NominalMapKind::Sampled));
     assert_eq!(LawSpec::default(), LawSpec::Paper { learning_gain: -8.0 });
@@ -321,4 +321,56 @@ fn laws_and_experiments_run_in_parallel() {
     let e = *e;
     let report = std::thread::spawn(move || e.learning_loop(law).unwrap().run(&mut NoObserver)).join().unwrap();
     assert!(report.iterations[0].xe_rms_m < 1e-5, "starts from the model inverse");
+}
+
+// ---- The standard laws on the paper preset. ----
+
+#[test]
+fn norm_optimal_on_the_paper_preset_is_below_1e_6_within_3_iterations() {
+    let mut e = CartPoleExperiment::paper();
+    e.simulation.iterations = 4;
+    let report = run(&e, "norm-optimal");
+    assert!(report.stop.is_none(), "{:?}", report.stop);
+    let xe: Vec<f64> = report.iterations.iter().map(|m| m.xe_rms_m).collect();
+    // Linear theory (continuous G): 7.3e-5 m at iteration 1, 1.1e-7 m at 2; the nonlinear plant and the hold
+    // leave 9.0e-5 and 4.7e-7.
+    assert!(xe[1] < 1.5e-4, "{xe:?}");
+    let first = report.first_iteration_below(1e-6).expect("below 1e-6 m");
+    assert!(first <= 3, "{xe:?}");
+    // Periods: n_k + 1 = 3 per iteration, no probes.
+    assert_eq!(report.periods, vec![3, 6, 9, 12]);
+    assert_eq!(report.periods_to(1e-6), Some(3 * (first + 1)));
+}
+
+#[test]
+fn q_filtered_defaults_come_from_the_nominal_map_and_leave_the_textbook_floor() {
+    let e = CartPoleExperiment::paper();
+    let g = e.nominal_plant(NominalMapKind::Continuous).unwrap();
+    // G(0) = -b0 / rho: the one real unstable zero flips the sign of b0 / rho.
+    let d = e.design().unwrap();
+    let g0 = g.at(0.0).unwrap();
+    assert!((g0.re + d.b0() / d.rho()).abs() < 1e-12 && g0.im.abs() < 1e-15, "{g0}");
+    let cutoff = g.first_sign_change_hz(2.0, 500.0).unwrap().expect("a sign change");
+    assert!((cutoff - 0.59).abs() < 0.01, "{cutoff}");
+    let report = run(&e, "q-filtered");
+    assert!(report.stop.is_none(), "{:?}", report.stop);
+    let best = report.best().unwrap().xe_rms_m;
+    assert!(best > 5e-3 && best < 3e-2, "a floor near 1e-2 m: {best}");
+}
+
+#[test]
+fn gradient_and_model_free_converge_on_the_paper_preset_and_probes_count_as_periods() {
+    let mut e = CartPoleExperiment::paper();
+    e.simulation.iterations = 14;
+    let gradient = run(&e, "gradient");
+    let model_free = run(&e, "model-free");
+    for r in [&gradient, &model_free] {
+        assert!(r.stop.is_none(), "{:?}", r.stop);
+        assert!(r.final_xe_rms_m().unwrap() < 1e-4, "{:?}", r.iterations.last());
+    }
+    // gradient: 3 periods an iteration; model-free: 3 more for the adjoint probe, 3 more once (line search).
+    assert_eq!(gradient.periods[13], 42);
+    assert_eq!(model_free.periods[0], 3);
+    assert_eq!(model_free.periods[1], 3 + 6 + 3);
+    assert_eq!(model_free.periods[13], 3 + 6 + 3 + 12 * 6);
 }
