@@ -905,6 +905,68 @@ mod tests {
     }
 
     #[test]
+    fn every_described_law_key_has_its_config_field_of_its_kind() {
+        // A file giving every key: each must be found by law_key, with the kind its description says.
+        let text = "[controller]\ngamma = 0.5\nmax_harmonic = 7\nregularization = 0.1\nforgetting = 0.5\n\
+                    max_step_ratio = 2.0\nbacktracking = 0.5\nnominal_map = \"sampled\"\nweight = 0.01\n\
+                    order = 2\ncutoff_hz = 1.5\nperturbation_scale = 0.2\n";
+        let file = ConfigFile::parse(text, "f").unwrap();
+        for key in LawSpec::all_keys().into_iter().filter(|k| k.name != "learning_gain") {
+            let given = file.controller.law_key(key.name).unwrap_or_else(|| panic!("{} has no field", key.name));
+            let ok = matches!(
+                (key.kind, given),
+                (KeyKind::Real, Given::Real(_))
+                    | (KeyKind::Count, Given::Count(_))
+                    | (KeyKind::Choice(_), Given::Text(_))
+            );
+            assert!(ok, "{}: {given:?}", key.name);
+        }
+    }
+
+    #[test]
+    #[allow(clippy::float_cmp)] // exact values, parsed from the text
+    fn standard_law_keys_are_parsed_validated_and_round_trip() {
+        let base = preset("paper").unwrap();
+        let parse = |t: &str| ConfigFile::parse(t, "f").unwrap().apply(&base);
+        let s = parse("[controller]\nlaw = \"q-filtered\"\norder = 2\ncutoff_hz = 1.5\n").unwrap();
+        let spec = s.spec().unwrap();
+        assert!(
+            matches!(spec, LawSpec::QFiltered { settings, .. } if settings.order == 2 && settings.cutoff_hz == Some(1.5) && settings.gamma.is_none()),
+            "{spec:?}"
+        );
+        assert!(validate(&s).is_ok());
+        let text = to_toml(&s, "x");
+        assert!(
+            text.contains("order = 2") && text.contains("cutoff_hz = 1.5") && text.contains("# gamma = ..."),
+            "{text}"
+        );
+        assert_eq!(ConfigFile::parse(&text, "x").unwrap().apply(&base).unwrap().spec().unwrap(), spec);
+        // Ranges from the library, named.
+        for (t, key) in [
+            ("law = \"norm-optimal\"\nweight = -1.0", "weight = -1"),
+            ("law = \"q-filtered\"\norder = 40", "order = 40"),
+            ("law = \"model-free\"\nperturbation_scale = 0.0", "perturbation_scale = 0"),
+            ("law = \"gradient\"\ngamma = -2.0", "gamma = -2"),
+        ] {
+            let err = parse(&format!("[controller]\n{t}\n")).and_then(|s| validate(&s)).unwrap_err().to_string();
+            assert!(err.contains(key), "{t}: {err}");
+        }
+        // A key of another law is misplaced; gamma belongs to the configured law only.
+        let err = parse("[controller]\nlaw = \"gradient\"\nweight = 0.1\n").unwrap_err().to_string();
+        assert!(err.contains("weight") && err.contains("gradient"), "{err}");
+        let s = parse("[controller]\nlaw = \"gradient\"\ngamma = 50.0\n").unwrap();
+        assert!(
+            matches!(s.spec_of("gradient").unwrap(), LawSpec::Gradient { settings, .. } if settings.gamma == Some(50.0))
+        );
+        assert!(
+            matches!(s.spec_of("model-free").unwrap(), LawSpec::ModelFree { settings } if settings.gamma.is_none())
+        );
+        assert!(
+            matches!(s.spec_of("harmonic-inverse").unwrap(), LawSpec::HarmonicInverse { settings, .. } if settings.gamma == 1.0)
+        );
+    }
+
+    #[test]
     #[allow(clippy::float_cmp)] // exact values, parsed from the text
     fn missing_model_keys_take_the_plant_value() {
         let cfg = ConfigFile::parse("[plant]\npendulum_length_m = 0.5\n[model]\ncart_mass_kg = 2.0\n", "f").unwrap();

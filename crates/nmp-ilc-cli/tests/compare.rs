@@ -23,9 +23,9 @@ fn all_laws_on_the_paper_preset() {
     let o = run(&["compare", "--out", out.to_str().unwrap()]);
     assert!(o.status.success(), "{}", text(&o));
     let header = std::fs::read_to_string(out.join("compare-summary.csv")).unwrap();
-    assert!(header.starts_with("law,case,cart_mass_ratio,pendulum_mass_ratio,pendulum_length_ratio,final_xe_rms_m,min_xe_rms_m,first_below_1e-3,first_below_1e-4,first_below_1e-6,diverged,reason\n"));
+    assert!(header.starts_with("law,case,cart_mass_ratio,pendulum_mass_ratio,pendulum_length_ratio,final_xe_rms_m,min_xe_rms_m,first_below_1e-3,first_below_1e-4,first_below_1e-6,diverged,reason,periods_to_1e-4,periods_to_1e-6\n"));
     let summary = rows(&out.join("compare-summary.csv"));
-    assert_eq!(summary.len(), 6);
+    assert_eq!(summary.len(), 10);
     let get = |law: &str| summary.iter().find(|r| r[0] == law).unwrap().clone();
     // naive diverges and is reported, not crashed.
     assert_eq!(get("naive")[10], "true");
@@ -39,6 +39,15 @@ fn all_laws_on_the_paper_preset() {
     // model-inverse: no learning, below 1e-5 m on the nominal plant.
     let mi: f64 = get("model-inverse")[5].parse().unwrap();
     assert!(mi < 1e-5, "{mi}");
+    // The standard laws: norm-optimal below 1e-6 m at iteration 2, 9 periods (n_k + 1 = 3 per iteration);
+    // model-free pays its probes in periods; q-filtered stays at its floor.
+    assert_eq!(get("norm-optimal")[9], "2");
+    assert_eq!(get("norm-optimal")[13], "9");
+    let k: usize = get("model-free")[8].parse().unwrap();
+    let periods: usize = get("model-free")[12].parse().unwrap();
+    assert_eq!(periods, 3 + 6 + 3 + 6 * (k - 1), "{:?}", get("model-free"));
+    assert!(get("q-filtered")[8].is_empty());
+    assert!(text(&o).contains("w/(|G|^2 + w)"), "the table states the convergence conditions");
     let all = rows(&out.join("compare.csv"));
     assert!(all.iter().filter(|r| r[0] == "paper").count() == 30);
     for e in ["svg", "png"] {
