@@ -126,3 +126,26 @@ fn a_disturbed_true_plant_differs_from_the_model_and_is_learned() {
     assert!(r.stop.is_none());
     assert!(r.iterations[9].xe_rms_m < 0.2 * r.iterations[0].xe_rms_m);
 }
+
+#[test]
+fn the_standard_laws_work_on_a_general_plant_and_its_nominal_g_matches_the_cart_pole_path() {
+    let mut e = equations_cart_pole();
+    // The general path's G equals the cart-pole path's (the same design on the same parameters).
+    let cart_pole = CartPoleExperiment::paper();
+    for kind in NominalMapKind::ALL {
+        let (a, b) = (e.nominal_plant(kind).unwrap(), cart_pole.nominal_plant(kind).unwrap());
+        for m in [0usize, 1, 7, 50] {
+            let w = std::f64::consts::PI * m as f64;
+            let (ga, gb) = (a.at(w).unwrap(), b.at(w).unwrap());
+            assert!((ga - gb).norm() < 1e-9 * gb.norm(), "{kind:?} {m}: {ga} vs {gb}");
+        }
+    }
+    e.simulation.iterations = 8;
+    for (name, below) in [("norm-optimal", 1e-6), ("gradient", 1e-3), ("model-free", 1e-3), ("q-filtered", 6.7e-2)] {
+        let spec = LawSpec::from_name(name).unwrap();
+        let r = e.run_with_law(&spec, InitialFeedforward::Zero, &mut NoObserver).unwrap();
+        assert!(r.stop.is_none(), "{name}: {:?}", r.stop);
+        let best = r.best().unwrap().xe_rms_m;
+        assert!(best < below, "{name}: {:?}", r.iterations);
+    }
+}
