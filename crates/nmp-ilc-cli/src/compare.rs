@@ -153,7 +153,18 @@ pub fn compare(args: &CompareArgs) -> Result<(), Failure> {
     println!("laws (update; converges when):");
     for spec in &specs {
         let d = spec.description();
-        println!("  {:<17} {}; {}", d.name, d.update, d.convergence);
+        // The defaults a law computes from the nominal map, as built for the first case.
+        let computes_defaults = matches!(spec, LawSpec::Gradient { .. } | LawSpec::QFiltered { .. });
+        let resolved = computes_defaults
+            .then(|| setup.build_law_on(spec, &cases[0].setup.experiment).ok())
+            .flatten()
+            .map(|law| law.resolved_keys())
+            .unwrap_or_default()
+            .iter()
+            .map(|(k, v)| format!("{k} = {v:.4}"))
+            .collect::<Vec<_>>();
+        let resolved = if resolved.is_empty() { String::new() } else { format!(" [{}]", resolved.join(", ")) };
+        println!("  {:<17} {}; {}{resolved}", d.name, d.update, d.convergence);
     }
     println!(
         "{:<17} {:<24} {:>11} {:>11} {:>5} {:>5} {:>5} {:>6} {:>6}  outcome",

@@ -465,6 +465,20 @@ impl Setup {
         }
     }
 
+    /// Builds `spec` from v^0 = 0 on this setup's plant with `experiment`'s settings (to read the defaults
+    /// it resolves from the nominal map).
+    pub fn build_law_on(
+        &self,
+        spec: &LawSpec,
+        experiment: &CartPoleExperiment,
+    ) -> Result<Box<dyn nmp_ilc::LearningLaw + Send>> {
+        let zero = InitialFeedforward::Zero;
+        match &self.equations {
+            None => Ok(experiment.build_law(spec, zero)?),
+            Some(eq) => Ok(crate::equations::experiment(eq, experiment)?.build_law(spec, zero)?),
+        }
+    }
+
     /// Runs the configured law.
     pub fn run(&self, observer: &mut dyn Observer) -> Result<RunReport> {
         self.run_on(&self.experiment, observer)

@@ -188,6 +188,10 @@ impl<L: LearningLaw> LearningLaw for WithInitialFeedforward<L> {
     ) -> Result<()> {
         self.law.update_probing(context, data, probe, feedforward)
     }
+
+    fn resolved_keys(&self) -> Vec<(&'static str, f64)> {
+        self.law.resolved_keys()
+    }
 }
 
 fn check_feedforward(v: &[f64]) -> Result<()> {

@@ -102,6 +102,12 @@ pub trait LearningLaw {
     /// A law that cannot update (e.g. a singular estimate) returns the reason; the loop stops.
     fn update(&mut self, context: &LearningContext, data: &IterationData<'_>, feedforward: &mut [f64]) -> Result<()>;
 
+    /// The defaults this law computed when it was built (e.g. `gradient`'s `gamma` from the nominal map), as
+    /// (config key, value); empty for a law that computes none.
+    fn resolved_keys(&self) -> Vec<(&'static str, f64)> {
+        Vec::new()
+    }
+
     /// As [`LearningLaw::update`], with `probe` to run extra experiments first; the loop calls this one. The
     /// default ignores the probe (every law that learns from the iterations alone).
     ///
@@ -140,5 +146,9 @@ impl<L: LearningLaw + ?Sized> LearningLaw for Box<L> {
         feedforward: &mut [f64],
     ) -> Result<()> {
         (**self).update_probing(context, data, probe, feedforward)
+    }
+
+    fn resolved_keys(&self) -> Vec<(&'static str, f64)> {
+        (**self).resolved_keys()
     }
 }

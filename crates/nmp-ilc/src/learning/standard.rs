@@ -315,6 +315,10 @@ impl LearningLaw for GradientLaw {
         "gradient"
     }
 
+    fn resolved_keys(&self) -> Vec<(&'static str, f64)> {
+        vec![("gamma", self.gamma)]
+    }
+
     fn initialize(&mut self, context: &LearningContext, feedforward: &mut [f64]) -> Result<()> {
         self.band = Some(PlantBand::new(context.samples, self.plant.len())?);
         feedforward.fill(0.0);
@@ -415,6 +419,10 @@ pub(super) fn check_order(order: usize) -> Result<usize> {
 impl LearningLaw for QFilteredLaw {
     fn name(&self) -> &'static str {
         "q-filtered"
+    }
+
+    fn resolved_keys(&self) -> Vec<(&'static str, f64)> {
+        vec![("gamma", self.gamma), ("cutoff_hz", self.cutoff_hz)]
     }
 
     fn update(&mut self, context: &LearningContext, data: &IterationData<'_>, feedforward: &mut [f64]) -> Result<()> {
