@@ -738,7 +738,7 @@ pub(crate) fn build_law(
 ) -> Result<Box<dyn LearningLaw + Send>> {
     spec.validate()?;
     if let Some(k) = spec.max_harmonic()
-        && 2 * k >= inputs.samples
+        && k.saturating_mul(2) >= inputs.samples
     {
         return Err(Error::InvalidParameter {
             name: "max_harmonic",

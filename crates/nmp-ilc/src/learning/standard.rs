@@ -213,7 +213,7 @@ impl NormOptimalLaw {
     /// [`Error::InvalidParameter`] (`weight`, `max_harmonic`, `nominal_map`).
     pub fn new(settings: NormOptimalSettings, plant: Vec<Complex64>) -> Result<Self> {
         positive("weight", settings.weight)?;
-        check_len("nominal map (max_harmonic + 1 harmonics)", settings.max_harmonic + 1, plant.len())?;
+        check_len("nominal map (max_harmonic + 1 harmonics)", settings.max_harmonic.saturating_add(1), plant.len())?;
         let max = checked_table(&plant)?;
         let w = settings.weight * max;
         let gain = plant.iter().map(|g| g.conj() / (g.norm_sqr() + w)).collect();
@@ -288,7 +288,7 @@ impl GradientLaw {
         if let Some(g) = settings.gamma {
             positive("gamma", g)?;
         }
-        check_len("nominal map (max_harmonic + 1 harmonics)", settings.max_harmonic + 1, plant.len())?;
+        check_len("nominal map (max_harmonic + 1 harmonics)", settings.max_harmonic.saturating_add(1), plant.len())?;
         let max = checked_table(&plant)?;
         let gamma = settings.gamma.unwrap_or(1.0 / max);
         Ok(Self { settings, gamma, plant, band: None })
