@@ -34,9 +34,7 @@ impl Source {
         let mut setup = config::preset(&preset_name).map_err(Failure::BadInput)?;
         let mut name = preset_name;
         if let Some(path) = &self.config {
-            let text = std::fs::read_to_string(path)
-                .with_context(|| format!("cannot read config file {}", path.display()))
-                .map_err(Failure::BadInput)?;
+            let text = config::read_config_file(path).map_err(Failure::BadInput)?;
             let file = ConfigFile::parse(&text, &path.display().to_string()).map_err(Failure::BadInput)?;
             setup = file
                 .apply(&setup)
@@ -126,8 +124,7 @@ fn design_summary(setup: &Setup) -> Result<DesignSummary> {
         }
         None => {
             let d = e.design()?;
-            let mut eig: Vec<f64> = d.closed_loop().complex_eigenvalues().iter().map(|l| l.re).collect();
-            eig.sort_by(f64::total_cmp);
+            let eig: Vec<f64> = d.closed_loop_eigenvalues()?.iter().map(|l| l.re).collect();
             let poles = [num_complex::Complex64::new(-e.controller.c0, 0.0)];
             let c = nmp_ilc::GeneralController::new(e.model, vec![0.0; 4], 0.0, &poles, e.controller.rho)?;
             let names = nmp_ilc::SmoothPlant::state_names(&e.model);

@@ -10,6 +10,44 @@ use nmp_ilc::{
 };
 use serde::Deserialize;
 
+/// The largest config file read \[bytes\].
+pub const MAX_CONFIG_BYTES: u64 = 1 << 20;
+
+/// Reads a config file: only a regular file (a FIFO or a device would block or never end), at most
+/// [`MAX_CONFIG_BYTES`], UTF-8 text.
+pub fn read_config_file(path: &std::path::Path) -> Result<String> {
+    use std::io::Read;
+    let shown = path.display();
+    let meta = std::fs::metadata(path).with_context(|| format!("cannot read config file {shown}"))?;
+    if !meta.is_file() {
+        bail!("config file {shown} is not a regular file (a directory, FIFO or device cannot be a config)");
+    }
+    if meta.len() > MAX_CONFIG_BYTES {
+        bail!("config file {shown} has {} bytes: at most {MAX_CONFIG_BYTES} are read", meta.len());
+    }
+    let mut bytes = Vec::new();
+    std::fs::File::open(path)
+        .and_then(|f| f.take(MAX_CONFIG_BYTES + 1).read_to_end(&mut bytes))
+        .with_context(|| format!("cannot read config file {shown}"))?;
+    if bytes.len() as u64 > MAX_CONFIG_BYTES {
+        bail!("config file {shown} has more than {MAX_CONFIG_BYTES} bytes");
+    }
+    String::from_utf8(bytes).map_err(|e| {
+        anyhow::anyhow!(
+            "config file {shown} is not UTF-8 text (invalid byte at offset {})",
+            e.utf8_error().valid_up_to()
+        )
+    })
+}
+
+/// Parses `text` (named `origin` in errors), applies it over `base` and validates the result: what `--config`
+/// does, in process (the fuzz tests call it).
+pub fn load(text: &str, origin: &str, base: &Setup) -> Result<Setup> {
+    let setup = ConfigFile::parse(text, origin)?.apply(base).with_context(|| format!("in config file {origin}"))?;
+    validate(&setup)?;
+    Ok(setup)
+}
+
 /// `[plant]`: the true plant.
 #[derive(Debug, Clone, Default, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -536,7 +574,7 @@ impl Setup {
 fn name_error(section: &str, err: nmp_ilc::Error) -> anyhow::Error {
     match err {
         nmp_ilc::Error::InvalidParameter { name, value, requirement } => {
-            anyhow::anyhow!("invalid [{section}] {name} = {value}: {requirement}")
+            anyhow::anyhow!("invalid [{section}] {name} = {}: {requirement}", short(value))
         }
         other => anyhow::anyhow!("[{section}]: {other}"),
     }
@@ -555,8 +593,95 @@ fn count(section: &str, key: &str, value: i64, min: i64) -> Result<usize> {
     Ok(value as usize)
 }
 
+/// A number in short form for messages (`1e308`, not 309 digits).
+pub fn short(v: f64) -> String {
+    nmp_ilc::short_number(v)
+}
+
+/// Most bytes of history a run may keep (the whole-run record and the traces of every iteration).
+pub const MAX_HISTORY_BYTES: f64 = 4.0 * (1u64 << 30) as f64;
+
+/// The checks shared by every plant: the reference against the step, the run's size. Each message names the
+/// keys involved, with their values as written.
+fn validate_common(setup: &Setup) -> Result<()> {
+    let e = &setup.experiment;
+    let (r, sim) = (&e.reference, &e.simulation);
+    let (t, h) = (r.period_s, sim.step_s);
+    if !(t.is_finite() && t > 0.0 && t <= 1e6) {
+        bail!("invalid [reference] period_s = {}: must be in (0, 1e6] s", short(t));
+    }
+    if !(h.is_finite() && h > 0.0) {
+        bail!("invalid [simulation] step_s = {}: must be finite and > 0", short(h));
+    }
+    let ratio = t / h;
+    let max = nmp_ilc::simulation::MAX_SAMPLES_PER_PERIOD;
+    if !(2.0..=max as f64).contains(&ratio.round()) {
+        bail!(
+            "[reference] period_s = {} and [simulation] step_s = {} give {} steps per period: must be 2 ..= {max}",
+            short(t),
+            short(h),
+            short(ratio)
+        );
+    }
+    if (ratio - ratio.round()).abs() > 1e-9 * ratio {
+        bail!(
+            "[reference] period_s = {} is not a whole number of [simulation] step_s = {} ({} steps)",
+            short(t),
+            short(h),
+            short(ratio)
+        );
+    }
+    let a = r.peak_to_peak_m;
+    if !(a.is_finite() && a.abs() <= 1e6) {
+        bail!("invalid [reference] peak_to_peak_m = {}: must be finite, |.| <= 1e6", short(a));
+    }
+    if r.shape != nmp_ilc::ReferenceShape::Sine {
+        let tau = r.transition_s;
+        if !(tau.is_finite() && tau > 0.0) {
+            bail!("invalid [reference] transition_s = {}: must be finite and > 0", short(tau));
+        }
+        if tau > 0.5 * t {
+            bail!(
+                "[reference] transition_s = {} must be at most half of [reference] period_s = {}",
+                short(tau),
+                short(t)
+            );
+        }
+        if tau < h {
+            bail!(
+                "[reference] transition_s = {} is shorter than one step, [simulation] step_s = {}: the reference \
+                 cannot be sampled",
+                short(tau),
+                short(h)
+            );
+        }
+    }
+    let m = sim.max_angle_rad;
+    if !(m.is_finite() && m > 0.0) {
+        bail!("invalid [simulation] max_angle_rad = {}: must be finite and > 0", short(m));
+    }
+    let n = ratio.round();
+    let periods = sim.iterations as f64 * (e.controller.wait_periods as f64 + 1.0);
+    // The whole-run record keeps t, x_e, e_y per sample (24 bytes); the traces keep ~16 signals per sample of
+    // each recorded period.
+    let bytes = periods * n * 24.0 + sim.iterations as f64 * n * 16.0 * 8.0;
+    if bytes > MAX_HISTORY_BYTES {
+        bail!(
+            "[controller] wait_periods = {} with [simulation] iterations = {} and {} steps per period ([reference] \
+             period_s / [simulation] step_s) makes the run keep {:.3} GiB of history: at most {} GiB",
+            e.controller.wait_periods,
+            sim.iterations,
+            n,
+            bytes / (1u64 << 30) as f64,
+            MAX_HISTORY_BYTES / (1u64 << 30) as f64
+        );
+    }
+    Ok(())
+}
+
 /// Checks every value of a resolved setup, naming the section and key of the first bad one.
 pub fn validate(setup: &Setup) -> Result<()> {
+    validate_common(setup)?;
     if setup.equations.is_some() {
         return validate_equations(setup);
     }
@@ -566,10 +691,38 @@ pub fn validate(setup: &Setup) -> Result<()> {
     if let Some(bad) = e.plant.initial_state.iter().find(|v| !v.is_finite()) {
         bail!("invalid [plant] initial_state: {bad} is not finite");
     }
+    let pl = &e.plant;
+    for (key, value) in [
+        ("disturbance_amplitude_n", pl.disturbance_amplitude_n),
+        ("disturbance_frequency_hz", pl.disturbance_frequency_hz),
+        ("coulomb_friction_n", pl.coulomb_friction_n),
+        ("viscous_friction_n_s_per_m", pl.viscous_friction_n_s_per_m),
+        ("coulomb_smoothing_m_s", pl.coulomb_smoothing_m_s),
+    ] {
+        if !(value.is_finite() && (0.0..=1e6).contains(&value)) {
+            bail!("invalid [plant] {key} = {}: must be in [0, 1e6]", short(value));
+        }
+    }
+    if let Some(bad) = e.plant.initial_state.iter().find(|v| v.abs() > 1e6) {
+        bail!("invalid [plant] initial_state: {} is outside [-1e6, 1e6]", short(*bad));
+    }
     e.true_plant().map_err(|x| name_in("plant", x))?;
     e.model.validate().map_err(|x| name_in("model", x))?;
-    e.nominal_model().map_err(|x| name_in("controller", x))?;
-    e.design().map_err(|x| name_in("controller", x))?;
+    e.nominal_model().map_err(|x| match x {
+        nmp_ilc::Error::SingularTransform { c0, q1, .. } => anyhow::anyhow!(
+            "[controller] c0 = {} is (numerically) equal to q1 = sqrt(g/l) = {} of the model ([model] \
+             gravity_m_s2 = {}, pendulum_length_m = {}): the transform xTw (5b) is singular; choose c0 away from q1",
+            short(c0),
+            short(q1),
+            short(e.model.gravity_m_s2),
+            short(e.model.pendulum_length_m)
+        ),
+        other => name_in("controller", other),
+    })?;
+    let design = e.design().map_err(|x| name_in("controller", x))?;
+    if let Some(bad) = design.gain().iter().find(|k| !k.is_finite()) {
+        bail!("[model] and [controller] c0, rho give a feedback gain {} that is not finite", short(*bad));
+    }
     nmp_ilc::PaperLaw::new(e.controller.learning_gain).map_err(|x| name_in("controller", x))?;
     e.reference().map_err(|x| name_in("reference", x))?;
     e.simulation().map_err(|x| name_in("simulation", x))?;
@@ -596,7 +749,15 @@ fn validate_equations(setup: &Setup) -> Result<()> {
     let general = setup.general()?.context("not an equations setup")?;
     general.validate().map_err(|x| match x {
         nmp_ilc::Error::InvalidParameter { .. } => name_error("controller", x),
-        other => anyhow::anyhow!("{other}"),
+        nmp_ilc::Error::SampledLoopUnstable { .. } => anyhow::anyhow!(
+            "[simulation] step_s = {} with [controller] rho = {} and the output poles: {x}",
+            short(e.simulation.step_s),
+            short(e.controller.rho)
+        ),
+        other => anyhow::anyhow!(
+            "[plant] equations, output = {:?}, equilibrium_state and [controller] c0/output_poles, rho: {other}",
+            setup.equations.as_ref().map_or("", |eq| eq.model.output.as_str())
+        ),
     })?;
     let spec = setup.spec()?;
     general.build_law(&spec, setup.initial).map_err(|x| name_error("controller", x))?;

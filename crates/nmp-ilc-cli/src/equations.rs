@@ -9,6 +9,9 @@ use num_complex::Complex64;
 
 use crate::config::{ModelSection, PlantSection};
 
+/// The largest magnitude of an equations parameter.
+pub const MAX_PARAMETER: f64 = 1e12;
+
 /// A plant and its nominal model in the equations format, with what the config adds around them.
 #[derive(Debug, Clone, PartialEq)]
 pub struct EquationsSetup {
@@ -240,6 +243,28 @@ pub fn apply(plant: &PlantSection, model: &ModelSection, base: Option<&Equations
             }
         }
     }
+    for (section, spec) in [("plant", &setup.plant), ("model", &setup.model)] {
+        if let Some((name, value)) = spec.parameters.iter().find(|(_, v)| !(v.is_finite() && v.abs() <= MAX_PARAMETER))
+        {
+            bail!(
+                "invalid [{section}] parameters.{name} = {}: must be finite with |.| <= 1e12",
+                crate::config::short(*value)
+            );
+        }
+    }
+    for (key, values) in
+        [("initial_state", Some(&setup.initial_state)), ("equilibrium_state", setup.equilibrium_state.as_ref())]
+    {
+        if let Some(bad) = values.into_iter().flatten().find(|v| !(v.is_finite() && v.abs() <= 1e6)) {
+            bail!("invalid [plant] {key}: {} must be finite with |.| <= 1e6", crate::config::short(*bad));
+        }
+    }
+    if !(setup.equilibrium_input.abs() <= 1e6) {
+        bail!(
+            "invalid [plant] equilibrium_input = {}: must be finite with |.| <= 1e6",
+            crate::config::short(setup.equilibrium_input)
+        );
+    }
     Ok(setup)
 }
 
@@ -247,7 +272,7 @@ pub fn apply(plant: &PlantSection, model: &ModelSection, base: Option<&Equations
 /// must both be listed).
 pub fn parse_output_poles(values: &[toml::Value]) -> Result<Vec<Complex64>> {
     let number = |v: &toml::Value| v.as_float().or_else(|| v.as_integer().map(|i| i as f64));
-    values
+    let poles: Vec<Complex64> = values
         .iter()
         .enumerate()
         .map(|(i, v)| match v {
@@ -259,7 +284,16 @@ pub fn parse_output_poles(values: &[toml::Value]) -> Result<Vec<Complex64>> {
                 format!("invalid [controller] output_poles[{i}] = {other}: a number or a pair [re, im]")
             }),
         })
-        .collect()
+        .collect::<Result<_>>()?;
+    let (lo, hi) = nmp_ilc::design::RATE_RANGE;
+    if let Some((i, p)) = poles.iter().enumerate().find(|(_, p)| !(p.re < 0.0 && (lo..=hi).contains(&p.norm()))) {
+        bail!(
+            "invalid [controller] output_poles[{i}] = {} + {}i: must have Re < 0 and a magnitude in [1e-6, 1e6] 1/s",
+            crate::config::short(p.re),
+            crate::config::short(p.im)
+        );
+    }
+    Ok(poles)
 }
 
 /// The plant and model compiled, and the general experiment built from the setup's other sections.
@@ -287,8 +321,10 @@ pub fn experiment(
     let output_poles = match &eq.output_poles {
         Some(p) => p.clone(),
         None => {
-            let lin = linearize(&model, &equilibrium_state, eq.equilibrium_input)?;
-            let r = relative_degree(&lin.a, &lin.b, &lin.c_p)?;
+            let lin = linearize(&model, &equilibrium_state, eq.equilibrium_input)
+                .with_context(|| "[plant] equations linearized at equilibrium_state, equilibrium_input")?;
+            let r = relative_degree(&lin.a, &lin.b, &lin.c_p)
+                .with_context(|| format!("[plant] output = {:?} (of the model)", eq.model.output))?;
             vec![Complex64::new(-shared.controller.c0, 0.0); r - 1]
         }
     };

@@ -4,9 +4,13 @@
 use nalgebra::{SMatrix, SVector};
 use num_complex::Complex64;
 
-use crate::error::{Error, Result, positive};
+use crate::error::{Error, Result, in_range, positive};
 use crate::inversion::PeriodicStableInversion;
 use crate::normal_form::{NormalForm, NormalFormLinearization};
+
+/// The admissible range of the design rates c0 and rho and of the output poles' magnitudes, `[1e-6, 1e6]` 1/s:
+/// time constants from a microsecond to eleven days.
+pub const RATE_RANGE: (f64, f64) = (1e-6, 1e6);
 
 /// The state-feedback design of (15) and its closed loop (16b).
 ///
@@ -44,10 +48,11 @@ impl<const N: usize> StateFeedback<N> {
     /// Designs K (15) for the linearization `lin` and the closed-loop pole `rho` [1/s] of the learning map.
     ///
     /// # Errors
-    /// [`Error::InvalidParameter`] if rho is not > 0; [`Error::NotNonMinimumPhase`] if q1 <= 0;
-    /// [`Error::UnobservableUnstableMode`] if p1 = 0; [`Error::NotNormalForm`] if eta_1 couples to eta_2.
+    /// [`Error::InvalidParameter`] if rho is outside [`RATE_RANGE`]; [`Error::NotNonMinimumPhase`] if q1 <= 0;
+    /// [`Error::UnobservableUnstableMode`] if p1 = 0; [`Error::NotNormalForm`] if eta_1 couples to eta_2;
+    /// [`Error::NonFiniteEntry`] if a gain is not finite.
     pub fn new(lin: &NormalFormLinearization<N>, rho: f64) -> Result<Self> {
-        positive("rho", rho)?;
+        in_range("rho", rho, RATE_RANGE.0, RATE_RANGE.1, "must be in [1e-6, 1e6] 1/s")?;
         positive("b0", lin.b0)?;
         let a = &lin.a;
         let scale = a.abs().max().max(1.0);
@@ -75,6 +80,9 @@ impl<const N: usize> StateFeedback<N> {
         for j in 2..N {
             gain[j] = -a[(0, j)] / b0;
         }
+        if let Some(col) = (0..N).find(|&j| !gain[j].is_finite()) {
+            return Err(Error::NonFiniteEntry { what: "feedback gain K", row: 0, col, value: gain[col] });
+        }
         let mut closed_loop = *a;
         for j in 0..N {
             closed_loop[(0, j)] += b0 * gain[j];
@@ -90,6 +98,16 @@ impl<const N: usize> StateFeedback<N> {
     /// A_c = A + B(0) K (16b).
     pub fn closed_loop(&self) -> &SMatrix<f64, N, N> {
         &self.closed_loop
+    }
+
+    /// The eigenvalues of A_c, sorted by real part (a QR iteration with a bounded number of sweeps).
+    ///
+    /// # Errors
+    /// [`Error::NotConverged`] if the iteration does not converge (not for a design that [`StateFeedback::new`]
+    /// accepted in practice).
+    pub fn closed_loop_eigenvalues(&self) -> Result<Vec<Complex64>> {
+        let m = nalgebra::DMatrix::from_fn(N, N, |i, j| self.closed_loop[(i, j)]);
+        crate::linear::eigenvalues("closed loop A_c", &m)
     }
 
     /// rho [1/s].

@@ -8,7 +8,7 @@ use thiserror::Error;
 #[derive(Debug, Clone, PartialEq, Error)]
 pub enum Error {
     /// A parameter is outside its admissible range.
-    #[error("invalid {name} = {value}: {requirement}")]
+    #[error("invalid {name} = {}: {requirement}", short_number(*.value))]
     InvalidParameter {
         /// Parameter name, with its unit suffix (e.g. `cart_mass_kg`).
         name: &'static str,
@@ -19,8 +19,10 @@ pub enum Error {
     },
     /// `c0 = q1 = sqrt(g/l)`: the transform xTw (5b) is singular (`l c0^2 = g`).
     #[error(
-        "c0 = {c0} is (numerically) equal to q1 = sqrt(g/l) = {q1}: the transform xTw (5b) is singular \
-         (l c0^2 - g = {gap:e}); choose c0 away from q1"
+        "c0 = {} is (numerically) equal to q1 = sqrt(g/l) = {}: the transform xTw (5b) is singular \
+         (l c0^2 - g = {gap:e}); choose c0 away from q1",
+        short_number(*.c0),
+        short_number(*.q1)
     )]
     SingularTransform {
         /// The output-redefinition constant c0 [1/s].
@@ -44,7 +46,9 @@ pub enum Error {
         value: f64,
     },
     /// The design needs p1 != 0 (eq. (15): s1_bar = -2 q1 q_rho / p1).
-    #[error("p1 = {p1:e} is zero: the unstable mode is not driven by the output and (15) has no solution")]
+    #[error(
+        "p1 = {p1:e} is zero or not finite: the unstable mode is not driven by the output and (15) has no solution"
+    )]
     UnobservableUnstableMode {
         /// The coupling p1 from the output to eta_1.
         p1: f64,
@@ -163,7 +167,7 @@ pub enum Error {
         expected_cols: usize,
     },
     /// A matrix argument has a NaN or infinite entry.
-    #[error("{what}[{row}][{col}] = {value} is not finite")]
+    #[error("{what}[{row}][{col}] = {} is not finite", short_number(*.value))]
     NonFiniteEntry {
         /// Which matrix.
         what: &'static str,
@@ -380,6 +384,26 @@ impl Error {
 
 /// `Result` with the crate's [`Error`](enum@Error).
 pub type Result<T, E = Error> = std::result::Result<T, E>;
+
+/// `value` in a short form for messages: plain for moderate magnitudes (`10`, `0.5`), exponential for the others
+/// (`1e308`, `1e-300`), so that a message never holds hundreds of digits.
+pub fn short_number(value: f64) -> String {
+    let a = value.abs();
+    if value == 0.0 || !value.is_finite() || (1e-4..1e15).contains(&a) {
+        format!("{value}")
+    } else {
+        format!("{value:e}")
+    }
+}
+
+/// Checks `value` is finite and in `[lo, hi]`; `requirement` states the range (and its unit) for the message.
+pub(crate) fn in_range(name: &'static str, value: f64, lo: f64, hi: f64, requirement: &'static str) -> Result<f64> {
+    if value.is_finite() && (lo..=hi).contains(&value) {
+        Ok(value)
+    } else {
+        Err(Error::InvalidParameter { name, value, requirement })
+    }
+}
 
 /// Checks `value` is finite and strictly positive.
 pub(crate) fn positive(name: &'static str, value: f64) -> Result<f64> {

@@ -65,8 +65,19 @@ impl SampledLearningMap {
     /// `H_h` at harmonic `harmonic` of a period of `samples` samples.
     ///
     /// # Errors
-    /// As [`PeriodicStableInversion::invert`].
+    /// [`Error::InvalidHarmonic`] for `samples < 2` or `harmonic > samples / 2`; [`Error::InvalidParameter`]
+    /// (`samples`) above [`crate::simulation::MAX_SAMPLES_PER_PERIOD`]; as [`PeriodicStableInversion::invert`].
     pub fn at_harmonic(&self, samples: usize, harmonic: usize) -> Result<Complex64> {
+        if samples < 2 || harmonic > samples / 2 {
+            return Err(Error::InvalidHarmonic { samples, harmonic });
+        }
+        if samples > crate::simulation::MAX_SAMPLES_PER_PERIOD {
+            return Err(Error::InvalidParameter {
+                name: "samples",
+                value: samples as f64,
+                requirement: "must be at most MAX_SAMPLES_PER_PERIOD (1e7)",
+            });
+        }
         let theta = 2.0 * std::f64::consts::PI * harmonic as f64 / samples as f64;
         let z = Complex64::from_polar(1.0, theta);
         let (p, g) = (&self.phi, &self.gamma);

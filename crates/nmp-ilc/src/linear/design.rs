@@ -8,7 +8,7 @@ use super::inversion::VectorStableInversion;
 use super::normal_form::{LinearNormalForm, check_plant};
 use super::sampled::SampledMap;
 use super::sort_complex;
-use crate::error::{Error, Result, positive};
+use crate::error::{Error, Result};
 
 /// What the designer chooses: the output poles and the learning-map pole rho.
 #[derive(Debug, Clone, PartialEq)]
@@ -59,7 +59,13 @@ impl LinearDesign {
     /// [`Error::InvalidParameter`] (`rho`); the errors of [`LinearNormalForm::new`];
     /// [`Error::UnreachableUnstableZeros`] if Y is (numerically) singular.
     pub fn new(a: &DMatrix<f64>, b: &DMatrix<f64>, c_p: &DMatrix<f64>, spec: &DesignSpec) -> Result<Self> {
-        positive("rho", spec.rho)?;
+        crate::error::in_range(
+            "rho",
+            spec.rho,
+            crate::design::RATE_RANGE.0,
+            crate::design::RATE_RANGE.1,
+            "must be in [1e-6, 1e6] 1/s",
+        )?;
         check_plant(a, b, c_p)?;
         let normal_form = LinearNormalForm::new(a, b, c_p, &spec.output_poles)?;
         let split = normal_form.split();

@@ -3,7 +3,8 @@
 use nalgebra::{Matrix4, SVector, Vector4};
 
 use super::{NormalForm, NormalFormLinearization};
-use crate::error::{Error, Result, positive};
+use crate::design::RATE_RANGE;
+use crate::error::{Error, Result};
 use crate::plant::CartPoleParameters;
 
 /// The blocks of A (8a) for the cart-pole, in closed form (corrected (8h)-(8k)).
@@ -52,11 +53,12 @@ impl CartPoleNormalForm {
     /// The normal form for parameters `parameters` and output constant `c0` [1/s].
     ///
     /// # Errors
-    /// [`Error::InvalidParameter`] for a non-positive parameter or c0; [`Error::SingularTransform`] when
+    /// [`Error::InvalidParameter`] for a parameter outside [`CartPoleParameters::RANGE`] or c0 outside
+    /// [`RATE_RANGE`]; [`Error::SingularTransform`] when
     /// `l c0^2 = g` (c0 = q1), where xTw (5b) is singular.
     pub fn new(parameters: CartPoleParameters, c0: f64) -> Result<Self> {
         let p = parameters.validate()?;
-        positive("c0", c0)?;
+        crate::error::in_range("c0", c0, RATE_RANGE.0, RATE_RANGE.1, "must be in [1e-6, 1e6] 1/s")?;
         let (g, l) = (p.gravity_m_s2, p.pendulum_length_m);
         let gap = l * c0 * c0 - g;
         if gap.abs() <= 1e-9 * g {

@@ -3,7 +3,7 @@
 use nalgebra::SVector;
 
 use super::{CoulombContact, CoulombMode, Friction, InputDisturbance, Plant, switched_coulomb_step};
-use crate::error::{Result, positive};
+use crate::error::{Result, in_range};
 
 /// Physical parameters sigma = [m_c, m_p, g, l] (1b), unchecked; [`CartPoleParameters::validate`] checks them.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -23,15 +23,20 @@ impl CartPoleParameters {
     pub const PAPER: Self =
         Self { cart_mass_kg: 1.378, pendulum_mass_kg: 0.051, gravity_m_s2: 9.81, pendulum_length_m: 0.352 };
 
-    /// Checks every parameter is finite and > 0.
+    /// The admissible range of every parameter, `[1e-6, 1e6]` in its unit (kg, m/s^2, m): far beyond any
+    /// physical cart-pole, narrow enough that the design and the simulation stay in floating-point range.
+    pub const RANGE: (f64, f64) = (1e-6, 1e6);
+
+    /// Checks every parameter is finite and within [`CartPoleParameters::RANGE`].
     ///
     /// # Errors
     /// [`crate::Error::InvalidParameter`] naming the first bad parameter.
     pub fn validate(&self) -> Result<Self> {
-        positive("cart_mass_kg", self.cart_mass_kg)?;
-        positive("pendulum_mass_kg", self.pendulum_mass_kg)?;
-        positive("gravity_m_s2", self.gravity_m_s2)?;
-        positive("pendulum_length_m", self.pendulum_length_m)?;
+        let (lo, hi) = Self::RANGE;
+        in_range("cart_mass_kg", self.cart_mass_kg, lo, hi, "must be in [1e-6, 1e6] kg")?;
+        in_range("pendulum_mass_kg", self.pendulum_mass_kg, lo, hi, "must be in [1e-6, 1e6] kg")?;
+        in_range("gravity_m_s2", self.gravity_m_s2, lo, hi, "must be in [1e-6, 1e6] m/s^2")?;
+        in_range("pendulum_length_m", self.pendulum_length_m, lo, hi, "must be in [1e-6, 1e6] m")?;
         Ok(*self)
     }
 
