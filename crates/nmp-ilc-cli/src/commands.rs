@@ -8,7 +8,7 @@ use clap::Args;
 use nmp_ilc::{IterationRecord, Observer, RunReport};
 
 use crate::Failure;
-use crate::config::{self, ConfigFile, Setup};
+use crate::config::{self, Setup};
 use crate::output::{self, DesignSummary, Summary, history::ReferenceSeries, history::RunHistory};
 
 /// The values of `--preset`, from [`config::PRESETS`] (listed in the help, checked by clap).
@@ -35,11 +35,7 @@ impl Source {
         let mut name = preset_name;
         if let Some(path) = &self.config {
             let text = config::read_config_file(path).map_err(Failure::BadInput)?;
-            let file = ConfigFile::parse(&text, &path.display().to_string()).map_err(Failure::BadInput)?;
-            setup = file
-                .apply(&setup)
-                .with_context(|| format!("in config file {}", path.display()))
-                .map_err(Failure::BadInput)?;
+            setup = config::load(&text, &path.display().to_string(), &setup).map_err(Failure::BadInput)?;
             name = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or(name);
         }
         config::validate(&setup).map_err(Failure::BadInput)?;

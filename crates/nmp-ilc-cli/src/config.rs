@@ -32,20 +32,74 @@ pub fn read_config_file(path: &std::path::Path) -> Result<String> {
     if bytes.len() as u64 > MAX_CONFIG_BYTES {
         bail!("config file {shown} has more than {MAX_CONFIG_BYTES} bytes");
     }
+    utf8(bytes, &shown.to_string())
+}
+
+fn utf8(bytes: Vec<u8>, origin: &str) -> Result<String> {
     String::from_utf8(bytes).map_err(|e| {
         anyhow::anyhow!(
-            "config file {shown} is not UTF-8 text (invalid byte at offset {})",
+            "config file {origin} is not UTF-8 text (invalid byte at offset {})",
             e.utf8_error().valid_up_to()
         )
     })
 }
 
 /// Parses `text` (named `origin` in errors), applies it over `base` and validates the result: what `--config`
-/// does, in process (the fuzz tests call it).
+/// does after reading the file.
 pub fn load(text: &str, origin: &str, base: &Setup) -> Result<Setup> {
     let setup = ConfigFile::parse(text, origin)?.apply(base).with_context(|| format!("in config file {origin}"))?;
     validate(&setup)?;
     Ok(setup)
+}
+
+/// [`load`] on the bytes of a file (checked for UTF-8 first), in process: what the fuzz tests call.
+#[cfg(test)]
+pub fn load_bytes(bytes: &[u8], origin: &str, base: &Setup) -> Result<Setup> {
+    load(&utf8(bytes.to_vec(), origin)?, origin, base)
+}
+
+/// `message` with every number longer than 24 characters (the parser prints floats in full) in short form.
+fn shorten_numbers(message: &str) -> String {
+    let mut out = String::with_capacity(message.len());
+    let mut rest = message;
+    while let Some(start) = rest.find(|c: char| c.is_ascii_digit()) {
+        let len = rest[start..].find(|c: char| !(c.is_ascii_digit() || c == '.')).unwrap_or(rest.len() - start);
+        let token = &rest[start..start + len];
+        out.push_str(&rest[..start]);
+        match token.parse::<f64>() {
+            Ok(v) if len > 24 => out.push_str(&short(v)),
+            _ => out.push_str(token),
+        }
+        rest = &rest[start + len..];
+    }
+    out.push_str(rest);
+    out
+}
+
+/// `[section] key` of the assignment that holds byte `offset` of `text` (the last `key =` line at or before
+/// it, in the last table header before that), for TOML errors that point into a value.
+fn key_at(text: &str, offset: usize) -> Option<String> {
+    let mut section = String::new();
+    let mut key = None;
+    let mut at = 0;
+    for line in text.split_inclusive('\n') {
+        if at > offset {
+            break;
+        }
+        at += line.len();
+        let t = line.trim();
+        if t.starts_with('[') {
+            section = t.trim_start_matches('[').split(']').next().unwrap_or("").trim().to_string();
+            key = None;
+        } else if let Some((k, _)) = t.split_once('=')
+            && !k.trim().is_empty()
+            && !k.contains('"')
+            && !t.starts_with('#')
+        {
+            key = Some(k.trim().to_string());
+        }
+    }
+    key.map(|k| if section.is_empty() { k } else { format!("[{section}] {k}") })
 }
 
 /// `[plant]`: the true plant.
@@ -203,7 +257,13 @@ pub struct ConfigFile {
 impl ConfigFile {
     /// Parses TOML text; `origin` names the file in errors.
     pub fn parse(text: &str, origin: &str) -> Result<Self> {
-        toml::from_str(text).map_err(|e| anyhow::anyhow!("{origin}: {}", e.to_string().trim_end()))
+        toml::from_str(text).map_err(|e| {
+            let message = shorten_numbers(&e.to_string());
+            match e.span().and_then(|span| key_at(text, span.start)) {
+                Some(key) => anyhow::anyhow!("{origin}: {key}: {}", message.trim_end()),
+                None => anyhow::anyhow!("{origin}: {}", message.trim_end()),
+            }
+        })
     }
 
     /// Applies the file over `base`; a missing `[model]` key takes the (resolved) plant's value.
@@ -730,8 +790,9 @@ pub fn validate(setup: &Setup) -> Result<()> {
     let t0 = e.plant.initial_state[2].abs();
     if t0 > e.simulation.max_angle_rad {
         bail!(
-            "invalid [plant] initial_state: |theta0| = {t0} rad is beyond [simulation] max_angle_rad = {}",
-            e.simulation.max_angle_rad
+            "invalid [plant] initial_state: |theta0| = {} rad is beyond [simulation] max_angle_rad = {}",
+            short(t0),
+            short(e.simulation.max_angle_rad)
         );
     }
     let spec = setup.spec()?;
@@ -743,6 +804,13 @@ pub fn validate(setup: &Setup) -> Result<()> {
 /// stable, the reference, simulation and law are valid.
 fn validate_equations(setup: &Setup) -> Result<()> {
     let e = &setup.experiment;
+    let (lo, hi) = nmp_ilc::design::RATE_RANGE;
+    let c0_used = setup.equations.as_ref().is_some_and(|eq| eq.output_poles.is_none());
+    for (key, value, used) in [("c0", e.controller.c0, c0_used), ("rho", e.controller.rho, true)] {
+        if used && !(value.is_finite() && (lo..=hi).contains(&value)) {
+            bail!("invalid [controller] {key} = {}: must be in [1e-6, 1e6] 1/s", short(value));
+        }
+    }
     e.reference().map_err(|x| name_error("reference", x))?;
     nmp_ilc::samples_per_period(e.reference.period_s, e.simulation.step_s).map_err(|x| name_error("simulation", x))?;
     nmp_ilc::PaperLaw::new(e.controller.learning_gain).map_err(|x| name_error("controller", x))?;

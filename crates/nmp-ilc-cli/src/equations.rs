@@ -86,9 +86,11 @@ fn form_of(
     let second = [coordinates.is_some(), velocities.is_some(), mass_matrix.is_some(), forces.is_some()];
     let first = [states.is_some(), derivatives.is_some()];
     if second.iter().any(|&g| g) && first.iter().any(|&g| g) {
+        let a = ["coordinates", "velocities", "mass_matrix", "forces"][second.iter().position(|&g| g).unwrap_or(0)];
+        let b = ["states", "derivatives"][first.iter().position(|&g| g).unwrap_or(0)];
         bail!(
-            "[{section}] gives both the mass-matrix form (coordinates, velocities, mass_matrix, forces) and the \
-             first-order form (states, derivatives): use one"
+            "[{section}] {a} and [{section}] {b} are keys of two forms, the mass-matrix form (coordinates, \
+             velocities, mass_matrix, forces) and the first-order form (states, derivatives): use one"
         );
     }
     if second.iter().any(|&g| g) {

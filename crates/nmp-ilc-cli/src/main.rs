@@ -8,6 +8,8 @@ mod commands;
 mod compare;
 mod config;
 mod equations;
+#[cfg(test)]
+mod fuzz;
 mod output;
 
 use std::process::ExitCode;

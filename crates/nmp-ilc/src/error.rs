@@ -60,7 +60,12 @@ pub enum Error {
         q1: f64,
     },
     /// The period is not a whole number of integration steps.
-    #[error("period {period_s} s is not a whole number of steps of {step_s} s ({ratio} steps)")]
+    #[error(
+        "period {} s is not a whole number of steps of {} s ({} steps)",
+        short_number(*.period_s),
+        short_number(*.step_s),
+        short_number(*.ratio)
+    )]
     PeriodNotMultipleOfStep {
         /// Period T \[s\].
         period_s: f64,
@@ -70,7 +75,12 @@ pub enum Error {
         ratio: f64,
     },
     /// The period holds too few or too many integration steps.
-    #[error("period {period_s} s at step {step_s} s gives {steps} steps per period: must be between {min} and {max}")]
+    #[error(
+        "period {} s at step {} s gives {} steps per period: must be between {min} and {max}",
+        short_number(*.period_s),
+        short_number(*.step_s),
+        short_number(*.steps)
+    )]
     StepsPerPeriodOutOfRange {
         /// Period T \[s\].
         period_s: f64,
@@ -94,7 +104,10 @@ pub enum Error {
         got: usize,
     },
     /// The state left the region where the design holds.
-    #[error("left the design region at t = {t_s:.3} s: |{quantity}| = {value:.4} exceeds the limit {limit}")]
+    #[error(
+        "left the design region at t = {t_s:.3} s: |{quantity}| = {value:.4} exceeds the limit {}",
+        short_number(*.limit)
+    )]
     LeftDesignRegion {
         /// Time \[s\].
         t_s: f64,
@@ -219,7 +232,11 @@ pub enum Error {
         got: usize,
     },
     /// An output pole is not finite or not in the open left half-plane.
-    #[error("output pole {re} + {im}i is not finite and in the open left half-plane (Re < 0)")]
+    #[error(
+        "output pole {} + {}i is not finite and in the open left half-plane (Re < 0)",
+        short_number(*.re),
+        short_number(*.im)
+    )]
     OutputPoleNotStable {
         /// Real part [1/s].
         re: f64,
@@ -227,7 +244,11 @@ pub enum Error {
         im: f64,
     },
     /// A complex output pole has no conjugate partner, so the output polynomial would not be real.
-    #[error("output pole {re} + {im}i has no complex-conjugate partner: the output polynomial must be real")]
+    #[error(
+        "output pole {} + {}i has no complex-conjugate partner: the output polynomial must be real",
+        short_number(*.re),
+        short_number(*.im)
+    )]
     OutputPolesNotConjugate {
         /// Real part [1/s].
         re: f64,
@@ -236,8 +257,10 @@ pub enum Error {
     },
     /// A transmission zero of (A, B, C_y) is too close to the imaginary axis for a bounded stable inversion.
     #[error(
-        "zero {re} + {im}i of (A, B, C_y) has |Re| < {margin:e} 1/s: too close to the imaginary axis to split \
-         the zero dynamics into stable and unstable parts"
+        "zero {} + {}i of (A, B, C_y) has |Re| < {margin:e} 1/s: too close to the imaginary axis to split \
+         the zero dynamics into stable and unstable parts",
+        short_number(*.re),
+        short_number(*.im)
     )]
     ZeroNearImaginaryAxis {
         /// Real part [1/s].
@@ -249,7 +272,9 @@ pub enum Error {
     },
     /// The matrix Qu handed to the stable inversion has an eigenvalue that is not unstable.
     #[error(
-        "Qu has the eigenvalue {re} + {im}i: the stable inversion needs every eigenvalue of Qu with Re > {margin:e}"
+        "Qu has the eigenvalue {} + {}i: the stable inversion needs every eigenvalue of Qu with Re > {margin:e}",
+        short_number(*.re),
+        short_number(*.im)
     )]
     NotAntiStable {
         /// Real part [1/s].
