@@ -30,6 +30,9 @@ pub struct CampaignOptions {
     /// A case diverges when ||x_e||_T exceeds this factor times its best iteration.
     #[arg(long, value_name = "FACTOR", default_value_t = 100.0)]
     pub growth_factor: f64,
+    /// Stop a case, converged, once its ||x_e||_T falls below TOL (over `[simulation] stop_below_m`).
+    #[arg(long, value_name = "TOL", allow_negative_numbers = true)]
+    pub stop_below: Option<f64>,
 }
 
 /// The spread used when neither --spread nor `[robustness] spread` gives one.
@@ -39,6 +42,12 @@ impl CampaignOptions {
     /// The spread: --spread, else `[robustness] spread`, else [`DEFAULT_SPREAD`].
     pub fn spread_for(&self, setup: &Setup) -> f64 {
         self.spread.or(setup.robustness.spread).unwrap_or(DEFAULT_SPREAD)
+    }
+
+    /// The setup with --stop-below applied.
+    pub fn with_stop_below(&self, mut setup: Setup) -> Result<Setup, Failure> {
+        crate::config::set_stop_below(&mut setup, self.stop_below).map_err(Failure::BadInput)?;
+        Ok(setup)
     }
 
     pub fn check(&self) -> Result<(), Failure> {
@@ -169,7 +178,10 @@ pub fn finite(x: f64) -> String {
 pub fn outcome_text(o: &Outcome) -> String {
     match (&o.reason, o.stopped_iteration) {
         (Some(reason), Some(k)) => format!("DIVERGED at iteration {k}: {reason}"),
-        _ => "ran all iterations".to_string(),
+        _ => match o.converged_iteration {
+            Some(k) => format!("converged at iteration {k} (below the --stop-below tolerance)"),
+            None => "ran all iterations".to_string(),
+        },
     }
 }
 
@@ -194,6 +206,7 @@ pub fn robustness(args: &RobustnessArgs) -> Result<(), Failure> {
         source.preset = Some(ROBUSTNESS_PRESET.into());
     }
     let (setup, name) = source.resolve()?;
+    let setup = args.options.with_stop_below(setup)?;
     args.options.check()?;
     let spread = args.options.spread_for(&setup);
     let cases = campaign_cases(&setup, spread, true, args.options.growth_factor)?;
@@ -238,6 +251,7 @@ pub fn robustness(args: &RobustnessArgs) -> Result<(), Failure> {
         "diverged",
         "stopped_iteration",
         "reason",
+        "converged_iteration",
     ]);
     let summary_rows = cases.iter().zip(&outcomes).map(|(c, o)| {
         let mut row = vec![c.name.clone()];
@@ -249,6 +263,7 @@ pub fn robustness(args: &RobustnessArgs) -> Result<(), Failure> {
             o.diverged.to_string(),
             opt(o.stopped_iteration),
             o.reason.clone().unwrap_or_default(),
+            opt(o.converged_iteration),
         ]);
         row
     });
@@ -580,6 +595,7 @@ const MAX_THREADS: usize = 512;
 pub fn sweep(args: &SweepArgs) -> Result<(), Failure> {
     let bad = |e: anyhow::Error| Failure::BadInput(e);
     let (setup, name) = args.source.resolve()?;
+    let setup = args.options.with_stop_below(setup)?;
     args.options.check()?;
     if setup.equations.is_some() {
         return Err(bad(anyhow::anyhow!(

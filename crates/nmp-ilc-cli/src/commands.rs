@@ -57,6 +57,9 @@ pub struct RunArgs {
     /// Override `[simulation] iterations`.
     #[arg(long, value_name = "N")]
     pub iterations: Option<usize>,
+    /// Stop, converged, once ||x_e||_T falls below TOL (over `[simulation] stop_below_m`).
+    #[arg(long, value_name = "TOL", allow_negative_numbers = true)]
+    pub stop_below: Option<f64>,
 }
 
 /// `nmp-ilc config`.
@@ -148,6 +151,7 @@ pub fn run(args: &RunArgs) -> Result<(), Failure> {
         }
         setup.experiment.simulation.iterations = n;
     }
+    config::set_stop_below(&mut setup, args.stop_below).map_err(Failure::BadInput)?;
     let experiment = setup.experiment;
     // `run` keeps every sample for its figures and CSVs: refuse runs that would not fit.
     let (k, n_k) = (experiment.simulation.iterations as f64, experiment.controller.wait_periods as f64);
@@ -235,6 +239,12 @@ fn print_summary(report: &RunReport, compute_s: f64, out: &Path) {
     println!("compute: {:.1} ms (simulation and learning)", compute_s * 1e3);
     if let Some(stop) = &report.stop {
         println!("STOPPED at iteration {}: {}", stop.iteration, stop.error);
+    }
+    if let Some(c) = &report.converged {
+        println!(
+            "converged at iteration {}: ||x_e||_T = {:.3e} is below the tolerance {:e}",
+            c.iteration, c.xe_rms_m, c.tolerance_m
+        );
     }
     println!("results and figures in {}", out.display());
 }

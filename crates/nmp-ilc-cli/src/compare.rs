@@ -35,6 +35,7 @@ pub struct CompareArgs {
 pub fn compare(args: &CompareArgs) -> Result<(), Failure> {
     let bad = Failure::BadInput;
     let (setup, name) = args.source.resolve()?;
+    let setup = args.options.with_stop_below(setup)?;
     args.options.check()?;
     let names: Vec<&'static str> = match &args.laws {
         None => LawSpec::ALL_NAMES.to_vec(),

@@ -224,6 +224,8 @@ pub struct SimulationSection {
     pub max_angle_rad: Option<f64>,
     /// Alias of `max_angle_rad`: the limit on the plant's excursion.
     pub max_excursion: Option<f64>,
+    /// Stop a case, converged, once ||x_e||_T falls below this \[output unit\].
+    pub stop_below_m: Option<f64>,
 }
 
 /// `[robustness]`: the uncertain parameters of `robustness` and `compare --corners`.
@@ -424,6 +426,9 @@ impl ConfigFile {
         }
         if let Some(n) = s.iterations {
             e.simulation.iterations = count("simulation", "iterations", n, 1)?;
+        }
+        if let Some(t) = s.stop_below_m {
+            e.simulation.stop_below_m = Some(t);
         }
         Ok(e)
     }
@@ -716,6 +721,11 @@ fn validate_common(setup: &Setup) -> Result<()> {
             );
         }
     }
+    if let Some(t) = sim.stop_below_m
+        && !(t.is_finite() && t > 0.0)
+    {
+        bail!("invalid [simulation] stop_below_m = {}: must be finite and > 0", short(t));
+    }
     let m = sim.max_angle_rad;
     if !(m.is_finite() && m > 0.0) {
         bail!("invalid [simulation] max_angle_rad = {}: must be finite and > 0", short(m));
@@ -897,7 +907,12 @@ step_s = {h:?}                  # control (sample) period [s]; T must be a whole
 substeps = {ss}                    # RK4 steps per control period (u held over the period): integration step step_s / substeps
 iterations = {it}
 max_angle_rad = {ma:?}              # the run stops when |excursion| (|theta| for the cart-pole) exceeds this
-{robustness}"#,
+{stop}{robustness}"#,
+        stop = match e.simulation.stop_below_m {
+            Some(t) =>
+                format!("stop_below_m = {t:?}               # stop a case, converged, once ||x_e||_T is below this\n"),
+            None => "# stop_below_m = 1e-4             # stop a case, converged, once ||x_e||_T is below this\n".into(),
+        },
         rho = e.controller.rho,
         kl = e.controller.learning_gain,
         nk = e.controller.wait_periods,
@@ -959,6 +974,17 @@ pendulum_length_m = {nl:?}
         ng = e.model.gravity_m_s2,
         nl = e.model.pendulum_length_m,
     )
+}
+
+/// Sets the tolerance of `--stop-below` (over `[simulation] stop_below_m`).
+pub fn set_stop_below(setup: &mut Setup, tolerance: Option<f64>) -> Result<()> {
+    if let Some(t) = tolerance {
+        if !(t.is_finite() && t > 0.0) {
+            bail!("invalid --stop-below {}: must be finite and > 0", short(t));
+        }
+        setup.experiment.simulation.stop_below_m = Some(t);
+    }
+    Ok(())
 }
 
 /// Values that are valid but unlikely to do what the user wants, as warning lines.

@@ -202,3 +202,25 @@ fn campaigns_validate_before_creating_anything() {
         rejected(command, "[controller]\nrho = 1e-300\n", &[], &["rho = 1e-300"]);
     }
 }
+
+#[test]
+fn stop_below_reports_converged_and_is_checked() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("run");
+    let o = run_bounded(&["run", "--stop-below", "1e-3", "--out", out.to_str().unwrap()], Duration::from_secs(120));
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+    assert!(text(&o).contains("converged at iteration"), "{}", text(&o));
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["converged"], serde_json::Value::Bool(true));
+    assert_eq!(summary["diverged"], serde_json::Value::Bool(false));
+    assert!(summary["reason"].is_null());
+    let k = summary["converged_iteration"].as_u64().unwrap();
+    assert_eq!(summary["iterations"].as_u64(), Some(k + 1));
+    assert!(summary["final_xe_rms_m"].as_f64().unwrap() < 1e-3);
+    let config = std::fs::read_to_string(out.join("config.toml")).unwrap();
+    assert!(config.contains("stop_below_m = 0.001"), "{config}");
+    rejected("run", "[simulation]\nstop_below_m = -1.0\n", &[], &["[simulation] stop_below_m = -1"]);
+    rejected("run", "", &["--stop-below", "nan"], &["--stop-below NaN"]);
+    rejected("robustness", "", &["--stop-below", "0"], &["--stop-below 0"]);
+}

@@ -275,6 +275,8 @@ pub struct Outcome {
     pub stopped_iteration: Option<usize>,
     /// Why.
     pub reason: Option<String>,
+    /// The iteration whose ||x_e||_T fell below the tolerance, if the case stopped converged (not an error).
+    pub converged_iteration: Option<usize>,
 }
 
 impl From<&RunReport> for Outcome {
@@ -291,6 +293,7 @@ impl From<&RunReport> for Outcome {
             diverged: r.diverged(),
             stopped_iteration: r.stop.as_ref().map(|s| s.iteration),
             reason: r.stop.as_ref().map(|s| s.error.to_string()),
+            converged_iteration: r.converged.map(|c| c.iteration),
         }
     }
 }

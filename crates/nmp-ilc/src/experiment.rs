@@ -76,6 +76,8 @@ pub struct SimulationSpec {
     pub max_angle_rad: f64,
     /// Stop when ||x_e||_T grows above this factor times the best so far (None: never).
     pub divergence_factor: Option<f64>,
+    /// Stop, converged, once ||x_e||_T falls below this tolerance \[m\] (None: run every iteration).
+    pub stop_below_m: Option<f64>,
 }
 
 /// A complete cart-pole experiment.
@@ -126,6 +128,7 @@ impl CartPoleExperiment {
                 iterations: 30,
                 max_angle_rad: 1.0,
                 divergence_factor: None,
+                stop_below_m: None,
             },
         }
     }
@@ -195,6 +198,7 @@ impl CartPoleExperiment {
             iterations: self.simulation.iterations,
             wait_periods: self.controller.wait_periods,
             divergence_factor: self.simulation.divergence_factor,
+            stop_below_m: self.simulation.stop_below_m,
         }
     }
 

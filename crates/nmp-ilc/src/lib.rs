@@ -66,10 +66,10 @@ pub use experiment::{CartPoleExperiment, ControllerSpec, PlantSpec, ReferenceSpe
 pub use expr::{ExprError, Program};
 pub use inversion::{PeriodicStableInversion, StableInversion};
 pub use learning::{
-    HarmonicInverseLaw, HarmonicInverseSettings, HarmonicNewtonLaw, HarmonicNewtonSettings, InitialFeedforward,
-    IterationData, IterationMetrics, IterationRecord, LawSpec, LearningContext, LearningLaw, LearningLoop,
-    LoopSettings, ModelInverseLaw, NaiveLaw, NoLearning, NoObserver, NominalMap, NominalMapKind, Observer, PaperLaw,
-    RunReport, SampledLearningMap, Stop, WithInitialFeedforward,
+    Converged, HarmonicInverseLaw, HarmonicInverseSettings, HarmonicNewtonLaw, HarmonicNewtonSettings,
+    InitialFeedforward, IterationData, IterationMetrics, IterationRecord, LawSpec, LearningContext, LearningLaw,
+    LearningLoop, LoopSettings, ModelInverseLaw, NaiveLaw, NoLearning, NoObserver, NominalMap, NominalMapKind,
+    Observer, PaperLaw, RunReport, SampledLearningMap, Stop, WithInitialFeedforward,
 };
 pub use linear::{
     DesignSpec, LinearDesign, LinearNormalForm, SampledMap, VectorStableInversion, ZeroDynamicsSplit, relative_degree,

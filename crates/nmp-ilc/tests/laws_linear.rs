@@ -85,7 +85,7 @@ fn design() -> StateFeedback<4> {
 
 fn run<L: LearningLaw>(process: LinearLoop, law: L, iterations: usize) -> Vec<f64> {
     let d = design();
-    let settings = LoopSettings { iterations, wait_periods: 0, divergence_factor: None };
+    let settings = LoopSettings { iterations, wait_periods: 0, divergence_factor: None, stop_below_m: None };
     let mut ilc = LearningLoop::new(process, d.inversion(), law, (d.b0(), d.rho()), settings).unwrap();
     let report = ilc.run(&mut NoObserver);
     assert!(report.stop.is_none(), "{:?}", report.stop);

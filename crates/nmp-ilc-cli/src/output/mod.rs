@@ -108,6 +108,9 @@ pub struct Summary {
     pub diverged: bool,
     pub reason: Option<String>,
     pub stopped_iteration: Option<usize>,
+    /// Whether the run stopped early because ||x_e||_T fell below `stop_below_m` (not an error).
+    pub converged: bool,
+    pub converged_iteration: Option<usize>,
     #[serde(rename = "first_iteration_below_1e-3")]
     pub first_below_1e3: Option<usize>,
     #[serde(rename = "first_iteration_below_1e-4")]
@@ -176,6 +179,8 @@ impl Summary {
             diverged: report.diverged(),
             reason: report.stop.as_ref().map(|s| s.error.to_string()),
             stopped_iteration: report.stop.as_ref().map(|s| s.iteration),
+            converged: report.converged.is_some(),
+            converged_iteration: report.converged.map(|c| c.iteration),
             first_below_1e3: report.first_iteration_below(1e-3),
             first_below_1e4: report.first_iteration_below(1e-4),
             first_below_1e5: report.first_iteration_below(1e-5),

@@ -14,11 +14,13 @@ pub struct LoopSettings {
     pub wait_periods: usize,
     /// Stop when ||x_e||_T exceeds this factor times the best so far (None: never).
     pub divergence_factor: Option<f64>,
+    /// Stop, converged, once ||x_e||_T falls below this tolerance \[m\] (None: run every iteration).
+    pub stop_below_m: Option<f64>,
 }
 
 impl Default for LoopSettings {
     fn default() -> Self {
-        Self { iterations: 30, wait_periods: 2, divergence_factor: None }
+        Self { iterations: 30, wait_periods: 2, divergence_factor: None, stop_below_m: None }
     }
 }
 
@@ -95,6 +97,17 @@ pub struct Stop {
     pub error: Error,
 }
 
+/// A run that stopped early because it reached its tolerance ([`LoopSettings::stop_below_m`]): not an error.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Converged {
+    /// The iteration whose ||x_e||_T fell below the tolerance (its v^k is the final feedforward).
+    pub iteration: usize,
+    /// Its ||x_e||_T \[m\].
+    pub xe_rms_m: f64,
+    /// The tolerance \[m\].
+    pub tolerance_m: f64,
+}
+
 /// The result of a run: what was computed, and why it stopped early if it did.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RunReport {
@@ -102,6 +115,8 @@ pub struct RunReport {
     pub iterations: Vec<IterationMetrics>,
     /// Some if the run stopped before all iterations (diverged or left the design region).
     pub stop: Option<Stop>,
+    /// Some if the run stopped early because ||x_e||_T fell below [`LoopSettings::stop_below_m`].
+    pub converged: Option<Converged>,
     /// The feedforward after the last update, v^{K} \[N\].
     pub final_feedforward: Vec<f64>,
 }
@@ -188,8 +203,17 @@ impl<P: RepetitiveProcess, L: LearningLaw, I: StableInversion> LearningLoop<P, L
     /// `b0`, `rho` describe the nominal learning map (23) for laws that use it.
     ///
     /// # Errors
-    /// [`Error::InvalidParameter`] if the divergence factor is not > 1.
+    /// [`Error::InvalidParameter`] if the divergence factor is not > 1 or the tolerance not > 0.
     pub fn new(process: P, inversion: I, law: L, learning_map: (f64, f64), settings: LoopSettings) -> Result<Self> {
+        if let Some(t) = settings.stop_below_m
+            && !(t.is_finite() && t > 0.0)
+        {
+            return Err(Error::InvalidParameter {
+                name: "stop_below_m",
+                value: t,
+                requirement: "must be finite and > 0",
+            });
+        }
         if let Some(f) = settings.divergence_factor
             && !(f.is_finite() && f > 1.0)
         {
@@ -236,6 +260,7 @@ impl<P: RepetitiveProcess, L: LearningLaw, I: StableInversion> LearningLoop<P, L
         let mut report = RunReport {
             iterations: Vec::with_capacity(self.settings.iterations.min(4096)),
             stop: None,
+            converged: None,
             final_feedforward: Vec::new(),
         };
         if let Err(error) = self.law.initialize(&self.context, &mut v) {
@@ -288,6 +313,12 @@ impl<P: RepetitiveProcess, L: LearningLaw, I: StableInversion> LearningLoop<P, L
             }
             if best.is_none_or(|(_, b)| metrics.xe_rms_m < b) {
                 best = Some((k, metrics.xe_rms_m));
+            }
+            if let Some(tolerance_m) = self.settings.stop_below_m
+                && metrics.xe_rms_m < tolerance_m
+            {
+                report.converged = Some(Converged { iteration: k, xe_rms_m: metrics.xe_rms_m, tolerance_m });
+                break;
             }
             let data = IterationData {
                 iteration: k,

@@ -111,6 +111,7 @@ impl<P: SmoothPlant, M: SmoothPlant> GeneralExperiment<P, M> {
             iterations: self.simulation.iterations,
             wait_periods: self.wait_periods,
             divergence_factor: self.simulation.divergence_factor,
+            stop_below_m: self.simulation.stop_below_m,
         }
     }
 
@@ -215,6 +216,7 @@ impl<P: SmoothPlant, M: SmoothPlant> GeneralExperiment<P, M> {
             simulation: SimulationSpec {
                 iterations: MODEL_INVERSE_ITERATIONS,
                 divergence_factor: None,
+                stop_below_m: None,
                 ..self.simulation
             },
         };
