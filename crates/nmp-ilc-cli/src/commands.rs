@@ -170,6 +170,7 @@ pub fn run(args: &RunArgs) -> Result<(), Failure> {
     // Everything is checked: lock the folder for the whole command (a second command into it fails at once).
     let folder = output::OutputDir::lock(&out)?;
     let mut history = RunHistory::new(ReferenceSeries::sample(&reference, experiment.simulation.step_s, n));
+    history.reserve(experiment.simulation.iterations, experiment.controller.wait_periods + 1, n);
     history.labels = setup.equations.as_deref().map(|eq| output::history::PlantLabels {
         state_names: eq.plant.state_names(),
         output: eq.plant.output.clone(),

@@ -108,6 +108,18 @@ impl RunHistory {
     pub fn new(reference: ReferenceSeries) -> Self {
         Self { reference, ..Self::default() }
     }
+
+    /// Reserves room for `iterations` iterations of `periods` periods of `samples` samples each, so that the
+    /// run does not grow (and copy) its histories while it is timed.
+    pub fn reserve(&mut self, iterations: usize, periods: usize, samples: usize) {
+        let total = iterations.saturating_mul(periods).saturating_mul(samples);
+        for v in [&mut self.whole_run.t_s, &mut self.whole_run.x_e_m, &mut self.whole_run.e_y] {
+            // Touch the pages now (resize, then clear keeps the capacity), not during the timed run.
+            v.resize(v.len() + total, 0.0);
+            v.truncate(v.len() - total);
+        }
+        self.iterations.reserve(iterations);
+    }
 }
 
 impl Observer for RunHistory {
