@@ -32,8 +32,15 @@ fn paper_preset_writes_every_output() {
     for f in ["iterations.csv", "summary.json", "config.toml", "traces.csv", "whole-run.csv", "reference.csv"] {
         assert!(out.join(f).metadata().map(|m| m.len() > 0).unwrap_or(false), "{f} missing");
     }
-    for f in ["fig4-reference", "fig5-error", "fig6-cart", "fig7-pendulum", "fig8-inversion-feedforward", "convergence"]
-    {
+    for f in [
+        "fig4-reference",
+        "fig5-error",
+        "fig6-cart",
+        "fig7-pendulum",
+        "fig8-inversion-feedforward",
+        "fig-input",
+        "convergence",
+    ] {
         for ext in ["svg", "png"] {
             assert!(out.join(format!("{f}.{ext}")).exists(), "{f}.{ext} missing");
         }

@@ -61,6 +61,29 @@ const PALETTE: [RGBColor; 12] = [
 const GRADIENT: [RGBColor; 4] =
     [RGBColor(253, 200, 110), RGBColor(243, 120, 50), RGBColor(200, 30, 60), RGBColor(80, 10, 90)];
 
+/// A legend sample of a line with markers at `at`: `g` px of line (dashed or not) with the series' marker
+/// (circle or cross) in the middle. A macro, so that each call site infers the backend of the element.
+macro_rules! line_marker_glyph {
+    ($at:expr, $g:expr, $color:expr, $marker:expr, $mark:expr, $dashed:expr) => {{
+        let (g, color, marker, mark, dashed): (i32, RGBColor, u32, Mark, bool) = ($g, $color, $marker, $mark, $dashed);
+        let st = color.stroke_width(2);
+        let d = g / 5;
+        // Solid: three segments that join up; dashed: three apart.
+        let (a, b) = if dashed { (d, 2 * d) } else { (2 * d, 2 * d) };
+        let (c, e) = if dashed { (3 * d, 4 * d) } else { (4 * d, 4 * d) };
+        let (circle, cross) = match mark {
+            Mark::Circle => (color.filled(), color.mix(0.0).stroke_width(1)),
+            Mark::Cross => (color.mix(0.0).filled(), color.stroke_width(3)),
+        };
+        EmptyElement::at($at)
+            + PathElement::new(vec![(0, 0), (a, 0)], st)
+            + PathElement::new(vec![(b, 0), (c, 0)], st)
+            + PathElement::new(vec![(e, 0), (g, 0)], st)
+            + Circle::new((g / 2, 0), marker.max(3), circle)
+            + Cross::new((g / 2, 0), marker.max(4), cross)
+    }};
+}
+
 /// One curve of [`log_curves`]: `(x, y)` points (y <= 0 or non-finite points are skipped).
 #[derive(Debug, Clone, Default)]
 pub struct Curve {
@@ -83,6 +106,7 @@ pub fn write_all(dir: &Path, h: &RunHistory) -> Result<()> {
     fig6_cart(dir, h)?;
     fig7_pendulum(dir, h)?;
     fig8_inversion_feedforward(dir, h)?;
+    fig_input(dir, h, " [N]")?;
     convergence(dir, h)
 }
 
@@ -98,6 +122,7 @@ pub fn fig4_reference(dir: &Path, h: &RunHistory) -> Result<()> {
         ..Panel::time()
     };
     let fig = Figure {
+        legend: Vec::new(),
         columns: 1,
         share_y: false,
         title: format!("Fig. 4  Desired trajectory over one period (T = {} s)", fmt_short(period(h))),
@@ -123,13 +148,15 @@ pub fn fig5_error(dir: &Path, h: &RunHistory) -> Result<()> {
         ..Panel::time()
     };
     let fig = Figure {
+        legend: Vec::new(),
         columns: 1,
         share_y: false,
         title: format!("Fig. 5  Tracking errors over the whole run ({})", plural(h.iterations.len(), "iteration")),
-        height: 1000,
+        height: 1300,
         panels: vec![
             panel("Cart position error x_e = x_c − x_cd", "x_e [m]", &w.x_e_m),
             panel("Output (redefined) error e_y = y − y_d", "e_y [m/s]", &w.e_y),
+            per_period_panel(h, "Per-period RMS ‖x_e‖ of every period (log axis)", "‖x_e‖ per period [m]"),
         ],
     };
     save(dir, "fig5-error", &fig)
@@ -139,6 +166,7 @@ pub fn fig5_error(dir: &Path, h: &RunHistory) -> Result<()> {
 pub fn fig6_cart(dir: &Path, h: &RunHistory) -> Result<()> {
     let r = &h.reference;
     let fig = Figure {
+        legend: Vec::new(),
         columns: 1,
         share_y: false,
         title: "Fig. 6  Cart position (top) and velocity (bottom) per iteration".to_string(),
@@ -160,6 +188,7 @@ pub fn fig6_cart(dir: &Path, h: &RunHistory) -> Result<()> {
 /// Fig. 7: pendulum angle and angular velocity per iteration (`fig7-pendulum.{svg,png}`).
 pub fn fig7_pendulum(dir: &Path, h: &RunHistory) -> Result<()> {
     let fig = Figure {
+        legend: Vec::new(),
         columns: 1,
         share_y: false,
         title: "Fig. 7  Pendulum angle (top) and angular velocity (bottom) per iteration".to_string(),
@@ -176,6 +205,7 @@ pub fn fig7_pendulum(dir: &Path, h: &RunHistory) -> Result<()> {
 /// (`fig8-inversion-feedforward.{svg,png}`).
 pub fn fig8_inversion_feedforward(dir: &Path, h: &RunHistory) -> Result<()> {
     let fig = Figure {
+        legend: Vec::new(),
         columns: 1,
         share_y: false,
         title: "Fig. 8  Stable inversion (top) and feedforward input (bottom) per iteration".to_string(),
@@ -186,6 +216,60 @@ pub fn fig8_inversion_feedforward(dir: &Path, h: &RunHistory) -> Result<()> {
         ],
     };
     save(dir, "fig8-inversion-feedforward", &fig)
+}
+
+/// The applied input u per iteration (what to check against the actuator limit) and max |u| per iteration
+/// (`fig-input.{svg,png}`).
+pub fn fig_input(dir: &Path, h: &RunHistory, unit: &str) -> Result<()> {
+    let metrics: Vec<_> = h.iterations.iter().filter_map(|t| t.metrics).collect();
+    let mut max_u = curves_panel(
+        "max |u| over the recorded period, per iteration".to_string(),
+        &format!("max |u|{unit}"),
+        &[Curve {
+            label: "max |u|".to_string(),
+            points: metrics.iter().map(|m| (m.iteration as f64, m.u_max_n)).collect(),
+            stopped: false,
+        }],
+    );
+    max_u.log_y = false;
+    max_u.legend.clear();
+    let fig = Figure {
+        legend: Vec::new(),
+        columns: 1,
+        share_y: false,
+        title: "Applied input u = u_sf + v per iteration (check it against the actuator limit)".to_string(),
+        height: 1000,
+        panels: vec![
+            iteration_panel(h, "Applied input u over the recorded period", &format!("u{unit}"), &|t| &t.u_n, None),
+            max_u,
+        ],
+    };
+    save(dir, "fig-input", &fig)
+}
+
+/// The RMS of x_e over each period of the whole run, at the period's mid time, on a log axis.
+fn per_period_panel(h: &RunHistory, caption: &str, y_desc: &str) -> Panel {
+    let w = &h.whole_run;
+    let n = h.reference.t_s.len().saturating_sub(1).max(1);
+    let pts: Vec<(f64, f64)> = w
+        .x_e_m
+        .chunks(n)
+        .zip(w.t_s.chunks(n))
+        .map(|(x, t)| {
+            let rms = (x.iter().map(|v| v * v).sum::<f64>() / x.len() as f64).sqrt();
+            ((t[0] + t[t.len() - 1]) / 2.0, rms)
+        })
+        .filter(|&(t, y)| t.is_finite() && y.is_finite() && y > 0.0)
+        .collect();
+    let marker = if pts.len() > 100 { 2 } else { 4 };
+    Panel {
+        caption: caption.to_string(),
+        y_desc: y_desc.to_string(),
+        x_range: time_range(&w.t_s),
+        log_y: true,
+        series: vec![Series { marker, ..Series::line(pts, PALETTE[0], 2) }],
+        ..Panel::time()
+    }
 }
 
 /// The figures of a general plant, with its names and units.
@@ -211,6 +295,7 @@ mod general {
             ..Panel::time()
         };
         let fig = Figure {
+            legend: Vec::new(),
             columns: 1,
             share_y: false,
             title: format!("Desired output {p} over one period (T = {} s)", fmt_short(period(h))),
@@ -232,13 +317,19 @@ mod general {
             ..Panel::time()
         };
         let fig = Figure {
+            legend: Vec::new(),
             columns: 1,
             share_y: false,
             title: format!("Tracking errors over the whole run ({})", plural(h.iterations.len(), "iteration")),
-            height: 1000,
+            height: 1300,
             panels: vec![
                 wpanel(format!("Output error x_e = {p} − {p}_d"), format!("x_e{ou}"), &w.x_e_m),
                 wpanel("Redefined-output error e_y = y − y_d".into(), "e_y".into(), &w.e_y),
+                per_period_panel(
+                    h,
+                    "Per-period RMS ‖x_e‖ of every period (log axis)",
+                    &format!("‖x_e‖ per period{ou}"),
+                ),
             ],
         };
         save(dir, "fig5-error", &fig)?;
@@ -248,6 +339,7 @@ mod general {
             tr.x_c_m = tr.x_e_m.iter().zip(&r.position_m).map(|(e, d)| e + d).collect();
         }
         let fig = Figure {
+            legend: Vec::new(),
             columns: 1,
             share_y: false,
             title: format!("Tracked output {p} per iteration"),
@@ -272,6 +364,7 @@ mod general {
             })
             .collect();
         let fig = Figure {
+            legend: Vec::new(),
             columns: if shown > 3 { 2 } else { 1 },
             share_y: false,
             title: "States per iteration".to_string(),
@@ -280,6 +373,7 @@ mod general {
         };
         save(dir, "fig7-states", &fig)?;
         let fig = Figure {
+            legend: Vec::new(),
             columns: 1,
             share_y: false,
             title: "Stable inversion (top) and feedforward input (bottom) per iteration".to_string(),
@@ -290,6 +384,7 @@ mod general {
             ],
         };
         save(dir, "fig8-inversion-feedforward", &fig)?;
+        fig_input(dir, h, &iu)?;
         let metrics: Vec<_> = h.iterations.iter().filter_map(|t| t.metrics).collect();
         let curve = |label: String, f: fn(&nmp_ilc::IterationMetrics) -> f64| Curve {
             label,
@@ -324,6 +419,7 @@ pub fn convergence(dir: &Path, h: &RunHistory) -> Result<()> {
 /// ("diverged: stopped here" in the legend). Non-positive and non-finite values are skipped.
 pub fn log_curves(dir: &Path, name: &str, title: &str, y_label: &str, curves: &[Curve]) -> Result<()> {
     let fig = Figure {
+        legend: Vec::new(),
         columns: 1,
         share_y: false,
         title: title.to_string(),
@@ -354,15 +450,13 @@ pub fn log_curve_panels(
         share_y: true,
         title: title.to_string(),
         height: (420 * rows as u32).max(900),
-        // One legend, in the first panel: the colours are the same in every panel.
+        // One legend, below the panels (outside them): the colours are the same in every panel.
+        legend: panels.first().map(|(c, curves)| curves_panel(c.clone(), y_label, curves).legend).unwrap_or_default(),
         panels: panels
             .iter()
-            .enumerate()
-            .map(|(i, (caption, curves))| {
+            .map(|(caption, curves)| {
                 let mut panel = curves_panel(caption.clone(), y_label, curves);
-                if i > 0 {
-                    panel.legend.clear();
-                }
+                panel.legend.clear();
                 panel
             })
             .collect(),
@@ -394,7 +488,14 @@ pub fn line_curves(
         panel.series.push(Series::line(vec![(lo, level), (hi, level)], REFERENCE, 2).dashed());
         panel.legend.push((format!("{level}"), Glyph::Line { color: REFERENCE, width: 2, dashed: true }));
     }
-    let fig = Figure { columns: 1, share_y: false, title: title.to_string(), height: 900, panels: vec![panel] };
+    let fig = Figure {
+        columns: 1,
+        share_y: false,
+        title: title.to_string(),
+        height: 900,
+        panels: vec![panel],
+        legend: vec![],
+    };
     save(dir, name, &fig)
 }
 
@@ -412,8 +513,12 @@ fn curves_panel(caption: String, y_label: &str, curves: &[Curve]) -> Panel {
         let color = PALETTE[i % PALETTE.len()];
         let pts: Vec<(f64, f64)> =
             c.points.iter().copied().filter(|&(x, y)| x.is_finite() && y.is_finite() && y > 0.0).collect();
-        series.push(Series { marker, end_cross: c.stopped, ..Series::line(pts, color, 2) });
-        legend.push((c.label.clone(), Glyph::LineMarker { color, marker }));
+        // Curves that overlap stay apart: the dash alternates from curve to curve, the marker shape every two
+        // (so the Fig. 9 corners that differ only in m_p, two apart, differ in marker and colour).
+        let dashed = i % 2 == 1;
+        let mark = if (i / 2) % 2 == 1 { Mark::Cross } else { Mark::Circle };
+        series.push(Series { marker, mark, dashed, end_cross: c.stopped, ..Series::line(pts, color, 2) });
+        legend.push((c.label.clone(), Glyph::LineMarker { color, marker, mark, dashed }));
     }
     if curves.iter().any(|c| c.stopped) {
         legend.push(("diverged: stopped here".to_string(), Glyph::Cross(REFERENCE)));
@@ -488,6 +593,7 @@ fn sweep_histogram(dir: &Path, points: &[SweepPoint]) -> Result<()> {
         _ => String::new(),
     };
     let fig = Figure {
+        legend: Vec::new(),
         title: format!("Sweep: final ‖x_e‖_T of the samples that did not diverge ({})", diverged_note(diverged, total)),
         columns: 1,
         share_y: false,
@@ -583,6 +689,7 @@ fn sweep_scatter(dir: &Path, points: &[SweepPoint]) -> Result<()> {
         }
     };
     let fig = Figure {
+        legend: Vec::new(),
         title: format!(
             "Sweep: final ‖x_e‖_T against the plant mismatch ({})",
             diverged_note(points.iter().filter(|p| p.diverged).count(), points.len()).replace(", not shown", "")
@@ -655,6 +762,8 @@ enum Glyph {
     LineMarker {
         color: RGBColor,
         marker: u32,
+        mark: Mark,
+        dashed: bool,
     },
     /// A filled circle alone (a scatter series).
     Marker {
@@ -785,6 +894,8 @@ struct Figure {
     /// Height \[px\]; the width is [`WIDTH`].
     height: u32,
     panels: Vec<Panel>,
+    /// A legend for the whole figure, in a strip below the panels (outside them); none if empty.
+    legend: Vec<(String, Glyph)>,
 }
 
 /// The panel of one signal of every iteration (gradient colours, early light to late dark), with an
@@ -812,16 +923,12 @@ fn iteration_panel(
         legend.push((name.to_string(), Glyph::Line { color: REFERENCE, width: 3, dashed: true }));
         series.push(Series::line(points(&h.reference.t_s, y), REFERENCE, 3).dashed());
     }
-    if n > 0 {
-        let first = if n > 1 { 0.0 } else { 1.0 };
-        legend
-            .push((format!("iteration {}", label(0)), Glyph::Line { color: gradient(first), width: 3, dashed: false }));
-    }
-    if n > 1 {
-        legend.push((
-            format!("iteration {}", label(n - 1)),
-            Glyph::Line { color: gradient(1.0), width: 3, dashed: false },
-        ));
+    // The colour key of the gradient: a swatch per step, first to last iteration.
+    let steps = n.min(6);
+    for j in 0..steps {
+        let k = if steps > 1 { j * (n - 1) / (steps - 1) } else { n - 1 };
+        let f = if n > 1 { k as f64 / (n - 1) as f64 } else { 1.0 };
+        legend.push((format!("iteration {}", label(k)), Glyph::Bar { color: gradient(f), alpha: 1.0 }));
     }
     Panel { caption: caption.to_string(), y_desc: y_desc.to_string(), x_range, series, legend, ..Panel::time() }
 }
@@ -962,6 +1069,15 @@ impl Target {
 fn render<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, fig: &Figure, target: Target) -> Result<()> {
     root.fill(&WHITE).map_err(de)?;
     let body = root.margin(10, 0, 0, 0).titled(&fig.title, (FONT, TITLE_PX)).map_err(de)?;
+    let body = if fig.legend.is_empty() {
+        body
+    } else {
+        let rows = legend_rows(&fig.legend)?;
+        let strip_h = rows.len() as u32 * (LEGEND_PX * 3 / 2) + 2 * LEGEND_MARGIN;
+        let (panels, strip) = body.split_vertically(body.dim_in_pixel().1.saturating_sub(strip_h));
+        draw_figure_legend(&strip, &rows, target)?;
+        panels
+    };
     let y_area = y_label_area(fig)?;
     let columns = fig.columns.clamp(1, fig.panels.len().max(1));
     let areas = body.split_evenly((fig.panels.len().div_ceil(columns).max(1), columns));
@@ -984,6 +1100,63 @@ fn render<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, fig: &Figure, targe
     }
     for (inner, panel, layout) in laid_out {
         draw_panel(&inner, panel, y_area, layout, target)?;
+    }
+    Ok(())
+}
+
+/// The figure legend's entries in rows that fit the width, each entry with its x offset \[px\].
+fn legend_rows(entries: &[(String, Glyph)]) -> Result<Vec<Vec<(i32, String, Glyph)>>> {
+    let font = (FONT, LEGEND_PX).into_font();
+    let mut rows: Vec<Vec<(i32, String, Glyph)>> = vec![Vec::new()];
+    let mut x = LEGEND_MARGIN as i32 * 4;
+    for (label, glyph) in entries {
+        let w = (LEGEND_GLYPH + font.box_size(label).map_err(de)?.0 + 3 * LEGEND_MARGIN) as i32;
+        if x + w > WIDTH as i32 - 40 && !rows.last().is_some_and(Vec::is_empty) {
+            rows.push(Vec::new());
+            x = LEGEND_MARGIN as i32 * 4;
+        }
+        rows.last_mut().expect("a row").push((x, label.clone(), *glyph));
+        x += w;
+    }
+    Ok(rows)
+}
+
+/// Draws the figure legend in `strip`, row by row.
+fn draw_figure_legend<DB: DrawingBackend>(
+    strip: &DrawingArea<DB, Shift>,
+    rows: &[Vec<(i32, String, Glyph)>],
+    target: Target,
+) -> Result<()> {
+    let g = LEGEND_GLYPH as i32 - 12;
+    let row_h = (LEGEND_PX * 3 / 2) as i32;
+    for (r, row) in rows.iter().enumerate() {
+        let y = LEGEND_MARGIN as i32 + r as i32 * row_h + row_h / 2;
+        for (x, label, glyph) in row {
+            match *glyph {
+                Glyph::LineMarker { color, marker, mark, dashed } => {
+                    strip.draw(&line_marker_glyph!((*x, y), g, color, marker, mark, dashed)).map_err(de)?;
+                }
+                Glyph::Cross(color) => {
+                    strip.draw(&Cross::new((*x + g / 2, y), 8, color.stroke_width(3))).map_err(de)?;
+                }
+                Glyph::Line { color, width, .. } => {
+                    strip.draw(&PathElement::new(vec![(*x, y), (*x + g, y)], color.stroke_width(width))).map_err(de)?;
+                }
+                Glyph::Marker { color, marker, alpha } => {
+                    strip.draw(&Circle::new((*x + g / 2, y), marker.max(3), color.mix(alpha).filled())).map_err(de)?;
+                }
+                Glyph::Bar { color, alpha } => {
+                    strip
+                        .draw(&Rectangle::new([(*x + 4, y - 8), (*x + g - 4, y + 8)], color.mix(alpha).filled()))
+                        .map_err(de)?;
+                }
+                Glyph::Text => {}
+            }
+            let text_y = y - (LEGEND_PX as i32) / 2 - target.legend_dy;
+            strip
+                .draw(&Text::new(label.clone(), (*x + LEGEND_GLYPH as i32, text_y), (FONT, LEGEND_PX).into_font()))
+                .map_err(de)?;
+        }
     }
     Ok(())
 }
@@ -1239,12 +1412,8 @@ where
                         + PathElement::new(vec![(4 * d, 0), (g, 0)], st)
                 });
             }
-            Glyph::LineMarker { color, marker } => {
-                anno.legend(move |(x, y)| {
-                    EmptyElement::at((x, y + dy))
-                        + PathElement::new(vec![(0, 0), (g, 0)], color.stroke_width(2))
-                        + Circle::new((g / 2, 0), marker.max(3), color.filled())
-                });
+            Glyph::LineMarker { color, marker, mark, dashed } => {
+                anno.legend(move |(x, y)| line_marker_glyph!((x, y + dy), g, color, marker, mark, dashed));
             }
             Glyph::Marker { color, marker, alpha } => {
                 anno.legend(move |(x, y)| {
@@ -1768,15 +1937,22 @@ mod tests {
         assert!(leftovers.is_empty(), "temporary files left: {leftovers:?}");
     }
 
-    const ALL: [&str; 6] =
-        ["fig4-reference", "fig5-error", "fig6-cart", "fig7-pendulum", "fig8-inversion-feedforward", "convergence"];
+    const ALL: [&str; 7] = [
+        "fig4-reference",
+        "fig5-error",
+        "fig6-cart",
+        "fig7-pendulum",
+        "fig8-inversion-feedforward",
+        "fig-input",
+        "convergence",
+    ];
 
     #[test]
-    fn write_all_writes_twelve_files() {
+    fn write_all_writes_fourteen_files() {
         let dir = tempfile::tempdir().unwrap();
         write_all(dir.path(), &synthetic(5, 20_000)).unwrap();
         check_dir(dir.path(), &ALL);
-        assert_eq!(fs::read_dir(dir.path()).unwrap().count(), 12);
+        assert_eq!(fs::read_dir(dir.path()).unwrap().count(), 14);
         let svg = fs::metadata(dir.path().join("fig5-error.svg")).unwrap().len();
         assert!(svg < 1_000_000, "fig5-error.svg is {svg} bytes");
     }
