@@ -261,7 +261,7 @@ pub fn apply(plant: &PlantSection, model: &ModelSection, base: Option<&Equations
             bail!("invalid [plant] {key}: {} must be finite with |.| <= 1e6", crate::config::short(*bad));
         }
     }
-    if !(setup.equilibrium_input.abs() <= 1e6) {
+    if !(setup.equilibrium_input.is_finite() && setup.equilibrium_input.abs() <= 1e6) {
         bail!(
             "invalid [plant] equilibrium_input = {}: must be finite with |.| <= 1e6",
             crate::config::short(setup.equilibrium_input)

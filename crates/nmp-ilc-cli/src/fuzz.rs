@@ -298,7 +298,7 @@ fn case(seed: u64) -> (&'static str, Vec<u8>) {
     }
     let mut text = String::new();
     for (name, lines) in &sections {
-        if lines.is_empty() && !(*name == "plant" && !prefix.is_empty()) {
+        if lines.is_empty() && (*name != "plant" || prefix.is_empty()) {
             continue;
         }
         text.push_str(&format!("[{name}]\n"));
@@ -378,13 +378,16 @@ fn check(base: &Setup, bytes: &[u8]) -> Result<Option<String>, String> {
     if gains.iter().all(|k| k.is_finite()) { Ok(None) } else { Err(format!("accepted with gains {gains:?}")) }
 }
 
+/// The case a worker is on and when it started it (None: done).
+type Running = Option<(usize, Instant)>;
+
 /// Runs `cases` generated cases on `workers` threads, a watchdog checking that no case exceeds the bound.
 fn fuzz(cases: usize, seed0: u64) -> (usize, usize, Duration) {
     let bases: Arc<Vec<(&'static str, Setup)>> =
         Arc::new(BASES.iter().map(|b| (*b, config::preset(b).expect("the presets load"))).collect());
     let workers = std::thread::available_parallelism().map_or(2, |n| n.get()).clamp(1, 8);
     let next = Arc::new(AtomicUsize::new(0));
-    let current: Arc<Mutex<Vec<Option<(usize, Instant)>>>> = Arc::new(Mutex::new(vec![None; workers]));
+    let current: Arc<Mutex<Vec<Running>>> = Arc::new(Mutex::new(vec![None; workers]));
     let failures: Arc<Mutex<Vec<String>>> = Arc::new(Mutex::new(Vec::new()));
     let rejected = Arc::new(AtomicUsize::new(0));
     let start = Instant::now();

@@ -62,7 +62,7 @@ fn case(seed: u64) -> String {
         if sections.get(section).is_some_and(|l| l.iter().any(|l| l.starts_with(key))) {
             continue;
         }
-        let value = if r.next() % 2 == 0 { r.pick(values) } else { r.pick(JUNK) };
+        let value = if r.next().is_multiple_of(2) { r.pick(values) } else { r.pick(JUNK) };
         sections.entry(section).or_default().push(format!("{key} = {value}"));
     }
     let mut text = String::new();

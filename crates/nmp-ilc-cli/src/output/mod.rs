@@ -1,6 +1,7 @@
 //! Files: every output is written whole (to a temporary file in the same folder, then renamed) or not at all,
 //! into an output folder locked for the whole command ([`OutputDir`]).
 
+pub mod figure;
 pub mod history;
 pub mod plots;
 
