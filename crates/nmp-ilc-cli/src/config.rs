@@ -793,6 +793,30 @@ pub fn validate(setup: &Setup) -> Result<()> {
     if let Some(bad) = design.gain().iter().find(|k| !k.is_finite()) {
         bail!("[model] and [controller] c0, rho give a feedback gain {} that is not finite", short(*bad));
     }
+    // The sampled (zero-order hold) nominal loop must be stable at this step, as for an equations plant.
+    let poles = [num_complex::Complex64::new(-e.controller.c0, 0.0)];
+    let general = nmp_ilc::GeneralController::new(e.model, vec![0.0; 4], 0.0, &poles, e.controller.rho)
+        .map_err(|x| name_in("controller", x))?;
+    let (lin, d) = (general.linearization(), general.design());
+    let map = nmp_ilc::linear::SampledMap::with_sampled_feedback(
+        &lin.a,
+        &lin.b,
+        d.gain(),
+        d.c_y(),
+        &d.inversion(),
+        e.simulation.step_s,
+    )
+    .map_err(|x| name_in("controller", x))?;
+    if !map.is_stable() {
+        bail!(
+            "[controller] c0 = {}, rho = {} with [simulation] step_s = {}: the sampled closed loop (input held over \
+             each step) has spectral radius {} >= 1; choose slower poles or a shorter step",
+            short(e.controller.c0),
+            short(e.controller.rho),
+            short(e.simulation.step_s),
+            short(map.spectral_radius())
+        );
+    }
     nmp_ilc::PaperLaw::new(e.controller.learning_gain).map_err(|x| name_in("controller", x))?;
     e.reference().map_err(|x| name_in("reference", x))?;
     e.simulation().map_err(|x| name_in("simulation", x))?;

@@ -58,7 +58,7 @@ fn fig9_runs_every_corner_and_reports_the_diverging_ones() {
     assert_eq!(
         lines.next(),
         Some(
-            "case,cart_mass_ratio,pendulum_mass_ratio,pendulum_length_ratio,final_xe_rms_m,min_xe_rms_m,min_iteration,diverged,stopped_iteration,reason"
+            "case,cart_mass_ratio,pendulum_mass_ratio,pendulum_length_ratio,final_xe_rms_m,min_xe_rms_m,min_iteration,diverged,stopped_iteration,reason,converged_iteration"
         )
     );
     let rows: Vec<Vec<String>> = lines

@@ -224,3 +224,9 @@ fn stop_below_reports_converged_and_is_checked() {
     rejected("run", "", &["--stop-below", "nan"], &["--stop-below NaN"]);
     rejected("robustness", "", &["--stop-below", "0"], &["--stop-below 0"]);
 }
+
+#[test]
+fn a_sampled_loop_that_is_unstable_at_the_step_is_bad_input() {
+    rejected("run", "[controller]\nrho = 1e5\nc0 = 1e5\n", &[], &["c0 = 100000", "rho = 100000", "step_s = 0.001"]);
+    rejected("run", "[controller]\nrho = 1e6\n", &[], &["rho = 1000000", "spectral radius"]);
+}

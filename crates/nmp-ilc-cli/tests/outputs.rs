@@ -38,8 +38,15 @@ fn run_files() -> BTreeSet<String> {
         ["iterations.csv", "summary.json", "config.toml", "reference.csv", "traces.csv", "whole-run.csv"]
             .map(String::from)
             .into();
-    for f in ["fig4-reference", "fig5-error", "fig6-cart", "fig7-pendulum", "fig8-inversion-feedforward", "convergence"]
-    {
+    for f in [
+        "fig4-reference",
+        "fig5-error",
+        "fig6-cart",
+        "fig7-pendulum",
+        "fig8-inversion-feedforward",
+        "fig-input",
+        "convergence",
+    ] {
         s.insert(format!("{f}.svg"));
         s.insert(format!("{f}.png"));
     }
