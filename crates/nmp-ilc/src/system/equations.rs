@@ -112,12 +112,17 @@ impl EquationsPlant {
     pub fn new(spec: &EquationsSpec, section: &str, true_plant: bool) -> Result<Self> {
         let names = spec.state_names();
         let n = names.len();
+        // The key that lists the states: coordinates (mass-matrix form) or states (first-order form).
+        let names_key = match spec.form {
+            EquationsForm::MassMatrix { .. } => "coordinates",
+            EquationsForm::FirstOrder { .. } => "states",
+        };
         if n == 0 || n > MAX_STATES {
-            return Err(invalid(format!("{section}.coordinates"), format!("{n} states: must be 1 ..= {MAX_STATES}")));
+            return Err(invalid(format!("{section}.{names_key}"), format!("{n} states: must be 1 ..= {MAX_STATES}")));
         }
         for reserved in ["u", "t", "pi"] {
             if names.iter().any(|s| s == reserved) {
-                return Err(invalid(format!("{section}.coordinates"), format!("{reserved:?} is reserved")));
+                return Err(invalid(format!("{section}.{names_key}"), format!("{reserved:?} is reserved")));
             }
         }
         let mut variables = names.clone();
