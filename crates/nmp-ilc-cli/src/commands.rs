@@ -8,7 +8,7 @@ use clap::Args;
 use nmp_ilc::{IterationRecord, Observer, RunReport};
 
 use crate::Failure;
-use crate::config::{self, ConfigFile, Setup};
+use crate::config::{self, Setup};
 use crate::output::{self, DesignSummary, Summary, history::ReferenceSeries, history::RunHistory};
 
 /// The values of `--preset`, from [`config::PRESETS`] (listed in the help, checked by clap).
@@ -34,14 +34,8 @@ impl Source {
         let mut setup = config::preset(&preset_name).map_err(Failure::BadInput)?;
         let mut name = preset_name;
         if let Some(path) = &self.config {
-            let text = std::fs::read_to_string(path)
-                .with_context(|| format!("cannot read config file {}", path.display()))
-                .map_err(Failure::BadInput)?;
-            let file = ConfigFile::parse(&text, &path.display().to_string()).map_err(Failure::BadInput)?;
-            setup = file
-                .apply(&setup)
-                .with_context(|| format!("in config file {}", path.display()))
-                .map_err(Failure::BadInput)?;
+            let text = config::read_config_file(path).map_err(Failure::BadInput)?;
+            setup = config::load(&text, &path.display().to_string(), &setup).map_err(Failure::BadInput)?;
             name = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or(name);
         }
         config::validate(&setup).map_err(Failure::BadInput)?;
@@ -63,6 +57,9 @@ pub struct RunArgs {
     /// Override `[simulation] iterations`.
     #[arg(long, value_name = "N")]
     pub iterations: Option<usize>,
+    /// Stop, converged, once ||x_e||_T falls below TOL (over `[simulation] stop_below_m`).
+    #[arg(long, value_name = "TOL", allow_negative_numbers = true)]
+    pub stop_below: Option<f64>,
 }
 
 /// `nmp-ilc config`.
@@ -126,8 +123,7 @@ fn design_summary(setup: &Setup) -> Result<DesignSummary> {
         }
         None => {
             let d = e.design()?;
-            let mut eig: Vec<f64> = d.closed_loop().complex_eigenvalues().iter().map(|l| l.re).collect();
-            eig.sort_by(f64::total_cmp);
+            let eig: Vec<f64> = d.closed_loop_eigenvalues()?.iter().map(|l| l.re).collect();
             let poles = [num_complex::Complex64::new(-e.controller.c0, 0.0)];
             let c = nmp_ilc::GeneralController::new(e.model, vec![0.0; 4], 0.0, &poles, e.controller.rho)?;
             let names = nmp_ilc::SmoothPlant::state_names(&e.model);
@@ -155,6 +151,7 @@ pub fn run(args: &RunArgs) -> Result<(), Failure> {
         }
         setup.experiment.simulation.iterations = n;
     }
+    config::set_stop_below(&mut setup, args.stop_below).map_err(Failure::BadInput)?;
     let experiment = setup.experiment;
     // `run` keeps every sample for its figures and CSVs: refuse runs that would not fit.
     let (k, n_k) = (experiment.simulation.iterations as f64, experiment.controller.wait_periods as f64);
@@ -173,6 +170,7 @@ pub fn run(args: &RunArgs) -> Result<(), Failure> {
     // Everything is checked: lock the folder for the whole command (a second command into it fails at once).
     let folder = output::OutputDir::lock(&out)?;
     let mut history = RunHistory::new(ReferenceSeries::sample(&reference, experiment.simulation.step_s, n));
+    history.reserve(experiment.simulation.iterations, experiment.controller.wait_periods + 1, n);
     history.labels = setup.equations.as_deref().map(|eq| output::history::PlantLabels {
         state_names: eq.plant.state_names(),
         output: eq.plant.output.clone(),
@@ -246,6 +244,12 @@ fn print_summary(report: &RunReport, compute_s: f64, out: &Path, unit: &str) {
     println!("compute: {:.1} ms (simulation and learning)", compute_s * 1e3);
     if let Some(stop) = &report.stop {
         println!("STOPPED at iteration {}: {}", stop.iteration, stop.error);
+    }
+    if let Some(c) = &report.converged {
+        println!(
+            "converged at iteration {}: ||x_e||_T = {:.3e} is below the tolerance {:e}",
+            c.iteration, c.xe_rms_m, c.tolerance_m
+        );
     }
     println!("results and figures in {}", out.display());
 }

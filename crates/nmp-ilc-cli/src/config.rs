@@ -10,6 +10,98 @@ use nmp_ilc::{
 };
 use serde::Deserialize;
 
+/// The largest config file read \[bytes\].
+pub const MAX_CONFIG_BYTES: u64 = 1 << 20;
+
+/// Reads a config file: only a regular file (a FIFO or a device would block or never end), at most
+/// [`MAX_CONFIG_BYTES`], UTF-8 text.
+pub fn read_config_file(path: &std::path::Path) -> Result<String> {
+    use std::io::Read;
+    let shown = path.display();
+    let meta = std::fs::metadata(path).with_context(|| format!("cannot read config file {shown}"))?;
+    if !meta.is_file() {
+        bail!("config file {shown} is not a regular file (a directory, FIFO or device cannot be a config)");
+    }
+    if meta.len() > MAX_CONFIG_BYTES {
+        bail!("config file {shown} has {} bytes: at most {MAX_CONFIG_BYTES} are read", meta.len());
+    }
+    let mut bytes = Vec::new();
+    std::fs::File::open(path)
+        .and_then(|f| f.take(MAX_CONFIG_BYTES + 1).read_to_end(&mut bytes))
+        .with_context(|| format!("cannot read config file {shown}"))?;
+    if bytes.len() as u64 > MAX_CONFIG_BYTES {
+        bail!("config file {shown} has more than {MAX_CONFIG_BYTES} bytes");
+    }
+    utf8(bytes, &shown.to_string())
+}
+
+fn utf8(bytes: Vec<u8>, origin: &str) -> Result<String> {
+    String::from_utf8(bytes).map_err(|e| {
+        anyhow::anyhow!(
+            "config file {origin} is not UTF-8 text (invalid byte at offset {})",
+            e.utf8_error().valid_up_to()
+        )
+    })
+}
+
+/// Parses `text` (named `origin` in errors), applies it over `base` and validates the result: what `--config`
+/// does after reading the file.
+pub fn load(text: &str, origin: &str, base: &Setup) -> Result<Setup> {
+    let setup = ConfigFile::parse(text, origin)?.apply(base).with_context(|| format!("in config file {origin}"))?;
+    validate(&setup)?;
+    Ok(setup)
+}
+
+/// [`load`] on the bytes of a file (checked for UTF-8 first), in process: what the fuzz tests call.
+#[cfg(test)]
+pub fn load_bytes(bytes: &[u8], origin: &str, base: &Setup) -> Result<Setup> {
+    load(&utf8(bytes.to_vec(), origin)?, origin, base)
+}
+
+/// `message` with every number longer than 24 characters (the parser prints floats in full) in short form.
+fn shorten_numbers(message: &str) -> String {
+    let mut out = String::with_capacity(message.len());
+    let mut rest = message;
+    while let Some(start) = rest.find(|c: char| c.is_ascii_digit()) {
+        let len = rest[start..].find(|c: char| !(c.is_ascii_digit() || c == '.')).unwrap_or(rest.len() - start);
+        let token = &rest[start..start + len];
+        out.push_str(&rest[..start]);
+        match token.parse::<f64>() {
+            Ok(v) if len > 24 => out.push_str(&short(v)),
+            _ => out.push_str(token),
+        }
+        rest = &rest[start + len..];
+    }
+    out.push_str(rest);
+    out
+}
+
+/// `[section] key` of the assignment that holds byte `offset` of `text` (the last `key =` line at or before
+/// it, in the last table header before that), for TOML errors that point into a value.
+fn key_at(text: &str, offset: usize) -> Option<String> {
+    let mut section = String::new();
+    let mut key = None;
+    let mut at = 0;
+    for line in text.split_inclusive('\n') {
+        if at > offset {
+            break;
+        }
+        at += line.len();
+        let t = line.trim();
+        if t.starts_with('[') {
+            section = t.trim_start_matches('[').split(']').next().unwrap_or("").trim().to_string();
+            key = None;
+        } else if let Some((k, _)) = t.split_once('=')
+            && !k.trim().is_empty()
+            && !k.contains('"')
+            && !t.starts_with('#')
+        {
+            key = Some(k.trim().to_string());
+        }
+    }
+    key.map(|k| if section.is_empty() { k } else { format!("[{section}] {k}") })
+}
+
 /// `[plant]`: the true plant.
 #[derive(Debug, Clone, Default, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -136,6 +228,8 @@ pub struct SimulationSection {
     pub max_angle_rad: Option<f64>,
     /// Alias of `max_angle_rad`: the limit on the plant's excursion.
     pub max_excursion: Option<f64>,
+    /// Stop a case, converged, once ||x_e||_T falls below this \[output unit\].
+    pub stop_below_m: Option<f64>,
 }
 
 /// `[robustness]`: the uncertain parameters of `robustness` and `compare --corners`.
@@ -169,7 +263,13 @@ pub struct ConfigFile {
 impl ConfigFile {
     /// Parses TOML text; `origin` names the file in errors.
     pub fn parse(text: &str, origin: &str) -> Result<Self> {
-        toml::from_str(text).map_err(|e| anyhow::anyhow!("{origin}: {}", e.to_string().trim_end()))
+        toml::from_str(text).map_err(|e| {
+            let message = shorten_numbers(&e.to_string());
+            match e.span().and_then(|span| key_at(text, span.start)) {
+                Some(key) => anyhow::anyhow!("{origin}: {key}: {}", message.trim_end()),
+                None => anyhow::anyhow!("{origin}: {}", message.trim_end()),
+            }
+        })
     }
 
     /// Applies the file over `base`; a missing `[model]` key takes the (resolved) plant's value.
@@ -328,6 +428,9 @@ impl ConfigFile {
         }
         if let Some(n) = s.iterations {
             e.simulation.iterations = count("simulation", "iterations", n, 1)?;
+        }
+        if let Some(t) = s.stop_below_m {
+            e.simulation.stop_below_m = Some(t);
         }
         Ok(e)
     }
@@ -546,7 +649,7 @@ impl Setup {
 fn name_error(section: &str, err: nmp_ilc::Error) -> anyhow::Error {
     match err {
         nmp_ilc::Error::InvalidParameter { name, value, requirement } => {
-            anyhow::anyhow!("invalid [{section}] {name} = {value}: {requirement}")
+            anyhow::anyhow!("invalid [{section}] {name} = {}: {requirement}", short(value))
         }
         other => anyhow::anyhow!("[{section}]: {other}"),
     }
@@ -565,8 +668,100 @@ fn count(section: &str, key: &str, value: i64, min: i64) -> Result<usize> {
     Ok(value as usize)
 }
 
+/// A number in short form for messages (`1e308`, not 309 digits).
+pub fn short(v: f64) -> String {
+    nmp_ilc::short_number(v)
+}
+
+/// Most bytes of history a run may keep (the whole-run record and the traces of every iteration).
+pub const MAX_HISTORY_BYTES: f64 = 4.0 * (1u64 << 30) as f64;
+
+/// The checks shared by every plant: the reference against the step, the run's size. Each message names the
+/// keys involved, with their values as written.
+fn validate_common(setup: &Setup) -> Result<()> {
+    let e = &setup.experiment;
+    let (r, sim) = (&e.reference, &e.simulation);
+    let (t, h) = (r.period_s, sim.step_s);
+    if !(t.is_finite() && t > 0.0 && t <= 1e6) {
+        bail!("invalid [reference] period_s = {}: must be in (0, 1e6] s", short(t));
+    }
+    if !(h.is_finite() && h > 0.0) {
+        bail!("invalid [simulation] step_s = {}: must be finite and > 0", short(h));
+    }
+    let ratio = t / h;
+    let max = nmp_ilc::simulation::MAX_SAMPLES_PER_PERIOD;
+    if !(2.0..=max as f64).contains(&ratio.round()) {
+        bail!(
+            "[reference] period_s = {} and [simulation] step_s = {} give {} steps per period: must be 2 ..= {max}",
+            short(t),
+            short(h),
+            short(ratio)
+        );
+    }
+    if (ratio - ratio.round()).abs() > 1e-9 * ratio {
+        bail!(
+            "[reference] period_s = {} is not a whole number of [simulation] step_s = {} ({} steps)",
+            short(t),
+            short(h),
+            short(ratio)
+        );
+    }
+    let a = r.peak_to_peak_m;
+    if !(a.is_finite() && a.abs() <= 1e6) {
+        bail!("invalid [reference] peak_to_peak_m = {}: must be finite, |.| <= 1e6", short(a));
+    }
+    if r.shape != nmp_ilc::ReferenceShape::Sine {
+        let tau = r.transition_s;
+        if !(tau.is_finite() && tau > 0.0) {
+            bail!("invalid [reference] transition_s = {}: must be finite and > 0", short(tau));
+        }
+        if tau > 0.5 * t {
+            bail!(
+                "[reference] transition_s = {} must be at most half of [reference] period_s = {}",
+                short(tau),
+                short(t)
+            );
+        }
+        if tau < h {
+            bail!(
+                "[reference] transition_s = {} is shorter than one step, [simulation] step_s = {}: the reference \
+                 cannot be sampled",
+                short(tau),
+                short(h)
+            );
+        }
+    }
+    if let Some(t) = sim.stop_below_m
+        && !(t.is_finite() && t > 0.0)
+    {
+        bail!("invalid [simulation] stop_below_m = {}: must be finite and > 0", short(t));
+    }
+    let m = sim.max_angle_rad;
+    if !(m.is_finite() && m > 0.0) {
+        bail!("invalid [simulation] max_angle_rad = {}: must be finite and > 0", short(m));
+    }
+    let n = ratio.round();
+    let periods = sim.iterations as f64 * (e.controller.wait_periods as f64 + 1.0);
+    // The whole-run record keeps t, x_e, e_y per sample (24 bytes); the traces keep ~16 signals per sample of
+    // each recorded period.
+    let bytes = periods * n * 24.0 + sim.iterations as f64 * n * 16.0 * 8.0;
+    if bytes > MAX_HISTORY_BYTES {
+        bail!(
+            "[controller] wait_periods = {} with [simulation] iterations = {} and {} steps per period ([reference] \
+             period_s / [simulation] step_s) makes the run keep {:.3} GiB of history: at most {} GiB",
+            e.controller.wait_periods,
+            sim.iterations,
+            n,
+            bytes / (1u64 << 30) as f64,
+            MAX_HISTORY_BYTES / (1u64 << 30) as f64
+        );
+    }
+    Ok(())
+}
+
 /// Checks every value of a resolved setup, naming the section and key of the first bad one.
 pub fn validate(setup: &Setup) -> Result<()> {
+    validate_common(setup)?;
     if setup.equations.is_some() {
         return validate_equations(setup);
     }
@@ -576,10 +771,62 @@ pub fn validate(setup: &Setup) -> Result<()> {
     if let Some(bad) = e.plant.initial_state.iter().find(|v| !v.is_finite()) {
         bail!("invalid [plant] initial_state: {bad} is not finite");
     }
+    let pl = &e.plant;
+    for (key, value) in [
+        ("disturbance_amplitude_n", pl.disturbance_amplitude_n),
+        ("disturbance_frequency_hz", pl.disturbance_frequency_hz),
+        ("coulomb_friction_n", pl.coulomb_friction_n),
+        ("viscous_friction_n_s_per_m", pl.viscous_friction_n_s_per_m),
+        ("coulomb_smoothing_m_s", pl.coulomb_smoothing_m_s),
+    ] {
+        if !(value.is_finite() && (0.0..=1e6).contains(&value)) {
+            bail!("invalid [plant] {key} = {}: must be in [0, 1e6]", short(value));
+        }
+    }
+    if let Some(bad) = e.plant.initial_state.iter().find(|v| v.abs() > 1e6) {
+        bail!("invalid [plant] initial_state: {} is outside [-1e6, 1e6]", short(*bad));
+    }
     e.true_plant().map_err(|x| name_in("plant", x))?;
     e.model.validate().map_err(|x| name_in("model", x))?;
-    e.nominal_model().map_err(|x| name_in("controller", x))?;
-    e.design().map_err(|x| name_in("controller", x))?;
+    e.nominal_model().map_err(|x| match x {
+        nmp_ilc::Error::SingularTransform { c0, q1, .. } => anyhow::anyhow!(
+            "[controller] c0 = {} is (numerically) equal to q1 = sqrt(g/l) = {} of the model ([model] \
+             gravity_m_s2 = {}, pendulum_length_m = {}): the transform xTw (5b) is singular; choose c0 away from q1",
+            short(c0),
+            short(q1),
+            short(e.model.gravity_m_s2),
+            short(e.model.pendulum_length_m)
+        ),
+        other => name_in("controller", other),
+    })?;
+    let design = e.design().map_err(|x| name_in("controller", x))?;
+    if let Some(bad) = design.gain().iter().find(|k| !k.is_finite()) {
+        bail!("[model] and [controller] c0, rho give a feedback gain {} that is not finite", short(*bad));
+    }
+    // The sampled (zero-order hold) nominal loop must be stable at this step, as for an equations plant.
+    let poles = [num_complex::Complex64::new(-e.controller.c0, 0.0)];
+    let general = nmp_ilc::GeneralController::new(e.model, vec![0.0; 4], 0.0, &poles, e.controller.rho)
+        .map_err(|x| name_in("controller", x))?;
+    let (lin, d) = (general.linearization(), general.design());
+    let map = nmp_ilc::linear::SampledMap::with_sampled_feedback(
+        &lin.a,
+        &lin.b,
+        d.gain(),
+        d.c_y(),
+        &d.inversion(),
+        e.simulation.step_s,
+    )
+    .map_err(|x| name_in("controller", x))?;
+    if !map.is_stable() {
+        bail!(
+            "[controller] c0 = {}, rho = {} with [simulation] step_s = {}: the sampled closed loop (input held over \
+             each step) has spectral radius {} >= 1; choose slower poles or a shorter step",
+            short(e.controller.c0),
+            short(e.controller.rho),
+            short(e.simulation.step_s),
+            short(map.spectral_radius())
+        );
+    }
     nmp_ilc::PaperLaw::new(e.controller.learning_gain).map_err(|x| name_in("controller", x))?;
     e.reference().map_err(|x| name_in("reference", x))?;
     e.simulation().map_err(|x| name_in("simulation", x))?;
@@ -587,8 +834,9 @@ pub fn validate(setup: &Setup) -> Result<()> {
     let t0 = e.plant.initial_state[2].abs();
     if t0 > e.simulation.max_angle_rad {
         bail!(
-            "invalid [plant] initial_state: |theta0| = {t0} rad is beyond [simulation] max_angle_rad = {}",
-            e.simulation.max_angle_rad
+            "invalid [plant] initial_state: |theta0| = {} rad is beyond [simulation] max_angle_rad = {}",
+            short(t0),
+            short(e.simulation.max_angle_rad)
         );
     }
     let spec = setup.spec()?;
@@ -600,13 +848,28 @@ pub fn validate(setup: &Setup) -> Result<()> {
 /// stable, the reference, simulation and law are valid.
 fn validate_equations(setup: &Setup) -> Result<()> {
     let e = &setup.experiment;
+    let (lo, hi) = nmp_ilc::design::RATE_RANGE;
+    let c0_used = setup.equations.as_ref().is_some_and(|eq| eq.output_poles.is_none());
+    for (key, value, used) in [("c0", e.controller.c0, c0_used), ("rho", e.controller.rho, true)] {
+        if used && !(value.is_finite() && (lo..=hi).contains(&value)) {
+            bail!("invalid [controller] {key} = {}: must be in [1e-6, 1e6] 1/s", short(value));
+        }
+    }
     e.reference().map_err(|x| name_error("reference", x))?;
     nmp_ilc::samples_per_period(e.reference.period_s, e.simulation.step_s).map_err(|x| name_error("simulation", x))?;
     nmp_ilc::PaperLaw::new(e.controller.learning_gain).map_err(|x| name_error("controller", x))?;
     let general = setup.general()?.context("not an equations setup")?;
     general.validate().map_err(|x| match x {
         nmp_ilc::Error::InvalidParameter { .. } => name_error("controller", x),
-        other => anyhow::anyhow!("{other}"),
+        nmp_ilc::Error::SampledLoopUnstable { .. } => anyhow::anyhow!(
+            "[simulation] step_s = {} with [controller] rho = {} and the output poles: {x}",
+            short(e.simulation.step_s),
+            short(e.controller.rho)
+        ),
+        other => anyhow::anyhow!(
+            "[plant] equations, output = {:?}, equilibrium_state and [controller] c0/output_poles, rho: {other}",
+            setup.equations.as_ref().map_or("", |eq| eq.model.output.as_str())
+        ),
     })?;
     let spec = setup.spec()?;
     general.build_law(&spec, setup.initial).map_err(|x| name_error("controller", x))?;
@@ -678,7 +941,12 @@ step_s = {h:?}                  # control (sample) period [s]; T must be a whole
 substeps = {ss}                    # RK4 steps per control period (u held over the period): integration step step_s / substeps
 iterations = {it}
 max_angle_rad = {ma:?}              # the run stops when |excursion| (|theta| for the cart-pole) exceeds this
-{robustness}"#,
+{stop}{robustness}"#,
+        stop = match e.simulation.stop_below_m {
+            Some(t) =>
+                format!("stop_below_m = {t:?}               # stop a case, converged, once ||x_e||_T is below this\n"),
+            None => "# stop_below_m = 1e-4             # stop a case, converged, once ||x_e||_T is below this\n".into(),
+        },
         rho = e.controller.rho,
         kl = e.controller.learning_gain,
         nk = e.controller.wait_periods,
@@ -741,6 +1009,17 @@ pendulum_length_m = {nl:?}
         ng = e.model.gravity_m_s2,
         nl = e.model.pendulum_length_m,
     )
+}
+
+/// Sets the tolerance of `--stop-below` (over `[simulation] stop_below_m`).
+pub fn set_stop_below(setup: &mut Setup, tolerance: Option<f64>) -> Result<()> {
+    if let Some(t) = tolerance {
+        if !(t.is_finite() && t > 0.0) {
+            bail!("invalid --stop-below {}: must be finite and > 0", short(t));
+        }
+        setup.experiment.simulation.stop_below_m = Some(t);
+    }
+    Ok(())
 }
 
 /// Values that are valid but unlikely to do what the user wants, as warning lines.

@@ -8,7 +8,7 @@ use thiserror::Error;
 #[derive(Debug, Clone, PartialEq, Error)]
 pub enum Error {
     /// A parameter is outside its admissible range.
-    #[error("invalid {name} = {value}: {requirement}")]
+    #[error("invalid {name} = {}: {requirement}", short_number(*.value))]
     InvalidParameter {
         /// Parameter name, with its unit suffix (e.g. `cart_mass_kg`).
         name: &'static str,
@@ -19,8 +19,10 @@ pub enum Error {
     },
     /// `c0 = q1 = sqrt(g/l)`: the transform xTw (5b) is singular (`l c0^2 = g`).
     #[error(
-        "c0 = {c0} is (numerically) equal to q1 = sqrt(g/l) = {q1}: the transform xTw (5b) is singular \
-         (l c0^2 - g = {gap:e}); choose c0 away from q1"
+        "c0 = {} is (numerically) equal to q1 = sqrt(g/l) = {}: the transform xTw (5b) is singular \
+         (l c0^2 - g = {gap:e}); choose c0 away from q1",
+        short_number(*.c0),
+        short_number(*.q1)
     )]
     SingularTransform {
         /// The output-redefinition constant c0 [1/s].
@@ -44,7 +46,9 @@ pub enum Error {
         value: f64,
     },
     /// The design needs p1 != 0 (eq. (15): s1_bar = -2 q1 q_rho / p1).
-    #[error("p1 = {p1:e} is zero: the unstable mode is not driven by the output and (15) has no solution")]
+    #[error(
+        "p1 = {p1:e} is zero or not finite: the unstable mode is not driven by the output and (15) has no solution"
+    )]
     UnobservableUnstableMode {
         /// The coupling p1 from the output to eta_1.
         p1: f64,
@@ -56,7 +60,12 @@ pub enum Error {
         q1: f64,
     },
     /// The period is not a whole number of integration steps.
-    #[error("period {period_s} s is not a whole number of steps of {step_s} s ({ratio} steps)")]
+    #[error(
+        "period {} s is not a whole number of steps of {} s ({} steps)",
+        short_number(*.period_s),
+        short_number(*.step_s),
+        short_number(*.ratio)
+    )]
     PeriodNotMultipleOfStep {
         /// Period T \[s\].
         period_s: f64,
@@ -66,7 +75,12 @@ pub enum Error {
         ratio: f64,
     },
     /// The period holds too few or too many integration steps.
-    #[error("period {period_s} s at step {step_s} s gives {steps} steps per period: must be between {min} and {max}")]
+    #[error(
+        "period {} s at step {} s gives {} steps per period: must be between {min} and {max}",
+        short_number(*.period_s),
+        short_number(*.step_s),
+        short_number(*.steps)
+    )]
     StepsPerPeriodOutOfRange {
         /// Period T \[s\].
         period_s: f64,
@@ -90,7 +104,10 @@ pub enum Error {
         got: usize,
     },
     /// The state left the region where the design holds.
-    #[error("left the design region at t = {t_s:.3} s: |{quantity}| = {value:.4} exceeds the limit {limit}")]
+    #[error(
+        "left the design region at t = {t_s:.3} s: |{quantity}| = {value:.4} exceeds the limit {}",
+        short_number(*.limit)
+    )]
     LeftDesignRegion {
         /// Time \[s\].
         t_s: f64,
@@ -163,7 +180,7 @@ pub enum Error {
         expected_cols: usize,
     },
     /// A matrix argument has a NaN or infinite entry.
-    #[error("{what}[{row}][{col}] = {value} is not finite")]
+    #[error("{what}[{row}][{col}] = {} is not finite", short_number(*.value))]
     NonFiniteEntry {
         /// Which matrix.
         what: &'static str,
@@ -215,7 +232,11 @@ pub enum Error {
         got: usize,
     },
     /// An output pole is not finite or not in the open left half-plane.
-    #[error("output pole {re} + {im}i is not finite and in the open left half-plane (Re < 0)")]
+    #[error(
+        "output pole {} + {}i is not finite and in the open left half-plane (Re < 0)",
+        short_number(*.re),
+        short_number(*.im)
+    )]
     OutputPoleNotStable {
         /// Real part [1/s].
         re: f64,
@@ -223,7 +244,11 @@ pub enum Error {
         im: f64,
     },
     /// A complex output pole has no conjugate partner, so the output polynomial would not be real.
-    #[error("output pole {re} + {im}i has no complex-conjugate partner: the output polynomial must be real")]
+    #[error(
+        "output pole {} + {}i has no complex-conjugate partner: the output polynomial must be real",
+        short_number(*.re),
+        short_number(*.im)
+    )]
     OutputPolesNotConjugate {
         /// Real part [1/s].
         re: f64,
@@ -232,8 +257,10 @@ pub enum Error {
     },
     /// A transmission zero of (A, B, C_y) is too close to the imaginary axis for a bounded stable inversion.
     #[error(
-        "zero {re} + {im}i of (A, B, C_y) has |Re| < {margin:e} 1/s: too close to the imaginary axis to split \
-         the zero dynamics into stable and unstable parts"
+        "zero {} + {}i of (A, B, C_y) has |Re| < {margin:e} 1/s: too close to the imaginary axis to split \
+         the zero dynamics into stable and unstable parts",
+        short_number(*.re),
+        short_number(*.im)
     )]
     ZeroNearImaginaryAxis {
         /// Real part [1/s].
@@ -245,7 +272,9 @@ pub enum Error {
     },
     /// The matrix Qu handed to the stable inversion has an eigenvalue that is not unstable.
     #[error(
-        "Qu has the eigenvalue {re} + {im}i: the stable inversion needs every eigenvalue of Qu with Re > {margin:e}"
+        "Qu has the eigenvalue {} + {}i: the stable inversion needs every eigenvalue of Qu with Re > {margin:e}",
+        short_number(*.re),
+        short_number(*.im)
     )]
     NotAntiStable {
         /// Real part [1/s].
@@ -408,6 +437,26 @@ impl Error {
 
 /// `Result` with the crate's [`Error`](enum@Error).
 pub type Result<T, E = Error> = std::result::Result<T, E>;
+
+/// `value` in a short form for messages: plain for moderate magnitudes (`10`, `0.5`), exponential for the others
+/// (`1e308`, `1e-300`), so that a message never holds hundreds of digits.
+pub fn short_number(value: f64) -> String {
+    let a = value.abs();
+    if value == 0.0 || !value.is_finite() || (1e-4..1e15).contains(&a) {
+        format!("{value}")
+    } else {
+        format!("{value:e}")
+    }
+}
+
+/// Checks `value` is finite and in `[lo, hi]`; `requirement` states the range (and its unit) for the message.
+pub(crate) fn in_range(name: &'static str, value: f64, lo: f64, hi: f64, requirement: &'static str) -> Result<f64> {
+    if value.is_finite() && (lo..=hi).contains(&value) {
+        Ok(value)
+    } else {
+        Err(Error::InvalidParameter { name, value, requirement })
+    }
+}
 
 /// Checks `value` is finite and strictly positive.
 pub(crate) fn positive(name: &'static str, value: f64) -> Result<f64> {

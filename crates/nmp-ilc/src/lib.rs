@@ -61,12 +61,12 @@ pub mod simulation;
 pub mod system;
 
 pub use design::{StateFeedback, StateFeedbackController};
-pub use error::{Error, Result};
+pub use error::{Error, Result, short_number};
 pub use experiment::{CartPoleExperiment, ControllerSpec, PlantSpec, ReferenceSpec, SimulationSpec};
 pub use expr::{ExprError, Program};
 pub use inversion::{PeriodicStableInversion, StableInversion};
 pub use learning::{
-    GradientLaw, GradientSettings, HarmonicInverseLaw, HarmonicInverseSettings, HarmonicNewtonLaw,
+    Converged, GradientLaw, GradientSettings, HarmonicInverseLaw, HarmonicInverseSettings, HarmonicNewtonLaw,
     HarmonicNewtonSettings, InitialFeedforward, IterationData, IterationMetrics, IterationRecord, KeyKind, KeyValue,
     LawDescription, LawKey, LawSpec, LearningContext, LearningLaw, LearningLoop, LoopSettings, ModelFreeLaw,
     ModelFreeSettings, ModelInverseLaw, NaiveLaw, NoLearning, NoObserver, NominalMap, NominalMapKind, NominalPlantMap,

@@ -85,7 +85,7 @@ fn design() -> StateFeedback<4> {
 
 fn run<L: LearningLaw>(process: LinearLoop, law: L, iterations: usize) -> Vec<f64> {
     let d = design();
-    let settings = LoopSettings { iterations, wait_periods: 0, divergence_factor: None };
+    let settings = LoopSettings { iterations, wait_periods: 0, divergence_factor: None, stop_below_m: None };
     let mut ilc = LearningLoop::new(process, d.inversion(), law, (d.b0(), d.rho()), settings).unwrap();
     let report = ilc.run(&mut NoObserver);
     assert!(report.stop.is_none(), "{:?}", report.stop);
@@ -178,7 +178,7 @@ fn bin(x: &[f64], m: usize) -> Complex64 {
 /// Runs `law` on the nominal linear loop; e_y per iteration, the periods per iteration and the law back.
 fn run_errors<L: LearningLaw + Clone>(law: L, iterations: usize, wait_periods: usize) -> (Vec<Vec<f64>>, RunReport, L) {
     let d = design();
-    let settings = LoopSettings { iterations, wait_periods, divergence_factor: None };
+    let settings = LoopSettings { iterations, wait_periods, divergence_factor: None, stop_below_m: None };
     let process = LinearLoop::new(&d, 1.0, H, reference(N));
     let mut ilc = LearningLoop::new(process, d.inversion(), law, (d.b0(), d.rho()), settings).unwrap();
     let mut errors = Errors::default();
