@@ -280,10 +280,13 @@ pub fn parse_output_poles(values: &[toml::Value]) -> Result<Vec<Complex64>> {
         .map(|(i, v)| match v {
             toml::Value::Array(pair) if pair.len() == 2 => match (number(&pair[0]), number(&pair[1])) {
                 (Some(re), Some(im)) => Ok(Complex64::new(re, im)),
-                _ => bail!("invalid [controller] output_poles[{i}] = {v}: a pair [re, im] of numbers"),
+                _ => bail!("invalid [controller] output_poles[{i}]: a pair [re, im] must hold two numbers"),
             },
             other => number(other).map(|re| Complex64::new(re, 0.0)).with_context(|| {
-                format!("invalid [controller] output_poles[{i}] = {other}: a number or a pair [re, im]")
+                format!(
+                    "invalid [controller] output_poles[{i}]: a {} where a number or a pair [re, im] belongs",
+                    other.type_str()
+                )
             }),
         })
         .collect::<Result<_>>()?;

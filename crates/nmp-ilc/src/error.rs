@@ -105,7 +105,8 @@ pub enum Error {
     },
     /// The state left the region where the design holds.
     #[error(
-        "left the design region at t = {t_s:.3} s: |{quantity}| = {value:.4} exceeds the limit {}",
+        "left the design region at t = {t_s:.3} s: |{quantity}| = {} exceeds the limit {}",
+        excursion_value(*.value),
         short_number(*.limit)
     )]
     LeftDesignRegion {
@@ -437,6 +438,11 @@ impl Error {
 
 /// `Result` with the crate's [`Error`](enum@Error).
 pub type Result<T, E = Error> = std::result::Result<T, E>;
+
+/// An excursion in messages: four decimals as before (`1.0137`) while it is moderate, else in short form.
+fn excursion_value(value: f64) -> String {
+    if value.is_finite() && value.abs() < 1e4 { format!("{value:.4}") } else { short_number(value) }
+}
 
 /// `value` in a short form for messages: plain for moderate magnitudes (`10`, `0.5`), exponential for the others
 /// (`1e308`, `1e-300`), so that a message never holds hundreds of digits.

@@ -215,7 +215,20 @@ impl EquationsPlant {
             }
             outputs.extend(d.iter().enumerate().map(|(i, f)| (format!("{section}.disturbance[{i}]"), f.clone())));
         }
-        let dynamics = Program::compile(&outputs, &variables, &spec.parameters)?;
+        // A bad name list is the config's coordinates/states or parameters key.
+        let names_key = match spec.form {
+            EquationsForm::MassMatrix { .. } => "coordinates",
+            EquationsForm::FirstOrder { .. } => "states",
+        };
+        let keyed = |mut e: crate::expr::ExprError| {
+            match e.key.as_str() {
+                "variables" => e.key = format!("{section}.{names_key}"),
+                "parameters" => e.key = format!("{section}.parameters"),
+                _ => {}
+            }
+            Error::Expression(e)
+        };
+        let dynamics = Program::compile(&outputs, &variables, &spec.parameters).map_err(keyed)?;
         if !true_plant {
             let t = variables.len() - 1;
             if let Some(i) = (0..outputs.len()).find(|&i| dynamics.depends_on(i, t)) {
