@@ -161,16 +161,7 @@ impl PeriodicReference {
             return [r.position, r.velocity, r.acceleration][k];
         }
         let tau = self.transition_s;
-        let half = 0.5 * self.period_s;
-        let (sign, offset, local) = if t < tau {
-            (1.0, 0.0, Some(t / tau))
-        } else if t < half {
-            (1.0, a, None)
-        } else if t < half + tau {
-            (-1.0, a, Some((t - half) / tau))
-        } else {
-            (1.0, 0.0, None)
-        };
+        let (sign, offset, local) = self.phase(t);
         match local {
             None if k == 0 => offset,
             None => 0.0,
@@ -178,6 +169,21 @@ impl PeriodicReference {
                 let d = polynomial_profile(self.shape, s, k) * sign * a / tau.powi(k as i32);
                 if k == 0 { offset + d } else { d }
             }
+        }
+    }
+
+    /// Where `t` (in `[0, T)`) falls on the rectangular wave: the transition's sign, the level it starts from, and
+    /// the normalized time `s` in `[0, 1)` within a transition (`None` in a hold).
+    fn phase(&self, t: f64) -> (f64, f64, Option<f64>) {
+        let (tau, half, a) = (self.transition_s, 0.5 * self.period_s, self.peak_to_peak_m);
+        if t < tau {
+            (1.0, 0.0, Some(t / tau))
+        } else if t < half {
+            (1.0, a, None)
+        } else if t < half + tau {
+            (-1.0, a, Some((t - half) / tau))
+        } else {
+            (1.0, 0.0, None)
         }
     }
 
@@ -202,16 +208,7 @@ impl PeriodicReference {
             };
         }
         let tau = self.transition_s;
-        let half = 0.5 * self.period_s;
-        let (sign, offset, local) = if t < tau {
-            (1.0, 0.0, Some(t / tau))
-        } else if t < half {
-            (1.0, a, None)
-        } else if t < half + tau {
-            (-1.0, a, Some((t - half) / tau))
-        } else {
-            (1.0, 0.0, None)
-        };
+        let (sign, offset, local) = self.phase(t);
         match local {
             None => ReferenceSample { position: offset, velocity: 0.0, acceleration: 0.0 },
             Some(s) => {
