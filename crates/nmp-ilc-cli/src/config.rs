@@ -827,7 +827,7 @@ pub fn validate(setup: &Setup) -> Result<()> {
             short(map.spectral_radius())
         );
     }
-    nmp_ilc::PaperLaw::new(e.controller.learning_gain).map_err(|x| name_in("controller", x))?;
+    // learning_gain is checked by the laws that take it (paper, naive), through `setup.spec()` below.
     e.reference().map_err(|x| name_in("reference", x))?;
     e.simulation().map_err(|x| name_in("simulation", x))?;
     e.validate().map_err(|x| name_in("simulation", x))?;
@@ -857,7 +857,6 @@ fn validate_equations(setup: &Setup) -> Result<()> {
     }
     e.reference().map_err(|x| name_error("reference", x))?;
     nmp_ilc::samples_per_period(e.reference.period_s, e.simulation.step_s).map_err(|x| name_error("simulation", x))?;
-    nmp_ilc::PaperLaw::new(e.controller.learning_gain).map_err(|x| name_error("controller", x))?;
     let general = setup.general()?.context("not an equations setup")?;
     general.validate().map_err(|x| match x {
         nmp_ilc::Error::InvalidParameter { .. } => name_error("controller", x),

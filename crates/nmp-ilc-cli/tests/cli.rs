@@ -151,3 +151,21 @@ fn a_diverging_run_exits_3_and_keeps_what_it_had() {
     let last_t: f64 = whole.lines().last().unwrap().split(',').next().unwrap().parse().unwrap();
     assert!((stop_t - last_t).abs() < 0.0025, "history ends at {last_t} s, the run stopped at {stop_t} s");
 }
+
+#[test]
+fn each_law_validates_only_the_keys_it_uses() {
+    // learning_gain is not a key of harmonic-newton: 0 there is not an error; it is for paper and naive.
+    let tmp = tempfile::tempdir().unwrap();
+    for (law, code) in [("harmonic-newton", 0), ("paper", 2), ("naive", 2)] {
+        let cfg = write_config(
+            tmp.path(),
+            &format!("[controller]\nlaw = \"{law}\"\nlearning_gain = 0.0\n[simulation]\niterations = 1\n"),
+        );
+        let out = tmp.path().join(law);
+        let o = run(&["run", "--config", &cfg, "--out", out.to_str().unwrap()]);
+        assert_eq!(o.status.code(), Some(code), "{law}: {}", text(&o));
+        if code == 2 {
+            assert!(text(&o).contains("learning_gain"), "{}", text(&o));
+        }
+    }
+}

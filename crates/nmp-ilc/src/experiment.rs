@@ -208,7 +208,6 @@ impl CartPoleExperiment {
     /// The first invalid parameter.
     pub fn validate(&self) -> Result<()> {
         self.simulation()?;
-        PaperLaw::new(self.controller.learning_gain)?;
         if self.simulation.iterations == 0 {
             return Err(Error::InvalidParameter { name: "iterations", value: 0.0, requirement: "must be at least 1" });
         }
