@@ -125,6 +125,14 @@ pub enum Error {
         /// Time \[s\].
         t_s: f64,
     },
+    /// The plant side failed: an external plant process sent a bad line, exited, or did not answer.
+    #[error("the plant failed at sample {sample}: {message}")]
+    PlantFailed {
+        /// The sample index (from t = 0) at which it failed.
+        sample: u64,
+        /// What went wrong, with the offending line.
+        message: String,
+    },
     /// The tracking error grew by more than the allowed factor over the best iteration so far.
     #[error(
         "diverging: ||x_e||_T = {error_m:e} m at iteration {iteration} is more than {factor} x the best \

@@ -5,16 +5,18 @@ use nalgebra::Vector4;
 
 use crate::design::{StateFeedback, StateFeedbackController};
 use crate::error::{Error, Result};
+use crate::inversion::PeriodicStableInversion;
 use crate::learning::spec::{LawInputs, build_law};
 use crate::learning::{
-    InitialFeedforward, LawSpec, LearningLaw, LearningLoop, LoopSettings, NominalMap, NominalMapKind, NominalPlantMap,
-    Observer, PaperLaw, RunReport, SampledLearningMap,
+    InitialFeedforward, LawSpec, LearningController, LearningLaw, LearningLoop, LoopSettings, NominalMap,
+    NominalMapKind, NominalPlantMap, Observer, PaperLaw, RunReport, SampledLearningMap,
 };
 use crate::model_inverse::ModelInverse;
 use crate::normal_form::{CartPoleNormalForm, NormalForm};
 use crate::plant::{CartPole, CartPoleParameters, Friction, FrictionModel, InputDisturbance};
 use crate::reference::{PeriodicReference, ReferenceShape};
-use crate::simulation::{ClosedLoopSimulation, SimulationSettings, samples_per_period};
+use crate::sampled::SimulatedPlant;
+use crate::simulation::{ClosedLoopSimulation, SampledStateFeedback, SimulationSettings, samples_per_period};
 
 /// The true plant of an experiment: parameters, initial state, disturbance and friction.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -178,11 +180,7 @@ impl CartPoleExperiment {
     /// Any invalid parameter of the plant, the model, the design, the reference or the simulation.
     pub fn simulation(&self) -> Result<CartPoleSimulation> {
         let controller = StateFeedbackController::new(self.nominal_model()?, self.controller.rho)?;
-        let settings = SimulationSettings {
-            step_s: self.simulation.step_s,
-            substeps: self.simulation.substeps,
-            max_excursion: self.simulation.max_angle_rad,
-        };
+        let settings = self.simulation_settings();
         ClosedLoopSimulation::new(
             self.true_plant()?,
             controller,
@@ -190,6 +188,58 @@ impl CartPoleExperiment {
             Vector4::from(self.plant.initial_state),
             settings,
         )
+    }
+
+    /// The controller side alone (the nominal design and the reference), for a caller's own loop.
+    ///
+    /// # Errors
+    /// Any invalid parameter of the model, the design, the reference or the sampling.
+    pub fn sampled_controller(&self) -> Result<SampledStateFeedback<CartPole, CartPoleNormalForm, 4>> {
+        let controller = StateFeedbackController::new(self.nominal_model()?, self.controller.rho)?;
+        let monitor = CartPole::new(self.model, InputDisturbance::NONE, Friction::NONE)?;
+        SampledStateFeedback::new(monitor, controller, &self.reference()?, &self.simulation_settings())
+    }
+
+    /// The true plant alone, simulated, at z0 (t = 0).
+    ///
+    /// # Errors
+    /// Any invalid parameter of the true plant or the integration.
+    pub fn simulated_plant(&self) -> Result<SimulatedPlant<CartPole, 4>> {
+        crate::simulation::check_substeps(self.simulation.substeps)?;
+        let z0 = Vector4::from(self.plant.initial_state);
+        if let Some(&bad) = z0.iter().find(|v| !v.is_finite()) {
+            return Err(Error::InvalidParameter { name: "initial_state", value: bad, requirement: "must be finite" });
+        }
+        crate::error::positive("step_s", self.simulation.step_s)?;
+        Ok(SimulatedPlant::new(self.true_plant()?, z0, self.simulation.step_s, self.simulation.substeps))
+    }
+
+    /// The step API: the learning controller with `law`, fed one measurement per control period
+    /// ([`LearningController::step`]); synchronous updates.
+    ///
+    /// # Errors
+    /// Any invalid parameter.
+    pub fn learning_controller<L: LearningLaw>(
+        &self,
+        law: L,
+    ) -> Result<LearningController<SampledStateFeedback<CartPole, CartPoleNormalForm, 4>, L, PeriodicStableInversion>>
+    {
+        let design = self.design()?;
+        LearningController::new(
+            self.sampled_controller()?,
+            law,
+            design.inversion(),
+            (design.b0(), design.rho()),
+            self.loop_settings(),
+        )
+    }
+
+    fn simulation_settings(&self) -> SimulationSettings {
+        SimulationSettings {
+            step_s: self.simulation.step_s,
+            substeps: self.simulation.substeps,
+            max_excursion: self.simulation.max_angle_rad,
+        }
     }
 
     /// Loop settings.

@@ -26,6 +26,28 @@ pub trait StableInversion {
     fn invert(&mut self, e_y: &[f64], step_s: f64, solution_out: &mut [f64], psi_out: &mut [f64]) -> Result<()>;
 }
 
+/// A borrowed inversion is an inversion (the loop lends its own to the learning core for a run).
+impl<I: StableInversion + ?Sized> StableInversion for &mut I {
+    fn components(&self) -> usize {
+        (**self).components()
+    }
+
+    fn invert(&mut self, e_y: &[f64], step_s: f64, solution_out: &mut [f64], psi_out: &mut [f64]) -> Result<()> {
+        (**self).invert(e_y, step_s, solution_out, psi_out)
+    }
+}
+
+/// A boxed inversion is an inversion (a learning controller built at run time).
+impl<I: StableInversion + ?Sized> StableInversion for Box<I> {
+    fn components(&self) -> usize {
+        (**self).components()
+    }
+
+    fn invert(&mut self, e_y: &[f64], step_s: f64, solution_out: &mut [f64], psi_out: &mut [f64]) -> Result<()> {
+        (**self).invert(e_y, step_s, solution_out, psi_out)
+    }
+}
+
 impl StableInversion for PeriodicStableInversion {
     fn components(&self) -> usize {
         1

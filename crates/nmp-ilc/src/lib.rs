@@ -12,6 +12,7 @@
 //! - [`model_inverse`]: exact periodic inversion (18) of the nominal model;
 //! - [`reference`](mod@reference): periodic references with analytic derivatives;
 //! - [`simulation`]: the sampled closed loop, RK4 with the input held between samples;
+//! - [`sampled`]: the two sides of a sampled loop (controller side, plant side), as a rig sees them;
 //! - [`learning`]: learning laws and the loop of Algorithm 1 (an executor with observers);
 //! - [`experiment`]: the paper's experiments as data;
 //! - [`linear`]: the closed-form design for any controllable single-input linearization (normal form,
@@ -56,6 +57,7 @@ pub mod model_inverse;
 pub mod normal_form;
 pub mod plant;
 pub mod reference;
+pub mod sampled;
 pub mod scalar;
 pub mod simulation;
 pub mod system;
@@ -68,10 +70,10 @@ pub use inversion::{PeriodicStableInversion, StableInversion};
 pub use learning::{
     Converged, GradientLaw, GradientSettings, HarmonicInverseLaw, HarmonicInverseSettings, HarmonicNewtonLaw,
     HarmonicNewtonSettings, InitialFeedforward, IterationData, IterationMetrics, IterationRecord, KeyKind, KeyValue,
-    LawDescription, LawKey, LawSpec, LearningContext, LearningLaw, LearningLoop, LoopSettings, ModelFreeLaw,
-    ModelFreeSettings, ModelInverseLaw, NaiveLaw, NoLearning, NoObserver, NominalMap, NominalMapKind, NominalPlantMap,
-    NormOptimalLaw, NormOptimalSettings, Observer, PaperLaw, Probe, QFilteredLaw, QFilteredSettings, RunReport,
-    SampledLearningMap, Stop, WithInitialFeedforward,
+    LawDescription, LawKey, LawSpec, LearningContext, LearningController, LearningCore, LearningLaw, LearningLoop,
+    LoopSettings, ModelFreeLaw, ModelFreeSettings, ModelInverseLaw, NaiveLaw, NoLearning, NoObserver, NominalMap,
+    NominalMapKind, NominalPlantMap, NormOptimalLaw, NormOptimalSettings, Observer, PaperLaw, Probe, QFilteredLaw,
+    QFilteredSettings, RunReport, SampledLearningMap, Stop, StopReason, UpdateMode, UpdateStep, WithInitialFeedforward,
 };
 pub use linear::{
     DesignSpec, LinearDesign, LinearNormalForm, SampledMap, VectorStableInversion, ZeroDynamicsSplit, relative_degree,
@@ -83,10 +85,11 @@ pub use plant::{
     SwitchedStep, switched_coulomb_step,
 };
 pub use reference::{PeriodicReference, ReferenceSample, ReferenceShape};
+pub use sampled::{Sample, SampledController, SampledPlant, SimulatedPlant};
 pub use scalar::{JET_CAPACITY, Jet, Scalar};
 pub use simulation::{
-    ClosedLoopSimulation, MAX_SUBSTEPS, PeriodRecord, RepetitiveProcess, SimulationSettings, rk4_step,
-    samples_per_period,
+    ClosedLoopSimulation, MAX_SUBSTEPS, PeriodRecord, RepetitiveProcess, SampledStateFeedback, SimulationSettings,
+    rk4_step, samples_per_period,
 };
 pub use system::{
     EquationsForm, EquationsPlant, EquationsSpec, GeneralClosedLoop, GeneralController, GeneralExperiment,

@@ -10,6 +10,7 @@ use crate::error::{Error, Result, positive};
 use crate::normal_form::NormalForm;
 use crate::plant::{CoulombMode, Plant};
 use crate::reference::PeriodicReference;
+use crate::sampled::{Sample, SampledController, SampledPlant, SimulatedPlant, check_region};
 
 /// One classical Runge-Kutta (RK4) step of `z' = f(t, z)` from `(t_s, z)` over `step_s`.
 ///
@@ -174,47 +175,33 @@ impl Default for SimulationSettings {
     }
 }
 
-/// The true plant `P` under the controller designed on the nominal model `M`, tracking a periodic
-/// reference; the plant runs without reset, its state carried from one period into the next.
+/// The controller side of the cart-pole path: u = K x_hat + v (14) of the nominal design on the measured
+/// state, the redefined-output error (4), and the design-region check; `monitor` gives the tracked output
+/// and the excursion of a state (a plant of the same structure; its parameters are not used).
 #[derive(Debug, Clone)]
-pub struct ClosedLoopSimulation<P, M, const N: usize> {
-    plant: P,
+pub struct SampledStateFeedback<P, M, const N: usize> {
+    monitor: P,
     controller: StateFeedbackController<M, N>,
     step_s: f64,
-    substeps: usize,
     max_excursion: f64,
     reference_position: Vec<f64>,
     reference_output: Vec<f64>,
-    state: SVector<f64, N>,
-    contact: CoulombMode,
-    periods_done: u64,
 }
 
-impl<P: Plant<N>, M: NormalForm<N>, const N: usize> ClosedLoopSimulation<P, M, N> {
-    /// Starts the plant at `initial_state` at t = 0 (reference phase 0).
+impl<P: Plant<N>, M: NormalForm<N>, const N: usize> SampledStateFeedback<P, M, N> {
+    /// The controller side tracking `reference`, sampled at `settings.step_s`.
     ///
     /// # Errors
     /// [`Error::PeriodNotMultipleOfStep`] if T is not a whole number of steps; [`Error::InvalidParameter`]
-    /// for a bad step, number of substeps (1 ..= [`MAX_SUBSTEPS`]), limit or initial state.
+    /// for a bad step or limit.
     pub fn new(
-        plant: P,
+        monitor: P,
         controller: StateFeedbackController<M, N>,
         reference: &PeriodicReference,
-        initial_state: SVector<f64, N>,
-        settings: SimulationSettings,
+        settings: &SimulationSettings,
     ) -> Result<Self> {
         let n = samples_per_period(reference.period_s(), settings.step_s)?;
-        if !(1..=MAX_SUBSTEPS).contains(&settings.substeps) {
-            return Err(Error::InvalidParameter {
-                name: "substeps",
-                value: settings.substeps as f64,
-                requirement: "must be an integer in 1 ..= 1000",
-            });
-        }
         positive("max_angle_rad", settings.max_excursion)?;
-        if let Some(&bad) = initial_state.iter().find(|v| !v.is_finite()) {
-            return Err(Error::InvalidParameter { name: "initial_state", value: bad, requirement: "must be finite" });
-        }
         let h = settings.step_s;
         let model = controller.model();
         let (mut reference_position, mut reference_output) = (Vec::with_capacity(n), Vec::with_capacity(n));
@@ -224,43 +211,18 @@ impl<P: Plant<N>, M: NormalForm<N>, const N: usize> ClosedLoopSimulation<P, M, N
             reference_output.push(model.desired_output(r.position, r.velocity));
         }
         Ok(Self {
-            plant,
+            monitor,
             controller,
             step_s: h,
-            substeps: settings.substeps,
             max_excursion: settings.max_excursion,
             reference_position,
             reference_output,
-            state: initial_state,
-            contact: CoulombMode::Undecided,
-            periods_done: 0,
         })
-    }
-
-    /// The current plant state.
-    pub fn state(&self) -> &SVector<f64, N> {
-        &self.state
-    }
-
-    /// Integration steps per control period.
-    pub fn substeps(&self) -> usize {
-        self.substeps
-    }
-
-    /// The mode of the plant's Coulomb contact at the current state ([`CoulombMode::Undecided`] before the
-    /// first step, and for plants without one).
-    pub fn contact_mode(&self) -> CoulombMode {
-        self.contact
     }
 
     /// The controller.
     pub fn controller(&self) -> &StateFeedbackController<M, N> {
         &self.controller
-    }
-
-    /// The true plant.
-    pub fn plant(&self) -> &P {
-        &self.plant
     }
 
     /// The desired physical output x_cd at the samples of one period \[m\].
@@ -272,25 +234,9 @@ impl<P: Plant<N>, M: NormalForm<N>, const N: usize> ClosedLoopSimulation<P, M, N
     pub fn reference_output(&self) -> &[f64] {
         &self.reference_output
     }
-
-    fn check(&self, t_s: f64, z: &SVector<f64, N>) -> Result<()> {
-        if !z.iter().all(|v| v.is_finite()) {
-            return Err(Error::NonFiniteState { t_s });
-        }
-        let ex = self.plant.excursion(z).abs();
-        if ex > self.max_excursion {
-            return Err(Error::LeftDesignRegion {
-                t_s,
-                quantity: self.plant.excursion_name().to_string(),
-                value: ex,
-                limit: self.max_excursion,
-            });
-        }
-        Ok(())
-    }
 }
 
-impl<P: Plant<N>, M: NormalForm<N>, const N: usize> RepetitiveProcess for ClosedLoopSimulation<P, M, N> {
+impl<P: Plant<N>, M: NormalForm<N>, const N: usize> SampledController for SampledStateFeedback<P, M, N> {
     fn samples_per_period(&self) -> usize {
         self.reference_output.len()
     }
@@ -303,46 +249,173 @@ impl<P: Plant<N>, M: NormalForm<N>, const N: usize> RepetitiveProcess for Closed
         N
     }
 
+    #[inline]
+    fn evaluate(&mut self, sample: u64, z: &[f64], v: f64) -> Result<Sample> {
+        let t = sample as f64 * self.step_s;
+        let z = SVector::<f64, N>::from_column_slice(z);
+        let excursion = self.monitor.excursion(&z);
+        check_region(t, z.as_slice(), excursion, self.max_excursion, self.monitor.excursion_name())?;
+        let i = (sample % self.reference_output.len() as u64) as usize;
+        Ok(Sample {
+            control: self.controller.control(&z, v),
+            output_error: self.controller.model().output(&z) - self.reference_output[i],
+            tracking_error: self.monitor.tracked_output(&z) - self.reference_position[i],
+            excursion,
+        })
+    }
+
+    fn check(&mut self, sample: u64, z: &[f64]) -> Result<()> {
+        let z = SVector::<f64, N>::from_column_slice(z);
+        let t = sample as f64 * self.step_s;
+        check_region(t, z.as_slice(), self.monitor.excursion(&z), self.max_excursion, self.monitor.excursion_name())
+    }
+}
+
+/// One period of a sampled loop: the controller side on the plant side's measurements, the input held.
+///
+/// # Errors
+/// The first error of either side; `record` then holds the samples before it.
+pub(crate) fn run_sampled_period<C: SampledController, S: SampledPlant>(
+    controller: &mut C,
+    plant: &mut S,
+    first_sample: u64,
+    feedforward: &[f64],
+    record: &mut PeriodRecord,
+) -> Result<()> {
+    let n = controller.samples_per_period();
+    let dim = controller.state_dim();
+    if feedforward.len() != n {
+        record.truncate(0);
+        return Err(Error::LengthMismatch { what: "feedforward", expected: n, got: feedforward.len() });
+    }
+    if record.len() != n || record.state_dim != dim || record.states.len() != n * dim {
+        *record = PeriodRecord::with_capacity(n, dim);
+    }
+    let h = controller.step_s();
+    record.start_time_s = first_sample as f64 * h;
+    record.step_s = h;
+    for (i, &v) in feedforward.iter().enumerate() {
+        let sample = first_sample + i as u64;
+        let result = controller.evaluate(sample, plant.measurement(), v).and_then(|s| {
+            crate::learning::write_sample(record, i, &s, v, plant.measurement());
+            plant.hold(sample, s.control)
+        });
+        if let Err(e) = result {
+            record.truncate(i);
+            return Err(e);
+        }
+    }
+    controller.check(first_sample + n as u64, plant.measurement())
+}
+
+/// The true plant `P` under the controller designed on the nominal model `M`, tracking a periodic
+/// reference; the plant runs without reset, its state carried from one period into the next: a
+/// [`SimulatedPlant`] and a [`SampledStateFeedback`].
+#[derive(Debug, Clone)]
+pub struct ClosedLoopSimulation<P, M, const N: usize> {
+    plant: SimulatedPlant<P, N>,
+    feedback: SampledStateFeedback<P, M, N>,
+    periods_done: u64,
+}
+
+impl<P: Plant<N> + Clone, M: NormalForm<N>, const N: usize> ClosedLoopSimulation<P, M, N> {
+    /// Starts the plant at `initial_state` at t = 0 (reference phase 0).
+    ///
+    /// # Errors
+    /// [`Error::PeriodNotMultipleOfStep`] if T is not a whole number of steps; [`Error::InvalidParameter`]
+    /// for a bad step, number of substeps (1 ..= [`MAX_SUBSTEPS`]), limit or initial state.
+    pub fn new(
+        plant: P,
+        controller: StateFeedbackController<M, N>,
+        reference: &PeriodicReference,
+        initial_state: SVector<f64, N>,
+        settings: SimulationSettings,
+    ) -> Result<Self> {
+        check_substeps(settings.substeps)?;
+        if let Some(&bad) = initial_state.iter().find(|v| !v.is_finite()) {
+            return Err(Error::InvalidParameter { name: "initial_state", value: bad, requirement: "must be finite" });
+        }
+        let feedback = SampledStateFeedback::new(plant.clone(), controller, reference, &settings)?;
+        Ok(Self {
+            plant: SimulatedPlant::new(plant, initial_state, settings.step_s, settings.substeps),
+            feedback,
+            periods_done: 0,
+        })
+    }
+}
+
+impl<P: Plant<N>, M: NormalForm<N>, const N: usize> ClosedLoopSimulation<P, M, N> {
+    /// The current plant state.
+    pub fn state(&self) -> &SVector<f64, N> {
+        self.plant.state()
+    }
+
+    /// Integration steps per control period.
+    pub fn substeps(&self) -> usize {
+        self.plant.substeps()
+    }
+
+    /// The mode of the plant's Coulomb contact at the current state ([`CoulombMode::Undecided`] before the
+    /// first step, and for plants without one).
+    pub fn contact_mode(&self) -> CoulombMode {
+        self.plant.contact_mode()
+    }
+
+    /// The controller.
+    pub fn controller(&self) -> &StateFeedbackController<M, N> {
+        self.feedback.controller()
+    }
+
+    /// The true plant.
+    pub fn plant(&self) -> &P {
+        self.plant.plant()
+    }
+
+    /// The desired physical output x_cd at the samples of one period \[m\].
+    pub fn reference_position(&self) -> &[f64] {
+        self.feedback.reference_position()
+    }
+
+    /// The desired redefined output y_d (4b) at the samples of one period.
+    pub fn reference_output(&self) -> &[f64] {
+        self.feedback.reference_output()
+    }
+
+    /// The two sides: the controller side and the simulated plant.
+    pub fn into_parts(self) -> (SampledStateFeedback<P, M, N>, SimulatedPlant<P, N>) {
+        (self.feedback, self.plant)
+    }
+}
+
+/// Checks a number of integration steps per control period.
+pub(crate) fn check_substeps(substeps: usize) -> Result<()> {
+    if !(1..=MAX_SUBSTEPS).contains(&substeps) {
+        return Err(Error::InvalidParameter {
+            name: "substeps",
+            value: substeps as f64,
+            requirement: "must be an integer in 1 ..= 1000",
+        });
+    }
+    Ok(())
+}
+
+impl<P: Plant<N>, M: NormalForm<N>, const N: usize> RepetitiveProcess for ClosedLoopSimulation<P, M, N> {
+    fn samples_per_period(&self) -> usize {
+        self.feedback.samples_per_period()
+    }
+
+    fn step_s(&self) -> f64 {
+        self.feedback.step_s
+    }
+
+    fn state_dim(&self) -> usize {
+        N
+    }
+
     fn run_period(&mut self, feedforward: &[f64], record: &mut PeriodRecord) -> Result<()> {
-        let n = self.reference_output.len();
-        if feedforward.len() != n {
-            record.truncate(0);
-            return Err(Error::LengthMismatch { what: "feedforward", expected: n, got: feedforward.len() });
-        }
-        if record.len() != n || record.state_dim != N || record.states.len() != n * N {
-            *record = PeriodRecord::with_capacity(n, N);
-        }
-        let h = self.step_s;
-        let first = self.periods_done * n as u64;
-        record.start_time_s = first as f64 * h;
-        record.step_s = h;
-        let model = self.controller.model();
-        let mut z = self.state;
-        for (i, &v) in feedforward.iter().enumerate() {
-            let t = (first + i as u64) as f64 * h;
-            if let Err(e) = self.check(t, &z) {
-                record.truncate(i);
-                return Err(e);
-            }
-            let u = self.controller.control(&z, v);
-            record.output_error[i] = model.output(&z) - self.reference_output[i];
-            record.tracking_error[i] = self.plant.tracked_output(&z) - self.reference_position[i];
-            record.excursion[i] = self.plant.excursion(&z);
-            record.control[i] = u;
-            record.feedforward[i] = v;
-            record.states[i * N..(i + 1) * N].copy_from_slice(z.as_slice());
-            // u is held over the whole control period; the plant is integrated in `substeps` steps.
-            if self.substeps == 1 {
-                z = self.plant.advance(t, &z, u, h, &mut self.contact);
-            } else {
-                let hs = h / self.substeps as f64;
-                for s in 0..self.substeps {
-                    z = self.plant.advance(t + s as f64 * hs, &z, u, hs, &mut self.contact);
-                }
-            }
-            self.state = z;
-        }
+        let first = self.periods_done * self.feedback.samples_per_period() as u64;
+        run_sampled_period(&mut self.feedback, &mut self.plant, first, feedforward, record)?;
         self.periods_done += 1;
-        self.check(self.periods_done as f64 * n as f64 * h, &z)
+        Ok(())
     }
 }

@@ -179,14 +179,25 @@ impl<L: LearningLaw> LearningLaw for WithInitialFeedforward<L> {
         self.law.update(context, data, feedforward)
     }
 
-    fn update_probing(
+    fn begin_update(
         &mut self,
         context: &LearningContext,
         data: &IterationData<'_>,
-        probe: &mut dyn super::Probe,
         feedforward: &mut [f64],
-    ) -> Result<()> {
-        self.law.update_probing(context, data, probe, feedforward)
+        probe_feedforward: &mut [f64],
+    ) -> Result<super::UpdateStep> {
+        self.law.begin_update(context, data, feedforward, probe_feedforward)
+    }
+
+    fn continue_update(
+        &mut self,
+        context: &LearningContext,
+        data: &IterationData<'_>,
+        probe_error: &[f64],
+        feedforward: &mut [f64],
+        probe_feedforward: &mut [f64],
+    ) -> Result<super::UpdateStep> {
+        self.law.continue_update(context, data, probe_error, feedforward, probe_feedforward)
     }
 
     fn resolved_keys(&self) -> Vec<(&'static str, f64)> {

@@ -1,6 +1,7 @@
 //! The executor of Algorithm 1.
 
-use super::{IterationData, LearningContext, LearningLaw, Probe};
+use super::controller::{LearningCore, StopReason};
+use super::{LearningContext, LearningLaw};
 use crate::error::{Error, Result};
 use crate::inversion::{PeriodicStableInversion, StableInversion};
 use crate::simulation::{PeriodRecord, RepetitiveProcess};
@@ -46,7 +47,7 @@ pub struct IterationMetrics {
 }
 
 impl IterationMetrics {
-    fn from_record(iteration: usize, record: &PeriodRecord, psi: &[f64]) -> Self {
+    pub(crate) fn from_record(iteration: usize, record: &PeriodRecord, psi: &[f64]) -> Self {
         Self {
             iteration,
             xe_rms_m: rms(&record.tracking_error),
@@ -123,6 +124,8 @@ pub struct RunReport {
     /// [`RunReport::iterations`]: the n_k + 1 periods of every iteration so far plus the probe periods of
     /// the updates before it (what a rig pays).
     pub periods: Vec<usize>,
+    /// Why learning stopped (None only for a report taken while it still runs).
+    pub reason: Option<StopReason>,
 }
 
 impl RunReport {
@@ -162,6 +165,10 @@ pub trait Observer {
     fn observe_iteration(&mut self, _record: &IterationRecord<'_>) {}
     /// At the end.
     fn observe_final(&mut self, _report: &RunReport) {}
+    /// Asked after every iteration: `true` stops learning there ([`StopReason::Requested`]).
+    fn should_stop(&mut self) -> bool {
+        false
+    }
 }
 
 /// An observer that does nothing.
@@ -183,6 +190,10 @@ impl<A: Observer, B: Observer> Observer for (A, B) {
         self.0.observe_final(report);
         self.1.observe_final(report);
     }
+    fn should_stop(&mut self) -> bool {
+        let a = self.0.should_stop();
+        self.1.should_stop() || a
+    }
 }
 
 impl<O: Observer + ?Sized> Observer for &mut O {
@@ -194,6 +205,9 @@ impl<O: Observer + ?Sized> Observer for &mut O {
     }
     fn observe_final(&mut self, report: &RunReport) {
         (**self).observe_final(report);
+    }
+    fn should_stop(&mut self) -> bool {
+        (**self).should_stop()
     }
 }
 
@@ -258,128 +272,37 @@ impl<P: RepetitiveProcess, L: LearningLaw, I: StableInversion> LearningLoop<P, L
     }
 
     /// Runs all iterations, or until the process leaves the design region or the error diverges; what was
-    /// computed so far is kept in the report.
+    /// computed so far is kept in the report. A thin driver: whole periods of the process fed to the same
+    /// [`LearningCore`] that [`crate::LearningController`] feeds sample by sample.
     pub fn run(&mut self, observer: &mut dyn Observer) -> RunReport {
-        let n = self.context.samples;
-        let h = self.context.step_s;
-        let mut v = vec![0.0; n];
-        let components = self.inversion.components();
-        let mut eta = vec![0.0; n * components];
-        let mut psi = vec![0.0; n];
-        let mut record = PeriodRecord::with_capacity(n, self.process.state_dim());
-        let mut report = RunReport {
-            iterations: Vec::with_capacity(self.settings.iterations.min(4096)),
-            stop: None,
-            converged: None,
-            final_feedforward: Vec::new(),
-            periods: Vec::with_capacity(self.settings.iterations.min(4096)),
-        };
-        let mut periods = 0usize;
-        if let Err(error) = self.law.initialize(&self.context, &mut v) {
-            report.stop = Some(Stop { iteration: 0, error });
-        }
-        let mut best: Option<(usize, f64)> = None;
-        'iterations: for k in 0..self.settings.iterations {
-            if report.stop.is_some() {
-                break;
-            }
-            for p in 0..=self.settings.wait_periods {
-                if let Err(error) = self.process.run_period(&v, &mut record) {
-                    if !record.is_empty() {
-                        observer.observe_period(k, p, &record); // what the period recorded up to the stop
-                    }
-                    report.stop = Some(Stop { iteration: k, error });
-                    break 'iterations;
-                }
-                observer.observe_period(k, p, &record);
-                periods += 1;
-            }
-            if let Err(error) = self.inversion.invert(&record.output_error, h, &mut eta, &mut psi) {
-                report.stop = Some(Stop { iteration: k, error });
-                break;
-            }
-            let metrics = IterationMetrics::from_record(k, &record, &psi);
-            observer.observe_iteration(&IterationRecord {
-                metrics,
-                period: &record,
-                eta: &eta,
-                eta_components: components,
-                psi: &psi,
-            });
-            report.iterations.push(metrics);
-            report.periods.push(periods);
-            if let (Some(factor), Some((best_iteration, best_m))) = (self.settings.divergence_factor, best)
-                && metrics.xe_rms_m > factor * best_m
-            {
-                {
-                    report.stop = Some(Stop {
-                        iteration: k,
-                        error: Error::ErrorGrowth {
-                            iteration: k,
-                            error_m: metrics.xe_rms_m,
-                            best_m,
-                            best_iteration,
-                            factor,
-                        },
-                    });
-                    break;
-                }
-            }
-            if best.is_none_or(|(_, b)| metrics.xe_rms_m < b) {
-                best = Some((k, metrics.xe_rms_m));
-            }
-            if let Some(tolerance_m) = self.settings.stop_below_m
-                && metrics.xe_rms_m < tolerance_m
-            {
-                report.converged = Some(Converged { iteration: k, xe_rms_m: metrics.xe_rms_m, tolerance_m });
-                break;
-            }
-            let data = IterationData {
-                iteration: k,
-                output_error: &record.output_error,
-                psi: &psi,
-                feedforward: &record.feedforward,
-                control: &record.control,
-            };
-            let mut probe = ProcessProbe {
-                process: &mut self.process,
-                record: None,
-                wait_periods: self.settings.wait_periods,
-                periods: &mut periods,
-            };
-            if let Err(error) = self.law.update_probing(&self.context, &data, &mut probe, &mut v) {
-                report.stop = Some(Stop { iteration: k, error });
-                break;
-            }
-        }
-        report.final_feedforward = v;
-        observer.observe_final(&report);
-        report
-    }
-}
-
-/// The loop's [`Probe`]: runs the process for a law's extra experiments and counts their periods.
-struct ProcessProbe<'a, P> {
-    process: &'a mut P,
-    record: Option<PeriodRecord>,
-    wait_periods: usize,
-    periods: &'a mut usize,
-}
-
-impl<P: RepetitiveProcess> Probe for ProcessProbe<'_, P> {
-    fn wait_periods(&self) -> usize {
-        self.wait_periods
-    }
-
-    fn run(&mut self, feedforward: &[f64], periods: usize) -> Result<Vec<f64>> {
-        let n = self.process.samples_per_period();
-        super::basic::check_len("probe feedforward", n, feedforward.len())?;
         let dim = self.process.state_dim();
-        let record = self.record.get_or_insert_with(|| PeriodRecord::with_capacity(n, dim));
-        for _ in 0..periods.max(1) {
-            self.process.run_period(feedforward, record)?;
-            *self.periods += 1;
+        let mut core = match LearningCore::new(&mut self.law, &mut self.inversion, self.context, self.settings, dim) {
+            Ok(core) => core,
+            Err(error) => {
+                // The settings were checked in `new`; kept for a loop whose fields were changed since.
+                let stop = Stop { iteration: 0, error };
+                let report = RunReport {
+                    iterations: Vec::new(),
+                    stop: Some(stop.clone()),
+                    converged: None,
+                    final_feedforward: Vec::new(),
+                    periods: Vec::new(),
+                    reason: Some(StopReason::LawFailed(stop)),
+                };
+                observer.observe_final(&report);
+                return report;
+            }
+        };
+        if !core.is_learning() {
+            observer.observe_final(core.report());
         }
-        Ok(record.output_error.clone())
+        while core.is_learning() {
+            let (feedforward, record) = core.period_buffers();
+            match self.process.run_period(feedforward, record) {
+                Ok(()) => core.end_of_period(observer),
+                Err(error) => core.process_failed(error, observer),
+            }
+        }
+        core.finish(observer)
     }
 }

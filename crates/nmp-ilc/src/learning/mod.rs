@@ -5,6 +5,7 @@
 //! plots: the numerics never write files) and asks the [`LearningLaw`] for the next feedforward.
 
 mod basic;
+mod controller;
 mod executor;
 mod harmonic;
 mod laws;
@@ -12,6 +13,8 @@ pub(crate) mod spec;
 mod standard;
 
 pub use basic::{ModelInverseLaw, NaiveLaw, NoLearning, WithInitialFeedforward};
+pub(crate) use controller::write_sample;
+pub use controller::{LearningController, LearningCore, StopReason, UpdateMode};
 pub use executor::{
     Converged, IterationMetrics, IterationRecord, LearningLoop, LoopSettings, NoObserver, Observer, RunReport, Stop,
 };
@@ -108,8 +111,43 @@ pub trait LearningLaw {
         Vec::new()
     }
 
-    /// As [`LearningLaw::update`], with `probe` to run extra experiments first; the loop calls this one. The
-    /// default ignores the probe (every law that learns from the iterations alone).
+    /// Starts the update of v^k (Algorithm 1, S5) as a sequence of stages, so that a law may ask for probe
+    /// experiments between them without blocking the loop: write v^{k+1} into `feedforward` and return
+    /// [`UpdateStep::Done`], or write a probe's feedforward into `probe_feedforward` and return
+    /// [`UpdateStep::Probe`]; the loop then applies it for n_k + 1 periods and calls
+    /// [`LearningLaw::continue_update`] with e_y of the last. The default is one stage, [`LearningLaw::update`].
+    ///
+    /// # Errors
+    /// As [`LearningLaw::update`].
+    fn begin_update(
+        &mut self,
+        context: &LearningContext,
+        data: &IterationData<'_>,
+        feedforward: &mut [f64],
+        _probe_feedforward: &mut [f64],
+    ) -> Result<UpdateStep> {
+        self.update(context, data, feedforward)?;
+        Ok(UpdateStep::Done)
+    }
+
+    /// Continues a staged update after the probe it asked for; `probe_error` is e_y over the probe's last
+    /// period. `data` is the iteration's, as in [`LearningLaw::begin_update`].
+    ///
+    /// # Errors
+    /// [`crate::Error::ProbeRequired`] for a law that never probes (the default); the law's errors.
+    fn continue_update(
+        &mut self,
+        _context: &LearningContext,
+        _data: &IterationData<'_>,
+        _probe_error: &[f64],
+        _feedforward: &mut [f64],
+        _probe_feedforward: &mut [f64],
+    ) -> Result<UpdateStep> {
+        Err(crate::Error::ProbeRequired { law: self.name() })
+    }
+
+    /// The whole staged update with a blocking `probe` ([`LearningLaw::begin_update`], then
+    /// [`LearningLaw::continue_update`] after every probe the law asks for).
     ///
     /// # Errors
     /// As [`LearningLaw::update`], and the probe's errors.
@@ -117,38 +155,80 @@ pub trait LearningLaw {
         &mut self,
         context: &LearningContext,
         data: &IterationData<'_>,
-        _probe: &mut dyn Probe,
+        probe: &mut dyn Probe,
         feedforward: &mut [f64],
     ) -> Result<()> {
-        self.update(context, data, feedforward)
+        let mut probe_feedforward = vec![0.0; feedforward.len()];
+        let mut step = self.begin_update(context, data, feedforward, &mut probe_feedforward)?;
+        while step == UpdateStep::Probe {
+            let measured = probe.run(&probe_feedforward, probe.wait_periods() + 1)?;
+            step = self.continue_update(context, data, &measured, feedforward, &mut probe_feedforward)?;
+        }
+        Ok(())
     }
+}
+
+/// What a staged update asks for next ([`LearningLaw::begin_update`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum UpdateStep {
+    /// v^{k+1} is in the feedforward buffer.
+    Done,
+    /// Apply the probe feedforward for n_k + 1 periods and continue with e_y of the last.
+    Probe,
+}
+
+macro_rules! forward_law {
+    () => {
+        fn name(&self) -> &'static str {
+            (**self).name()
+        }
+
+        fn initialize(&mut self, context: &LearningContext, feedforward: &mut [f64]) -> Result<()> {
+            (**self).initialize(context, feedforward)
+        }
+
+        fn update(
+            &mut self,
+            context: &LearningContext,
+            data: &IterationData<'_>,
+            feedforward: &mut [f64],
+        ) -> Result<()> {
+            (**self).update(context, data, feedforward)
+        }
+
+        fn begin_update(
+            &mut self,
+            context: &LearningContext,
+            data: &IterationData<'_>,
+            feedforward: &mut [f64],
+            probe_feedforward: &mut [f64],
+        ) -> Result<UpdateStep> {
+            (**self).begin_update(context, data, feedforward, probe_feedforward)
+        }
+
+        fn continue_update(
+            &mut self,
+            context: &LearningContext,
+            data: &IterationData<'_>,
+            probe_error: &[f64],
+            feedforward: &mut [f64],
+            probe_feedforward: &mut [f64],
+        ) -> Result<UpdateStep> {
+            (**self).continue_update(context, data, probe_error, feedforward, probe_feedforward)
+        }
+
+        fn resolved_keys(&self) -> Vec<(&'static str, f64)> {
+            (**self).resolved_keys()
+        }
+    };
+}
+
+/// A borrowed law is a law (the loop lends its law to the learning controller for a run).
+impl<L: LearningLaw + ?Sized> LearningLaw for &mut L {
+    forward_law!();
 }
 
 /// A boxed law is a law, so `LearningLoop<_, Box<dyn LearningLaw + Send>>` runs a law chosen at run time.
 impl<L: LearningLaw + ?Sized> LearningLaw for Box<L> {
-    fn name(&self) -> &'static str {
-        (**self).name()
-    }
-
-    fn initialize(&mut self, context: &LearningContext, feedforward: &mut [f64]) -> Result<()> {
-        (**self).initialize(context, feedforward)
-    }
-
-    fn update(&mut self, context: &LearningContext, data: &IterationData<'_>, feedforward: &mut [f64]) -> Result<()> {
-        (**self).update(context, data, feedforward)
-    }
-
-    fn update_probing(
-        &mut self,
-        context: &LearningContext,
-        data: &IterationData<'_>,
-        probe: &mut dyn Probe,
-        feedforward: &mut [f64],
-    ) -> Result<()> {
-        (**self).update_probing(context, data, probe, feedforward)
-    }
-
-    fn resolved_keys(&self) -> Vec<(&'static str, f64)> {
-        (**self).resolved_keys()
-    }
+    forward_law!();
 }

@@ -15,7 +15,7 @@ use std::sync::Arc;
 use num_complex::Complex64;
 
 use super::harmonic::Spectrum;
-use super::{IterationData, LearningContext, LearningLaw, Probe, basic::check_len};
+use super::{IterationData, LearningContext, LearningLaw, UpdateStep, basic::check_len};
 use crate::error::{Error, Result, positive};
 use crate::linear::{LinearDesign, SampledMap};
 
@@ -478,6 +478,19 @@ pub struct ModelFreeLaw {
     gamma: Option<f64>,
     probes: usize,
     previous_error_rms: f64,
+    pending: ModelFreeStage,
+}
+
+/// Where a staged update of [`ModelFreeLaw`] stands.
+#[derive(Debug, Clone, Default)]
+enum ModelFreeStage {
+    /// No update in progress.
+    #[default]
+    Idle,
+    /// The adjoint probe `v + alpha R e` is out.
+    Adjoint { alpha: f64, target: f64 },
+    /// The line-search probe `v + beta g` is out.
+    LineSearch { gradient: Vec<f64>, beta: f64 },
 }
 
 impl ModelFreeLaw {
@@ -500,7 +513,13 @@ impl ModelFreeLaw {
             positive("gamma", g)?;
         }
         positive("perturbation_scale", settings.perturbation_scale)?;
-        Ok(Self { settings, gamma: settings.gamma, probes: 0, previous_error_rms: f64::INFINITY })
+        Ok(Self {
+            settings,
+            gamma: settings.gamma,
+            probes: 0,
+            previous_error_rms: f64::INFINITY,
+            pending: ModelFreeStage::Idle,
+        })
     }
 
     /// The step in use: the configured one, or the measured one once iteration 0 has been probed.
@@ -513,10 +532,14 @@ impl ModelFreeLaw {
         self.probes
     }
 
-    fn probe(&mut self, probe: &mut dyn Probe, v: &[f64], direction: &[f64], scale: f64) -> Result<Vec<f64>> {
-        let input: Vec<f64> = v.iter().zip(direction).map(|(a, d)| a + scale * d).collect();
+    /// Writes the probe `v + scale direction` and counts it.
+    fn probe(&mut self, v: &[f64], direction: &[f64], scale: f64, probe_feedforward: &mut [f64]) -> Result<UpdateStep> {
+        check_len("probe feedforward", v.len(), probe_feedforward.len())?;
+        for ((p, a), d) in probe_feedforward.iter_mut().zip(v).zip(direction) {
+            *p = a + scale * d;
+        }
         self.probes += 1;
-        probe.run(&input, probe.wait_periods() + 1)
+        Ok(UpdateStep::Probe)
     }
 }
 
@@ -538,6 +561,7 @@ impl LearningLaw for ModelFreeLaw {
         self.gamma = self.settings.gamma;
         self.probes = 0;
         self.previous_error_rms = f64::INFINITY;
+        self.pending = ModelFreeStage::Idle;
         feedforward.fill(0.0);
         Ok(())
     }
@@ -551,71 +575,103 @@ impl LearningLaw for ModelFreeLaw {
         Err(Error::ProbeRequired { law: "model-free" })
     }
 
-    fn update_probing(
+    fn begin_update(
         &mut self,
         context: &LearningContext,
         data: &IterationData<'_>,
-        probe: &mut dyn Probe,
         feedforward: &mut [f64],
-    ) -> Result<()> {
+        probe_feedforward: &mut [f64],
+    ) -> Result<UpdateStep> {
         check_data(context, data, feedforward)?;
+        self.pending = ModelFreeStage::Idle;
         let e = data.output_error;
         let v = data.feedforward;
         let e_rms = rms(e);
         if e_rms == 0.0 {
             feedforward.copy_from_slice(v);
-            return Ok(());
+            return Ok(UpdateStep::Done);
         }
-        let degenerate =
-            |reason: String| Error::DegenerateProbe { law: "model-free", iteration: data.iteration, reason };
         let v_rms = rms(v);
         let u_rms = rms(data.control);
         // The probe's RMS: relative to the largest of v's, u's and e_y's (one unit of v per unit of e_y), so a
         // probe from v = 0, where u may be zero too, still stands above the integration's rounding.
         let reference = v_rms.max(u_rms).max(e_rms);
         if !reference.is_finite() {
-            return Err(degenerate(format!("the probe's reference scale is {reference}")));
+            return Err(degenerate(data.iteration, format!("the probe's reference scale is {reference}")));
         }
         let target = self.settings.perturbation_scale * reference;
         // The adjoint experiment: G^T e = R (e(v + alpha R e) - e) / alpha.
-        let direction = flip(e);
         let alpha = target / e_rms;
-        let measured = self.probe(probe, v, &direction, alpha)?;
-        check_len("probe output_error", e.len(), measured.len())?;
-        let diff: Vec<f64> = measured.iter().zip(e).map(|(p, q)| (p - q) / alpha).collect();
-        let gradient = flip(&diff);
-        // Safeguard: a fixed step that makes ||e_y|| grow is too long for some harmonic of the true map
-        // (|1 - gamma |G_true|^2| > 1, e.g. a resonance the line search did not weigh): halve it.
-        if e_rms > self.previous_error_rms
-            && let Some(g) = self.gamma.as_mut()
-        {
-            *g *= 0.5;
-        }
-        self.previous_error_rms = e_rms;
-        let gamma = match self.gamma {
-            Some(g) => g,
-            None => {
-                // Line search on the true plant: G g from one more probe, gamma = <e, G g> / ||G g||^2.
-                let g_rms = rms(&gradient);
-                if !(g_rms.is_finite() && g_rms > 0.0) {
-                    return Err(degenerate(format!("the measured gradient has RMS {g_rms}")));
+        self.pending = ModelFreeStage::Adjoint { alpha, target };
+        self.probe(v, &flip(e), alpha, probe_feedforward)
+    }
+
+    fn continue_update(
+        &mut self,
+        _context: &LearningContext,
+        data: &IterationData<'_>,
+        probe_error: &[f64],
+        feedforward: &mut [f64],
+        probe_feedforward: &mut [f64],
+    ) -> Result<UpdateStep> {
+        let e = data.output_error;
+        let v = data.feedforward;
+        check_len("probe output_error", e.len(), probe_error.len())?;
+        match std::mem::take(&mut self.pending) {
+            ModelFreeStage::Idle => Err(Error::ProbeRequired { law: "model-free" }),
+            ModelFreeStage::Adjoint { alpha, target } => {
+                let diff: Vec<f64> = probe_error.iter().zip(e).map(|(p, q)| (p - q) / alpha).collect();
+                let gradient = flip(&diff);
+                // Safeguard: a fixed step that makes ||e_y|| grow is too long for some harmonic of the true map
+                // (|1 - gamma |G_true|^2| > 1, e.g. a resonance the line search did not weigh): halve it.
+                let e_rms = rms(e);
+                if e_rms > self.previous_error_rms
+                    && let Some(g) = self.gamma.as_mut()
+                {
+                    *g *= 0.5;
                 }
-                let beta = target / g_rms;
-                let response = self.probe(probe, v, &gradient, beta)?;
-                let gg: Vec<f64> = response.iter().zip(e).map(|(p, q)| (p - q) / beta).collect();
+                self.previous_error_rms = e_rms;
+                match self.gamma {
+                    Some(gamma) => {
+                        step_along(feedforward, v, &gradient, gamma);
+                        Ok(UpdateStep::Done)
+                    }
+                    None => {
+                        // Line search on the true plant: G g from one more probe, gamma = <e, G g> / ||G g||^2.
+                        let g_rms = rms(&gradient);
+                        if !(g_rms.is_finite() && g_rms > 0.0) {
+                            return Err(degenerate(data.iteration, format!("the measured gradient has RMS {g_rms}")));
+                        }
+                        let beta = target / g_rms;
+                        let step = self.probe(v, &gradient, beta, probe_feedforward)?;
+                        self.pending = ModelFreeStage::LineSearch { gradient, beta };
+                        Ok(step)
+                    }
+                }
+            }
+            ModelFreeStage::LineSearch { gradient, beta } => {
+                let gg: Vec<f64> = probe_error.iter().zip(e).map(|(p, q)| (p - q) / beta).collect();
                 let num: f64 = e.iter().zip(&gg).map(|(a, b)| a * b).sum();
                 let den: f64 = gg.iter().map(|b| b * b).sum();
                 let g = num / den;
                 if !(g.is_finite() && g > 0.0) {
-                    return Err(degenerate(format!("the line search gave gamma = {g}")));
+                    return Err(degenerate(data.iteration, format!("the line search gave gamma = {g}")));
                 }
                 self.gamma = Some(g);
-                g
+                step_along(feedforward, v, &gradient, g);
+                Ok(UpdateStep::Done)
             }
-        };
-        for ((out, a), g) in feedforward.iter_mut().zip(v).zip(&gradient) {
-            *out = a - gamma * g;
         }
-        Ok(())
+    }
+}
+
+fn degenerate(iteration: usize, reason: String) -> Error {
+    Error::DegenerateProbe { law: "model-free", iteration, reason }
+}
+
+/// `out = v - gamma g`.
+fn step_along(out: &mut [f64], v: &[f64], gradient: &[f64], gamma: f64) {
+    for ((o, a), g) in out.iter_mut().zip(v).zip(gradient) {
+        *o = a - gamma * g;
     }
 }

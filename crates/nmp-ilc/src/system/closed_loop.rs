@@ -4,7 +4,8 @@
 use super::{GeneralController, SmoothPlant, Workspace};
 use crate::error::{Error, Result, positive};
 use crate::reference::PeriodicReference;
-use crate::simulation::{PeriodRecord, RepetitiveProcess, SimulationSettings, samples_per_period};
+use crate::sampled::{Sample, SampledController, SampledPlant, check_region};
+use crate::simulation::{PeriodRecord, RepetitiveProcess, SimulationSettings, run_sampled_period, samples_per_period};
 
 /// `[p_d, p_d', .., p_d^(order)]` of the reference at `t_s`.
 ///
@@ -26,61 +27,33 @@ pub(crate) fn reference_derivatives(reference: &PeriodicReference, t_s: f64, out
 /// as much as the rest of a sample; a sign change shows up within this many control periods).
 pub const INPUT_GAIN_CHECK_SAMPLES: usize = 50;
 
-/// The true plant `P` under the controller designed on the nominal model `M`.
+/// The controller side of a general plant: `u = u_eq + K (z - z_eq) + v` of the nominal design on the
+/// measured state, the redefined output from the model's exact Lie derivatives, the tracking error of the
+/// model's output function and the design-region check on the model's excursion.
 #[derive(Debug, Clone)]
-pub struct GeneralClosedLoop<P, M> {
-    plant: P,
+pub struct SampledGeneralFeedback<M> {
     controller: GeneralController<M>,
     step_s: f64,
-    substeps: usize,
     max_excursion: f64,
+    excursion_name: String,
     reference_position: Vec<f64>,
     reference_output: Vec<f64>,
-    true_equilibrium_output: f64,
-    state: Vec<f64>,
-    stages: [Vec<f64>; 4],
-    trial: Vec<f64>,
     workspace: Workspace<f64>,
-    periods_done: u64,
 }
 
-impl<P: SmoothPlant, M: SmoothPlant> GeneralClosedLoop<P, M> {
-    /// Starts the plant at `initial_state` at t = 0 (reference phase 0). The reference is the tracked
-    /// output's excursion from its equilibrium value.
+impl<M: SmoothPlant> SampledGeneralFeedback<M> {
+    /// The controller side tracking `reference` (the tracked output's excursion from its equilibrium
+    /// value), sampled at `settings.step_s`.
     ///
     /// # Errors
-    /// A bad step, limit or initial state; a reference too rough for the relative degree; a singular mass
-    /// matrix at the initial state; the initial state outside the design region.
+    /// A bad step or limit; a reference too rough for the relative degree.
     pub fn new(
-        plant: P,
-        mut controller: GeneralController<M>,
+        controller: GeneralController<M>,
         reference: &PeriodicReference,
-        initial_state: Vec<f64>,
-        settings: SimulationSettings,
+        settings: &SimulationSettings,
     ) -> Result<Self> {
         let n = samples_per_period(reference.period_s(), settings.step_s)?;
         positive("max_excursion", settings.max_excursion)?;
-        if !(1..=crate::simulation::MAX_SUBSTEPS).contains(&settings.substeps) {
-            return Err(Error::InvalidParameter {
-                name: "substeps",
-                value: settings.substeps as f64,
-                requirement: "must be an integer in 1 ..= 1000",
-            });
-        }
-        let dim = plant.state_dim();
-        if initial_state.len() != dim || controller.model().state_dim() != dim {
-            return Err(Error::InvalidEquations {
-                key: "initial_state".into(),
-                message: format!(
-                    "has {} values; the plant has {dim} states and the model {}",
-                    initial_state.len(),
-                    controller.model().state_dim()
-                ),
-            });
-        }
-        if let Some(&bad) = initial_state.iter().find(|v| !v.is_finite()) {
-            return Err(Error::InvalidParameter { name: "initial_state", value: bad, requirement: "must be finite" });
-        }
         let h = settings.step_s;
         let r = controller.relative_degree();
         let mut derivatives = vec![0.0; r];
@@ -90,44 +63,21 @@ impl<P: SmoothPlant, M: SmoothPlant> GeneralClosedLoop<P, M> {
             reference_position.push(derivatives[0]);
             reference_output.push(controller.desired_output(&derivatives));
         }
-        let mut workspace = Workspace::default();
-        let true_equilibrium_output = plant.tracked_output(controller.equilibrium_state(), &mut workspace);
-        // The mass matrices must be regular at the initial state (plant and model).
-        let mut dz = vec![0.0; dim];
-        plant.vector_field(0.0, &initial_state, controller.equilibrium_input(), &mut dz, &mut workspace)?;
-        controller.redefined_output(&initial_state)?;
-        let mut sim = Self {
-            plant,
+        let excursion_name = controller.model().excursion_name();
+        Ok(Self {
             controller,
             step_s: h,
-            substeps: settings.substeps,
             max_excursion: settings.max_excursion,
+            excursion_name,
             reference_position,
             reference_output,
-            true_equilibrium_output,
-            stages: [vec![0.0; dim], vec![0.0; dim], vec![0.0; dim], vec![0.0; dim]],
-            trial: vec![0.0; dim],
-            state: initial_state,
-            workspace,
-            periods_done: 0,
-        };
-        sim.check(0.0)?;
-        Ok(sim)
-    }
-
-    /// The current plant state.
-    pub fn state(&self) -> &[f64] {
-        &self.state
+            workspace: Workspace::default(),
+        })
     }
 
     /// The controller.
     pub fn controller(&self) -> &GeneralController<M> {
         &self.controller
-    }
-
-    /// The true plant.
-    pub fn plant(&self) -> &P {
-        &self.plant
     }
 
     /// The desired tracked output p_d at the samples of one period (about the equilibrium output).
@@ -139,30 +89,103 @@ impl<P: SmoothPlant, M: SmoothPlant> GeneralClosedLoop<P, M> {
     pub fn reference_output(&self) -> &[f64] {
         &self.reference_output
     }
+}
 
-    fn check(&mut self, t_s: f64) -> Result<()> {
-        if !self.state.iter().all(|v| v.is_finite()) {
-            return Err(Error::NonFiniteState { t_s });
-        }
-        let ex = self.plant.excursion(&self.state, &mut self.workspace);
-        if ex > self.max_excursion {
-            return Err(Error::LeftDesignRegion {
-                t_s,
-                quantity: self.plant.excursion_name(),
-                value: ex,
-                limit: self.max_excursion,
-            });
-        }
-        Ok(())
+impl<M: SmoothPlant> SampledController for SampledGeneralFeedback<M> {
+    fn samples_per_period(&self) -> usize {
+        self.reference_output.len()
     }
 
-    /// One control period of the true plant from `t_s` with `u` held: `substeps` RK4 steps.
-    fn advance(&mut self, t_s: f64, u: f64) -> Result<()> {
-        let h = self.step_s / self.substeps as f64;
-        for j in 0..self.substeps {
-            self.rk4_step(t_s + j as f64 * h, u, h)?;
+    fn step_s(&self) -> f64 {
+        self.step_s
+    }
+
+    fn state_dim(&self) -> usize {
+        self.controller.model().state_dim()
+    }
+
+    fn evaluate(&mut self, sample: u64, z: &[f64], v: f64) -> Result<Sample> {
+        let t = sample as f64 * self.step_s;
+        if !z.iter().all(|x| x.is_finite()) {
+            return Err(Error::NonFiniteState { t_s: t });
         }
-        Ok(())
+        let excursion = self.controller.model().excursion(z, &mut self.workspace);
+        check_region(t, z, excursion, self.max_excursion, &self.excursion_name)?;
+        let u = self.controller.control(z, v);
+        let y = self.controller.redefined_output(z).map_err(|e| e.at_time(t))?;
+        if sample.is_multiple_of(INPUT_GAIN_CHECK_SAMPLES as u64) {
+            self.controller.check_input_gain(t, z, u)?;
+        }
+        let i = (sample % self.reference_output.len() as u64) as usize;
+        let p = self.controller.model().tracked_output(z, &mut self.workspace);
+        Ok(Sample {
+            control: u,
+            output_error: y - self.reference_output[i],
+            tracking_error: p - self.controller.equilibrium_output() - self.reference_position[i],
+            excursion,
+        })
+    }
+
+    fn check(&mut self, sample: u64, z: &[f64]) -> Result<()> {
+        let t = sample as f64 * self.step_s;
+        if !z.iter().all(|x| x.is_finite()) {
+            return Err(Error::NonFiniteState { t_s: t });
+        }
+        let excursion = self.controller.model().excursion(z, &mut self.workspace);
+        check_region(t, z, excursion, self.max_excursion, &self.excursion_name)
+    }
+}
+
+/// A simulated general plant: its state, integrated over each control period by `substeps` RK4 steps with
+/// the input held (zero-order hold).
+#[derive(Debug, Clone)]
+pub struct SimulatedSmoothPlant<P> {
+    plant: P,
+    state: Vec<f64>,
+    step_s: f64,
+    substeps: usize,
+    stages: [Vec<f64>; 4],
+    trial: Vec<f64>,
+    workspace: Workspace<f64>,
+}
+
+impl<P: SmoothPlant> SimulatedSmoothPlant<P> {
+    /// `plant` at `initial_state` (t = 0).
+    ///
+    /// # Errors
+    /// A state of the wrong length or not finite; a bad step or number of substeps.
+    pub fn new(plant: P, initial_state: Vec<f64>, step_s: f64, substeps: usize) -> Result<Self> {
+        positive("step_s", step_s)?;
+        crate::simulation::check_substeps(substeps)?;
+        let dim = plant.state_dim();
+        if initial_state.len() != dim {
+            return Err(Error::InvalidEquations {
+                key: "initial_state".into(),
+                message: format!("has {} values; the plant has {dim} states", initial_state.len()),
+            });
+        }
+        if let Some(&bad) = initial_state.iter().find(|v| !v.is_finite()) {
+            return Err(Error::InvalidParameter { name: "initial_state", value: bad, requirement: "must be finite" });
+        }
+        Ok(Self {
+            plant,
+            state: initial_state,
+            step_s,
+            substeps,
+            stages: [vec![0.0; dim], vec![0.0; dim], vec![0.0; dim], vec![0.0; dim]],
+            trial: vec![0.0; dim],
+            workspace: Workspace::default(),
+        })
+    }
+
+    /// The true plant.
+    pub fn plant(&self) -> &P {
+        &self.plant
+    }
+
+    /// The current state.
+    pub fn state(&self) -> &[f64] {
+        &self.state
     }
 
     /// One RK4 step of the true plant from `t_s` over `h` with `u` held.
@@ -188,66 +211,126 @@ impl<P: SmoothPlant, M: SmoothPlant> GeneralClosedLoop<P, M> {
         }
         Ok(())
     }
+}
 
-    fn sample(&mut self, i: usize, t: f64, v: f64, record: &mut PeriodRecord) -> Result<()> {
-        self.check(t)?;
-        let z = &self.state;
-        let u = self.controller.control(z, v);
-        let with_time = |e: Error| e.at_time(t);
-        let y = self.controller.redefined_output(z).map_err(with_time)?;
-        if (self.periods_done as usize * self.reference_output.len() + i).is_multiple_of(INPUT_GAIN_CHECK_SAMPLES) {
-            self.controller.check_input_gain(t, &self.state, u)?;
+impl<P: SmoothPlant> SampledPlant for SimulatedSmoothPlant<P> {
+    fn state_dim(&self) -> usize {
+        self.state.len()
+    }
+
+    fn measurement(&self) -> &[f64] {
+        &self.state
+    }
+
+    fn hold(&mut self, sample: u64, u: f64) -> Result<()> {
+        let t = sample as f64 * self.step_s;
+        let h = self.step_s / self.substeps as f64;
+        for j in 0..self.substeps {
+            self.rk4_step(t + j as f64 * h, u, h).map_err(|e| e.at_time(t))?;
         }
-        let z = &self.state;
-        let n = z.len();
-        record.output_error[i] = y - self.reference_output[i];
-        record.tracking_error[i] = self.plant.tracked_output(z, &mut self.workspace)
-            - self.true_equilibrium_output
-            - self.reference_position[i];
-        record.excursion[i] = self.plant.excursion(z, &mut self.workspace);
-        record.control[i] = u;
-        record.feedforward[i] = v;
-        record.states[i * n..(i + 1) * n].copy_from_slice(z);
-        self.advance(t, u).map_err(with_time)
+        Ok(())
+    }
+}
+
+/// The true plant `P` under the controller designed on the nominal model `M`: a [`SimulatedSmoothPlant`]
+/// and a [`SampledGeneralFeedback`].
+#[derive(Debug, Clone)]
+pub struct GeneralClosedLoop<P, M> {
+    plant: SimulatedSmoothPlant<P>,
+    feedback: SampledGeneralFeedback<M>,
+    periods_done: u64,
+}
+
+impl<P: SmoothPlant, M: SmoothPlant> GeneralClosedLoop<P, M> {
+    /// Starts the plant at `initial_state` at t = 0 (reference phase 0). The reference is the tracked
+    /// output's excursion from its equilibrium value.
+    ///
+    /// # Errors
+    /// A bad step, limit or initial state; a reference too rough for the relative degree; a singular mass
+    /// matrix at the initial state; the initial state outside the design region.
+    pub fn new(
+        plant: P,
+        mut controller: GeneralController<M>,
+        reference: &PeriodicReference,
+        initial_state: Vec<f64>,
+        settings: SimulationSettings,
+    ) -> Result<Self> {
+        samples_per_period(reference.period_s(), settings.step_s)?;
+        positive("max_excursion", settings.max_excursion)?;
+        let dim = plant.state_dim();
+        if initial_state.len() != dim || controller.model().state_dim() != dim {
+            return Err(Error::InvalidEquations {
+                key: "initial_state".into(),
+                message: format!(
+                    "has {} values; the plant has {dim} states and the model {}",
+                    initial_state.len(),
+                    controller.model().state_dim()
+                ),
+            });
+        }
+        let plant = SimulatedSmoothPlant::new(plant, initial_state, settings.step_s, settings.substeps)?;
+        // The mass matrices must be regular at the initial state (plant and model).
+        let mut dz = vec![0.0; dim];
+        let mut ws = Workspace::default();
+        let z0 = plant.state().to_vec();
+        plant.plant().vector_field(0.0, &z0, controller.equilibrium_input(), &mut dz, &mut ws)?;
+        controller.redefined_output(&z0)?;
+        let mut feedback = SampledGeneralFeedback::new(controller, reference, &settings)?;
+        // The initial state inside the design region.
+        let excursion = plant.plant().excursion(&z0, &mut ws);
+        check_region(0.0, &z0, excursion, settings.max_excursion, &feedback.excursion_name)?;
+        feedback.workspace = ws;
+        Ok(Self { plant, feedback, periods_done: 0 })
+    }
+
+    /// The current plant state.
+    pub fn state(&self) -> &[f64] {
+        self.plant.state()
+    }
+
+    /// The controller.
+    pub fn controller(&self) -> &GeneralController<M> {
+        self.feedback.controller()
+    }
+
+    /// The true plant.
+    pub fn plant(&self) -> &P {
+        self.plant.plant()
+    }
+
+    /// The desired tracked output p_d at the samples of one period (about the equilibrium output).
+    pub fn reference_position(&self) -> &[f64] {
+        self.feedback.reference_position()
+    }
+
+    /// The desired redefined output y_d at the samples of one period.
+    pub fn reference_output(&self) -> &[f64] {
+        self.feedback.reference_output()
+    }
+
+    /// The two sides: the controller side and the simulated plant.
+    pub fn into_parts(self) -> (SampledGeneralFeedback<M>, SimulatedSmoothPlant<P>) {
+        (self.feedback, self.plant)
     }
 }
 
 impl<P: SmoothPlant, M: SmoothPlant> RepetitiveProcess for GeneralClosedLoop<P, M> {
     fn samples_per_period(&self) -> usize {
-        self.reference_output.len()
+        self.feedback.samples_per_period()
     }
 
     fn step_s(&self) -> f64 {
-        self.step_s
+        self.feedback.step_s
     }
 
     fn state_dim(&self) -> usize {
-        self.state.len()
+        self.plant.state_dim()
     }
 
     fn run_period(&mut self, feedforward: &[f64], record: &mut PeriodRecord) -> Result<()> {
-        let n = self.reference_output.len();
-        let dim = self.state.len();
-        if feedforward.len() != n {
-            record.truncate(0);
-            return Err(Error::LengthMismatch { what: "feedforward", expected: n, got: feedforward.len() });
-        }
-        if record.len() != n || record.state_dim != dim || record.states.len() != n * dim {
-            *record = PeriodRecord::with_capacity(n, dim);
-        }
-        let h = self.step_s;
-        let first = self.periods_done * n as u64;
-        record.start_time_s = first as f64 * h;
-        record.step_s = h;
-        for (i, &v) in feedforward.iter().enumerate() {
-            let t = (first + i as u64) as f64 * h;
-            if let Err(e) = self.sample(i, t, v, record) {
-                record.truncate(i);
-                return Err(e);
-            }
-        }
+        let first = self.periods_done * self.feedback.samples_per_period() as u64;
+        run_sampled_period(&mut self.feedback, &mut self.plant, first, feedforward, record)?;
         self.periods_done += 1;
-        let t_end = self.periods_done as f64 * n as f64 * h;
-        self.check(t_end)
+        Ok(())
     }
 }

@@ -5,14 +5,14 @@ use std::sync::Arc;
 
 use num_complex::Complex64;
 
-use super::{GeneralClosedLoop, GeneralController, SmoothPlant};
+use super::{GeneralClosedLoop, GeneralController, SampledGeneralFeedback, SimulatedSmoothPlant, SmoothPlant};
 use crate::error::{Error, Result};
 use crate::experiment::{ReferenceSpec, SimulationSpec};
 use crate::inversion::StableInversion;
 use crate::learning::spec::{LawInputs, build_law};
 use crate::learning::{
-    HarmonicInverseLaw, HarmonicInverseSettings, InitialFeedforward, LawSpec, LearningLaw, LearningLoop, LoopSettings,
-    NoObserver, NominalMap, NominalMapKind, NominalPlantMap, Observer, RunReport,
+    HarmonicInverseLaw, HarmonicInverseSettings, InitialFeedforward, LawSpec, LearningController, LearningLaw,
+    LearningLoop, LoopSettings, NoObserver, NominalMap, NominalMapKind, NominalPlantMap, Observer, RunReport,
 };
 use crate::linear::VectorStableInversion;
 use crate::reference::PeriodicReference;
@@ -135,6 +135,44 @@ impl<P: SmoothPlant, M: SmoothPlant> GeneralExperiment<P, M> {
             self.initial_state.clone(),
             self.settings(),
         )
+    }
+
+    /// The controller side alone (the nominal design and the reference), for a caller's own loop.
+    ///
+    /// # Errors
+    /// Any invalid part (design, reference, step).
+    pub fn sampled_controller(&self) -> Result<SampledGeneralFeedback<M>> {
+        SampledGeneralFeedback::new(self.controller()?, &self.reference()?, &self.settings())
+    }
+
+    /// The true plant alone, simulated, at z(0) (t = 0).
+    ///
+    /// # Errors
+    /// A bad initial state, step or number of substeps.
+    pub fn simulated_plant(&self) -> Result<SimulatedSmoothPlant<P>> {
+        SimulatedSmoothPlant::new(
+            self.plant.clone(),
+            self.initial_state.clone(),
+            self.simulation.step_s,
+            self.simulation.substeps,
+        )
+    }
+
+    /// The step API: the learning controller with `law`, fed one measurement per control period
+    /// ([`LearningController::step`]); synchronous updates.
+    ///
+    /// # Errors
+    /// Any invalid part.
+    pub fn learning_controller<L: LearningLaw>(
+        &self,
+        law: L,
+    ) -> Result<LearningController<SampledGeneralFeedback<M>, L, VectorStableInversion>> {
+        let feedback = self.sampled_controller()?;
+        let design = feedback.controller().design();
+        let mut inversion = design.inversion();
+        inversion.prepare(self.simulation.step_s)?;
+        let map = (design.b0(), design.rho());
+        LearningController::new(feedback, law, inversion, map, self.loop_settings())
     }
 
     /// Loop settings.

@@ -22,7 +22,7 @@ mod controller;
 mod equations;
 mod experiment;
 
-pub use closed_loop::GeneralClosedLoop;
+pub use closed_loop::{GeneralClosedLoop, SampledGeneralFeedback, SimulatedSmoothPlant};
 pub use controller::GeneralController;
 pub use equations::{EquationsForm, EquationsPlant, EquationsSpec};
 pub use experiment::GeneralExperiment;

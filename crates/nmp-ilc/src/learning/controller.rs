@@ -1,0 +1,882 @@
+//! Algorithm 1 as a state machine fed one period (or one sample) at a time.
+//!
+//! [`LearningCore`] is the one implementation of the iterations: the feedforward of the period to come,
+//! the wait periods n_k, the record of the last period, the inversion (21) and the law's update at the period
+//! boundary, probes, metrics and stop reasons. [`crate::LearningLoop::run`] drives it with whole simulated
+//! periods; [`LearningController`] drives it sample by sample from measurements (a rig, a simulator).
+//!
+//! The update is synchronous by default: computed in the step that closes the recorded period, so the next
+//! period already applies v^{k+1}. In real-time mode it runs on a worker thread while the plant goes on: v is
+//! double-buffered, v^{k+1} is swapped in at the first period boundary after it arrives, and every period that
+//! ran with the old v counts as one of the n_k wait periods of the next iteration (so n_k >= 1 is required).
+
+use std::sync::mpsc::{Receiver, SyncSender, TryRecvError, sync_channel};
+use std::thread::JoinHandle;
+
+use super::executor::{Converged, IterationMetrics, IterationRecord, LoopSettings, Observer, RunReport, Stop};
+use super::{IterationData, LearningContext, LearningLaw, UpdateStep};
+use crate::error::{Error, Result};
+use crate::inversion::StableInversion;
+use crate::sampled::SampledController;
+use crate::simulation::PeriodRecord;
+
+/// Why learning stopped: not an error (a converged run, a spent budget), or the error that ended it.
+#[derive(Debug, Clone, PartialEq)]
+pub enum StopReason {
+    /// ||x_e||_T fell below [`LoopSettings::stop_below_m`].
+    Converged(Converged),
+    /// Every iteration of the budget ran; v^K is the final feedforward.
+    IterationBudget {
+        /// The iterations run.
+        iterations: usize,
+    },
+    /// The measured state left the design region (or became non-finite), or the model failed on it.
+    LeftDesignRegion(Stop),
+    /// The plant side failed (an external plant that sent a bad line, exited or did not answer).
+    PlantFailed(Stop),
+    /// ||x_e||_T grew above the divergence factor times the best so far.
+    Diverged(Stop),
+    /// The inversion or the learning law failed.
+    LawFailed(Stop),
+    /// An observer (or the caller, [`LearningController::request_stop`]) asked to stop.
+    Requested {
+        /// The iterations completed.
+        iterations: usize,
+    },
+}
+
+impl StopReason {
+    /// The error that ended the run, if it was one.
+    pub fn error(&self) -> Option<&Stop> {
+        match self {
+            Self::LeftDesignRegion(s) | Self::PlantFailed(s) | Self::Diverged(s) | Self::LawFailed(s) => Some(s),
+            _ => None,
+        }
+    }
+
+    /// A short name: `converged`, `budget`, `left-design-region`, `plant-failed`, `diverged`, `law-failed`,
+    /// `requested`.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Self::Converged(_) => "converged",
+            Self::IterationBudget { .. } => "budget",
+            Self::LeftDesignRegion(_) => "left-design-region",
+            Self::PlantFailed(_) => "plant-failed",
+            Self::Diverged(_) => "diverged",
+            Self::LawFailed(_) => "law-failed",
+            Self::Requested { .. } => "requested",
+        }
+    }
+
+    fn of_process_error(iteration: usize, error: Error) -> Self {
+        let stop = Stop { iteration, error };
+        match stop.error {
+            Error::PlantFailed { .. } => Self::PlantFailed(stop),
+            _ => Self::LeftDesignRegion(stop),
+        }
+    }
+}
+
+/// When the update of v runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum UpdateMode {
+    /// In the step (or period) that closes the recorded period: v^{k+1} applies from the next period.
+    #[default]
+    Synchronous,
+    /// On a worker thread, every step bounded; needs n_k >= 1.
+    RealTime,
+}
+
+/// Which part of an update a job asks for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Stage {
+    /// The inversion (21) of the recorded e_y.
+    Invert,
+    /// The law's first stage.
+    Begin,
+    /// The law's next stage after a probe.
+    Continue,
+}
+
+/// The buffers of one update, moved to the worker and back (no allocation per update).
+#[derive(Debug)]
+struct UpdateBuffers {
+    /// The recorded period of the iteration being updated.
+    record: PeriodRecord,
+    /// The inversion's periodic solution.
+    eta: Vec<f64>,
+    /// psi^k.
+    psi: Vec<f64>,
+    /// v^{k+1} being computed.
+    next: Vec<f64>,
+    /// A probe's feedforward.
+    probe_feedforward: Vec<f64>,
+    /// e_y of a probe's last period.
+    probe_error: Vec<f64>,
+    /// The iteration k being updated.
+    iteration: usize,
+}
+
+impl UpdateBuffers {
+    fn new(samples: usize, state_dim: usize, components: usize) -> Self {
+        Self {
+            record: PeriodRecord::with_capacity(samples, state_dim),
+            eta: vec![0.0; samples * components],
+            psi: vec![0.0; samples],
+            next: vec![0.0; samples],
+            probe_feedforward: vec![0.0; samples],
+            probe_error: vec![0.0; samples],
+            iteration: 0,
+        }
+    }
+}
+
+/// Runs one stage of an update (on the caller's thread or the worker).
+fn run_stage<L: LearningLaw, I: StableInversion>(
+    law: &mut L,
+    inversion: &mut I,
+    context: &LearningContext,
+    stage: Stage,
+    b: &mut UpdateBuffers,
+) -> Result<UpdateStep> {
+    let UpdateBuffers { record, eta, psi, next, probe_feedforward, probe_error, iteration } = b;
+    if stage == Stage::Invert {
+        inversion.invert(&record.output_error, context.step_s, eta, psi)?;
+        return Ok(UpdateStep::Done);
+    }
+    let data = IterationData {
+        iteration: *iteration,
+        output_error: &record.output_error,
+        psi,
+        feedforward: &record.feedforward,
+        control: &record.control,
+    };
+    if stage == Stage::Begin {
+        next.copy_from_slice(&record.feedforward);
+        law.begin_update(context, &data, next, probe_feedforward)
+    } else {
+        law.continue_update(context, &data, probe_error, next, probe_feedforward)
+    }
+}
+
+type Job = (Stage, UpdateBuffers);
+type Reply = (Stage, Result<UpdateStep>, UpdateBuffers);
+
+/// Where the law and the inversion live.
+enum Engine<L, I> {
+    Inline {
+        law: L,
+        inversion: I,
+    },
+    Worker {
+        jobs: Option<SyncSender<Job>>,
+        replies: Receiver<Reply>,
+        handle: Option<JoinHandle<(L, I)>>,
+    },
+    /// Between a joined worker and nothing (after [`LearningCore::finish`] failed to get the law back).
+    Gone,
+}
+
+impl<L, I> std::fmt::Debug for Engine<L, I> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Self::Inline { .. } => "Inline",
+            Self::Worker { .. } => "Worker",
+            Self::Gone => "Gone",
+        })
+    }
+}
+
+/// What the core does in the period now running.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Activity {
+    /// Applying v; `recording` if this period is the recorded one of the iteration.
+    Running { recording: bool },
+    /// Applying a probe feedforward; `remaining` periods including this one.
+    Probing { remaining: usize },
+    /// Learning has stopped; v is applied without recording.
+    Stopped,
+}
+
+/// Where the update of v stands.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Update {
+    /// None in progress.
+    Idle,
+    /// A stage is with the worker.
+    InFlight,
+    /// A probe was asked for; it starts at the next boundary.
+    ProbeAsked,
+    /// v^{k+1} is ready; it is swapped in at the next boundary.
+    Ready,
+}
+
+/// Algorithm 1 as a state machine over periods (see the module docs).
+#[derive(Debug)]
+pub struct LearningCore<L, I> {
+    engine: Engine<L, I>,
+    context: LearningContext,
+    settings: LoopSettings,
+    mode: UpdateMode,
+    /// The feedforward applied, v^k.
+    feedforward: Vec<f64>,
+    /// The period being recorded now.
+    record: PeriodRecord,
+    /// The update's buffers while they are here (None while with the worker).
+    buffers: Option<UpdateBuffers>,
+    activity: Activity,
+    update: Update,
+    /// The iteration whose periods run now (the next one recorded).
+    iteration: usize,
+    /// Wait periods completed in this iteration.
+    waits: usize,
+    best: Option<(usize, f64)>,
+    periods: usize,
+    report: RunReport,
+    reason: Option<StopReason>,
+    stop_requested: bool,
+}
+
+impl<L: LearningLaw, I: StableInversion> LearningCore<L, I> {
+    /// A core with the update on the caller's thread; v^0 from the law.
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] for a bad divergence factor or tolerance; a law that cannot start stops
+    /// the core at once ([`StopReason::LawFailed`]) instead.
+    pub fn new(
+        law: L,
+        inversion: I,
+        context: LearningContext,
+        settings: LoopSettings,
+        state_dim: usize,
+    ) -> Result<Self> {
+        check_settings(&settings)?;
+        let n = context.samples;
+        let components = inversion.components();
+        let mut core = Self {
+            engine: Engine::Inline { law, inversion },
+            context,
+            settings,
+            mode: UpdateMode::Synchronous,
+            feedforward: vec![0.0; n],
+            record: PeriodRecord::with_capacity(n, state_dim),
+            buffers: Some(UpdateBuffers::new(n, state_dim, components)),
+            activity: Activity::Running { recording: settings.wait_periods == 0 },
+            update: Update::Idle,
+            iteration: 0,
+            waits: 0,
+            best: None,
+            periods: 0,
+            report: RunReport {
+                iterations: Vec::with_capacity(settings.iterations.min(1 << 16)),
+                stop: None,
+                converged: None,
+                final_feedforward: Vec::new(),
+                periods: Vec::with_capacity(settings.iterations.min(1 << 16)),
+                reason: None,
+            },
+            reason: None,
+            stop_requested: false,
+        };
+        let Engine::Inline { law, .. } = &mut core.engine else { unreachable!("built inline") };
+        if let Err(error) = law.initialize(&core.context, &mut core.feedforward) {
+            core.stop(StopReason::LawFailed(Stop { iteration: 0, error }));
+        } else if settings.iterations == 0 {
+            core.stop(StopReason::IterationBudget { iterations: 0 });
+        }
+        Ok(core)
+    }
+
+    /// The learning context (h, N, b0, rho).
+    pub fn context(&self) -> &LearningContext {
+        &self.context
+    }
+
+    /// The feedforward of the period now running (v^k, or a probe's).
+    pub fn period_feedforward(&self) -> &[f64] {
+        match (self.activity, &self.buffers) {
+            (Activity::Probing { .. }, Some(b)) => &b.probe_feedforward,
+            _ => &self.feedforward,
+        }
+    }
+
+    /// The feedforward of the period now running and the record to fill.
+    pub fn period_buffers(&mut self) -> (&[f64], &mut PeriodRecord) {
+        match (self.activity, &self.buffers) {
+            (Activity::Probing { .. }, Some(b)) => (&b.probe_feedforward, &mut self.record),
+            _ => (&self.feedforward, &mut self.record),
+        }
+    }
+
+    /// v^k, the feedforward learned so far.
+    pub fn feedforward(&self) -> &[f64] {
+        &self.feedforward
+    }
+
+    /// Whether learning goes on.
+    pub fn is_learning(&self) -> bool {
+        self.activity != Activity::Stopped
+    }
+
+    /// Whether the period now running is recorded (the last of an iteration).
+    pub fn is_recording(&self) -> bool {
+        self.activity == (Activity::Running { recording: true })
+    }
+
+    /// Completed learning iterations.
+    pub fn iterations_done(&self) -> usize {
+        self.report.iterations.len()
+    }
+
+    /// Why learning stopped, once it has.
+    pub fn stop_reason(&self) -> Option<&StopReason> {
+        self.reason.as_ref()
+    }
+
+    /// The report so far.
+    pub fn report(&self) -> &RunReport {
+        &self.report
+    }
+
+    /// Asks learning to stop at the next iteration boundary (v is kept).
+    pub fn request_stop(&mut self) {
+        self.stop_requested = true;
+    }
+
+    /// The law, while it is on this thread (None while a real-time worker holds it).
+    pub fn law(&self) -> Option<&L> {
+        match &self.engine {
+            Engine::Inline { law, .. } => Some(law),
+            _ => None,
+        }
+    }
+
+    /// The period now running stopped early with `error` from the plant or the measurement; the record
+    /// holds the samples up to it.
+    pub fn process_failed(&mut self, error: Error, observer: &mut dyn Observer) {
+        if !self.is_learning() {
+            return;
+        }
+        let iteration = match (self.activity, &self.buffers) {
+            (Activity::Probing { .. }, Some(b)) => b.iteration,
+            _ => self.iteration,
+        };
+        if matches!(self.activity, Activity::Running { .. }) && !self.record.is_empty() {
+            observer.observe_period(self.iteration, self.waits, &self.record);
+        }
+        self.stop(StopReason::of_process_error(iteration, error));
+        observer.observe_final(&self.report);
+    }
+
+    /// The period now running is complete (the record holds all its samples): Algorithm 1 at the boundary.
+    pub fn end_of_period(&mut self, observer: &mut dyn Observer) {
+        self.poll(observer);
+        self.periods += 1;
+        match self.activity {
+            Activity::Stopped => return,
+            Activity::Probing { remaining } => {
+                if remaining > 1 {
+                    self.activity = Activity::Probing { remaining: remaining - 1 };
+                    return;
+                }
+                // The probe's last period: hand its e_y to the law.
+                if let Some(b) = self.buffers.as_mut() {
+                    b.probe_error.copy_from_slice(&self.record.output_error);
+                }
+                self.activity = Activity::Running { recording: false };
+                self.waits = 0;
+                self.submit(Stage::Continue, observer);
+            }
+            Activity::Running { recording } => {
+                observer.observe_period(self.iteration, self.waits, &self.record);
+                if recording {
+                    // Keep the recorded period for the update; record the next into the spare buffer.
+                    if let Some(b) = self.buffers.as_mut() {
+                        std::mem::swap(&mut b.record, &mut self.record);
+                        b.iteration = self.iteration;
+                    }
+                    self.iteration += 1;
+                    self.waits = 0;
+                    self.submit(Stage::Invert, observer);
+                } else {
+                    self.waits += 1;
+                }
+            }
+        }
+        if !self.is_learning() {
+            return;
+        }
+        // At the boundary: start an asked-for probe, or swap in a ready v^{k+1}.
+        match self.update {
+            Update::ProbeAsked => {
+                self.activity = Activity::Probing { remaining: self.settings.wait_periods + 1 };
+                self.update = Update::InFlight;
+                return;
+            }
+            Update::Ready => {
+                if let Some(b) = self.buffers.as_mut() {
+                    std::mem::swap(&mut self.feedforward, &mut b.next);
+                }
+                self.update = Update::Idle;
+                let done = self.report.iterations.len();
+                if done >= self.settings.iterations {
+                    self.stop(StopReason::IterationBudget { iterations: done });
+                    observer.observe_final(&self.report);
+                    return;
+                }
+            }
+            Update::Idle | Update::InFlight => {}
+        }
+        let recording = self.update == Update::Idle && self.waits >= self.settings.wait_periods;
+        self.activity = Activity::Running { recording };
+    }
+
+    /// Receives the worker's replies (real-time mode; nothing to do otherwise). Never blocks.
+    pub fn poll(&mut self, observer: &mut dyn Observer) {
+        loop {
+            let reply = match &self.engine {
+                Engine::Worker { replies, .. } if self.update == Update::InFlight => match replies.try_recv() {
+                    Ok(r) => r,
+                    Err(TryRecvError::Empty) => return,
+                    Err(TryRecvError::Disconnected) => {
+                        self.update = Update::Idle;
+                        let error = Error::InvalidParameter {
+                            name: "update worker",
+                            value: f64::NAN,
+                            requirement: "stopped unexpectedly (its thread panicked)",
+                        };
+                        self.stop(StopReason::LawFailed(Stop { iteration: self.iteration, error }));
+                        observer.observe_final(&self.report);
+                        return;
+                    }
+                },
+                _ => return,
+            };
+            let (stage, result, buffers) = reply;
+            self.buffers = Some(buffers);
+            self.update = Update::Idle;
+            self.on_reply(stage, result, observer);
+        }
+    }
+
+    /// Hands a stage to the engine: inline, it runs now (and the next stages with it); with a worker, it is
+    /// sent and the reply comes through [`LearningCore::poll`].
+    fn submit(&mut self, stage: Stage, observer: &mut dyn Observer) {
+        let Some(mut buffers) = self.buffers.take() else { return };
+        match &mut self.engine {
+            Engine::Inline { law, inversion } => {
+                let result = run_stage(law, inversion, &self.context, stage, &mut buffers);
+                self.buffers = Some(buffers);
+                self.on_reply(stage, result, observer);
+            }
+            Engine::Worker { jobs: Some(jobs), .. } => {
+                // The channel holds one job and the worker takes one at a time: this never blocks long.
+                if jobs.send((stage, buffers)).is_ok() {
+                    self.update = Update::InFlight;
+                } else {
+                    let error = Error::InvalidParameter {
+                        name: "update worker",
+                        value: f64::NAN,
+                        requirement: "stopped unexpectedly (its thread panicked)",
+                    };
+                    self.stop(StopReason::LawFailed(Stop { iteration: self.iteration, error }));
+                    observer.observe_final(&self.report);
+                }
+            }
+            Engine::Worker { jobs: None, .. } | Engine::Gone => {}
+        }
+    }
+
+    fn on_reply(&mut self, stage: Stage, result: Result<UpdateStep>, observer: &mut dyn Observer) {
+        if !self.is_learning() {
+            return;
+        }
+        let Some(b) = self.buffers.as_ref() else { return };
+        let k = b.iteration;
+        let step = match result {
+            Ok(step) => step,
+            Err(error) => {
+                self.stop(StopReason::LawFailed(Stop { iteration: k, error }));
+                observer.observe_final(&self.report);
+                return;
+            }
+        };
+        match stage {
+            Stage::Invert => {
+                let metrics = IterationMetrics::from_record(k, &b.record, &b.psi);
+                observer.observe_iteration(&IterationRecord {
+                    metrics,
+                    period: &b.record,
+                    eta: &b.eta,
+                    eta_components: b.eta.len() / b.psi.len().max(1),
+                    psi: &b.psi,
+                });
+                self.report.iterations.push(metrics);
+                // The periods up to the end of this iteration's recorded period (late periods since excluded).
+                let since = self.periods_since_record();
+                self.report.periods.push(self.periods - since);
+                if let Some(reason) = self.check_iteration(&metrics, observer) {
+                    self.stop(reason);
+                    observer.observe_final(&self.report);
+                    return;
+                }
+                self.submit(Stage::Begin, observer);
+            }
+            Stage::Begin | Stage::Continue => match step {
+                UpdateStep::Probe => self.update = Update::ProbeAsked,
+                UpdateStep::Done => self.update = Update::Ready,
+            },
+        }
+    }
+
+    /// Periods completed since the last recorded period ended (late periods of a real-time update).
+    fn periods_since_record(&self) -> usize {
+        match self.activity {
+            Activity::Running { .. } => self.waits,
+            _ => 0,
+        }
+    }
+
+    /// Divergence, convergence and stop requests after iteration `metrics.iteration`.
+    fn check_iteration(&mut self, metrics: &IterationMetrics, observer: &mut dyn Observer) -> Option<StopReason> {
+        let k = metrics.iteration;
+        if let (Some(factor), Some((best_iteration, best_m))) = (self.settings.divergence_factor, self.best)
+            && metrics.xe_rms_m > factor * best_m
+        {
+            let error = Error::ErrorGrowth { iteration: k, error_m: metrics.xe_rms_m, best_m, best_iteration, factor };
+            return Some(StopReason::Diverged(Stop { iteration: k, error }));
+        }
+        if self.best.is_none_or(|(_, b)| metrics.xe_rms_m < b) {
+            self.best = Some((k, metrics.xe_rms_m));
+        }
+        if let Some(tolerance_m) = self.settings.stop_below_m
+            && metrics.xe_rms_m < tolerance_m
+        {
+            return Some(StopReason::Converged(Converged { iteration: k, xe_rms_m: metrics.xe_rms_m, tolerance_m }));
+        }
+        if self.stop_requested || observer.should_stop() {
+            return Some(StopReason::Requested { iterations: k + 1 });
+        }
+        None
+    }
+
+    fn stop(&mut self, reason: StopReason) {
+        match &reason {
+            StopReason::Converged(c) => self.report.converged = Some(*c),
+            other => {
+                if let Some(stop) = other.error() {
+                    self.report.stop = Some(stop.clone());
+                }
+            }
+        }
+        self.report.final_feedforward.clear();
+        self.report.final_feedforward.extend_from_slice(&self.feedforward);
+        self.report.reason = Some(reason.clone());
+        self.reason = Some(reason);
+        self.activity = Activity::Stopped;
+    }
+
+    /// Ends learning (if it has not stopped), joins a real-time worker, and returns the report. A core that
+    /// is still learning stops with [`StopReason::Requested`].
+    pub fn finish(&mut self, observer: &mut dyn Observer) -> RunReport {
+        if self.is_learning() {
+            let iterations = self.report.iterations.len();
+            self.stop(StopReason::Requested { iterations });
+            observer.observe_final(&self.report);
+        }
+        self.join();
+        self.report.clone()
+    }
+
+    /// Takes the law and inversion back from a real-time worker.
+    fn join(&mut self) {
+        if let Engine::Worker { jobs, handle, .. } = &mut self.engine {
+            jobs.take(); // closes the channel: the worker returns
+            let joined = handle.take().and_then(|h| h.join().ok());
+            self.engine = match joined {
+                Some((law, inversion)) => Engine::Inline { law, inversion },
+                None => Engine::Gone,
+            };
+        }
+    }
+}
+
+impl<L: LearningLaw + Send + 'static, I: StableInversion + Send + 'static> LearningCore<L, I> {
+    /// Moves the update to a worker thread (real-time mode).
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] (`wait_periods`) if n_k = 0: the period in which the update arrives
+    /// late must count as a wait period.
+    pub fn into_real_time(mut self) -> Result<Self> {
+        if self.settings.wait_periods == 0 {
+            return Err(Error::InvalidParameter {
+                name: "wait_periods",
+                value: 0.0,
+                requirement: "must be at least 1 in real-time mode (the period in which the update arrives late \
+                              counts as a wait period)",
+            });
+        }
+        let Engine::Inline { law, inversion } = std::mem::replace(&mut self.engine, Engine::Gone) else {
+            return Ok(self);
+        };
+        let (job_tx, job_rx) = sync_channel::<Job>(1);
+        let (reply_tx, reply_rx) = sync_channel::<Reply>(1);
+        let context = self.context;
+        let handle = std::thread::Builder::new()
+            .name("nmp-ilc-update".into())
+            .spawn(move || {
+                let (mut law, mut inversion) = (law, inversion);
+                while let Ok((stage, mut buffers)) = job_rx.recv() {
+                    let result = run_stage(&mut law, &mut inversion, &context, stage, &mut buffers);
+                    if reply_tx.send((stage, result, buffers)).is_err() {
+                        break;
+                    }
+                }
+                (law, inversion)
+            })
+            .map_err(|e| Error::InvalidParameter {
+                name: "update worker",
+                value: f64::NAN,
+                requirement: if e.kind() == std::io::ErrorKind::OutOfMemory {
+                    "could not be started (out of memory)"
+                } else {
+                    "could not be started (no thread)"
+                },
+            })?;
+        self.engine = Engine::Worker { jobs: Some(job_tx), replies: reply_rx, handle: Some(handle) };
+        self.mode = UpdateMode::RealTime;
+        Ok(self)
+    }
+}
+
+impl<L, I> Drop for LearningCore<L, I> {
+    fn drop(&mut self) {
+        if let Engine::Worker { jobs, handle, .. } = &mut self.engine {
+            jobs.take();
+            if let Some(h) = handle.take() {
+                let _ = h.join();
+            }
+        }
+    }
+}
+
+fn check_settings(settings: &LoopSettings) -> Result<()> {
+    if let Some(t) = settings.stop_below_m
+        && !(t.is_finite() && t > 0.0)
+    {
+        return Err(Error::InvalidParameter { name: "stop_below_m", value: t, requirement: "must be finite and > 0" });
+    }
+    if let Some(f) = settings.divergence_factor
+        && !(f.is_finite() && f > 1.0)
+    {
+        return Err(Error::InvalidParameter {
+            name: "divergence_factor",
+            value: f,
+            requirement: "must be finite and > 1",
+        });
+    }
+    Ok(())
+}
+
+/// The step API: the learning controller a caller feeds one measurement per control period, in its own loop
+/// (a rig, a simulator). It owns the controller side ([`SampledController`]: the nominal design and the
+/// reference) and a [`LearningCore`]; [`LearningController::step`] returns the input to hold until the next
+/// sample and never allocates.
+///
+/// # Example
+/// ```
+/// use nmp_ilc::*;
+/// let experiment = CartPoleExperiment::paper();
+/// let mut controller = experiment.learning_controller(PaperLaw::new(-8.0)?)?;
+/// let mut plant = experiment.simulated_plant()?; // or a rig
+/// for sample in 0..2 * controller.samples_per_period() as u64 {
+///     let u = controller.step(plant.measurement())?;
+///     plant.hold(sample, u)?;
+/// }
+/// assert_eq!(controller.iteration(), 0); // n_k = 2 wait periods before the first record
+/// # Ok::<(), nmp_ilc::Error>(())
+/// ```
+#[derive(Debug)]
+pub struct LearningController<C, L, I> {
+    controller: C,
+    core: LearningCore<L, I>,
+    sample: u64,
+    phase: usize,
+    state_dim: usize,
+    last_control: f64,
+}
+
+impl<C: SampledController, L: LearningLaw, I: StableInversion> LearningController<C, L, I> {
+    /// The controller side `controller` with `law` on `inversion` (the nominal design's); `learning_map`
+    /// is (b0, rho) of the nominal learning map (23). Synchronous updates; see
+    /// [`LearningController::real_time`].
+    ///
+    /// # Errors
+    /// As [`LearningCore::new`].
+    pub fn new(controller: C, law: L, inversion: I, learning_map: (f64, f64), settings: LoopSettings) -> Result<Self> {
+        let context = LearningContext {
+            step_s: controller.step_s(),
+            samples: controller.samples_per_period(),
+            b0: learning_map.0,
+            rho: learning_map.1,
+        };
+        let state_dim = controller.state_dim();
+        let core = LearningCore::new(law, inversion, context, settings, state_dim)?;
+        Ok(Self { controller, core, sample: 0, phase: 0, state_dim, last_control: 0.0 })
+    }
+
+    /// Control period h \[s\].
+    pub fn control_period_s(&self) -> f64 {
+        self.core.context.step_s
+    }
+
+    /// Samples per period N.
+    pub fn samples_per_period(&self) -> usize {
+        self.core.context.samples
+    }
+
+    /// Size of the measurement.
+    pub fn state_dim(&self) -> usize {
+        self.state_dim
+    }
+
+    /// Completed learning iterations.
+    pub fn iteration(&self) -> usize {
+        self.core.iterations_done()
+    }
+
+    /// Samples stepped so far.
+    pub fn samples_done(&self) -> u64 {
+        self.sample
+    }
+
+    /// The update mode.
+    pub fn mode(&self) -> UpdateMode {
+        self.core.mode
+    }
+
+    /// The controller side.
+    pub fn controller(&self) -> &C {
+        &self.controller
+    }
+
+    /// The learning core (report, stop reason, feedforward).
+    pub fn core(&self) -> &LearningCore<L, I> {
+        &self.core
+    }
+
+    /// Asks learning to stop at the next iteration boundary; the controller goes on applying v.
+    pub fn request_stop(&mut self) {
+        self.core.request_stop();
+    }
+
+    /// Whether learning goes on.
+    pub fn is_learning(&self) -> bool {
+        self.core.is_learning()
+    }
+
+    /// Why learning stopped, once it has.
+    pub fn stop_reason(&self) -> Option<&StopReason> {
+        self.core.stop_reason()
+    }
+
+    /// The input computed by the last successful step.
+    pub fn last_control(&self) -> f64 {
+        self.last_control
+    }
+
+    /// One control period: `measurement` is the state now; returns the input to hold until the next call.
+    ///
+    /// # Errors
+    /// [`Error::LengthMismatch`] for a measurement of the wrong length (nothing changes); the controller
+    /// side's errors (left the design region), which also stop learning.
+    pub fn step(&mut self, measurement: &[f64]) -> Result<f64> {
+        self.step_observed(measurement, &mut super::NoObserver)
+    }
+
+    /// As [`LearningController::step`], with an observer of periods and iterations.
+    ///
+    /// # Errors
+    /// As [`LearningController::step`].
+    pub fn step_observed(&mut self, measurement: &[f64], observer: &mut dyn Observer) -> Result<f64> {
+        if measurement.len() != self.state_dim {
+            return Err(Error::LengthMismatch {
+                what: "measurement",
+                expected: self.state_dim,
+                got: measurement.len(),
+            });
+        }
+        self.core.poll(observer);
+        let i = self.phase;
+        let learning = self.core.is_learning();
+        let v = self.core.period_feedforward()[i];
+        let sample = match self.controller.evaluate(self.sample, measurement, v) {
+            Ok(s) => s,
+            Err(error) => {
+                if learning {
+                    self.core.record.truncate(i);
+                    self.core.process_failed(error.clone(), observer);
+                }
+                return Err(error);
+            }
+        };
+        if learning {
+            let step_s = self.core.context.step_s;
+            let (_, record) = self.core.period_buffers();
+            if i == 0 {
+                record.step_s = step_s;
+                record.start_time_s = self.sample as f64 * record.step_s;
+            }
+            write_sample(record, i, &sample, v, measurement);
+        }
+        self.sample += 1;
+        self.phase += 1;
+        if self.phase == self.core.context.samples {
+            self.phase = 0;
+            if learning {
+                self.core.end_of_period(observer);
+            }
+        }
+        self.last_control = sample.control;
+        Ok(sample.control)
+    }
+
+    /// The plant side failed before the next measurement (e.g. an external plant): stops learning with
+    /// [`StopReason::PlantFailed`] or [`StopReason::LeftDesignRegion`].
+    pub fn plant_failed(&mut self, error: Error, observer: &mut dyn Observer) {
+        if self.core.is_learning() {
+            let i = self.phase;
+            self.core.record.truncate(i);
+            self.core.process_failed(error, observer);
+        }
+    }
+
+    /// Ends learning, joins a worker, and returns the report.
+    pub fn finish(&mut self, observer: &mut dyn Observer) -> RunReport {
+        self.core.finish(observer)
+    }
+}
+
+impl<C: SampledController, L: LearningLaw + Send + 'static, I: StableInversion + Send + 'static>
+    LearningController<C, L, I>
+{
+    /// The same controller with the update on a worker thread (real-time mode): every step is bounded.
+    ///
+    /// # Errors
+    /// As [`LearningCore::into_real_time`] (n_k = 0 is refused).
+    pub fn real_time(self) -> Result<Self> {
+        let Self { controller, core, sample, phase, state_dim, last_control } = self;
+        Ok(Self { controller, core: core.into_real_time()?, sample, phase, state_dim, last_control })
+    }
+}
+
+/// Writes sample `i` of a period record.
+pub(crate) fn write_sample(record: &mut PeriodRecord, i: usize, sample: &crate::sampled::Sample, v: f64, z: &[f64]) {
+    record.output_error[i] = sample.output_error;
+    record.tracking_error[i] = sample.tracking_error;
+    record.excursion[i] = sample.excursion;
+    record.control[i] = sample.control;
+    record.feedforward[i] = v;
+    let n = record.state_dim;
+    record.states[i * n..(i + 1) * n].copy_from_slice(z);
+}

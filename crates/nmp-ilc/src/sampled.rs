@@ -1,0 +1,203 @@
+//! The two sides of a sampled loop, as a rig sees them.
+//!
+//! - [`SampledController`]: the controller side, evaluated on one measurement per control period: the
+//!   feedback `u = K z + v` of the nominal design, the redefined-output error e_y (4) against the reference,
+//!   the tracking error and the design-region check. It knows nothing of the true plant.
+//! - [`SampledPlant`]: the plant side: a measurement now, and the input held for one control period
+//!   (zero-order hold). A simulation ([`SimulatedPlant`], [`crate::system::SimulatedSmoothPlant`]), a rig
+//!   behind a driver, or an external process.
+//!
+//! The learning controller ([`crate::LearningController`]) owns a controller side and is fed
+//! measurements; [`crate::LearningLoop::run`] drives it against a plant side.
+
+use nalgebra::SVector;
+
+use crate::error::{Error, Result};
+use crate::plant::{CoulombMode, Plant};
+
+/// What the controller side computed at one sample.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Sample {
+    /// The input u to hold until the next sample (in the input's unit; \[N\] for the cart-pole).
+    pub control: f64,
+    /// e_y = y - y_d, the redefined-output error (4).
+    pub output_error: f64,
+    /// x_e = p - p_d, the tracking error of the physical output (\[m\] for the cart-pole).
+    pub tracking_error: f64,
+    /// The monitored excursion (theta \[rad\] for the cart-pole).
+    pub excursion: f64,
+}
+
+/// The controller side of a sampled loop: the nominal design and the reference, evaluated on the measured
+/// state once per control period.
+pub trait SampledController {
+    /// Samples per period N = T / h.
+    fn samples_per_period(&self) -> usize;
+    /// Control (sample) period h \[s\].
+    fn step_s(&self) -> f64;
+    /// Size of the measured state.
+    fn state_dim(&self) -> usize;
+    /// The sample `sample` (counted from t = 0; its phase in the period is `sample % N`) of the measured
+    /// state `z` with the feedforward `v`.
+    ///
+    /// # Errors
+    /// [`Error::LeftDesignRegion`] or [`Error::NonFiniteState`] when the measurement is outside the design
+    /// region; the model's errors (a singular mass matrix, the input gain of y lost).
+    fn evaluate(&mut self, sample: u64, z: &[f64], v: f64) -> Result<Sample>;
+    /// The design-region check alone (what [`SampledController::evaluate`] checks first); a period-level
+    /// driver calls it on the state that ends a period.
+    ///
+    /// # Errors
+    /// As [`SampledController::evaluate`].
+    fn check(&mut self, _sample: u64, _z: &[f64]) -> Result<()> {
+        Ok(())
+    }
+}
+
+/// The plant side of a sampled loop: one measurement per control period, the input held in between.
+pub trait SampledPlant {
+    /// Size of the measured state.
+    fn state_dim(&self) -> usize;
+    /// The measurement at the current sample.
+    fn measurement(&self) -> &[f64];
+    /// Holds `u` for one control period from sample `sample` (t = sample h); afterwards
+    /// [`SampledPlant::measurement`] is the next sample's.
+    ///
+    /// # Errors
+    /// The plant's errors (a singular mass matrix, a non-finite state, an external plant that failed).
+    fn hold(&mut self, sample: u64, u: f64) -> Result<()>;
+}
+
+impl<C: SampledController + ?Sized> SampledController for &mut C {
+    fn samples_per_period(&self) -> usize {
+        (**self).samples_per_period()
+    }
+    fn step_s(&self) -> f64 {
+        (**self).step_s()
+    }
+    fn state_dim(&self) -> usize {
+        (**self).state_dim()
+    }
+    fn evaluate(&mut self, sample: u64, z: &[f64], v: f64) -> Result<Sample> {
+        (**self).evaluate(sample, z, v)
+    }
+    fn check(&mut self, sample: u64, z: &[f64]) -> Result<()> {
+        (**self).check(sample, z)
+    }
+}
+
+impl<C: SampledController + ?Sized> SampledController for Box<C> {
+    fn samples_per_period(&self) -> usize {
+        (**self).samples_per_period()
+    }
+    fn step_s(&self) -> f64 {
+        (**self).step_s()
+    }
+    fn state_dim(&self) -> usize {
+        (**self).state_dim()
+    }
+    fn evaluate(&mut self, sample: u64, z: &[f64], v: f64) -> Result<Sample> {
+        (**self).evaluate(sample, z, v)
+    }
+    fn check(&mut self, sample: u64, z: &[f64]) -> Result<()> {
+        (**self).check(sample, z)
+    }
+}
+
+impl<P: SampledPlant + ?Sized> SampledPlant for &mut P {
+    fn state_dim(&self) -> usize {
+        (**self).state_dim()
+    }
+    fn measurement(&self) -> &[f64] {
+        (**self).measurement()
+    }
+    fn hold(&mut self, sample: u64, u: f64) -> Result<()> {
+        (**self).hold(sample, u)
+    }
+}
+
+impl<P: SampledPlant + ?Sized> SampledPlant for Box<P> {
+    fn state_dim(&self) -> usize {
+        (**self).state_dim()
+    }
+    fn measurement(&self) -> &[f64] {
+        (**self).measurement()
+    }
+    fn hold(&mut self, sample: u64, u: f64) -> Result<()> {
+        (**self).hold(sample, u)
+    }
+}
+
+/// Checks a measurement: finite, and the excursion within its limit.
+pub(crate) fn check_region(t_s: f64, z: &[f64], excursion: f64, limit: f64, quantity: &str) -> Result<()> {
+    if !z.iter().all(|v| v.is_finite()) {
+        return Err(Error::NonFiniteState { t_s });
+    }
+    if excursion.abs() > limit {
+        return Err(Error::LeftDesignRegion { t_s, quantity: quantity.to_string(), value: excursion.abs(), limit });
+    }
+    Ok(())
+}
+
+/// A simulated plant of the cart-pole path ([`Plant`]): its state, integrated over each control period
+/// in `substeps` steps with the input held (zero-order hold); exact Coulomb friction as a switched system.
+#[derive(Debug, Clone)]
+pub struct SimulatedPlant<P, const N: usize> {
+    plant: P,
+    state: SVector<f64, N>,
+    contact: CoulombMode,
+    step_s: f64,
+    substeps: usize,
+}
+
+impl<P: Plant<N>, const N: usize> SimulatedPlant<P, N> {
+    /// `plant` at `initial_state` (t = 0), integrated at `step_s / substeps`.
+    pub fn new(plant: P, initial_state: SVector<f64, N>, step_s: f64, substeps: usize) -> Self {
+        Self { plant, state: initial_state, contact: CoulombMode::Undecided, step_s, substeps: substeps.max(1) }
+    }
+
+    /// The true plant.
+    pub fn plant(&self) -> &P {
+        &self.plant
+    }
+
+    /// The current state.
+    pub fn state(&self) -> &SVector<f64, N> {
+        &self.state
+    }
+
+    /// The mode of the Coulomb contact ([`CoulombMode::Undecided`] before the first step).
+    pub fn contact_mode(&self) -> CoulombMode {
+        self.contact
+    }
+
+    /// Integration steps per control period.
+    pub fn substeps(&self) -> usize {
+        self.substeps
+    }
+}
+
+impl<P: Plant<N>, const N: usize> SampledPlant for SimulatedPlant<P, N> {
+    fn state_dim(&self) -> usize {
+        N
+    }
+
+    fn measurement(&self) -> &[f64] {
+        self.state.as_slice()
+    }
+
+    fn hold(&mut self, sample: u64, u: f64) -> Result<()> {
+        let (h, t) = (self.step_s, sample as f64 * self.step_s);
+        let mut z = self.state;
+        if self.substeps == 1 {
+            z = self.plant.advance(t, &z, u, h, &mut self.contact);
+        } else {
+            let hs = h / self.substeps as f64;
+            for s in 0..self.substeps {
+                z = self.plant.advance(t + s as f64 * hs, &z, u, hs, &mut self.contact);
+            }
+        }
+        self.state = z;
+        Ok(())
+    }
+}
