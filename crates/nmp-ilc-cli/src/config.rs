@@ -505,6 +505,14 @@ pub struct Setup {
     pub initial: InitialFeedforward,
 }
 
+/// A learning controller built at run time (any plant, any law): the step API behind `run --plant-command`
+/// and the Python bindings.
+pub type DynController = nmp_ilc::LearningController<
+    Box<dyn nmp_ilc::SampledController + Send>,
+    Box<dyn nmp_ilc::LearningLaw + Send>,
+    Box<dyn nmp_ilc::StableInversion + Send>,
+>;
+
 impl Setup {
     /// The paper's law (24) on `experiment`, from v = 0.
     pub fn paper_law(experiment: CartPoleExperiment) -> Self {
@@ -579,6 +587,58 @@ impl Setup {
         match &self.equations {
             None => Ok(experiment.build_law(spec, zero)?),
             Some(eq) => Ok(crate::equations::experiment(eq, experiment)?.build_law(spec, zero)?),
+        }
+    }
+
+    /// The step API of this setup: the controller side of the nominal model's design and the reference,
+    /// with the configured law (from the configured v^0), synchronous updates.
+    pub fn learning_controller(&self) -> Result<DynController> {
+        let spec = self.spec()?;
+        let e = &self.experiment;
+        Ok(match self.general()? {
+            None => {
+                let law = e.build_law(&spec, self.initial)?;
+                let design = e.design()?;
+                nmp_ilc::LearningController::new(
+                    Box::new(e.sampled_controller()?) as Box<dyn nmp_ilc::SampledController + Send>,
+                    law,
+                    Box::new(design.inversion()) as Box<dyn nmp_ilc::StableInversion + Send>,
+                    (design.b0(), design.rho()),
+                    e.loop_settings(),
+                )?
+            }
+            Some(g) => {
+                g.validate()?;
+                let law = g.build_law(&spec, self.initial)?;
+                let feedback = g.sampled_controller()?;
+                let design = feedback.controller().design();
+                let mut inversion = design.inversion();
+                inversion.prepare(e.simulation.step_s)?;
+                let map = (design.b0(), design.rho());
+                nmp_ilc::LearningController::new(
+                    Box::new(feedback) as Box<dyn nmp_ilc::SampledController + Send>,
+                    law,
+                    Box::new(inversion) as Box<dyn nmp_ilc::StableInversion + Send>,
+                    map,
+                    g.loop_settings(),
+                )?
+            }
+        })
+    }
+
+    /// The simulated true plant of this setup at its initial state (t = 0).
+    pub fn simulated_plant(&self) -> Result<Box<dyn nmp_ilc::SampledPlant + Send>> {
+        Ok(match self.general()? {
+            None => Box::new(self.experiment.simulated_plant()?),
+            Some(g) => Box::new(g.simulated_plant()?),
+        })
+    }
+
+    /// The names of the measured state, in order (`x_c x_c_dot theta theta_dot` for the cart-pole).
+    pub fn state_names(&self) -> Vec<String> {
+        match &self.equations {
+            None => nmp_ilc::SmoothPlant::state_names(&self.experiment.model),
+            Some(eq) => eq.model.state_names(),
         }
     }
 

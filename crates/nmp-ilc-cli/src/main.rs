@@ -2,17 +2,9 @@
 //! 3 the run diverged or left the design region (its results up to that point are written), 130 interrupted.
 #![forbid(unsafe_code)]
 
-mod analyze;
-mod campaigns;
-mod commands;
-mod compare;
-mod config;
-mod equations;
-#[cfg(test)]
-mod fuzz;
-mod output;
-
 use std::process::ExitCode;
+
+use nmp_ilc_cli::{Failure, analyze, campaigns, commands, compare};
 
 use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
 
@@ -43,25 +35,6 @@ enum Command {
     /// The linear theory next to the simulation: the true plant's learning map per harmonic under the nominal
     /// design, the paper law's contraction and its predicted convergence, on the case and its corners.
     Analyze(analyze::AnalyzeArgs),
-}
-
-/// How a command failed.
-#[derive(Debug)]
-pub enum Failure {
-    /// Bad config, arguments or files: exit 2.
-    BadInput(anyhow::Error),
-    /// The run diverged or left the design region: exit 3 (results written).
-    Diverged(String),
-    /// Interrupted by Ctrl-C; what was finished is written: exit 130.
-    Interrupted,
-    /// Anything else (e.g. an output file could not be written): exit 1.
-    Other(anyhow::Error),
-}
-
-impl From<anyhow::Error> for Failure {
-    fn from(e: anyhow::Error) -> Self {
-        Failure::Other(e)
-    }
 }
 
 fn main() -> ExitCode {

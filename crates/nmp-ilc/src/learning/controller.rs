@@ -17,7 +17,7 @@ use super::executor::{Converged, IterationMetrics, IterationRecord, LoopSettings
 use super::{IterationData, LearningContext, LearningLaw, UpdateStep};
 use crate::error::{Error, Result};
 use crate::inversion::StableInversion;
-use crate::sampled::SampledController;
+use crate::sampled::{SampledController, SampledPlant};
 use crate::simulation::PeriodRecord;
 
 /// Why learning stopped: not an error (a converged run, a spent budget), or the error that ended it.
@@ -854,6 +854,25 @@ impl<C: SampledController, L: LearningLaw, I: StableInversion> LearningControlle
     /// Ends learning, joins a worker, and returns the report.
     pub fn finish(&mut self, observer: &mut dyn Observer) -> RunReport {
         self.core.finish(observer)
+    }
+
+    /// Drives this controller against `plant` (a simulation, a rig driver, an external process) until
+    /// learning stops: measurement, step, hold, sample after sample; returns the report.
+    pub fn run_against<S: SampledPlant + ?Sized>(&mut self, plant: &mut S, observer: &mut dyn Observer) -> RunReport {
+        while self.core.is_learning() {
+            let u = match self.step_observed(plant.measurement(), observer) {
+                Ok(u) => u,
+                Err(error) => {
+                    // Left the design region (learning has stopped), or a plant of the wrong size.
+                    self.plant_failed(error, observer);
+                    break;
+                }
+            };
+            if let Err(error) = plant.hold(self.sample - 1, u) {
+                self.plant_failed(error, observer);
+            }
+        }
+        self.finish(observer)
     }
 }
 
