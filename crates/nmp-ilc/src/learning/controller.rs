@@ -271,7 +271,7 @@ impl<L: LearningLaw, I: StableInversion> LearningCore<L, I> {
                 iterations: Vec::with_capacity(settings.iterations.min(1 << 16)),
                 stop: None,
                 converged: None,
-                final_feedforward: Vec::new(),
+                final_feedforward: Vec::with_capacity(n),
                 periods: Vec::with_capacity(settings.iterations.min(1 << 16)),
                 reason: None,
             },

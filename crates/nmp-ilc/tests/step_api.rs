@@ -1,0 +1,252 @@
+#![allow(unsafe_code)] // the counting allocator of the allocation tests; the crates themselves forbid unsafe code
+//! The step API (`LearningController`): the same numbers as the period-level loop, pinned to the paper run's
+//! iterations.csv from before the step API existed; no allocation in `step`; the real-time mode; stop reasons.
+
+use approx::assert_relative_eq;
+use nmp_ilc::*;
+
+/// Counts this thread's heap allocations.
+struct CountingAllocator;
+
+thread_local! {
+    static ALLOCATIONS: std::cell::Cell<usize> = const { std::cell::Cell::new(0) };
+}
+
+fn count_allocation() {
+    let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
+}
+
+// SAFETY: forwards every call to the system allocator unchanged; the counter is a const thread-local `Cell`.
+unsafe impl std::alloc::GlobalAlloc for CountingAllocator {
+    unsafe fn alloc(&self, layout: std::alloc::Layout) -> *mut u8 {
+        count_allocation();
+        // SAFETY: same contract as the caller's.
+        unsafe { std::alloc::System.alloc(layout) }
+    }
+    unsafe fn alloc_zeroed(&self, layout: std::alloc::Layout) -> *mut u8 {
+        count_allocation();
+        // SAFETY: same contract as the caller's.
+        unsafe { std::alloc::System.alloc_zeroed(layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: std::alloc::Layout, new_size: usize) -> *mut u8 {
+        count_allocation();
+        // SAFETY: same contract as the caller's.
+        unsafe { std::alloc::System.realloc(ptr, layout, new_size) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: std::alloc::Layout) {
+        // SAFETY: same contract as the caller's.
+        unsafe { std::alloc::System.dealloc(ptr, layout) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: CountingAllocator = CountingAllocator;
+
+fn allocations() -> usize {
+    ALLOCATIONS.with(|c| c.get())
+}
+
+/// The paper run's iterations.csv as written before the step API existed (commit 317a08b).
+fn pinned_paper_iterations() -> Vec<Vec<f64>> {
+    include_str!("data/paper_iterations.csv")
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').map(|x| x.parse().expect("a number")).collect())
+        .collect()
+}
+
+fn row(m: &IterationMetrics) -> [f64; 8] {
+    [m.iteration as f64, m.xe_rms_m, m.ye_rms, m.xe_max_m, m.theta_max_rad, m.u_max_n, m.v_rms_n, m.psi_rms]
+}
+
+fn assert_matches_pinned(report: &RunReport) {
+    let pinned = pinned_paper_iterations();
+    assert_eq!(report.iterations.len(), pinned.len());
+    for (m, p) in report.iterations.iter().zip(&pinned) {
+        for (a, b) in row(m).iter().zip(p) {
+            assert_relative_eq!(*a, *b, max_relative = 1e-12, epsilon = 1e-300);
+        }
+    }
+}
+
+fn law(e: &CartPoleExperiment, name: &str) -> Box<dyn LearningLaw + Send> {
+    let spec = LawSpec::from_name(name).expect("a law");
+    e.build_law(&spec, InitialFeedforward::Zero).expect("builds")
+}
+
+#[test]
+fn the_loop_reproduces_the_pinned_paper_run() {
+    let report = CartPoleExperiment::paper().run(&mut NoObserver).unwrap();
+    assert_matches_pinned(&report);
+    assert_eq!(report.reason, Some(StopReason::IterationBudget { iterations: 30 }));
+}
+
+#[test]
+fn the_step_api_reproduces_the_loop_sample_by_sample() {
+    let e = CartPoleExperiment::paper();
+    let mut controller = e.learning_controller(PaperLaw::new(e.controller.learning_gain).unwrap()).unwrap();
+    let mut plant = e.simulated_plant().unwrap();
+    let report = controller.run_against(&mut plant, &mut NoObserver);
+    assert_matches_pinned(&report);
+    let looped = e.run(&mut NoObserver).unwrap();
+    assert_eq!(report.iterations, looped.iterations);
+    assert_eq!(report.final_feedforward, looped.final_feedforward);
+    assert_eq!(report.periods, looped.periods);
+    assert_eq!(controller.iteration(), 30);
+    assert_eq!(controller.samples_done(), 30 * 3 * 2000);
+}
+
+#[test]
+fn probing_laws_run_through_the_step_api_as_through_the_loop() {
+    let mut e = CartPoleExperiment::paper();
+    e.simulation.iterations = 4;
+    let looped = e.learning_loop(law(&e, "model-free")).unwrap().run(&mut NoObserver);
+    let mut controller = e.learning_controller(law(&e, "model-free")).unwrap();
+    let report = controller.run_against(&mut e.simulated_plant().unwrap(), &mut NoObserver);
+    assert_eq!(report.iterations, looped.iterations);
+    assert_eq!(report.periods, looped.periods);
+    // Iteration 0, one adjoint probe and one line-search probe of n_k + 1 periods each, iteration 1, ...
+    assert_eq!(report.periods[..2], [3, 3 + 2 * 3 + 3]);
+}
+
+#[test]
+fn general_plants_step_as_they_loop() {
+    let sigma = CartPoleParameters::PAPER;
+    let e = GeneralExperiment::paper_with(sigma, sigma, vec![0.13, -0.13, -0.1, 0.2]);
+    let spec = LawSpec::from_name("harmonic-newton").unwrap();
+    let mut short = e.clone();
+    short.simulation.iterations = 5;
+    let looped =
+        short.learning_loop(short.build_law(&spec, InitialFeedforward::Zero).unwrap()).unwrap().run(&mut NoObserver);
+    let mut controller = short.learning_controller(short.build_law(&spec, InitialFeedforward::Zero).unwrap()).unwrap();
+    let report = controller.run_against(&mut short.simulated_plant().unwrap(), &mut NoObserver);
+    assert_eq!(report.iterations, looped.iterations);
+    assert!(report.iterations[4].xe_rms_m < 1e-2 * report.iterations[0].xe_rms_m);
+}
+
+/// Steps `iterations` iterations and returns the allocations made inside `step` (on this thread).
+fn allocations_in_step<C: SampledController, L: LearningLaw, I: StableInversion, P: SampledPlant>(
+    controller: &mut LearningController<C, L, I>,
+    plant: &mut P,
+    samples: u64,
+) -> usize {
+    let mut inside = 0;
+    for sample in 0..samples {
+        let before = allocations();
+        let u = controller.step(plant.measurement()).unwrap();
+        inside += allocations() - before;
+        plant.hold(sample, u).unwrap();
+    }
+    inside
+}
+
+#[test]
+fn step_never_allocates_with_the_paper_and_harmonic_newton_laws() {
+    let mut e = CartPoleExperiment::paper();
+    e.simulation.iterations = 6;
+    let samples = 6 * 3 * 2000;
+    for name in ["paper", "harmonic-newton"] {
+        let mut controller = e.learning_controller(law(&e, name)).unwrap();
+        let mut plant = e.simulated_plant().unwrap();
+        let inside = allocations_in_step(&mut controller, &mut plant, samples);
+        assert_eq!(controller.iteration(), 6, "{name}");
+        assert_eq!(inside, 0, "{name}: step allocated {inside} times");
+    }
+}
+
+#[test]
+fn real_time_step_never_allocates_on_the_callers_thread_and_converges() {
+    let mut e = CartPoleExperiment::paper();
+    e.simulation.iterations = 8;
+    let mut controller = e.learning_controller(law(&e, "paper")).unwrap().real_time().unwrap();
+    assert_eq!(controller.mode(), UpdateMode::RealTime);
+    let mut plant = e.simulated_plant().unwrap();
+    // A generous number of samples: the late periods of the worker add to the n_k + 1 per iteration.
+    let mut inside = 0;
+    let mut sample = 0u64;
+    while controller.is_learning() && sample < 8 * 10 * 2000 {
+        let before = allocations();
+        let u = controller.step(plant.measurement()).unwrap();
+        inside += allocations() - before;
+        plant.hold(sample, u).unwrap();
+        sample += 1;
+    }
+    assert_eq!(inside, 0, "step allocated {inside} times");
+    let report = controller.finish(&mut NoObserver);
+    assert_eq!(report.reason, Some(StopReason::IterationBudget { iterations: 8 }));
+    let sync = {
+        let mut s = e;
+        s.simulation.iterations = 8;
+        s.run(&mut NoObserver).unwrap()
+    };
+    // One wait period of each iteration runs v^k while v^{k+1} is computed: a slightly different transient, the
+    // same contraction.
+    let (rt, sy) = (report.iterations[7].xe_rms_m, sync.iterations[7].xe_rms_m);
+    assert!(rt < 0.05 * report.iterations[0].xe_rms_m, "real-time {rt:e}");
+    assert!((rt / sy - 1.0).abs() < 0.5, "real-time {rt:e} vs synchronous {sy:e}");
+    assert!(report.periods[7] >= sync.periods[7]);
+}
+
+#[test]
+fn real_time_needs_a_wait_period() {
+    let mut e = CartPoleExperiment::paper();
+    e.controller.wait_periods = 0;
+    let Err(err) = e.learning_controller(law(&e, "paper")).unwrap().real_time() else {
+        panic!("real-time mode with n_k = 0 was accepted")
+    };
+    assert!(err.to_string().contains("wait_periods"), "{err}");
+}
+
+#[test]
+fn an_observer_can_stop_learning_and_the_controller_goes_on() {
+    struct StopAfter(usize, usize);
+    impl Observer for StopAfter {
+        fn observe_iteration(&mut self, _record: &IterationRecord<'_>) {
+            self.1 += 1;
+        }
+        fn should_stop(&mut self) -> bool {
+            self.1 >= self.0
+        }
+    }
+    let e = CartPoleExperiment::paper();
+    let mut controller = e.learning_controller(law(&e, "paper")).unwrap();
+    let mut plant = e.simulated_plant().unwrap();
+    let report = controller.run_against(&mut plant, &mut StopAfter(3, 0));
+    assert_eq!(report.reason, Some(StopReason::Requested { iterations: 3 }));
+    assert_eq!(report.iterations.len(), 3);
+    assert!(report.stop.is_none() && report.converged.is_none());
+    // After the stop the controller still controls, with v^3, and records nothing.
+    let u = controller.step(plant.measurement()).unwrap();
+    assert!(u.is_finite());
+    assert_eq!(controller.iteration(), 3);
+}
+
+#[test]
+fn a_wrong_measurement_is_an_error_that_changes_nothing() {
+    let e = CartPoleExperiment::paper();
+    let mut controller = e.learning_controller(law(&e, "paper")).unwrap();
+    let err = controller.step(&[0.0, 0.0]).unwrap_err();
+    assert!(matches!(err, Error::LengthMismatch { expected: 4, got: 2, .. }), "{err}");
+    assert_eq!(controller.samples_done(), 0);
+    assert!(controller.is_learning());
+}
+
+#[test]
+fn stop_reasons_are_not_errors_unless_something_failed() {
+    // Converged.
+    let mut e = CartPoleExperiment::paper();
+    e.simulation.stop_below_m = Some(1e-2);
+    let mut c = e.learning_controller(law(&e, "paper")).unwrap();
+    let report = c.run_against(&mut e.simulated_plant().unwrap(), &mut NoObserver);
+    assert!(matches!(report.reason, Some(StopReason::Converged(_))));
+    assert!(report.reason.as_ref().unwrap().error().is_none());
+    // Left the design region: a state outside the angle limit from the start.
+    let mut e = CartPoleExperiment::paper();
+    e.plant.initial_state[2] = 2.0;
+    let mut c = e.learning_controller(law(&e, "paper")).unwrap();
+    let report = c.run_against(&mut e.simulated_plant().unwrap(), &mut NoObserver);
+    let reason = report.reason.clone().unwrap();
+    assert_eq!(reason.name(), "left-design-region");
+    assert!(matches!(reason.error().unwrap().error, Error::LeftDesignRegion { .. }));
+    assert!(report.stop.is_some());
+}
