@@ -108,6 +108,9 @@ pub struct Summary {
     pub min_iteration: Option<usize>,
     pub diverged: bool,
     pub reason: Option<String>,
+    /// Why learning stopped: `budget`, `converged`, `left-design-region`, `plant-failed`, `diverged`,
+    /// `law-failed`, `requested`.
+    pub stop_reason: Option<&'static str>,
     pub stopped_iteration: Option<usize>,
     /// Whether the run stopped early because ||x_e||_T fell below `stop_below_m` (not an error).
     pub converged: bool,
@@ -179,6 +182,7 @@ impl Summary {
             min_iteration: best.map(|m| m.iteration),
             diverged: report.diverged(),
             reason: report.stop.as_ref().map(|s| s.error.to_string()),
+            stop_reason: report.reason.as_ref().map(|r| r.name()),
             stopped_iteration: report.stop.as_ref().map(|s| s.iteration),
             converged: report.converged.is_some(),
             converged_iteration: report.converged.map(|c| c.iteration),
