@@ -206,6 +206,48 @@ pub enum Error {
         /// Columns of B.
         inputs: usize,
     },
+    /// The plant is not square: the design needs as many inputs as tracked outputs.
+    #[error(
+        "the plant has {inputs} inputs (columns of B) but {outputs} tracked outputs (rows of C_p): the design \
+         needs a square plant, as many inputs as outputs"
+    )]
+    NonSquarePlant {
+        /// Columns of B.
+        inputs: usize,
+        /// Rows of C_p.
+        outputs: usize,
+    },
+    /// The decoupling matrix `D = C_y B` (row i: `C_p,i A^(r_i-1) B`) is singular: some combination of the
+    /// inputs reaches no redefined output at its relative degree.
+    #[error(
+        "the decoupling matrix D = C_y B = [{}] is singular: condition number {} ({} with its rows scaled to \
+         unit norm, limit {}); the outputs cannot be decoupled by state feedback",
+        .entries.chunks((*.size).max(1)).map(|row| row.iter().map(|v| short_number(*v)).collect::<Vec<_>>()
+            .join(", ")).collect::<Vec<_>>().join("; "),
+        short_number(*.condition),
+        short_number(*.scaled_condition),
+        short_number(*.limit)
+    )]
+    SingularDecoupling {
+        /// m, D is m x m.
+        size: usize,
+        /// The entries of D, row-major.
+        entries: Vec<f64>,
+        /// Its 2-norm condition number (infinite if exactly singular).
+        condition: f64,
+        /// The condition number of D with each row divided by its 2-norm (the quantity tested).
+        scaled_condition: f64,
+        /// The largest accepted `scaled_condition`.
+        limit: f64,
+    },
+    /// The number of output-pole lists differs from the number of tracked outputs.
+    #[error("{lists} output-pole lists given for {outputs} tracked outputs: give one list (r_i - 1 poles) per output")]
+    OutputPoleLists {
+        /// m, the tracked outputs.
+        outputs: usize,
+        /// Lists given.
+        lists: usize,
+    },
     /// `C_p A^(k-1) B` vanishes for every k = 1..n: the input never reaches the tracked output.
     #[error(
         "undefined relative degree: |C_p A^(k-1) B| <= {tolerance:e} ||C_p|| ||A^(k-1) B|| for \

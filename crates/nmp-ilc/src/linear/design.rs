@@ -1,11 +1,12 @@
-//! The design of Kim (2022) in closed form for a linearization: `Qu Y + Y Qu^T = P P^T`, `X = P^T Y^-1`,
-//! `M = -rho - X P`, `N = -X (rho I + Qu)`, and the state feedback K on the plant state.
+//! The design of Kim (2022) in closed form for a square linearization (m inputs, m tracked outputs; m = 1
+//! the single-input case): `Qu Y + Y Qu^T = P P^T`, `X = P^T Y^-1`, `M = -rho I - X P`,
+//! `N = -X (rho I + Qu)`, and the state feedback K on the plant state.
 
 use nalgebra::{DMatrix, SymmetricEigen};
 use num_complex::Complex64;
 
 use super::inversion::VectorStableInversion;
-use super::normal_form::{LinearNormalForm, check_plant};
+use super::normal_form::{LinearNormalForm, check_plant, check_square_plant};
 use super::sampled::SampledMap;
 use super::sort_complex;
 use crate::error::{Error, Result};
@@ -27,16 +28,57 @@ impl DesignSpec {
     }
 }
 
-/// The linear design for a single-input plant `z' = A z + B u`, tracked output `p = C_p z`.
+/// What the designer chooses for a square plant with m outputs: per output i its `r_i - 1` output poles, and
+/// the learning-map pole rho (one for all channels).
+#[derive(Debug, Clone, PartialEq)]
+pub struct SquareDesignSpec {
+    /// Per tracked output i, the `r_i - 1` roots of its output polynomial (conjugate-closed, Re < 0).
+    pub output_poles: Vec<Vec<Complex64>>,
+    /// rho [1/s] > 0: the learning map is `D / (s + rho)` (every channel the same lag).
+    pub rho: f64,
+}
+
+impl SquareDesignSpec {
+    /// `r_i - 1` output poles at `-rate` for each output (the default choice), for the relative degrees
+    /// `relative_degrees` (see [`crate::relative_degrees`]).
+    pub fn repeated_output_pole(relative_degrees: &[usize], rate: f64, rho: f64) -> Self {
+        Self {
+            output_poles: relative_degrees
+                .iter()
+                .map(|&r| vec![Complex64::new(-rate, 0.0); r.saturating_sub(1)])
+                .collect(),
+            rho,
+        }
+    }
+}
+
+impl From<&DesignSpec> for SquareDesignSpec {
+    /// The single-output spec as the m = 1 case.
+    fn from(spec: &DesignSpec) -> Self {
+        Self { output_poles: vec![spec.output_poles.clone()], rho: spec.rho }
+    }
+}
+
+/// The linear design for a square plant `z' = A z + B u` (B n x m), tracked outputs `p = C_p z` (m of them);
+/// m = 1 is the single-input design ([`LinearDesign::new`]), computed by the same code.
 ///
-/// With the normal form ([`LinearNormalForm`]) and its split (`eta_u = U z`, `U = W_u L`,
-/// `eta_u' = P xi + Qu eta_u`): Y solves `Qu Y + Y Qu^T = P P^T` (unique as Qu is anti-stable; Y > 0 iff
-/// (Qu, P) is controllable), `X = P^T Y^-1`, `M = -rho - X P`, `N = -X (rho I + Qu)`, and
-/// `K = (M C_y + N U - C_y A) / b0`, so that `u = K z + v` gives `xi' = M xi + N eta_u + b0 v`.
+/// With the normal form ([`LinearNormalForm`]: `xi = C_y z`, `xi' = A11 xi + A12 eta + D u`) and its split
+/// (`eta_u = U z`, `U = W_u L`, `eta_u' = P xi + Qu eta_u`, P k x m): Y (k x k) solves
+/// `Qu Y + Y Qu^T = P P^T` (unique as Qu is anti-stable; Y > 0 iff (Qu, P) is controllable),
+/// `X = P^T Y^-1` (m x k), `M = -rho I - X P` (m x m), `N = -X (rho I + Qu)` (m x k), and
+/// `K = D^-1 (M C_y + N U - C_y A)` (m x n), so that `u = K z + v` gives `xi' = M xi + N eta_u + D v`. In the
+/// normal-form coordinates this is `u = D^-1 [ (M - A11) xi + (N - A12_u) eta_u - A12_s eta_s ] + v` with
+/// `A12 eta = A12_u eta_u + A12_s eta_s`.
 ///
-/// The closed loop `A_cl = A + B K` has the poles `{-rho} ∪ {-conj(q_i)} ∪ {stable zeros of (A, B, C_y)}`,
-/// and `C_y (sI - A_cl)^-1 B = b0 / (s + rho) A(s)` with the all-pass `A(s)^-1 = 1 + X (sI - Qu)^-1 P`
-/// (zeros `q_i`, poles `-conj(q_i)`, as `Qu - P X = -Y Qu^T Y^-1`).
+/// Derivation. With `zeta = xi + X eta_u`: `zeta' = -rho xi - X P xi - X (rho I + Qu) eta_u + D v + X P xi
+/// + X Qu eta_u = -rho zeta + D v`, and `eta_u' = (Qu - P X) eta_u + P zeta` with
+/// `Qu - P X = Qu - (Qu Y + Y Qu^T) Y^-1 = -Y Qu^T Y^-1` (eigenvalues `-conj(q_i)`). Hence the closed loop
+/// `A_cl = A + B K` has the poles `{-rho (m times)} ∪ {-conj(q_i)} ∪ {stable zeros of (A, B, C_y)}` (the
+/// latter: the stable zeros of (A, B, C_p) and every output's output poles, eig(Qs)), and
+/// `C_y (sI - A_cl)^-1 B = A(s) D / (s + rho)` with `A(s) = I - X (sI + Y Qu^T Y^-1)^-1 P`, whose inverse is
+/// `A(s)^-1 = I + X (sI - Qu)^-1 P`. A(s) is inner: for its realisation (F, P, -X, I),
+/// `F = -Y Qu^T Y^-1`, the observability Gramian is `Y^-1` (`F^T Y^-1 + Y^-1 F = -Y^-1 P P^T Y^-1 = -X^T X`)
+/// and `-X + P^T Y^-1 = 0`, so `A(jw)^H A(jw) = I`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct LinearDesign {
     a: DMatrix<f64>,
@@ -53,27 +95,61 @@ pub struct LinearDesign {
 }
 
 impl LinearDesign {
-    /// Designs K and the inversion for `A` (n x n), `B` (n x 1), `C_p` (1 x n).
+    /// Designs K and the inversion for a single-input plant `A` (n x n), `B` (n x 1), `C_p` (1 x n):
+    /// [`LinearDesign::square`] with m = 1.
     ///
     /// # Errors
-    /// [`Error::InvalidParameter`] (`rho`); the errors of [`LinearNormalForm::new`];
+    /// [`Error::InvalidParameter`] (`rho`); the errors of [`LinearNormalForm::new`]
+    /// ([`Error::UnsupportedInputCount`] for more than one column of B: use [`LinearDesign::square`]);
     /// [`Error::UnreachableUnstableZeros`] if Y is (numerically) singular.
     pub fn new(a: &DMatrix<f64>, b: &DMatrix<f64>, c_p: &DMatrix<f64>, spec: &DesignSpec) -> Result<Self> {
-        crate::error::in_range(
-            "rho",
-            spec.rho,
-            crate::design::RATE_RANGE.0,
-            crate::design::RATE_RANGE.1,
-            "must be in [1e-6, 1e6] 1/s",
-        )?;
+        check_rho(spec.rho)?;
         check_plant(a, b, c_p)?;
-        let normal_form = LinearNormalForm::new(a, b, c_p, &spec.output_poles)?;
+        Self::square(a, b, c_p, &SquareDesignSpec::from(spec))
+    }
+
+    /// Designs K (m x n) and the inversion for a square plant `A` (n x n), `B` (n x m), `C_p` (m x n).
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] (`rho`); the errors of [`LinearNormalForm::square`] (among them
+    /// [`Error::NonSquarePlant`] and [`Error::SingularDecoupling`]); [`Error::UnreachableUnstableZeros`] if Y
+    /// is (numerically) singular.
+    ///
+    /// # Example
+    /// ```
+    /// use nalgebra::DMatrix;
+    /// use nmp_ilc::{LinearDesign, SquareDesignSpec};
+    /// // The planar VTOL about hover (epsilon = 0.1): z = [x, x', y, y', theta, theta'], u = [thrust, moment].
+    /// let eps = 0.1;
+    /// let mut a = DMatrix::zeros(6, 6);
+    /// a[(0, 1)] = 1.0;
+    /// a[(1, 4)] = -1.0;
+    /// a[(2, 3)] = 1.0;
+    /// a[(4, 5)] = 1.0;
+    /// let mut b = DMatrix::zeros(6, 2);
+    /// b[(1, 1)] = eps;
+    /// b[(3, 0)] = 1.0;
+    /// b[(5, 1)] = 1.0;
+    /// let mut c = DMatrix::zeros(2, 6);
+    /// c[(0, 0)] = 1.0;
+    /// c[(1, 2)] = 1.0;
+    /// let spec = SquareDesignSpec::repeated_output_pole(&[2, 2], 2.0, 5.0);
+    /// let design = LinearDesign::square(&a, &b, &c, &spec)?;
+    /// assert_eq!(design.relative_degrees(), &[2, 2]);
+    /// assert!((design.unstable_zeros()[0].re - 1.0 / eps.sqrt()).abs() < 1e-9);
+    /// assert_eq!(design.gains().shape(), (2, 6));
+    /// # Ok::<(), nmp_ilc::Error>(())
+    /// ```
+    pub fn square(a: &DMatrix<f64>, b: &DMatrix<f64>, c_p: &DMatrix<f64>, spec: &SquareDesignSpec) -> Result<Self> {
+        check_rho(spec.rho)?;
+        let (_, outputs) = check_square_plant(a, b, c_p)?;
+        let normal_form = LinearNormalForm::square(a, b, c_p, &spec.output_poles)?;
         let split = normal_form.split();
         let (qu, p) = (split.qu(), split.p());
         let k = qu.nrows();
         let y = solve_lyapunov(qu, &(p * p.transpose()))?;
         let (x, m_gain, n_gain) = if k == 0 {
-            (DMatrix::zeros(1, 0), DMatrix::from_element(1, 1, -spec.rho), DMatrix::zeros(1, 0))
+            (DMatrix::zeros(outputs, 0), DMatrix::identity(outputs, outputs) * -spec.rho, DMatrix::zeros(outputs, 0))
         } else {
             let eig = SymmetricEigen::try_new(y.clone(), f64::EPSILON, 200 * k).ok_or(Error::NotConverged {
                 what: "eigenvalues of Y",
@@ -88,14 +164,14 @@ impl LinearDesign {
             }
             let chol = y.clone().cholesky().ok_or(Error::UnreachableUnstableZeros { ratio })?;
             let x = chol.solve(p).transpose(); // X = P^T Y^-1 (Y symmetric)
-            let m_gain = DMatrix::from_element(1, 1, -spec.rho) - &x * p;
+            let m_gain = DMatrix::identity(outputs, outputs) * -spec.rho - &x * p;
             let n_gain = -(&x * (qu + DMatrix::identity(k, k) * spec.rho));
             (x, m_gain, n_gain)
         };
         let unstable_coordinates = split.w_u() * normal_form.l();
         let c_y = normal_form.c_y();
-        let b0 = normal_form.b0();
-        let gain = (&m_gain * c_y + &n_gain * &unstable_coordinates - c_y * a) / b0;
+        // K = D^-1 (M C_y + N U - C_y A).
+        let gain = normal_form.decoupling_inverse() * (&m_gain * c_y + &n_gain * &unstable_coordinates - c_y * a);
         let closed_loop = a + b * &gain;
         super::check_finite("A + B K", &closed_loop)?;
         Ok(Self {
@@ -118,24 +194,49 @@ impl LinearDesign {
         &self.normal_form
     }
 
-    /// The relative degree r of p.
+    /// m, the number of inputs and of tracked outputs.
+    pub fn outputs(&self) -> usize {
+        self.normal_form.outputs()
+    }
+
+    /// The relative degree r of p (for m > 1: of the first output, see [`LinearDesign::relative_degrees`]).
     pub fn relative_degree(&self) -> usize {
         self.normal_form.relative_degree()
     }
 
-    /// `a_0 .. a_(r-2)` of the output polynomial.
+    /// The relative degrees `r_i`, one per tracked output.
+    pub fn relative_degrees(&self) -> &[usize] {
+        self.normal_form.relative_degrees()
+    }
+
+    /// `a_0 .. a_(r-2)` of the output polynomial (for m > 1: of the first output).
     pub fn output_coefficients(&self) -> &[f64] {
         self.normal_form.output_coefficients()
     }
 
-    /// `C_y` (1 x n), `y = C_y z`.
+    /// Per output i, `a_i,0 .. a_i,(r_i-2)` of its output polynomial.
+    pub fn output_coefficient_lists(&self) -> &[Vec<f64>] {
+        self.normal_form.output_coefficient_lists()
+    }
+
+    /// `C_y` (m x n), `y = C_y z`.
     pub fn c_y(&self) -> &DMatrix<f64> {
         self.normal_form.c_y()
     }
 
-    /// `b0 = C_y B`.
+    /// `b0 = C_y B` (for m > 1: the entry (0, 0) of [`LinearDesign::decoupling`]).
     pub fn b0(&self) -> f64 {
         self.normal_form.b0()
+    }
+
+    /// The decoupling matrix `D = C_y B` (m x m, invertible); `D = [b0]` for m = 1.
+    pub fn decoupling(&self) -> &DMatrix<f64> {
+        self.normal_form.decoupling()
+    }
+
+    /// `D^-1` (m x m).
+    pub fn decoupling_inverse(&self) -> &DMatrix<f64> {
+        self.normal_form.decoupling_inverse()
     }
 
     /// rho [1/s].
@@ -163,7 +264,7 @@ impl LinearDesign {
         self.normal_form.split().qu()
     }
 
-    /// P (k x 1).
+    /// P (k x m).
     pub fn p(&self) -> &DMatrix<f64> {
         self.normal_form.split().p()
     }
@@ -173,23 +274,28 @@ impl LinearDesign {
         &self.y
     }
 
-    /// `X = P^T Y^-1` (1 x k).
+    /// `X = P^T Y^-1` (m x k).
     pub fn x(&self) -> &DMatrix<f64> {
         &self.x
     }
 
-    /// `M = -rho - X P` (1 x 1).
+    /// `M = -rho I - X P` (m x m).
     pub fn m(&self) -> &DMatrix<f64> {
         &self.m
     }
 
-    /// `N = -X (rho I + Qu)` (1 x k).
+    /// `N = -X (rho I + Qu)` (m x k).
     pub fn n(&self) -> &DMatrix<f64> {
         &self.n
     }
 
-    /// The gain K (1 x n) on the plant state: `u = K z + v`.
+    /// The gain K (m x n; 1 x n for one input) on the plant state: `u = K z + v`.
     pub fn gain(&self) -> &DMatrix<f64> {
+        &self.gain
+    }
+
+    /// The gains K (m x n), row j the feedback of input j: the same matrix as [`LinearDesign::gain`].
+    pub fn gains(&self) -> &DMatrix<f64> {
         &self.gain
     }
 
@@ -203,9 +309,9 @@ impl LinearDesign {
         &self.unstable_coordinates
     }
 
-    /// The predicted closed-loop poles `{-rho} ∪ {-conj(q_i)} ∪ {stable zeros}`, sorted.
+    /// The predicted closed-loop poles `{-rho (m times)} ∪ {-conj(q_i)} ∪ {stable zeros}`, sorted.
     pub fn closed_loop_poles(&self) -> Vec<Complex64> {
-        let mut poles = vec![Complex64::new(-self.rho, 0.0)];
+        let mut poles = vec![Complex64::new(-self.rho, 0.0); self.outputs()];
         poles.extend(self.unstable_zeros().iter().map(|q| -q.conj()));
         poles.extend(self.stable_zeros());
         sort_complex(&mut poles);
@@ -222,28 +328,64 @@ impl LinearDesign {
         self.closed_loop_poles().iter().map(|p| p.re.abs()).fold(f64::INFINITY, f64::min)
     }
 
-    /// The nominal learning map `b0 / (j omega + rho)`.
+    /// The nominal learning map `b0 / (j omega + rho)` (for m > 1: the entry (0, 0) of
+    /// [`LinearDesign::learning_map_matrix`]).
     pub fn learning_map(&self, omega_rad_s: f64) -> Complex64 {
         Complex64::new(self.b0(), 0.0) / Complex64::new(self.rho, omega_rad_s)
     }
 
-    /// The inversion's transfer function `A(s)^-1 = 1 + X (sI - Qu)^-1 P`.
+    /// The nominal learning map `D / (j omega + rho)` (m x m) from v to psi.
+    pub fn learning_map_matrix(&self, omega_rad_s: f64) -> DMatrix<Complex64> {
+        let lag = Complex64::new(1.0, 0.0) / Complex64::new(self.rho, omega_rad_s);
+        self.decoupling().map(|v| lag * v)
+    }
+
+    /// The inversion's transfer function `A(s)^-1 = 1 + X (sI - Qu)^-1 P` (m = 1).
+    ///
+    /// # Errors
+    /// [`Error::SingularMatrix`] at an unstable zero `s = q_i`; [`Error::DimensionMismatch`] for m > 1 (use
+    /// [`LinearDesign::inverse_all_pass_matrix`]).
+    pub fn inverse_all_pass(&self, s: Complex64) -> Result<Complex64> {
+        let m = self.outputs();
+        if m != 1 {
+            return Err(Error::DimensionMismatch {
+                what: "the scalar inverse all-pass (use inverse_all_pass_matrix)",
+                rows: m,
+                cols: m,
+                expected_rows: 1,
+                expected_cols: 1,
+            });
+        }
+        Ok(self.inverse_all_pass_matrix(s)?[(0, 0)])
+    }
+
+    /// The inversion's transfer matrix `A(s)^-1 = I + X (sI - Qu)^-1 P` (m x m).
     ///
     /// # Errors
     /// [`Error::SingularMatrix`] at an unstable zero `s = q_i`.
-    pub fn inverse_all_pass(&self, s: Complex64) -> Result<Complex64> {
-        let k = self.qu().nrows();
+    pub fn inverse_all_pass_matrix(&self, s: Complex64) -> Result<DMatrix<Complex64>> {
+        let (k, m) = (self.qu().nrows(), self.outputs());
+        let mut result = DMatrix::<Complex64>::identity(m, m);
         if k == 0 {
-            return Ok(Complex64::new(1.0, 0.0));
+            return Ok(result);
         }
-        let mut m = self.qu().map(|v| Complex64::new(-v, 0.0));
+        let mut lhs = self.qu().map(|v| Complex64::new(-v, 0.0));
         for i in 0..k {
-            m[(i, i)] += s;
+            lhs[(i, i)] += s;
         }
         let p = self.p().map(|v| Complex64::new(v, 0.0));
-        let sol = m.lu().solve(&p).ok_or(Error::SingularMatrix { what: "sI - Qu" })?;
-        let x = self.x.map(|v| Complex64::new(v, 0.0));
-        Ok(Complex64::new(1.0, 0.0) + (x * sol)[(0, 0)])
+        let sol = lhs.lu().solve(&p).ok_or(Error::SingularMatrix { what: "sI - Qu" })?;
+        result += self.x.map(|v| Complex64::new(v, 0.0)) * sol;
+        Ok(result)
+    }
+
+    /// The inner factor `A(s) = (I + X (sI - Qu)^-1 P)^-1 = I - X (sI + Y Qu^T Y^-1)^-1 P` (m x m) of the
+    /// closed loop `C_y (sI - A_cl)^-1 B = A(s) D / (s + rho)`.
+    ///
+    /// # Errors
+    /// [`Error::SingularMatrix`] at an unstable zero or a mirrored zero `s = -conj(q_i)`.
+    pub fn all_pass_matrix(&self, s: Complex64) -> Result<DMatrix<Complex64>> {
+        self.inverse_all_pass_matrix(s)?.try_inverse().ok_or(Error::SingularMatrix { what: "A(s)^-1" })
     }
 
     /// The sampled learning map of this loop as it runs: u = K z_i + v_i held over each step h
@@ -254,6 +396,16 @@ impl LinearDesign {
     pub fn sampled_map(&self, step_s: f64) -> Result<SampledMap> {
         SampledMap::with_sampled_feedback(&self.a, &self.b, &self.gain, self.c_y(), &self.inversion(), step_s)
     }
+}
+
+fn check_rho(rho: f64) -> Result<f64> {
+    crate::error::in_range(
+        "rho",
+        rho,
+        crate::design::RATE_RANGE.0,
+        crate::design::RATE_RANGE.1,
+        "must be in [1e-6, 1e6] 1/s",
+    )
 }
 
 /// Solves `Qu Y + Y Qu^T = R` by the vectorised (Kronecker) system `(I ⊗ Qu + Qu ⊗ I) vec Y = vec R`,

@@ -8,7 +8,13 @@ use super::{IMAGINARY_AXIS_MARGIN, check_matrix, eigenvalues, expm};
 use crate::error::{Error, Result, positive};
 
 /// The periodic stable inversion `psi = e_y + X eps`, `eps' = Qu eps + P e_y`, all eigenvalues of Qu with
-/// Re > 0 (k = `components()` of them; k = 0 gives psi = e_y).
+/// Re > 0 (k = `components()` of them; k = 0 gives psi = e_y), for m = `outputs()` channels: e_y and psi are
+/// m-vectors per sample, eps a k-vector, Qu k x k, P k x m, X m x k. Its transfer matrix is
+/// `A(s)^-1 = I + X (sI - Qu)^-1 P`, so on the designed loop (`e_y = A(s) D (sI + rho)^-1 v`) every channel
+/// sees `psi = (sI + rho)^-1 D v`.
+///
+/// Layout: sample-major. For N samples, `e_y[i m + o]` and `psi[i m + o]` are output o at sample i, and
+/// `eps[i k + j]` is component j at sample i; for m = 1 these are plain time series.
 ///
 /// Samples `e_y[i] = e_y(i h)` of one period (N samples) are taken as piecewise linear, periodically closed
 /// (sample N = sample 0). Backwards over one step, with `F = e^(-Qu h)`,

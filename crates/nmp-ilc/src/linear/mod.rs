@@ -1,19 +1,30 @@
-//! The closed-form design of Kim (2022) for any controllable single-input linearization
-//! `z' = A z + B u`, `p = C_p z`, at run-time size (nalgebra `DMatrix`).
+//! The closed-form design of Kim (2022) for any controllable square linearization `z' = A z + B u`,
+//! `p = C_p z` (m inputs, m tracked outputs; m = 1 the single-input plant, by the same code), at run-time size
+//! (nalgebra `DMatrix`).
 //!
 //! The steps, each in its module:
-//! - [`relative_degree`], [`LinearNormalForm`]: relative degree r, output redefinition
-//!   `y = p^(r-1) + a_(r-2) p^(r-2) + .. + a_0 p` (`C_y = Σ a_k C_p A^k`, `b0 = C_y B`), normal form
-//!   `xi = C_y z`, `eta = L z` (`L B = 0`), zero dynamics `eta' = A21 xi + Q eta`, and the split of `Q`
-//!   into unstable and stable left invariant subspaces by the matrix sign function ([`ZeroDynamicsSplit`]);
-//! - [`LinearDesign`]: `Qu Y + Y Qu^T = P P^T`, `X = P^T Y^-1`, `M = -rho - X P`, `N = -X (rho I + Qu)`,
-//!   the state feedback `u = K z + v` giving `xi' = M xi + N eta_u + b0 v`;
+//! - [`relative_degrees`], [`LinearNormalForm`]: per output `p_i` its relative degree `r_i` and output
+//!   redefinition `y_i = p_i^(r_i-1) + a_i,(r_i-2) p_i^(r_i-2) + .. + a_i,0 p_i` (row i of `C_y` is
+//!   `Σ_k a_i,k C_p,i A^k`), the decoupling matrix `D = C_y B` (m x m, must be invertible; `b0` for m = 1),
+//!   the normal form `xi = C_y z` (m states), `eta = L z` (`L B = 0`),
+//!   `xi' = A11 xi + A12 eta + D u`, zero dynamics `eta' = A21 xi + Q eta`, and the split of `Q` into
+//!   unstable and stable left invariant subspaces by the matrix sign function ([`ZeroDynamicsSplit`]:
+//!   `eta_u' = P xi + Qu eta_u`);
+//! - [`LinearDesign`]: `Qu Y + Y Qu^T = P P^T`, `X = P^T Y^-1`, `M = -rho I - X P`, `N = -X (rho I + Qu)`,
+//!   the state feedback `u = K z + v`, `K = D^-1 (M C_y + N U - C_y A)`, giving `xi' = M xi + N eta_u + D v`
+//!   and `e_y = A(s) (sI + rho)^-1 D v` with the inner `A(s)`, `A(s)^-1 = I + X (sI - Qu)^-1 P`;
 //! - [`VectorStableInversion`]: `psi = e_y + X eps`, eps the bounded periodic solution of
-//!   `eps' = Qu eps + P e_y`, integrated backwards in time with exact matrix-exponential steps;
-//! - [`SampledMap`]: the zero-order-hold learning map `D(z) C_y (zI - Phi)^-1 Gamma` of a linear loop.
+//!   `eps' = Qu eps + P e_y`, integrated backwards in time with exact matrix-exponential steps, so that
+//!   `psi = (sI + rho)^-1 D v` on every channel (samples stored sample-major, m values per sample);
+//! - [`SampledMap`]: the zero-order-hold learning map `D(z) C_y (zI - Phi)^-1 Gamma` of a linear loop, an
+//!   m x m complex matrix per harmonic.
 //!
-//! Matrices are `DMatrix<f64>` throughout (B n x m, C m x n) so that m inputs can be added later; the
-//! design itself needs m = 1 today.
+//! Matrices are `DMatrix<f64>` throughout: B n x m, C_p and C_y m x n, K m x n, D m x m, P k x m, X m x k
+//! (k unstable zeros). The single-input entry points ([`LinearDesign::new`], [`relative_degree`],
+//! [`LinearNormalForm::new`], the scalar accessors `b0()`, `learning_map`, `inverse_all_pass`,
+//! [`SampledMap::at_harmonic`]) are the m = 1 case of the square ones ([`LinearDesign::square`],
+//! [`relative_degrees`], [`LinearNormalForm::square`], `decoupling()`, `learning_map_matrix`,
+//! `inverse_all_pass_matrix`, [`SampledMap::at_harmonic_matrix`]).
 //!
 //! # Example
 //! ```
@@ -36,11 +47,11 @@ mod inversion;
 mod normal_form;
 mod sampled;
 
-pub use design::{DesignSpec, LinearDesign};
+pub use design::{DesignSpec, LinearDesign, SquareDesignSpec};
 pub use inversion::VectorStableInversion;
 pub use normal_form::{
-    CONTROLLABILITY_TOLERANCE, LinearNormalForm, MAX_SIGN_ITERATIONS, RELATIVE_DEGREE_TOLERANCE, ZeroDynamicsSplit,
-    relative_degree,
+    CONTROLLABILITY_TOLERANCE, DECOUPLING_CONDITION_LIMIT, LinearNormalForm, MAX_SIGN_ITERATIONS,
+    RELATIVE_DEGREE_TOLERANCE, ZeroDynamicsSplit, relative_degree, relative_degrees,
 };
 pub use sampled::SampledMap;
 
@@ -85,6 +96,12 @@ pub(crate) fn sort_complex(values: &mut [Complex64]) {
 }
 
 /// The eigenvalues of a square matrix from a real Schur form (QR iteration capped at 200 n sweeps), sorted.
+///
+/// nalgebra's Francis iteration deflates only below `eps (|t_nn| + |t_mm|)` with eps = machine epsilon,
+/// and can stall on a derogatory repeated eigenvalue (e.g. zero dynamics of three outputs with output
+/// poles at the same -c0), whose subdiagonal stays at rounding level. It is then retried with the
+/// deflation tolerances 1e-14 and 1e-12 on orthogonally similar matrices (fixed Householder reflections,
+/// same eigenvalues); a deflation at tolerance tau moves the eigenvalues by about tau ||m||.
 pub(crate) fn eigenvalues(what: &'static str, m: &DMatrix<f64>) -> Result<Vec<Complex64>> {
     let n = m.nrows();
     if m.ncols() != n {
@@ -95,12 +112,17 @@ pub(crate) fn eigenvalues(what: &'static str, m: &DMatrix<f64>) -> Result<Vec<Co
         return Ok(Vec::new()); // nalgebra's Schur does not handle 0 x 0
     }
     let iterations = 200 * n.max(1);
-    let schur = Schur::try_new(m.clone(), f64::EPSILON, iterations).ok_or(Error::NotConverged {
-        what,
-        iterations,
-        residual: f64::NAN,
-        tolerance: f64::EPSILON,
-    })?;
+    let mut schur = Schur::try_new(m.clone(), f64::EPSILON, iterations);
+    for (attempt, tolerance) in [(1usize, 1e-14), (2, 1e-12)] {
+        if schur.is_some() {
+            break;
+        }
+        // H = I - 2 v v^T / (v^T v), v_i = 1 + (i + attempt)^0.5 (no zero entry): H m H has the same spectrum.
+        let v = DMatrix::from_fn(n, 1, |i, _| 1.0 + ((i + attempt) as f64).sqrt());
+        let h = DMatrix::<f64>::identity(n, n) - &v * v.transpose() * (2.0 / v.norm_squared());
+        schur = Schur::try_new(&h * m * &h, tolerance, 2 * iterations);
+    }
+    let schur = schur.ok_or(Error::NotConverged { what, iterations, residual: f64::NAN, tolerance: f64::EPSILON })?;
     let mut values: Vec<Complex64> = schur.complex_eigenvalues().iter().copied().collect();
     sort_complex(&mut values);
     Ok(values)

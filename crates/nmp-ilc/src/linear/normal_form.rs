@@ -16,8 +16,32 @@ pub const CONTROLLABILITY_TOLERANCE: f64 = 1e-10;
 /// Most Newton iterations of the matrix sign function.
 pub const MAX_SIGN_ITERATIONS: usize = 100;
 
-/// Checks `A` (n x n, n >= 1), `B` (n x 1) and `C_p` (1 x n): shapes and finite entries.
+/// Checks `A` (n x n, n >= 1), `B` (n x 1) and `C_p` (1 x n): shapes and finite entries (the single-input
+/// entry points; [`Error::UnsupportedInputCount`] for more columns of B).
 pub(crate) fn check_plant(a: &DMatrix<f64>, b: &DMatrix<f64>, c_p: &DMatrix<f64>) -> Result<usize> {
+    let n = check_state_matrix(a)?;
+    if b.ncols() != 1 && b.nrows() == n {
+        return Err(Error::UnsupportedInputCount { inputs: b.ncols() });
+    }
+    check_matrix("B", b, n, 1)?;
+    check_matrix("C_p", c_p, 1, n)?;
+    Ok(n)
+}
+
+/// Checks a square plant: `A` (n x n, n >= 1), `B` (n x m, m >= 1), `C_p` (m x n), finite entries; returns
+/// (n, m). [`Error::NonSquarePlant`] if C_p has not as many rows as B has columns.
+pub(crate) fn check_square_plant(a: &DMatrix<f64>, b: &DMatrix<f64>, c_p: &DMatrix<f64>) -> Result<(usize, usize)> {
+    let n = check_state_matrix(a)?;
+    let m = b.ncols().max(1);
+    check_matrix("B", b, n, m)?;
+    if c_p.nrows() != m && c_p.ncols() == n {
+        return Err(Error::NonSquarePlant { inputs: m, outputs: c_p.nrows() });
+    }
+    check_matrix("C_p", c_p, m, n)?;
+    Ok((n, m))
+}
+
+fn check_state_matrix(a: &DMatrix<f64>) -> Result<usize> {
     let n = a.nrows();
     if n == 0 {
         return Err(Error::DimensionMismatch {
@@ -29,11 +53,6 @@ pub(crate) fn check_plant(a: &DMatrix<f64>, b: &DMatrix<f64>, c_p: &DMatrix<f64>
         });
     }
     check_matrix("A", a, n, n)?;
-    if b.ncols() != 1 && b.nrows() == n {
-        return Err(Error::UnsupportedInputCount { inputs: b.ncols() });
-    }
-    check_matrix("B", b, n, 1)?;
-    check_matrix("C_p", c_p, 1, n)?;
     Ok(n)
 }
 
@@ -60,8 +79,39 @@ pub(crate) fn check_plant(a: &DMatrix<f64>, b: &DMatrix<f64>, c_p: &DMatrix<f64>
 /// ```
 pub fn relative_degree(a: &DMatrix<f64>, b: &DMatrix<f64>, c_p: &DMatrix<f64>) -> Result<usize> {
     let n = check_plant(a, b, c_p)?;
+    output_relative_degree(a, b, c_p, n)
+}
+
+/// The relative degrees `r_i` of the tracked outputs `p_i = C_p,i z` (row i of C_p) of `z' = A z + B u`
+/// (B n x m, any m >= 1, C_p with any number of rows): for each row, the first `k >= 1` with
+/// `||C_p,i A^(k-1) B|| > 1e-10 ||C_p,i|| ||A^(k-1) B||` (2-norm of the row, Frobenius norm of the
+/// n x m block), as [`relative_degree`] does for one input and one output (the same numbers for m = 1).
+///
+/// # Errors
+/// [`Error::DimensionMismatch`], [`Error::NonFiniteEntry`] for bad arguments;
+/// [`Error::UndefinedRelativeDegree`] if some output has no `k <= n` that qualifies.
+///
+/// # Example
+/// ```
+/// use nalgebra::DMatrix;
+/// // Two double integrators and a first-order lag, position outputs: r = (2, 1).
+/// let a = DMatrix::from_row_slice(3, 3, &[0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, -1.0]);
+/// let b = DMatrix::from_row_slice(3, 2, &[0.0, 0.0, 1.0, 0.0, 0.0, 1.0]);
+/// let c = DMatrix::from_row_slice(2, 3, &[1.0, 0.0, 0.0, 0.0, 0.0, 1.0]);
+/// assert_eq!(nmp_ilc::relative_degrees(&a, &b, &c)?, vec![2, 1]);
+/// # Ok::<(), nmp_ilc::Error>(())
+/// ```
+pub fn relative_degrees(a: &DMatrix<f64>, b: &DMatrix<f64>, c_p: &DMatrix<f64>) -> Result<Vec<usize>> {
+    let n = check_state_matrix(a)?;
+    check_matrix("B", b, n, b.ncols().max(1))?;
+    check_matrix("C_p", c_p, c_p.nrows().max(1), n)?;
+    (0..c_p.nrows()).map(|i| output_relative_degree(a, b, &c_p.rows(i, 1).into_owned(), n)).collect()
+}
+
+/// The relative degree of one output row `c` (1 x n) of `z' = A z + B u` (see [`relative_degrees`]).
+fn output_relative_degree(a: &DMatrix<f64>, b: &DMatrix<f64>, c: &DMatrix<f64>, n: usize) -> Result<usize> {
     let undefined = Error::UndefinedRelativeDegree { states: n, tolerance: RELATIVE_DEGREE_TOLERANCE };
-    let norm_c = c_p.norm();
+    let norm_c = c.norm();
     if norm_c == 0.0 {
         return Err(undefined);
     }
@@ -72,8 +122,8 @@ pub fn relative_degree(a: &DMatrix<f64>, b: &DMatrix<f64>, c_p: &DMatrix<f64>) -
             return Err(undefined);
         }
         w /= norm_w;
-        let value = (c_p * &w)[(0, 0)] / norm_c;
-        if value.abs() > RELATIVE_DEGREE_TOLERANCE {
+        let value = (c * &w).norm() / norm_c;
+        if value > RELATIVE_DEGREE_TOLERANCE {
             return Ok(k);
         }
         w = a * w;
@@ -152,20 +202,33 @@ pub(crate) fn output_polynomial(poles: &[Complex64]) -> Result<Vec<f64>> {
     Ok(monic_from_roots(poles))
 }
 
-/// The linear normal form of `z' = A z + B u` for the redefined output `y = C_y z` (relative degree 1).
+/// Largest condition number of the row-scaled decoupling matrix D (each row divided by its 2-norm, as the
+/// outputs' units are arbitrary) accepted by [`LinearNormalForm::square`].
+pub const DECOUPLING_CONDITION_LIMIT: f64 = 1e10;
+
+/// The linear normal form of a square plant `z' = A z + B u` (B n x m) for the redefined outputs
+/// `y = C_y z` (m of them, each of relative degree 1); m = 1 is the single-input case.
 ///
-/// `L` ((n-1) x n) has orthonormal rows spanning the left null space of B (`L B = 0`), from a Householder QR
-/// of `[B, I]`; `T = [C_y; L]`, `T^-1 = [B / b0, Π L^T]` with the oblique projector `Π = I - B C_y / b0`.
-/// In `xi = C_y z`, `eta = L z`:
-/// `xi' = A11 xi + A12 eta + b0 u`, `eta' = A21 xi + Q eta` with `A11 = C_y A B / b0`, `A12 = C_y A Π L^T`,
-/// `A21 = L A B / b0`, `Q = L A Π L^T`. The eigenvalues of Q are the transmission zeros of (A, B, C_y): the
-/// zeros of p and the output poles.
+/// Per tracked output `p_i = C_p,i z` of relative degree `r_i`, the redefined output is
+/// `y_i = p_i^(r_i-1) + a_i,(r_i-2) p_i^(r_i-2) + .. + a_i,0 p_i` (its `r_i - 1` output poles), i.e. row i of
+/// `C_y` is `Σ_k a_i,k C_p,i A^k` (`a_i,(r_i-1) = 1`), and row i of the decoupling matrix `D = C_y B` (m x m)
+/// is `C_p,i A^(r_i-1) B`. D must be invertible (for m = 1, `D = b0`).
+///
+/// `L` ((n-m) x n) has orthonormal rows spanning the left null space of B (`L B = 0`), from a Householder QR
+/// of `[B, I]`; `T = [C_y; L]`, `T^-1 = [B D^-1, Π L^T]` with the oblique projector `Π = I - B D^-1 C_y`
+/// (`C_y B D^-1 = I`, `C_y Π = 0`, `L B = 0`, `L Π L^T = L L^T = I`). In `xi = C_y z` (m states),
+/// `eta = L z` (n - m states), `z = B D^-1 xi + Π L^T eta`, so
+/// `xi' = A11 xi + A12 eta + D u`, `eta' = A21 xi + Q eta` with `A11 = C_y A B D^-1`, `A12 = C_y A Π L^T`,
+/// `A21 = L A B D^-1`, `Q = L A Π L^T`. The eigenvalues of Q are the transmission zeros of (A, B, C_y): the
+/// zeros of (A, B, C_p) (`n - Σ r_i` of them, as D is invertible) and every output's output poles.
 #[derive(Debug, Clone, PartialEq)]
 pub struct LinearNormalForm {
-    relative_degree: usize,
-    output_coefficients: Vec<f64>,
+    relative_degrees: Vec<usize>,
+    output_coefficients: Vec<Vec<f64>>,
     c_y: DMatrix<f64>,
-    b0: f64,
+    decoupling: DMatrix<f64>,
+    decoupling_inverse: DMatrix<f64>,
+    decoupling_condition: f64,
     l: DMatrix<f64>,
     a11: DMatrix<f64>,
     a12: DMatrix<f64>,
@@ -176,41 +239,73 @@ pub struct LinearNormalForm {
 }
 
 impl LinearNormalForm {
-    /// The normal form of (A, B, C_p) with the output poles (r - 1 of them) of the redefined output.
+    /// The normal form of a single-input plant (A, B n x 1, C_p 1 x n) with the output poles (r - 1 of them)
+    /// of the redefined output: [`LinearNormalForm::square`] with m = 1.
     ///
     /// # Errors
-    /// Bad shapes or entries, [`Error::UndefinedRelativeDegree`], [`Error::Uncontrollable`],
-    /// [`Error::OutputPoleCount`], [`Error::OutputPoleNotStable`], [`Error::OutputPolesNotConjugate`],
-    /// [`Error::ZeroNearImaginaryAxis`], and the split's errors ([`ZeroDynamicsSplit::new`]).
+    /// Bad shapes or entries ([`Error::UnsupportedInputCount`] for more than one column of B),
+    /// [`Error::UndefinedRelativeDegree`], [`Error::Uncontrollable`], [`Error::OutputPoleCount`],
+    /// [`Error::OutputPoleNotStable`], [`Error::OutputPolesNotConjugate`], [`Error::ZeroNearImaginaryAxis`],
+    /// and the split's errors ([`ZeroDynamicsSplit::new`]).
     pub fn new(a: &DMatrix<f64>, b: &DMatrix<f64>, c_p: &DMatrix<f64>, output_poles: &[Complex64]) -> Result<Self> {
-        let r = relative_degree(a, b, c_p)?;
-        let n = a.nrows();
+        check_plant(a, b, c_p)?;
+        Self::square(a, b, c_p, &[output_poles.to_vec()])
+    }
+
+    /// The normal form of a square plant: A (n x n), B (n x m), C_p (m x n), and for each tracked output i
+    /// the `r_i - 1` output poles of its redefined output (`output_poles[i]`).
+    ///
+    /// # Errors
+    /// Bad shapes or entries, [`Error::NonSquarePlant`], [`Error::UndefinedRelativeDegree`],
+    /// [`Error::Uncontrollable`], [`Error::OutputPoleLists`], [`Error::OutputPoleCount`],
+    /// [`Error::OutputPoleNotStable`], [`Error::OutputPolesNotConjugate`], [`Error::SingularDecoupling`] if
+    /// the row-scaled D has a condition number above [`DECOUPLING_CONDITION_LIMIT`],
+    /// [`Error::ZeroNearImaginaryAxis`], and the split's errors ([`ZeroDynamicsSplit::new`]).
+    pub fn square(
+        a: &DMatrix<f64>,
+        b: &DMatrix<f64>,
+        c_p: &DMatrix<f64>,
+        output_poles: &[Vec<Complex64>],
+    ) -> Result<Self> {
+        let (n, m) = check_square_plant(a, b, c_p)?;
+        let relative_degrees = relative_degrees(a, b, c_p)?;
         let controllable = controllable_dimension(a, b)?;
         if controllable < n {
             return Err(Error::Uncontrollable { controllable, states: n, tolerance: CONTROLLABILITY_TOLERANCE });
         }
-        if output_poles.len() != r - 1 {
-            return Err(Error::OutputPoleCount { relative_degree: r, expected: r - 1, got: output_poles.len() });
+        if output_poles.len() != m {
+            return Err(Error::OutputPoleLists { outputs: m, lists: output_poles.len() });
         }
-        let output_coefficients = output_polynomial(output_poles)?;
-        // C_y = Σ_k a_k C_p A^k, a_(r-1) = 1.
-        let mut c_y = DMatrix::zeros(1, n);
-        let mut row = c_p.clone();
-        for k in 0..r {
-            let coefficient = output_coefficients.get(k).copied().unwrap_or(1.0);
-            c_y += &row * coefficient;
-            row = &row * a;
+        let mut output_coefficients = Vec::with_capacity(m);
+        let mut c_y = DMatrix::zeros(m, n);
+        for (i, (&r, poles)) in relative_degrees.iter().zip(output_poles).enumerate() {
+            if poles.len() != r - 1 {
+                return Err(Error::OutputPoleCount { relative_degree: r, expected: r - 1, got: poles.len() });
+            }
+            let coefficients = output_polynomial(poles)?;
+            // Row i of C_y = Σ_k a_i,k C_p,i A^k, a_i,(r_i-1) = 1.
+            let mut row = c_p.rows(i, 1).into_owned();
+            let mut c_row = DMatrix::zeros(1, n);
+            for k in 0..r {
+                let coefficient = coefficients.get(k).copied().unwrap_or(1.0);
+                c_row += &row * coefficient;
+                row = &row * a;
+            }
+            c_y.rows_mut(i, 1).copy_from(&c_row);
+            output_coefficients.push(coefficients);
         }
-        let b0 = (&c_y * b)[(0, 0)];
-        // L: the last n - 1 columns of the full Q of [B, I] (Q^T B is upper triangular).
-        let mut stacked = DMatrix::zeros(n, n + 1);
-        stacked.column_mut(0).copy_from(&b.column(0));
-        stacked.view_mut((0, 1), (n, n)).fill_with_identity();
+        let decoupling = &c_y * b;
+        let (decoupling_inverse, decoupling_condition) = invert_decoupling(&decoupling)?;
+        // L: the last n - m columns of the full Q of [B, I] (Q^T B is upper triangular, B has rank m).
+        let mut stacked = DMatrix::zeros(n, n + m);
+        stacked.view_mut((0, 0), (n, m)).copy_from(b);
+        stacked.view_mut((0, m), (n, n)).fill_with_identity();
         let q_full = stacked.qr().q();
-        let l = q_full.columns(1, n - 1).transpose();
-        let pi = DMatrix::identity(n, n) - b * &c_y / b0;
+        let l = q_full.columns(m, n - m).transpose();
+        let b_d_inv = b * &decoupling_inverse;
+        let pi = DMatrix::identity(n, n) - &b_d_inv * &c_y;
         let t_eta = &pi * l.transpose();
-        let ab = a * b / b0;
+        let ab = a * &b_d_inv;
         let a11 = &c_y * &ab;
         let a12 = &c_y * a * &t_eta;
         let a21 = &l * &ab;
@@ -222,50 +317,97 @@ impl LinearNormalForm {
         }
         let unstable = zeros.iter().filter(|z| z.re > 0.0).count();
         let split = ZeroDynamicsSplit::new(&q, &a21, unstable)?;
-        Ok(Self { relative_degree: r, output_coefficients, c_y, b0, l, a11, a12, a21, q, zeros, split })
+        Ok(Self {
+            relative_degrees,
+            output_coefficients,
+            c_y,
+            decoupling,
+            decoupling_inverse,
+            decoupling_condition,
+            l,
+            a11,
+            a12,
+            a21,
+            q,
+            zeros,
+            split,
+        })
     }
 
-    /// The relative degree r of p.
+    /// m, the number of inputs and of tracked outputs.
+    pub fn outputs(&self) -> usize {
+        self.relative_degrees.len()
+    }
+
+    /// The relative degree r of p (for m > 1: of the first output, see
+    /// [`LinearNormalForm::relative_degrees`]).
     pub fn relative_degree(&self) -> usize {
-        self.relative_degree
+        self.relative_degrees[0]
     }
 
-    /// `a_0 .. a_(r-2)` of `y = p^(r-1) + a_(r-2) p^(r-2) + .. + a_0 p`.
+    /// The relative degrees `r_i`, one per tracked output.
+    pub fn relative_degrees(&self) -> &[usize] {
+        &self.relative_degrees
+    }
+
+    /// `a_0 .. a_(r-2)` of `y = p^(r-1) + a_(r-2) p^(r-2) + .. + a_0 p` (for m > 1: of the first output, see
+    /// [`LinearNormalForm::output_coefficient_lists`]).
     pub fn output_coefficients(&self) -> &[f64] {
+        &self.output_coefficients[0]
+    }
+
+    /// Per output i, `a_i,0 .. a_i,(r_i-2)` of `y_i = p_i^(r_i-1) + .. + a_i,0 p_i`.
+    pub fn output_coefficient_lists(&self) -> &[Vec<f64>] {
         &self.output_coefficients
     }
 
-    /// `C_y = Σ a_k C_p A^k` (1 x n).
+    /// `C_y` (m x n), row i `Σ_k a_i,k C_p,i A^k`.
     pub fn c_y(&self) -> &DMatrix<f64> {
         &self.c_y
     }
 
-    /// `b0 = C_y B = C_p A^(r-1) B` (may be negative).
+    /// `b0 = C_y B = C_p A^(r-1) B` (may be negative); for m > 1 the entry (0, 0) of
+    /// [`LinearNormalForm::decoupling`].
     pub fn b0(&self) -> f64 {
-        self.b0
+        self.decoupling[(0, 0)]
     }
 
-    /// L ((n-1) x n), orthonormal rows, `L B = 0`.
+    /// The decoupling matrix `D = C_y B` (m x m, invertible), row i `C_p,i A^(r_i-1) B`.
+    pub fn decoupling(&self) -> &DMatrix<f64> {
+        &self.decoupling
+    }
+
+    /// `D^-1` (m x m).
+    pub fn decoupling_inverse(&self) -> &DMatrix<f64> {
+        &self.decoupling_inverse
+    }
+
+    /// The 2-norm condition number of D (largest over smallest singular value; 1 for m = 1).
+    pub fn decoupling_condition(&self) -> f64 {
+        self.decoupling_condition
+    }
+
+    /// L ((n-m) x n), orthonormal rows, `L B = 0`.
     pub fn l(&self) -> &DMatrix<f64> {
         &self.l
     }
 
-    /// `A11 = C_y A B / b0`.
+    /// `A11 = C_y A B D^-1` (m x m).
     pub fn a11(&self) -> &DMatrix<f64> {
         &self.a11
     }
 
-    /// `A12 = C_y A Π L^T`.
+    /// `A12 = C_y A Π L^T` (m x (n-m)).
     pub fn a12(&self) -> &DMatrix<f64> {
         &self.a12
     }
 
-    /// `A21 = L A B / b0`.
+    /// `A21 = L A B D^-1` ((n-m) x m).
     pub fn a21(&self) -> &DMatrix<f64> {
         &self.a21
     }
 
-    /// `Q = L A Π L^T`, the zero dynamics.
+    /// `Q = L A Π L^T` ((n-m) x (n-m)), the zero dynamics.
     pub fn q(&self) -> &DMatrix<f64> {
         &self.q
     }
@@ -279,6 +421,46 @@ impl LinearNormalForm {
     pub fn split(&self) -> &ZeroDynamicsSplit {
         &self.split
     }
+}
+
+/// `D^-1` and the 2-norm condition number of D, after checking the condition number of the row-scaled D
+/// against [`DECOUPLING_CONDITION_LIMIT`].
+fn invert_decoupling(d: &DMatrix<f64>) -> Result<(DMatrix<f64>, f64)> {
+    let m = d.nrows();
+    let singular_values = |x: &DMatrix<f64>| -> Result<(f64, f64)> {
+        let svd = SVD::try_new(x.clone(), false, false, f64::EPSILON, 200 * m).ok_or(Error::NotConverged {
+            what: "SVD of the decoupling matrix",
+            iterations: 200 * m,
+            residual: f64::NAN,
+            tolerance: f64::EPSILON,
+        })?;
+        let sv = &svd.singular_values;
+        Ok((sv.max(), sv.min()))
+    };
+    let (hi, lo) = singular_values(d)?;
+    let condition = if lo > 0.0 { hi / lo } else { f64::INFINITY };
+    let mut scaled = d.clone();
+    for mut row in scaled.row_iter_mut() {
+        let norm = row.norm();
+        if norm > 0.0 {
+            row /= norm;
+        }
+    }
+    let (hi_s, lo_s) = singular_values(&scaled)?;
+    let scaled_condition = if lo_s > 0.0 { hi_s / lo_s } else { f64::INFINITY };
+    let singular = Error::SingularDecoupling {
+        size: m,
+        entries: d.transpose().as_slice().to_vec(),
+        condition,
+        scaled_condition,
+        limit: DECOUPLING_CONDITION_LIMIT,
+    };
+    if scaled_condition.is_nan() || scaled_condition > DECOUPLING_CONDITION_LIMIT {
+        return Err(singular);
+    }
+    let inverse = d.clone().lu().try_inverse().ok_or(singular)?;
+    check_finite("D^-1", &inverse)?;
+    Ok((inverse, condition))
 }
 
 /// The zero dynamics `eta' = A21 xi + Q eta` split into the unstable and stable left invariant subspaces of Q:

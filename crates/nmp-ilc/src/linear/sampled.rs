@@ -7,9 +7,12 @@ use super::inversion::VectorStableInversion;
 use super::{check_matrix, eigenvalues, expm};
 use crate::error::{Error, Result, positive};
 
-/// The sampled learning map `H_h(z) = D(z) C_y (zI - Phi)^-1 Gamma` from the held `v_i` to the sampled
-/// `psi_i`, at `z = e^(j 2 pi harmonic / samples)`, with `D(z)` the exact response of the sampled inversion
-/// ([`VectorStableInversion::discrete_response`]) and `(Phi, Gamma)` the zero-order-hold discretisation.
+/// The sampled learning map `H_h(z) = D(z) C_y (zI - Phi)^-1 Gamma` from the held `v_i` (m inputs) to the
+/// sampled `psi_i` (m outputs), at `z = e^(j 2 pi harmonic / samples)`, with `D(z)` the exact response of the
+/// sampled inversion ([`VectorStableInversion::discrete_response`]) and `(Phi, Gamma)` the zero-order-hold
+/// discretisation. Per harmonic it is an m x m complex matrix ([`SampledMap::at_harmonic_matrix`],
+/// [`SampledMap::plant_matrix_at`]); the scalar accessors ([`SampledMap::at_harmonic`],
+/// [`SampledMap::plant_at`]) are the m = 1 case.
 ///
 /// Two loops: [`SampledMap::new`] discretises a continuous closed loop `z' = A_cl z + B v` (feedback acting
 /// continuously, only v held); [`SampledMap::with_sampled_feedback`] is the loop as simulated and run on a
@@ -31,8 +34,8 @@ impl SampledMap {
     /// `exp([[A_cl, B], [0, 0]] h) = [[Phi, Gamma], [0, I]]`.
     ///
     /// # Errors
-    /// [`Error::DimensionMismatch`]/[`Error::NonFiniteEntry`] for bad matrices (A_cl n x n, B n x 1,
-    /// C_y 1 x n, one output of the inversion), [`Error::InvalidParameter`] for `step_s`,
+    /// [`Error::DimensionMismatch`]/[`Error::NonFiniteEntry`] for bad matrices (A_cl n x n, B n x m,
+    /// C_y m x n, m outputs of the inversion), [`Error::InvalidParameter`] for `step_s`,
     /// [`Error::NotConverged`] if the eigenvalues of Phi do not converge.
     pub fn new(
         a_cl: &DMatrix<f64>,
@@ -49,7 +52,7 @@ impl SampledMap {
     /// `Phi = e^(A h) + Gamma K`, `Gamma = ∫_0^h e^(A s) ds B`.
     ///
     /// # Errors
-    /// As [`SampledMap::new`]; K must be 1 x n.
+    /// As [`SampledMap::new`]; K must be m x n.
     pub fn with_sampled_feedback(
         a: &DMatrix<f64>,
         b: &DMatrix<f64>,
@@ -97,45 +100,73 @@ impl SampledMap {
         self.spectral_radius
     }
 
+    /// m, the number of inputs v and outputs psi.
+    pub fn outputs(&self) -> usize {
+        self.c_y.nrows()
+    }
+
     /// Whether the sampled closed loop is asymptotically stable (spectral radius < 1).
     pub fn is_stable(&self) -> bool {
         self.spectral_radius < 1.0
     }
 
-    /// `H_h` at harmonic `harmonic` of a period of `samples` samples.
+    /// `H_h` at harmonic `harmonic` of a period of `samples` samples (m = 1).
+    ///
+    /// # Errors
+    /// [`Error::InvalidHarmonic`] for `samples < 2` or `harmonic > samples / 2`; [`Error::SingularMatrix`]
+    /// if `zI - Phi` is singular (a sampled pole on the unit circle at that harmonic);
+    /// [`Error::DimensionMismatch`] for m > 1 (use [`SampledMap::at_harmonic_matrix`]).
+    pub fn at_harmonic(&self, samples: usize, harmonic: usize) -> Result<Complex64> {
+        self.check_scalar("the scalar sampled map (use at_harmonic_matrix)")?;
+        Ok(self.at_harmonic_matrix(samples, harmonic)?[(0, 0)])
+    }
+
+    /// `H_h` (m x m) at harmonic `harmonic` of a period of `samples` samples: the sampled psi responds to
+    /// `v_i = V z^i` with `psi_i = H_h(z) V z^i`.
     ///
     /// # Errors
     /// [`Error::InvalidHarmonic`] for `samples < 2` or `harmonic > samples / 2`; [`Error::SingularMatrix`]
     /// if `zI - Phi` is singular (a sampled pole on the unit circle at that harmonic).
-    pub fn at_harmonic(&self, samples: usize, harmonic: usize) -> Result<Complex64> {
-        if samples < 2 || harmonic > samples / 2 {
-            return Err(Error::InvalidHarmonic { samples, harmonic });
-        }
-        let theta = 2.0 * std::f64::consts::PI * harmonic as f64 / samples as f64;
-        let z = Complex64::from_polar(1.0, theta);
-        let plant = self.plant_at(z)?;
+    pub fn at_harmonic_matrix(&self, samples: usize, harmonic: usize) -> Result<DMatrix<Complex64>> {
+        let z = harmonic_point(samples, harmonic)?;
+        let plant = self.plant_matrix_at(z)?;
         let d = self.inversion.discrete_response(z, self.step_s)?;
-        Ok(d[(0, 0)] * plant)
+        Ok(d * plant)
     }
 
     /// The sampled plant part `G_h(z) = C_y (zI - Phi)^-1 Gamma` alone, from the held `v_i` to the sampled
-    /// `e_y,i`, without the inversion's `D(z)`, at harmonic `harmonic` of a period of `samples` samples.
+    /// `e_y,i`, without the inversion's `D(z)`, at harmonic `harmonic` of a period of `samples` samples (m = 1).
     ///
     /// # Errors
     /// As [`SampledMap::at_harmonic`].
     pub fn plant_at_harmonic(&self, samples: usize, harmonic: usize) -> Result<Complex64> {
-        if samples < 2 || harmonic > samples / 2 {
-            return Err(Error::InvalidHarmonic { samples, harmonic });
-        }
-        let theta = 2.0 * std::f64::consts::PI * harmonic as f64 / samples as f64;
-        self.plant_at(Complex64::from_polar(1.0, theta))
+        self.check_scalar("the scalar sampled plant (use plant_matrix_at_harmonic)")?;
+        Ok(self.plant_matrix_at(harmonic_point(samples, harmonic)?)?[(0, 0)])
     }
 
-    /// `G_h(z) = C_y (zI - Phi)^-1 Gamma` at any z (`z = e^(j w h)` for the frequency w).
+    /// `G_h(z)` (m x m) at harmonic `harmonic` of a period of `samples` samples.
+    ///
+    /// # Errors
+    /// As [`SampledMap::at_harmonic_matrix`].
+    pub fn plant_matrix_at_harmonic(&self, samples: usize, harmonic: usize) -> Result<DMatrix<Complex64>> {
+        self.plant_matrix_at(harmonic_point(samples, harmonic)?)
+    }
+
+    /// `G_h(z) = C_y (zI - Phi)^-1 Gamma` at any z (`z = e^(j w h)` for the frequency w), m = 1.
+    ///
+    /// # Errors
+    /// [`Error::SingularMatrix`] if `zI - Phi` is singular; [`Error::DimensionMismatch`] for m > 1 (use
+    /// [`SampledMap::plant_matrix_at`]).
+    pub fn plant_at(&self, z: Complex64) -> Result<Complex64> {
+        self.check_scalar("the scalar sampled plant (use plant_matrix_at)")?;
+        Ok(self.plant_matrix_at(z)?[(0, 0)])
+    }
+
+    /// `G_h(z) = C_y (zI - Phi)^-1 Gamma` (m x m) at any z.
     ///
     /// # Errors
     /// [`Error::SingularMatrix`] if `zI - Phi` is singular.
-    pub fn plant_at(&self, z: Complex64) -> Result<Complex64> {
+    pub fn plant_matrix_at(&self, z: Complex64) -> Result<DMatrix<Complex64>> {
         let n = self.phi.nrows();
         let mut lhs = self.phi.map(|v| Complex64::new(-v, 0.0));
         for i in 0..n {
@@ -143,8 +174,26 @@ impl SampledMap {
         }
         let gamma = self.gamma.map(|v| Complex64::new(v, 0.0));
         let sol = lhs.lu().solve(&gamma).ok_or(Error::SingularMatrix { what: "zI - Phi" })?;
-        Ok((self.c_y.map(|v| Complex64::new(v, 0.0)) * sol)[(0, 0)])
+        Ok(self.c_y.map(|v| Complex64::new(v, 0.0)) * sol)
     }
+
+    fn check_scalar(&self, what: &'static str) -> Result<()> {
+        let m = self.outputs();
+        if m == 1 {
+            Ok(())
+        } else {
+            Err(Error::DimensionMismatch { what, rows: m, cols: m, expected_rows: 1, expected_cols: 1 })
+        }
+    }
+}
+
+/// `z = e^(j 2 pi harmonic / samples)` after checking `samples >= 2` and `harmonic <= samples / 2`.
+fn harmonic_point(samples: usize, harmonic: usize) -> Result<Complex64> {
+    if samples < 2 || harmonic > samples / 2 {
+        return Err(Error::InvalidHarmonic { samples, harmonic });
+    }
+    let theta = 2.0 * std::f64::consts::PI * harmonic as f64 / samples as f64;
+    Ok(Complex64::from_polar(1.0, theta))
 }
 
 /// Checks the shapes and returns the ZOH pair of (A, B): `exp([[A, B], [0, 0]] h)`.
@@ -158,23 +207,21 @@ fn zoh(
     positive("step_s", step_s)?;
     let n = a.nrows();
     check_matrix("A", a, n, n)?;
-    if b.ncols() != 1 && b.nrows() == n {
-        return Err(Error::UnsupportedInputCount { inputs: b.ncols() });
-    }
-    check_matrix("B", b, n, 1)?;
-    check_matrix("C_y", c_y, 1, n)?;
-    if inversion.outputs() != 1 {
+    let m = b.ncols().max(1);
+    check_matrix("B", b, n, m)?;
+    check_matrix("C_y", c_y, m, n)?;
+    if inversion.outputs() != m {
         return Err(Error::DimensionMismatch {
             what: "X of the inversion",
             rows: inversion.outputs(),
             cols: inversion.components(),
-            expected_rows: 1,
+            expected_rows: m,
             expected_cols: inversion.components(),
         });
     }
-    let mut aug = DMatrix::zeros(n + 1, n + 1);
+    let mut aug = DMatrix::zeros(n + m, n + m);
     aug.view_mut((0, 0), (n, n)).copy_from(&(a * step_s));
-    aug.view_mut((0, n), (n, 1)).copy_from(&(b * step_s));
+    aug.view_mut((0, n), (n, m)).copy_from(&(b * step_s));
     let e = expm(&aug)?;
-    Ok((e.view((0, 0), (n, n)).into_owned(), e.view((0, n), (n, 1)).into_owned()))
+    Ok((e.view((0, 0), (n, n)).into_owned(), e.view((0, n), (n, m)).into_owned()))
 }
