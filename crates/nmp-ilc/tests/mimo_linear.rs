@@ -89,9 +89,9 @@ fn check_design(
     // D = C_y B, row i = C_p,i A^(r_i - 1) B (a second computation).
     let rs = d.relative_degrees().to_vec();
     let mut d_direct = DMatrix::zeros(m, m);
-    for i in 0..m {
+    for (i, &r) in rs.iter().enumerate() {
         let mut row = c.rows(i, 1).into_owned();
-        for _ in 1..rs[i] {
+        for _ in 1..r {
             row = &row * a;
         }
         d_direct.rows_mut(i, 1).copy_from(&(&row * b));
@@ -112,12 +112,28 @@ fn check_design(
     assert_eq!(zeros_of_p.len() + output_poles, d.zeros().len());
     // K: det(sI - A - B K) = Π (s - predicted pole), predicted = {-rho x m} ∪ {-conj q_i} ∪ {stable zeros}.
     let predicted = d.closed_loop_poles();
-    assert_eq!(predicted.iter().filter(|p| (p.re + d.rho()).abs() < 1e-12 && p.im == 0.0).count() >= m, true);
+    assert!(predicted.iter().filter(|p| (p.re + d.rho()).abs() < 1e-12 && p.im == 0.0).count() >= m);
     let a_cl = a + b * d.gains();
     assert!((&a_cl - d.closed_loop()).norm() <= 1e-12 * a_cl.norm());
     assert_same_polynomial(|s| resolvent_lhs(&a_cl, s).lu().determinant(), |s| product(&predicted, s), 1e-7, "poles");
     let ratio = resolvent_lhs(&a_cl, POINTS[0]).lu().determinant() / product(&predicted, POINTS[0]);
     assert!((ratio - 1.0).norm() < 1e-7, "monic characteristic polynomials differ: {ratio}");
+    // The issue's form of the law, u = D^-1 [ (M - A11) xi + (N - A12_u) eta_u - A12_s eta_s ] + v, with
+    // eta = V_u eta_u + V_s eta_s ([V_u, V_s] = [W_u; W_s]^-1), A12_u = A12 V_u, A12_s = A12 V_s, is K z.
+    let nf = d.normal_form();
+    let split = nf.split();
+    let (k, nd) = (split.unstable_dimension(), nf.q().nrows());
+    let mut w = DMatrix::zeros(nd, nd);
+    w.view_mut((0, 0), (k, nd)).copy_from(split.w_u());
+    w.view_mut((k, 0), (nd - k, nd)).copy_from(split.w_s());
+    let v = w.try_inverse().expect("W_u, W_s span complementary subspaces");
+    let a12_u = nf.a12() * v.columns(0, k);
+    let a12_s = nf.a12() * v.columns(k, nd - k);
+    let law = (d.m() - nf.a11()) * nf.c_y() + (d.n() - a12_u) * split.w_u() * nf.l() - a12_s * split.w_s() * nf.l();
+    let k_issue = nf.decoupling_inverse() * law;
+    assert!((&k_issue - d.gains()).norm() <= 1e-9 * d.gains().norm(), "{k_issue} vs {}", d.gains());
+    // L B = 0 and T = [C_y; L] inverted by [B D^-1, Π L^T].
+    assert!((nf.l() * b).norm() <= 1e-12 * b.norm());
     // A(s) inner, A(s)^-1 = I + X (sI - Qu)^-1 P, and the loop: A^-1 C_y (sI - A_cl)^-1 B = D / (s + rho).
     let id = DMatrix::<Complex64>::identity(m, m);
     let mut worst = 0.0f64;
@@ -316,6 +332,8 @@ struct Tank {
     pumps: [f64; 2],
 }
 
+// k1 = 3.14 cm^3/(V s) is Johansson's pump constant, not pi.
+#[allow(clippy::approx_constant)]
 const P_PLUS: Tank = Tank {
     area: [28.0, 32.0, 28.0, 32.0],
     outlet: [0.071, 0.057, 0.071, 0.057],
@@ -437,7 +455,7 @@ fn quadruple_tank_equilibrium_linearization_and_zeros() {
     let d = LinearDesign::square(&a, &b, &c, &spec).unwrap();
     // D = diag(gamma1 k1 / A1, gamma2 k2 / A2) = diag(0.0482, 0.0350).
     let dm = d.decoupling();
-    assert!((dm[(0, 0)] - 0.43 * 3.14 / 28.0).abs() < 1e-15 && (dm[(1, 1)] - 0.34 * 3.29 / 32.0).abs() < 1e-15);
+    assert!((dm[(0, 0)] - 0.43 * P_PLUS.k[0] / 28.0).abs() < 1e-15 && (dm[(1, 1)] - 0.34 * 3.29 / 32.0).abs() < 1e-15);
     assert!((dm[(0, 0)] - 0.0482).abs() < 5e-5 && (dm[(1, 1)] - 0.0350).abs() < 5e-5);
     assert!(dm[(0, 1)] == 0.0 && dm[(1, 0)] == 0.0);
     // Zeros +0.0128 and -0.0562 rad/s, and Johansson's closed form.
@@ -493,8 +511,7 @@ fn quadruple_tank_with_gamma1_zero_is_rejected() {
     let e = LinearDesign::square(&a, &b, &c, &SquareDesignSpec::repeated_output_pole(&rs, 1.0, 0.1)).unwrap_err();
     let Error::SingularDecoupling { size, entries, condition, .. } = &e else { panic!("{e}") };
     assert_eq!(*size, 2);
-    assert_eq!(entries[0], 0.0);
-    assert_eq!(entries[2], 0.0);
+    assert!(entries[0] == 0.0 && entries[2] == 0.0, "{entries:?}");
     assert!(condition.is_infinite() || *condition > 1e10);
     let message = e.to_string();
     assert!(message.contains("D = C_y B") && message.contains("condition number"), "{message}");

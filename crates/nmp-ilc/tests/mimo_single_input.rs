@@ -165,7 +165,7 @@ fn m_equal_one_through_the_square_path_reproduces_the_single_input_numbers() {
         let square = LinearDesign::square(&a, &b, &c, &SquareDesignSpec { output_poles: vec![poles], rho }).unwrap();
         assert_eq!(single, square, "plant {i}: new and square differ");
         assert_eq!(square.outputs(), 1);
-        assert_eq!(square.decoupling()[(0, 0)], square.b0());
+        assert_eq!(square.decoupling()[(0, 0)].to_bits(), square.b0().to_bits());
         assert_eq!(square.gains().shape(), (1, a.nrows()));
         let names = ["K", "zeros", "X", "Y", "A_cl", "maps", "C_y", "psi", "eps", "sampled"];
         for (k, (got, want)) in quantities(&square).iter().zip(REFERENCE[i]).enumerate() {
