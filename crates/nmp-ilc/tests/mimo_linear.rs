@@ -535,6 +535,18 @@ fn shapes_and_pole_lists_are_checked() {
     assert!(matches!(e, Error::OutputPoleCount { relative_degree: 2, expected: 1, got: 0 }), "{e}");
     let e = LinearDesign::square(&a, &b, &c, &SquareDesignSpec::repeated_output_pole(&[2, 2], 2.0, 0.0)).unwrap_err();
     assert!(matches!(e, Error::InvalidParameter { name: "rho", .. }), "{e}");
+    // More inputs than states.
+    let e = LinearDesign::square(
+        &DMatrix::zeros(1, 1),
+        &DMatrix::from_element(1, 2, 1.0),
+        &DMatrix::from_element(2, 1, 1.0),
+        &SquareDesignSpec::repeated_output_pole(&[1, 1], 2.0, 5.0),
+    )
+    .unwrap_err();
+    assert!(matches!(e, Error::DimensionMismatch { .. }), "{e}");
+    // The single-input entry point keeps its error for two columns of B.
+    let e = LinearDesign::new(&a, &b, &c, &nmp_ilc::DesignSpec { output_poles: vec![], rho: 5.0 }).unwrap_err();
+    assert!(matches!(e, Error::UnsupportedInputCount { inputs: 2 }), "{e}");
     // A rank-one D built on purpose: track x twice, D = [[0, eps], [0, eps]].
     let mut c2 = c.clone();
     c2[(1, 2)] = 0.0;

@@ -11,7 +11,8 @@ use super::sampled::SampledMap;
 use super::sort_complex;
 use crate::error::{Error, Result};
 
-/// What the designer chooses: the output poles and the learning-map pole rho.
+/// What the designer chooses for a single-input plant: the output poles and the learning-map pole rho
+/// (the m = 1 case of [`SquareDesignSpec`]).
 #[derive(Debug, Clone, PartialEq)]
 pub struct DesignSpec {
     /// The r - 1 roots of the output polynomial `y = p^(r-1) + .. + a_0 p` (conjugate-closed, Re < 0).

@@ -29,7 +29,8 @@ pub(crate) fn check_plant(a: &DMatrix<f64>, b: &DMatrix<f64>, c_p: &DMatrix<f64>
 }
 
 /// Checks a square plant: `A` (n x n, n >= 1), `B` (n x m, m >= 1), `C_p` (m x n), finite entries; returns
-/// (n, m). [`Error::NonSquarePlant`] if C_p has not as many rows as B has columns.
+/// (n, m). [`Error::NonSquarePlant`] if C_p has not as many rows as B has columns,
+/// [`Error::DimensionMismatch`] if m > n.
 pub(crate) fn check_square_plant(a: &DMatrix<f64>, b: &DMatrix<f64>, c_p: &DMatrix<f64>) -> Result<(usize, usize)> {
     let n = check_state_matrix(a)?;
     let m = b.ncols().max(1);
@@ -38,6 +39,16 @@ pub(crate) fn check_square_plant(a: &DMatrix<f64>, b: &DMatrix<f64>, c_p: &DMatr
         return Err(Error::NonSquarePlant { inputs: m, outputs: c_p.nrows() });
     }
     check_matrix("C_p", c_p, m, n)?;
+    if m > n {
+        // D = C_y B would have rank <= n < m; rejected here so that L ((n-m) x n) is never formed.
+        return Err(Error::DimensionMismatch {
+            what: "B (more inputs than states)",
+            rows: n,
+            cols: m,
+            expected_rows: n,
+            expected_cols: n,
+        });
+    }
     Ok((n, m))
 }
 
