@@ -76,8 +76,8 @@ pub use learning::{
     QFilteredSettings, RunReport, SampledLearningMap, Stop, StopReason, UpdateMode, UpdateStep, WithInitialFeedforward,
 };
 pub use linear::{
-    DesignSpec, LinearDesign, LinearNormalForm, SampledMap, SquareDesignSpec, VectorStableInversion, ZeroDynamicsSplit,
-    relative_degree, relative_degrees,
+    Contraction, DesignSpec, LinearDesign, LinearNormalForm, SampledMap, SquareDesignSpec, VectorStableInversion,
+    ZeroDynamicsSplit, relative_degree, relative_degrees,
 };
 pub use model_inverse::{HoldRule, ModelInverse, ModelInverseSettings};
 pub use normal_form::{CartPoleBlocks, CartPoleNormalForm, NormalForm, NormalFormLinearization};

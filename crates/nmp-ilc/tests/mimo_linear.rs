@@ -6,7 +6,7 @@
 use std::f64::consts::PI;
 
 use nalgebra::DMatrix;
-use nmp_ilc::{Error, LinearDesign, SampledMap, SquareDesignSpec, relative_degrees};
+use nmp_ilc::{Contraction, Error, LinearDesign, SampledMap, SquareDesignSpec, relative_degrees};
 use num_complex::Complex64;
 use proptest::prelude::*;
 use rand::{RngExt, SeedableRng};
@@ -316,6 +316,22 @@ fn pvtol_design() {
     assert!(matches!(map.at_harmonic(samples, 1), Err(Error::DimensionMismatch { .. })));
     assert!(matches!(map.plant_at(cx(1.0, 0.0)), Err(Error::DimensionMismatch { .. })));
     assert!(matches!(d.inverse_all_pass(cx(0.0, 1.0)), Err(Error::DimensionMismatch { .. })));
+    // The per-harmonic error update of v <- v + kappa D^-1 psi: about (1 + kappa / (j w + rho)) I.
+    let kappa = -4.0;
+    for k in [0usize, 1, 5] {
+        let w = 2.0 * PI * k as f64 / (samples as f64 * h);
+        let e = map.error_update_at_harmonic(samples, k, kappa, d.decoupling_inverse()).unwrap();
+        let c = Contraction::of(&e).unwrap();
+        let want = (cx(1.0, 0.0) + kappa / cx(d.rho(), w)).norm();
+        assert!((c.spectral_radius - want).abs() < 1e-2 * want, "harmonic {k}: {c:?} vs {want}");
+        assert!(c.largest_singular_value >= c.spectral_radius * (1.0 - 1e-12));
+        assert!((c.largest_singular_value - want).abs() < 1e-2 * want, "harmonic {k}: {c:?} vs {want}");
+    }
+    assert!(map.error_update_at_harmonic(samples, 1, kappa, &DMatrix::identity(1, 1)).is_err());
+    // A Jordan-like update: spectral radius 0.5, 2-norm above 1.
+    let jordan = DMatrix::from_row_slice(2, 2, &[cx(0.5, 0.0), cx(2.0, 0.0), cx(0.0, 0.0), cx(0.5, 0.0)]);
+    let c = Contraction::of(&jordan).unwrap();
+    assert!((c.spectral_radius - 0.5).abs() < 1e-12 && c.largest_singular_value > 2.0);
     // The same map from the public constructor.
     let again = SampledMap::with_sampled_feedback(&a, &b, d.gains(), d.c_y(), &d.inversion(), h).unwrap();
     assert_eq!(again.at_harmonic_matrix(samples, 3).unwrap(), map.at_harmonic_matrix(samples, 3).unwrap());

@@ -53,7 +53,7 @@ pub use normal_form::{
     CONTROLLABILITY_TOLERANCE, DECOUPLING_CONDITION_LIMIT, LinearNormalForm, MAX_SIGN_ITERATIONS,
     RELATIVE_DEGREE_TOLERANCE, ZeroDynamicsSplit, relative_degree, relative_degrees,
 };
-pub use sampled::SampledMap;
+pub use sampled::{Contraction, SampledMap};
 
 use nalgebra::{DMatrix, Schur};
 use num_complex::Complex64;

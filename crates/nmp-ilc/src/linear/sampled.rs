@@ -1,6 +1,6 @@
 //! The sampled (zero-order-hold) learning map of a linear closed loop followed by the sampled inversion.
 
-use nalgebra::DMatrix;
+use nalgebra::{DMatrix, SVD, Schur};
 use num_complex::Complex64;
 
 use super::inversion::VectorStableInversion;
@@ -177,6 +177,33 @@ impl SampledMap {
         Ok(self.c_y.map(|v| Complex64::new(v, 0.0)) * sol)
     }
 
+    /// The per-harmonic update of psi (the tracking error after the inversion) under the law
+    /// `v <- v + kappa D^-1 psi`: `psi_(j+1) = E psi_j` with `E = I + kappa H_h(z) D^-1` (m x m), at harmonic
+    /// `harmonic` of a period of `samples` samples; `decoupling_inverse` is the nominal `D^-1` the law uses
+    /// (with this map's own D and a small step, `E ≈ (1 + kappa / (j w + rho)) I`). The feedforward error
+    /// maps by `I + kappa D^-1 H_h`, which has the same eigenvalues. See [`Contraction::of`] for its spectral
+    /// radius (convergence) and largest singular value (the bound on the error's change per iteration).
+    ///
+    /// # Errors
+    /// As [`SampledMap::at_harmonic_matrix`]; [`Error::DimensionMismatch`] if `decoupling_inverse` is not
+    /// m x m; [`Error::NonFiniteEntry`] for a non-finite entry or kappa.
+    pub fn error_update_at_harmonic(
+        &self,
+        samples: usize,
+        harmonic: usize,
+        kappa: f64,
+        decoupling_inverse: &DMatrix<f64>,
+    ) -> Result<DMatrix<Complex64>> {
+        let m = self.outputs();
+        check_matrix("D^-1", decoupling_inverse, m, m)?;
+        if !kappa.is_finite() {
+            return Err(Error::NonFiniteEntry { what: "kappa", row: 0, col: 0, value: kappa });
+        }
+        let h = self.at_harmonic_matrix(samples, harmonic)?;
+        let d_inv = decoupling_inverse.map(|v| Complex64::new(v, 0.0));
+        Ok(DMatrix::<Complex64>::identity(m, m) + h * d_inv * Complex64::new(kappa, 0.0))
+    }
+
     fn check_scalar(&self, what: &'static str) -> Result<()> {
         let m = self.outputs();
         if m == 1 {
@@ -224,4 +251,61 @@ fn zoh(
     aug.view_mut((0, n), (n, m)).copy_from(&(b * step_s));
     let e = expm(&aug)?;
     Ok((e.view((0, 0), (n, n)).into_owned(), e.view((0, n), (n, m)).into_owned()))
+}
+
+/// The size of a per-harmonic m x m update `E` (e.g. [`SampledMap::error_update_at_harmonic`]): its spectral
+/// radius (the iteration converges at that harmonic iff it is < 1) and its largest singular value (the most
+/// the error's norm can grow in one iteration; equal to the spectral radius for m = 1).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Contraction {
+    /// max |eigenvalue of E|.
+    pub spectral_radius: f64,
+    /// The 2-norm of E, its largest singular value.
+    pub largest_singular_value: f64,
+}
+
+impl Contraction {
+    /// Measures `e` (square, complex; eigenvalues from a complex Schur form, singular values from an SVD).
+    ///
+    /// # Errors
+    /// [`Error::DimensionMismatch`] for a non-square `e`; [`Error::NonFiniteEntry`] for a non-finite entry;
+    /// [`Error::NotConverged`] if the Schur form or the SVD does not converge.
+    pub fn of(e: &DMatrix<Complex64>) -> Result<Self> {
+        let m = e.nrows();
+        if e.ncols() != m {
+            return Err(Error::DimensionMismatch {
+                what: "per-harmonic update",
+                rows: m,
+                cols: e.ncols(),
+                expected_rows: m,
+                expected_cols: m,
+            });
+        }
+        for (index, v) in e.iter().enumerate() {
+            if !(v.re.is_finite() && v.im.is_finite()) {
+                let value = if v.re.is_finite() { v.im } else { v.re };
+                return Err(Error::NonFiniteEntry {
+                    what: "per-harmonic update",
+                    row: index % m.max(1),
+                    col: index / m.max(1),
+                    value,
+                });
+            }
+        }
+        if m == 0 {
+            return Ok(Self { spectral_radius: 0.0, largest_singular_value: 0.0 });
+        }
+        let iterations = 200 * m;
+        let not_converged =
+            |what| Error::NotConverged { what, iterations, residual: f64::NAN, tolerance: f64::EPSILON };
+        let schur = Schur::try_new(e.clone(), f64::EPSILON, iterations)
+            .or_else(|| Schur::try_new(e.clone(), 1e-13, 2 * iterations))
+            .ok_or(not_converged("Schur form of a per-harmonic update"))?;
+        let eigenvalues = schur.eigenvalues().ok_or(not_converged("eigenvalues of a per-harmonic update"))?;
+        let spectral_radius = eigenvalues.iter().map(|l| l.norm()).fold(0.0, f64::max);
+        let svd = SVD::try_new(e.clone(), false, false, f64::EPSILON, iterations)
+            .ok_or(not_converged("SVD of a per-harmonic update"))?;
+        let largest_singular_value = svd.singular_values.max();
+        Ok(Self { spectral_radius, largest_singular_value })
+    }
 }
