@@ -9,6 +9,7 @@ use nmp_ilc::{IterationRecord, Observer, RunReport};
 
 use crate::Failure;
 use crate::config::{self, Setup};
+use crate::external::{ExternalSpec, PlantSource};
 use crate::output::{self, DesignSummary, Summary, history::ReferenceSeries, history::RunHistory};
 
 /// The values of `--preset`, from [`config::PRESETS`] (listed in the help, checked by clap).
@@ -60,6 +61,51 @@ pub struct RunArgs {
     /// Stop, converged, once ||x_e||_T falls below TOL (over `[simulation] stop_below_m`).
     #[arg(long, value_name = "TOL", allow_negative_numbers = true)]
     pub stop_below: Option<f64>,
+    /// Run against an external plant: start CMD (split as a shell would, with quotes) and speak the
+    /// external-plant protocol over its stdin/stdout; the config's `[model]` is the nominal model.
+    #[arg(long, value_name = "CMD", conflicts_with = "plant_connect")]
+    pub plant_command: Option<String>,
+    /// Run against an external plant listening on TCP at HOST:PORT (the same protocol).
+    #[arg(long, value_name = "HOST:PORT")]
+    pub plant_connect: Option<String>,
+    /// Seconds to wait for each answer of an external plant (default 10; over `[plant] timeout_s`).
+    #[arg(long, value_name = "S", allow_negative_numbers = true)]
+    pub plant_timeout_s: Option<f64>,
+}
+
+impl RunArgs {
+    /// The external plant of the flags (over the config's `[plant] model = "external"`), or None.
+    fn external(&self, configured: Option<&ExternalSpec>) -> Result<Option<ExternalSpec>, Failure> {
+        let bad = |m: String| Failure::BadInput(anyhow::anyhow!(m));
+        let source = match (&self.plant_command, &self.plant_connect) {
+            (Some(cmd), _) => {
+                let argv = shlex::split(cmd).ok_or_else(|| {
+                    bad(format!("invalid --plant-command {cmd:?}: unbalanced quotes or a trailing \\"))
+                })?;
+                Some(PlantSource::Command(argv))
+            }
+            (None, Some(addr)) => Some(PlantSource::Connect(addr.clone())),
+            (None, None) => None,
+        };
+        let spec = match (source, configured) {
+            (Some(source), c) => {
+                ExternalSpec { source, timeout_s: c.map_or(crate::external::DEFAULT_TIMEOUT_S, |c| c.timeout_s) }
+            }
+            (None, Some(c)) => c.clone(),
+            (None, None) => {
+                if let Some(t) = self.plant_timeout_s {
+                    return Err(bad(format!(
+                        "--plant-timeout-s {t} needs an external plant (--plant-command, --plant-connect or [plant] \
+                         model = \"external\")"
+                    )));
+                }
+                return Ok(None);
+            }
+        };
+        let spec = ExternalSpec { timeout_s: self.plant_timeout_s.unwrap_or(spec.timeout_s), ..spec };
+        spec.validate("--plant-command", "--plant-connect", "--plant-timeout-s").map_err(Failure::BadInput)?;
+        Ok(Some(spec))
+    }
 }
 
 /// `nmp-ilc config`.
@@ -152,6 +198,7 @@ pub fn run(args: &RunArgs) -> Result<(), Failure> {
         setup.experiment.simulation.iterations = n;
     }
     config::set_stop_below(&mut setup, args.stop_below).map_err(Failure::BadInput)?;
+    setup.external = args.external(setup.external.as_ref())?;
     let experiment = setup.experiment;
     // `run` keeps every sample for its figures and CSVs: refuse runs that would not fit.
     let (k, n_k) = (experiment.simulation.iterations as f64, experiment.controller.wait_periods as f64);
@@ -197,15 +244,45 @@ pub fn run(args: &RunArgs) -> Result<(), Failure> {
         out.display()
     );
     let start = Instant::now();
-    let report = setup.run_on(&experiment, &mut (&mut history, Progress { units })).map_err(Failure::BadInput)?;
+    let mut observer = (&mut history, Progress { units });
+    let (report, plant_end) = match &setup.external {
+        None => (setup.run_on(&experiment, &mut observer).map_err(Failure::BadInput)?, None),
+        Some(spec) => {
+            let mut controller = setup.learning_controller().map_err(Failure::BadInput)?;
+            println!("plant: external, {} (timeout {} s)", spec.describe(), spec.timeout_s);
+            let mut plant = spec
+                .open(experiment.simulation.step_s, &setup.state_names())
+                .map_err(|e| Failure::PlantFailed(format!("{e} (nothing was run; no results written)")))?;
+            let report = controller.run_against(&mut plant, &mut observer);
+            let samples = plant.lines_read().saturating_sub(1);
+            let end = if matches!(report.reason, Some(nmp_ilc::StopReason::PlantFailed(_))) {
+                drop(plant); // killed and reaped
+                None
+            } else {
+                plant.finish(samples).err()
+            };
+            let elapsed = start.elapsed().as_secs_f64();
+            if samples > 0 {
+                println!(
+                    "plant: {samples} samples in {elapsed:.3} s, {:.1} us per sample (round trip and controller step)",
+                    elapsed / samples as f64 * 1e6
+                );
+            }
+            (report, end)
+        }
+    };
     let compute_s = start.elapsed().as_secs_f64();
 
     write_run(&out, &name, &setup, &report, &history, compute_s)?;
     folder.finish()?;
     print_summary(&report, compute_s, &out, &setup.output_unit());
-    match &report.stop {
-        Some(stop) => Err(Failure::Diverged(format!("iteration {}: {}", stop.iteration, stop.error))),
-        None => Ok(()),
+    match (&report.reason, &report.stop, plant_end) {
+        (Some(nmp_ilc::StopReason::PlantFailed(stop)), _, _) => {
+            Err(Failure::PlantFailed(format!("iteration {}: {}", stop.iteration, stop.error)))
+        }
+        (_, Some(stop), _) => Err(Failure::Diverged(format!("iteration {}: {}", stop.iteration, stop.error))),
+        (_, None, Some(e)) => Err(Failure::PlantFailed(format!("after the run (results written): {e}"))),
+        (_, None, None) => Ok(()),
     }
 }
 

@@ -133,6 +133,60 @@ pub struct PlantSection {
     pub equilibrium_state: Option<Vec<f64>>,
     pub equilibrium_input: Option<f64>,
     pub friction_model: Option<String>,
+    /// model = "external": the program and its arguments (the external-plant protocol over stdin/stdout).
+    pub command: Option<Vec<String>>,
+    /// model = "external": `HOST:PORT` of a plant listening on TCP (instead of `command`).
+    pub connect: Option<String>,
+    /// model = "external": seconds to wait for each answer (default 10).
+    pub timeout_s: Option<f64>,
+}
+
+impl PlantSection {
+    /// The keys of `model = "external"` given in this section.
+    fn external_keys_given(&self) -> Vec<&'static str> {
+        [
+            ("command", self.command.is_some()),
+            ("connect", self.connect.is_some()),
+            ("timeout_s", self.timeout_s.is_some()),
+        ]
+        .into_iter()
+        .filter(|g| g.1)
+        .map(|g| g.0)
+        .collect()
+    }
+
+    /// The external plant of `model = "external"`: every other `[plant]` key is refused (the plant's
+    /// physics, initial state, disturbance and friction are its own); the nominal model is `[model]`.
+    fn external(&self) -> Result<crate::external::ExternalSpec> {
+        let mut others = self.cart_pole_keys_given();
+        others.extend(self.equations_keys_given());
+        if self.initial_state.is_some() {
+            others.push("initial_state");
+        }
+        if self.friction_model.is_some() {
+            others.push("friction_model");
+        }
+        if let Some(key) = others.first() {
+            bail!(
+                "[plant] {key} is not a key of model = \"external\" (the external plant is its own; its keys are \
+                 command, connect, timeout_s; the nominal model is [model], over the preset's)"
+            );
+        }
+        let source = match (&self.command, &self.connect) {
+            (Some(argv), None) => crate::external::PlantSource::Command(argv.clone()),
+            (None, Some(addr)) => crate::external::PlantSource::Connect(addr.clone()),
+            (Some(_), Some(_)) => bail!("[plant] gives both command and connect: give one"),
+            (None, None) => bail!(
+                "[plant] model = \"external\" needs command = [\"PROGRAM\", \"ARGS\"...] or connect = \"HOST:PORT\""
+            ),
+        };
+        let spec = crate::external::ExternalSpec {
+            source,
+            timeout_s: self.timeout_s.unwrap_or(crate::external::DEFAULT_TIMEOUT_S),
+        };
+        spec.validate("[plant] command", "[plant] connect =", "[plant] timeout_s =")?;
+        Ok(spec)
+    }
 }
 
 /// `[model]`: nominal parameters of the controller; a missing key takes the plant's value.
@@ -274,7 +328,30 @@ impl ConfigFile {
 
     /// Applies the file over `base`; a missing `[model]` key takes the (resolved) plant's value.
     pub fn apply(&self, base: &Setup) -> Result<Setup> {
+        if self.plant.model.as_deref() == Some("external") {
+            // The nominal model is [model] over the base's model (its kind, cart-pole or equations, too).
+            let spec = self.plant.external()?;
+            let file = Self { plant: PlantSection::default(), ..self.clone() };
+            let mut setup = file.apply(base)?;
+            if setup.equations.is_none() {
+                let (m, b) = (&self.model, &base.experiment.model);
+                setup.experiment.model = CartPoleParameters {
+                    cart_mass_kg: m.cart_mass_kg.unwrap_or(b.cart_mass_kg),
+                    pendulum_mass_kg: m.pendulum_mass_kg.unwrap_or(b.pendulum_mass_kg),
+                    gravity_m_s2: m.gravity_m_s2.unwrap_or(b.gravity_m_s2),
+                    pendulum_length_m: m.pendulum_length_m.unwrap_or(b.pendulum_length_m),
+                };
+            }
+            setup.external = Some(spec);
+            return Ok(setup);
+        }
+        if let Some(key) = self.plant.external_keys_given().first() {
+            bail!("[plant] {key} is a key of model = \"external\" (this config's plant is simulated)");
+        }
         let mut setup = base.clone();
+        if self.plant.model.is_some() {
+            setup.external = None;
+        }
         let c = &self.controller;
         if let Some(name) = &c.law {
             setup.law = LawSpec::ALL_NAMES.into_iter().find(|n| n == name).with_context(|| {
@@ -319,7 +396,9 @@ impl ConfigFile {
             None => setup.equations.is_some(),
             Some("equations") => true,
             Some("cart-pole") => false,
-            Some(other) => bail!("invalid [plant] model = {other:?}: must be \"cart-pole\" or \"equations\""),
+            Some(other) => {
+                bail!("invalid [plant] model = {other:?}: must be \"cart-pole\", \"equations\" or \"external\"")
+            }
         };
         if equations_plant {
             let base = if self.plant.model.is_some() { None } else { setup.equations.as_deref() };
@@ -503,6 +582,9 @@ pub struct Setup {
     pub law: &'static str,
     pub keys: LawKeys,
     pub initial: InitialFeedforward,
+    /// Some when the true plant is an external process (`[plant] model = "external"`, `run --plant-command`):
+    /// the rest of the setup is then the nominal model, the controller, the reference and the settings.
+    pub external: Option<crate::external::ExternalSpec>,
 }
 
 /// A learning controller built at run time (any plant, any law): the step API behind `run --plant-command`
@@ -523,6 +605,7 @@ impl Setup {
             law: "paper",
             keys: LawKeys::default(),
             initial: InitialFeedforward::Zero,
+            external: None,
         }
     }
 
@@ -957,6 +1040,10 @@ pub fn to_toml(setup: &Setup, title: &str) -> String {
             },
         ),
     };
+    let plant_model = match &setup.external {
+        None => plant_model,
+        Some(spec) => external_toml(spec, setup.equations.is_some(), &plant_model),
+    };
     let robustness = match (&setup.robustness.parameters, setup.robustness.spread) {
         (None, None) => String::new(),
         (params, spread) => {
@@ -1021,6 +1108,32 @@ max_angle_rad = {ma:?}              # the run stops when |excursion| (|theta| fo
         ss = e.simulation.substeps,
         it = e.simulation.iterations,
         ma = e.simulation.max_angle_rad,
+    )
+}
+
+/// `[plant]` of an external plant and the nominal model, as TOML: `[plant] model = "external"` and the
+/// cart-pole's `[model]`; an equations model cannot be written in `[model]` alone, so its sections are kept
+/// (they simulate the nominal model) and the external plant is a comment.
+fn external_toml(spec: &crate::external::ExternalSpec, equations: bool, plant_model: &str) -> String {
+    let (key, value) = match &spec.source {
+        crate::external::PlantSource::Command(argv) => {
+            ("command", format!("[{}]", argv.iter().map(|a| format!("{a:?}")).collect::<Vec<_>>().join(", ")))
+        }
+        crate::external::PlantSource::Connect(addr) => ("connect", format!("{addr:?}")),
+    };
+    if equations {
+        return format!(
+            "# The true plant was external: [plant] model = \"external\", {key} = {value}, timeout_s = {:?}.\n\
+             # The sections below are its nominal model (as a simulated plant); run them with --plant-command or\n\
+             # --plant-connect to use an external plant again.\n{plant_model}",
+            spec.timeout_s
+        );
+    }
+    let model = plant_model.find("[model]").map_or("", |i| &plant_model[i..]);
+    format!(
+        "[plant]                          # an external process (the external-plant protocol)\n\
+         model = \"external\"\n{key} = {value}\ntimeout_s = {:?}                  # seconds to wait for each answer\n\n{model}",
+        spec.timeout_s
     )
 }
 

@@ -10,6 +10,7 @@ pub mod commands;
 pub mod compare;
 pub mod config;
 pub mod equations;
+pub mod external;
 #[cfg(test)]
 mod fuzz;
 pub mod output;
@@ -21,6 +22,9 @@ pub enum Failure {
     BadInput(anyhow::Error),
     /// The run diverged or left the design region: exit 3 (results written).
     Diverged(String),
+    /// An external plant failed (a bad line, end of file, it exited, no answer in time): exit 4 (results
+    /// up to that point are written).
+    PlantFailed(String),
     /// Interrupted by Ctrl-C; what was finished is written: exit 130.
     Interrupted,
     /// Anything else (e.g. an output file could not be written): exit 1.

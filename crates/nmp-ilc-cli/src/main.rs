@@ -1,5 +1,7 @@
 //! `nmp-ilc`: the command-line tool. Exit codes: 0 success, 1 an output could not be written, 2 bad input,
-//! 3 the run diverged or left the design region (its results up to that point are written), 130 interrupted.
+//! 3 the run diverged or left the design region (its results up to that point are written), 4 an external plant
+//! (`run --plant-command`/`--plant-connect`) failed: a bad line, end of file, it exited or did not answer in
+//! time (the results up to that point are written), 130 interrupted.
 #![forbid(unsafe_code)]
 
 use std::process::ExitCode;
@@ -65,6 +67,10 @@ fn main() -> ExitCode {
         Err(Failure::Diverged(msg)) => {
             eprintln!("stopped: {msg}");
             ExitCode::from(3)
+        }
+        Err(Failure::PlantFailed(msg)) => {
+            eprintln!("plant failed: {msg}");
+            ExitCode::from(4)
         }
         Err(Failure::Interrupted) => ExitCode::from(130),
         Err(Failure::Other(e)) => {

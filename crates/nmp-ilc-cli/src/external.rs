@@ -1,0 +1,477 @@
+//! The external-plant protocol: a plant in another process (a simulator, a rig driver), spoken to one line
+//! per message over its stdin/stdout (`--plant-command`) or over TCP (`--plant-connect`).
+//!
+//! ```text
+//! tool  -> plant   hello 1 <control_period_s> <state_dim> <name_1> ... <name_n>
+//! plant -> tool    <z_1> ... <z_n>          the measurement at t = 0 (the plant's own initial state)
+//!   then, every control period:
+//! tool  -> plant   <u>                      held for one control period
+//! plant -> tool    <z_1> ... <z_n>          the measurement one control period later
+//!   at the end:
+//! tool  -> plant   bye                      the plant exits with status 0
+//! ```
+//!
+//! Every line is flushed at once; numbers are written with Rust's `{}` for f64 (they round-trip). A line
+//! with the wrong number of values, a value that is not a finite number, end of file, a plant that exits,
+//! or no answer within the timeout is an [`Error::PlantFailed`] naming the sample and the offending line.
+//! A child process is killed and reaped when the plant is dropped before [`ExternalPlant::finish`].
+
+use std::io::{BufRead, BufReader, Read, Write};
+use std::net::{TcpStream, ToSocketAddrs};
+use std::process::{Child, Command, ExitStatus, Stdio};
+use std::sync::mpsc::{Receiver, RecvTimeoutError, channel};
+use std::time::{Duration, Instant};
+
+use nmp_ilc::{Error, Result, SampledPlant};
+
+/// The protocol version sent in `hello`.
+pub const PROTOCOL_VERSION: u32 = 1;
+
+/// The default answer timeout \[s\] (`--plant-timeout-s`).
+pub const DEFAULT_TIMEOUT_S: f64 = 10.0;
+
+/// The longest timeout accepted \[s\].
+pub const MAX_TIMEOUT_S: f64 = 1e6;
+
+/// The longest line read from a plant \[bytes\]; a longer one is a protocol error.
+pub const MAX_LINE_BYTES: u64 = 1 << 16;
+
+/// Where the external plant is: a command to start, or an address to connect to.
+#[derive(Debug, Clone, PartialEq)]
+pub enum PlantSource {
+    /// The program and its arguments (started with the plant's stdin/stdout piped, stderr inherited).
+    Command(Vec<String>),
+    /// `HOST:PORT` of a plant that listens on TCP.
+    Connect(String),
+}
+
+/// An external plant as configured (`[plant] model = "external"` or the `run` flags).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ExternalSpec {
+    /// Where the plant is.
+    pub source: PlantSource,
+    /// The answer timeout \[s\].
+    pub timeout_s: f64,
+}
+
+impl ExternalSpec {
+    /// Checks the command is not empty, the address is not empty and the timeout is finite, > 0 and at most
+    /// [`MAX_TIMEOUT_S`]; `what` names the timeout's key or flag in the message.
+    ///
+    /// # Errors
+    /// A message naming the key and the value.
+    pub fn validate(&self, command_key: &str, connect_key: &str, timeout_key: &str) -> anyhow::Result<()> {
+        match &self.source {
+            PlantSource::Command(argv) if argv.is_empty() || argv[0].is_empty() => {
+                anyhow::bail!("invalid {command_key}: the command is empty (give the program and its arguments)")
+            }
+            PlantSource::Connect(addr) if !addr.contains(':') => {
+                anyhow::bail!("invalid {connect_key} {addr:?}: must be HOST:PORT (e.g. 127.0.0.1:5000)")
+            }
+            _ => {}
+        }
+        let t = self.timeout_s;
+        if !(t.is_finite() && t > 0.0 && t <= MAX_TIMEOUT_S) {
+            anyhow::bail!("invalid {timeout_key} {}: must be finite, > 0 and at most 1e6 s", crate::config::short(t));
+        }
+        Ok(())
+    }
+
+    /// The plant as words for messages (`python3 plant.py`, `127.0.0.1:5000`).
+    pub fn describe(&self) -> String {
+        match &self.source {
+            PlantSource::Command(argv) => {
+                shlex::try_join(argv.iter().map(String::as_str)).unwrap_or_else(|_| argv.join(" "))
+            }
+            PlantSource::Connect(addr) => format!("tcp {addr}"),
+        }
+    }
+
+    /// Starts (or connects to) the plant and exchanges `hello`.
+    ///
+    /// # Errors
+    /// [`Error::PlantFailed`] at sample 0.
+    pub fn open(&self, control_period_s: f64, names: &[String]) -> Result<ExternalPlant> {
+        let timeout = Duration::from_secs_f64(self.timeout_s);
+        match &self.source {
+            PlantSource::Command(argv) => ExternalPlant::spawn(argv, control_period_s, names, timeout),
+            PlantSource::Connect(addr) => ExternalPlant::connect(addr, control_period_s, names, timeout),
+        }
+    }
+}
+
+/// What the reader thread passes on.
+enum Incoming {
+    /// One line, without its line ending.
+    Line(String),
+    /// End of file.
+    Eof,
+    /// A read error, or a line longer than [`MAX_LINE_BYTES`].
+    Failed(String),
+}
+
+/// How the plant is reached.
+enum Link {
+    /// A child process (killed and reaped on drop unless it exited).
+    Child(Child),
+    /// A TCP connection.
+    Tcp(TcpStream),
+}
+
+/// A plant in another process, behind the line protocol of this module: a [`SampledPlant`].
+pub struct ExternalPlant {
+    link: Link,
+    writer: Box<dyn Write + Send>,
+    lines: Receiver<Incoming>,
+    measurement: Vec<f64>,
+    timeout: Duration,
+    control_period_s: f64,
+    out: String,
+    lines_read: u64,
+    done: bool,
+}
+
+impl std::fmt::Debug for ExternalPlant {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("ExternalPlant")
+            .field("state_dim", &self.measurement.len())
+            .field("timeout", &self.timeout)
+            .field("lines_read", &self.lines_read)
+            .finish_non_exhaustive()
+    }
+}
+
+/// A plant failure at `sample`.
+fn failed(sample: u64, message: impl Into<String>) -> Error {
+    Error::PlantFailed { sample, message: message.into() }
+}
+
+/// Reads lines of at most [`MAX_LINE_BYTES`] and passes them on until end of file or an error.
+fn spawn_reader<R: Read + Send + 'static>(source: R) -> Receiver<Incoming> {
+    let (tx, rx) = channel();
+    std::thread::spawn(move || {
+        let mut reader = BufReader::new(source);
+        loop {
+            let mut line = String::new();
+            let message = match reader.by_ref().take(MAX_LINE_BYTES).read_line(&mut line) {
+                Ok(0) => Incoming::Eof,
+                Ok(_) if !line.ends_with('\n') && line.len() as u64 >= MAX_LINE_BYTES => {
+                    Incoming::Failed(format!("a line longer than {MAX_LINE_BYTES} bytes"))
+                }
+                Ok(_) => {
+                    let trimmed = line.trim_end_matches(['\n', '\r']).len();
+                    line.truncate(trimmed);
+                    Incoming::Line(line)
+                }
+                Err(e) => Incoming::Failed(format!("cannot read from the plant: {e}")),
+            };
+            let last = !matches!(message, Incoming::Line(_));
+            if tx.send(message).is_err() || last {
+                break;
+            }
+        }
+    });
+    rx
+}
+
+/// A line for messages: quoted, at most 200 characters.
+fn shown(line: &str) -> String {
+    if line.chars().count() > 200 {
+        format!("{:?}...", line.chars().take(200).collect::<String>())
+    } else {
+        format!("{line:?}")
+    }
+}
+
+impl ExternalPlant {
+    /// Starts `argv` (program and arguments) with its stdin and stdout piped (its stderr reaches the user),
+    /// sends `hello` and reads its initial measurement.
+    ///
+    /// # Errors
+    /// [`Error::PlantFailed`] at sample 0: the program cannot be started, or its first answer is not a
+    /// measurement of `names.len()` finite values within `timeout`.
+    pub fn spawn(argv: &[String], control_period_s: f64, names: &[String], timeout: Duration) -> Result<Self> {
+        let program = argv.first().ok_or_else(|| failed(0, "the plant command is empty"))?;
+        let mut child = Command::new(program)
+            .args(&argv[1..])
+            .stdin(Stdio::piped())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::inherit())
+            .spawn()
+            .map_err(|e| failed(0, format!("cannot start the plant command {program:?}: {e}")))?;
+        let (Some(stdin), Some(stdout)) = (child.stdin.take(), child.stdout.take()) else {
+            let _ = child.kill();
+            let _ = child.wait();
+            return Err(failed(0, "the plant's stdin/stdout could not be piped"));
+        };
+        let lines = spawn_reader(stdout);
+        Self::handshake(Link::Child(child), Box::new(stdin), lines, control_period_s, names, timeout)
+    }
+
+    /// Connects to a plant listening at `addr` (`HOST:PORT`), sends `hello` and reads its initial
+    /// measurement.
+    ///
+    /// # Errors
+    /// [`Error::PlantFailed`] at sample 0: the address does not resolve, no connection within `timeout`, or
+    /// the first answer is not a measurement.
+    pub fn connect(addr: &str, control_period_s: f64, names: &[String], timeout: Duration) -> Result<Self> {
+        let addrs: Vec<_> = addr
+            .to_socket_addrs()
+            .map_err(|e| failed(0, format!("invalid plant address {addr:?} (HOST:PORT): {e}")))?
+            .collect();
+        let mut last = format!("{addr:?} resolves to no address");
+        let mut stream = None;
+        for a in addrs {
+            match TcpStream::connect_timeout(&a, timeout) {
+                Ok(s) => {
+                    stream = Some(s);
+                    break;
+                }
+                Err(e) => last = format!("cannot connect to the plant at {a}: {e}"),
+            }
+        }
+        let stream = stream.ok_or_else(|| failed(0, last))?;
+        let io = |e: std::io::Error| failed(0, format!("cannot set up the connection to {addr}: {e}"));
+        stream.set_nodelay(true).map_err(io)?;
+        let reader = stream.try_clone().map_err(io)?;
+        let writer = stream.try_clone().map_err(io)?;
+        let lines = spawn_reader(reader);
+        Self::handshake(Link::Tcp(stream), Box::new(writer), lines, control_period_s, names, timeout)
+    }
+
+    fn handshake(
+        link: Link,
+        writer: Box<dyn Write + Send>,
+        lines: Receiver<Incoming>,
+        control_period_s: f64,
+        names: &[String],
+        timeout: Duration,
+    ) -> Result<Self> {
+        let mut plant = Self {
+            link,
+            writer,
+            lines,
+            measurement: vec![0.0; names.len()],
+            timeout,
+            control_period_s,
+            out: String::with_capacity(64),
+            lines_read: 0,
+            done: false,
+        };
+        let hello = format!("hello {PROTOCOL_VERSION} {control_period_s} {} {}", names.len(), names.join(" "));
+        plant.send(0, &hello)?;
+        plant.receive(0)?;
+        Ok(plant)
+    }
+
+    /// Lines read from the plant so far.
+    pub fn lines_read(&self) -> u64 {
+        self.lines_read
+    }
+
+    /// Writes one line and flushes it.
+    fn send(&mut self, sample: u64, line: &str) -> Result<()> {
+        self.out.clear();
+        self.out.push_str(line);
+        self.out.push('\n');
+        self.flush_out(sample)
+    }
+
+    /// Writes the line in `self.out` (with its newline) and flushes it.
+    fn flush_out(&mut self, sample: u64) -> Result<()> {
+        let result = self.writer.write_all(self.out.as_bytes()).and_then(|()| self.writer.flush());
+        if let Err(e) = result {
+            let exit = self.exit_note();
+            let line = self.out.trim_end().to_string();
+            return Err(failed(sample, format!("cannot send {line:?} to the plant: {e}{exit}")));
+        }
+        Ok(())
+    }
+
+    /// Reads the measurement of `sample` into `self.measurement`.
+    fn receive(&mut self, sample: u64) -> Result<()> {
+        let t = sample as f64 * self.control_period_s;
+        let line = match self.lines.recv_timeout(self.timeout) {
+            Ok(Incoming::Line(line)) => line,
+            Ok(Incoming::Eof) | Err(RecvTimeoutError::Disconnected) => {
+                let exit = self.exit_note();
+                return Err(failed(
+                    sample,
+                    format!("end of file from the plant instead of the measurement at t = {t} s{exit}"),
+                ));
+            }
+            Ok(Incoming::Failed(why)) => {
+                return Err(failed(sample, format!("{why} instead of the measurement at t = {t} s")));
+            }
+            Err(RecvTimeoutError::Timeout) => {
+                return Err(failed(
+                    sample,
+                    format!(
+                        "no answer within {} s (--plant-timeout-s) for the measurement at t = {t} s",
+                        self.timeout.as_secs_f64()
+                    ),
+                ));
+            }
+        };
+        self.lines_read += 1;
+        let n = self.measurement.len();
+        let mut count = 0;
+        for (i, word) in line.split_whitespace().enumerate() {
+            count = i + 1;
+            if i >= n {
+                continue;
+            }
+            match word.parse::<f64>() {
+                Ok(v) if v.is_finite() => self.measurement[i] = v,
+                Ok(_) => {
+                    return Err(failed(
+                        sample,
+                        format!(
+                            "line {} {}: value {count} of {n}, {word:?}, is not finite",
+                            self.lines_read,
+                            shown(&line)
+                        ),
+                    ));
+                }
+                Err(_) => {
+                    return Err(failed(
+                        sample,
+                        format!(
+                            "line {} {}: value {count} of {n}, {word:?}, is not a number",
+                            self.lines_read,
+                            shown(&line)
+                        ),
+                    ));
+                }
+            }
+        }
+        if count != n {
+            return Err(failed(
+                sample,
+                format!("line {} {}: {count} values, expected {n} (the state)", self.lines_read, shown(&line)),
+            ));
+        }
+        Ok(())
+    }
+
+    /// `; the plant exited with status S` when a child has exited (waiting briefly for it), else empty.
+    fn exit_note(&mut self) -> String {
+        let Link::Child(child) = &mut self.link else { return String::new() };
+        let until = Instant::now() + Duration::from_millis(500);
+        loop {
+            match child.try_wait() {
+                Ok(Some(status)) => {
+                    self.done = true;
+                    return format!("; the plant exited with {}", describe_status(status));
+                }
+                Ok(None) if Instant::now() < until => std::thread::sleep(Duration::from_millis(5)),
+                _ => return String::new(),
+            }
+        }
+    }
+
+    /// Ends the protocol: sends `bye` and waits (up to the timeout) for the plant to exit (a child) or close
+    /// the connection (TCP). A child that does not exit in time is killed.
+    ///
+    /// # Errors
+    /// [`Error::PlantFailed`] at `sample` if `bye` cannot be sent, the child exits with a status other than 0,
+    /// or it does not exit within the timeout.
+    pub fn finish(mut self, sample: u64) -> Result<()> {
+        self.send(sample, "bye")?;
+        self.writer = Box::new(std::io::sink()); // closes the child's stdin
+        let deadline = Instant::now() + self.timeout;
+        match &mut self.link {
+            Link::Child(child) => loop {
+                match child.try_wait() {
+                    Ok(Some(status)) => {
+                        self.done = true;
+                        return if status.success() {
+                            Ok(())
+                        } else {
+                            Err(failed(sample, format!("after bye, the plant exited with {}", describe_status(status))))
+                        };
+                    }
+                    Ok(None) if Instant::now() < deadline => std::thread::sleep(Duration::from_millis(2)),
+                    Ok(None) => {
+                        return Err(failed(
+                            sample,
+                            format!(
+                                "the plant did not exit within {} s after bye (killed)",
+                                self.timeout.as_secs_f64()
+                            ),
+                        ));
+                    }
+                    Err(e) => return Err(failed(sample, format!("cannot wait for the plant: {e}"))),
+                }
+            },
+            Link::Tcp(stream) => {
+                let _ = stream.shutdown(std::net::Shutdown::Write);
+                loop {
+                    let left = deadline.saturating_duration_since(Instant::now());
+                    match self.lines.recv_timeout(left) {
+                        Ok(Incoming::Line(_)) => continue,
+                        Ok(_) | Err(RecvTimeoutError::Disconnected) => return Ok(()),
+                        Err(RecvTimeoutError::Timeout) => {
+                            return Err(failed(
+                                sample,
+                                format!(
+                                    "the plant did not close the connection within {} s after bye",
+                                    self.timeout.as_secs_f64()
+                                ),
+                            ));
+                        }
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// `status 3` or `signal 9`.
+fn describe_status(status: ExitStatus) -> String {
+    #[cfg(unix)]
+    {
+        use std::os::unix::process::ExitStatusExt;
+        if let Some(signal) = status.signal() {
+            return format!("signal {signal}");
+        }
+    }
+    match status.code() {
+        Some(code) => format!("status {code}"),
+        None => status.to_string(),
+    }
+}
+
+impl SampledPlant for ExternalPlant {
+    fn state_dim(&self) -> usize {
+        self.measurement.len()
+    }
+
+    fn measurement(&self) -> &[f64] {
+        &self.measurement
+    }
+
+    fn hold(&mut self, sample: u64, u: f64) -> Result<()> {
+        use std::fmt::Write as _;
+        self.out.clear();
+        let _ = writeln!(self.out, "{u}");
+        self.flush_out(sample)?;
+        self.receive(sample + 1)
+    }
+}
+
+impl Drop for ExternalPlant {
+    fn drop(&mut self) {
+        match &mut self.link {
+            Link::Child(child) => {
+                if !self.done {
+                    let _ = child.kill();
+                }
+                let _ = child.wait();
+            }
+            Link::Tcp(stream) => {
+                let _ = stream.shutdown(std::net::Shutdown::Both);
+            }
+        }
+    }
+}
