@@ -1,0 +1,298 @@
+//! The external-plant protocol end to end: `run --plant-command` / `--plant-connect` against Python plants
+//! (python3 on the PATH), the reproduction of the simulated run, every failure of a plant (exit 4), bad flags
+//! and config keys (exit 2).
+
+use std::io::{BufRead, BufReader, Write};
+use std::net::TcpListener;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+/// The repository root (the plants' paths are relative to it).
+fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..").canonicalize().unwrap()
+}
+
+/// `nmp-ilc ARGS` with the repository root as cwd.
+fn run(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_nmp-ilc")).args(args).current_dir(root()).output().expect("the binary runs")
+}
+
+fn text(o: &Output) -> String {
+    format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr))
+}
+
+/// A Python plant script in `dir`.
+fn script(dir: &Path, name: &str, body: &str) -> String {
+    let p = dir.join(name);
+    std::fs::write(&p, body).unwrap();
+    p.to_string_lossy().into_owned()
+}
+
+/// iterations.csv as rows of numbers, with its header.
+fn iterations(dir: &Path) -> (String, Vec<Vec<f64>>) {
+    let text = std::fs::read_to_string(dir.join("iterations.csv")).unwrap();
+    let mut lines = text.lines();
+    let header = lines.next().unwrap().to_string();
+    let rows = lines.map(|l| l.split(',').map(|v| v.parse::<f64>().unwrap()).collect()).collect();
+    (header, rows)
+}
+
+fn assert_same_iterations(a: &Path, b: &Path) {
+    let ((ha, ra), (hb, rb)) = (iterations(a), iterations(b));
+    assert_eq!(ha, hb);
+    assert_eq!(ra.len(), rb.len());
+    for (x, y) in ra.iter().zip(&rb) {
+        for (p, q) in x.iter().zip(y) {
+            assert!((p - q).abs() <= 1e-9 * p.abs().max(q.abs()).max(1e-300), "{p} vs {q} in {x:?} / {y:?}");
+        }
+    }
+}
+
+const CART_POLE: &str = "python3 examples/plants/cart_pole.py";
+
+#[test]
+fn the_python_cart_pole_reproduces_the_simulated_run() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (sim, ext) = (tmp.path().join("sim"), tmp.path().join("ext"));
+    let o = run(&["run", "--iterations", "3", "--out", sim.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", text(&o));
+    let o = run(&["run", "--iterations", "3", "--plant-command", CART_POLE, "--out", ext.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", text(&o));
+    let log = text(&o);
+    assert!(log.contains("plant: external, python3 examples/plants/cart_pole.py"), "{log}");
+    assert!(log.contains("k =   2") && log.contains("us per sample"), "{log}");
+    assert_same_iterations(&sim, &ext);
+    let config = std::fs::read_to_string(ext.join("config.toml")).unwrap();
+    assert!(config.contains("model = \"external\"") && config.contains("command = [\"python3\""), "{config}");
+}
+
+#[test]
+fn the_contract_check_runs() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("one");
+    let o = run(&["run", "--iterations", "1", "--plant-command", CART_POLE, "--out", out.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+    let plant = script(
+        tmp.path(),
+        "zero.py",
+        "import sys; sys.stdin.readline(); print(\"0 0 zero 0\", flush=True); sys.stdin.readline()\n",
+    );
+    let start = Instant::now();
+    let o = run(&[
+        "run",
+        "--iterations",
+        "1",
+        "--plant-command",
+        &format!("python3 {plant}"),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(4), "{}", text(&o));
+    assert!(start.elapsed() < Duration::from_secs(60));
+    let log = text(&o);
+    assert!(log.contains("sample 0") && log.contains("\"0 0 zero 0\"") && log.contains("not a number"), "{log}");
+}
+
+/// A plant that answers `good` correct lines (the state at rest), then `last` (or exits when None).
+fn failing_plant(dir: &Path, good: usize, last: Option<&str>) -> String {
+    let tail = match last {
+        Some(line) => format!("sys.stdin.readline(); print({line:?}, flush=True); sys.stdin.readline()\n"),
+        None => "sys.stdin.readline(); sys.exit(3)\n".to_string(),
+    };
+    let body = format!(
+        "import sys\nsys.stdin.readline(); print('0 0 0 0', flush=True)\nfor _ in range({good}):\n    \
+         sys.stdin.readline(); print('0 0 0 0', flush=True)\n{tail}"
+    );
+    format!("python3 {}", script(dir, "plant.py", &body))
+}
+
+/// Runs one iteration against `command`; checks exit 4, that the results are written, and returns the log.
+fn fails_with_4(command: &str, extra: &[&str]) -> String {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("out");
+    let mut args = vec!["run", "--iterations", "1", "--plant-command", command, "--out", out.to_str().unwrap()];
+    args.extend_from_slice(extra);
+    let o = run(&args);
+    let log = text(&o);
+    assert_eq!(o.status.code(), Some(4), "{log}");
+    assert!(log.contains("plant failed: iteration 0: the plant failed at sample"), "{log}");
+    assert!(out.join("iterations.csv").exists() && out.join("summary.json").exists(), "results written: {log}");
+    log
+}
+
+#[test]
+fn garbage_wrong_count_nan_inf_and_an_early_exit_stop_with_exit_4() {
+    let tmp = tempfile::tempdir().unwrap();
+    let log = fails_with_4(&failing_plant(tmp.path(), 4, Some("0 0 garbage 0")), &[]);
+    assert!(
+        log.contains("sample 5") && log.contains("line 6 \"0 0 garbage 0\"") && log.contains("not a number"),
+        "{log}"
+    );
+    let log = fails_with_4(&failing_plant(tmp.path(), 2, Some("0 0 0")), &[]);
+    assert!(log.contains("sample 3") && log.contains("\"0 0 0\": 3 values, expected 4"), "{log}");
+    let log = fails_with_4(&failing_plant(tmp.path(), 2, Some("0 0 0 0 0")), &[]);
+    assert!(log.contains("5 values, expected 4"), "{log}");
+    let log = fails_with_4(&failing_plant(tmp.path(), 1, Some("0 nan 0 0")), &[]);
+    assert!(log.contains("sample 2") && log.contains("\"nan\", is not finite"), "{log}");
+    let log = fails_with_4(&failing_plant(tmp.path(), 1, Some("0 0 inf 0")), &[]);
+    assert!(log.contains("\"inf\", is not finite"), "{log}");
+    let log = fails_with_4(&failing_plant(tmp.path(), 3, None), &[]);
+    assert!(log.contains("sample 4") && log.contains("end of file") && log.contains("exited with status 3"), "{log}");
+}
+
+#[test]
+fn a_plant_that_never_answers_times_out_and_is_killed() {
+    let tmp = tempfile::tempdir().unwrap();
+    let pid_file = tmp.path().join("pid");
+    let body = format!(
+        "import os, sys, time\nopen({:?}, 'w').write(str(os.getpid()))\nsys.stdin.readline(); \
+         print('0 0 0 0', flush=True)\nsys.stdin.readline()\ntime.sleep(60)\n",
+        pid_file.to_str().unwrap()
+    );
+    let plant = format!("python3 {}", script(tmp.path(), "mute.py", &body));
+    let start = Instant::now();
+    let log = fails_with_4(&plant, &["--plant-timeout-s", "1"]);
+    assert!(start.elapsed() < Duration::from_secs(20), "{:?}", start.elapsed());
+    assert!(log.contains("sample 1") && log.contains("no answer within 1 s"), "{log}");
+    let pid = std::fs::read_to_string(&pid_file).unwrap();
+    assert!(!Path::new(&format!("/proc/{pid}")).exists(), "the plant {pid} was killed and reaped");
+}
+
+#[test]
+fn a_plant_over_tcp_on_the_loopback_reproduces_the_simulated_run() {
+    // A listener that relays each connection to the Python cart-pole.
+    let listener = TcpListener::bind("127.0.0.1:0").unwrap();
+    let addr = listener.local_addr().unwrap().to_string();
+    let server = std::thread::spawn(move || {
+        let (stream, _) = listener.accept().unwrap();
+        let mut child = Command::new("python3")
+            .arg("examples/plants/cart_pole.py")
+            .current_dir(root())
+            .stdin(Stdio::piped())
+            .stdout(Stdio::piped())
+            .spawn()
+            .unwrap();
+        let (mut stdin, stdout) = (child.stdin.take().unwrap(), child.stdout.take().unwrap());
+        let mut to_tool = stream.try_clone().unwrap();
+        let up = std::thread::spawn(move || {
+            for line in BufReader::new(stdout).lines() {
+                let line = line.unwrap();
+                to_tool.write_all(format!("{line}\n").as_bytes()).unwrap();
+            }
+            to_tool.shutdown(std::net::Shutdown::Write).unwrap();
+        });
+        for line in BufReader::new(stream).lines() {
+            let Ok(line) = line else { break };
+            if stdin.write_all(format!("{line}\n").as_bytes()).and_then(|()| stdin.flush()).is_err() {
+                break;
+            }
+        }
+        drop(stdin);
+        up.join().unwrap();
+        child.wait().unwrap()
+    });
+    let tmp = tempfile::tempdir().unwrap();
+    let (sim, ext) = (tmp.path().join("sim"), tmp.path().join("tcp"));
+    let o = run(&["run", "--iterations", "2", "--out", sim.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", text(&o));
+    let o = run(&["run", "--iterations", "2", "--plant-connect", &addr, "--out", ext.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(text(&o).contains(&format!("plant: external, tcp {addr}")), "{}", text(&o));
+    assert!(server.join().unwrap().success(), "the plant exits 0 after bye");
+    assert_same_iterations(&sim, &ext);
+}
+
+#[test]
+fn plant_model_external_in_a_config() {
+    let tmp = tempfile::tempdir().unwrap();
+    let config = script(
+        tmp.path(),
+        "ext.toml",
+        "[plant]\nmodel = \"external\"\ncommand = [\"python3\", \"examples/plants/cart_pole.py\"]\ntimeout_s = 5.0\n\
+         [simulation]\niterations = 2\n",
+    );
+    let (sim, ext) = (tmp.path().join("sim"), tmp.path().join("ext"));
+    let o = run(&["run", "--iterations", "2", "--out", sim.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", text(&o));
+    let o = run(&["run", "--config", &config, "--out", ext.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(text(&o).contains("(timeout 5 s)"), "{}", text(&o));
+    assert_same_iterations(&sim, &ext);
+    // The written config runs again.
+    let again = tmp.path().join("again");
+    let o = run(&["run", "--config", ext.join("config.toml").to_str().unwrap(), "--out", again.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert_same_iterations(&sim, &again);
+    // [model] is the nominal model: a wrong nominal mass changes the run.
+    let config = script(
+        tmp.path(),
+        "nominal.toml",
+        "[plant]\nmodel = \"external\"\ncommand = [\"python3\", \"examples/plants/cart_pole.py\"]\n[model]\n\
+         cart_mass_kg = 1.5\n",
+    );
+    let other = tmp.path().join("nominal");
+    let o = run(&["run", "--iterations", "2", "--config", &config, "--out", other.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert_ne!(iterations(&other).1, iterations(&sim).1);
+    let written = std::fs::read_to_string(other.join("config.toml")).unwrap();
+    assert!(written.contains("cart_mass_kg = 1.5"), "{written}");
+}
+
+#[test]
+fn bad_external_keys_are_named_with_exit_2() {
+    let tmp = tempfile::tempdir().unwrap();
+    for (body, expected) in [
+        (
+            "[plant]\nmodel = \"external\"\ncommand = [\"x\"]\ncart_mass_kg = 1.0\n",
+            "[plant] cart_mass_kg is not a key of model = \"external\"",
+        ),
+        ("[plant]\nmodel = \"external\"\n", "needs command"),
+        ("[plant]\nmodel = \"external\"\ncommand = []\n", "[plant] command: the command is empty"),
+        ("[plant]\nmodel = \"external\"\ncommand = [\"x\"]\nconnect = \"h:1\"\n", "both command and connect"),
+        ("[plant]\nmodel = \"external\"\ncommand = [\"x\"]\ntimeout_s = -1.0\n", "[plant] timeout_s = -1"),
+        ("[plant]\nmodel = \"external\"\nconnect = \"nohost\"\n", "[plant] connect = \"nohost\""),
+        ("[plant]\ncommand = [\"x\"]\n", "[plant] command is a key of model = \"external\""),
+        ("[plant]\nmodel = \"extern\"\n", "\"external\""),
+    ] {
+        let config = script(tmp.path(), "bad.toml", body);
+        let o = run(&["run", "--config", &config, "--out", tmp.path().join("o").to_str().unwrap()]);
+        assert_eq!(o.status.code(), Some(2), "{body}: {}", text(&o));
+        assert!(text(&o).contains(expected), "{body}: {}", text(&o));
+    }
+}
+
+#[test]
+fn bad_flags_exit_2_with_a_message() {
+    for (args, expected) in [
+        (vec!["--plant-command", CART_POLE, "--plant-timeout-s", "0"], "invalid --plant-timeout-s 0"),
+        (vec!["--plant-command", CART_POLE, "--plant-timeout-s", "-1"], "invalid --plant-timeout-s -1"),
+        (vec!["--plant-command", CART_POLE, "--plant-timeout-s", "NaN"], "invalid --plant-timeout-s NaN"),
+        (vec!["--plant-command", CART_POLE, "--plant-timeout-s", "1e300"], "at most 1e6"),
+        (vec!["--plant-command", CART_POLE, "--plant-connect", "127.0.0.1:1"], "cannot be used with"),
+        (vec!["--plant-command", "'python3"], "invalid --plant-command"),
+        (vec!["--plant-command", ""], "the command is empty"),
+        (vec!["--plant-connect", "localhost"], "must be HOST:PORT"),
+        (vec!["--plant-timeout-s", "5"], "needs an external plant"),
+    ] {
+        let mut all = vec!["run", "--iterations", "1"];
+        all.extend(args.iter());
+        let o = run(&all);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {}", text(&o));
+        assert!(text(&o).contains(expected), "{args:?}: {}", text(&o));
+    }
+}
+
+#[test]
+fn a_plant_that_cannot_start_or_connect_exits_4() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("o");
+    let o = run(&["run", "--plant-command", "/nonexistent/plant", "--out", out.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(4), "{}", text(&o));
+    assert!(text(&o).contains("cannot start the plant command \"/nonexistent/plant\""), "{}", text(&o));
+    // A port with nobody listening: bind one, then close it.
+    let port = TcpListener::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port();
+    let o = run(&["run", "--plant-connect", &format!("127.0.0.1:{port}"), "--out", out.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(4), "{}", text(&o));
+    assert!(text(&o).contains("cannot connect"), "{}", text(&o));
+}
