@@ -275,7 +275,8 @@ pub fn run(args: &RunArgs) -> Result<(), Failure> {
 
     write_run(&out, &name, &setup, &report, &history, compute_s)?;
     folder.finish()?;
-    print_summary(&report, compute_s, &out, &setup.output_unit());
+    let what = if setup.external.is_some() { "external plant and learning" } else { "simulation and learning" };
+    print_summary(&report, compute_s, &out, &setup.output_unit(), what);
     match (&report.reason, &report.stop, plant_end) {
         (Some(nmp_ilc::StopReason::PlantFailed(stop)), _, _) => {
             Err(Failure::PlantFailed(format!("iteration {}: {}", stop.iteration, stop.error)))
@@ -304,7 +305,7 @@ fn write_run(
     Ok(())
 }
 
-fn print_summary(report: &RunReport, compute_s: f64, out: &Path, unit: &str) {
+fn print_summary(report: &RunReport, compute_s: f64, out: &Path, unit: &str, what: &str) {
     let fmt = |x: Option<usize>| x.map_or("never".to_string(), |k| format!("iteration {k}"));
     println!("---");
     if let (Some(first), Some(last)) = (report.iterations.first(), report.iterations.last()) {
@@ -318,7 +319,7 @@ fn print_summary(report: &RunReport, compute_s: f64, out: &Path, unit: &str) {
         fmt(report.first_iteration_below(1e-3)),
         fmt(report.first_iteration_below(1e-4))
     );
-    println!("compute: {:.1} ms (simulation and learning)", compute_s * 1e3);
+    println!("compute: {:.1} ms ({what})", compute_s * 1e3);
     if let Some(stop) = &report.stop {
         println!("STOPPED at iteration {}: {}", stop.iteration, stop.error);
     }
