@@ -175,7 +175,7 @@ impl PlantSection {
         let source = match (&self.command, &self.connect) {
             (Some(argv), None) => crate::external::PlantSource::Command(argv.clone()),
             (None, Some(addr)) => crate::external::PlantSource::Connect(addr.clone()),
-            (Some(_), Some(_)) => bail!("[plant] gives both command and connect: give one"),
+            (Some(_), Some(_)) => bail!("[plant] command and [plant] connect are both given: give one"),
             (None, None) => bail!(
                 "[plant] model = \"external\" needs command = [\"PROGRAM\", \"ARGS\"...] or connect = \"HOST:PORT\""
             ),
