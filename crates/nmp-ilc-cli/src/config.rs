@@ -1117,9 +1117,9 @@ max_angle_rad = {ma:?}              # the run stops when |excursion| (|theta| fo
 fn external_toml(spec: &crate::external::ExternalSpec, equations: bool, plant_model: &str) -> String {
     let (key, value) = match &spec.source {
         crate::external::PlantSource::Command(argv) => {
-            ("command", format!("[{}]", argv.iter().map(|a| format!("{a:?}")).collect::<Vec<_>>().join(", ")))
+            ("command", format!("[{}]", argv.iter().map(|a| toml_string(a)).collect::<Vec<_>>().join(", ")))
         }
-        crate::external::PlantSource::Connect(addr) => ("connect", format!("{addr:?}")),
+        crate::external::PlantSource::Connect(addr) => ("connect", toml_string(addr)),
     };
     if equations {
         return format!(
@@ -1135,6 +1135,11 @@ fn external_toml(spec: &crate::external::ExternalSpec, equations: bool, plant_mo
          model = \"external\"\n{key} = {value}\ntimeout_s = {:?}                  # seconds to wait for each answer\n\n{model}",
         spec.timeout_s
     )
+}
+
+/// `text` as a TOML string (quoted and escaped).
+fn toml_string(text: &str) -> String {
+    toml::Value::String(text.to_string()).to_string()
 }
 
 /// `[plant]` and `[model]` of the cart-pole, as TOML.

@@ -249,7 +249,10 @@ fn bad_external_keys_are_named_with_exit_2() {
         ),
         ("[plant]\nmodel = \"external\"\n", "needs command"),
         ("[plant]\nmodel = \"external\"\ncommand = []\n", "[plant] command: the command is empty"),
-        ("[plant]\nmodel = \"external\"\ncommand = [\"x\"]\nconnect = \"h:1\"\n", "[plant] command and [plant] connect are both given"),
+        (
+            "[plant]\nmodel = \"external\"\ncommand = [\"x\"]\nconnect = \"h:1\"\n",
+            "[plant] command and [plant] connect are both given",
+        ),
         ("[plant]\nmodel = \"external\"\ncommand = [\"x\"]\ntimeout_s = -1.0\n", "[plant] timeout_s = -1"),
         ("[plant]\nmodel = \"external\"\nconnect = \"nohost\"\n", "[plant] connect = \"nohost\""),
         ("[plant]\ncommand = [\"x\"]\n", "[plant] command is a key of model = \"external\""),
