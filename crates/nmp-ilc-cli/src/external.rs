@@ -55,8 +55,8 @@ pub struct ExternalSpec {
 }
 
 impl ExternalSpec {
-    /// Checks the command is not empty, the address is not empty and the timeout is finite, > 0 and at most
-    /// [`MAX_TIMEOUT_S`]; `what` names the timeout's key or flag in the message.
+    /// Checks the command is not empty, the address has a port and the timeout is finite, > 0 and at most
+    /// [`MAX_TIMEOUT_S`]; the keys (or flags) name the values in the messages.
     ///
     /// # Errors
     /// A message naming the key and the value.
@@ -92,7 +92,10 @@ impl ExternalSpec {
     /// # Errors
     /// [`Error::PlantFailed`] at sample 0.
     pub fn open(&self, control_period_s: f64, names: &[String]) -> Result<ExternalPlant> {
-        let timeout = Duration::from_secs_f64(self.timeout_s);
+        let timeout = Duration::try_from_secs_f64(self.timeout_s)
+            .ok()
+            .filter(|t| !t.is_zero())
+            .ok_or_else(|| failed(0, format!("invalid plant timeout {} s: must be finite and > 0", self.timeout_s)))?;
         match &self.source {
             PlantSource::Command(argv) => ExternalPlant::spawn(argv, control_period_s, names, timeout),
             PlantSource::Connect(addr) => ExternalPlant::connect(addr, control_period_s, names, timeout),
