@@ -92,7 +92,7 @@ pub fn config(args: &ConfigArgs) -> Result<(), Failure> {
     Ok(())
 }
 
-fn design_summary(setup: &Setup) -> Result<DesignSummary> {
+pub fn design_summary(setup: &Setup) -> Result<DesignSummary> {
     let e = &setup.experiment;
     let pair = |z: &num_complex::Complex64| [z.re, z.im];
     let general = |d: &nmp_ilc::LinearDesign, names: Vec<String>| {

@@ -1,0 +1,473 @@
+//! Python bindings of `nmp-ilc`: configs and presets (`Config`), whole runs (`run`, `RunResult`) and the step
+//! API (`Controller`). The numbers are those of the `nmp-ilc` tool: `run` produces what `nmp-ilc run` writes
+//! (iterations.csv, summary.json, traces.csv) as Python objects.
+
+use std::path::PathBuf;
+use std::sync::Mutex;
+use std::time::Instant;
+
+use cli::config::{self, DynController, Setup};
+use cli::output::{self, history::ReferenceSeries, history::RunHistory};
+use numpy::{PyArray1, PyReadonlyArray1};
+use pyo3::exceptions::{PyIndexError, PyRuntimeError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyList};
+
+pyo3::create_exception!(
+    nmp_ilc,
+    DivergedError,
+    pyo3::exceptions::PyRuntimeError,
+    "The run (or a step) left the design region, became non-finite or diverged. `.result` is the partial \
+     RunResult of `run` (None when raised by `Controller.step`)."
+);
+
+fn value_error(e: anyhow::Error) -> PyErr {
+    PyValueError::new_err(format!("{e:#}"))
+}
+
+/// One experiment: a preset, or a TOML config over a preset (as `nmp-ilc run --config`).
+#[pyclass(name = "Config", module = "nmp_ilc")]
+struct Config {
+    setup: Setup,
+    name: String,
+}
+
+impl Config {
+    fn from_text(text: &str, origin: &str, preset: &str, name: String) -> PyResult<Self> {
+        let base = config::preset(preset).map_err(value_error)?;
+        let setup = config::load(text, origin, &base).map_err(value_error)?;
+        Ok(Self { setup, name })
+    }
+}
+
+#[pymethods]
+impl Config {
+    /// A named preset (see `Config.presets()`).
+    #[staticmethod]
+    fn preset(name: &str) -> PyResult<Self> {
+        let setup = config::preset(name).map_err(value_error)?;
+        config::validate(&setup).map_err(value_error)?;
+        Ok(Self { setup, name: name.to_string() })
+    }
+
+    /// The names of the presets.
+    #[staticmethod]
+    fn presets() -> Vec<&'static str> {
+        config::PRESETS.to_vec()
+    }
+
+    /// A TOML config (the text of a config file); its keys override `preset`.
+    #[staticmethod]
+    #[pyo3(signature = (text, preset = "paper"))]
+    fn from_toml(text: &str, preset: &str) -> PyResult<Self> {
+        Self::from_text(text, "<toml>", preset, preset.to_string())
+    }
+
+    /// A TOML config file; its keys override `preset`.
+    #[staticmethod]
+    #[pyo3(signature = (path, preset = "paper"))]
+    fn from_file(path: PathBuf, preset: &str) -> PyResult<Self> {
+        let text = config::read_config_file(&path).map_err(value_error)?;
+        let name = path.file_stem().map_or_else(|| preset.to_string(), |s| s.to_string_lossy().into_owned());
+        Self::from_text(&text, &path.display().to_string(), preset, name)
+    }
+
+    /// The complete config as TOML (what `nmp-ilc config` prints; `Config.from_toml` reads it back).
+    fn to_toml(&self) -> String {
+        config::to_toml(&self.setup, &self.name)
+    }
+
+    /// The preset's or the config file's name (`preset` in summary.json).
+    #[getter]
+    fn name(&self) -> &str {
+        &self.name
+    }
+
+    /// The learning law.
+    #[getter]
+    fn law(&self) -> &'static str {
+        self.setup.law
+    }
+
+    /// `[simulation] iterations`, the iteration budget (settable, 1 ..= 1000000).
+    #[getter]
+    fn iterations(&self) -> usize {
+        self.setup.experiment.simulation.iterations
+    }
+
+    #[setter]
+    fn set_iterations(&mut self, n: usize) -> PyResult<()> {
+        if !(1..=1_000_000).contains(&n) {
+            return Err(PyValueError::new_err(format!(
+                "invalid [simulation] iterations = {n}: must be in 1 ..= 1000000"
+            )));
+        }
+        self.setup.experiment.simulation.iterations = n;
+        Ok(())
+    }
+
+    /// The names of the measured state, in the order `Controller.step` takes it.
+    #[getter]
+    fn state_names(&self) -> Vec<String> {
+        self.setup.state_names()
+    }
+
+    fn __eq__(&self, other: &Self) -> bool {
+        self.setup == other.setup
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "Config(name={:?}, law={:?}, iterations={}, states={:?})",
+            self.name,
+            self.setup.law,
+            self.setup.experiment.simulation.iterations,
+            self.setup.state_names()
+        )
+    }
+}
+
+/// A float column, or an integer one if every value is an integer (`iteration`).
+fn column<'py>(py: Python<'py>, values: &[String]) -> Bound<'py, PyAny> {
+    if let Ok(ints) = values.iter().map(|s| s.parse::<i64>()).collect::<Result<Vec<_>, _>>()
+        && !ints.is_empty()
+    {
+        return PyArray1::from_vec(py, ints).into_any();
+    }
+    let floats: Vec<f64> = values.iter().map(|s| s.parse::<f64>().unwrap_or(f64::NAN)).collect();
+    PyArray1::from_vec(py, floats).into_any()
+}
+
+/// One iterations.csv row as a dict of Python numbers.
+fn iteration_dict<'py>(py: Python<'py>, m: &ilc::IterationMetrics) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    for (name, value) in output::ITERATION_COLUMNS.iter().zip(output::iteration_row(m)) {
+        match value.parse::<i64>() {
+            Ok(i) => d.set_item(name, i)?,
+            Err(_) => d.set_item(name, value.parse::<f64>().unwrap_or(f64::NAN))?,
+        }
+    }
+    Ok(d)
+}
+
+/// The columns of traces.csv (without `iteration`) for the recorded period of iteration `k`, named as
+/// `output::write_time_histories` names them.
+fn trace_columns(h: &RunHistory, k: usize) -> Vec<(String, Vec<f64>)> {
+    let tr = &h.iterations[k];
+    let cart_pole = h.labels.is_none() && h.iterations.iter().all(|t| t.x_c_m.len() == t.t_s.len());
+    let mut cols = vec![("t_s".to_string(), tr.t_s.clone())];
+    if cart_pole {
+        for (name, v) in [
+            ("x_c_m", &tr.x_c_m),
+            ("x_c_dot_m_s", &tr.x_c_dot_m_s),
+            ("theta_rad", &tr.theta_rad),
+            ("theta_dot_rad_s", &tr.theta_dot_rad_s),
+            ("x_e_m", &tr.x_e_m),
+            ("e_y", &tr.e_y),
+            ("u_n", &tr.u_n),
+            ("v_n", &tr.v_n),
+            ("psi", &tr.psi),
+            ("e_eta1", &tr.e_eta1),
+        ] {
+            cols.push((name.to_string(), v.clone()));
+        }
+        return cols;
+    }
+    let names: Vec<String> = match &h.labels {
+        Some(l) => l.state_names.clone(),
+        None => (1..=tr.states.len()).map(|i| format!("z{i}")).collect(),
+    };
+    for (name, s) in names.into_iter().zip(&tr.states) {
+        cols.push((name, s.clone()));
+    }
+    for (name, v) in [("x_e", &tr.x_e_m), ("e_y", &tr.e_y), ("u", &tr.u_n), ("v", &tr.v_n), ("psi", &tr.psi)] {
+        cols.push((name.to_string(), v.clone()));
+    }
+    for (c, e) in tr.eta.iter().enumerate() {
+        cols.push((format!("eps_{}", c + 1), e.clone()));
+    }
+    cols
+}
+
+/// What `nmp_ilc.run` returns: what `nmp-ilc run` writes, as Python objects.
+#[pyclass(name = "RunResult", module = "nmp_ilc", frozen)]
+struct RunResult {
+    report: ilc::RunReport,
+    history: RunHistory,
+    summary_json: String,
+}
+
+#[pymethods]
+impl RunResult {
+    /// iterations.csv: column -> 1-D numpy array (one entry per completed iteration).
+    #[getter]
+    fn iterations<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let rows: Vec<Vec<String>> = self.report.iterations.iter().map(output::iteration_row).collect();
+        let d = PyDict::new(py);
+        for (c, name) in output::ITERATION_COLUMNS.iter().enumerate() {
+            let values: Vec<String> = rows.iter().map(|r| r[c].clone()).collect();
+            d.set_item(name, column(py, &values))?;
+        }
+        Ok(d)
+    }
+
+    /// summary.json, as a dict.
+    #[getter]
+    fn summary<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        py.import("json")?.call_method1("loads", (&self.summary_json,))
+    }
+
+    /// The recorded period of iteration `k` (negative counts from the last): traces.csv's columns -> 1-D
+    /// numpy arrays. IndexError outside the completed iterations.
+    fn traces<'py>(&self, py: Python<'py>, k: isize) -> PyResult<Bound<'py, PyDict>> {
+        let n = self.history.iterations.len();
+        let index = if k < 0 { k + n as isize } else { k };
+        if index < 0 || index as usize >= n {
+            return Err(PyIndexError::new_err(format!("iteration {k} out of range: {n} iterations were recorded")));
+        }
+        let d = PyDict::new(py);
+        for (name, v) in trace_columns(&self.history, index as usize) {
+            d.set_item(name, PyArray1::from_vec(py, v))?;
+        }
+        Ok(d)
+    }
+
+    /// The final feedforward v^K, one value per sample of the period.
+    #[getter]
+    fn final_feedforward<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        PyArray1::from_slice(py, &self.report.final_feedforward)
+    }
+
+    /// Why learning stopped: "budget", "converged", "left-design-region", "diverged", "law-failed", ...
+    #[getter]
+    fn stop_reason(&self) -> Option<&'static str> {
+        self.report.reason.as_ref().map(|r| r.name())
+    }
+
+    fn __len__(&self) -> usize {
+        self.report.iterations.len()
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "RunResult(iterations={}, final_xe_rms_m={}, stop_reason={})",
+            self.report.iterations.len(),
+            self.report.final_xe_rms_m().map_or("None".to_string(), |x| format!("{x:e}")),
+            self.report.reason.as_ref().map_or("None".to_string(), |r| format!("{:?}", r.name())),
+        )
+    }
+}
+
+/// Runs the config's experiment as `nmp-ilc run` does (without writing files), with the GIL released.
+/// Raises DivergedError (with the partial result as `.result`) if the run left the design region.
+#[pyfunction]
+fn run(py: Python<'_>, cfg: PyRef<'_, Config>) -> PyResult<Py<RunResult>> {
+    let setup = cfg.setup.clone();
+    let name = cfg.name.clone();
+    drop(cfg);
+    let experiment = setup.experiment.clone();
+    let (k, n_k) = (experiment.simulation.iterations as f64, experiment.controller.wait_periods as f64);
+    let samples = experiment.reference.period_s / experiment.simulation.step_s;
+    let history_gib = k * samples * (3.0 * (n_k + 1.0) + 11.0) * 8.0 * 3.5 / f64::from(1u32 << 30);
+    if history_gib > 4.0 {
+        return Err(PyValueError::new_err(format!(
+            "this run would keep about {history_gib:.0} GiB of time histories: use fewer iterations or a coarser step"
+        )));
+    }
+    let reference = experiment.reference().map_err(|e| value_error(e.into()))?;
+    let n = ilc::samples_per_period(reference.period_s(), experiment.simulation.step_s)
+        .map_err(|e| value_error(e.into()))?;
+    let mut history = RunHistory::new(ReferenceSeries::sample(&reference, experiment.simulation.step_s, n));
+    history.reserve(experiment.simulation.iterations, experiment.controller.wait_periods + 1, n);
+    history.labels = setup.equations.as_deref().map(|eq| output::history::PlantLabels {
+        state_names: eq.plant.state_names(),
+        output: eq.plant.output.clone(),
+        output_unit: eq.output_unit.clone(),
+        input_unit: eq.input_unit.clone(),
+        excursion: eq.plant.excursion.join(", "),
+    });
+    let (report, history, compute_s, setup) = py.detach(move || {
+        let start = Instant::now();
+        let report = setup.run_on(&experiment, &mut history);
+        (report, history, start.elapsed().as_secs_f64(), setup)
+    });
+    let report = report.map_err(value_error)?;
+    let design = cli::commands::design_summary(&setup).map_err(value_error)?;
+    let summary =
+        output::Summary::new(&name, setup.law, setup.experiment.simulation.iterations, &report, compute_s, design);
+    let summary_json = serde_json::to_string(&summary).map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
+    let stop = report.stop.as_ref().map(|s| format!("iteration {}: {}", s.iteration, s.error));
+    let result = Py::new(py, RunResult { report, history, summary_json })?;
+    match stop {
+        None => Ok(result),
+        Some(message) => {
+            let err = DivergedError::new_err(message);
+            err.value(py).setattr("result", result)?;
+            Err(err)
+        }
+    }
+}
+
+/// The step API: the learning controller of a config, fed one measurement per control period by the caller's
+/// loop. `step(z)` returns the input to hold until the next call. Synchronous updates (computed in the step
+/// that closes the recorded period), or with `realtime=True` on a worker thread (needs wait_periods >= 1).
+#[pyclass(name = "Controller", module = "nmp_ilc", frozen)]
+struct Controller {
+    inner: Mutex<DynController>,
+    realtime: bool,
+}
+
+impl Controller {
+    fn with<T>(&self, f: impl FnOnce(&mut DynController) -> T) -> PyResult<T> {
+        let mut guard = self
+            .inner
+            .try_lock()
+            .map_err(|_| PyRuntimeError::new_err("the Controller is in use by another thread (or a step panicked)"))?;
+        Ok(f(&mut guard))
+    }
+}
+
+#[pymethods]
+impl Controller {
+    #[new]
+    #[pyo3(signature = (cfg, realtime = false))]
+    fn new(cfg: &Config, realtime: bool) -> PyResult<Self> {
+        let mut c = cfg.setup.learning_controller().map_err(value_error)?;
+        if realtime {
+            c = c.real_time().map_err(|e| value_error(e.into()))?;
+        }
+        Ok(Self { inner: Mutex::new(c), realtime })
+    }
+
+    /// One control period: `z` (a sequence or 1-D numpy array of `state_dim` floats) is the measured state
+    /// now; returns the input to hold until the next call. ValueError for a wrong length (nothing changes);
+    /// DivergedError (`.result` None) if z left the design region or is not finite: learning stops then.
+    fn step(&self, py: Python<'_>, z: &Bound<'_, PyAny>) -> PyResult<f64> {
+        let owned: Vec<f64>;
+        let array: PyReadonlyArray1<'_, f64>;
+        let measurement: &[f64] = match z.extract::<PyReadonlyArray1<'_, f64>>() {
+            Ok(a) => {
+                array = a;
+                match array.as_slice() {
+                    Ok(s) => s,
+                    Err(_) => {
+                        owned = array.as_array().iter().copied().collect();
+                        &owned
+                    }
+                }
+            }
+            Err(_) => {
+                owned = z.extract::<Vec<f64>>()?;
+                &owned
+            }
+        };
+        let result = self.with(|c| {
+            if measurement.len() != c.state_dim() {
+                return Err(ilc::Error::LengthMismatch { what: "z", expected: c.state_dim(), got: measurement.len() });
+            }
+            // The step that closes a period runs the update (synchronous mode): without the GIL.
+            let closing = !self.realtime && (c.samples_done() + 1) % c.samples_per_period() as u64 == 0;
+            if closing { py.detach(|| c.step(measurement)) } else { c.step(measurement) }
+        })?;
+        result.map_err(|e| match e {
+            ilc::Error::LengthMismatch { expected, got, .. } => {
+                PyValueError::new_err(format!("z has {got} values, expected state_dim = {expected}"))
+            }
+            other => {
+                let err = DivergedError::new_err(other.to_string());
+                let _ = err.value(py).setattr("result", py.None());
+                err
+            }
+        })
+    }
+
+    /// Control period h [s].
+    #[getter]
+    fn control_period_s(&self) -> PyResult<f64> {
+        self.with(|c| c.control_period_s())
+    }
+
+    /// Samples per period N.
+    #[getter]
+    fn samples_per_period(&self) -> PyResult<usize> {
+        self.with(|c| c.samples_per_period())
+    }
+
+    /// Size of the measurement.
+    #[getter]
+    fn state_dim(&self) -> PyResult<usize> {
+        self.with(|c| c.state_dim())
+    }
+
+    /// Completed learning iterations.
+    #[getter]
+    fn iteration(&self) -> PyResult<usize> {
+        self.with(|c| c.iteration())
+    }
+
+    /// Samples stepped so far.
+    #[getter]
+    fn samples_done(&self) -> PyResult<u64> {
+        self.with(|c| c.samples_done())
+    }
+
+    /// Whether learning goes on (after it stops, `step` keeps applying the last v).
+    #[getter]
+    fn is_learning(&self) -> PyResult<bool> {
+        self.with(|c| c.is_learning())
+    }
+
+    /// Whether the update runs on a worker thread.
+    #[getter]
+    fn realtime(&self) -> bool {
+        self.realtime
+    }
+
+    /// Why learning stopped (None while it goes on): "budget", "converged", "left-design-region", ...
+    #[getter]
+    fn stop_reason(&self) -> PyResult<Option<&'static str>> {
+        self.with(|c| c.stop_reason().map(|r| r.name()))
+    }
+
+    /// The feedforward v^k applied now, one value per sample of the period.
+    #[getter]
+    fn feedforward<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        self.with(|c| PyArray1::from_slice(py, c.core().feedforward()))
+    }
+
+    /// Asks learning to stop at the next iteration boundary (the controller goes on applying v).
+    fn request_stop(&self) -> PyResult<()> {
+        self.with(|c| c.request_stop())
+    }
+
+    /// The completed iterations: one dict per iteration with the iterations.csv keys.
+    fn history<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
+        let rows = self.with(|c| c.core().report().iterations.clone())?;
+        let list = PyList::empty(py);
+        for m in &rows {
+            list.append(iteration_dict(py, m)?)?;
+        }
+        Ok(list)
+    }
+
+    fn __repr__(&self) -> PyResult<String> {
+        let realtime = self.realtime;
+        self.with(|c| {
+            format!(
+                "Controller(state_dim={}, samples_per_period={}, control_period_s={}, iteration={}, realtime={})",
+                c.state_dim(),
+                c.samples_per_period(),
+                c.control_period_s(),
+                c.iteration(),
+                if realtime { "True" } else { "False" }
+            )
+        })
+    }
+}
+
+/// Iterative learning control of non-minimum-phase plants with stable inversion.
+#[pymodule]
+mod nmp_ilc {
+    #[pymodule_export]
+    use super::{Config, Controller, DivergedError, RunResult, run};
+}
