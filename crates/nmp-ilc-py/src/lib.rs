@@ -265,7 +265,7 @@ fn run(py: Python<'_>, cfg: PyRef<'_, Config>) -> PyResult<Py<RunResult>> {
     let setup = cfg.setup.clone();
     let name = cfg.name.clone();
     drop(cfg);
-    let experiment = setup.experiment.clone();
+    let experiment = setup.experiment;
     let (k, n_k) = (experiment.simulation.iterations as f64, experiment.controller.wait_periods as f64);
     let samples = experiment.reference.period_s / experiment.simulation.step_s;
     let history_gib = k * samples * (3.0 * (n_k + 1.0) + 11.0) * 8.0 * 3.5 / f64::from(1u32 << 30);
