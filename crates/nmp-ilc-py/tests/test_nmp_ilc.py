@@ -155,6 +155,9 @@ def test_step_out_of_the_design_region_raises_diverged_error():
         ctrl.step([0.0, 0.0, 2.0, 0.0])
     assert info.value.result is None
     assert not ctrl.is_learning and ctrl.stop_reason == "left-design-region"
+    # Back in the region, the controller goes on (applying the last v, without learning).
+    assert isinstance(ctrl.step([0.13, -0.13, -0.1, 0.2]), float)
+    assert ctrl.samples_done == 2 and ctrl.iteration == 0
 
 
 def test_realtime_mode_learns_and_refuses_no_wait_periods():
