@@ -112,6 +112,12 @@ impl Config {
         self.setup.state_names()
     }
 
+    /// What `nmp-ilc run` would warn about on this config (an empty list for the presets).
+    #[getter]
+    fn warnings(&self) -> Vec<String> {
+        config::warnings(&self.setup)
+    }
+
     fn __eq__(&self, other: &Self) -> bool {
         self.setup == other.setup
     }

@@ -93,6 +93,7 @@ def test_iterations_summary_traces():
 def test_config_round_trip_file_and_presets(tmp_path):
     cfg = nmp_ilc.Config.preset("paper")
     assert nmp_ilc.Config.from_toml(cfg.to_toml()) == cfg
+    assert cfg.warnings == []
     path = tmp_path / "five.toml"
     path.write_text(FIVE)
     from_file = nmp_ilc.Config.from_file(path)
