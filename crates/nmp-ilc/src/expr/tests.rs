@@ -72,8 +72,12 @@ proptest! {
         let out = eval_f64(&p, &[x, theta, x_dot, theta_dot, u, t]);
         let f0 = u + M_P * L * theta_dot * theta_dot * theta.sin();
         let f1 = -(M_C + M_P) * G * theta.sin() - u * theta.cos() + 0.0 * t;
-        prop_assert!(close(out[0], f0, 1e-14), "{} vs {}", out[0], f0);
-        prop_assert!(close(out[1], f1, 1e-14), "{} vs {}", out[1], f1);
+        // Relative to the terms' magnitudes: the sums cancel (u against the centripetal term), and the tape may
+        // round its products in another order than this Rust code.
+        let s0 = u.abs() + (M_P * L * theta_dot * theta_dot * theta.sin()).abs();
+        let s1 = ((M_C + M_P) * G * theta.sin()).abs() + (u * theta.cos()).abs();
+        prop_assert!((out[0] - f0).abs() <= 1e-14 * s0, "{} vs {}", out[0], f0);
+        prop_assert!((out[1] - f1).abs() <= 1e-14 * s1, "{} vs {}", out[1], f1);
         prop_assert!(close(out[2], x_dot, 0.0) && close(out[3], theta_dot, 0.0));
     }
 }
