@@ -47,7 +47,10 @@ fn paper_preset_writes_every_output() {
     }
     let csv = std::fs::read_to_string(out.join("iterations.csv")).unwrap();
     let mut lines = csv.lines();
-    assert_eq!(lines.next(), Some("iteration,xe_rms_m,ye_rms,xe_max_m,theta_max_rad,u_max_n,v_rms_n,psi_rms"));
+    assert_eq!(
+        lines.next(),
+        Some("iteration,xe_rms_m,ye_rms,xe_max_m,theta_max_rad,u_max_n,v_rms_n,psi_rms,saturated_fraction")
+    );
     let xe: Vec<f64> = lines.map(|l| l.split(',').nth(1).unwrap().parse().unwrap()).collect();
     assert_eq!(xe.len(), 30);
     assert!(xe.windows(2).all(|w| w[1] < w[0]), "||x_e||_T falls at every iteration: {xe:?}");

@@ -383,6 +383,20 @@ pub enum Error {
         /// The step h \[s\].
         step_s: f64,
     },
+    /// The sampled nominal loop is unstable with the rig's input delay.
+    #[error(
+        "the sampled nominal loop is unstable with the input {delay_samples} samples late (spectral radius \
+         {spectral_radius:.4} >= 1 at step_s = {step_s} s): lower [rig] delay_samples or slow the design \
+         (smaller c0 / rho, output poles nearer 0)"
+    )]
+    DelayedLoopUnstable {
+        /// Largest |eigenvalue| of the sampled closed loop with the delay line.
+        spectral_radius: f64,
+        /// The step h \[s\].
+        step_s: f64,
+        /// d.
+        delay_samples: usize,
+    },
     /// The model-inverse feedforward of a general plant could not be learned on its nominal model.
     #[error("the model inverse could not be learned on the simulated nominal model: {reason}")]
     ModelInverseFailed {

@@ -334,14 +334,48 @@ impl CartPoleExperiment {
     /// [`crate::Error::InvalidParameter`] naming the config key of a bad law parameter; the errors of
     /// [`CartPoleExperiment::model_inverse`] when it is needed.
     pub fn build_law(&self, spec: &LawSpec, initial: InitialFeedforward) -> Result<Box<dyn LearningLaw + Send>> {
+        self.build_law_delayed(spec, initial, 0)
+    }
+
+    /// As [`CartPoleExperiment::build_law`], with the nominal maps of the laws delayed by `delay_samples`
+    /// control periods (a rig's input delay, [`crate::rig::delayed_map`]).
+    ///
+    /// # Errors
+    /// As [`CartPoleExperiment::build_law`].
+    pub fn build_law_delayed(
+        &self,
+        spec: &LawSpec,
+        initial: InitialFeedforward,
+        delay_samples: usize,
+    ) -> Result<Box<dyn LearningLaw + Send>> {
+        let h = self.simulation.step_s;
+        let samples = samples_per_period(self.reference.period_s, h)?;
         let inputs = LawInputs {
-            samples: samples_per_period(self.reference.period_s, self.simulation.step_s)?,
+            samples,
             model_inverse: &|| Ok(self.model_inverse()?.feedforward()),
-            nominal_map: &|kind, _| self.nominal_map(kind),
-            nominal_plant: &|kind| self.nominal_plant(kind),
-            step_s: self.simulation.step_s,
+            nominal_map: &|kind, k| {
+                let design = self.design()?;
+                let context = crate::LearningContext { step_s: h, samples, b0: design.b0(), rho: design.rho() };
+                crate::rig::delayed_map(self.nominal_map(kind)?, &context, k, delay_samples)
+            },
+            nominal_plant: &|kind| Ok(self.nominal_plant(kind)?.delayed(delay_samples as f64 * h)),
+            step_s: h,
         };
         build_law(spec, initial, &inputs)
+    }
+
+    /// Checks that the sampled nominal loop stays stable with the input `delay_samples` late (the
+    /// linearised nominal model under the nominal feedback, [`crate::rig::check_delayed_loop`]); returns
+    /// its spectral radius.
+    ///
+    /// # Errors
+    /// [`crate::Error::DelayedLoopUnstable`]; any invalid parameter of the model or design.
+    pub fn check_delay(&self, delay_samples: usize) -> Result<f64> {
+        let poles = [num_complex::Complex64::new(-self.controller.c0, 0.0)];
+        let controller = crate::GeneralController::new(self.model, vec![0.0; 4], 0.0, &poles, self.controller.rho)?;
+        let lin = controller.linearization();
+        let gain = controller.design().gain();
+        crate::rig::check_delayed_loop(&lin.a, &lin.b, gain, self.simulation.step_s, delay_samples)
     }
 
     /// Runs the experiment with the law `spec` started from `initial`.

@@ -57,6 +57,7 @@ pub mod model_inverse;
 pub mod normal_form;
 pub mod plant;
 pub mod reference;
+pub mod rig;
 pub mod sampled;
 pub mod scalar;
 pub mod simulation;

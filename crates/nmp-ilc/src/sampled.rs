@@ -18,8 +18,11 @@ use crate::plant::{CoulombMode, Plant};
 /// What the controller side computed at one sample.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Sample {
-    /// The input u to hold until the next sample (in the input's unit; \[N\] for the cart-pole).
+    /// The input u to hold until the next sample (in the input's unit; \[N\] for the cart-pole): the
+    /// demanded input, limited to the input limit if there is one ([`crate::rig::InputLimited`]).
     pub control: f64,
+    /// The demanded input before any input limit (equal to `control` without a limit).
+    pub demanded: f64,
     /// e_y = y - y_d, the redefined-output error (4).
     pub output_error: f64,
     /// x_e = p - p_d, the tracking error of the physical output (\[m\] for the cart-pole).

@@ -84,6 +84,8 @@ pub struct PeriodRecord {
     pub control: Vec<f64>,
     /// The feedforward v \[N\] applied.
     pub feedforward: Vec<f64>,
+    /// The demanded input before the input limit (equal to `control` without a limit).
+    pub demanded: Vec<f64>,
     /// The plant state, `state_dim` values per sample, row after row.
     pub states: Vec<f64>,
     /// Size of one state vector.
@@ -99,6 +101,7 @@ impl PeriodRecord {
             excursion: vec![0.0; samples],
             control: vec![0.0; samples],
             feedforward: vec![0.0; samples],
+            demanded: vec![0.0; samples],
             states: vec![0.0; samples * state_dim],
             state_dim,
             ..Self::default()
@@ -112,6 +115,7 @@ impl PeriodRecord {
         self.excursion.truncate(samples);
         self.control.truncate(samples);
         self.feedforward.truncate(samples);
+        self.demanded.truncate(samples);
         self.states.truncate(samples * self.state_dim);
     }
 
@@ -256,8 +260,10 @@ impl<P: Plant<N>, M: NormalForm<N>, const N: usize> SampledController for Sample
         let excursion = self.monitor.excursion(&z);
         check_region(t, z.as_slice(), excursion, self.max_excursion, self.monitor.excursion_name())?;
         let i = (sample % self.reference_output.len() as u64) as usize;
+        let u = self.controller.control(&z, v);
         Ok(Sample {
-            control: self.controller.control(&z, v),
+            control: u,
+            demanded: u,
             output_error: self.controller.model().output(&z) - self.reference_output[i],
             tracking_error: self.monitor.tracked_output(&z) - self.reference_position[i],
             excursion,

@@ -78,8 +78,17 @@ pub fn num(x: f64) -> String {
 }
 
 /// The columns of `iterations.csv`, shared with the robustness and compare tables.
-pub const ITERATION_COLUMNS: [&str; 8] =
-    ["iteration", "xe_rms_m", "ye_rms", "xe_max_m", "theta_max_rad", "u_max_n", "v_rms_n", "psi_rms"];
+pub const ITERATION_COLUMNS: [&str; 9] = [
+    "iteration",
+    "xe_rms_m",
+    "ye_rms",
+    "xe_max_m",
+    "theta_max_rad",
+    "u_max_n",
+    "v_rms_n",
+    "psi_rms",
+    "saturated_fraction",
+];
 
 /// The values of one row of [`ITERATION_COLUMNS`].
 pub fn iteration_row(m: &IterationMetrics) -> Vec<String> {
@@ -92,6 +101,7 @@ pub fn iteration_row(m: &IterationMetrics) -> Vec<String> {
         num(m.u_max_n),
         num(m.v_rms_n),
         num(m.psi_rms),
+        num(m.saturated_fraction),
     ]
 }
 

@@ -713,6 +713,7 @@ mod tests {
                     u_max_n: 1.0,
                     v_rms_n: 1.0,
                     psi_rms: a,
+                    saturated_fraction: 0.0,
                 }),
                 ..IterationTrace::default()
             };

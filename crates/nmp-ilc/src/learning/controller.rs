@@ -235,6 +235,8 @@ pub struct LearningCore<L, I> {
     report: RunReport,
     reason: Option<StopReason>,
     stop_requested: bool,
+    /// The input limit \[input unit\] of the anti-windup projection (None: no limit).
+    input_limit: Option<f64>,
 }
 
 impl<L: LearningLaw, I: StableInversion> LearningCore<L, I> {
@@ -277,6 +279,7 @@ impl<L: LearningLaw, I: StableInversion> LearningCore<L, I> {
             },
             reason: None,
             stop_requested: false,
+            input_limit: None,
         };
         let Engine::Inline { law, .. } = &mut core.engine else { unreachable!("built inline") };
         if let Err(error) = law.initialize(&core.context, &mut core.feedforward) {
@@ -341,6 +344,28 @@ impl<L: LearningLaw, I: StableInversion> LearningCore<L, I> {
     /// Asks learning to stop at the next iteration boundary (v is kept).
     pub fn request_stop(&mut self) {
         self.stop_requested = true;
+    }
+
+    /// Sets the input limit L \[input unit\] of the anti-windup projection (None: none). At the swap of
+    /// v^{k+1}, with the feedback part of the recorded period `u_fb(t) = u_dem(t) - v^k(t)` (the demanded
+    /// input less its feedforward), each sample is projected onto the feasible band
+    /// `v^{k+1}(t) <- clamp(v^{k+1}(t), -L - u_fb(t), L - u_fb(t))`, so that the demanded input
+    /// `u_fb + v^{k+1}` stays within +-L where the feedback repeats: the learning cannot wind up against
+    /// the limit.
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] (`input_limit`) unless the limit is positive and finite.
+    pub fn set_input_limit(&mut self, limit: Option<f64>) -> Result<()> {
+        if let Some(l) = limit {
+            crate::error::positive("input_limit", l)?;
+        }
+        self.input_limit = limit;
+        Ok(())
+    }
+
+    /// The input limit of the anti-windup projection.
+    pub fn input_limit(&self) -> Option<f64> {
+        self.input_limit
     }
 
     /// The law, while it is on this thread (None while a real-time worker holds it).
@@ -415,6 +440,9 @@ impl<L: LearningLaw, I: StableInversion> LearningCore<L, I> {
             }
             Update::Ready => {
                 if let Some(b) = self.buffers.as_mut() {
+                    if let Some(limit) = self.input_limit {
+                        project_feasible(&mut b.next, &b.record, limit);
+                    }
                     std::mem::swap(&mut self.feedforward, &mut b.next);
                 }
                 self.update = Update::Idle;
@@ -725,6 +753,19 @@ impl<C: SampledController, L: LearningLaw, I: StableInversion> LearningControlle
         Ok(Self { controller, core, sample: 0, phase: 0, state_dim, last_control: 0.0 })
     }
 
+    /// The same controller with a DAC limit |u| <= `limit` (in the input's unit): the controller side
+    /// wrapped in [`crate::rig::InputLimited`] (the applied input clamped, the demanded one recorded) and the
+    /// anti-windup projection of v^{k+1} on ([`LearningCore::set_input_limit`]).
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] (`input_limit`) unless the limit is positive and finite.
+    pub fn with_input_limit(self, limit: f64) -> Result<LearningController<crate::rig::InputLimited<C>, L, I>> {
+        let Self { controller, mut core, sample, phase, state_dim, last_control } = self;
+        core.set_input_limit(Some(limit))?;
+        let controller = crate::rig::InputLimited::new(controller, limit)?;
+        Ok(LearningController { controller, core, sample, phase, state_dim, last_control })
+    }
+
     /// Control period h \[s\].
     pub fn control_period_s(&self) -> f64 {
         self.core.context.step_s
@@ -889,6 +930,19 @@ impl<C: SampledController, L: LearningLaw + Send + 'static, I: StableInversion +
     }
 }
 
+/// The anti-windup projection of [`LearningCore::set_input_limit`]: `next(t)` onto
+/// `[-L - u_fb(t), L - u_fb(t)]`, `u_fb = demanded - feedforward` of `record` (samples it did not record,
+/// after a period that stopped early, are left alone).
+pub(crate) fn project_feasible(next: &mut [f64], record: &PeriodRecord, limit: f64) {
+    for ((v, &d), &f) in next.iter_mut().zip(&record.demanded).zip(&record.feedforward) {
+        let feedback = d - f;
+        let (low, high) = (-limit - feedback, limit - feedback);
+        if low <= high && v.is_finite() {
+            *v = v.clamp(low, high);
+        }
+    }
+}
+
 /// Writes sample `i` of a period record.
 pub(crate) fn write_sample(record: &mut PeriodRecord, i: usize, sample: &crate::sampled::Sample, v: f64, z: &[f64]) {
     record.output_error[i] = sample.output_error;
@@ -896,6 +950,7 @@ pub(crate) fn write_sample(record: &mut PeriodRecord, i: usize, sample: &crate::
     record.excursion[i] = sample.excursion;
     record.control[i] = sample.control;
     record.feedforward[i] = v;
+    record.demanded[i] = sample.demanded;
     let n = record.state_dim;
     record.states[i * n..(i + 1) * n].copy_from_slice(z);
 }

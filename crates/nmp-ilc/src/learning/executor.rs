@@ -44,6 +44,9 @@ pub struct IterationMetrics {
     pub v_rms_n: f64,
     /// ||psi^k||_T.
     pub psi_rms: f64,
+    /// Fraction of the recorded period's samples where the demanded |u| exceeded the input limit (0
+    /// without a limit).
+    pub saturated_fraction: f64,
 }
 
 impl IterationMetrics {
@@ -57,6 +60,7 @@ impl IterationMetrics {
             u_max_n: max_abs(&record.control),
             v_rms_n: rms(&record.feedforward),
             psi_rms: rms(psi),
+            saturated_fraction: saturated_fraction(&record.control, &record.demanded),
         }
     }
 }
@@ -67,6 +71,15 @@ pub fn rms(x: &[f64]) -> f64 {
         return 0.0;
     }
     (x.iter().map(|v| v * v).sum::<f64>() / x.len() as f64).sqrt()
+}
+
+/// The fraction of samples where the applied input differs from the demanded one (the limit cut it).
+fn saturated_fraction(control: &[f64], demanded: &[f64]) -> f64 {
+    if control.is_empty() || demanded.len() != control.len() {
+        return 0.0;
+    }
+    let cut = control.iter().zip(demanded).filter(|(u, d)| u != d).count();
+    cut as f64 / control.len() as f64
 }
 
 fn max_abs(x: &[f64]) -> f64 {

@@ -27,6 +27,14 @@ pub enum NominalPlantMap {
     Continuous(Arc<LinearDesign>),
     /// `G_h(e^{j w h}) = C_y (zI - Phi)^-1 Gamma` of the sampled nominal loop (`nominal_map = "sampled"`).
     Sampled(Arc<SampledMap>),
+    /// `map` with the input `delay_s` \[s\] late (a rig's delay of d samples, `delay_s = d h`):
+    /// `G(j w) e^{-j w delay_s}`.
+    Delayed {
+        /// The undelayed map.
+        map: Arc<NominalPlantMap>,
+        /// The delay \[s\].
+        delay_s: f64,
+    },
 }
 
 impl NominalPlantMap {
@@ -41,7 +49,15 @@ impl NominalPlantMap {
                 Ok(d.learning_map(omega_rad_s) / inverse)
             }
             Self::Sampled(m) => m.plant_at(Complex64::from_polar(1.0, omega_rad_s * m.step_s())),
+            Self::Delayed { map, delay_s } => {
+                Ok(map.at(omega_rad_s)? * Complex64::from_polar(1.0, -omega_rad_s * delay_s))
+            }
         }
+    }
+
+    /// This map with the input `delay_s` \[s\] late (0: itself).
+    pub fn delayed(self, delay_s: f64) -> Self {
+        if delay_s == 0.0 { self } else { Self::Delayed { map: Arc::new(self), delay_s } }
     }
 
     /// G at harmonics `0 ..= max_harmonic` of the period `period_s` \[s\].

@@ -120,6 +120,7 @@ impl<M: SmoothPlant> SampledController for SampledGeneralFeedback<M> {
         let p = self.controller.model().tracked_output(z, &mut self.workspace);
         Ok(Sample {
             control: u,
+            demanded: u,
             output_error: y - self.reference_output[i],
             tracking_error: p - self.controller.equilibrium_output() - self.reference_position[i],
             excursion,

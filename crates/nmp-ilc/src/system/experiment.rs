@@ -317,14 +317,47 @@ impl<P: SmoothPlant, M: SmoothPlant> GeneralExperiment<P, M> {
     /// # Errors
     /// [`Error::InvalidParameter`] naming a bad law parameter; [`Error::ModelInverseFailed`].
     pub fn build_law(&self, spec: &LawSpec, initial: InitialFeedforward) -> Result<Box<dyn LearningLaw + Send>> {
+        self.build_law_delayed(spec, initial, 0)
+    }
+
+    /// As [`GeneralExperiment::build_law`], with the nominal maps of the laws delayed by `delay_samples`
+    /// control periods (a rig's input delay, [`crate::rig::delayed_map`]).
+    ///
+    /// # Errors
+    /// As [`GeneralExperiment::build_law`].
+    pub fn build_law_delayed(
+        &self,
+        spec: &LawSpec,
+        initial: InitialFeedforward,
+        delay_samples: usize,
+    ) -> Result<Box<dyn LearningLaw + Send>> {
+        let h = self.simulation.step_s;
+        let samples = samples_per_period(self.reference.period_s, h)?;
         let inputs = LawInputs {
-            samples: samples_per_period(self.reference.period_s, self.simulation.step_s)?,
+            samples,
             model_inverse: &|| self.model_inverse_feedforward(),
-            nominal_map: &|kind, k| self.nominal_map(kind, k),
-            nominal_plant: &|kind| self.nominal_plant(kind),
-            step_s: self.simulation.step_s,
+            nominal_map: &|kind, k| {
+                let controller = self.controller()?;
+                let design = controller.design();
+                let context = crate::LearningContext { step_s: h, samples, b0: design.b0(), rho: design.rho() };
+                crate::rig::delayed_map(self.nominal_map(kind, k)?, &context, k, delay_samples)
+            },
+            nominal_plant: &|kind| Ok(self.nominal_plant(kind)?.delayed(delay_samples as f64 * h)),
+            step_s: h,
         };
         build_law(spec, initial, &inputs)
+    }
+
+    /// Checks that the sampled nominal loop stays stable with the input `delay_samples` late
+    /// ([`crate::rig::check_delayed_loop`]); returns its spectral radius.
+    ///
+    /// # Errors
+    /// [`Error::DelayedLoopUnstable`]; any invalid part.
+    pub fn check_delay(&self, delay_samples: usize) -> Result<f64> {
+        let controller = self.controller()?;
+        let lin = controller.linearization();
+        let gain = controller.design().gain();
+        crate::rig::check_delayed_loop(&lin.a, &lin.b, gain, self.simulation.step_s, delay_samples)
     }
 
     /// Runs the law `spec` from `initial`.
