@@ -258,6 +258,8 @@ pub struct ConfigFile {
     pub simulation: SimulationSection,
     #[serde(default)]
     pub robustness: RobustnessSection,
+    #[serde(default)]
+    pub rig: crate::rig::RigSection,
 }
 
 impl ConfigFile {
@@ -352,6 +354,7 @@ impl ConfigFile {
             setup.robustness.spread = Some(spread);
         }
         setup.experiment = self.apply_experiment(&setup.experiment, equations_plant)?;
+        self.rig.apply(&mut setup.rig)?;
         Ok(setup)
     }
 
@@ -503,6 +506,8 @@ pub struct Setup {
     pub law: &'static str,
     pub keys: LawKeys,
     pub initial: InitialFeedforward,
+    /// `[rig]`: what a real rig does to the signals (default: the ideal plant).
+    pub rig: nmp_ilc::rig::RigEffects,
 }
 
 /// A learning controller built at run time (any plant, any law): the step API behind `run --plant-command`
@@ -523,6 +528,7 @@ impl Setup {
             law: "paper",
             keys: LawKeys::default(),
             initial: InitialFeedforward::Zero,
+            rig: nmp_ilc::rig::RigEffects::default(),
         }
     }
 
@@ -570,6 +576,9 @@ impl Setup {
         experiment: &CartPoleExperiment,
         observer: &mut dyn Observer,
     ) -> Result<RunReport> {
+        if !self.rig.is_ideal() {
+            return crate::rig::run_on(self, spec, experiment, observer);
+        }
         match &self.equations {
             None => Ok(experiment.run_with_law(spec, self.initial, observer)?),
             Some(eq) => Ok(crate::equations::experiment(eq, experiment)?.run_with_law(spec, self.initial, observer)?),
@@ -593,6 +602,9 @@ impl Setup {
     /// The step API of this setup: the controller side of the nominal model's design and the reference,
     /// with the configured law (from the configured v^0), synchronous updates.
     pub fn learning_controller(&self) -> Result<DynController> {
+        if !self.rig.is_ideal() {
+            return crate::rig::controller_on(self, &self.spec()?, &self.experiment);
+        }
         let spec = self.spec()?;
         let e = &self.experiment;
         Ok(match self.general()? {
@@ -822,6 +834,7 @@ fn validate_common(setup: &Setup) -> Result<()> {
 /// Checks every value of a resolved setup, naming the section and key of the first bad one.
 pub fn validate(setup: &Setup) -> Result<()> {
     validate_common(setup)?;
+    crate::rig::validate(setup)?;
     if setup.equations.is_some() {
         return validate_equations(setup);
     }
@@ -1000,7 +1013,8 @@ step_s = {h:?}                  # control (sample) period [s]; T must be a whole
 substeps = {ss}                    # RK4 steps per control period (u held over the period): integration step step_s / substeps
 iterations = {it}
 max_angle_rad = {ma:?}              # the run stops when |excursion| (|theta| for the cart-pole) exceeds this
-{stop}{robustness}"#,
+{stop}{robustness}{rig}"#,
+        rig = crate::rig::to_toml(&setup.rig, &setup.state_names()),
         stop = match e.simulation.stop_below_m {
             Some(t) =>
                 format!("stop_below_m = {t:?}               # stop a case, converged, once ||x_e||_T is below this\n"),

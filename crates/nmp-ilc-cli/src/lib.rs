@@ -13,6 +13,7 @@ pub mod equations;
 #[cfg(test)]
 mod fuzz;
 pub mod output;
+pub mod rig;
 
 /// How a command failed.
 #[derive(Debug)]

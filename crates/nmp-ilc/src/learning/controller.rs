@@ -766,6 +766,15 @@ impl<C: SampledController, L: LearningLaw, I: StableInversion> LearningControlle
         Ok(LearningController { controller, core, sample, phase, state_dim, last_control })
     }
 
+    /// Sets the anti-windup projection's input limit only ([`LearningCore::set_input_limit`]), for a
+    /// controller side that already limits its input (e.g. a boxed [`crate::rig::InputLimited`]).
+    ///
+    /// # Errors
+    /// As [`LearningCore::set_input_limit`].
+    pub fn set_input_limit(&mut self, limit: Option<f64>) -> Result<()> {
+        self.core.set_input_limit(limit)
+    }
+
     /// Control period h \[s\].
     pub fn control_period_s(&self) -> f64 {
         self.core.context.step_s

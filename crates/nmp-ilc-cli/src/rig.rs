@@ -1,0 +1,233 @@
+//! `[rig]`: what a real rig does to the signals (delay, quantization, noise, differenced rates, input
+//! limit), applied in simulation between the plant and the controller ([`nmp_ilc::rig`]).
+
+use anyhow::{Result, bail};
+use nmp_ilc::rig::{RigEffects, RigPlant, VelocityEstimate};
+use nmp_ilc::{CartPoleExperiment, LawSpec, Observer, RunReport};
+use serde::Deserialize;
+
+use crate::config::{DynController, Setup, short};
+
+/// `[rig]`: every key optional, all off by default.
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RigSection {
+    /// Seed of the noise generator.
+    pub seed: Option<i64>,
+    /// The input reaches the plant this many control periods late.
+    pub delay_samples: Option<i64>,
+    /// Quantization step per state (0: exact).
+    pub quantization: Option<Vec<f64>>,
+    /// Noise standard deviation per state.
+    pub noise_std: Option<Vec<f64>>,
+    /// `"measured"` | `"difference"`.
+    pub velocity_estimate: Option<String>,
+    /// Cut-off of the low-pass on differenced rates \[Hz\].
+    pub velocity_filter_hz: Option<f64>,
+    /// |u| limit, in the input's unit.
+    pub input_limit: Option<f64>,
+}
+
+impl RigSection {
+    /// Applies the given keys over `rig`.
+    ///
+    /// # Errors
+    /// A negative seed or delay, an unknown velocity estimate (naming key and value).
+    pub fn apply(&self, rig: &mut RigEffects) -> Result<()> {
+        if let Some(s) = self.seed {
+            if s < 0 {
+                bail!("invalid [rig] seed = {s}: must be an integer >= 0");
+            }
+            rig.seed = s as u64;
+        }
+        if let Some(d) = self.delay_samples {
+            if !(0..=nmp_ilc::rig::MAX_DELAY_SAMPLES as i64).contains(&d) {
+                bail!(
+                    "invalid [rig] delay_samples = {d}: must be an integer in 0 ..= {}",
+                    nmp_ilc::rig::MAX_DELAY_SAMPLES
+                );
+            }
+            rig.delay_samples = d as usize;
+        }
+        if let Some(q) = &self.quantization {
+            rig.quantization = q.clone();
+        }
+        if let Some(n) = &self.noise_std {
+            rig.noise_std = n.clone();
+        }
+        if let Some(v) = &self.velocity_estimate {
+            rig.velocity_estimate = VelocityEstimate::from_name(v).ok_or_else(|| {
+                anyhow::anyhow!("invalid [rig] velocity_estimate = {v:?}: must be \"measured\" or \"difference\"")
+            })?;
+        }
+        if let Some(f) = self.velocity_filter_hz {
+            rig.velocity_filter_hz = Some(f);
+        }
+        if let Some(l) = self.input_limit {
+            rig.input_limit = Some(l);
+        }
+        Ok(())
+    }
+}
+
+/// Checks the rig of `setup` against its plant (state size, step) and the delayed sampled loop.
+///
+/// # Errors
+/// The offending key and value.
+pub fn validate(setup: &Setup) -> Result<()> {
+    let rig = &setup.rig;
+    let dim = setup.state_names().len();
+    let h = setup.experiment.simulation.step_s;
+    rig.validate(dim, h).map_err(|e| match e {
+        nmp_ilc::Error::InvalidParameter { name, value, requirement } => {
+            anyhow::anyhow!("invalid [rig] {name} = {}: {requirement}", short(value))
+        }
+        nmp_ilc::Error::LengthMismatch { what, got, .. } => anyhow::anyhow!(
+            "invalid [rig] {what}: has {got} values; the plant has {dim} states ({}): give one per state",
+            setup.state_names().join(", ")
+        ),
+        other => anyhow::anyhow!("[rig]: {other}"),
+    })?;
+    if rig.velocity_estimate == VelocityEstimate::Difference && rate_pairs(setup).is_empty() {
+        bail!(
+            "invalid [rig] velocity_estimate = \"difference\": the plant declares no rates (its equations give no \
+             coordinate whose derivative is a state)"
+        );
+    }
+    if rig.delay_samples > 0 {
+        check_delay(setup, &setup.experiment)?;
+    }
+    Ok(())
+}
+
+fn check_delay(setup: &Setup, e: &CartPoleExperiment) -> Result<()> {
+    let d = setup.rig.delay_samples;
+    let result = match &setup.equations {
+        None => e.check_delay(d),
+        Some(eq) => crate::equations::experiment(eq, e)?.check_delay(d),
+    };
+    result.map(|_| ()).map_err(|x| anyhow::anyhow!("invalid [rig] delay_samples = {d}: {x}"))
+}
+
+/// The (coordinate, rate) pairs of the plant whose rates a difference estimate replaces.
+pub fn rate_pairs(setup: &Setup) -> Vec<(usize, usize)> {
+    match &setup.equations {
+        None => nmp_ilc::SmoothPlant::rate_pairs(&setup.experiment.model).to_vec(),
+        Some(eq) => match nmp_ilc::EquationsPlant::new(&eq.plant, "plant", true) {
+            Ok(p) => nmp_ilc::SmoothPlant::rate_pairs(&p).to_vec(),
+            Err(_) => Vec::new(),
+        },
+    }
+}
+
+/// The step API of `setup` with `spec` on `e`'s settings: the nominal maps delayed by the rig's delay,
+/// the input limit on the controller side (with the anti-windup projection).
+///
+/// # Errors
+/// Any invalid part.
+pub fn controller_on(setup: &Setup, spec: &LawSpec, e: &CartPoleExperiment) -> Result<DynController> {
+    let d = setup.rig.delay_samples;
+    let limit = |c: Box<dyn nmp_ilc::SampledController + Send>| -> Result<Box<dyn nmp_ilc::SampledController + Send>> {
+        Ok(match setup.rig.input_limit {
+            Some(l) => Box::new(nmp_ilc::rig::InputLimited::new(c, l)?),
+            None => c,
+        })
+    };
+    let mut controller = match &setup.equations {
+        None => {
+            let law = e.build_law_delayed(spec, setup.initial, d)?;
+            let design = e.design()?;
+            nmp_ilc::LearningController::new(
+                limit(Box::new(e.sampled_controller()?))?,
+                law,
+                Box::new(design.inversion()) as Box<dyn nmp_ilc::StableInversion + Send>,
+                (design.b0(), design.rho()),
+                e.loop_settings(),
+            )?
+        }
+        Some(eq) => {
+            let g = crate::equations::experiment(eq, e)?;
+            g.validate()?;
+            let law = g.build_law_delayed(spec, setup.initial, d)?;
+            let feedback = g.sampled_controller()?;
+            let design = feedback.controller().design();
+            let mut inversion = design.inversion();
+            inversion.prepare(e.simulation.step_s)?;
+            let map = (design.b0(), design.rho());
+            nmp_ilc::LearningController::new(
+                limit(Box::new(feedback))?,
+                law,
+                Box::new(inversion) as Box<dyn nmp_ilc::StableInversion + Send>,
+                map,
+                g.loop_settings(),
+            )?
+        }
+    };
+    controller.set_input_limit(setup.rig.input_limit)?;
+    Ok(controller)
+}
+
+/// The simulated true plant of `setup` on `e`'s settings, seen through the rig's plant-side effects.
+///
+/// # Errors
+/// Any invalid part.
+pub fn plant_on(setup: &Setup, e: &CartPoleExperiment) -> Result<RigPlant<Box<dyn nmp_ilc::SampledPlant + Send>>> {
+    let (plant, u_eq): (Box<dyn nmp_ilc::SampledPlant + Send>, f64) = match &setup.equations {
+        None => (Box::new(e.simulated_plant()?), 0.0),
+        Some(eq) => {
+            let g = crate::equations::experiment(eq, e)?;
+            (Box::new(g.simulated_plant()?), g.controller()?.equilibrium_input())
+        }
+    };
+    Ok(RigPlant::new(plant, setup.rig.clone(), &rate_pairs(setup), e.simulation.step_s, u_eq)?)
+}
+
+/// Runs `spec` on `setup`'s plant with `e`'s settings through the rig, sample by sample.
+///
+/// # Errors
+/// Any invalid part; a run that diverges returns `Ok` with its stop reason.
+pub fn run_on(setup: &Setup, spec: &LawSpec, e: &CartPoleExperiment, observer: &mut dyn Observer) -> Result<RunReport> {
+    if setup.equations.is_none() {
+        e.validate()?;
+    }
+    if setup.rig.delay_samples > 0 {
+        check_delay(setup, e)?;
+    }
+    let mut controller = controller_on(setup, spec, e)?;
+    let mut plant = plant_on(setup, e)?;
+    Ok(controller.run_against(&mut plant, observer))
+}
+
+/// `[rig]` as commented TOML (commented out when every effect is off).
+pub fn to_toml(rig: &RigEffects, state_names: &[String]) -> String {
+    let list = |v: &[f64]| format!("[{}]", v.iter().map(|x| format!("{x:?}")).collect::<Vec<_>>().join(", "));
+    let names = state_names.join(", ");
+    let opt = |v: Option<f64>| v.map_or_else(|| "# ".to_string(), |_| String::new());
+    let body = format!(
+        r#"seed = {seed}                        # seed of the measurement noise (one generator per run)
+delay_samples = {d}               # the input reaches the plant this many control periods late
+quantization = {q}   # one step per state ({names}); 0 = exact (encoder counts)
+noise_std = {n}      # white Gaussian noise, one standard deviation per state ({names})
+velocity_estimate = "{v}"   # "measured" | "difference" (backward difference of the measured positions)
+{fo}velocity_filter_hz = {f:?}      # first-order low-pass on the differenced rates [Hz], below 1 / (2 step_s)
+{lo}input_limit = {l:?}             # |u| saturates here (the input's unit); the feedforward is kept feasible
+"#,
+        seed = rig.seed,
+        d = rig.delay_samples,
+        q = list(&rig.quantization),
+        n = list(&rig.noise_std),
+        v = rig.velocity_estimate.name(),
+        fo = opt(rig.velocity_filter_hz),
+        f = rig.velocity_filter_hz.unwrap_or(50.0),
+        lo = opt(rig.input_limit),
+        l = rig.input_limit.unwrap_or(10.0),
+    );
+    if rig.is_ideal() && rig.velocity_filter_hz.is_none() && rig.seed == 0 {
+        let commented: String = body.lines().map(|l| format!("# {}\n", l.trim_start_matches("# "))).collect();
+        format!(
+            "\n# [rig]                          # what a real rig does to the signals; all off (the ideal plant)\n{commented}"
+        )
+    } else {
+        format!("\n[rig]                            # what a real rig does to the signals\n{body}")
+    }
+}
