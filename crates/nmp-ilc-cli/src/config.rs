@@ -1220,8 +1220,16 @@ fn preset_experiment(name: &str) -> Result<CartPoleExperiment> {
 }
 
 /// Names of the presets.
-pub const PRESETS: &[&str] =
-    &["paper", "paper-fig9", "paper-fig9-viscous", "cart-pole-equations", "furuta", "double-cart-pole"];
+pub const PRESETS: &[&str] = &[
+    "paper",
+    "paper-fig9",
+    "paper-fig9-viscous",
+    "cart-pole-equations",
+    "furuta",
+    "double-cart-pole",
+    "ip02",
+    "furuta-rig",
+];
 
 #[cfg(test)]
 mod tests {

@@ -438,6 +438,8 @@ pub fn preset_text(name: &str) -> Option<&'static str> {
     Some(match name {
         "cart-pole-equations" => CART_POLE,
         "furuta" => FURUTA,
+        "furuta-rig" => FURUTA_RIG,
+        "ip02" => IP02,
         "double-cart-pole" => DOUBLE_CART_POLE,
         _ => return None,
     })
@@ -459,10 +461,10 @@ excursion = ["theta"]
 initial_state = [0.13, -0.1, -0.13, 0.2]
 "#;
 
-/// Quanser QUBE-Servo 2 rotary (Furuta) pendulum: arm angle theta (output), pendulum angle alpha from
-/// upright, motor voltage u. Both links uniform rods pivoted at an end: J_r = m_r L_r^2 / 3,
-/// J_p = m_p L_p^2 / 3, pendulum centre of mass at L_p / 2; motor torque k_t (u - k_m theta') / R_m.
-const FURUTA: &str = r#"
+/// The QUBE-Servo 2 text (shared by `furuta` and `furuta-rig`).
+macro_rules! furuta_text {
+    () => {
+        r#"
 [plant]
 model = "equations"
 coordinates = ["theta", "alpha"]
@@ -485,6 +487,73 @@ learning_gain = -0.4355
 peak_to_peak = 0.5
 [simulation]
 max_excursion = 0.3
+"#
+    };
+}
+
+/// Quanser QUBE-Servo 2 rotary (Furuta) pendulum: arm angle theta (output), pendulum angle alpha from
+/// upright, motor voltage u. Both links uniform rods pivoted at an end: J_r = m_r L_r^2 / 3,
+/// J_p = m_p L_p^2 / 3, pendulum centre of mass at L_p / 2; motor torque k_t (u - k_m theta') / R_m.
+const FURUTA: &str = furuta_text!();
+
+/// The QUBE-Servo 2 as the rig sees it: 2048-count encoders on both angles (2 pi / 2048 rad), the
+/// voltage limited to +-10 V, 500 Hz control (integrated in 4 substeps), rates by a filtered difference.
+const FURUTA_RIG: &str = concat!(
+    furuta_text!(),
+    r#"step_s = 0.002
+substeps = 4
+[rig]
+quantization = [0.0030679615757712823, 0.0030679615757712823, 0.0, 0.0]
+velocity_estimate = "difference"
+velocity_filter_hz = 50.0
+input_limit = 10.0
+"#
+);
+
+/// Quanser IP02 cart with the long (24 inch) pendulum, motor voltage input V, theta from upright.
+///
+/// Lagrangian of the cart (mass M) and the pendulum (mass m_p, pivot to centre of mass l_p, inertia J_p
+/// about the centre of mass, its centre of mass at (x + l_p sin theta, l_p cos theta)):
+/// ```text
+/// [M + m_p            m_p l_p cos theta ] [x''    ]   [F + m_p l_p sin theta theta'^2]
+/// [m_p l_p cos theta  J_p + m_p l_p^2   ] [theta''] = [m_p g l_p sin theta - B_p theta']
+/// F = K_g k_t / (R_m r_mp) V - (K_g^2 k_t k_m / (R_m r_mp^2) + B_eq) x'
+/// ```
+/// (1.72 N/V; the back-EMF adds 7.72 N s/m to B_eq = 4.3 N s/m). Encoders 2.275e-5 m and 2 pi / 4096 rad,
+/// |V| <= 10 V, 1 kHz, rates by a difference through a 50 Hz low-pass, the input one sample late (the
+/// DAQ's computation).
+const IP02: &str = r#"
+[plant]
+model = "equations"
+coordinates = ["x", "theta"]
+velocities = ["x_dot", "theta_dot"]
+parameters = { M = 0.57, m_p = 0.230, l_p = 0.3302, J_p = 7.88e-3, B_p = 0.0024, K_g = 3.71, r_mp = 6.35e-3, R_m = 2.6, k_t = 7.67e-3, k_m = 7.67e-3, B_eq = 4.3, g = 9.81 }
+mass_matrix = [["M + m_p", "m_p*l_p*cos(theta)"], ["m_p*l_p*cos(theta)", "J_p + m_p*l_p^2"]]
+forces = ["K_g*k_t/(R_m*r_mp)*u - (K_g^2*k_t*k_m/(R_m*r_mp^2) + B_eq)*x_dot + m_p*l_p*sin(theta)*theta_dot^2", "m_p*g*l_p*sin(theta) - B_p*theta_dot"]
+output = "x"
+output_unit = "m"
+input_unit = "V"
+excursion = ["theta"]
+initial_state = [0.0, 0.0, 0.0, 0.0]
+[robustness]
+parameters = ["M", "m_p", "l_p"]
+[controller]
+c0 = 10.0
+rho = 10.0
+learning_gain = -2.0
+[reference]
+peak_to_peak = 0.2
+period_s = 4.0
+transition_s = 1.0
+[simulation]
+step_s = 0.001
+max_excursion = 0.3
+[rig]
+delay_samples = 1
+quantization = [2.275e-5, 0.0015339807878856412, 0.0, 0.0]
+velocity_estimate = "difference"
+velocity_filter_hz = 50.0
+input_limit = 10.0
 "#;
 
 /// Double inverted pendulum on a cart, absolute angles from upright, point masses: two unstable zeros.

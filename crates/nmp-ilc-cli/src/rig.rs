@@ -22,9 +22,9 @@ pub struct RigSection {
     pub noise_std: Option<Vec<f64>>,
     /// `"measured"` | `"difference"`.
     pub velocity_estimate: Option<String>,
-    /// Cut-off of the low-pass on differenced rates \[Hz\].
+    /// Cut-off of the low-pass on differenced rates \[Hz\] (0: none).
     pub velocity_filter_hz: Option<f64>,
-    /// |u| limit, in the input's unit.
+    /// |u| limit, in the input's unit (0: none).
     pub input_limit: Option<f64>,
 }
 
@@ -60,11 +60,12 @@ impl RigSection {
                 anyhow::anyhow!("invalid [rig] velocity_estimate = {v:?}: must be \"measured\" or \"difference\"")
             })?;
         }
+        // 0 turns the filter or the limit off (so that a file can switch off a preset's).
         if let Some(f) = self.velocity_filter_hz {
-            rig.velocity_filter_hz = Some(f);
+            rig.velocity_filter_hz = (f != 0.0).then_some(f);
         }
         if let Some(l) = self.input_limit {
-            rig.input_limit = Some(l);
+            rig.input_limit = (l != 0.0).then_some(l);
         }
         Ok(())
     }
@@ -209,8 +210,8 @@ delay_samples = {d}               # the input reaches the plant this many contro
 quantization = {q}   # one step per state ({names}); 0 = exact (encoder counts)
 noise_std = {n}      # white Gaussian noise, one standard deviation per state ({names})
 velocity_estimate = "{v}"   # "measured" | "difference" (backward difference of the measured positions)
-{fo}velocity_filter_hz = {f:?}      # first-order low-pass on the differenced rates [Hz], below 1 / (2 step_s)
-{lo}input_limit = {l:?}             # |u| saturates here (the input's unit); the feedforward is kept feasible
+{fo}velocity_filter_hz = {f:?}      # first-order low-pass on the differenced rates [Hz], below 1 / (2 step_s); 0 = none
+{lo}input_limit = {l:?}             # |u| saturates here (the input's unit; 0 = no limit); the feedforward is kept feasible
 "#,
         seed = rig.seed,
         d = rig.delay_samples,
