@@ -29,8 +29,9 @@ use crate::error::{Error, Result};
 use crate::learning::{LearningContext, NominalMap};
 use crate::sampled::{Sample, SampledController, SampledPlant};
 
-/// The longest input delay accepted \[samples\].
-pub const MAX_DELAY_SAMPLES: usize = 1000;
+/// The longest input delay accepted \[samples\] (the stability check's eigenvalues grow with it; 100 ms at
+/// 1 kHz).
+pub const MAX_DELAY_SAMPLES: usize = 100;
 
 /// Where the controller's rates come from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -109,7 +110,7 @@ impl RigEffects {
             return Err(Error::InvalidParameter {
                 name: "delay_samples",
                 value: self.delay_samples as f64,
-                requirement: "must be at most 1000",
+                requirement: "must be at most 100",
             });
         }
         for (name, list) in [("quantization", &self.quantization), ("noise_std", &self.noise_std)] {
@@ -573,7 +574,7 @@ mod tests {
             Error::InvalidParameter { name: "noise_std", .. }
         ));
         assert!(matches!(
-            check(RigEffects { delay_samples: 1001, ..effects() }),
+            check(RigEffects { delay_samples: 101, ..effects() }),
             Error::InvalidParameter { name: "delay_samples", .. }
         ));
         assert!(matches!(

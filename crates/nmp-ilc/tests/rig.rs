@@ -49,8 +49,8 @@ fn a_delay_blind_harmonic_law_stops_contracting_where_the_delay_aware_one_conver
 fn an_unstable_delayed_loop_is_refused() {
     let e = CartPoleExperiment::paper();
     assert!(e.check_delay(1).unwrap() < 1.0);
-    let err = e.check_delay(200).unwrap_err();
-    assert!(matches!(err, nmp_ilc::Error::DelayedLoopUnstable { delay_samples: 200, .. }), "{err}");
+    let err = e.check_delay(100).unwrap_err();
+    assert!(matches!(err, nmp_ilc::Error::DelayedLoopUnstable { delay_samples: 100, .. }), "{err}");
     assert!(err.to_string().contains("delay_samples"), "{err}");
 }
 
