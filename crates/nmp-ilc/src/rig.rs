@@ -402,7 +402,7 @@ pub fn check_delayed_loop(
 ) -> Result<f64> {
     let (phi, gamma) = zero_order_hold(a, b, step_s);
     let radius = delayed_loop_spectral_radius(&phi, &gamma, gain, delay_samples)?;
-    if !(radius < 1.0) {
+    if radius.is_nan() || radius >= 1.0 {
         return Err(Error::DelayedLoopUnstable { spectral_radius: radius, step_s, delay_samples });
     }
     Ok(radius)
@@ -433,6 +433,7 @@ pub fn delayed_map(
 }
 
 #[cfg(test)]
+#[allow(clippy::float_cmp)] // exact equalities are meant: untouched values pass through unchanged
 mod tests {
     use super::*;
 

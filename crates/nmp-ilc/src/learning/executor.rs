@@ -73,12 +73,12 @@ pub fn rms(x: &[f64]) -> f64 {
     (x.iter().map(|v| v * v).sum::<f64>() / x.len() as f64).sqrt()
 }
 
-/// The fraction of samples where the applied input differs from the demanded one (the limit cut it).
+/// The fraction of samples where the demanded input exceeds the applied one in size (the limit cut it).
 fn saturated_fraction(control: &[f64], demanded: &[f64]) -> f64 {
     if control.is_empty() || demanded.len() != control.len() {
         return 0.0;
     }
-    let cut = control.iter().zip(demanded).filter(|(u, d)| u != d).count();
+    let cut = control.iter().zip(demanded).filter(|(u, d)| d.abs() > u.abs()).count();
     cut as f64 / control.len() as f64
 }
 
