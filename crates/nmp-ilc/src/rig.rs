@@ -400,7 +400,14 @@ pub fn check_delayed_loop(
     step_s: f64,
     delay_samples: usize,
 ) -> Result<f64> {
+    let finite = |m: &DMatrix<f64>| m.iter().all(|x| x.is_finite());
+    if !(finite(a) && finite(b) && finite(gain) && step_s.is_finite()) {
+        return Err(Error::DelayedLoopUnstable { spectral_radius: f64::NAN, step_s, delay_samples });
+    }
     let (phi, gamma) = zero_order_hold(a, b, step_s);
+    if !(finite(&phi) && finite(&gamma)) {
+        return Err(Error::DelayedLoopUnstable { spectral_radius: f64::INFINITY, step_s, delay_samples });
+    }
     let radius = delayed_loop_spectral_radius(&phi, &gamma, gain, delay_samples)?;
     if radius.is_nan() || radius >= 1.0 {
         return Err(Error::DelayedLoopUnstable { spectral_radius: radius, step_s, delay_samples });
