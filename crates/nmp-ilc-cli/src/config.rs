@@ -312,6 +312,8 @@ pub struct ConfigFile {
     pub simulation: SimulationSection,
     #[serde(default)]
     pub robustness: RobustnessSection,
+    #[serde(default)]
+    pub rig: crate::rig::RigSection,
 }
 
 impl ConfigFile {
@@ -431,6 +433,7 @@ impl ConfigFile {
             setup.robustness.spread = Some(spread);
         }
         setup.experiment = self.apply_experiment(&setup.experiment, equations_plant)?;
+        self.rig.apply(&mut setup.rig)?;
         Ok(setup)
     }
 
@@ -585,6 +588,8 @@ pub struct Setup {
     /// Some when the true plant is an external process (`[plant] model = "external"`, `run --plant-command`):
     /// the rest of the setup is then the nominal model, the controller, the reference and the settings.
     pub external: Option<crate::external::ExternalSpec>,
+    /// `[rig]`: what a real rig does to the signals (default: the ideal plant).
+    pub rig: nmp_ilc::rig::RigEffects,
 }
 
 /// A learning controller built at run time (any plant, any law): the step API behind `run --plant-command`
@@ -606,6 +611,7 @@ impl Setup {
             keys: LawKeys::default(),
             initial: InitialFeedforward::Zero,
             external: None,
+            rig: nmp_ilc::rig::RigEffects::default(),
         }
     }
 
@@ -653,6 +659,9 @@ impl Setup {
         experiment: &CartPoleExperiment,
         observer: &mut dyn Observer,
     ) -> Result<RunReport> {
+        if !self.rig.is_ideal() {
+            return crate::rig::run_on(self, spec, experiment, observer);
+        }
         match &self.equations {
             None => Ok(experiment.run_with_law(spec, self.initial, observer)?),
             Some(eq) => Ok(crate::equations::experiment(eq, experiment)?.run_with_law(spec, self.initial, observer)?),
@@ -676,6 +685,9 @@ impl Setup {
     /// The step API of this setup: the controller side of the nominal model's design and the reference,
     /// with the configured law (from the configured v^0), synchronous updates.
     pub fn learning_controller(&self) -> Result<DynController> {
+        if !self.rig.is_ideal() {
+            return crate::rig::controller_on(self, &self.spec()?, &self.experiment);
+        }
         let spec = self.spec()?;
         let e = &self.experiment;
         Ok(match self.general()? {
@@ -905,6 +917,7 @@ fn validate_common(setup: &Setup) -> Result<()> {
 /// Checks every value of a resolved setup, naming the section and key of the first bad one.
 pub fn validate(setup: &Setup) -> Result<()> {
     validate_common(setup)?;
+    crate::rig::validate(setup)?;
     if setup.equations.is_some() {
         return validate_equations(setup);
     }
@@ -1087,7 +1100,8 @@ step_s = {h:?}                  # control (sample) period [s]; T must be a whole
 substeps = {ss}                    # RK4 steps per control period (u held over the period): integration step step_s / substeps
 iterations = {it}
 max_angle_rad = {ma:?}              # the run stops when |excursion| (|theta| for the cart-pole) exceeds this
-{stop}{robustness}"#,
+{stop}{robustness}{rig}"#,
+        rig = crate::rig::to_toml(&setup.rig, &setup.state_names()),
         stop = match e.simulation.stop_below_m {
             Some(t) =>
                 format!("stop_below_m = {t:?}               # stop a case, converged, once ||x_e||_T is below this\n"),
@@ -1324,8 +1338,16 @@ fn preset_experiment(name: &str) -> Result<CartPoleExperiment> {
 }
 
 /// Names of the presets.
-pub const PRESETS: &[&str] =
-    &["paper", "paper-fig9", "paper-fig9-viscous", "cart-pole-equations", "furuta", "double-cart-pole"];
+pub const PRESETS: &[&str] = &[
+    "paper",
+    "paper-fig9",
+    "paper-fig9-viscous",
+    "cart-pole-equations",
+    "furuta",
+    "double-cart-pole",
+    "ip02",
+    "furuta-rig",
+];
 
 #[cfg(test)]
 mod tests {

@@ -14,6 +14,7 @@ pub mod external;
 #[cfg(test)]
 mod fuzz;
 pub mod output;
+pub mod rig;
 
 /// How a command failed.
 #[derive(Debug)]
