@@ -114,6 +114,8 @@ pub struct Summary {
     pub iterations_requested: usize,
     pub final_xe_rms_m: Option<f64>,
     pub final_ye_rms: Option<f64>,
+    /// The last iteration's fraction of samples whose demanded |u| exceeded `[rig] input_limit` (0 without).
+    pub final_saturated_fraction: Option<f64>,
     pub min_xe_rms_m: Option<f64>,
     pub min_iteration: Option<usize>,
     pub diverged: bool,
@@ -188,6 +190,7 @@ impl Summary {
             iterations_requested: requested,
             final_xe_rms_m: report.final_xe_rms_m(),
             final_ye_rms: report.iterations.last().map(|m| m.ye_rms),
+            final_saturated_fraction: report.iterations.last().map(|m| m.saturated_fraction),
             min_xe_rms_m: best.map(|m| m.xe_rms_m),
             min_iteration: best.map(|m| m.iteration),
             diverged: report.diverged(),
