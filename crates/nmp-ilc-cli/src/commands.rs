@@ -199,6 +199,14 @@ pub fn run(args: &RunArgs) -> Result<(), Failure> {
     }
     config::set_stop_below(&mut setup, args.stop_below).map_err(Failure::BadInput)?;
     setup.external = args.external(setup.external.as_ref())?;
+    if setup.external.is_some() && setup.rig.affects_plant() {
+        // The plant's own delay, quantization, noise and rate estimate are its own: only the DAC limit stays.
+        eprintln!(
+            "warning: with an external plant only [rig] input_limit applies; delay_samples, quantization, noise_std \
+             and velocity_estimate are the plant's own and are ignored"
+        );
+        setup.rig = nmp_ilc::rig::RigEffects { input_limit: setup.rig.input_limit, ..Default::default() };
+    }
     let experiment = setup.experiment;
     // `run` keeps every sample for its figures and CSVs: refuse runs that would not fit.
     let (k, n_k) = (experiment.simulation.iterations as f64, experiment.controller.wait_periods as f64);

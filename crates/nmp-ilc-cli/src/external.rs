@@ -19,7 +19,7 @@
 use std::io::{BufRead, BufReader, Read, Write};
 use std::net::{TcpStream, ToSocketAddrs};
 use std::process::{Child, Command, ExitStatus, Stdio};
-use std::sync::mpsc::{Receiver, RecvTimeoutError, channel};
+use std::sync::mpsc::{Receiver, RecvTimeoutError, TryRecvError, sync_channel};
 use std::time::{Duration, Instant};
 
 use nmp_ilc::{Error, Result, SampledPlant};
@@ -149,9 +149,11 @@ fn failed(sample: u64, message: impl Into<String>) -> Error {
     Error::PlantFailed { sample, message: message.into() }
 }
 
-/// Reads lines of at most [`MAX_LINE_BYTES`] and passes them on until end of file or an error.
+/// Reads lines of at most [`MAX_LINE_BYTES`] and passes them on until end of file or an error. The channel
+/// holds two lines: a plant that floods its output blocks on its own pipe instead of filling the tool's memory
+/// (and is caught by [`ExternalPlant::hold`], which refuses a line that comes before its input was sent).
 fn spawn_reader<R: Read + Send + 'static>(source: R) -> Receiver<Incoming> {
-    let (tx, rx) = channel();
+    let (tx, rx) = sync_channel(2);
     std::thread::spawn(move || {
         let mut reader = BufReader::new(source);
         loop {
@@ -236,6 +238,8 @@ impl ExternalPlant {
         let stream = stream.ok_or_else(|| failed(0, last))?;
         let io = |e: std::io::Error| failed(0, format!("cannot set up the connection to {addr}: {e}"));
         stream.set_nodelay(true).map_err(io)?;
+        // A plant that stops reading cannot block the tool's writes for longer than the timeout.
+        stream.set_write_timeout(Some(timeout)).map_err(io)?;
         let reader = stream.try_clone().map_err(io)?;
         let writer = stream.try_clone().map_err(io)?;
         let lines = spawn_reader(reader);
@@ -456,6 +460,25 @@ impl SampledPlant for ExternalPlant {
 
     fn hold(&mut self, sample: u64, u: f64) -> Result<()> {
         use std::fmt::Write as _;
+        // One answer per input: a line already waiting was sent unasked (a plant out of step, or one that
+        // streams without reading its input).
+        match self.lines.try_recv() {
+            Ok(Incoming::Line(line)) => {
+                return Err(failed(
+                    sample,
+                    format!(
+                        "the plant sent {} before it was sent the input of sample {sample} (one line per input)",
+                        shown(&line)
+                    ),
+                ));
+            }
+            Ok(Incoming::Failed(why)) => return Err(failed(sample, why)),
+            Ok(Incoming::Eof) => {
+                let exit = self.exit_note();
+                return Err(failed(sample, format!("end of file from the plant{exit}")));
+            }
+            Err(TryRecvError::Empty | TryRecvError::Disconnected) => {}
+        }
         self.out.clear();
         let _ = writeln!(self.out, "{u}");
         self.flush_out(sample)?;

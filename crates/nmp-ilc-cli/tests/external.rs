@@ -142,6 +142,30 @@ fn garbage_wrong_count_nan_inf_and_an_early_exit_stop_with_exit_4() {
 }
 
 #[test]
+fn a_plant_that_streams_without_reading_or_answers_twice_is_refused_at_once() {
+    let tmp = tempfile::tempdir().unwrap();
+    // Streams measurements without reading its input: refused at the first sample, in bounded memory and time.
+    let flood = script(
+        tmp.path(),
+        "flood.py",
+        "import sys\nsys.stdin.readline()\nwhile True:\n    print('0 0 0 0', flush=True)\n",
+    );
+    let start = Instant::now();
+    let log = fails_with_4(&format!("python3 {flood}"), &["--plant-timeout-s", "5"]);
+    assert!(start.elapsed() < Duration::from_secs(20), "{:?}", start.elapsed());
+    assert!(log.contains("before it was sent the input of sample 0"), "{log}");
+    // Answers one input twice: out of step, refused.
+    let twice = script(
+        tmp.path(),
+        "twice.py",
+        "import sys\nsys.stdin.readline()\nprint('0 0 0 0', flush=True)\nfor i, line in enumerate(sys.stdin):\n    \
+         print('0 0 0 0', flush=True)\n    if i == 3:\n        print('0 0 0 0', flush=True)\n",
+    );
+    let log = fails_with_4(&format!("python3 {twice}"), &[]);
+    assert!(log.contains("before it was sent the input of sample"), "{log}");
+}
+
+#[test]
 fn a_plant_that_never_answers_times_out_and_is_killed() {
     let tmp = tempfile::tempdir().unwrap();
     let pid_file = tmp.path().join("pid");

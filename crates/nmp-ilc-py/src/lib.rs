@@ -271,6 +271,12 @@ fn run(py: Python<'_>, cfg: PyRef<'_, Config>) -> PyResult<Py<RunResult>> {
     let setup = cfg.setup.clone();
     let name = cfg.name.clone();
     drop(cfg);
+    if let Some(external) = &setup.external {
+        return Err(PyValueError::new_err(format!(
+            "[plant] model = \"external\" ({external:?}): run(cfg) simulates the config's plant; drive an external \
+             plant with Controller(cfg).step, or with `nmp-ilc run`"
+        )));
+    }
     let experiment = setup.experiment;
     let (k, n_k) = (experiment.simulation.iterations as f64, experiment.controller.wait_periods as f64);
     let samples = experiment.reference.period_s / experiment.simulation.step_s;

@@ -158,33 +158,63 @@ fn step_never_allocates_with_the_paper_and_harmonic_newton_laws() {
 fn real_time_step_never_allocates_on_the_callers_thread_and_converges() {
     let mut e = CartPoleExperiment::paper();
     e.simulation.iterations = 8;
-    let mut controller = e.learning_controller(law(&e, "paper")).unwrap().real_time().unwrap();
-    assert_eq!(controller.mode(), UpdateMode::RealTime);
-    let mut plant = e.simulated_plant().unwrap();
-    // A generous number of samples: the late periods of the worker add to the n_k + 1 per iteration.
-    let mut inside = 0;
-    let mut sample = 0u64;
-    while controller.is_learning() && sample < 8 * 10 * 2000 {
-        let before = allocations();
-        let u = controller.step(plant.measurement()).unwrap();
-        inside += allocations() - before;
-        plant.hold(sample, u).unwrap();
-        sample += 1;
+    for name in ["paper", "harmonic-newton"] {
+        let mut controller = e.learning_controller(law(&e, name)).unwrap().real_time().unwrap();
+        assert_eq!(controller.mode(), UpdateMode::RealTime);
+        let mut plant = e.simulated_plant().unwrap();
+        // A generous number of samples: the late periods of the worker add to the n_k + 1 per iteration.
+        let mut inside = 0;
+        let mut sample = 0u64;
+        while controller.is_learning() && sample < 8 * 10 * 2000 {
+            let before = allocations();
+            let u = controller.step(plant.measurement()).unwrap();
+            inside += allocations() - before;
+            plant.hold(sample, u).unwrap();
+            sample += 1;
+        }
+        assert_eq!(inside, 0, "{name}: step allocated {inside} times");
+        let report = controller.finish(&mut NoObserver);
+        assert_eq!(report.reason, Some(StopReason::IterationBudget { iterations: 8 }), "{name}");
+        let sync = e.learning_loop(law(&e, name)).unwrap().run(&mut NoObserver);
+        // One wait period of each iteration runs v^k while v^{k+1} is computed: a slightly different transient,
+        // the same contraction.
+        let (rt, sy) = (report.iterations[7].xe_rms_m, sync.iterations[7].xe_rms_m);
+        assert!(rt < 0.05 * report.iterations[0].xe_rms_m, "{name}: real-time {rt:e}");
+        if name == "paper" {
+            assert!((rt / sy - 1.0).abs() < 0.5, "real-time {rt:e} vs synchronous {sy:e}");
+        }
+        // At least n_k + 1 = 3 periods per iteration; more when the worker's reply comes later than one period
+        // (a simulated period takes 0.2 ms here; at a rig's pace see `a_late_period_counts_as_a_wait_period`).
+        for (k, w) in report.periods.windows(2).enumerate() {
+            assert!(w[1] - w[0] >= 3, "{name}: iteration {} took {} periods", k + 1, w[1] - w[0]);
+        }
     }
-    assert_eq!(inside, 0, "step allocated {inside} times");
-    let report = controller.finish(&mut NoObserver);
-    assert_eq!(report.reason, Some(StopReason::IterationBudget { iterations: 8 }));
-    let sync = {
-        let mut s = e;
-        s.simulation.iterations = 8;
-        s.run(&mut NoObserver).unwrap()
-    };
-    // One wait period of each iteration runs v^k while v^{k+1} is computed: a slightly different transient, the
-    // same contraction.
-    let (rt, sy) = (report.iterations[7].xe_rms_m, sync.iterations[7].xe_rms_m);
-    assert!(rt < 0.05 * report.iterations[0].xe_rms_m, "real-time {rt:e}");
-    assert!((rt / sy - 1.0).abs() < 0.5, "real-time {rt:e} vs synchronous {sy:e}");
-    assert!(report.periods[7] >= sync.periods[7]);
+}
+
+/// A plant that answers at once: the late period in which the update arrives counts as a wait period, so with
+/// a worker that replies within the period each iteration still takes n_k + 1 periods.
+#[test]
+fn a_late_period_counts_as_a_wait_period() {
+    struct Slow<P>(P);
+    impl<P: SampledPlant> SampledPlant for Slow<P> {
+        fn state_dim(&self) -> usize {
+            self.0.state_dim()
+        }
+        fn measurement(&self) -> &[f64] {
+            self.0.measurement()
+        }
+        fn hold(&mut self, sample: u64, u: f64) -> Result<()> {
+            // Real time at 1/20 of the rig's pace: 50 us per sample, so the update always arrives within the
+            // first (late) period.
+            std::thread::sleep(std::time::Duration::from_micros(50));
+            self.0.hold(sample, u)
+        }
+    }
+    let mut e = CartPoleExperiment::paper();
+    e.simulation.iterations = 3;
+    let mut controller = e.learning_controller(law(&e, "paper")).unwrap().real_time().unwrap();
+    let report = controller.run_against(&mut Slow(e.simulated_plant().unwrap()), &mut NoObserver);
+    assert_eq!(report.periods, [3, 6, 9]);
 }
 
 #[test]

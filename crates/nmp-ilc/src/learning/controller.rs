@@ -20,6 +20,10 @@ use crate::inversion::StableInversion;
 use crate::sampled::{SampledController, SampledPlant};
 use crate::simulation::PeriodRecord;
 
+/// The report's rows are reserved for at most this many iterations (about 90 MB), so that `step` does not
+/// allocate within them; a longer run grows its report (amortized) past it.
+pub const MAX_RESERVED_ITERATIONS: usize = 1 << 20;
+
 /// Why learning stopped: not an error (a converged run, a spent budget), or the error that ended it.
 #[derive(Debug, Clone, PartialEq)]
 pub enum StopReason {
@@ -270,11 +274,11 @@ impl<L: LearningLaw, I: StableInversion> LearningCore<L, I> {
             best: None,
             periods: 0,
             report: RunReport {
-                iterations: Vec::with_capacity(settings.iterations.min(1 << 16)),
+                iterations: Vec::with_capacity(settings.iterations.min(MAX_RESERVED_ITERATIONS)),
                 stop: None,
                 converged: None,
                 final_feedforward: Vec::with_capacity(n),
-                periods: Vec::with_capacity(settings.iterations.min(1 << 16)),
+                periods: Vec::with_capacity(settings.iterations.min(MAX_RESERVED_ITERATIONS)),
                 reason: None,
             },
             reason: None,
@@ -914,6 +918,13 @@ impl<C: SampledController, L: LearningLaw, I: StableInversion> LearningControlle
                 Ok(u) => u,
                 Err(error) => {
                     // Left the design region (learning has stopped), or a plant of the wrong size.
+                    let error = match error {
+                        Error::LengthMismatch { expected, got, .. } => Error::PlantFailed {
+                            sample: self.sample,
+                            message: format!("the plant's measurement has {got} values, the model's state {expected}"),
+                        },
+                        other => other,
+                    };
                     self.plant_failed(error, observer);
                     break;
                 }
