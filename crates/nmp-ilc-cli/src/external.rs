@@ -65,14 +65,19 @@ impl ExternalSpec {
             PlantSource::Command(argv) if argv.is_empty() || argv[0].is_empty() => {
                 anyhow::bail!("invalid {command_key}: the command is empty (give the program and its arguments)")
             }
-            PlantSource::Connect(addr) if !addr.contains(':') => {
-                anyhow::bail!("invalid {connect_key} {addr:?}: must be HOST:PORT (e.g. 127.0.0.1:5000)")
+            PlantSource::Connect(addr)
+                if addr.rsplit_once(':').is_none_or(|(host, port)| host.is_empty() || port.parse::<u16>().is_err()) =>
+            {
+                anyhow::bail!(
+                    "invalid {connect_key} {addr:?}: must be HOST:PORT with a port in 0 ..= 65535 (e.g. 127.0.0.1:5000)"
+                )
             }
             _ => {}
         }
         let t = self.timeout_s;
-        if !(t.is_finite() && t > 0.0 && t <= MAX_TIMEOUT_S) {
-            anyhow::bail!("invalid {timeout_key} {}: must be finite, > 0 and at most 1e6 s", crate::config::short(t));
+        // At least a microsecond: below, the answer timeout is no timeout at all.
+        if !(t.is_finite() && (1e-6..=MAX_TIMEOUT_S).contains(&t)) {
+            anyhow::bail!("invalid {timeout_key} {}: must be in [1e-6, 1e6] s", crate::config::short(t));
         }
         Ok(())
     }

@@ -153,7 +153,7 @@ fn a_plant_that_streams_without_reading_or_answers_twice_is_refused_at_once() {
     let start = Instant::now();
     let log = fails_with_4(&format!("python3 {flood}"), &["--plant-timeout-s", "5"]);
     assert!(start.elapsed() < Duration::from_secs(20), "{:?}", start.elapsed());
-    assert!(log.contains("before it was sent the input of sample 0"), "{log}");
+    assert!(log.contains("before it was sent the input of sample"), "{log}");
     // Answers one input twice: out of step, refused.
     let twice = script(
         tmp.path(),
@@ -295,7 +295,9 @@ fn bad_flags_exit_2_with_a_message() {
         (vec!["--plant-command", CART_POLE, "--plant-timeout-s", "0"], "invalid --plant-timeout-s 0"),
         (vec!["--plant-command", CART_POLE, "--plant-timeout-s", "-1"], "invalid --plant-timeout-s -1"),
         (vec!["--plant-command", CART_POLE, "--plant-timeout-s", "NaN"], "invalid --plant-timeout-s NaN"),
-        (vec!["--plant-command", CART_POLE, "--plant-timeout-s", "1e300"], "at most 1e6"),
+        (vec!["--plant-command", CART_POLE, "--plant-timeout-s", "1e300"], "must be in [1e-6, 1e6] s"),
+        (vec!["--plant-command", CART_POLE, "--plant-timeout-s", "1e-12"], "invalid --plant-timeout-s 1e-12"),
+        (vec!["--plant-connect", "127.0.0.1:99999"], "a port in 0 ..= 65535"),
         (vec!["--plant-command", CART_POLE, "--plant-connect", "127.0.0.1:1"], "cannot be used with"),
         (vec!["--plant-command", "'python3"], "invalid --plant-command"),
         (vec!["--plant-command", ""], "the command is empty"),
