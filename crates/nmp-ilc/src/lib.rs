@@ -13,11 +13,12 @@
 //! - [`reference`](mod@reference): periodic references with analytic derivatives;
 //! - [`simulation`]: the sampled closed loop, RK4 with the input held between samples;
 //! - [`sampled`]: the two sides of a sampled loop (controller side, plant side), as a rig sees them;
-//! - [`learning`]: learning laws and the loop of Algorithm 1 (an executor with observers);
+//! - [`learning`]: learning laws and Algorithm 1 as a state machine ([`LearningCore`]), driven by whole
+//!   periods ([`LearningLoop`]) or one measurement at a time (the step API, [`LearningController`]);
+//! - [`rig`]: what a real rig does to the signals (delay, quantization, noise, differenced rates, input limit);
 //! - [`experiment`]: the paper's experiments as data;
-//! - [`linear`]: the closed-form design for any controllable single-input linearization (normal form,
-//!   feedback, vector stable inversion, sampled learning map).
-//!   feedback, vector stable inversion, sampled learning map);
+//! - [`linear`]: the closed-form design for any controllable square linearization, m inputs and m outputs
+//!   (normal form, decoupling matrix, feedback, vector stable inversion, sampled learning map);
 //! - [`system`]: any single-input plant from its equations (a Rust trait or the text format of [`expr`]),
 //!   exact linearization and Lie derivatives, the general controller, closed loop and experiment;
 //! - [`scalar`], [`expr`]: the scalar types (f64, Taylor jets) and the expression compiler behind them.
