@@ -55,7 +55,7 @@ impl NaiveLaw {
     /// ```
     /// use nmp_ilc::{NaiveLaw, LearningLaw, LearningContext, IterationData};
     /// let mut law = NaiveLaw::new(2.0)?;
-    /// let ctx = LearningContext { step_s: 0.5, samples: 2, b0: 1.0, rho: 10.0 };
+    /// let ctx = LearningContext { step_s: 0.5, samples: 2, b0: 1.0, rho: 10.0, channels: 1 };
     /// let mut v = vec![1.0, 2.0];
     /// let data = IterationData { iteration: 0, output_error: &[0.5, -1.0], psi: &[9.0, 9.0], feedforward: &[1.0, 2.0], control: &[0.0, 0.0] };
     /// law.update(&ctx, &data, &mut v)?;
@@ -223,7 +223,7 @@ pub(super) fn check_len(what: &'static str, expected: usize, got: usize) -> Resu
 mod tests {
     use super::*;
 
-    const CTX: LearningContext = LearningContext { step_s: 0.5, samples: 3, b0: 1.0, rho: 10.0 };
+    const CTX: LearningContext = LearningContext { step_s: 0.5, samples: 3, b0: 1.0, rho: 10.0, channels: 1 };
 
     fn data<'a>(e: &'a [f64], v: &'a [f64]) -> IterationData<'a> {
         IterationData { iteration: 0, output_error: e, psi: e, feedforward: v, control: v }

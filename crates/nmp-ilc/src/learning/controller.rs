@@ -751,6 +751,7 @@ impl<C: SampledController, L: LearningLaw, I: StableInversion> LearningControlle
             samples: controller.samples_per_period(),
             b0: learning_map.0,
             rho: learning_map.1,
+            channels: 1,
         };
         let state_dim = controller.state_dim();
         let core = LearningCore::new(law, inversion, context, settings, state_dim)?;

@@ -265,6 +265,7 @@ impl<P: RepetitiveProcess, L: LearningLaw, I: StableInversion> LearningLoop<P, L
             samples: process.samples_per_period(),
             b0: learning_map.0,
             rho: learning_map.1,
+            channels: 1,
         };
         Ok(Self { process, inversion, law, context, settings })
     }

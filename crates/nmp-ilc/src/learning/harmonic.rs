@@ -666,7 +666,7 @@ mod tests {
     use std::f64::consts::PI;
 
     const N: usize = 64;
-    const CTX: LearningContext = LearningContext { step_s: 0.01, samples: N, b0: 0.5, rho: 4.0 };
+    const CTX: LearningContext = LearningContext { step_s: 0.01, samples: N, b0: 0.5, rho: 4.0, channels: 1 };
 
     fn harmonic(k: usize, phase: f64) -> Vec<f64> {
         (0..N).map(|i| (2.0 * PI * (k * i) as f64 / N as f64 + phase).cos()).collect()

@@ -13,7 +13,7 @@ use crate::error::{Error, Result, finite};
 /// ```
 /// use nmp_ilc::{PaperLaw, LearningLaw, LearningContext, IterationData};
 /// let mut law = PaperLaw::new(-8.0)?;
-/// let ctx = LearningContext { step_s: 0.5, samples: 2, b0: 1.0, rho: 10.0 };
+/// let ctx = LearningContext { step_s: 0.5, samples: 2, b0: 1.0, rho: 10.0, channels: 1 };
 /// let mut v = vec![1.0, 2.0];
 /// let data = IterationData { iteration: 0, output_error: &[0.0, 0.0], psi: &[0.5, -0.25], feedforward: &[1.0, 2.0], control: &[0.0, 0.0] };
 /// law.update(&ctx, &data, &mut v)?;

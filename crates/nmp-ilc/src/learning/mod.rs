@@ -42,6 +42,11 @@ pub struct LearningContext {
     pub b0: f64,
     /// rho [1/s] of the nominal learning map (23).
     pub rho: f64,
+    /// m: the inputs (= tracked outputs) of a square plant, 1 for a single-input plant. Every per-sample
+    /// signal a law sees (e_y, psi, v, u) holds m values per sample, sample-major: `x[i * m + j]` is
+    /// channel j at sample i. For m > 1, b0 is not used (the nominal map is (sI + rho)^-1 D, D the
+    /// decoupling matrix, which a law is given when it is built).
+    pub channels: usize,
 }
 
 impl LearningContext {
