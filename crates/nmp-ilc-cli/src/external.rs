@@ -463,7 +463,7 @@ impl SampledPlant for ExternalPlant {
         &self.measurement
     }
 
-    fn hold(&mut self, sample: u64, u: f64) -> Result<()> {
+    fn hold(&mut self, sample: u64, u: &[f64]) -> Result<()> {
         use std::fmt::Write as _;
         // One answer per input: a line already waiting was sent unasked (a plant out of step, or one that
         // streams without reading its input).
@@ -484,8 +484,12 @@ impl SampledPlant for ExternalPlant {
             }
             Err(TryRecvError::Empty | TryRecvError::Disconnected) => {}
         }
+        // One line per input vector: the m inputs separated by spaces (one number for one input).
         self.out.clear();
-        let _ = writeln!(self.out, "{u}");
+        for (j, value) in u.iter().enumerate() {
+            let _ = write!(self.out, "{}{value}", if j == 0 { "" } else { " " });
+        }
+        self.out.push('\n');
         self.flush_out(sample)?;
         self.receive(sample + 1)
     }

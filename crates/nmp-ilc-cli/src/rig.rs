@@ -180,7 +180,7 @@ pub fn plant_on(setup: &Setup, e: &CartPoleExperiment) -> Result<RigPlant<Box<dy
             (Box::new(g.simulated_plant()?), g.controller()?.equilibrium_input())
         }
     };
-    Ok(RigPlant::new(plant, setup.rig.clone(), &rate_pairs(setup), e.simulation.step_s, u_eq)?)
+    Ok(RigPlant::new(plant, setup.rig.clone(), &rate_pairs(setup), e.simulation.step_s, &[u_eq])?)
 }
 
 /// Runs `spec` on `setup`'s plant with `e`'s settings through the rig, sample by sample.

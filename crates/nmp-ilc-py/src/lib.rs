@@ -352,9 +352,10 @@ impl Controller {
     }
 
     /// One control period: `z` (a sequence or 1-D numpy array of `state_dim` floats) is the measured state
-    /// now; returns the input to hold until the next call. ValueError for a wrong length (nothing changes);
-    /// DivergedError (`.result` None) if z left the design region or is not finite: learning stops then.
-    fn step(&self, py: Python<'_>, z: &Bound<'_, PyAny>) -> PyResult<f64> {
+    /// now; returns the input to hold until the next call (a float; a list of m floats for a plant with
+    /// m > 1 inputs). ValueError for a wrong length (nothing changes); DivergedError (`.result` None) if z
+    /// left the design region or is not finite: learning stops then.
+    fn step(&self, py: Python<'_>, z: &Bound<'_, PyAny>) -> PyResult<Py<PyAny>> {
         let owned: Vec<f64>;
         let array: PyReadonlyArray1<'_, f64>;
         let measurement: &[f64] = match z.extract::<PyReadonlyArray1<'_, f64>>() {
@@ -379,9 +380,13 @@ impl Controller {
             }
             // The step that closes a period runs the update (synchronous mode): without the GIL.
             let closing = !self.realtime && (c.samples_done() + 1) % c.samples_per_period() as u64 == 0;
-            if closing { py.detach(|| c.step(measurement)) } else { c.step(measurement) }
+            if closing {
+                py.detach(|| c.step(measurement).map(<[f64]>::to_vec))
+            } else {
+                c.step(measurement).map(<[f64]>::to_vec)
+            }
         })?;
-        result.map_err(|e| match e {
+        let inputs = result.map_err(|e| match e {
             ilc::Error::LengthMismatch { expected, got, .. } => {
                 PyValueError::new_err(format!("z has {got} values, expected state_dim = {expected}"))
             }
@@ -390,6 +395,10 @@ impl Controller {
                 let _ = err.value(py).setattr("result", py.None());
                 err
             }
+        })?;
+        Ok(match inputs.as_slice() {
+            [one] => one.into_pyobject(py)?.into_any().unbind(),
+            many => many.into_pyobject(py)?.unbind(),
         })
     }
 

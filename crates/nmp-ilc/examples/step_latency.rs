@@ -28,13 +28,13 @@ fn measure<C: SampledController, L: LearningLaw, I: StableInversion>(
     while controller.is_learning() && latencies.len() < capacity {
         let done = controller.iteration();
         let start = Instant::now();
-        let u = controller.step(plant.measurement()).expect("stays in the design region");
+        controller.step(plant.measurement()).expect("stays in the design region");
         let ns = start.elapsed().as_nanos() as u64;
         latencies.push(ns);
         if controller.iteration() > done {
             updates.push(ns); // the step in which an iteration completed (synchronous: it ran the update)
         }
-        plant.hold(sample, u).expect("integrates");
+        plant.hold(sample, controller.last_control()).expect("integrates");
         sample += 1;
     }
     updates.sort_unstable();

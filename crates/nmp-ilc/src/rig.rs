@@ -141,26 +141,48 @@ impl RigEffects {
     }
 }
 
-/// A controller side with a DAC limit: `control = clamp(u_dem, -L, L)`, `demanded = u_dem`.
+/// A controller side with a DAC limit per input: `control_j = clamp(u_dem,j, -L_j, L_j)`, `demanded = u_dem`.
 #[derive(Debug, Clone)]
 pub struct InputLimited<C> {
     inner: C,
-    limit: f64,
+    limits: Vec<f64>,
 }
 
-impl<C> InputLimited<C> {
-    /// `inner` limited to |u| <= `limit` (in the input's unit).
+impl<C: SampledController> InputLimited<C> {
+    /// `inner` limited to |u_j| <= `limit` for every input (in the inputs' units).
     ///
     /// # Errors
     /// [`Error::InvalidParameter`] (`input_limit`) unless the limit is positive and finite.
     pub fn new(inner: C, limit: f64) -> Result<Self> {
-        crate::error::positive("input_limit", limit)?;
-        Ok(Self { inner, limit })
+        let limits = vec![limit; inner.channels()];
+        Self::with_limits(inner, &limits)
     }
 
-    /// The limit L.
+    /// `inner` limited to |u_j| <= `limits[j]`.
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] (`input_limit`) unless every limit is positive and finite;
+    /// [`Error::LengthMismatch`] unless there is one per input.
+    pub fn with_limits(inner: C, limits: &[f64]) -> Result<Self> {
+        if limits.len() != inner.channels() {
+            return Err(Error::LengthMismatch { what: "input_limit", expected: inner.channels(), got: limits.len() });
+        }
+        for &l in limits {
+            crate::error::positive("input_limit", l)?;
+        }
+        Ok(Self { inner, limits: limits.to_vec() })
+    }
+}
+
+impl<C> InputLimited<C> {
+    /// The limit L of the first input.
     pub fn limit(&self) -> f64 {
-        self.limit
+        self.limits.first().copied().unwrap_or(f64::INFINITY)
+    }
+
+    /// The limits L_j, one per input.
+    pub fn limits(&self) -> &[f64] {
+        &self.limits
     }
 
     /// The unlimited controller side.
@@ -179,10 +201,15 @@ impl<C: SampledController> SampledController for InputLimited<C> {
     fn state_dim(&self) -> usize {
         self.inner.state_dim()
     }
-    fn evaluate(&mut self, sample: u64, z: &[f64], v: f64) -> Result<Sample> {
-        let mut s = self.inner.evaluate(sample, z, v)?;
-        s.control = s.demanded.clamp(-self.limit, self.limit);
-        Ok(s)
+    fn channels(&self) -> usize {
+        self.inner.channels()
+    }
+    fn evaluate(&mut self, sample: u64, z: &[f64], v: &[f64], out: &mut Sample) -> Result<()> {
+        self.inner.evaluate(sample, z, v, out)?;
+        for ((u, &d), &l) in out.control.iter_mut().zip(&out.demanded).zip(&self.limits) {
+            *u = d.clamp(-l, l);
+        }
+        Ok(())
     }
     fn check(&mut self, sample: u64, z: &[f64]) -> Result<()> {
         self.inner.check(sample, z)
@@ -200,9 +227,13 @@ pub struct RigPlant<P> {
     /// Low-pass coefficient a of the rate filter (1: none).
     filter: f64,
     rng: ChaCha8Rng,
-    /// The delay line (ring buffer of d inputs), its oldest entry at `head`.
+    /// The delay line (ring buffer of d input vectors of m values), its oldest entry at `head`.
     delay_line: Vec<f64>,
     head: usize,
+    /// m: the inputs.
+    inputs: usize,
+    /// The input applied now (m values).
+    applied: Vec<f64>,
     /// The measurement handed to the controller.
     measured: Vec<f64>,
     /// The previous measured coordinate and the filtered rate, per rate pair.
@@ -224,7 +255,7 @@ impl<P: SampledPlant> RigPlant<P> {
         effects: RigEffects,
         rate_pairs: &[(usize, usize)],
         step_s: f64,
-        equilibrium_input: f64,
+        equilibrium_input: &[f64],
     ) -> Result<Self> {
         crate::error::positive("step_s", step_s)?;
         let dim = plant.state_dim();
@@ -244,7 +275,8 @@ impl<P: SampledPlant> RigPlant<P> {
         }
         let filter = effects.velocity_filter_hz.map_or(1.0, |f| 1.0 - (-2.0 * std::f64::consts::PI * f * step_s).exp());
         let rng = ChaCha8Rng::seed_from_u64(effects.seed);
-        let delay_line = vec![equilibrium_input; effects.delay_samples];
+        let inputs = equilibrium_input.len().max(1);
+        let delay_line = equilibrium_input.repeat(effects.delay_samples);
         let pairs = rate_pairs.len();
         let mut rig = Self {
             plant,
@@ -255,6 +287,8 @@ impl<P: SampledPlant> RigPlant<P> {
             rng,
             delay_line,
             head: 0,
+            inputs,
+            applied: vec![0.0; inputs],
             measured: vec![0.0; dim],
             previous: vec![0.0; pairs],
             rates: vec![0.0; pairs],
@@ -273,9 +307,9 @@ impl<P: SampledPlant> RigPlant<P> {
         &self.effects
     }
 
-    /// The inputs in the delay line, oldest first (the next one the plant gets first).
+    /// The inputs in the delay line, oldest first (the next one the plant gets first), m values each.
     pub fn pending_inputs(&self) -> impl Iterator<Item = f64> + '_ {
-        let (late, early) = self.delay_line.split_at(self.head);
+        let (late, early) = self.delay_line.split_at(self.head * self.inputs);
         early.iter().chain(late).copied()
     }
 
@@ -318,15 +352,20 @@ impl<P: SampledPlant> SampledPlant for RigPlant<P> {
         &self.measured
     }
 
-    fn hold(&mut self, sample: u64, u: f64) -> Result<()> {
-        let applied = if self.delay_line.is_empty() {
-            u
+    fn hold(&mut self, sample: u64, u: &[f64]) -> Result<()> {
+        let m = self.inputs;
+        if u.len() != m {
+            return Err(Error::LengthMismatch { what: "input", expected: m, got: u.len() });
+        }
+        if self.delay_line.is_empty() {
+            self.applied.copy_from_slice(u);
         } else {
-            let oldest = std::mem::replace(&mut self.delay_line[self.head], u);
-            self.head = (self.head + 1) % self.delay_line.len();
-            oldest
-        };
-        self.plant.hold(sample, applied)?;
+            let slot = &mut self.delay_line[self.head * m..(self.head + 1) * m];
+            self.applied.copy_from_slice(slot);
+            slot.copy_from_slice(u);
+            self.head = (self.head + 1) % (self.delay_line.len() / m);
+        }
+        self.plant.hold(sample, &self.applied)?;
         self.measure(false);
         Ok(())
     }
@@ -465,8 +504,8 @@ mod tests {
         fn measurement(&self) -> &[f64] {
             &self.z
         }
-        fn hold(&mut self, _sample: u64, u: f64) -> Result<()> {
-            self.inputs.push(u);
+        fn hold(&mut self, _sample: u64, u: &[f64]) -> Result<()> {
+            self.inputs.push(u[0]);
             self.t += self.h;
             let w = 2.0 * std::f64::consts::PI;
             self.z = [(w * self.t).sin(), w * (w * self.t).cos(), 0.3 * self.t];
@@ -481,38 +520,38 @@ mod tests {
     #[test]
     fn the_delay_line_hands_the_inputs_on_d_samples_late_starting_at_the_equilibrium() {
         let e = RigEffects { delay_samples: 3, ..effects() };
-        let mut rig = RigPlant::new(Signal::new(0.01), e, &[], 0.01, -0.5).unwrap();
+        let mut rig = RigPlant::new(Signal::new(0.01), e, &[], 0.01, &[-0.5]).unwrap();
         for k in 0..8 {
-            rig.hold(k, k as f64).unwrap();
+            rig.hold(k, &[k as f64]).unwrap();
         }
         assert_eq!(rig.plant().inputs, vec![-0.5, -0.5, -0.5, 0.0, 1.0, 2.0, 3.0, 4.0]);
         assert_eq!(rig.pending_inputs().collect::<Vec<_>>(), vec![5.0, 6.0, 7.0]);
-        let ideal = RigPlant::new(Signal::new(0.01), effects(), &[], 0.01, 0.0);
+        let ideal = RigPlant::new(Signal::new(0.01), effects(), &[], 0.01, &[0.0]);
         let mut ideal = ideal.unwrap();
-        ideal.hold(0, 2.5).unwrap();
+        ideal.hold(0, &[2.5]).unwrap();
         assert_eq!(ideal.plant().inputs, vec![2.5]);
     }
 
     #[test]
     fn quantization_rounds_to_the_step_and_noise_has_its_statistics_and_seed() {
         let q = RigEffects { quantization: vec![0.25, 0.0, 0.1], ..effects() };
-        let mut rig = RigPlant::new(Signal::new(0.013), q, &[], 0.013, 0.0).unwrap();
+        let mut rig = RigPlant::new(Signal::new(0.013), q, &[], 0.013, &[0.0]).unwrap();
         for k in 0..50 {
             let (m, z) = (rig.measurement().to_vec(), rig.plant().measurement().to_vec());
             assert!((m[0] / 0.25 - (m[0] / 0.25).round()).abs() < 1e-12 && (m[0] - z[0]).abs() <= 0.125 + 1e-12);
             assert_eq!(m[1], z[1]);
             assert!((m[2] - z[2]).abs() <= 0.05 + 1e-12);
-            rig.hold(k, 0.0).unwrap();
+            rig.hold(k, &[0.0]).unwrap();
         }
         // Noise: mean 0, standard deviation as set, reproducible by seed, different for another seed.
         let run = |seed: u64| {
             let e = RigEffects { seed, noise_std: vec![0.0, 0.0, 0.02], ..RigEffects::default() };
-            let mut rig = RigPlant::new(Signal::new(0.001), e, &[], 0.001, 0.0).unwrap();
+            let mut rig = RigPlant::new(Signal::new(0.001), e, &[], 0.001, &[0.0]).unwrap();
             let mut errors = Vec::new();
             for k in 0..20_000 {
                 errors.push(rig.measurement()[2] - rig.plant().measurement()[2]);
                 assert_eq!(rig.measurement()[0], rig.plant().measurement()[0]);
-                rig.hold(k, 0.0).unwrap();
+                rig.hold(k, &[0.0]).unwrap();
             }
             errors
         };
@@ -530,11 +569,11 @@ mod tests {
     fn the_difference_estimate_follows_a_known_rate_with_the_filter_lag() {
         let h = 0.001;
         let e = RigEffects { velocity_estimate: VelocityEstimate::Difference, ..effects() };
-        let mut rig = RigPlant::new(Signal::new(h), e, &[(0, 1)], h, 0.0).unwrap();
+        let mut rig = RigPlant::new(Signal::new(h), e, &[(0, 1)], h, &[0.0]).unwrap();
         assert_eq!(rig.measurement()[1], 0.0); // at rest until the first difference
         let w = 2.0 * std::f64::consts::PI;
         for k in 0..1000 {
-            rig.hold(k, 0.0).unwrap();
+            rig.hold(k, &[0.0]).unwrap();
             let t = (k + 1) as f64 * h;
             // The backward difference is the rate at t - h/2 to O(h^2).
             let expected = w * (w * (t - 0.5 * h)).cos();
@@ -544,10 +583,10 @@ mod tests {
         let fc = 20.0;
         let e =
             RigEffects { velocity_estimate: VelocityEstimate::Difference, velocity_filter_hz: Some(fc), ..effects() };
-        let mut rig = RigPlant::new(Signal::new(h), e, &[(0, 1)], h, 0.0).unwrap();
+        let mut rig = RigPlant::new(Signal::new(h), e, &[(0, 1)], h, &[0.0]).unwrap();
         let (gain, lag) = (1.0 / (1.0 + (1.0 / fc).powi(2)).sqrt(), (1.0 / fc).atan());
         for k in 0..3000 {
-            rig.hold(k, 0.0).unwrap();
+            rig.hold(k, &[0.0]).unwrap();
             let t = (k + 1) as f64 * h;
             if t > 1.0 {
                 // Steady state; the discrete filter adds about half a sample more lag.
@@ -557,11 +596,11 @@ mod tests {
         }
         let bad = RigEffects { velocity_filter_hz: Some(600.0), ..e_difference() };
         assert!(matches!(
-            RigPlant::new(Signal::new(h), bad, &[(0, 1)], h, 0.0),
+            RigPlant::new(Signal::new(h), bad, &[(0, 1)], h, &[0.0]),
             Err(Error::InvalidParameter { name: "velocity_filter_hz", .. })
         ));
         assert!(matches!(
-            RigPlant::new(Signal::new(h), e_difference(), &[], h, 0.0),
+            RigPlant::new(Signal::new(h), e_difference(), &[], h, &[0.0]),
             Err(Error::InvalidParameter { name: "velocity_estimate", .. })
         ));
     }
@@ -621,16 +660,25 @@ mod tests {
             fn state_dim(&self) -> usize {
                 1
             }
-            fn evaluate(&mut self, _sample: u64, z: &[f64], v: f64) -> Result<Sample> {
-                let u = -2.0 * z[0] + v;
-                Ok(Sample { control: u, demanded: u, output_error: z[0], tracking_error: z[0], excursion: 0.0 })
+            fn evaluate(&mut self, _sample: u64, z: &[f64], v: &[f64], out: &mut Sample) -> Result<()> {
+                let u = -2.0 * z[0] + v[0];
+                *out = Sample {
+                    control: vec![u],
+                    demanded: vec![u],
+                    output_error: vec![z[0]],
+                    tracking_error: vec![z[0]],
+                    excursion: 0.0,
+                };
+                Ok(())
             }
         }
         let mut c = InputLimited::new(Gain, 1.5).unwrap();
-        let s = c.evaluate(0, &[-1.0], 0.5).unwrap();
-        assert_eq!((s.control, s.demanded), (1.5, 2.5));
-        let s = c.evaluate(0, &[0.1], 0.5).unwrap();
+        let mut s = Sample::new(1);
+        c.evaluate(0, &[-1.0], &[0.5], &mut s).unwrap();
+        assert_eq!((s.control[0], s.demanded[0]), (1.5, 2.5));
+        c.evaluate(0, &[0.1], &[0.5], &mut s).unwrap();
         assert_eq!(s.control, s.demanded);
+        assert!(InputLimited::with_limits(Gain, &[1.0, 2.0]).is_err());
         assert!(InputLimited::new(Gain, -1.0).is_err());
     }
 }

@@ -15,20 +15,46 @@ use nalgebra::SVector;
 use crate::error::{Error, Result};
 use crate::plant::{CoulombMode, Plant};
 
-/// What the controller side computed at one sample.
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// What the controller side computed at one sample: m values per channel (m = 1 for a single-input plant),
+/// channel j of a square plant being input j and tracked output j.
+#[derive(Debug, Clone, PartialEq, Default)]
 pub struct Sample {
-    /// The input u to hold until the next sample (in the input's unit; \[N\] for the cart-pole): the
-    /// demanded input, limited to the input limit if there is one ([`crate::rig::InputLimited`]).
-    pub control: f64,
-    /// The demanded input before any input limit (equal to `control` without a limit).
-    pub demanded: f64,
-    /// e_y = y - y_d, the redefined-output error (4).
-    pub output_error: f64,
-    /// x_e = p - p_d, the tracking error of the physical output (\[m\] for the cart-pole).
-    pub tracking_error: f64,
+    /// The inputs u to hold until the next sample (in the inputs' units; \[N\] for the cart-pole): the
+    /// demanded inputs, limited to the input limit if there is one ([`crate::rig::InputLimited`]).
+    pub control: Vec<f64>,
+    /// The demanded inputs before any input limit (equal to `control` without a limit).
+    pub demanded: Vec<f64>,
+    /// e_y = y - y_d, the redefined-output errors (4).
+    pub output_error: Vec<f64>,
+    /// x_e = p - p_d, the tracking errors of the physical outputs (\[m\] for the cart-pole).
+    pub tracking_error: Vec<f64>,
     /// The monitored excursion (theta \[rad\] for the cart-pole).
     pub excursion: f64,
+}
+
+impl Sample {
+    /// A sample of `channels` channels, all zero.
+    pub fn new(channels: usize) -> Self {
+        Self {
+            control: vec![0.0; channels],
+            demanded: vec![0.0; channels],
+            output_error: vec![0.0; channels],
+            tracking_error: vec![0.0; channels],
+            excursion: 0.0,
+        }
+    }
+
+    /// The number of channels m.
+    pub fn channels(&self) -> usize {
+        self.control.len()
+    }
+
+    /// Sizes the sample for `channels` channels (allocates only when it grows).
+    pub fn resize(&mut self, channels: usize) {
+        for v in [&mut self.control, &mut self.demanded, &mut self.output_error, &mut self.tracking_error] {
+            v.resize(channels, 0.0);
+        }
+    }
 }
 
 /// The controller side of a sampled loop: the nominal design and the reference, evaluated on the measured
@@ -40,13 +66,17 @@ pub trait SampledController {
     fn step_s(&self) -> f64;
     /// Size of the measured state.
     fn state_dim(&self) -> usize;
+    /// m: the inputs (= tracked outputs); 1 (the default) for a single-input plant.
+    fn channels(&self) -> usize {
+        1
+    }
     /// The sample `sample` (counted from t = 0; its phase in the period is `sample % N`) of the measured
-    /// state `z` with the feedforward `v`.
+    /// state `z` with the feedforward `v` (m values), written into `out` (sized for m channels).
     ///
     /// # Errors
     /// [`Error::LeftDesignRegion`] or [`Error::NonFiniteState`] when the measurement is outside the design
     /// region; the model's errors (a singular mass matrix, the input gain of y lost).
-    fn evaluate(&mut self, sample: u64, z: &[f64], v: f64) -> Result<Sample>;
+    fn evaluate(&mut self, sample: u64, z: &[f64], v: &[f64], out: &mut Sample) -> Result<()>;
     /// The design-region check alone (what [`SampledController::evaluate`] checks first); a period-level
     /// driver calls it on the state that ends a period.
     ///
@@ -63,12 +93,12 @@ pub trait SampledPlant {
     fn state_dim(&self) -> usize;
     /// The measurement at the current sample.
     fn measurement(&self) -> &[f64];
-    /// Holds `u` for one control period from sample `sample` (t = sample h); afterwards
-    /// [`SampledPlant::measurement`] is the next sample's.
+    /// Holds the inputs `u` (m values) for one control period from sample `sample` (t = sample h);
+    /// afterwards [`SampledPlant::measurement`] is the next sample's.
     ///
     /// # Errors
     /// The plant's errors (a singular mass matrix, a non-finite state, an external plant that failed).
-    fn hold(&mut self, sample: u64, u: f64) -> Result<()>;
+    fn hold(&mut self, sample: u64, u: &[f64]) -> Result<()>;
 }
 
 impl<C: SampledController + ?Sized> SampledController for &mut C {
@@ -81,8 +111,11 @@ impl<C: SampledController + ?Sized> SampledController for &mut C {
     fn state_dim(&self) -> usize {
         (**self).state_dim()
     }
-    fn evaluate(&mut self, sample: u64, z: &[f64], v: f64) -> Result<Sample> {
-        (**self).evaluate(sample, z, v)
+    fn channels(&self) -> usize {
+        (**self).channels()
+    }
+    fn evaluate(&mut self, sample: u64, z: &[f64], v: &[f64], out: &mut Sample) -> Result<()> {
+        (**self).evaluate(sample, z, v, out)
     }
     fn check(&mut self, sample: u64, z: &[f64]) -> Result<()> {
         (**self).check(sample, z)
@@ -99,8 +132,11 @@ impl<C: SampledController + ?Sized> SampledController for Box<C> {
     fn state_dim(&self) -> usize {
         (**self).state_dim()
     }
-    fn evaluate(&mut self, sample: u64, z: &[f64], v: f64) -> Result<Sample> {
-        (**self).evaluate(sample, z, v)
+    fn channels(&self) -> usize {
+        (**self).channels()
+    }
+    fn evaluate(&mut self, sample: u64, z: &[f64], v: &[f64], out: &mut Sample) -> Result<()> {
+        (**self).evaluate(sample, z, v, out)
     }
     fn check(&mut self, sample: u64, z: &[f64]) -> Result<()> {
         (**self).check(sample, z)
@@ -114,7 +150,7 @@ impl<P: SampledPlant + ?Sized> SampledPlant for &mut P {
     fn measurement(&self) -> &[f64] {
         (**self).measurement()
     }
-    fn hold(&mut self, sample: u64, u: f64) -> Result<()> {
+    fn hold(&mut self, sample: u64, u: &[f64]) -> Result<()> {
         (**self).hold(sample, u)
     }
 }
@@ -126,7 +162,7 @@ impl<P: SampledPlant + ?Sized> SampledPlant for Box<P> {
     fn measurement(&self) -> &[f64] {
         (**self).measurement()
     }
-    fn hold(&mut self, sample: u64, u: f64) -> Result<()> {
+    fn hold(&mut self, sample: u64, u: &[f64]) -> Result<()> {
         (**self).hold(sample, u)
     }
 }
@@ -189,7 +225,10 @@ impl<P: Plant<N>, const N: usize> SampledPlant for SimulatedPlant<P, N> {
         self.state.as_slice()
     }
 
-    fn hold(&mut self, sample: u64, u: f64) -> Result<()> {
+    fn hold(&mut self, sample: u64, u: &[f64]) -> Result<()> {
+        let &[u] = u else {
+            return Err(Error::LengthMismatch { what: "input", expected: 1, got: u.len() });
+        };
         let (h, t) = (self.step_s, sample as f64 * self.step_s);
         let mut z = self.state;
         if self.substeps == 1 {

@@ -68,65 +68,100 @@ pub fn samples_per_period(period_s: f64, step_s: f64) -> Result<usize> {
 
 /// What one period of operation recorded, sample `i` at `t = start_time_s + i step_s` (before the step
 /// over which `feedforward[i]` and `control[i]` are held).
-#[derive(Debug, Clone, PartialEq, Default)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct PeriodRecord {
     /// Time of the first sample \[s\].
     pub start_time_s: f64,
     /// Sample period h \[s\].
     pub step_s: f64,
-    /// e_y = y - y_d, the redefined-output error (4).
+    /// e_y = y - y_d, the redefined-output error (4); m values per sample, sample-major (`[i * m + j]`).
     pub output_error: Vec<f64>,
-    /// x_e = x_c - x_cd, the tracking error of the physical output \[m\].
+    /// x_e = p - p_d, the tracking error of the physical output (\[m\] for the cart-pole); m per sample.
     pub tracking_error: Vec<f64>,
-    /// The plant's monitored excursion (theta \[rad\] for the cart-pole).
+    /// The plant's monitored excursion (theta \[rad\] for the cart-pole); one per sample.
     pub excursion: Vec<f64>,
-    /// The control u \[N\].
+    /// The control u (\[N\] for the cart-pole); m per sample.
     pub control: Vec<f64>,
-    /// The feedforward v \[N\] applied.
+    /// The feedforward v applied; m per sample.
     pub feedforward: Vec<f64>,
-    /// The demanded input before the input limit (equal to `control` without a limit).
+    /// The demanded input before the input limit (equal to `control` without a limit); m per sample.
     pub demanded: Vec<f64>,
     /// The plant state, `state_dim` values per sample, row after row.
     pub states: Vec<f64>,
     /// Size of one state vector.
     pub state_dim: usize,
+    /// m: the channels (inputs = tracked outputs) per sample; 1 for a single-input plant.
+    pub channels: usize,
+}
+
+impl Default for PeriodRecord {
+    fn default() -> Self {
+        Self {
+            start_time_s: 0.0,
+            step_s: 0.0,
+            output_error: Vec::new(),
+            tracking_error: Vec::new(),
+            excursion: Vec::new(),
+            control: Vec::new(),
+            feedforward: Vec::new(),
+            demanded: Vec::new(),
+            states: Vec::new(),
+            state_dim: 0,
+            channels: 1,
+        }
+    }
 }
 
 impl PeriodRecord {
-    /// A record with room for `samples` samples of a `state_dim`-state plant.
+    /// A record with room for `samples` samples of a `state_dim`-state single-input plant.
     pub fn with_capacity(samples: usize, state_dim: usize) -> Self {
+        Self::with_channels(samples, state_dim, 1)
+    }
+
+    /// A record with room for `samples` samples of a `state_dim`-state plant with `channels` inputs and
+    /// tracked outputs.
+    pub fn with_channels(samples: usize, state_dim: usize, channels: usize) -> Self {
+        let m = channels.max(1);
         Self {
-            output_error: vec![0.0; samples],
-            tracking_error: vec![0.0; samples],
+            output_error: vec![0.0; samples * m],
+            tracking_error: vec![0.0; samples * m],
             excursion: vec![0.0; samples],
-            control: vec![0.0; samples],
-            feedforward: vec![0.0; samples],
-            demanded: vec![0.0; samples],
+            control: vec![0.0; samples * m],
+            feedforward: vec![0.0; samples * m],
+            demanded: vec![0.0; samples * m],
             states: vec![0.0; samples * state_dim],
             state_dim,
+            channels: m,
             ..Self::default()
         }
     }
 
     /// Keeps the first `samples` samples (what a period that stopped early recorded).
     pub fn truncate(&mut self, samples: usize) {
-        self.output_error.truncate(samples);
-        self.tracking_error.truncate(samples);
+        let m = self.channels;
+        self.output_error.truncate(samples * m);
+        self.tracking_error.truncate(samples * m);
         self.excursion.truncate(samples);
-        self.control.truncate(samples);
-        self.feedforward.truncate(samples);
-        self.demanded.truncate(samples);
+        self.control.truncate(samples * m);
+        self.feedforward.truncate(samples * m);
+        self.demanded.truncate(samples * m);
         self.states.truncate(samples * self.state_dim);
     }
 
     /// Number of samples.
     pub fn len(&self) -> usize {
-        self.output_error.len()
+        self.excursion.len()
     }
 
     /// Whether the record is empty.
     pub fn is_empty(&self) -> bool {
-        self.output_error.is_empty()
+        self.excursion.is_empty()
+    }
+
+    /// Channel `j` of a sample-major signal of this record (e.g. `record.channel(&record.tracking_error, 1)`).
+    pub fn channel<'a>(&self, signal: &'a [f64], j: usize) -> impl Iterator<Item = f64> + 'a {
+        let m = self.channels.max(1);
+        signal.iter().skip(j).step_by(m).copied()
     }
 
     /// The state at sample `i`.
@@ -149,6 +184,10 @@ pub trait RepetitiveProcess {
     fn step_s(&self) -> f64;
     /// Size of the recorded state.
     fn state_dim(&self) -> usize;
+    /// m: the inputs (= tracked outputs) per sample; 1 (the default) for a single-input plant.
+    fn channels(&self) -> usize {
+        1
+    }
     /// Applies `feedforward` (N samples) for one period, continuing from where the previous period ended,
     /// and fills `record`; when it stops early, `record` holds the samples up to the stop.
     ///
@@ -254,20 +293,23 @@ impl<P: Plant<N>, M: NormalForm<N>, const N: usize> SampledController for Sample
     }
 
     #[inline]
-    fn evaluate(&mut self, sample: u64, z: &[f64], v: f64) -> Result<Sample> {
+    fn evaluate(&mut self, sample: u64, z: &[f64], v: &[f64], out: &mut Sample) -> Result<()> {
         let t = sample as f64 * self.step_s;
+        let &[v] = v else {
+            return Err(Error::LengthMismatch { what: "feedforward", expected: 1, got: v.len() });
+        };
         let z = SVector::<f64, N>::from_column_slice(z);
         let excursion = self.monitor.excursion(&z);
         check_region(t, z.as_slice(), excursion, self.max_excursion, self.monitor.excursion_name())?;
         let i = (sample % self.reference_output.len() as u64) as usize;
         let u = self.controller.control(&z, v);
-        Ok(Sample {
-            control: u,
-            demanded: u,
-            output_error: self.controller.model().output(&z) - self.reference_output[i],
-            tracking_error: self.monitor.tracked_output(&z) - self.reference_position[i],
-            excursion,
-        })
+        out.resize(1);
+        out.control[0] = u;
+        out.demanded[0] = u;
+        out.output_error[0] = self.controller.model().output(&z) - self.reference_output[i];
+        out.tracking_error[0] = self.monitor.tracked_output(&z) - self.reference_position[i];
+        out.excursion = excursion;
+        Ok(())
     }
 
     fn check(&mut self, sample: u64, z: &[f64]) -> Result<()> {
@@ -290,21 +332,23 @@ pub(crate) fn run_sampled_period<C: SampledController, S: SampledPlant>(
 ) -> Result<()> {
     let n = controller.samples_per_period();
     let dim = controller.state_dim();
-    if feedforward.len() != n {
+    let m = controller.channels();
+    if feedforward.len() != n * m {
         record.truncate(0);
-        return Err(Error::LengthMismatch { what: "feedforward", expected: n, got: feedforward.len() });
+        return Err(Error::LengthMismatch { what: "feedforward", expected: n * m, got: feedforward.len() });
     }
-    if record.len() != n || record.state_dim != dim || record.states.len() != n * dim {
-        *record = PeriodRecord::with_capacity(n, dim);
+    if record.len() != n || record.state_dim != dim || record.channels != m || record.states.len() != n * dim {
+        *record = PeriodRecord::with_channels(n, dim, m);
     }
     let h = controller.step_s();
     record.start_time_s = first_sample as f64 * h;
     record.step_s = h;
-    for (i, &v) in feedforward.iter().enumerate() {
+    let mut out = Sample::new(m);
+    for (i, v) in feedforward.chunks_exact(m).enumerate() {
         let sample = first_sample + i as u64;
-        let result = controller.evaluate(sample, plant.measurement(), v).and_then(|s| {
-            crate::learning::write_sample(record, i, &s, v, plant.measurement());
-            plant.hold(sample, s.control)
+        let result = controller.evaluate(sample, plant.measurement(), v, &mut out).and_then(|()| {
+            crate::learning::write_sample(record, i, &out, v, plant.measurement());
+            plant.hold(sample, &out.control)
         });
         if let Err(e) = result {
             record.truncate(i);

@@ -22,7 +22,7 @@ fn run_delayed(spec: &LawSpec, delay: usize, assumed: usize, iterations: usize) 
     )
     .unwrap();
     let effects = RigEffects { delay_samples: delay, ..RigEffects::default() };
-    let mut plant = RigPlant::new(e.simulated_plant().unwrap(), effects, &[], e.simulation.step_s, 0.0).unwrap();
+    let mut plant = RigPlant::new(e.simulated_plant().unwrap(), effects, &[], e.simulation.step_s, &[0.0]).unwrap();
     controller.run_against(&mut plant, &mut NoObserver)
 }
 

@@ -166,7 +166,7 @@ fn a_late_period_counts_as_a_wait_period() {
         fn measurement(&self) -> &[f64] {
             self.0.measurement()
         }
-        fn hold(&mut self, sample: u64, u: f64) -> Result<()> {
+        fn hold(&mut self, sample: u64, u: &[f64]) -> Result<()> {
             // Real time at 1/20 of the rig's pace: 50 us per sample, so the update always arrives within the
             // first (late) period.
             std::thread::sleep(std::time::Duration::from_micros(50));
@@ -210,7 +210,7 @@ fn an_observer_can_stop_learning_and_the_controller_goes_on() {
     assert!(report.stop.is_none() && report.converged.is_none());
     // After the stop the controller still controls, with v^3, and records nothing.
     let u = controller.step(plant.measurement()).unwrap();
-    assert!(u.is_finite());
+    assert!(u.iter().all(|x| x.is_finite()));
     assert_eq!(controller.iteration(), 3);
 }
 

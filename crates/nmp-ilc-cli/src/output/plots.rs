@@ -714,6 +714,8 @@ mod tests {
                     v_rms_n: 1.0,
                     psi_rms: a,
                     saturated_fraction: 0.0,
+                    channels: 1,
+                    xe_rms_outputs: [0.0; 8],
                 }),
                 ..IterationTrace::default()
             };

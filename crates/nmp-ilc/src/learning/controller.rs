@@ -24,6 +24,9 @@ use crate::simulation::PeriodRecord;
 /// allocate within them; a longer run grows its report (amortized) past it.
 pub const MAX_RESERVED_ITERATIONS: usize = 1 << 20;
 
+/// Most channels (inputs = tracked outputs) of a square plant the learning core takes.
+pub const MAX_CHANNELS: usize = 8;
+
 /// Why learning stopped: not an error (a converged run, a spent budget), or the error that ended it.
 #[derive(Debug, Clone, PartialEq)]
 pub enum StopReason {
@@ -122,14 +125,15 @@ struct UpdateBuffers {
 }
 
 impl UpdateBuffers {
-    fn new(samples: usize, state_dim: usize, components: usize) -> Self {
+    fn new(samples: usize, state_dim: usize, channels: usize, components: usize) -> Self {
+        let signal = samples * channels;
         Self {
-            record: PeriodRecord::with_capacity(samples, state_dim),
+            record: PeriodRecord::with_channels(samples, state_dim, channels),
             eta: vec![0.0; samples * components],
-            psi: vec![0.0; samples],
-            next: vec![0.0; samples],
-            probe_feedforward: vec![0.0; samples],
-            probe_error: vec![0.0; samples],
+            psi: vec![0.0; signal],
+            next: vec![0.0; signal],
+            probe_feedforward: vec![0.0; signal],
+            probe_error: vec![0.0; signal],
             iteration: 0,
         }
     }
@@ -239,8 +243,8 @@ pub struct LearningCore<L, I> {
     report: RunReport,
     reason: Option<StopReason>,
     stop_requested: bool,
-    /// The input limit \[input unit\] of the anti-windup projection (None: no limit).
-    input_limit: Option<f64>,
+    /// The input limits \[input units\] of the anti-windup projection, one per input (None: no limit).
+    input_limit: Option<Vec<f64>>,
 }
 
 impl<L: LearningLaw, I: StableInversion> LearningCore<L, I> {
@@ -257,6 +261,14 @@ impl<L: LearningLaw, I: StableInversion> LearningCore<L, I> {
         state_dim: usize,
     ) -> Result<Self> {
         check_settings(&settings)?;
+        let m = context.channels;
+        if !(1..=MAX_CHANNELS).contains(&m) {
+            return Err(Error::InvalidParameter {
+                name: "channels",
+                value: m as f64,
+                requirement: "must be 1 ..= 8 (inputs = tracked outputs of a square plant)",
+            });
+        }
         let n = context.samples;
         let components = inversion.components();
         let mut core = Self {
@@ -264,9 +276,9 @@ impl<L: LearningLaw, I: StableInversion> LearningCore<L, I> {
             context,
             settings,
             mode: UpdateMode::Synchronous,
-            feedforward: vec![0.0; n],
-            record: PeriodRecord::with_capacity(n, state_dim),
-            buffers: Some(UpdateBuffers::new(n, state_dim, components)),
+            feedforward: vec![0.0; n * m],
+            record: PeriodRecord::with_channels(n, state_dim, m),
+            buffers: Some(UpdateBuffers::new(n, state_dim, m, components)),
             activity: Activity::Running { recording: settings.wait_periods == 0 },
             update: Update::Idle,
             iteration: 0,
@@ -277,7 +289,7 @@ impl<L: LearningLaw, I: StableInversion> LearningCore<L, I> {
                 iterations: Vec::with_capacity(settings.iterations.min(MAX_RESERVED_ITERATIONS)),
                 stop: None,
                 converged: None,
-                final_feedforward: Vec::with_capacity(n),
+                final_feedforward: Vec::with_capacity(n * m),
                 periods: Vec::with_capacity(settings.iterations.min(MAX_RESERVED_ITERATIONS)),
                 reason: None,
             },
@@ -360,16 +372,35 @@ impl<L: LearningLaw, I: StableInversion> LearningCore<L, I> {
     /// # Errors
     /// [`Error::InvalidParameter`] (`input_limit`) unless the limit is positive and finite.
     pub fn set_input_limit(&mut self, limit: Option<f64>) -> Result<()> {
-        if let Some(l) = limit {
-            crate::error::positive("input_limit", l)?;
+        let limits = limit.map(|l| vec![l; self.context.channels]);
+        self.set_input_limits(limits.as_deref())
+    }
+
+    /// As [`LearningCore::set_input_limit`] with one limit per input (m values).
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] (`input_limit`) unless every limit is positive and finite;
+    /// [`Error::LengthMismatch`] unless there are m of them.
+    pub fn set_input_limits(&mut self, limits: Option<&[f64]>) -> Result<()> {
+        if let Some(ls) = limits {
+            if ls.len() != self.context.channels {
+                return Err(Error::LengthMismatch {
+                    what: "input_limit",
+                    expected: self.context.channels,
+                    got: ls.len(),
+                });
+            }
+            for &l in ls {
+                crate::error::positive("input_limit", l)?;
+            }
         }
-        self.input_limit = limit;
+        self.input_limit = limits.map(<[f64]>::to_vec);
         Ok(())
     }
 
-    /// The input limit of the anti-windup projection.
-    pub fn input_limit(&self) -> Option<f64> {
-        self.input_limit
+    /// The input limits of the anti-windup projection, one per input.
+    pub fn input_limit(&self) -> Option<&[f64]> {
+        self.input_limit.as_deref()
     }
 
     /// The law, while it is on this thread (None while a real-time worker holds it).
@@ -444,8 +475,8 @@ impl<L: LearningLaw, I: StableInversion> LearningCore<L, I> {
             }
             Update::Ready => {
                 if let Some(b) = self.buffers.as_mut() {
-                    if let Some(limit) = self.input_limit {
-                        project_feasible(&mut b.next, &b.record, limit);
+                    if let Some(limits) = &self.input_limit {
+                        project_feasible(&mut b.next, &b.record, limits);
                     }
                     std::mem::swap(&mut self.feedforward, &mut b.next);
                 }
@@ -722,7 +753,7 @@ fn check_settings(settings: &LoopSettings) -> Result<()> {
 /// let mut controller = experiment.learning_controller(PaperLaw::new(-8.0)?)?;
 /// let mut plant = experiment.simulated_plant()?; // or a rig
 /// for sample in 0..2 * controller.samples_per_period() as u64 {
-///     let u = controller.step(plant.measurement())?;
+///     let u = controller.step(plant.measurement())?; // m inputs (one here)
 ///     plant.hold(sample, u)?;
 /// }
 /// assert_eq!(controller.iteration(), 0); // n_k = 2 wait periods before the first record
@@ -735,7 +766,8 @@ pub struct LearningController<C, L, I> {
     sample: u64,
     phase: usize,
     state_dim: usize,
-    last_control: f64,
+    /// What the controller side computed at the last step (its `control` is the last input).
+    out: crate::sampled::Sample,
 }
 
 impl<C: SampledController, L: LearningLaw, I: StableInversion> LearningController<C, L, I> {
@@ -751,11 +783,12 @@ impl<C: SampledController, L: LearningLaw, I: StableInversion> LearningControlle
             samples: controller.samples_per_period(),
             b0: learning_map.0,
             rho: learning_map.1,
-            channels: 1,
+            channels: controller.channels(),
         };
         let state_dim = controller.state_dim();
+        let out = crate::sampled::Sample::new(context.channels);
         let core = LearningCore::new(law, inversion, context, settings, state_dim)?;
-        Ok(Self { controller, core, sample: 0, phase: 0, state_dim, last_control: 0.0 })
+        Ok(Self { controller, core, sample: 0, phase: 0, state_dim, out })
     }
 
     /// The same controller with a DAC limit |u| <= `limit` (in the input's unit): the controller side
@@ -765,10 +798,19 @@ impl<C: SampledController, L: LearningLaw, I: StableInversion> LearningControlle
     /// # Errors
     /// [`Error::InvalidParameter`] (`input_limit`) unless the limit is positive and finite.
     pub fn with_input_limit(self, limit: f64) -> Result<LearningController<crate::rig::InputLimited<C>, L, I>> {
-        let Self { controller, mut core, sample, phase, state_dim, last_control } = self;
-        core.set_input_limit(Some(limit))?;
-        let controller = crate::rig::InputLimited::new(controller, limit)?;
-        Ok(LearningController { controller, core, sample, phase, state_dim, last_control })
+        let limits = vec![limit; self.core.context.channels];
+        self.with_input_limits(&limits)
+    }
+
+    /// As [`LearningController::with_input_limit`] with one limit per input, |u_j| <= `limits[j]`.
+    ///
+    /// # Errors
+    /// As [`LearningCore::set_input_limits`].
+    pub fn with_input_limits(self, limits: &[f64]) -> Result<LearningController<crate::rig::InputLimited<C>, L, I>> {
+        let Self { controller, mut core, sample, phase, state_dim, out } = self;
+        core.set_input_limits(Some(limits))?;
+        let controller = crate::rig::InputLimited::with_limits(controller, limits)?;
+        Ok(LearningController { controller, core, sample, phase, state_dim, out })
     }
 
     /// Sets the anti-windup projection's input limit only ([`LearningCore::set_input_limit`]), for a
@@ -793,6 +835,11 @@ impl<C: SampledController, L: LearningLaw, I: StableInversion> LearningControlle
     /// Size of the measurement.
     pub fn state_dim(&self) -> usize {
         self.state_dim
+    }
+
+    /// m: the inputs [`LearningController::step`] returns (1 for a single-input plant).
+    pub fn channels(&self) -> usize {
+        self.core.context.channels
     }
 
     /// Completed learning iterations.
@@ -835,17 +882,18 @@ impl<C: SampledController, L: LearningLaw, I: StableInversion> LearningControlle
         self.core.stop_reason()
     }
 
-    /// The input computed by the last successful step.
-    pub fn last_control(&self) -> f64 {
-        self.last_control
+    /// The inputs computed by the last successful step (m values; zero before the first).
+    pub fn last_control(&self) -> &[f64] {
+        &self.out.control
     }
 
-    /// One control period: `measurement` is the state now; returns the input to hold until the next call.
+    /// One control period: `measurement` is the state now; returns the inputs to hold until the next call
+    /// (m values, one for a single-input plant).
     ///
     /// # Errors
     /// [`Error::LengthMismatch`] for a measurement of the wrong length (nothing changes); the controller
     /// side's errors (left the design region), which also stop learning.
-    pub fn step(&mut self, measurement: &[f64]) -> Result<f64> {
+    pub fn step(&mut self, measurement: &[f64]) -> Result<&[f64]> {
         self.step_observed(measurement, &mut super::NoObserver)
     }
 
@@ -853,7 +901,7 @@ impl<C: SampledController, L: LearningLaw, I: StableInversion> LearningControlle
     ///
     /// # Errors
     /// As [`LearningController::step`].
-    pub fn step_observed(&mut self, measurement: &[f64], observer: &mut dyn Observer) -> Result<f64> {
+    pub fn step_observed(&mut self, measurement: &[f64], observer: &mut dyn Observer) -> Result<&[f64]> {
         if measurement.len() != self.state_dim {
             return Err(Error::LengthMismatch {
                 what: "measurement",
@@ -863,10 +911,11 @@ impl<C: SampledController, L: LearningLaw, I: StableInversion> LearningControlle
         }
         self.core.poll(observer);
         let i = self.phase;
+        let m = self.core.context.channels;
         let learning = self.core.is_learning();
-        let v = self.core.period_feedforward()[i];
-        let sample = match self.controller.evaluate(self.sample, measurement, v) {
-            Ok(s) => s,
+        let v = &self.core.period_feedforward()[i * m..(i + 1) * m];
+        match self.controller.evaluate(self.sample, measurement, v, &mut self.out) {
+            Ok(()) => {}
             Err(error) => {
                 if learning {
                     self.core.record.truncate(i);
@@ -877,12 +926,12 @@ impl<C: SampledController, L: LearningLaw, I: StableInversion> LearningControlle
         };
         if learning {
             let step_s = self.core.context.step_s;
-            let (_, record) = self.core.period_buffers();
+            let (feedforward, record) = self.core.period_buffers();
             if i == 0 {
                 record.step_s = step_s;
                 record.start_time_s = self.sample as f64 * record.step_s;
             }
-            write_sample(record, i, &sample, v, measurement);
+            write_sample(record, i, &self.out, &feedforward[i * m..(i + 1) * m], measurement);
         }
         self.sample += 1;
         self.phase += 1;
@@ -892,8 +941,7 @@ impl<C: SampledController, L: LearningLaw, I: StableInversion> LearningControlle
                 self.core.end_of_period(observer);
             }
         }
-        self.last_control = sample.control;
-        Ok(sample.control)
+        Ok(&self.out.control)
     }
 
     /// The plant side failed before the next measurement (e.g. an external plant): stops learning with
@@ -915,8 +963,8 @@ impl<C: SampledController, L: LearningLaw, I: StableInversion> LearningControlle
     /// learning stops: measurement, step, hold, sample after sample; returns the report.
     pub fn run_against<S: SampledPlant + ?Sized>(&mut self, plant: &mut S, observer: &mut dyn Observer) -> RunReport {
         while self.core.is_learning() {
-            let u = match self.step_observed(plant.measurement(), observer) {
-                Ok(u) => u,
+            match self.step_observed(plant.measurement(), observer) {
+                Ok(_) => {}
                 Err(error) => {
                     // Left the design region (learning has stopped), or a plant of the wrong size.
                     let error = match error {
@@ -930,7 +978,7 @@ impl<C: SampledController, L: LearningLaw, I: StableInversion> LearningControlle
                     break;
                 }
             };
-            if let Err(error) = plant.hold(self.sample - 1, u) {
+            if let Err(error) = plant.hold(self.sample - 1, &self.out.control) {
                 self.plant_failed(error, observer);
             }
         }
@@ -946,16 +994,18 @@ impl<C: SampledController, L: LearningLaw + Send + 'static, I: StableInversion +
     /// # Errors
     /// As [`LearningCore::into_real_time`] (n_k = 0 is refused).
     pub fn real_time(self) -> Result<Self> {
-        let Self { controller, core, sample, phase, state_dim, last_control } = self;
-        Ok(Self { controller, core: core.into_real_time()?, sample, phase, state_dim, last_control })
+        let Self { controller, core, sample, phase, state_dim, out } = self;
+        Ok(Self { controller, core: core.into_real_time()?, sample, phase, state_dim, out })
     }
 }
 
 /// The anti-windup projection of [`LearningCore::set_input_limit`]: `next(t)` onto
 /// `[-L - u_fb(t), L - u_fb(t)]`, `u_fb = demanded - feedforward` of `record` (samples it did not record,
 /// after a period that stopped early, are left alone).
-pub(crate) fn project_feasible(next: &mut [f64], record: &PeriodRecord, limit: f64) {
-    for ((v, &d), &f) in next.iter_mut().zip(&record.demanded).zip(&record.feedforward) {
+pub(crate) fn project_feasible(next: &mut [f64], record: &PeriodRecord, limits: &[f64]) {
+    let m = limits.len().max(1);
+    for (idx, ((v, &d), &f)) in next.iter_mut().zip(&record.demanded).zip(&record.feedforward).enumerate() {
+        let limit = limits[idx % m];
         let feedback = d - f;
         let (low, high) = (-limit - feedback, limit - feedback);
         if low <= high && v.is_finite() {
@@ -964,14 +1014,16 @@ pub(crate) fn project_feasible(next: &mut [f64], record: &PeriodRecord, limit: f
     }
 }
 
-/// Writes sample `i` of a period record.
-pub(crate) fn write_sample(record: &mut PeriodRecord, i: usize, sample: &crate::sampled::Sample, v: f64, z: &[f64]) {
-    record.output_error[i] = sample.output_error;
-    record.tracking_error[i] = sample.tracking_error;
+/// Writes sample `i` of a period record (m channels: `v` and the sample's vectors have m values).
+pub(crate) fn write_sample(record: &mut PeriodRecord, i: usize, sample: &crate::sampled::Sample, v: &[f64], z: &[f64]) {
+    let m = record.channels;
+    let at = i * m..(i + 1) * m;
+    record.output_error[at.clone()].copy_from_slice(&sample.output_error);
+    record.tracking_error[at.clone()].copy_from_slice(&sample.tracking_error);
     record.excursion[i] = sample.excursion;
-    record.control[i] = sample.control;
-    record.feedforward[i] = v;
-    record.demanded[i] = sample.demanded;
+    record.control[at.clone()].copy_from_slice(&sample.control);
+    record.feedforward[at.clone()].copy_from_slice(v);
+    record.demanded[at].copy_from_slice(&sample.demanded);
     let n = record.state_dim;
     record.states[i * n..(i + 1) * n].copy_from_slice(z);
 }

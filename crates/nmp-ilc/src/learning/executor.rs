@@ -25,43 +25,65 @@ impl Default for LoopSettings {
     }
 }
 
-/// The per-iteration figures of merit, over the recorded period of iteration k (v^k applied).
+/// The per-iteration figures of merit, over the recorded period of iteration k (v^k applied). With m > 1
+/// channels a norm is over the vector, `||x||_T = sqrt(mean over the period of sum_j x_j^2)` (with mixed
+/// units only a summary; [`IterationMetrics::xe_rms_output`] gives each output's).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct IterationMetrics {
     /// k.
     pub iteration: usize,
-    /// ||x_e||_T: RMS of x_c - x_cd \[m\].
+    /// ||x_e||_T: RMS of x_c - x_cd \[m\] (of the tracked outputs' errors p - p_d).
     pub xe_rms_m: f64,
     /// ||e_y||_T: RMS of y - y_d.
     pub ye_rms: f64,
-    /// max |x_e| \[m\].
+    /// max |x_e| \[m\] (over the outputs).
     pub xe_max_m: f64,
     /// max |theta| \[rad\] (the plant's excursion).
     pub theta_max_rad: f64,
-    /// max |u| \[N\].
+    /// max |u| \[N\] (the largest |u_j|).
     pub u_max_n: f64,
     /// ||v^k||_T \[N\].
     pub v_rms_n: f64,
     /// ||psi^k||_T.
     pub psi_rms: f64,
-    /// Fraction of the recorded period's samples where the demanded |u| exceeded the input limit (0
-    /// without a limit).
+    /// Fraction of the recorded period's samples (of every input) where the demanded |u| exceeded the input
+    /// limit (0 without a limit).
     pub saturated_fraction: f64,
+    /// m: the channels (tracked outputs).
+    pub channels: usize,
+    /// ||x_e,j||_T of each tracked output j < m (the rest 0).
+    pub xe_rms_outputs: [f64; crate::learning::controller::MAX_CHANNELS],
 }
 
 impl IterationMetrics {
     pub(crate) fn from_record(iteration: usize, record: &PeriodRecord, psi: &[f64]) -> Self {
+        let m = record.channels.max(1);
+        let mut xe_rms_outputs = [0.0; crate::learning::controller::MAX_CHANNELS];
+        if m > 1 {
+            for (j, o) in xe_rms_outputs.iter_mut().enumerate().take(m) {
+                *o = channel_rms(&record.tracking_error, m, j);
+            }
+        } else {
+            xe_rms_outputs[0] = rms(&record.tracking_error);
+        }
         Self {
             iteration,
-            xe_rms_m: rms(&record.tracking_error),
-            ye_rms: rms(&record.output_error),
+            xe_rms_m: vector_rms(&record.tracking_error, m),
+            ye_rms: vector_rms(&record.output_error, m),
             xe_max_m: max_abs(&record.tracking_error),
             theta_max_rad: max_abs(&record.excursion),
             u_max_n: max_abs(&record.control),
-            v_rms_n: rms(&record.feedforward),
-            psi_rms: rms(psi),
+            v_rms_n: vector_rms(&record.feedforward, m),
+            psi_rms: vector_rms(psi, m),
             saturated_fraction: saturated_fraction(&record.control, &record.demanded),
+            channels: m,
+            xe_rms_outputs,
         }
+    }
+
+    /// ||x_e,j||_T of tracked output j (j < m).
+    pub fn xe_rms_output(&self, j: usize) -> f64 {
+        self.xe_rms_outputs.get(j).copied().unwrap_or(0.0)
     }
 }
 
@@ -71,6 +93,29 @@ pub fn rms(x: &[f64]) -> f64 {
         return 0.0;
     }
     (x.iter().map(|v| v * v).sum::<f64>() / x.len() as f64).sqrt()
+}
+
+/// The T-norm of a sample-major signal of m channels: `sqrt(mean over samples of sum_j x_j^2)` (m = 1:
+/// [`rms`]).
+pub fn vector_rms(x: &[f64], channels: usize) -> f64 {
+    if channels <= 1 {
+        return rms(x);
+    }
+    let samples = x.len() / channels;
+    if samples == 0 {
+        return 0.0;
+    }
+    (x.iter().map(|v| v * v).sum::<f64>() / samples as f64).sqrt()
+}
+
+/// The T-norm of channel j of a sample-major signal of m channels.
+pub fn channel_rms(x: &[f64], channels: usize, j: usize) -> f64 {
+    let (mut sum, mut count) = (0.0, 0usize);
+    for v in x.iter().skip(j).step_by(channels.max(1)) {
+        sum += v * v;
+        count += 1;
+    }
+    if count == 0 { 0.0 } else { (sum / count as f64).sqrt() }
 }
 
 /// The fraction of samples where the demanded input exceeds the applied one in size (the limit cut it).
@@ -265,7 +310,7 @@ impl<P: RepetitiveProcess, L: LearningLaw, I: StableInversion> LearningLoop<P, L
             samples: process.samples_per_period(),
             b0: learning_map.0,
             rho: learning_map.1,
-            channels: 1,
+            channels: process.channels(),
         };
         Ok(Self { process, inversion, law, context, settings })
     }

@@ -104,8 +104,11 @@ impl<M: SmoothPlant> SampledController for SampledGeneralFeedback<M> {
         self.controller.model().state_dim()
     }
 
-    fn evaluate(&mut self, sample: u64, z: &[f64], v: f64) -> Result<Sample> {
+    fn evaluate(&mut self, sample: u64, z: &[f64], v: &[f64], out: &mut Sample) -> Result<()> {
         let t = sample as f64 * self.step_s;
+        let &[v] = v else {
+            return Err(Error::LengthMismatch { what: "feedforward", expected: 1, got: v.len() });
+        };
         if !z.iter().all(|x| x.is_finite()) {
             return Err(Error::NonFiniteState { t_s: t });
         }
@@ -118,13 +121,13 @@ impl<M: SmoothPlant> SampledController for SampledGeneralFeedback<M> {
         }
         let i = (sample % self.reference_output.len() as u64) as usize;
         let p = self.controller.model().tracked_output(z, &mut self.workspace);
-        Ok(Sample {
-            control: u,
-            demanded: u,
-            output_error: y - self.reference_output[i],
-            tracking_error: p - self.controller.equilibrium_output() - self.reference_position[i],
-            excursion,
-        })
+        out.resize(1);
+        out.control[0] = u;
+        out.demanded[0] = u;
+        out.output_error[0] = y - self.reference_output[i];
+        out.tracking_error[0] = p - self.controller.equilibrium_output() - self.reference_position[i];
+        out.excursion = excursion;
+        Ok(())
     }
 
     fn check(&mut self, sample: u64, z: &[f64]) -> Result<()> {
@@ -223,7 +226,10 @@ impl<P: SmoothPlant> SampledPlant for SimulatedSmoothPlant<P> {
         &self.state
     }
 
-    fn hold(&mut self, sample: u64, u: f64) -> Result<()> {
+    fn hold(&mut self, sample: u64, u: &[f64]) -> Result<()> {
+        let &[u] = u else {
+            return Err(Error::LengthMismatch { what: "input", expected: 1, got: u.len() });
+        };
         let t = sample as f64 * self.step_s;
         let h = self.step_s / self.substeps as f64;
         for j in 0..self.substeps {
