@@ -189,6 +189,21 @@ pub fn design_summary(setup: &Setup) -> Result<DesignSummary> {
     }
 }
 
+/// A general plant's names and units for the CSV headers and figures (None: the cart-pole of eq. (2)).
+pub fn plant_labels(setup: &Setup) -> Option<output::history::PlantLabels> {
+    setup.equations.as_deref().map(|eq| output::history::PlantLabels {
+        state_names: eq.plant.state_names(),
+        output: eq.plant.output.clone(),
+        output_unit: eq.output_unit.clone(),
+        input_unit: eq.input_unit.clone(),
+        excursion: eq.plant.excursion.join(", "),
+        output_names: vec![eq.plant.output.clone()],
+        input_names: vec!["u".into()],
+        output_units: vec![eq.output_unit.clone()],
+        input_units: vec![eq.input_unit.clone()],
+    })
+}
+
 pub fn run(args: &RunArgs) -> Result<(), Failure> {
     let (mut setup, name) = args.source.resolve()?;
     if let Some(n) = args.iterations {
@@ -226,13 +241,7 @@ pub fn run(args: &RunArgs) -> Result<(), Failure> {
     let folder = output::OutputDir::lock(&out)?;
     let mut history = RunHistory::new(ReferenceSeries::sample(&reference, experiment.simulation.step_s, n));
     history.reserve(experiment.simulation.iterations, experiment.controller.wait_periods + 1, n);
-    history.labels = setup.equations.as_deref().map(|eq| output::history::PlantLabels {
-        state_names: eq.plant.state_names(),
-        output: eq.plant.output.clone(),
-        output_unit: eq.output_unit.clone(),
-        input_unit: eq.input_unit.clone(),
-        excursion: eq.plant.excursion.join(", "),
-    });
+    history.labels = plant_labels(&setup);
     let units = match setup.equations.as_deref() {
         Some(eq) => (
             eq.output_unit.clone(),
@@ -305,7 +314,8 @@ fn write_run(
 ) -> Result<()> {
     let e = &setup.experiment;
     output::write_atomic(&out.join("config.toml"), config::to_toml(setup, name).as_bytes())?;
-    output::write_iterations(out, report)?;
+    let output_names = history.labels.as_ref().map_or(Vec::new(), |l| l.output_names.clone());
+    output::write_iterations(out, report, &output_names)?;
     let summary = Summary::new(name, setup.law, e.simulation.iterations, report, compute_s, design_summary(setup)?);
     output::write_json(&out.join("summary.json"), &summary)?;
     output::write_time_histories(out, history)?;

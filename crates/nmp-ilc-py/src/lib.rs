@@ -291,13 +291,7 @@ fn run(py: Python<'_>, cfg: PyRef<'_, Config>) -> PyResult<Py<RunResult>> {
         .map_err(|e| value_error(e.into()))?;
     let mut history = RunHistory::new(ReferenceSeries::sample(&reference, experiment.simulation.step_s, n));
     history.reserve(experiment.simulation.iterations, experiment.controller.wait_periods + 1, n);
-    history.labels = setup.equations.as_deref().map(|eq| output::history::PlantLabels {
-        state_names: eq.plant.state_names(),
-        output: eq.plant.output.clone(),
-        output_unit: eq.output_unit.clone(),
-        input_unit: eq.input_unit.clone(),
-        excursion: eq.plant.excursion.join(", "),
-    });
+    history.labels = cli::commands::plant_labels(&setup);
     let (report, history, compute_s, setup) = py.detach(move || {
         let start = Instant::now();
         let report = setup.run_on(&experiment, &mut history);

@@ -91,6 +91,7 @@ pub struct PeriodicReference {
     period_s: f64,
     peak_to_peak_m: f64,
     transition_s: f64,
+    delay_s: f64,
 }
 
 impl PeriodicReference {
@@ -113,7 +114,23 @@ impl PeriodicReference {
                 });
             }
         }
-        Ok(Self { shape, period_s, peak_to_peak_m, transition_s })
+        Ok(Self { shape, period_s, peak_to_peak_m, transition_s, delay_s: 0.0 })
+    }
+
+    /// The same reference delayed by `delay_s` \[s\]: `r(t - delay_s)` (e.g. a second output's reference a
+    /// quarter period behind the first: together a closed path).
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] (`delay_s`) unless finite.
+    pub fn delayed(mut self, delay_s: f64) -> Result<Self> {
+        crate::error::finite("delay_s", delay_s)?;
+        self.delay_s = delay_s;
+        Ok(self)
+    }
+
+    /// The delay \[s\] ([`PeriodicReference::delayed`]; 0 by default).
+    pub fn delay_s(&self) -> f64 {
+        self.delay_s
     }
 
     /// The shape.
@@ -147,6 +164,10 @@ impl PeriodicReference {
     /// # Ok::<(), nmp_ilc::Error>(())
     /// ```
     pub fn derivative(&self, t_s: f64, k: usize) -> f64 {
+        self.undelayed_derivative(t_s - self.delay_s, k)
+    }
+
+    fn undelayed_derivative(&self, t_s: f64, k: usize) -> f64 {
         let t = t_s.rem_euclid(self.period_s);
         let a = self.peak_to_peak_m;
         if self.shape == ReferenceShape::Sine {
@@ -157,7 +178,7 @@ impl PeriodicReference {
             return -0.5 * a * w.powi(k as i32) * (w * t + k as f64 * 0.5 * PI).cos();
         }
         if k <= 2 && self.shape != ReferenceShape::Smooth {
-            let r = self.sample(t_s);
+            let r = self.undelayed_sample(t_s);
             return [r.position, r.velocity, r.acceleration][k];
         }
         let tau = self.transition_s;
@@ -189,11 +210,15 @@ impl PeriodicReference {
 
     /// x_cd, x_cd', x_cd'' at time `t_s`.
     pub fn sample(&self, t_s: f64) -> ReferenceSample {
+        self.undelayed_sample(t_s - self.delay_s)
+    }
+
+    fn undelayed_sample(&self, t_s: f64) -> ReferenceSample {
         if self.shape == ReferenceShape::Smooth {
             return ReferenceSample {
-                position: self.derivative(t_s, 0),
-                velocity: self.derivative(t_s, 1),
-                acceleration: self.derivative(t_s, 2),
+                position: self.undelayed_derivative(t_s, 0),
+                velocity: self.undelayed_derivative(t_s, 1),
+                acceleration: self.undelayed_derivative(t_s, 2),
             };
         }
         let t = t_s.rem_euclid(self.period_s);
@@ -363,5 +388,29 @@ mod tests {
         assert!(PeriodicReference::new(ReferenceShape::Sine, 2.0, 0.1, 0.0).is_ok());
         assert_eq!(ReferenceShape::from_name("quintic"), Some(ReferenceShape::Quintic));
         assert_eq!(ReferenceShape::from_name("square"), None);
+    }
+
+    #[test]
+    fn a_delayed_reference_is_the_reference_shifted_in_time() {
+        for shape in [ReferenceShape::SCurve, ReferenceShape::Smooth, ReferenceShape::Sine] {
+            let r = PeriodicReference::new(shape, 4.0, 0.3, 0.8).unwrap();
+            let d = r.delayed(1.0).unwrap();
+            assert_eq!(d.delay_s(), 1.0);
+            for t in [0.0, 0.37, 1.9, 3.2, 5.5] {
+                let (a, b) = (d.sample(t + 1.0), r.sample(t));
+                for (x, y) in [(a.position, b.position), (a.velocity, b.velocity), (a.acceleration, b.acceleration)] {
+                    approx::assert_relative_eq!(x, y, max_relative = 1e-9, epsilon = 1e-9);
+                }
+                for k in 0..=2 {
+                    approx::assert_relative_eq!(
+                        d.derivative(t + 1.0, k),
+                        r.derivative(t, k),
+                        max_relative = 1e-9,
+                        epsilon = 1e-9
+                    );
+                }
+            }
+        }
+        assert!(PeriodicReference::new(ReferenceShape::Sine, 4.0, 0.3, 0.8).unwrap().delayed(f64::NAN).is_err());
     }
 }

@@ -31,6 +31,25 @@ impl ReferenceSeries {
     }
 }
 
+impl ReferenceSeries {
+    /// Samples one period of each of `references` (one per tracked output, the same period) with step
+    /// `step_s`, m values per sample, sample-major (m = 1: [`ReferenceSeries::sample`]).
+    pub fn sample_many(references: &[PeriodicReference], step_s: f64, samples: usize) -> Self {
+        let mut s = Self::default();
+        for i in 0..=samples {
+            let t = i as f64 * step_s;
+            s.t_s.push(t);
+            for reference in references {
+                let r = reference.sample(t);
+                s.position_m.push(r.position);
+                s.velocity_m_s.push(r.velocity);
+                s.acceleration_m_s2.push(r.acceleration);
+            }
+        }
+        s
+    }
+}
+
 /// The recorded period of one iteration k (v^k applied).
 #[derive(Debug, Clone, Default)]
 pub struct IterationTrace {
@@ -62,6 +81,9 @@ pub struct IterationTrace {
     pub states: Vec<Vec<f64>>,
     /// The inversion's periodic solution, one vector per component (eps_1 .. eps_k).
     pub eta: Vec<Vec<f64>>,
+    /// m: the channels; with m > 1, `e_y`, `x_e_m`, `u_n`, `v_n` and `psi` hold m values per sample,
+    /// sample-major.
+    pub channels: usize,
 }
 
 /// Names and units of a general plant, for the CSV headers and the figures (the cart-pole has its own).
@@ -77,6 +99,21 @@ pub struct PlantLabels {
     pub input_unit: String,
     /// What bounds the design region.
     pub excursion: String,
+    /// The tracked outputs' names (one for a single-input plant), for per-output columns and panels.
+    pub output_names: Vec<String>,
+    /// The inputs' names.
+    pub input_names: Vec<String>,
+    /// The tracked outputs' units (one per output).
+    pub output_units: Vec<String>,
+    /// The inputs' units (one per input).
+    pub input_units: Vec<String>,
+}
+
+impl PlantLabels {
+    /// m: the channels (1 for a single-input plant).
+    pub fn channels(&self) -> usize {
+        self.output_names.len().max(1)
+    }
 }
 
 /// x_e and e_y at every sample of the whole run (all periods, waiting ones included).
@@ -88,6 +125,8 @@ pub struct WholeRun {
     pub x_e_m: Vec<f64>,
     /// e_y.
     pub e_y: Vec<f64>,
+    /// m: with m > 1, `x_e_m` and `e_y` hold m values per sample, sample-major.
+    pub channels: usize,
 }
 
 /// Everything the figures need, filled by the observer during the run.
@@ -124,17 +163,19 @@ impl RunHistory {
 
 impl Observer for RunHistory {
     fn observe_period(&mut self, _iteration: usize, _period: usize, record: &PeriodRecord) {
+        self.whole_run.channels = record.channels;
         for i in 0..record.len() {
             self.whole_run.t_s.push(record.time_s(i));
-            self.whole_run.x_e_m.push(record.tracking_error[i]);
-            self.whole_run.e_y.push(record.output_error[i]);
         }
+        self.whole_run.x_e_m.extend_from_slice(&record.tracking_error);
+        self.whole_run.e_y.extend_from_slice(&record.output_error);
     }
 
     fn observe_iteration(&mut self, record: &IterationRecord<'_>) {
         let p = record.period;
         let n = p.len();
-        let mut tr = IterationTrace { metrics: Some(record.metrics), ..IterationTrace::default() };
+        let mut tr =
+            IterationTrace { metrics: Some(record.metrics), channels: p.channels, ..IterationTrace::default() };
         let cart_pole = self.labels.is_none() && p.state_dim == 4;
         tr.states = vec![Vec::with_capacity(n); p.state_dim];
         for i in 0..n {

@@ -208,9 +208,19 @@ impl Summary {
     }
 }
 
-/// Writes `iterations.csv`.
-pub fn write_iterations(dir: &Path, report: &RunReport) -> Result<()> {
-    write_csv(&dir.join("iterations.csv"), &ITERATION_COLUMNS, report.iterations.iter().map(iteration_row))
+/// Writes `iterations.csv`: [`ITERATION_COLUMNS`], and for a plant with m > 1 tracked outputs one column
+/// `xe_rms_<name>` per output (`output_names`; none for one output).
+pub fn write_iterations(dir: &Path, report: &RunReport, output_names: &[String]) -> Result<()> {
+    let extra: Vec<String> =
+        if output_names.len() > 1 { output_names.iter().map(|n| format!("xe_rms_{n}")).collect() } else { Vec::new() };
+    let mut header: Vec<&str> = ITERATION_COLUMNS.to_vec();
+    header.extend(extra.iter().map(String::as_str));
+    let rows = report.iterations.iter().map(|m| {
+        let mut row = iteration_row(m);
+        row.extend((0..extra.len()).map(|j| num(m.xe_rms_output(j))));
+        row
+    });
+    write_csv(&dir.join("iterations.csv"), &header, rows)
 }
 
 /// Writes the time histories behind the figures: `reference.csv`, `traces.csv` (the recorded period of
@@ -274,37 +284,77 @@ pub fn write_time_histories(dir: &Path, h: &RunHistory) -> Result<()> {
     )
 }
 
-/// [`write_time_histories`] for a general plant: the states by name, eps_1 .. eps_k.
+/// [`write_time_histories`] for a general plant: the states by name, eps_1 .. eps_k; with m > 1 channels one
+/// column per output (`x_e_<name>`, `e_y_<name>`, `psi_<name>`) and per input (`u_<input>`, `v_<input>`).
 fn write_general_time_histories(dir: &Path, h: &RunHistory, labels: &history::PlantLabels) -> Result<()> {
     let r = &h.reference;
-    write_csv(
-        &dir.join("reference.csv"),
-        &["t_s", "p_d", "p_d_dot", "p_d_ddot"],
-        (0..r.t_s.len())
-            .map(|i| [num(r.t_s[i]), num(r.position_m[i]), num(r.velocity_m_s[i]), num(r.acceleration_m_s2[i])]),
-    )?;
+    let m = labels.channels();
+    if m > 1 {
+        let mut header: Vec<String> = vec!["t_s".into()];
+        for name in &labels.output_names {
+            header.extend([format!("p_d_{name}"), format!("p_d_dot_{name}"), format!("p_d_ddot_{name}")]);
+        }
+        let header_refs: Vec<&str> = header.iter().map(String::as_str).collect();
+        let rows = (0..r.t_s.len()).map(|i| {
+            let mut row = vec![num(r.t_s[i])];
+            for j in 0..m {
+                let at = |v: &Vec<f64>| v.get(i * m + j).map_or(String::new(), |x| num(*x));
+                row.extend([at(&r.position_m), at(&r.velocity_m_s), at(&r.acceleration_m_s2)]);
+            }
+            row
+        });
+        write_csv(&dir.join("reference.csv"), &header_refs, rows)?;
+    } else {
+        write_csv(
+            &dir.join("reference.csv"),
+            &["t_s", "p_d", "p_d_dot", "p_d_ddot"],
+            (0..r.t_s.len())
+                .map(|i| [num(r.t_s[i]), num(r.position_m[i]), num(r.velocity_m_s[i]), num(r.acceleration_m_s2[i])]),
+        )?;
+    }
     let components = h.iterations.iter().map(|t| t.eta.len()).max().unwrap_or(0);
     let mut header: Vec<String> = vec!["iteration".into(), "t_s".into()];
     header.extend(labels.state_names.iter().cloned());
-    header.extend(["x_e", "e_y", "u", "v", "psi"].map(String::from));
+    if m > 1 {
+        header.extend(labels.output_names.iter().map(|n| format!("x_e_{n}")));
+        header.extend(labels.output_names.iter().map(|n| format!("e_y_{n}")));
+        header.extend(labels.input_names.iter().map(|n| format!("u_{n}")));
+        header.extend(labels.input_names.iter().map(|n| format!("v_{n}")));
+        header.extend(labels.output_names.iter().map(|n| format!("psi_{n}")));
+    } else {
+        header.extend(["x_e", "e_y", "u", "v", "psi"].map(String::from));
+    }
     header.extend((1..=components).map(|c| format!("eps_{c}")));
     let header_refs: Vec<&str> = header.iter().map(String::as_str).collect();
     let rows = h.iterations.iter().enumerate().flat_map(|(k, tr)| {
         (0..tr.t_s.len()).map(move |i| {
             let mut row = vec![k.to_string(), num(tr.t_s[i])];
             row.extend(tr.states.iter().map(|s| num(s[i])));
-            row.extend([num(tr.x_e_m[i]), num(tr.e_y[i]), num(tr.u_n[i]), num(tr.v_n[i]), num(tr.psi[i])]);
+            for signal in [&tr.x_e_m, &tr.e_y, &tr.u_n, &tr.v_n, &tr.psi] {
+                row.extend((0..m).map(|j| signal.get(i * m + j).map_or(String::new(), |x| num(*x))));
+            }
             row.extend((0..components).map(|c| tr.eta.get(c).map_or(String::new(), |e| num(e[i]))));
             row
         })
     });
     write_csv(&dir.join("traces.csv"), &header_refs, rows)?;
     let w = &h.whole_run;
-    write_csv(
-        &dir.join("whole-run.csv"),
-        &["t_s", "x_e", "e_y"],
-        (0..w.t_s.len()).map(|i| [num(w.t_s[i]), num(w.x_e_m[i]), num(w.e_y[i])]),
-    )
+    let mut header: Vec<String> = vec!["t_s".into()];
+    if m > 1 {
+        header.extend(labels.output_names.iter().map(|n| format!("x_e_{n}")));
+        header.extend(labels.output_names.iter().map(|n| format!("e_y_{n}")));
+    } else {
+        header.extend(["x_e", "e_y"].map(String::from));
+    }
+    let header_refs: Vec<&str> = header.iter().map(String::as_str).collect();
+    let rows = (0..w.t_s.len()).map(|i| {
+        let mut row = vec![num(w.t_s[i])];
+        for signal in [&w.x_e_m, &w.e_y] {
+            row.extend((0..m).map(|j| signal.get(i * m + j).map_or(String::new(), |x| num(*x))));
+        }
+        row
+    });
+    write_csv(&dir.join("whole-run.csv"), &header_refs, rows)
 }
 
 /// Writes a JSON value atomically.
