@@ -395,7 +395,7 @@ mod tests {
         for shape in [ReferenceShape::SCurve, ReferenceShape::Smooth, ReferenceShape::Sine] {
             let r = PeriodicReference::new(shape, 4.0, 0.3, 0.8).unwrap();
             let d = r.delayed(1.0).unwrap();
-            assert_eq!(d.delay_s(), 1.0);
+            approx::assert_relative_eq!(d.delay_s(), 1.0);
             for t in [0.0, 0.37, 1.9, 3.2, 5.5] {
                 let (a, b) = (d.sample(t + 1.0), r.sample(t));
                 for (x, y) in [(a.position, b.position), (a.velocity, b.velocity), (a.acceleration, b.acceleration)] {
