@@ -270,6 +270,63 @@ pub struct ReferenceSection {
     /// Alias of `peak_to_peak_m`, in the tracked output's unit.
     pub peak_to_peak: Option<f64>,
     pub transition_s: Option<f64>,
+    /// Every output's reference is r(t - delay_s) \[s\] (default 0).
+    pub delay_s: Option<f64>,
+    /// `[reference.outputs.NAME]`: one tracked output's overrides (square plants).
+    pub outputs: Option<std::collections::BTreeMap<String, OutputReferenceSection>>,
+}
+
+/// `[reference.outputs.NAME]`: shape, peak_to_peak, transition_s, delay_s for one output (the period is common).
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OutputReferenceSection {
+    pub shape: Option<String>,
+    pub peak_to_peak: Option<f64>,
+    /// Alias of `peak_to_peak`.
+    pub peak_to_peak_m: Option<f64>,
+    pub transition_s: Option<f64>,
+    pub delay_s: Option<f64>,
+    /// Refused with a message: the period is common to all outputs.
+    pub period_s: Option<f64>,
+}
+
+impl OutputReferenceSection {
+    /// The overrides, checked (the ranges are checked again when the references are built).
+    pub fn parse(&self, name: &str) -> Result<nmp_ilc::OutputReference> {
+        let key = |k: &str| format!("[reference.outputs.{name}] {k}");
+        if let Some(t) = self.period_s {
+            bail!("{} = {t} is not allowed: one period T ([reference] period_s) for all outputs", key("period_s"));
+        }
+        if self.peak_to_peak.is_some() && self.peak_to_peak_m.is_some() {
+            bail!("{} gives both peak_to_peak and its alias peak_to_peak_m: give one", key(""));
+        }
+        let shape = match &self.shape {
+            None => None,
+            Some(s) => Some(ReferenceShape::from_name(s).with_context(|| {
+                format!(
+                    "invalid {} = {s:?}: must be one of \"s-curve\", \"quintic\", \"cubic\", \"sine\"",
+                    key("shape")
+                )
+            })?),
+        };
+        let peak_to_peak = self.peak_to_peak.or(self.peak_to_peak_m);
+        if let Some(a) = peak_to_peak
+            && !(a.is_finite() && a.abs() <= 1e6)
+        {
+            bail!("invalid {} = {}: must be finite, |.| <= 1e6", key("peak_to_peak"), short(a));
+        }
+        if let Some(t) = self.transition_s
+            && !(t.is_finite() && t > 0.0)
+        {
+            bail!("invalid {} = {}: must be finite and > 0", key("transition_s"), short(t));
+        }
+        if let Some(d) = self.delay_s
+            && !(d.is_finite() && d.abs() <= 1e6)
+        {
+            bail!("invalid {} = {}: must be finite, |.| <= 1e6 s", key("delay_s"), short(d));
+        }
+        Ok(nmp_ilc::OutputReference { shape, peak_to_peak, transition_s: self.transition_s, delay_s: self.delay_s })
+    }
 }
 
 /// `[simulation]`.
@@ -434,6 +491,32 @@ impl ConfigFile {
         }
         setup.experiment = self.apply_experiment(&setup.experiment, equations_plant)?;
         self.rig.apply(&mut setup.rig)?;
+        if !equations_plant && (self.reference.delay_s.is_some() || self.reference.outputs.is_some()) {
+            bail!(
+                "[reference] delay_s and [reference.outputs.NAME] are for equations plants (the cart-pole's reference starts at t = 0)"
+            );
+        }
+        if let Some(d) = self.reference.delay_s {
+            if !(d.is_finite() && d.abs() <= 1e6) {
+                bail!("invalid [reference] delay_s = {}: must be finite, |.| <= 1e6 s", short(d));
+            }
+            setup.reference_delay_s = d;
+        }
+        if let Some(outputs) = &self.reference.outputs {
+            for (name, section) in outputs {
+                let parsed = section.parse(name)?;
+                match setup.reference_outputs.iter_mut().find(|(n, _)| n == name) {
+                    Some((_, old)) => {
+                        // A file's keys replace the preset's, one by one.
+                        old.shape = parsed.shape.or(old.shape);
+                        old.peak_to_peak = parsed.peak_to_peak.or(old.peak_to_peak);
+                        old.transition_s = parsed.transition_s.or(old.transition_s);
+                        old.delay_s = parsed.delay_s.or(old.delay_s);
+                    }
+                    None => setup.reference_outputs.push((name.clone(), parsed)),
+                }
+            }
+        }
         Ok(setup)
     }
 
@@ -590,6 +673,11 @@ pub struct Setup {
     pub external: Option<crate::external::ExternalSpec>,
     /// `[rig]`: what a real rig does to the signals (default: the ideal plant).
     pub rig: nmp_ilc::rig::RigEffects,
+    /// `[reference] delay_s`: every output's reference is r(t - delay_s) \[s\].
+    pub reference_delay_s: f64,
+    /// `[reference.outputs.NAME]`: per-output overrides of a square plant, by output name (checked against
+    /// the plant's outputs when the experiment is built).
+    pub reference_outputs: Vec<(String, nmp_ilc::OutputReference)>,
 }
 
 /// A learning controller built at run time (any plant, any law): the step API behind `run --plant-command`
@@ -612,6 +700,8 @@ impl Setup {
             initial: InitialFeedforward::Zero,
             external: None,
             rig: nmp_ilc::rig::RigEffects::default(),
+            reference_delay_s: 0.0,
+            reference_outputs: Vec::new(),
         }
     }
 

@@ -87,7 +87,7 @@ pub use plant::{
     CartPole, CartPoleParameters, CoulombContact, CoulombMode, Friction, FrictionModel, InputDisturbance, Plant,
     SwitchedStep, switched_coulomb_step,
 };
-pub use reference::{PeriodicReference, ReferenceSample, ReferenceShape};
+pub use reference::{OutputReference, PeriodicReference, ReferenceSample, ReferenceShape};
 pub use sampled::{Sample, SampledController, SampledPlant, SimulatedPlant};
 pub use scalar::{JET_CAPACITY, Jet, Scalar};
 pub use simulation::{

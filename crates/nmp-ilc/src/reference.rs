@@ -317,6 +317,36 @@ fn s_curve(s: f64) -> (f64, f64, f64) {
     }
 }
 
+/// One tracked output's reference where it differs from the common one (config
+/// `[reference.outputs.NAME]`): every field left `None` keeps the common value; the period is common to all.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct OutputReference {
+    /// The shape.
+    pub shape: Option<ReferenceShape>,
+    /// Peak-to-peak amplitude \[output unit\].
+    pub peak_to_peak: Option<f64>,
+    /// Transition time \[s\].
+    pub transition_s: Option<f64>,
+    /// Delay \[s\]: this output's reference is r(t - delay_s).
+    pub delay_s: Option<f64>,
+}
+
+impl OutputReference {
+    /// `common` with this output's overrides.
+    ///
+    /// # Errors
+    /// As [`PeriodicReference::new`] and [`PeriodicReference::delayed`].
+    pub fn apply(&self, common: &PeriodicReference) -> Result<PeriodicReference> {
+        PeriodicReference::new(
+            self.shape.unwrap_or(common.shape),
+            common.period_s,
+            self.peak_to_peak.unwrap_or(common.peak_to_peak_m),
+            self.transition_s.unwrap_or(common.transition_s),
+        )?
+        .delayed(self.delay_s.unwrap_or(common.delay_s))
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
