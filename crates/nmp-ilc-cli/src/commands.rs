@@ -161,7 +161,7 @@ pub fn design_summary(setup: &Setup) -> Result<DesignSummary> {
             let c = g.controller()?;
             let eq = setup.equations.as_deref().context("equations setup")?;
             Ok(DesignSummary {
-                output: eq.plant.output.clone(),
+                output: eq.plant.outputs.join(", "),
                 output_unit: eq.output_unit.clone(),
                 input_unit: eq.input_unit.clone(),
                 ..general(c.design(), nmp_ilc::SmoothPlant::state_names(&g.model))
@@ -228,7 +228,7 @@ pub fn run(args: &RunArgs) -> Result<(), Failure> {
     history.reserve(experiment.simulation.iterations, experiment.controller.wait_periods + 1, n);
     history.labels = setup.equations.as_deref().map(|eq| output::history::PlantLabels {
         state_names: eq.plant.state_names(),
-        output: eq.plant.output.clone(),
+        output: eq.plant.outputs.join(", "),
         output_unit: eq.output_unit.clone(),
         input_unit: eq.input_unit.clone(),
         excursion: eq.plant.excursion.join(", "),

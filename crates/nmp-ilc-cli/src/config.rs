@@ -102,6 +102,16 @@ fn key_at(text: &str, offset: usize) -> Option<String> {
     key.map(|k| if section.is_empty() { k } else { format!("[{section}] {k}") })
 }
 
+/// A number, or a list of numbers (e.g. `equilibrium_input = 0.0` or `[1.0, 0.0]`).
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(untagged)]
+pub enum NumberOrList {
+    /// One value.
+    One(f64),
+    /// One value per entry.
+    Many(Vec<f64>),
+}
+
 /// `[plant]`: the true plant.
 #[derive(Debug, Clone, Default, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -127,11 +137,21 @@ pub struct PlantSection {
     pub forces: Option<Vec<String>>,
     pub disturbance: Option<Vec<String>>,
     pub output: Option<String>,
+    /// Several tracked outputs (instead of `output`), as many as `inputs`.
+    pub outputs: Option<Vec<String>>,
+    /// Names of the tracked outputs (default: the expression where it is a plain name, else y1, y2, ..).
+    pub output_names: Option<Vec<String>>,
+    /// The input names (default `["u"]`).
+    pub inputs: Option<Vec<String>>,
     pub output_unit: Option<String>,
     pub input_unit: Option<String>,
+    /// Per output / per input units (instead of `output_unit` / `input_unit`).
+    pub output_units: Option<Vec<String>>,
+    pub input_units: Option<Vec<String>>,
     pub excursion: Option<Vec<String>>,
     pub equilibrium_state: Option<Vec<f64>>,
-    pub equilibrium_input: Option<f64>,
+    /// A number (one input) or a list of one value per input.
+    pub equilibrium_input: Option<NumberOrList>,
     pub friction_model: Option<String>,
     /// model = "external": the program and its arguments (the external-plant protocol over stdin/stdout).
     pub command: Option<Vec<String>>,
@@ -205,6 +225,8 @@ pub struct ModelSection {
     pub mass_matrix: Option<Vec<Vec<String>>>,
     pub forces: Option<Vec<String>>,
     pub output: Option<String>,
+    pub outputs: Option<Vec<String>>,
+    pub inputs: Option<Vec<String>>,
 }
 
 impl ModelSection {
@@ -232,6 +254,8 @@ impl ModelSection {
             || self.mass_matrix.is_some()
             || self.forces.is_some()
             || self.output.is_some()
+            || self.outputs.is_some()
+            || self.inputs.is_some()
     }
 }
 
@@ -256,8 +280,9 @@ pub struct ControllerSection {
     pub order: Option<i64>,
     pub cutoff_hz: Option<f64>,
     pub perturbation_scale: Option<f64>,
-    /// The r - 1 roots of y's polynomial: numbers or [re, im] pairs (instead of c0).
-    pub output_poles: Option<Vec<toml::Value>>,
+    /// The r - 1 roots of y's polynomial: numbers or [re, im] pairs (instead of c0); for several outputs a
+    /// table of such lists by output name.
+    pub output_poles: Option<toml::Value>,
 }
 
 /// `[reference]`.
@@ -409,7 +434,7 @@ impl ConfigFile {
                 if c.c0.is_some() {
                     bail!("[controller] gives both c0 and output_poles: give one (c0 puts r - 1 poles at -c0)");
                 }
-                eq.output_poles = Some(crate::equations::parse_output_poles(poles)?);
+                eq.output_poles = Some(crate::equations::parse_output_pole_lists(poles, &eq.plant)?);
             } else if c.c0.is_some() {
                 eq.output_poles = None;
             }
@@ -1013,6 +1038,18 @@ fn validate_equations(setup: &Setup) -> Result<()> {
     }
     e.reference().map_err(|x| name_error("reference", x))?;
     nmp_ilc::samples_per_period(e.reference.period_s, e.simulation.step_s).map_err(|x| name_error("simulation", x))?;
+    if let Some(eq) = setup.equations.as_deref().filter(|eq| eq.plant.inputs.len() > 1) {
+        // A multi-input plant: the equations, the equilibrium and the square design (the learning core runs
+        // one channel; running such a plant needs the multi-channel core).
+        crate::equations::square_controller(eq, e).map_err(|x| {
+            anyhow::anyhow!(
+                "[plant] equations, outputs = [{}], equilibrium_state, equilibrium_input and [controller] \
+                 c0/output_poles, rho: {x:#}",
+                eq.model.outputs.join(", ")
+            )
+        })?;
+        return Ok(());
+    }
     let general = setup.general()?.context("not an equations setup")?;
     general.validate().map_err(|x| match x {
         nmp_ilc::Error::InvalidParameter { .. } => name_error("controller", x),
@@ -1023,7 +1060,7 @@ fn validate_equations(setup: &Setup) -> Result<()> {
         ),
         other => anyhow::anyhow!(
             "[plant] equations, output = {:?}, equilibrium_state and [controller] c0/output_poles, rho: {other}",
-            setup.equations.as_ref().map_or("", |eq| eq.model.output.as_str())
+            setup.equations.as_ref().map_or(String::new(), |eq| eq.model.outputs.join(", "))
         ),
     })?;
     let spec = setup.spec()?;
@@ -1045,9 +1082,13 @@ pub fn to_toml(setup: &Setup, title: &str) -> String {
         Some(eq) => (
             crate::equations::to_toml(eq),
             match &eq.output_poles {
-                Some(p) => format!(
+                Some(p) if p.len() == 1 => format!(
                     "output_poles = {}   # roots of y's polynomial (r - 1 of them)",
-                    crate::equations::poles_toml(p)
+                    crate::equations::poles_toml(&p[0])
+                ),
+                Some(p) => format!(
+                    "output_poles = {}   # per output, the roots of y_i's polynomial (r_i - 1 of them)",
+                    crate::equations::pole_lists_toml(p, &eq.plant.resolved_output_names())
                 ),
                 None => format!("c0 = {:?}                        # r - 1 output poles at -c0 [1/s]", e.controller.c0),
             },

@@ -4,10 +4,13 @@
 use std::collections::BTreeMap;
 
 use anyhow::{Context, Result, bail};
-use nmp_ilc::{EquationsForm, EquationsPlant, EquationsSpec, GeneralExperiment, linearize, relative_degree};
+use nmp_ilc::{
+    EquationsForm, EquationsPlant, EquationsSpec, GeneralController, GeneralExperiment, linearize, relative_degree,
+    relative_degrees,
+};
 use num_complex::Complex64;
 
-use crate::config::{ModelSection, PlantSection};
+use crate::config::{ModelSection, NumberOrList, PlantSection};
 
 /// The largest magnitude of an equations parameter.
 pub const MAX_PARAMETER: f64 = 1e12;
@@ -25,14 +28,18 @@ pub struct EquationsSetup {
     pub initial_state: Vec<f64>,
     /// z_eq (default zeros).
     pub equilibrium_state: Option<Vec<f64>>,
-    /// u_eq (default 0).
-    pub equilibrium_input: f64,
-    /// Unit of the tracked output, for labels.
+    /// u_eq, one value per input (default zeros).
+    pub equilibrium_input: Vec<f64>,
+    /// Unit of the (first) tracked output, for labels.
     pub output_unit: String,
-    /// Unit of the input, for labels.
+    /// Unit of the (first) input, for labels.
     pub input_unit: String,
-    /// `[controller] output_poles`; None: r - 1 roots at -c0.
-    pub output_poles: Option<Vec<Complex64>>,
+    /// Per output units (`output_units`; empty: `output_unit` for a single output).
+    pub output_units: Vec<String>,
+    /// Per input units (`input_units`; empty: `input_unit` for a single input).
+    pub input_units: Vec<String>,
+    /// `[controller] output_poles`, one list per tracked output; None: r_i - 1 roots at -c0.
+    pub output_poles: Option<Vec<Vec<Complex64>>>,
 }
 
 impl PlantSection {
@@ -64,8 +71,13 @@ impl PlantSection {
             ("forces", self.forces.is_some()),
             ("disturbance", self.disturbance.is_some()),
             ("output", self.output.is_some()),
+            ("outputs", self.outputs.is_some()),
+            ("output_names", self.output_names.is_some()),
+            ("inputs", self.inputs.is_some()),
             ("output_unit", self.output_unit.is_some()),
             ("input_unit", self.input_unit.is_some()),
+            ("output_units", self.output_units.is_some()),
+            ("input_units", self.input_units.is_some()),
             ("excursion", self.excursion.is_some()),
             ("equilibrium_state", self.equilibrium_state.is_some()),
             ("equilibrium_input", self.equilibrium_input.is_some()),
@@ -120,6 +132,19 @@ fn form_of(
     Ok(None)
 }
 
+/// `output` (one) or `outputs` (several) of `[section]`, not both.
+fn outputs_of(section: &str, output: &Option<String>, outputs: &Option<Vec<String>>) -> Result<Option<Vec<String>>> {
+    match (output, outputs) {
+        (Some(_), Some(_)) => bail!(
+            "[{section}] output and [{section}] outputs are both given: give one (output for one tracked output, \
+             outputs for several)"
+        ),
+        (Some(o), None) => Ok(Some(vec![o.clone()])),
+        (None, Some(o)) => Ok(Some(o.clone())),
+        (None, None) => Ok(None),
+    }
+}
+
 fn parameters_of(map: &Option<BTreeMap<String, f64>>) -> Vec<(String, f64)> {
     map.as_ref().map(|m| m.iter().map(|(k, v)| (k.clone(), *v)).collect()).unwrap_or_default()
 }
@@ -147,13 +172,16 @@ pub fn apply(plant: &PlantSection, model: &ModelSection, base: Option<&Equations
     )?;
     let mut setup = match (form, base) {
         (Some(form), _) => {
-            let output = plant.output.clone().context("[plant] output is missing (the tracked output)")?;
+            let outputs = outputs_of("plant", &plant.output, &plant.outputs)?
+                .context("[plant] output is missing (the tracked output; outputs = [..] for several)")?;
             let initial_state = plant.initial_state.clone().context("[plant] initial_state is missing")?;
             let spec = EquationsSpec {
                 form,
                 parameters: parameters_of(&plant.parameters),
                 disturbance: plant.disturbance.clone(),
-                output,
+                inputs: plant.inputs.clone().unwrap_or_else(|| vec!["u".to_string()]),
+                outputs,
+                output_names: plant.output_names.clone().unwrap_or_default(),
                 excursion: plant.excursion.clone().unwrap_or_default(),
             };
             EquationsSetup {
@@ -162,9 +190,11 @@ pub fn apply(plant: &PlantSection, model: &ModelSection, base: Option<&Equations
                 model_has_own_equations: false,
                 initial_state,
                 equilibrium_state: None,
-                equilibrium_input: 0.0,
+                equilibrium_input: Vec::new(),
                 output_unit: String::new(),
                 input_unit: String::new(),
+                output_units: Vec::new(),
+                input_units: Vec::new(),
                 output_poles: None,
             }
         }
@@ -181,9 +211,17 @@ pub fn apply(plant: &PlantSection, model: &ModelSection, base: Option<&Equations
             if let Some(d) = &plant.disturbance {
                 s.plant.disturbance = Some(d.clone());
             }
-            if let Some(o) = &plant.output {
-                s.plant.output = o.clone();
-                s.model.output = o.clone();
+            if let Some(o) = outputs_of("plant", &plant.output, &plant.outputs)? {
+                s.plant.outputs = o.clone();
+                s.model.outputs = o;
+            }
+            if let Some(names) = &plant.output_names {
+                s.plant.output_names = names.clone();
+                s.model.output_names = names.clone();
+            }
+            if let Some(inputs) = &plant.inputs {
+                s.plant.inputs = inputs.clone();
+                s.model.inputs = inputs.clone();
             }
             if let Some(x) = &plant.excursion {
                 s.plant.excursion = x.clone();
@@ -202,17 +240,52 @@ pub fn apply(plant: &PlantSection, model: &ModelSection, base: Option<&Equations
     if let Some(z) = &plant.equilibrium_state {
         setup.equilibrium_state = Some(z.clone());
     }
-    if let Some(u) = plant.equilibrium_input {
-        if !u.is_finite() {
-            bail!("invalid [plant] equilibrium_input = {u}: must be finite");
+    let m = setup.plant.inputs.len();
+    let input_list = setup.plant.inputs.join(", ");
+    match &plant.equilibrium_input {
+        Some(NumberOrList::One(u)) if m == 1 => setup.equilibrium_input = vec![*u],
+        Some(NumberOrList::One(u)) => bail!(
+            "invalid [plant] equilibrium_input = {}: the plant has {m} inputs ({input_list}): give a list of {m} values",
+            crate::config::short(*u)
+        ),
+        Some(NumberOrList::Many(u)) if u.len() == m => setup.equilibrium_input = u.clone(),
+        Some(NumberOrList::Many(u)) => {
+            bail!("invalid [plant] equilibrium_input: {} values for {m} inputs ({input_list})", u.len())
         }
-        setup.equilibrium_input = u;
+        None if setup.equilibrium_input.len() != m => setup.equilibrium_input = vec![0.0; m],
+        None => {}
     }
-    if let Some(u) = &plant.output_unit {
-        setup.output_unit = u.clone();
+    if let Some(bad) = setup.equilibrium_input.iter().find(|u| !u.is_finite()) {
+        bail!("invalid [plant] equilibrium_input = {bad}: must be finite");
     }
-    if let Some(u) = &plant.input_unit {
-        setup.input_unit = u.clone();
+    let outputs = setup.plant.outputs.len();
+    for (one, list, value, values, count) in [
+        ("output_unit", "output_units", &plant.output_unit, &plant.output_units, outputs),
+        ("input_unit", "input_units", &plant.input_unit, &plant.input_units, m),
+    ] {
+        let (unit, units) = if one == "output_unit" {
+            (&mut setup.output_unit, &mut setup.output_units)
+        } else {
+            (&mut setup.input_unit, &mut setup.input_units)
+        };
+        match (value, values) {
+            (Some(_), Some(_)) => bail!("[plant] {one} and [plant] {list} are both given: give one"),
+            (Some(_), None) if count != 1 => {
+                bail!("[plant] {one} is for one {}; this plant has {count}: give {list} = [..]", &one[..one.len() - 5])
+            }
+            (Some(u), None) => {
+                *unit = u.clone();
+                units.clear();
+            }
+            (None, Some(list_values)) if list_values.len() != count => {
+                bail!("invalid [plant] {list}: {} units for {count} entries", list_values.len())
+            }
+            (None, Some(list_values)) => {
+                *unit = list_values.first().cloned().unwrap_or_default();
+                *units = if count == 1 { Vec::new() } else { list_values.clone() };
+            }
+            (None, None) => {}
+        }
     }
     // [model]: whole equations, or the plant's with parameter overrides.
     let model_form = form_of(
@@ -229,12 +302,31 @@ pub fn apply(plant: &PlantSection, model: &ModelSection, base: Option<&Equations
             form,
             parameters: setup.plant.parameters.clone(),
             disturbance: None,
-            output: model.output.clone().unwrap_or_else(|| setup.plant.output.clone()),
+            inputs: model.inputs.clone().unwrap_or_else(|| setup.plant.inputs.clone()),
+            outputs: outputs_of("model", &model.output, &model.outputs)?.unwrap_or_else(|| setup.plant.outputs.clone()),
+            output_names: setup.plant.output_names.clone(),
             excursion: setup.plant.excursion.clone(),
         };
         setup.model_has_own_equations = true;
-    } else if model.output.is_some() {
-        bail!("[model] output is only taken with whole model equations (coordinates, ... or states, ...)");
+        if setup.model.inputs != setup.plant.inputs {
+            bail!(
+                "invalid [model] inputs = [{}]: the model's inputs must be the plant's ([{}])",
+                setup.model.inputs.join(", "),
+                input_list
+            );
+        }
+    } else if model.output.is_some() || model.outputs.is_some() || model.inputs.is_some() {
+        bail!(
+            "[model] output, outputs and inputs are only taken with whole model equations (coordinates, ... or \
+             states, ...)"
+        );
+    }
+    if setup.plant.outputs.len() != m {
+        bail!(
+            "invalid [plant] outputs: {} tracked outputs for {m} inputs ({input_list}): give as many inputs as \
+             outputs",
+            setup.plant.outputs.len()
+        );
     }
     if let Some(p) = &model.parameters {
         for (name, value) in p {
@@ -261,18 +353,62 @@ pub fn apply(plant: &PlantSection, model: &ModelSection, base: Option<&Equations
             bail!("invalid [plant] {key}: {} must be finite with |.| <= 1e6", crate::config::short(*bad));
         }
     }
-    if !(setup.equilibrium_input.is_finite() && setup.equilibrium_input.abs() <= 1e6) {
-        bail!(
-            "invalid [plant] equilibrium_input = {}: must be finite with |.| <= 1e6",
-            crate::config::short(setup.equilibrium_input)
-        );
+    if let Some(bad) = setup.equilibrium_input.iter().find(|u| !(u.is_finite() && u.abs() <= 1e6)) {
+        bail!("invalid [plant] equilibrium_input = {}: must be finite with |.| <= 1e6", crate::config::short(*bad));
     }
     Ok(setup)
+}
+
+/// Parses `[controller] output_poles` for the tracked outputs of `spec`: for one output a list
+/// ([`parse_output_poles`]); for several a table by output name, each value such a list (every output
+/// listed, no other name).
+pub fn parse_output_pole_lists(value: &toml::Value, spec: &EquationsSpec) -> Result<Vec<Vec<Complex64>>> {
+    let names = spec.resolved_output_names();
+    match value {
+        toml::Value::Array(list) if names.len() == 1 => Ok(vec![parse_poles("output_poles", list)?]),
+        toml::Value::Table(table) if names.len() > 1 => {
+            if let Some(unknown) = table.keys().find(|k| !names.contains(k)) {
+                bail!(
+                    "invalid [controller] output_poles.{unknown}: no tracked output {unknown:?} (the outputs: {})",
+                    names.join(", ")
+                );
+            }
+            names
+                .iter()
+                .map(|name| match table.get(name) {
+                    Some(toml::Value::Array(list)) => parse_poles(&format!("output_poles.{name}"), list),
+                    Some(other) => bail!(
+                        "invalid [controller] output_poles.{name}: a {} where a list of poles belongs",
+                        other.type_str()
+                    ),
+                    None => bail!(
+                        "[controller] output_poles.{name} is missing: the table needs a list for every output ({})",
+                        names.join(", ")
+                    ),
+                })
+                .collect()
+        }
+        other if names.len() == 1 => {
+            bail!("invalid [controller] output_poles: a {} where a list of poles belongs", other.type_str())
+        }
+        other => bail!(
+            "invalid [controller] output_poles: a {} where a table of pole lists by output name belongs ({} \
+             outputs: e.g. output_poles = {{ {} }})",
+            other.type_str(),
+            names.len(),
+            names.iter().map(|n| format!("{n} = [-2.0]")).collect::<Vec<_>>().join(", ")
+        ),
+    }
 }
 
 /// Parses `[controller] output_poles`: real numbers, or `[re, im]` pairs (a complex pole and its conjugate
 /// must both be listed).
 pub fn parse_output_poles(values: &[toml::Value]) -> Result<Vec<Complex64>> {
+    parse_poles("output_poles", values)
+}
+
+/// [`parse_output_poles`] with `key` in the messages.
+fn parse_poles(key: &str, values: &[toml::Value]) -> Result<Vec<Complex64>> {
     let number = |v: &toml::Value| v.as_float().or_else(|| v.as_integer().map(|i| i as f64));
     let poles: Vec<Complex64> = values
         .iter()
@@ -280,11 +416,11 @@ pub fn parse_output_poles(values: &[toml::Value]) -> Result<Vec<Complex64>> {
         .map(|(i, v)| match v {
             toml::Value::Array(pair) if pair.len() == 2 => match (number(&pair[0]), number(&pair[1])) {
                 (Some(re), Some(im)) => Ok(Complex64::new(re, im)),
-                _ => bail!("invalid [controller] output_poles[{i}]: a pair [re, im] must hold two numbers"),
+                _ => bail!("invalid [controller] {key}[{i}]: a pair [re, im] must hold two numbers"),
             },
             other => number(other).map(|re| Complex64::new(re, 0.0)).with_context(|| {
                 format!(
-                    "invalid [controller] output_poles[{i}]: a {} where a number or a pair [re, im] belongs",
+                    "invalid [controller] {key}[{i}]: a {} where a number or a pair [re, im] belongs",
                     other.type_str()
                 )
             }),
@@ -293,7 +429,7 @@ pub fn parse_output_poles(values: &[toml::Value]) -> Result<Vec<Complex64>> {
     let (lo, hi) = nmp_ilc::design::RATE_RANGE;
     if let Some((i, p)) = poles.iter().enumerate().find(|(_, p)| !(p.re < 0.0 && (lo..=hi).contains(&p.norm()))) {
         bail!(
-            "invalid [controller] output_poles[{i}] = {} + {}i: must have Re < 0 and a magnitude in [1e-6, 1e6] 1/s",
+            "invalid [controller] {key}[{i}] = {} + {}i: must have Re < 0 and a magnitude in [1e-6, 1e6] 1/s",
             crate::config::short(p.re),
             crate::config::short(p.im)
         );
@@ -301,12 +437,8 @@ pub fn parse_output_poles(values: &[toml::Value]) -> Result<Vec<Complex64>> {
     Ok(poles)
 }
 
-/// The plant and model compiled, and the general experiment built from the setup's other sections.
-pub fn experiment(
-    eq: &EquationsSetup,
-    shared: &nmp_ilc::CartPoleExperiment,
-) -> Result<GeneralExperiment<EquationsPlant, EquationsPlant>> {
-    let plant = EquationsPlant::new(&eq.plant, "plant", true)?;
+/// The model compiled and checked against the setup: `(model, z_eq)`.
+fn model_and_equilibrium(eq: &EquationsSetup) -> Result<(EquationsPlant, Vec<f64>)> {
     let model = EquationsPlant::new(&eq.model, "model", false)?;
     let n = nmp_ilc::SmoothPlant::state_dim(&model);
     let equilibrium_state = eq.equilibrium_state.clone().unwrap_or_else(|| vec![0.0; n]);
@@ -323,23 +455,80 @@ pub fn experiment(
     if let Some(bad) = eq.initial_state.iter().chain(&equilibrium_state).find(|v| !v.is_finite()) {
         bail!("invalid [plant] initial_state or equilibrium_state: {bad} is not finite");
     }
-    let output_poles = match &eq.output_poles {
-        Some(p) => p.clone(),
-        None => {
-            let lin = linearize(&model, &equilibrium_state, eq.equilibrium_input)
-                .with_context(|| "[plant] equations linearized at equilibrium_state, equilibrium_input")?;
-            let r = relative_degree(&lin.a, &lin.b, &lin.c_p)
-                .with_context(|| format!("[plant] output = {:?} (of the model)", eq.model.output))?;
-            vec![Complex64::new(-shared.controller.c0, 0.0); r - 1]
-        }
+    let m = eq.model.inputs.len();
+    if eq.equilibrium_input.len() != m {
+        bail!("invalid [plant] equilibrium_input: {} values for {m} inputs", eq.equilibrium_input.len());
+    }
+    Ok((model, equilibrium_state))
+}
+
+/// The output poles: `[controller] output_poles`, or per output r_i - 1 roots at -c0 (r_i of the model's
+/// linearization).
+fn output_pole_lists(
+    eq: &EquationsSetup,
+    model: &EquationsPlant,
+    equilibrium_state: &[f64],
+    c0: f64,
+) -> Result<Vec<Vec<Complex64>>> {
+    if let Some(p) = &eq.output_poles {
+        return Ok(p.clone());
+    }
+    let lin = linearize(model, equilibrium_state, &eq.equilibrium_input)
+        .with_context(|| "[plant] equations linearized at equilibrium_state, equilibrium_input")?;
+    let degrees = if eq.model.outputs.len() == 1 {
+        vec![
+            relative_degree(&lin.a, &lin.b, &lin.c_p)
+                .with_context(|| format!("[plant] output = {:?} (of the model)", eq.model.outputs[0]))?,
+        ]
+    } else {
+        relative_degrees(&lin.a, &lin.b, &lin.c_p)
+            .with_context(|| format!("[plant] outputs = [{}] (of the model)", eq.model.outputs.join(", ")))?
     };
+    Ok(degrees.iter().map(|&r| vec![Complex64::new(-c0, 0.0); r.saturating_sub(1)]).collect())
+}
+
+/// The square controller of a (multi-input) equations setup on its nominal model
+/// ([`GeneralController::square`]): the equations, the equilibrium and the design checked.
+pub fn square_controller(
+    eq: &EquationsSetup,
+    shared: &nmp_ilc::CartPoleExperiment,
+) -> Result<GeneralController<EquationsPlant>> {
+    EquationsPlant::new(&eq.plant, "plant", true)?;
+    let (model, equilibrium_state) = model_and_equilibrium(eq)?;
+    let poles = output_pole_lists(eq, &model, &equilibrium_state, shared.controller.c0)?;
+    Ok(GeneralController::square(
+        model,
+        equilibrium_state,
+        eq.equilibrium_input.clone(),
+        &poles,
+        shared.controller.rho,
+    )?)
+}
+
+/// The plant and model compiled, and the general experiment built from the setup's other sections (a
+/// single-input plant: the learning runs one channel).
+pub fn experiment(
+    eq: &EquationsSetup,
+    shared: &nmp_ilc::CartPoleExperiment,
+) -> Result<GeneralExperiment<EquationsPlant, EquationsPlant>> {
+    let plant = EquationsPlant::new(&eq.plant, "plant", true)?;
+    let m = eq.plant.inputs.len();
+    if m != 1 {
+        bail!(
+            "[plant] has {m} inputs ({}): a multi-input plant cannot be run yet (the learning runs one channel); \
+             `nmp-ilc config` and the design take it",
+            eq.plant.inputs.join(", ")
+        );
+    }
+    let (model, equilibrium_state) = model_and_equilibrium(eq)?;
+    let mut output_poles = output_pole_lists(eq, &model, &equilibrium_state, shared.controller.c0)?;
     Ok(GeneralExperiment {
         plant,
         model,
         initial_state: eq.initial_state.clone(),
         equilibrium_state,
-        equilibrium_input: eq.equilibrium_input,
-        output_poles,
+        equilibrium_input: eq.equilibrium_input[0],
+        output_poles: output_poles.swap_remove(0),
         rho: shared.controller.rho,
         learning_gain: shared.controller.learning_gain,
         wait_periods: shared.controller.wait_periods,
@@ -389,11 +578,28 @@ pub fn to_toml(eq: &EquationsSetup) -> String {
             toml_strings(d)
         ));
     }
-    out.push_str(&format!("output = {:?}                     # the tracked output\n", p.output));
-    if !eq.output_unit.is_empty() {
+    let multi = p.inputs.len() > 1 || p.outputs.len() > 1;
+    if multi || p.inputs != ["u"] {
+        out.push_str(&format!("inputs = {}\n", toml_strings(&p.inputs)));
+    }
+    if let [one] = p.outputs.as_slice()
+        && !multi
+    {
+        out.push_str(&format!("output = {one:?}                     # the tracked output\n"));
+    } else {
+        out.push_str(&format!("outputs = {}   # the tracked outputs, one per input\n", toml_strings(&p.outputs)));
+    }
+    if !p.output_names.is_empty() {
+        out.push_str(&format!("output_names = {}\n", toml_strings(&p.output_names)));
+    }
+    if !eq.output_units.is_empty() {
+        out.push_str(&format!("output_units = {}\n", toml_strings(&eq.output_units)));
+    } else if !eq.output_unit.is_empty() {
         out.push_str(&format!("output_unit = {:?}\n", eq.output_unit));
     }
-    if !eq.input_unit.is_empty() {
+    if !eq.input_units.is_empty() {
+        out.push_str(&format!("input_units = {}\n", toml_strings(&eq.input_units)));
+    } else if !eq.input_unit.is_empty() {
         out.push_str(&format!("input_unit = {:?}\n", eq.input_unit));
     }
     out.push_str(&format!(
@@ -404,11 +610,17 @@ pub fn to_toml(eq: &EquationsSetup) -> String {
     if let Some(z) = &eq.equilibrium_state {
         out.push_str(&format!("equilibrium_state = {}\n", toml_numbers(z)));
     }
-    out.push_str(&format!("equilibrium_input = {:?}\n", eq.equilibrium_input));
+    match eq.equilibrium_input.as_slice() {
+        [one] if !multi => out.push_str(&format!("equilibrium_input = {one:?}\n")),
+        many => out.push_str(&format!("equilibrium_input = {}\n", toml_numbers(many))),
+    }
     out.push_str("\n[model]                          # the controller's nominal model (no disturbance, no t)\n");
     if eq.model_has_own_equations {
         out.push_str(&toml_form(&eq.model.form));
-        out.push_str(&format!("output = {:?}\n", eq.model.output));
+        match eq.model.outputs.as_slice() {
+            [one] if !multi => out.push_str(&format!("output = {one:?}\n")),
+            many => out.push_str(&format!("outputs = {}\n", toml_strings(many))),
+        }
     }
     let overrides: Vec<(String, f64)> = eq
         .model
@@ -431,6 +643,12 @@ pub fn poles_toml(poles: &[Complex64]) -> String {
         .map(|p| if p.im == 0.0 { format!("{:?}", p.re) } else { format!("[{:?}, {:?}]", p.re, p.im) })
         .collect();
     format!("[{}]", items.join(", "))
+}
+
+/// Per-output pole lists as a TOML table by output name (`[controller] output_poles` for several outputs).
+pub fn pole_lists_toml(lists: &[Vec<Complex64>], names: &[String]) -> String {
+    let items: Vec<String> = names.iter().zip(lists).map(|(n, p)| format!("{n} = {}", poles_toml(p))).collect();
+    format!("{{ {} }}", items.join(", "))
 }
 
 /// The equations presets as TOML over the paper preset's controller, reference and simulation.

@@ -177,7 +177,7 @@ pub fn plant_on(setup: &Setup, e: &CartPoleExperiment) -> Result<RigPlant<Box<dy
         None => (Box::new(e.simulated_plant()?), 0.0),
         Some(eq) => {
             let g = crate::equations::experiment(eq, e)?;
-            (Box::new(g.simulated_plant()?), g.controller()?.equilibrium_input())
+            (Box::new(g.simulated_plant()?), g.controller()?.equilibrium_input()[0])
         }
     };
     Ok(RigPlant::new(plant, setup.rig.clone(), &rate_pairs(setup), e.simulation.step_s, u_eq)?)

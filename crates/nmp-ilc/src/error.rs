@@ -414,6 +414,22 @@ pub enum Error {
         /// b0, its value at the equilibrium.
         nominal: f64,
     },
+    /// The determinant of the decoupling matrix of the redefined outputs, `det D(z)` (`D_ij = L_(g_j)
+    /// L_f^(r_i-1) h_i`), vanished or changed sign against the design's: the outputs cannot be controlled
+    /// independently there (m > 1; for one input see [`Error::RelativeDegreeLost`]).
+    #[error(
+        "det D(z) = {determinant:e}, the determinant of the input gain matrix of y (the decoupling matrix), \
+         vanished or changed sign at t = {t_s:.3} s (det D = {nominal:e} at the equilibrium): the outputs \
+         cannot be decoupled there"
+    )]
+    DecouplingLost {
+        /// Time \[s\].
+        t_s: f64,
+        /// det D(z) at that state.
+        determinant: f64,
+        /// det D at the equilibrium (the design's).
+        nominal: f64,
+    },
     /// The sampled (zero-order hold) closed loop of the nominal design is not stable at this step.
     #[error(
         "the sampled closed loop (input held over each step of {step_s} s) has spectral radius {spectral_radius} >= 1: \

@@ -34,12 +34,12 @@ impl SmoothPlant for CartPoleParameters {
         NAMES.iter().map(|s| s.to_string()).collect()
     }
 
-    fn vector_field<S: Scalar>(&self, _t_s: f64, z: &[S], u: S, dz: &mut [S], _ws: &mut Workspace<S>) -> Result<()> {
-        eq2(self, z, u, dz);
+    fn vector_field<S: Scalar>(&self, _t_s: f64, z: &[S], u: &[S], dz: &mut [S], _ws: &mut Workspace<S>) -> Result<()> {
+        eq2(self, z, u[0], dz);
         Ok(())
     }
 
-    fn tracked_output<S: Scalar>(&self, z: &[S], _ws: &mut Workspace<S>) -> S {
+    fn tracked_output<S: Scalar>(&self, _index: usize, z: &[S], _ws: &mut Workspace<S>) -> S {
         z[0]
     }
 
@@ -66,17 +66,17 @@ impl SmoothPlant for CartPole {
         NAMES.iter().map(|s| s.to_string()).collect()
     }
 
-    fn vector_field<S: Scalar>(&self, t_s: f64, z: &[S], u: S, dz: &mut [S], _ws: &mut Workspace<S>) -> Result<()> {
+    fn vector_field<S: Scalar>(&self, t_s: f64, z: &[S], u: &[S], dz: &mut [S], _ws: &mut Workspace<S>) -> Result<()> {
         let fr = self.friction();
         let v = z[1];
         let coulomb = if fr.smoothing_m_s() > 0.0 { (v / S::constant(fr.smoothing_m_s())).tanh() } else { v.sign() };
         let friction = S::constant(fr.coulomb_n()) * coulomb + S::constant(fr.viscous_n_s_per_m()) * v;
-        let force = u + S::constant(self.disturbance().force_n(t_s)) - friction;
+        let force = u[0] + S::constant(self.disturbance().force_n(t_s)) - friction;
         eq2(self.parameters(), z, force, dz);
         Ok(())
     }
 
-    fn tracked_output<S: Scalar>(&self, z: &[S], _ws: &mut Workspace<S>) -> S {
+    fn tracked_output<S: Scalar>(&self, _index: usize, z: &[S], _ws: &mut Workspace<S>) -> S {
         z[0]
     }
 
@@ -112,7 +112,7 @@ mod tests {
         for (i, z) in [[0.1, -0.2, 0.3, 0.4], [0.0, 0.3, -0.5, 1.0], [1.0, -0.01, 0.05, -2.0]].iter().enumerate() {
             let t = 0.37 * i as f64;
             let mut dz = [0.0; 4];
-            plant.vector_field(t, z, 1.3, &mut dz, &mut ws).unwrap();
+            plant.vector_field(t, z, &[1.3], &mut dz, &mut ws).unwrap();
             let want = Plant::derivative(&plant, t, &Vector4::from(*z), 1.3);
             for k in 0..4 {
                 assert_relative_eq!(dz[k], want[k], max_relative = 1e-14, epsilon = 1e-15);

@@ -55,13 +55,13 @@ impl<M: SmoothPlant> SampledGeneralFeedback<M> {
         let n = samples_per_period(reference.period_s(), settings.step_s)?;
         positive("max_excursion", settings.max_excursion)?;
         let h = settings.step_s;
-        let r = controller.relative_degree();
+        let r = controller.relative_degrees()[0];
         let mut derivatives = vec![0.0; r];
         let (mut reference_position, mut reference_output) = (Vec::with_capacity(n), Vec::with_capacity(n));
         for i in 0..n {
             reference_derivatives(reference, i as f64 * h, &mut derivatives)?;
             reference_position.push(derivatives[0]);
-            reference_output.push(controller.desired_output(&derivatives));
+            reference_output.push(controller.desired_output(0, &derivatives));
         }
         let excursion_name = controller.model().excursion_name();
         Ok(Self {
@@ -111,18 +111,20 @@ impl<M: SmoothPlant> SampledController for SampledGeneralFeedback<M> {
         }
         let excursion = self.controller.model().excursion(z, &mut self.workspace);
         check_region(t, z, excursion, self.max_excursion, &self.excursion_name)?;
-        let u = self.controller.control(z, v);
-        let y = self.controller.redefined_output(z).map_err(|e| e.at_time(t))?;
+        let mut u = 0.0;
+        self.controller.control(z, &[v], std::slice::from_mut(&mut u));
+        let mut y = 0.0;
+        self.controller.redefined_outputs(z, std::slice::from_mut(&mut y)).map_err(|e| e.at_time(t))?;
         if sample.is_multiple_of(INPUT_GAIN_CHECK_SAMPLES as u64) {
-            self.controller.check_input_gain(t, z, u)?;
+            self.controller.check_decoupling(t, z, std::slice::from_ref(&u))?;
         }
         let i = (sample % self.reference_output.len() as u64) as usize;
-        let p = self.controller.model().tracked_output(z, &mut self.workspace);
+        let p = self.controller.model().tracked_output(0, z, &mut self.workspace);
         Ok(Sample {
             control: u,
             demanded: u,
             output_error: y - self.reference_output[i],
-            tracking_error: p - self.controller.equilibrium_output() - self.reference_position[i],
+            tracking_error: p - self.controller.equilibrium_outputs()[0] - self.reference_position[i],
             excursion,
         })
     }
@@ -194,6 +196,7 @@ impl<P: SmoothPlant> SimulatedSmoothPlant<P> {
         let n = self.state.len();
         let [k1, k2, k3, k4] = &mut self.stages;
         let (plant, ws, z, trial) = (&self.plant, &mut self.workspace, &mut self.state, &mut self.trial);
+        let u = std::slice::from_ref(&u);
         plant.vector_field(t_s, z, u, k1, ws)?;
         for i in 0..n {
             trial[i] = z[i] + 0.5 * h * k1[i];
@@ -275,7 +278,7 @@ impl<P: SmoothPlant, M: SmoothPlant> GeneralClosedLoop<P, M> {
         let mut ws = Workspace::default();
         let z0 = plant.state().to_vec();
         plant.plant().vector_field(0.0, &z0, controller.equilibrium_input(), &mut dz, &mut ws)?;
-        controller.redefined_output(&z0)?;
+        controller.redefined_outputs(&z0, &mut [0.0])?;
         let mut feedback = SampledGeneralFeedback::new(controller, reference, &settings)?;
         // The initial state inside the design region.
         let excursion = plant.plant().excursion(&z0, &mut ws);

@@ -1,35 +1,45 @@
-//! The general design applied to a nonlinear plant: `u = u_eq + K (z - z_eq) + v` with K of
-//! [`LinearDesign`] on the nominal model's linearization, and the redefined output
-//! `y(z) = sum_k a_k p^(k)(z)` from the exact Lie derivatives of the nominal model.
+//! The general design applied to a nonlinear square plant (m inputs, m tracked outputs; m = 1 the
+//! single-input case): `u = u_eq + K (z - z_eq) + v` with K (m x n) of [`LinearDesign`] on the nominal
+//! model's linearization, and the redefined outputs `y_i(z) = sum_k a_ik p_i^(k)(z)` from the exact Lie
+//! derivatives of the nominal model.
 
+use nalgebra::DMatrix;
 use num_complex::Complex64;
 
 use super::{Linearization, OutputDerivatives, SmoothPlant, linearize};
 use crate::error::{Error, Result};
-use crate::linear::{DesignSpec, LinearDesign};
+use crate::linear::{DesignSpec, LinearDesign, SquareDesignSpec};
 
 /// The controller side of a general plant: the nominal model, its equilibrium, its linearization and
-/// design, and what the loop evaluates at every sample (the control and the redefined output).
+/// design, and what the loop evaluates at every sample (the control and the redefined outputs).
+///
+/// Units: z, u, p in the model's own units; `v` and `u` in input units; `y_i` in units of `p_i / s^(r_i-1)`
+/// (the output polynomial is monic in the highest derivative).
 #[derive(Debug, Clone)]
 pub struct GeneralController<M> {
     model: M,
     equilibrium_state: Vec<f64>,
-    equilibrium_input: f64,
-    equilibrium_output: f64,
+    equilibrium_input: Vec<f64>,
+    equilibrium_output: Vec<f64>,
     linearization: Linearization,
     design: LinearDesign,
+    /// K row-major (m x n).
     gain: Vec<f64>,
-    coefficients: Vec<f64>,
+    relative_degrees: Vec<usize>,
+    /// Per output `[a_i0, .., a_i(r_i-2), 1]`.
+    coefficients: Vec<Vec<f64>>,
     derivatives: OutputDerivatives,
+    decoupling: Vec<f64>,
 }
 
 impl<M: SmoothPlant> GeneralController<M> {
-    /// Linearizes `model` at `(equilibrium_state, equilibrium_input)` and designs K for the redefined output
-    /// with roots `output_poles` (r - 1 of them; empty: r - 1 roots at `-c0` must be given by the caller)
-    /// and the learning-map pole `rho` [1/s].
+    /// The single-input controller: linearizes `model` at `(equilibrium_state, equilibrium_input)` and
+    /// designs K for the redefined output with roots `output_poles` (r - 1 of them; empty: r - 1 roots at
+    /// `-c0` must be given by the caller) and the learning-map pole `rho` [1/s] ([`LinearDesign::new`]).
     ///
     /// # Errors
-    /// [`Error::NotAnEquilibrium`]; the design's errors ([`LinearDesign::new`]); the model's errors.
+    /// [`Error::InvalidParameter`] (`equilibrium_input`) if not finite; [`Error::NotAnEquilibrium`]; the
+    /// design's errors ([`LinearDesign::new`]); the model's errors.
     pub fn new(
         model: M,
         equilibrium_state: Vec<f64>,
@@ -38,15 +48,61 @@ impl<M: SmoothPlant> GeneralController<M> {
         rho: f64,
     ) -> Result<Self> {
         crate::error::finite("equilibrium_input", equilibrium_input)?;
-        let linearization = linearize(&model, &equilibrium_state, equilibrium_input)?;
+        let linearization = linearize(&model, &equilibrium_state, &[equilibrium_input])?;
         let spec = DesignSpec { output_poles: output_poles.to_vec(), rho };
         let design = LinearDesign::new(&linearization.a, &linearization.b, &linearization.c_p, &spec)?;
-        let gain: Vec<f64> = design.gain().iter().copied().collect();
-        let mut coefficients: Vec<f64> = design.output_coefficients().to_vec();
-        coefficients.push(1.0);
+        Ok(Self::with_design(model, equilibrium_state, vec![equilibrium_input], linearization, design))
+    }
+
+    /// The square controller (m inputs, m tracked outputs): linearizes `model` at
+    /// `(equilibrium_state, equilibrium_input)` (m values) and designs K (m x n) with, per tracked output i,
+    /// the `r_i - 1` roots `output_poles[i]` of its output polynomial and the learning-map pole `rho` [1/s]
+    /// ([`LinearDesign::square`]). For m = 1 the design equals [`GeneralController::new`]'s.
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] (`equilibrium_input`) for a non-finite value; [`Error::NotAnEquilibrium`];
+    /// [`Error::InvalidEquations`] for an input of the wrong length; the design's errors
+    /// ([`Error::NonSquarePlant`], [`Error::SingularDecoupling`], ...); the model's errors.
+    pub fn square(
+        model: M,
+        equilibrium_state: Vec<f64>,
+        equilibrium_input: Vec<f64>,
+        output_poles: &[Vec<Complex64>],
+        rho: f64,
+    ) -> Result<Self> {
+        for &u in &equilibrium_input {
+            crate::error::finite("equilibrium_input", u)?;
+        }
+        let linearization = linearize(&model, &equilibrium_state, &equilibrium_input)?;
+        let spec = SquareDesignSpec { output_poles: output_poles.to_vec(), rho };
+        let design = LinearDesign::square(&linearization.a, &linearization.b, &linearization.c_p, &spec)?;
+        Ok(Self::with_design(model, equilibrium_state, equilibrium_input, linearization, design))
+    }
+
+    fn with_design(
+        model: M,
+        equilibrium_state: Vec<f64>,
+        equilibrium_input: Vec<f64>,
+        linearization: Linearization,
+        design: LinearDesign,
+    ) -> Self {
+        let k = design.gains();
+        let gain: Vec<f64> = (0..k.nrows()).flat_map(|i| (0..k.ncols()).map(move |j| k[(i, j)])).collect();
+        let coefficients: Vec<Vec<f64>> = design
+            .output_coefficient_lists()
+            .iter()
+            .map(|a| {
+                let mut a = a.clone();
+                a.push(1.0);
+                a
+            })
+            .collect();
+        let relative_degrees = design.relative_degrees().to_vec();
         let mut ws = super::Workspace::<f64>::default();
-        let equilibrium_output = model.tracked_output(&equilibrium_state, &mut ws);
-        Ok(Self {
+        let equilibrium_output =
+            (0..model.output_dim()).map(|o| model.tracked_output(o, &equilibrium_state, &mut ws)).collect();
+        let m = equilibrium_input.len();
+        Self {
             model,
             equilibrium_state,
             equilibrium_input,
@@ -54,9 +110,11 @@ impl<M: SmoothPlant> GeneralController<M> {
             linearization,
             design,
             gain,
+            relative_degrees,
             coefficients,
             derivatives: OutputDerivatives::default(),
-        })
+            decoupling: vec![0.0; m * m],
+        }
     }
 
     /// The nominal model.
@@ -74,82 +132,121 @@ impl<M: SmoothPlant> GeneralController<M> {
         &self.linearization
     }
 
+    /// m, the number of inputs (equal to the number of tracked outputs).
+    pub fn inputs(&self) -> usize {
+        self.equilibrium_input.len()
+    }
+
+    /// m, the number of tracked (and redefined) outputs.
+    pub fn outputs(&self) -> usize {
+        self.coefficients.len()
+    }
+
     /// z_eq.
     pub fn equilibrium_state(&self) -> &[f64] {
         &self.equilibrium_state
     }
 
-    /// u_eq.
-    pub fn equilibrium_input(&self) -> f64 {
-        self.equilibrium_input
+    /// u_eq (m values, input units).
+    pub fn equilibrium_input(&self) -> &[f64] {
+        &self.equilibrium_input
     }
 
-    /// p(z_eq): the reference is about this output.
-    pub fn equilibrium_output(&self) -> f64 {
-        self.equilibrium_output
+    /// `p_i(z_eq)` per tracked output: the references are about these.
+    pub fn equilibrium_outputs(&self) -> &[f64] {
+        &self.equilibrium_output
     }
 
-    /// The relative degree r of the tracked output.
-    pub fn relative_degree(&self) -> usize {
-        self.coefficients.len()
+    /// The relative degrees `r_i`, one per tracked output.
+    pub fn relative_degrees(&self) -> &[usize] {
+        &self.relative_degrees
     }
 
-    /// `[a_0, .., a_(r-2), 1]`: `y = sum_k a_k p^(k)`.
-    pub fn output_coefficients(&self) -> &[f64] {
-        &self.coefficients
+    /// `[a_i0, .., a_i(r_i-2), 1]` of output i: `y_i = sum_k a_ik p_i^(k)`.
+    pub fn output_coefficients(&self, output: usize) -> &[f64] {
+        &self.coefficients[output]
     }
 
-    /// K on z (deviations from z_eq).
+    /// K on z (deviations from z_eq), row-major m x n (input units per state unit).
     pub fn gain(&self) -> &[f64] {
         &self.gain
     }
 
-    /// `u = u_eq + K (z - z_eq) + v`.
-    #[inline]
-    pub fn control(&self, z: &[f64], v: f64) -> f64 {
-        let mut u = self.equilibrium_input + v;
-        for ((k, zi), ze) in self.gain.iter().zip(z).zip(&self.equilibrium_state) {
-            u += k * (zi - ze);
-        }
-        u
+    /// K as a matrix (m x n).
+    pub fn gains(&self) -> &DMatrix<f64> {
+        self.design.gains()
     }
 
-    /// The redefined output `y(z) = sum_(k < r) a_k p^(k)(z)` with the exact Lie derivatives of the nominal
-    /// model and `p^(0) = p(z) - p(z_eq)`.
+    /// `u = u_eq + K (z - z_eq) + v` into `u` (m values; `v` m values).
+    #[inline]
+    pub fn control(&self, z: &[f64], v: &[f64], u: &mut [f64]) {
+        let n = self.equilibrium_state.len();
+        for (i, ((ui, vi), ue)) in u.iter_mut().zip(v).zip(&self.equilibrium_input).enumerate() {
+            let mut acc = ue + vi;
+            for ((k, zi), ze) in self.gain[i * n..(i + 1) * n].iter().zip(z).zip(&self.equilibrium_state) {
+                acc += k * (zi - ze);
+            }
+            *ui = acc;
+        }
+    }
+
+    /// The redefined outputs `y_i(z) = sum_(k < r_i) a_ik p_i^(k)(z)` into `y` (m values) with the exact Lie
+    /// derivatives of the nominal model and `p_i^(0) = p_i(z) - p_i(z_eq)`.
     ///
     /// # Errors
     /// The model's errors (a singular mass matrix).
-    pub fn redefined_output(&mut self, z: &[f64]) -> Result<f64> {
-        let r = self.coefficients.len();
-        let d = self.derivatives.at(&self.model, 0.0, z, self.equilibrium_input, r - 1)?;
-        let mut y = -self.coefficients[0] * self.equilibrium_output;
-        for (a, p) in self.coefficients.iter().zip(d) {
-            y += a * p;
+    pub fn redefined_outputs(&mut self, z: &[f64], y: &mut [f64]) -> Result<()> {
+        let order = self.relative_degrees.iter().copied().max().unwrap_or(1) - 1;
+        let d = self.derivatives.at(&self.model, 0.0, z, &self.equilibrium_input, order)?;
+        for (i, (yi, a)) in y.iter_mut().zip(&self.coefficients).enumerate() {
+            let mut acc = -a[0] * self.equilibrium_output[i];
+            for (a, p) in a.iter().zip(&d[i * (order + 1)..]) {
+                acc += a * p;
+            }
+            *yi = acc;
         }
-        Ok(y)
+        Ok(())
     }
 
-    /// The input gain of y at z, `L_g L_f^(r-1) h` of the nominal model (b0 at the equilibrium).
+    /// The decoupling (input gain) matrix of y at `(z, u)`, `D(z)_ij = L_(g_j) L_f^(r_i-1) h_i` of the
+    /// nominal model, row-major m x m (the design's `D = C_y B` at the equilibrium; b0 for m = 1).
     ///
     /// # Errors
     /// The model's errors.
-    pub fn input_gain(&mut self, z: &[f64], u: f64) -> Result<f64> {
-        let r = self.coefficients.len();
-        self.derivatives.input_gain(&self.model, 0.0, z, u, r)
+    pub fn decoupling_at(&mut self, z: &[f64], u: &[f64]) -> Result<&[f64]> {
+        let mut d = std::mem::take(&mut self.decoupling);
+        let result = self.derivatives.decoupling(&self.model, 0.0, z, u, &self.relative_degrees, &mut d);
+        self.decoupling = d;
+        result.map(|()| self.decoupling.as_slice())
     }
 
-    /// The desired redefined output `y_d = sum_k a_k p_d^(k)` from `[p_d, p_d', .., p_d^(r-1)]` (about the
-    /// equilibrium output).
-    pub fn desired_output(&self, reference_derivatives: &[f64]) -> f64 {
-        self.coefficients.iter().zip(reference_derivatives).map(|(a, p)| a * p).sum()
+    /// The desired redefined output of output i, `y_d,i = sum_k a_ik p_d,i^(k)`, from
+    /// `[p_d,i, p_d,i', .., p_d,i^(r_i-1)]` (about the equilibrium output).
+    pub fn desired_output(&self, output: usize, reference_derivatives: &[f64]) -> f64 {
+        self.coefficients[output].iter().zip(reference_derivatives).map(|(a, p)| a * p).sum()
     }
 
-    /// Checks the nominal input gain at z has the sign of b0 and at least `1e-6 |b0|`.
-    pub(crate) fn check_input_gain(&mut self, t_s: f64, z: &[f64], u: f64) -> Result<()> {
-        let b0 = self.design.b0();
-        let gain = self.input_gain(z, u)?;
-        if gain * b0.signum() <= 1e-6 * b0.abs() || gain.is_nan() {
-            return Err(Error::RelativeDegreeLost { t_s, gain, nominal: b0 });
+    /// Checks the nominal decoupling matrix at z keeps its design: for m = 1 the input gain has the sign of
+    /// b0 and at least `1e-6 |b0|`; for m > 1 `det D(z)` has the sign of the design's `det D` and at least
+    /// `1e-6 |det D|`.
+    ///
+    /// # Errors
+    /// [`Error::RelativeDegreeLost`] (m = 1), [`Error::DecouplingLost`] (m > 1); the model's errors.
+    pub fn check_decoupling(&mut self, t_s: f64, z: &[f64], u: &[f64]) -> Result<()> {
+        let m = self.inputs();
+        if m == 1 {
+            let b0 = self.design.b0();
+            let gain = self.decoupling_at(z, u)?[0];
+            if gain * b0.signum() <= 1e-6 * b0.abs() || gain.is_nan() {
+                return Err(Error::RelativeDegreeLost { t_s, gain, nominal: b0 });
+            }
+            return Ok(());
+        }
+        let nominal = self.design.decoupling().determinant();
+        let d = self.decoupling_at(z, u)?;
+        let determinant = DMatrix::from_row_slice(m, m, d).determinant();
+        if determinant * nominal.signum() <= 1e-6 * nominal.abs() || determinant.is_nan() {
+            return Err(Error::DecouplingLost { t_s, determinant, nominal });
         }
         Ok(())
     }

@@ -1,4 +1,5 @@
-//! Plants from text: `M(q) q'' = F(q, q', u)` (+ a disturbance in the true plant) or `z' = f(z, u)`, each
+//! Plants from text: `M(q) q'' = F(q, q', u)` (+ a disturbance in the true plant) or `z' = f(z, u)`, with
+//! m named inputs `u` and m tracked outputs `p = h(q)` (or `h(z)`), each
 //! entry an expression compiled once into one shared tape ([`Program`]) and evaluated without parsing or
 //! allocation per step.
 
@@ -13,7 +14,7 @@ pub const MAX_STATES: usize = 64;
 /// The structure of a plant's equations.
 #[derive(Debug, Clone, PartialEq)]
 pub enum EquationsForm {
-    /// `M(q) q'' = F(q, q', u)`, state `[q, q']`.
+    /// `M(q) q'' = F(q, q', u)`, state `[q, q']` (u: the inputs by name).
     MassMatrix {
         /// Generalized coordinates q (`coordinates`).
         coordinates: Vec<String>,
@@ -42,8 +43,13 @@ pub struct EquationsSpec {
     pub parameters: Vec<(String, f64)>,
     /// Added to the forces (or derivatives) in the TRUE plant only; may use `t`.
     pub disturbance: Option<Vec<String>>,
-    /// The tracked output: an expression of the coordinates (or of the states in the first-order form).
-    pub output: String,
+    /// The input names, in order (`["u"]` for one input); distinct, none a state, `t`, `pi` or a parameter.
+    pub inputs: Vec<String>,
+    /// The tracked outputs, as many as inputs: expressions of the coordinates (or of the states in the
+    /// first-order form).
+    pub outputs: Vec<String>,
+    /// Names of the tracked outputs; empty: resolved by [`EquationsSpec::resolved_output_names`].
+    pub output_names: Vec<String>,
     /// Quantities whose magnitude bounds the design region.
     pub excursion: Vec<String>,
 }
@@ -71,9 +77,34 @@ impl EquationsSpec {
                 (s("g"), sigma.gravity_m_s2),
             ],
             disturbance: None,
-            output: s("x"),
+            inputs: vec![s("u")],
+            outputs: vec![s("x")],
+            output_names: Vec::new(),
             excursion: vec![s("theta")],
         }
+    }
+
+    /// The output names: `output_names` if given, else per output the expression itself where it is a plain
+    /// name (e.g. `x`), else `y1`, `y2`, .. by position (`p` for a single output that is not a plain name).
+    pub fn resolved_output_names(&self) -> Vec<String> {
+        if !self.output_names.is_empty() {
+            return self.output_names.clone();
+        }
+        let m = self.outputs.len();
+        self.outputs
+            .iter()
+            .enumerate()
+            .map(|(i, o)| {
+                let o = o.trim();
+                if is_name(o) {
+                    o.to_string()
+                } else if m == 1 {
+                    "p".to_string()
+                } else {
+                    format!("y{}", i + 1)
+                }
+            })
+            .collect()
     }
 
     /// The state names, coordinates then velocities (or the first-order states).
@@ -117,6 +148,8 @@ impl EquationsSpec {
 #[derive(Debug, Clone)]
 pub struct EquationsPlant {
     names: Vec<String>,
+    inputs: Vec<String>,
+    output_names: Vec<String>,
     coordinates: Option<usize>,
     rate_pairs: Vec<(usize, usize)>,
     dynamics: Program,
@@ -124,6 +157,13 @@ pub struct EquationsPlant {
     output: Program,
     excursion: Option<Program>,
     excursion_name: String,
+}
+
+/// A plain name: a letter or `_`, then letters, digits or `_`.
+fn is_name(s: &str) -> bool {
+    let mut chars = s.chars();
+    chars.next().is_some_and(|c| c.is_ascii_alphabetic() || c == '_')
+        && chars.all(|c| c.is_ascii_alphanumeric() || c == '_')
 }
 
 fn invalid(key: String, message: impl Into<String>) -> Error {
@@ -136,7 +176,9 @@ impl EquationsPlant {
     ///
     /// # Errors
     /// [`Error::Expression`] for a syntax error or an unknown name (with the key and the column);
-    /// [`Error::InvalidEquations`] for wrong sizes, a reserved or repeated state name, or `t` in the model.
+    /// [`Error::InvalidEquations`] for wrong sizes, a reserved or repeated state name, bad or colliding input
+    /// names (`inputs`), as many outputs as inputs not given (`outputs`), repeated output names
+    /// (`output_names`), or `t` in the model.
     pub fn new(spec: &EquationsSpec, section: &str, true_plant: bool) -> Result<Self> {
         let names = spec.state_names();
         let n = names.len();
@@ -148,13 +190,56 @@ impl EquationsPlant {
         if n == 0 || n > MAX_STATES {
             return Err(invalid(format!("{section}.{names_key}"), format!("{n} states: must be 1 ..= {MAX_STATES}")));
         }
-        for reserved in ["u", "t", "pi"] {
+        for reserved in spec.inputs.iter().map(String::as_str).chain(["t", "pi"]) {
             if names.iter().any(|s| s == reserved) {
                 return Err(invalid(format!("{section}.{names_key}"), format!("{reserved:?} is reserved")));
             }
         }
+        let m = spec.inputs.len();
+        if m == 0 || m > MAX_STATES {
+            return Err(invalid(format!("{section}.inputs"), format!("{m} inputs: must be 1 ..= {MAX_STATES}")));
+        }
+        for (i, name) in spec.inputs.iter().enumerate() {
+            if !is_name(name) || name == "t" || name == "pi" {
+                return Err(invalid(
+                    format!("{section}.inputs"),
+                    format!("{name:?} is not a valid input name (a letter or _, then letters, digits, _; not t or pi)"),
+                ));
+            }
+            if spec.inputs[..i].contains(name) {
+                return Err(invalid(format!("{section}.inputs"), format!("{name:?} is given twice")));
+            }
+            if spec.parameters.iter().any(|(p, _)| p == name) {
+                return Err(invalid(format!("{section}.inputs"), format!("{name:?} is also a parameter")));
+            }
+        }
+        if spec.outputs.len() != m {
+            return Err(invalid(
+                format!("{section}.outputs"),
+                format!(
+                    "has {} tracked outputs, the plant has {m} inputs ({}): a square plant needs as many of each",
+                    spec.outputs.len(),
+                    spec.inputs.join(", ")
+                ),
+            ));
+        }
+        let output_names = spec.resolved_output_names();
+        if output_names.len() != m {
+            return Err(invalid(
+                format!("{section}.output_names"),
+                format!("has {} names for {m} outputs", output_names.len()),
+            ));
+        }
+        for (i, name) in output_names.iter().enumerate() {
+            if output_names[..i].contains(name) {
+                return Err(invalid(
+                    format!("{section}.output_names"),
+                    format!("{name:?} names two outputs: the names must be distinct"),
+                ));
+            }
+        }
         let mut variables = names.clone();
-        variables.push("u".into());
+        variables.extend(spec.inputs.iter().cloned());
         variables.push("t".into());
         let mut outputs: Vec<(String, String)> = Vec::new();
         let (coordinates, rows) = match &spec.form {
@@ -244,11 +329,13 @@ impl EquationsPlant {
             Some(nq) => names[..nq].to_vec(),
             None => names.clone(),
         };
-        let output = Program::compile(
-            &[(format!("{section}.output"), spec.output.clone())],
-            &output_variables,
-            &spec.parameters,
-        )?;
+        // One output's key is `output` (as the config writes it), several are `outputs[i]`.
+        let output_texts: Vec<(String, String)> = if m == 1 {
+            vec![(format!("{section}.output"), spec.outputs[0].clone())]
+        } else {
+            spec.outputs.iter().enumerate().map(|(i, o)| (format!("{section}.outputs[{i}]"), o.clone())).collect()
+        };
+        let output = Program::compile(&output_texts, &output_variables, &spec.parameters)?;
         let excursion = if spec.excursion.is_empty() {
             None
         } else {
@@ -266,7 +353,18 @@ impl EquationsPlant {
             many => format!("max of {}", many.join(", ")),
         };
         let rate_pairs = coordinates.map_or(Vec::new(), |nq| (0..nq).map(|i| (i, nq + i)).collect());
-        Ok(Self { names, coordinates, rate_pairs, dynamics, has_disturbance, output, excursion, excursion_name })
+        Ok(Self {
+            names,
+            inputs: spec.inputs.clone(),
+            output_names,
+            coordinates,
+            rate_pairs,
+            dynamics,
+            has_disturbance,
+            output,
+            excursion,
+            excursion_name,
+        })
     }
 
     /// The number of equations (coordinates, or states in the first-order form).
@@ -339,16 +437,34 @@ impl SmoothPlant for EquationsPlant {
         self.names.clone()
     }
 
-    fn vector_field<S: Scalar>(&self, t_s: f64, z: &[S], u: S, dz: &mut [S], ws: &mut Workspace<S>) -> Result<()> {
-        let n = self.names.len();
-        if ws.variables.len() != n + 2 {
-            ws.variables.resize(n + 2, S::constant(0.0));
+    fn input_dim(&self) -> usize {
+        self.inputs.len()
+    }
+
+    fn output_dim(&self) -> usize {
+        self.output_names.len()
+    }
+
+    fn input_names(&self) -> Vec<String> {
+        self.inputs.clone()
+    }
+
+    fn output_names(&self) -> Vec<String> {
+        self.output_names.clone()
+    }
+
+    fn vector_field<S: Scalar>(&self, t_s: f64, z: &[S], u: &[S], dz: &mut [S], ws: &mut Workspace<S>) -> Result<()> {
+        let (n, m) = (self.names.len(), self.inputs.len());
+        if ws.variables.len() != n + m + 1 {
+            ws.variables.resize(n + m + 1, S::constant(0.0));
         }
         for (v, &x) in ws.variables.iter_mut().zip(&z[..n]) {
             *v = x;
         }
-        ws.variables[n] = u;
-        ws.variables[n + 1] = S::constant(t_s);
+        for (v, &x) in ws.variables[n..n + m].iter_mut().zip(u) {
+            *v = x;
+        }
+        ws.variables[n + m] = S::constant(t_s);
         if ws.values.len() != self.dynamics.outputs() {
             ws.values.resize(self.dynamics.outputs(), S::constant(0.0));
         }
@@ -379,11 +495,11 @@ impl SmoothPlant for EquationsPlant {
         Ok(())
     }
 
-    fn tracked_output<S: Scalar>(&self, z: &[S], ws: &mut Workspace<S>) -> S {
-        let k = self.output.variables();
-        ws.values.resize(1, S::constant(0.0));
-        self.output.eval(&z[..k], &mut ws.tape, &mut ws.values[..1]);
-        ws.values[0]
+    fn tracked_output<S: Scalar>(&self, index: usize, z: &[S], ws: &mut Workspace<S>) -> S {
+        let (k, m) = (self.output.variables(), self.output_names.len());
+        ws.values.resize(m, S::constant(0.0));
+        self.output.eval(&z[..k], &mut ws.tape, &mut ws.values[..m]);
+        ws.values.get(index).copied().unwrap_or(S::constant(f64::NAN))
     }
 
     fn excursion(&self, z: &[f64], ws: &mut Workspace<f64>) -> f64 {
@@ -420,7 +536,7 @@ mod tests {
         let mut ws = Workspace::default();
         for z in [[0.1, 0.3, -0.2, 0.4], [0.0, -0.5, 0.3, 1.0]] {
             let mut dz = [0.0; 4];
-            plant.vector_field(0.0, &z, 1.3, &mut dz, &mut ws).unwrap();
+            plant.vector_field(0.0, &z, &[1.3], &mut dz, &mut ws).unwrap();
             // eq. (2) on [x, x', theta, theta'].
             let want = sigma.vector_field(&nalgebra::Vector4::new(z[0], z[2], z[1], z[3]), 1.3);
             assert_relative_eq!(dz[2], want[1], max_relative = 1e-13);
@@ -437,8 +553,8 @@ mod tests {
         let model = EquationsPlant::new(&spec, "model", false).unwrap();
         let mut ws = Workspace::default();
         let (mut a, mut b) = ([0.0; 4], [0.0; 4]);
-        truth.vector_field(0.25, &[0.0; 4], 0.0, &mut a, &mut ws).unwrap();
-        model.vector_field(0.25, &[0.0; 4], 0.0, &mut b, &mut ws).unwrap();
+        truth.vector_field(0.25, &[0.0; 4], &[0.0], &mut a, &mut ws).unwrap();
+        model.vector_field(0.25, &[0.0; 4], &[0.0], &mut b, &mut ws).unwrap();
         assert_relative_eq!(a[2], 0.5 / 1.378, max_relative = 1e-12);
         assert_relative_eq!(b[2], 0.0);
         let mut bad = spec.clone();
@@ -464,7 +580,7 @@ mod tests {
         let err = EquationsPlant::new(&spec, "plant", true).unwrap_err().to_string();
         assert!(err.contains("m_q") && err.contains("plant.mass_matrix[0][0]"), "{err}");
         let mut spec = cart_pole_spec();
-        spec.output = "x_dot".into();
+        spec.outputs = vec!["x_dot".into()];
         let err = EquationsPlant::new(&spec, "plant", true).unwrap_err().to_string();
         assert!(err.contains("plant.output"), "{err}");
     }
@@ -477,7 +593,7 @@ mod tests {
         }
         let plant = EquationsPlant::new(&spec, "model", false).unwrap();
         let mut dz = [0.0; 4];
-        let err = plant.vector_field(0.5, &[0.0; 4], 0.0, &mut dz, &mut Workspace::default()).unwrap_err();
+        let err = plant.vector_field(0.5, &[0.0; 4], &[0.0], &mut dz, &mut Workspace::default()).unwrap_err();
         assert!(matches!(err, Error::SingularMassMatrix { .. }), "{err}");
     }
 }

@@ -1,4 +1,5 @@
-//! General single-input plants given by their equations of motion (the paper's method generalised).
+//! General square plants (m inputs, m tracked outputs; m = 1 the paper's case) given by their equations of
+//! motion (the paper's method generalised).
 //!
 //! A plant is its vector field `z' = f(t, z, u)` and its tracked output `p = h(z)`, written once, generic
 //! over the [`Scalar`] so that every derivative the design needs is exact (Taylor-mode automatic
@@ -10,7 +11,8 @@
 //! - [`SmoothPlant`]: the trait a plant implements (dynamics only); [`EquationsPlant`] builds one from text
 //!   (`M(q) q'' = F(q, q', u)` or `z' = f(z, u)`), and the cart-pole of eq. (2) implements it in Rust;
 //! - [`linearize`]: `(A, B, C_p)` at an equilibrium, exactly;
-//! - [`OutputDerivatives`]: `p, p', .., p^(K)` at a state, exactly, and the input gain `L_g L_f^(r-1) h`;
+//! - [`OutputDerivatives`]: `p_o, p_o', .., p_o^(K)` of every output at a state, exactly, and the decoupling
+//!   matrix `D(z)_ij = L_(g_j) L_f^(r_i-1) h_i` (the input gain `L_g L_f^(r-1) h` for one input);
 //! - [`GeneralController`]: the general design of [`crate::linear`] applied to the nonlinear plant:
 //!   `u = u_eq + K (z - z_eq) + v`, `e_y = y(z) - y_d`;
 //! - [`GeneralClosedLoop`]: the true plant under that controller, RK4 with the input held between samples;
@@ -44,7 +46,8 @@ pub struct Workspace<S> {
     pub values: Vec<S>,
 }
 
-/// A single-input plant given by its dynamics, generic over the scalar so that its derivatives are exact.
+/// A square plant (m inputs, m tracked outputs; m = 1 the single-input case) given by its dynamics, generic
+/// over the scalar so that its derivatives are exact.
 ///
 /// Implement [`SmoothPlant::vector_field`] and [`SmoothPlant::tracked_output`] once with `S: Scalar`
 /// arithmetic (`S::constant`, `+ - * /`, `sin`, ...): the crate evaluates them on `f64` to simulate and on
@@ -56,7 +59,30 @@ pub trait SmoothPlant: Clone + Send + Sync {
     /// Names of the states, in order (for messages, CSV headers and the external-plant protocol).
     fn state_names(&self) -> Vec<String>;
 
-    /// `dz = f(t, z, u)`.
+    /// Number of inputs m (1 by default); `u` of [`SmoothPlant::vector_field`] has this many values.
+    fn input_dim(&self) -> usize {
+        1
+    }
+
+    /// Number of tracked outputs (1 by default); a design needs as many as inputs.
+    fn output_dim(&self) -> usize {
+        1
+    }
+
+    /// Names of the inputs, in order: `["u"]` for one, `u1, u2, ..` for more (by default).
+    fn input_names(&self) -> Vec<String> {
+        default_names("u", self.input_dim())
+    }
+
+    /// Names of the tracked outputs, in order: `["p"]` for one, `y1, y2, ..` for more (by default).
+    fn output_names(&self) -> Vec<String> {
+        match self.output_dim() {
+            1 => vec!["p".to_string()],
+            m => default_names("y", m),
+        }
+    }
+
+    /// `dz = f(t, z, u)`, `u` the [`SmoothPlant::input_dim`] inputs.
     ///
     /// # Errors
     /// [`Error::SingularMassMatrix`] (with `t_s`) where the plant's mass matrix is singular.
@@ -64,13 +90,13 @@ pub trait SmoothPlant: Clone + Send + Sync {
         &self,
         t_s: f64,
         z: &[S],
-        u: S,
+        u: &[S],
         dz: &mut [S],
         workspace: &mut Workspace<S>,
     ) -> Result<()>;
 
-    /// The tracked (physical) output `p = h(z)`.
-    fn tracked_output<S: Scalar>(&self, z: &[S], workspace: &mut Workspace<S>) -> S;
+    /// The tracked (physical) output `p_index = h_index(z)`, `index < output_dim()`.
+    fn tracked_output<S: Scalar>(&self, index: usize, z: &[S], workspace: &mut Workspace<S>) -> S;
 
     /// The magnitude that bounds the design region (largest |excursion| of the plant's listed quantities);
     /// 0 if none.
@@ -84,7 +110,7 @@ pub trait SmoothPlant: Clone + Send + Sync {
     }
 
     /// Pairs `(i, j)` of states with `z_i' = z_j` exactly (a coordinate and its rate), for a plant whose
-    /// [`SmoothPlant::tracked_output`] depends on such coordinates `z_i` only (mechanical plants): the exact
+    /// [`SmoothPlant::tracked_output`]s depend on such coordinates `z_i` only (mechanical plants): the exact
     /// Lie derivatives then need one evaluation of `f` fewer (none for relative degree 2). Empty (the
     /// default): no such structure is assumed.
     fn rate_pairs(&self) -> &[(usize, usize)] {
@@ -92,24 +118,33 @@ pub trait SmoothPlant: Clone + Send + Sync {
     }
 }
 
+/// `["u"]` for one, else `u1, u2, ..` (with `stem` for `u`).
+fn default_names(stem: &str, count: usize) -> Vec<String> {
+    match count {
+        1 => vec![stem.to_string()],
+        m => (1..=m).map(|i| format!("{stem}{i}")).collect(),
+    }
+}
+
 /// The linearization of a plant at an equilibrium: `z' = A z + B u`, `p = C_p z` (deviations).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Linearization {
-    /// A = df/dz.
+    /// A = df/dz (n x n).
     pub a: DMatrix<f64>,
-    /// B = df/du (n x 1).
+    /// B = df/du (n x m).
     pub b: DMatrix<f64>,
-    /// C_p = dh/dz (1 x n).
+    /// C_p = dh/dz (one row per tracked output, n columns).
     pub c_p: DMatrix<f64>,
 }
 
 /// Exact linearization of `plant` at `(z_eq, u_eq)` (first-order jets), after checking it is an
-/// equilibrium: `|f_i(z_eq, u_eq)| <= 1e-8 (1 + sum_j |A_ij z_eq_j| + |B_i u_eq|)`.
+/// equilibrium: `|f_i(z_eq, u_eq)| <= 1e-8 (1 + sum_j |A_ij z_eq_j| + sum_j |B_ij u_eq_j|)`.
 ///
 /// # Errors
 /// [`Error::NotAnEquilibrium`] naming the state whose rate is not zero; [`Error::InvalidEquations`] for a
-/// state of the wrong length or non-finite derivatives; the plant's own errors.
-pub fn linearize<P: SmoothPlant>(plant: &P, z_eq: &[f64], u_eq: f64) -> Result<Linearization> {
+/// state or input of the wrong length (`equilibrium_state`, `equilibrium_input`) or non-finite derivatives;
+/// the plant's own errors.
+pub fn linearize<P: SmoothPlant>(plant: &P, z_eq: &[f64], u_eq: &[f64]) -> Result<Linearization> {
     linearize_at(plant, z_eq, u_eq, 0.0, true)
 }
 
@@ -122,33 +157,50 @@ pub fn linearize<P: SmoothPlant>(plant: &P, z_eq: &[f64], u_eq: f64) -> Result<L
 pub fn linearize_at<P: SmoothPlant>(
     plant: &P,
     z_eq: &[f64],
-    u_eq: f64,
+    u_eq: &[f64],
     t_s: f64,
     check_equilibrium: bool,
 ) -> Result<Linearization> {
     let n = plant.state_dim();
+    let (m, outputs) = (plant.input_dim(), plant.output_dim());
     if z_eq.len() != n {
         return Err(Error::InvalidEquations {
             key: "equilibrium_state".into(),
             message: format!("has {} values, the plant has {n} states", z_eq.len()),
         });
     }
+    if u_eq.len() != m {
+        return Err(Error::InvalidEquations {
+            key: "equilibrium_input".into(),
+            message: format!("has {} values, the plant has {m} inputs", u_eq.len()),
+        });
+    }
     let mut ws = Workspace::<Jet>::default();
     let mut z: Vec<Jet> = z_eq.iter().map(|&v| Jet::constant(v)).collect();
+    let mut u: Vec<Jet> = u_eq.iter().map(|&v| Jet::constant(v)).collect();
     let mut dz = vec![Jet::constant(0.0); n];
     let mut a = DMatrix::zeros(n, n);
-    let mut c_p = DMatrix::zeros(1, n);
+    let mut c_p = DMatrix::zeros(outputs, n);
     for j in 0..n {
         z[j] = Jet::variable(z_eq[j], 1);
-        plant.vector_field(t_s, &z, Jet::constant(u_eq), &mut dz, &mut ws)?;
+        plant.vector_field(t_s, &z, &u, &mut dz, &mut ws)?;
         for i in 0..n {
             a[(i, j)] = dz[i].coefficient(1);
         }
-        c_p[(0, j)] = plant.tracked_output(&z, &mut ws).coefficient(1);
+        for o in 0..outputs {
+            c_p[(o, j)] = plant.tracked_output(o, &z, &mut ws).coefficient(1);
+        }
         z[j] = Jet::constant(z_eq[j]);
     }
-    plant.vector_field(t_s, &z, Jet::variable(u_eq, 1), &mut dz, &mut ws)?;
-    let b = DMatrix::from_iterator(n, 1, dz.iter().map(|d| d.coefficient(1)));
+    let mut b = DMatrix::zeros(n, m);
+    for j in 0..m {
+        u[j] = Jet::variable(u_eq[j], 1);
+        plant.vector_field(t_s, &z, &u, &mut dz, &mut ws)?;
+        for i in 0..n {
+            b[(i, j)] = dz[i].coefficient(1);
+        }
+        u[j] = Jet::constant(u_eq[j]);
+    }
     if !(a.iter().all(|v| v.is_finite()) && b.iter().all(|v| v.is_finite()) && c_p.iter().all(|v| v.is_finite())) {
         return Err(Error::InvalidEquations {
             key: "equilibrium_state".into(),
@@ -157,8 +209,11 @@ pub fn linearize_at<P: SmoothPlant>(
     }
     let names = plant.state_names();
     for i in (0..n).filter(|_| check_equilibrium) {
+        // The rate at the equilibrium (the last evaluation had only an input perturbed: value unchanged).
         let residual = dz[i].value();
-        let scale = 1.0 + (0..n).map(|j| (a[(i, j)] * z_eq[j]).abs()).sum::<f64>() + (b[(i, 0)] * u_eq).abs();
+        let scale = 1.0
+            + (0..n).map(|j| (a[(i, j)] * z_eq[j]).abs()).sum::<f64>()
+            + (0..m).map(|j| (b[(i, j)] * u_eq[j]).abs()).sum::<f64>();
         if residual.abs() > 1e-8 * scale || residual.is_nan() {
             return Err(Error::NotAnEquilibrium {
                 state: names.get(i).cloned().unwrap_or_else(|| format!("z{}", i + 1)),
@@ -169,14 +224,17 @@ pub fn linearize_at<P: SmoothPlant>(
     Ok(Linearization { a, b, c_p })
 }
 
-/// Exact time derivatives `p, p', .., p^(K)` of the tracked output along the plant's flow with the input
-/// held, by Taylor-mode differentiation of the flow: with `z(tau) = sum_k z_k tau^k`, `z_(k+1) =
-/// f_k / (k + 1)` where `f_k` is the k-th Taylor coefficient of `f(z(tau), u)`, and `p^(k) = k! h_k`.
-/// For `k < r` (the relative degree) they do not depend on the input: `p^(k) = L_f^k h`.
+/// Exact time derivatives `p_o, p_o', .., p_o^(K)` of every tracked output along the plant's flow with the
+/// input held, by Taylor-mode differentiation of the flow (one flow for all outputs): with
+/// `z(tau) = sum_k z_k tau^k`, `z_(k+1) = f_k / (k + 1)` where `f_k` is the k-th Taylor coefficient of
+/// `f(z(tau), u)`, and `p_o^(k) = k! h_o,k`. For `k < r_o` (the relative degree of output o) they do not
+/// depend on the input: `p_o^(k) = L_f^k h_o`.
 #[derive(Debug, Clone, Default)]
 pub struct OutputDerivatives {
     z: Vec<Jet>,
     dz: Vec<Jet>,
+    u: Vec<Jet>,
+    perturbed: Vec<f64>,
     workspace: Workspace<Jet>,
     out: Vec<f64>,
 }
@@ -185,11 +243,13 @@ pub struct OutputDerivatives {
 pub const MAX_OUTPUT_DERIVATIVE: usize = JET_CAPACITY - 1;
 
 impl OutputDerivatives {
-    /// `[p, p', .., p^(order)]` at state `z` with input `u` held (`order <= 7`).
+    /// The derivatives of all tracked outputs at state `z` with the inputs `u` held (`order <= 7`), laid out
+    /// output by output: `out[o * (order + 1) + k] = p_o^(k)` (units of p_o per s^k). For one output,
+    /// `[p, p', .., p^(order)]`.
     ///
     /// # Errors
     /// [`Error::InvalidParameter`] (`relative_degree`) above [`MAX_OUTPUT_DERIVATIVE`]; the plant's errors.
-    pub fn at<P: SmoothPlant>(&mut self, plant: &P, t_s: f64, z: &[f64], u: f64, order: usize) -> Result<&[f64]> {
+    pub fn at<P: SmoothPlant>(&mut self, plant: &P, t_s: f64, z: &[f64], u: &[f64], order: usize) -> Result<&[f64]> {
         if order > MAX_OUTPUT_DERIVATIVE {
             return Err(Error::InvalidParameter {
                 name: "relative_degree",
@@ -201,7 +261,9 @@ impl OutputDerivatives {
         self.z.clear();
         self.z.extend(z.iter().map(|&v| Jet::constant(v)));
         self.dz.resize(n, Jet::constant(0.0));
-        let u = Jet::constant(u);
+        self.u.clear();
+        self.u.extend(u.iter().map(|&v| Jet::constant(v)));
+        let u = &self.u;
         let pairs = plant.rate_pairs();
         if !pairs.is_empty() && pairs.iter().all(|&(q, v)| q < n && v < n && q != v) {
             // q_(k+1) = v_k / (k + 1) for the pairs; the other states from f: order - 1 evaluations of f.
@@ -227,35 +289,72 @@ impl OutputDerivatives {
                 }
             }
         }
-        let p = plant.tracked_output(&self.z, &mut self.workspace);
         self.out.clear();
-        let mut factorial = 1.0;
-        for k in 0..=order {
-            if k > 0 {
-                factorial *= k as f64;
+        for o in 0..plant.output_dim() {
+            let p = plant.tracked_output(o, &self.z, &mut self.workspace);
+            let mut factorial = 1.0;
+            for k in 0..=order {
+                if k > 0 {
+                    factorial *= k as f64;
+                }
+                self.out.push(factorial * p.coefficient(k));
             }
-            self.out.push(factorial * p.coefficient(k));
         }
         Ok(&self.out)
     }
 
-    /// The input gain of the redefined output, `d y' / d u = d p^(r) / d u = L_g L_f^(r-1) h` at `z`
-    /// (central difference in u over `±1e-3 (1 + |u|)`: exact up to rounding for a plant affine in u).
+    /// The decoupling (input gain) matrix of the redefined outputs at z,
+    /// `D(z)_ij = d y_i' / d u_j = d p_i^(r_i) / d u_j = L_(g_j) L_f^(r_i - 1) h_i`, row-major into `d`
+    /// (m x m, `relative_degrees` one per output): central differences in u_j over `±1e-3 (1 + |u_j|)`
+    /// (exact up to rounding for a plant affine in u). For one input, `d[0]` is `L_g L_f^(r-1) h`.
     ///
     /// # Errors
-    /// As [`OutputDerivatives::at`].
-    pub fn input_gain<P: SmoothPlant>(
+    /// [`Error::InvalidParameter`] (`relative_degrees`) for a count other than the plant's outputs or `d`
+    /// of the wrong size; as [`OutputDerivatives::at`].
+    pub fn decoupling<P: SmoothPlant>(
         &mut self,
         plant: &P,
         t_s: f64,
         z: &[f64],
-        u: f64,
-        relative_degree: usize,
-    ) -> Result<f64> {
-        let delta = 1e-3 * (1.0 + u.abs());
-        let plus = self.at(plant, t_s, z, u + delta, relative_degree)?[relative_degree];
-        let minus = self.at(plant, t_s, z, u - delta, relative_degree)?[relative_degree];
-        Ok((plus - minus) / (2.0 * delta))
+        u: &[f64],
+        relative_degrees: &[usize],
+        d: &mut [f64],
+    ) -> Result<()> {
+        let (m, outputs) = (u.len(), relative_degrees.len());
+        if outputs != plant.output_dim() || d.len() != outputs * m {
+            return Err(Error::InvalidParameter {
+                name: "relative_degrees",
+                value: outputs as f64,
+                requirement: "one relative degree per tracked output, and an m x m decoupling matrix",
+            });
+        }
+        let order = relative_degrees.iter().copied().max().unwrap_or(0);
+        let mut perturbed = std::mem::take(&mut self.perturbed);
+        perturbed.clear();
+        perturbed.extend_from_slice(u);
+        let mut result = Ok(());
+        for j in 0..m {
+            let delta = 1e-3 * (1.0 + u[j].abs());
+            perturbed[j] = u[j] + delta;
+            if let Err(e) = self.at(plant, t_s, z, &perturbed, order) {
+                result = Err(e);
+                break;
+            }
+            for (i, &r) in relative_degrees.iter().enumerate() {
+                d[i * m + j] = self.out[i * (order + 1) + r];
+            }
+            perturbed[j] = u[j] - delta;
+            if let Err(e) = self.at(plant, t_s, z, &perturbed, order) {
+                result = Err(e);
+                break;
+            }
+            for (i, &r) in relative_degrees.iter().enumerate() {
+                d[i * m + j] = (d[i * m + j] - self.out[i * (order + 1) + r]) / (2.0 * delta);
+            }
+            perturbed[j] = u[j];
+        }
+        self.perturbed = perturbed;
+        result
     }
 }
 
@@ -268,14 +367,14 @@ mod tests {
     #[test]
     fn cart_pole_linearization_matches_the_closed_form() {
         let sigma = CartPoleParameters::PAPER;
-        let lin = linearize(&sigma, &[0.0; 4], 0.0).unwrap();
+        let lin = linearize(&sigma, &[0.0; 4], &[0.0]).unwrap();
         let (mc, mp, g, l) = (1.378, 0.051, 9.81, 0.352);
         assert_relative_eq!(lin.a[(1, 2)], -mp * g / mc, max_relative = 1e-14);
         assert_relative_eq!(lin.a[(3, 2)], (mc + mp) * g / (l * mc), max_relative = 1e-14);
         assert_relative_eq!(lin.b[(1, 0)], 1.0 / mc, max_relative = 1e-14);
         assert_relative_eq!(lin.b[(3, 0)], -1.0 / (l * mc), max_relative = 1e-14);
         assert_relative_eq!(lin.c_p[(0, 0)], 1.0);
-        assert!(matches!(linearize(&sigma, &[0.0, 0.0, 0.3, 0.0], 0.0), Err(Error::NotAnEquilibrium { .. })));
+        assert!(matches!(linearize(&sigma, &[0.0, 0.0, 0.3, 0.0], &[0.0]), Err(Error::NotAnEquilibrium { .. })));
     }
 
     /// The cart-pole without its rate pairs: the generic Taylor path.
@@ -289,11 +388,11 @@ mod tests {
         fn state_names(&self) -> Vec<String> {
             SmoothPlant::state_names(&self.0)
         }
-        fn vector_field<S: Scalar>(&self, t: f64, z: &[S], u: S, dz: &mut [S], ws: &mut Workspace<S>) -> Result<()> {
+        fn vector_field<S: Scalar>(&self, t: f64, z: &[S], u: &[S], dz: &mut [S], ws: &mut Workspace<S>) -> Result<()> {
             SmoothPlant::vector_field(&self.0, t, z, u, dz, ws)
         }
-        fn tracked_output<S: Scalar>(&self, z: &[S], ws: &mut Workspace<S>) -> S {
-            SmoothPlant::tracked_output(&self.0, z, ws)
+        fn tracked_output<S: Scalar>(&self, index: usize, z: &[S], ws: &mut Workspace<S>) -> S {
+            SmoothPlant::tracked_output(&self.0, index, z, ws)
         }
     }
 
@@ -302,8 +401,8 @@ mod tests {
         let sigma = CartPoleParameters::PAPER;
         let (mut a, mut b) = (OutputDerivatives::default(), OutputDerivatives::default());
         for z in [[0.1, -0.2, 0.3, 0.4], [-0.5, 1.0, -0.2, 2.0]] {
-            let fast = a.at(&sigma, 0.0, &z, 0.3, 5).unwrap().to_vec();
-            let slow = b.at(&NoPairs(sigma), 0.0, &z, 0.3, 5).unwrap().to_vec();
+            let fast = a.at(&sigma, 0.0, &z, &[0.3], 5).unwrap().to_vec();
+            let slow = b.at(&NoPairs(sigma), 0.0, &z, &[0.3], 5).unwrap().to_vec();
             for (x, y) in fast.iter().zip(&slow) {
                 assert_relative_eq!(x, y, max_relative = 1e-12, epsilon = 1e-12);
             }
@@ -317,7 +416,7 @@ mod tests {
         let z = [0.1, -0.2, 0.3, 0.4];
         let u = 0.7;
         let mut d = OutputDerivatives::default();
-        let got = d.at(&sigma, 0.0, &z, u, 3).unwrap().to_vec();
+        let got = d.at(&sigma, 0.0, &z, &[u], 3).unwrap().to_vec();
         let zv = nalgebra::Vector4::from(z);
         let f = sigma.vector_field(&zv, u);
         assert_relative_eq!(got[0], 0.1);
@@ -328,7 +427,8 @@ mod tests {
         let fm = sigma.vector_field(&(zv - f * h), u);
         assert_relative_eq!(got[3], (fp[1] - fm[1]) / (2.0 * h), max_relative = 1e-7);
         // The input gain of p'' is 1 / (m_c + m_p sin^2 theta).
-        let g = d.input_gain(&sigma, 0.0, &z, u, 2).unwrap();
-        assert_relative_eq!(g, 1.0 / (1.378 + 0.051 * 0.3f64.sin().powi(2)), max_relative = 1e-9);
+        let mut g = [0.0];
+        d.decoupling(&sigma, 0.0, &z, &[u], &[2], &mut g).unwrap();
+        assert_relative_eq!(g[0], 1.0 / (1.378 + 0.051 * 0.3f64.sin().powi(2)), max_relative = 1e-9);
     }
 }
