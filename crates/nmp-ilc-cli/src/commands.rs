@@ -161,7 +161,7 @@ pub fn design_summary(setup: &Setup) -> Result<DesignSummary> {
             let c = g.controller()?;
             let eq = setup.equations.as_deref().context("equations setup")?;
             Ok(DesignSummary {
-                output: eq.plant.output.clone(),
+                output: eq.plant.outputs.join(", "),
                 output_unit: eq.output_unit.clone(),
                 input_unit: eq.input_unit.clone(),
                 ..general(c.design(), nmp_ilc::SmoothPlant::state_names(&g.model))
@@ -193,14 +193,18 @@ pub fn design_summary(setup: &Setup) -> Result<DesignSummary> {
 pub fn plant_labels(setup: &Setup) -> Option<output::history::PlantLabels> {
     setup.equations.as_deref().map(|eq| output::history::PlantLabels {
         state_names: eq.plant.state_names(),
-        output: eq.plant.output.clone(),
+        output: eq.plant.outputs.join(", "),
         output_unit: eq.output_unit.clone(),
         input_unit: eq.input_unit.clone(),
         excursion: eq.plant.excursion.join(", "),
-        output_names: vec![eq.plant.output.clone()],
-        input_names: vec!["u".into()],
-        output_units: vec![eq.output_unit.clone()],
-        input_units: vec![eq.input_unit.clone()],
+        output_names: if eq.plant.outputs.len() > 1 {
+            eq.plant.resolved_output_names()
+        } else {
+            eq.plant.outputs.clone()
+        },
+        input_names: eq.plant.inputs.clone(),
+        output_units: if eq.output_units.is_empty() { vec![eq.output_unit.clone()] } else { eq.output_units.clone() },
+        input_units: if eq.input_units.is_empty() { vec![eq.input_unit.clone()] } else { eq.input_units.clone() },
     })
 }
 

@@ -23,45 +23,68 @@ pub(crate) fn reference_derivatives(reference: &PeriodicReference, t_s: f64, out
     Ok(())
 }
 
-/// The input gain of y (`L_g L_f^(r-1) h` of the model) is checked every this many samples (it costs about
-/// as much as the rest of a sample; a sign change shows up within this many control periods).
+/// The input gain of y (`L_g L_f^(r-1) h` of the model; for m > 1 the determinant of the decoupling matrix
+/// D(z)) is checked every this many samples (it costs about as much as the rest of a sample; a sign change
+/// shows up within this many control periods).
 pub const INPUT_GAIN_CHECK_SAMPLES: usize = 50;
 
 /// The controller side of a general plant: `u = u_eq + K (z - z_eq) + v` of the nominal design on the
-/// measured state, the redefined output from the model's exact Lie derivatives, the tracking error of the
-/// model's output function and the design-region check on the model's excursion.
+/// measured state, the redefined outputs from the model's exact Lie derivatives, the tracking errors of the
+/// model's output functions and the design-region check on the model's excursion. A square plant has m
+/// channels: m inputs, m tracked outputs, each with its own reference.
 #[derive(Debug, Clone)]
 pub struct SampledGeneralFeedback<M> {
     controller: GeneralController<M>,
     step_s: f64,
     max_excursion: f64,
     excursion_name: String,
+    /// p_d of every output, m per sample, sample-major.
     reference_position: Vec<f64>,
+    /// y_d of every output, m per sample, sample-major.
     reference_output: Vec<f64>,
+    samples: usize,
     workspace: Workspace<f64>,
+    /// y(z) and u at the current sample (m each).
+    outputs: Vec<f64>,
 }
 
 impl<M: SmoothPlant> SampledGeneralFeedback<M> {
-    /// The controller side tracking `reference` (the tracked output's excursion from its equilibrium
-    /// value), sampled at `settings.step_s`.
+    /// The controller side tracking `references` (one per tracked output, each its excursion from its
+    /// equilibrium value, the same period; one reference for a single-input plant), sampled at
+    /// `settings.step_s`.
     ///
     /// # Errors
-    /// A bad step or limit; a reference too rough for the relative degree.
+    /// A bad step or limit; a reference too rough for its output's relative degree;
+    /// [`Error::LengthMismatch`] (`references`) unless there is one per output; references of different
+    /// periods.
     pub fn new(
         controller: GeneralController<M>,
-        reference: &PeriodicReference,
+        references: &[PeriodicReference],
         settings: &SimulationSettings,
     ) -> Result<Self> {
-        let n = samples_per_period(reference.period_s(), settings.step_s)?;
+        let m = controller.outputs();
+        if references.len() != m {
+            return Err(Error::LengthMismatch { what: "references", expected: m, got: references.len() });
+        }
+        let period_s = references[0].period_s();
+        if let Some(r) = references.iter().find(|r| r.period_s() != period_s) {
+            return Err(Error::InvalidParameter {
+                name: "period_s",
+                value: r.period_s(),
+                requirement: "must be the same for every output (one period T)",
+            });
+        }
+        let n = samples_per_period(period_s, settings.step_s)?;
         positive("max_excursion", settings.max_excursion)?;
         let h = settings.step_s;
-        let r = controller.relative_degree();
-        let mut derivatives = vec![0.0; r];
-        let (mut reference_position, mut reference_output) = (Vec::with_capacity(n), Vec::with_capacity(n));
-        for i in 0..n {
-            reference_derivatives(reference, i as f64 * h, &mut derivatives)?;
-            reference_position.push(derivatives[0]);
-            reference_output.push(controller.desired_output(&derivatives));
+        let (mut reference_position, mut reference_output) = (vec![0.0; n * m], vec![0.0; n * m]);
+        for (o, reference) in references.iter().enumerate() {
+            let mut derivatives = vec![0.0; controller.relative_degrees()[o]];
+            for i in 0..n {
+                reference_derivatives(reference, i as f64 * h, &mut derivatives)?;
+                reference_position[i * m + o] = derivatives[0];
+                reference_output[i * m + o] = controller.desired_output(o, &derivatives);
+            }
         }
         let excursion_name = controller.model().excursion_name();
         Ok(Self {
@@ -71,7 +94,9 @@ impl<M: SmoothPlant> SampledGeneralFeedback<M> {
             excursion_name,
             reference_position,
             reference_output,
+            samples: n,
             workspace: Workspace::default(),
+            outputs: vec![0.0; m],
         })
     }
 
@@ -80,12 +105,13 @@ impl<M: SmoothPlant> SampledGeneralFeedback<M> {
         &self.controller
     }
 
-    /// The desired tracked output p_d at the samples of one period (about the equilibrium output).
+    /// The desired tracked outputs p_d at the samples of one period (about the equilibrium outputs), m per
+    /// sample, sample-major.
     pub fn reference_position(&self) -> &[f64] {
         &self.reference_position
     }
 
-    /// The desired redefined output y_d at the samples of one period.
+    /// The desired redefined outputs y_d at the samples of one period, m per sample, sample-major.
     pub fn reference_output(&self) -> &[f64] {
         &self.reference_output
     }
@@ -93,7 +119,11 @@ impl<M: SmoothPlant> SampledGeneralFeedback<M> {
 
 impl<M: SmoothPlant> SampledController for SampledGeneralFeedback<M> {
     fn samples_per_period(&self) -> usize {
-        self.reference_output.len()
+        self.samples
+    }
+
+    fn channels(&self) -> usize {
+        self.controller.outputs()
     }
 
     fn step_s(&self) -> f64 {
@@ -106,26 +136,28 @@ impl<M: SmoothPlant> SampledController for SampledGeneralFeedback<M> {
 
     fn evaluate(&mut self, sample: u64, z: &[f64], v: &[f64], out: &mut Sample) -> Result<()> {
         let t = sample as f64 * self.step_s;
-        let &[v] = v else {
-            return Err(Error::LengthMismatch { what: "feedforward", expected: 1, got: v.len() });
-        };
+        let m = self.outputs.len();
+        if v.len() != m {
+            return Err(Error::LengthMismatch { what: "feedforward", expected: m, got: v.len() });
+        }
         if !z.iter().all(|x| x.is_finite()) {
             return Err(Error::NonFiniteState { t_s: t });
         }
         let excursion = self.controller.model().excursion(z, &mut self.workspace);
         check_region(t, z, excursion, self.max_excursion, &self.excursion_name)?;
-        let u = self.controller.control(z, v);
-        let y = self.controller.redefined_output(z).map_err(|e| e.at_time(t))?;
+        out.resize(m);
+        self.controller.control(z, v, &mut out.control);
+        out.demanded.copy_from_slice(&out.control);
+        self.controller.redefined_outputs(z, &mut self.outputs).map_err(|e| e.at_time(t))?;
         if sample.is_multiple_of(INPUT_GAIN_CHECK_SAMPLES as u64) {
-            self.controller.check_input_gain(t, z, u)?;
+            self.controller.check_decoupling(t, z, &out.control)?;
         }
-        let i = (sample % self.reference_output.len() as u64) as usize;
-        let p = self.controller.model().tracked_output(z, &mut self.workspace);
-        out.resize(1);
-        out.control[0] = u;
-        out.demanded[0] = u;
-        out.output_error[0] = y - self.reference_output[i];
-        out.tracking_error[0] = p - self.controller.equilibrium_output() - self.reference_position[i];
+        let i = (sample % self.samples as u64) as usize;
+        for o in 0..m {
+            out.output_error[o] = self.outputs[o] - self.reference_output[i * m + o];
+            let p = self.controller.model().tracked_output(o, z, &mut self.workspace);
+            out.tracking_error[o] = p - self.controller.equilibrium_outputs()[o] - self.reference_position[i * m + o];
+        }
         out.excursion = excursion;
         Ok(())
     }
@@ -193,7 +225,7 @@ impl<P: SmoothPlant> SimulatedSmoothPlant<P> {
     }
 
     /// One RK4 step of the true plant from `t_s` over `h` with `u` held.
-    fn rk4_step(&mut self, t_s: f64, u: f64, h: f64) -> Result<()> {
+    fn rk4_step(&mut self, t_s: f64, u: &[f64], h: f64) -> Result<()> {
         let n = self.state.len();
         let [k1, k2, k3, k4] = &mut self.stages;
         let (plant, ws, z, trial) = (&self.plant, &mut self.workspace, &mut self.state, &mut self.trial);
@@ -227,10 +259,11 @@ impl<P: SmoothPlant> SampledPlant for SimulatedSmoothPlant<P> {
     }
 
     fn hold(&mut self, sample: u64, u: &[f64]) -> Result<()> {
-        let &[u] = u else {
-            return Err(Error::LengthMismatch { what: "input", expected: 1, got: u.len() });
-        };
         let t = sample as f64 * self.step_s;
+        let m = self.plant.input_dim();
+        if u.len() != m {
+            return Err(Error::LengthMismatch { what: "input", expected: m, got: u.len() });
+        }
         let h = self.step_s / self.substeps as f64;
         for j in 0..self.substeps {
             self.rk4_step(t + j as f64 * h, u, h).map_err(|e| e.at_time(t))?;
@@ -258,11 +291,13 @@ impl<P: SmoothPlant, M: SmoothPlant> GeneralClosedLoop<P, M> {
     pub fn new(
         plant: P,
         mut controller: GeneralController<M>,
-        reference: &PeriodicReference,
+        references: &[PeriodicReference],
         initial_state: Vec<f64>,
         settings: SimulationSettings,
     ) -> Result<Self> {
-        samples_per_period(reference.period_s(), settings.step_s)?;
+        if let Some(r) = references.first() {
+            samples_per_period(r.period_s(), settings.step_s)?;
+        }
         positive("max_excursion", settings.max_excursion)?;
         let dim = plant.state_dim();
         if initial_state.len() != dim || controller.model().state_dim() != dim {
@@ -281,8 +316,9 @@ impl<P: SmoothPlant, M: SmoothPlant> GeneralClosedLoop<P, M> {
         let mut ws = Workspace::default();
         let z0 = plant.state().to_vec();
         plant.plant().vector_field(0.0, &z0, controller.equilibrium_input(), &mut dz, &mut ws)?;
-        controller.redefined_output(&z0)?;
-        let mut feedback = SampledGeneralFeedback::new(controller, reference, &settings)?;
+        let mut outputs = vec![0.0; controller.outputs()];
+        controller.redefined_outputs(&z0, &mut outputs)?;
+        let mut feedback = SampledGeneralFeedback::new(controller, references, &settings)?;
         // The initial state inside the design region.
         let excursion = plant.plant().excursion(&z0, &mut ws);
         check_region(0.0, &z0, excursion, settings.max_excursion, &feedback.excursion_name)?;
@@ -332,6 +368,10 @@ impl<P: SmoothPlant, M: SmoothPlant> RepetitiveProcess for GeneralClosedLoop<P, 
 
     fn state_dim(&self) -> usize {
         self.plant.state_dim()
+    }
+
+    fn channels(&self) -> usize {
+        self.feedback.channels()
     }
 
     fn run_period(&mut self, feedforward: &[f64], record: &mut PeriodRecord) -> Result<()> {

@@ -43,18 +43,22 @@ pub struct GeneralExperiment<P, M> {
     pub initial_state: Vec<f64>,
     /// z_eq of the nominal model (the linearization point; the reference is about its output).
     pub equilibrium_state: Vec<f64>,
-    /// u_eq.
-    pub equilibrium_input: f64,
-    /// The r - 1 roots of the output polynomial of y (Re < 0, conjugate-closed).
-    pub output_poles: Vec<Complex64>,
+    /// u_eq, one value per input.
+    pub equilibrium_input: Vec<f64>,
+    /// Per tracked output i, the r_i - 1 roots of the output polynomial of y_i (Re < 0, conjugate-closed).
+    pub output_poles: Vec<Vec<Complex64>>,
     /// rho [1/s] of the learning map b0 / (s + rho).
     pub rho: f64,
     /// k_l of the paper's law (24) and of the naive law.
     pub learning_gain: f64,
     /// n_k of Algorithm 1.
     pub wait_periods: usize,
-    /// The reference (of the tracked output, about its equilibrium value).
+    /// The reference (of every tracked output, about its equilibrium value).
     pub reference: ReferenceSpec,
+    /// Every output's reference is r(t - delay_s) \[s\] (default 0).
+    pub reference_delay_s: f64,
+    /// Per tracked output, what differs from `reference` (empty: nothing; else one per output).
+    pub output_references: Vec<crate::reference::OutputReference>,
     /// Step, iterations, excursion limit, divergence factor.
     pub simulation: SimulationSpec,
 }
@@ -82,12 +86,14 @@ impl<P: SmoothPlant, M: SmoothPlant> GeneralExperiment<P, M> {
             model,
             initial_state,
             equilibrium_state: vec![0.0; n],
-            equilibrium_input: 0.0,
-            output_poles: vec![Complex64::new(-paper.controller.c0, 0.0)],
+            equilibrium_input: vec![0.0],
+            output_poles: vec![vec![Complex64::new(-paper.controller.c0, 0.0)]],
             rho: paper.controller.rho,
             learning_gain: paper.controller.learning_gain,
             wait_periods: paper.controller.wait_periods,
             reference: paper.reference,
+            reference_delay_s: 0.0,
+            output_references: Vec::new(),
             simulation: paper.simulation,
         }
     }
@@ -97,22 +103,42 @@ impl<P: SmoothPlant, M: SmoothPlant> GeneralExperiment<P, M> {
     /// # Errors
     /// As [`GeneralController::new`].
     pub fn controller(&self) -> Result<GeneralController<M>> {
-        GeneralController::new(
+        GeneralController::square(
             self.model.clone(),
             self.equilibrium_state.clone(),
-            self.equilibrium_input,
+            self.equilibrium_input.clone(),
             &self.output_poles,
             self.rho,
         )
     }
 
-    /// The reference.
+    /// m: the inputs (= tracked outputs) of the model.
+    pub fn channels(&self) -> usize {
+        self.model.input_dim()
+    }
+
+    /// The common reference (`reference`, delayed by `reference_delay_s`).
     ///
     /// # Errors
     /// As [`PeriodicReference::new`].
     pub fn reference(&self) -> Result<PeriodicReference> {
         let r = &self.reference;
-        PeriodicReference::new(r.shape, r.period_s, r.peak_to_peak_m, r.transition_s)
+        PeriodicReference::new(r.shape, r.period_s, r.peak_to_peak_m, r.transition_s)?.delayed(self.reference_delay_s)
+    }
+
+    /// The reference of every tracked output: the common one with each output's overrides.
+    ///
+    /// # Errors
+    /// As [`PeriodicReference::new`]; [`Error::LengthMismatch`] (`output_references`) unless there are none
+    /// or one per output.
+    pub fn references(&self) -> Result<Vec<PeriodicReference>> {
+        let common = self.reference()?;
+        let m = self.model.output_dim();
+        match self.output_references.len() {
+            0 => Ok(vec![common; m]),
+            k if k == m => self.output_references.iter().map(|o| o.apply(&common)).collect(),
+            k => Err(Error::LengthMismatch { what: "output_references", expected: m, got: k }),
+        }
     }
 
     fn settings(&self) -> SimulationSettings {
@@ -131,7 +157,7 @@ impl<P: SmoothPlant, M: SmoothPlant> GeneralExperiment<P, M> {
         GeneralClosedLoop::new(
             self.plant.clone(),
             self.controller()?,
-            &self.reference()?,
+            &self.references()?,
             self.initial_state.clone(),
             self.settings(),
         )
@@ -142,7 +168,7 @@ impl<P: SmoothPlant, M: SmoothPlant> GeneralExperiment<P, M> {
     /// # Errors
     /// Any invalid part (design, reference, step).
     pub fn sampled_controller(&self) -> Result<SampledGeneralFeedback<M>> {
-        SampledGeneralFeedback::new(self.controller()?, &self.reference()?, &self.settings())
+        SampledGeneralFeedback::new(self.controller()?, &self.references()?, &self.settings())
     }
 
     /// The true plant alone, simulated, at z(0) (t = 0).
@@ -292,12 +318,14 @@ impl<P: SmoothPlant, M: SmoothPlant> GeneralExperiment<P, M> {
             model: self.model.clone(),
             initial_state: self.equilibrium_state.clone(),
             equilibrium_state: self.equilibrium_state.clone(),
-            equilibrium_input: self.equilibrium_input,
+            equilibrium_input: self.equilibrium_input.clone(),
             output_poles: self.output_poles.clone(),
             rho: self.rho,
             learning_gain: self.learning_gain,
             wait_periods: self.wait_periods,
             reference: self.reference,
+            reference_delay_s: self.reference_delay_s,
+            output_references: self.output_references.clone(),
             simulation: SimulationSpec {
                 iterations: MODEL_INVERSE_ITERATIONS,
                 divergence_factor: None,
