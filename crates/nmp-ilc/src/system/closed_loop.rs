@@ -67,7 +67,7 @@ impl<M: SmoothPlant> SampledGeneralFeedback<M> {
             return Err(Error::LengthMismatch { what: "references", expected: m, got: references.len() });
         }
         let period_s = references[0].period_s();
-        if let Some(r) = references.iter().find(|r| r.period_s() != period_s) {
+        if let Some(r) = references.iter().find(|r| (r.period_s() - period_s).abs() > 1e-12 * period_s) {
             return Err(Error::InvalidParameter {
                 name: "period_s",
                 value: r.period_s(),
