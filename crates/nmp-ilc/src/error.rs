@@ -486,6 +486,27 @@ pub enum Error {
         /// |G| there.
         value: f64,
     },
+    /// A law that handles one input only was given a square plant with m > 1 inputs.
+    #[error(
+        "law {law:?} supports single-input plants only; this plant has {channels} inputs: use paper, naive, \
+         harmonic-inverse or harmonic-newton"
+    )]
+    SingleChannelLaw {
+        /// The law's config name.
+        law: &'static str,
+        /// m, the plant's inputs (= tracked outputs).
+        channels: usize,
+    },
+    /// A law built for m channels runs in a loop with another number of channels.
+    #[error("law {law:?} was built for {law_channels} channels but the loop has {channels}")]
+    ChannelMismatch {
+        /// The law's config name.
+        law: &'static str,
+        /// m the law was built for.
+        law_channels: usize,
+        /// m of the loop ([`crate::LearningContext::channels`]).
+        channels: usize,
+    },
 }
 
 impl Error {

@@ -355,11 +355,13 @@ impl CartPoleExperiment {
             model_inverse: &|| Ok(self.model_inverse()?.feedforward()),
             nominal_map: &|kind, k| {
                 let design = self.design()?;
-                let context = crate::LearningContext { step_s: h, samples, b0: design.b0(), rho: design.rho(), channels: 1 };
+                let context =
+                    crate::LearningContext { step_s: h, samples, b0: design.b0(), rho: design.rho(), channels: 1 };
                 crate::rig::delayed_map(self.nominal_map(kind)?, &context, k, delay_samples)
             },
             nominal_plant: &|kind| Ok(self.nominal_plant(kind)?.delayed(delay_samples as f64 * h)),
             step_s: h,
+            b0: &|| Ok(self.design()?.b0()),
         };
         build_law(spec, initial, &inputs)
     }

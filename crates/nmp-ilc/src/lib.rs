@@ -72,10 +72,11 @@ pub use inversion::{PeriodicStableInversion, StableInversion};
 pub use learning::{
     Converged, GradientLaw, GradientSettings, HarmonicInverseLaw, HarmonicInverseSettings, HarmonicNewtonLaw,
     HarmonicNewtonSettings, InitialFeedforward, IterationData, IterationMetrics, IterationRecord, KeyKind, KeyValue,
-    LawDescription, LawKey, LawSpec, LearningContext, LearningController, LearningCore, LearningLaw, LearningLoop,
-    LoopSettings, ModelFreeLaw, ModelFreeSettings, ModelInverseLaw, NaiveLaw, NoLearning, NoObserver, NominalMap,
-    NominalMapKind, NominalPlantMap, NormOptimalLaw, NormOptimalSettings, Observer, PaperLaw, Probe, QFilteredLaw,
-    QFilteredSettings, RunReport, SampledLearningMap, Stop, StopReason, UpdateMode, UpdateStep, WithInitialFeedforward,
+    LawDescription, LawKey, LawSpec, LearningContext, LearningController, LearningCore, LearningGain, LearningLaw,
+    LearningLoop, LoopSettings, ModelFreeLaw, ModelFreeSettings, ModelInverseLaw, NaiveLaw, NoLearning, NoObserver,
+    NominalMap, NominalMapKind, NominalPlantMap, NormOptimalLaw, NormOptimalSettings, Observer, PaperLaw, Probe,
+    QFilteredLaw, QFilteredSettings, RunReport, SampledLearningMap, Stop, StopReason, UpdateMode, UpdateStep,
+    WithInitialFeedforward, build_square_law,
 };
 pub use linear::{
     Contraction, DesignSpec, LinearDesign, LinearNormalForm, SampledMap, SquareDesignSpec, VectorStableInversion,

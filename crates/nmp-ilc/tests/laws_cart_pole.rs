@@ -52,7 +52,7 @@ fn naive_ilc_diverges_and_the_loop_reports_it() {
     let stop = report.stop.expect("detected");
     assert!(matches!(stop.error, Error::ErrorGrowth { factor: 3.0, .. }), "{}", stop.error);
     // The same holds for any gain sign: Re G changes sign along the harmonics.
-    let spec = LawSpec::Naive { learning_gain: 8.0 };
+    let spec = LawSpec::Naive { gain: LearningGain::Gain(8.0) };
     let report = CartPoleExperiment::paper().run_with_law(&spec, InitialFeedforward::Zero, &mut NoObserver).unwrap();
     assert!(report.stop.is_some() || report.final_xe_rms_m().unwrap() > report.iterations[0].xe_rms_m);
 }
@@ -237,8 +237,8 @@ fn harmonic_newton_stays_bounded_under_exact_coulomb_friction() {
 fn law_construction_validates_and_names_the_keys() {
     let e = CartPoleExperiment::paper();
     let bad = [
-        (LawSpec::Naive { learning_gain: 0.0 }, "learning_gain"),
-        (LawSpec::Paper { learning_gain: f64::NAN }, "learning_gain"),
+        (LawSpec::Naive { gain: LearningGain::Gain(0.0) }, "learning_gain"),
+        (LawSpec::Paper { gain: LearningGain::Gain(f64::NAN) }, "learning_gain"),
         (
             LawSpec::HarmonicInverse {
                 settings: HarmonicInverseSettings { gamma: 0.0, max_harmonic: 10 },
@@ -294,7 +294,7 @@ fn law_construction_validates_and_names_the_keys() {
     assert_eq!(LawSpec::keys_of("fastest"), None);
     assert_eq!(InitialFeedforward::from_name("model-inverse"), Some(InitialFeedforward::ModelInverse));
     assert_eq!(NominalMapKind::from_name("sampled"), Some(NominalMapKind::Sampled));
-    assert_eq!(LawSpec::default(), LawSpec::Paper { learning_gain: -8.0 });
+    assert_eq!(LawSpec::default(), LawSpec::Paper { gain: LearningGain::Gain(-8.0) });
 }
 
 #[test]

@@ -18,17 +18,19 @@ impl LearningLaw for NoLearning {
         "none"
     }
 
-    fn update(
-        &mut self,
-        _context: &LearningContext,
-        _data: &IterationData<'_>,
-        _feedforward: &mut [f64],
-    ) -> Result<()> {
+    fn initialize(&mut self, context: &LearningContext, feedforward: &mut [f64]) -> Result<()> {
+        check_len("feedforward", context.samples.saturating_mul(context.channels), feedforward.len())?;
+        feedforward.fill(0.0);
         Ok(())
+    }
+
+    fn update(&mut self, context: &LearningContext, _data: &IterationData<'_>, feedforward: &mut [f64]) -> Result<()> {
+        check_len("feedforward", context.samples.saturating_mul(context.channels), feedforward.len())
     }
 }
 
-/// `naive`: the classical ILC without inversion, `v^{k+1} = v^k + k_l e_y^k`.
+/// `naive`: the classical ILC without inversion, `v^{k+1}_i = v^k_i + G e_y^k_i` per sample, `G = k_l`
+/// (single input) or `G = kappa D^-1` (m x m, kappa [1/s], D the decoupling matrix, [`NaiveLaw::square`]).
 ///
 /// Convergence: per harmonic w_k of T the linearized mismatch phi = v - v_d (19b) contracts by
 /// `|1 + k_l G(j w_k)|`, with `G(s) = b0 (s - q1) / ((s + rho)(s + q1))` the closed-loop map v -> e_y of
@@ -36,10 +38,13 @@ impl LearningLaw for NoLearning {
 /// `G(j w) ~ b0 / (j w)` at high frequency: the real part of G changes sign along the harmonics, so no
 /// real `k_l` makes every harmonic contract. It diverges for every gain; this law is here to show that.
 ///
-/// Config: `law = "naive"`, key `learning_gain` (k_l, default -8, finite and non-zero).
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// For m > 1 the same holds per harmonic for the eigenvalues of `I + kappa D^-1 G(j w)` (m x m).
+///
+/// Config: `law = "naive"`, key `learning_gain` (k_l, default -8, finite and non-zero) or `learning_rate`
+/// (kappa [1/s], any m).
+#[derive(Debug, Clone, PartialEq)]
 pub struct NaiveLaw {
-    gain: f64,
+    gain: super::laws::GainMatrix,
 }
 
 impl NaiveLaw {
@@ -64,12 +69,31 @@ impl NaiveLaw {
     /// # Ok::<(), nmp_ilc::Error>(())
     /// ```
     pub fn new(learning_gain: f64) -> Result<Self> {
-        Ok(Self { gain: super::laws::checked_gain(learning_gain, "must be non-zero")? })
+        Ok(Self {
+            gain: super::laws::GainMatrix::scalar(super::laws::checked_gain(learning_gain, "must be non-zero")?),
+        })
     }
 
-    /// k_l.
+    /// The law for a square plant, `G = kappa D^-1` (kappa the learning rate [1/s], D m x m).
+    ///
+    /// # Errors
+    /// As [`crate::PaperLaw::square`].
+    pub fn square(learning_rate: f64, decoupling: &nalgebra::DMatrix<f64>) -> Result<Self> {
+        Ok(Self { gain: super::laws::GainMatrix::square(learning_rate, decoupling)? })
+    }
+
+    pub(super) fn from_gain(gain: super::laws::GainMatrix) -> Self {
+        Self { gain }
+    }
+
+    /// k_l for m = 1; for m > 1 the (0, 0) entry of G.
     pub fn gain(&self) -> f64 {
-        self.gain
+        self.gain.values[0]
+    }
+
+    /// G (m x m).
+    pub fn gain_matrix(&self) -> nalgebra::DMatrix<f64> {
+        self.gain.matrix()
     }
 }
 
@@ -78,8 +102,15 @@ impl LearningLaw for NaiveLaw {
         "naive"
     }
 
-    fn update(&mut self, _context: &LearningContext, data: &IterationData<'_>, feedforward: &mut [f64]) -> Result<()> {
-        super::laws::add_scaled(feedforward, self.gain, "output_error", data.output_error)
+    fn initialize(&mut self, context: &LearningContext, feedforward: &mut [f64]) -> Result<()> {
+        self.gain.check(self.name(), context, "feedforward", feedforward.len())?;
+        feedforward.fill(0.0);
+        Ok(())
+    }
+
+    fn update(&mut self, context: &LearningContext, data: &IterationData<'_>, feedforward: &mut [f64]) -> Result<()> {
+        self.gain.check(self.name(), context, "feedforward", feedforward.len())?;
+        self.gain.apply(feedforward, "output_error", data.output_error)
     }
 }
 
@@ -117,7 +148,8 @@ impl LearningLaw for ModelInverseLaw {
         "model-inverse"
     }
 
-    fn initialize(&mut self, _context: &LearningContext, feedforward: &mut [f64]) -> Result<()> {
+    fn initialize(&mut self, context: &LearningContext, feedforward: &mut [f64]) -> Result<()> {
+        single_channel(self.name(), context)?;
         check_len("model-inverse feedforward", feedforward.len(), self.feedforward.len())?;
         feedforward.copy_from_slice(&self.feedforward);
         Ok(())
@@ -213,6 +245,11 @@ fn check_feedforward(v: &[f64]) -> Result<()> {
         return Err(Error::InvalidParameter { name: "feedforward", value: bad, requirement: "must be finite" });
     }
     Ok(())
+}
+
+/// Refuses a loop with m > 1 channels ([`Error::SingleChannelLaw`]).
+pub(super) fn single_channel(law: &'static str, context: &LearningContext) -> Result<()> {
+    if context.channels == 1 { Ok(()) } else { Err(Error::SingleChannelLaw { law, channels: context.channels }) }
 }
 
 pub(super) fn check_len(what: &'static str, expected: usize, got: usize) -> Result<()> {

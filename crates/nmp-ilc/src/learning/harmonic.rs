@@ -12,7 +12,7 @@
 use std::fmt;
 use std::sync::Arc;
 
-use nalgebra::{Matrix3, Vector2};
+use nalgebra::{DMatrix, Matrix3, Vector2};
 use num_complex::Complex64;
 use rustfft::{Fft, FftPlanner};
 
@@ -112,16 +112,128 @@ pub enum NominalMap {
         /// `H` at harmonics `0 ..= values.len() - 1`.
         values: std::sync::Arc<[Complex64]>,
     },
+    /// The continuous map of a square plant with m inputs, `H(j w_k) = D / (j w_k + rho)` (m x m), D the
+    /// decoupling matrix (config `nominal_map = "continuous"` for m >= 1; m = 1 with `D = [b0]` and the
+    /// loop's rho is [`NominalMap::Continuous`]).
+    ContinuousSquare {
+        /// D (m x m).
+        decoupling: DMatrix<f64>,
+        /// rho \[1/s\].
+        rho: f64,
+    },
+    /// An m x m map tabulated at harmonics `0, 1, ..` of a period of `samples` samples (e.g.
+    /// [`crate::linear::SampledMap::at_harmonic_matrix`]; config `nominal_map = "sampled"` for m >= 1).
+    TabulatedSquare {
+        /// Samples per period N the table was computed for.
+        samples: usize,
+        /// `H` (m x m) at harmonics `0 ..= values.len() - 1`.
+        values: std::sync::Arc<[DMatrix<Complex64>]>,
+    },
 }
 
 impl NominalMap {
-    /// `H` at harmonics `0 ..= max_harmonic` of the loop's period.
+    /// The tabulated m x m map of a square plant from a function of the harmonic (e.g.
+    /// `|k| sampled_map.at_harmonic_matrix(samples, k)`), at harmonics `0 ..= max_harmonic`.
     ///
     /// # Errors
-    /// [`Error::InvalidParameter`] (`step_s`) if a sampled map was built for another step.
+    /// The function's errors; [`Error::DimensionMismatch`] if the matrices are not all m x m alike.
+    pub fn tabulate_square(
+        samples: usize,
+        max_harmonic: usize,
+        mut at: impl FnMut(usize) -> Result<DMatrix<Complex64>>,
+    ) -> Result<Self> {
+        let values: Vec<DMatrix<Complex64>> = (0..=max_harmonic).map(&mut at).collect::<Result<_>>()?;
+        let m = values[0].nrows();
+        for v in &values {
+            if v.nrows() != m || v.ncols() != m {
+                return Err(Error::DimensionMismatch {
+                    what: "tabulated nominal map",
+                    rows: v.nrows(),
+                    cols: v.ncols(),
+                    expected_rows: m,
+                    expected_cols: m,
+                });
+            }
+        }
+        Ok(Self::TabulatedSquare { samples, values: values.into() })
+    }
+
+    /// m of a square map (`Some(1)` for the single-input variants).
+    pub fn channels(&self) -> usize {
+        match self {
+            Self::Continuous | Self::Sampled(_) | Self::Tabulated { .. } => 1,
+            Self::ContinuousSquare { decoupling, .. } => decoupling.nrows(),
+            Self::TabulatedSquare { values, .. } => values.first().map_or(0, |v| v.nrows()),
+        }
+    }
+
+    /// `H` (m x m, m = [`LearningContext::channels`]) at harmonics `0 ..= max_harmonic` of the loop's period;
+    /// the single-input variants give 1 x 1 matrices (the numbers of [`NominalMap::harmonics`]).
+    ///
+    /// # Errors
+    /// As [`NominalMap::harmonics`]; [`Error::InvalidParameter`] (`nominal_map`) if the map's m is not the
+    /// loop's (in particular [`NominalMap::Continuous`] for m > 1: give D, [`NominalMap::ContinuousSquare`]).
+    pub fn harmonic_matrices(&self, context: &LearningContext, max_harmonic: usize) -> Result<Vec<DMatrix<Complex64>>> {
+        let m = self.channels();
+        if m != context.channels {
+            return Err(Error::InvalidParameter {
+                name: "nominal_map",
+                value: context.channels as f64,
+                requirement: "must have the loop's channels m (for m > 1 a square map: NominalMap::ContinuousSquare \
+                              from D, or NominalMap::TabulatedSquare)",
+            });
+        }
+        match self {
+            Self::Continuous | Self::Sampled(_) | Self::Tabulated { .. } => {
+                Ok(self.harmonics(context, max_harmonic)?.into_iter().map(|h| DMatrix::from_element(1, 1, h)).collect())
+            }
+            Self::ContinuousSquare { decoupling, rho } => {
+                let period = context.period_s();
+                Ok((0..=max_harmonic)
+                    .map(|k| {
+                        let w = 2.0 * std::f64::consts::PI * k as f64 / period;
+                        let den = Complex64::new(*rho, w);
+                        decoupling.map(|d| Complex64::new(d, 0.0) / den)
+                    })
+                    .collect())
+            }
+            Self::TabulatedSquare { samples, values } => {
+                if *samples != context.samples || values.len() <= max_harmonic {
+                    return Err(Error::InvalidParameter {
+                        name: "max_harmonic",
+                        value: max_harmonic as f64,
+                        requirement: "must be covered by the tabulated nominal map (same samples per period)",
+                    });
+                }
+                Ok(values[..=max_harmonic].to_vec())
+            }
+        }
+    }
+
+    /// `H` at harmonics `0 ..= max_harmonic` of the loop's period (single-input maps; a square map with
+    /// m = 1 gives its one entry).
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] (`step_s`) if a sampled map was built for another step;
+    /// [`Error::InvalidParameter`] (`nominal_map`) for a square map with m > 1 (use
+    /// [`NominalMap::harmonic_matrices`]).
     pub fn harmonics(&self, context: &LearningContext, max_harmonic: usize) -> Result<Vec<Complex64>> {
         let period = context.period_s();
         match self {
+            Self::ContinuousSquare { .. } | Self::TabulatedSquare { .. } => {
+                if self.channels() != 1 {
+                    return Err(Error::InvalidParameter {
+                        name: "nominal_map",
+                        value: self.channels() as f64,
+                        requirement: "is a square map with m > 1: use harmonic_matrices",
+                    });
+                }
+                Ok(self
+                    .harmonic_matrices(&LearningContext { channels: 1, ..*context }, max_harmonic)?
+                    .into_iter()
+                    .map(|h| h[(0, 0)])
+                    .collect())
+            }
             Self::Continuous => Ok((0..=max_harmonic)
                 .map(|k| {
                     let w = 2.0 * std::f64::consts::PI * k as f64 / period;
@@ -211,11 +323,55 @@ impl Spectrum {
     }
 }
 
-/// The per-harmonic machinery both laws share, set up at `initialize` for the loop's N.
+impl Spectrum {
+    /// `out[k m + j] = X_{j,k}`, the harmonics `k = 0 .. out.len() / m` of channel j of the sample-major `x`
+    /// (`x[i m + j]`, m channels); m = 1 is [`Spectrum::analyze`].
+    pub(super) fn analyze_channels(&mut self, x: &[f64], m: usize, out: &mut [Complex64]) {
+        let scale = 1.0 / self.samples as f64;
+        for j in 0..m {
+            for (i, b) in self.buffer.iter_mut().enumerate() {
+                *b = Complex64::new(x.get(i * m + j).copied().unwrap_or(0.0), 0.0);
+            }
+            self.forward.process_with_scratch(&mut self.buffer, &mut self.scratch);
+            for (k, o) in out.iter_mut().skip(j).step_by(m).enumerate() {
+                *o = self.buffer[k] * scale;
+            }
+        }
+    }
+
+    /// `v[i m + j] += sum_{|k| <= K} B_{j,k} e^{j w_k t_i}`, `B_{j,k} = bins[k m + j]`; m = 1 is
+    /// [`Spectrum::add_synthesis`].
+    pub(super) fn add_synthesis_channels(&mut self, bins: &[Complex64], m: usize, v: &mut [f64]) {
+        let n = self.samples;
+        for j in 0..m {
+            self.buffer.fill(Complex64::default());
+            for (k, &b) in bins.iter().skip(j).step_by(m).enumerate() {
+                if k == 0 {
+                    self.buffer[0] = Complex64::new(b.re, 0.0);
+                } else {
+                    self.buffer[k] = b;
+                    self.buffer[n - k] = b.conj();
+                }
+            }
+            self.inverse.process_with_scratch(&mut self.buffer, &mut self.scratch);
+            for (x, b) in v.iter_mut().skip(j).step_by(m).zip(&self.buffer) {
+                *x += b.re;
+            }
+        }
+    }
+}
+
+/// The per-harmonic machinery both laws share, set up at `initialize` for the loop's N and m.
+///
+/// Layout: per harmonic k an m-vector (`psi[k m + j]`) or an m x m matrix, row-major
+/// (`nominal[k m^2 + r m + c]`).
 #[derive(Debug, Clone)]
 struct Band {
     spectrum: Spectrum,
+    channels: usize,
     nominal: Vec<Complex64>,
+    /// `H_k^-1` per harmonic (used for m > 1; m = 1 divides by `H_k`).
+    nominal_inverse: Vec<Complex64>,
     psi: Vec<Complex64>,
     step: Vec<Complex64>,
 }
@@ -230,14 +386,104 @@ impl Band {
                 requirement: "must be below N/2, the Nyquist harmonic of the loop's samples per period",
             });
         }
-        let nominal = map.harmonics(context, max_harmonic)?;
+        let m = context.channels;
+        let matrices = map.harmonic_matrices(context, max_harmonic)?;
+        let mut nominal = Vec::with_capacity(matrices.len() * m * m);
+        let mut nominal_inverse = Vec::with_capacity(matrices.len() * m * m);
+        for h in &matrices {
+            nominal.extend((0..m * m).map(|x| h[(x / m, x % m)]));
+            if m == 1 {
+                nominal_inverse.push(Complex64::new(1.0, 0.0) / h[(0, 0)]);
+            } else {
+                let inverse = h
+                    .clone()
+                    .try_inverse()
+                    .filter(|i| i.iter().all(|x| x.is_finite()))
+                    .ok_or(Error::SingularMatrix { what: "the nominal learning map at a harmonic" })?;
+                nominal_inverse.extend((0..m * m).map(|x| inverse[(x / m, x % m)]));
+            }
+        }
         Ok(Self {
             spectrum: Spectrum::new(n),
+            channels: m,
             nominal,
-            psi: vec![Complex64::default(); max_harmonic + 1],
-            step: vec![Complex64::default(); max_harmonic + 1],
+            nominal_inverse,
+            psi: vec![Complex64::default(); (max_harmonic + 1) * m],
+            step: vec![Complex64::default(); (max_harmonic + 1) * m],
         })
     }
+
+    fn fits(&self, context: &LearningContext) -> bool {
+        self.spectrum.samples == context.samples && self.channels == context.channels
+    }
+}
+
+/// `y = scale A x` for the m x m row-major `a` and the m-vectors `x`, `y`.
+fn mat_vec(a: &[Complex64], x: &[Complex64], scale: f64, y: &mut [Complex64]) {
+    let m = x.len();
+    for (r, yr) in y.iter_mut().enumerate() {
+        let mut acc = Complex64::default();
+        for c in 0..m {
+            acc += a[r * m + c] * x[c];
+        }
+        *yr = acc * scale;
+    }
+}
+
+/// Solves `A y = scale x` (m x m row-major `a`) by Gaussian elimination with partial pivoting in `lu`
+/// (m^2 scratch) without allocating; m = 1 is `y = scale x / a`. `false` if A is (numerically) singular
+/// or the solution is not finite.
+fn solve(a: &[Complex64], x: &[Complex64], scale: f64, lu: &mut [Complex64], y: &mut [Complex64]) -> bool {
+    let m = x.len();
+    if m == 1 {
+        y[0] = scale * x[0] / a[0];
+        return y[0].is_finite();
+    }
+    lu[..m * m].copy_from_slice(&a[..m * m]);
+    for (yr, xr) in y.iter_mut().zip(x) {
+        *yr = scale * xr;
+    }
+    let size = a[..m * m].iter().map(|v| v.norm()).fold(0.0, f64::max);
+    for col in 0..m {
+        let Some(pivot) = (col..m).max_by(|&p, &q| lu[p * m + col].norm().total_cmp(&lu[q * m + col].norm())) else {
+            return false;
+        };
+        if !(lu[pivot * m + col].norm() > 1e-14 * size) {
+            return false;
+        }
+        if pivot != col {
+            for c in 0..m {
+                lu.swap(pivot * m + c, col * m + c);
+            }
+            y.swap(pivot, col);
+        }
+        let diag = lu[col * m + col];
+        for r in col + 1..m {
+            let f = lu[r * m + col] / diag;
+            if f == Complex64::default() {
+                continue;
+            }
+            for c in col..m {
+                let v = lu[col * m + c];
+                lu[r * m + c] -= f * v;
+            }
+            let yc = y[col];
+            y[r] -= f * yc;
+        }
+    }
+    for r in (0..m).rev() {
+        let mut acc = y[r];
+        for c in r + 1..m {
+            acc -= lu[r * m + c] * y[c];
+        }
+        y[r] = acc / lu[r * m + r];
+    }
+    y.iter().all(|v| v.is_finite())
+}
+
+/// The Euclidean norm of an m-vector.
+fn vec_norm(x: &[Complex64]) -> f64 {
+    x.iter().map(|v| v.norm_sqr()).sum::<f64>().sqrt()
 }
 
 fn gamma_checked(gamma: f64) -> Result<f64> {
@@ -257,9 +503,10 @@ fn max_harmonic_checked(max_harmonic: usize) -> Result<usize> {
 }
 
 fn check_band(context: &LearningContext, data: &IterationData<'_>, feedforward: &[f64]) -> Result<()> {
-    check_len("feedforward", context.samples, feedforward.len())?;
-    check_len("psi", context.samples, data.psi.len())?;
-    check_len("applied feedforward", context.samples, data.feedforward.len())
+    let len = context.samples.saturating_mul(context.channels);
+    check_len("feedforward", len, feedforward.len())?;
+    check_len("psi", len, data.psi.len())?;
+    check_len("applied feedforward", len, data.feedforward.len())
 }
 
 /// Parameters of [`HarmonicInverseLaw`] (config keys `gamma`, `max_harmonic`).
@@ -339,7 +586,7 @@ impl HarmonicInverseLaw {
 
     fn band(&mut self, context: &LearningContext) -> Result<&mut Band> {
         let band = match self.band.take() {
-            Some(b) if b.spectrum.samples == context.samples => b,
+            Some(b) if b.fits(context) => b,
             _ => Band::new(context, self.settings.max_harmonic, &self.map)?,
         };
         Ok(self.band.insert(band))
@@ -362,11 +609,23 @@ impl LearningLaw for HarmonicInverseLaw {
         check_band(context, data, feedforward)?;
         let gamma = self.settings.gamma;
         let band = self.band(context)?;
-        band.spectrum.analyze(data.psi, &mut band.psi);
-        for ((s, p), h) in band.step.iter_mut().zip(&band.psi).zip(&band.nominal) {
-            *s = -gamma * p / h;
+        let m = band.channels;
+        band.spectrum.analyze_channels(data.psi, m, &mut band.psi);
+        if m == 1 {
+            for ((s, p), h) in band.step.iter_mut().zip(&band.psi).zip(&band.nominal) {
+                *s = -gamma * p / h;
+            }
+        } else {
+            for ((s, p), inv) in band
+                .step
+                .chunks_exact_mut(m)
+                .zip(band.psi.chunks_exact(m))
+                .zip(band.nominal_inverse.chunks_exact(m * m))
+            {
+                mat_vec(inv, p, -gamma, s);
+            }
         }
-        band.spectrum.add_synthesis(&band.step, feedforward);
+        band.spectrum.add_synthesis_channels(&band.step, m, feedforward);
         Ok(())
     }
 }
@@ -409,6 +668,9 @@ impl Default for HarmonicNewtonSettings {
 }
 
 /// The estimator, the last spectra and the best iterate of [`HarmonicNewtonLaw`].
+///
+/// Per harmonic k: `energy` holds R_k (m x m; m = 1: E_k in its real part), `cross` S_k (m x m),
+/// `estimate` H_hat_k (m x m), row-major; the spectra hold m values per harmonic.
 #[derive(Debug, Clone)]
 struct Estimator {
     band: Band,
@@ -416,7 +678,7 @@ struct Estimator {
     previous_feedforward: Vec<Complex64>,
     previous_psi: Vec<Complex64>,
     has_previous: bool,
-    energy: Vec<f64>,
+    energy: Vec<Complex64>,
     cross: Vec<Complex64>,
     estimate: Vec<Complex64>,
     data_points: usize,
@@ -425,12 +687,20 @@ struct Estimator {
     best_psi: Vec<Complex64>,
     rejections: usize,
     trust: f64,
+    /// Scratch: dV, dPsi (m each), a nominal step (m), two m x m matrices.
+    dv: Vec<Complex64>,
+    dpsi: Vec<Complex64>,
+    nominal_step: Vec<Complex64>,
+    work: Vec<Complex64>,
+    work2: Vec<Complex64>,
 }
 
 impl Estimator {
     fn new(band: Band, samples: usize) -> Self {
-        let n = band.nominal.len();
-        let zero = vec![Complex64::default(); n];
+        let m = band.channels;
+        let vectors = band.psi.len();
+        let matrices = band.nominal.len();
+        let zero = vec![Complex64::default(); vectors];
         Self {
             estimate: band.nominal.clone(),
             band,
@@ -438,52 +708,154 @@ impl Estimator {
             previous_feedforward: zero.clone(),
             previous_psi: zero.clone(),
             has_previous: false,
-            energy: vec![0.0; n],
-            cross: zero.clone(),
+            energy: vec![Complex64::default(); matrices],
+            cross: vec![Complex64::default(); matrices],
             data_points: 0,
             best_norm: f64::INFINITY,
-            best_feedforward: vec![0.0; samples],
+            best_feedforward: vec![0.0; samples * m],
             best_psi: zero,
             rejections: 0,
             trust: 1.0,
+            dv: vec![Complex64::default(); m],
+            dpsi: vec![Complex64::default(); m],
+            nominal_step: vec![Complex64::default(); m],
+            work: vec![Complex64::default(); m * m],
+            work2: vec![Complex64::default(); m * m],
         }
     }
 
     /// Adds the pair (dV, dPsi) between the previous and this iteration and re-estimates `H_hat`.
     fn learn(&mut self, s: &HarmonicNewtonSettings) {
-        for m in 0..self.energy.len() {
-            let dv = self.feedforward[m] - self.previous_feedforward[m];
-            let dpsi = self.band.psi[m] - self.previous_psi[m];
-            self.energy[m] = s.forgetting * self.energy[m] + dv.norm_sqr();
-            self.cross[m] = s.forgetting * self.cross[m] + dv.conj() * dpsi;
+        let m = self.band.channels;
+        let mm = m * m;
+        let harmonics = self.energy.len() / mm;
+        for k in 0..harmonics {
+            for j in 0..m {
+                self.dv[j] = self.feedforward[k * m + j] - self.previous_feedforward[k * m + j];
+                self.dpsi[j] = self.band.psi[k * m + j] - self.previous_psi[k * m + j];
+            }
+            for r in 0..m {
+                for c in 0..m {
+                    let i = k * mm + r * m + c;
+                    let outer = if r == c {
+                        Complex64::new(self.dv[r].norm_sqr(), 0.0)
+                    } else {
+                        self.dv[r] * self.dv[c].conj()
+                    };
+                    self.energy[i] = s.forgetting * self.energy[i] + outer;
+                    self.cross[i] = s.forgetting * self.cross[i] + self.dv[c].conj() * self.dpsi[r];
+                }
+            }
         }
         self.data_points += 1;
-        let mean = self.energy.iter().sum::<f64>() / self.energy.len() as f64;
+        // mu = regularization * mean_k trace(R_k) / m (m = 1: the mean energy).
+        let mean = (0..harmonics)
+            .map(|k| (0..m).map(|j| self.energy[k * mm + j * m + j].re).sum::<f64>() / m as f64)
+            .sum::<f64>()
+            / harmonics as f64;
         let mu = s.regularization * mean;
-        for m in 0..self.energy.len() {
-            let nominal = self.band.nominal[m];
-            let den = self.energy[m] + mu;
-            let mut h = if den > 0.0 { (self.cross[m] + nominal * mu) / den } else { nominal };
-            if !h.is_finite() {
-                h = nominal;
+        for k in 0..harmonics {
+            let block = k * mm..(k + 1) * mm;
+            if m == 1 {
+                let nominal = self.band.nominal[k];
+                let den = self.energy[k].re + mu;
+                let mut h = if den > 0.0 { (self.cross[k] + nominal * mu) / den } else { nominal };
+                if !h.is_finite() {
+                    h = nominal;
+                }
+                // The step bound ||H_hat^-1 Psi|| <= max_step_ratio ||H^-1 Psi|| is, for m = 1, this floor.
+                let floor = nominal.norm() / s.max_step_ratio;
+                let size = h.norm();
+                if size < floor {
+                    h = if size > 0.0 { h * (floor / size) } else { nominal };
+                }
+                self.estimate[k] = h;
+                continue;
             }
-            let floor = nominal.norm() / s.max_step_ratio;
-            let size = h.norm();
-            if size < floor {
-                h = if size > 0.0 { h * (floor / size) } else { nominal };
+            // H_hat = (S + mu H)(R + mu I)^-1: solve (R + mu I)^T X^T = (S + mu H)^T row by row.
+            let (a, rhs) = (&mut self.work, &mut self.work2);
+            for r in 0..m {
+                for c in 0..m {
+                    let mut v = self.energy[k * mm + c * m + r];
+                    if r == c {
+                        v += mu;
+                    }
+                    a[r * m + c] = v;
+                }
             }
-            self.estimate[m] = h;
+            let mut ok = true;
+            for r in 0..m {
+                // Row r of H_hat: x^T (R + mu I) = n^T, i.e. (R + mu I)^T x = n.
+                for c in 0..m {
+                    self.dv[c] = self.cross[k * mm + r * m + c] + self.band.nominal[k * mm + r * m + c] * mu;
+                }
+                if !solve(a, &self.dv, 1.0, rhs, &mut self.dpsi) {
+                    ok = false;
+                    break;
+                }
+                self.estimate[k * mm + r * m..k * mm + (r + 1) * m].copy_from_slice(&self.dpsi);
+            }
+            // A non-finite or singular estimate falls back to nominal.
+            let estimate = &self.estimate[block.clone()];
+            if ok && estimate.iter().all(|x| x.is_finite()) {
+                a.copy_from_slice(estimate);
+                ok = estimate_invertible(a, &mut self.work2, &mut self.dv, &mut self.dpsi);
+            }
+            if !ok {
+                self.estimate[block.clone()].copy_from_slice(&self.band.nominal[block]);
+            }
         }
     }
+
+    /// `step_k = -scale H_hat_k^-1 Psi_k`, bounded by `max_step_ratio ||H_k^-1 Psi_k||` (m > 1; m = 1 divides
+    /// by the floored estimate).
+    fn step(&mut self, scale: f64, max_step_ratio: f64) {
+        let m = self.band.channels;
+        if m == 1 {
+            for k in 0..self.band.step.len() {
+                self.band.step[k] = -scale * self.best_psi[k] / self.estimate[k];
+            }
+            return;
+        }
+        let mm = m * m;
+        for k in 0..self.band.step.len() / m {
+            let psi = &self.best_psi[k * m..(k + 1) * m];
+            mat_vec(&self.band.nominal_inverse[k * mm..(k + 1) * mm], psi, -scale, &mut self.nominal_step);
+            let step = &mut self.band.step[k * m..(k + 1) * m];
+            if solve(&self.estimate[k * mm..(k + 1) * mm], psi, -scale, &mut self.work, step) {
+                let (size, bound) = (vec_norm(step), max_step_ratio * vec_norm(&self.nominal_step));
+                if size > bound {
+                    let f = bound / size;
+                    step.iter_mut().for_each(|x| *x *= f);
+                }
+            } else {
+                step.copy_from_slice(&self.nominal_step);
+            }
+        }
+    }
+}
+
+/// Whether the m x m `a` is invertible (a solve of `a y = e_1 + .. + e_m` succeeds); `lu`, `x`, `y` scratch.
+fn estimate_invertible(a: &[Complex64], lu: &mut [Complex64], x: &mut [Complex64], y: &mut [Complex64]) -> bool {
+    x.fill(Complex64::new(1.0, 0.0));
+    solve(a, x, 1.0, lu, y)
 }
 
 /// After this many consecutive rejected steps the current iterate is accepted as the new base: the plant
 /// did not come back to its best result (it is not repeatable, e.g. stick-slip), so that result is stale.
 const REBASE_AFTER_REJECTIONS: usize = 3;
 
-/// `||Psi||_T` over the harmonics `0 ..= K` (Parseval: `|Psi_0|^2 + 2 sum_{m>=1} |Psi_m|^2`).
-fn band_norm(bins: &[Complex64]) -> f64 {
-    bins.iter().enumerate().map(|(m, b)| if m == 0 { b.norm_sqr() } else { 2.0 * b.norm_sqr() }).sum::<f64>().sqrt()
+/// `||Psi||_T` over the harmonics `0 ..= K` and the m channels (`bins[k m + j]`; Parseval:
+/// `sum_j |Psi_{j,0}|^2 + 2 sum_{k>=1} |Psi_{j,k}|^2`).
+fn band_norm(bins: &[Complex64], m: usize) -> f64 {
+    bins.chunks_exact(m)
+        .enumerate()
+        .map(|(k, b)| {
+            let e = b.iter().map(|x| x.norm_sqr()).sum::<f64>();
+            if k == 0 { e } else { 2.0 * e }
+        })
+        .sum::<f64>()
+        .sqrt()
 }
 
 /// `harmonic-newton`: a data-driven Newton (secant) step per harmonic on an estimate of the TRUE learning
@@ -600,7 +972,7 @@ impl HarmonicNewtonLaw {
 
     fn estimator(&mut self, context: &LearningContext) -> Result<&mut Estimator> {
         let estimator = match self.estimator.take() {
-            Some(e) if e.band.spectrum.samples == context.samples => e,
+            Some(e) if e.band.fits(context) => e,
             _ => Estimator::new(Band::new(context, self.settings.max_harmonic, &self.map)?, context.samples),
         };
         Ok(self.estimator.insert(estimator))
@@ -623,12 +995,13 @@ impl LearningLaw for HarmonicNewtonLaw {
         check_band(context, data, feedforward)?;
         let s = self.settings;
         let est = self.estimator(context)?;
-        est.band.spectrum.analyze(data.psi, &mut est.band.psi);
-        est.band.spectrum.analyze(data.feedforward, &mut est.feedforward);
+        let m = est.band.channels;
+        est.band.spectrum.analyze_channels(data.psi, m, &mut est.band.psi);
+        est.band.spectrum.analyze_channels(data.feedforward, m, &mut est.feedforward);
         if est.has_previous {
             est.learn(&s);
         }
-        let norm = band_norm(&est.band.psi);
+        let norm = band_norm(&est.band.psi, m);
         let accept = s.backtracking >= 1.0 || norm <= est.best_norm || est.rejections >= REBASE_AFTER_REJECTIONS;
         if accept {
             // Step from here (the first iteration, an improvement, or a plant that did not return to its best).
@@ -647,10 +1020,8 @@ impl LearningLaw for HarmonicNewtonLaw {
         }
         let scale = s.gamma * est.trust;
         feedforward.copy_from_slice(&est.best_feedforward);
-        for m in 0..est.band.step.len() {
-            est.band.step[m] = -scale * est.best_psi[m] / est.estimate[m];
-        }
-        est.band.spectrum.add_synthesis(&est.band.step, feedforward);
+        est.step(scale, s.max_step_ratio);
+        est.band.spectrum.add_synthesis_channels(&est.band.step, m, feedforward);
         std::mem::swap(&mut est.previous_feedforward, &mut est.feedforward);
         est.previous_psi.copy_from_slice(&est.band.psi);
         est.has_previous = true;

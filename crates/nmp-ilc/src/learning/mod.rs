@@ -23,7 +23,10 @@ pub use harmonic::{
     SampledLearningMap,
 };
 pub use laws::PaperLaw;
-pub use spec::{InitialFeedforward, KeyKind, KeyValue, LawDescription, LawKey, LawSpec, NominalMapKind};
+pub use spec::{
+    InitialFeedforward, KeyKind, KeyValue, LawDescription, LawKey, LawSpec, LearningGain, NominalMapKind,
+    build_square_law,
+};
 pub use standard::{
     GradientLaw, GradientSettings, ModelFreeLaw, ModelFreeSettings, NominalPlantMap, NormOptimalLaw,
     NormOptimalSettings, QFilteredLaw, QFilteredSettings,

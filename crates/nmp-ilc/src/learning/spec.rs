@@ -6,6 +6,7 @@ use super::{HarmonicInverseLaw, HarmonicNewtonLaw, LearningLaw, ModelInverseLaw,
 use super::{HarmonicInverseSettings, HarmonicNewtonSettings, NaiveLaw, PaperLaw, WithInitialFeedforward};
 use super::{NormOptimalSettings, QFilteredLaw, QFilteredSettings};
 use crate::error::{Error, Result, positive};
+use nalgebra::DMatrix;
 
 /// Which nominal learning map a harmonic law inverts (config key `nominal_map`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
@@ -75,8 +76,8 @@ impl InitialFeedforward {
 /// | `law` | keys (default) |
 /// |---|---|
 /// | `none` | |
-/// | `naive` | `learning_gain` (-8) |
-/// | `paper` | `learning_gain` (-8) |
+/// | `naive` | `learning_gain` (-8) or `learning_rate` (kappa, 1/s) |
+/// | `paper` | `learning_gain` (-8) or `learning_rate` (kappa, 1/s) |
 /// | `model-inverse` | |
 /// | `harmonic-inverse` | `gamma` (1), `max_harmonic` (200), `nominal_map` ("continuous") |
 /// | `harmonic-newton` | `gamma` (1), `max_harmonic` (200), `regularization` (1e-3), `forgetting` (0.2), `max_step_ratio` (3), `backtracking` (0.5), `nominal_map` ("continuous") |
@@ -100,22 +101,24 @@ impl InitialFeedforward {
 /// assert_eq!(spec.name(), "harmonic-newton");
 /// assert!(spec.keys().contains(&"forgetting"));
 /// assert!(LawSpec::ALL_NAMES.iter().all(|n| LawSpec::from_name(n).is_some_and(|s| s.validate().is_ok())));
-/// assert!(LawSpec::Paper { learning_gain: 0.0 }.validate().unwrap_err().to_string().contains("learning_gain"));
+/// use nmp_ilc::LearningGain;
+/// assert!(LawSpec::Paper { gain: LearningGain::Gain(0.0) }.validate().unwrap_err().to_string().contains("learning_gain"));
+/// assert!(LawSpec::Paper { gain: LearningGain::Rate(f64::NAN) }.validate().unwrap_err().to_string().contains("learning_rate"));
 /// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[non_exhaustive]
 pub enum LawSpec {
     /// `none`: [`crate::NoLearning`].
     None,
-    /// `naive`: [`crate::NaiveLaw`], `v += k_l e_y`.
+    /// `naive`: [`crate::NaiveLaw`], `v += k_l e_y` (or `v += kappa D^-1 e_y`).
     Naive {
-        /// `learning_gain`: k_l.
-        learning_gain: f64,
+        /// `learning_gain` (k_l) or `learning_rate` (kappa [1/s]).
+        gain: LearningGain,
     },
-    /// `paper`: [`crate::PaperLaw`], (24) `v += k_l psi`.
+    /// `paper`: [`crate::PaperLaw`], (24) `v += k_l psi` (or `v += kappa D^-1 psi` for any m).
     Paper {
-        /// `learning_gain`: k_l (< 0 to converge).
-        learning_gain: f64,
+        /// `learning_gain` (k_l, < 0 to converge) or `learning_rate` (kappa [1/s], in (-2 rho, 0) to converge).
+        gain: LearningGain,
     },
     /// `model-inverse`: [`crate::ModelInverseLaw`], v = v_d of the nominal model (18).
     ModelInverse,
@@ -159,6 +162,55 @@ pub enum LawSpec {
         /// `gamma`, `perturbation_scale`.
         settings: ModelFreeSettings,
     },
+}
+
+/// The gain of the `paper` and `naive` laws, as given in a config.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum LearningGain {
+    /// `learning_gain`: k_l (unit of v / unit of psi), single-input plants only.
+    Gain(f64),
+    /// `learning_rate`: kappa \[1/s\], the law `G = kappa D^-1` for any m (m = 1: `k_l = kappa / b0`).
+    Rate(f64),
+}
+
+impl LearningGain {
+    /// The paper's k_l = -8.
+    pub const DEFAULT: Self = Self::Gain(PaperLaw::DEFAULT_GAIN);
+
+    /// k_l for a single-input plant with decoupling gain `b0` (`Rate(kappa)`: `kappa / b0`).
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] (`learning_rate`) for a non-finite or zero kappa, or a k_l that is not
+    /// finite and non-zero (b0 zero or not finite).
+    pub fn single_input(&self, b0: f64) -> Result<f64> {
+        match *self {
+            Self::Gain(k) => Ok(k),
+            Self::Rate(kappa) => {
+                let kappa = super::laws::checked_rate(kappa)?;
+                let k = kappa / b0;
+                if k.is_finite() && k != 0.0 {
+                    Ok(k)
+                } else {
+                    Err(Error::InvalidParameter {
+                        name: "learning_rate",
+                        value: kappa,
+                        requirement: "gives no finite, non-zero k_l = kappa / b0 for this plant",
+                    })
+                }
+            }
+        }
+    }
+
+    /// Checks the value (finite, non-zero), naming its key.
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] (`learning_gain` or `learning_rate`).
+    pub fn validate(&self) -> Result<()> {
+        match *self {
+            Self::Gain(k) => super::laws::checked_gain(k, "must be non-zero (negative to converge)").map(|_| ()),
+            Self::Rate(kappa) => super::laws::checked_rate(kappa).map(|_| ()),
+        }
+    }
 }
 
 /// What a law key's value is.
@@ -250,8 +302,22 @@ const NOMINAL_MAP_G: LawKey = key(
     "\"continuous\" | \"sampled\"",
     "the nominal v -> e_y map G: \"continuous\" b0/(s + rho) A(s) or \"sampled\" C_y (zI - Phi)^-1 Gamma",
 );
-const LEARNING_GAIN: LawKey =
-    key("learning_gain", KeyKind::Real, "unit of v / unit of psi", "-8", "finite, non-zero", "k_l");
+const LEARNING_GAIN: LawKey = key(
+    "learning_gain",
+    KeyKind::Real,
+    "unit of v / unit of psi",
+    "-8",
+    "finite, non-zero",
+    "k_l (single-input plants; give learning_gain or learning_rate, not both)",
+);
+const LEARNING_RATE: LawKey = key(
+    "learning_rate",
+    KeyKind::Real,
+    "1/s",
+    "unset (learning_gain is used)",
+    "finite, in (-2 rho, 0) to converge",
+    "kappa: the gain kappa D^-1 (any m; m = 1: k_l = kappa / b0)",
+);
 const HARMONIC_GAMMA: LawKey =
     key("gamma", KeyKind::Real, "", "1", "(0, 1]", "step on the map's inverse; 1: a full (dead-beat) step");
 
@@ -269,13 +335,13 @@ impl LawSpec {
             name: "naive",
             update: "v += k_l e_y (classical ILC, no inversion)",
             convergence: "|1 + k_l G(jw)| < 1 at every harmonic; fails on an NMP plant whatever k_l",
-            keys: &[LEARNING_GAIN],
+            keys: &[LEARNING_GAIN, LEARNING_RATE],
         },
         LawDescription {
             name: "paper",
             update: "v += k_l psi (24)",
-            convergence: "|1 + k_l b0/(jw + rho)| < 1 (23): -2 rho/b0 < k_l < 0; the rate tends to 1 as w grows",
-            keys: &[LEARNING_GAIN],
+            convergence: "|1 + kappa/(jw + rho)| < 1 (23), kappa = k_l b0: -2 rho < kappa < 0; the rate tends to 1 as w grows",
+            keys: &[LEARNING_GAIN, LEARNING_RATE],
         },
         LawDescription {
             name: "model-inverse",
@@ -412,7 +478,7 @@ impl LawSpec {
 impl Default for LawSpec {
     /// `paper` with k_l = -8.
     fn default() -> Self {
-        Self::Paper { learning_gain: PaperLaw::DEFAULT_GAIN }
+        Self::Paper { gain: LearningGain::DEFAULT }
     }
 }
 
@@ -459,8 +525,8 @@ impl LawSpec {
     pub fn from_name(name: &str) -> Option<Self> {
         Some(match name {
             "none" => Self::None,
-            "naive" => Self::Naive { learning_gain: NaiveLaw::DEFAULT_GAIN },
-            "paper" => Self::Paper { learning_gain: PaperLaw::DEFAULT_GAIN },
+            "naive" => Self::Naive { gain: LearningGain::Gain(NaiveLaw::DEFAULT_GAIN) },
+            "paper" => Self::Paper { gain: LearningGain::Gain(PaperLaw::DEFAULT_GAIN) },
             "model-inverse" => Self::ModelInverse,
             "harmonic-inverse" => Self::HarmonicInverse {
                 settings: HarmonicInverseSettings::default(),
@@ -524,8 +590,22 @@ impl LawSpec {
         };
         match &mut spec {
             Self::None | Self::ModelInverse => {}
-            Self::Naive { learning_gain } | Self::Paper { learning_gain } => {
-                *learning_gain = real("learning_gain", *learning_gain)?;
+            Self::Naive { gain } | Self::Paper { gain } => {
+                let default = match *gain {
+                    LearningGain::Gain(k) => k,
+                    LearningGain::Rate(_) => PaperLaw::DEFAULT_GAIN,
+                };
+                *gain = match (value("learning_gain"), value("learning_rate")) {
+                    (Some(_), Some(_)) => {
+                        return Err(Error::InvalidParameter {
+                            name: "learning_rate",
+                            value: real("learning_rate", f64::NAN)?,
+                            requirement: "give learning_gain or learning_rate, not both",
+                        });
+                    }
+                    (_, Some(_)) => LearningGain::Rate(real("learning_rate", f64::NAN)?),
+                    _ => LearningGain::Gain(real("learning_gain", default)?),
+                };
             }
             Self::HarmonicInverse { settings, nominal_map } => {
                 settings.gamma = real("gamma", settings.gamma)?;
@@ -575,7 +655,10 @@ impl LawSpec {
         let m = |k: NominalMapKind| Some(KeyValue::Choice(k.name()));
         match *self {
             Self::None | Self::ModelInverse => vec![],
-            Self::Naive { learning_gain } | Self::Paper { learning_gain } => vec![("learning_gain", r(learning_gain))],
+            Self::Naive { gain } | Self::Paper { gain } => match gain {
+                LearningGain::Gain(k) => vec![("learning_gain", r(k)), ("learning_rate", None)],
+                LearningGain::Rate(kappa) => vec![("learning_gain", None), ("learning_rate", r(kappa))],
+            },
             Self::HarmonicInverse { settings: s, nominal_map } => {
                 vec![("gamma", r(s.gamma)), ("max_harmonic", c(s.max_harmonic)), ("nominal_map", m(nominal_map))]
             }
@@ -635,8 +718,8 @@ impl LawSpec {
         }
         const KEYS: [&[&str]; 10] = [
             &names::<0>(&LawSpec::DESCRIPTIONS[0]),
-            &names::<1>(&LawSpec::DESCRIPTIONS[1]),
-            &names::<1>(&LawSpec::DESCRIPTIONS[2]),
+            &names::<2>(&LawSpec::DESCRIPTIONS[1]),
+            &names::<2>(&LawSpec::DESCRIPTIONS[2]),
             &names::<0>(&LawSpec::DESCRIPTIONS[3]),
             &names::<3>(&LawSpec::DESCRIPTIONS[4]),
             &names::<7>(&LawSpec::DESCRIPTIONS[5]),
@@ -669,8 +752,7 @@ impl LawSpec {
     pub fn validate(&self) -> Result<()> {
         match *self {
             Self::None | Self::ModelInverse => Ok(()),
-            Self::Naive { learning_gain } => NaiveLaw::new(learning_gain).map(|_| ()),
-            Self::Paper { learning_gain } => PaperLaw::new(learning_gain).map(|_| ()),
+            Self::Naive { gain } | Self::Paper { gain } => gain.validate(),
             Self::HarmonicInverse { settings, .. } => HarmonicInverseLaw::new(settings).map(|_| ()),
             Self::HarmonicNewton { settings, .. } => HarmonicNewtonLaw::new(settings).map(|_| ()),
             Self::NormOptimal { settings, .. } => {
@@ -728,6 +810,8 @@ pub(crate) struct LawInputs<'a> {
     pub nominal_plant: &'a dyn Fn(NominalMapKind) -> Result<NominalPlantMap>,
     /// Sample period h \[s\].
     pub step_s: f64,
+    /// b0 of the nominal map b0 / (s + rho) (for `learning_rate`: k_l = kappa / b0).
+    pub b0: &'a dyn Fn() -> Result<f64>,
 }
 
 /// Builds the law `spec` started from `initial` (shared by every experiment type).
@@ -751,8 +835,8 @@ pub(crate) fn build_law(
     let inverse = if needs_inverse { Some((inputs.model_inverse)()?) } else { None };
     let law: Box<dyn LearningLaw + Send> = match *spec {
         LawSpec::None => Box::new(NoLearning),
-        LawSpec::Naive { learning_gain } => Box::new(NaiveLaw::new(learning_gain)?),
-        LawSpec::Paper { learning_gain } => Box::new(PaperLaw::new(learning_gain)?),
+        LawSpec::Naive { gain } => Box::new(NaiveLaw::new(gain.single_input((inputs.b0)()?)?)?),
+        LawSpec::Paper { gain } => Box::new(PaperLaw::new(gain.single_input((inputs.b0)()?)?)?),
         LawSpec::ModelInverse => {
             let v_d = match inverse {
                 Some(v) => v,
@@ -781,6 +865,94 @@ pub(crate) fn build_law(
         LawSpec::ModelFree { settings } => Box::new(ModelFreeLaw::new(settings)?),
     };
     Ok(match inverse {
+        Some(v0) => Box::new(WithInitialFeedforward::new(law, v0)?),
+        None => law,
+    })
+}
+
+/// Builds the law `spec` for a square plant with m = `decoupling.nrows()` inputs and tracked outputs, whose
+/// nominal learning map is `H(s) = (sI + rho)^-1 D` (m x m, D the decoupling matrix, rho [1/s]):
+///
+/// - `none`; `paper` and `naive` with `learning_rate` kappa: `G = kappa D^-1` ([`PaperLaw::square`]); with
+///   `learning_gain` k_l only for m = 1 (`G = k_l`);
+/// - `harmonic-inverse`, `harmonic-newton` on `nominal_map = "continuous"`
+///   ([`NominalMap::ContinuousSquare`] from D and rho) or `"sampled"`: `sampled` must then be the m x m
+///   table ([`NominalMap::TabulatedSquare`], e.g. [`NominalMap::tabulate_square`] of
+///   [`crate::linear::SampledMap::at_harmonic_matrix`]) covering `max_harmonic`.
+///
+/// `initial` is v^0 (N m values, sample-major), `None` for v^0 = 0. The other laws need single-input maps:
+/// for m > 1 they are refused, for m = 1 they are built by the experiments.
+///
+/// # Errors
+/// As [`LawSpec::validate`]; [`Error::SingleChannelLaw`] for another law and m > 1; [`Error::InvalidParameter`]
+/// (`learning_gain`) for k_l with m > 1, (`nominal_map`) for `"sampled"` without a table of m x m maps,
+/// (`rho`) for rho not finite and > 0, (`law`) for another law with m = 1; as [`PaperLaw::square`] for D.
+///
+/// # Example
+/// ```
+/// use nmp_ilc::{LawSpec, LearningGain, build_square_law};
+/// let d = nalgebra::DMatrix::from_row_slice(2, 2, &[0.0, 0.1, 1.0, 0.0]);
+/// let law = build_square_law(&LawSpec::Paper { gain: LearningGain::Rate(-5.0) }, None, &d, 10.0, None)?;
+/// assert_eq!(law.name(), "paper");
+/// let refused = build_square_law(&LawSpec::from_name("gradient").unwrap(), None, &d, 10.0, None);
+/// assert!(refused.err().unwrap().to_string().contains("single-input"));
+/// # Ok::<(), nmp_ilc::Error>(())
+/// ```
+pub fn build_square_law(
+    spec: &LawSpec,
+    initial: Option<Vec<f64>>,
+    decoupling: &DMatrix<f64>,
+    rho: f64,
+    sampled: Option<NominalMap>,
+) -> Result<Box<dyn LearningLaw + Send>> {
+    spec.validate()?;
+    positive("rho", rho)?;
+    super::laws::decoupling_inverse(decoupling)?;
+    let m = decoupling.nrows();
+    let gain_law = |gain: LearningGain| -> Result<super::laws::GainMatrix> {
+        match gain {
+            LearningGain::Rate(kappa) => super::laws::GainMatrix::square(kappa, decoupling),
+            LearningGain::Gain(k) if m == 1 => Ok(super::laws::GainMatrix::scalar(k)),
+            LearningGain::Gain(k) => Err(Error::InvalidParameter {
+                name: "learning_gain",
+                value: k,
+                requirement: "is for single-input plants: give learning_rate (kappa [1/s]) for m > 1",
+            }),
+        }
+    };
+    let map = |kind: NominalMapKind| -> Result<NominalMap> {
+        match kind {
+            NominalMapKind::Continuous => Ok(NominalMap::ContinuousSquare { decoupling: decoupling.clone(), rho }),
+            NominalMapKind::Sampled => match &sampled {
+                Some(map) if map.channels() == m => Ok(map.clone()),
+                _ => Err(Error::InvalidParameter {
+                    name: "nominal_map",
+                    value: m as f64,
+                    requirement: "\"sampled\" needs the table of the m x m sampled map (NominalMap::TabulatedSquare)",
+                }),
+            },
+        }
+    };
+    let law: Box<dyn LearningLaw + Send> = match *spec {
+        LawSpec::None => Box::new(NoLearning),
+        LawSpec::Paper { gain } => Box::new(PaperLaw::from_gain(gain_law(gain)?)),
+        LawSpec::Naive { gain } => Box::new(NaiveLaw::from_gain(gain_law(gain)?)),
+        LawSpec::HarmonicInverse { settings, nominal_map } => {
+            Box::new(HarmonicInverseLaw::with_map(settings, map(nominal_map)?)?)
+        }
+        LawSpec::HarmonicNewton { settings, nominal_map } => {
+            Box::new(HarmonicNewtonLaw::with_map(settings, map(nominal_map)?)?)
+        }
+        _ if m > 1 => return Err(Error::SingleChannelLaw { law: spec.name(), channels: m }),
+        _ => {
+            return Err(Error::InvalidParameter {
+                name: "law",
+                value: f64::NAN,
+                requirement: "is built from its single-input maps by the experiment (build_law), not from D",
+            });
+        }
+    };
+    Ok(match initial {
         Some(v0) => Box::new(WithInitialFeedforward::new(law, v0)?),
         None => law,
     })

@@ -255,6 +255,7 @@ impl LearningLaw for NormOptimalLaw {
     }
 
     fn initialize(&mut self, context: &LearningContext, feedforward: &mut [f64]) -> Result<()> {
+        super::basic::single_channel(self.name(), context)?;
         self.band = Some(PlantBand::new(context.samples, self.plant.len())?);
         feedforward.fill(0.0);
         Ok(())
@@ -336,6 +337,7 @@ impl LearningLaw for GradientLaw {
     }
 
     fn initialize(&mut self, context: &LearningContext, feedforward: &mut [f64]) -> Result<()> {
+        super::basic::single_channel(self.name(), context)?;
         self.band = Some(PlantBand::new(context.samples, self.plant.len())?);
         feedforward.fill(0.0);
         Ok(())
@@ -439,6 +441,12 @@ impl LearningLaw for QFilteredLaw {
 
     fn resolved_keys(&self) -> Vec<(&'static str, f64)> {
         vec![("gamma", self.gamma), ("cutoff_hz", self.cutoff_hz)]
+    }
+
+    fn initialize(&mut self, context: &LearningContext, feedforward: &mut [f64]) -> Result<()> {
+        super::basic::single_channel(self.name(), context)?;
+        feedforward.fill(0.0);
+        Ok(())
     }
 
     fn update(&mut self, context: &LearningContext, data: &IterationData<'_>, feedforward: &mut [f64]) -> Result<()> {
@@ -573,7 +581,8 @@ impl LearningLaw for ModelFreeLaw {
         "model-free"
     }
 
-    fn initialize(&mut self, _context: &LearningContext, feedforward: &mut [f64]) -> Result<()> {
+    fn initialize(&mut self, context: &LearningContext, feedforward: &mut [f64]) -> Result<()> {
+        super::basic::single_channel(self.name(), context)?;
         self.gamma = self.settings.gamma;
         self.probes = 0;
         self.previous_error_rms = f64::INFINITY;

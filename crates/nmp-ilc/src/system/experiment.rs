@@ -339,11 +339,13 @@ impl<P: SmoothPlant, M: SmoothPlant> GeneralExperiment<P, M> {
             nominal_map: &|kind, k| {
                 let controller = self.controller()?;
                 let design = controller.design();
-                let context = crate::LearningContext { step_s: h, samples, b0: design.b0(), rho: design.rho(), channels: 1 };
+                let context =
+                    crate::LearningContext { step_s: h, samples, b0: design.b0(), rho: design.rho(), channels: 1 };
                 crate::rig::delayed_map(self.nominal_map(kind, k)?, &context, k, delay_samples)
             },
             nominal_plant: &|kind| Ok(self.nominal_plant(kind)?.delayed(delay_samples as f64 * h)),
             step_s: h,
+            b0: &|| Ok(self.controller()?.design().b0()),
         };
         build_law(spec, initial, &inputs)
     }
