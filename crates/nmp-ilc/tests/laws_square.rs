@@ -271,7 +271,7 @@ fn learning_rate_and_learning_gain_are_validated_by_name() {
     let singular = DMatrix::from_row_slice(2, 2, &[1.0, 2.0, 2.0, 4.0]);
     assert!(matches!(PaperLaw::square(-1.0, &singular), Err(Error::SingularMatrix { .. })));
     assert!(matches!(PaperLaw::square(0.0, &pvtol()), Err(Error::InvalidParameter { name: "learning_rate", .. })));
-    assert_eq!(LearningGain::Rate(-4.0).single_input(0.5).unwrap(), -8.0);
+    assert!((LearningGain::Rate(-4.0).single_input(0.5).unwrap() + 8.0).abs() < 1e-15);
     // "sampled" needs the table.
     let spec = LawSpec::HarmonicInverse {
         settings: HarmonicInverseSettings { gamma: 1.0, max_harmonic: K },

@@ -448,7 +448,8 @@ fn solve(a: &[Complex64], x: &[Complex64], scale: f64, lu: &mut [Complex64], y: 
         let Some(pivot) = (col..m).max_by(|&p, &q| lu[p * m + col].norm().total_cmp(&lu[q * m + col].norm())) else {
             return false;
         };
-        if !(lu[pivot * m + col].norm() > 1e-14 * size) {
+        let pivot_size = lu[pivot * m + col].norm();
+        if pivot_size.is_nan() || pivot_size <= 1e-14 * size {
             return false;
         }
         if pivot != col {
