@@ -537,6 +537,13 @@ impl Default for HarmonicInverseSettings {
 /// error that rotates the true map by more than 60 degrees or doubles it (gamma = 1): then the nominal
 /// inverse diverges at those harmonics. The harmonics above `max_harmonic` keep the error they have.
 ///
+/// Square plants (m inputs = m tracked outputs, [`LearningContext::channels`]): the signals are
+/// de-interleaved per channel and transformed, `Psi_m`, `V_m` are m-vectors and `H(j w_m)` is m x m
+/// ([`NominalMap::ContinuousSquare`] `D / (j w + rho)`, or [`NominalMap::TabulatedSquare`]):
+/// `V^{k+1}_m = V^k_m - gamma H_m^-1 Psi^k_m`, `Phi^{k+1}_m = (I - gamma H_m^-1 H_true,m) Phi^k_m`, which
+/// contracts iff every eigenvalue lambda of `H_m^-1 H_true,m` has `|1 - gamma lambda| < 1`. A singular
+/// `H_m` is refused at `initialize`.
+///
 /// Config: `law = "harmonic-inverse"`, keys `gamma` (default 1), `max_harmonic` (default 200),
 /// `nominal_map` (`"continuous"`, default, or `"sampled"`).
 #[derive(Debug, Clone)]
@@ -894,6 +901,19 @@ fn band_norm(bins: &[Complex64], m: usize) -> f64 {
 /// (stick-slip: the same v settles to different periodic responses depending on the history), and then
 /// no law converges; the safeguards keep the iterates bounded.
 ///
+/// Square plants (m channels): per harmonic dV, dPsi are m-vectors and the estimate is m x m, from the
+/// forgotten sums `S_m = lambda S_m + dPsi_m dV_m^H`, `R_m = lambda R_m + dV_m dV_m^H` (m x m, in unit of
+/// psi x unit of v and (unit of v)^2):
+///
+/// `H_hat_m = (S_m + mu H_m)(R_m + mu I)^-1`, `mu = regularization * mean_m trace(R_m) / m`
+///
+/// (m = 1: the formula above). One pair determines H_hat only along dV; the ridge keeps the nominal map in
+/// the other directions until the iterations have excited them. The step bound is
+/// `||H_hat_m^-1 Psi_m|| <= max_step_ratio ||H_m^-1 Psi_m||` (Euclidean, the step scaled down otherwise;
+/// for m = 1 it is the floor on `|H_hat_m|`); a non-finite or singular estimate falls back to nominal;
+/// the backtracking norm is `||psi||_T` over all channels, `sqrt(sum_j ||psi_j||_T^2)`. Convergence per
+/// harmonic: the eigenvalues of `I - gamma H_hat_m^-1 H_true,m` inside the unit circle.
+///
 /// Config: `law = "harmonic-newton"`, keys `gamma` (default 1), `max_harmonic` (default 200),
 /// `regularization` (default 1e-3), `forgetting` (default 0.2), `max_step_ratio` (default 3),
 /// `backtracking` (default 0.5), `nominal_map` (`"continuous"`, default, or `"sampled"`).
@@ -956,12 +976,14 @@ impl HarmonicNewtonLaw {
         &self.settings
     }
 
-    /// The current estimate `H_hat_m`, `m = 0 ..= max_harmonic` (empty before `initialize`).
+    /// The current estimate `H_hat_m`, `m = 0 ..= max_harmonic` (empty before `initialize`): one value per
+    /// harmonic for m = 1, m x m row-major per harmonic for m channels (`[k m^2 + r m + c]`).
     pub fn estimate(&self) -> &[Complex64] {
         self.estimator.as_ref().map_or(&[], |e| &e.estimate)
     }
 
-    /// The nominal map `H_m` the estimate is regularized toward (empty before `initialize`).
+    /// The nominal map `H_m` the estimate is regularized toward (empty before `initialize`; layout as
+    /// [`HarmonicNewtonLaw::estimate`]).
     pub fn nominal(&self) -> &[Complex64] {
         self.estimator.as_ref().map_or(&[], |e| &e.band.nominal)
     }

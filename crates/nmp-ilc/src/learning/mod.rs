@@ -3,6 +3,12 @@
 //! The loop is the executor: it owns the iterations, runs the [`RepetitiveProcess`](crate::RepetitiveProcess), computes the stable
 //! inversion psi (21) of each recorded period, hands every record to an [`Observer`] (progress, CSV,
 //! plots: the numerics never write files) and asks the [`LearningLaw`] for the next feedforward.
+//!
+//! Square plants (m inputs, m tracked outputs, [`LearningContext::channels`]): the signals hold m values
+//! per sample, sample-major, and the nominal learning map is `H(s) = (sI + rho)^-1 D` (m x m, D the
+//! decoupling matrix). `paper` and `naive` (`G = kappa D^-1` per sample, [`PaperLaw::square`]),
+//! `harmonic-inverse` and `harmonic-newton` (m x m per harmonic) handle any m; the other laws refuse
+//! m > 1 at `initialize` ([`crate::Error::SingleChannelLaw`]). [`build_square_law`] builds a law for m, D.
 
 mod basic;
 mod controller;
