@@ -361,6 +361,7 @@ impl CartPoleExperiment {
             },
             nominal_plant: &|kind| Ok(self.nominal_plant(kind)?.delayed(delay_samples as f64 * h)),
             step_s: h,
+            b0: &|| Ok(self.design()?.b0()),
         };
         build_law(spec, initial, &inputs)
     }

@@ -373,6 +373,7 @@ impl<P: SmoothPlant, M: SmoothPlant> GeneralExperiment<P, M> {
             },
             nominal_plant: &|kind| Ok(self.nominal_plant(kind)?.delayed(delay_samples as f64 * h)),
             step_s: h,
+            b0: &|| Ok(self.controller()?.design().b0()),
         };
         build_law(spec, initial, &inputs)
     }
