@@ -369,7 +369,8 @@ impl ConfigFile {
             })?;
         }
         // The law keys, parsed by their descriptions (LawSpec::DESCRIPTIONS: kind, range).
-        for key in LawSpec::all_keys().into_iter().filter(|k| k.name != "learning_gain") {
+        // `learning_rate` (the paper/naive laws' kappa [1/s]) is not parsed from the config yet.
+        for key in LawSpec::all_keys().into_iter().filter(|k| k.name != "learning_gain" && k.name != "learning_rate") {
             let Some(given) = c.law_key(key.name) else { continue };
             let value = match (key.kind, given) {
                 (KeyKind::Real, Given::Real(x)) => KeyValue::Real(x),
@@ -1430,7 +1431,8 @@ mod tests {
                     max_step_ratio = 2.0\nbacktracking = 0.5\nnominal_map = \"sampled\"\nweight = 0.01\n\
                     order = 2\ncutoff_hz = 1.5\nperturbation_scale = 0.2\n";
         let file = ConfigFile::parse(text, "f").unwrap();
-        for key in LawSpec::all_keys().into_iter().filter(|k| k.name != "learning_gain") {
+        // `learning_rate` (the paper/naive laws' kappa [1/s]) is not parsed from the config yet.
+        for key in LawSpec::all_keys().into_iter().filter(|k| k.name != "learning_gain" && k.name != "learning_rate") {
             let given = file.controller.law_key(key.name).unwrap_or_else(|| panic!("{} has no field", key.name));
             let ok = matches!(
                 (key.kind, given),
