@@ -266,6 +266,8 @@ pub struct ControllerSection {
     pub c0: Option<f64>,
     pub rho: Option<f64>,
     pub learning_gain: Option<f64>,
+    /// kappa [1/s] of the paper/naive laws, `v <- v + kappa D^-1 psi` (any number of inputs).
+    pub learning_rate: Option<f64>,
     pub wait_periods: Option<i64>,
     pub law: Option<String>,
     pub initial_feedforward: Option<String>,
@@ -451,8 +453,17 @@ impl ConfigFile {
             })?;
         }
         // The law keys, parsed by their descriptions (LawSpec::DESCRIPTIONS: kind, range).
-        // `learning_rate` (the paper/naive laws' kappa [1/s]) is not parsed from the config yet.
-        for key in LawSpec::all_keys().into_iter().filter(|k| k.name != "learning_gain" && k.name != "learning_rate") {
+        // learning_gain (k_l) and learning_rate (kappa): a file gives either, and it replaces the preset's other.
+        if c.learning_gain.is_some() && c.learning_rate.is_some() {
+            bail!(
+                "[controller] gives both learning_gain (k_l, single input) and learning_rate (kappa = k_l b0 [1/s]): \
+                 give one"
+            );
+        }
+        if c.learning_gain.is_some() {
+            setup.keys.remove("learning_rate");
+        }
+        for key in LawSpec::all_keys().into_iter().filter(|k| k.name != "learning_gain") {
             let Some(given) = c.law_key(key.name) else { continue };
             let value = match (key.kind, given) {
                 (KeyKind::Real, Given::Real(x)) => KeyValue::Real(x),
@@ -660,6 +671,7 @@ impl ControllerSection {
             "weight" => real(self.weight),
             "cutoff_hz" => real(self.cutoff_hz),
             "perturbation_scale" => real(self.perturbation_scale),
+            "learning_rate" => real(self.learning_rate),
             "max_harmonic" => self.max_harmonic.map(Given::Count),
             "order" => self.order.map(Given::Count),
             "nominal_map" => self.nominal_map.as_deref().map(Given::Text),
@@ -752,6 +764,8 @@ impl Setup {
                 .map(|n| n / 2 - 1);
         let value = |key: &'static str| -> Option<KeyValue> {
             match key {
+                // learning_rate, where given, replaces learning_gain.
+                "learning_gain" if self.keys.contains_key("learning_rate") => None,
                 "learning_gain" => Some(KeyValue::Real(self.experiment.controller.learning_gain)),
                 "gamma" if name != self.law => None,
                 "max_harmonic" if !self.keys.contains_key(key) => {
@@ -1561,10 +1575,9 @@ mod tests {
         // A file giving every key: each must be found by law_key, with the kind its description says.
         let text = "[controller]\ngamma = 0.5\nmax_harmonic = 7\nregularization = 0.1\nforgetting = 0.5\n\
                     max_step_ratio = 2.0\nbacktracking = 0.5\nnominal_map = \"sampled\"\nweight = 0.01\n\
-                    order = 2\ncutoff_hz = 1.5\nperturbation_scale = 0.2\n";
+                    order = 2\ncutoff_hz = 1.5\nperturbation_scale = 0.2\nlearning_rate = -5.0\n";
         let file = ConfigFile::parse(text, "f").unwrap();
-        // `learning_rate` (the paper/naive laws' kappa [1/s]) is not parsed from the config yet.
-        for key in LawSpec::all_keys().into_iter().filter(|k| k.name != "learning_gain" && k.name != "learning_rate") {
+        for key in LawSpec::all_keys().into_iter().filter(|k| k.name != "learning_gain") {
             let given = file.controller.law_key(key.name).unwrap_or_else(|| panic!("{} has no field", key.name));
             let ok = matches!(
                 (key.kind, given),

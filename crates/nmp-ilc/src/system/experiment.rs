@@ -263,6 +263,9 @@ impl<P: SmoothPlant, M: SmoothPlant> GeneralExperiment<P, M> {
     /// # Errors
     /// Any invalid part.
     pub fn nominal_map(&self, kind: NominalMapKind, max_harmonic: usize) -> Result<NominalMap> {
+        if self.channels() > 1 {
+            return self.square_nominal_map(kind, max_harmonic);
+        }
         Ok(match kind {
             NominalMapKind::Continuous => NominalMap::Continuous,
             NominalMapKind::Sampled => {
@@ -281,6 +284,32 @@ impl<P: SmoothPlant, M: SmoothPlant> GeneralExperiment<P, M> {
                 let values: Vec<Complex64> =
                     (0..=max_harmonic).map(|k| map.at_harmonic(samples, k)).collect::<Result<_>>()?;
                 NominalMap::Tabulated { samples, values: Arc::from(values) }
+            }
+        })
+    }
+
+    /// The m x m nominal learning map of a square plant: `(sI + rho)^-1 D` ("continuous") or the sampled map
+    /// of the linearized nominal loop under the zero-order hold, tabulated at harmonics `0 ..= max_harmonic`.
+    ///
+    /// # Errors
+    /// Any invalid part.
+    pub fn square_nominal_map(&self, kind: NominalMapKind, max_harmonic: usize) -> Result<NominalMap> {
+        let controller = self.controller()?;
+        let (lin, d) = (controller.linearization(), controller.design());
+        Ok(match kind {
+            NominalMapKind::Continuous => NominalMap::ContinuousSquare { decoupling: d.decoupling().clone(), rho: d.rho() },
+            NominalMapKind::Sampled => {
+                let h = self.simulation.step_s;
+                let map = crate::linear::SampledMap::with_sampled_feedback(
+                    &lin.a,
+                    &lin.b,
+                    d.gain(),
+                    d.c_y(),
+                    &d.inversion(),
+                    h,
+                )?;
+                let samples = samples_per_period(self.reference.period_s, h)?;
+                NominalMap::tabulate_square(samples, max_harmonic, |k| map.at_harmonic_matrix(samples, k))?
             }
         })
     }
@@ -361,6 +390,9 @@ impl<P: SmoothPlant, M: SmoothPlant> GeneralExperiment<P, M> {
     ) -> Result<Box<dyn LearningLaw + Send>> {
         let h = self.simulation.step_s;
         let samples = samples_per_period(self.reference.period_s, h)?;
+        if self.channels() > 1 {
+            return self.build_square_law(spec, initial, delay_samples);
+        }
         let inputs = LawInputs {
             samples,
             model_inverse: &|| self.model_inverse_feedforward(),
@@ -376,6 +408,40 @@ impl<P: SmoothPlant, M: SmoothPlant> GeneralExperiment<P, M> {
             b0: &|| Ok(self.controller()?.design().b0()),
         };
         build_law(spec, initial, &inputs)
+    }
+
+    /// [`GeneralExperiment::build_law_delayed`] for a square plant with m > 1 inputs
+    /// ([`crate::build_square_law`] on D, rho and, for `nominal_map = "sampled"`, the m x m sampled map).
+    fn build_square_law(
+        &self,
+        spec: &LawSpec,
+        initial: InitialFeedforward,
+        delay_samples: usize,
+    ) -> Result<Box<dyn LearningLaw + Send>> {
+        if delay_samples > 0 {
+            return Err(Error::InvalidParameter {
+                name: "delay_samples",
+                value: delay_samples as f64,
+                requirement: "must be 0 for a plant with several inputs (the delayed nominal maps are single-input)",
+            });
+        }
+        let controller = self.controller()?;
+        let design = controller.design();
+        let (max_harmonic, kind) = match spec {
+            LawSpec::HarmonicInverse { settings, nominal_map } => (settings.max_harmonic, *nominal_map),
+            LawSpec::HarmonicNewton { settings, nominal_map } => (settings.max_harmonic, *nominal_map),
+            _ => (0, NominalMapKind::Continuous),
+        };
+        let sampled = if kind == NominalMapKind::Sampled {
+            Some(self.square_nominal_map(NominalMapKind::Sampled, max_harmonic)?)
+        } else {
+            None
+        };
+        let v0 = match initial {
+            InitialFeedforward::Zero => None,
+            InitialFeedforward::ModelInverse => Some(self.model_inverse_feedforward()?),
+        };
+        crate::learning::build_square_law(spec, v0, design.decoupling(), design.rho(), sampled)
     }
 
     /// Checks that the sampled nominal loop stays stable with the input `delay_samples` late
