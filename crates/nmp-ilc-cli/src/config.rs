@@ -1388,6 +1388,8 @@ pub const PRESETS: &[&str] = &[
     "double-cart-pole",
     "ip02",
     "furuta-rig",
+    "pvtol",
+    "quadruple-tank",
 ];
 
 #[cfg(test)]

@@ -659,6 +659,8 @@ pub fn preset_text(name: &str) -> Option<&'static str> {
         "furuta-rig" => FURUTA_RIG,
         "ip02" => IP02,
         "double-cart-pole" => DOUBLE_CART_POLE,
+        "pvtol" => PVTOL,
+        "quadruple-tank" => QUADRUPLE_TANK,
         _ => return None,
     })
 }
@@ -797,10 +799,115 @@ rho = 10.0
 learning_gain = -8.0
 "#;
 
+/// The planar VTOL of Hauser, Sastry and Meyer (1992), normalised (g = 1), epsilon = 0.1: thrust u1 along
+/// the body axis, moment u2 (with the coupling epsilon u2 into the translation); outputs x and y (relative
+/// degree 2 each, D = [[0, epsilon], [1, 0]] at hover), one unstable zero at +1/sqrt(epsilon) = 3.162.
+/// Hover: equilibrium_input = [1, 0]. Multi-input: `config` and the design take it; the learning core runs
+/// one channel.
+const PVTOL: &str = r#"
+[plant]
+model = "equations"
+coordinates = ["x", "y", "theta"]
+velocities = ["x_dot", "y_dot", "theta_dot"]
+inputs = ["thrust", "moment"]
+parameters = { epsilon = 0.1 }
+mass_matrix = [["1", "0", "0"], ["0", "1", "0"], ["0", "0", "1"]]
+forces = ["-thrust*sin(theta) + epsilon*moment*cos(theta)", "thrust*cos(theta) + epsilon*moment*sin(theta) - 1", "moment"]
+outputs = ["x", "y"]
+excursion = ["theta"]
+initial_state = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+equilibrium_input = [1.0, 0.0]
+[controller]
+output_poles = { x = [-2.0], y = [-2.0] }
+[simulation]
+max_excursion = 0.3
+"#;
+
+/// The quadruple tank of Johansson (2000), operating point P+ (non-minimum phase): levels h1..h4 [cm],
+/// pump voltages v1, v2 [V] (both 3.15 V at the operating point); outputs the lower levels h1, h2 (relative
+/// degree 1, D = diag(gamma1 k1 / A1, gamma2 k2 / A2)), zeros +0.012759 and -0.056247 1/s. The excursion is
+/// the levels' deviation from 10 cm, so max_excursion = 10 keeps them in 0 .. 20 cm. Multi-input: `config`
+/// and the design take it; the learning core runs one channel.
+const QUADRUPLE_TANK: &str = r#"
+[plant]
+model = "equations"
+states = ["h1", "h2", "h3", "h4"]
+inputs = ["v1", "v2"]
+parameters = { A1 = 28.0, A2 = 32.0, A3 = 28.0, A4 = 32.0, a1 = 0.071, a2 = 0.057, a3 = 0.071, a4 = 0.057, k1 = 3.14, k2 = 3.29, gamma1 = 0.43, gamma2 = 0.34, g = 981.0 }
+derivatives = ["-a1/A1*sqrt(2*g*h1) + a3/A1*sqrt(2*g*h3) + gamma1*k1/A1*v1", "-a2/A2*sqrt(2*g*h2) + a4/A2*sqrt(2*g*h4) + gamma2*k2/A2*v2", "-a3/A3*sqrt(2*g*h3) + (1 - gamma2)*k2/A3*v2", "-a4/A4*sqrt(2*g*h4) + (1 - gamma1)*k1/A4*v1"]
+outputs = ["h1", "h2"]
+output_units = ["cm", "cm"]
+input_units = ["V", "V"]
+excursion = ["h1 - 10", "h2 - 10", "h3 - 10", "h4 - 10"]
+initial_state = [12.441864220183483, 13.166812925360238, 4.730260670665678, 4.986334403669725]
+equilibrium_state = [12.441864220183483, 13.166812925360238, 4.730260670665678, 4.986334403669725]
+equilibrium_input = [3.15, 3.15]
+[simulation]
+max_excursion = 10.0
+"#;
+
 #[cfg(test)]
 mod tests {
     use nalgebra::DMatrix;
     use num_complex::Complex64;
+
+    fn apply(text: &str) -> anyhow::Result<crate::config::Setup> {
+        let base = crate::config::Setup::paper_law(nmp_ilc::CartPoleExperiment::paper());
+        crate::config::ConfigFile::parse(text, "test")?.apply(&base)
+    }
+
+    /// The multi-input presets parse, design, and their TOML parses back to the same setup (no run).
+    #[test]
+    fn the_multi_input_presets_round_trip_and_design() {
+        for (name, m) in [("pvtol", 2), ("quadruple-tank", 2)] {
+            let setup = crate::config::preset(name).unwrap();
+            let eq = setup.equations.as_deref().unwrap();
+            assert_eq!((eq.plant.inputs.len(), eq.equilibrium_input.len()), (m, m), "{name}");
+            let c = super::square_controller(eq, &setup.experiment).unwrap();
+            assert_eq!(c.outputs(), m);
+            let text = crate::config::to_toml(&setup, name);
+            let again = apply(&text).unwrap_or_else(|e| panic!("{name}: {e:#}\n{text}"));
+            assert_eq!(again.equations, setup.equations, "{name}");
+            assert!(super::experiment(eq, &setup.experiment).is_err(), "{name}: runs need the multi-channel core");
+        }
+        let pvtol = crate::config::preset("pvtol").unwrap();
+        let eq = pvtol.equations.as_deref().unwrap();
+        assert_eq!(eq.output_poles, Some(vec![vec![Complex64::new(-2.0, 0.0)]; 2]));
+    }
+
+    #[test]
+    fn multi_input_keys_are_checked_by_name() {
+        let base = crate::equations::preset_text("pvtol").unwrap();
+        let with = |from: &str, to: &str| {
+            assert!(base.contains(from), "{from}");
+            apply(&base.replace(from, to)).map(|_| ()).unwrap_err().to_string()
+        };
+        let poles = "output_poles = { x = [-2.0], y = [-2.0] }";
+        let e = with(poles, "output_poles = { x = [-2.0], z = [-2.0] }");
+        assert!(e.contains("output_poles.z"), "{e}");
+        let e = with(poles, "output_poles = { x = [-2.0] }");
+        assert!(e.contains("output_poles.y") && e.contains("missing"), "{e}");
+        let e = with(poles, "output_poles = [-2.0]");
+        assert!(e.contains("table"), "{e}");
+        let e = with("equilibrium_input = [1.0, 0.0]", "equilibrium_input = 1.0");
+        assert!(e.contains("equilibrium_input") && e.contains("2 values"), "{e}");
+        let e = with("equilibrium_input = [1.0, 0.0]", "equilibrium_input = [1.0]");
+        assert!(e.contains("equilibrium_input"), "{e}");
+        let e = with("outputs = [\"x\", \"y\"]", "outputs = [\"x\"]");
+        assert!(e.contains("outputs") && e.contains("as many"), "{e}");
+        let e = with("outputs = [\"x\", \"y\"]", "outputs = [\"x\", \"y\"]\noutput = \"x\"");
+        assert!(e.contains("output and [plant] outputs"), "{e}");
+        let e = with("excursion = [\"theta\"]", "excursion = [\"theta\"]\ninput_unit = \"N\"");
+        assert!(e.contains("input_units"), "{e}");
+        let e = with("excursion = [\"theta\"]", "excursion = [\"theta\"]\ninput_units = [\"N\"]");
+        assert!(e.contains("input_units"), "{e}");
+        let e = with("excursion = [\"theta\"]", "excursion = [\"theta\"]\noutput_count = 2");
+        assert!(e.contains("output_count"), "{e}");
+        // One input: a bare number and the single-input keys as today.
+        let one = crate::equations::preset_text("cart-pole-equations").unwrap();
+        let s = apply(&format!("{one}equilibrium_input = 0.0\n")).unwrap();
+        assert_eq!(s.equations.unwrap().equilibrium_input, vec![0.0]);
+    }
 
     /// On the linearized loop of every preset, v -> psi is b0 / (s + rho): the plant's closed loop
     /// C_y (sI - A_cl)^-1 B times the inversion's 1 + X (sI - Qu)^-1 P, and the factor A(s) is all-pass.
