@@ -293,7 +293,7 @@ fn run(py: Python<'_>, cfg: PyRef<'_, Config>) -> PyResult<Py<RunResult>> {
     history.reserve(experiment.simulation.iterations, experiment.controller.wait_periods + 1, n);
     history.labels = setup.equations.as_deref().map(|eq| output::history::PlantLabels {
         state_names: eq.plant.state_names(),
-        output: eq.plant.output.clone(),
+        output: eq.plant.outputs.join(", "),
         output_unit: eq.output_unit.clone(),
         input_unit: eq.input_unit.clone(),
         excursion: eq.plant.excursion.join(", "),
