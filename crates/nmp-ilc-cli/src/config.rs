@@ -1231,7 +1231,7 @@ pub fn to_toml(setup: &Setup, title: &str) -> String {
 [controller]
 {c0_line}
 rho = {rho:?}                       # closed-loop pole of the learning map b0/(s + rho) (15), (23) [1/s]
-learning_gain = {kl:?}             # k_l of v <- v + k_l psi (24); negative
+{kl_line}
 wait_periods = {nk}                 # n_k: periods waited before the recorded one (Algorithm 1)
 law = "{law}"                  # {law_names}
 initial_feedforward = "{init}"       # v^0: "zero" | "model-inverse" (v_d of the nominal model, eq. (18))
@@ -1241,7 +1241,7 @@ shape = "{shape}"                # "s-curve" | "quintic" | "cubic" | "sine"
 period_s = {t:?}                  # T [s]
 peak_to_peak_m = {a:?}
 transition_s = {tau:?}              # rise/fall time [s], at most T/2; not used by "sine"
-
+{reference_outputs}
 [simulation]
 step_s = {h:?}                  # control (sample) period [s]; T must be a whole number of periods
 substeps = {ss}                    # RK4 steps per control period (u held over the period): integration step step_s / substeps
@@ -1255,7 +1255,18 @@ max_angle_rad = {ma:?}              # the run stops when |excursion| (|theta| fo
             None => "# stop_below_m = 1e-4             # stop a case, converged, once ||x_e||_T is below this\n".into(),
         },
         rho = e.controller.rho,
-        kl = e.controller.learning_gain,
+        kl_line = if setup.keys.contains_key("learning_rate") {
+            format!(
+                "# learning_gain = {:?}          # (learning_rate below is given instead)",
+                e.controller.learning_gain
+            )
+        } else {
+            format!(
+                "learning_gain = {:?}             # k_l of v <- v + k_l psi (24); negative",
+                e.controller.learning_gain
+            )
+        },
+        reference_outputs = reference_outputs_toml(setup),
         nk = e.controller.wait_periods,
         law = setup.law,
         law_names = LawSpec::ALL_NAMES.iter().map(|n| format!("{n:?}")).collect::<Vec<_>>().join(" | "),
@@ -1429,6 +1440,36 @@ pub fn warnings(setup: &Setup) -> Vec<String> {
 
 /// The keys of the configured law with their values, as TOML lines commented from the law's description
 /// (a default computed when the law is built is written as a comment).
+/// `[reference] delay_s` and the `[reference.outputs.NAME]` tables of an equations setup (empty if none).
+fn reference_outputs_toml(setup: &Setup) -> String {
+    let Some(eq) = setup.equations.as_deref() else { return String::new() };
+    let mut out = String::new();
+    if eq.reference_delay_s.abs() > 0.0 {
+        out.push_str(&format!(
+            "delay_s = {:?}                   # every output's reference is r(t - delay_s) [s]\n",
+            eq.reference_delay_s
+        ));
+    }
+    for (name, o) in &eq.reference_outputs {
+        out.push_str(&format!("\n[reference.outputs.{name}]          # what differs for output {name}\n"));
+        if let Some(shape) = o.shape {
+            out.push_str(&format!("shape = {:?}\n", shape.name()));
+        }
+        if let Some(a) = o.peak_to_peak {
+            out.push_str(&format!("peak_to_peak = {a:?}\n"));
+        }
+        if let Some(t) = o.transition_s {
+            out.push_str(&format!("transition_s = {t:?}\n"));
+        }
+        if let Some(d) = o.delay_s {
+            out.push_str(&format!(
+                "delay_s = {d:?}                   # this output's reference is r(t - delay_s) [s]\n"
+            ));
+        }
+    }
+    out
+}
+
 fn law_keys_toml(setup: &Setup) -> String {
     let mut out = String::new();
     let Ok(spec) = setup.spec() else { return out };

@@ -831,7 +831,17 @@ initial_state = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
 equilibrium_input = [1.0, 0.0]
 [controller]
 output_poles = { x = [-2.0], y = [-2.0] }
+rho = 2.0
+learning_rate = -2.0
+[reference]
+shape = "s-curve"
+period_s = 20.0
+peak_to_peak = 1.0
+transition_s = 5.0
+[reference.outputs.y]
+delay_s = 5.0
 [simulation]
+step_s = 0.01
 max_excursion = 0.3
 "#;
 

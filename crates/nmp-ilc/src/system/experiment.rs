@@ -297,7 +297,9 @@ impl<P: SmoothPlant, M: SmoothPlant> GeneralExperiment<P, M> {
         let controller = self.controller()?;
         let (lin, d) = (controller.linearization(), controller.design());
         Ok(match kind {
-            NominalMapKind::Continuous => NominalMap::ContinuousSquare { decoupling: d.decoupling().clone(), rho: d.rho() },
+            NominalMapKind::Continuous => {
+                NominalMap::ContinuousSquare { decoupling: d.decoupling().clone(), rho: d.rho() }
+            }
             NominalMapKind::Sampled => {
                 let h = self.simulation.step_s;
                 let map = crate::linear::SampledMap::with_sampled_feedback(
