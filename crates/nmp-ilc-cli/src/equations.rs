@@ -864,7 +864,18 @@ excursion = ["h1 - 10", "h2 - 10", "h3 - 10", "h4 - 10"]
 initial_state = [12.441864220183483, 13.166812925360238, 4.730260670665678, 4.986334403669725]
 equilibrium_state = [12.441864220183483, 13.166812925360238, 4.730260670665678, 4.986334403669725]
 equilibrium_input = [3.15, 3.15]
+[controller]
+rho = 0.1
+learning_rate = -0.1
+[reference]
+shape = "s-curve"
+period_s = 400.0
+peak_to_peak = 1.0
+transition_s = 100.0
+[reference.outputs.h2]
+delay_s = 100.0
 [simulation]
+step_s = 0.1
 max_excursion = 10.0
 "#;
 
