@@ -141,6 +141,9 @@ fn gain_interval(map: &[Complex64]) -> Option<(f64, f64)> {
 pub fn analyze(args: &AnalyzeArgs) -> Result<(), Failure> {
     let (setup, name) = args.source.resolve()?;
     args.options.check()?;
+    if setup.channels() > 1 {
+        return analyze_square(args, &setup, &name);
+    }
     let e = &setup.experiment;
     let samples = samples_per_period(e.reference.period_s, e.simulation.step_s)
         .map_err(|x| Failure::BadInput(anyhow!("[simulation] {x}")))?;
@@ -254,6 +257,179 @@ pub fn analyze(args: &AnalyzeArgs) -> Result<(), Failure> {
         let gains = gains.map_or("empty".to_string(), |g| format!("({:.3}, {:.3})", g.0, g.1));
         println!(
             "{case:<24} {predicted:>9} {max:>8.4} {worst:>6} {:>8} {gains:>21} {fin:>12.3e}",
+            growing.map_or("-".to_string(), |g| g.to_string())
+        );
+    }
+    println!("---\nresults in {}", out.display());
+    Ok(())
+}
+
+/// kappa [1/s] of a square setup's paper law: `[controller] learning_rate`, else k_l b0 for one input.
+fn learning_rate_of(setup: &Setup) -> Result<f64> {
+    match setup.keys.get("learning_rate") {
+        Some(nmp_ilc::KeyValue::Real(k)) => Ok(*k),
+        _ => Err(anyhow!(
+            "[controller] learning_rate (kappa [1/s]) is needed to analyze a plant with several inputs \
+             (learning_gain k_l is for single-input plants)"
+        )),
+    }
+}
+
+/// One case of a square plant: per harmonic the true m x m learning map H_true and the paper law's error
+/// update `E = I + kappa H_true D^-1` (the feedforward error's `I + kappa D^-1 H_true` has the same
+/// eigenvalues): its spectral radius (convergence) and largest singular value (the bound on the error's
+/// growth in one iteration).
+struct SquareAnalysis {
+    /// H_true per harmonic (m x m, row-major).
+    maps: Vec<Vec<Complex64>>,
+    /// (spectral radius, largest singular value) of E per harmonic.
+    contraction: Vec<(f64, f64)>,
+    /// Spectral radius of the sampled true loop under the nominal design.
+    spectral_radius: f64,
+}
+
+fn analyze_square_case(case: &CampaignCase, kappa: f64, max_harmonic: usize) -> Result<SquareAnalysis> {
+    let setup = &case.setup;
+    let e = &setup.experiment;
+    let samples = samples_per_period(e.reference.period_s, e.simulation.step_s)?;
+    let map = true_map(setup)?;
+    let g = setup.general()?.context("a square plant is an equations plant")?;
+    let controller = g.controller()?;
+    let d_inverse = controller.design().decoupling_inverse().clone();
+    let mut maps = Vec::with_capacity(max_harmonic + 1);
+    let mut contraction = Vec::with_capacity(max_harmonic + 1);
+    for k in 0..=max_harmonic {
+        let h = map.at_harmonic_matrix(samples, k)?;
+        maps.push((0..h.nrows()).flat_map(|i| (0..h.ncols()).map(move |j| (i, j))).map(|ij| h[ij]).collect());
+        let update = map.error_update_at_harmonic(samples, k, kappa, &d_inverse)?;
+        let c = nmp_ilc::Contraction::of(&update)?;
+        contraction.push((c.spectral_radius, c.largest_singular_value));
+    }
+    Ok(SquareAnalysis { maps, contraction, spectral_radius: map.spectral_radius() })
+}
+
+/// `analyze` of a plant with m > 1 inputs: `analyze.csv` with, per case and harmonic, the spectral radius
+/// (`contraction`) and the largest singular value of `I + kappa H_true D^-1` and the entries of H_true;
+/// `analyze-summary.csv` with the worst harmonic.
+fn analyze_square(args: &AnalyzeArgs, setup: &Setup, name: &str) -> Result<(), Failure> {
+    let e = &setup.experiment;
+    let samples = samples_per_period(e.reference.period_s, e.simulation.step_s)
+        .map_err(|x| Failure::BadInput(anyhow!("[simulation] {x}")))?;
+    if args.max_harmonic == 0 || 2 * args.max_harmonic >= samples {
+        return Err(Failure::BadInput(anyhow!(
+            "invalid --max-harmonic {}: must be in 1 ..= {} (below N/2 for N = {samples} samples per period)",
+            args.max_harmonic,
+            (samples / 2).saturating_sub(1)
+        )));
+    }
+    let kappa = learning_rate_of(setup).map_err(Failure::BadInput)?;
+    let spread = args.options.spread_for(setup);
+    let cases = campaign_cases(setup, spread, true, args.options.growth_factor)?;
+    let out = args.out.clone().unwrap_or_else(|| Path::new("results").join(format!("{name}-analyze")));
+    let folder = output::OutputDir::lock(&out)?;
+    let m = setup.channels();
+    println!(
+        "nmp-ilc analyze: {name}, {m} inputs, kappa = {kappa} 1/s, {} cases, harmonics 0 ..= {} of T = {} s -> {}",
+        cases.len(),
+        args.max_harmonic,
+        e.reference.period_s,
+        out.display()
+    );
+    let mh = args.max_harmonic;
+    let analyses: Vec<SquareAnalysis> = cases
+        .par_iter()
+        .map(|c| analyze_square_case(c, kappa, mh).with_context(|| format!("case {}", c.name)))
+        .collect::<Result<_>>()
+        .map_err(Failure::BadInput)?;
+    let period = e.reference.period_s;
+    let mut header: Vec<String> =
+        ["case", "harmonic", "frequency_hz", "contraction", "largest_singular_value"].map(String::from).to_vec();
+    for i in 1..=m {
+        for j in 1..=m {
+            header.push(format!("h_true_{i}{j}_re"));
+            header.push(format!("h_true_{i}{j}_im"));
+        }
+    }
+    let rows = cases.iter().zip(&analyses).flat_map(|(c, a)| {
+        (0..=mh).map(move |k| {
+            let mut row = vec![
+                c.name.clone(),
+                k.to_string(),
+                num(k as f64 / period),
+                num(a.contraction[k].0),
+                num(a.contraction[k].1),
+            ];
+            for h in &a.maps[k] {
+                row.push(num(h.re));
+                row.push(num(h.im));
+            }
+            row
+        })
+    });
+    let header_refs: Vec<&str> = header.iter().map(String::as_str).collect();
+    output::write_csv(&out.join("analyze.csv"), &header_refs, rows)?;
+    let mut printed = Vec::new();
+    let summary_rows: Vec<Vec<String>> = cases
+        .iter()
+        .zip(&analyses)
+        .map(|(c, a)| {
+            let (worst, max) = a
+                .contraction
+                .iter()
+                .enumerate()
+                .fold((0, 0.0f64), |(wi, wv), (i, &(r, _))| if r > wv { (i, r) } else { (wi, wv) });
+            let max_sigma = a.contraction.iter().fold(0.0f64, |acc, &(_, s)| acc.max(s));
+            let growing = a.contraction.iter().position(|&(r, _)| r >= 1.0);
+            let predicted = if a.spectral_radius >= 1.0 || max >= 1.0 { "diverges" } else { "converges" };
+            printed.push((c.name.clone(), predicted, max, worst, max_sigma, growing));
+            vec![
+                c.name.clone(),
+                predicted.to_string(),
+                num(max),
+                worst.to_string(),
+                growing.map_or(String::new(), |g| g.to_string()),
+                num(max_sigma),
+                num(a.spectral_radius),
+            ]
+        })
+        .collect();
+    output::write_csv(
+        &out.join("analyze-summary.csv"),
+        &[
+            "case",
+            "predicted",
+            "max_contraction",
+            "worst_harmonic",
+            "first_growing_harmonic",
+            "max_singular_value",
+            "loop_spectral_radius",
+        ],
+        summary_rows,
+    )?;
+    output::write_atomic(&out.join("config.toml"), crate::config::to_toml(&cases[0].setup, name).as_bytes())?;
+    let curves: Vec<plots::Curve> = cases
+        .iter()
+        .zip(&analyses)
+        .map(|(c, a)| plots::Curve {
+            label: c.name.clone(),
+            points: (0..=mh).map(|k| (k as f64 / period, a.contraction[k].0)).collect(),
+            stopped: false,
+        })
+        .collect();
+    plots::line_curves(
+        &out,
+        "analyze",
+        &format!("Paper law's contraction per harmonic: spectral radius of I + kappa H_true D^-1 ({name})"),
+        "frequency [Hz]",
+        "rho(I + kappa H_true D^-1)",
+        &curves,
+        1.0,
+    )?;
+    folder.finish()?;
+    println!("{:<24} {:>9} {:>8} {:>6} {:>10} {:>8}", "case", "predicted", "max rho", "at m", "max sigma", "grows m");
+    for (case, predicted, max, worst, sigma, growing) in printed {
+        println!(
+            "{case:<24} {predicted:>9} {max:>8.4} {worst:>6} {sigma:>10.4} {:>8}",
             growing.map_or("-".to_string(), |g| g.to_string())
         );
     }

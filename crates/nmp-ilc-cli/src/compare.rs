@@ -33,12 +33,17 @@ pub struct CompareArgs {
     pub out: Option<PathBuf>,
 }
 
+/// The laws `compare` runs by default on a plant with m > 1 inputs (those with a per-harmonic m x m form).
+pub const SQUARE_LAWS: [&str; 5] = ["none", "naive", "paper", "harmonic-inverse", "harmonic-newton"];
+
 pub fn compare(args: &CompareArgs) -> Result<(), Failure> {
     let bad = Failure::BadInput;
     let (setup, name) = args.source.resolve()?;
     let setup = args.options.with_stop_below(setup)?;
     args.options.check()?;
     let names: Vec<&'static str> = match &args.laws {
+        // A plant with several inputs: the laws that have an m x m form (the others need single-input maps).
+        None if setup.channels() > 1 => SQUARE_LAWS.to_vec(),
         None => LawSpec::ALL_NAMES.to_vec(),
         Some(list) => list
             .iter()

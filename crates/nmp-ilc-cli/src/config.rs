@@ -880,6 +880,11 @@ impl Setup {
         self.equations.as_ref().map(|eq| crate::equations::experiment(eq, &self.experiment)).transpose()
     }
 
+    /// m: the plant's inputs (= tracked outputs); 1 for the cart-pole and single-input equations.
+    pub fn channels(&self) -> usize {
+        self.equations.as_deref().map_or(1, |eq| eq.plant.inputs.len().max(1))
+    }
+
     /// The tracked output's unit (`m` for the cart-pole).
     pub fn output_unit(&self) -> String {
         match &self.equations {

@@ -843,6 +843,9 @@ delay_s = 5.0
 [simulation]
 step_s = 0.01
 max_excursion = 0.3
+[robustness]
+parameters = ["epsilon"]
+spread = 0.2
 "#;
 
 /// The quadruple tank of Johansson (2000), operating point P+ (non-minimum phase): levels h1..h4 [cm],
@@ -877,6 +880,9 @@ delay_s = 100.0
 [simulation]
 step_s = 0.1
 max_excursion = 10.0
+[robustness]
+parameters = ["gamma1", "gamma2"]
+spread = 0.2
 "#;
 
 #[cfg(test)]
