@@ -160,11 +160,21 @@ pub fn design_summary(setup: &Setup) -> Result<DesignSummary> {
         Some(g) => {
             let c = g.controller()?;
             let eq = setup.equations.as_deref().context("equations setup")?;
+            let d = c.design();
+            let rows = |m: &nmp_ilc::DMatrix<f64>| -> Vec<Vec<f64>> {
+                m.row_iter().map(|r| r.iter().copied().collect()).collect()
+            };
+            let square = eq.plant.inputs.len() > 1;
             Ok(DesignSummary {
                 output: eq.plant.outputs.join(", "),
                 output_unit: eq.output_unit.clone(),
                 input_unit: eq.input_unit.clone(),
-                ..general(c.design(), nmp_ilc::SmoothPlant::state_names(&g.model))
+                decoupling_matrix: square.then(|| rows(d.decoupling())),
+                relative_degrees: square.then(|| d.relative_degrees().to_vec()),
+                feedback_gain_matrix: square.then(|| rows(d.gains())),
+                output_names: square.then(|| eq.plant.resolved_output_names()),
+                input_names: square.then(|| eq.plant.inputs.clone()),
+                ..general(d, nmp_ilc::SmoothPlant::state_names(&g.model))
             })
         }
         None => {

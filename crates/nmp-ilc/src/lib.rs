@@ -83,6 +83,8 @@ pub use linear::{
     ZeroDynamicsSplit, relative_degree, relative_degrees,
 };
 pub use model_inverse::{HoldRule, ModelInverse, ModelInverseSettings};
+/// The matrix type of the square designs (decoupling matrix, gains), re-exported from nalgebra.
+pub use nalgebra::DMatrix;
 pub use normal_form::{CartPoleBlocks, CartPoleNormalForm, NormalForm, NormalFormLinearization};
 pub use plant::{
     CartPole, CartPoleParameters, CoulombContact, CoulombMode, Friction, FrictionModel, InputDisturbance, Plant,

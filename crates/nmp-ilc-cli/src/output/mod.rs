@@ -170,6 +170,18 @@ pub struct DesignSummary {
     pub output: String,
     pub output_unit: String,
     pub input_unit: String,
+    /// A square plant with m > 1 inputs: the decoupling matrix D = C_y B (rows: outputs), the relative
+    /// degree of each output, K (m x n, row j the feedback of input j), and the names.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub decoupling_matrix: Option<Vec<Vec<f64>>>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub relative_degrees: Option<Vec<usize>>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub feedback_gain_matrix: Option<Vec<Vec<f64>>>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub output_names: Option<Vec<String>>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub input_names: Option<Vec<String>>,
 }
 
 impl Summary {
