@@ -234,7 +234,11 @@ pub fn run(args: &RunArgs) -> Result<(), Failure> {
             "warning: with an external plant only [rig] input_limit applies; delay_samples, quantization, noise_std \
              and velocity_estimate are the plant's own and are ignored"
         );
-        setup.rig = nmp_ilc::rig::RigEffects { input_limit: setup.rig.input_limit, ..Default::default() };
+        setup.rig = nmp_ilc::rig::RigEffects {
+            input_limit: setup.rig.input_limit,
+            input_limits: setup.rig.input_limits.clone(),
+            ..Default::default()
+        };
     }
     let experiment = setup.experiment;
     // `run` keeps every sample for its figures and CSVs: refuse runs that would not fit.

@@ -24,8 +24,8 @@ pub struct RigSection {
     pub velocity_estimate: Option<String>,
     /// Cut-off of the low-pass on differenced rates \[Hz\] (0: none).
     pub velocity_filter_hz: Option<f64>,
-    /// |u| limit, in the input's unit (0: none).
-    pub input_limit: Option<f64>,
+    /// |u| limit, in the input's unit (0: none); a list: one per input.
+    pub input_limit: Option<toml::Value>,
 }
 
 impl RigSection {
@@ -64,8 +64,29 @@ impl RigSection {
         if let Some(f) = self.velocity_filter_hz {
             rig.velocity_filter_hz = (f != 0.0).then_some(f);
         }
-        if let Some(l) = self.input_limit {
-            rig.input_limit = (l != 0.0).then_some(l);
+        match &self.input_limit {
+            None => {}
+            Some(toml::Value::Float(l)) => {
+                rig.input_limit = (*l != 0.0).then_some(*l);
+                rig.input_limits.clear();
+            }
+            Some(toml::Value::Integer(l)) => {
+                rig.input_limit = (*l != 0).then_some(*l as f64);
+                rig.input_limits.clear();
+            }
+            Some(toml::Value::Array(list)) => {
+                let values: Option<Vec<f64>> =
+                    list.iter().map(|v| v.as_float().or_else(|| v.as_integer().map(|i| i as f64))).collect();
+                let values = values.ok_or_else(|| {
+                    anyhow::anyhow!("invalid [rig] input_limit: a list must hold numbers, one limit per input")
+                })?;
+                if let Some(bad) = values.iter().find(|l| !(l.is_finite() && **l > 0.0)) {
+                    bail!("invalid [rig] input_limit = {bad}: each limit must be finite and > 0");
+                }
+                rig.input_limit = None;
+                rig.input_limits = values;
+            }
+            Some(other) => bail!("invalid [rig] input_limit = {other}: a number, or a list of one number per input"),
         }
         Ok(())
     }
@@ -128,9 +149,10 @@ pub fn rate_pairs(setup: &Setup) -> Vec<(usize, usize)> {
 /// Any invalid part.
 pub fn controller_on(setup: &Setup, spec: &LawSpec, e: &CartPoleExperiment) -> Result<DynController> {
     let d = setup.rig.delay_samples;
+    let limits = setup.rig.limits_for(setup.channels())?;
     let limit = |c: Box<dyn nmp_ilc::SampledController + Send>| -> Result<Box<dyn nmp_ilc::SampledController + Send>> {
-        Ok(match setup.rig.input_limit {
-            Some(l) => Box::new(nmp_ilc::rig::InputLimited::new(c, l)?),
+        Ok(match &limits {
+            Some(l) => Box::new(nmp_ilc::rig::InputLimited::with_limits(c, l)?),
             None => c,
         })
     };
@@ -164,7 +186,7 @@ pub fn controller_on(setup: &Setup, spec: &LawSpec, e: &CartPoleExperiment) -> R
             )?
         }
     };
-    controller.set_input_limit(setup.rig.input_limit)?;
+    controller.set_input_limits(limits.as_deref())?;
     Ok(controller)
 }
 
@@ -173,14 +195,14 @@ pub fn controller_on(setup: &Setup, spec: &LawSpec, e: &CartPoleExperiment) -> R
 /// # Errors
 /// Any invalid part.
 pub fn plant_on(setup: &Setup, e: &CartPoleExperiment) -> Result<RigPlant<Box<dyn nmp_ilc::SampledPlant + Send>>> {
-    let (plant, u_eq): (Box<dyn nmp_ilc::SampledPlant + Send>, f64) = match &setup.equations {
-        None => (Box::new(e.simulated_plant()?), 0.0),
+    let (plant, u_eq): (Box<dyn nmp_ilc::SampledPlant + Send>, Vec<f64>) = match &setup.equations {
+        None => (Box::new(e.simulated_plant()?), vec![0.0]),
         Some(eq) => {
             let g = crate::equations::experiment(eq, e)?;
-            (Box::new(g.simulated_plant()?), g.controller()?.equilibrium_input()[0])
+            (Box::new(g.simulated_plant()?), g.controller()?.equilibrium_input().to_vec())
         }
     };
-    Ok(RigPlant::new(plant, setup.rig.clone(), &rate_pairs(setup), e.simulation.step_s, &[u_eq])?)
+    Ok(RigPlant::new(plant, setup.rig.clone(), &rate_pairs(setup), e.simulation.step_s, &u_eq)?)
 }
 
 /// Runs `spec` on `setup`'s plant with `e`'s settings through the rig, sample by sample.
@@ -211,7 +233,7 @@ quantization = {q}   # one step per state ({names}); 0 = exact (encoder counts)
 noise_std = {n}      # white Gaussian noise, one standard deviation per state ({names})
 velocity_estimate = "{v}"   # "measured" | "difference" (backward difference of the measured positions)
 {fo}velocity_filter_hz = {f:?}      # first-order low-pass on the differenced rates [Hz], below 1 / (2 step_s); 0 = none
-{lo}input_limit = {l:?}             # |u| saturates here (the input's unit; 0 = no limit); the feedforward is kept feasible
+{lo}input_limit = {l}             # |u| saturates here (the input's unit; 0 = no limit; a list: one per input); the feedforward is kept feasible
 "#,
         seed = rig.seed,
         d = rig.delay_samples,
@@ -220,8 +242,12 @@ velocity_estimate = "{v}"   # "measured" | "difference" (backward difference of 
         v = rig.velocity_estimate.name(),
         fo = opt(rig.velocity_filter_hz),
         f = rig.velocity_filter_hz.unwrap_or(50.0),
-        lo = opt(rig.input_limit),
-        l = rig.input_limit.unwrap_or(10.0),
+        lo = if rig.input_limits.is_empty() { opt(rig.input_limit) } else { String::new() },
+        l = if rig.input_limits.is_empty() {
+            format!("{:?}", rig.input_limit.unwrap_or(10.0))
+        } else {
+            list(&rig.input_limits)
+        },
     );
     if rig.is_ideal() && rig.velocity_filter_hz.is_none() && rig.seed == 0 {
         let commented: String = body.lines().map(|l| format!("# {}\n", l.trim_start_matches("# "))).collect();

@@ -81,14 +81,34 @@ pub struct RigEffects {
     pub velocity_estimate: VelocityEstimate,
     /// Cut-off f_c \[Hz\] of the first-order low-pass on the differenced rates (None: no filter).
     pub velocity_filter_hz: Option<f64>,
-    /// |u| <= input_limit, in the input's unit (None: no limit).
+    /// |u_j| <= input_limit for every input, in the inputs' unit (None: no limit, unless `input_limits`).
     pub input_limit: Option<f64>,
+    /// One limit per input, |u_j| <= input_limits\[j\] (a plant with several inputs); empty: `input_limit`.
+    pub input_limits: Vec<f64>,
 }
 
 impl RigEffects {
     /// Whether nothing is changed (the ideal plant).
     pub fn is_ideal(&self) -> bool {
-        !self.affects_plant() && self.input_limit.is_none()
+        !self.affects_plant() && self.input_limit.is_none() && self.input_limits.is_empty()
+    }
+
+    /// The limit of each of `inputs` inputs (None: no limit).
+    ///
+    /// # Errors
+    /// [`Error::LengthMismatch`] (`input_limit`) for a list of limits of another length.
+    pub fn limits_for(&self, inputs: usize) -> Result<Option<Vec<f64>>> {
+        if !self.input_limits.is_empty() {
+            if self.input_limits.len() != inputs {
+                return Err(Error::LengthMismatch {
+                    what: "input_limit",
+                    expected: inputs,
+                    got: self.input_limits.len(),
+                });
+            }
+            return Ok(Some(self.input_limits.clone()));
+        }
+        Ok(self.input_limit.map(|l| vec![l; inputs]))
     }
 
     /// Whether the plant side changes (delay, quantization, noise, velocity estimate).
@@ -134,7 +154,7 @@ impl RigEffects {
                 requirement: "must be positive and below the Nyquist frequency 1 / (2 step_s)",
             });
         }
-        if let Some(l) = self.input_limit {
+        for &l in self.input_limit.iter().chain(&self.input_limits) {
             crate::error::positive("input_limit", l)?;
         }
         Ok(())

@@ -822,6 +822,14 @@ impl<C: SampledController, L: LearningLaw, I: StableInversion> LearningControlle
         self.core.set_input_limit(limit)
     }
 
+    /// One limit per input ([`LearningCore::set_input_limits`]).
+    ///
+    /// # Errors
+    /// As [`LearningCore::set_input_limits`].
+    pub fn set_input_limits(&mut self, limits: Option<&[f64]>) -> Result<()> {
+        self.core.set_input_limits(limits)
+    }
+
     /// Control period h \[s\].
     pub fn control_period_s(&self) -> f64 {
         self.core.context.step_s
