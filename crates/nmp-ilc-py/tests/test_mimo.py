@@ -1,0 +1,41 @@
+"""The step API of square multi-input plants: Controller.step returns one float per input (a list for m > 1,
+a float for a single-input preset)."""
+
+import math
+
+import numpy as np
+import pytest
+
+import nmp_ilc
+
+
+@pytest.mark.parametrize(
+    "preset, state_dim, equilibrium_input",
+    [("pvtol", 6, [1.0, 0.0]), ("quadruple-tank", 4, [3.15, 3.15])],
+)
+def test_a_two_input_preset_steps_to_a_list_of_two_floats(preset, state_dim, equilibrium_input):
+    cfg = nmp_ilc.Config.preset(preset)
+    ctrl = nmp_ilc.Controller(cfg)
+    assert ctrl.state_dim == state_dim
+    z0 = [0.0] * state_dim
+    if preset == "quadruple-tank":
+        z0 = [12.441864220183483, 13.166812925360238, 4.730260670665678, 4.986334403669725]
+    u = ctrl.step(z0)
+    assert isinstance(u, list) and len(u) == 2, u
+    assert all(isinstance(x, float) and math.isfinite(x) for x in u), u
+    # At the equilibrium, before anything is learned, the input is about u_eq (plus the first sample of the
+    # feedforward, which starts from zero or the model inverse: within 1 of u_eq either way).
+    assert all(abs(x - e) < 1.0 for x, e in zip(u, equilibrium_input)), u
+    u2 = ctrl.step(np.array(z0))
+    assert isinstance(u2, list) and len(u2) == 2
+    assert ctrl.samples_done == 2
+    with pytest.raises(ValueError, match="state_dim"):
+        ctrl.step([0.0] * (state_dim + 1))
+    assert ctrl.samples_done == 2
+
+
+@pytest.mark.parametrize("preset", ["paper", "cart-pole-equations", "furuta"])
+def test_a_single_input_preset_steps_to_a_float(preset):
+    ctrl = nmp_ilc.Controller(nmp_ilc.Config.preset(preset))
+    u = ctrl.step([0.0] * ctrl.state_dim)
+    assert isinstance(u, float) and math.isfinite(u)
