@@ -23,9 +23,8 @@ def test_a_two_input_preset_steps_to_a_list_of_two_floats(preset, state_dim, equ
     u = ctrl.step(z0)
     assert isinstance(u, list) and len(u) == 2, u
     assert all(isinstance(x, float) and math.isfinite(x) for x in u), u
-    # At the equilibrium, before anything is learned, the input is about u_eq (plus the first sample of the
-    # feedforward, which starts from zero or the model inverse: within 1 of u_eq either way).
-    assert all(abs(x - e) < 1.0 for x, e in zip(u, equilibrium_input)), u
+    # At the equilibrium, at sample 0, with the feedforward starting from zero: u = u_eq + K (z - z_eq) + v = u_eq.
+    assert all(abs(x - e) < 1e-9 for x, e in zip(u, equilibrium_input)), u
     u2 = ctrl.step(np.array(z0))
     assert isinstance(u2, list) and len(u2) == 2
     assert ctrl.samples_done == 2
