@@ -199,6 +199,20 @@ pub fn design_summary(setup: &Setup) -> Result<DesignSummary> {
     }
 }
 
+/// One period of the reference of every tracked output (`reference`, the common one, for the cart-pole),
+/// sampled at the setup's step: m values per sample for a plant with m tracked outputs.
+pub fn reference_series(
+    setup: &Setup,
+    reference: &nmp_ilc::PeriodicReference,
+    samples: usize,
+) -> Result<ReferenceSeries> {
+    let h = setup.experiment.simulation.step_s;
+    match setup.general()? {
+        Some(g) => Ok(ReferenceSeries::sample_many(&g.references()?, h, samples)),
+        None => Ok(ReferenceSeries::sample(reference, h, samples)),
+    }
+}
+
 /// A general plant's names and units for the CSV headers and figures (None: the cart-pole of eq. (2)).
 pub fn plant_labels(setup: &Setup) -> Option<output::history::PlantLabels> {
     setup.equations.as_deref().map(|eq| output::history::PlantLabels {
@@ -257,7 +271,8 @@ pub fn run(args: &RunArgs) -> Result<(), Failure> {
         .map_err(|e| Failure::BadInput(e.into()))?;
     // Everything is checked: lock the folder for the whole command (a second command into it fails at once).
     let folder = output::OutputDir::lock(&out)?;
-    let mut history = RunHistory::new(ReferenceSeries::sample(&reference, experiment.simulation.step_s, n));
+    let series = reference_series(&setup, &reference, n).map_err(Failure::BadInput)?;
+    let mut history = RunHistory::new(series);
     history.reserve(experiment.simulation.iterations, experiment.controller.wait_periods + 1, n);
     history.labels = plant_labels(&setup);
     let units = match setup.equations.as_deref() {

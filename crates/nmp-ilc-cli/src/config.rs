@@ -1388,7 +1388,19 @@ pub fn warnings(setup: &Setup) -> Vec<String> {
             let bound = -2.0 * d.rho() / d.b0();
             let (lo, hi) = if bound < 0.0 { (bound, 0.0) } else { (0.0, bound) };
             let k_l = e.controller.learning_gain;
-            if matches!(setup.law, "paper") && !(lo < k_l && k_l < hi) {
+            let kappa = match setup.keys.get("learning_rate") {
+                Some(KeyValue::Real(k)) => Some(*k),
+                _ => None,
+            };
+            if let Some(kappa) = kappa {
+                if matches!(setup.law, "paper") && !(-2.0 * d.rho() < kappa && kappa < 0.0) {
+                    w.push(format!(
+                        "[controller] learning_rate = {kappa} is outside (-2 rho, 0) = ({:.4}, 0), where the paper \
+                         law contracts every harmonic of every output of the nominal model: expect divergence",
+                        -2.0 * d.rho()
+                    ));
+                }
+            } else if matches!(setup.law, "paper") && !(lo < k_l && k_l < hi) {
                 w.push(format!(
                     "[controller] learning_gain = {k_l} is outside ({lo:.4}, {hi:.4}) = -2 rho / b0 .. 0 (b0 = {:.4}), \
                      where (24) contracts every harmonic of the nominal model: expect divergence",

@@ -814,8 +814,8 @@ learning_gain = -8.0
 /// The planar VTOL of Hauser, Sastry and Meyer (1992), normalised (g = 1), epsilon = 0.1: thrust u1 along
 /// the body axis, moment u2 (with the coupling epsilon u2 into the translation); outputs x and y (relative
 /// degree 2 each, D = [[0, epsilon], [1, 0]] at hover), one unstable zero at +1/sqrt(epsilon) = 3.162.
-/// Hover: equilibrium_input = [1, 0]. Multi-input: `config` and the design take it; the learning core runs
-/// one channel.
+/// Hover: equilibrium_input = [1, 0]. The path: a unit rectangle in (x, y) with S-curve sides, y a quarter
+/// period behind x (|theta| stays below 0.24 rad).
 const PVTOL: &str = r#"
 [plant]
 model = "equations"
@@ -851,8 +851,7 @@ spread = 0.2
 /// The quadruple tank of Johansson (2000), operating point P+ (non-minimum phase): levels h1..h4 [cm],
 /// pump voltages v1, v2 [V] (both 3.15 V at the operating point); outputs the lower levels h1, h2 (relative
 /// degree 1, D = diag(gamma1 k1 / A1, gamma2 k2 / A2)), zeros +0.012759 and -0.056247 1/s. The excursion is
-/// the levels' deviation from 10 cm, so max_excursion = 10 keeps them in 0 .. 20 cm. Multi-input: `config`
-/// and the design take it; the learning core runs one channel.
+/// the levels' deviation from 10 cm, so max_excursion = 10 keeps them in 0 .. 20 cm.
 const QUADRUPLE_TANK: &str = r#"
 [plant]
 model = "equations"
@@ -907,7 +906,8 @@ mod tests {
             let text = crate::config::to_toml(&setup, name);
             let again = apply(&text).unwrap_or_else(|e| panic!("{name}: {e:#}\n{text}"));
             assert_eq!(again.equations, setup.equations, "{name}");
-            assert!(super::experiment(eq, &setup.experiment).is_err(), "{name}: runs need the multi-channel core");
+            let g = super::experiment(eq, &setup.experiment).unwrap();
+            assert_eq!((g.channels(), g.references().unwrap().len()), (m, m), "{name}");
         }
         let pvtol = crate::config::preset("pvtol").unwrap();
         let eq = pvtol.equations.as_deref().unwrap();

@@ -390,8 +390,6 @@ max_excursion = 100.0
 /// The reference.csv of a 2-output run holds each output's own reference over the whole period: pvtol's
 /// y is x a quarter period (5 s) later.
 #[test]
-#[ignore = "bug: `run` samples only the first output's reference for reference.csv (commands.rs uses \
-            ReferenceSeries::sample, not sample_many), which the m > 1 writer reads as sample-major"]
 fn reference_csv_holds_every_outputs_reference() {
     let tmp = tempfile::tempdir().unwrap();
     let out = tmp.path().join("pvtol");
@@ -416,8 +414,6 @@ fn reference_csv_holds_every_outputs_reference() {
 
 /// A preset that converges prints no warning that it will diverge.
 #[test]
-#[ignore = "bug: config::warnings checks the single-input learning_gain bound (-2 rho / b0) for m > 1 plants \
-            that use learning_rate: quadruple-tank warns `learning_gain = -8 ... expect divergence`"]
 fn the_multi_input_presets_warn_of_nothing() {
     let tmp = tempfile::tempdir().unwrap();
     for (preset, ..) in PRESETS {
@@ -432,8 +428,6 @@ fn the_multi_input_presets_warn_of_nothing() {
 /// traces.csv of a 2-output run has the stable inversion's unstable component eps_1 (pvtol and the quadruple
 /// tank have one unstable zero each).
 #[test]
-#[ignore = "bug: LearningController passes eta_components = eta.len() / psi.len() (learning/controller.rs), \
-            which is components / m = 1 / 2 = 0 for m = 2, so traces.csv has no eps_1 column"]
 fn traces_csv_has_the_unstable_component_for_two_outputs() {
     let tmp = tempfile::tempdir().unwrap();
     for (preset, ..) in PRESETS {

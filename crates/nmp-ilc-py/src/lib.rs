@@ -289,7 +289,8 @@ fn run(py: Python<'_>, cfg: PyRef<'_, Config>) -> PyResult<Py<RunResult>> {
     let reference = experiment.reference().map_err(|e| value_error(e.into()))?;
     let n = ilc::samples_per_period(reference.period_s(), experiment.simulation.step_s)
         .map_err(|e| value_error(e.into()))?;
-    let mut history = RunHistory::new(ReferenceSeries::sample(&reference, experiment.simulation.step_s, n));
+    let series = cli::commands::reference_series(&setup, &reference, n).map_err(value_error)?;
+    let mut history = RunHistory::new(series);
     history.reserve(experiment.simulation.iterations, experiment.controller.wait_periods + 1, n);
     history.labels = cli::commands::plant_labels(&setup);
     let (report, history, compute_s, setup) = py.detach(move || {

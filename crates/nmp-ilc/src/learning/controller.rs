@@ -571,7 +571,7 @@ impl<L: LearningLaw, I: StableInversion> LearningCore<L, I> {
                     metrics,
                     period: &b.record,
                     eta: &b.eta,
-                    eta_components: b.eta.len() / b.psi.len().max(1),
+                    eta_components: b.eta.len() / self.context.samples.max(1),
                     psi: &b.psi,
                 });
                 self.report.iterations.push(metrics);
