@@ -57,10 +57,11 @@ def run(cfg: Config) -> RunResult:
     """Runs the experiment (the GIL released); DivergedError if it left the design region."""
 
 class Controller:
-    """The step API: ``step(z)`` once per control period returns the input to hold until the next call."""
+    """The step API: ``step(z)`` once per control period returns the input to hold until the next call
+    (a float; a list of m floats for a plant with m > 1 inputs)."""
 
     def __init__(self, cfg: Config, realtime: bool = False) -> None: ...
-    def step(self, z: Union[Sequence[float], npt.NDArray[np.float64]]) -> float: ...
+    def step(self, z: Union[Sequence[float], npt.NDArray[np.float64]]) -> Union[float, List[float]]: ...
     @property
     def control_period_s(self) -> float: ...
     @property
