@@ -439,3 +439,32 @@ fn traces_csv_has_the_unstable_component_for_two_outputs() {
         assert!(eps.iter().any(|e| *e != 0.0), "{preset}: eps_1 all zero");
     }
 }
+
+/// The external-plant protocol with two inputs: `examples/plants/quadruple_tank.py` (the preset's true plant in
+/// Python, RK4 with the same step) in place of the simulation gives the same iterations (to 1e-9: the two RK4s
+/// round differently).
+#[test]
+fn an_external_two_input_plant_reproduces_the_simulated_run() {
+    let tmp = tempfile::tempdir().unwrap();
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..").canonicalize().unwrap();
+    let (a, b) = (tmp.path().join("sim"), tmp.path().join("ext"));
+    let oa = run(&["run", "--preset", "quadruple-tank", "--iterations", "3", "--out", a.to_str().unwrap()]);
+    let ob = Command::new(env!("CARGO_BIN_EXE_nmp-ilc"))
+        .args(["run", "--preset", "quadruple-tank", "--iterations", "3", "--out", b.to_str().unwrap()])
+        .args(["--plant-command", "python3 examples/plants/quadruple_tank.py"])
+        .current_dir(root)
+        .output()
+        .expect("the binary runs");
+    assert!(oa.status.success() && ob.status.success(), "{}{}", text(&oa), text(&ob));
+    let (ta, tb) = (Table::read(&a.join("iterations.csv")), Table::read(&b.join("iterations.csv")));
+    assert_eq!(ta.header, tb.header);
+    assert_eq!((ta.rows.len(), tb.rows.len()), (3, 3));
+    for name in ["xe_rms_m", "xe_rms_h1", "xe_rms_h2", "u_max_n", "v_rms_n"] {
+        for (x, y) in ta.col(name).iter().zip(tb.col(name)) {
+            assert!((x - y).abs() <= 1e-9 * x.abs().max(y.abs()), "{name}: {x:e} vs {y:e}");
+        }
+    }
+    // The learning went on: iteration 2 is well below iteration 0.
+    let xe = tb.col("xe_rms_m");
+    assert!(xe[2] < 0.1 * xe[0], "{xe:?}");
+}
