@@ -138,13 +138,8 @@ fn gain_interval(map: &[Complex64]) -> Option<(f64, f64)> {
     (low < high).then_some((low, high))
 }
 
-pub fn analyze(args: &AnalyzeArgs) -> Result<(), Failure> {
-    let (setup, name) = args.source.resolve()?;
-    args.options.check()?;
-    if setup.channels() > 1 {
-        return analyze_square(args, &setup, &name);
-    }
-    let e = &setup.experiment;
+/// `--max-harmonic` must be in 1 ..= N/2 - 1 for the setup's N samples per period.
+fn check_max_harmonic(args: &AnalyzeArgs, e: &nmp_ilc::CartPoleExperiment) -> Result<(), Failure> {
     let samples = samples_per_period(e.reference.period_s, e.simulation.step_s)
         .map_err(|x| Failure::BadInput(anyhow!("[simulation] {x}")))?;
     if args.max_harmonic == 0 || 2 * args.max_harmonic >= samples {
@@ -154,6 +149,17 @@ pub fn analyze(args: &AnalyzeArgs) -> Result<(), Failure> {
             (samples / 2).saturating_sub(1)
         )));
     }
+    Ok(())
+}
+
+pub fn analyze(args: &AnalyzeArgs) -> Result<(), Failure> {
+    let (setup, name) = args.source.resolve()?;
+    args.options.check()?;
+    if setup.channels() > 1 {
+        return analyze_square(args, &setup, &name);
+    }
+    let e = &setup.experiment;
+    check_max_harmonic(args, e)?;
     let spread = args.options.spread_for(&setup);
     let cases = campaign_cases(&setup, spread, true, args.options.growth_factor)?;
     let out = args.out.clone().unwrap_or_else(|| Path::new("results").join(format!("{name}-analyze")));
@@ -313,15 +319,7 @@ fn analyze_square_case(case: &CampaignCase, kappa: f64, max_harmonic: usize) -> 
 /// `analyze-summary.csv` with the worst harmonic.
 fn analyze_square(args: &AnalyzeArgs, setup: &Setup, name: &str) -> Result<(), Failure> {
     let e = &setup.experiment;
-    let samples = samples_per_period(e.reference.period_s, e.simulation.step_s)
-        .map_err(|x| Failure::BadInput(anyhow!("[simulation] {x}")))?;
-    if args.max_harmonic == 0 || 2 * args.max_harmonic >= samples {
-        return Err(Failure::BadInput(anyhow!(
-            "invalid --max-harmonic {}: must be in 1 ..= {} (below N/2 for N = {samples} samples per period)",
-            args.max_harmonic,
-            (samples / 2).saturating_sub(1)
-        )));
-    }
+    check_max_harmonic(args, e)?;
     let kappa = learning_rate_of(setup).map_err(Failure::BadInput)?;
     let spread = args.options.spread_for(setup);
     let cases = campaign_cases(setup, spread, true, args.options.growth_factor)?;

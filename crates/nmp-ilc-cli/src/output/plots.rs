@@ -210,6 +210,29 @@ mod general {
         if u.is_empty() { String::new() } else { format!(" [{u}]") }
     }
 
+    /// `fig7-states`: every state (the first 8) per iteration.
+    pub fn fig7_states(dir: &Path, h: &RunHistory, l: &PlantLabels) -> Result<()> {
+        let shown = l.state_names.len().min(8);
+        let panels = (0..shown)
+            .map(|j| {
+                let mut one = h.clone();
+                for tr in &mut one.iterations {
+                    tr.x_c_m = tr.states.get(j).cloned().unwrap_or_default();
+                }
+                iteration_panel(&one, &l.state_names[j], &l.state_names[j], &|t| &t.x_c_m, None)
+            })
+            .collect();
+        let fig = Figure {
+            legend: Vec::new(),
+            columns: if shown > 3 { 2 } else { 1 },
+            share_y: false,
+            title: "States per iteration".to_string(),
+            height: (300 * shown.div_ceil(2) as u32).max(800),
+            panels,
+        };
+        save(dir, "fig7-states", &fig)
+    }
+
     /// `fig4-reference`, `fig5-error`, `fig6-output`, `fig7-states`, `fig8-inversion-feedforward`,
     /// `convergence`.
     pub fn write_all(dir: &Path, h: &RunHistory, l: &PlantLabels) -> Result<()> {
@@ -282,25 +305,7 @@ mod general {
             )],
         };
         save(dir, "fig6-output", &fig)?;
-        let shown = l.state_names.len().min(8);
-        let panels = (0..shown)
-            .map(|j| {
-                let mut one = h.clone();
-                for tr in &mut one.iterations {
-                    tr.x_c_m = tr.states.get(j).cloned().unwrap_or_default();
-                }
-                iteration_panel(&one, &l.state_names[j], &l.state_names[j], &|t| &t.x_c_m, None)
-            })
-            .collect();
-        let fig = Figure {
-            legend: Vec::new(),
-            columns: if shown > 3 { 2 } else { 1 },
-            share_y: false,
-            title: "States per iteration".to_string(),
-            height: (300 * shown.div_ceil(2) as u32).max(800),
-            panels,
-        };
-        save(dir, "fig7-states", &fig)?;
+        fig7_states(dir, h, l)?;
         let fig = Figure {
             legend: Vec::new(),
             columns: 1,
@@ -578,25 +583,7 @@ mod square {
             })
             .collect();
         save(dir, "fig6-output", &figure("Tracked outputs per iteration".into(), panels))?;
-        let shown = l.state_names.len().min(8);
-        let panels: Vec<Panel> = (0..shown)
-            .map(|s| {
-                let mut one = h.clone();
-                for tr in &mut one.iterations {
-                    tr.x_c_m = tr.states.get(s).cloned().unwrap_or_default();
-                }
-                iteration_panel(&one, &l.state_names[s], &l.state_names[s], &|t| &t.x_c_m, None)
-            })
-            .collect();
-        let fig = Figure {
-            legend: Vec::new(),
-            columns: if shown > 3 { 2 } else { 1 },
-            share_y: false,
-            title: "States per iteration".to_string(),
-            height: (300 * shown.div_ceil(2) as u32).max(800),
-            panels,
-        };
-        save(dir, "fig7-states", &fig)?;
+        super::general::fig7_states(dir, h, l)?;
         let mut panels =
             vec![iteration_panel(h, "Stable inversion eps_1 (bounded, T-periodic)", "eps_1", &|t| &t.e_eta1, None)];
         panels.extend((0..m).map(|j| {

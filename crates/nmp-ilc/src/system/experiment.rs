@@ -220,17 +220,7 @@ impl<P: SmoothPlant, M: SmoothPlant> GeneralExperiment<P, M> {
         if self.simulation.iterations == 0 {
             return Err(Error::InvalidParameter { name: "iterations", value: 0.0, requirement: "must be at least 1" });
         }
-        let controller = self.controller()?;
-        let lin = controller.linearization();
-        let d = controller.design();
-        let map = crate::linear::SampledMap::with_sampled_feedback(
-            &lin.a,
-            &lin.b,
-            d.gain(),
-            d.c_y(),
-            &d.inversion(),
-            self.simulation.step_s,
-        )?;
+        let map = self.sampled_map()?;
         if !map.is_stable() {
             return Err(Error::SampledLoopUnstable {
                 spectral_radius: map.spectral_radius(),
@@ -269,17 +259,8 @@ impl<P: SmoothPlant, M: SmoothPlant> GeneralExperiment<P, M> {
         Ok(match kind {
             NominalMapKind::Continuous => NominalMap::Continuous,
             NominalMapKind::Sampled => {
-                let controller = self.controller()?;
-                let (lin, d) = (controller.linearization(), controller.design());
                 let h = self.simulation.step_s;
-                let map = crate::linear::SampledMap::with_sampled_feedback(
-                    &lin.a,
-                    &lin.b,
-                    d.gain(),
-                    d.c_y(),
-                    &d.inversion(),
-                    h,
-                )?;
+                let map = self.sampled_map()?;
                 let samples = samples_per_period(self.reference.period_s, h)?;
                 let values: Vec<Complex64> =
                     (0..=max_harmonic).map(|k| map.at_harmonic(samples, k)).collect::<Result<_>>()?;
@@ -288,28 +269,39 @@ impl<P: SmoothPlant, M: SmoothPlant> GeneralExperiment<P, M> {
         })
     }
 
+    /// The sampled (zero-order hold) learning map of the linearized nominal loop under the nominal design and
+    /// inversion ([`crate::linear::SampledMap::with_sampled_feedback`]).
+    ///
+    /// # Errors
+    /// Any invalid part.
+    pub fn sampled_map(&self) -> Result<crate::linear::SampledMap> {
+        let controller = self.controller()?;
+        let (lin, d) = (controller.linearization(), controller.design());
+        crate::linear::SampledMap::with_sampled_feedback(
+            &lin.a,
+            &lin.b,
+            d.gain(),
+            d.c_y(),
+            &d.inversion(),
+            self.simulation.step_s,
+        )
+    }
+
     /// The m x m nominal learning map of a square plant: `(sI + rho)^-1 D` ("continuous") or the sampled map
     /// of the linearized nominal loop under the zero-order hold, tabulated at harmonics `0 ..= max_harmonic`.
     ///
     /// # Errors
     /// Any invalid part.
     pub fn square_nominal_map(&self, kind: NominalMapKind, max_harmonic: usize) -> Result<NominalMap> {
-        let controller = self.controller()?;
-        let (lin, d) = (controller.linearization(), controller.design());
         Ok(match kind {
             NominalMapKind::Continuous => {
+                let controller = self.controller()?;
+                let d = controller.design();
                 NominalMap::ContinuousSquare { decoupling: d.decoupling().clone(), rho: d.rho() }
             }
             NominalMapKind::Sampled => {
                 let h = self.simulation.step_s;
-                let map = crate::linear::SampledMap::with_sampled_feedback(
-                    &lin.a,
-                    &lin.b,
-                    d.gain(),
-                    d.c_y(),
-                    &d.inversion(),
-                    h,
-                )?;
+                let map = self.sampled_map()?;
                 let samples = samples_per_period(self.reference.period_s, h)?;
                 NominalMap::tabulate_square(samples, max_harmonic, |k| map.at_harmonic_matrix(samples, k))?
             }
