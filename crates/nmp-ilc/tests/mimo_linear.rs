@@ -695,6 +695,22 @@ fn three_outputs_with_the_same_output_poles() {
     }
 }
 
+#[test]
+fn repeated_output_poles_with_a_complex_unstable_pair() {
+    // The failing input of `random_square_plants_m2_m3`: Q has -c0 three times (derogatory), and nalgebra's
+    // `complex_eigenvalues` returned two of them with an imaginary part of NaN (a 2 x 2 block of the Schur
+    // form with a discriminant at rounding level, positive after the rescaling of T).
+    let zeros = [cx(0.6174840704441368, 1.6790246519991587), cx(-2.220678366836849, 0.0), cx(-2.6206783668368487, 0.0)];
+    check_random(&[2, 2, 2], &zeros, 839, 1.2215420185244474, 1.0);
+    let (a, b, c, _) = random_square_plant(&[2, 2, 2], &zeros, 839);
+    let spec = SquareDesignSpec::repeated_output_pole(&[2, 2, 2], 1.2215420185244474, 1.0);
+    let d = LinearDesign::square(&a, &b, &c, &spec).unwrap();
+    assert!(d.zeros().iter().all(|z| z.re.is_finite() && z.im.is_finite()), "{:?}", d.zeros());
+    let output_poles = d.zeros().iter().filter(|z| (z.re + 1.2215420185244474).abs() < 1e-5).count();
+    assert_eq!(output_poles, 3, "{:?}", d.zeros());
+    assert!(d.closed_loop_poles().iter().all(|p| p.re.is_finite() && p.im.is_finite()));
+}
+
 fn zero_set() -> impl Strategy<Value = Vec<Complex64>> {
     let real = (0.3..2.5f64).prop_map(|q| vec![cx(q, 0.0)]);
     let pair = (0.3..2.0f64, 0.3..2.0f64).prop_map(|(re, im)| vec![cx(re, im)]);

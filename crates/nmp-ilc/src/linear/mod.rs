@@ -101,7 +101,8 @@ pub(crate) fn sort_complex(values: &mut [Complex64]) {
 /// and can stall on a derogatory repeated eigenvalue (e.g. zero dynamics of three outputs with output
 /// poles at the same -c0), whose subdiagonal stays at rounding level. It is then retried with the
 /// deflation tolerances 1e-14 and 1e-12 on orthogonally similar matrices (fixed Householder reflections,
-/// same eigenvalues); a deflation at tolerance tau moves the eigenvalues by about tau ||m||.
+/// same eigenvalues); a deflation at tolerance tau moves the eigenvalues by about tau ||m||. The 2 x 2 blocks of
+/// the Schur form are solved here ([`quasi_triangular_eigenvalues`]), a real pair for a discriminant >= 0.
 pub(crate) fn eigenvalues(what: &'static str, m: &DMatrix<f64>) -> Result<Vec<Complex64>> {
     let n = m.nrows();
     if m.ncols() != n {
@@ -123,9 +124,51 @@ pub(crate) fn eigenvalues(what: &'static str, m: &DMatrix<f64>) -> Result<Vec<Co
         schur = Schur::try_new(&h * m * &h, tolerance, 2 * iterations);
     }
     let schur = schur.ok_or(Error::NotConverged { what, iterations, residual: f64::NAN, tolerance: f64::EPSILON })?;
-    let mut values: Vec<Complex64> = schur.complex_eigenvalues().iter().copied().collect();
+    // Not `schur.complex_eigenvalues()`: it takes `sqrt(-discriminant)` of every 2 x 2 block, assuming the
+    // discriminant negative. The iteration decides that on the matrix scaled by its largest entry and then
+    // scales T back; for a block with a discriminant at rounding level (a derogatory repeated real
+    // eigenvalue, e.g. -c0 of three outputs) the discriminant of the rescaled block can come out positive,
+    // and the imaginary parts NaN.
+    let (_, t) = schur.unpack();
+    let mut values = quasi_triangular_eigenvalues(&t);
+    if let Some(v) = values.iter().find(|v| !(v.re.is_finite() && v.im.is_finite())) {
+        return Err(Error::NonFiniteEntry { what, row: 0, col: 0, value: if v.re.is_finite() { v.im } else { v.re } });
+    }
     sort_complex(&mut values);
     Ok(values)
+}
+
+/// The eigenvalues of a real quasi-triangular (real Schur) matrix: the 1 x 1 diagonal entries, and per 2 x 2
+/// block (nonzero subdiagonal entry) `(a + d) / 2 ± sqrt(((a - d) / 2)^2 + b c)`, a real pair if that
+/// discriminant is >= 0 (a block left by rounding at a double real eigenvalue), else a conjugate pair. The
+/// block is scaled by its largest entry first, so nothing overflows.
+fn quasi_triangular_eigenvalues(t: &DMatrix<f64>) -> Vec<Complex64> {
+    let n = t.nrows();
+    let mut values = Vec::with_capacity(n);
+    let mut i = 0;
+    while i < n {
+        if i + 1 == n || t[(i + 1, i)] == 0.0 {
+            values.push(Complex64::new(t[(i, i)], 0.0));
+            i += 1;
+            continue;
+        }
+        let (a, b, c, d) = (t[(i, i)], t[(i, i + 1)], t[(i + 1, i)], t[(i + 1, i + 1)]);
+        let half_trace = 0.5 * a + 0.5 * d;
+        let p = 0.5 * a - 0.5 * d;
+        let scale = p.abs().max(b.abs()).max(c.abs()); // > 0, as c != 0
+        let (ps, bs, cs) = (p / scale, b / scale, c / scale);
+        let discriminant = ps * ps + bs * cs;
+        let root = scale * discriminant.abs().sqrt();
+        if discriminant >= 0.0 {
+            values.push(Complex64::new(half_trace + root, 0.0));
+            values.push(Complex64::new(half_trace - root, 0.0));
+        } else {
+            values.push(Complex64::new(half_trace, root));
+            values.push(Complex64::new(half_trace, -root));
+        }
+        i += 2;
+    }
+    values
 }
 
 /// The 1-norm (largest absolute column sum).
@@ -235,6 +278,80 @@ mod tests {
         assert_relative_eq!(e, DMatrix::from_row_slice(2, 2, &[l, l, 0.0, l]), epsilon = 1e-15);
         assert!(expm(&DMatrix::from_row_slice(1, 1, &[f64::NAN])).is_err());
         assert!(expm(&DMatrix::zeros(1, 2)).is_err());
+    }
+
+    #[test]
+    fn a_schur_block_with_a_positive_rounding_level_discriminant_gives_a_real_pair() {
+        // The 2 x 2 block nalgebra 0.35 left in the real Schur form of the zero dynamics of the random plant
+        // of `random_square_plants_m2_m3` (rs [2, 2, 2], seed 839, c0 1.2215420185244474): a double
+        // eigenvalue -c0, discriminant ((a - d) / 2)^2 + b c = +3.8e-33, where `complex_eigenvalues`
+        // returned the imaginary parts NaN.
+        let (a, b, c, d) = (-1.2215420185244479, 9.784427484740348e-16, -6.133953824407759e-16, -1.2215420185244494);
+        assert!(0.25 * (a - d) * (a - d) + b * c > 0.0);
+        let mut t = DMatrix::zeros(4, 4);
+        t[(0, 0)] = 3.0;
+        t[(0, 1)] = 0.5;
+        t[(1, 1)] = a;
+        t[(1, 2)] = b;
+        t[(2, 1)] = c;
+        t[(2, 2)] = d;
+        t[(2, 3)] = 0.25;
+        t[(3, 3)] = -0.5;
+        let values = quasi_triangular_eigenvalues(&t);
+        assert_eq!(values.len(), 4);
+        assert!(values.iter().all(|v| v.re.is_finite() && v.im == 0.0), "{values:?}");
+        assert_eq!(values[0], Complex64::new(3.0, 0.0));
+        assert_eq!(values[3], Complex64::new(-0.5, 0.0));
+        for v in &values[1..3] {
+            assert!((v.re + 1.2215420185244486).abs() < 1e-15, "{v}");
+        }
+        // A genuine complex block: [[1, 3], [-3, 1]] gives 1 ± 3i; one of real eigenvalues: [[2, 1], [1, 2]].
+        let t = DMatrix::from_row_slice(2, 2, &[1.0, 3.0, -3.0, 1.0]);
+        assert_eq!(quasi_triangular_eigenvalues(&t), vec![Complex64::new(1.0, 3.0), Complex64::new(1.0, -3.0)]);
+        let t = DMatrix::from_row_slice(2, 2, &[2.0, 1.0, 1.0, 2.0]);
+        assert_eq!(quasi_triangular_eigenvalues(&t), vec![Complex64::new(3.0, 0.0), Complex64::new(1.0, 0.0)]);
+        // Huge entries do not overflow.
+        let t = DMatrix::from_row_slice(2, 2, &[1e300, 3e300, -3e300, 1e300]);
+        let v = quasi_triangular_eigenvalues(&t);
+        assert_relative_eq!(v[0].re, 1e300, max_relative = 1e-15);
+        assert_relative_eq!(v[0].im, 3e300, max_relative = 1e-15);
+    }
+
+    #[test]
+    fn eigenvalues_of_the_zero_dynamics_that_gave_nan() {
+        // Q (7 x 7, column-major) of that plant: eigenvalues 0.617 ± 1.679i, -2.221, -2.621 and -c0 three times
+        // (derogatory); nalgebra's `complex_eigenvalues` gave two of the -c0 with Im NaN.
+        #[rustfmt::skip]
+        let q = DMatrix::from_column_slice(7, 7, &[
+            -1.0830514022412652, -0.7804330833678593, -0.21880780902124722, 0.3810288311306741, 0.6711610628008279,
+            -1.3244581894110738, -1.2079506147323356, 0.6464911429976133, -0.22925141020820142, -0.3210309790754277,
+            -0.19263270990687828, -0.6295666078784017, -1.85035735280815, 1.3626353445293302, 0.0820812131674998,
+            0.19779846732066683, -1.2899146380594242, -1.0665631956108068, -0.4290861837327529, -0.9931777233444239,
+            1.0869922737910191, -0.026112202283034517, -0.31755503086812736, 0.0078842026193917, -0.7270575225259313,
+            0.3226351401817131, 0.2121117308269688, -1.0698687280320913, -0.06819428361797844, 0.06282632087796838,
+            0.08490793266918684, -1.7036111492021895, -1.8984083448842957, -0.6246614962432872, 0.2527382310824714,
+            -0.8064150709858935, -1.301717592156225, 0.2589592866805953, -2.455544191813284, 0.09642840347667343,
+            -1.3138404395024086, 0.746423718991145, 0.6426868812653841, 1.1928609330471014, -0.20346886721049862,
+            -0.08833441514527007, -0.8536747177563135, -1.1663540575572535, -0.7294908909372444,
+        ]);
+        let values = eigenvalues("Q", &q).unwrap();
+        assert_eq!(values.len(), 7);
+        assert!(values.iter().all(|v| v.re.is_finite() && v.im.is_finite()), "{values:?}");
+        let want = [
+            Complex64::new(-2.6206783668368487, 0.0),
+            Complex64::new(-2.220678366836849, 0.0),
+            Complex64::new(-1.2215420185244474, 0.0),
+            Complex64::new(-1.2215420185244474, 0.0),
+            Complex64::new(-1.2215420185244474, 0.0),
+            Complex64::new(0.6174840704441368, -1.6790246519991587),
+            Complex64::new(0.6174840704441368, 1.6790246519991587),
+        ];
+        for (v, w) in values.iter().zip(want) {
+            assert!((v - w).norm() < 1e-5, "{values:?}");
+        }
+        // The product of the eigenvalues is det Q.
+        let product = values.iter().fold(Complex64::new(1.0, 0.0), |acc, v| acc * v);
+        assert!((product.re - q.determinant()).abs() < 1e-10 && product.im.abs() < 1e-10, "{product}");
     }
 
     #[test]
