@@ -468,3 +468,15 @@ fn an_external_two_input_plant_reproduces_the_simulated_run() {
     let xe = tb.col("xe_rms_m");
     assert!(xe[2] < 0.1 * xe[0], "{xe:?}");
 }
+
+/// A rig delay on a plant with two inputs: refused with exit 2 naming delay_samples (the delayed nominal maps
+/// are single-input), not a panic.
+#[test]
+fn a_rig_delay_on_a_two_input_plant_is_refused() {
+    let tmp = tempfile::tempdir().unwrap();
+    let cfg = write(tmp.path(), "delay.toml", "[rig]\ndelay_samples = 2\n");
+    let out = tmp.path().join("out");
+    let o = run(&["run", "--preset", "pvtol", "--config", &cfg, "--iterations", "2", "--out", out.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(text(&o).contains("delay_samples"), "{}", text(&o));
+}

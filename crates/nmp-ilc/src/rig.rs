@@ -406,7 +406,7 @@ pub fn delay_factor(omega_rad_s: f64, delay_samples: usize, step_s: f64) -> Comp
 /// [ ..]    [ ..              ] [ ..]
 /// [w_d]    [K    0     0 .. 0] [w_d]
 /// ```
-/// (d = 0: `Phi + Gamma K`). Below 1: stable. `gamma` is n x 1, `gain` 1 x n.
+/// (d = 0: `Phi + Gamma K`). Below 1: stable. `gamma` is n x m, `gain` m x n (each w_i holds the m inputs).
 ///
 /// # Errors
 /// [`Error::LengthMismatch`] if the sizes disagree.
@@ -417,34 +417,39 @@ pub fn delayed_loop_spectral_radius(
     delay_samples: usize,
 ) -> Result<f64> {
     let n = phi.nrows();
-    if phi.ncols() != n || gamma.shape() != (n, 1) || gain.shape() != (1, n) {
+    let k = gamma.ncols();
+    if phi.ncols() != n || gamma.nrows() != n || gain.shape() != (k, n) {
         return Err(Error::LengthMismatch { what: "sampled loop", expected: n, got: gamma.nrows().min(gain.ncols()) });
     }
     let d = delay_samples;
     let m = if d == 0 {
         phi + gamma * gain
     } else {
-        let mut m = DMatrix::<f64>::zeros(n + d, n + d);
+        // [x; w_1; ..; w_d], each w_i the k inputs.
+        let size = n + d * k;
+        let mut m = DMatrix::<f64>::zeros(size, size);
         m.view_mut((0, 0), (n, n)).copy_from(phi);
-        m.view_mut((0, n), (n, 1)).copy_from(gamma);
+        m.view_mut((0, n), (n, k)).copy_from(gamma);
         for i in 0..d - 1 {
-            m[(n + i, n + i + 1)] = 1.0;
+            for j in 0..k {
+                m[(n + i * k + j, n + (i + 1) * k + j)] = 1.0;
+            }
         }
-        m.view_mut((n + d - 1, 0), (1, n)).copy_from(gain);
+        m.view_mut((n + (d - 1) * k, 0), (k, n)).copy_from(gain);
         m
     };
-    Ok(m.complex_eigenvalues().iter().fold(0.0, |r: f64, e| r.max(e.norm())))
+    Ok(crate::linear::eigenvalues("delayed sampled loop", &m)?.iter().fold(0.0, |r: f64, e| r.max(e.norm())))
 }
 
 /// The zero-order-hold discretisation of `x' = A x + B u` over `step_s`: `Phi = e^{A h}`,
 /// `Gamma = int_0^h e^{A s} ds B`, from the exponential of `[[A, B], [0, 0]] h`.
 pub fn zero_order_hold(a: &DMatrix<f64>, b: &DMatrix<f64>, step_s: f64) -> (DMatrix<f64>, DMatrix<f64>) {
-    let n = a.nrows();
-    let mut m = DMatrix::<f64>::zeros(n + 1, n + 1);
+    let (n, k) = (a.nrows(), b.ncols());
+    let mut m = DMatrix::<f64>::zeros(n + k, n + k);
     m.view_mut((0, 0), (n, n)).copy_from(&(a * step_s));
-    m.view_mut((0, n), (n, 1)).copy_from(&(b * step_s));
+    m.view_mut((0, n), (n, k)).copy_from(&(b * step_s));
     let e = m.exp();
-    (e.view((0, 0), (n, n)).into_owned(), e.view((0, n), (n, 1)).into_owned())
+    (e.view((0, 0), (n, n)).into_owned(), e.view((0, n), (n, k)).into_owned())
 }
 
 /// Checks that the sampled nominal loop (linearisation `a`, `b`, feedback `gain` 1 x n, step `step_s`
