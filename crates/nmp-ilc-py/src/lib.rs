@@ -7,7 +7,7 @@ use std::sync::Mutex;
 use std::time::Instant;
 
 use cli::config::{self, DynController, Setup};
-use cli::output::{self, history::ReferenceSeries, history::RunHistory};
+use cli::output::{self, history::RunHistory};
 use numpy::{PyArray1, PyReadonlyArray1};
 use pyo3::exceptions::{PyIndexError, PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
@@ -186,8 +186,27 @@ fn trace_columns(h: &RunHistory, k: usize) -> Vec<(String, Vec<f64>)> {
     for (name, s) in names.into_iter().zip(&tr.states) {
         cols.push((name, s.clone()));
     }
-    for (name, v) in [("x_e", &tr.x_e_m), ("e_y", &tr.e_y), ("u", &tr.u_n), ("v", &tr.v_n), ("psi", &tr.psi)] {
-        cols.push((name.to_string(), v.clone()));
+    let m = h.labels.as_ref().map_or(1, |l| l.channels());
+    if m > 1 {
+        // A square plant: one column per output (x_e, e_y, psi) and per input (u, v), as traces.csv.
+        let pick = |x: &[f64], j: usize| -> Vec<f64> { x.iter().skip(j).step_by(m).copied().collect() };
+        if let Some(l) = &h.labels {
+            for (prefix, v, names) in [
+                ("x_e", &tr.x_e_m, &l.output_names),
+                ("e_y", &tr.e_y, &l.output_names),
+                ("u", &tr.u_n, &l.input_names),
+                ("v", &tr.v_n, &l.input_names),
+                ("psi", &tr.psi, &l.output_names),
+            ] {
+                for (j, name) in names.iter().enumerate() {
+                    cols.push((format!("{prefix}_{name}"), pick(v, j)));
+                }
+            }
+        }
+    } else {
+        for (name, v) in [("x_e", &tr.x_e_m), ("e_y", &tr.e_y), ("u", &tr.u_n), ("v", &tr.v_n), ("psi", &tr.psi)] {
+            cols.push((name.to_string(), v.clone()));
+        }
     }
     for (c, e) in tr.eta.iter().enumerate() {
         cols.push((format!("eps_{}", c + 1), e.clone()));
@@ -214,6 +233,14 @@ impl RunResult {
             let values: Vec<String> = rows.iter().map(|r| r[c].clone()).collect();
             d.set_item(name, column(py, &values))?;
         }
+        // A square plant: xe_rms_<name> per tracked output, as iterations.csv.
+        let names = self.history.labels.as_ref().map_or(Vec::new(), |l| l.output_names.clone());
+        if names.len() > 1 {
+            for (j, name) in names.iter().enumerate() {
+                let values: Vec<f64> = self.report.iterations.iter().map(|m| m.xe_rms_output(j)).collect();
+                d.set_item(format!("xe_rms_{name}"), PyArray1::from_vec(py, values))?;
+            }
+        }
         Ok(d)
     }
 
@@ -238,7 +265,8 @@ impl RunResult {
         Ok(d)
     }
 
-    /// The final feedforward v^K, one value per sample of the period.
+    /// The final feedforward v^K, one value per sample of the period (m values per sample, sample-major, for a
+    /// plant with m inputs).
     #[getter]
     fn final_feedforward<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         PyArray1::from_slice(py, &self.report.final_feedforward)

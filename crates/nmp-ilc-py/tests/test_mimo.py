@@ -38,3 +38,22 @@ def test_a_single_input_preset_steps_to_a_float(preset):
     ctrl = nmp_ilc.Controller(nmp_ilc.Config.preset(preset))
     u = ctrl.step([0.0] * ctrl.state_dim)
     assert isinstance(u, float) and math.isfinite(u)
+
+
+def test_run_of_a_two_input_preset_names_every_output_and_input():
+    cfg = nmp_ilc.Config.preset("pvtol")
+    cfg.iterations = 3
+    r = nmp_ilc.run(cfg)
+    it = r.iterations
+    assert set(["xe_rms_m", "xe_rms_x", "xe_rms_y"]) <= set(it)
+    # xe_rms_m is the vector norm: its square is the sum of the per-output squares.
+    assert np.allclose(it["xe_rms_m"] ** 2, it["xe_rms_x"] ** 2 + it["xe_rms_y"] ** 2, rtol=1e-9)
+    assert it["xe_rms_m"][2] < it["xe_rms_m"][0]
+    tr = r.traces(-1)
+    for name in ["x_e_x", "x_e_y", "e_y_x", "e_y_y", "u_thrust", "u_moment", "v_thrust", "v_moment", "psi_x",
+                 "psi_y", "eps_1"]:
+        assert name in tr, (name, sorted(tr))
+        assert len(tr[name]) == len(tr["t_s"])
+    # The feedforward: m values per sample, sample-major.
+    assert len(r.final_feedforward) == 2 * len(tr["t_s"])
+    assert r.summary["design"]["decoupling_matrix"] == [[0.0, 0.1], [1.0, 0.0]]
