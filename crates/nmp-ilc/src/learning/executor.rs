@@ -58,17 +58,18 @@ pub struct IterationMetrics {
 impl IterationMetrics {
     pub(crate) fn from_record(iteration: usize, record: &PeriodRecord, psi: &[f64]) -> Self {
         let m = record.channels.max(1);
+        let xe_rms_m = vector_rms(&record.tracking_error, m);
         let mut xe_rms_outputs = [0.0; crate::learning::controller::MAX_CHANNELS];
         if m > 1 {
             for (j, o) in xe_rms_outputs.iter_mut().enumerate().take(m) {
                 *o = channel_rms(&record.tracking_error, m, j);
             }
         } else {
-            xe_rms_outputs[0] = rms(&record.tracking_error);
+            xe_rms_outputs[0] = xe_rms_m;
         }
         Self {
             iteration,
-            xe_rms_m: vector_rms(&record.tracking_error, m),
+            xe_rms_m,
             ye_rms: vector_rms(&record.output_error, m),
             xe_max_m: max_abs(&record.tracking_error),
             theta_max_rad: max_abs(&record.excursion),
