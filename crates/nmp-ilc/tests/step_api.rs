@@ -125,10 +125,12 @@ fn real_time_step_never_allocates_on_the_callers_thread_and_converges() {
         let mut controller = e.learning_controller(law(&e, name)).unwrap().real_time().unwrap();
         assert_eq!(controller.mode(), UpdateMode::RealTime);
         let mut plant = e.simulated_plant().unwrap();
-        // A generous number of samples: the late periods of the worker add to the n_k + 1 per iteration.
+        // A generous number of samples: the late periods of the worker add to the n_k + 1 per iteration, and an
+        // unpaced simulated period takes a fraction of a millisecond, so on a loaded machine the worker may
+        // reply hundreds of periods late.
         let mut inside = 0;
         let mut sample = 0u64;
-        while controller.is_learning() && sample < 8 * 10 * 2000 {
+        while controller.is_learning() && sample < 8 * 2000 * 2000 {
             let before = allocations();
             let u = controller.step(plant.measurement()).unwrap();
             inside += allocations() - before;
@@ -150,6 +152,51 @@ fn real_time_step_never_allocates_on_the_callers_thread_and_converges() {
         // (a simulated period takes 0.2 ms here; at a rig's pace see `a_late_period_counts_as_a_wait_period`).
         for (k, w) in report.periods.windows(2).enumerate() {
             assert!(w[1] - w[0] >= 3, "{name}: iteration {} took {} periods", k + 1, w[1] - w[0]);
+        }
+    }
+}
+
+/// A worker slower than many periods (a law that sleeps 5 ms against a simulated period of a fraction of a
+/// millisecond): only the period in which v^{k+1} arrives counts as a wait, so every recorded period is preceded
+/// by n_k - 1 = 1 whole period of the same v, however many periods the update came late.
+#[test]
+fn a_late_update_still_waits_before_its_record() {
+    struct Slow(Box<dyn LearningLaw + Send>);
+    impl LearningLaw for Slow {
+        fn name(&self) -> &'static str {
+            "slow"
+        }
+        fn update(&mut self, context: &LearningContext, data: &IterationData<'_>, v: &mut [f64]) -> Result<()> {
+            std::thread::sleep(std::time::Duration::from_millis(5));
+            self.0.update(context, data, v)
+        }
+    }
+    #[derive(Default)]
+    struct Periods {
+        feedforward: Vec<Vec<f64>>,
+        recorded: Vec<usize>,
+    }
+    impl Observer for Periods {
+        fn observe_period(&mut self, _iteration: usize, _period: usize, record: &PeriodRecord) {
+            self.feedforward.push(record.feedforward.clone());
+        }
+        fn observe_iteration(&mut self, record: &IterationRecord<'_>) {
+            assert_eq!(self.feedforward.last(), Some(&record.period.feedforward));
+            self.recorded.push(self.feedforward.len() - 1);
+        }
+    }
+    let mut e = CartPoleExperiment::paper();
+    e.simulation.iterations = 4;
+    let mut controller = e.learning_controller(Slow(law(&e, "paper"))).unwrap().real_time().unwrap();
+    let mut periods = Periods::default();
+    let report = controller.run_against(&mut e.simulated_plant().unwrap(), &mut periods);
+    assert_eq!(report.reason, Some(StopReason::IterationBudget { iterations: 4 }));
+    assert_eq!(periods.recorded.len(), 4);
+    for (k, &p) in periods.recorded.iter().enumerate() {
+        let v = &periods.feedforward;
+        assert_eq!(v[p - 1], v[p], "iteration {k}: the period before the record ran another v");
+        if k > 0 {
+            assert_ne!(v[p], v[periods.recorded[k - 1]], "iteration {k}: v^{k} never arrived");
         }
     }
 }

@@ -90,7 +90,9 @@ pub enum UpdateMode {
     /// In the step (or period) that closes the recorded period: v^{k+1} applies from the next period.
     #[default]
     Synchronous,
-    /// On a worker thread, every step bounded; needs n_k >= 1.
+    /// On a worker thread, every step bounded; needs n_k >= 1. v^{k+1} applies from the period after the
+    /// one in which it arrived; that period counts as one of the n_k wait periods, so v^{k+1} runs n_k - 1 whole
+    /// periods before its record, whatever the worker's delay.
     RealTime,
 }
 
@@ -480,6 +482,9 @@ impl<L: LearningLaw, I: StableInversion> LearningCore<L, I> {
                     }
                     std::mem::swap(&mut self.feedforward, &mut b.next);
                 }
+                // Only the period in which a real-time update arrived counts as a wait: the earlier late periods
+                // ran v^k, so v^{k+1} still runs n_k - 1 whole periods before its record, however late it came.
+                self.waits = self.waits.min(1);
                 self.update = Update::Idle;
                 let done = self.report.iterations.len();
                 if done >= self.settings.iterations {
