@@ -33,8 +33,9 @@ pub struct CompareArgs {
     pub out: Option<PathBuf>,
 }
 
-/// The laws `compare` runs by default on a plant with m > 1 inputs (those with a per-harmonic m x m form).
-pub const SQUARE_LAWS: [&str; 5] = ["none", "naive", "paper", "harmonic-inverse", "harmonic-newton"];
+/// The laws `compare` runs by default on a plant with m > 1 inputs (those with an m x m form, and the model
+/// inverse).
+pub const SQUARE_LAWS: [&str; 6] = ["none", "model-inverse", "naive", "paper", "harmonic-inverse", "harmonic-newton"];
 
 pub fn compare(args: &CompareArgs) -> Result<(), Failure> {
     let bad = Failure::BadInput;

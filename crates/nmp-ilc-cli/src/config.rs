@@ -1235,7 +1235,7 @@ pub fn to_toml(setup: &Setup, title: &str) -> String {
 {plant_model}
 [controller]
 {c0_line}
-rho = {rho:?}                       # closed-loop pole of the learning map b0/(s + rho) (15), (23) [1/s]
+rho = {rho:?}                       # closed-loop pole of the learning map {learning_map} (15), (23) [1/s]
 {kl_line}
 wait_periods = {nk}                 # n_k: periods waited before the recorded one (Algorithm 1)
 law = "{law}"                  # {law_names}
@@ -1260,6 +1260,7 @@ max_angle_rad = {ma:?}              # the run stops when |excursion| (|theta| fo
             None => "# stop_below_m = 1e-4             # stop a case, converged, once ||x_e||_T is below this\n".into(),
         },
         rho = e.controller.rho,
+        learning_map = if setup.channels() > 1 { "(sI + rho)^-1 D" } else { "b0/(s + rho)" },
         kl_line = if setup.keys.contains_key("learning_rate") {
             format!(
                 "# learning_gain = {:?}          # (learning_rate below is given instead)",

@@ -239,6 +239,24 @@ fn single_input_laws_refuse_a_two_input_plant() {
     assert!(err.contains("single-input") || err.contains("single input") || err.contains("m = 1"), "{err}");
 }
 
+/// `model-inverse` on a square plant applies v_d learned on the simulated nominal model for both inputs:
+/// with the true plant equal to the model it tracks from iteration 0 (below 1e-5 of each output's
+/// peak-to-peak of 1), the same every iteration.
+#[test]
+fn the_model_inverse_tracks_a_two_input_plant_from_the_start() {
+    let tmp = tempfile::tempdir().unwrap();
+    let cfg = write(tmp.path(), "case.toml", "[controller]\nlaw = \"model-inverse\"\n");
+    let out = tmp.path().join("out");
+    let o = run(&["run", "--preset", "pvtol", "--config", &cfg, "--iterations", "3", "--out", out.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+    let t = Table::read(&out.join("iterations.csv"));
+    for name in ["xe_rms_x", "xe_rms_y"] {
+        let e = t.col(name);
+        assert!(e[0] < 1e-5, "{name}: {e:?}");
+        assert!(e.iter().all(|&x| (x - e[0]).abs() <= 1e-12 * e[0]), "{name} changed without learning: {e:?}");
+    }
+}
+
 /// (2) On the linearized loop of both presets the sampled m x m learning map equals `(j w + rho)^-1 D` at
 /// low harmonics within a tolerance proportional to w h (the zero-order hold's half-sample delay), exactly
 /// (1e-9) at w = 0; and D is the presets' documented decoupling matrix.

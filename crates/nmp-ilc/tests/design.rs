@@ -63,16 +63,19 @@ fn check_closed_loop(nf: &CartPoleNormalForm, rho: f64) -> Result<(), TestCaseEr
     // Eigenvalues: repeated (-q1 twice, and possibly rho near q1 or c0) are sensitive to rounding, of order
     // sqrt(eps ||A_c||) or cbrt(eps ||A_c||): compare with a tolerance of 1e-4 times the spectral scale.
     let scale = rho.max(q1).max(c0);
-    let eig = ac.complex_eigenvalues();
+    // `linear::eigenvalues`, not nalgebra's `complex_eigenvalues`: that gives NaN imaginary parts for a 2 x 2
+    // Schur block of the double -q1 whose discriminant comes out at +rounding level.
+    let eig = nmp_ilc::linear::eigenvalues("A_c", &nalgebra::DMatrix::from_column_slice(4, 4, ac.as_slice()))
+        .map_err(|e| TestCaseError::fail(e.to_string()))?;
     let mut re: Vec<f64> = eig.iter().map(|l| l.re).collect();
     re.sort_by(f64::total_cmp);
     let mut expected = [-rho, -q1, -q1, -c0];
     expected.sort_by(f64::total_cmp);
     for (g, w) in re.iter().zip(expected) {
-        prop_assert!((g - w).abs() <= 1e-4 * scale, "eigenvalues {eig} vs {expected:?}");
+        prop_assert!((g - w).abs() <= 1e-4 * scale, "eigenvalues {eig:?} vs {expected:?}");
     }
     for l in eig.iter() {
-        prop_assert!(l.im.abs() <= 1e-4 * scale, "eigenvalues {eig}");
+        prop_assert!(l.im.abs() <= 1e-4 * scale, "eigenvalues {eig:?}");
     }
     Ok(())
 }
@@ -150,6 +153,20 @@ fn design_scalars_follow_15() {
         assert!(row0[2].abs() < 1e-12 * lin.a.norm() && row0[3].abs() < 1e-12 * lin.a.norm(), "{row0}");
         assert_eq!(fb.closed_loop().fixed_view::<3, 4>(1, 0), lin.a.fixed_view::<3, 4>(1, 0));
     }
+}
+
+/// The design that CI's random search found (nalgebra's `complex_eigenvalues` gave -3.73 + NaN i for the
+/// double -q1): `linear::eigenvalues` returns the real pair.
+#[test]
+fn the_double_pole_minus_q1_is_a_real_pair() {
+    let parameters = CartPoleParameters {
+        cart_mass_kg: 0.3,
+        pendulum_mass_kg: 0.01,
+        gravity_m_s2: 16.497284193424527,
+        pendulum_length_m: 1.185312941349091,
+    };
+    let nf = CartPoleNormalForm::new(parameters, 7.947018849921558).unwrap();
+    check_closed_loop(&nf, 19.20907681783808).unwrap();
 }
 
 /// The paper's design: c0 = rho = 10 gives (17), {-10, -10, -q1, -q1}.

@@ -220,7 +220,6 @@ fn single_channel_laws_refuse_square_plants() {
     let ctx = context(2);
     let mut v = vec![0.0; 2 * N];
     let mut laws: Vec<Box<dyn LearningLaw>> = vec![
-        Box::new(ModelInverseLaw::new(vec![0.0; 2 * N]).unwrap()),
         Box::new(QFilteredLaw::new(1.0, 4, 10.0).unwrap()),
         Box::new(ModelFreeLaw::new(ModelFreeSettings::default()).unwrap()),
     ];
@@ -229,7 +228,7 @@ fn single_channel_laws_refuse_square_plants() {
         assert!(matches!(e, Error::SingleChannelLaw { channels: 2, .. }), "{e}");
         assert!(e.to_string().contains("single-input"), "{e}");
     }
-    for name in ["norm-optimal", "gradient", "q-filtered", "model-free", "model-inverse"] {
+    for name in ["norm-optimal", "gradient", "q-filtered", "model-free"] {
         let spec = LawSpec::from_name(name).unwrap();
         let e = build_square_law(&spec, None, &pvtol(), RHO, None).err().unwrap();
         assert!(matches!(e, Error::SingleChannelLaw { channels: 2, .. }), "{name}: {e}");

@@ -148,8 +148,8 @@ impl LearningLaw for ModelInverseLaw {
         "model-inverse"
     }
 
-    fn initialize(&mut self, context: &LearningContext, feedforward: &mut [f64]) -> Result<()> {
-        single_channel(self.name(), context)?;
+    fn initialize(&mut self, _context: &LearningContext, feedforward: &mut [f64]) -> Result<()> {
+        // Any number of channels: v_d holds the m inputs of every sample.
         check_len("model-inverse feedforward", feedforward.len(), self.feedforward.len())?;
         feedforward.copy_from_slice(&self.feedforward);
         Ok(())

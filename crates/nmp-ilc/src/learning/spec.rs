@@ -880,13 +880,14 @@ pub(crate) fn build_law(
 ///   table ([`NominalMap::TabulatedSquare`], e.g. [`NominalMap::tabulate_square`] of
 ///   [`crate::linear::SampledMap::at_harmonic_matrix`]) covering `max_harmonic`.
 ///
-/// `initial` is v^0 (N m values, sample-major), `None` for v^0 = 0. The other laws need single-input maps:
-/// for m > 1 they are refused, for m = 1 they are built by the experiments.
+/// `initial` is v^0 (N m values, sample-major), `None` for v^0 = 0. `model-inverse` needs the model's v_d
+/// ([`ModelInverseLaw::new`]); the other laws need single-input maps: for m > 1 they are refused, for m = 1
+/// they are built by the experiments.
 ///
 /// # Errors
 /// As [`LawSpec::validate`]; [`Error::SingleChannelLaw`] for another law and m > 1; [`Error::InvalidParameter`]
 /// (`learning_gain`) for k_l with m > 1, (`nominal_map`) for `"sampled"` without a table of m x m maps,
-/// (`rho`) for rho not finite and > 0, (`law`) for another law with m = 1; as [`PaperLaw::square`] for D.
+/// (`rho`) for rho not finite and > 0, (`law`) for `model-inverse` or another law with m = 1; as [`PaperLaw::square`] for D.
 ///
 /// # Example
 /// ```
@@ -942,6 +943,14 @@ pub fn build_square_law(
         }
         LawSpec::HarmonicNewton { settings, nominal_map } => {
             Box::new(HarmonicNewtonLaw::with_map(settings, map(nominal_map)?)?)
+        }
+        LawSpec::ModelInverse => {
+            return Err(Error::InvalidParameter {
+                name: "law",
+                value: f64::NAN,
+                requirement: "\"model-inverse\" applies the nominal model's v_d, not a map of D: build it with \
+                              ModelInverseLaw::new (GeneralExperiment::build_law does)",
+            });
         }
         _ if m > 1 => return Err(Error::SingleChannelLaw { law: spec.name(), channels: m }),
         _ => {

@@ -102,8 +102,23 @@ pub(crate) fn sort_complex(values: &mut [Complex64]) {
 /// poles at the same -c0), whose subdiagonal stays at rounding level. It is then retried with the
 /// deflation tolerances 1e-14 and 1e-12 on orthogonally similar matrices (fixed Householder reflections,
 /// same eigenvalues); a deflation at tolerance tau moves the eigenvalues by about tau ||m||. The 2 x 2 blocks of
-/// the Schur form are solved here ([`quasi_triangular_eigenvalues`]), a real pair for a discriminant >= 0.
-pub(crate) fn eigenvalues(what: &'static str, m: &DMatrix<f64>) -> Result<Vec<Complex64>> {
+/// the Schur form are solved here, a real pair for a discriminant >= 0 (nalgebra's
+/// `Schur::complex_eigenvalues` gives NaN imaginary parts for such a block). `what` names the matrix in errors.
+///
+/// # Errors
+/// [`Error::DimensionMismatch`] unless square; [`Error::NonFiniteEntry`]; [`Error::NotConverged`] if the
+/// QR iteration does not converge.
+///
+/// # Example
+/// ```
+/// use nmp_ilc::linear::eigenvalues;
+/// // A double eigenvalue -3.73 with a rounding-level coupling: a real pair, never NaN.
+/// let m = nalgebra::DMatrix::from_row_slice(2, 2, &[-3.73, 1.0, -1e-33, -3.73]);
+/// let eig = eigenvalues("example", &m)?;
+/// assert!(eig.iter().all(|l| (l.re + 3.73).abs() < 1e-12 && l.im.is_finite()));
+/// # Ok::<(), nmp_ilc::Error>(())
+/// ```
+pub fn eigenvalues(what: &'static str, m: &DMatrix<f64>) -> Result<Vec<Complex64>> {
     let n = m.nrows();
     if m.ncols() != n {
         return Err(Error::DimensionMismatch { what, rows: n, cols: m.ncols(), expected_rows: n, expected_cols: n });

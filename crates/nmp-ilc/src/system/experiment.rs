@@ -419,6 +419,10 @@ impl<P: SmoothPlant, M: SmoothPlant> GeneralExperiment<P, M> {
                 requirement: "must be 0 for a plant with several inputs (the delayed nominal maps are single-input)",
             });
         }
+        if matches!(spec, LawSpec::ModelInverse) {
+            // No learning: v = v_d learned on the simulated nominal model, m inputs per sample.
+            return Ok(Box::new(crate::ModelInverseLaw::new(self.model_inverse_feedforward()?)?));
+        }
         let controller = self.controller()?;
         let design = controller.design();
         let (max_harmonic, kind) = match spec {
