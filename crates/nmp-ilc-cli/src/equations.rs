@@ -446,6 +446,13 @@ fn parse_poles(key: &str, values: &[toml::Value]) -> Result<Vec<Complex64>> {
 
 /// The model compiled and checked against the setup: `(model, z_eq)`.
 fn model_and_equilibrium(eq: &EquationsSetup) -> Result<(EquationsPlant, Vec<f64>)> {
+    let m = eq.plant.inputs.len();
+    if m > nmp_ilc::MAX_CHANNELS {
+        bail!(
+            "invalid [plant] inputs: {m} inputs: at most {} inputs (= tracked outputs) are supported",
+            nmp_ilc::MAX_CHANNELS
+        );
+    }
     let model = EquationsPlant::new(&eq.model, "model", false)?;
     let n = nmp_ilc::SmoothPlant::state_dim(&model);
     let equilibrium_state = eq.equilibrium_state.clone().unwrap_or_else(|| vec![0.0; n]);

@@ -206,6 +206,14 @@ pub enum Error {
         /// Columns of B.
         inputs: usize,
     },
+    /// The plant has more inputs (= tracked outputs) than the learning loop's channels.
+    #[error("the plant has {inputs} inputs (= tracked outputs): at most {max} are supported")]
+    TooManyInputs {
+        /// m, the plant's inputs.
+        inputs: usize,
+        /// The most channels ([`crate::MAX_CHANNELS`]).
+        max: usize,
+    },
     /// The plant is not square: the design needs as many inputs as tracked outputs.
     #[error(
         "the plant has {inputs} inputs (columns of B) but {outputs} tracked outputs (rows of C_p): the design \

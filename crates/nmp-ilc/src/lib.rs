@@ -73,9 +73,9 @@ pub use learning::{
     Converged, GradientLaw, GradientSettings, HarmonicInverseLaw, HarmonicInverseSettings, HarmonicNewtonLaw,
     HarmonicNewtonSettings, InitialFeedforward, IterationData, IterationMetrics, IterationRecord, KeyKind, KeyValue,
     LawDescription, LawKey, LawSpec, LearningContext, LearningController, LearningCore, LearningGain, LearningLaw,
-    LearningLoop, LoopSettings, ModelFreeLaw, ModelFreeSettings, ModelInverseLaw, NaiveLaw, NoLearning, NoObserver,
-    NominalMap, NominalMapKind, NominalPlantMap, NormOptimalLaw, NormOptimalSettings, Observer, PaperLaw, Probe,
-    QFilteredLaw, QFilteredSettings, RunReport, SampledLearningMap, Stop, StopReason, UpdateMode, UpdateStep,
+    LearningLoop, LoopSettings, MAX_CHANNELS, ModelFreeLaw, ModelFreeSettings, ModelInverseLaw, NaiveLaw, NoLearning,
+    NoObserver, NominalMap, NominalMapKind, NominalPlantMap, NormOptimalLaw, NormOptimalSettings, Observer, PaperLaw,
+    Probe, QFilteredLaw, QFilteredSettings, RunReport, SampledLearningMap, Stop, StopReason, UpdateMode, UpdateStep,
     WithInitialFeedforward, build_square_law,
 };
 pub use linear::{

@@ -20,7 +20,7 @@ mod standard;
 
 pub use basic::{ModelInverseLaw, NaiveLaw, NoLearning, WithInitialFeedforward};
 pub(crate) use controller::write_sample;
-pub use controller::{LearningController, LearningCore, StopReason, UpdateMode};
+pub use controller::{LearningController, LearningCore, MAX_CHANNELS, StopReason, UpdateMode};
 pub use executor::{
     Converged, IterationMetrics, IterationRecord, LearningLoop, LoopSettings, NoObserver, Observer, RunReport, Stop,
 };

@@ -60,7 +60,8 @@ impl<M: SmoothPlant> GeneralController<M> {
     /// ([`LinearDesign::square`]). For m = 1 the design equals [`GeneralController::new`]'s.
     ///
     /// # Errors
-    /// [`Error::InvalidParameter`] (`equilibrium_input`) for a non-finite value; [`Error::NotAnEquilibrium`];
+    /// [`Error::TooManyInputs`] for more than [`crate::MAX_CHANNELS`] inputs; [`Error::InvalidParameter`]
+    /// (`equilibrium_input`) for a non-finite value; [`Error::NotAnEquilibrium`];
     /// [`Error::InvalidEquations`] for an input of the wrong length; the design's errors
     /// ([`Error::NonSquarePlant`], [`Error::SingularDecoupling`], ...); the model's errors.
     pub fn square(
@@ -70,6 +71,10 @@ impl<M: SmoothPlant> GeneralController<M> {
         output_poles: &[Vec<Complex64>],
         rho: f64,
     ) -> Result<Self> {
+        let m = model.input_dim().max(equilibrium_input.len());
+        if m > crate::MAX_CHANNELS {
+            return Err(Error::TooManyInputs { inputs: m, max: crate::MAX_CHANNELS });
+        }
         for &u in &equilibrium_input {
             crate::error::finite("equilibrium_input", u)?;
         }
@@ -249,5 +254,40 @@ impl<M: SmoothPlant> GeneralController<M> {
             return Err(Error::DecouplingLost { t_s, determinant, nominal });
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::system::{EquationsForm, EquationsPlant, EquationsSpec};
+
+    /// `x_i' = -x_i + u_i`, i = 1 ..= m, each output x_i.
+    fn diagonal(m: usize) -> EquationsPlant {
+        let states: Vec<String> = (1..=m).map(|i| format!("x{i}")).collect();
+        let spec = EquationsSpec {
+            form: EquationsForm::FirstOrder {
+                states: states.clone(),
+                derivatives: (1..=m).map(|i| format!("-x{i} + u{i}")).collect(),
+            },
+            parameters: Vec::new(),
+            disturbance: None,
+            inputs: (1..=m).map(|i| format!("u{i}")).collect(),
+            outputs: states,
+            output_names: Vec::new(),
+            excursion: Vec::new(),
+        };
+        EquationsPlant::new(&spec, "model", false).unwrap()
+    }
+
+    #[test]
+    fn more_inputs_than_channels_are_refused_at_the_design() {
+        let m = crate::MAX_CHANNELS;
+        assert!(GeneralController::square(diagonal(m), vec![0.0; m], vec![0.0; m], &vec![vec![]; m], 2.0).is_ok());
+        let m = m + 1;
+        let err =
+            GeneralController::square(diagonal(m), vec![0.0; m], vec![0.0; m], &vec![vec![]; m], 2.0).unwrap_err();
+        assert!(matches!(err, Error::TooManyInputs { inputs: 9, max: 8 }), "{err}");
+        assert!(err.to_string().contains("9 inputs") && err.to_string().contains("at most 8"), "{err}");
     }
 }
