@@ -473,7 +473,25 @@ fn model_and_equilibrium(eq: &EquationsSetup) -> Result<(EquationsPlant, Vec<f64
     if eq.equilibrium_input.len() != m {
         bail!("invalid [plant] equilibrium_input: {} values for {m} inputs", eq.equilibrium_input.len());
     }
+    check_points(eq, &equilibrium_state)?;
     Ok((model, equilibrium_state))
+}
+
+/// The equations finite where the run starts and the design linearizes: the true plant's entries (with its
+/// disturbance, at t = 0) and excursions at the initial state, the model's entries and their derivatives
+/// and the excursions at the equilibrium. The keys are the plant's where the model is the plant's.
+fn check_points(eq: &EquationsSetup, equilibrium_state: &[f64]) -> Result<()> {
+    let (z0, u_eq) = (&eq.initial_state, &eq.equilibrium_input);
+    let plant = EquationsPlant::new(&eq.plant, "plant", true)?;
+    let model_section = if eq.model_has_own_equations { "model" } else { "plant" };
+    let model = EquationsPlant::new(&eq.model, model_section, false)?;
+    let initial = "the initial state (initial_state, equilibrium_input, t = 0)";
+    let equilibrium = "the equilibrium (equilibrium_state, equilibrium_input)";
+    model.check_finite(0.0, equilibrium_state, u_eq, true, equilibrium)?;
+    plant.check_excursion(equilibrium_state, equilibrium)?;
+    plant.check_finite(0.0, z0, u_eq, false, initial)?;
+    plant.check_excursion(z0, initial)?;
+    Ok(())
 }
 
 /// The output poles: `[controller] output_poles`, or per output r_i - 1 roots at -c0 (r_i of the model's

@@ -56,3 +56,70 @@ fn more_than_eight_inputs_are_refused_at_load_by_every_command() {
     }
     refused("run", &diagonal(64), &["[plant] inputs", "64 inputs", "at most 8"]);
 }
+
+/// The `cart-pole-equations` preset as a config file with `from` replaced by `to`.
+fn cart_pole(from: &str, to: &str) -> String {
+    let o = run(&["config", "--preset", "cart-pole-equations"]);
+    assert!(o.status.success(), "{}", text(&o));
+    let body = String::from_utf8_lossy(&o.stdout).into_owned();
+    assert!(body.contains(from), "{from}");
+    body.replacen(from, to, 1)
+}
+
+const FORCE: &str = "\"u + m_p*l*theta_dot^2*sin(theta)\"";
+
+#[test]
+fn an_excursion_or_disturbance_not_finite_where_the_run_starts_is_refused() {
+    let ex = |e: &str| cart_pole("excursion = [\"theta\"]", &format!("excursion = [{e:?}]"));
+    refused(
+        "run",
+        &ex("theta + 0*ln(theta - 10)"),
+        &["[plant] excursion[0]", "theta + 0*ln(theta - 10)", "equilibrium"],
+    );
+    refused("run", &ex("sqrt(theta)"), &["[plant] excursion[0]", "sqrt(theta)", "initial state"]);
+    let body = cart_pole("forces = [", "disturbance = [\"0/0\", \"0\"]\nforces = [");
+    refused("run", &body, &["[plant] disturbance[0]", "0/0", "initial state"]);
+}
+
+#[test]
+fn an_excursion_that_turns_nan_during_the_run_stops_it() {
+    let tmp = tempfile::tempdir().unwrap();
+    let cfg =
+        write(tmp.path(), "c.toml", &cart_pole("excursion = [\"theta\"]", "excursion = [\"sqrt(0.14 + x_dot)\"]"));
+    let out = tmp.path().join("out");
+    let o = run(&["run", "--config", &cfg, "--iterations", "2", "--out", out.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(3), "{}", text(&o));
+    assert!(text(&o).contains("sqrt(0.14 + x_dot) is not finite") && text(&o).contains("t = 0.003 s"), "{}", text(&o));
+}
+
+#[test]
+fn a_state_that_overflows_names_the_entry_not_a_singular_mass_matrix() {
+    let tmp = tempfile::tempdir().unwrap();
+    let cfg = write(tmp.path(), "c.toml", &cart_pole("learning_gain = -8.0", "learning_gain = -1e300"));
+    let out = tmp.path().join("out");
+    let o = run(&["run", "--config", &cfg, "--iterations", "2", "--out", out.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(3), "{}", text(&o));
+    let t = text(&o);
+    assert!(!t.contains("singular") && (t.contains("is not finite") || t.contains("state became non-finite")), "{t}");
+}
+
+#[test]
+fn the_entry_not_finite_at_the_equilibrium_is_named_with_value_or_derivative() {
+    for (force, quantity) in [
+        ("u + m_p*l*theta_dot^2/theta", "its value is NaN"),
+        ("u + sqrt(x^2)", "its derivative in x (Jacobian) is NaN"),
+        ("u + 0*atan2(x, x_dot)", "its derivative in x (Jacobian)"),
+        ("u + exp(800) - exp(800)", "its value is NaN"),
+    ] {
+        let body = cart_pole(FORCE, &format!("{force:?}"));
+        refused("run", &body, &[&format!("[plant] forces[0] = {force:?}"), "the equilibrium", quantity]);
+    }
+    let body = cart_pole("\"m_p*g*l*sin(theta)\"]", "\"m_p*g*l*sin(theta) + 0*asin(1 + x)\"]");
+    refused("analyze", &body, &["[plant] forces[1]", "asin(1 + x)", "derivative in x"]);
+}
+
+#[test]
+fn the_input_in_the_mass_matrix_is_refused() {
+    let body = cart_pole("[[\"m_c + m_p\",", "[[\"m_c + m_p + 0.1*u^2\",");
+    refused("run", &body, &["mass_matrix[0][0]", "m_c + m_p + 0.1*u^2", "mass_matrix must not depend on the input u"]);
+}

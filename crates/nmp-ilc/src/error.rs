@@ -104,11 +104,7 @@ pub enum Error {
         got: usize,
     },
     /// The state left the region where the design holds.
-    #[error(
-        "left the design region at t = {t_s:.3} s: |{quantity}| = {} exceeds the limit {}",
-        excursion_value(*.value),
-        short_number(*.limit)
-    )]
+    #[error("left the design region at t = {t_s:.3} s: {}", region_detail(.quantity, *.value, *.limit))]
     LeftDesignRegion {
         /// Time \[s\].
         t_s: f64,
@@ -388,6 +384,21 @@ pub enum Error {
         /// What is wrong.
         message: String,
     },
+    /// An entry of a plant's equations is not finite at a point: its value, or its derivative in a state or
+    /// input (the Jacobian of the linearization).
+    #[error("{key} = {text:?} is not finite at {at}: its {quantity} is {}", short_number(*.value))]
+    NonFiniteEquation {
+        /// The entry (e.g. `[plant] forces[1]`).
+        key: String,
+        /// Its expression.
+        text: String,
+        /// `value`, or `derivative in NAME (Jacobian)`.
+        quantity: String,
+        /// The non-finite number.
+        value: f64,
+        /// Where (e.g. `t = 0.120 s`, `the equilibrium`).
+        at: String,
+    },
     /// The given point is not an equilibrium of the nominal model.
     #[error(
         "the equilibrium (equilibrium_state, equilibrium_input) is not one: the rate of {state} is {rate:e}, not 0"
@@ -547,6 +558,15 @@ impl Error {
 
 /// `Result` with the crate's [`Error`](enum@Error).
 pub type Result<T, E = Error> = std::result::Result<T, E>;
+
+/// Why an excursion left the design region: beyond the limit, or not finite (NaN: not defined there).
+fn region_detail(quantity: &str, value: f64, limit: f64) -> String {
+    if value.is_nan() {
+        format!("the excursion {quantity} is not finite (NaN) (limit {})", short_number(limit))
+    } else {
+        format!("|{quantity}| = {} exceeds the limit {}", excursion_value(value), short_number(limit))
+    }
+}
 
 /// An excursion in messages: four decimals as before (`1.0137`) while it is moderate, else in short form.
 fn excursion_value(value: f64) -> String {

@@ -172,7 +172,8 @@ pub(crate) fn check_region(t_s: f64, z: &[f64], excursion: f64, limit: f64, quan
     if !z.iter().all(|v| v.is_finite()) {
         return Err(Error::NonFiniteState { t_s });
     }
-    if excursion.abs() > limit {
+    // A NaN excursion (the expression not defined there) leaves the region too.
+    if excursion.is_nan() || excursion.abs() > limit {
         return Err(Error::LeftDesignRegion { t_s, quantity: quantity.to_string(), value: excursion.abs(), limit });
     }
     Ok(())
@@ -241,5 +242,20 @@ impl<P: Plant<N>, const N: usize> SampledPlant for SimulatedPlant<P, N> {
         }
         self.state = z;
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_nan_excursion_leaves_the_design_region() {
+        let err = check_region(0.25, &[0.0; 4], f64::NAN, 0.3, "sqrt(theta)").unwrap_err();
+        assert!(matches!(err, Error::LeftDesignRegion { .. }), "{err}");
+        let text = err.to_string();
+        assert!(text.contains("t = 0.250 s") && text.contains("sqrt(theta) is not finite"), "{text}");
+        assert!(check_region(0.25, &[0.0; 4], f64::INFINITY, 0.3, "x").is_err());
+        assert!(check_region(0.25, &[0.0; 4], 0.3, 0.3, "x").is_ok());
     }
 }

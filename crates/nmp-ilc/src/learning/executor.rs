@@ -129,7 +129,7 @@ fn saturated_fraction(control: &[f64], demanded: &[f64]) -> f64 {
 }
 
 fn max_abs(x: &[f64]) -> f64 {
-    x.iter().fold(0.0, |m: f64, v| m.max(v.abs()))
+    x.iter().fold(0.0, |m: f64, v| if m.is_nan() || v.is_nan() { f64::NAN } else { m.max(v.abs()) })
 }
 
 /// Everything an observer gets at the end of an iteration.
@@ -364,5 +364,15 @@ impl<P: RepetitiveProcess, L: LearningLaw, I: StableInversion> LearningLoop<P, L
             }
         }
         core.finish(observer)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn the_largest_magnitude_keeps_a_nan() {
+        assert!((super::max_abs(&[0.1, -0.3, 0.2]) - 0.3).abs() < 1e-15);
+        assert!(super::max_abs(&[0.1, f64::NAN, 0.2]).is_nan());
+        assert!(super::max_abs(&[f64::NAN, 0.2]).is_nan());
     }
 }

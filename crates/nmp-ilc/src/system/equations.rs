@@ -6,7 +6,7 @@
 use super::{SmoothPlant, Workspace};
 use crate::error::{Error, Result};
 use crate::expr::Program;
-use crate::scalar::Scalar;
+use crate::scalar::{Jet, Scalar};
 
 /// Most states an equations plant may have.
 pub const MAX_STATES: usize = 64;
@@ -157,6 +157,18 @@ pub struct EquationsPlant {
     output: Program,
     excursion: Option<Program>,
     excursion_name: String,
+    /// Per output of `dynamics`: its key as the config writes it (`[plant] forces[1]`) and its text.
+    entries: Vec<(String, String)>,
+    /// The same for the excursions.
+    excursion_entries: Vec<(String, String)>,
+}
+
+/// `plant.forces[1]` as the config writes it: `[plant] forces[1]`.
+fn config_key(key: &str) -> String {
+    match key.split_once('.') {
+        Some((section, rest)) => format!("[{section}] {rest}"),
+        None => key.to_string(),
+    }
 }
 
 /// A plain name: a letter or `_`, then letters, digits or `_`.
@@ -314,6 +326,20 @@ impl EquationsPlant {
             Error::Expression(e)
         };
         let dynamics = Program::compile(&outputs, &variables, &spec.parameters).map_err(keyed)?;
+        if let Some(nq) = coordinates {
+            for (i, (key, text)) in outputs.iter().enumerate().take(nq * nq) {
+                if let Some(j) = (0..m).find(|&j| dynamics.depends_on(i, n + j)) {
+                    return Err(invalid(
+                        key.clone(),
+                        format!(
+                            "{text:?}: the mass_matrix must not depend on the input {} (M(q) q'' = F(q, q', u): put \
+                             the input in the forces)",
+                            spec.inputs[j]
+                        ),
+                    ));
+                }
+            }
+        }
         if !true_plant {
             let t = variables.len() - 1;
             if let Some(i) = (0..outputs.len()).find(|&i| dynamics.depends_on(i, t)) {
@@ -347,6 +373,13 @@ impl EquationsPlant {
                 .collect();
             Some(Program::compile(&ex, &names, &spec.parameters)?)
         };
+        let excursion_entries = spec
+            .excursion
+            .iter()
+            .enumerate()
+            .map(|(i, e)| (format!("[{section}] excursion[{i}]"), e.clone()))
+            .collect();
+        let entries = outputs.into_iter().map(|(k, t)| (config_key(&k), t)).collect();
         let excursion_name = match spec.excursion.as_slice() {
             [] => "excursion".to_string(),
             [one] => one.clone(),
@@ -364,7 +397,94 @@ impl EquationsPlant {
             output,
             excursion,
             excursion_name,
+            entries,
+            excursion_entries,
         })
+    }
+
+    /// Checks every entry of the equations (mass matrix, forces or derivatives, disturbance) is finite at
+    /// `(t_s, z, u)`, and with `jacobian` also its derivative in every state and input.
+    ///
+    /// # Errors
+    /// [`Error::NonFiniteEquation`] naming the first entry that is not, and `at` (e.g. `the equilibrium`);
+    /// [`Error::InvalidEquations`] for `z` or `u` of the wrong length.
+    pub fn check_finite(&self, t_s: f64, z: &[f64], u: &[f64], jacobian: bool, at: &str) -> Result<()> {
+        let (n, m) = (self.names.len(), self.inputs.len());
+        self.check_point(z, u)?;
+        let mut vars: Vec<Jet> = z.iter().chain(u).chain([&t_s]).map(|&v| Jet::constant(v)).collect();
+        let (mut scratch, mut out) = (Vec::new(), vec![Jet::constant(0.0); self.dynamics.outputs()]);
+        self.dynamics.eval(&vars, &mut scratch, &mut out);
+        if let Some(i) = out.iter().position(|v| !v.value().is_finite()) {
+            return Err(self.non_finite(i, "value".into(), out[i].value(), at));
+        }
+        for j in (0..n + m).filter(|_| jacobian) {
+            vars[j] = Jet::variable(vars[j].value(), 1);
+            self.dynamics.eval(&vars, &mut scratch, &mut out);
+            vars[j] = Jet::constant(vars[j].value());
+            if let Some(i) = out.iter().position(|v| !v.coefficient(1).is_finite()) {
+                let name = if j < n { &self.names[j] } else { &self.inputs[j - n] };
+                return Err(self.non_finite(i, format!("derivative in {name} (Jacobian)"), out[i].coefficient(1), at));
+            }
+        }
+        Ok(())
+    }
+
+    /// Checks every excursion is finite at `z`.
+    ///
+    /// # Errors
+    /// [`Error::NonFiniteEquation`] naming the first excursion that is not, and `at`.
+    pub fn check_excursion(&self, z: &[f64], at: &str) -> Result<()> {
+        let Some(ex) = &self.excursion else { return Ok(()) };
+        self.check_point(z, &vec![0.0; self.inputs.len()])?;
+        let (mut scratch, mut out) = (Vec::new(), vec![0.0; ex.outputs()]);
+        ex.eval(z, &mut scratch, &mut out);
+        match out.iter().position(|v| !v.is_finite()) {
+            Some(i) => {
+                let (key, text) = self.excursion_entries[i].clone();
+                Err(Error::NonFiniteEquation { key, text, quantity: "value".into(), value: out[i], at: at.into() })
+            }
+            None => Ok(()),
+        }
+    }
+
+    /// The first entry of the equations that is not affine in the inputs at `(z, u)` (a nonzero Taylor
+    /// coefficient of order 2 ..= 4 along an input, or along all inputs at once), as `(key, text)`.
+    pub fn non_affine_entry(&self, z: &[f64], u: &[f64]) -> Option<(String, String)> {
+        let (n, m) = (self.names.len(), self.inputs.len());
+        self.check_point(z, u).ok()?;
+        let base: Vec<Jet> = z.iter().chain(u).chain([&0.0]).map(|&v| Jet::constant(v)).collect();
+        let (mut scratch, mut out) = (Vec::new(), vec![Jet::constant(0.0); self.dynamics.outputs()]);
+        let directions: Vec<Vec<usize>> = (0..m).map(|j| vec![j]).chain((m > 1).then(|| (0..m).collect())).collect();
+        for direction in directions {
+            let mut vars = base.clone();
+            for &j in &direction {
+                vars[n + j] = Jet::variable(u[j], 4);
+            }
+            self.dynamics.eval(&vars, &mut scratch, &mut out);
+            for (i, v) in out.iter().enumerate() {
+                let size = v.coefficients().iter().fold(0.0f64, |a, c| a.max(c.abs()));
+                if (2..=4).any(|k| v.coefficient(k).abs() > 1e-12 * size.max(f64::MIN_POSITIVE)) {
+                    return Some(self.entries[i].clone());
+                }
+            }
+        }
+        None
+    }
+
+    fn check_point(&self, z: &[f64], u: &[f64]) -> Result<()> {
+        let (n, m) = (self.names.len(), self.inputs.len());
+        if z.len() != n || u.len() != m {
+            return Err(invalid(
+                "state".into(),
+                format!("{} states and {} inputs given, the plant has {n} and {m}", z.len(), u.len()),
+            ));
+        }
+        Ok(())
+    }
+
+    fn non_finite(&self, i: usize, quantity: String, value: f64, at: &str) -> Error {
+        let (key, text) = self.entries[i].clone();
+        Error::NonFiniteEquation { key, text, quantity, value, at: at.into() }
     }
 
     /// The number of equations (coordinates, or states in the first-order form).
@@ -455,6 +575,9 @@ impl SmoothPlant for EquationsPlant {
 
     fn vector_field<S: Scalar>(&self, t_s: f64, z: &[S], u: &[S], dz: &mut [S], ws: &mut Workspace<S>) -> Result<()> {
         let (n, m) = (self.names.len(), self.inputs.len());
+        if !z[..n].iter().all(|v| v.value().is_finite()) {
+            return Err(Error::NonFiniteState { t_s });
+        }
         if ws.variables.len() != n + m + 1 {
             ws.variables.resize(n + m + 1, S::constant(0.0));
         }
@@ -469,6 +592,10 @@ impl SmoothPlant for EquationsPlant {
             ws.values.resize(self.dynamics.outputs(), S::constant(0.0));
         }
         self.dynamics.eval(&ws.variables, &mut ws.tape, &mut ws.values);
+        if let Some(i) = ws.values.iter().position(|v| !v.value().is_finite()) {
+            let at = if t_s.is_nan() { "the design point".to_string() } else { format!("t = {t_s:.3} s") };
+            return Err(self.non_finite(i, "value".into(), ws.values[i].value(), &at));
+        }
         let rows = self.rows();
         match self.coordinates {
             Some(nq) => {
@@ -506,7 +633,7 @@ impl SmoothPlant for EquationsPlant {
         let Some(ex) = &self.excursion else { return 0.0 };
         ws.values.resize(ex.outputs(), 0.0);
         ex.eval(z, &mut ws.tape, &mut ws.values);
-        ws.values.iter().fold(0.0f64, |m, v| if v.is_nan() { f64::NAN } else { m.max(v.abs()) })
+        ws.values.iter().fold(0.0f64, |m, v| if m.is_nan() || v.is_nan() { f64::NAN } else { m.max(v.abs()) })
     }
 
     fn excursion_name(&self) -> String {
@@ -515,6 +642,10 @@ impl SmoothPlant for EquationsPlant {
 
     fn rate_pairs(&self) -> &[(usize, usize)] {
         &self.rate_pairs
+    }
+
+    fn non_finite_entry(&self, t_s: f64, z: &[f64], u: &[f64]) -> Option<Error> {
+        self.check_finite(t_s, z, u, true, "the linearization point").err()
     }
 }
 
@@ -583,6 +714,80 @@ mod tests {
         spec.outputs = vec!["x_dot".into()];
         let err = EquationsPlant::new(&spec, "plant", true).unwrap_err().to_string();
         assert!(err.contains("plant.output"), "{err}");
+    }
+
+    #[test]
+    fn non_finite_entries_are_named_not_a_singular_mass_matrix() {
+        // A NaN disturbance: the forces at t, not the mass matrix.
+        let spec = EquationsSpec { disturbance: Some(vec!["0/0".into(), "0".into()]), ..cart_pole_spec() };
+        let plant = EquationsPlant::new(&spec, "plant", true).unwrap();
+        let mut dz = [0.0; 4];
+        let err = plant.vector_field(0.5, &[0.0; 4], &[0.0], &mut dz, &mut Workspace::default()).unwrap_err();
+        let text = err.to_string();
+        assert!(matches!(err, Error::NonFiniteEquation { .. }), "{err}");
+        assert!(text.contains("[plant] disturbance[0] = \"0/0\"") && text.contains("t = 0.500 s"), "{text}");
+        let err = plant.check_finite(0.0, &[0.0; 4], &[0.0], false, "the initial state").unwrap_err().to_string();
+        assert!(err.contains("disturbance[0]") && err.contains("the initial state"), "{err}");
+        // A non-finite state is reported as such.
+        let model = EquationsPlant::new(&cart_pole_spec(), "model", false).unwrap();
+        let err = model.vector_field(1.0, &[0.0, f64::NAN, 0.0, 0.0], &[0.0], &mut dz, &mut Workspace::default());
+        assert!(matches!(err, Err(Error::NonFiniteState { .. })), "{err:?}");
+        // Forces that overflow: named with their value.
+        let err = model.vector_field(1.0, &[0.0; 4], &[f64::INFINITY], &mut dz, &mut Workspace::default()).unwrap_err();
+        assert!(err.to_string().contains("[model] forces[0]") && err.to_string().contains("inf"), "{err}");
+    }
+
+    #[test]
+    fn the_linearization_names_the_entry_whose_value_or_derivative_is_not_finite() {
+        for (force, quantity) in [("u + sqrt(x^2)", "derivative in x (Jacobian) is NaN"), ("u + x/x", "value is NaN")] {
+            let mut spec = cart_pole_spec();
+            if let EquationsForm::MassMatrix { forces, .. } = &mut spec.form {
+                forces[0] = force.into();
+            }
+            let model = EquationsPlant::new(&spec, "model", false).unwrap();
+            let err = crate::system::linearize(&model, &[0.0; 4], &[0.0]).unwrap_err().to_string();
+            assert!(err.contains(&format!("[model] forces[0] = {force:?}")) && err.contains(quantity), "{err}");
+            // Away from 0 both are finite.
+            model.check_finite(0.0, &[0.1, 0.0, 0.0, 0.0], &[0.0], true, "z").unwrap();
+        }
+    }
+
+    #[test]
+    fn the_input_in_the_mass_matrix_is_refused() {
+        let mut spec = cart_pole_spec();
+        if let EquationsForm::MassMatrix { mass_matrix, .. } = &mut spec.form {
+            mass_matrix[0][0] = "m_c + m_p + 0.1*u^2".into();
+        }
+        let err = EquationsPlant::new(&spec, "plant", true).unwrap_err().to_string();
+        assert!(err.contains("plant.mass_matrix[0][0]") && err.contains("must not depend on the input u"), "{err}");
+    }
+
+    #[test]
+    fn a_nan_excursion_is_not_dropped_and_is_named() {
+        let spec = EquationsSpec { excursion: vec!["sqrt(theta)".into(), "x".into()], ..cart_pole_spec() };
+        let plant = EquationsPlant::new(&spec, "plant", true).unwrap();
+        let mut ws = Workspace::default();
+        assert!(plant.excursion(&[0.5, -0.1, 0.0, 0.0], &mut ws).is_nan());
+        assert_relative_eq!(plant.excursion(&[0.5, 0.04, 0.0, 0.0], &mut ws), 0.5);
+        let err = plant.check_excursion(&[0.5, -0.1, 0.0, 0.0], "the initial state").unwrap_err().to_string();
+        assert!(err.contains("[plant] excursion[0] = \"sqrt(theta)\"") && err.contains("the initial state"), "{err}");
+        plant.check_excursion(&[0.5, 0.0, 0.0, 0.0], "the equilibrium").unwrap();
+    }
+
+    #[test]
+    fn entries_not_affine_in_the_inputs_are_found() {
+        for (force, affine) in [("10*sin(0.1*u)", false), ("u + 0.5*u^3", false), ("u*cos(theta) + x^2", true)] {
+            let mut spec = cart_pole_spec();
+            if let EquationsForm::MassMatrix { forces, .. } = &mut spec.form {
+                forces[0] = force.into();
+            }
+            let plant = EquationsPlant::new(&spec, "plant", true).unwrap();
+            let found = plant.non_affine_entry(&[0.0; 4], &[0.0]);
+            assert_eq!(found.is_none(), affine, "{force}: {found:?}");
+            if let Some((key, text)) = found {
+                assert_eq!((key.as_str(), text.as_str()), ("[plant] forces[0]", force));
+            }
+        }
     }
 
     #[test]

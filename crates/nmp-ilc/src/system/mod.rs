@@ -109,6 +109,12 @@ pub trait SmoothPlant: Clone + Send + Sync {
         "excursion".to_string()
     }
 
+    /// Which part of the equations is not finite at `(t_s, z, u)` (value or first derivative), if the plant
+    /// can say (None: it cannot, or all are).
+    fn non_finite_entry(&self, _t_s: f64, _z: &[f64], _u: &[f64]) -> Option<Error> {
+        None
+    }
+
     /// Pairs `(i, j)` of states with `z_i' = z_j` exactly (a coordinate and its rate), for a plant whose
     /// [`SmoothPlant::tracked_output`]s depend on such coordinates `z_i` only (mechanical plants): the exact
     /// Lie derivatives then need one evaluation of `f` fewer (none for relative degree 2). Empty (the
@@ -202,6 +208,9 @@ pub fn linearize_at<P: SmoothPlant>(
         u[j] = Jet::constant(u_eq[j]);
     }
     if !(a.iter().all(|v| v.is_finite()) && b.iter().all(|v| v.is_finite()) && c_p.iter().all(|v| v.is_finite())) {
+        if let Some(e) = plant.non_finite_entry(t_s, z_eq, u_eq) {
+            return Err(e);
+        }
         return Err(Error::InvalidEquations {
             key: "equilibrium_state".into(),
             message: "the plant's derivatives are not finite there".into(),
