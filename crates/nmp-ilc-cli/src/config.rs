@@ -1381,7 +1381,8 @@ pub fn set_stop_below(setup: &mut Setup, tolerance: Option<f64>) -> Result<()> {
 pub fn warnings(setup: &Setup) -> Vec<String> {
     let e = &setup.experiment;
     let mut w = Vec::new();
-    if setup.equations.is_some() {
+    if let Some(eq) = setup.equations.as_deref() {
+        w.extend(crate::equations::warnings(eq));
         if let Ok(Some(g)) = setup.general()
             && let Ok(c) = g.controller()
         {

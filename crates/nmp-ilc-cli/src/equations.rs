@@ -494,6 +494,23 @@ fn check_points(eq: &EquationsSetup, equilibrium_state: &[f64]) -> Result<()> {
     Ok(())
 }
 
+/// Warnings about the equations: the nominal model not affine in the inputs at the equilibrium (the design
+/// uses its linearization in u).
+pub fn warnings(eq: &EquationsSetup) -> Vec<String> {
+    let section = if eq.model_has_own_equations { "model" } else { "plant" };
+    let Ok(model) = EquationsPlant::new(&eq.model, section, false) else { return Vec::new() };
+    let n = nmp_ilc::SmoothPlant::state_dim(&model);
+    let z_eq = eq.equilibrium_state.clone().unwrap_or_else(|| vec![0.0; n]);
+    match model.non_affine_entry(&z_eq, &eq.equilibrium_input) {
+        Some((key, text)) => vec![format!(
+            "{key} = {text:?} is not affine in the input{} at the equilibrium: the design uses its \
+             linearization in u there",
+            if eq.model.inputs.len() > 1 { "s" } else { "" }
+        )],
+        None => Vec::new(),
+    }
+}
+
 /// The output poles: `[controller] output_poles`, or per output r_i - 1 roots at -c0 (r_i of the model's
 /// linearization).
 fn output_pole_lists(

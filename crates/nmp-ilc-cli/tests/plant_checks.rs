@@ -123,3 +123,18 @@ fn the_input_in_the_mass_matrix_is_refused() {
     let body = cart_pole("[[\"m_c + m_p\",", "[[\"m_c + m_p + 0.1*u^2\",");
     refused("run", &body, &["mass_matrix[0][0]", "m_c + m_p + 0.1*u^2", "mass_matrix must not depend on the input u"]);
 }
+
+#[test]
+fn a_plant_not_affine_in_the_input_is_warned_about_not_refused() {
+    let tmp = tempfile::tempdir().unwrap();
+    let body = cart_pole(FORCE, "\"10*sin(0.1*u) + m_p*l*theta_dot^2*sin(theta)\"");
+    let cfg = write(tmp.path(), "c.toml", &body);
+    let out = tmp.path().join("out");
+    let o = run(&["run", "--config", &cfg, "--iterations", "1", "--out", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", text(&o));
+    let t = text(&o);
+    assert!(t.contains("warning: [plant] forces[0]") && t.contains("linearization in u"), "{t}");
+    let cfg = write(tmp.path(), "p.toml", &cart_pole(FORCE, FORCE));
+    let o = run(&["run", "--config", &cfg, "--iterations", "1", "--out", tmp.path().join("p").to_str().unwrap()]);
+    assert!(o.status.success() && !text(&o).contains("affine"), "{}", text(&o));
+}
