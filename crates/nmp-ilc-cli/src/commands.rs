@@ -31,15 +31,21 @@ pub struct Source {
 impl Source {
     /// The resolved setup and a name for it (the preset or the config file's stem).
     pub fn resolve(&self) -> Result<(Setup, String), Failure> {
+        self.resolve_with(&config::Overrides::default())
+    }
+
+    /// [`Source::resolve`] with command-line `overrides` set before the setup is validated.
+    pub fn resolve_with(&self, overrides: &config::Overrides) -> Result<(Setup, String), Failure> {
         let preset_name = self.preset.clone().unwrap_or_else(|| "paper".to_string());
         let mut setup = config::preset(&preset_name).map_err(Failure::BadInput)?;
         let mut name = preset_name;
         if let Some(path) = &self.config {
             let text = config::read_config_file(path).map_err(Failure::BadInput)?;
-            setup = config::load(&text, &path.display().to_string(), &setup).map_err(Failure::BadInput)?;
+            setup = config::load_unchecked(&text, &path.display().to_string(), &setup).map_err(Failure::BadInput)?;
             name = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or(name);
         }
-        config::validate(&setup).map_err(Failure::BadInput)?;
+        overrides.apply(&mut setup).map_err(Failure::BadInput)?;
+        config::validate_with(&setup, overrides).map_err(Failure::BadInput)?;
         for w in config::warnings(&setup) {
             eprintln!("warning: {w}");
         }
@@ -233,13 +239,8 @@ pub fn plant_labels(setup: &Setup) -> Option<output::history::PlantLabels> {
 }
 
 pub fn run(args: &RunArgs) -> Result<(), Failure> {
-    let (mut setup, name) = args.source.resolve()?;
-    if let Some(n) = args.iterations {
-        if !(1..=1_000_000).contains(&n) {
-            return Err(Failure::BadInput(anyhow::anyhow!("invalid --iterations {n}: must be in 1 ..= 1000000")));
-        }
-        setup.experiment.simulation.iterations = n;
-    }
+    let overrides = config::Overrides { iterations: args.iterations };
+    let (mut setup, name) = args.source.resolve_with(&overrides)?;
     config::set_stop_below(&mut setup, args.stop_below).map_err(Failure::BadInput)?;
     setup.external = args.external(setup.external.as_ref())?;
     if setup.external.is_some() && setup.rig.affects_plant() {
@@ -261,8 +262,13 @@ pub fn run(args: &RunArgs) -> Result<(), Failure> {
     let history_gib = k * samples * (3.0 * (n_k + 1.0) + 11.0) * 8.0 * 3.5 / f64::from(1u32 << 30);
     if history_gib > 4.0 {
         return Err(Failure::BadInput(anyhow::anyhow!(
-            "this run would keep about {history_gib:.0} GiB of time histories (in memory and in its CSV files): use \
-             fewer iterations or a coarser step, or `nmp-ilc robustness`/`sweep`, which keep none"
+            "{} with [controller] wait_periods = {} and {} steps per period would keep about {} GiB of time \
+             histories (in memory and in its CSV files): at most 4 GiB; use fewer iterations or a coarser step, or \
+             `nmp-ilc robustness`/`sweep`, which keep none",
+            overrides.iterations_label(&setup),
+            experiment.controller.wait_periods,
+            config::short(samples.round()),
+            config::approx(history_gib),
         )));
     }
     let out = args.out.clone().unwrap_or_else(|| Path::new("results").join(&name));

@@ -47,9 +47,42 @@ fn utf8(bytes: Vec<u8>, origin: &str) -> Result<String> {
 /// Parses `text` (named `origin` in errors), applies it over `base` and validates the result: what `--config`
 /// does after reading the file.
 pub fn load(text: &str, origin: &str, base: &Setup) -> Result<Setup> {
-    let setup = ConfigFile::parse(text, origin)?.apply(base).with_context(|| format!("in config file {origin}"))?;
+    let setup = load_unchecked(text, origin, base)?;
     validate(&setup)?;
     Ok(setup)
+}
+
+/// [`load`] without the validation: for the commands, whose command-line overrides (e.g. `--iterations`) apply
+/// before the whole setup is checked ([`validate_with`]).
+pub fn load_unchecked(text: &str, origin: &str, base: &Setup) -> Result<Setup> {
+    ConfigFile::parse(text, origin)?.apply(base).with_context(|| format!("in config file {origin}"))
+}
+
+/// Command-line values that replace the config's, applied before validation; messages about them name the
+/// flag rather than the key.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Overrides {
+    /// `--iterations`, over `[simulation] iterations`.
+    pub iterations: Option<usize>,
+}
+
+impl Overrides {
+    /// Checks the flags' own ranges and sets them on `setup`.
+    pub fn apply(&self, setup: &mut Setup) -> Result<()> {
+        if let Some(n) = self.iterations {
+            if !(1..=1_000_000).contains(&n) {
+                bail!("invalid --iterations {n}: must be in 1 ..= 1000000");
+            }
+            setup.experiment.simulation.iterations = n;
+        }
+        Ok(())
+    }
+
+    /// How messages name the iteration count of `setup`: `--iterations N` or `[simulation] iterations = N`.
+    pub fn iterations_label(&self, setup: &Setup) -> String {
+        let n = setup.experiment.simulation.iterations;
+        if self.iterations.is_some() { format!("--iterations {n}") } else { format!("[simulation] iterations = {n}") }
+    }
 }
 
 /// [`load`] on the bytes of a file (checked for UTF-8 first), in process: what the fuzz tests call.
@@ -964,12 +997,31 @@ pub fn short(v: f64) -> String {
     nmp_ilc::short_number(v)
 }
 
+/// A measured (not written) number in short form for messages: 3 significant digits at any magnitude
+/// (`4.12`, `1.04e3`... `1.23e-7`), never 300 digits nor `0.0000` for a tiny value.
+pub fn approx(v: f64) -> String {
+    let a = v.abs();
+    if v == 0.0 || !v.is_finite() {
+        format!("{v}")
+    } else if (1e-3..1e4).contains(&a) {
+        let decimals = (2 - a.log10().floor() as i32).max(0) as usize;
+        let text = format!("{v:.decimals$}");
+        if text.contains('.') { text.trim_end_matches('0').trim_end_matches('.').to_string() } else { text }
+    } else {
+        let text = format!("{v:.2e}");
+        match text.split_once('e') {
+            Some((m, e)) if m.contains('.') => format!("{}e{e}", m.trim_end_matches('0').trim_end_matches('.')),
+            _ => text,
+        }
+    }
+}
+
 /// Most bytes of history a run may keep (the whole-run record and the traces of every iteration).
 pub const MAX_HISTORY_BYTES: f64 = 4.0 * (1u64 << 30) as f64;
 
 /// The checks shared by every plant: the reference against the step, the run's size. Each message names the
 /// keys involved, with their values as written.
-fn validate_common(setup: &Setup) -> Result<()> {
+fn validate_common(setup: &Setup, overrides: &Overrides) -> Result<()> {
     let e = &setup.experiment;
     let (r, sim) = (&e.reference, &e.simulation);
     let (t, h) = (r.period_s, sim.step_s);
@@ -1038,12 +1090,12 @@ fn validate_common(setup: &Setup) -> Result<()> {
     let bytes = periods * n * 24.0 + sim.iterations as f64 * n * 16.0 * 8.0;
     if bytes > MAX_HISTORY_BYTES {
         bail!(
-            "[controller] wait_periods = {} with [simulation] iterations = {} and {} steps per period ([reference] \
-             period_s / [simulation] step_s) makes the run keep {:.3} GiB of history: at most {} GiB",
+            "[controller] wait_periods = {} with {} and {} steps per period ([reference] period_s / [simulation] \
+             step_s) makes the run keep {} GiB of history: at most {} GiB",
             e.controller.wait_periods,
-            sim.iterations,
+            overrides.iterations_label(setup),
             n,
-            bytes / (1u64 << 30) as f64,
+            approx(bytes / (1u64 << 30) as f64),
             MAX_HISTORY_BYTES / (1u64 << 30) as f64
         );
     }
@@ -1052,7 +1104,12 @@ fn validate_common(setup: &Setup) -> Result<()> {
 
 /// Checks every value of a resolved setup, naming the section and key of the first bad one.
 pub fn validate(setup: &Setup) -> Result<()> {
-    validate_common(setup)?;
+    validate_with(setup, &Overrides::default())
+}
+
+/// [`validate`] of a setup with command-line `overrides` applied: their messages name the flags.
+pub fn validate_with(setup: &Setup, overrides: &Overrides) -> Result<()> {
+    validate_common(setup, overrides)?;
     crate::rig::validate(setup)?;
     if setup.equations.is_some() {
         return validate_equations(setup);

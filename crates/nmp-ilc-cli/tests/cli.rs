@@ -134,6 +134,33 @@ fn bad_input_exits_2_names_the_problem_and_writes_nothing() {
 }
 
 #[test]
+fn command_line_iterations_replace_the_config_before_it_is_checked() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("out");
+    // Too many iterations in the file, a few on the command line: the command line wins, the run runs.
+    let cfg = write_config(tmp.path(), "[simulation]\niterations = 1000000\n");
+    let o = run(&["run", "--config", &cfg, "--iterations", "1", "--out", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", text(&o));
+    // Refused for the flag's value: the message names the flag, not the file's (or the preset's) key.
+    let out = tmp.path().join("out2");
+    let cfg = write_config(tmp.path(), "[simulation]\niterations = 2\n");
+    let o = run(&["run", "--config", &cfg, "--iterations", "1000000", "--out", out.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(text(&o).contains("--iterations 1000000"), "{}", text(&o));
+    assert!(!out.exists());
+    let cfg = write_config(tmp.path(), "[controller]\nwait_periods = 1000000\n");
+    let o = run(&["run", "--config", &cfg, "--iterations", "1", "--out", out.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(text(&o).contains("--iterations 1 "), "{}", text(&o));
+    assert!(!text(&o).contains("iterations = 30"), "{}", text(&o));
+    // Past the config's check but over what `run` keeps: named too.
+    let o = run(&["run", "--iterations", "10000", "--out", out.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(text(&o).contains("--iterations 10000 "), "{}", text(&o));
+    assert!(!out.exists());
+}
+
+#[test]
 fn a_diverging_run_exits_3_and_keeps_what_it_had() {
     let tmp = tempfile::tempdir().unwrap();
     let cfg = write_config(tmp.path(), "[controller]\nlearning_gain = 8.0\n[simulation]\niterations = 60\n");
