@@ -166,20 +166,58 @@ pub fn apply(plant: &PlantSection, model: &ModelSection, base: Option<&Equations
     if let Some(key) = model.cart_pole_keys_given().first() {
         bail!("[model] {key} is a key of the cart-pole model; an equations model takes [model] parameters");
     }
-    let form = form_of(
-        "plant",
-        &plant.coordinates,
-        &plant.velocities,
-        &plant.mass_matrix,
-        &plant.forces,
-        &plant.states,
-        &plant.derivatives,
-    )?;
+    // Some (not all) form keys of the base's form: a partial override of the base's equations, whose other form
+    // keys and other plant keys stay. All the keys of a form (or the other form) start a new plant.
+    let mass_keys =
+        [plant.coordinates.is_some(), plant.velocities.is_some(), plant.mass_matrix.is_some(), plant.forces.is_some()];
+    let first_keys = [plant.states.is_some(), plant.derivatives.is_some()];
+    let some_of = |keys: &[bool]| (1..keys.len()).contains(&keys.iter().filter(|&&g| g).count());
+    let partial = match base.map(|b| &b.plant.form) {
+        Some(EquationsForm::MassMatrix { coordinates, velocities, mass_matrix, forces })
+            if some_of(&mass_keys) && !first_keys.contains(&true) =>
+        {
+            Some(EquationsForm::MassMatrix {
+                coordinates: plant.coordinates.clone().unwrap_or_else(|| coordinates.clone()),
+                velocities: plant.velocities.clone().unwrap_or_else(|| velocities.clone()),
+                mass_matrix: plant.mass_matrix.clone().unwrap_or_else(|| mass_matrix.clone()),
+                forces: plant.forces.clone().unwrap_or_else(|| forces.clone()),
+            })
+        }
+        Some(EquationsForm::FirstOrder { states, derivatives })
+            if some_of(&first_keys) && !mass_keys.contains(&true) =>
+        {
+            Some(EquationsForm::FirstOrder {
+                states: plant.states.clone().unwrap_or_else(|| states.clone()),
+                derivatives: plant.derivatives.clone().unwrap_or_else(|| derivatives.clone()),
+            })
+        }
+        _ => None,
+    };
+    let form = match partial {
+        Some(_) => None,
+        None => form_of(
+            "plant",
+            &plant.coordinates,
+            &plant.velocities,
+            &plant.mass_matrix,
+            &plant.forces,
+            &plant.states,
+            &plant.derivatives,
+        )?,
+    };
+    let whole = if base.is_some() {
+        " (the file gives a whole plant, every key of its form, which replaces the base's: give only the keys to \
+         change to keep the others)"
+    } else {
+        ""
+    };
     let mut setup = match (form, base) {
         (Some(form), _) => {
-            let outputs = outputs_of("plant", &plant.output, &plant.outputs)?
-                .context("[plant] output is missing (the tracked output; outputs = [..] for several)")?;
-            let initial_state = plant.initial_state.clone().context("[plant] initial_state is missing")?;
+            let outputs = outputs_of("plant", &plant.output, &plant.outputs)?.with_context(|| {
+                format!("[plant] output is missing (the tracked output; outputs = [..] for several){whole}")
+            })?;
+            let initial_state =
+                plant.initial_state.clone().with_context(|| format!("[plant] initial_state is missing{whole}"))?;
             let spec = EquationsSpec {
                 form,
                 parameters: parameters_of(&plant.parameters),
@@ -207,8 +245,22 @@ pub fn apply(plant: &PlantSection, model: &ModelSection, base: Option<&Equations
         }
         (None, Some(base)) => {
             let mut s = base.clone();
+            if let Some(form) = &partial {
+                s.plant.form = form.clone();
+                if !s.model_has_own_equations {
+                    s.model.form = form.clone();
+                }
+            }
             if let Some(p) = &plant.parameters {
                 for (name, value) in p {
+                    // New equations may take new parameters: merged by name, the file's winning.
+                    if partial.is_some() && s.plant.parameter(name).is_none() {
+                        s.plant.parameters.push((name.clone(), *value));
+                        if !s.model_has_own_equations {
+                            s.model.parameters.push((name.clone(), *value));
+                        }
+                        continue;
+                    }
                     s.plant = s.plant.with_parameter(name, *value).map_err(|e| anyhow::anyhow!("[plant] {e}"))?;
                     if !s.model_has_own_equations && s.model.parameter(name).is_some() {
                         s.model = s.model.with_parameter(name, *value).map_err(|e| anyhow::anyhow!("[model] {e}"))?;
@@ -294,20 +346,50 @@ pub fn apply(plant: &PlantSection, model: &ModelSection, base: Option<&Equations
             (None, None) => {}
         }
     }
-    // [model]: whole equations, or the plant's with parameter overrides.
-    let model_form = form_of(
-        "model",
-        &model.coordinates,
-        &model.velocities,
-        &model.mass_matrix,
-        &model.forces,
-        &model.states,
-        &model.derivatives,
-    )?;
+    // [model]: whole equations, some of the model's (the others kept), or the plant's with parameter overrides.
+    let mass_keys =
+        [model.coordinates.is_some(), model.velocities.is_some(), model.mass_matrix.is_some(), model.forces.is_some()];
+    let first_keys = [model.states.is_some(), model.derivatives.is_some()];
+    let model_partial = match &setup.model.form {
+        EquationsForm::MassMatrix { coordinates, velocities, mass_matrix, forces }
+            if some_of(&mass_keys) && !first_keys.contains(&true) =>
+        {
+            Some(EquationsForm::MassMatrix {
+                coordinates: model.coordinates.clone().unwrap_or_else(|| coordinates.clone()),
+                velocities: model.velocities.clone().unwrap_or_else(|| velocities.clone()),
+                mass_matrix: model.mass_matrix.clone().unwrap_or_else(|| mass_matrix.clone()),
+                forces: model.forces.clone().unwrap_or_else(|| forces.clone()),
+            })
+        }
+        EquationsForm::FirstOrder { states, derivatives } if some_of(&first_keys) && !mass_keys.contains(&true) => {
+            Some(EquationsForm::FirstOrder {
+                states: model.states.clone().unwrap_or_else(|| states.clone()),
+                derivatives: model.derivatives.clone().unwrap_or_else(|| derivatives.clone()),
+            })
+        }
+        _ => None,
+    };
+    let model_form = match model_partial {
+        Some(form) => Some(form),
+        None => form_of(
+            "model",
+            &model.coordinates,
+            &model.velocities,
+            &model.mass_matrix,
+            &model.forces,
+            &model.states,
+            &model.derivatives,
+        )?,
+    };
     if let Some(form) = model_form {
         setup.model = EquationsSpec {
             form,
-            parameters: setup.plant.parameters.clone(),
+            // Some of the model's equations: its parameters stay (else the plant's, as for a whole model).
+            parameters: if some_of(&mass_keys) || some_of(&first_keys) {
+                setup.model.parameters.clone()
+            } else {
+                setup.plant.parameters.clone()
+            },
             disturbance: None,
             inputs: model.inputs.clone().unwrap_or_else(|| setup.plant.inputs.clone()),
             outputs: outputs_of("model", &model.output, &model.outputs)?.unwrap_or_else(|| setup.plant.outputs.clone()),

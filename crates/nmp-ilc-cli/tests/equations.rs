@@ -245,3 +245,108 @@ fn sweep_draws_named_parameters_and_shards_merge_to_the_same_campaign() {
     let o = sweep(&["--vary-friction"], &dir("bad2"));
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));
 }
+
+#[test]
+fn some_equations_over_a_preset_keep_its_other_keys() {
+    let tmp = tempfile::tempdir().unwrap();
+    let base = tmp.path().join("base");
+    let o = run(&["run", "--preset", "cart-pole-equations", "--iterations", "3", "--out", base.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", text(&o));
+    // Only the forces (with cart friction and a new parameter): coordinates, velocities, mass matrix,
+    // parameters, output, initial state... stay the preset's.
+    let forces = "[plant]\nforces = [\"u + m_p*l*theta_dot^2*sin(theta) - b*x_dot\", \"m_p*g*l*sin(theta)\"]\n\
+                  parameters = { b = 0.5, m_c = 1.4 }\n";
+    let cfg = write(tmp.path(), "forces.toml", forces);
+    let out = tmp.path().join("forces");
+    let o = run(&[
+        "run",
+        "--preset",
+        "cart-pole-equations",
+        "--config",
+        &cfg,
+        "--iterations",
+        "3",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let resolved = std::fs::read_to_string(out.join("config.toml")).unwrap();
+    assert!(
+        resolved.contains("b*x_dot") && resolved.contains("m_c = 1.4") && resolved.contains("m_p = 0.051"),
+        "{resolved}"
+    );
+    let (a, b) = (errors(&base.join("iterations.csv")), errors(&out.join("iterations.csv")));
+    assert_eq!(a.len(), b.len());
+    assert_ne!(a, b, "the new forces change the run");
+    // The same for [model]: only its forces, the rest the plant's.
+    let cfg = write(
+        tmp.path(),
+        "model.toml",
+        "[model]\nforces = [\"u + m_p*l*theta_dot^2*sin(theta)\", \"1.01*m_p*g*l*sin(theta)\"]\n",
+    );
+    let out = tmp.path().join("model");
+    let o = run(&[
+        "run",
+        "--preset",
+        "cart-pole-equations",
+        "--config",
+        &cfg,
+        "--iterations",
+        "3",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert_ne!(a, errors(&out.join("iterations.csv")), "the model's new forces change the run");
+    // Renamed coordinates, the other equations the preset's: their old names are unknown, and named.
+    let cfg = write(tmp.path(), "rename.toml", "[plant]\ncoordinates = [\"y\", \"phi\"]\nparameters = { m_c = 2.0 }\n");
+    let out = tmp.path().join("rename");
+    let o = run(&["run", "--preset", "cart-pole-equations", "--config", &cfg, "--out", out.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(text(&o).contains("unknown name \"theta\"") && text(&o).contains("known: y, phi"), "{}", text(&o));
+    assert!(!out.exists());
+}
+
+#[test]
+fn a_whole_plant_over_a_preset_replaces_it() {
+    let tmp = tempfile::tempdir().unwrap();
+    // Every key of the first-order form: a new plant, none of the preset's keys (its parameters) kept.
+    let whole = "[plant]\nstates = [\"p\", \"v\"]\nderivatives = [\"v\", \"m_c*u - p\"]\noutput = \"p\"\n\
+                 initial_state = [0.0, 0.0]\n";
+    let cfg = write(tmp.path(), "whole.toml", whole);
+    let out = tmp.path().join("whole");
+    let o = run(&["run", "--preset", "cart-pole-equations", "--config", &cfg, "--out", out.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(text(&o).contains("unknown name \"m_c\""), "{}", text(&o));
+    let cfg = write(tmp.path(), "whole.toml", &whole.replace("m_c*u", "u"));
+    let o = run(&[
+        "run",
+        "--preset",
+        "cart-pole-equations",
+        "--config",
+        &cfg,
+        "--iterations",
+        "2",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    // A whole mass-matrix plant without its initial state: the message says why the preset's is not taken.
+    let cfg = write(
+        tmp.path(),
+        "noinit.toml",
+        "[plant]\ncoordinates = [\"x\", \"theta\"]\nvelocities = [\"x_dot\", \"theta_dot\"]\n\
+         mass_matrix = [[\"2\", \"0\"], [\"0\", \"1\"]]\nforces = [\"u\", \"theta\"]\noutput = \"x\"\n",
+    );
+    let o = run(&[
+        "run",
+        "--preset",
+        "cart-pole-equations",
+        "--config",
+        &cfg,
+        "--out",
+        tmp.path().join("n").to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(text(&o).contains("initial_state is missing") && text(&o).contains("whole plant"), "{}", text(&o));
+}
