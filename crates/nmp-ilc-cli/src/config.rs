@@ -360,15 +360,13 @@ impl OutputReferenceSection {
         if self.peak_to_peak.is_some() && self.peak_to_peak_m.is_some() {
             bail!("{} gives both peak_to_peak and its alias peak_to_peak_m: give one", key(""));
         }
-        let shape = match &self.shape {
-            None => None,
-            Some(s) => Some(ReferenceShape::from_name(s).with_context(|| {
-                format!(
-                    "invalid {} = {s:?}: must be one of \"s-curve\", \"quintic\", \"cubic\", \"sine\"",
-                    key("shape")
-                )
-            })?),
-        };
+        let shape =
+            match &self.shape {
+                None => None,
+                Some(s) => Some(ReferenceShape::from_name(s).with_context(|| {
+                    format!("invalid {} = {s:?}: must be one of {}", key("shape"), shape_names(", "))
+                })?),
+            };
         let peak_to_peak = self.peak_to_peak.or(self.peak_to_peak_m);
         if let Some(a) = peak_to_peak
             && !(a.is_finite() && a.abs() <= 1e6)
@@ -646,9 +644,7 @@ impl ConfigFile {
         let r = &self.reference;
         if let Some(name) = &r.shape {
             e.reference.shape = ReferenceShape::from_name(name).with_context(|| {
-                format!(
-                    "invalid [reference] shape = {name:?}: must be one of \"s-curve\", \"quintic\", \"cubic\", \"sine\""
-                )
+                format!("invalid [reference] shape = {name:?}: must be one of {}", shape_names(", "))
             })?;
         }
         set(&mut e.reference.period_s, r.period_s);
@@ -719,6 +715,11 @@ enum Given<'a> {
     Real(f64),
     Count(i64),
     Text(&'a str),
+}
+
+/// Every reference shape's config name, quoted, joined by `sep` (from [`ReferenceShape::ALL`]).
+pub fn shape_names(sep: &str) -> String {
+    ReferenceShape::ALL.iter().map(|s| format!("{:?}", s.name())).collect::<Vec<_>>().join(sep)
 }
 
 fn quoted(names: &[&str]) -> String {
@@ -1299,7 +1300,7 @@ law = "{law}"                  # {law_names}
 initial_feedforward = "{init}"       # v^0: "zero" | "model-inverse" (v_d of the nominal model, eq. (18))
 {law_keys}
 [reference]
-shape = "{shape}"                # "s-curve" | "quintic" | "cubic" | "sine"
+shape = "{shape}"                # {shape_names}
 period_s = {t:?}                  # T [s]
 peak_to_peak_m = {a:?}
 transition_s = {tau:?}              # rise/fall time [s], at most T/2; not used by "sine"
@@ -1333,6 +1334,7 @@ max_angle_rad = {ma:?}              # the run stops when |excursion| (|theta| fo
         nk = e.controller.wait_periods,
         law = setup.law,
         law_names = LawSpec::ALL_NAMES.iter().map(|n| format!("{n:?}")).collect::<Vec<_>>().join(" | "),
+        shape_names = shape_names(" | "),
         init = setup.initial.name(),
         law_keys = law_keys_toml(setup),
         shape = e.reference.shape.name(),
@@ -1645,6 +1647,22 @@ mod tests {
         let cfg = ConfigFile::parse("[reference]\nperiod_s = 0.0\n", "f.toml").unwrap();
         let err = validate(&cfg.apply(&preset("paper").unwrap()).unwrap()).unwrap_err().to_string();
         assert!(err.contains("period_s = 0"), "{err}");
+    }
+
+    #[test]
+    fn every_reference_shape_is_listed_in_errors_and_the_printed_config() {
+        let err = ConfigFile::parse("[reference]\nshape = \"square\"\n", "f.toml")
+            .and_then(|c| c.apply(&preset("paper").unwrap()))
+            .unwrap_err();
+        let err = format!("{err:#}");
+        let toml = to_toml(&preset("paper").unwrap(), "paper");
+        for shape in ReferenceShape::ALL {
+            assert!(err.contains(&format!("\"{}\"", shape.name())), "{err}");
+            assert!(
+                toml.contains(&format!("| \"{}\"", shape.name())) || toml.contains(&format!("# \"{}\"", shape.name()))
+            );
+        }
+        assert!(err.contains("\"smooth\""), "{err}");
     }
 
     #[test]

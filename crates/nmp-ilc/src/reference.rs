@@ -32,7 +32,7 @@ pub enum ReferenceShape {
 }
 
 impl ReferenceShape {
-    /// The config name (`"s-curve"`, `"quintic"`, `"cubic"`, `"sine"`).
+    /// The config name (`"s-curve"`, `"quintic"`, `"cubic"`, `"sine"`, `"smooth"`).
     pub fn name(&self) -> &'static str {
         match self {
             Self::SCurve => "s-curve",
