@@ -110,6 +110,14 @@ pub fn validate(setup: &Setup) -> Result<()> {
         ),
         other => anyhow::anyhow!("[rig]: {other}"),
     })?;
+    let inputs = setup.channels();
+    if !rig.input_limits.is_empty() && rig.input_limits.len() != inputs {
+        let got = rig.input_limits.len();
+        bail!(
+            "[rig] input_limit has {got} value{}, expected {inputs} (one per input)",
+            if got == 1 { "" } else { "s" }
+        );
+    }
     if rig.velocity_estimate == VelocityEstimate::Difference && rate_pairs(setup).is_empty() {
         bail!(
             "invalid [rig] velocity_estimate = \"difference\": the plant declares no rates (its equations give no \

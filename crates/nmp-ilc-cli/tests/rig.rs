@@ -95,6 +95,7 @@ fn bad_rig_keys_exit_2_naming_the_key() {
         ("[rig]\nvelocity_estimate = \"guess\"\n", "velocity_estimate"),
         ("[rig]\nvelocity_filter_hz = 900.0\n", "velocity_filter_hz"),
         ("[rig]\ninput_limit = -3.0\n", "input_limit"),
+        ("[rig]\ninput_limit = [1.0, 2.0]\n", "[rig] input_limit has 2 values, expected 1 (one per input)"),
         ("[rig]\ndelay_samples = -1\n", "delay_samples"),
         ("[rig]\ndelay_samples = 400\n", "delay_samples"),
         ("[rig]\ndelay_samples = 100\n", "unstable"),
@@ -105,4 +106,25 @@ fn bad_rig_keys_exit_2_naming_the_key() {
         assert_eq!(o.status.code(), Some(2), "{body}: {}", text(&o));
         assert!(text(&o).contains(needle), "{body}: {}", text(&o));
     }
+}
+
+#[test]
+fn a_list_of_input_limits_of_another_length_is_refused_before_the_run() {
+    let tmp = tempfile::tempdir().unwrap();
+    // Two inputs (G(s) with one unstable zero at +1), one limit.
+    let body = "[plant]\nmodel = \"equations\"\nstates = [\"x1\", \"x2\", \"x3\"]\n\
+                derivatives = [\"-x1 + u1\", \"-3*x2 + 2*u2\", \"-x3 + u2\"]\ninputs = [\"u1\", \"u2\"]\n\
+                outputs = [\"x1 + x2\", \"x1 + x3\"]\nexcursion = [\"x1\"]\ninitial_state = [0.0, 0.0, 0.0]\n\
+                [controller]\nrho = 2.0\nlearning_rate = -2.0\n[reference]\nperiod_s = 10.0\ntransition_s = 2.0\n\
+                [simulation]\nstep_s = 0.01\niterations = 1\nmax_angle_rad = 1e6\n[rig]\ninput_limit = [1.0]\n";
+    let cfg = write(tmp.path(), "short.toml", body);
+    let out = tmp.path().join("o");
+    let o = run(&["run", "--config", &cfg, "--out", out.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(text(&o).contains("[rig] input_limit has 1 value, expected 2 (one per input)"), "{}", text(&o));
+    assert!(!text(&o).contains("nmp-ilc run:"), "refused before the run: {}", text(&o));
+    assert!(!out.exists());
+    let cfg = write(tmp.path(), "two.toml", &body.replace("[1.0]", "[1.0, 2.0]"));
+    let o = run(&["run", "--config", &cfg, "--out", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", text(&o));
 }
