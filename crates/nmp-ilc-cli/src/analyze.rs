@@ -260,7 +260,9 @@ pub fn analyze(args: &AnalyzeArgs) -> Result<(), Failure> {
         "case", "predicted", "max", "at m", "grows m", "k_l interval", "final x_e"
     );
     for (case, predicted, max, worst, growing, gains, fin) in printed {
-        let gains = gains.map_or("empty".to_string(), |g| format!("({:.3}, {:.3})", g.0, g.1));
+        let gains = gains.map_or("empty".to_string(), |g| {
+            format!("({}, {})", crate::config::approx(g.0), crate::config::approx(g.1))
+        });
         println!(
             "{case:<24} {predicted:>9} {max:>8.4} {worst:>6} {:>8} {gains:>21} {fin:>12.3e}",
             growing.map_or("-".to_string(), |g| g.to_string())

@@ -168,7 +168,7 @@ pub fn compare(args: &CompareArgs) -> Result<(), Failure> {
             .map(|law| law.resolved_keys())
             .unwrap_or_default()
             .iter()
-            .map(|(k, v)| format!("{k} = {v:.4}"))
+            .map(|(k, v)| format!("{k} = {}", crate::config::approx(*v)))
             .collect::<Vec<_>>();
         let resolved = if resolved.is_empty() { String::new() } else { format!(" [{}]", resolved.join(", ")) };
         println!("  {:<17} {}; {}{resolved}", d.name, d.update, d.convergence);

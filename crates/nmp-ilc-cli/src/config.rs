@@ -1455,25 +1455,31 @@ pub fn warnings(setup: &Setup) -> Vec<String> {
             if let Some(kappa) = kappa {
                 if matches!(setup.law, "paper") && !(-2.0 * d.rho() < kappa && kappa < 0.0) {
                     w.push(format!(
-                        "[controller] learning_rate = {kappa} is outside (-2 rho, 0) = ({:.4}, 0), where the paper \
-                         law contracts every harmonic of every output of the nominal model: expect divergence",
-                        -2.0 * d.rho()
+                        "[controller] learning_rate = {} is outside (-2 rho, 0) = ({}, 0), where the paper law \
+                         contracts every harmonic of every output of the nominal model: expect divergence",
+                        short(kappa),
+                        approx(-2.0 * d.rho())
                     ));
                 }
             } else if matches!(setup.law, "paper") && !(lo < k_l && k_l < hi) {
                 w.push(format!(
-                    "[controller] learning_gain = {k_l} is outside ({lo:.4}, {hi:.4}) = -2 rho / b0 .. 0 (b0 = {:.4}), \
-                     where (24) contracts every harmonic of the nominal model: expect divergence",
-                    d.b0()
+                    "[controller] learning_gain = {} is outside ({}, {}) = -2 rho / b0 .. 0 (b0 = {}), where (24) \
+                     contracts every harmonic of the nominal model: expect divergence",
+                    short(k_l),
+                    approx(lo),
+                    approx(hi),
+                    approx(d.b0())
                 ));
             }
             let slowest = d.slowest_pole_rate();
             let wait_s = e.controller.wait_periods as f64 * e.reference.period_s;
             if wait_s < 5.0 / slowest {
                 w.push(format!(
-                    "[controller] wait_periods x period_s = {wait_s} s is shorter than 5 time constants of the slowest \
-                     closed-loop pole ({slowest:.4} 1/s: {:.3} s): the recorded period may not be the steady state",
-                    5.0 / slowest
+                    "[controller] wait_periods x period_s = {} s is shorter than 5 time constants of the slowest \
+                     closed-loop pole ({} 1/s: {} s): the recorded period may not be the steady state",
+                    short(wait_s),
+                    approx(slowest),
+                    approx(5.0 / slowest)
                 ));
             }
         }
@@ -1484,32 +1490,37 @@ pub fn warnings(setup: &Setup) -> Vec<String> {
         let k_l = e.controller.learning_gain;
         if matches!(setup.law, "paper") && !(bound < k_l && k_l < 0.0) {
             w.push(format!(
-                "[controller] learning_gain = {k_l} is outside ({bound:.3}, 0), where (24) contracts every harmonic of \
-                 the nominal model: expect divergence"
+                "[controller] learning_gain = {} is outside ({}, 0), where (24) contracts every harmonic of the \
+                 nominal model: expect divergence",
+                short(k_l),
+                approx(bound)
             ));
         }
         let slowest = d.q1().min(d.rho()).min(e.controller.c0);
         let wait_s = e.controller.wait_periods as f64 * e.reference.period_s;
         if wait_s < 5.0 / slowest {
             w.push(format!(
-                "[controller] wait_periods x period_s = {wait_s} s is shorter than 5 time constants of the slowest \
-                 closed-loop mode ({:.3} s): the recorded period may not be the steady state",
-                5.0 / slowest
+                "[controller] wait_periods x period_s = {} s is shorter than 5 time constants of the slowest \
+                 closed-loop mode ({} s): the recorded period may not be the steady state",
+                short(wait_s),
+                approx(5.0 / slowest)
             ));
         }
     }
     let (a, f, t) = (e.plant.disturbance_amplitude_n, e.plant.disturbance_frequency_hz, e.reference.period_s);
     if a > 0.0 && ((f * t) - (f * t).round()).abs() > 1e-9 * (f * t).max(1.0) {
         w.push(format!(
-            "[plant] disturbance_frequency_hz = {f}: f T = {} is not a whole number, so d(t) is not T-periodic and \
+            "[plant] disturbance_frequency_hz = {}: f T = {} is not a whole number, so d(t) is not T-periodic and \
              learning cannot cancel it exactly",
-            f * t
+            short(f),
+            short(f * t)
         ));
     }
     if e.reference.shape != ReferenceShape::Sine && e.reference.transition_s < 10.0 * e.simulation.step_s {
         w.push(format!(
             "[reference] transition_s = {} s spans fewer than 10 steps of {} s: the reference is barely resolved",
-            e.reference.transition_s, e.simulation.step_s
+            short(e.reference.transition_s),
+            short(e.simulation.step_s)
         ));
     }
     w
@@ -1647,6 +1658,25 @@ mod tests {
         let cfg = ConfigFile::parse("[reference]\nperiod_s = 0.0\n", "f.toml").unwrap();
         let err = validate(&cfg.apply(&preset("paper").unwrap()).unwrap()).unwrap_err().to_string();
         assert!(err.contains("period_s = 0"), "{err}");
+    }
+
+    #[test]
+    fn numbers_in_messages_are_short_at_any_magnitude() {
+        for (v, text) in [(4.123456, "4.12"), (1043.4, "1043"), (-27.5634, "-27.6"), (2.76e-11, "2.76e-11")] {
+            assert_eq!(approx(v), text);
+        }
+        assert_eq!(approx(7.256894e11), "7.26e11");
+        assert_eq!(approx(0.5), "0.5");
+        assert_eq!(approx(-1e300), "-1e300");
+        let warnings_of = |name: &str, body: &str| {
+            let s = ConfigFile::parse(body, "f.toml").unwrap().apply(&preset(name).unwrap()).unwrap();
+            warnings(&s).join("\n")
+        };
+        let w = warnings_of("paper", "[controller]\nlearning_gain = -1e300\n");
+        assert!(w.contains("learning_gain = -1e300 is outside (-27.6, 0)"), "{w}");
+        let w = warnings_of("cart-pole-equations", "[plant]\noutput = \"1e12*x\"\n");
+        assert!(w.contains("(-2.76e-11, 0)") && w.contains("b0 = 7.26e11"), "{w}");
+        assert!(!w.contains("0.0000"), "{w}");
     }
 
     #[test]
