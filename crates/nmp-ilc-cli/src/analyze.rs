@@ -161,7 +161,9 @@ pub fn analyze(args: &AnalyzeArgs) -> Result<(), Failure> {
     let e = &setup.experiment;
     check_max_harmonic(args, e)?;
     let spread = args.options.spread_for(&setup);
-    let cases = campaign_cases(&setup, spread, true, args.options.growth_factor)?;
+    // The corners of the uncertain parameters; the nominal case alone when there are none.
+    let corners = !setup.robust_parameters().is_empty();
+    let cases = campaign_cases(&setup, spread, corners, args.options.growth_factor)?;
     let out = args.out.clone().unwrap_or_else(|| Path::new("results").join(format!("{name}-analyze")));
     let folder = output::OutputDir::lock(&out)?;
     println!(
@@ -324,7 +326,8 @@ fn analyze_square(args: &AnalyzeArgs, setup: &Setup, name: &str) -> Result<(), F
     check_max_harmonic(args, e)?;
     let kappa = learning_rate_of(setup).map_err(Failure::BadInput)?;
     let spread = args.options.spread_for(setup);
-    let cases = campaign_cases(setup, spread, true, args.options.growth_factor)?;
+    let corners = !setup.robust_parameters().is_empty();
+    let cases = campaign_cases(setup, spread, corners, args.options.growth_factor)?;
     let out = args.out.clone().unwrap_or_else(|| Path::new("results").join(format!("{name}-analyze")));
     let folder = output::OutputDir::lock(&out)?;
     let m = setup.channels();

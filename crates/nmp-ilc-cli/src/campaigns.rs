@@ -123,6 +123,13 @@ pub fn campaign_cases(
     let bad = |e: anyhow::Error| Failure::BadInput(e);
     campaign::check_spread(spread).map_err(|e| bad(anyhow::anyhow!("invalid [robustness] spread: {e}")))?;
     let names = setup.robust_parameters();
+    if names.is_empty() && !corners {
+        // The nominal case alone needs no uncertain parameters (a plant may have none).
+        let mut case_setup = setup.clone();
+        case_setup.experiment.simulation.divergence_factor = Some(growth_factor);
+        check_case(&case_setup).map_err(|e| bad(e.context("the case nominal")))?;
+        return Ok(vec![CampaignCase { name: "nominal".into(), ratios: Vec::new(), setup: case_setup }]);
+    }
     let cases = campaign::named_corner_cases(&names, spread)
         .map_err(|e| bad(anyhow::anyhow!("invalid [robustness] parameters = {names:?}: {e}")))?;
     let take = if corners { cases.len() } else { 1 };

@@ -58,6 +58,9 @@ pub fn compare(args: &CompareArgs) -> Result<(), Failure> {
     if names.is_empty() {
         return Err(bad(anyhow!("--laws is empty")));
     }
+    if let Some(twice) = names.iter().enumerate().find_map(|(i, n)| names[..i].contains(n).then_some(n)) {
+        return Err(bad(anyhow!("invalid --laws: {twice:?} is given twice (each law runs once)")));
+    }
     let mut specs = Vec::new();
     for n in &names {
         let spec = setup.spec_of(n).map_err(bad)?;

@@ -109,6 +109,16 @@ fn law_configuration_is_validated() {
 }
 
 #[test]
+fn a_law_given_twice_is_refused() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("x");
+    let o = run(&["compare", "--laws", "paper,naive, paper", "--out", out.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(text(&o).contains("\"paper\" is given twice"), "{}", text(&o));
+    assert!(!out.exists());
+}
+
+#[test]
 fn run_with_a_configured_law_and_model_inverse_start() {
     let tmp = tempfile::tempdir().unwrap();
     let cfg = tmp.path().join("c.toml");

@@ -350,3 +350,29 @@ fn a_whole_plant_over_a_preset_replaces_it() {
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));
     assert!(text(&o).contains("initial_state is missing") && text(&o).contains("whole plant"), "{}", text(&o));
 }
+
+#[test]
+fn analyze_and_compare_take_a_plant_without_parameters() {
+    // No parameters, so no [robustness] parameters: analyze (and compare without --corners) run the nominal case.
+    let tmp = tempfile::tempdir().unwrap();
+    let cfg = write(
+        tmp.path(),
+        "bare.toml",
+        "[plant]\nmodel = \"equations\"\nstates = [\"x1\", \"x2\"]\nderivatives = [\"x2\", \"-x1 - 2*x2 + u\"]\n\
+         output = \"x1 - x2\"\ninitial_state = [0.0, 0.0]\n[controller]\nrho = 10.0\nlearning_gain = 8.0\n\
+         [reference]\nshape = \"sine\"\n[simulation]\niterations = 3\n",
+    );
+    let out = tmp.path().join("a");
+    let o = run(&["analyze", "--config", &cfg, "--out", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", text(&o));
+    let summary = std::fs::read_to_string(out.join("analyze-summary.csv")).unwrap();
+    assert_eq!(summary.lines().count(), 2, "the nominal case alone: {summary}");
+    assert!(summary.lines().nth(1).unwrap().starts_with("nominal,"), "{summary}");
+    let out = tmp.path().join("c");
+    let o = run(&["compare", "--config", &cfg, "--laws", "paper,naive", "--out", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", text(&o));
+    // The corners still need parameters to vary.
+    let o = run(&["robustness", "--config", &cfg, "--out", tmp.path().join("r").to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(text(&o).contains("[robustness] parameters"), "{}", text(&o));
+}
