@@ -1217,6 +1217,17 @@ fn validate_equations(setup: &Setup) -> Result<()> {
                 eq.model.outputs.join(", ")
             )
         })?;
+        // k_l is a single-input gain: refuse it here (before anything runs) rather than when the law is built.
+        let spec = setup.spec()?;
+        if let Some((_, Some(KeyValue::Real(k)))) = spec.key_values().into_iter().find(|(n, _)| *n == "learning_gain") {
+            bail!(
+                "invalid [controller] learning_gain = {}: it is for single-input plants; this plant has {} inputs \
+                 ({}): give [controller] learning_rate (kappa [1/s]) instead",
+                short(k),
+                eq.plant.inputs.len(),
+                eq.plant.inputs.join(", ")
+            );
+        }
         return Ok(());
     }
     let general = setup.general()?.context("not an equations setup")?;

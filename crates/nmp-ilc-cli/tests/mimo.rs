@@ -171,7 +171,11 @@ fn bad_multi_input_configs_exit_2_and_name_the_key() {
         ("pvtol", "[reference.outputs.nope]\ndelay_s = 1.0\n".into(), vec!["nope"]),
         ("pvtol", "[reference.outputs.x]\nperiod_s = 10.0\n".into(), vec!["period_s"]),
         // learning_gain alone on a 2-input plant (it replaces the preset's learning_rate).
-        ("pvtol", "[controller]\nlearning_gain = -8.0\n".into(), vec!["learning_rate"]),
+        (
+            "pvtol",
+            "[controller]\nlearning_gain = -8.0\n".into(),
+            vec!["[controller] learning_gain = -8", "learning_rate"],
+        ),
     ];
     let mut cases: Vec<(&str, String, Vec<&str>)> = cases;
     // A non-square plant: two inputs, one tracked output.
@@ -188,6 +192,7 @@ fn bad_multi_input_configs_exit_2_and_name_the_key() {
             assert!(err.contains(n), "{body}: stderr should name {n}: {err}");
         }
         assert!(!out.exists(), "{body}: nothing written");
+        assert!(!text(&o).contains("nmp-ilc run:"), "{body}: refused before the run: {}", text(&o));
     }
 }
 
