@@ -266,8 +266,9 @@ pub fn analyze(args: &AnalyzeArgs) -> Result<(), Failure> {
             format!("({}, {})", crate::config::approx(g.0), crate::config::approx(g.1))
         });
         println!(
-            "{case:<24} {predicted:>9} {max:>8.4} {worst:>6} {:>8} {gains:>21} {fin:>12.3e}",
-            growing.map_or("-".to_string(), |g| g.to_string())
+            "{case:<24} {predicted:>9} {max:>8.4} {worst:>6} {:>8} {gains:>21} {:>12}",
+            growing.map_or("-".to_string(), |g| g.to_string()),
+            crate::campaigns::table_number(fin)
         );
     }
     println!("---\nresults in {}", out.display());

@@ -286,12 +286,12 @@ pub fn robustness(args: &RobustnessArgs) -> Result<(), Failure> {
             stopped: r.diverged(),
         })
         .collect();
-    let unit = setup.output_unit();
+    let unit = crate::config::bracketed(&setup.output_unit());
     plots::log_curves(
         &out,
         "fig9-robustness",
         &format!("||x_e||_T per iteration, true {} at +-{:.0} % ({name})", parameters.join(", "), 100.0 * spread),
-        &format!("||x_e||_T [{unit}]"),
+        &format!("||x_e||_T{unit}"),
         &curves,
     )?;
     folder.finish()?;
@@ -300,17 +300,17 @@ pub fn robustness(args: &RobustnessArgs) -> Result<(), Failure> {
     for p in &parameters {
         head.push_str(&format!(" {p:>6}"));
     }
-    println!("{head} {:>12} {:>12} {:>5}  outcome", format!("final [{unit}]"), format!("min [{unit}]"), "at k");
+    println!("{head} {:>12} {:>12} {:>5}  outcome", format!("final{unit}"), format!("min{unit}"), "at k");
     for (c, o) in cases.iter().zip(&outcomes) {
         let mut line = format!("{:<24}", c.name);
         for (_, r) in &c.ratios {
             line.push_str(&format!(" {r:>6.2}"));
         }
         println!(
-            "{line} {:>12.3e} {:>12.3e} {:>5}  {}",
-            o.final_xe_rms_m,
-            o.min_xe_rms_m,
-            o.min_iteration,
+            "{line} {:>12} {:>12} {:>5}  {}",
+            table_number(o.final_xe_rms_m),
+            table_number(o.min_xe_rms_m),
+            if o.iterations == 0 { "-".to_string() } else { o.min_iteration.to_string() },
             outcome_text(o)
         );
     }
@@ -322,6 +322,12 @@ pub fn robustness(args: &RobustnessArgs) -> Result<(), Failure> {
         out.display()
     );
     Ok(())
+}
+
+/// A value of a printed table: `1.234e-5`, or `-` for none (a case that diverged at iteration 0 has no
+/// final error).
+pub fn table_number(v: f64) -> String {
+    if v.is_finite() { format!("{v:.3e}") } else { "-".to_string() }
 }
 
 /// `nmp-ilc sweep`.
@@ -960,13 +966,14 @@ pub fn sweep(args: &SweepArgs) -> Result<(), Failure> {
         folder.finish()?;
     }
     let ran = done.len() as u64;
+    let unit = crate::config::after_number(&setup.output_unit());
     println!(
-        "---\n{} samples: {:.1} % below 1e-3 m, {:.1} % below 1e-4 m, {:.1} % diverged; median final error {}",
+        "---\n{} samples: {:.1} % below 1e-3{unit}, {:.1} % below 1e-4{unit}, {:.1} % diverged; median final error {}",
         s.count,
         100.0 * s.fraction_below_1e3,
         100.0 * s.fraction_below_1e4,
         100.0 * s.fraction_diverged,
-        s.final_xe_rms_m_p50.map_or("n/a".into(), |v| format!("{v:.3e} m"))
+        s.final_xe_rms_m_p50.map_or("n/a".into(), |v| format!("{v:.3e}{unit}"))
     );
     println!(
         "wall time {wall_s:.2} s ({:.1} samples/s); results in {}",

@@ -132,8 +132,14 @@ impl Observer for Progress {
         let m = r.metrics;
         let (out, input, excursion) = &self.units;
         println!(
-            "k = {:3}  ||x_e||_T = {:.3e} {out}  ||y_e||_T = {:.3e}  max|{excursion}| = {:.4}  max|u| = {:.3} {input}",
-            m.iteration, m.xe_rms_m, m.ye_rms, m.theta_max_rad, m.u_max_n
+            "k = {:3}  ||x_e||_T = {:.3e}{}  ||y_e||_T = {:.3e}  max|{excursion}| = {:.4}  max|u| = {:.3}{}",
+            m.iteration,
+            m.xe_rms_m,
+            config::after_number(out),
+            m.ye_rms,
+            m.theta_max_rad,
+            m.u_max_n,
+            config::after_number(input)
         );
     }
 }
@@ -363,16 +369,17 @@ fn write_run(
 }
 
 fn print_summary(report: &RunReport, compute_s: f64, out: &Path, unit: &str, what: &str) {
+    let unit = &config::after_number(unit);
     let fmt = |x: Option<usize>| x.map_or("never".to_string(), |k| format!("iteration {k}"));
     println!("---");
     if let (Some(first), Some(last)) = (report.iterations.first(), report.iterations.last()) {
         println!(
-            "||x_e||_T: {:.3e} {unit} at iteration 0 -> {:.3e} {unit} at iteration {}",
+            "||x_e||_T: {:.3e}{unit} at iteration 0 -> {:.3e}{unit} at iteration {}",
             first.xe_rms_m, last.xe_rms_m, last.iteration
         );
     }
     println!(
-        "below 1e-3 {unit}: {}; below 1e-4 {unit}: {}",
+        "below 1e-3{unit}: {}; below 1e-4{unit}: {}",
         fmt(report.first_iteration_below(1e-3)),
         fmt(report.first_iteration_below(1e-4))
     );

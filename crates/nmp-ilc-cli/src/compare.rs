@@ -154,7 +154,7 @@ pub fn compare(args: &CompareArgs) -> Result<(), Failure> {
         &out,
         "compare",
         &format!("Learning laws compared ({name})"),
-        &format!("||x_e||_T [{}]", setup.output_unit()),
+        &format!("||x_e||_T{}", crate::config::bracketed(&setup.output_unit())),
         &panels,
     )?;
     folder.finish()?;
@@ -183,11 +183,11 @@ pub fn compare(args: &CompareArgs) -> Result<(), Failure> {
     for ((&(l, c), o), r) in jobs.iter().zip(&outcomes).zip(&reports) {
         let outcome = outcome_text(o);
         println!(
-            "{:<17} {:<24} {:>11.3e} {:>11.3e} {:>5} {:>5} {:>5} {:>6} {:>6}  {}",
+            "{:<17} {:<24} {:>11} {:>11} {:>5} {:>5} {:>5} {:>6} {:>6}  {}",
             names[l],
             cases[c].name,
-            o.final_xe_rms_m,
-            o.min_xe_rms_m,
+            crate::campaigns::table_number(o.final_xe_rms_m),
+            crate::campaigns::table_number(o.min_xe_rms_m),
             fmt_k(o.first_below_1e3),
             fmt_k(o.first_below_1e4),
             fmt_k(o.first_below_1e6),

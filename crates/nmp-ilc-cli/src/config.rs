@@ -919,11 +919,10 @@ impl Setup {
         self.equations.as_deref().map_or(1, |eq| eq.plant.inputs.len().max(1))
     }
 
-    /// The tracked output's unit (`m` for the cart-pole).
+    /// The tracked output's unit (`m` for the cart-pole; empty when the plant gives none).
     pub fn output_unit(&self) -> String {
         match &self.equations {
             None => "m".to_string(),
-            Some(eq) if eq.output_unit.is_empty() => "output unit".to_string(),
             Some(eq) => eq.output_unit.clone(),
         }
     }
@@ -1015,6 +1014,16 @@ pub fn approx(v: f64) -> String {
             _ => text,
         }
     }
+}
+
+/// ` unit` after a number in messages, or nothing for no unit (never a placeholder).
+pub fn after_number(unit: &str) -> String {
+    if unit.is_empty() { String::new() } else { format!(" {unit}") }
+}
+
+/// ` [unit]` after a label (an axis, a column), or nothing for no unit.
+pub fn bracketed(unit: &str) -> String {
+    if unit.is_empty() { String::new() } else { format!(" [{unit}]") }
 }
 
 /// Most bytes of history a run may keep (the whole-run record and the traces of every iteration).

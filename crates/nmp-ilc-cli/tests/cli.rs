@@ -199,3 +199,26 @@ fn each_law_validates_only_the_keys_it_uses() {
         }
     }
 }
+
+#[test]
+fn tables_print_a_dash_for_a_case_that_diverged_at_iteration_0() {
+    let tmp = tempfile::tempdir().unwrap();
+    // The pendulum starts falling fast: every case leaves the design region during iteration 0.
+    let cfg = write_config(
+        tmp.path(),
+        "[plant]\ninitial_state = [0.0, 0.0, 0.0, 3.0]\n[simulation]\nmax_angle_rad = 0.2\niterations = 3\n",
+    );
+    for command in ["robustness", "compare"] {
+        let out = tmp.path().join(command);
+        let mut args = vec![command, "--config", &cfg, "--out", out.to_str().unwrap()];
+        if command == "compare" {
+            args.extend(["--laws", "paper"]);
+        }
+        let o = run(&args);
+        let log = text(&o);
+        assert!(log.contains("DIVERGED at iteration 0"), "{command}: {log}");
+        assert!(!log.contains("NaN"), "{command}: {log}");
+        let row = log.lines().find(|l| l.starts_with("nominal") || l.starts_with("paper ")).unwrap();
+        assert!(row.split_whitespace().any(|w| w == "-"), "{command}: {row}");
+    }
+}

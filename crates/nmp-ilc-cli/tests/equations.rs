@@ -376,3 +376,31 @@ fn analyze_and_compare_take_a_plant_without_parameters() {
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));
     assert!(text(&o).contains("[robustness] parameters"), "{}", text(&o));
 }
+
+#[test]
+fn a_plant_without_output_unit_prints_no_unit() {
+    let tmp = tempfile::tempdir().unwrap();
+    let cfg = write(
+        tmp.path(),
+        "bare.toml",
+        "[plant]\nmodel = \"equations\"\nstates = [\"x1\", \"x2\"]\nderivatives = [\"x2\", \"-x1 - 2*x2 + u\"]\n\
+         output = \"x1 - x2\"\ninitial_state = [0.0, 0.0]\n[controller]\nrho = 10.0\nlearning_gain = 8.0\n\
+         [reference]\nshape = \"sine\"\n[simulation]\niterations = 3\n",
+    );
+    let out = tmp.path().join("o");
+    let o = run(&["run", "--config", &cfg, "--out", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", text(&o));
+    let log = text(&o);
+    assert!(!log.contains("output unit"), "{log}");
+    assert!(log.contains("below 1e-3: ") && log.contains(" at iteration 0 -> "), "{log}");
+    // The robustness table's columns: no unit, no empty brackets.
+    let body = std::fs::read_to_string(&cfg)
+        .unwrap()
+        .replace("-x1 - 2*x2", "-a*x1 - 2*x2")
+        .replace("initial_state", "parameters = { a = 1.0 }\ninitial_state");
+    let cfg = write(tmp.path(), "param.toml", &body);
+    let o = run(&["robustness", "--config", &cfg, "--out", tmp.path().join("r").to_str().unwrap()]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(!text(&o).contains("output unit") && !text(&o).contains("[]"), "{}", text(&o));
+    assert!(text(&o).contains(" final "), "{}", text(&o));
+}
