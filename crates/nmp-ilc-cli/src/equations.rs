@@ -255,6 +255,9 @@ pub fn apply(plant: &PlantSection, model: &ModelSection, base: Option<&Equations
                 for (name, value) in p {
                     // New equations may take new parameters: merged by name, the file's winning.
                     if partial.is_some() && s.plant.parameter(name).is_none() {
+                        if s.plant.inputs.contains(name) {
+                            bail!("invalid [plant] parameters: {name:?} is an input of the plant, not a parameter");
+                        }
                         s.plant.parameters.push((name.clone(), *value));
                         if !s.model_has_own_equations {
                             s.model.parameters.push((name.clone(), *value));
@@ -420,6 +423,9 @@ pub fn apply(plant: &PlantSection, model: &ModelSection, base: Option<&Equations
     if let Some(p) = &model.parameters {
         for (name, value) in p {
             if setup.model_has_own_equations && setup.model.parameter(name).is_none() {
+                if setup.model.inputs.contains(name) {
+                    bail!("invalid [model] parameters: {name:?} is an input of the model, not a parameter");
+                }
                 setup.model.parameters.push((name.clone(), *value));
             } else {
                 setup.model = setup.model.with_parameter(name, *value).map_err(|e| anyhow::anyhow!("[model] {e}"))?;
