@@ -355,7 +355,11 @@ impl OutputReferenceSection {
     pub fn parse(&self, name: &str) -> Result<nmp_ilc::OutputReference> {
         let key = |k: &str| format!("[reference.outputs.{name}] {k}");
         if let Some(t) = self.period_s {
-            bail!("{} = {t} is not allowed: one period T ([reference] period_s) for all outputs", key("period_s"));
+            bail!(
+                "{} = {} is not allowed: one period T ([reference] period_s) for all outputs",
+                key("period_s"),
+                short(t)
+            );
         }
         if self.peak_to_peak.is_some() && self.peak_to_peak_m.is_some() {
             bail!("{} gives both peak_to_peak and its alias peak_to_peak_m: give one", key(""));

@@ -81,7 +81,7 @@ impl RigSection {
                     anyhow::anyhow!("invalid [rig] input_limit: a list must hold numbers, one limit per input")
                 })?;
                 if let Some(bad) = values.iter().find(|l| !(l.is_finite() && **l > 0.0)) {
-                    bail!("invalid [rig] input_limit = {bad}: each limit must be finite and > 0");
+                    bail!("invalid [rig] input_limit = {}: each limit must be finite and > 0", short(*bad));
                 }
                 rig.input_limit = None;
                 rig.input_limits = values;

@@ -96,6 +96,7 @@ fn bad_rig_keys_exit_2_naming_the_key() {
         ("[rig]\nvelocity_filter_hz = 900.0\n", "velocity_filter_hz"),
         ("[rig]\ninput_limit = -3.0\n", "input_limit"),
         ("[rig]\ninput_limit = [1.0, 2.0]\n", "[rig] input_limit has 2 values, expected 1 (one per input)"),
+        ("[rig]\ninput_limit = [-1e300]\n", "[rig] input_limit = -1e300: each limit"),
         ("[rig]\ndelay_samples = -1\n", "delay_samples"),
         ("[rig]\ndelay_samples = 400\n", "delay_samples"),
         ("[rig]\ndelay_samples = 100\n", "unstable"),
