@@ -161,7 +161,9 @@ pub fn analyze(args: &AnalyzeArgs) -> Result<(), Failure> {
     let e = &setup.experiment;
     check_max_harmonic(args, e)?;
     let spread = args.options.spread_for(&setup);
-    let cases = campaign_cases(&setup, spread, true, args.options.growth_factor)?;
+    // The corners of the uncertain parameters; the nominal case alone when there are none.
+    let corners = !setup.robust_parameters().is_empty();
+    let cases = campaign_cases(&setup, spread, corners, args.options.growth_factor)?;
     let out = args.out.clone().unwrap_or_else(|| Path::new("results").join(format!("{name}-analyze")));
     let folder = output::OutputDir::lock(&out)?;
     println!(
@@ -260,10 +262,13 @@ pub fn analyze(args: &AnalyzeArgs) -> Result<(), Failure> {
         "case", "predicted", "max", "at m", "grows m", "k_l interval", "final x_e"
     );
     for (case, predicted, max, worst, growing, gains, fin) in printed {
-        let gains = gains.map_or("empty".to_string(), |g| format!("({:.3}, {:.3})", g.0, g.1));
+        let gains = gains.map_or("empty".to_string(), |g| {
+            format!("({}, {})", crate::config::approx(g.0), crate::config::approx(g.1))
+        });
         println!(
-            "{case:<24} {predicted:>9} {max:>8.4} {worst:>6} {:>8} {gains:>21} {fin:>12.3e}",
-            growing.map_or("-".to_string(), |g| g.to_string())
+            "{case:<24} {predicted:>9} {max:>8.4} {worst:>6} {:>8} {gains:>21} {:>12}",
+            growing.map_or("-".to_string(), |g| g.to_string()),
+            crate::campaigns::table_number(fin)
         );
     }
     println!("---\nresults in {}", out.display());
@@ -322,7 +327,8 @@ fn analyze_square(args: &AnalyzeArgs, setup: &Setup, name: &str) -> Result<(), F
     check_max_harmonic(args, e)?;
     let kappa = learning_rate_of(setup).map_err(Failure::BadInput)?;
     let spread = args.options.spread_for(setup);
-    let cases = campaign_cases(setup, spread, true, args.options.growth_factor)?;
+    let corners = !setup.robust_parameters().is_empty();
+    let cases = campaign_cases(setup, spread, corners, args.options.growth_factor)?;
     let out = args.out.clone().unwrap_or_else(|| Path::new("results").join(format!("{name}-analyze")));
     let folder = output::OutputDir::lock(&out)?;
     let m = setup.channels();

@@ -58,6 +58,9 @@ pub fn compare(args: &CompareArgs) -> Result<(), Failure> {
     if names.is_empty() {
         return Err(bad(anyhow!("--laws is empty")));
     }
+    if let Some(twice) = names.iter().enumerate().find_map(|(i, n)| names[..i].contains(n).then_some(n)) {
+        return Err(bad(anyhow!("invalid --laws: {twice:?} is given twice (each law runs once)")));
+    }
     let mut specs = Vec::new();
     for n in &names {
         let spec = setup.spec_of(n).map_err(bad)?;
@@ -151,7 +154,7 @@ pub fn compare(args: &CompareArgs) -> Result<(), Failure> {
         &out,
         "compare",
         &format!("Learning laws compared ({name})"),
-        &format!("||x_e||_T [{}]", setup.output_unit()),
+        &format!("||x_e||_T{}", crate::config::bracketed(&setup.output_unit())),
         &panels,
     )?;
     folder.finish()?;
@@ -168,7 +171,7 @@ pub fn compare(args: &CompareArgs) -> Result<(), Failure> {
             .map(|law| law.resolved_keys())
             .unwrap_or_default()
             .iter()
-            .map(|(k, v)| format!("{k} = {v:.4}"))
+            .map(|(k, v)| format!("{k} = {}", crate::config::approx(*v)))
             .collect::<Vec<_>>();
         let resolved = if resolved.is_empty() { String::new() } else { format!(" [{}]", resolved.join(", ")) };
         println!("  {:<17} {}; {}{resolved}", d.name, d.update, d.convergence);
@@ -180,11 +183,11 @@ pub fn compare(args: &CompareArgs) -> Result<(), Failure> {
     for ((&(l, c), o), r) in jobs.iter().zip(&outcomes).zip(&reports) {
         let outcome = outcome_text(o);
         println!(
-            "{:<17} {:<24} {:>11.3e} {:>11.3e} {:>5} {:>5} {:>5} {:>6} {:>6}  {}",
+            "{:<17} {:<24} {:>11} {:>11} {:>5} {:>5} {:>5} {:>6} {:>6}  {}",
             names[l],
             cases[c].name,
-            o.final_xe_rms_m,
-            o.min_xe_rms_m,
+            crate::campaigns::table_number(o.final_xe_rms_m),
+            crate::campaigns::table_number(o.min_xe_rms_m),
             fmt_k(o.first_below_1e3),
             fmt_k(o.first_below_1e4),
             fmt_k(o.first_below_1e6),

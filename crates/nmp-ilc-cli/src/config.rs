@@ -47,9 +47,42 @@ fn utf8(bytes: Vec<u8>, origin: &str) -> Result<String> {
 /// Parses `text` (named `origin` in errors), applies it over `base` and validates the result: what `--config`
 /// does after reading the file.
 pub fn load(text: &str, origin: &str, base: &Setup) -> Result<Setup> {
-    let setup = ConfigFile::parse(text, origin)?.apply(base).with_context(|| format!("in config file {origin}"))?;
+    let setup = load_unchecked(text, origin, base)?;
     validate(&setup)?;
     Ok(setup)
+}
+
+/// [`load`] without the validation: for the commands, whose command-line overrides (e.g. `--iterations`) apply
+/// before the whole setup is checked ([`validate_with`]).
+pub fn load_unchecked(text: &str, origin: &str, base: &Setup) -> Result<Setup> {
+    ConfigFile::parse(text, origin)?.apply(base).with_context(|| format!("in config file {origin}"))
+}
+
+/// Command-line values that replace the config's, applied before validation; messages about them name the
+/// flag rather than the key.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Overrides {
+    /// `--iterations`, over `[simulation] iterations`.
+    pub iterations: Option<usize>,
+}
+
+impl Overrides {
+    /// Checks the flags' own ranges and sets them on `setup`.
+    pub fn apply(&self, setup: &mut Setup) -> Result<()> {
+        if let Some(n) = self.iterations {
+            if !(1..=1_000_000).contains(&n) {
+                bail!("invalid --iterations {n}: must be in 1 ..= 1000000");
+            }
+            setup.experiment.simulation.iterations = n;
+        }
+        Ok(())
+    }
+
+    /// How messages name the iteration count of `setup`: `--iterations N` or `[simulation] iterations = N`.
+    pub fn iterations_label(&self, setup: &Setup) -> String {
+        let n = setup.experiment.simulation.iterations;
+        if self.iterations.is_some() { format!("--iterations {n}") } else { format!("[simulation] iterations = {n}") }
+    }
 }
 
 /// [`load`] on the bytes of a file (checked for UTF-8 first), in process: what the fuzz tests call.
@@ -322,20 +355,22 @@ impl OutputReferenceSection {
     pub fn parse(&self, name: &str) -> Result<nmp_ilc::OutputReference> {
         let key = |k: &str| format!("[reference.outputs.{name}] {k}");
         if let Some(t) = self.period_s {
-            bail!("{} = {t} is not allowed: one period T ([reference] period_s) for all outputs", key("period_s"));
+            bail!(
+                "{} = {} is not allowed: one period T ([reference] period_s) for all outputs",
+                key("period_s"),
+                short(t)
+            );
         }
         if self.peak_to_peak.is_some() && self.peak_to_peak_m.is_some() {
             bail!("{} gives both peak_to_peak and its alias peak_to_peak_m: give one", key(""));
         }
-        let shape = match &self.shape {
-            None => None,
-            Some(s) => Some(ReferenceShape::from_name(s).with_context(|| {
-                format!(
-                    "invalid {} = {s:?}: must be one of \"s-curve\", \"quintic\", \"cubic\", \"sine\"",
-                    key("shape")
-                )
-            })?),
-        };
+        let shape =
+            match &self.shape {
+                None => None,
+                Some(s) => Some(ReferenceShape::from_name(s).with_context(|| {
+                    format!("invalid {} = {s:?}: must be one of {}", key("shape"), shape_names(", "))
+                })?),
+            };
         let peak_to_peak = self.peak_to_peak.or(self.peak_to_peak_m);
         if let Some(a) = peak_to_peak
             && !(a.is_finite() && a.abs() <= 1e6)
@@ -613,9 +648,7 @@ impl ConfigFile {
         let r = &self.reference;
         if let Some(name) = &r.shape {
             e.reference.shape = ReferenceShape::from_name(name).with_context(|| {
-                format!(
-                    "invalid [reference] shape = {name:?}: must be one of \"s-curve\", \"quintic\", \"cubic\", \"sine\""
-                )
+                format!("invalid [reference] shape = {name:?}: must be one of {}", shape_names(", "))
             })?;
         }
         set(&mut e.reference.period_s, r.period_s);
@@ -686,6 +719,11 @@ enum Given<'a> {
     Real(f64),
     Count(i64),
     Text(&'a str),
+}
+
+/// Every reference shape's config name, quoted, joined by `sep` (from [`ReferenceShape::ALL`]).
+pub fn shape_names(sep: &str) -> String {
+    ReferenceShape::ALL.iter().map(|s| format!("{:?}", s.name())).collect::<Vec<_>>().join(sep)
 }
 
 fn quoted(names: &[&str]) -> String {
@@ -885,11 +923,10 @@ impl Setup {
         self.equations.as_deref().map_or(1, |eq| eq.plant.inputs.len().max(1))
     }
 
-    /// The tracked output's unit (`m` for the cart-pole).
+    /// The tracked output's unit (`m` for the cart-pole; empty when the plant gives none).
     pub fn output_unit(&self) -> String {
         match &self.equations {
             None => "m".to_string(),
-            Some(eq) if eq.output_unit.is_empty() => "output unit".to_string(),
             Some(eq) => eq.output_unit.clone(),
         }
     }
@@ -964,12 +1001,41 @@ pub fn short(v: f64) -> String {
     nmp_ilc::short_number(v)
 }
 
+/// A measured (not written) number in short form for messages: 3 significant digits at any magnitude
+/// (`4.12`, `1.04e3`... `1.23e-7`), never 300 digits nor `0.0000` for a tiny value.
+pub fn approx(v: f64) -> String {
+    let a = v.abs();
+    if v == 0.0 || !v.is_finite() {
+        format!("{v}")
+    } else if (1e-3..1e4).contains(&a) {
+        let decimals = (2 - a.log10().floor() as i32).max(0) as usize;
+        let text = format!("{v:.decimals$}");
+        if text.contains('.') { text.trim_end_matches('0').trim_end_matches('.').to_string() } else { text }
+    } else {
+        let text = format!("{v:.2e}");
+        match text.split_once('e') {
+            Some((m, e)) if m.contains('.') => format!("{}e{e}", m.trim_end_matches('0').trim_end_matches('.')),
+            _ => text,
+        }
+    }
+}
+
+/// ` unit` after a number in messages, or nothing for no unit (never a placeholder).
+pub fn after_number(unit: &str) -> String {
+    if unit.is_empty() { String::new() } else { format!(" {unit}") }
+}
+
+/// ` [unit]` after a label (an axis, a column), or nothing for no unit.
+pub fn bracketed(unit: &str) -> String {
+    if unit.is_empty() { String::new() } else { format!(" [{unit}]") }
+}
+
 /// Most bytes of history a run may keep (the whole-run record and the traces of every iteration).
 pub const MAX_HISTORY_BYTES: f64 = 4.0 * (1u64 << 30) as f64;
 
 /// The checks shared by every plant: the reference against the step, the run's size. Each message names the
 /// keys involved, with their values as written.
-fn validate_common(setup: &Setup) -> Result<()> {
+fn validate_common(setup: &Setup, overrides: &Overrides) -> Result<()> {
     let e = &setup.experiment;
     let (r, sim) = (&e.reference, &e.simulation);
     let (t, h) = (r.period_s, sim.step_s);
@@ -1038,12 +1104,12 @@ fn validate_common(setup: &Setup) -> Result<()> {
     let bytes = periods * n * 24.0 + sim.iterations as f64 * n * 16.0 * 8.0;
     if bytes > MAX_HISTORY_BYTES {
         bail!(
-            "[controller] wait_periods = {} with [simulation] iterations = {} and {} steps per period ([reference] \
-             period_s / [simulation] step_s) makes the run keep {:.3} GiB of history: at most {} GiB",
+            "[controller] wait_periods = {} with {} and {} steps per period ([reference] period_s / [simulation] \
+             step_s) makes the run keep {} GiB of history: at most {} GiB",
             e.controller.wait_periods,
-            sim.iterations,
+            overrides.iterations_label(setup),
             n,
-            bytes / (1u64 << 30) as f64,
+            approx(bytes / (1u64 << 30) as f64),
             MAX_HISTORY_BYTES / (1u64 << 30) as f64
         );
     }
@@ -1052,7 +1118,12 @@ fn validate_common(setup: &Setup) -> Result<()> {
 
 /// Checks every value of a resolved setup, naming the section and key of the first bad one.
 pub fn validate(setup: &Setup) -> Result<()> {
-    validate_common(setup)?;
+    validate_with(setup, &Overrides::default())
+}
+
+/// [`validate`] of a setup with command-line `overrides` applied: their messages name the flags.
+pub fn validate_with(setup: &Setup, overrides: &Overrides) -> Result<()> {
+    validate_common(setup, overrides)?;
     crate::rig::validate(setup)?;
     if setup.equations.is_some() {
         return validate_equations(setup);
@@ -1159,6 +1230,17 @@ fn validate_equations(setup: &Setup) -> Result<()> {
                 eq.model.outputs.join(", ")
             )
         })?;
+        // k_l is a single-input gain: refuse it here (before anything runs) rather than when the law is built.
+        let spec = setup.spec()?;
+        if let Some((_, Some(KeyValue::Real(k)))) = spec.key_values().into_iter().find(|(n, _)| *n == "learning_gain") {
+            bail!(
+                "invalid [controller] learning_gain = {}: it is for single-input plants; this plant has {} inputs \
+                 ({}): give [controller] learning_rate (kappa [1/s]) instead",
+                short(k),
+                eq.plant.inputs.len(),
+                eq.plant.inputs.join(", ")
+            );
+        }
         return Ok(());
     }
     let general = setup.general()?.context("not an equations setup")?;
@@ -1242,7 +1324,7 @@ law = "{law}"                  # {law_names}
 initial_feedforward = "{init}"       # v^0: "zero" | "model-inverse" (v_d of the nominal model, eq. (18))
 {law_keys}
 [reference]
-shape = "{shape}"                # "s-curve" | "quintic" | "cubic" | "sine"
+shape = "{shape}"                # {shape_names}
 period_s = {t:?}                  # T [s]
 peak_to_peak_m = {a:?}
 transition_s = {tau:?}              # rise/fall time [s], at most T/2; not used by "sine"
@@ -1276,6 +1358,7 @@ max_angle_rad = {ma:?}              # the run stops when |excursion| (|theta| fo
         nk = e.controller.wait_periods,
         law = setup.law,
         law_names = LawSpec::ALL_NAMES.iter().map(|n| format!("{n:?}")).collect::<Vec<_>>().join(" | "),
+        shape_names = shape_names(" | "),
         init = setup.initial.name(),
         law_keys = law_keys_toml(setup),
         shape = e.reference.shape.name(),
@@ -1397,25 +1480,31 @@ pub fn warnings(setup: &Setup) -> Vec<String> {
             if let Some(kappa) = kappa {
                 if matches!(setup.law, "paper") && !(-2.0 * d.rho() < kappa && kappa < 0.0) {
                     w.push(format!(
-                        "[controller] learning_rate = {kappa} is outside (-2 rho, 0) = ({:.4}, 0), where the paper \
-                         law contracts every harmonic of every output of the nominal model: expect divergence",
-                        -2.0 * d.rho()
+                        "[controller] learning_rate = {} is outside (-2 rho, 0) = ({}, 0), where the paper law \
+                         contracts every harmonic of every output of the nominal model: expect divergence",
+                        short(kappa),
+                        approx(-2.0 * d.rho())
                     ));
                 }
             } else if matches!(setup.law, "paper") && !(lo < k_l && k_l < hi) {
                 w.push(format!(
-                    "[controller] learning_gain = {k_l} is outside ({lo:.4}, {hi:.4}) = -2 rho / b0 .. 0 (b0 = {:.4}), \
-                     where (24) contracts every harmonic of the nominal model: expect divergence",
-                    d.b0()
+                    "[controller] learning_gain = {} is outside ({}, {}) = -2 rho / b0 .. 0 (b0 = {}), where (24) \
+                     contracts every harmonic of the nominal model: expect divergence",
+                    short(k_l),
+                    approx(lo),
+                    approx(hi),
+                    approx(d.b0())
                 ));
             }
             let slowest = d.slowest_pole_rate();
             let wait_s = e.controller.wait_periods as f64 * e.reference.period_s;
             if wait_s < 5.0 / slowest {
                 w.push(format!(
-                    "[controller] wait_periods x period_s = {wait_s} s is shorter than 5 time constants of the slowest \
-                     closed-loop pole ({slowest:.4} 1/s: {:.3} s): the recorded period may not be the steady state",
-                    5.0 / slowest
+                    "[controller] wait_periods x period_s = {} s is shorter than 5 time constants of the slowest \
+                     closed-loop pole ({} 1/s: {} s): the recorded period may not be the steady state",
+                    short(wait_s),
+                    approx(slowest),
+                    approx(5.0 / slowest)
                 ));
             }
         }
@@ -1426,32 +1515,37 @@ pub fn warnings(setup: &Setup) -> Vec<String> {
         let k_l = e.controller.learning_gain;
         if matches!(setup.law, "paper") && !(bound < k_l && k_l < 0.0) {
             w.push(format!(
-                "[controller] learning_gain = {k_l} is outside ({bound:.3}, 0), where (24) contracts every harmonic of \
-                 the nominal model: expect divergence"
+                "[controller] learning_gain = {} is outside ({}, 0), where (24) contracts every harmonic of the \
+                 nominal model: expect divergence",
+                short(k_l),
+                approx(bound)
             ));
         }
         let slowest = d.q1().min(d.rho()).min(e.controller.c0);
         let wait_s = e.controller.wait_periods as f64 * e.reference.period_s;
         if wait_s < 5.0 / slowest {
             w.push(format!(
-                "[controller] wait_periods x period_s = {wait_s} s is shorter than 5 time constants of the slowest \
-                 closed-loop mode ({:.3} s): the recorded period may not be the steady state",
-                5.0 / slowest
+                "[controller] wait_periods x period_s = {} s is shorter than 5 time constants of the slowest \
+                 closed-loop mode ({} s): the recorded period may not be the steady state",
+                short(wait_s),
+                approx(5.0 / slowest)
             ));
         }
     }
     let (a, f, t) = (e.plant.disturbance_amplitude_n, e.plant.disturbance_frequency_hz, e.reference.period_s);
     if a > 0.0 && ((f * t) - (f * t).round()).abs() > 1e-9 * (f * t).max(1.0) {
         w.push(format!(
-            "[plant] disturbance_frequency_hz = {f}: f T = {} is not a whole number, so d(t) is not T-periodic and \
+            "[plant] disturbance_frequency_hz = {}: f T = {} is not a whole number, so d(t) is not T-periodic and \
              learning cannot cancel it exactly",
-            f * t
+            short(f),
+            short(f * t)
         ));
     }
     if e.reference.shape != ReferenceShape::Sine && e.reference.transition_s < 10.0 * e.simulation.step_s {
         w.push(format!(
             "[reference] transition_s = {} s spans fewer than 10 steps of {} s: the reference is barely resolved",
-            e.reference.transition_s, e.simulation.step_s
+            short(e.reference.transition_s),
+            short(e.simulation.step_s)
         ));
     }
     w
@@ -1589,6 +1683,41 @@ mod tests {
         let cfg = ConfigFile::parse("[reference]\nperiod_s = 0.0\n", "f.toml").unwrap();
         let err = validate(&cfg.apply(&preset("paper").unwrap()).unwrap()).unwrap_err().to_string();
         assert!(err.contains("period_s = 0"), "{err}");
+    }
+
+    #[test]
+    fn numbers_in_messages_are_short_at_any_magnitude() {
+        for (v, text) in [(4.123456, "4.12"), (1043.4, "1043"), (-27.5634, "-27.6"), (2.76e-11, "2.76e-11")] {
+            assert_eq!(approx(v), text);
+        }
+        assert_eq!(approx(7.256894e11), "7.26e11");
+        assert_eq!(approx(0.5), "0.5");
+        assert_eq!(approx(-1e300), "-1e300");
+        let warnings_of = |name: &str, body: &str| {
+            let s = ConfigFile::parse(body, "f.toml").unwrap().apply(&preset(name).unwrap()).unwrap();
+            warnings(&s).join("\n")
+        };
+        let w = warnings_of("paper", "[controller]\nlearning_gain = -1e300\n");
+        assert!(w.contains("learning_gain = -1e300 is outside (-27.6, 0)"), "{w}");
+        let w = warnings_of("cart-pole-equations", "[plant]\noutput = \"1e12*x\"\n");
+        assert!(w.contains("(-2.76e-11, 0)") && w.contains("b0 = 7.26e11"), "{w}");
+        assert!(!w.contains("0.0000"), "{w}");
+    }
+
+    #[test]
+    fn every_reference_shape_is_listed_in_errors_and_the_printed_config() {
+        let err = ConfigFile::parse("[reference]\nshape = \"square\"\n", "f.toml")
+            .and_then(|c| c.apply(&preset("paper").unwrap()))
+            .unwrap_err();
+        let err = format!("{err:#}");
+        let toml = to_toml(&preset("paper").unwrap(), "paper");
+        for shape in ReferenceShape::ALL {
+            assert!(err.contains(&format!("\"{}\"", shape.name())), "{err}");
+            assert!(
+                toml.contains(&format!("| \"{}\"", shape.name())) || toml.contains(&format!("# \"{}\"", shape.name()))
+            );
+        }
+        assert!(err.contains("\"smooth\""), "{err}");
     }
 
     #[test]

@@ -134,6 +134,33 @@ fn bad_input_exits_2_names_the_problem_and_writes_nothing() {
 }
 
 #[test]
+fn command_line_iterations_replace_the_config_before_it_is_checked() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("out");
+    // Too many iterations in the file, a few on the command line: the command line wins, the run runs.
+    let cfg = write_config(tmp.path(), "[simulation]\niterations = 1000000\n");
+    let o = run(&["run", "--config", &cfg, "--iterations", "1", "--out", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", text(&o));
+    // Refused for the flag's value: the message names the flag, not the file's (or the preset's) key.
+    let out = tmp.path().join("out2");
+    let cfg = write_config(tmp.path(), "[simulation]\niterations = 2\n");
+    let o = run(&["run", "--config", &cfg, "--iterations", "1000000", "--out", out.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(text(&o).contains("--iterations 1000000"), "{}", text(&o));
+    assert!(!out.exists());
+    let cfg = write_config(tmp.path(), "[controller]\nwait_periods = 1000000\n");
+    let o = run(&["run", "--config", &cfg, "--iterations", "1", "--out", out.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(text(&o).contains("--iterations 1 "), "{}", text(&o));
+    assert!(!text(&o).contains("iterations = 30"), "{}", text(&o));
+    // Past the config's check but over what `run` keeps: named too.
+    let o = run(&["run", "--iterations", "10000", "--out", out.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(text(&o).contains("--iterations 10000 "), "{}", text(&o));
+    assert!(!out.exists());
+}
+
+#[test]
 fn a_diverging_run_exits_3_and_keeps_what_it_had() {
     let tmp = tempfile::tempdir().unwrap();
     let cfg = write_config(tmp.path(), "[controller]\nlearning_gain = 8.0\n[simulation]\niterations = 60\n");
@@ -170,5 +197,28 @@ fn each_law_validates_only_the_keys_it_uses() {
         if code == 2 {
             assert!(text(&o).contains("learning_gain"), "{}", text(&o));
         }
+    }
+}
+
+#[test]
+fn tables_print_a_dash_for_a_case_that_diverged_at_iteration_0() {
+    let tmp = tempfile::tempdir().unwrap();
+    // The pendulum starts falling fast: every case leaves the design region during iteration 0.
+    let cfg = write_config(
+        tmp.path(),
+        "[plant]\ninitial_state = [0.0, 0.0, 0.0, 3.0]\n[simulation]\nmax_angle_rad = 0.2\niterations = 3\n",
+    );
+    for command in ["robustness", "compare"] {
+        let out = tmp.path().join(command);
+        let mut args = vec![command, "--config", &cfg, "--out", out.to_str().unwrap()];
+        if command == "compare" {
+            args.extend(["--laws", "paper"]);
+        }
+        let o = run(&args);
+        let log = text(&o);
+        assert!(log.contains("DIVERGED at iteration 0"), "{command}: {log}");
+        assert!(!log.contains("NaN"), "{command}: {log}");
+        let row = log.lines().find(|l| l.starts_with("nominal") || l.starts_with("paper ")).unwrap();
+        assert!(row.split_whitespace().any(|w| w == "-"), "{command}: {row}");
     }
 }
