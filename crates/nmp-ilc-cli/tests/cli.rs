@@ -1,19 +1,9 @@
 //! The command line end to end: outputs, exit codes, bad input.
 
 use std::path::Path;
-use std::process::{Command, Output};
 
-fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_nmp-ilc"))
-}
-
-fn run(args: &[&str]) -> Output {
-    bin().args(args).output().expect("the binary runs")
-}
-
-fn text(o: &Output) -> String {
-    format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr))
-}
+mod common;
+use common::{run, text};
 
 fn write_config(dir: &Path, body: &str) -> String {
     let p = dir.join("case.toml");

@@ -1,21 +1,9 @@
 //! Plants from their equations, end to end: presets, the equations format, analyze, rejections.
 
 use std::path::Path;
-use std::process::{Command, Output};
 
-fn run(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_nmp-ilc")).args(args).output().expect("the binary runs")
-}
-
-fn text(o: &Output) -> String {
-    format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr))
-}
-
-fn write(dir: &Path, name: &str, body: &str) -> String {
-    let p = dir.join(name);
-    std::fs::write(&p, body).unwrap();
-    p.to_string_lossy().into_owned()
-}
+mod common;
+use common::{run, text, write};
 
 /// The `xe_rms_m` column of an iterations.csv.
 fn errors(path: &Path) -> Vec<f64> {
@@ -246,6 +234,21 @@ fn sweep_draws_named_parameters_and_shards_merge_to_the_same_campaign() {
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));
 }
 
+/// `run --preset cart-pole-equations --config cfg --iterations 3 --out out`.
+fn over_preset(cfg: &str, out: &Path) -> std::process::Output {
+    run(&[
+        "run",
+        "--preset",
+        "cart-pole-equations",
+        "--config",
+        cfg,
+        "--iterations",
+        "3",
+        "--out",
+        out.to_str().unwrap(),
+    ])
+}
+
 #[test]
 fn some_equations_over_a_preset_keep_its_other_keys() {
     let tmp = tempfile::tempdir().unwrap();
@@ -258,17 +261,7 @@ fn some_equations_over_a_preset_keep_its_other_keys() {
                   parameters = { b = 0.5, m_c = 1.4 }\n";
     let cfg = write(tmp.path(), "forces.toml", forces);
     let out = tmp.path().join("forces");
-    let o = run(&[
-        "run",
-        "--preset",
-        "cart-pole-equations",
-        "--config",
-        &cfg,
-        "--iterations",
-        "3",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    let o = over_preset(&cfg, &out);
     assert!(o.status.success(), "{}", text(&o));
     let resolved = std::fs::read_to_string(out.join("config.toml")).unwrap();
     assert!(
@@ -285,17 +278,7 @@ fn some_equations_over_a_preset_keep_its_other_keys() {
         "[model]\nforces = [\"u + m_p*l*theta_dot^2*sin(theta)\", \"1.01*m_p*g*l*sin(theta)\"]\n",
     );
     let out = tmp.path().join("model");
-    let o = run(&[
-        "run",
-        "--preset",
-        "cart-pole-equations",
-        "--config",
-        &cfg,
-        "--iterations",
-        "3",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    let o = over_preset(&cfg, &out);
     assert!(o.status.success(), "{}", text(&o));
     assert_ne!(a, errors(&out.join("iterations.csv")), "the model's new forces change the run");
     // Renamed coordinates, the other equations the preset's: their old names are unknown, and named.

@@ -8,6 +8,9 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
+mod common;
+use common::text;
+
 /// The repository root (the plants' paths are relative to it).
 fn root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../..").canonicalize().unwrap()
@@ -16,10 +19,6 @@ fn root() -> PathBuf {
 /// `nmp-ilc ARGS` with the repository root as cwd.
 fn run(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_nmp-ilc")).args(args).current_dir(root()).output().expect("the binary runs")
-}
-
-fn text(o: &Output) -> String {
-    format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr))
 }
 
 /// A Python plant script in `dir`.

@@ -6,23 +6,12 @@
 //! before the multi-input work.
 
 use std::path::Path;
-use std::process::{Command, Output};
+use std::process::Command;
 
 use nalgebra::{Complex, DMatrix};
 
-fn run(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_nmp-ilc")).args(args).output().expect("the binary runs")
-}
-
-fn text(o: &Output) -> String {
-    format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr))
-}
-
-fn write(dir: &Path, name: &str, body: &str) -> String {
-    let p = dir.join(name);
-    std::fs::write(&p, body).unwrap();
-    p.to_string_lossy().into_owned()
-}
+mod common;
+use common::{run, text, write};
 
 /// A CSV: its header and its rows of numbers.
 struct Table {

@@ -2,22 +2,8 @@
 //! too many inputs, non-finite excursions and disturbances, non-finite states, the expression that fails at
 //! the equilibrium, the input in the mass matrix.
 
-use std::path::Path;
-use std::process::{Command, Output};
-
-fn run(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_nmp-ilc")).args(args).output().expect("the binary runs")
-}
-
-fn text(o: &Output) -> String {
-    format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr))
-}
-
-fn write(dir: &Path, name: &str, body: &str) -> String {
-    let p = dir.join(name);
-    std::fs::write(&p, body).unwrap();
-    p.to_string_lossy().into_owned()
-}
+mod common;
+use common::{run, text, write};
 
 /// `x_i' = -x_i + u_i`, i = 1 ..= m, tracked outputs x_i.
 fn diagonal(m: usize) -> String {

@@ -1,21 +1,7 @@
 //! `[rig]` end to end: the presets, the keys, determinism by seed, bad input.
 
-use std::path::Path;
-use std::process::{Command, Output};
-
-fn run(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_nmp-ilc")).args(args).output().expect("the binary runs")
-}
-
-fn text(o: &Output) -> String {
-    format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr))
-}
-
-fn write(dir: &Path, name: &str, body: &str) -> String {
-    let p = dir.join(name);
-    std::fs::write(&p, body).unwrap();
-    p.to_string_lossy().into_owned()
-}
+mod common;
+use common::{run, text, write};
 
 fn column(csv: &str, name: &str) -> Vec<f64> {
     let mut lines = csv.lines();
