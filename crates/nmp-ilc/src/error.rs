@@ -121,6 +121,26 @@ pub enum Error {
         /// Time \[s\].
         t_s: f64,
     },
+    /// A computed input is NaN or infinite: the measurement is too large for the controller (u = K z + v
+    /// overflowed). The input is not applied.
+    #[error(
+        "the input u[{input}] computed at t = {t_s:.3} s is {}: the measurement is too large for the controller \
+         (its largest entry is z[{state}] = {}); the input was not applied",
+        short_number(*.value),
+        short_number(*.state_value)
+    )]
+    NonFiniteInput {
+        /// Time \[s\].
+        t_s: f64,
+        /// Which input (0 for a single-input plant).
+        input: usize,
+        /// The computed value (NaN or infinite).
+        value: f64,
+        /// The index of the measurement's largest entry (in magnitude).
+        state: usize,
+        /// That entry.
+        state_value: f64,
+    },
     /// The plant side failed: an external plant process sent a bad line, exited, or did not answer.
     #[error("the plant failed at sample {sample}: {message}")]
     PlantFailed {
@@ -145,6 +165,19 @@ pub enum Error {
         best_iteration: usize,
         /// The allowed growth factor.
         factor: f64,
+    },
+    /// A metric of an iteration is NaN or infinite: the errors grew too large to measure.
+    #[error(
+        "diverging: {metric} = {} at iteration {iteration} is not finite (the errors are too large to measure)",
+        short_number(*.value)
+    )]
+    NonFiniteMetric {
+        /// The iteration k.
+        iteration: usize,
+        /// Which metric (e.g. `xe_rms_m`).
+        metric: &'static str,
+        /// Its value (NaN or infinite).
+        value: f64,
     },
     /// An iterative computation did not converge within its iteration cap.
     #[error("{what} did not converge in {iterations} iterations: residual {residual:e} > tolerance {tolerance:e}")]

@@ -179,6 +179,22 @@ pub(crate) fn check_region(t_s: f64, z: &[f64], excursion: f64, limit: f64, quan
     Ok(())
 }
 
+/// Checks the inputs computed from the measurement `z` are finite (a huge but finite measurement can overflow
+/// u = K z + v): the demanded inputs and the applied ones.
+///
+/// # Errors
+/// [`Error::NonFiniteInput`] naming the first non-finite input and the largest entry of `z`.
+pub(crate) fn check_inputs(t_s: f64, z: &[f64], out: &Sample) -> Result<()> {
+    let Some(input) = out.control.iter().zip(&out.demanded).position(|(u, d)| !(u.is_finite() && d.is_finite())) else {
+        return Ok(());
+    };
+    let value = if out.demanded[input].is_finite() { out.control[input] } else { out.demanded[input] };
+    let (state, state_value) = z.iter().enumerate().fold((0, 0.0_f64), |(i, a), (j, &x)| {
+        if x.abs() > a.abs() || (x.is_nan() && !a.is_nan()) { (j, x) } else { (i, a) }
+    });
+    Err(Error::NonFiniteInput { t_s, input, value, state, state_value })
+}
+
 /// A simulated plant of the cart-pole path ([`Plant`]): its state, integrated over each control period
 /// in `substeps` steps with the input held (zero-order hold); exact Coulomb friction as a switched system.
 #[derive(Debug, Clone)]

@@ -347,6 +347,7 @@ pub(crate) fn run_sampled_period<C: SampledController, S: SampledPlant>(
     for (i, v) in feedforward.chunks_exact(m).enumerate() {
         let sample = first_sample + i as u64;
         let result = controller.evaluate(sample, plant.measurement(), v, &mut out).and_then(|()| {
+            crate::sampled::check_inputs(sample as f64 * h, plant.measurement(), &out)?;
             crate::learning::write_sample(record, i, &out, v, plant.measurement());
             plant.hold(sample, &out.control)
         });
@@ -466,6 +467,44 @@ impl<P: Plant<N>, M: NormalForm<N>, const N: usize> RepetitiveProcess for Closed
         let first = self.periods_done * self.feedback.samples_per_period() as u64;
         run_sampled_period(&mut self.feedback, &mut self.plant, first, feedforward, record)?;
         self.periods_done += 1;
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sampled::SampledPlant;
+
+    /// A plant side that reports a cart position of 1e308 and records what it is held at.
+    struct Huge {
+        z: [f64; 4],
+        held: Vec<f64>,
+    }
+
+    impl SampledPlant for Huge {
+        fn state_dim(&self) -> usize {
+            4
+        }
+        fn measurement(&self) -> &[f64] {
+            &self.z
+        }
+        fn hold(&mut self, _sample: u64, u: &[f64]) -> Result<()> {
+            self.held.extend_from_slice(u);
+            Ok(())
+        }
+    }
+
+    #[test]
+    fn a_period_never_holds_a_non_finite_input() -> Result<()> {
+        let e = crate::CartPoleExperiment::paper();
+        let mut controller = e.sampled_controller()?;
+        let n = controller.samples_per_period();
+        let mut plant = Huge { z: [1e308, 0.0, 0.0, 0.0], held: Vec::new() };
+        let mut record = PeriodRecord::with_channels(n, 4, 1);
+        let err = run_sampled_period(&mut controller, &mut plant, 0, &vec![0.0; n], &mut record).unwrap_err();
+        assert!(matches!(err, Error::NonFiniteInput { input: 0, state: 0, .. }), "{err}");
+        assert!(plant.held.is_empty() && record.is_empty(), "{:?}", plant.held);
         Ok(())
     }
 }

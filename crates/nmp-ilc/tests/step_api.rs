@@ -290,3 +290,86 @@ fn stop_reasons_are_not_errors_unless_something_failed() {
     assert!(matches!(reason.error().unwrap().error, Error::LeftDesignRegion { .. }));
     assert!(report.stop.is_some());
 }
+
+/// A plant that reports the cart position as `value` from sample `from` on (a sensor gone wild); from then on
+/// its simulated state stays where it was (the inputs are recorded, not applied).
+struct Wild<P> {
+    inner: P,
+    value: f64,
+    from: u64,
+    sample: u64,
+    reported: Vec<f64>,
+    inputs: Vec<f64>,
+}
+
+impl<P: SampledPlant> Wild<P> {
+    fn new(inner: P, value: f64, from: u64) -> Self {
+        let reported = inner.measurement().to_vec();
+        Self { inner, value, from, sample: 0, reported, inputs: Vec::new() }
+    }
+}
+
+impl<P: SampledPlant> SampledPlant for Wild<P> {
+    fn state_dim(&self) -> usize {
+        self.inner.state_dim()
+    }
+    fn measurement(&self) -> &[f64] {
+        &self.reported
+    }
+    fn hold(&mut self, sample: u64, u: &[f64]) -> Result<()> {
+        self.inputs.extend_from_slice(u);
+        if sample < self.from {
+            self.inner.hold(sample, u)?;
+        }
+        self.sample = sample + 1;
+        self.reported.copy_from_slice(self.inner.measurement());
+        if self.sample >= self.from {
+            self.reported[0] = self.value;
+        }
+        Ok(())
+    }
+}
+
+#[test]
+fn a_huge_measurement_stops_the_run_before_a_non_finite_input_is_applied() {
+    let mut e = CartPoleExperiment::paper();
+    e.simulation.iterations = 2;
+    let h = e.simulation.step_s;
+    let mut controller = e.learning_controller(law(&e, "paper")).unwrap();
+    let mut plant = Wild::new(e.simulated_plant().unwrap(), 1e308, 5);
+    let report = controller.run_against(&mut plant, &mut NoObserver);
+    assert_eq!(plant.inputs.len(), 5, "only the inputs before the huge measurement were applied");
+    assert!(plant.inputs.iter().all(|u| u.is_finite()), "{:?}", plant.inputs);
+    let reason = report.reason.clone().unwrap();
+    assert_eq!(reason.name(), "left-design-region", "{reason:?}");
+    let error = &reason.error().unwrap().error;
+    let Error::NonFiniteInput { t_s, input: 0, value, state: 0, state_value } = *error else { panic!("{error:?}") };
+    assert_relative_eq!(t_s, 5.0 * h, epsilon = 1e-12);
+    assert!(!value.is_finite(), "{error}");
+    assert_relative_eq!(state_value, 1e308);
+    let message = error.to_string();
+    assert!(message.contains("u[0]") && message.contains("z[0] = 1e308") && message.contains("too large"), "{message}");
+    // From then on the step refuses the measurement again and keeps its last finite input.
+    assert!(matches!(controller.step(plant.measurement()), Err(Error::NonFiniteInput { .. })));
+    assert!(controller.last_control().iter().all(|u| u.is_finite()));
+    assert_eq!(controller.last_control(), &plant.inputs[4..]);
+}
+
+#[test]
+fn an_iteration_whose_errors_overflow_stops_as_diverged_and_is_not_the_best() {
+    let mut e = CartPoleExperiment::paper();
+    e.simulation.iterations = 2;
+    let mut controller = e.learning_controller(law(&e, "paper")).unwrap();
+    let mut plant = Wild::new(e.simulated_plant().unwrap(), 1e160, 5);
+    let report = controller.run_against(&mut plant, &mut NoObserver);
+    assert!(plant.inputs.iter().all(|u| u.is_finite()));
+    let reason = report.reason.clone().unwrap();
+    assert_eq!(reason.name(), "diverged", "{reason:?}");
+    let error = &reason.error().unwrap().error;
+    assert!(
+        matches!(error, Error::NonFiniteMetric { iteration: 0, metric: "xe_rms_m", value } if value.is_infinite()),
+        "{error:?}"
+    );
+    assert!(error.to_string().contains("xe_rms_m = inf at iteration 0"), "{error}");
+    assert_eq!(report.iterations.len(), 1);
+}

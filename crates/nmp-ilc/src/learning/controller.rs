@@ -41,7 +41,8 @@ pub enum StopReason {
     LeftDesignRegion(Stop),
     /// The plant side failed (an external plant that sent a bad line, exited or did not answer).
     PlantFailed(Stop),
-    /// ||x_e||_T grew above the divergence factor times the best so far.
+    /// ||x_e||_T grew above the divergence factor times the best so far, or a metric of the iteration is not
+    /// finite ([`Error::NonFiniteMetric`]).
     Diverged(Stop),
     /// The inversion or the learning law failed.
     LawFailed(Stop),
@@ -608,6 +609,17 @@ impl<L: LearningLaw, I: StableInversion> LearningCore<L, I> {
     /// Divergence, convergence and stop requests after iteration `metrics.iteration`.
     fn check_iteration(&mut self, metrics: &IterationMetrics, observer: &mut dyn Observer) -> Option<StopReason> {
         let k = metrics.iteration;
+        // Non-finite errors cannot be compared (nor become the best): the run diverged.
+        let measured = [
+            ("xe_rms_m", metrics.xe_rms_m),
+            ("ye_rms", metrics.ye_rms),
+            ("psi_rms", metrics.psi_rms),
+            ("v_rms_n", metrics.v_rms_n),
+        ];
+        if let Some(&(metric, value)) = measured.iter().find(|(_, value)| !value.is_finite()) {
+            let error = Error::NonFiniteMetric { iteration: k, metric, value };
+            return Some(StopReason::Diverged(Stop { iteration: k, error }));
+        }
         if let (Some(factor), Some((best_iteration, best_m))) = (self.settings.divergence_factor, self.best)
             && metrics.xe_rms_m > factor * best_m
         {
@@ -771,8 +783,10 @@ pub struct LearningController<C, L, I> {
     sample: u64,
     phase: usize,
     state_dim: usize,
-    /// What the controller side computed at the last step (its `control` is the last input).
+    /// What the controller side computed at the last successful step (its `control` is the last input).
     out: crate::sampled::Sample,
+    /// What the controller side computes now, copied to `out` once checked (finite inputs).
+    next: crate::sampled::Sample,
 }
 
 impl<C: SampledController, L: LearningLaw, I: StableInversion> LearningController<C, L, I> {
@@ -792,8 +806,9 @@ impl<C: SampledController, L: LearningLaw, I: StableInversion> LearningControlle
         };
         let state_dim = controller.state_dim();
         let out = crate::sampled::Sample::new(context.channels);
+        let next = out.clone();
         let core = LearningCore::new(law, inversion, context, settings, state_dim)?;
-        Ok(Self { controller, core, sample: 0, phase: 0, state_dim, out })
+        Ok(Self { controller, core, sample: 0, phase: 0, state_dim, out, next })
     }
 
     /// The same controller with a DAC limit |u| <= `limit` (in the input's unit): the controller side
@@ -812,10 +827,10 @@ impl<C: SampledController, L: LearningLaw, I: StableInversion> LearningControlle
     /// # Errors
     /// As [`LearningCore::set_input_limits`].
     pub fn with_input_limits(self, limits: &[f64]) -> Result<LearningController<crate::rig::InputLimited<C>, L, I>> {
-        let Self { controller, mut core, sample, phase, state_dim, out } = self;
+        let Self { controller, mut core, sample, phase, state_dim, out, next } = self;
         core.set_input_limits(Some(limits))?;
         let controller = crate::rig::InputLimited::with_limits(controller, limits)?;
-        Ok(LearningController { controller, core, sample, phase, state_dim, out })
+        Ok(LearningController { controller, core, sample, phase, state_dim, out, next })
     }
 
     /// Sets the anti-windup projection's input limit only ([`LearningCore::set_input_limit`]), for a
@@ -905,7 +920,10 @@ impl<C: SampledController, L: LearningLaw, I: StableInversion> LearningControlle
     ///
     /// # Errors
     /// [`Error::LengthMismatch`] for a measurement of the wrong length (nothing changes); the controller
-    /// side's errors (left the design region), which also stop learning.
+    /// side's errors (left the design region), which also stop learning; [`Error::NonFiniteInput`] when the
+    /// computed input is not finite (a measurement too large for the controller): it is not returned, learning
+    /// stops ([`StopReason::LeftDesignRegion`]) and [`LearningController::last_control`] keeps the last
+    /// finite input.
     pub fn step(&mut self, measurement: &[f64]) -> Result<&[f64]> {
         self.step_observed(measurement, &mut super::NoObserver)
     }
@@ -927,8 +945,12 @@ impl<C: SampledController, L: LearningLaw, I: StableInversion> LearningControlle
         let m = self.core.context.channels;
         let learning = self.core.is_learning();
         let v = &self.core.period_feedforward()[i * m..(i + 1) * m];
-        match self.controller.evaluate(self.sample, measurement, v, &mut self.out) {
-            Ok(()) => {}
+        let t_s = self.sample as f64 * self.core.context.step_s;
+        let evaluated = self.controller.evaluate(self.sample, measurement, v, &mut self.next);
+        // A non-finite input (a measurement too large for u = K z + v) is never handed out: it stops learning
+        // as a departure from the design region, and `out` keeps the last finite input.
+        match evaluated.and_then(|()| crate::sampled::check_inputs(t_s, measurement, &self.next)) {
+            Ok(()) => copy_sample(&mut self.out, &self.next),
             Err(error) => {
                 if learning {
                     self.core.record.truncate(i);
@@ -1007,8 +1029,8 @@ impl<C: SampledController, L: LearningLaw + Send + 'static, I: StableInversion +
     /// # Errors
     /// As [`LearningCore::into_real_time`] (n_k = 0 is refused).
     pub fn real_time(self) -> Result<Self> {
-        let Self { controller, core, sample, phase, state_dim, out } = self;
-        Ok(Self { controller, core: core.into_real_time()?, sample, phase, state_dim, out })
+        let Self { controller, core, sample, phase, state_dim, out, next } = self;
+        Ok(Self { controller, core: core.into_real_time()?, sample, phase, state_dim, out, next })
     }
 }
 
@@ -1025,6 +1047,18 @@ pub(crate) fn project_feasible(next: &mut [f64], record: &PeriodRecord, limits: 
             *v = v.clamp(low, high);
         }
     }
+}
+
+/// Copies `from` into `to` without allocating (same channels).
+fn copy_sample(to: &mut crate::sampled::Sample, from: &crate::sampled::Sample) {
+    if to.channels() != from.channels() {
+        to.resize(from.channels());
+    }
+    to.control.copy_from_slice(&from.control);
+    to.demanded.copy_from_slice(&from.demanded);
+    to.output_error.copy_from_slice(&from.output_error);
+    to.tracking_error.copy_from_slice(&from.tracking_error);
+    to.excursion = from.excursion;
 }
 
 /// Writes sample `i` of a period record (m channels: `v` and the sample's vectors have m values).
