@@ -132,16 +132,22 @@ impl Observer for Progress {
         let m = r.metrics;
         let (out, input, excursion) = &self.units;
         println!(
-            "k = {:3}  ||x_e||_T = {:.3e}{}  ||y_e||_T = {:.3e}  max|{excursion}| = {:.4}  max|u| = {:.3}{}",
+            "k = {:3}  ||x_e||_T = {:.3e}{}  ||y_e||_T = {:.3e}  max|{excursion}| = {}  max|u| = {}{}",
             m.iteration,
             m.xe_rms_m,
             config::after_number(out),
             m.ye_rms,
-            m.theta_max_rad,
-            m.u_max_n,
+            fixed_or_short(m.theta_max_rad, 4),
+            fixed_or_short(m.u_max_n, 3),
             config::after_number(input)
         );
     }
+}
+
+/// `value` with `decimals` decimals while moderate (below 1e6), else in exponential form: a huge input
+/// (a plant reporting 1e160) does not print as hundreds of digits.
+fn fixed_or_short(value: f64, decimals: usize) -> String {
+    if value.is_finite() && value.abs() < 1e6 { format!("{value:.decimals$}") } else { format!("{value:.3e}") }
 }
 
 pub fn config(args: &ConfigArgs) -> Result<(), Failure> {
@@ -394,4 +400,14 @@ fn print_summary(report: &RunReport, compute_s: f64, out: &Path, unit: &str, wha
         );
     }
     println!("results and figures in {}", out.display());
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn progress_numbers_stay_short() {
+        assert_eq!(super::fixed_or_short(1.5, 3), "1.500");
+        assert_eq!(super::fixed_or_short(1.378e162, 3), "1.378e162");
+        assert_eq!(super::fixed_or_short(f64::NAN, 4), "NaN");
+    }
 }

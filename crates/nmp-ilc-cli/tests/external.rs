@@ -324,3 +324,38 @@ fn a_plant_that_cannot_start_or_connect_exits_4() {
     assert_eq!(o.status.code(), Some(4), "{}", text(&o));
     assert!(text(&o).contains("cannot connect"), "{}", text(&o));
 }
+
+/// A plant that reports the cart position as `value` from sample 5 on and says on stderr if it ever receives
+/// a non-finite input.
+fn wild_plant(dir: &Path, value: &str) -> String {
+    let body = format!(
+        "import sys\nn = int(sys.stdin.readline().split()[3])\nprint(' '.join(['0.0'] * n), flush=True)\ns = 0\n\
+         for line in sys.stdin:\n    if line.startswith('bye'): sys.exit(0)\n    s += 1\n    \
+         if 'nan' in line.lower() or 'inf' in line.lower(): sys.stderr.write('plant got %r\\n' % line)\n    \
+         z = ['0.0'] * n\n    if s >= 5: z[0] = '{value}'\n    print(' '.join(z), flush=True)\n"
+    );
+    format!("python3 {}", script(dir, &format!("wild_{value}.py"), &body))
+}
+
+#[test]
+fn a_huge_measurement_stops_with_exit_3_and_the_plant_never_gets_a_non_finite_input() {
+    let tmp = tempfile::tempdir().unwrap();
+    for (value, reason, message) in [
+        (
+            "1e308",
+            "left-design-region",
+            "the measurement is too large for the controller (its largest entry is z[0] = 1e308)",
+        ),
+        ("1e160", "diverged", "xe_rms_m = inf at iteration 0 is not finite"),
+    ] {
+        let out = tmp.path().join(value);
+        let plant = wild_plant(tmp.path(), value);
+        let o = run(&["run", "--iterations", "2", "--plant-command", &plant, "--out", out.to_str().unwrap()]);
+        let log = text(&o);
+        assert_eq!(o.status.code(), Some(3), "{log}");
+        assert!(log.contains(message) && !log.contains("plant got"), "{log}");
+        let summary = std::fs::read_to_string(out.join("summary.json")).unwrap();
+        assert!(summary.contains(&format!("\"stop_reason\": \"{reason}\"")), "{summary}");
+        assert!(summary.contains("\"diverged\": true"), "{summary}");
+    }
+}
