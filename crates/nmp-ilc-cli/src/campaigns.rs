@@ -711,6 +711,8 @@ fn write_sweep_outputs(
 
 /// Most worker threads a sweep starts.
 const MAX_THREADS: usize = 512;
+/// The most samples a sweep takes (`--samples`): 1e9, already years of computing at ~100 samples/s.
+pub const MAX_SAMPLES: u64 = 1_000_000_000;
 
 pub fn sweep(args: &SweepArgs) -> Result<(), Failure> {
     let bad = |e: anyhow::Error| Failure::BadInput(e);
@@ -733,6 +735,11 @@ pub fn sweep(args: &SweepArgs) -> Result<(), Failure> {
     let samples = args.samples.ok_or_else(|| bad(anyhow::anyhow!("--samples N is required")))?;
     if samples == 0 {
         return Err(bad(anyhow::anyhow!("invalid --samples 0: need at least one sample")));
+    }
+    if samples > MAX_SAMPLES {
+        return Err(bad(anyhow::anyhow!(
+            "invalid --samples {samples}: at most {MAX_SAMPLES} (1e9) samples per campaign"
+        )));
     }
     let distribution = Distribution::from_name(&args.distribution).ok_or_else(|| {
         bad(anyhow::anyhow!("invalid --distribution {:?}: must be uniform or normal", args.distribution))
@@ -914,17 +921,18 @@ pub fn sweep(args: &SweepArgs) -> Result<(), Failure> {
         let (spec, plant, setup, stop, pool) = (&spec, &plant, &setup, &stop, &pool);
         let skip: std::collections::BTreeSet<u64> = done.keys().copied().collect();
         scope.spawn(move || {
-            pool.install(|| {
-                (0..shard_total).into_par_iter().map(|j| first + j * shard_count).for_each_with(tx, |tx, i| {
-                    if output::interrupted() || stop.load(Ordering::SeqCst) || skip.contains(&i) {
-                        return;
-                    }
-                    let row = plant.sample(spec, i).map_err(Failure::BadInput).and_then(|(fields, ratios, case)| {
-                        SweepPlant::run(setup, &case).map(|r| sample_row(fields, i, ratios, &Outcome::from(&r)))
-                    });
-                    let _ = tx.send(row);
-                })
-            })
+            let halted = || output::interrupted() || stop.load(Ordering::SeqCst);
+            for_each_index(pool, shard_total, &halted, |j| {
+                let i = first + j * shard_count;
+                if skip.contains(&i) {
+                    return;
+                }
+                let row = plant.sample(spec, i).map_err(Failure::BadInput).and_then(|(fields, ratios, case)| {
+                    SweepPlant::run(setup, &case).map(|r| sample_row(fields, i, ratios, &Outcome::from(&r)))
+                });
+                let _ = tx.send(row);
+            });
+            drop(tx);
         });
         let mut last_checkpoint = Instant::now();
         for message in rx {
@@ -997,6 +1005,28 @@ pub fn sweep(args: &SweepArgs) -> Result<(), Failure> {
         return Err(Failure::Interrupted);
     }
     Ok(())
+}
+
+/// Calls `f(j)` for j = 0, 1, ..., total - 1 on the pool's threads, each taking the next index from a shared
+/// counter, until `halted()` says stop. Once it does, every worker ends after its current `f`: the indices
+/// left are never visited, so the time to stop does not depend on how many remain (a parallel iterator over
+/// `0..total` would still hand every remaining index to a closure that returns at once).
+fn for_each_index(pool: &rayon::ThreadPool, total: u64, halted: &(dyn Fn() -> bool + Sync), f: impl Fn(u64) + Sync) {
+    let next = std::sync::atomic::AtomicU64::new(0);
+    let (next, f) = (&next, &f);
+    pool.scope(|s| {
+        for _ in 0..pool.current_num_threads() {
+            s.spawn(move |_| {
+                while !halted() {
+                    let j = next.fetch_add(1, Ordering::SeqCst);
+                    if j >= total {
+                        break;
+                    }
+                    f(j);
+                }
+            });
+        }
+    });
 }
 
 /// A progress bar on a terminal, plain periodic lines otherwise.
@@ -1138,5 +1168,34 @@ mod tests {
         assert_eq!(percentile(&v, 0.0), Some(1.0));
         assert!((percentile(&v, 95.0).unwrap() - 4.8).abs() < 1e-12);
         assert_eq!(percentile(&[], 50.0), None);
+    }
+
+    /// A halt ends the workers at once, however many indices are left (2^64 - 1 here: visiting them would
+    /// never end).
+    #[test]
+    fn a_halt_stops_the_indices_without_visiting_the_rest() {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap();
+        let visited = std::sync::atomic::AtomicU64::new(0);
+        let (tx, rx) = std::sync::mpsc::channel();
+        std::thread::scope(|s| {
+            s.spawn(|| {
+                let halted = || visited.load(Ordering::SeqCst) >= 3;
+                for_each_index(&pool, u64::MAX, &halted, |_| {
+                    visited.fetch_add(1, Ordering::SeqCst);
+                });
+                tx.send(()).unwrap();
+            });
+            let ended = rx.recv_timeout(Duration::from_secs(20));
+            if ended.is_err() {
+                eprintln!("the workers did not stop; aborting");
+                std::process::abort();
+            }
+        });
+        assert!((3..=4).contains(&visited.load(Ordering::SeqCst)));
+        let all = std::sync::atomic::AtomicU64::new(0);
+        for_each_index(&pool, 1000, &|| false, |j| {
+            all.fetch_add(j + 1, Ordering::SeqCst);
+        });
+        assert_eq!(all.into_inner(), 1000 * 1001 / 2, "each index once");
     }
 }

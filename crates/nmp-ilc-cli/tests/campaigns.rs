@@ -193,6 +193,28 @@ fn an_interrupted_sweep_keeps_its_samples_and_resumes() {
     assert_eq!(read(&out.join("samples.csv")), read(&full.join("samples.csv")));
 }
 
+/// Ctrl-C stops a sweep of the largest allowed size as quickly as a small one: the samples left are not walked.
+#[test]
+fn an_interrupted_huge_sweep_stops_at_once() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("huge");
+    let child = Command::new(env!("CARGO_BIN_EXE_nmp-ilc"))
+        .args(["sweep", "--preset", "paper-fig9", "--samples", "1000000000", "--threads", "1", "--out", p(&out)])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(std::time::Duration::from_millis(1500));
+    let asked = std::time::Instant::now();
+    let killed = Command::new("kill").args(["-INT", &child.id().to_string()]).status().unwrap();
+    assert!(killed.success());
+    let o = child.wait_with_output().unwrap();
+    let took = asked.elapsed();
+    assert_eq!(o.status.code(), Some(130), "{}", text(&o));
+    assert!(took < std::time::Duration::from_secs(10), "took {took:?} to stop");
+    assert!(text(&o).contains("of 1000000000 samples are in"), "{}", text(&o));
+}
+
 #[test]
 fn campaign_bad_input_exits_2() {
     let tmp = tempfile::tempdir().unwrap();
@@ -201,6 +223,8 @@ fn campaign_bad_input_exits_2() {
         (vec!["robustness", "--spread", "1.5"], "spread"),
         (vec!["robustness", "--spread", "0"], "spread"),
         (vec!["sweep", "--samples", "0"], "samples"),
+        (vec!["sweep", "--samples", "18446744073709551615"], "--samples 18446744073709551615: at most 1000000000"),
+        (vec!["sweep", "--samples", "1000000001"], "at most 1000000000"),
         (vec!["sweep", "--samples", "4", "--shard", "3/2"], "shard"),
         (vec!["sweep", "--samples", "4", "--shard", "x"], "shard"),
         (vec!["sweep", "--samples", "4", "--spread", "-0.1"], "spread"),
