@@ -389,10 +389,61 @@ pub struct SweepRecord {
 }
 
 impl SweepRecord {
-    fn same_campaign(&self, other: &Self) -> bool {
-        let strip = |r: &Self| Self { shard_index: 0, shard_count: 0, ..r.clone() };
-        strip(self) == strip(other)
+    /// The first setting (key of sweep.json) in which two shards' campaigns differ, with both values; `None`
+    /// for shards of one campaign.
+    fn first_difference(&self, other: &Self) -> Option<String> {
+        let show = |v: &serde_json::Value| {
+            let t = v.to_string();
+            if t.chars().count() > 60 { format!("{}...", t.chars().take(60).collect::<String>()) } else { t }
+        };
+        let (a, b) = (serde_json::to_value(self).ok()?, serde_json::to_value(other).ok()?);
+        let keys = ["name", "samples", "spread", "distribution", "seed", "vary_disturbance", "vary_friction", "vary"];
+        for key in keys.into_iter().chain(["growth_factor", "config_toml"]) {
+            let (x, y) = (&a[key], &b[key]);
+            if x == y {
+                continue;
+            }
+            if key == "config_toml" {
+                let line = self.config_toml.lines().zip(other.config_toml.lines()).position(|(p, q)| p != q);
+                let at = line.map_or_else(|| "its length".to_string(), |n| format!("line {}", n + 1));
+                return Some(format!("config_toml (the plant and controller config; first at {at})"));
+            }
+            return Some(format!("{key} ({} vs {})", show(x), show(y)));
+        }
+        None
     }
+}
+
+/// The draws of a campaign recorded in sweep.json: its spec and its plant, from the stored config.
+fn recorded_campaign(rec: &SweepRecord) -> Result<(SweepSpec, SweepPlant)> {
+    let distribution = Distribution::from_name(&rec.distribution)
+        .with_context(|| format!("distribution {:?} is not uniform or normal", rec.distribution))?;
+    let spec = SweepSpec {
+        spread: rec.spread,
+        distribution,
+        seed: rec.seed,
+        vary_disturbance: rec.vary_disturbance,
+        vary_friction: rec.vary_friction,
+    };
+    let paper = crate::config::preset("paper")?;
+    let setup = crate::config::load_unchecked(&rec.config_toml, "config_toml", &paper).context("config_toml")?;
+    let plant = match &setup.equations {
+        None => SweepPlant::CartPole(Box::new(setup.experiment)),
+        Some(eq) => {
+            let values = rec
+                .vary
+                .iter()
+                .map(|n| eq.plant.parameter(n).with_context(|| format!("vary: {n:?} is not a parameter of the plant")))
+                .collect::<Result<Vec<f64>>>()?;
+            if values.is_empty() {
+                bail!("vary names no parameter");
+            }
+            let mut case_setup = setup.clone();
+            case_setup.experiment.simulation.divergence_factor = Some(rec.growth_factor);
+            SweepPlant::Named { setup: Box::new(case_setup), names: rec.vary.clone(), values }
+        }
+    };
+    Ok((spec, plant))
 }
 
 /// Parses `I/N` with 1 <= I <= N.
@@ -410,6 +461,8 @@ pub fn parse_shard(text: &str) -> Result<(u64, u64)> {
 #[derive(Debug, Clone)]
 struct SampleRow {
     index: u64,
+    /// Its line in samples.csv (the header is line 1).
+    line: usize,
     fields: Vec<String>,
     final_xe_rms_m: f64,
     diverged: bool,
@@ -558,6 +611,7 @@ fn sample_row(mut f: Vec<String>, index: u64, ratios: [f64; 2], o: &Outcome) -> 
     ]);
     SampleRow {
         index,
+        line: 0,
         fields: f,
         final_xe_rms_m: o.final_xe_rms_m,
         diverged: o.diverged,
@@ -569,6 +623,7 @@ fn sample_row(mut f: Vec<String>, index: u64, ratios: [f64; 2], o: &Outcome) -> 
 /// Checks a row of a resumed `samples.csv` against the campaign: its index is one of the shard's samples,
 /// and its drawn columns equal a re-draw from (seed, index).
 fn check_resumed_row(
+    header: &[String],
     spec: &SweepSpec,
     plant: &SweepPlant,
     samples: u64,
@@ -577,11 +632,43 @@ fn check_resumed_row(
 ) -> Result<()> {
     let i = row.index;
     if i >= samples || i % shard_count != shard_index - 1 {
-        bail!("sample {i} is not one of the {samples} samples of shard {shard_index}/{shard_count}");
+        bail!("row {}: sample {i} is not one of the {samples} samples of shard {shard_index}/{shard_count}", row.line);
     }
     let (expected, _, _) = plant.sample(spec, i)?;
     if row.fields.get(..expected.len()) != Some(&expected[..]) {
-        bail!("the drawn values of sample {i} are not those of seed {} (row {:?})", spec.seed, row.fields);
+        let column = (0..expected.len())
+            .find(|&k| row.fields.get(k) != Some(&expected[k]))
+            .and_then(|k| header.get(k).map(|h| format!(", column {h}")))
+            .unwrap_or_default();
+        bail!(
+            "row {}{column}: the drawn values of sample {i} are not those of seed {} (row {:?})",
+            row.line,
+            spec.seed,
+            row.fields
+        );
+    }
+    check_result_columns(header, row)
+}
+
+/// The result columns of a row read back: final_xe_rms_m and min_xe_rms_m finite numbers (or empty: no
+/// iteration completed), first_below_* whole numbers or empty, diverged true or false.
+fn check_result_columns(header: &[String], row: &SampleRow) -> Result<()> {
+    for (k, name) in header.iter().enumerate() {
+        let v = row.fields.get(k).map_or("", String::as_str);
+        let ok = match name.as_str() {
+            "final_xe_rms_m" | "min_xe_rms_m" => v.is_empty() || v.parse::<f64>().is_ok_and(f64::is_finite),
+            "first_below_1e-3" | "first_below_1e-4" => v.is_empty() || v.parse::<usize>().is_ok(),
+            "diverged" => matches!(v, "true" | "false"),
+            _ => true,
+        };
+        if !ok {
+            let want = match name.as_str() {
+                "diverged" => "true or false",
+                "final_xe_rms_m" | "min_xe_rms_m" => "a finite number or empty",
+                _ => "a whole number or empty",
+            };
+            bail!("row {}, column {name}: {v:?} is not {want}", row.line);
+        }
     }
     Ok(())
 }
@@ -595,7 +682,12 @@ fn nth_ratio(header: &[String], k: usize, path: &Path) -> Result<usize> {
 /// Reads a `samples.csv` back.
 fn read_samples(path: &Path) -> Result<(Vec<String>, Vec<SampleRow>)> {
     let mut r = csv::Reader::from_path(path).with_context(|| format!("cannot read {}", path.display()))?;
-    let header: Vec<String> = r.headers()?.iter().map(str::to_string).collect();
+    let header: Vec<String> = r
+        .headers()
+        .with_context(|| format!("{}: cannot read its header line (not a samples.csv?)", path.display()))?
+        .iter()
+        .map(str::to_string)
+        .collect();
     let col = |name: &str| {
         header.iter().position(|h| h == name).with_context(|| format!("{} has no column {name}", path.display()))
     };
@@ -608,7 +700,8 @@ fn read_samples(path: &Path) -> Result<(Vec<String>, Vec<SampleRow>)> {
     );
     let mut rows = Vec::new();
     for (line, rec) in r.records().enumerate() {
-        let rec = rec.with_context(|| format!("{}: malformed row {}", path.display(), line + 2))?;
+        let rec =
+            rec.with_context(|| format!("{}: malformed row {} (not a samples.csv?)", path.display(), line + 2))?;
         let parse = |c: usize| -> Result<f64> {
             match rec.get(c).unwrap_or("") {
                 "" => Ok(f64::NAN), // a case that completed no iteration
@@ -623,6 +716,7 @@ fn read_samples(path: &Path) -> Result<(Vec<String>, Vec<SampleRow>)> {
                 .unwrap_or("")
                 .parse()
                 .with_context(|| format!("{}: bad sample index in row {}", path.display(), line + 2))?,
+            line: line + 2,
             fields: rec.iter().map(str::to_string).collect(),
             final_xe_rms_m: parse(cf)?,
             diverged: rec.get(cd) == Some("true"),
@@ -868,7 +962,7 @@ pub fn sweep(args: &SweepArgs) -> Result<(), Failure> {
                 return Err(bad(anyhow::anyhow!("--resume {}: samples.csv has other columns", dir.display())));
             }
             for row in rows {
-                check_resumed_row(&spec, &plant, samples, (shard_index, shard_count), &row)
+                check_resumed_row(&h, &spec, &plant, samples, (shard_index, shard_count), &row)
                     .with_context(|| {
                         format!(
                             "--resume {}: samples.csv does not belong to the campaign of sweep.json; start a new sweep \
@@ -1098,7 +1192,9 @@ pub fn merge(args: &MergeArgs) -> Result<(), Failure> {
     }
     let mut first: Option<(SweepRecord, Vec<String>)> = None;
     let mut rows: BTreeMap<u64, SampleRow> = BTreeMap::new();
+    let mut origin: BTreeMap<u64, &Path> = BTreeMap::new();
     let mut shards = std::collections::BTreeSet::new();
+    let mut campaign: Option<(SweepSpec, SweepPlant)> = None;
     for dir in &args.dirs {
         let text = std::fs::read_to_string(dir.join("sweep.json"))
             .with_context(|| format!("{}: no sweep.json (not a sweep folder?)", dir.display()))
@@ -1106,24 +1202,49 @@ pub fn merge(args: &MergeArgs) -> Result<(), Failure> {
         let rec: SweepRecord = serde_json::from_str(&text)
             .with_context(|| format!("{}: unreadable sweep.json", dir.display()))
             .map_err(bad)?;
-        let (header, part) = read_samples(&dir.join("samples.csv")).map_err(bad)?;
+        let csv_path = dir.join("samples.csv");
+        let (header, part) = read_samples(&csv_path).map_err(bad)?;
         match &first {
-            None => first = Some((rec.clone(), header)),
+            None => first = Some((rec.clone(), header.clone())),
             Some((r0, h0)) => {
-                if !r0.same_campaign(&rec) || *h0 != header {
+                if let Some(key) = r0.first_difference(&rec) {
                     return Err(bad(anyhow::anyhow!(
-                        "{}: a different campaign than {}",
+                        "{}: a different campaign than {}: sweep.json differs in {key}",
+                        dir.display(),
+                        args.dirs[0].display()
+                    )));
+                }
+                if *h0 != header {
+                    return Err(bad(anyhow::anyhow!(
+                        "{}: a different campaign than {}: samples.csv has other columns",
                         dir.display(),
                         args.dirs[0].display()
                     )));
                 }
             }
         }
+        if campaign.is_none() {
+            campaign =
+                Some(recorded_campaign(&rec).with_context(|| format!("{}/sweep.json", dir.display())).map_err(bad)?);
+        }
+        let Some((spec, plant)) = campaign.as_ref() else {
+            return Err(bad(anyhow::anyhow!("{}: no campaign read", dir.display())));
+        };
         shards.insert((rec.shard_index, rec.shard_count));
         for r in part {
-            if rows.insert(r.index, r).is_some() {
-                return Err(bad(anyhow::anyhow!("{}: sample appears in two folders", dir.display())));
+            check_resumed_row(&header, spec, plant, rec.samples, (rec.shard_index, rec.shard_count), &r)
+                .with_context(|| format!("{}", csv_path.display()))
+                .map_err(bad)?;
+            let (index, line) = (r.index, r.line);
+            if rows.insert(index, r).is_some() {
+                let other = origin.get(&index).map_or_else(|| dir.display().to_string(), |d| d.display().to_string());
+                return Err(bad(anyhow::anyhow!(
+                    "{}: sample {index} (row {line}) is also in {other}/samples.csv; each sample must be in one folder \
+                     only (the same shard given twice?)",
+                    csv_path.display()
+                )));
             }
+            origin.insert(index, dir.as_path());
         }
     }
     let Some((rec, header)) = first else { return Err(bad(anyhow::anyhow!("no folders to merge"))) };

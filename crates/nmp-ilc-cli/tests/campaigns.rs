@@ -247,3 +247,106 @@ fn campaign_bad_input_exits_2() {
     let o = run(&["robustness", "--out", p(&file.join("sub"))]);
     assert_eq!(o.status.code(), Some(2));
 }
+
+/// `merge` checks every row as `--resume` does and names the file, row and column at fault; nothing is written.
+#[test]
+fn merge_refuses_foreign_and_damaged_shards_naming_them() {
+    let tmp = tempfile::tempdir().unwrap();
+    let d = |n: &str| tmp.path().join(n);
+    let shard = |s: &str, seed: &str, out: &Path| {
+        let o = run(&[
+            "sweep",
+            "--preset",
+            "paper-fig9",
+            "--samples",
+            "6",
+            "--seed",
+            seed,
+            "--shard",
+            s,
+            "--threads",
+            "1",
+            "--out",
+            p(out),
+        ]);
+        assert!(o.status.success(), "{}", text(&o));
+    };
+    shard("1/2", "3", &d("s1"));
+    shard("2/2", "3", &d("s2"));
+    shard("2/2", "4", &d("seed4"));
+    let o = run(&["merge", p(&d("s1")), p(&d("s2")), "--out", p(&d("ok"))]);
+    assert!(o.status.success(), "{}", text(&o));
+    // A copy of s2 with one field of its first sample (line 2) changed.
+    let edited = |name: &str, column: &str, value: &str| -> PathBuf {
+        let dir = d(name);
+        std::fs::create_dir(&dir).unwrap();
+        std::fs::copy(d("s2").join("sweep.json"), dir.join("sweep.json")).unwrap();
+        let csv = read(&d("s2").join("samples.csv"));
+        let mut lines: Vec<Vec<String>> = csv.lines().map(|l| l.split(',').map(String::from).collect()).collect();
+        let k = lines[0].iter().position(|h| h == column).unwrap();
+        lines[1][k] = value.to_string();
+        let body: Vec<String> = lines.iter().map(|l| l.join(",")).collect();
+        std::fs::write(dir.join("samples.csv"), body.join("\n") + "\n").unwrap();
+        dir
+    };
+    let nan = edited("nan", "final_xe_rms_m", "NaN");
+    let inf = edited("inf", "min_xe_rms_m", "inf");
+    let below = edited("below", "first_below_1e-3", "1.5");
+    let div = edited("div", "diverged", "maybe");
+    let draw = edited("draw", "cart_mass_kg", "1.5");
+    let index = edited("index", "sample", "0");
+    let binary = d("binary");
+    std::fs::create_dir(&binary).unwrap();
+    std::fs::copy(d("s2").join("sweep.json"), binary.join("sweep.json")).unwrap();
+    std::fs::write(binary.join("samples.csv"), [0xffu8, 0xfe, 0x00, 0x81]).unwrap();
+    let folder = d("folder");
+    std::fs::create_dir_all(folder.join("samples.csv")).unwrap();
+    std::fs::copy(d("s2").join("sweep.json"), folder.join("sweep.json")).unwrap();
+    let s2 = format!("{}/samples.csv", p(&d("s2")));
+    let s1 = format!("{}/samples.csv", p(&d("s1")));
+    let csv = |dir: &Path| format!("{}/samples.csv", p(dir));
+    let cases: Vec<(PathBuf, Vec<String>)> = vec![
+        (d("s2"), vec![s2.clone(), "sample 1 (row 2) is also in".into(), p(&d("s2")).into()]),
+        (nan.clone(), vec![csv(&nan), "row 2, column final_xe_rms_m: \"NaN\" is not a finite number".into()]),
+        (inf.clone(), vec![csv(&inf), "row 2, column min_xe_rms_m: \"inf\"".into()]),
+        (below.clone(), vec![csv(&below), "row 2, column first_below_1e-3".into()]),
+        (div.clone(), vec![csv(&div), "row 2, column diverged: \"maybe\" is not true or false".into()]),
+        (draw.clone(), vec![csv(&draw), "row 2, column cart_mass_kg: the drawn values of sample 1".into()]),
+        (index.clone(), vec![csv(&index), "row 2: sample 0 is not one of the 6 samples of shard 2/2".into()]),
+        (binary.clone(), vec![csv(&binary)]),
+        (folder.clone(), vec![csv(&folder)]),
+        (d("seed4"), vec!["a different campaign than".into(), "differs in seed (3 vs 4)".into()]),
+    ];
+    for (bad, needles) in cases {
+        let out = d("out");
+        let o = run(&["merge", p(&d("s1")), p(&d("s2")), p(&bad), "--out", p(&out)]);
+        assert_eq!(o.status.code(), Some(2), "{}: {}", bad.display(), text(&o));
+        for n in needles {
+            assert!(text(&o).contains(&n), "{}: wants {n:?} in {}", bad.display(), text(&o));
+        }
+        assert!(!out.exists(), "{}: merge wrote something", bad.display());
+    }
+    // An equations plant's campaign is re-derived from its sweep.json too.
+    for s in ["1/2", "2/2"] {
+        let o = run(&[
+            "sweep",
+            "--preset",
+            "quadruple-tank",
+            "--samples",
+            "2",
+            "--shard",
+            s,
+            "--threads",
+            "1",
+            "--out",
+            p(&d(&format!("qt{}", &s[..1]))),
+        ]);
+        assert!(o.status.success(), "{}", text(&o));
+    }
+    let o = run(&["merge", p(&d("qt1")), p(&d("qt2")), "--out", p(&d("qtm"))]);
+    assert!(o.status.success(), "{}", text(&o));
+    // The same shard twice names both folders and the sample.
+    let o = run(&["merge", p(&d("s1")), p(&d("ok")), "--out", p(&d("out"))]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(text(&o).contains(&csv(&d("ok"))) && text(&o).contains(&s1), "{}", text(&o));
+}
