@@ -13,7 +13,9 @@
 //!
 //! Every line is flushed at once; numbers are written with Rust's `{}` for f64 (they round-trip). A line
 //! with the wrong number of values, a value that is not a finite number, end of file, a plant that exits,
-//! or no answer within the timeout is an [`Error::PlantFailed`] naming the sample and the offending line.
+//! or no answer within the timeout is an [`Error::PlantFailed`] naming the sample and the offending line. A
+//! plant out of step (lines sent unasked) is refused before an input if its line is already waiting, and at
+//! `bye` in any case: every line it sends from then until it closes its output is counted as one too many.
 //! A child process is killed and reaped when the plant is dropped before [`ExternalPlant::finish`].
 
 use std::io::{BufRead, BufReader, Read, Write};
@@ -55,8 +57,8 @@ pub struct ExternalSpec {
 }
 
 impl ExternalSpec {
-    /// Checks the command is not empty, the address has a port and the timeout is finite, > 0 and at most
-    /// [`MAX_TIMEOUT_S`]; the keys (or flags) name the values in the messages.
+    /// Checks the command is not empty, the address has a port and the timeout is in \[1e-6, 1e6\] s (at most
+    /// [`MAX_TIMEOUT_S`]); the keys (or flags) name the values in the messages.
     ///
     /// # Errors
     /// A message naming the key and the value.
@@ -386,55 +388,84 @@ impl ExternalPlant {
     /// the connection (TCP). A child that does not exit in time is killed.
     ///
     /// # Errors
-    /// [`Error::PlantFailed`] at `sample` if `bye` cannot be sent, the child exits with a status other than 0,
-    /// or it does not exit within the timeout.
+    /// [`Error::PlantFailed`] at `sample` if `bye` cannot be sent, the plant sends any line after the last
+    /// measurement asked for (until it closes its output), the child exits with a status other than 0, or it
+    /// does not exit (close the connection) within the timeout.
     pub fn finish(mut self, sample: u64) -> Result<()> {
         self.send(sample, "bye")?;
         self.writer = Box::new(std::io::sink()); // closes the child's stdin
+        if let Link::Tcp(stream) = &self.link {
+            let _ = stream.shutdown(std::net::Shutdown::Write);
+        }
         let deadline = Instant::now() + self.timeout;
-        match &mut self.link {
-            Link::Child(child) => loop {
+        let timeout_s = self.timeout.as_secs_f64();
+        // Every line the plant sends until it closes its output (at exit, for a child) is one it was not
+        // asked for: a plant ahead of the protocol, caught here however its lines were timed.
+        let mut extra = 0u64;
+        let mut eof = false;
+        let mut exited: Option<(ExitStatus, Instant)> = None;
+        loop {
+            let now = Instant::now();
+            if !eof {
+                match self.lines.recv_timeout(Duration::from_millis(2).min(deadline.saturating_duration_since(now))) {
+                    Ok(Incoming::Line(_)) => extra += 1,
+                    Ok(_) | Err(RecvTimeoutError::Disconnected) => eof = true,
+                    Err(RecvTimeoutError::Timeout) => {}
+                }
+            }
+            if let Link::Child(child) = &mut self.link
+                && exited.is_none()
+            {
                 match child.try_wait() {
                     Ok(Some(status)) => {
                         self.done = true;
-                        return if status.success() {
-                            Ok(())
-                        } else {
-                            Err(failed(sample, format!("after bye, the plant exited with {}", describe_status(status))))
-                        };
+                        exited = Some((status, Instant::now()));
                     }
-                    Ok(None) if Instant::now() < deadline => std::thread::sleep(Duration::from_millis(2)),
-                    Ok(None) => {
-                        return Err(failed(
-                            sample,
-                            format!(
-                                "the plant did not exit within {} s after bye (killed)",
-                                self.timeout.as_secs_f64()
-                            ),
-                        ));
-                    }
+                    Ok(None) => {}
                     Err(e) => return Err(failed(sample, format!("cannot wait for the plant: {e}"))),
                 }
-            },
-            Link::Tcp(stream) => {
-                let _ = stream.shutdown(std::net::Shutdown::Write);
-                loop {
-                    let left = deadline.saturating_duration_since(Instant::now());
-                    match self.lines.recv_timeout(left) {
-                        Ok(Incoming::Line(_)) => continue,
-                        Ok(_) | Err(RecvTimeoutError::Disconnected) => return Ok(()),
-                        Err(RecvTimeoutError::Timeout) => {
-                            return Err(failed(
-                                sample,
-                                format!(
-                                    "the plant did not close the connection within {} s after bye",
-                                    self.timeout.as_secs_f64()
-                                ),
-                            ));
-                        }
-                    }
-                }
             }
+            let finished = match (&self.link, exited) {
+                // A child's output ends when it exits (a process it started may keep the pipe open: then
+                // its lines are awaited 100 ms more).
+                (Link::Child(_), Some((_, at))) => eof || at.elapsed() >= Duration::from_millis(100),
+                (Link::Child(_), None) => false,
+                (Link::Tcp(_), _) => eof,
+            };
+            if finished {
+                break;
+            }
+            if Instant::now() >= deadline {
+                return Err(failed(
+                    sample,
+                    match self.link {
+                        Link::Child(_) => format!("the plant did not exit within {timeout_s} s after bye (killed)"),
+                        Link::Tcp(_) => {
+                            format!("the plant did not close the connection within {timeout_s} s after bye")
+                        }
+                    },
+                ));
+            }
+            if eof {
+                std::thread::sleep(Duration::from_millis(2));
+            }
+        }
+        if extra > 0 {
+            return Err(failed(
+                sample,
+                format!(
+                    "the plant answered {extra} more line{} than asked ({} inputs and bye were sent): it was out of \
+                     step, so its measurements were not those of the inputs sent",
+                    if extra == 1 { "" } else { "s" },
+                    sample
+                ),
+            ));
+        }
+        match exited {
+            Some((status, _)) if !status.success() => {
+                Err(failed(sample, format!("after bye, the plant exited with {}", describe_status(status))))
+            }
+            _ => Ok(()),
         }
     }
 }

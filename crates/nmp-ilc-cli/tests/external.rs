@@ -164,6 +164,44 @@ fn a_plant_that_streams_without_reading_or_answers_twice_is_refused_at_once() {
     assert!(log.contains("before it was sent the input of sample"), "{log}");
 }
 
+/// A plant exactly one line ahead (its initial state sent twice), or one that answers `bye`, is caught at
+/// `bye` whatever the timing: exit 4 after the results are written.
+#[test]
+fn a_plant_one_line_ahead_is_caught_at_bye() {
+    let tmp = tempfile::tempdir().unwrap();
+    let ahead = script(
+        tmp.path(),
+        "ahead.py",
+        "import sys\nsys.stdin.readline()\nprint('0 0 0 0', flush=True)\nprint('0 0 0 0', flush=True)\n\
+         for line in sys.stdin:\n    if line.startswith('bye'):\n        sys.exit(0)\n    print('0 0 0 0', flush=True)\n",
+    );
+    let answers_bye = script(
+        tmp.path(),
+        "answers_bye.py",
+        "import sys\nsys.stdin.readline()\nprint('0 0 0 0', flush=True)\nfor line in sys.stdin:\n    \
+         print('0 0 0 0', flush=True)\n    if line.startswith('bye'):\n        print('0 0 0 0', flush=True)\n        \
+         sys.exit(0)\n",
+    );
+    // One line ahead: refused at some sample if its extra line is already waiting when an input goes out, else
+    // at bye; exit 4 either way.
+    let go = |plant: &str| {
+        let out = tmp.path().join("out");
+        let command = format!("python3 {plant}");
+        let o = run(&["run", "--iterations", "1", "--plant-command", &command, "--out", out.to_str().unwrap()]);
+        let log = text(&o);
+        assert_eq!(o.status.code(), Some(4), "{log}");
+        assert!(out.join("iterations.csv").exists(), "{log}");
+        log
+    };
+    for _ in 0..3 {
+        let log = go(&ahead);
+        assert!(log.contains("1 more line than asked") || log.contains("before it was sent the input"), "{log}");
+    }
+    // Lines after bye (before it exits 0): always caught at bye.
+    let log = go(&answers_bye);
+    assert!(log.contains("after the run (results written)") && log.contains("2 more lines than asked"), "{log}");
+}
+
 #[test]
 fn a_plant_that_never_answers_times_out_and_is_killed() {
     let tmp = tempfile::tempdir().unwrap();
@@ -309,6 +347,12 @@ fn bad_flags_exit_2_with_a_message() {
         assert_eq!(o.status.code(), Some(2), "{args:?}: {}", text(&o));
         assert!(text(&o).contains(expected), "{args:?}: {}", text(&o));
     }
+    // The README quotes the timeout message as the program prints it (its line break aside).
+    let readme = std::fs::read_to_string(root().join("README.md")).unwrap().replace('\n', " ");
+    assert!(
+        readme.contains("`invalid --plant-timeout-s 0: must be in [1e-6, 1e6] s`"),
+        "README quotes another message"
+    );
 }
 
 #[test]
