@@ -292,6 +292,20 @@ impl RunResult {
     }
 }
 
+/// Why `run(cfg)` refuses a config whose plant is external, in words: where the plant is and what to do.
+fn external_message(external: &cli::external::ExternalSpec) -> String {
+    let (key, value) = match &external.source {
+        cli::external::PlantSource::Command(_) => ("command", external.describe()),
+        cli::external::PlantSource::Connect(addr) => ("connect", addr.clone()),
+    };
+    format!(
+        "run(cfg) cannot use this config: its plant is external ([plant] model = \"external\", {key} = {value:?}), \
+         a separate process that run() does not start or talk to (it only simulates a config's plant). Drive the \
+         external plant from Python with Controller(cfg).step, run it with `nmp-ilc run --config FILE`, or give \
+         the config a simulated [plant]"
+    )
+}
+
 /// Runs the config's experiment as `nmp-ilc run` does (without writing files), with the GIL released.
 /// Raises DivergedError (with the partial result as `.result`) if the run left the design region.
 #[pyfunction]
@@ -300,10 +314,7 @@ fn run(py: Python<'_>, cfg: PyRef<'_, Config>) -> PyResult<Py<RunResult>> {
     let name = cfg.name.clone();
     drop(cfg);
     if let Some(external) = &setup.external {
-        return Err(PyValueError::new_err(format!(
-            "[plant] model = \"external\" ({external:?}): run(cfg) simulates the config's plant; drive an external \
-             plant with Controller(cfg).step, or with `nmp-ilc run`"
-        )));
+        return Err(PyValueError::new_err(external_message(external)));
     }
     let experiment = setup.experiment;
     let (k, n_k) = (experiment.simulation.iterations as f64, experiment.controller.wait_periods as f64);

@@ -179,3 +179,14 @@ def test_reprs():
     cfg = nmp_ilc.Config.preset("paper")
     assert repr(cfg).startswith("Config(name=\"paper\"")
     assert repr(nmp_ilc.Controller(cfg)).startswith("Controller(state_dim=4")
+
+
+def test_run_with_an_external_plant_says_why_in_words():
+    cfg = nmp_ilc.Config.from_toml('[plant]\nmodel = "external"\ncommand = ["python3", "plant.py"]\n')
+    with pytest.raises(ValueError) as info:
+        nmp_ilc.run(cfg)
+    message = str(info.value)
+    assert "external" in message and "python3 plant.py" in message, message
+    assert "Controller(cfg).step" in message, message
+    for dump in ["ExternalSpec", "Command(", "timeout_s", "source:"]:
+        assert dump not in message, message
