@@ -196,23 +196,28 @@ fn an_interrupted_sweep_keeps_its_samples_and_resumes() {
 /// Ctrl-C stops a sweep of the largest allowed size as quickly as a small one: the samples left are not walked.
 #[test]
 fn an_interrupted_huge_sweep_stops_at_once() {
-    let tmp = tempfile::tempdir().unwrap();
-    let out = tmp.path().join("huge");
-    let child = Command::new(env!("CARGO_BIN_EXE_nmp-ilc"))
-        .args(["sweep", "--preset", "paper-fig9", "--samples", "1000000000", "--threads", "1", "--out", p(&out)])
-        .stdout(std::process::Stdio::piped())
-        .stderr(std::process::Stdio::piped())
-        .spawn()
-        .unwrap();
-    std::thread::sleep(std::time::Duration::from_millis(1500));
-    let asked = std::time::Instant::now();
-    let killed = Command::new("kill").args(["-INT", &child.id().to_string()]).status().unwrap();
-    assert!(killed.success());
-    let o = child.wait_with_output().unwrap();
-    let took = asked.elapsed();
-    assert_eq!(o.status.code(), Some(130), "{}", text(&o));
-    assert!(took < std::time::Duration::from_secs(10), "took {took:?} to stop");
-    assert!(text(&o).contains("of 1000000000 samples are in"), "{}", text(&o));
+    // Ctrl-C, and a batch system's SIGTERM (or SIGHUP) at its time limit: the same clean stop.
+    for signal in ["-INT", "-TERM"] {
+        let tmp = tempfile::tempdir().unwrap();
+        let out = tmp.path().join("huge");
+        let child = Command::new(env!("CARGO_BIN_EXE_nmp-ilc"))
+            .args(["sweep", "--preset", "paper-fig9", "--samples", "1000000000", "--threads", "1", "--out", p(&out)])
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+        std::thread::sleep(std::time::Duration::from_millis(1500));
+        let asked = std::time::Instant::now();
+        let killed = Command::new("kill").args([signal, &child.id().to_string()]).status().unwrap();
+        assert!(killed.success());
+        let o = child.wait_with_output().unwrap();
+        let took = asked.elapsed();
+        assert_eq!(o.status.code(), Some(130), "{signal}: {}", text(&o));
+        assert!(took < std::time::Duration::from_secs(10), "{signal}: took {took:?} to stop");
+        assert!(text(&o).contains("of 1000000000 samples are in"), "{signal}: {}", text(&o));
+        let samples = std::fs::read_to_string(out.join("samples.csv")).unwrap();
+        assert!(samples.lines().count() >= 2, "{signal}: no finished sample kept:\n{samples}");
+    }
 }
 
 #[test]
