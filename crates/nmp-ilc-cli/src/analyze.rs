@@ -118,6 +118,14 @@ fn analyze_case(case: &CampaignCase) -> Result<CaseAnalysis> {
     Ok(CaseAnalysis { map: values, contraction, predicted_final_xe_rms_m, spectral_radius: map.spectral_radius() })
 }
 
+/// The leading columns of analyze-summary.csv, single-input and square.
+const SUMMARY_COLUMNS: [&str; 5] = ["case", "predicted", "max_contraction", "worst_harmonic", "first_growing_harmonic"];
+
+/// The harmonic with the largest contraction and that contraction (0 and 0 for an empty band).
+fn worst_harmonic(contraction: impl Iterator<Item = f64>) -> (usize, f64) {
+    contraction.enumerate().fold((0, 0.0f64), |(wi, wv), (i, v)| if v > wv { (i, v) } else { (wi, wv) })
+}
+
 /// The interval of k_l that contracts every harmonic up to `max_harmonic`: per harmonic
 /// `k (k |H|^2 + 2 Re H) < 0`, i.e. `(-2 Re H / |H|^2, 0)` where `Re H > 0`.
 fn gain_interval(map: &[Complex64]) -> Option<(f64, f64)> {
@@ -204,8 +212,7 @@ pub fn analyze(args: &AnalyzeArgs) -> Result<(), Failure> {
         .zip(&analyses)
         .map(|(c, a)| {
             let band = &a.contraction[..=mh];
-            let (worst, max) =
-                band.iter().enumerate().fold((0, 0.0f64), |(wi, wv), (i, &v)| if v > wv { (i, v) } else { (wi, wv) });
+            let (worst, max) = worst_harmonic(band.iter().copied());
             let growing = a.contraction.iter().position(|&v| v >= 1.0);
             let unstable = a.spectral_radius >= 1.0;
             let predicted = if unstable || max >= 1.0 { "diverges" } else { "converges" };
@@ -225,16 +232,7 @@ pub fn analyze(args: &AnalyzeArgs) -> Result<(), Failure> {
         .collect();
     output::write_csv(
         &out.join("analyze-summary.csv"),
-        &[
-            "case",
-            "predicted",
-            "max_contraction",
-            "worst_harmonic",
-            "first_growing_harmonic",
-            "gain_low",
-            "gain_high",
-            "predicted_final_xe_rms_m",
-        ],
+        &[&SUMMARY_COLUMNS[..], &["gain_low", "gain_high", "predicted_final_xe_rms_m"]].concat(),
         summary_rows,
     )?;
     output::write_atomic(&out.join("config.toml"), crate::config::to_toml(&cases[0].setup, &name).as_bytes())?;
@@ -377,11 +375,7 @@ fn analyze_square(args: &AnalyzeArgs, setup: &Setup, name: &str) -> Result<(), F
         .iter()
         .zip(&analyses)
         .map(|(c, a)| {
-            let (worst, max) = a
-                .contraction
-                .iter()
-                .enumerate()
-                .fold((0, 0.0f64), |(wi, wv), (i, &(r, _))| if r > wv { (i, r) } else { (wi, wv) });
+            let (worst, max) = worst_harmonic(a.contraction.iter().map(|&(r, _)| r));
             let max_sigma = a.contraction.iter().fold(0.0f64, |acc, &(_, s)| acc.max(s));
             let growing = a.contraction.iter().position(|&(r, _)| r >= 1.0);
             let predicted = if a.spectral_radius >= 1.0 || max >= 1.0 { "diverges" } else { "converges" };
@@ -399,15 +393,7 @@ fn analyze_square(args: &AnalyzeArgs, setup: &Setup, name: &str) -> Result<(), F
         .collect();
     output::write_csv(
         &out.join("analyze-summary.csv"),
-        &[
-            "case",
-            "predicted",
-            "max_contraction",
-            "worst_harmonic",
-            "first_growing_harmonic",
-            "max_singular_value",
-            "loop_spectral_radius",
-        ],
+        &[&SUMMARY_COLUMNS[..], &["max_singular_value", "loop_spectral_radius"]].concat(),
         summary_rows,
     )?;
     output::write_atomic(&out.join("config.toml"), crate::config::to_toml(&cases[0].setup, name).as_bytes())?;

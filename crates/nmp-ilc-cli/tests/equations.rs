@@ -334,17 +334,17 @@ fn a_whole_plant_over_a_preset_replaces_it() {
     assert!(text(&o).contains("initial_state is missing") && text(&o).contains("whole plant"), "{}", text(&o));
 }
 
+/// A two-state plant with no parameters and no units: x1'' + 2 x1' + x1 = u, output x1 - x1' (a zero at +1).
+const BARE_PLANT: &str = "[plant]\nmodel = \"equations\"\nstates = [\"x1\", \"x2\"]\n\
+                          derivatives = [\"x2\", \"-x1 - 2*x2 + u\"]\noutput = \"x1 - x2\"\n\
+                          initial_state = [0.0, 0.0]\n[controller]\nrho = 10.0\nlearning_gain = 8.0\n\
+                          [reference]\nshape = \"sine\"\n[simulation]\niterations = 3\n";
+
 #[test]
 fn analyze_and_compare_take_a_plant_without_parameters() {
     // No parameters, so no [robustness] parameters: analyze (and compare without --corners) run the nominal case.
     let tmp = tempfile::tempdir().unwrap();
-    let cfg = write(
-        tmp.path(),
-        "bare.toml",
-        "[plant]\nmodel = \"equations\"\nstates = [\"x1\", \"x2\"]\nderivatives = [\"x2\", \"-x1 - 2*x2 + u\"]\n\
-         output = \"x1 - x2\"\ninitial_state = [0.0, 0.0]\n[controller]\nrho = 10.0\nlearning_gain = 8.0\n\
-         [reference]\nshape = \"sine\"\n[simulation]\niterations = 3\n",
-    );
+    let cfg = write(tmp.path(), "bare.toml", BARE_PLANT);
     let out = tmp.path().join("a");
     let o = run(&["analyze", "--config", &cfg, "--out", out.to_str().unwrap()]);
     assert!(o.status.success(), "{}", text(&o));
@@ -363,13 +363,7 @@ fn analyze_and_compare_take_a_plant_without_parameters() {
 #[test]
 fn a_plant_without_output_unit_prints_no_unit() {
     let tmp = tempfile::tempdir().unwrap();
-    let cfg = write(
-        tmp.path(),
-        "bare.toml",
-        "[plant]\nmodel = \"equations\"\nstates = [\"x1\", \"x2\"]\nderivatives = [\"x2\", \"-x1 - 2*x2 + u\"]\n\
-         output = \"x1 - x2\"\ninitial_state = [0.0, 0.0]\n[controller]\nrho = 10.0\nlearning_gain = 8.0\n\
-         [reference]\nshape = \"sine\"\n[simulation]\niterations = 3\n",
-    );
+    let cfg = write(tmp.path(), "bare.toml", BARE_PLANT);
     let out = tmp.path().join("o");
     let o = run(&["run", "--config", &cfg, "--out", out.to_str().unwrap()]);
     assert!(o.status.success(), "{}", text(&o));
