@@ -14,11 +14,11 @@ use num_complex::Complex64;
 use rayon::prelude::*;
 use rustfft::FftPlanner;
 
-use crate::Failure;
 use crate::campaigns::{CampaignCase, CampaignOptions, campaign_cases};
 use crate::commands::Source;
-use crate::config::Setup;
 use crate::output::{self, num, plots};
+use nmp_ilc_config::Failure;
+use nmp_ilc_config::config::Setup;
 
 /// `nmp-ilc analyze`.
 #[derive(Debug, Args)]
@@ -235,7 +235,7 @@ pub fn analyze(args: &AnalyzeArgs) -> Result<(), Failure> {
         &[&SUMMARY_COLUMNS[..], &["gain_low", "gain_high", "predicted_final_xe_rms_m"]].concat(),
         summary_rows,
     )?;
-    output::write_atomic(&out.join("config.toml"), crate::config::to_toml(&cases[0].setup, &name).as_bytes())?;
+    output::write_atomic(&out.join("config.toml"), nmp_ilc_config::config::to_toml(&cases[0].setup, &name).as_bytes())?;
     let curves: Vec<plots::Curve> = cases
         .iter()
         .zip(&analyses)
@@ -261,7 +261,7 @@ pub fn analyze(args: &AnalyzeArgs) -> Result<(), Failure> {
     );
     for (case, predicted, max, worst, growing, gains, fin) in printed {
         let gains = gains.map_or("empty".to_string(), |g| {
-            format!("({}, {})", crate::config::approx(g.0), crate::config::approx(g.1))
+            format!("({}, {})", nmp_ilc_config::config::approx(g.0), nmp_ilc_config::config::approx(g.1))
         });
         println!(
             "{case:<24} {predicted:>9} {max:>8.4} {worst:>6} {:>8} {gains:>21} {:>12}",
@@ -396,7 +396,7 @@ fn analyze_square(args: &AnalyzeArgs, setup: &Setup, name: &str) -> Result<(), F
         &[&SUMMARY_COLUMNS[..], &["max_singular_value", "loop_spectral_radius"]].concat(),
         summary_rows,
     )?;
-    output::write_atomic(&out.join("config.toml"), crate::config::to_toml(&cases[0].setup, name).as_bytes())?;
+    output::write_atomic(&out.join("config.toml"), nmp_ilc_config::config::to_toml(&cases[0].setup, name).as_bytes())?;
     let curves: Vec<plots::Curve> = cases
         .iter()
         .zip(&analyses)

@@ -15,10 +15,10 @@ use nmp_ilc::{CartPoleExperiment, NoObserver, RunReport};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use crate::Failure;
 use crate::commands::Source;
-use crate::config::Setup;
 use crate::output::{self, ITERATION_COLUMNS, iteration_row, num, plots};
+use nmp_ilc_config::Failure;
+use nmp_ilc_config::config::Setup;
 
 /// Options shared by the campaign commands.
 #[derive(Debug, Args, Clone)]
@@ -46,7 +46,7 @@ impl CampaignOptions {
 
     /// The setup with --stop-below applied.
     pub fn with_stop_below(&self, mut setup: Setup) -> Result<Setup, Failure> {
-        crate::config::set_stop_below(&mut setup, self.stop_below).map_err(Failure::BadInput)?;
+        nmp_ilc_config::config::set_stop_below(&mut setup, self.stop_below).map_err(Failure::BadInput)?;
         Ok(setup)
     }
 
@@ -276,7 +276,7 @@ pub fn robustness(args: &RobustnessArgs) -> Result<(), Failure> {
     });
     output::write_csv(&out.join("robustness-summary.csv"), &summary_header, summary_rows)?;
     let resolved = &cases[0].setup;
-    output::write_atomic(&out.join("config.toml"), crate::config::to_toml(resolved, &name).as_bytes())?;
+    output::write_atomic(&out.join("config.toml"), nmp_ilc_config::config::to_toml(resolved, &name).as_bytes())?;
     let curves: Vec<plots::Curve> = cases
         .iter()
         .zip(&reports)
@@ -286,7 +286,7 @@ pub fn robustness(args: &RobustnessArgs) -> Result<(), Failure> {
             stopped: r.diverged(),
         })
         .collect();
-    let unit = crate::config::bracketed(&setup.output_unit());
+    let unit = nmp_ilc_config::config::bracketed(&setup.output_unit());
     plots::log_curves(
         &out,
         "fig9-robustness",
@@ -425,8 +425,9 @@ fn recorded_campaign(rec: &SweepRecord) -> Result<(SweepSpec, SweepPlant)> {
         vary_disturbance: rec.vary_disturbance,
         vary_friction: rec.vary_friction,
     };
-    let paper = crate::config::preset("paper")?;
-    let setup = crate::config::load_unchecked(&rec.config_toml, "config_toml", &paper).context("config_toml")?;
+    let paper = nmp_ilc_config::config::preset("paper")?;
+    let setup =
+        nmp_ilc_config::config::load_unchecked(&rec.config_toml, "config_toml", &paper).context("config_toml")?;
     let plant = match &setup.equations {
         None => SweepPlant::CartPole(Box::new(setup.experiment)),
         Some(eq) => {
@@ -867,7 +868,7 @@ pub fn sweep(args: &SweepArgs) -> Result<(), Failure> {
         growth_factor: args.options.growth_factor,
         shard_index,
         shard_count,
-        config_toml: crate::config::to_toml(&Setup { experiment: base, ..setup.clone() }, &name),
+        config_toml: nmp_ilc_config::config::to_toml(&Setup { experiment: base, ..setup.clone() }, &name),
     };
     let mut record = record;
     let plant = match &setup.equations {
@@ -1068,7 +1069,7 @@ pub fn sweep(args: &SweepArgs) -> Result<(), Failure> {
         folder.finish()?;
     }
     let ran = done.len() as u64;
-    let unit = crate::config::after_number(&setup.output_unit());
+    let unit = nmp_ilc_config::config::after_number(&setup.output_unit());
     println!(
         "---\n{} samples: {:.1} % below 1e-3{unit}, {:.1} % below 1e-4{unit}, {:.1} % diverged; median final error {}",
         s.count,

@@ -1,16 +1,16 @@
 //! The subcommands.
 
 use std::path::{Path, PathBuf};
-use std::time::Instant;
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 use clap::Args;
 use nmp_ilc::{IterationRecord, Observer, RunReport};
 
-use crate::Failure;
-use crate::config::{self, Setup};
-use crate::external::{ExternalSpec, PlantSource};
-use crate::output::{self, DesignSummary, Summary, history::ReferenceSeries, history::RunHistory};
+use nmp_ilc_config::config::{self, Setup};
+use nmp_ilc_config::external::{ExternalSpec, PlantSource};
+use nmp_ilc_config::{Failure, RunOutput};
+
+use crate::output;
 
 /// The values of `--preset`, from [`config::PRESETS`] (listed in the help, checked by clap).
 fn presets() -> clap::builder::PossibleValuesParser {
@@ -94,9 +94,10 @@ impl RunArgs {
             (None, None) => None,
         };
         let spec = match (source, configured) {
-            (Some(source), c) => {
-                ExternalSpec { source, timeout_s: c.map_or(crate::external::DEFAULT_TIMEOUT_S, |c| c.timeout_s) }
-            }
+            (Some(source), c) => ExternalSpec {
+                source,
+                timeout_s: c.map_or(nmp_ilc_config::external::DEFAULT_TIMEOUT_S, |c| c.timeout_s),
+            },
             (None, Some(c)) => c.clone(),
             (None, None) => {
                 if let Some(t) = self.plant_timeout_s {
@@ -156,100 +157,6 @@ pub fn config(args: &ConfigArgs) -> Result<(), Failure> {
     Ok(())
 }
 
-pub fn design_summary(setup: &Setup) -> Result<DesignSummary> {
-    let e = &setup.experiment;
-    let pair = |z: &num_complex::Complex64| [z.re, z.im];
-    let general = |d: &nmp_ilc::LinearDesign, names: Vec<String>| {
-        let mut poles: Vec<f64> = d.closed_loop_poles().iter().map(|p| p.re).collect();
-        poles.sort_by(f64::total_cmp);
-        DesignSummary {
-            closed_loop_eigenvalues_re: poles,
-            b0: d.b0(),
-            rho: d.rho(),
-            relative_degree: d.relative_degree(),
-            feedback_gain_on_state: d.gain().iter().copied().collect(),
-            state_names: names,
-            zeros: d.zeros().iter().map(pair).collect(),
-            unstable_zeros: d.unstable_zeros().iter().map(pair).collect(),
-            ..DesignSummary::default()
-        }
-    };
-    match setup.general()? {
-        Some(g) => {
-            let c = g.controller()?;
-            let eq = setup.equations.as_deref().context("equations setup")?;
-            let d = c.design();
-            let rows = |m: &nmp_ilc::DMatrix<f64>| -> Vec<Vec<f64>> {
-                m.row_iter().map(|r| r.iter().copied().collect()).collect()
-            };
-            let square = eq.plant.inputs.len() > 1;
-            Ok(DesignSummary {
-                output: eq.plant.outputs.join(", "),
-                output_unit: eq.output_unit.clone(),
-                input_unit: eq.input_unit.clone(),
-                decoupling_matrix: square.then(|| rows(d.decoupling())),
-                relative_degrees: square.then(|| d.relative_degrees().to_vec()),
-                feedback_gain_matrix: square.then(|| rows(d.gains())),
-                output_names: square.then(|| eq.plant.resolved_output_names()),
-                input_names: square.then(|| eq.plant.inputs.clone()),
-                ..general(d, nmp_ilc::SmoothPlant::state_names(&g.model))
-            })
-        }
-        None => {
-            let d = e.design()?;
-            let eig: Vec<f64> = d.closed_loop_eigenvalues()?.iter().map(|l| l.re).collect();
-            let poles = [num_complex::Complex64::new(-e.controller.c0, 0.0)];
-            let c = nmp_ilc::GeneralController::new(e.model, vec![0.0; 4], 0.0, &poles, e.controller.rho)?;
-            let names = nmp_ilc::SmoothPlant::state_names(&e.model);
-            Ok(DesignSummary {
-                q1_rad_s: Some(d.q1()),
-                b0_per_kg: Some(d.b0()),
-                feedback_gain_k: Some(d.gain().iter().copied().collect()),
-                closed_loop_eigenvalues_re: eig,
-                s1_bar: Some(d.s1_bar()),
-                p1_bar: Some(d.p1_bar()),
-                output: "x_c".into(),
-                output_unit: "m".into(),
-                input_unit: "N".into(),
-                ..general(c.design(), names)
-            })
-        }
-    }
-}
-
-/// One period of the reference of every tracked output (`reference`, the common one, for the cart-pole),
-/// sampled at the setup's step: m values per sample for a plant with m tracked outputs.
-pub fn reference_series(
-    setup: &Setup,
-    reference: &nmp_ilc::PeriodicReference,
-    samples: usize,
-) -> Result<ReferenceSeries> {
-    let h = setup.experiment.simulation.step_s;
-    match setup.general()? {
-        Some(g) => Ok(ReferenceSeries::sample_many(&g.references()?, h, samples)),
-        None => Ok(ReferenceSeries::sample(reference, h, samples)),
-    }
-}
-
-/// A general plant's names and units for the CSV headers and figures (None: the cart-pole of eq. (2)).
-pub fn plant_labels(setup: &Setup) -> Option<output::history::PlantLabels> {
-    setup.equations.as_deref().map(|eq| output::history::PlantLabels {
-        state_names: eq.plant.state_names(),
-        output: eq.plant.outputs.join(", "),
-        output_unit: eq.output_unit.clone(),
-        input_unit: eq.input_unit.clone(),
-        excursion: eq.plant.excursion.join(", "),
-        output_names: if eq.plant.outputs.len() > 1 {
-            eq.plant.resolved_output_names()
-        } else {
-            eq.plant.outputs.clone()
-        },
-        input_names: eq.plant.inputs.clone(),
-        output_units: if eq.output_units.is_empty() { vec![eq.output_unit.clone()] } else { eq.output_units.clone() },
-        input_units: if eq.input_units.is_empty() { vec![eq.input_unit.clone()] } else { eq.input_units.clone() },
-    })
-}
-
 pub fn run(args: &RunArgs) -> Result<(), Failure> {
     let overrides = config::Overrides { iterations: args.iterations };
     let (mut setup, name) = args.source.resolve_with(&overrides)?;
@@ -267,32 +174,11 @@ pub fn run(args: &RunArgs) -> Result<(), Failure> {
             ..Default::default()
         };
     }
-    let experiment = setup.experiment;
-    // `run` keeps every sample for its figures and CSVs: refuse runs that would not fit.
-    let (k, n_k) = (experiment.simulation.iterations as f64, experiment.controller.wait_periods as f64);
-    let samples = experiment.reference.period_s / experiment.simulation.step_s;
-    let history_gib = k * samples * (3.0 * (n_k + 1.0) + 11.0) * 8.0 * 3.5 / f64::from(1u32 << 30);
-    if history_gib > 4.0 {
-        return Err(Failure::BadInput(anyhow::anyhow!(
-            "{} with [controller] wait_periods = {} and {} steps per period would keep about {} GiB of time \
-             histories (in memory and in its CSV files): at most 4 GiB; use fewer iterations or a coarser step, or \
-             `nmp-ilc robustness`/`sweep`, which keep none",
-            overrides.iterations_label(&setup),
-            experiment.controller.wait_periods,
-            config::short(samples.round()),
-            config::approx(history_gib),
-        )));
-    }
+    let experiment = &setup.experiment;
     let out = args.out.clone().unwrap_or_else(|| Path::new("results").join(&name));
-    let reference = experiment.reference().map_err(|e| Failure::BadInput(e.into()))?;
-    let n = nmp_ilc::samples_per_period(reference.period_s(), experiment.simulation.step_s)
-        .map_err(|e| Failure::BadInput(e.into()))?;
+    let prepared = nmp_ilc_config::prepare(&setup, &name)?;
     // Everything is checked: lock the folder for the whole command (a second command into it fails at once).
     let folder = output::OutputDir::lock(&out)?;
-    let series = reference_series(&setup, &reference, n).map_err(Failure::BadInput)?;
-    let mut history = RunHistory::new(series);
-    history.reserve(experiment.simulation.iterations, experiment.controller.wait_periods + 1, n);
-    history.labels = plant_labels(&setup);
     let units = match setup.equations.as_deref() {
         Some(eq) => (
             eq.output_unit.clone(),
@@ -311,64 +197,36 @@ pub fn run(args: &RunArgs) -> Result<(), Failure> {
         experiment.simulation.step_s,
         out.display()
     );
-    let start = Instant::now();
-    let mut observer = (&mut history, Progress { units });
-    let (report, plant_end) = match &setup.external {
-        None => (setup.run_on(&experiment, &mut observer).map_err(Failure::BadInput)?, None),
-        Some(spec) => {
-            let mut controller = setup.learning_controller().map_err(Failure::BadInput)?;
-            println!("plant: external, {} (timeout {} s)", spec.describe(), spec.timeout_s);
-            let mut plant = spec
-                .open(experiment.simulation.step_s, &setup.state_names())
-                .map_err(|e| Failure::PlantFailed(format!("{e} (nothing was run; no results written)")))?;
-            let report = controller.run_against(&mut plant, &mut observer);
-            let samples = plant.lines_read().saturating_sub(1);
-            let end = if matches!(report.reason, Some(nmp_ilc::StopReason::PlantFailed(_))) {
-                drop(plant); // killed and reaped
-                None
-            } else {
-                plant.finish(samples).err()
-            };
-            let elapsed = start.elapsed().as_secs_f64();
-            if samples > 0 {
-                println!(
-                    "plant: {samples} samples in {elapsed:.3} s, {:.1} us per sample (round trip and controller step)",
-                    elapsed / samples as f64 * 1e6
-                );
-            }
-            (report, end)
-        }
-    };
-    let compute_s = start.elapsed().as_secs_f64();
-
-    write_run(&out, &name, &setup, &report, &history, compute_s)?;
+    if let Some(spec) = &setup.external {
+        println!("plant: external, {} (timeout {} s)", spec.describe(), spec.timeout_s);
+    }
+    let result = prepared.run(&mut Progress { units })?;
+    if let Some(plant) = &result.external
+        && plant.samples > 0
+    {
+        println!(
+            "plant: {} samples in {:.3} s, {:.1} us per sample (round trip and controller step)",
+            plant.samples,
+            result.compute_s,
+            result.compute_s / plant.samples as f64 * 1e6
+        );
+    }
+    write_run(&out, &name, &setup, &result)?;
     folder.finish()?;
     let what = if setup.external.is_some() { "external plant and learning" } else { "simulation and learning" };
-    print_summary(&report, compute_s, &out, &setup.output_unit(), what);
-    match (&report.reason, &report.stop, plant_end) {
-        (Some(nmp_ilc::StopReason::PlantFailed(stop)), _, _) => {
-            Err(Failure::PlantFailed(format!("iteration {}: {}", stop.iteration, stop.error)))
-        }
-        (_, Some(stop), _) => Err(Failure::Diverged(format!("iteration {}: {}", stop.iteration, stop.error))),
-        (_, None, Some(e)) => Err(Failure::PlantFailed(format!("after the run (results written): {e}"))),
-        (_, None, None) => Ok(()),
+    print_summary(&result.report, result.compute_s, &out, &setup.output_unit(), what);
+    match result.failure() {
+        Some(failure) => Err(failure),
+        None => Ok(()),
     }
 }
 
-fn write_run(
-    out: &Path,
-    name: &str,
-    setup: &Setup,
-    report: &RunReport,
-    history: &RunHistory,
-    compute_s: f64,
-) -> Result<()> {
-    let e = &setup.experiment;
+fn write_run(out: &Path, name: &str, setup: &Setup, result: &RunOutput) -> Result<()> {
+    let history = &result.history;
     output::write_atomic(&out.join("config.toml"), config::to_toml(setup, name).as_bytes())?;
     let output_names = history.labels.as_ref().map_or(Vec::new(), |l| l.output_names.clone());
-    output::write_iterations(out, report, &output_names)?;
-    let summary = Summary::new(name, setup.law, e.simulation.iterations, report, compute_s, design_summary(setup)?);
-    output::write_json(&out.join("summary.json"), &summary)?;
+    output::write_iterations(out, &result.report, &output_names)?;
+    output::write_json(&out.join("summary.json"), &result.summary)?;
     output::write_time_histories(out, history)?;
     output::plots::write_all(out, history)?;
     Ok(())

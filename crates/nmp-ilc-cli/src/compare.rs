@@ -9,10 +9,10 @@ use nmp_ilc::campaign::Outcome;
 use nmp_ilc::{InitialFeedforward, LawSpec, NoObserver, RunReport};
 use rayon::prelude::*;
 
-use crate::Failure;
 use crate::campaigns::{CampaignOptions, finite, opt, outcome_text};
 use crate::commands::Source;
 use crate::output::{self, ITERATION_COLUMNS, iteration_row, num, plots};
+use nmp_ilc_config::Failure;
 
 /// `nmp-ilc compare`.
 #[derive(Debug, Args)]
@@ -134,7 +134,7 @@ pub fn compare(args: &CompareArgs) -> Result<(), Failure> {
         row
     });
     output::write_csv(&out.join("compare-summary.csv"), &summary_header, summary_rows)?;
-    output::write_atomic(&out.join("config.toml"), crate::config::to_toml(&cases[0].setup, &name).as_bytes())?;
+    output::write_atomic(&out.join("config.toml"), nmp_ilc_config::config::to_toml(&cases[0].setup, &name).as_bytes())?;
     let panels: Vec<(String, Vec<plots::Curve>)> = (0..cases.len())
         .map(|c| {
             let curves = (0..specs.len())
@@ -154,7 +154,7 @@ pub fn compare(args: &CompareArgs) -> Result<(), Failure> {
         &out,
         "compare",
         &format!("Learning laws compared ({name})"),
-        &format!("||x_e||_T{}", crate::config::bracketed(&setup.output_unit())),
+        &format!("||x_e||_T{}", nmp_ilc_config::config::bracketed(&setup.output_unit())),
         &panels,
     )?;
     folder.finish()?;
@@ -171,7 +171,7 @@ pub fn compare(args: &CompareArgs) -> Result<(), Failure> {
             .map(|law| law.resolved_keys())
             .unwrap_or_default()
             .iter()
-            .map(|(k, v)| format!("{k} = {}", crate::config::approx(*v)))
+            .map(|(k, v)| format!("{k} = {}", nmp_ilc_config::config::approx(*v)))
             .collect::<Vec<_>>();
         let resolved = if resolved.is_empty() { String::new() } else { format!(" [{}]", resolved.join(", ")) };
         println!("  {:<17} {}; {}{resolved}", d.name, d.update, d.convergence);

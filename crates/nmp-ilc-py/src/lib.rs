@@ -4,10 +4,10 @@
 
 use std::path::PathBuf;
 use std::sync::Mutex;
-use std::time::Instant;
 
-use cli::config::{self, DynController, Setup};
-use cli::output::{self, history::RunHistory};
+use ilc_config::config::{self, DynController, Setup};
+use ilc_config::history::RunHistory;
+use ilc_config::report as output;
 use numpy::{PyArray1, PyReadonlyArray1};
 use pyo3::exceptions::{PyIndexError, PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
@@ -23,6 +23,14 @@ pyo3::create_exception!(
 
 fn value_error(e: anyhow::Error) -> PyErr {
     PyValueError::new_err(format!("{e:#}"))
+}
+
+/// A front end's failure as a Python exception: bad input is a ValueError, anything else a RuntimeError.
+fn failure_error(f: ilc_config::Failure) -> PyErr {
+    match f {
+        ilc_config::Failure::BadInput(e) => value_error(e),
+        other => PyRuntimeError::new_err(other.to_string()),
+    }
 }
 
 /// One experiment: a preset, or a TOML config over a preset (as `nmp-ilc run --config`).
@@ -89,7 +97,7 @@ impl Config {
         self.setup.law
     }
 
-    /// `[simulation] iterations`, the iteration budget (settable, 1 ..= 1000000).
+    /// `[simulation] iterations`, the iteration budget (settable, 1 ..= 1000000, within the 4 GiB history guard).
     #[getter]
     fn iterations(&self) -> usize {
         self.setup.experiment.simulation.iterations
@@ -102,7 +110,11 @@ impl Config {
                 "invalid [simulation] iterations = {n}: must be in 1 ..= 1000000"
             )));
         }
-        self.setup.experiment.simulation.iterations = n;
+        // Validated as a config's value is (the history guard among the checks).
+        let mut setup = self.setup.clone();
+        setup.experiment.simulation.iterations = n;
+        config::validate(&setup).map_err(value_error)?;
+        self.setup = setup;
         Ok(())
     }
 
@@ -293,10 +305,10 @@ impl RunResult {
 }
 
 /// Why `run(cfg)` refuses a config whose plant is external, in words: where the plant is and what to do.
-fn external_message(external: &cli::external::ExternalSpec) -> String {
+fn external_message(external: &ilc_config::external::ExternalSpec) -> String {
     let (key, value) = match &external.source {
-        cli::external::PlantSource::Command(_) => ("command", external.describe()),
-        cli::external::PlantSource::Connect(addr) => ("connect", addr.clone()),
+        ilc_config::external::PlantSource::Command(_) => ("command", external.describe()),
+        ilc_config::external::PlantSource::Connect(addr) => ("connect", addr.clone()),
     };
     format!(
         "run(cfg) cannot use this config: its plant is external ([plant] model = \"external\", {key} = {value:?}), \
@@ -316,31 +328,9 @@ fn run(py: Python<'_>, cfg: PyRef<'_, Config>) -> PyResult<Py<RunResult>> {
     if let Some(external) = &setup.external {
         return Err(PyValueError::new_err(external_message(external)));
     }
-    let experiment = setup.experiment;
-    let (k, n_k) = (experiment.simulation.iterations as f64, experiment.controller.wait_periods as f64);
-    let samples = experiment.reference.period_s / experiment.simulation.step_s;
-    let history_gib = k * samples * (3.0 * (n_k + 1.0) + 11.0) * 8.0 * 3.5 / f64::from(1u32 << 30);
-    if history_gib > 4.0 {
-        return Err(PyValueError::new_err(format!(
-            "this run would keep about {history_gib:.0} GiB of time histories: use fewer iterations or a coarser step"
-        )));
-    }
-    let reference = experiment.reference().map_err(|e| value_error(e.into()))?;
-    let n = ilc::samples_per_period(reference.period_s(), experiment.simulation.step_s)
-        .map_err(|e| value_error(e.into()))?;
-    let series = cli::commands::reference_series(&setup, &reference, n).map_err(value_error)?;
-    let mut history = RunHistory::new(series);
-    history.reserve(experiment.simulation.iterations, experiment.controller.wait_periods + 1, n);
-    history.labels = cli::commands::plant_labels(&setup);
-    let (report, history, compute_s, setup) = py.detach(move || {
-        let start = Instant::now();
-        let report = setup.run_on(&experiment, &mut history);
-        (report, history, start.elapsed().as_secs_f64(), setup)
-    });
-    let report = report.map_err(value_error)?;
-    let design = cli::commands::design_summary(&setup).map_err(value_error)?;
-    let summary =
-        output::Summary::new(&name, setup.law, setup.experiment.simulation.iterations, &report, compute_s, design);
+    // `nmp-ilc run`'s own function, without the files.
+    let output = py.detach(move || ilc_config::run(&setup, &name, &mut ilc::NoObserver));
+    let ilc_config::RunOutput { report, history, summary, .. } = output.map_err(failure_error)?;
     let summary_json = serde_json::to_string(&summary).map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
     let stop = report.stop.as_ref().map(|s| format!("iteration {}: {}", s.iteration, s.error));
     let result = Py::new(py, RunResult { report, history, summary_json })?;

@@ -19,7 +19,7 @@ use std::sync::{Mutex, MutexGuard};
 
 use anyhow::{Context, Result, anyhow};
 
-use crate::Failure;
+use nmp_ilc_config::Failure;
 
 /// The lock file in every output folder.
 pub const LOCK_FILE: &str = ".nmp-ilc.lock";

@@ -2,7 +2,6 @@
 //! into an output folder locked for the whole command ([`OutputDir`]).
 
 pub mod figure;
-pub mod history;
 pub mod plots;
 
 mod folder;
@@ -13,12 +12,13 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::Ordering;
 
 use anyhow::{Context, Result};
-use nmp_ilc::{IterationMetrics, RunReport};
+use nmp_ilc::RunReport;
 use serde::Serialize;
 
 pub use folder::{OutputDir, finish_on_interrupt, interrupted};
 use folder::{SESSION, TEMP_COUNTER, TEMP_MARK, TEMPS, list_in_manifest, lock};
-use history::RunHistory;
+use nmp_ilc_config::history::{self, RunHistory};
+pub use nmp_ilc_config::report::{ITERATION_COLUMNS, iteration_row, num};
 
 /// Writes `bytes` to `path` atomically: a temporary sibling file, flushed, then renamed over `path`.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
@@ -70,154 +70,6 @@ where
     }
     let bytes = w.into_inner().map_err(|e| anyhow::anyhow!("csv: {e}"))?;
     write_atomic(path, &bytes)
-}
-
-/// A float in CSV: shortest round-trip representation.
-pub fn num(x: f64) -> String {
-    format!("{x:e}")
-}
-
-/// The columns of `iterations.csv`, shared with the robustness and compare tables.
-pub const ITERATION_COLUMNS: [&str; 9] = [
-    "iteration",
-    "xe_rms_m",
-    "ye_rms",
-    "xe_max_m",
-    "theta_max_rad",
-    "u_max_n",
-    "v_rms_n",
-    "psi_rms",
-    "saturated_fraction",
-];
-
-/// The values of one row of [`ITERATION_COLUMNS`].
-pub fn iteration_row(m: &IterationMetrics) -> Vec<String> {
-    vec![
-        m.iteration.to_string(),
-        num(m.xe_rms_m),
-        num(m.ye_rms),
-        num(m.xe_max_m),
-        num(m.theta_max_rad),
-        num(m.u_max_n),
-        num(m.v_rms_n),
-        num(m.psi_rms),
-        num(m.saturated_fraction),
-    ]
-}
-
-/// `summary.json` of a run.
-#[derive(Debug, Serialize)]
-pub struct Summary {
-    pub preset: String,
-    pub law: String,
-    pub iterations: usize,
-    pub iterations_requested: usize,
-    pub final_xe_rms_m: Option<f64>,
-    pub final_ye_rms: Option<f64>,
-    /// The last iteration's fraction of samples whose demanded |u| exceeded `[rig] input_limit` (0 without).
-    pub final_saturated_fraction: Option<f64>,
-    pub min_xe_rms_m: Option<f64>,
-    pub min_iteration: Option<usize>,
-    pub diverged: bool,
-    pub reason: Option<String>,
-    /// Why learning stopped: `budget`, `converged`, `left-design-region`, `plant-failed`, `diverged`,
-    /// `law-failed`, `requested`.
-    pub stop_reason: Option<&'static str>,
-    pub stopped_iteration: Option<usize>,
-    /// Whether the run stopped early because ||x_e||_T fell below `stop_below_m` (not an error).
-    pub converged: bool,
-    pub converged_iteration: Option<usize>,
-    #[serde(rename = "first_iteration_below_1e-3")]
-    pub first_below_1e3: Option<usize>,
-    #[serde(rename = "first_iteration_below_1e-4")]
-    pub first_below_1e4: Option<usize>,
-    #[serde(rename = "first_iteration_below_1e-5")]
-    pub first_below_1e5: Option<usize>,
-    pub compute_s: f64,
-    pub design: DesignSummary,
-}
-
-/// The design's numbers, for the record. The cart-pole keeps its fields (q1, K on the normal-form state x,
-/// s1_bar, p1_bar); every plant gets the general ones (zeros, K on the plant state z, b0, rho).
-#[derive(Debug, Serialize, Default)]
-pub struct DesignSummary {
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub q1_rad_s: Option<f64>,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub b0_per_kg: Option<f64>,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub feedback_gain_k: Option<Vec<f64>>,
-    pub closed_loop_eigenvalues_re: Vec<f64>,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub s1_bar: Option<f64>,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub p1_bar: Option<f64>,
-    /// b0 = C_y B, the input gain of y [output unit / (s^(r) input unit)].
-    pub b0: f64,
-    /// rho [1/s].
-    pub rho: f64,
-    /// Relative degree r of the tracked output.
-    pub relative_degree: usize,
-    /// K on the plant state z (u = u_eq + K (z - z_eq) + v).
-    pub feedback_gain_on_state: Vec<f64>,
-    /// The state names, in the order of K.
-    pub state_names: Vec<String>,
-    /// All zeros of (A, B, C_y) as [re, im].
-    pub zeros: Vec<[f64; 2]>,
-    /// The unstable ones.
-    pub unstable_zeros: Vec<[f64; 2]>,
-    /// The tracked output and units.
-    pub output: String,
-    pub output_unit: String,
-    pub input_unit: String,
-    /// A square plant with m > 1 inputs: the decoupling matrix D = C_y B (rows: outputs), the relative
-    /// degree of each output, K (m x n, row j the feedback of input j), and the names.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub decoupling_matrix: Option<Vec<Vec<f64>>>,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub relative_degrees: Option<Vec<usize>>,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub feedback_gain_matrix: Option<Vec<Vec<f64>>>,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub output_names: Option<Vec<String>>,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub input_names: Option<Vec<String>>,
-}
-
-impl Summary {
-    /// From a run's report.
-    pub fn new(
-        preset: &str,
-        law: &str,
-        requested: usize,
-        report: &RunReport,
-        compute_s: f64,
-        design: DesignSummary,
-    ) -> Self {
-        let best = report.best();
-        Self {
-            preset: preset.to_string(),
-            law: law.to_string(),
-            iterations: report.iterations.len(),
-            iterations_requested: requested,
-            final_xe_rms_m: report.final_xe_rms_m(),
-            final_ye_rms: report.iterations.last().map(|m| m.ye_rms),
-            final_saturated_fraction: report.iterations.last().map(|m| m.saturated_fraction),
-            min_xe_rms_m: best.map(|m| m.xe_rms_m),
-            min_iteration: best.map(|m| m.iteration),
-            diverged: report.diverged(),
-            reason: report.stop.as_ref().map(|s| s.error.to_string()),
-            stop_reason: report.reason.as_ref().map(|r| r.name()),
-            stopped_iteration: report.stop.as_ref().map(|s| s.iteration),
-            converged: report.converged.is_some(),
-            converged_iteration: report.converged.map(|c| c.iteration),
-            first_below_1e3: report.first_iteration_below(1e-3),
-            first_below_1e4: report.first_iteration_below(1e-4),
-            first_below_1e5: report.first_iteration_below(1e-5),
-            compute_s,
-            design,
-        }
-    }
 }
 
 /// Writes `iterations.csv`: [`ITERATION_COLUMNS`], and for a plant with m > 1 tracked outputs one column

@@ -204,7 +204,7 @@ fn per_period_panel(h: &RunHistory, caption: &str, y_desc: &str) -> Panel {
 /// The figures of a general plant, with its names and units.
 mod general {
     use super::*;
-    use crate::output::history::PlantLabels;
+    use nmp_ilc_config::history::PlantLabels;
 
     fn unit(u: &str) -> String {
         if u.is_empty() { String::new() } else { format!(" [{u}]") }
@@ -490,7 +490,7 @@ pub struct SweepPoint {
 /// The figures of a square plant with m > 1 tracked outputs: one panel per output (and per input).
 mod square {
     use super::*;
-    use crate::output::history::PlantLabels;
+    use nmp_ilc_config::history::PlantLabels;
 
     fn unit(u: &str) -> String {
         if u.is_empty() { String::new() } else { format!(" [{u}]") }
@@ -844,7 +844,7 @@ fn log_histogram(values: &[f64]) -> LogHistogram {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::output::history::{IterationTrace, ReferenceSeries, WholeRun};
+    use nmp_ilc_config::history::{IterationTrace, ReferenceSeries, WholeRun};
     use std::fs;
 
     fn synthetic(iterations: usize, whole: usize) -> RunHistory {

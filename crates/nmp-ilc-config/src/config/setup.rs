@@ -1,0 +1,253 @@
+//! The resolved setup: the experiment, the learning law and its start, built once from a config.
+
+use std::collections::BTreeMap;
+
+use anyhow::{Context, Result, bail};
+use nmp_ilc::{CartPoleExperiment, InitialFeedforward, KeyValue, LawSpec, Observer, RunReport};
+
+use super::name_error;
+use super::schema::quoted;
+
+/// The law-specific keys given in `[controller]` (a missing key takes the law's default).
+pub type LawKeys = BTreeMap<&'static str, KeyValue>;
+
+/// `[robustness]` as resolved.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct RobustnessKeys {
+    pub parameters: Option<Vec<String>>,
+    pub spread: Option<f64>,
+}
+
+/// A resolved setup: the experiment, the learning law and its start.
+///
+/// For an equations plant, `equations` holds the plant and model; `experiment` then carries only the
+/// controller, reference and simulation settings (its cart-pole plant and model are unused).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Setup {
+    pub experiment: CartPoleExperiment,
+    pub equations: Option<Box<crate::equations::EquationsSetup>>,
+    pub robustness: RobustnessKeys,
+    pub law: &'static str,
+    pub keys: LawKeys,
+    pub initial: InitialFeedforward,
+    /// Some when the true plant is an external process (`[plant] model = "external"`, `run --plant-command`):
+    /// the rest of the setup is then the nominal model, the controller, the reference and the settings.
+    pub external: Option<crate::external::ExternalSpec>,
+    /// `[rig]`: what a real rig does to the signals (default: the ideal plant).
+    pub rig: nmp_ilc::rig::RigEffects,
+}
+
+/// A learning controller built at run time (any plant, any law): the step API behind `run --plant-command`
+/// and the Python bindings.
+pub type DynController = nmp_ilc::LearningController<
+    Box<dyn nmp_ilc::SampledController + Send>,
+    Box<dyn nmp_ilc::LearningLaw + Send>,
+    Box<dyn nmp_ilc::StableInversion + Send>,
+>;
+
+impl Setup {
+    /// The paper's law (24) on `experiment`, from v = 0.
+    pub fn paper_law(experiment: CartPoleExperiment) -> Self {
+        Self {
+            experiment,
+            equations: None,
+            robustness: RobustnessKeys::default(),
+            law: "paper",
+            keys: LawKeys::default(),
+            initial: InitialFeedforward::Zero,
+            external: None,
+            rig: nmp_ilc::rig::RigEffects::default(),
+        }
+    }
+
+    /// The configured law.
+    pub fn spec(&self) -> Result<LawSpec> {
+        self.spec_of(self.law)
+    }
+
+    /// The law `name` with the keys of this setup that it takes (defaults for the others). `gamma` means a
+    /// different thing in each law, so it applies to the configured law only; the other keys mean the same
+    /// in every law that takes them and apply to all of them (e.g. `max_harmonic` in `compare`).
+    pub fn spec_of(&self, name: &str) -> Result<LawSpec> {
+        let Some(default) = LawSpec::from_name(name) else {
+            bail!("unknown law {name:?}: must be one of {}", quoted(&LawSpec::ALL_NAMES))
+        };
+        // The default highest harmonic is 200, or the highest below Nyquist for coarse steps.
+        let nyquist_cap =
+            nmp_ilc::samples_per_period(self.experiment.reference.period_s, self.experiment.simulation.step_s)
+                .ok()
+                .filter(|&n| n >= 4)
+                .map(|n| n / 2 - 1);
+        let value = |key: &'static str| -> Option<KeyValue> {
+            match key {
+                // learning_rate, where given, replaces learning_gain.
+                "learning_gain" if self.keys.contains_key("learning_rate") => None,
+                "learning_gain" => Some(KeyValue::Real(self.experiment.controller.learning_gain)),
+                "gamma" if name != self.law => None,
+                "max_harmonic" if !self.keys.contains_key(key) => {
+                    let d = default.max_harmonic()?;
+                    Some(KeyValue::Count(nyquist_cap.map_or(d, |cap| d.min(cap))))
+                }
+                _ => self.keys.get(key).copied(),
+            }
+        };
+        LawSpec::from_keys(name, &value).map_err(|e| name_error("controller", e))
+    }
+
+    /// Runs the configured law on the experiment (or on `experiment` in its place, for the cart-pole).
+    pub fn run_on(&self, experiment: &CartPoleExperiment, observer: &mut dyn Observer) -> Result<RunReport> {
+        self.run_law_on(&self.spec()?, experiment, observer)
+    }
+
+    /// Runs `spec` on this setup's plant with `experiment`'s controller, reference and simulation settings.
+    pub fn run_law_on(
+        &self,
+        spec: &LawSpec,
+        experiment: &CartPoleExperiment,
+        observer: &mut dyn Observer,
+    ) -> Result<RunReport> {
+        if !self.rig.is_ideal() {
+            return crate::rig::run_on(self, spec, experiment, observer);
+        }
+        match &self.equations {
+            None => Ok(experiment.run_with_law(spec, self.initial, observer)?),
+            Some(eq) => Ok(crate::equations::experiment(eq, experiment)?.run_with_law(spec, self.initial, observer)?),
+        }
+    }
+
+    /// Builds `spec` from v^0 = 0 on this setup's plant with `experiment`'s settings (to read the defaults
+    /// it resolves from the nominal map).
+    pub fn build_law_on(
+        &self,
+        spec: &LawSpec,
+        experiment: &CartPoleExperiment,
+    ) -> Result<Box<dyn nmp_ilc::LearningLaw + Send>> {
+        let zero = InitialFeedforward::Zero;
+        match &self.equations {
+            None => Ok(experiment.build_law(spec, zero)?),
+            Some(eq) => Ok(crate::equations::experiment(eq, experiment)?.build_law(spec, zero)?),
+        }
+    }
+
+    /// The step API of this setup: the controller side of the nominal model's design and the reference,
+    /// with the configured law (from the configured v^0), synchronous updates.
+    pub fn learning_controller(&self) -> Result<DynController> {
+        if !self.rig.is_ideal() {
+            return crate::rig::controller_on(self, &self.spec()?, &self.experiment);
+        }
+        let spec = self.spec()?;
+        let e = &self.experiment;
+        Ok(match self.general()? {
+            None => {
+                let law = e.build_law(&spec, self.initial)?;
+                let design = e.design()?;
+                nmp_ilc::LearningController::new(
+                    Box::new(e.sampled_controller()?) as Box<dyn nmp_ilc::SampledController + Send>,
+                    law,
+                    Box::new(design.inversion()) as Box<dyn nmp_ilc::StableInversion + Send>,
+                    (design.b0(), design.rho()),
+                    e.loop_settings(),
+                )?
+            }
+            Some(g) => {
+                g.validate()?;
+                let law = g.build_law(&spec, self.initial)?;
+                let feedback = g.sampled_controller()?;
+                let design = feedback.controller().design();
+                let mut inversion = design.inversion();
+                inversion.prepare(e.simulation.step_s)?;
+                let map = (design.b0(), design.rho());
+                nmp_ilc::LearningController::new(
+                    Box::new(feedback) as Box<dyn nmp_ilc::SampledController + Send>,
+                    law,
+                    Box::new(inversion) as Box<dyn nmp_ilc::StableInversion + Send>,
+                    map,
+                    g.loop_settings(),
+                )?
+            }
+        })
+    }
+
+    /// The simulated true plant of this setup at its initial state (t = 0).
+    pub fn simulated_plant(&self) -> Result<Box<dyn nmp_ilc::SampledPlant + Send>> {
+        Ok(match self.general()? {
+            None => Box::new(self.experiment.simulated_plant()?),
+            Some(g) => Box::new(g.simulated_plant()?),
+        })
+    }
+
+    /// The names of the measured state, in order (`x_c x_c_dot theta theta_dot` for the cart-pole).
+    pub fn state_names(&self) -> Vec<String> {
+        match &self.equations {
+            None => nmp_ilc::SmoothPlant::state_names(&self.experiment.model),
+            Some(eq) => eq.model.state_names(),
+        }
+    }
+
+    /// Runs the configured law.
+    pub fn run(&self, observer: &mut dyn Observer) -> Result<RunReport> {
+        self.run_on(&self.experiment, observer)
+    }
+
+    /// The general experiment of an equations setup.
+    pub fn general(
+        &self,
+    ) -> Result<Option<nmp_ilc::GeneralExperiment<nmp_ilc::EquationsPlant, nmp_ilc::EquationsPlant>>> {
+        self.equations.as_ref().map(|eq| crate::equations::experiment(eq, &self.experiment)).transpose()
+    }
+
+    /// m: the plant's inputs (= tracked outputs); 1 for the cart-pole and single-input equations.
+    pub fn channels(&self) -> usize {
+        self.equations.as_deref().map_or(1, |eq| eq.plant.inputs.len().max(1))
+    }
+
+    /// The tracked output's unit (`m` for the cart-pole; empty when the plant gives none).
+    pub fn output_unit(&self) -> String {
+        match &self.equations {
+            None => "m".to_string(),
+            Some(eq) => eq.output_unit.clone(),
+        }
+    }
+
+    /// Names of the uncertain parameters of robustness and compare --corners.
+    pub fn robust_parameters(&self) -> Vec<String> {
+        match (&self.robustness.parameters, &self.equations) {
+            (Some(p), _) => p.clone(),
+            (None, None) => ["m_c", "m_p", "l"].iter().map(|s| s.to_string()).collect(),
+            (None, Some(eq)) => eq.plant.parameters.iter().map(|p| p.0.clone()).filter(|n| n != "g").take(3).collect(),
+        }
+    }
+
+    /// This setup with the TRUE plant's named parameters scaled by the ratios (the model is left nominal).
+    pub fn with_true_ratios(&self, ratios: &[(String, f64)]) -> Result<Self> {
+        let mut s = self.clone();
+        match &mut s.equations {
+            None => {
+                let mut r = nmp_ilc::campaign::ParameterRatios::NOMINAL;
+                for (name, ratio) in ratios {
+                    match name.as_str() {
+                        "m_c" => r.cart_mass = *ratio,
+                        "m_p" => r.pendulum_mass = *ratio,
+                        "l" => r.pendulum_length = *ratio,
+                        other => bail!(
+                            "invalid [robustness] parameters: {other:?} is not a cart-pole parameter (m_c, m_p, l)"
+                        ),
+                    }
+                }
+                s.experiment = s.experiment.with_true_ratios(r);
+            }
+            Some(eq) => {
+                for (name, ratio) in ratios {
+                    let base = eq.plant.parameter(name).with_context(|| {
+                        format!(
+                            "invalid [robustness] parameters: {name:?} is not a parameter of the plant ({})",
+                            eq.plant.parameters.iter().map(|p| p.0.as_str()).collect::<Vec<_>>().join(", ")
+                        )
+                    })?;
+                    eq.plant = eq.plant.with_parameter(name, base * ratio)?;
+                }
+            }
+        }
+        Ok(s)
+    }
+}

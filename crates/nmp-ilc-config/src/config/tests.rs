@@ -1,0 +1,173 @@
+//! The config's unit tests: presets round-trip, every law key has its field, resolution rules.
+
+use nmp_ilc::{FrictionModel, KeyKind, LawSpec, ReferenceShape};
+
+use super::schema::Given;
+use super::*;
+
+#[test]
+fn preset_round_trips_through_toml() {
+    let e = preset("paper").unwrap();
+    let text = to_toml(&e, "paper");
+    let back = ConfigFile::parse(&text, "x").unwrap().apply(&e).unwrap();
+    assert_eq!(back, e);
+    for law in LawSpec::ALL_NAMES {
+        let mut other = e.clone();
+        other.law = law;
+        let text = to_toml(&other, law);
+        let back = ConfigFile::parse(&text, "x").unwrap().apply(&e).unwrap();
+        assert_eq!(back.spec().unwrap(), other.spec().unwrap(), "{text}");
+    }
+}
+
+#[test]
+fn unknown_keys_and_bad_values_are_named() {
+    let err = ConfigFile::parse("[plant]\nno_such_key = 1\n", "f.toml").unwrap_err().to_string();
+    assert!(err.contains("no_such_key"), "{err}");
+    let err = ConfigFile::parse("[plant]\ncart_mass_kg = \"heavy\"\n", "f.toml").unwrap_err().to_string();
+    assert!(err.contains("cart_mass_kg"), "{err}");
+    let cfg = ConfigFile::parse("[plant]\ncart_mass_kg = -1.0\n", "f.toml").unwrap();
+    let err = validate(&cfg.apply(&preset("paper").unwrap()).unwrap()).unwrap_err().to_string();
+    assert!(err.contains("[plant] cart_mass_kg = -1"), "{err}");
+    let cfg = ConfigFile::parse("[reference]\nperiod_s = 0.0\n", "f.toml").unwrap();
+    let err = validate(&cfg.apply(&preset("paper").unwrap()).unwrap()).unwrap_err().to_string();
+    assert!(err.contains("period_s = 0"), "{err}");
+}
+
+#[test]
+fn numbers_in_messages_are_short_at_any_magnitude() {
+    for (v, text) in [(4.123456, "4.12"), (1043.4, "1043"), (-27.5634, "-27.6"), (2.76e-11, "2.76e-11")] {
+        assert_eq!(approx(v), text);
+    }
+    assert_eq!(approx(7.256894e11), "7.26e11");
+    assert_eq!(approx(0.5), "0.5");
+    assert_eq!(approx(-1e300), "-1e300");
+    let warnings_of = |name: &str, body: &str| {
+        let s = ConfigFile::parse(body, "f.toml").unwrap().apply(&preset(name).unwrap()).unwrap();
+        warnings(&s).join("\n")
+    };
+    let w = warnings_of("paper", "[controller]\nlearning_gain = -1e300\n");
+    assert!(w.contains("learning_gain = -1e300 is outside (-27.6, 0)"), "{w}");
+    let w = warnings_of("cart-pole-equations", "[plant]\noutput = \"1e12*x\"\n");
+    assert!(w.contains("(-2.76e-11, 0)") && w.contains("b0 = 7.26e11"), "{w}");
+    assert!(!w.contains("0.0000"), "{w}");
+}
+
+#[test]
+fn every_reference_shape_is_listed_in_errors_and_the_printed_config() {
+    let err = ConfigFile::parse("[reference]\nshape = \"square\"\n", "f.toml")
+        .and_then(|c| c.apply(&preset("paper").unwrap()))
+        .unwrap_err();
+    let err = format!("{err:#}");
+    let toml = to_toml(&preset("paper").unwrap(), "paper");
+    for shape in ReferenceShape::ALL {
+        assert!(err.contains(&format!("\"{}\"", shape.name())), "{err}");
+        assert!(toml.contains(&format!("| \"{}\"", shape.name())) || toml.contains(&format!("# \"{}\"", shape.name())));
+    }
+    assert!(err.contains("\"smooth\""), "{err}");
+}
+
+#[test]
+fn law_keys_are_checked_and_misplaced_ones_rejected() {
+    let base = preset("paper").unwrap();
+    let parse = |t: &str| ConfigFile::parse(t, "f").unwrap().apply(&base);
+    let err = parse("[controller]\ngamma = 0.5\n").unwrap_err().to_string();
+    assert!(err.contains("gamma") && err.contains("paper"), "{err}");
+    let err = parse("[controller]\nlaw = \"fastest\"\n").unwrap_err().to_string();
+    assert!(err.contains("fastest"), "{err}");
+    let s = parse("[controller]\nlaw = \"harmonic-inverse\"\ngamma = 1.5\n").unwrap();
+    let err = validate(&s).unwrap_err().to_string();
+    assert!(err.contains("gamma = 1.5"), "{err}");
+    let err = parse("[controller]\nlaw = \"harmonic-newton\"\nmax_harmonic = -3\n").unwrap_err().to_string();
+    assert!(err.contains("max_harmonic = -3"), "{err}");
+    let s = parse("[controller]\nlaw = \"harmonic-newton\"\nforgetting = 0.5\n").unwrap();
+    assert!(validate(&s).is_ok());
+}
+
+#[test]
+#[allow(clippy::float_cmp)] // exact values, parsed from the text
+fn friction_model_and_substeps_are_parsed_validated_and_round_trip() {
+    let base = preset("paper-fig9").unwrap();
+    assert_eq!(base.experiment.plant.friction_model, FrictionModel::Switched);
+    assert_eq!(base.experiment.simulation.substeps, 1);
+    let parse = |t: &str| ConfigFile::parse(t, "f").unwrap().apply(&base);
+    let s = parse("[plant]\nfriction_model = \"sampled\"\n[simulation]\nsubsteps = 8\n").unwrap();
+    assert_eq!(s.experiment.plant.friction_model, FrictionModel::Sampled);
+    assert_eq!(s.experiment.simulation.substeps, 8);
+    assert!(validate(&s).is_ok());
+    let text = to_toml(&s, "x");
+    assert!(text.contains("friction_model = \"sampled\"") && text.contains("substeps = 8"), "{text}");
+    assert_eq!(ConfigFile::parse(&text, "x").unwrap().apply(&preset("paper").unwrap()).unwrap(), s);
+    let err = parse("[plant]\nfriction_model = \"exact\"\n").unwrap_err().to_string();
+    assert!(err.contains("[plant] friction_model = \"exact\"") && err.contains("\"switched\""), "{err}");
+    for bad in ["0", "-2", "1001"] {
+        let err = parse(&format!("[simulation]\nsubsteps = {bad}\n")).unwrap_err().to_string();
+        assert!(err.contains(&format!("[simulation] substeps = {bad}")), "{err}");
+    }
+    let err = ConfigFile::parse("[simulation]\nsubsteps = 1.5\n", "f").unwrap_err().to_string();
+    assert!(err.contains("substeps"), "{err}");
+}
+
+#[test]
+fn every_described_law_key_has_its_config_field_of_its_kind() {
+    // A file giving every key: each must be found by law_key, with the kind its description says.
+    let text = "[controller]\ngamma = 0.5\nmax_harmonic = 7\nregularization = 0.1\nforgetting = 0.5\n\
+                    max_step_ratio = 2.0\nbacktracking = 0.5\nnominal_map = \"sampled\"\nweight = 0.01\n\
+                    order = 2\ncutoff_hz = 1.5\nperturbation_scale = 0.2\nlearning_rate = -5.0\n";
+    let file = ConfigFile::parse(text, "f").unwrap();
+    for key in LawSpec::all_keys().into_iter().filter(|k| k.name != "learning_gain") {
+        let given = file.controller.law_key(key.name).unwrap_or_else(|| panic!("{} has no field", key.name));
+        let ok = matches!(
+            (key.kind, given),
+            (KeyKind::Real, Given::Real(_)) | (KeyKind::Count, Given::Count(_)) | (KeyKind::Choice(_), Given::Text(_))
+        );
+        assert!(ok, "{}: {given:?}", key.name);
+    }
+}
+
+#[test]
+#[allow(clippy::float_cmp)] // exact values, parsed from the text
+fn standard_law_keys_are_parsed_validated_and_round_trip() {
+    let base = preset("paper").unwrap();
+    let parse = |t: &str| ConfigFile::parse(t, "f").unwrap().apply(&base);
+    let s = parse("[controller]\nlaw = \"q-filtered\"\norder = 2\ncutoff_hz = 1.5\n").unwrap();
+    let spec = s.spec().unwrap();
+    assert!(
+        matches!(spec, LawSpec::QFiltered { settings, .. } if settings.order == 2 && settings.cutoff_hz == Some(1.5) && settings.gamma.is_none()),
+        "{spec:?}"
+    );
+    assert!(validate(&s).is_ok());
+    let text = to_toml(&s, "x");
+    assert!(text.contains("order = 2") && text.contains("cutoff_hz = 1.5") && text.contains("# gamma = ..."), "{text}");
+    assert_eq!(ConfigFile::parse(&text, "x").unwrap().apply(&base).unwrap().spec().unwrap(), spec);
+    // Ranges from the library, named.
+    for (t, key) in [
+        ("law = \"norm-optimal\"\nweight = -1.0", "weight = -1"),
+        ("law = \"q-filtered\"\norder = 40", "order = 40"),
+        ("law = \"model-free\"\nperturbation_scale = 0.0", "perturbation_scale = 0"),
+        ("law = \"gradient\"\ngamma = -2.0", "gamma = -2"),
+    ] {
+        let err = parse(&format!("[controller]\n{t}\n")).and_then(|s| validate(&s)).unwrap_err().to_string();
+        assert!(err.contains(key), "{t}: {err}");
+    }
+    // A key of another law is misplaced; gamma belongs to the configured law only.
+    let err = parse("[controller]\nlaw = \"gradient\"\nweight = 0.1\n").unwrap_err().to_string();
+    assert!(err.contains("weight") && err.contains("gradient"), "{err}");
+    let s = parse("[controller]\nlaw = \"gradient\"\ngamma = 50.0\n").unwrap();
+    assert!(
+        matches!(s.spec_of("gradient").unwrap(), LawSpec::Gradient { settings, .. } if settings.gamma == Some(50.0))
+    );
+    assert!(matches!(s.spec_of("model-free").unwrap(), LawSpec::ModelFree { settings } if settings.gamma.is_none()));
+    assert!(
+        matches!(s.spec_of("harmonic-inverse").unwrap(), LawSpec::HarmonicInverse { settings, .. } if settings.gamma == 1.0)
+    );
+}
+
+#[test]
+#[allow(clippy::float_cmp)] // exact values, parsed from the text
+fn missing_model_keys_take_the_plant_value() {
+    let cfg = ConfigFile::parse("[plant]\npendulum_length_m = 0.5\n[model]\ncart_mass_kg = 2.0\n", "f").unwrap();
+    let e = cfg.apply(&preset("paper").unwrap()).unwrap().experiment;
+    assert_eq!(e.model.pendulum_length_m, 0.5);
+    assert_eq!(e.model.cart_mass_kg, 2.0);
+}

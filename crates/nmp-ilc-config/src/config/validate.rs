@@ -1,0 +1,346 @@
+//! One validation of a resolved setup (every command and front end), and the warnings.
+
+use anyhow::{Context, Result, bail};
+use nmp_ilc::{KeyValue, ReferenceShape};
+
+use super::{Overrides, Setup, approx, name_error, short};
+
+/// Most bytes of history a run may keep (the whole-run record and the traces of every iteration).
+pub const MAX_HISTORY_BYTES: f64 = 4.0 * (1u64 << 30) as f64;
+
+/// The bytes of time histories a run keeps for its CSVs and figures, in memory and as CSV text: per sample of
+/// every period the whole-run record (t, x_e, e_y), per sample of each recorded period about 11 signals, 8
+/// bytes each, times 3.5 for the CSV text and the figures' copies. The one formula of the guard
+/// ([`MAX_HISTORY_BYTES`]) that every front end applies at validation.
+pub fn history_bytes(iterations: usize, wait_periods: usize, samples_per_period: f64) -> f64 {
+    let (k, n_k) = (iterations as f64, wait_periods as f64);
+    k * samples_per_period * (3.0 * (n_k + 1.0) + 11.0) * 8.0 * 3.5
+}
+
+/// The checks shared by every plant: the reference against the step, the run's size. Each message names the
+/// keys involved, with their values as written.
+fn validate_common(setup: &Setup, overrides: &Overrides) -> Result<()> {
+    let e = &setup.experiment;
+    let (r, sim) = (&e.reference, &e.simulation);
+    let (t, h) = (r.period_s, sim.step_s);
+    if !(t.is_finite() && t > 0.0 && t <= 1e6) {
+        bail!("invalid [reference] period_s = {}: must be in (0, 1e6] s", short(t));
+    }
+    if !(h.is_finite() && h > 0.0) {
+        bail!("invalid [simulation] step_s = {}: must be finite and > 0", short(h));
+    }
+    let ratio = t / h;
+    let max = nmp_ilc::simulation::MAX_SAMPLES_PER_PERIOD;
+    if !(2.0..=max as f64).contains(&ratio.round()) {
+        bail!(
+            "[reference] period_s = {} and [simulation] step_s = {} give {} steps per period: must be 2 ..= {max}",
+            short(t),
+            short(h),
+            short(ratio)
+        );
+    }
+    if (ratio - ratio.round()).abs() > 1e-9 * ratio {
+        bail!(
+            "[reference] period_s = {} is not a whole number of [simulation] step_s = {} ({} steps)",
+            short(t),
+            short(h),
+            short(ratio)
+        );
+    }
+    let a = r.peak_to_peak_m;
+    if !(a.is_finite() && a.abs() <= 1e6) {
+        bail!("invalid [reference] peak_to_peak_m = {}: must be finite, |.| <= 1e6", short(a));
+    }
+    if r.shape != nmp_ilc::ReferenceShape::Sine {
+        let tau = r.transition_s;
+        if !(tau.is_finite() && tau > 0.0) {
+            bail!("invalid [reference] transition_s = {}: must be finite and > 0", short(tau));
+        }
+        if tau > 0.5 * t {
+            bail!(
+                "[reference] transition_s = {} must be at most half of [reference] period_s = {}",
+                short(tau),
+                short(t)
+            );
+        }
+        if tau < h {
+            bail!(
+                "[reference] transition_s = {} is shorter than one step, [simulation] step_s = {}: the reference \
+                 cannot be sampled",
+                short(tau),
+                short(h)
+            );
+        }
+    }
+    if let Some(t) = sim.stop_below_m
+        && !(t.is_finite() && t > 0.0)
+    {
+        bail!("invalid [simulation] stop_below_m = {}: must be finite and > 0", short(t));
+    }
+    let m = sim.max_angle_rad;
+    if !(m.is_finite() && m > 0.0) {
+        bail!("invalid [simulation] max_angle_rad = {}: must be finite and > 0", short(m));
+    }
+    let n = ratio.round();
+    let bytes = history_bytes(sim.iterations, e.controller.wait_periods, n);
+    if bytes > MAX_HISTORY_BYTES {
+        bail!(
+            "[controller] wait_periods = {} with {} and {} steps per period ([reference] period_s / [simulation] \
+             step_s) makes the run keep {} GiB of time histories (in memory and in its CSV files): at most {} GiB; \
+             use fewer iterations, fewer waiting periods or a coarser step",
+            e.controller.wait_periods,
+            overrides.iterations_label(setup),
+            n,
+            approx(bytes / (1u64 << 30) as f64),
+            MAX_HISTORY_BYTES / (1u64 << 30) as f64
+        );
+    }
+    Ok(())
+}
+
+/// Checks every value of a resolved setup, naming the section and key of the first bad one.
+pub fn validate(setup: &Setup) -> Result<()> {
+    validate_with(setup, &Overrides::default())
+}
+
+/// [`validate`] of a setup with command-line `overrides` applied: their messages name the flags.
+pub fn validate_with(setup: &Setup, overrides: &Overrides) -> Result<()> {
+    validate_common(setup, overrides)?;
+    crate::rig::validate(setup)?;
+    if setup.equations.is_some() {
+        return validate_equations(setup);
+    }
+    let e = &setup.experiment;
+    let name_in = name_error;
+    e.plant.parameters.validate().map_err(|x| name_in("plant", x))?;
+    if let Some(bad) = e.plant.initial_state.iter().find(|v| !v.is_finite()) {
+        bail!("invalid [plant] initial_state: {bad} is not finite");
+    }
+    let pl = &e.plant;
+    for (key, value) in [
+        ("disturbance_amplitude_n", pl.disturbance_amplitude_n),
+        ("disturbance_frequency_hz", pl.disturbance_frequency_hz),
+        ("coulomb_friction_n", pl.coulomb_friction_n),
+        ("viscous_friction_n_s_per_m", pl.viscous_friction_n_s_per_m),
+        ("coulomb_smoothing_m_s", pl.coulomb_smoothing_m_s),
+    ] {
+        if !(value.is_finite() && (0.0..=1e6).contains(&value)) {
+            bail!("invalid [plant] {key} = {}: must be in [0, 1e6]", short(value));
+        }
+    }
+    if let Some(bad) = e.plant.initial_state.iter().find(|v| v.abs() > 1e6) {
+        bail!("invalid [plant] initial_state: {} is outside [-1e6, 1e6]", short(*bad));
+    }
+    e.true_plant().map_err(|x| name_in("plant", x))?;
+    e.model.validate().map_err(|x| name_in("model", x))?;
+    e.nominal_model().map_err(|x| match x {
+        nmp_ilc::Error::SingularTransform { c0, q1, .. } => anyhow::anyhow!(
+            "[controller] c0 = {} is (numerically) equal to q1 = sqrt(g/l) = {} of the model ([model] \
+             gravity_m_s2 = {}, pendulum_length_m = {}): the transform xTw (5b) is singular; choose c0 away from q1",
+            short(c0),
+            short(q1),
+            short(e.model.gravity_m_s2),
+            short(e.model.pendulum_length_m)
+        ),
+        other => name_in("controller", other),
+    })?;
+    let design = e.design().map_err(|x| name_in("controller", x))?;
+    if let Some(bad) = design.gain().iter().find(|k| !k.is_finite()) {
+        bail!("[model] and [controller] c0, rho give a feedback gain {} that is not finite", short(*bad));
+    }
+    // The sampled (zero-order hold) nominal loop must be stable at this step, as for an equations plant.
+    let poles = [num_complex::Complex64::new(-e.controller.c0, 0.0)];
+    let general = nmp_ilc::GeneralController::new(e.model, vec![0.0; 4], 0.0, &poles, e.controller.rho)
+        .map_err(|x| name_in("controller", x))?;
+    let (lin, d) = (general.linearization(), general.design());
+    let map = nmp_ilc::linear::SampledMap::with_sampled_feedback(
+        &lin.a,
+        &lin.b,
+        d.gain(),
+        d.c_y(),
+        &d.inversion(),
+        e.simulation.step_s,
+    )
+    .map_err(|x| name_in("controller", x))?;
+    if !map.is_stable() {
+        bail!(
+            "[controller] c0 = {}, rho = {} with [simulation] step_s = {}: the sampled closed loop (input held over \
+             each step) has spectral radius {} >= 1; choose slower poles or a shorter step",
+            short(e.controller.c0),
+            short(e.controller.rho),
+            short(e.simulation.step_s),
+            short(map.spectral_radius())
+        );
+    }
+    // learning_gain is checked by the laws that take it (paper, naive), through `setup.spec()` below.
+    e.reference().map_err(|x| name_in("reference", x))?;
+    e.simulation().map_err(|x| name_in("simulation", x))?;
+    e.validate().map_err(|x| name_in("simulation", x))?;
+    let t0 = e.plant.initial_state[2].abs();
+    if t0 > e.simulation.max_angle_rad {
+        bail!(
+            "invalid [plant] initial_state: |theta0| = {} rad is beyond [simulation] max_angle_rad = {}",
+            short(t0),
+            short(e.simulation.max_angle_rad)
+        );
+    }
+    let spec = setup.spec()?;
+    e.build_law(&spec, setup.initial).map_err(|x| name_in("controller", x))?;
+    Ok(())
+}
+
+/// Checks an equations setup: the plant and model compile, the design exists and the sampled loop is
+/// stable, the reference, simulation and law are valid.
+fn validate_equations(setup: &Setup) -> Result<()> {
+    let e = &setup.experiment;
+    let (lo, hi) = nmp_ilc::design::RATE_RANGE;
+    let c0_used = setup.equations.as_ref().is_some_and(|eq| eq.output_poles.is_none());
+    for (key, value, used) in [("c0", e.controller.c0, c0_used), ("rho", e.controller.rho, true)] {
+        if used && !(value.is_finite() && (lo..=hi).contains(&value)) {
+            bail!("invalid [controller] {key} = {}: must be in [1e-6, 1e6] 1/s", short(value));
+        }
+    }
+    e.reference().map_err(|x| name_error("reference", x))?;
+    nmp_ilc::samples_per_period(e.reference.period_s, e.simulation.step_s).map_err(|x| name_error("simulation", x))?;
+    if let Some(eq) = setup.equations.as_deref().filter(|eq| eq.plant.inputs.len() > 1) {
+        // A multi-input plant: the equations, the equilibrium and the square design (the learning core runs
+        // one channel; running such a plant needs the multi-channel core).
+        crate::equations::square_controller(eq, e).map_err(|x| {
+            anyhow::anyhow!(
+                "[plant] equations, outputs = [{}], equilibrium_state, equilibrium_input and [controller] \
+                 c0/output_poles, rho: {x:#}",
+                eq.model.outputs.join(", ")
+            )
+        })?;
+        // k_l is a single-input gain: refuse it here (before anything runs) rather than when the law is built.
+        let spec = setup.spec()?;
+        if let Some((_, Some(KeyValue::Real(k)))) = spec.key_values().into_iter().find(|(n, _)| *n == "learning_gain") {
+            bail!(
+                "invalid [controller] learning_gain = {}: it is for single-input plants; this plant has {} inputs \
+                 ({}): give [controller] learning_rate (kappa [1/s]) instead",
+                short(k),
+                eq.plant.inputs.len(),
+                eq.plant.inputs.join(", ")
+            );
+        }
+        return Ok(());
+    }
+    let general = setup.general()?.context("not an equations setup")?;
+    general.validate().map_err(|x| match x {
+        nmp_ilc::Error::InvalidParameter { .. } => name_error("controller", x),
+        nmp_ilc::Error::SampledLoopUnstable { .. } => anyhow::anyhow!(
+            "[simulation] step_s = {} with [controller] rho = {} and the output poles: {x}",
+            short(e.simulation.step_s),
+            short(e.controller.rho)
+        ),
+        other => anyhow::anyhow!(
+            "[plant] equations, output = {:?}, equilibrium_state and [controller] c0/output_poles, rho: {other}",
+            setup.equations.as_ref().map_or(String::new(), |eq| eq.model.outputs.join(", "))
+        ),
+    })?;
+    let spec = setup.spec()?;
+    general.build_law(&spec, setup.initial).map_err(|x| name_error("controller", x))?;
+    Ok(())
+}
+
+/// Sets the tolerance of `--stop-below` (over `[simulation] stop_below_m`).
+pub fn set_stop_below(setup: &mut Setup, tolerance: Option<f64>) -> Result<()> {
+    if let Some(t) = tolerance {
+        if !(t.is_finite() && t > 0.0) {
+            bail!("invalid --stop-below {}: must be finite and > 0", short(t));
+        }
+        setup.experiment.simulation.stop_below_m = Some(t);
+    }
+    Ok(())
+}
+
+/// Values that are valid but unlikely to do what the user wants, as warning lines.
+pub fn warnings(setup: &Setup) -> Vec<String> {
+    let e = &setup.experiment;
+    let mut w = Vec::new();
+    if let Some(eq) = setup.equations.as_deref() {
+        w.extend(crate::equations::warnings(eq));
+        if let Ok(Some(g)) = setup.general()
+            && let Ok(c) = g.controller()
+        {
+            let d = c.design();
+            let bound = -2.0 * d.rho() / d.b0();
+            let (lo, hi) = if bound < 0.0 { (bound, 0.0) } else { (0.0, bound) };
+            let k_l = e.controller.learning_gain;
+            let kappa = match setup.keys.get("learning_rate") {
+                Some(KeyValue::Real(k)) => Some(*k),
+                _ => None,
+            };
+            if let Some(kappa) = kappa {
+                if matches!(setup.law, "paper") && !(-2.0 * d.rho() < kappa && kappa < 0.0) {
+                    w.push(format!(
+                        "[controller] learning_rate = {} is outside (-2 rho, 0) = ({}, 0), where the paper law \
+                         contracts every harmonic of every output of the nominal model: expect divergence",
+                        short(kappa),
+                        approx(-2.0 * d.rho())
+                    ));
+                }
+            } else if matches!(setup.law, "paper") && !(lo < k_l && k_l < hi) {
+                w.push(format!(
+                    "[controller] learning_gain = {} is outside ({}, {}) = -2 rho / b0 .. 0 (b0 = {}), where (24) \
+                     contracts every harmonic of the nominal model: expect divergence",
+                    short(k_l),
+                    approx(lo),
+                    approx(hi),
+                    approx(d.b0())
+                ));
+            }
+            let slowest = d.slowest_pole_rate();
+            let wait_s = e.controller.wait_periods as f64 * e.reference.period_s;
+            if wait_s < 5.0 / slowest {
+                w.push(format!(
+                    "[controller] wait_periods x period_s = {} s is shorter than 5 time constants of the slowest \
+                     closed-loop pole ({} 1/s: {} s): the recorded period may not be the steady state",
+                    short(wait_s),
+                    approx(slowest),
+                    approx(5.0 / slowest)
+                ));
+            }
+        }
+        return w;
+    }
+    if let Ok(d) = e.design() {
+        let bound = -2.0 * d.rho() / d.b0();
+        let k_l = e.controller.learning_gain;
+        if matches!(setup.law, "paper") && !(bound < k_l && k_l < 0.0) {
+            w.push(format!(
+                "[controller] learning_gain = {} is outside ({}, 0), where (24) contracts every harmonic of the \
+                 nominal model: expect divergence",
+                short(k_l),
+                approx(bound)
+            ));
+        }
+        let slowest = d.q1().min(d.rho()).min(e.controller.c0);
+        let wait_s = e.controller.wait_periods as f64 * e.reference.period_s;
+        if wait_s < 5.0 / slowest {
+            w.push(format!(
+                "[controller] wait_periods x period_s = {} s is shorter than 5 time constants of the slowest \
+                 closed-loop mode ({} s): the recorded period may not be the steady state",
+                short(wait_s),
+                approx(5.0 / slowest)
+            ));
+        }
+    }
+    let (a, f, t) = (e.plant.disturbance_amplitude_n, e.plant.disturbance_frequency_hz, e.reference.period_s);
+    if a > 0.0 && ((f * t) - (f * t).round()).abs() > 1e-9 * (f * t).max(1.0) {
+        w.push(format!(
+            "[plant] disturbance_frequency_hz = {}: f T = {} is not a whole number, so d(t) is not T-periodic and \
+             learning cannot cancel it exactly",
+            short(f),
+            short(f * t)
+        ));
+    }
+    if e.reference.shape != ReferenceShape::Sine && e.reference.transition_s < 10.0 * e.simulation.step_s {
+        w.push(format!(
+            "[reference] transition_s = {} s spans fewer than 10 steps of {} s: the reference is barely resolved",
+            short(e.reference.transition_s),
+            short(e.simulation.step_s)
+        ));
+    }
+    w
+}

@@ -1,0 +1,252 @@
+//! What a run reports, for every front end: summary.json's types ([`Summary`], [`DesignSummary`]), the
+//! columns of iterations.csv ([`ITERATION_COLUMNS`], [`iteration_row`]), and the setup's names, units and
+//! reference series for the histories and figures.
+
+use anyhow::{Context, Result};
+use nmp_ilc::{IterationMetrics, RunReport};
+use serde::Serialize;
+
+use crate::config::Setup;
+use crate::history::{PlantLabels, ReferenceSeries};
+
+/// A float in CSV: shortest round-trip representation.
+pub fn num(x: f64) -> String {
+    format!("{x:e}")
+}
+
+/// The columns of `iterations.csv`, shared with the robustness and compare tables.
+pub const ITERATION_COLUMNS: [&str; 9] = [
+    "iteration",
+    "xe_rms_m",
+    "ye_rms",
+    "xe_max_m",
+    "theta_max_rad",
+    "u_max_n",
+    "v_rms_n",
+    "psi_rms",
+    "saturated_fraction",
+];
+
+/// The values of one row of [`ITERATION_COLUMNS`].
+pub fn iteration_row(m: &IterationMetrics) -> Vec<String> {
+    vec![
+        m.iteration.to_string(),
+        num(m.xe_rms_m),
+        num(m.ye_rms),
+        num(m.xe_max_m),
+        num(m.theta_max_rad),
+        num(m.u_max_n),
+        num(m.v_rms_n),
+        num(m.psi_rms),
+        num(m.saturated_fraction),
+    ]
+}
+
+/// `summary.json` of a run.
+#[derive(Debug, Serialize)]
+pub struct Summary {
+    pub preset: String,
+    pub law: String,
+    pub iterations: usize,
+    pub iterations_requested: usize,
+    pub final_xe_rms_m: Option<f64>,
+    pub final_ye_rms: Option<f64>,
+    /// The last iteration's fraction of samples whose demanded |u| exceeded `[rig] input_limit` (0 without).
+    pub final_saturated_fraction: Option<f64>,
+    pub min_xe_rms_m: Option<f64>,
+    pub min_iteration: Option<usize>,
+    pub diverged: bool,
+    pub reason: Option<String>,
+    /// Why learning stopped: `budget`, `converged`, `left-design-region`, `plant-failed`, `diverged`,
+    /// `law-failed`, `requested`.
+    pub stop_reason: Option<&'static str>,
+    pub stopped_iteration: Option<usize>,
+    /// Whether the run stopped early because ||x_e||_T fell below `stop_below_m` (not an error).
+    pub converged: bool,
+    pub converged_iteration: Option<usize>,
+    #[serde(rename = "first_iteration_below_1e-3")]
+    pub first_below_1e3: Option<usize>,
+    #[serde(rename = "first_iteration_below_1e-4")]
+    pub first_below_1e4: Option<usize>,
+    #[serde(rename = "first_iteration_below_1e-5")]
+    pub first_below_1e5: Option<usize>,
+    pub compute_s: f64,
+    pub design: DesignSummary,
+}
+
+/// The design's numbers, for the record. The cart-pole keeps its fields (q1, K on the normal-form state x,
+/// s1_bar, p1_bar); every plant gets the general ones (zeros, K on the plant state z, b0, rho).
+#[derive(Debug, Serialize, Default)]
+pub struct DesignSummary {
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub q1_rad_s: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub b0_per_kg: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub feedback_gain_k: Option<Vec<f64>>,
+    pub closed_loop_eigenvalues_re: Vec<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub s1_bar: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub p1_bar: Option<f64>,
+    /// b0 = C_y B, the input gain of y [output unit / (s^(r) input unit)].
+    pub b0: f64,
+    /// rho [1/s].
+    pub rho: f64,
+    /// Relative degree r of the tracked output.
+    pub relative_degree: usize,
+    /// K on the plant state z (u = u_eq + K (z - z_eq) + v).
+    pub feedback_gain_on_state: Vec<f64>,
+    /// The state names, in the order of K.
+    pub state_names: Vec<String>,
+    /// All zeros of (A, B, C_y) as [re, im].
+    pub zeros: Vec<[f64; 2]>,
+    /// The unstable ones.
+    pub unstable_zeros: Vec<[f64; 2]>,
+    /// The tracked output and units.
+    pub output: String,
+    pub output_unit: String,
+    pub input_unit: String,
+    /// A square plant with m > 1 inputs: the decoupling matrix D = C_y B (rows: outputs), the relative
+    /// degree of each output, K (m x n, row j the feedback of input j), and the names.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub decoupling_matrix: Option<Vec<Vec<f64>>>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub relative_degrees: Option<Vec<usize>>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub feedback_gain_matrix: Option<Vec<Vec<f64>>>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub output_names: Option<Vec<String>>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub input_names: Option<Vec<String>>,
+}
+
+impl Summary {
+    /// From a run's report.
+    pub fn new(
+        preset: &str,
+        law: &str,
+        requested: usize,
+        report: &RunReport,
+        compute_s: f64,
+        design: DesignSummary,
+    ) -> Self {
+        let best = report.best();
+        Self {
+            preset: preset.to_string(),
+            law: law.to_string(),
+            iterations: report.iterations.len(),
+            iterations_requested: requested,
+            final_xe_rms_m: report.final_xe_rms_m(),
+            final_ye_rms: report.iterations.last().map(|m| m.ye_rms),
+            final_saturated_fraction: report.iterations.last().map(|m| m.saturated_fraction),
+            min_xe_rms_m: best.map(|m| m.xe_rms_m),
+            min_iteration: best.map(|m| m.iteration),
+            diverged: report.diverged(),
+            reason: report.stop.as_ref().map(|s| s.error.to_string()),
+            stop_reason: report.reason.as_ref().map(|r| r.name()),
+            stopped_iteration: report.stop.as_ref().map(|s| s.iteration),
+            converged: report.converged.is_some(),
+            converged_iteration: report.converged.map(|c| c.iteration),
+            first_below_1e3: report.first_iteration_below(1e-3),
+            first_below_1e4: report.first_iteration_below(1e-4),
+            first_below_1e5: report.first_iteration_below(1e-5),
+            compute_s,
+            design,
+        }
+    }
+}
+
+pub fn design_summary(setup: &Setup) -> Result<DesignSummary> {
+    let e = &setup.experiment;
+    let pair = |z: &num_complex::Complex64| [z.re, z.im];
+    let general = |d: &nmp_ilc::LinearDesign, names: Vec<String>| {
+        let mut poles: Vec<f64> = d.closed_loop_poles().iter().map(|p| p.re).collect();
+        poles.sort_by(f64::total_cmp);
+        DesignSummary {
+            closed_loop_eigenvalues_re: poles,
+            b0: d.b0(),
+            rho: d.rho(),
+            relative_degree: d.relative_degree(),
+            feedback_gain_on_state: d.gain().iter().copied().collect(),
+            state_names: names,
+            zeros: d.zeros().iter().map(pair).collect(),
+            unstable_zeros: d.unstable_zeros().iter().map(pair).collect(),
+            ..DesignSummary::default()
+        }
+    };
+    match setup.general()? {
+        Some(g) => {
+            let c = g.controller()?;
+            let eq = setup.equations.as_deref().context("equations setup")?;
+            let d = c.design();
+            let rows = |m: &nmp_ilc::DMatrix<f64>| -> Vec<Vec<f64>> {
+                m.row_iter().map(|r| r.iter().copied().collect()).collect()
+            };
+            let square = eq.plant.inputs.len() > 1;
+            Ok(DesignSummary {
+                output: eq.plant.outputs.join(", "),
+                output_unit: eq.output_unit.clone(),
+                input_unit: eq.input_unit.clone(),
+                decoupling_matrix: square.then(|| rows(d.decoupling())),
+                relative_degrees: square.then(|| d.relative_degrees().to_vec()),
+                feedback_gain_matrix: square.then(|| rows(d.gains())),
+                output_names: square.then(|| eq.plant.resolved_output_names()),
+                input_names: square.then(|| eq.plant.inputs.clone()),
+                ..general(d, nmp_ilc::SmoothPlant::state_names(&g.model))
+            })
+        }
+        None => {
+            let d = e.design()?;
+            let eig: Vec<f64> = d.closed_loop_eigenvalues()?.iter().map(|l| l.re).collect();
+            let poles = [num_complex::Complex64::new(-e.controller.c0, 0.0)];
+            let c = nmp_ilc::GeneralController::new(e.model, vec![0.0; 4], 0.0, &poles, e.controller.rho)?;
+            let names = nmp_ilc::SmoothPlant::state_names(&e.model);
+            Ok(DesignSummary {
+                q1_rad_s: Some(d.q1()),
+                b0_per_kg: Some(d.b0()),
+                feedback_gain_k: Some(d.gain().iter().copied().collect()),
+                closed_loop_eigenvalues_re: eig,
+                s1_bar: Some(d.s1_bar()),
+                p1_bar: Some(d.p1_bar()),
+                output: "x_c".into(),
+                output_unit: "m".into(),
+                input_unit: "N".into(),
+                ..general(c.design(), names)
+            })
+        }
+    }
+}
+
+/// One period of the reference of every tracked output (`reference`, the common one, for the cart-pole),
+/// sampled at the setup's step: m values per sample for a plant with m tracked outputs.
+pub fn reference_series(
+    setup: &Setup,
+    reference: &nmp_ilc::PeriodicReference,
+    samples: usize,
+) -> Result<ReferenceSeries> {
+    let h = setup.experiment.simulation.step_s;
+    match setup.general()? {
+        Some(g) => Ok(ReferenceSeries::sample_many(&g.references()?, h, samples)),
+        None => Ok(ReferenceSeries::sample(reference, h, samples)),
+    }
+}
+
+/// A general plant's names and units for the CSV headers and figures (None: the cart-pole of eq. (2)).
+pub fn plant_labels(setup: &Setup) -> Option<PlantLabels> {
+    setup.equations.as_deref().map(|eq| PlantLabels {
+        state_names: eq.plant.state_names(),
+        output: eq.plant.outputs.join(", "),
+        output_unit: eq.output_unit.clone(),
+        input_unit: eq.input_unit.clone(),
+        excursion: eq.plant.excursion.join(", "),
+        output_names: if eq.plant.outputs.len() > 1 {
+            eq.plant.resolved_output_names()
+        } else {
+            eq.plant.outputs.clone()
+        },
+        input_names: eq.plant.inputs.clone(),
+        output_units: if eq.output_units.is_empty() { vec![eq.output_unit.clone()] } else { eq.output_units.clone() },
+        input_units: if eq.input_units.is_empty() { vec![eq.input_unit.clone()] } else { eq.input_units.clone() },
+    })
+}
