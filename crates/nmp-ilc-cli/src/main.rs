@@ -11,7 +11,8 @@ use nmp_ilc_cli::{Failure, analyze, campaigns, commands, compare};
 use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
 
 /// Exact asymptotic output tracking of non-minimum-phase systems by iterative learning control with
-/// periodic stable inversion (N. G. Kim, 2022): the inverted pendulum on a cart.
+/// periodic stable inversion (N. G. Kim, 2022): the paper's inverted pendulum on a cart, any plant from its
+/// equations (single-input or square), an external process as the true plant.
 #[derive(Debug, Parser)]
 #[command(name = "nmp-ilc", version, about, long_about = None)]
 struct Cli {
@@ -25,10 +26,11 @@ enum Command {
     Run(commands::RunArgs),
     /// Print a preset as a complete, commented TOML config file to start from.
     Config(commands::ConfigArgs),
-    /// Fig. 9 at every corner: the nominal case and the 8 corners of m_c, m_p, l at +-spread, in parallel.
+    /// Fig. 9 at every corner: the nominal case and the corners of the uncertain parameters at +-spread
+    /// (`[robustness] parameters`; m_c, m_p, l for the cart-pole), in parallel.
     Robustness(campaigns::RobustnessArgs),
-    /// A Monte Carlo campaign over the true m_c, m_p, l (and optionally disturbance and friction), in
-    /// parallel and in shards.
+    /// A Monte Carlo campaign over the true plant's uncertain parameters (m_c, m_p, l for the cart-pole; and
+    /// optionally disturbance and friction), in parallel and in shards.
     Sweep(campaigns::SweepArgs),
     /// Merge the folders of sharded sweeps into one campaign.
     Merge(campaigns::MergeArgs),
@@ -58,24 +60,17 @@ fn main() -> ExitCode {
         Command::Compare(args) => compare::compare(&args),
         Command::Analyze(args) => analyze::analyze(&args),
     };
+    // One exit-code map for every front end (`Failure::exit_code`).
     match result {
         Ok(()) => ExitCode::SUCCESS,
-        Err(Failure::BadInput(e)) => {
-            eprintln!("error: {e:#}");
-            ExitCode::from(2)
-        }
-        Err(Failure::Diverged(msg)) => {
-            eprintln!("stopped: {msg}");
-            ExitCode::from(3)
-        }
-        Err(Failure::PlantFailed(msg)) => {
-            eprintln!("plant failed: {msg}");
-            ExitCode::from(4)
-        }
-        Err(Failure::Interrupted) => ExitCode::from(130),
-        Err(Failure::Other(e)) => {
-            eprintln!("error: {e:#}");
-            ExitCode::from(1)
+        Err(failure) => {
+            match &failure {
+                Failure::Interrupted => {}
+                Failure::Diverged(msg) => eprintln!("stopped: {msg}"),
+                Failure::PlantFailed(msg) => eprintln!("plant failed: {msg}"),
+                Failure::BadInput(_) | Failure::Other(_) => eprintln!("error: {failure}"),
+            }
+            ExitCode::from(failure.exit_code())
         }
     }
 }

@@ -3,6 +3,7 @@
 //! 1 ms, no records, no learning) and a frozen copy of today's paper path (`frozen_paper`, 30 iterations),
 //! checked against the committed `crates/nmp-ilc-cli/tests/data/frozen/run/paper-iterations.csv` before
 //! it is timed.
+//! The third function times the paper on the one stack (the general path) against both.
 //! `cargo bench -p nmp-ilc --bench baseline`
 use std::hint::black_box;
 
@@ -154,6 +155,19 @@ fn baseline(c: &mut Criterion) {
     });
     group.bench_function("frozen paper path (30 iterations)", |b| {
         b.iter(|| black_box(frozen_paper::run().final_xe_rms_m()))
+    });
+    // The paper on the one stack: the general path with the nominal cart-pole in the paper's coordinates
+    // (tests/one_stack.rs holds its results to the frozen ones).
+    let sigma = nmp_ilc::CartPoleParameters::PAPER;
+    let plant = nmp_ilc::CartPole::new(sigma, nmp_ilc::InputDisturbance::NONE, nmp_ilc::Friction::NONE).expect("valid");
+    let model = nmp_ilc::CartPoleModel::new(sigma, frozen_paper::C0).expect("valid");
+    let general = nmp_ilc::GeneralExperiment::paper_with(plant, model, frozen_paper::INITIAL_STATE.to_vec());
+    let (law, zero) = (nmp_ilc::LawSpec::default(), nmp_ilc::InitialFeedforward::Zero);
+    group.bench_function("paper on the general path (30 iterations)", |b| {
+        b.iter(|| {
+            let report = general.run_with_law(&law, zero, &mut nmp_ilc::NoObserver).expect("valid");
+            black_box(report.final_xe_rms_m())
+        })
     });
     group.finish();
 }

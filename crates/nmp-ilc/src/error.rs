@@ -229,8 +229,12 @@ pub enum Error {
         /// The entry.
         value: f64,
     },
-    /// The linear design handles one input so far.
-    #[error("B has {inputs} columns: only single-input plants (one column) are supported so far")]
+    /// A single-input entry point (`LinearDesign::new`, the single-output normal form) was given a B with
+    /// more columns: square plants (m inputs, m tracked outputs) go through `LinearDesign::square`.
+    #[error(
+        "B has {inputs} columns where this single-input design takes one: a plant with m inputs and m tracked \
+         outputs is designed by the square design (LinearDesign::square, GeneralController::square)"
+    )]
     UnsupportedInputCount {
         /// Columns of B.
         inputs: usize,

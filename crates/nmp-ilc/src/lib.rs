@@ -19,7 +19,8 @@
 //! - [`experiment`]: the paper's experiments as data;
 //! - [`linear`]: the closed-form design for any controllable square linearization, m inputs and m outputs
 //!   (normal form, decoupling matrix, feedback, vector stable inversion, sampled learning map);
-//! - [`system`]: any single-input plant from its equations (a Rust trait or the text format of [`expr`]),
+//! - [`system`]: any plant from its equations, single-input or square (m inputs, m tracked outputs; a Rust
+//!   trait or the text format of [`expr`]),
 //!   exact linearization and Lie derivatives, the general controller, closed loop and experiment;
 //! - [`scalar`], [`expr`]: the scalar types (f64, Taylor jets) and the expression compiler behind them.
 //!
@@ -98,6 +99,6 @@ pub use simulation::{
     rk4_step, samples_per_period,
 };
 pub use system::{
-    EquationsForm, EquationsPlant, EquationsSpec, GeneralClosedLoop, GeneralController, GeneralExperiment,
-    Linearization, OutputDerivatives, SmoothPlant, Workspace, linearize, linearize_at,
+    CartPoleModel, EquationsForm, EquationsPlant, EquationsSpec, GeneralClosedLoop, GeneralController,
+    GeneralExperiment, Linearization, OutputDerivatives, SmoothPlant, Workspace, linearize, linearize_at,
 };

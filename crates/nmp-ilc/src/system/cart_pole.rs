@@ -3,7 +3,10 @@
 
 use super::{SmoothPlant, Workspace};
 use crate::error::Result;
-use crate::plant::{CartPole, CartPoleParameters};
+use crate::normal_form::CartPoleNormalForm;
+use nalgebra::SVector;
+
+use crate::plant::{CartPole, CartPoleParameters, CoulombMode, switched_coulomb_step};
 use crate::scalar::Scalar;
 
 /// Eq. (2) with the total horizontal force `force` on the cart, generic over the scalar.
@@ -90,6 +93,108 @@ impl SmoothPlant for CartPole {
 
     fn rate_pairs(&self) -> &[(usize, usize)] {
         &RATE_PAIRS
+    }
+
+    /// Exact Coulomb friction (`FrictionModel::Switched`): the switched system of [`switched_coulomb_step`],
+    /// as the paper's own simulation integrates it; the vector field (sgn at the RK4 stages) otherwise.
+    fn switched_step(&self, t_s: f64, z: &mut [f64], u: &[f64], step_s: f64, contact: &mut CoulombMode) -> bool {
+        if !self.friction().is_switched() || z.len() != 4 || u.len() != 1 {
+            return false;
+        }
+        let next = switched_coulomb_step(self, t_s, &SVector::<f64, 4>::from_column_slice(z), u[0], step_s, contact);
+        z.copy_from_slice(next.state.as_slice());
+        true
+    }
+}
+
+/// The cart-pole of eq. (2) as the controller's nominal model in the paper's coordinates: the state feedback
+/// is linear in `x = xTz(z) = xTw wTz(z)` of (5) for the output pole `-c0`
+/// ([`SmoothPlant::feedback_coordinates`]), which makes the general controller's feedback the paper's (15):
+/// `u = K_phi xTz(z) + v` with `K_phi = K_z DxTz(0)^-1 = K` of (15) to rounding.
+///
+/// ```
+/// use nmp_ilc::{CartPoleModel, CartPoleParameters, GeneralController};
+/// use num_complex::Complex64;
+/// let model = CartPoleModel::new(CartPoleParameters::PAPER, 10.0)?;
+/// let c = GeneralController::new(model, vec![0.0; 4], 0.0, &[Complex64::new(-10.0, 0.0)], 10.0)?;
+/// // K on x of (15), as printed in the README: [-42.11, 244.02, -0.269, 35.16].
+/// assert!((c.gain()[0] + 42.109).abs() < 1e-3 && (c.gain()[3] - 35.155).abs() < 1e-3);
+/// # Ok::<(), nmp_ilc::Error>(())
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CartPoleModel {
+    normal_form: CartPoleNormalForm,
+}
+
+impl CartPoleModel {
+    /// The nominal cart-pole with the feedback coordinates of the output pole `-c0` [1/s].
+    ///
+    /// # Errors
+    /// As [`CartPoleNormalForm::new`] (c0 = q1 makes xTw singular).
+    pub fn new(parameters: CartPoleParameters, c0: f64) -> Result<Self> {
+        Ok(Self { normal_form: CartPoleNormalForm::new(parameters, c0)? })
+    }
+
+    /// The nominal parameters.
+    pub fn parameters(&self) -> &CartPoleParameters {
+        self.normal_form.parameters()
+    }
+
+    /// The closed-form normal form (5)-(8) of these coordinates.
+    pub fn normal_form(&self) -> &CartPoleNormalForm {
+        &self.normal_form
+    }
+}
+
+impl SmoothPlant for CartPoleModel {
+    fn state_dim(&self) -> usize {
+        4
+    }
+
+    fn state_names(&self) -> Vec<String> {
+        NAMES.iter().map(|s| s.to_string()).collect()
+    }
+
+    fn vector_field<S: Scalar>(&self, _t_s: f64, z: &[S], u: &[S], dz: &mut [S], _ws: &mut Workspace<S>) -> Result<()> {
+        eq2(self.parameters(), z, u[0], dz);
+        Ok(())
+    }
+
+    fn tracked_output<S: Scalar>(&self, _index: usize, z: &[S], _ws: &mut Workspace<S>) -> S {
+        z[0]
+    }
+
+    fn excursion(&self, z: &[f64], _ws: &mut Workspace<f64>) -> f64 {
+        z[2].abs()
+    }
+
+    fn excursion_name(&self) -> String {
+        "theta [rad]".to_string()
+    }
+
+    fn rate_pairs(&self) -> &[(usize, usize)] {
+        &RATE_PAIRS
+    }
+
+    fn has_feedback_coordinates(&self) -> bool {
+        true
+    }
+
+    /// `x = xTw wTz(z)` of (5) with `wTz(z) = [c0 x_c + x_c', x_c, theta, x_c' cos(theta) + l theta']`, in the
+    /// order of operations of [`CartPoleNormalForm::to_normal`](crate::NormalForm::to_normal) (the matrix
+    /// product column by column). The equilibrium is the origin (z_eq is not used).
+    fn feedback_coordinates<S: Scalar>(&self, z: &[S], _z_eq: &[f64], out: &mut [S]) {
+        let nf = &self.normal_form;
+        let (c0, l) = (S::constant(nf.c0()), S::constant(self.parameters().pendulum_length_m));
+        let w = [c0 * z[0] + z[1], z[0], z[2], z[1] * z[2].cos() + l * z[3]];
+        let m = nf.x_t_w();
+        for (i, o) in out.iter_mut().enumerate().take(4) {
+            let mut acc = S::constant(m[(i, 0)]) * w[0];
+            for (j, &wj) in w.iter().enumerate().skip(1) {
+                acc += S::constant(m[(i, j)]) * wj;
+            }
+            *o = acc;
+        }
     }
 }
 

@@ -3,6 +3,7 @@
 
 use super::{GeneralController, SmoothPlant, Workspace};
 use crate::error::{Error, Result, positive};
+use crate::plant::CoulombMode;
 use crate::reference::PeriodicReference;
 use crate::sampled::{Sample, SampledController, SampledPlant, check_region};
 use crate::simulation::{PeriodRecord, RepetitiveProcess, SimulationSettings, run_sampled_period, samples_per_period};
@@ -183,6 +184,8 @@ pub struct SimulatedSmoothPlant<P> {
     stages: [Vec<f64>; 4],
     trial: Vec<f64>,
     workspace: Workspace<f64>,
+    /// The discrete mode of the plant's Coulomb contact ([`SmoothPlant::switched_step`]).
+    contact: CoulombMode,
 }
 
 impl<P: SmoothPlant> SimulatedSmoothPlant<P> {
@@ -211,6 +214,7 @@ impl<P: SmoothPlant> SimulatedSmoothPlant<P> {
             stages: [vec![0.0; dim], vec![0.0; dim], vec![0.0; dim], vec![0.0; dim]],
             trial: vec![0.0; dim],
             workspace: Workspace::default(),
+            contact: CoulombMode::Undecided,
         })
     }
 
@@ -226,24 +230,25 @@ impl<P: SmoothPlant> SimulatedSmoothPlant<P> {
 
     /// One RK4 step of the true plant from `t_s` over `h` with `u` held.
     fn rk4_step(&mut self, t_s: f64, u: &[f64], h: f64) -> Result<()> {
-        let n = self.state.len();
         let [k1, k2, k3, k4] = &mut self.stages;
         let (plant, ws, z, trial) = (&self.plant, &mut self.workspace, &mut self.state, &mut self.trial);
+        // The stages in the arithmetic of `crate::simulation::rk4_step`: z + (h/2) k, z + h k, then
+        // z + h/6 (k1 + 2 (k2 + k3) + k4); iterators instead of indices (no bounds checks).
+        let stage = |trial: &mut [f64], z: &[f64], k: &[f64], scale: f64| {
+            for ((t, &zi), &ki) in trial.iter_mut().zip(z).zip(k) {
+                *t = zi + scale * ki;
+            }
+        };
         plant.vector_field(t_s, z, u, k1, ws)?;
-        for i in 0..n {
-            trial[i] = z[i] + 0.5 * h * k1[i];
-        }
+        stage(trial, z, k1, 0.5 * h);
         plant.vector_field(t_s + 0.5 * h, trial, u, k2, ws)?;
-        for i in 0..n {
-            trial[i] = z[i] + 0.5 * h * k2[i];
-        }
+        stage(trial, z, k2, 0.5 * h);
         plant.vector_field(t_s + 0.5 * h, trial, u, k3, ws)?;
-        for i in 0..n {
-            trial[i] = z[i] + h * k3[i];
-        }
+        stage(trial, z, k3, h);
         plant.vector_field(t_s + h, trial, u, k4, ws)?;
-        for i in 0..n {
-            z[i] += h / 6.0 * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i]);
+        let sixth = h / 6.0;
+        for ((zi, (&a, &b)), (&c, &d)) in z.iter_mut().zip(k1.iter().zip(k2.iter())).zip(k3.iter().zip(k4.iter())) {
+            *zi += sixth * (a + 2.0 * (b + c) + d);
         }
         Ok(())
     }
@@ -266,7 +271,10 @@ impl<P: SmoothPlant> SampledPlant for SimulatedSmoothPlant<P> {
         }
         let h = self.step_s / self.substeps as f64;
         for j in 0..self.substeps {
-            self.rk4_step(t + j as f64 * h, u, h).map_err(|e| e.at_time(t))?;
+            let tj = t + j as f64 * h;
+            if !self.plant.switched_step(tj, &mut self.state, u, h, &mut self.contact) {
+                self.rk4_step(tj, u, h).map_err(|e| e.at_time(t))?;
+            }
         }
         Ok(())
     }

@@ -9,6 +9,7 @@ use num_complex::Complex64;
 use super::{Linearization, OutputDerivatives, SmoothPlant, linearize};
 use crate::error::{Error, Result};
 use crate::linear::{DesignSpec, LinearDesign, SquareDesignSpec};
+use crate::scalar::Jet;
 
 /// The controller side of a general plant: the nominal model, its equilibrium, its linearization and
 /// design, and what the loop evaluates at every sample (the control and the redefined outputs).
@@ -30,6 +31,10 @@ pub struct GeneralController<M> {
     coefficients: Vec<Vec<f64>>,
     derivatives: OutputDerivatives,
     decoupling: Vec<f64>,
+    /// Whether the feedback is linear in the model's feedback coordinates phi(z) (else in z - z_eq).
+    feedback_coordinates: bool,
+    /// phi(z) of the current sample.
+    phi: Vec<f64>,
 }
 
 impl<M: SmoothPlant> GeneralController<M> {
@@ -51,7 +56,7 @@ impl<M: SmoothPlant> GeneralController<M> {
         let linearization = linearize(&model, &equilibrium_state, &[equilibrium_input])?;
         let spec = DesignSpec { output_poles: output_poles.to_vec(), rho };
         let design = LinearDesign::new(&linearization.a, &linearization.b, &linearization.c_p, &spec)?;
-        Ok(Self::with_design(model, equilibrium_state, vec![equilibrium_input], linearization, design))
+        Self::with_design(model, equilibrium_state, vec![equilibrium_input], linearization, design)
     }
 
     /// The square controller (m inputs, m tracked outputs): linearizes `model` at
@@ -81,7 +86,7 @@ impl<M: SmoothPlant> GeneralController<M> {
         let linearization = linearize(&model, &equilibrium_state, &equilibrium_input)?;
         let spec = SquareDesignSpec { output_poles: output_poles.to_vec(), rho };
         let design = LinearDesign::square(&linearization.a, &linearization.b, &linearization.c_p, &spec)?;
-        Ok(Self::with_design(model, equilibrium_state, equilibrium_input, linearization, design))
+        Self::with_design(model, equilibrium_state, equilibrium_input, linearization, design)
     }
 
     fn with_design(
@@ -90,8 +95,15 @@ impl<M: SmoothPlant> GeneralController<M> {
         equilibrium_input: Vec<f64>,
         linearization: Linearization,
         design: LinearDesign,
-    ) -> Self {
-        let k = design.gains();
+    ) -> Result<Self> {
+        let feedback_coordinates = model.has_feedback_coordinates();
+        // K_phi = K_z Dphi(z_eq)^-1: the same linearization at z_eq in the plant's feedback coordinates.
+        let k = if feedback_coordinates {
+            design.gains() * feedback_coordinates_inverse_jacobian(&model, &equilibrium_state)?
+        } else {
+            design.gains().clone()
+        };
+        let k = &k;
         let gain: Vec<f64> = (0..k.nrows()).flat_map(|i| (0..k.ncols()).map(move |j| k[(i, j)])).collect();
         let coefficients: Vec<Vec<f64>> = design
             .output_coefficient_lists()
@@ -107,7 +119,8 @@ impl<M: SmoothPlant> GeneralController<M> {
         let equilibrium_output =
             (0..model.output_dim()).map(|o| model.tracked_output(o, &equilibrium_state, &mut ws)).collect();
         let m = equilibrium_input.len();
-        Self {
+        let n = equilibrium_state.len();
+        Ok(Self {
             model,
             equilibrium_state,
             equilibrium_input,
@@ -119,7 +132,9 @@ impl<M: SmoothPlant> GeneralController<M> {
             coefficients,
             derivatives: OutputDerivatives::default(),
             decoupling: vec![0.0; m * m],
-        }
+            feedback_coordinates,
+            phi: vec![0.0; n],
+        })
     }
 
     /// The nominal model.
@@ -172,20 +187,34 @@ impl<M: SmoothPlant> GeneralController<M> {
         &self.coefficients[output]
     }
 
-    /// K on z (deviations from z_eq), row-major m x n (input units per state unit).
+    /// The feedback gain as [`GeneralController::control`] applies it, row-major m x n: K_z on z - z_eq, or
+    /// K_phi = K_z Dphi(z_eq)^-1 on the model's feedback coordinates phi(z). K_z itself is
+    /// [`GeneralController::gains`].
     pub fn gain(&self) -> &[f64] {
         &self.gain
     }
 
-    /// K as a matrix (m x n).
+    /// K_z as a matrix (m x n), on z - z_eq: the design's gain.
     pub fn gains(&self) -> &DMatrix<f64> {
         self.design.gains()
     }
 
-    /// `u = u_eq + K (z - z_eq) + v` into `u` (m values; `v` m values).
+    /// `u = u_eq + K (z - z_eq) + v` into `u` (m values; `v` m values), or `u = u_eq + K_phi phi(z) + v` when
+    /// the model has feedback coordinates ([`SmoothPlant::feedback_coordinates`]).
     #[inline]
-    pub fn control(&self, z: &[f64], v: &[f64], u: &mut [f64]) {
+    pub fn control(&mut self, z: &[f64], v: &[f64], u: &mut [f64]) {
         let n = self.equilibrium_state.len();
+        if self.feedback_coordinates {
+            self.model.feedback_coordinates(z, &self.equilibrium_state, &mut self.phi);
+            for (i, ((ui, vi), ue)) in u.iter_mut().zip(v).zip(&self.equilibrium_input).enumerate() {
+                let mut acc = ue + vi;
+                for (k, p) in self.gain[i * n..(i + 1) * n].iter().zip(&self.phi) {
+                    acc += k * p;
+                }
+                *ui = acc;
+            }
+            return;
+        }
         for (i, ((ui, vi), ue)) in u.iter_mut().zip(v).zip(&self.equilibrium_input).enumerate() {
             let mut acc = ue + vi;
             for ((k, zi), ze) in self.gain[i * n..(i + 1) * n].iter().zip(z).zip(&self.equilibrium_state) {
@@ -257,6 +286,42 @@ impl<M: SmoothPlant> GeneralController<M> {
     }
 }
 
+/// `Dphi(z_eq)^-1` of the model's feedback coordinates, exactly (one jet per state); refuses a phi that does
+/// not vanish at z_eq or whose Jacobian there is singular.
+fn feedback_coordinates_inverse_jacobian<M: SmoothPlant>(model: &M, z_eq: &[f64]) -> Result<DMatrix<f64>> {
+    let n = z_eq.len();
+    let mut z: Vec<Jet> = z_eq.iter().map(|&v| Jet::constant(v)).collect();
+    let mut phi = vec![Jet::constant(0.0); n];
+    let mut jacobian = DMatrix::zeros(n, n);
+    for j in 0..n {
+        z[j] = Jet::variable(z_eq[j], 1);
+        model.feedback_coordinates(&z, z_eq, &mut phi);
+        for i in 0..n {
+            jacobian[(i, j)] = phi[i].coefficient(1);
+        }
+        z[j] = Jet::constant(z_eq[j]);
+    }
+    model.feedback_coordinates(&z, z_eq, &mut phi);
+    let scale = jacobian.norm().max(1.0) * z_eq.iter().fold(1.0_f64, |a, v| a.max(v.abs()));
+    let off = |x: f64| x.is_nan() || x.abs() > 1e-12 * scale;
+    if let Some(i) = (0..n).find(|&i| off(phi[i].coefficient(0))) {
+        return Err(Error::InvalidParameter {
+            name: "feedback_coordinates",
+            value: phi[i].coefficient(0),
+            requirement: "phi(z_eq) must be 0: the feedback coordinates vanish at the equilibrium",
+        });
+    }
+    let singular = jacobian.clone().singular_values();
+    let rcond = singular.min() / singular.max();
+    jacobian.try_inverse().filter(|inv| inv.iter().all(|x| x.is_finite()) && rcond > 1e-12).ok_or(
+        Error::InvalidParameter {
+            name: "feedback_coordinates",
+            value: rcond,
+            requirement: "Dphi(z_eq) must be regular (reciprocal condition number above 1e-12)",
+        },
+    )
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -289,5 +354,67 @@ mod tests {
             GeneralController::square(diagonal(m), vec![0.0; m], vec![0.0; m], &vec![vec![]; m], 2.0).unwrap_err();
         assert!(matches!(err, Error::TooManyInputs { inputs: 9, max: 8 }), "{err}");
         assert!(err.to_string().contains("9 inputs") && err.to_string().contains("at most 8"), "{err}");
+    }
+
+    /// `x' = -x + u`, output x, with feedback coordinates `phi(x) = a (x - x_eq) + b (x - x_eq)^2 + c`.
+    #[derive(Debug, Clone)]
+    struct Curved {
+        a: f64,
+        b: f64,
+        c: f64,
+    }
+
+    impl SmoothPlant for Curved {
+        fn state_dim(&self) -> usize {
+            1
+        }
+        fn state_names(&self) -> Vec<String> {
+            vec!["x".into()]
+        }
+        fn vector_field<S: Scalar>(
+            &self,
+            _t: f64,
+            z: &[S],
+            u: &[S],
+            dz: &mut [S],
+            _w: &mut Workspace<S>,
+        ) -> Result<()> {
+            dz[0] = -z[0] + u[0];
+            Ok(())
+        }
+        fn tracked_output<S: Scalar>(&self, _i: usize, z: &[S], _w: &mut Workspace<S>) -> S {
+            z[0]
+        }
+        fn has_feedback_coordinates(&self) -> bool {
+            true
+        }
+        fn feedback_coordinates<S: Scalar>(&self, z: &[S], z_eq: &[f64], out: &mut [S]) {
+            let d = z[0] - S::constant(z_eq[0]);
+            out[0] = S::constant(self.a) * d + S::constant(self.b) * d * d + S::constant(self.c);
+        }
+    }
+
+    use crate::scalar::Scalar;
+    use crate::system::Workspace;
+
+    /// K_phi = K_z / phi'(x_eq), so that the feedback's linearization is the design's; the control is linear
+    /// in phi; a phi that does not vanish at the equilibrium or whose Jacobian is singular is refused.
+    #[test]
+    fn feedback_coordinates_keep_the_designs_linearization_and_bad_ones_are_refused() {
+        let poles: [num_complex::Complex64; 0] = [];
+        let model = Curved { a: 2.0, b: 0.5, c: 0.0 };
+        let mut c = GeneralController::new(model, vec![0.3], 0.3, &poles, 4.0).unwrap();
+        let k_z = c.gains()[(0, 0)];
+        assert!((c.gain()[0] - k_z / 2.0).abs() <= 1e-15 * k_z.abs(), "{} vs {k_z}", c.gain()[0]);
+        let mut u = [0.0];
+        c.control(&[0.3 + 0.1], &[0.25], &mut u);
+        let phi = 2.0 * 0.1 + 0.5 * 0.1 * 0.1;
+        assert!((u[0] - (0.3 + 0.25 + k_z / 2.0 * phi)).abs() <= 1e-14, "{}", u[0]);
+        let offset = GeneralController::new(Curved { a: 2.0, b: 0.5, c: 1e-3 }, vec![0.3], 0.3, &poles, 4.0);
+        let err = offset.unwrap_err().to_string();
+        assert!(err.contains("feedback_coordinates") && err.contains("phi(z_eq) must be 0"), "{err}");
+        let flat = GeneralController::new(Curved { a: 0.0, b: 0.5, c: 0.0 }, vec![0.3], 0.3, &poles, 4.0);
+        let err = flat.unwrap_err().to_string();
+        assert!(err.contains("Dphi(z_eq) must be regular"), "{err}");
     }
 }

@@ -14,7 +14,8 @@
 //! - [`OutputDerivatives`]: `p_o, p_o', .., p_o^(K)` of every output at a state, exactly, and the decoupling
 //!   matrix `D(z)_ij = L_(g_j) L_f^(r_i-1) h_i` (the input gain `L_g L_f^(r-1) h` for one input);
 //! - [`GeneralController`]: the general design of [`crate::linear`] applied to the nonlinear plant:
-//!   `u = u_eq + K (z - z_eq) + v`, `e_y = y(z) - y_d`;
+//!   `u = u_eq + K (z - z_eq) + v` (or `u = u_eq + K_phi phi(z) + v` in the plant's feedback coordinates,
+//!   [`SmoothPlant::feedback_coordinates`]), `e_y = y(z) - y_d`;
 //! - [`GeneralClosedLoop`]: the true plant under that controller, RK4 with the input held between samples;
 //! - [`GeneralExperiment`]: a whole learning run on any plant, as data.
 
@@ -24,6 +25,7 @@ mod controller;
 mod equations;
 mod experiment;
 
+pub use cart_pole::CartPoleModel;
 pub use closed_loop::{GeneralClosedLoop, SampledGeneralFeedback, SimulatedSmoothPlant};
 pub use controller::GeneralController;
 pub use equations::{EquationsForm, EquationsPlant, EquationsSpec};
@@ -121,6 +123,41 @@ pub trait SmoothPlant: Clone + Send + Sync {
     /// default): no such structure is assumed.
     fn rate_pairs(&self) -> &[(usize, usize)] {
         &[]
+    }
+
+    /// The event hook of the simulated true plant: one integration step of `step_s` from `(t_s, z)` with the
+    /// input `u` held, for a plant that is not one smooth vector field over the step (exact Coulomb friction
+    /// integrated as the switched system, [`crate::plant::switched_coulomb_step`]: every stick/slip switch
+    /// located within the step); `contact` carries the contact's discrete mode from one step to the next.
+    /// Returns false for a smooth plant (the default), which the simulation integrates by RK4 of
+    /// [`SmoothPlant::vector_field`]; only the true plant's simulation calls it (the design and the laws use
+    /// the vector field).
+    fn switched_step(
+        &self,
+        _t_s: f64,
+        _z: &mut [f64],
+        _u: &[f64],
+        _step_s: f64,
+        _contact: &mut crate::plant::CoulombMode,
+    ) -> bool {
+        false
+    }
+
+    /// Whether the plant supplies its own feedback coordinates ([`SmoothPlant::feedback_coordinates`]); when
+    /// false (the default) the state feedback is linear in `z - z_eq`.
+    fn has_feedback_coordinates(&self) -> bool {
+        false
+    }
+
+    /// The coordinates `phi(z)` the state feedback is linear in: `u = u_eq + K_phi phi(z) + v` with
+    /// `K_phi = K_z Dphi(z_eq)^-1`, so that the feedback's linearization at the equilibrium is the design's
+    /// `K_z (z - z_eq)` whatever phi is. `phi(z_eq) = 0` and `Dphi(z_eq)` regular are required (checked when
+    /// the controller is built). Default: `z - z_eq`. The cart-pole model supplies `xTz` of (5), which makes
+    /// the feedback the paper's (15) exactly.
+    fn feedback_coordinates<S: Scalar>(&self, z: &[S], z_eq: &[f64], out: &mut [S]) {
+        for ((o, &zi), &ze) in out.iter_mut().zip(z).zip(z_eq) {
+            *o = zi - S::constant(ze);
+        }
     }
 }
 
