@@ -1,0 +1,519 @@
+//! Learning laws that work per harmonic of the period T: `harmonic-inverse` (invert the nominal learning map
+//! per harmonic) and `harmonic-newton` (invert a per-harmonic estimate of the true map, learned from the
+//! iterations themselves).
+//!
+//! Signals of one period of N samples are written `x_i = sum_k X_k e^{j w_k t_i}`, `w_k = 2 pi k / T`
+//! (`X_k = DFT(x)_k / N`, `X_{-k} = conj(X_k)` for a real x). Both laws change only the harmonics
+//! `k = 0 ..= max_harmonic` of v (a Q-filter: higher harmonics, where the nominal map is least accurate
+//! and the zero-order hold delays the input by up to half a sample, are left as they are). `k = 0` (the
+//! mean of v) is included: a constant input offset, e.g. from friction or a biased model, is learned like
+//! any other harmonic, and `H(0) = b0 / rho` is well defined.
+
+use std::fmt;
+use std::sync::Arc;
+
+use nalgebra::{DMatrix, Matrix3, Vector2};
+use num_complex::Complex64;
+use rustfft::{Fft, FftPlanner};
+
+use super::{IterationData, LearningContext, basic::check_len};
+use crate::design::StateFeedback;
+use crate::error::{Error, Result, positive};
+use crate::inversion::PeriodicStableInversion;
+
+/// The exact learning map v -> psi of the linearized nominal closed loop as the loop samples it: v held
+/// over each sample period (zero-order hold), e_y sampled, psi by the loop's periodic stable inversion (21).
+///
+/// (23) `H(s) = b0 / (s + rho)` is its continuous-time limit; the sampled map differs from it by the
+/// half-sample delay of the hold, `e^{-j w h / 2}`, and by O((w h)^2). Per harmonic,
+/// `H_h(k) = D(z) C (z I - Phi)^{-1} Gamma`, `z = e^{j w_k h}`, with `(Phi, Gamma)` the zero-order-hold
+/// discretization of the (y, eta_1) block of A_c (16b) (eta_2 does not feed back into y), and `D(z)` the
+/// response of the loop's inversion to a sampled harmonic, computed by running it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SampledLearningMap {
+    phi: nalgebra::Matrix2<f64>,
+    gamma: Vector2<f64>,
+    inversion: PeriodicStableInversion,
+    step_s: f64,
+}
+
+impl SampledLearningMap {
+    /// The sampled map of `design` at sample period `step_s`.
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] (`step_s`) if the step is not > 0.
+    pub fn new<const N: usize>(design: &StateFeedback<N>, step_s: f64) -> Result<Self> {
+        positive("step_s", step_s)?;
+        let a = design.closed_loop();
+        let mut aug = Matrix3::zeros();
+        aug[(0, 0)] = a[(0, 0)];
+        aug[(0, 1)] = a[(0, 1)];
+        aug[(1, 0)] = a[(1, 0)];
+        aug[(1, 1)] = a[(1, 1)];
+        aug[(0, 2)] = design.b0();
+        let e = (aug * step_s).exp();
+        let phi = nalgebra::Matrix2::new(e[(0, 0)], e[(0, 1)], e[(1, 0)], e[(1, 1)]);
+        let gamma = Vector2::new(e[(0, 2)], e[(1, 2)]);
+        Ok(Self { phi, gamma, inversion: design.inversion(), step_s })
+    }
+
+    /// The sample period h it was built for \[s\].
+    pub fn step_s(&self) -> f64 {
+        self.step_s
+    }
+
+    /// `H_h` at harmonic `harmonic` of a period of `samples` samples.
+    ///
+    /// # Errors
+    /// [`Error::InvalidHarmonic`] for `samples < 2` or `harmonic > samples / 2`; [`Error::InvalidParameter`]
+    /// (`samples`) above [`crate::simulation::MAX_SAMPLES_PER_PERIOD`]; as [`PeriodicStableInversion::invert`].
+    pub fn at_harmonic(&self, samples: usize, harmonic: usize) -> Result<Complex64> {
+        if samples < 2 || harmonic > samples / 2 {
+            return Err(Error::InvalidHarmonic { samples, harmonic });
+        }
+        if samples > crate::simulation::MAX_SAMPLES_PER_PERIOD {
+            return Err(Error::InvalidParameter {
+                name: "samples",
+                value: samples as f64,
+                requirement: "must be at most MAX_SAMPLES_PER_PERIOD (1e7)",
+            });
+        }
+        let theta = 2.0 * std::f64::consts::PI * harmonic as f64 / samples as f64;
+        let z = Complex64::from_polar(1.0, theta);
+        let (p, g) = (&self.phi, &self.gamma);
+        let det = (z - p[(0, 0)]) * (z - p[(1, 1)]) - p[(0, 1)] * p[(1, 0)];
+        let plant = ((z - p[(1, 1)]) * g[0] + p[(0, 1)] * g[1]) / det;
+        // The inversion is linear and periodic: psi = Re(D z^i) for e_y = Re(z^i), so D = psi_cos[0] + j psi_sin[0].
+        let cos: Vec<f64> = (0..samples).map(|i| (theta * i as f64).cos()).collect();
+        let sin: Vec<f64> = (0..samples).map(|i| (theta * i as f64).sin()).collect();
+        let (mut eta, mut psi_c, mut psi_s) = (vec![0.0; samples], vec![0.0; samples], vec![0.0; samples]);
+        self.inversion.invert(&cos, self.step_s, &mut eta, &mut psi_c)?;
+        self.inversion.invert(&sin, self.step_s, &mut eta, &mut psi_s)?;
+        Ok(Complex64::new(psi_c[0], psi_s[0]) * plant)
+    }
+}
+
+/// The nominal learning map a harmonic law inverts.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub enum NominalMap {
+    /// `H(j w_k) = b0 / (j w_k + rho)` (23), from the loop's [`LearningContext`] (config
+    /// `nominal_map = "continuous"`).
+    #[default]
+    Continuous,
+    /// The exact sampled map of the linearized nominal loop ([`SampledLearningMap`]; config
+    /// `nominal_map = "sampled"`): dead-beat on the linearized sampled loop.
+    Sampled(SampledLearningMap),
+    /// The map tabulated at harmonics `0, 1, ..` of a period of `samples` samples (e.g. the sampled map of a
+    /// general plant's linearized nominal loop, [`crate::linear::SampledMap`]); it must cover the law's
+    /// `max_harmonic`.
+    Tabulated {
+        /// Samples per period N the table was computed for.
+        samples: usize,
+        /// `H` at harmonics `0 ..= values.len() - 1`.
+        values: std::sync::Arc<[Complex64]>,
+    },
+    /// The continuous map of a square plant with m inputs, `H(j w_k) = D / (j w_k + rho)` (m x m), D the
+    /// decoupling matrix (config `nominal_map = "continuous"` for m >= 1; m = 1 with `D = [b0]` and the
+    /// loop's rho is [`NominalMap::Continuous`]).
+    ContinuousSquare {
+        /// D (m x m).
+        decoupling: DMatrix<f64>,
+        /// rho \[1/s\].
+        rho: f64,
+    },
+    /// An m x m map tabulated at harmonics `0, 1, ..` of a period of `samples` samples (e.g.
+    /// [`crate::linear::SampledMap::at_harmonic_matrix`]; config `nominal_map = "sampled"` for m >= 1).
+    TabulatedSquare {
+        /// Samples per period N the table was computed for.
+        samples: usize,
+        /// `H` (m x m) at harmonics `0 ..= values.len() - 1`.
+        values: std::sync::Arc<[DMatrix<Complex64>]>,
+    },
+}
+
+impl NominalMap {
+    /// The tabulated m x m map of a square plant from a function of the harmonic (e.g.
+    /// `|k| sampled_map.at_harmonic_matrix(samples, k)`), at harmonics `0 ..= max_harmonic`.
+    ///
+    /// # Errors
+    /// The function's errors; [`Error::DimensionMismatch`] if the matrices are not all m x m alike.
+    pub fn tabulate_square(
+        samples: usize,
+        max_harmonic: usize,
+        mut at: impl FnMut(usize) -> Result<DMatrix<Complex64>>,
+    ) -> Result<Self> {
+        let values: Vec<DMatrix<Complex64>> = (0..=max_harmonic).map(&mut at).collect::<Result<_>>()?;
+        let m = values[0].nrows();
+        for v in &values {
+            if v.nrows() != m || v.ncols() != m {
+                return Err(Error::DimensionMismatch {
+                    what: "tabulated nominal map",
+                    rows: v.nrows(),
+                    cols: v.ncols(),
+                    expected_rows: m,
+                    expected_cols: m,
+                });
+            }
+        }
+        Ok(Self::TabulatedSquare { samples, values: values.into() })
+    }
+
+    /// m of a square map (`Some(1)` for the single-input variants).
+    pub fn channels(&self) -> usize {
+        match self {
+            Self::Continuous | Self::Sampled(_) | Self::Tabulated { .. } => 1,
+            Self::ContinuousSquare { decoupling, .. } => decoupling.nrows(),
+            Self::TabulatedSquare { values, .. } => values.first().map_or(0, |v| v.nrows()),
+        }
+    }
+
+    /// `H` (m x m, m = [`LearningContext::channels`]) at harmonics `0 ..= max_harmonic` of the loop's period;
+    /// the single-input variants give 1 x 1 matrices (the numbers of [`NominalMap::harmonics`]).
+    ///
+    /// # Errors
+    /// As [`NominalMap::harmonics`]; [`Error::InvalidParameter`] (`nominal_map`) if the map's m is not the
+    /// loop's (in particular [`NominalMap::Continuous`] for m > 1: give D, [`NominalMap::ContinuousSquare`]).
+    pub fn harmonic_matrices(&self, context: &LearningContext, max_harmonic: usize) -> Result<Vec<DMatrix<Complex64>>> {
+        let m = self.channels();
+        if m != context.channels {
+            return Err(Error::InvalidParameter {
+                name: "nominal_map",
+                value: context.channels as f64,
+                requirement: "must have the loop's channels m (for m > 1 a square map: NominalMap::ContinuousSquare \
+                              from D, or NominalMap::TabulatedSquare)",
+            });
+        }
+        match self {
+            Self::Continuous | Self::Sampled(_) | Self::Tabulated { .. } => {
+                Ok(self.harmonics(context, max_harmonic)?.into_iter().map(|h| DMatrix::from_element(1, 1, h)).collect())
+            }
+            Self::ContinuousSquare { decoupling, rho } => {
+                let period = context.period_s();
+                Ok((0..=max_harmonic)
+                    .map(|k| {
+                        let w = 2.0 * std::f64::consts::PI * k as f64 / period;
+                        let den = Complex64::new(*rho, w);
+                        decoupling.map(|d| Complex64::new(d, 0.0) / den)
+                    })
+                    .collect())
+            }
+            Self::TabulatedSquare { samples, values } => {
+                if *samples != context.samples || values.len() <= max_harmonic {
+                    return Err(Error::InvalidParameter {
+                        name: "max_harmonic",
+                        value: max_harmonic as f64,
+                        requirement: "must be covered by the tabulated nominal map (same samples per period)",
+                    });
+                }
+                Ok(values[..=max_harmonic].to_vec())
+            }
+        }
+    }
+
+    /// `H` at harmonics `0 ..= max_harmonic` of the loop's period (single-input maps; a square map with
+    /// m = 1 gives its one entry).
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] (`step_s`) if a sampled map was built for another step;
+    /// [`Error::InvalidParameter`] (`nominal_map`) for a square map with m > 1 (use
+    /// [`NominalMap::harmonic_matrices`]).
+    pub fn harmonics(&self, context: &LearningContext, max_harmonic: usize) -> Result<Vec<Complex64>> {
+        let period = context.period_s();
+        match self {
+            Self::ContinuousSquare { .. } | Self::TabulatedSquare { .. } => {
+                if self.channels() != 1 {
+                    return Err(Error::InvalidParameter {
+                        name: "nominal_map",
+                        value: self.channels() as f64,
+                        requirement: "is a square map with m > 1: use harmonic_matrices",
+                    });
+                }
+                Ok(self
+                    .harmonic_matrices(&LearningContext { channels: 1, ..*context }, max_harmonic)?
+                    .into_iter()
+                    .map(|h| h[(0, 0)])
+                    .collect())
+            }
+            Self::Continuous => Ok((0..=max_harmonic)
+                .map(|k| {
+                    let w = 2.0 * std::f64::consts::PI * k as f64 / period;
+                    Complex64::new(context.b0, 0.0) / Complex64::new(context.rho, w)
+                })
+                .collect()),
+            Self::Sampled(map) => {
+                if (map.step_s - context.step_s).abs() > 1e-12 * context.step_s {
+                    return Err(Error::InvalidParameter {
+                        name: "step_s",
+                        value: context.step_s,
+                        requirement: "must equal the step the sampled learning map was built for",
+                    });
+                }
+                (0..=max_harmonic).map(|k| map.at_harmonic(context.samples, k)).collect()
+            }
+            Self::Tabulated { samples, values } => {
+                if *samples != context.samples || values.len() <= max_harmonic {
+                    return Err(Error::InvalidParameter {
+                        name: "max_harmonic",
+                        value: max_harmonic as f64,
+                        requirement: "must be covered by the tabulated nominal map (same samples per period)",
+                    });
+                }
+                Ok(values[..=max_harmonic].to_vec())
+            }
+        }
+    }
+}
+
+/// FFT of one period, planned once for N samples, with its buffers.
+#[derive(Clone)]
+pub(super) struct Spectrum {
+    pub(super) samples: usize,
+    forward: Arc<dyn Fft<f64>>,
+    inverse: Arc<dyn Fft<f64>>,
+    buffer: Vec<Complex64>,
+    scratch: Vec<Complex64>,
+}
+
+impl fmt::Debug for Spectrum {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.debug_struct("Spectrum").field("samples", &self.samples).finish_non_exhaustive()
+    }
+}
+
+impl Spectrum {
+    pub(super) fn new(samples: usize) -> Self {
+        let mut planner = FftPlanner::<f64>::new();
+        let forward = planner.plan_fft_forward(samples);
+        let inverse = planner.plan_fft_inverse(samples);
+        let scratch_len = forward.get_inplace_scratch_len().max(inverse.get_inplace_scratch_len());
+        Self {
+            samples,
+            forward,
+            inverse,
+            buffer: vec![Complex64::default(); samples],
+            scratch: vec![Complex64::default(); scratch_len],
+        }
+    }
+
+    /// `out[k] = X_k = DFT(x)_k / N` for `k = 0 .. out.len()`.
+    pub(super) fn analyze(&mut self, x: &[f64], out: &mut [Complex64]) {
+        for (b, &v) in self.buffer.iter_mut().zip(x) {
+            *b = Complex64::new(v, 0.0);
+        }
+        self.forward.process_with_scratch(&mut self.buffer, &mut self.scratch);
+        let scale = 1.0 / self.samples as f64;
+        for (o, b) in out.iter_mut().zip(&self.buffer) {
+            *o = b * scale;
+        }
+    }
+
+    /// `v_i += sum_{|k| <= K} B_k e^{j w_k t_i}` for the real signal with `B_k = bins[k]`, `k = 0 ..= K`.
+    pub(super) fn add_synthesis(&mut self, bins: &[Complex64], v: &mut [f64]) {
+        let n = self.samples;
+        self.buffer.fill(Complex64::default());
+        self.buffer[0] = Complex64::new(bins[0].re, 0.0);
+        for (k, &b) in bins.iter().enumerate().skip(1) {
+            self.buffer[k] = b;
+            self.buffer[n - k] = b.conj();
+        }
+        self.inverse.process_with_scratch(&mut self.buffer, &mut self.scratch);
+        for (x, b) in v.iter_mut().zip(&self.buffer) {
+            *x += b.re;
+        }
+    }
+}
+
+impl Spectrum {
+    /// `out[k m + j] = X_{j,k}`, the harmonics `k = 0 .. out.len() / m` of channel j of the sample-major `x`
+    /// (`x[i m + j]`, m channels); m = 1 is [`Spectrum::analyze`].
+    pub(super) fn analyze_channels(&mut self, x: &[f64], m: usize, out: &mut [Complex64]) {
+        let scale = 1.0 / self.samples as f64;
+        for j in 0..m {
+            for (i, b) in self.buffer.iter_mut().enumerate() {
+                *b = Complex64::new(x.get(i * m + j).copied().unwrap_or(0.0), 0.0);
+            }
+            self.forward.process_with_scratch(&mut self.buffer, &mut self.scratch);
+            for (k, o) in out.iter_mut().skip(j).step_by(m).enumerate() {
+                *o = self.buffer[k] * scale;
+            }
+        }
+    }
+
+    /// `v[i m + j] += sum_{|k| <= K} B_{j,k} e^{j w_k t_i}`, `B_{j,k} = bins[k m + j]`; m = 1 is
+    /// [`Spectrum::add_synthesis`].
+    pub(super) fn add_synthesis_channels(&mut self, bins: &[Complex64], m: usize, v: &mut [f64]) {
+        let n = self.samples;
+        for j in 0..m {
+            self.buffer.fill(Complex64::default());
+            for (k, &b) in bins.iter().skip(j).step_by(m).enumerate() {
+                if k == 0 {
+                    self.buffer[0] = Complex64::new(b.re, 0.0);
+                } else {
+                    self.buffer[k] = b;
+                    self.buffer[n - k] = b.conj();
+                }
+            }
+            self.inverse.process_with_scratch(&mut self.buffer, &mut self.scratch);
+            for (x, b) in v.iter_mut().skip(j).step_by(m).zip(&self.buffer) {
+                *x += b.re;
+            }
+        }
+    }
+}
+
+/// The per-harmonic machinery both laws share, set up at `initialize` for the loop's N and m.
+///
+/// Layout: per harmonic k an m-vector (`psi[k m + j]`) or an m x m matrix, row-major
+/// (`nominal[k m^2 + r m + c]`).
+#[derive(Debug, Clone)]
+pub(super) struct Band {
+    spectrum: Spectrum,
+    channels: usize,
+    nominal: Vec<Complex64>,
+    /// `H_k^-1` per harmonic (used for m > 1; m = 1 divides by `H_k`).
+    nominal_inverse: Vec<Complex64>,
+    psi: Vec<Complex64>,
+    step: Vec<Complex64>,
+}
+
+impl Band {
+    fn new(context: &LearningContext, max_harmonic: usize, map: &NominalMap) -> Result<Self> {
+        let n = context.samples;
+        if 2 * max_harmonic >= n {
+            return Err(Error::InvalidParameter {
+                name: "max_harmonic",
+                value: max_harmonic as f64,
+                requirement: "must be below N/2, the Nyquist harmonic of the loop's samples per period",
+            });
+        }
+        let m = context.channels;
+        let matrices = map.harmonic_matrices(context, max_harmonic)?;
+        let mut nominal = Vec::with_capacity(matrices.len() * m * m);
+        let mut nominal_inverse = Vec::with_capacity(matrices.len() * m * m);
+        for h in &matrices {
+            nominal.extend((0..m * m).map(|x| h[(x / m, x % m)]));
+            if m == 1 {
+                nominal_inverse.push(Complex64::new(1.0, 0.0) / h[(0, 0)]);
+            } else {
+                let inverse = h
+                    .clone()
+                    .try_inverse()
+                    .filter(|i| i.iter().all(|x| x.is_finite()))
+                    .ok_or(Error::SingularMatrix { what: "the nominal learning map at a harmonic" })?;
+                nominal_inverse.extend((0..m * m).map(|x| inverse[(x / m, x % m)]));
+            }
+        }
+        Ok(Self {
+            spectrum: Spectrum::new(n),
+            channels: m,
+            nominal,
+            nominal_inverse,
+            psi: vec![Complex64::default(); (max_harmonic + 1) * m],
+            step: vec![Complex64::default(); (max_harmonic + 1) * m],
+        })
+    }
+
+    fn fits(&self, context: &LearningContext) -> bool {
+        self.spectrum.samples == context.samples && self.channels == context.channels
+    }
+}
+
+/// `y = scale A x` for the m x m row-major `a` and the m-vectors `x`, `y`.
+pub(super) fn mat_vec(a: &[Complex64], x: &[Complex64], scale: f64, y: &mut [Complex64]) {
+    let m = x.len();
+    for (r, yr) in y.iter_mut().enumerate() {
+        let mut acc = Complex64::default();
+        for c in 0..m {
+            acc += a[r * m + c] * x[c];
+        }
+        *yr = acc * scale;
+    }
+}
+
+/// Solves `A y = scale x` (m x m row-major `a`) by Gaussian elimination with partial pivoting in `lu`
+/// (m^2 scratch) without allocating; m = 1 is `y = scale x / a`. `false` if A is (numerically) singular
+/// or the solution is not finite.
+pub(super) fn solve(a: &[Complex64], x: &[Complex64], scale: f64, lu: &mut [Complex64], y: &mut [Complex64]) -> bool {
+    let m = x.len();
+    if m == 1 {
+        y[0] = scale * x[0] / a[0];
+        return y[0].is_finite();
+    }
+    lu[..m * m].copy_from_slice(&a[..m * m]);
+    for (yr, xr) in y.iter_mut().zip(x) {
+        *yr = scale * xr;
+    }
+    let size = a[..m * m].iter().map(|v| v.norm()).fold(0.0, f64::max);
+    for col in 0..m {
+        let Some(pivot) = (col..m).max_by(|&p, &q| lu[p * m + col].norm().total_cmp(&lu[q * m + col].norm())) else {
+            return false;
+        };
+        let pivot_size = lu[pivot * m + col].norm();
+        if pivot_size.is_nan() || pivot_size <= 1e-14 * size {
+            return false;
+        }
+        if pivot != col {
+            for c in 0..m {
+                lu.swap(pivot * m + c, col * m + c);
+            }
+            y.swap(pivot, col);
+        }
+        let diag = lu[col * m + col];
+        for r in col + 1..m {
+            let f = lu[r * m + col] / diag;
+            if f == Complex64::default() {
+                continue;
+            }
+            for c in col..m {
+                let v = lu[col * m + c];
+                lu[r * m + c] -= f * v;
+            }
+            let yc = y[col];
+            y[r] -= f * yc;
+        }
+    }
+    for r in (0..m).rev() {
+        let mut acc = y[r];
+        for c in r + 1..m {
+            acc -= lu[r * m + c] * y[c];
+        }
+        y[r] = acc / lu[r * m + r];
+    }
+    y.iter().all(|v| v.is_finite())
+}
+
+/// The Euclidean norm of an m-vector.
+pub(super) fn vec_norm(x: &[Complex64]) -> f64 {
+    x.iter().map(|v| v.norm_sqr()).sum::<f64>().sqrt()
+}
+
+pub(super) fn gamma_checked(gamma: f64) -> Result<f64> {
+    if gamma.is_finite() && gamma > 0.0 && gamma <= 1.0 {
+        Ok(gamma)
+    } else {
+        Err(Error::InvalidParameter { name: "gamma", value: gamma, requirement: "must be in (0, 1]" })
+    }
+}
+
+pub(super) fn max_harmonic_checked(max_harmonic: usize) -> Result<usize> {
+    if max_harmonic >= 1 {
+        Ok(max_harmonic)
+    } else {
+        Err(Error::InvalidParameter { name: "max_harmonic", value: 0.0, requirement: "must be at least 1" })
+    }
+}
+
+pub(super) fn check_band(context: &LearningContext, data: &IterationData<'_>, feedforward: &[f64]) -> Result<()> {
+    let len = context.samples.saturating_mul(context.channels);
+    check_len("feedforward", len, feedforward.len())?;
+    check_len("psi", len, data.psi.len())?;
+    check_len("applied feedforward", len, data.feedforward.len())
+}
+
+mod inverse;
+mod newton;
+#[cfg(test)]
+mod tests;
+
+pub use inverse::{HarmonicInverseLaw, HarmonicInverseSettings};
+pub use newton::{HarmonicNewtonLaw, HarmonicNewtonSettings};
