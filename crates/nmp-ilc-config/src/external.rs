@@ -79,7 +79,7 @@ impl ExternalSpec {
         let t = self.timeout_s;
         // At least a microsecond: below, the answer timeout is no timeout at all.
         if !(t.is_finite() && (1e-6..=MAX_TIMEOUT_S).contains(&t)) {
-            anyhow::bail!("invalid {timeout_key} {}: must be in [1e-6, 1e6] s", crate::config::short(t));
+            anyhow::bail!("invalid {timeout_key} {}: must be in [1e-6, 1e6] s", crate::messages::short(t));
         }
         Ok(())
     }

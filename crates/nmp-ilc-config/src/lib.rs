@@ -7,13 +7,19 @@
 //!
 //! The numerics live in the `nmp_ilc` library; this crate reads configs (and the files they name), never
 //! writes output files, and has no terminal or plotting dependencies.
+//!
+//! The modules are layered without import cycles (`scripts/module-graph crates/nmp-ilc-config/src` checks):
+//! `messages` <- `config::schema` <- [`equations`], [`external`] <- `config::setup` <- [`rig`] and the rest of
+//! [`config`] <- [`report`] <- `run`.
 #![forbid(unsafe_code)]
 #![allow(missing_docs)]
 
 pub mod config;
 pub mod equations;
 pub mod external;
+mod failure;
 pub mod history;
+mod messages;
 pub mod report;
 pub mod rig;
 mod run;
@@ -22,49 +28,5 @@ mod run;
 mod fuzz;
 
 pub use config::Setup;
+pub use failure::Failure;
 pub use run::{ExternalPlantRun, PreparedRun, RunOutput, prepare, run};
-
-/// How a command failed: the same vocabulary and exit codes for every front end.
-#[derive(Debug)]
-pub enum Failure {
-    /// Bad config, arguments or files: exit 2.
-    BadInput(anyhow::Error),
-    /// The run diverged or left the design region: exit 3 (results written).
-    Diverged(String),
-    /// An external plant failed (a bad line, end of file, it exited, no answer in time): exit 4 (results
-    /// up to that point are written).
-    PlantFailed(String),
-    /// Interrupted by a signal; what was finished is written: exit 130.
-    Interrupted,
-    /// Anything else (e.g. an output file could not be written): exit 1.
-    Other(anyhow::Error),
-}
-
-impl Failure {
-    /// The process exit code of this failure (0 is success, not a failure).
-    pub fn exit_code(&self) -> u8 {
-        match self {
-            Failure::Other(_) => 1,
-            Failure::BadInput(_) => 2,
-            Failure::Diverged(_) => 3,
-            Failure::PlantFailed(_) => 4,
-            Failure::Interrupted => 130,
-        }
-    }
-}
-
-impl From<anyhow::Error> for Failure {
-    fn from(e: anyhow::Error) -> Self {
-        Failure::Other(e)
-    }
-}
-
-impl std::fmt::Display for Failure {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            Failure::BadInput(e) | Failure::Other(e) => write!(f, "{e:#}"),
-            Failure::Diverged(m) | Failure::PlantFailed(m) => f.write_str(m),
-            Failure::Interrupted => f.write_str("interrupted"),
-        }
-    }
-}

@@ -1,32 +1,16 @@
 //! `[rig]`: what a real rig does to the signals (delay, quantization, noise, differenced rates, input
-//! limit), applied in simulation between the plant and the controller ([`nmp_ilc::rig`]).
+//! limit), applied in simulation between the plant and the controller ([`nmp_ilc::rig`]): the section applied
+//! over the effects ([`RigSection::apply`]; the section's type is the schema's), checked against a setup's
+//! plant ([`validate`]), the step API and the plant through the rig ([`controller_on`], [`plant_on`],
+//! [`run_on`]), and the section as TOML ([`to_toml`]).
 
 use anyhow::{Result, bail};
 use nmp_ilc::rig::{RigEffects, RigPlant, VelocityEstimate};
 use nmp_ilc::{CartPoleExperiment, LawSpec, Observer, RunReport};
-use serde::Deserialize;
 
-use crate::config::{DynController, Setup, short};
-
-/// `[rig]`: every key optional, all off by default.
-#[derive(Debug, Clone, Default, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct RigSection {
-    /// Seed of the noise generator.
-    pub seed: Option<i64>,
-    /// The input reaches the plant this many control periods late.
-    pub delay_samples: Option<i64>,
-    /// Quantization step per state (0: exact).
-    pub quantization: Option<Vec<f64>>,
-    /// Noise standard deviation per state.
-    pub noise_std: Option<Vec<f64>>,
-    /// `"measured"` | `"difference"`.
-    pub velocity_estimate: Option<String>,
-    /// Cut-off of the low-pass on differenced rates \[Hz\] (0: none).
-    pub velocity_filter_hz: Option<f64>,
-    /// |u| limit, in the input's unit (0: none); a list: one per input.
-    pub input_limit: Option<toml::Value>,
-}
+pub use crate::config::schema::RigSection;
+use crate::config::setup::{DynController, Setup};
+use crate::messages::short;
 
 impl RigSection {
     /// Applies the given keys over `rig`.

@@ -6,8 +6,8 @@ use std::time::Instant;
 
 use nmp_ilc::{Observer, RunReport, StopReason};
 
-use crate::Failure;
 use crate::config::Setup;
+use crate::failure::Failure;
 use crate::history::RunHistory;
 use crate::report::{Summary, design_summary, plant_labels, reference_series};
 

@@ -5,6 +5,8 @@ pub mod figure;
 pub mod plots;
 
 mod folder;
+mod layout;
+mod render;
 
 use std::fs;
 use std::io::Write;

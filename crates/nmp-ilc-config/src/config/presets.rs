@@ -3,7 +3,8 @@
 use anyhow::{Context, Result, bail};
 use nmp_ilc::CartPoleExperiment;
 
-use super::{ConfigFile, Setup};
+use super::schema::ConfigFile;
+use super::setup::Setup;
 
 /// The named presets.
 pub fn preset(name: &str) -> Result<Setup> {

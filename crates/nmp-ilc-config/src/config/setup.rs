@@ -1,12 +1,13 @@
-//! The resolved setup: the experiment, the learning law and its start, built once from a config.
+//! The resolved setup: the experiment, the learning law and its start, built once from a config; its law, its
+//! plant's names and sizes, its uncertain parameters. Running it is `config::running`'s (over the rig's).
 
 use std::collections::BTreeMap;
 
 use anyhow::{Context, Result, bail};
-use nmp_ilc::{CartPoleExperiment, InitialFeedforward, KeyValue, LawSpec, Observer, RunReport};
+use nmp_ilc::{CartPoleExperiment, InitialFeedforward, KeyValue, LawSpec};
 
-use super::name_error;
 use super::schema::quoted;
+use crate::messages::name_error;
 
 /// The law-specific keys given in `[controller]` (a missing key takes the law's default).
 pub type LawKeys = BTreeMap<&'static str, KeyValue>;
@@ -94,99 +95,12 @@ impl Setup {
         LawSpec::from_keys(name, &value).map_err(|e| name_error("controller", e))
     }
 
-    /// Runs the configured law on the experiment (or on `experiment` in its place, for the cart-pole).
-    pub fn run_on(&self, experiment: &CartPoleExperiment, observer: &mut dyn Observer) -> Result<RunReport> {
-        self.run_law_on(&self.spec()?, experiment, observer)
-    }
-
-    /// Runs `spec` on this setup's plant with `experiment`'s controller, reference and simulation settings.
-    pub fn run_law_on(
-        &self,
-        spec: &LawSpec,
-        experiment: &CartPoleExperiment,
-        observer: &mut dyn Observer,
-    ) -> Result<RunReport> {
-        if !self.rig.is_ideal() {
-            return crate::rig::run_on(self, spec, experiment, observer);
-        }
-        match &self.equations {
-            None => Ok(experiment.run_with_law(spec, self.initial, observer)?),
-            Some(eq) => Ok(crate::equations::experiment(eq, experiment)?.run_with_law(spec, self.initial, observer)?),
-        }
-    }
-
-    /// Builds `spec` from v^0 = 0 on this setup's plant with `experiment`'s settings (to read the defaults
-    /// it resolves from the nominal map).
-    pub fn build_law_on(
-        &self,
-        spec: &LawSpec,
-        experiment: &CartPoleExperiment,
-    ) -> Result<Box<dyn nmp_ilc::LearningLaw + Send>> {
-        let zero = InitialFeedforward::Zero;
-        match &self.equations {
-            None => Ok(experiment.build_law(spec, zero)?),
-            Some(eq) => Ok(crate::equations::experiment(eq, experiment)?.build_law(spec, zero)?),
-        }
-    }
-
-    /// The step API of this setup: the controller side of the nominal model's design and the reference,
-    /// with the configured law (from the configured v^0), synchronous updates.
-    pub fn learning_controller(&self) -> Result<DynController> {
-        if !self.rig.is_ideal() {
-            return crate::rig::controller_on(self, &self.spec()?, &self.experiment);
-        }
-        let spec = self.spec()?;
-        let e = &self.experiment;
-        Ok(match self.general()? {
-            None => {
-                let law = e.build_law(&spec, self.initial)?;
-                let design = e.design()?;
-                nmp_ilc::LearningController::new(
-                    Box::new(e.sampled_controller()?) as Box<dyn nmp_ilc::SampledController + Send>,
-                    law,
-                    Box::new(design.inversion()) as Box<dyn nmp_ilc::StableInversion + Send>,
-                    (design.b0(), design.rho()),
-                    e.loop_settings(),
-                )?
-            }
-            Some(g) => {
-                g.validate()?;
-                let law = g.build_law(&spec, self.initial)?;
-                let feedback = g.sampled_controller()?;
-                let design = feedback.controller().design();
-                let mut inversion = design.inversion();
-                inversion.prepare(e.simulation.step_s)?;
-                let map = (design.b0(), design.rho());
-                nmp_ilc::LearningController::new(
-                    Box::new(feedback) as Box<dyn nmp_ilc::SampledController + Send>,
-                    law,
-                    Box::new(inversion) as Box<dyn nmp_ilc::StableInversion + Send>,
-                    map,
-                    g.loop_settings(),
-                )?
-            }
-        })
-    }
-
-    /// The simulated true plant of this setup at its initial state (t = 0).
-    pub fn simulated_plant(&self) -> Result<Box<dyn nmp_ilc::SampledPlant + Send>> {
-        Ok(match self.general()? {
-            None => Box::new(self.experiment.simulated_plant()?),
-            Some(g) => Box::new(g.simulated_plant()?),
-        })
-    }
-
     /// The names of the measured state, in order (`x_c x_c_dot theta theta_dot` for the cart-pole).
     pub fn state_names(&self) -> Vec<String> {
         match &self.equations {
             None => nmp_ilc::SmoothPlant::state_names(&self.experiment.model),
             Some(eq) => eq.model.state_names(),
         }
-    }
-
-    /// Runs the configured law.
-    pub fn run(&self, observer: &mut dyn Observer) -> Result<RunReport> {
-        self.run_on(&self.experiment, observer)
     }
 
     /// The general experiment of an equations setup.

@@ -2,8 +2,8 @@
 
 use nmp_ilc::{CartPoleExperiment, KeyValue, LawSpec};
 
-use super::Setup;
 use super::schema::shape_names;
+use super::setup::Setup;
 
 /// The experiment as a complete, commented TOML file (`nmp-ilc config`, and `config.toml` of a run).
 pub fn to_toml(setup: &Setup, title: &str) -> String {

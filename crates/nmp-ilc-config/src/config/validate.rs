@@ -1,9 +1,11 @@
-//! One validation of a resolved setup (every command and front end), and the warnings.
+//! One validation of a resolved setup (every command and front end), the command-line values applied before
+//! it ([`Overrides`], `--stop-below`), and the warnings.
 
 use anyhow::{Context, Result, bail};
 use nmp_ilc::{KeyValue, ReferenceShape};
 
-use super::{Overrides, Setup, approx, name_error, short};
+use super::setup::Setup;
+use crate::messages::{approx, name_error, short};
 
 /// Most bytes of history a run may keep (the whole-run record and the traces of every iteration).
 pub const MAX_HISTORY_BYTES: f64 = 4.0 * (1u64 << 30) as f64;
@@ -15,6 +17,33 @@ pub const MAX_HISTORY_BYTES: f64 = 4.0 * (1u64 << 30) as f64;
 pub fn history_bytes(iterations: usize, wait_periods: usize, samples_per_period: f64) -> f64 {
     let (k, n_k) = (iterations as f64, wait_periods as f64);
     k * samples_per_period * (3.0 * (n_k + 1.0) + 11.0) * 8.0 * 3.5
+}
+
+/// Command-line values that replace the config's, applied before validation; messages about them name the
+/// flag rather than the key.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Overrides {
+    /// `--iterations`, over `[simulation] iterations`.
+    pub iterations: Option<usize>,
+}
+
+impl Overrides {
+    /// Checks the flags' own ranges and sets them on `setup`.
+    pub fn apply(&self, setup: &mut Setup) -> Result<()> {
+        if let Some(n) = self.iterations {
+            if !(1..=1_000_000).contains(&n) {
+                bail!("invalid --iterations {n}: must be in 1 ..= 1000000");
+            }
+            setup.experiment.simulation.iterations = n;
+        }
+        Ok(())
+    }
+
+    /// How messages name the iteration count of `setup`: `--iterations N` or `[simulation] iterations = N`.
+    pub fn iterations_label(&self, setup: &Setup) -> String {
+        let n = setup.experiment.simulation.iterations;
+        if self.iterations.is_some() { format!("--iterations {n}") } else { format!("[simulation] iterations = {n}") }
+    }
 }
 
 /// The checks shared by every plant: the reference against the step, the run's size. Each message names the

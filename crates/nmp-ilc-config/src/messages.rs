@@ -1,4 +1,5 @@
-//! Numbers and units in messages, and library errors named after the config's keys.
+//! Numbers and units in messages, and library errors named after the config's keys: the bottom layer of the
+//! crate (it depends on nothing else of it), re-exported as `config::{short, approx, after_number, bracketed}`.
 
 pub(crate) fn name_error(section: &str, err: nmp_ilc::Error) -> anyhow::Error {
     match err {

@@ -1,0 +1,320 @@
+//! The records of a sweep: `sweep.json` (what identifies a campaign, for --resume and merge), the rows of
+//! `samples.csv` written, read back and checked against a re-draw, and `sweep-summary.json` with the figures.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use anyhow::{Context, Result, bail};
+use nmp_ilc::campaign::{Distribution, Outcome, SweepSpec};
+use serde::{Deserialize, Serialize};
+
+use super::cases::{finite, opt};
+use super::draws::SweepPlant;
+use crate::output::{self, plots};
+
+/// What identifies a campaign, stored as `sweep.json` beside `samples.csv` (for --resume and merge).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SweepRecord {
+    pub name: String,
+    pub samples: u64,
+    pub spread: f64,
+    pub distribution: String,
+    pub seed: u64,
+    pub vary_disturbance: bool,
+    pub vary_friction: bool,
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub vary: Vec<String>,
+    pub growth_factor: f64,
+    pub shard_index: u64,
+    pub shard_count: u64,
+    pub config_toml: String,
+}
+
+impl SweepRecord {
+    /// The first setting (key of sweep.json) in which two shards' campaigns differ, with both values; `None`
+    /// for shards of one campaign.
+    pub(super) fn first_difference(&self, other: &Self) -> Option<String> {
+        let show = |v: &serde_json::Value| {
+            let t = v.to_string();
+            if t.chars().count() > 60 { format!("{}...", t.chars().take(60).collect::<String>()) } else { t }
+        };
+        let (a, b) = (serde_json::to_value(self).ok()?, serde_json::to_value(other).ok()?);
+        let keys = ["name", "samples", "spread", "distribution", "seed", "vary_disturbance", "vary_friction", "vary"];
+        for key in keys.into_iter().chain(["growth_factor", "config_toml"]) {
+            let (x, y) = (&a[key], &b[key]);
+            if x == y {
+                continue;
+            }
+            if key == "config_toml" {
+                let line = self.config_toml.lines().zip(other.config_toml.lines()).position(|(p, q)| p != q);
+                let at = line.map_or_else(|| "its length".to_string(), |n| format!("line {}", n + 1));
+                return Some(format!("config_toml (the plant and controller config; first at {at})"));
+            }
+            return Some(format!("{key} ({} vs {})", show(x), show(y)));
+        }
+        None
+    }
+}
+
+/// The draws of a campaign recorded in sweep.json: its spec and its plant, from the stored config.
+pub(super) fn recorded_campaign(rec: &SweepRecord) -> Result<(SweepSpec, SweepPlant)> {
+    let distribution = Distribution::from_name(&rec.distribution)
+        .with_context(|| format!("distribution {:?} is not uniform or normal", rec.distribution))?;
+    let spec = SweepSpec {
+        spread: rec.spread,
+        distribution,
+        seed: rec.seed,
+        vary_disturbance: rec.vary_disturbance,
+        vary_friction: rec.vary_friction,
+    };
+    let paper = nmp_ilc_config::config::preset("paper")?;
+    let setup =
+        nmp_ilc_config::config::load_unchecked(&rec.config_toml, "config_toml", &paper).context("config_toml")?;
+    let plant = match &setup.equations {
+        None => SweepPlant::CartPole(Box::new(setup.experiment)),
+        Some(eq) => {
+            let values = rec
+                .vary
+                .iter()
+                .map(|n| eq.plant.parameter(n).with_context(|| format!("vary: {n:?} is not a parameter of the plant")))
+                .collect::<Result<Vec<f64>>>()?;
+            if values.is_empty() {
+                bail!("vary names no parameter");
+            }
+            let mut case_setup = setup.clone();
+            case_setup.experiment.simulation.divergence_factor = Some(rec.growth_factor);
+            SweepPlant::Named { setup: Box::new(case_setup), names: rec.vary.clone(), values }
+        }
+    };
+    Ok((spec, plant))
+}
+
+/// One row of `samples.csv`.
+#[derive(Debug, Clone)]
+pub(super) struct SampleRow {
+    pub(super) index: u64,
+    /// Its line in samples.csv (the header is line 1).
+    pub(super) line: usize,
+    pub(super) fields: Vec<String>,
+    pub(super) final_xe_rms_m: f64,
+    pub(super) diverged: bool,
+    pub(super) ratio_l: f64,
+    pub(super) ratio_mc: f64,
+}
+
+pub(super) fn sample_row(mut f: Vec<String>, index: u64, ratios: [f64; 2], o: &Outcome) -> SampleRow {
+    f.extend([
+        finite(o.final_xe_rms_m),
+        finite(o.min_xe_rms_m),
+        opt(o.first_below_1e3),
+        opt(o.first_below_1e4),
+        o.diverged.to_string(),
+        o.reason.clone().unwrap_or_default(),
+    ]);
+    SampleRow {
+        index,
+        line: 0,
+        fields: f,
+        final_xe_rms_m: o.final_xe_rms_m,
+        diverged: o.diverged,
+        ratio_l: ratios[0],
+        ratio_mc: ratios[1],
+    }
+}
+
+/// Checks a row of a resumed `samples.csv` against the campaign: its index is one of the shard's samples,
+/// and its drawn columns equal a re-draw from (seed, index).
+pub(super) fn check_resumed_row(
+    header: &[String],
+    spec: &SweepSpec,
+    plant: &SweepPlant,
+    samples: u64,
+    (shard_index, shard_count): (u64, u64),
+    row: &SampleRow,
+) -> Result<()> {
+    let i = row.index;
+    if i >= samples || i % shard_count != shard_index - 1 {
+        bail!("row {}: sample {i} is not one of the {samples} samples of shard {shard_index}/{shard_count}", row.line);
+    }
+    let (expected, _, _) = plant.sample(spec, i)?;
+    if row.fields.get(..expected.len()) != Some(&expected[..]) {
+        let column = (0..expected.len())
+            .find(|&k| row.fields.get(k) != Some(&expected[k]))
+            .and_then(|k| header.get(k).map(|h| format!(", column {h}")))
+            .unwrap_or_default();
+        bail!(
+            "row {}{column}: the drawn values of sample {i} are not those of seed {} (row {:?})",
+            row.line,
+            spec.seed,
+            row.fields
+        );
+    }
+    check_result_columns(header, row)
+}
+
+/// The result columns of a row read back: final_xe_rms_m and min_xe_rms_m finite numbers (or empty: no
+/// iteration completed), first_below_* whole numbers or empty, diverged true or false.
+fn check_result_columns(header: &[String], row: &SampleRow) -> Result<()> {
+    for (k, name) in header.iter().enumerate() {
+        let v = row.fields.get(k).map_or("", String::as_str);
+        let ok = match name.as_str() {
+            "final_xe_rms_m" | "min_xe_rms_m" => v.is_empty() || v.parse::<f64>().is_ok_and(f64::is_finite),
+            "first_below_1e-3" | "first_below_1e-4" => v.is_empty() || v.parse::<usize>().is_ok(),
+            "diverged" => matches!(v, "true" | "false"),
+            _ => true,
+        };
+        if !ok {
+            let want = match name.as_str() {
+                "diverged" => "true or false",
+                "final_xe_rms_m" | "min_xe_rms_m" => "a finite number or empty",
+                _ => "a whole number or empty",
+            };
+            bail!("row {}, column {name}: {v:?} is not {want}", row.line);
+        }
+    }
+    Ok(())
+}
+
+/// The column of the k-th drawn ratio of a named sweep (the first one again when there is one).
+fn nth_ratio(header: &[String], k: usize, path: &Path) -> Result<usize> {
+    let ratios: Vec<usize> = (0..header.len()).filter(|&i| header[i].ends_with("_ratio")).collect();
+    ratios.get(k).or(ratios.first()).copied().with_context(|| format!("{} has no ratio column", path.display()))
+}
+
+/// Reads a `samples.csv` back.
+pub(super) fn read_samples(path: &Path) -> Result<(Vec<String>, Vec<SampleRow>)> {
+    let mut r = csv::Reader::from_path(path).with_context(|| format!("cannot read {}", path.display()))?;
+    let header: Vec<String> = r
+        .headers()
+        .with_context(|| format!("{}: cannot read its header line (not a samples.csv?)", path.display()))?
+        .iter()
+        .map(str::to_string)
+        .collect();
+    let col = |name: &str| {
+        header.iter().position(|h| h == name).with_context(|| format!("{} has no column {name}", path.display()))
+    };
+    let (ci, cf, cd, cl, cm) = (
+        col("sample")?,
+        col("final_xe_rms_m")?,
+        col("diverged")?,
+        col("pendulum_length_ratio").or_else(|_| nth_ratio(&header, 0, path))?,
+        col("cart_mass_ratio").or_else(|_| nth_ratio(&header, 1, path))?,
+    );
+    let mut rows = Vec::new();
+    for (line, rec) in r.records().enumerate() {
+        let rec =
+            rec.with_context(|| format!("{}: malformed row {} (not a samples.csv?)", path.display(), line + 2))?;
+        let parse = |c: usize| -> Result<f64> {
+            match rec.get(c).unwrap_or("") {
+                "" => Ok(f64::NAN), // a case that completed no iteration
+                field => {
+                    field.parse::<f64>().with_context(|| format!("{}: bad number in row {}", path.display(), line + 2))
+                }
+            }
+        };
+        rows.push(SampleRow {
+            index: rec
+                .get(ci)
+                .unwrap_or("")
+                .parse()
+                .with_context(|| format!("{}: bad sample index in row {}", path.display(), line + 2))?,
+            line: line + 2,
+            fields: rec.iter().map(str::to_string).collect(),
+            final_xe_rms_m: parse(cf)?,
+            diverged: rec.get(cd) == Some("true"),
+            ratio_l: parse(cl)?,
+            ratio_mc: parse(cm)?,
+        });
+    }
+    Ok((header, rows))
+}
+
+pub(super) fn write_samples(dir: &Path, header: &[&str], rows: &BTreeMap<u64, SampleRow>) -> Result<()> {
+    output::write_csv(&dir.join("samples.csv"), header, rows.values().map(|r| r.fields.clone()))
+}
+
+/// `sweep-summary.json`.
+#[derive(Debug, Serialize)]
+pub(super) struct SweepSummary {
+    pub(super) count: usize,
+    #[serde(rename = "fraction_below_1e-3")]
+    pub(super) fraction_below_1e3: f64,
+    #[serde(rename = "fraction_below_1e-4")]
+    pub(super) fraction_below_1e4: f64,
+    pub(super) fraction_diverged: f64,
+    pub(super) percentiles_of: &'static str,
+    pub(super) final_xe_rms_m_p5: Option<f64>,
+    pub(super) final_xe_rms_m_p50: Option<f64>,
+    pub(super) final_xe_rms_m_p95: Option<f64>,
+    pub(super) complete: bool,
+    pub(super) samples_expected: u64,
+}
+
+fn percentile(sorted: &[f64], p: f64) -> Option<f64> {
+    if sorted.is_empty() {
+        return None;
+    }
+    let pos = p / 100.0 * (sorted.len() - 1) as f64;
+    let (lo, hi) = (pos.floor() as usize, pos.ceil() as usize);
+    Some(sorted[lo] + (sorted[hi] - sorted[lo]) * (pos - lo as f64))
+}
+
+pub(super) fn summarize(rows: &BTreeMap<u64, SampleRow>, expected: u64) -> SweepSummary {
+    let n = rows.len();
+    let frac = |f: &dyn Fn(&SampleRow) -> bool| {
+        if n == 0 { 0.0 } else { rows.values().filter(|r| f(r)).count() as f64 / n as f64 }
+    };
+    let mut finals: Vec<f64> =
+        rows.values().filter(|r| !r.diverged && r.final_xe_rms_m.is_finite()).map(|r| r.final_xe_rms_m).collect();
+    finals.sort_by(f64::total_cmp);
+    SweepSummary {
+        count: n,
+        fraction_below_1e3: frac(&|r| !r.diverged && r.final_xe_rms_m < 1e-3),
+        fraction_below_1e4: frac(&|r| !r.diverged && r.final_xe_rms_m < 1e-4),
+        fraction_diverged: frac(&|r| r.diverged),
+        percentiles_of: "final_xe_rms_m of the samples that did not diverge",
+        final_xe_rms_m_p5: percentile(&finals, 5.0),
+        final_xe_rms_m_p50: percentile(&finals, 50.0),
+        final_xe_rms_m_p95: percentile(&finals, 95.0),
+        complete: n as u64 == expected,
+        samples_expected: expected,
+    }
+}
+
+pub(super) fn write_sweep_outputs(
+    dir: &Path,
+    header: &[&str],
+    rows: &BTreeMap<u64, SampleRow>,
+    expected: u64,
+    labels: &[(String, String); 2],
+) -> Result<()> {
+    write_samples(dir, header, rows)?;
+    let summary = summarize(rows, expected);
+    output::write_json(&dir.join("sweep-summary.json"), &summary)?;
+    let points: Vec<plots::SweepPoint> = rows
+        .values()
+        .map(|r| plots::SweepPoint {
+            final_xe_rms_m: r.final_xe_rms_m,
+            pendulum_length_ratio: r.ratio_l,
+            cart_mass_ratio: r.ratio_mc,
+            diverged: r.diverged,
+        })
+        .collect();
+    let labels = [(labels[0].0.as_str(), labels[0].1.as_str()), (labels[1].0.as_str(), labels[1].1.as_str())];
+    plots::sweep_figures_named(dir, &points, labels)?;
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn percentiles_interpolate() {
+        let v = [1.0, 2.0, 3.0, 4.0, 5.0];
+        assert_eq!(percentile(&v, 50.0), Some(3.0));
+        assert_eq!(percentile(&v, 0.0), Some(1.0));
+        assert!((percentile(&v, 95.0).unwrap() - 4.8).abs() < 1e-12);
+        assert_eq!(percentile(&[], 50.0), None);
+    }
+}

@@ -1,0 +1,482 @@
+//! `nmp-ilc sweep`: a Monte Carlo campaign over the true plant's uncertain parameters, in parallel (a pool of
+//! workers taking the next index) and in shards, checkpointed to samples.csv and resumable, with its progress.
+
+use std::collections::BTreeMap;
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::time::{Duration, Instant};
+
+use anyhow::{Context, Result, bail};
+use clap::Args;
+use indicatif::{ProgressBar, ProgressStyle};
+use nmp_ilc::campaign::{self, Distribution, Draw, Outcome, SweepSpec};
+
+use super::cases::{CampaignOptions, campaign_cases, check_cases, with_growth};
+use super::draws::SweepPlant;
+use super::samples::{
+    SampleRow, SweepRecord, check_resumed_row, read_samples, sample_row, summarize, write_samples, write_sweep_outputs,
+};
+use crate::commands::Source;
+use crate::output;
+use nmp_ilc_config::Failure;
+use nmp_ilc_config::config::Setup;
+
+/// `nmp-ilc sweep`.
+#[derive(Debug, Args)]
+pub struct SweepArgs {
+    #[command(flatten)]
+    pub source: Source,
+    #[command(flatten)]
+    pub options: CampaignOptions,
+    /// Number of samples in the whole campaign (all shards).
+    #[arg(long)]
+    pub samples: Option<u64>,
+    /// Distribution of the ratios: `uniform` on [1-s, 1+s], or `normal` (sd s/2, truncated to [1-s, 1+s]).
+    #[arg(long, default_value = "uniform")]
+    pub distribution: String,
+    /// Seed: sample i depends only on (seed, i).
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Run only shard I of N (1-based): the samples i with i mod N = I - 1.
+    #[arg(long, value_name = "I/N")]
+    pub shard: Option<String>,
+    /// Worker threads (default: all cores).
+    #[arg(long, value_name = "K")]
+    pub threads: Option<usize>,
+    /// Also draw the disturbance amplitude around the config's value.
+    #[arg(long)]
+    pub vary_disturbance: bool,
+    /// Also draw the Coulomb and viscous friction coefficients around the config's values.
+    #[arg(long)]
+    pub vary_friction: bool,
+    /// The true plant's parameters to draw, comma-separated (an equations plant; default its
+    /// `[robustness] parameters`).
+    #[arg(long, value_name = "NAMES", value_delimiter = ',')]
+    pub vary: Option<Vec<String>>,
+    /// Output folder (default `results/<name>-sweep`).
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    /// Continue an interrupted sweep in DIR: skip the samples already in DIR/samples.csv.
+    #[arg(long, value_name = "DIR", conflicts_with = "out")]
+    pub resume: Option<PathBuf>,
+}
+
+/// Parses `I/N` with 1 <= I <= N.
+pub fn parse_shard(text: &str) -> Result<(u64, u64)> {
+    let (i, n) = text.split_once('/').with_context(|| format!("invalid --shard {text:?}: expected I/N, e.g. 2/8"))?;
+    let i: u64 = i.trim().parse().with_context(|| format!("invalid --shard {text:?}: I is not a whole number"))?;
+    let n: u64 = n.trim().parse().with_context(|| format!("invalid --shard {text:?}: N is not a whole number"))?;
+    if n == 0 || i == 0 || i > n {
+        bail!("invalid --shard {text:?}: need 1 <= I <= N");
+    }
+    Ok((i, n))
+}
+
+/// Most worker threads a sweep starts.
+const MAX_THREADS: usize = 512;
+/// The most samples a sweep takes (`--samples`): 1e9, already years of computing at ~100 samples/s.
+pub const MAX_SAMPLES: u64 = 1_000_000_000;
+
+pub fn sweep(args: &SweepArgs) -> Result<(), Failure> {
+    let bad = |e: anyhow::Error| Failure::BadInput(e);
+    let (setup, name) = args.source.resolve()?;
+    let setup = args.options.with_stop_below(setup)?;
+    args.options.check()?;
+    let base = setup.experiment;
+    if setup.equations.is_some() && (args.vary_disturbance || args.vary_friction) {
+        return Err(bad(anyhow::anyhow!(
+            "--vary-disturbance and --vary-friction are cart-pole options; for an equations plant name the \
+             parameters to draw with --vary"
+        )));
+    }
+    if setup.equations.is_none() && args.vary.is_some() {
+        return Err(bad(anyhow::anyhow!(
+            "--vary names parameters of an equations plant; the cart-pole's sweep draws m_c, m_p, l (add \
+             --vary-disturbance, --vary-friction)"
+        )));
+    }
+    let samples = args.samples.ok_or_else(|| bad(anyhow::anyhow!("--samples N is required")))?;
+    if samples == 0 {
+        return Err(bad(anyhow::anyhow!("invalid --samples 0: need at least one sample")));
+    }
+    if samples > MAX_SAMPLES {
+        return Err(bad(anyhow::anyhow!(
+            "invalid --samples {samples}: at most {MAX_SAMPLES} (1e9) samples per campaign"
+        )));
+    }
+    let distribution = Distribution::from_name(&args.distribution).ok_or_else(|| {
+        bad(anyhow::anyhow!("invalid --distribution {:?}: must be uniform or normal", args.distribution))
+    })?;
+    let (shard_index, shard_count) = match &args.shard {
+        Some(s) => parse_shard(s).map_err(bad)?,
+        None => (1, 1),
+    };
+    if let Some(k) = args.threads
+        && !(1..=MAX_THREADS).contains(&k)
+    {
+        return Err(bad(anyhow::anyhow!("invalid --threads {k}: must be between 1 and {MAX_THREADS}")));
+    }
+    let spec = SweepSpec {
+        spread: args.options.spread_for(&setup),
+        distribution,
+        seed: args.seed,
+        vary_disturbance: args.vary_disturbance,
+        vary_friction: args.vary_friction,
+    };
+    let base = with_growth(&base, args.options.growth_factor);
+    let record = SweepRecord {
+        name: name.clone(),
+        samples,
+        spread: spec.spread,
+        distribution: distribution.name().into(),
+        seed: spec.seed,
+        vary_disturbance: spec.vary_disturbance,
+        vary_friction: spec.vary_friction,
+        vary: Vec::new(),
+        growth_factor: args.options.growth_factor,
+        shard_index,
+        shard_count,
+        config_toml: nmp_ilc_config::config::to_toml(&Setup { experiment: base, ..setup.clone() }, &name),
+    };
+    let mut record = record;
+    let plant = match &setup.equations {
+        None => SweepPlant::CartPole(Box::new(base)),
+        Some(eq) => {
+            let names = args.vary.clone().unwrap_or_else(|| setup.robust_parameters());
+            let mut case_setup = setup.clone();
+            case_setup.experiment.simulation.divergence_factor = Some(args.options.growth_factor);
+            // Every corner of the box [1 - s, 1 + s]^k is checked now (as for the cart-pole below).
+            campaign_cases(&case_setup, spec.spread, true, args.options.growth_factor)
+                .map_err(|f| match f {
+                    Failure::BadInput(e) => bad(e.context("--vary")),
+                    other => other,
+                })
+                .and_then(|_| {
+                    if names.is_empty() { Err(bad(anyhow::anyhow!("--vary names no parameter"))) } else { Ok(()) }
+                })?;
+            let values = names
+                .iter()
+                .map(|n| {
+                    eq.plant.parameter(n).with_context(|| {
+                        format!(
+                            "invalid --vary {n:?}: not a parameter of the plant ({})",
+                            eq.plant.parameters.iter().map(|p| p.0.as_str()).collect::<Vec<_>>().join(", ")
+                        )
+                    })
+                })
+                .collect::<Result<Vec<f64>>>()
+                .map_err(bad)?;
+            let mut check = case_setup.clone();
+            check.robustness.parameters = Some(names.clone());
+            campaign_cases(&check, spec.spread, true, args.options.growth_factor)?;
+            record.vary = names.clone();
+            SweepPlant::Named { setup: Box::new(case_setup), names, values }
+        }
+    };
+    let record = record;
+    let header_owned = plant.header(&spec);
+    let header: Vec<&str> = header_owned.iter().map(String::as_str).collect();
+    // The draws can only land in the box [1 - s, 1 + s] of every ratio: check its corners now, so that no
+    // sample fails as bad input once the campaign has started.
+    let (lo, hi) = (1.0 - spec.spread, 1.0 + spec.spread);
+    let extremes = (0..64u32).map(|bits| {
+        let pick = |k: u32| if bits & (1 << k) == 0 { lo } else { hi };
+        let draw = Draw {
+            index: 0,
+            ratios: campaign::ParameterRatios { cart_mass: pick(0), pendulum_mass: pick(1), pendulum_length: pick(2) },
+            disturbance_ratio: if spec.vary_disturbance { pick(3) } else { 1.0 },
+            coulomb_ratio: if spec.vary_friction { pick(4) } else { 1.0 },
+            viscous_ratio: if spec.vary_friction { pick(5) } else { 1.0 },
+        };
+        spec.apply(&base, &draw)
+    });
+    if matches!(plant, SweepPlant::CartPole(_)) {
+        check_cases(extremes)?;
+    }
+    let threads = args.threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .context("cannot start worker threads")
+        .map_err(Failure::Other)?;
+    let mut done: BTreeMap<u64, SampleRow> = BTreeMap::new();
+    let out = args
+        .resume
+        .clone()
+        .unwrap_or_else(|| args.out.clone().unwrap_or_else(|| Path::new("results").join(format!("{name}-sweep"))));
+    if let Some(dir) = &args.resume
+        && !dir.join("sweep.json").is_file()
+    {
+        return Err(bad(anyhow::anyhow!("--resume {}: no sweep.json there (not a sweep folder?)", dir.display())));
+    }
+    // Everything is checked: lock the folder for the whole campaign.
+    let folder = output::OutputDir::lock(&out)?;
+    if let Some(dir) = &args.resume {
+        let text = std::fs::read_to_string(dir.join("sweep.json"))
+            .with_context(|| format!("--resume {}: cannot read sweep.json", dir.display()))
+            .map_err(bad)?;
+        let previous: SweepRecord = serde_json::from_str(&text)
+            .with_context(|| format!("--resume {}: unreadable sweep.json", dir.display()))
+            .map_err(bad)?;
+        if previous != record {
+            return Err(bad(anyhow::anyhow!(
+                "--resume {}: that sweep was started with other settings (seed, spread, samples, shard, flags or config); \
+                 give the same arguments as the interrupted run",
+                dir.display()
+            )));
+        }
+        if dir.join("samples.csv").exists() {
+            let (h, rows) = read_samples(&dir.join("samples.csv")).map_err(bad)?;
+            if h != header {
+                return Err(bad(anyhow::anyhow!("--resume {}: samples.csv has other columns", dir.display())));
+            }
+            for row in rows {
+                check_resumed_row(&h, &spec, &plant, samples, (shard_index, shard_count), &row)
+                    .with_context(|| {
+                        format!(
+                            "--resume {}: samples.csv does not belong to the campaign of sweep.json; start a new sweep \
+                             (without --resume) or use another folder",
+                            dir.display()
+                        )
+                    })
+                    .map_err(bad)?;
+                let index = row.index;
+                if done.insert(index, row).is_some() {
+                    return Err(bad(anyhow::anyhow!(
+                        "--resume {}: samples.csv holds sample {index} twice",
+                        dir.display()
+                    )));
+                }
+            }
+        }
+    } else {
+        // A new campaign: the earlier files go now, and its settings and an empty samples.csv are written
+        // before the first sample, so the folder never pairs one campaign's settings with another's samples.
+        folder.remove_previous()?;
+    }
+    output::write_json(&out.join("sweep.json"), &record)?;
+    write_samples(&out, &header, &done)?;
+
+    // The shard's samples, i = shard_index - 1 + j * shard_count, counted and visited without listing them all.
+    let first = shard_index - 1;
+    let shard_total = if first < samples { (samples - 1 - first) / shard_count + 1 } else { 0 };
+    let already = done.len() as u64;
+    let to_run = shard_total - already;
+    output::finish_on_interrupt();
+    println!(
+        "nmp-ilc sweep: {name}, {} samples ({} in shard {shard_index}/{shard_count}, {} to run), spread +-{:.0} % {}, seed {}, {threads} threads -> {}",
+        samples,
+        shard_total,
+        to_run,
+        100.0 * spec.spread,
+        distribution.name(),
+        spec.seed,
+        out.display()
+    );
+    let progress = Progress::new(to_run);
+    let start = Instant::now();
+    // Workers send each finished sample to this thread, which checkpoints samples.csv every few seconds
+    // (no barrier between samples, so both cores stay busy). A failed checkpoint stops the workers at once.
+    let stop = AtomicBool::new(false);
+    let mut failure: Option<Failure> = None;
+    let (tx, rx) = std::sync::mpsc::channel::<Result<SampleRow, Failure>>();
+    std::thread::scope(|scope| {
+        let (spec, plant, setup, stop, pool) = (&spec, &plant, &setup, &stop, &pool);
+        let skip: std::collections::BTreeSet<u64> = done.keys().copied().collect();
+        scope.spawn(move || {
+            let halted = || output::interrupted() || stop.load(Ordering::SeqCst);
+            for_each_index(pool, shard_total, &halted, |j| {
+                let i = first + j * shard_count;
+                if skip.contains(&i) {
+                    return;
+                }
+                let row = plant.sample(spec, i).map_err(Failure::BadInput).and_then(|(fields, ratios, case)| {
+                    SweepPlant::run(setup, &case).map(|r| sample_row(fields, i, ratios, &Outcome::from(&r)))
+                });
+                let _ = tx.send(row);
+            });
+            drop(tx);
+        });
+        let mut last_checkpoint = Instant::now();
+        for message in rx {
+            match message {
+                Ok(row) => {
+                    done.insert(row.index, row);
+                    progress.tick();
+                    if last_checkpoint.elapsed() >= Duration::from_secs(2) {
+                        if let Err(e) = write_samples(&out, &header, &done) {
+                            stop.store(true, Ordering::SeqCst);
+                            failure = Some(Failure::Other(e.context(format!(
+                                "checkpoint failed: the sweep stopped; {}/samples.csv keeps the samples of the \
+                                 last checkpoint, continue with --resume {} once the folder is writable",
+                                out.display(),
+                                out.display()
+                            ))));
+                            break;
+                        }
+                        last_checkpoint = Instant::now();
+                    }
+                }
+                Err(f) => {
+                    stop.store(true, Ordering::SeqCst);
+                    failure.get_or_insert(f);
+                }
+            }
+        }
+    });
+    if let Some(f) = failure {
+        progress.finish();
+        return Err(f);
+    }
+    progress.finish();
+    let wall_s = start.elapsed().as_secs_f64();
+    write_sweep_outputs(&out, &header, &done, shard_total, &plant.labels())?;
+    let s = summarize(&done, shard_total);
+    let ran = done.len() as u64;
+    if ran == shard_total {
+        folder.finish()?;
+    }
+    let ran = done.len() as u64;
+    let unit = nmp_ilc_config::config::after_number(&setup.output_unit());
+    println!(
+        "---\n{} samples: {:.1} % below 1e-3{unit}, {:.1} % below 1e-4{unit}, {:.1} % diverged; median final error {}",
+        s.count,
+        100.0 * s.fraction_below_1e3,
+        100.0 * s.fraction_below_1e4,
+        100.0 * s.fraction_diverged,
+        s.final_xe_rms_m_p50.map_or("n/a".into(), |v| format!("{v:.3e}{unit}"))
+    );
+    println!(
+        "wall time {wall_s:.2} s ({:.1} samples/s); results in {}",
+        (ran - already) as f64 / wall_s.max(1e-9),
+        out.display()
+    );
+    if ran < shard_total {
+        let mut cmd: Vec<String> = std::env::args().collect();
+        if let Some(pos) = cmd.iter().position(|a| a == "--out") {
+            cmd.drain(pos..(pos + 2).min(cmd.len()));
+        }
+        if !cmd.iter().any(|a| a == "--resume") {
+            cmd.push("--resume".into());
+            cmd.push(out.display().to_string());
+        }
+        println!(
+            "interrupted: {ran} of {shard_total} samples are in {}/samples.csv; resume with:\n  {}",
+            out.display(),
+            cmd.join(" ")
+        );
+        return Err(Failure::Interrupted);
+    }
+    Ok(())
+}
+
+/// Calls `f(j)` for j = 0, 1, ..., total - 1 on the pool's threads, each taking the next index from a shared
+/// counter, until `halted()` says stop. Once it does, every worker ends after its current `f`: the indices
+/// left are never visited, so the time to stop does not depend on how many remain (a parallel iterator over
+/// `0..total` would still hand every remaining index to a closure that returns at once).
+fn for_each_index(pool: &rayon::ThreadPool, total: u64, halted: &(dyn Fn() -> bool + Sync), f: impl Fn(u64) + Sync) {
+    let next = std::sync::atomic::AtomicU64::new(0);
+    let (next, f) = (&next, &f);
+    pool.scope(|s| {
+        for _ in 0..pool.current_num_threads() {
+            s.spawn(move |_| {
+                while !halted() {
+                    let j = next.fetch_add(1, Ordering::SeqCst);
+                    if j >= total {
+                        break;
+                    }
+                    f(j);
+                }
+            });
+        }
+    });
+}
+
+/// A progress bar on a terminal, plain periodic lines otherwise.
+struct Progress {
+    bar: Option<ProgressBar>,
+    total: u64,
+    count: AtomicUsize,
+    last_line: Mutex<Instant>,
+    start: Instant,
+}
+
+impl Progress {
+    fn new(total: u64) -> Self {
+        let bar = std::io::stderr().is_terminal().then(|| {
+            let b = ProgressBar::new(total);
+            if let Ok(style) = ProgressStyle::with_template("{bar:40} {pos}/{len} samples  {per_sec}  ETA {eta}") {
+                b.set_style(style);
+            }
+            b
+        });
+        Self { bar, total, count: AtomicUsize::new(0), last_line: Mutex::new(Instant::now()), start: Instant::now() }
+    }
+
+    fn tick(&self) {
+        let n = self.count.fetch_add(1, Ordering::SeqCst) + 1;
+        if let Some(b) = &self.bar {
+            b.inc(1);
+            return;
+        }
+        if let Ok(mut last) = self.last_line.lock()
+            && (last.elapsed() >= Duration::from_secs(5) || n as u64 == self.total)
+        {
+            *last = Instant::now();
+            let el = self.start.elapsed().as_secs_f64();
+            let rate = n as f64 / el.max(1e-9);
+            let eta = (self.total as f64 - n as f64) / rate.max(1e-9);
+            eprintln!("  {n}/{} samples  {rate:.1}/s  ETA {eta:.0} s", self.total);
+        }
+    }
+
+    fn finish(&self) {
+        if let Some(b) = &self.bar {
+            b.finish();
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn shards_parse() {
+        assert_eq!(parse_shard("2/8").unwrap(), (2, 8));
+        for bad in ["3/2", "0/2", "1/0", "a/b", "12", "1/2/3"] {
+            assert!(parse_shard(bad).is_err(), "{bad}");
+        }
+    }
+
+    /// A halt ends the workers at once, however many indices are left (2^64 - 1 here: visiting them would
+    /// never end).
+    #[test]
+    fn a_halt_stops_the_indices_without_visiting_the_rest() {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap();
+        let visited = std::sync::atomic::AtomicU64::new(0);
+        let (tx, rx) = std::sync::mpsc::channel();
+        std::thread::scope(|s| {
+            s.spawn(|| {
+                let halted = || visited.load(Ordering::SeqCst) >= 3;
+                for_each_index(&pool, u64::MAX, &halted, |_| {
+                    visited.fetch_add(1, Ordering::SeqCst);
+                });
+                tx.send(()).unwrap();
+            });
+            let ended = rx.recv_timeout(Duration::from_secs(20));
+            if ended.is_err() {
+                eprintln!("the workers did not stop; aborting");
+                std::process::abort();
+            }
+        });
+        assert!((3..=4).contains(&visited.load(Ordering::SeqCst)));
+        let all = std::sync::atomic::AtomicU64::new(0);
+        for_each_index(&pool, 1000, &|| false, |j| {
+            all.fetch_add(j + 1, Ordering::SeqCst);
+        });
+        assert_eq!(all.into_inner(), 1000 * 1001 / 2, "each index once");
+    }
+}

@@ -1,0 +1,231 @@
+//! The figures of a Monte Carlo sweep: the histogram of the final errors and their scatter against the drawn
+//! ratios.
+
+use std::path::Path;
+
+use anyhow::Result;
+use plotters::style::RGBColor;
+
+use crate::output::figure::*;
+use crate::output::layout::{bounds, log_span};
+use crate::output::render::save;
+
+/// One sample of a Monte Carlo sweep.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SweepPoint {
+    /// ||x_e||_T of the sample's last iteration \[m\].
+    pub final_xe_rms_m: f64,
+    /// True over nominal pendulum length, l / l_nominal.
+    pub pendulum_length_ratio: f64,
+    /// True over nominal cart mass, m_c / m_c,nominal.
+    pub cart_mass_ratio: f64,
+    /// Whether the sample's run diverged.
+    pub diverged: bool,
+}
+
+/// Writes `sweep-histogram.{svg,png}` and `sweep-scatter.{svg,png}` into `dir` (created if missing).
+///
+/// The histogram shows the final ||x_e||_T of the samples that did not diverge, in logarithmic bins; the
+/// scatter plot shows it against the pendulum-length and cart-mass ratios, with the diverged samples as
+/// crosses in a band at the top (above a dashed line). Final values that are not positive and finite are left out (and counted).
+#[cfg(test)]
+pub fn sweep_figures(dir: &Path, points: &[SweepPoint]) -> Result<()> {
+    sweep_figures_named(dir, points, [("Pendulum length", "l / l_nominal"), ("Cart mass", "m_c / m_c,nominal")])
+}
+
+/// [`sweep_figures`] with the scatter panels' captions and axis labels (a general plant's two first drawn
+/// parameters in `pendulum_length_ratio` and `cart_mass_ratio`).
+pub fn sweep_figures_named(dir: &Path, points: &[SweepPoint], labels: [(&str, &str); 2]) -> Result<()> {
+    sweep_histogram(dir, points)?;
+    sweep_scatter(dir, points, labels)
+}
+
+/// Whether a value can be drawn on a log axis.
+fn positive(v: f64) -> bool {
+    v.is_finite() && v > 0.0
+}
+
+/// `sweep-histogram.{svg,png}`.
+fn sweep_histogram(dir: &Path, points: &[SweepPoint]) -> Result<()> {
+    let total = points.len();
+    let diverged = points.iter().filter(|p| p.diverged).count();
+    let values: Vec<f64> =
+        points.iter().filter(|p| !p.diverged && positive(p.final_xe_rms_m)).map(|p| p.final_xe_rms_m).collect();
+    let skipped = total - diverged - values.len();
+    let hist = log_histogram(&values);
+    let (color, alpha) = (PALETTE[0], 0.55);
+    let series: Vec<Series> =
+        hist.bins.iter().filter(|b| b.2 > 0).map(|&(lo, hi, n)| Series::bar(lo, hi, n as f64, color, alpha)).collect();
+    let highest = hist.bins.iter().map(|b| b.2).max().unwrap_or(0).max(1);
+    let x_range = match (hist.bins.first(), hist.bins.last()) {
+        (Some(first), Some(last)) => Some(log_span(first.0.log10(), last.1.log10())),
+        _ => None,
+    };
+    let mut legend = Vec::new();
+    if !values.is_empty() {
+        legend.push((plural(values.len(), "non-diverged sample"), Glyph::Bar { color, alpha }));
+    }
+    if skipped > 0 {
+        let what = if values.is_empty() { "non-diverged sample" } else { "more non-diverged sample" };
+        legend.push((format!("{} without a positive final value (not shown)", plural(skipped, what)), Glyph::Text));
+    }
+    let caption = match (total, values.len()) {
+        (0, _) => "no samples".to_string(),
+        (_, 0) => "no non-diverged sample to show".to_string(),
+        _ => String::new(),
+    };
+    let fig = Figure {
+        legend: Vec::new(),
+        title: format!("Sweep: final ‖x_e‖_T of the samples that did not diverge ({})", diverged_note(diverged, total)),
+        columns: 1,
+        share_y: false,
+        height: 800,
+        panels: vec![Panel {
+            caption,
+            x_desc: if hist.bins.is_empty() {
+                "final ‖x_e‖_T [m]".to_string()
+            } else {
+                format!("final ‖x_e‖_T [m]   ({})", hist.bin_note())
+            },
+            y_desc: "samples".to_string(),
+            log_x: true,
+            integer_y: true,
+            x_range,
+            y_range: Some((0.0, highest as f64 * 1.08)),
+            series,
+            legend,
+            ..Panel::time()
+        }],
+    };
+    save(dir, "sweep-histogram", &fig)
+}
+
+/// "12 of 200 diverged, not shown" and the like.
+fn diverged_note(diverged: usize, total: usize) -> String {
+    match (diverged, total) {
+        (_, 0) => "no samples".to_string(),
+        (0, _) => format!("none of {total} diverged"),
+        (d, t) if d == t => format!("all {t} diverged, not shown"),
+        (d, t) => format!("{d} of {t} diverged, not shown"),
+    }
+}
+
+/// `sweep-scatter.{svg,png}`: two side-by-side panels, against l / l_nominal and m_c / m_c,nominal.
+fn sweep_scatter(dir: &Path, points: &[SweepPoint], labels: [(&str, &str); 2]) -> Result<()> {
+    let converged = |p: &&SweepPoint| !p.diverged && positive(p.final_xe_rms_m);
+    let (t0, t1) = bounds(points.iter().filter(converged).map(|p| p.final_xe_rms_m.log10()))
+        .map_or((-3.0, 0.0), |(a, b)| log_span(a, b));
+    // The diverged samples go in a band above the data, with no tick labels.
+    let any_diverged = points.iter().any(|p| p.diverged);
+    let band = if any_diverged { 0.1 * (t1 - t0) } else { 0.0 };
+    let band_y = 10f64.powf(t1 + 0.5 * band);
+    let skipped = points.iter().filter(|p| !p.diverged && !positive(p.final_xe_rms_m)).count();
+
+    let panel = |caption: &str, x_desc: &str, ratio: fn(&SweepPoint) -> f64, with_legend: bool| {
+        let ok: Vec<(f64, f64)> =
+            points.iter().filter(converged).map(|p| (ratio(p), p.final_xe_rms_m)).filter(|q| q.0.is_finite()).collect();
+        let bad: Vec<(f64, f64)> =
+            points.iter().filter(|p| p.diverged).map(|p| (ratio(p), band_y)).filter(|q| q.0.is_finite()).collect();
+        let x_range = bounds(ok.iter().chain(&bad).map(|q| q.0)).map(|(a, b)| {
+            if b > a {
+                let pad = 0.04 * (b - a);
+                (a - pad, b + pad)
+            } else {
+                let pad = if a == 0.0 { 1.0 } else { 0.05 * a.abs() };
+                (a - pad, a + pad)
+            }
+        });
+        let mut series = Vec::new();
+        if any_diverged {
+            let (x0, x1) = x_range.unwrap_or((0.0, 1.0));
+            let edge = 10f64.powf(t1);
+            series.push(Series::line(vec![(x0, edge), (x1, edge)], RGBColor(160, 160, 160), 1).dashed());
+        }
+        let mut legend = Vec::new();
+        if with_legend {
+            let mut converged_label = plural(ok.len(), "non-diverged sample");
+            if skipped > 0 {
+                converged_label.push_str(&format!(" ({skipped} without a positive final value not shown)"));
+            }
+            if !ok.is_empty() || skipped > 0 {
+                legend.push((converged_label, Glyph::Marker { color: PALETTE[0], marker: 4, alpha: 0.7 }));
+            }
+            if any_diverged {
+                legend
+                    .push((format!("{} diverged (drawn above the dashed line)", bad.len()), Glyph::Cross(PALETTE[3])));
+            }
+        }
+        series.push(Series::scatter(ok, PALETTE[0], Mark::Circle, 4, 0.7));
+        series.push(Series::scatter(bad, PALETTE[3], Mark::Cross, 6, 0.85));
+        Panel {
+            caption: caption.to_string(),
+            x_desc: x_desc.to_string(),
+            y_desc: "final ‖x_e‖_T [m]".to_string(),
+            log_y: true,
+            x_range,
+            y_range: Some((t0, t1 + band)),
+            y_label_max: any_diverged.then_some(t1),
+            series,
+            legend,
+            ..Panel::time()
+        }
+    };
+    let fig = Figure {
+        legend: Vec::new(),
+        title: format!(
+            "Sweep: final ‖x_e‖_T against the plant mismatch ({})",
+            diverged_note(points.iter().filter(|p| p.diverged).count(), points.len()).replace(", not shown", "")
+        ),
+        columns: 2,
+        share_y: true,
+        height: 800,
+        panels: vec![
+            panel(labels[0].0, labels[0].1, |p| p.pendulum_length_ratio, true),
+            panel(labels[1].0, labels[1].1, |p| p.cart_mass_ratio, false),
+        ],
+    };
+    save(dir, "sweep-scatter", &fig)
+}
+
+/// A histogram with logarithmic bins, aligned to the powers of ten.
+#[derive(Debug, Clone, PartialEq)]
+pub(super) struct LogHistogram {
+    /// Bins per decade (below 1 when a bin spans several decades).
+    pub(super) per_decade: f64,
+    /// `(lower edge, upper edge, count)` of every bin from the lowest to the highest value, empty ones too.
+    pub(super) bins: Vec<(f64, f64, usize)>,
+}
+
+impl LogHistogram {
+    fn bin_note(&self) -> String {
+        if self.per_decade >= 1.0 {
+            format!("{} bins per decade", fmt_short(self.per_decade))
+        } else {
+            format!("one bin per {} decades", fmt_short(1.0 / self.per_decade))
+        }
+    }
+}
+
+/// Bins the positive finite `values` (the others are skipped): 5 bins per decade, fewer (down to one per
+/// many decades) when the values span so many decades that there would be more than 60 bins.
+pub(super) fn log_histogram(values: &[f64]) -> LogHistogram {
+    const MAX_BINS: f64 = 60.0;
+    let logs: Vec<f64> = values.iter().copied().filter(|&v| positive(v)).map(f64::log10).collect();
+    let Some((a, b)) = bounds(logs.iter().copied()) else {
+        return LogHistogram { per_decade: 5.0, bins: Vec::new() };
+    };
+    let per_decade =
+        [5.0, 2.0, 1.0, 0.5, 0.2, 0.1, 0.05, 0.02, 0.01].into_iter().find(|&p| (b - a) * p <= MAX_BINS).unwrap_or(0.01);
+    // A hair of slack, so a value on an edge (10^-3) falls in the bin above it.
+    let index = |l: f64| (l * per_decade + 1e-9).floor() as i64;
+    let (k0, k1) = (index(a), index(b));
+    let mut counts = vec![0usize; (k1 - k0 + 1) as usize];
+    for &l in &logs {
+        if let Some(c) = usize::try_from(index(l) - k0).ok().and_then(|i| counts.get_mut(i)) {
+            *c += 1;
+        }
+    }
+    let edge = |k: i64| 10f64.powf(k as f64 / per_decade);
+    let bins = counts.into_iter().zip(k0..).map(|(n, k)| (edge(k), edge(k + 1), n)).collect();
+    LogHistogram { per_decade, bins }
+}

@@ -1,0 +1,281 @@
+//! The resolution of a config file over a base setup ([`ConfigFile::apply`]): a partial equations form keeps
+//! the base's other keys, a complete one replaces the plant, `[model]` takes missing keys from `[plant]`,
+//! parameters merge by name; `model = "external"` keeps the base's nominal model.
+
+use anyhow::{Context, Result, bail};
+use nmp_ilc::{
+    CartPoleExperiment, CartPoleParameters, FrictionModel, InitialFeedforward, KeyKind, KeyValue, LawSpec,
+    ReferenceShape,
+};
+
+use super::schema::{ConfigFile, Given, PlantSection, count, quoted, set, shape_names};
+use super::setup::Setup;
+use crate::messages::short;
+
+impl ConfigFile {
+    /// Applies the file over `base`; a missing `[model]` key takes the (resolved) plant's value.
+    pub fn apply(&self, base: &Setup) -> Result<Setup> {
+        if self.plant.model.as_deref() == Some("external") {
+            // The nominal model is [model] over the base's model (its kind, cart-pole or equations, too).
+            let spec = self.plant.external()?;
+            let file = Self { plant: PlantSection::default(), ..self.clone() };
+            let mut setup = file.apply(base)?;
+            if setup.equations.is_none() {
+                let (m, b) = (&self.model, &base.experiment.model);
+                setup.experiment.model = CartPoleParameters {
+                    cart_mass_kg: m.cart_mass_kg.unwrap_or(b.cart_mass_kg),
+                    pendulum_mass_kg: m.pendulum_mass_kg.unwrap_or(b.pendulum_mass_kg),
+                    gravity_m_s2: m.gravity_m_s2.unwrap_or(b.gravity_m_s2),
+                    pendulum_length_m: m.pendulum_length_m.unwrap_or(b.pendulum_length_m),
+                };
+            }
+            setup.external = Some(spec);
+            return Ok(setup);
+        }
+        if let Some(key) = self.plant.external_keys_given().first() {
+            bail!("[plant] {key} is a key of model = \"external\" (this config's plant is simulated)");
+        }
+        let mut setup = base.clone();
+        if self.plant.model.is_some() {
+            setup.external = None;
+        }
+        let c = &self.controller;
+        if let Some(name) = &c.law {
+            setup.law = LawSpec::ALL_NAMES.into_iter().find(|n| n == name).with_context(|| {
+                format!("invalid [controller] law = {name:?}: must be one of {}", quoted(&LawSpec::ALL_NAMES))
+            })?;
+        }
+        if let Some(name) = &c.initial_feedforward {
+            setup.initial = InitialFeedforward::from_name(name).with_context(|| {
+                format!(
+                    "invalid [controller] initial_feedforward = {name:?}: must be one of {}",
+                    quoted(&InitialFeedforward::ALL_NAMES)
+                )
+            })?;
+        }
+        // The law keys, parsed by their descriptions (LawSpec::DESCRIPTIONS: kind, range).
+        // learning_gain (k_l) and learning_rate (kappa): a file gives either, and it replaces the preset's other.
+        if c.learning_gain.is_some() && c.learning_rate.is_some() {
+            bail!(
+                "[controller] gives both learning_gain (k_l, single input) and learning_rate (kappa = k_l b0 [1/s]): \
+                 give one"
+            );
+        }
+        if c.learning_gain.is_some() {
+            setup.keys.remove("learning_rate");
+        }
+        for key in LawSpec::all_keys().into_iter().filter(|k| k.name != "learning_gain") {
+            let Some(given) = c.law_key(key.name) else { continue };
+            let value = match (key.kind, given) {
+                (KeyKind::Real, Given::Real(x)) => KeyValue::Real(x),
+                (KeyKind::Count, Given::Count(n)) => KeyValue::Count(count("controller", key.name, n, 1)?),
+                (KeyKind::Choice(names), Given::Text(t)) => {
+                    KeyValue::Choice(names.iter().copied().find(|n| *n == t).with_context(|| {
+                        format!("invalid [controller] {} = {t:?}: must be one of {}", key.name, quoted(names))
+                    })?)
+                }
+                _ => bail!("[controller] {}: the config field has another kind than its description", key.name),
+            };
+            setup.keys.insert(key.name, value);
+        }
+        // A law key the chosen law does not take is misplaced: say so rather than ignore it.
+        let accepted = LawSpec::keys_of(setup.law).unwrap_or(&[]);
+        for (key, given) in self.controller.law_keys_given() {
+            if given && !accepted.contains(&key) {
+                bail!(
+                    "[controller] {key} is not a key of law {:?} (its keys: {})",
+                    setup.law,
+                    if accepted.is_empty() { "none".to_string() } else { accepted.join(", ") }
+                );
+            }
+        }
+        let equations_plant = match self.plant.model.as_deref() {
+            None => setup.equations.is_some(),
+            Some("equations") => true,
+            Some("cart-pole") => false,
+            Some(other) => {
+                bail!("invalid [plant] model = {other:?}: must be \"cart-pole\", \"equations\" or \"external\"")
+            }
+        };
+        if equations_plant {
+            let base = if self.plant.model.is_some() { None } else { setup.equations.as_deref() };
+            let mut eq = crate::equations::apply(&self.plant, &self.model, base)?;
+            if let Some(poles) = &c.output_poles {
+                if c.c0.is_some() {
+                    bail!("[controller] gives both c0 and output_poles: give one (c0 puts r - 1 poles at -c0)");
+                }
+                eq.output_poles = Some(crate::equations::parse_output_pole_lists(poles, &eq.plant)?);
+            } else if c.c0.is_some() {
+                eq.output_poles = None;
+            }
+            setup.equations = Some(Box::new(eq));
+        } else {
+            if let Some(key) = self.plant.equations_keys_given().first() {
+                bail!("[plant] {key} is a key of model = \"equations\" (this config's plant is the cart-pole)");
+            }
+            if self.model.equations_given() {
+                bail!("[model] parameters/equations are keys of model = \"equations\" (this plant is the cart-pole)");
+            }
+            if c.output_poles.is_some() {
+                bail!("[controller] output_poles is for equations plants; the cart-pole takes c0");
+            }
+            setup.equations = None;
+        }
+        if let Some(names) = &self.robustness.parameters {
+            setup.robustness.parameters = Some(names.clone());
+        }
+        if let Some(spread) = self.robustness.spread {
+            setup.robustness.spread = Some(spread);
+        }
+        setup.experiment = self.apply_experiment(&setup.experiment, equations_plant)?;
+        self.rig.apply(&mut setup.rig)?;
+        if !equations_plant && (self.reference.delay_s.is_some() || self.reference.outputs.is_some()) {
+            bail!(
+                "[reference] delay_s and [reference.outputs.NAME] are for equations plants (the cart-pole's reference starts at t = 0)"
+            );
+        }
+        if let Some(eq) = setup.equations.as_deref_mut() {
+            self.apply_output_references(eq)?;
+        }
+        Ok(setup)
+    }
+
+    /// `[reference] delay_s` and `[reference.outputs.NAME]` over an equations setup's.
+    fn apply_output_references(&self, eq: &mut crate::equations::EquationsSetup) -> Result<()> {
+        if let Some(d) = self.reference.delay_s {
+            if !(d.is_finite() && d.abs() <= 1e6) {
+                bail!("invalid [reference] delay_s = {}: must be finite, |.| <= 1e6 s", short(d));
+            }
+            eq.reference_delay_s = d;
+        }
+        if let Some(outputs) = &self.reference.outputs {
+            for (name, section) in outputs {
+                let parsed = section.parse(name)?;
+                match eq.reference_outputs.iter_mut().find(|(n, _)| n == name) {
+                    Some((_, old)) => {
+                        // A file's keys replace the preset's, one by one.
+                        old.shape = parsed.shape.or(old.shape);
+                        old.peak_to_peak = parsed.peak_to_peak.or(old.peak_to_peak);
+                        old.transition_s = parsed.transition_s.or(old.transition_s);
+                        old.delay_s = parsed.delay_s.or(old.delay_s);
+                    }
+                    None => eq.reference_outputs.push((name.clone(), parsed)),
+                }
+            }
+        }
+        Ok(())
+    }
+
+    fn apply_experiment(&self, base: &CartPoleExperiment, equations_plant: bool) -> Result<CartPoleExperiment> {
+        let mut e = *base;
+        let p = &self.plant;
+        if !equations_plant && let Some(z) = &p.initial_state {
+            let z: [f64; 4] = z.as_slice().try_into().map_err(|_| {
+                anyhow::anyhow!(
+                    "invalid [plant] initial_state: {} values, the cart-pole has 4 (x_c, x_c', theta, theta')",
+                    z.len()
+                )
+            })?;
+            e.plant.initial_state = z;
+        }
+        let pp = &mut e.plant.parameters;
+        set(&mut pp.cart_mass_kg, p.cart_mass_kg);
+        set(&mut pp.pendulum_mass_kg, p.pendulum_mass_kg);
+        set(&mut pp.gravity_m_s2, p.gravity_m_s2);
+        set(&mut pp.pendulum_length_m, p.pendulum_length_m);
+        set(&mut e.plant.disturbance_amplitude_n, p.disturbance_amplitude_n);
+        set(&mut e.plant.disturbance_frequency_hz, p.disturbance_frequency_hz);
+        set(&mut e.plant.coulomb_friction_n, p.coulomb_friction_n);
+        set(&mut e.plant.viscous_friction_n_s_per_m, p.viscous_friction_n_s_per_m);
+        set(&mut e.plant.coulomb_smoothing_m_s, p.coulomb_smoothing_m_s);
+        if let Some(name) = &p.friction_model {
+            e.plant.friction_model = FrictionModel::from_name(name).with_context(|| {
+                format!(
+                    "invalid [plant] friction_model = {name:?}: must be one of {}",
+                    quoted(&FrictionModel::ALL_NAMES)
+                )
+            })?;
+        }
+        let m = &self.model;
+        let plant = e.plant.parameters;
+        e.model = CartPoleParameters {
+            cart_mass_kg: m.cart_mass_kg.unwrap_or(plant.cart_mass_kg),
+            pendulum_mass_kg: m.pendulum_mass_kg.unwrap_or(plant.pendulum_mass_kg),
+            gravity_m_s2: m.gravity_m_s2.unwrap_or(plant.gravity_m_s2),
+            pendulum_length_m: m.pendulum_length_m.unwrap_or(plant.pendulum_length_m),
+        };
+        let c = &self.controller;
+        set(&mut e.controller.c0, c.c0);
+        set(&mut e.controller.rho, c.rho);
+        set(&mut e.controller.learning_gain, c.learning_gain);
+        if let Some(n) = c.wait_periods {
+            e.controller.wait_periods = count("controller", "wait_periods", n, 0)?;
+        }
+        let r = &self.reference;
+        if let Some(name) = &r.shape {
+            e.reference.shape = ReferenceShape::from_name(name).with_context(|| {
+                format!("invalid [reference] shape = {name:?}: must be one of {}", shape_names(", "))
+            })?;
+        }
+        set(&mut e.reference.period_s, r.period_s);
+        if r.peak_to_peak.is_some() && r.peak_to_peak_m.is_some() {
+            bail!("[reference] gives both peak_to_peak and its alias peak_to_peak_m: give one");
+        }
+        set(&mut e.reference.peak_to_peak_m, r.peak_to_peak_m.or(r.peak_to_peak));
+        set(&mut e.reference.transition_s, r.transition_s);
+        let s = &self.simulation;
+        set(&mut e.simulation.step_s, s.step_s);
+        if s.max_excursion.is_some() && s.max_angle_rad.is_some() {
+            bail!("[simulation] gives both max_excursion and its alias max_angle_rad: give one");
+        }
+        set(&mut e.simulation.max_angle_rad, s.max_angle_rad.or(s.max_excursion));
+        if let Some(n) = s.substeps {
+            if !(1..=nmp_ilc::MAX_SUBSTEPS as i64).contains(&n) {
+                bail!("invalid [simulation] substeps = {n}: must be an integer in 1 ..= {}", nmp_ilc::MAX_SUBSTEPS);
+            }
+            e.simulation.substeps = n as usize;
+        }
+        if let Some(n) = s.iterations {
+            e.simulation.iterations = count("simulation", "iterations", n, 1)?;
+        }
+        if let Some(t) = s.stop_below_m {
+            e.simulation.stop_below_m = Some(t);
+        }
+        Ok(e)
+    }
+}
+
+impl PlantSection {
+    /// The external plant of `model = "external"`: every other `[plant]` key is refused (the plant's
+    /// physics, initial state, disturbance and friction are its own); the nominal model is `[model]`.
+    fn external(&self) -> Result<crate::external::ExternalSpec> {
+        let mut others = self.cart_pole_keys_given();
+        others.extend(self.equations_keys_given());
+        if self.initial_state.is_some() {
+            others.push("initial_state");
+        }
+        if self.friction_model.is_some() {
+            others.push("friction_model");
+        }
+        if let Some(key) = others.first() {
+            bail!(
+                "[plant] {key} is not a key of model = \"external\" (the external plant is its own; its keys are \
+                 command, connect, timeout_s; the nominal model is [model], over the preset's)"
+            );
+        }
+        let source = match (&self.command, &self.connect) {
+            (Some(argv), None) => crate::external::PlantSource::Command(argv.clone()),
+            (None, Some(addr)) => crate::external::PlantSource::Connect(addr.clone()),
+            (Some(_), Some(_)) => bail!("[plant] command and [plant] connect are both given: give one"),
+            (None, None) => bail!(
+                "[plant] model = \"external\" needs command = [\"PROGRAM\", \"ARGS\"...] or connect = \"HOST:PORT\""
+            ),
+        };
+        let spec = crate::external::ExternalSpec {
+            source,
+            timeout_s: self.timeout_s.unwrap_or(crate::external::DEFAULT_TIMEOUT_S),
+        };
+        spec.validate("[plant] command", "[plant] connect =", "[plant] timeout_s =")?;
+        Ok(spec)
+    }
+}

@@ -1,0 +1,121 @@
+//! An [`EquationsSetup`] printed back as TOML: its `[plant]` and `[model]` sections and the output poles of
+//! `[controller]`.
+
+use nmp_ilc::EquationsForm;
+use num_complex::Complex64;
+
+use super::parse::EquationsSetup;
+
+fn toml_strings(v: &[String]) -> String {
+    format!("[{}]", v.iter().map(|s| format!("{s:?}")).collect::<Vec<_>>().join(", "))
+}
+
+fn toml_numbers(v: &[f64]) -> String {
+    format!("[{}]", v.iter().map(|x| format!("{x:?}")).collect::<Vec<_>>().join(", "))
+}
+
+fn toml_parameters(p: &[(String, f64)]) -> String {
+    format!("{{ {} }}", p.iter().map(|(k, v)| format!("{k} = {v:?}")).collect::<Vec<_>>().join(", "))
+}
+
+fn toml_form(form: &EquationsForm) -> String {
+    match form {
+        EquationsForm::MassMatrix { coordinates, velocities, mass_matrix, forces } => format!(
+            "coordinates = {}        # generalized coordinates q\nvelocities = {}        # their rates q'; the state is [q, q']\nmass_matrix = [{}]   # M(q) q'' = F\nforces = {}\n",
+            toml_strings(coordinates),
+            toml_strings(velocities),
+            mass_matrix.iter().map(|r| toml_strings(r)).collect::<Vec<_>>().join(", "),
+            toml_strings(forces)
+        ),
+        EquationsForm::FirstOrder { states, derivatives } => {
+            format!("states = {}\nderivatives = {}\n", toml_strings(states), toml_strings(derivatives))
+        }
+    }
+}
+
+/// `[plant]` and `[model]` of an equations setup, as TOML.
+pub fn to_toml(eq: &EquationsSetup) -> String {
+    let p = &eq.plant;
+    let mut out = String::from(
+        "[plant]                          # the true plant, in the equations format\nmodel = \"equations\"\n",
+    );
+    out.push_str(&toml_form(&p.form));
+    out.push_str(&format!("parameters = {}\n", toml_parameters(&p.parameters)));
+    if let Some(d) = &p.disturbance {
+        out.push_str(&format!(
+            "disturbance = {}   # added to the forces of the TRUE plant only; may use t\n",
+            toml_strings(d)
+        ));
+    }
+    let multi = p.inputs.len() > 1 || p.outputs.len() > 1;
+    if multi || p.inputs != ["u"] {
+        out.push_str(&format!("inputs = {}\n", toml_strings(&p.inputs)));
+    }
+    if let [one] = p.outputs.as_slice()
+        && !multi
+    {
+        out.push_str(&format!("output = {one:?}                     # the tracked output\n"));
+    } else {
+        out.push_str(&format!("outputs = {}   # the tracked outputs, one per input\n", toml_strings(&p.outputs)));
+    }
+    if !p.output_names.is_empty() {
+        out.push_str(&format!("output_names = {}\n", toml_strings(&p.output_names)));
+    }
+    if !eq.output_units.is_empty() {
+        out.push_str(&format!("output_units = {}\n", toml_strings(&eq.output_units)));
+    } else if !eq.output_unit.is_empty() {
+        out.push_str(&format!("output_unit = {:?}\n", eq.output_unit));
+    }
+    if !eq.input_units.is_empty() {
+        out.push_str(&format!("input_units = {}\n", toml_strings(&eq.input_units)));
+    } else if !eq.input_unit.is_empty() {
+        out.push_str(&format!("input_unit = {:?}\n", eq.input_unit));
+    }
+    out.push_str(&format!(
+        "excursion = {}                 # the run stops when any |.| exceeds [simulation] max_excursion\n",
+        toml_strings(&p.excursion)
+    ));
+    out.push_str(&format!("initial_state = {}   # {}\n", toml_numbers(&eq.initial_state), p.state_names().join(", ")));
+    if let Some(z) = &eq.equilibrium_state {
+        out.push_str(&format!("equilibrium_state = {}\n", toml_numbers(z)));
+    }
+    match eq.equilibrium_input.as_slice() {
+        [one] if !multi => out.push_str(&format!("equilibrium_input = {one:?}\n")),
+        many => out.push_str(&format!("equilibrium_input = {}\n", toml_numbers(many))),
+    }
+    out.push_str("\n[model]                          # the controller's nominal model (no disturbance, no t)\n");
+    if eq.model_has_own_equations {
+        out.push_str(&toml_form(&eq.model.form));
+        match eq.model.outputs.as_slice() {
+            [one] if !multi => out.push_str(&format!("output = {one:?}\n")),
+            many => out.push_str(&format!("outputs = {}\n", toml_strings(many))),
+        }
+    }
+    let overrides: Vec<(String, f64)> = eq
+        .model
+        .parameters
+        .iter()
+        .filter(|(k, v)| eq.model_has_own_equations || p.parameter(k).is_none_or(|pv| pv.to_bits() != v.to_bits()))
+        .cloned()
+        .collect();
+    out.push_str(&format!(
+        "parameters = {}   # a missing parameter takes the plant's value\n",
+        toml_parameters(&overrides)
+    ));
+    out
+}
+
+/// The output poles as TOML (`[controller] output_poles`).
+pub fn poles_toml(poles: &[Complex64]) -> String {
+    let items: Vec<String> = poles
+        .iter()
+        .map(|p| if p.im == 0.0 { format!("{:?}", p.re) } else { format!("[{:?}, {:?}]", p.re, p.im) })
+        .collect();
+    format!("[{}]", items.join(", "))
+}
+
+/// Per-output pole lists as a TOML table by output name (`[controller] output_poles` for several outputs).
+pub fn pole_lists_toml(lists: &[Vec<Complex64>], names: &[String]) -> String {
+    let items: Vec<String> = names.iter().zip(lists).map(|(n, p)| format!("{n} = {}", poles_toml(p))).collect();
+    format!("{{ {} }}", items.join(", "))
+}
