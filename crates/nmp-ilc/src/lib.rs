@@ -88,8 +88,8 @@ pub use model_inverse::{HoldRule, ModelInverse, ModelInverseSettings};
 pub use nalgebra::DMatrix;
 pub use normal_form::{CartPoleBlocks, CartPoleNormalForm, NormalForm, NormalFormLinearization};
 pub use plant::{
-    CartPole, CartPoleParameters, CoulombContact, CoulombMode, Friction, FrictionModel, InputDisturbance, Plant,
-    SwitchedStep, switched_coulomb_step,
+    CartPole, CartPoleParameters, CoulombContact, CoulombMode, CoulombState, Friction, FrictionModel, InputDisturbance,
+    Plant, switched_coulomb_step,
 };
 pub use reference::{OutputReference, PeriodicReference, ReferenceSample, ReferenceShape};
 pub use sampled::{Sample, SampledController, SampledPlant, SimulatedPlant};

@@ -13,7 +13,7 @@
 use nalgebra::SVector;
 
 use crate::error::{Error, Result};
-use crate::plant::{CoulombMode, Plant};
+use crate::plant::{CoulombMode, CoulombState, Plant};
 
 /// What the controller side computed at one sample: m values per channel (m = 1 for a single-input plant),
 /// channel j of a square plant being input j and tracked output j.
@@ -201,7 +201,7 @@ pub(crate) fn check_inputs(t_s: f64, z: &[f64], out: &Sample) -> Result<()> {
 pub struct SimulatedPlant<P, const N: usize> {
     plant: P,
     state: SVector<f64, N>,
-    contact: CoulombMode,
+    contact: CoulombState,
     step_s: f64,
     substeps: usize,
 }
@@ -209,7 +209,7 @@ pub struct SimulatedPlant<P, const N: usize> {
 impl<P: Plant<N>, const N: usize> SimulatedPlant<P, N> {
     /// `plant` at `initial_state` (t = 0), integrated at `step_s / substeps`.
     pub fn new(plant: P, initial_state: SVector<f64, N>, step_s: f64, substeps: usize) -> Self {
-        Self { plant, state: initial_state, contact: CoulombMode::Undecided, step_s, substeps: substeps.max(1) }
+        Self { plant, state: initial_state, contact: CoulombState::default(), step_s, substeps: substeps.max(1) }
     }
 
     /// The true plant.
@@ -224,7 +224,7 @@ impl<P: Plant<N>, const N: usize> SimulatedPlant<P, N> {
 
     /// The mode of the Coulomb contact ([`CoulombMode::Undecided`] before the first step).
     pub fn contact_mode(&self) -> CoulombMode {
-        self.contact
+        self.contact.mode
     }
 
     /// Integration steps per control period.

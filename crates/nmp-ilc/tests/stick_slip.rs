@@ -1,9 +1,14 @@
+#![allow(unsafe_code)] // the counting allocator of the allocation test; the crates themselves forbid unsafe code
 //! Exact Coulomb friction as a switched system: independent of the integration step, no chatter at zero
 //! velocity, the held-cart dynamics consistent with eq. (2), energy balanced, and the old sampled sign
 //! still available and unchanged.
 
 use nalgebra::Vector4;
 use nmp_ilc::*;
+
+#[path = "common/allocations.rs"]
+mod counting;
+use counting::allocations;
 
 /// The `paper-fig9` preset: the paper's experiment under d(t) = 0.5 sin(2 pi t) N and
 /// F_fr = 0.5 sgn(x_c') + 0.05 x_c' (exact sgn).
@@ -199,17 +204,19 @@ fn the_holding_force_makes_the_free_equation_hold_the_cart() {
             (0.0, 0.0, 0.0, 0.0, 0.0),
         ] {
             let z = Vector4::new(x, 0.0, th, thd);
-            let r = plant.holding_force_n(t, &z, u);
+            let r = plant.holding_force_n(t, z.as_slice(), &[u]);
             let free = p.vector_field(&z, u + plant.disturbance().force_n(t) - r);
-            let stuck = plant.stuck_derivative(t, &z, u);
+            let mut stuck = [0.0; 4];
+            plant.stuck_derivative(t, z.as_slice(), &[u], &mut stuck);
             assert!(free[1].abs() < 1e-12, "x_c'' = {}", free[1]);
             assert!((free[3] - stuck[3]).abs() < 1e-12, "theta'' {} vs {}", free[3], stuck[3]);
             assert!((stuck[3] - p.gravity_m_s2 / p.pendulum_length_m * th.sin()).abs() < 1e-12);
             assert_eq!((stuck[0], stuck[1], stuck[2]), (0.0, 0.0, thd));
             // The sliding field with the friction's sign is eq. (2) with F_c sgn(v) + b v off v = 0.
             let moving = Vector4::new(x, 0.3, th, thd);
-            let slide = plant.sliding_derivative(t, &moving, u, 1.0);
-            assert!((slide - plant.derivative(t, &moving, u)).amax() < 1e-12);
+            let mut slide = [0.0; 4];
+            plant.sliding_derivative(t, moving.as_slice(), &[u], 1.0, &mut slide);
+            assert!((Vector4::from(slide) - plant.derivative(t, &moving, u)).amax() < 1e-12);
         }
     }
 }
@@ -227,13 +234,13 @@ fn a_stuck_cart_holds_a_swinging_pendulum() {
     };
     let mut z = Vector4::new(0.05, 0.0, 1.0, 0.0);
     let e0 = energy(&z);
-    let mut mode = CoulombMode::Undecided;
+    let mut contact = CoulombState::default();
     let h = 1e-3;
     for i in 0..5000 {
         let t = i as f64 * h;
-        z = plant.advance(t, &z, 1.0, h, &mut mode);
-        assert_eq!(mode, CoulombMode::Stuck);
-        assert!(plant.holding_force_n(t + h, &z, 1.0).abs() < 100.0);
+        z = plant.advance(t, &z, 1.0, h, &mut contact);
+        assert_eq!(contact.mode, CoulombMode::Stuck);
+        assert!(plant.holding_force_n(t + h, z.as_slice(), &[1.0]).abs() < 100.0);
     }
     assert_eq!((z[0], z[1]), (0.05, 0.0));
     let drift = (energy(&z) - e0).abs() / (p.pendulum_mass_kg * p.gravity_m_s2 * p.pendulum_length_m);
@@ -252,25 +259,25 @@ fn energy_balance_holds_through_stick_and_slip() {
     let h = 1e-4;
     let mut z = Vector4::new(0.0, 0.0, std::f64::consts::PI + 0.3, 0.0);
     let e0 = p.energy_j(&z);
-    let mut mode = CoulombMode::Undecided;
+    let mut contact = CoulombState::default();
     let power = |t: f64, z: &Vector4<f64>| {
         let f = u + plant.disturbance().force_n(t) - friction.force_n(z[1]);
         f * z[1]
     };
     let (mut work, mut stuck_steps, mut switches) = (0.0, 0, 0);
-    let mut last_mode = mode;
+    let mut last_mode = contact.mode;
     for i in 0..40_000 {
         let t = i as f64 * h;
         let p0 = power(t, &z);
-        z = plant.advance(t, &z, u, h, &mut mode);
+        z = plant.advance(t, &z, u, h, &mut contact);
         work += 0.5 * h * (p0 + power(t + h, &z));
-        if mode == CoulombMode::Stuck {
+        if contact.mode == CoulombMode::Stuck {
             stuck_steps += 1;
         }
-        if mode != last_mode {
+        if contact.mode != last_mode {
             switches += 1;
         }
-        last_mode = mode;
+        last_mode = contact.mode;
     }
     let change = p.energy_j(&z) - e0;
     println!(
@@ -305,11 +312,11 @@ fn switched_integration_converges_in_the_step() {
     let replay = |substeps: usize| {
         let hs = h / substeps as f64;
         let mut z = z0;
-        let mut mode = CoulombMode::Undecided;
+        let mut contact = CoulombState::default();
         let mut states = Vec::with_capacity(controls.len());
         for (i, &u) in controls.iter().enumerate() {
             for s in 0..substeps {
-                z = plant.advance(i as f64 * h + s as f64 * hs, &z, u, hs, &mut mode);
+                z = plant.advance(i as f64 * h + s as f64 * hs, &z, u, hs, &mut contact);
             }
             states.push(z);
         }
@@ -351,16 +358,36 @@ fn switches_per_step_stay_far_below_the_cap() {
     let h = e.simulation.step_s;
     let (mut worst, mut total) = (0, 0);
     for (controls, z0, t0) in &periods.0 {
-        let mut z = Vector4::from_column_slice(z0);
-        let mut mode = CoulombMode::Undecided;
+        let mut z = z0.clone();
+        let mut contact = CoulombState::default();
         for (i, &u) in controls.iter().enumerate() {
-            let step = switched_coulomb_step(&plant, t0 + i as f64 * h, &z, u, h, &mut mode);
-            worst = worst.max(step.events);
-            total += step.events;
-            z = step.state;
+            let events = switched_coulomb_step(&plant, t0 + i as f64 * h, &mut z, &[u], h, &mut contact);
+            worst = worst.max(events);
+            total += events;
         }
     }
     println!("switches: {total} in {} recorded periods, at most {worst} in one step", periods.0.len());
     assert!(worst <= 2, "{worst} switches in one step (cap {})", nmp_ilc::plant::MAX_EVENTS_PER_STEP);
     assert!(total >= periods.0.len(), "the cart sticks and slips in every period: {total}");
+}
+
+/// The switched step on slices allocates nothing once its buffers are sized (the first step): a stuck,
+/// breakaway and sliding run of the Fig. 9 cart on this thread's counter.
+#[test]
+fn the_switched_step_allocates_nothing_after_the_first() {
+    let plant = CartPole::new(
+        CartPoleParameters::PAPER,
+        InputDisturbance::sine(0.5, 1.0).unwrap(),
+        Friction::new(0.5, 0.05, 0.0).unwrap(),
+    )
+    .unwrap();
+    let (h, mut z, mut contact) = (1e-3, [0.0; 4], CoulombState::default());
+    let mut events = switched_coulomb_step(&plant, 0.0, &mut z, &[0.0], h, &mut contact);
+    let before = allocations();
+    for i in 1..3000 {
+        let t = i as f64 * h;
+        events += switched_coulomb_step(&plant, t, &mut z, &[0.8 * (3.0 * t).sin()], h, &mut contact);
+    }
+    assert_eq!(allocations() - before, 0, "allocations in 2999 switched steps");
+    assert!(events >= 2, "the cart stuck and slipped: {events} switches");
 }

@@ -2,7 +2,7 @@
 
 use nalgebra::SVector;
 
-use super::{CoulombContact, CoulombMode, Friction, InputDisturbance, Plant, switched_coulomb_step};
+use super::{CoulombContact, CoulombState, Friction, InputDisturbance, Plant, switched_coulomb_step};
 use crate::error::{Result, in_range};
 
 /// Physical parameters sigma = [m_c, m_p, g, l] (1b), unchecked; [`CartPoleParameters::validate`] checks them.
@@ -157,9 +157,18 @@ impl Plant<4> for CartPole {
     /// With exact Coulomb friction under [`crate::FrictionModel::Switched`], the switched system
     /// ([`switched_coulomb_step`] through [`CoulombContact`]); otherwise one RK4 step of the vector field.
     #[inline]
-    fn advance(&self, t_s: f64, z: &SVector<f64, 4>, u: f64, step_s: f64, mode: &mut CoulombMode) -> SVector<f64, 4> {
+    fn advance(
+        &self,
+        t_s: f64,
+        z: &SVector<f64, 4>,
+        u: f64,
+        step_s: f64,
+        contact: &mut CoulombState,
+    ) -> SVector<f64, 4> {
         if self.friction.is_switched() {
-            switched_coulomb_step(self, t_s, z, u, step_s, mode).state
+            let mut next = *z;
+            switched_coulomb_step(self, t_s, next.as_mut_slice(), &[u], step_s, contact);
+            next
         } else {
             crate::simulation::rk4_step(|t, z| self.derivative(t, z, u), t_s, z, step_s)
         }
@@ -180,7 +189,7 @@ impl Plant<4> for CartPole {
 
 /// The cart's Coulomb contact: v = x_c', kinetic friction `F_c s + b v` while sliding, the pendulum on a
 /// held cart while stuck ([`CartPoleParameters::held_cart`]).
-impl CoulombContact<4> for CartPole {
+impl CoulombContact for CartPole {
     fn velocity_index(&self) -> usize {
         1
     }
@@ -190,21 +199,25 @@ impl CoulombContact<4> for CartPole {
     }
 
     #[inline]
-    fn sliding_derivative(&self, t_s: f64, z: &SVector<f64, 4>, u: f64, sign: f64) -> SVector<f64, 4> {
+    fn sliding_derivative(&self, t_s: f64, z: &[f64], u: &[f64], sign: f64, dz: &mut [f64]) {
+        let z = SVector::<f64, 4>::from_column_slice(z);
         let friction = self.friction.coulomb_n() * sign + self.friction.viscous_n_s_per_m() * z[1];
-        self.parameters.vector_field(z, u + self.disturbance.force_n(t_s) - friction)
+        dz.copy_from_slice(
+            self.parameters.vector_field(&z, u[0] + self.disturbance.force_n(t_s) - friction).as_slice(),
+        );
     }
 
     #[inline]
-    fn stuck_derivative(&self, _t_s: f64, z: &SVector<f64, 4>, _u: f64) -> SVector<f64, 4> {
-        SVector::<f64, 4>::new(0.0, 0.0, z[3], self.parameters.held_cart(z).0)
+    fn stuck_derivative(&self, _t_s: f64, z: &[f64], _u: &[f64], dz: &mut [f64]) {
+        let z = SVector::<f64, 4>::from_column_slice(z);
+        dz.copy_from_slice(&[0.0, 0.0, z[3], self.parameters.held_cart(&z).0]);
     }
 
     /// `R = u + d(t) - F_hold(theta, theta')`: the friction force that makes the total force on the cart
     /// `u + d - R` equal to the holding force (the viscous term is 0 at rest).
     #[inline]
-    fn holding_force_n(&self, t_s: f64, z: &SVector<f64, 4>, u: f64) -> f64 {
-        u + self.disturbance.force_n(t_s) - self.parameters.held_cart(z).1
+    fn holding_force_n(&self, t_s: f64, z: &[f64], u: &[f64]) -> f64 {
+        u[0] + self.disturbance.force_n(t_s) - self.parameters.held_cart(&SVector::<f64, 4>::from_column_slice(z)).1
     }
 }
 

@@ -24,11 +24,9 @@
 //! resolve the motion, as it must anyway.
 //!
 //! The plant supplies the two mode vector fields and the holding force through [`CoulombContact`]; the
-//! event logic is independent of the plant (the cart-pole implements it for its cart).
-
-use nalgebra::SVector;
-
-use crate::simulation::rk4_step;
+//! event logic is independent of the plant and of its state dimension (slices, buffers kept in
+//! [`CoulombState`]: no allocation per step). The cart-pole implements it for its cart; the simulated true
+//! plant of the general path calls it through its event hook, [`crate::SmoothPlant::switched_step`].
 
 /// Relative hysteresis of the breakaway test: a stuck coordinate slips when `|R| > F_c (1 + eta)`.
 pub const BREAKAWAY_MARGIN: f64 = 1e-6;
@@ -88,53 +86,110 @@ impl CoulombMode {
 }
 
 /// A plant with exact Coulomb friction `F_c sgn(v)` on one velocity coordinate, written as a switched
-/// system for [`switched_coulomb_step`].
-pub trait CoulombContact<const N: usize> {
+/// system for [`switched_coulomb_step`]: any state dimension (the cart-pole's cart, a named coordinate of a
+/// mass-matrix plant `M(q) q'' = F`).
+pub trait CoulombContact {
     /// Index in z of the velocity v on which the Coulomb term acts.
     fn velocity_index(&self) -> usize;
 
-    /// The Coulomb level `F_c` \[N\] (> 0).
+    /// The Coulomb level `F_c` (> 0) in the coordinate's force unit (\[N\] for the cart).
     fn coulomb_level_n(&self) -> f64;
 
     /// The vector field while sliding, with the Coulomb force fixed at `F_c sign` (`sign = ±1`), smooth in z
-    /// (it is used on both sides of v = 0 while a crossing is located).
-    fn sliding_derivative(&self, t_s: f64, z: &SVector<f64, N>, u: f64, sign: f64) -> SVector<f64, N>;
+    /// (it is used on both sides of v = 0 while a crossing is located), into `dz`.
+    fn sliding_derivative(&self, t_s: f64, z: &[f64], u: &[f64], sign: f64, dz: &mut [f64]);
 
-    /// The vector field while stuck: v' = 0 and the rest of the plant under the constraint v = 0.
-    fn stuck_derivative(&self, t_s: f64, z: &SVector<f64, N>, u: f64) -> SVector<f64, N>;
+    /// The vector field while stuck: v' = 0 and the rest of the plant under the constraint v = 0, into `dz`.
+    fn stuck_derivative(&self, t_s: f64, z: &[f64], u: &[f64], dz: &mut [f64]);
 
-    /// The friction force R \[N\] that keeps the coordinate at rest at `(t, z)` (z with v = 0): stuck while
+    /// The friction force R that keeps the coordinate at rest at `(t, z)` (z with v = 0): stuck while
     /// `|R| <= F_c`.
-    fn holding_force_n(&self, t_s: f64, z: &SVector<f64, N>, u: f64) -> f64;
+    fn holding_force_n(&self, t_s: f64, z: &[f64], u: &[f64]) -> f64;
 }
 
-/// The result of one switched step.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct SwitchedStep<const N: usize> {
-    /// The state at the end of the step.
-    pub state: SVector<f64, N>,
-    /// Mode switches located within the step (at most [`MAX_EVENTS_PER_STEP`]).
-    pub events: usize,
+/// The state of a Coulomb contact carried from one integration step to the next: its discrete mode and the
+/// buffers of [`switched_coulomb_step`] (sized on the first step, then reused: no allocation per step).
+#[derive(Debug, Clone, Default)]
+pub struct CoulombState {
+    /// The contact's mode ([`CoulombMode::Undecided`] before the first step).
+    pub mode: CoulombMode,
+    scratch: CoulombScratch,
+}
+
+#[derive(Debug, Clone, Default)]
+struct CoulombScratch {
+    stages: [Vec<f64>; 4],
+    trial: Vec<f64>,
+    end: Vec<f64>,
+    at: Vec<f64>,
+    best: Vec<f64>,
+}
+
+impl CoulombScratch {
+    fn size(&mut self, n: usize) {
+        for v in self.stages.iter_mut().chain([&mut self.trial, &mut self.end, &mut self.at, &mut self.best]) {
+            v.resize(n, 0.0);
+        }
+    }
+}
+
+/// One RK4 step of the current mode from `(t, z)` over `tau` into `out`, in the arithmetic of
+/// [`crate::simulation::rk4_step`] (`z + k (h/2)`, `z + (k1 + (k2 + k3) 2 + k4) (h/6)`).
+#[allow(clippy::too_many_arguments)]
+fn flow<P: CoulombContact + ?Sized>(
+    plant: &P,
+    mode: CoulombMode,
+    t: f64,
+    z: &[f64],
+    u: &[f64],
+    tau: f64,
+    stages: &mut [Vec<f64>; 4],
+    trial: &mut [f64],
+    out: &mut [f64],
+) {
+    let f = |t: f64, z: &[f64], dz: &mut [f64]| match mode {
+        CoulombMode::Stuck => plant.stuck_derivative(t, z, u, dz),
+        m => plant.sliding_derivative(t, z, u, m.sign(), dz),
+    };
+    let h = tau;
+    let [k1, k2, k3, k4] = stages;
+    f(t, z, k1);
+    for ((y, &zi), &k) in trial.iter_mut().zip(z).zip(k1.iter()) {
+        *y = zi + k * (0.5 * h);
+    }
+    f(t + 0.5 * h, trial, k2);
+    for ((y, &zi), &k) in trial.iter_mut().zip(z).zip(k2.iter()) {
+        *y = zi + k * (0.5 * h);
+    }
+    f(t + 0.5 * h, trial, k3);
+    for ((y, &zi), &k) in trial.iter_mut().zip(z).zip(k3.iter()) {
+        *y = zi + k * h;
+    }
+    f(t + h, trial, k4);
+    for (i, y) in out.iter_mut().enumerate() {
+        *y = z[i] + (k1[i] + (k2[i] + k3[i]) * 2.0 + k4[i]) * (h / 6.0);
+    }
 }
 
 /// One integration step of `step_s` from `(t_s, z)` of a plant with exact Coulomb friction, the input `u`
 /// held, locating and restarting from every stick/slip switch within the step (see the module docs).
-/// `mode` is the contact's mode at the start and is updated to the mode at the end.
-pub fn switched_coulomb_step<P, const N: usize>(
+/// `z` is replaced by the state at the end of the step; `contact.mode` is the contact's mode at the start and
+/// is updated to the mode at the end. Returns the mode switches located within the step (at most
+/// [`MAX_EVENTS_PER_STEP`]).
+pub fn switched_coulomb_step<P: CoulombContact + ?Sized>(
     plant: &P,
     t_s: f64,
-    z: &SVector<f64, N>,
-    u: f64,
+    z: &mut [f64],
+    u: &[f64],
     step_s: f64,
-    mode: &mut CoulombMode,
-) -> SwitchedStep<N>
-where
-    P: CoulombContact<N> + ?Sized,
-{
+    contact: &mut CoulombState,
+) -> usize {
+    let CoulombState { mode, scratch } = contact;
     let vi = plant.velocity_index();
     let f_c = plant.coulomb_level_n();
     let breakaway = f_c * (1.0 + BREAKAWAY_MARGIN);
-    let mut z = *z;
+    scratch.size(z.len());
+    let CoulombScratch { stages, trial, end, at, best } = scratch;
     // A mode that does not fit the state (first step, or a state set from outside) is decided afresh.
     let consistent = match *mode {
         CoulombMode::Undecided => false,
@@ -142,21 +197,13 @@ where
         m => m.sign() * z[vi] >= 0.0,
     };
     if !consistent {
-        *mode = CoulombMode::from_state(z[vi], plant.holding_force_n(t_s, &z, u), f_c);
+        *mode = CoulombMode::from_state(z[vi], plant.holding_force_n(t_s, z, u), f_c);
         if *mode == CoulombMode::Stuck {
             z[vi] = 0.0;
         }
     }
-    // Integration of the current mode from (t, z) over `tau`.
-    let flow = |mode: CoulombMode, t: f64, z: &SVector<f64, N>, tau: f64| match mode {
-        CoulombMode::Stuck => rk4_step(|t, z| plant.stuck_derivative(t, z, u), t, z, tau),
-        m => {
-            let s = m.sign();
-            rk4_step(|t, z| plant.sliding_derivative(t, z, u, s), t, z, tau)
-        }
-    };
     // The event function of the mode: >= 0 while the mode holds, < 0 once it has switched.
-    let guard = |mode: CoulombMode, t: f64, z: &SVector<f64, N>| match mode {
+    let guard = |mode: CoulombMode, t: f64, z: &[f64]| match mode {
         CoulombMode::Stuck => breakaway - plant.holding_force_n(t, z, u).abs(),
         m => m.sign() * z[vi],
     };
@@ -164,54 +211,54 @@ where
     let mut remaining = step_s;
     let mut events = 0;
     loop {
-        let end = flow(*mode, t, &z, remaining);
-        let g_end = guard(*mode, t + remaining, &end);
-        if events >= MAX_EVENTS_PER_STEP || g_end >= 0.0 || g_end.is_nan() {
-            return SwitchedStep { state: end, events };
-        }
-        let g_start = guard(*mode, t, &z).max(0.0);
         let m = *mode;
-        let (tau, at) = locate(
-            |tau| {
-                if tau >= remaining {
-                    (g_end, end)
-                } else {
-                    let at = flow(m, t, &z, tau);
-                    (guard(m, t + tau, &at), at)
-                }
-            },
-            remaining,
-            g_start,
-            g_end,
-        );
+        flow(plant, m, t, z, u, remaining, stages, trial, end);
+        let g_end = guard(m, t + remaining, end);
+        if events >= MAX_EVENTS_PER_STEP || g_end >= 0.0 || g_end.is_nan() {
+            z.copy_from_slice(end);
+            return events;
+        }
+        let g_start = guard(m, t, z).max(0.0);
+        // The first instant in (0, remaining] where the guard turns negative (`locate`); the state there
+        // into `best`.
+        best.copy_from_slice(end);
+        let tau = {
+            let mut trial_at = |tau: f64, out: &mut [f64]| -> f64 {
+                flow(plant, m, t, z, u, tau, stages, trial, out);
+                guard(m, t + tau, out)
+            };
+            locate(&mut trial_at, remaining, g_start, g_end, at, best)
+        };
         events += 1;
-        z = at;
+        z.copy_from_slice(best);
         t += tau;
         remaining -= tau;
         // The switch: at rest (v = 0 exactly), the new mode from the holding force. After a breakaway
         // |R| > F_c (1 + eta) there, so the cart slides in the direction of R; after a stop it sticks or
         // reverses.
         z[vi] = 0.0;
-        *mode = CoulombMode::from_rest(plant.holding_force_n(t, &z, u), f_c);
+        *mode = CoulombMode::from_rest(plant.holding_force_n(t, z, u), f_c);
         if remaining <= 0.0 {
-            return SwitchedStep { state: z, events };
+            return events;
         }
     }
 }
 
 /// The first instant in (0, `length`] where the guard g turns negative, given `g(0) = g_lo >= 0` and
-/// `g(length) = g_hi < 0`: Illinois regula falsi on the bracket, with a bisection whenever the secant point
-/// falls outside it, until the bracket is below `1e-12 length` or [`MAX_LOCATE_ITERATIONS`] trials.
-/// Returns the switched end of the final bracket (g < 0 there, or g = 0 exactly) and the state there.
-fn locate<const N: usize>(
-    g: impl Fn(f64) -> (f64, SVector<f64, N>),
+/// `g(length) = g_hi < 0` (the state there already in `best`): Illinois regula falsi on the bracket, with a
+/// bisection whenever the secant point falls outside it, until the bracket is below `1e-12 length` or
+/// [`MAX_LOCATE_ITERATIONS`] trials. Returns the switched end of the final bracket (g < 0 there, or g = 0
+/// exactly), its state in `best` (`at` is the trials' buffer).
+fn locate(
+    g: &mut impl FnMut(f64, &mut [f64]) -> f64,
     length: f64,
     g_lo: f64,
     g_hi: f64,
-) -> (f64, SVector<f64, N>) {
+    at: &mut [f64],
+    best: &mut [f64],
+) -> f64 {
     let (mut lo, mut hi) = (0.0, length);
     let (mut g_lo, mut g_hi) = (g_lo, g_hi);
-    let mut best = g(hi);
     let mut side = 0i8;
     let tol = 1e-12 * length;
     for _ in 0..MAX_LOCATE_ITERATIONS {
@@ -222,12 +269,14 @@ fn locate<const N: usize>(
         if !(c > lo && c < hi) {
             c = 0.5 * (lo + hi);
         }
-        let (gc, zc) = g(c);
+        let gc = g(c, at);
         if gc == 0.0 {
-            return (c, zc);
+            best.copy_from_slice(at);
+            return c;
         }
         if gc < 0.0 {
-            (hi, g_hi, best) = (c, gc, (gc, zc));
+            (hi, g_hi) = (c, gc);
+            best.copy_from_slice(at);
             if side == -1 {
                 g_lo *= 0.5;
             }
@@ -240,13 +289,12 @@ fn locate<const N: usize>(
             side = 1;
         }
     }
-    (hi, best.1)
+    hi
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use nalgebra::Vector2;
 
     /// A block of mass 1 on a table, z = [x, v], pushed by `a sin(t)` with Coulomb level 0.5 and no viscous
     /// term: stuck while |a sin t| <= 0.5, the breakaway at sin t = 0.5 / a.
@@ -254,20 +302,20 @@ mod tests {
         a: f64,
     }
 
-    impl CoulombContact<2> for Block {
+    impl CoulombContact for Block {
         fn velocity_index(&self) -> usize {
             1
         }
         fn coulomb_level_n(&self) -> f64 {
             0.5
         }
-        fn sliding_derivative(&self, t: f64, z: &Vector2<f64>, _: f64, s: f64) -> Vector2<f64> {
-            Vector2::new(z[1], self.a * t.sin() - 0.5 * s)
+        fn sliding_derivative(&self, t: f64, z: &[f64], _: &[f64], s: f64, dz: &mut [f64]) {
+            dz.copy_from_slice(&[z[1], self.a * t.sin() - 0.5 * s]);
         }
-        fn stuck_derivative(&self, _: f64, _: &Vector2<f64>, _: f64) -> Vector2<f64> {
-            Vector2::zeros()
+        fn stuck_derivative(&self, _: f64, _: &[f64], _: &[f64], dz: &mut [f64]) {
+            dz.fill(0.0);
         }
-        fn holding_force_n(&self, t: f64, _: &Vector2<f64>, _: f64) -> f64 {
+        fn holding_force_n(&self, t: f64, _: &[f64], _: &[f64]) -> f64 {
             self.a * t.sin()
         }
     }
@@ -277,19 +325,19 @@ mod tests {
         use std::f64::consts::PI;
         let a = 0.7;
         let block = Block { a };
-        let mut mode = CoulombMode::Undecided;
+        let mut contact = CoulombState::default();
         let h = 0.01;
-        let mut z = Vector2::zeros();
+        let mut z = [0.0; 2];
         let mut switches = Vec::new();
         for i in 0..380 {
             let t = i as f64 * h;
-            let before = mode;
-            let step = switched_coulomb_step(&block, t, &z, 0.0, h, &mut mode);
-            z = step.state;
-            if before != mode {
-                switches.push((t, mode, step.events));
+            let before = contact.mode;
+            let events = switched_coulomb_step(&block, t, &mut z, &[0.0], h, &mut contact);
+            if before != contact.mode {
+                switches.push((t, contact.mode, events));
             }
         }
+        let mode = contact.mode;
         // Stuck from t = 0 until a sin t = 0.5 (t_b = 0.796), then sliding forward with v' = a sin t - 0.5:
         // v(t) = a (cos t_b - cos t) - (t - t_b) / 2, which is 0 again at t1 ~ 3.17 where |a sin t1| < 0.5,
         // so it sticks there and stays until a sin t = -0.5 (t = pi + t_b = 3.94).

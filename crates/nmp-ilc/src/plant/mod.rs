@@ -9,7 +9,7 @@ mod disturbance;
 
 pub use cart_pole::{CartPole, CartPoleParameters};
 pub use coulomb::{
-    BREAKAWAY_MARGIN, CoulombContact, CoulombMode, MAX_EVENTS_PER_STEP, SwitchedStep, switched_coulomb_step,
+    BREAKAWAY_MARGIN, CoulombContact, CoulombMode, CoulombState, MAX_EVENTS_PER_STEP, switched_coulomb_step,
 };
 pub use disturbance::{Friction, FrictionModel, InputDisturbance};
 
@@ -20,13 +20,20 @@ pub trait Plant<const N: usize> {
     /// The vector field `z' = f(t, z, u)` of the true plant, including any disturbance and friction.
     fn derivative(&self, t_s: f64, z: &SVector<f64, N>, u: f64) -> SVector<f64, N>;
 
-    /// One integration step of `step_s` from `(t_s, z)` with the input `u` held. `mode` is the discrete
-    /// state of a Coulomb contact, carried from step to step by the simulation (plants without one ignore
+    /// One integration step of `step_s` from `(t_s, z)` with the input `u` held. `contact` is the state
+    /// of a Coulomb contact (its mode and buffers), carried from step to step by the simulation (plants without one ignore
     /// it). The default is one RK4 step of [`Plant::derivative`]; a plant with exact Coulomb friction
     /// integrates the switched system instead ([`switched_coulomb_step`]).
     #[inline]
-    fn advance(&self, t_s: f64, z: &SVector<f64, N>, u: f64, step_s: f64, mode: &mut CoulombMode) -> SVector<f64, N> {
-        let _ = mode;
+    fn advance(
+        &self,
+        t_s: f64,
+        z: &SVector<f64, N>,
+        u: f64,
+        step_s: f64,
+        contact: &mut CoulombState,
+    ) -> SVector<f64, N> {
+        let _ = contact;
         crate::simulation::rk4_step(|t, z| self.derivative(t, z, u), t_s, z, step_s)
     }
 

@@ -4,9 +4,7 @@
 use super::{SmoothPlant, Workspace};
 use crate::error::Result;
 use crate::normal_form::CartPoleNormalForm;
-use nalgebra::SVector;
-
-use crate::plant::{CartPole, CartPoleParameters, CoulombMode, switched_coulomb_step};
+use crate::plant::{CartPole, CartPoleParameters, CoulombState, switched_coulomb_step};
 use crate::scalar::Scalar;
 
 /// Eq. (2) with the total horizontal force `force` on the cart, generic over the scalar.
@@ -97,12 +95,11 @@ impl SmoothPlant for CartPole {
 
     /// Exact Coulomb friction (`FrictionModel::Switched`): the switched system of [`switched_coulomb_step`],
     /// as the paper's own simulation integrates it; the vector field (sgn at the RK4 stages) otherwise.
-    fn switched_step(&self, t_s: f64, z: &mut [f64], u: &[f64], step_s: f64, contact: &mut CoulombMode) -> bool {
+    fn switched_step(&self, t_s: f64, z: &mut [f64], u: &[f64], step_s: f64, contact: &mut CoulombState) -> bool {
         if !self.friction().is_switched() || z.len() != 4 || u.len() != 1 {
             return false;
         }
-        let next = switched_coulomb_step(self, t_s, &SVector::<f64, 4>::from_column_slice(z), u[0], step_s, contact);
-        z.copy_from_slice(next.state.as_slice());
+        switched_coulomb_step(self, t_s, z, u, step_s, contact);
         true
     }
 }

@@ -3,7 +3,7 @@
 
 use super::{GeneralController, SmoothPlant, Workspace};
 use crate::error::{Error, Result, positive};
-use crate::plant::CoulombMode;
+use crate::plant::CoulombState;
 use crate::reference::PeriodicReference;
 use crate::sampled::{Sample, SampledController, SampledPlant, check_region};
 use crate::simulation::{PeriodRecord, RepetitiveProcess, SimulationSettings, run_sampled_period, samples_per_period};
@@ -185,7 +185,7 @@ pub struct SimulatedSmoothPlant<P> {
     trial: Vec<f64>,
     workspace: Workspace<f64>,
     /// The discrete mode of the plant's Coulomb contact ([`SmoothPlant::switched_step`]).
-    contact: CoulombMode,
+    contact: CoulombState,
 }
 
 impl<P: SmoothPlant> SimulatedSmoothPlant<P> {
@@ -214,7 +214,7 @@ impl<P: SmoothPlant> SimulatedSmoothPlant<P> {
             stages: [vec![0.0; dim], vec![0.0; dim], vec![0.0; dim], vec![0.0; dim]],
             trial: vec![0.0; dim],
             workspace: Workspace::default(),
-            contact: CoulombMode::Undecided,
+            contact: CoulombState::default(),
         })
     }
 

@@ -128,7 +128,7 @@ pub trait SmoothPlant: Clone + Send + Sync {
     /// The event hook of the simulated true plant: one integration step of `step_s` from `(t_s, z)` with the
     /// input `u` held, for a plant that is not one smooth vector field over the step (exact Coulomb friction
     /// integrated as the switched system, [`crate::plant::switched_coulomb_step`]: every stick/slip switch
-    /// located within the step); `contact` carries the contact's discrete mode from one step to the next.
+    /// located within the step); `contact` carries the contact's mode (and buffers) from one step to the next.
     /// Returns false for a smooth plant (the default), which the simulation integrates by RK4 of
     /// [`SmoothPlant::vector_field`]; only the true plant's simulation calls it (the design and the laws use
     /// the vector field).
@@ -138,7 +138,7 @@ pub trait SmoothPlant: Clone + Send + Sync {
         _z: &mut [f64],
         _u: &[f64],
         _step_s: f64,
-        _contact: &mut crate::plant::CoulombMode,
+        _contact: &mut crate::plant::CoulombState,
     ) -> bool {
         false
     }
