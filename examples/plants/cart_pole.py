@@ -5,6 +5,8 @@ Python standard library only. Speaks the external-plant protocol over stdin/stdo
 
     tool  -> plant   hello 1 <control_period_s> <state_dim> <name_1> ... <name_n>
     plant -> tool    <z_1> ... <z_n>          the measurement at t = 0 (this plant's initial state)
+      (protocol 2, `--plant-protocol 2`: the tool says hello 2, and this plant first answers `hello 2`, with
+      no capability words: it can do nothing beyond protocol 1)
     tool  -> plant   <u>                      held for one control period (RK4, --substeps steps)
     plant -> tool    <z_1> ... <z_n>          the measurement one control period later
     tool  -> plant   bye                      exit with status 0
@@ -75,9 +77,11 @@ def main():
         return [zi + (a1 + (a2 + a3) * 2.0 + a4) * (h / 6.0) for zi, a1, a2, a3, a4 in zip(z, k1, k2, k3, k4)]
 
     hello = sys.stdin.readline().split()
-    if len(hello) < 3 or hello[0] != "hello" or hello[1] != "1":
-        print(f"cart_pole.py: expected 'hello 1 ...', got {hello!r}", file=sys.stderr)
+    if len(hello) < 4 or hello[0] != "hello" or hello[1] not in ("1", "2"):
+        print(f"cart_pole.py: expected 'hello 1 ...' or 'hello 2 ...', got {hello!r}", file=sys.stderr)
         return 2
+    if hello[1] == "2":
+        print("hello 2", flush=True)  # the capabilities of this plant: none beyond protocol 1
     h = float(hello[2])
     if int(hello[3]) != 4:
         print(f"cart_pole.py: the tool expects {hello[3]} states, this plant has 4", file=sys.stderr)

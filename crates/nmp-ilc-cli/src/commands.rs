@@ -77,6 +77,10 @@ pub struct RunArgs {
     /// Seconds to wait for each answer of an external plant (default 10; over `[plant] timeout_s`).
     #[arg(long, value_name = "S", allow_negative_numbers = true)]
     pub plant_timeout_s: Option<f64>,
+    /// The external-plant protocol: 1 (default) or 2 (the plant answers `hello 2` with its capabilities;
+    /// over `[plant] protocol`).
+    #[arg(long, value_name = "1|2")]
+    pub plant_protocol: Option<u32>,
 }
 
 impl RunArgs {
@@ -97,9 +101,16 @@ impl RunArgs {
             (Some(source), c) => ExternalSpec {
                 source,
                 timeout_s: c.map_or(nmp_ilc_config::external::DEFAULT_TIMEOUT_S, |c| c.timeout_s),
+                protocol: c.map_or(nmp_ilc_config::external::DEFAULT_PROTOCOL, |c| c.protocol),
             },
             (None, Some(c)) => c.clone(),
             (None, None) => {
+                if let Some(p) = self.plant_protocol {
+                    return Err(bad(format!(
+                        "--plant-protocol {p} needs an external plant (--plant-command, --plant-connect or [plant] \
+                         model = \"external\")"
+                    )));
+                }
                 if let Some(t) = self.plant_timeout_s {
                     return Err(bad(format!(
                         "--plant-timeout-s {t} needs an external plant (--plant-command, --plant-connect or [plant] \
@@ -109,8 +120,13 @@ impl RunArgs {
                 return Ok(None);
             }
         };
-        let spec = ExternalSpec { timeout_s: self.plant_timeout_s.unwrap_or(spec.timeout_s), ..spec };
-        spec.validate("--plant-command", "--plant-connect", "--plant-timeout-s").map_err(Failure::BadInput)?;
+        let spec = ExternalSpec {
+            timeout_s: self.plant_timeout_s.unwrap_or(spec.timeout_s),
+            protocol: self.plant_protocol.unwrap_or(spec.protocol),
+            ..spec
+        };
+        spec.validate(["--plant-command", "--plant-connect", "--plant-timeout-s", "--plant-protocol"])
+            .map_err(Failure::BadInput)?;
         Ok(Some(spec))
     }
 }
@@ -201,6 +217,11 @@ pub fn run(args: &RunArgs) -> Result<(), Failure> {
         println!("plant: external, {} (timeout {} s)", spec.describe(), spec.timeout_s);
     }
     let result = prepared.run(&mut Progress { units })?;
+    if let Some(plant) = &result.external
+        && !plant.capabilities.is_empty()
+    {
+        println!("plant: capabilities {} (none used by this version)", plant.capabilities.join(" "));
+    }
     if let Some(plant) = &result.external
         && plant.samples > 0
     {

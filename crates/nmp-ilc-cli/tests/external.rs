@@ -403,3 +403,91 @@ fn a_huge_measurement_stops_with_exit_3_and_the_plant_never_gets_a_non_finite_in
         assert!(summary.contains("\"diverged\": true"), "{summary}");
     }
 }
+
+/// Protocol 2: the tool says `hello 2`, the plant answers `hello 2 [capability ...]` before its first
+/// measurement; the run is the protocol-1 run, through the flag and through `[plant] protocol = 2` (written
+/// back into config.toml); unknown capability words are accepted.
+#[test]
+fn protocol_2_runs_as_protocol_1_with_the_plants_capabilities() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (one, two, cfg_run) = (tmp.path().join("one"), tmp.path().join("two"), tmp.path().join("cfg"));
+    let o = run(&["run", "--iterations", "2", "--plant-command", CART_POLE, "--out", one.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", text(&o));
+    let args = ["run", "--iterations", "2", "--plant-command", CART_POLE, "--plant-protocol", "2", "--out"];
+    let o = run(&[&args[..], &[two.to_str().unwrap()]].concat());
+    assert!(o.status.success(), "{}", text(&o));
+    assert_same_iterations(&one, &two);
+    let written = std::fs::read_to_string(two.join("config.toml")).unwrap();
+    assert!(written.contains("protocol = 2"), "{written}");
+    // A plant of the future: capability words the tool does not know yet.
+    let future = script(
+        tmp.path(),
+        "future.py",
+        &format!(
+            "import subprocess, sys\n\
+             p = subprocess.Popen([sys.executable, {:?}], stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)\n\
+             hello = sys.stdin.readline()\n\
+             p.stdin.write(hello); p.stdin.flush(); assert p.stdout.readline().split() == ['hello', '2']\n\
+             print('hello 2 outputs reset some-future_word', flush=True)\n\
+             for line in iter(p.stdout.readline, ''):\n\
+             \x20   print(line, end='', flush=True)\n\
+             \x20   l = sys.stdin.readline()\n\
+             \x20   p.stdin.write(l); p.stdin.flush()\n\
+             \x20   if l.strip() == 'bye':\n\
+             \x20       break\n\
+             p.wait()\n",
+            root().join("examples/plants/cart_pole.py").to_str().unwrap()
+        ),
+    );
+    let cfg = script(
+        tmp.path(),
+        "ext.toml",
+        &format!("[plant]\nmodel = \"external\"\ncommand = [\"python3\", {future:?}]\nprotocol = 2\n"),
+    );
+    let o = run(&["run", "--config", &cfg, "--iterations", "2", "--out", cfg_run.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert_same_iterations(&one, &cfg_run);
+}
+
+/// A protocol-2 run against a plant that answers `hello 2` with a measurement (a protocol-1 plant), or lists
+/// a capability that is not a word, stops before the run (exit 4) saying what a protocol-2 plant answers;
+/// a protocol other than 1 and 2 is bad input (exit 2) naming the flag or the key.
+#[test]
+fn protocol_2_refuses_a_plant_that_does_not_answer_hello_2() {
+    let tmp = tempfile::tempdir().unwrap();
+    let old = script(
+        tmp.path(),
+        "old.py",
+        "import sys\nsys.stdin.readline()\nprint('0 0 0 0', flush=True)\nfor l in sys.stdin:\n    print('0 0 0 0', flush=True)\n",
+    );
+    let bad = script(
+        tmp.path(),
+        "bad.py",
+        "import sys\nsys.stdin.readline()\nprint('hello 2 out$puts', flush=True)\nsys.stdin.readline()\n",
+    );
+    for (plant, needle) in [(&old, "answers 'hello 2 [capability ...]'"), (&bad, "\"out$puts\" is not a word")] {
+        let out = tmp.path().join("out");
+        let cmd = format!("python3 {plant}");
+        let o = run(&[
+            "run",
+            "--iterations",
+            "1",
+            "--plant-command",
+            &cmd,
+            "--plant-protocol",
+            "2",
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert_eq!(o.status.code(), Some(4), "{}", text(&o));
+        assert!(text(&o).contains(needle), "{}", text(&o));
+        assert!(!out.join("iterations.csv").exists(), "nothing was run");
+    }
+    let o = run(&["run", "--plant-command", CART_POLE, "--plant-protocol", "3"]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(text(&o).contains("--plant-protocol 3"), "{}", text(&o));
+    let cfg = script(tmp.path(), "p.toml", "[plant]\nmodel = \"external\"\ncommand = [\"python3\"]\nprotocol = -1\n");
+    let o = run(&["run", "--config", &cfg]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(text(&o).contains("[plant] protocol = -1"), "{}", text(&o));
+}

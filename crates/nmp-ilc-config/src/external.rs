@@ -4,12 +4,21 @@
 //! ```text
 //! tool  -> plant   hello 1 <control_period_s> <state_dim> <name_1> ... <name_n>
 //! plant -> tool    <z_1> ... <z_n>          the measurement at t = 0 (the plant's own initial state)
+//!   or, with [plant] protocol = 2:
+//! tool  -> plant   hello 2 <control_period_s> <state_dim> <name_1> ... <name_n>
+//! plant -> tool    hello 2 <capability> ...  the words of what the plant can do more (none defined yet)
+//! plant -> tool    <z_1> ... <z_n>          the measurement at t = 0
 //!   then, every control period:
 //! tool  -> plant   <u>                      held for one control period
 //! plant -> tool    <z_1> ... <z_n>          the measurement one control period later
 //!   at the end:
 //! tool  -> plant   bye                      the plant exits with status 0
 //! ```
+//!
+//! Protocol 2 grows by capabilities, not versions: the issues to come define words (`outputs`, `reset`, ...)
+//! that a plant lists in its `hello 2` answer and a command that needs one refuses a plant without it. Words
+//! the tool does not know are kept and ignored ([`ExternalPlant::capabilities`]). Protocol 1 (the default)
+//! is unchanged.
 //!
 //! Every line is flushed at once; numbers are written with Rust's `{}` for f64 (they round-trip). A line
 //! with the wrong number of values, a value that is not a finite number, end of file, a plant that exits,
@@ -26,8 +35,14 @@ use std::time::{Duration, Instant};
 
 use nmp_ilc::{Error, Result, SampledPlant};
 
-/// The protocol version sent in `hello`.
-pub const PROTOCOL_VERSION: u32 = 1;
+/// The protocol versions the tool speaks (`[plant] protocol`; 1 by default).
+pub const PROTOCOL_VERSIONS: [u32; 2] = [1, 2];
+
+/// The protocol a plant is spoken to without `[plant] protocol`.
+pub const DEFAULT_PROTOCOL: u32 = 1;
+
+/// The most capability words a `hello 2` answer may list.
+pub const MAX_CAPABILITIES: usize = 64;
 
 /// The default answer timeout \[s\] (`--plant-timeout-s`).
 pub const DEFAULT_TIMEOUT_S: f64 = 10.0;
@@ -54,15 +69,25 @@ pub struct ExternalSpec {
     pub source: PlantSource,
     /// The answer timeout \[s\].
     pub timeout_s: f64,
+    /// The protocol version of `hello` (one of [`PROTOCOL_VERSIONS`]).
+    pub protocol: u32,
 }
 
 impl ExternalSpec {
-    /// Checks the command is not empty, the address has a port and the timeout is in \[1e-6, 1e6\] s (at most
-    /// [`MAX_TIMEOUT_S`]); the keys (or flags) name the values in the messages.
+    /// Checks the protocol is one of [`PROTOCOL_VERSIONS`], the command is not empty, the address has a port
+    /// and the timeout is in \[1e-6, 1e6\] s (at most [`MAX_TIMEOUT_S`]); `keys` (or flags: command, connect,
+    /// timeout, protocol) name the values in the messages.
     ///
     /// # Errors
     /// A message naming the key and the value.
-    pub fn validate(&self, command_key: &str, connect_key: &str, timeout_key: &str) -> anyhow::Result<()> {
+    pub fn validate(&self, keys: [&str; 4]) -> anyhow::Result<()> {
+        let [command_key, connect_key, timeout_key, protocol_key] = keys;
+        if !PROTOCOL_VERSIONS.contains(&self.protocol) {
+            anyhow::bail!(
+                "invalid {protocol_key} {}: must be 1 (hello 1) or 2 (hello 2, the plant answers with its capabilities)",
+                self.protocol
+            );
+        }
         match &self.source {
             PlantSource::Command(argv) if argv.is_empty() || argv[0].is_empty() => {
                 anyhow::bail!("invalid {command_key}: the command is empty (give the program and its arguments)")
@@ -104,8 +129,8 @@ impl ExternalSpec {
             .filter(|t| !t.is_zero())
             .ok_or_else(|| failed(0, format!("invalid plant timeout {} s: must be finite and > 0", self.timeout_s)))?;
         match &self.source {
-            PlantSource::Command(argv) => ExternalPlant::spawn(argv, control_period_s, names, timeout),
-            PlantSource::Connect(addr) => ExternalPlant::connect(addr, control_period_s, names, timeout),
+            PlantSource::Command(argv) => ExternalPlant::spawn(argv, control_period_s, names, timeout, self.protocol),
+            PlantSource::Connect(addr) => ExternalPlant::connect(addr, control_period_s, names, timeout, self.protocol),
         }
     }
 }
@@ -139,6 +164,10 @@ pub struct ExternalPlant {
     out: String,
     lines_read: u64,
     done: bool,
+    /// The capability words of a protocol-2 plant's `hello 2` answer.
+    capabilities: Vec<String>,
+    /// Lines of the handshake before the first measurement (1 for protocol 2).
+    handshake_lines: u64,
 }
 
 impl std::fmt::Debug for ExternalPlant {
@@ -149,6 +178,14 @@ impl std::fmt::Debug for ExternalPlant {
             .field("lines_read", &self.lines_read)
             .finish_non_exhaustive()
     }
+}
+
+/// What `hello` announces: the control period, the state's names, the answer timeout, the protocol.
+struct Hello<'a> {
+    control_period_s: f64,
+    names: &'a [String],
+    timeout: Duration,
+    protocol: u32,
 }
 
 /// A plant failure at `sample`.
@@ -202,7 +239,13 @@ impl ExternalPlant {
     /// # Errors
     /// [`Error::PlantFailed`] at sample 0: the program cannot be started, or its first answer is not a
     /// measurement of `names.len()` finite values within `timeout`.
-    pub fn spawn(argv: &[String], control_period_s: f64, names: &[String], timeout: Duration) -> Result<Self> {
+    pub fn spawn(
+        argv: &[String],
+        control_period_s: f64,
+        names: &[String],
+        timeout: Duration,
+        protocol: u32,
+    ) -> Result<Self> {
         let program = argv.first().ok_or_else(|| failed(0, "the plant command is empty"))?;
         let mut child = Command::new(program)
             .args(&argv[1..])
@@ -217,7 +260,12 @@ impl ExternalPlant {
             return Err(failed(0, "the plant's stdin/stdout could not be piped"));
         };
         let lines = spawn_reader(stdout);
-        Self::handshake(Link::Child(child), Box::new(stdin), lines, control_period_s, names, timeout)
+        Self::handshake(
+            Link::Child(child),
+            Box::new(stdin),
+            lines,
+            Hello { control_period_s, names, timeout, protocol },
+        )
     }
 
     /// Connects to a plant listening at `addr` (`HOST:PORT`), sends `hello` and reads its initial
@@ -226,7 +274,13 @@ impl ExternalPlant {
     /// # Errors
     /// [`Error::PlantFailed`] at sample 0: the address does not resolve, no connection within `timeout`, or
     /// the first answer is not a measurement.
-    pub fn connect(addr: &str, control_period_s: f64, names: &[String], timeout: Duration) -> Result<Self> {
+    pub fn connect(
+        addr: &str,
+        control_period_s: f64,
+        names: &[String],
+        timeout: Duration,
+        protocol: u32,
+    ) -> Result<Self> {
         let addrs: Vec<_> = addr
             .to_socket_addrs()
             .map_err(|e| failed(0, format!("invalid plant address {addr:?} (HOST:PORT): {e}")))?
@@ -250,17 +304,21 @@ impl ExternalPlant {
         let reader = stream.try_clone().map_err(io)?;
         let writer = stream.try_clone().map_err(io)?;
         let lines = spawn_reader(reader);
-        Self::handshake(Link::Tcp(stream), Box::new(writer), lines, control_period_s, names, timeout)
+        Self::handshake(
+            Link::Tcp(stream),
+            Box::new(writer),
+            lines,
+            Hello { control_period_s, names, timeout, protocol },
+        )
     }
 
     fn handshake(
         link: Link,
         writer: Box<dyn Write + Send>,
         lines: Receiver<Incoming>,
-        control_period_s: f64,
-        names: &[String],
-        timeout: Duration,
+        hello: Hello<'_>,
     ) -> Result<Self> {
+        let Hello { control_period_s, names, timeout, protocol } = hello;
         let mut plant = Self {
             link,
             writer,
@@ -271,11 +329,50 @@ impl ExternalPlant {
             out: String::with_capacity(64),
             lines_read: 0,
             done: false,
+            capabilities: Vec::new(),
+            handshake_lines: 0,
         };
-        let hello = format!("hello {PROTOCOL_VERSION} {control_period_s} {} {}", names.len(), names.join(" "));
+        let hello = format!("hello {protocol} {control_period_s} {} {}", names.len(), names.join(" "));
         plant.send(0, &hello)?;
+        if protocol >= 2 {
+            let line = plant.next_line(0, "its hello 2 answer")?;
+            plant.handshake_lines = 1;
+            let mut words = line.split_whitespace();
+            if (words.next(), words.next()) != (Some("hello"), Some("2")) {
+                return Err(failed(
+                    0,
+                    format!(
+                        "line 1 {}: a protocol-2 plant answers 'hello 2 [capability ...]' before its first \
+                         measurement ([plant] protocol = 2; a plant of protocol 1 needs protocol = 1)",
+                        shown(&line)
+                    ),
+                ));
+            }
+            let words: Vec<&str> = words.collect();
+            let bad = |w: &&str| !w.chars().all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_');
+            if let Some(word) = words.iter().find(|w| bad(w)) {
+                return Err(failed(0, format!("line 1 {}: capability {word:?} is not a word", shown(&line))));
+            }
+            if words.len() > MAX_CAPABILITIES {
+                return Err(failed(
+                    0,
+                    format!("line 1 lists {} capabilities: at most {MAX_CAPABILITIES}", words.len()),
+                ));
+            }
+            plant.capabilities = words.into_iter().map(str::to_string).collect();
+        }
         plant.receive(0)?;
         Ok(plant)
+    }
+
+    /// The capability words a protocol-2 plant listed in its `hello 2` answer (none for protocol 1).
+    pub fn capabilities(&self) -> &[String] {
+        &self.capabilities
+    }
+
+    /// Measurements read from the plant so far (its lines after the handshake), the initial one included.
+    pub fn measurements_read(&self) -> u64 {
+        self.lines_read - self.handshake_lines
     }
 
     /// Lines read from the plant so far.
@@ -303,31 +400,31 @@ impl ExternalPlant {
     }
 
     /// Reads the measurement of `sample` into `self.measurement`.
-    fn receive(&mut self, sample: u64) -> Result<()> {
-        let t = sample as f64 * self.control_period_s;
+    /// The plant's next line (counted in `lines_read`), `what` naming the line awaited in the errors.
+    fn next_line(&mut self, sample: u64, what: &str) -> Result<String> {
         let line = match self.lines.recv_timeout(self.timeout) {
             Ok(Incoming::Line(line)) => line,
             Ok(Incoming::Eof) | Err(RecvTimeoutError::Disconnected) => {
                 let exit = self.exit_note();
-                return Err(failed(
-                    sample,
-                    format!("end of file from the plant instead of the measurement at t = {t} s{exit}"),
-                ));
+                return Err(failed(sample, format!("end of file from the plant instead of {what}{exit}")));
             }
             Ok(Incoming::Failed(why)) => {
-                return Err(failed(sample, format!("{why} instead of the measurement at t = {t} s")));
+                return Err(failed(sample, format!("{why} instead of {what}")));
             }
             Err(RecvTimeoutError::Timeout) => {
                 return Err(failed(
                     sample,
-                    format!(
-                        "no answer within {} s (--plant-timeout-s) for the measurement at t = {t} s",
-                        self.timeout.as_secs_f64()
-                    ),
+                    format!("no answer within {} s (--plant-timeout-s) for {what}", self.timeout.as_secs_f64()),
                 ));
             }
         };
         self.lines_read += 1;
+        Ok(line)
+    }
+
+    fn receive(&mut self, sample: u64) -> Result<()> {
+        let t = sample as f64 * self.control_period_s;
+        let line = self.next_line(sample, &format!("the measurement at t = {t} s"))?;
         let n = self.measurement.len();
         let mut count = 0;
         for (i, word) in line.split_whitespace().enumerate() {

@@ -98,6 +98,7 @@ const GRAMMAR: &[(&str, &str, Kind)] = &[
     ("plant", "command", Str(&["[\"python3\", \"plant.py\"]", "[]", "[\"\"]", "\"python3\""])),
     ("plant", "connect", Str(&["\"127.0.0.1:5000\"", "\"nohost\"", "\"\""])),
     ("plant", "timeout_s", Float(POSITIVE)),
+    ("plant", "protocol", Int(&["1", "2", "0", "3"])),
     ("plant", "coordinates", Names),
     ("plant", "velocities", Names),
     ("plant", "states", Names),

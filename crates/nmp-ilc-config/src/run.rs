@@ -33,6 +33,8 @@ pub struct ExternalPlantRun {
     pub samples: u64,
     /// What went wrong when it was closed after the run (an exit status, lines it should not have sent).
     pub end: Option<String>,
+    /// The capability words of a protocol-2 plant's `hello 2` answer.
+    pub capabilities: Vec<String>,
 }
 
 impl RunOutput {
@@ -101,14 +103,15 @@ impl PreparedRun<'_> {
                     .open(experiment.simulation.step_s, &setup.state_names())
                     .map_err(|e| Failure::PlantFailed(format!("{e} (nothing was run; no results written)")))?;
                 let report = controller.run_against(&mut plant, &mut observers);
-                let samples = plant.lines_read().saturating_sub(1);
+                let samples = plant.measurements_read().saturating_sub(1);
+                let capabilities = plant.capabilities().to_vec();
                 let end = if matches!(report.reason, Some(StopReason::PlantFailed(_))) {
                     drop(plant); // killed and reaped
                     None
                 } else {
                     plant.finish(samples).err().map(|e| e.to_string())
                 };
-                (report, Some(ExternalPlantRun { samples, end }))
+                (report, Some(ExternalPlantRun { samples, end, capabilities }))
             }
         };
         let compute_s = start.elapsed().as_secs_f64();

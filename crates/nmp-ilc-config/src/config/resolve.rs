@@ -271,11 +271,22 @@ impl PlantSection {
                 "[plant] model = \"external\" needs command = [\"PROGRAM\", \"ARGS\"...] or connect = \"HOST:PORT\""
             ),
         };
+        let protocol = match self.protocol {
+            None => crate::external::DEFAULT_PROTOCOL,
+            Some(p) => u32::try_from(p).unwrap_or(0),
+        };
         let spec = crate::external::ExternalSpec {
             source,
             timeout_s: self.timeout_s.unwrap_or(crate::external::DEFAULT_TIMEOUT_S),
+            protocol,
         };
-        spec.validate("[plant] command", "[plant] connect =", "[plant] timeout_s =")?;
+        if let Some(p) = self.protocol.filter(|_| !crate::external::PROTOCOL_VERSIONS.contains(&protocol)) {
+            bail!(
+                "invalid [plant] protocol = {p}: must be 1 (hello 1) or 2 (hello 2, the plant answers with its \
+                 capabilities)"
+            );
+        }
+        spec.validate(["[plant] command", "[plant] connect =", "[plant] timeout_s =", "[plant] protocol ="])?;
         Ok(spec)
     }
 }

@@ -67,6 +67,9 @@ pub struct PlantSection {
     pub connect: Option<String>,
     /// model = "external": seconds to wait for each answer (default 10).
     pub timeout_s: Option<f64>,
+    /// model = "external": the protocol of `hello`, 1 (default) or 2 (the plant answers with its
+    /// capabilities).
+    pub protocol: Option<i64>,
 }
 
 impl PlantSection {
@@ -76,6 +79,7 @@ impl PlantSection {
             ("command", self.command.is_some()),
             ("connect", self.connect.is_some()),
             ("timeout_s", self.timeout_s.is_some()),
+            ("protocol", self.protocol.is_some()),
         ]
         .into_iter()
         .filter(|g| g.1)

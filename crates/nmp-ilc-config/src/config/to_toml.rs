@@ -128,17 +128,18 @@ fn external_toml(spec: &crate::external::ExternalSpec, equations: bool, plant_mo
     };
     if equations {
         return format!(
-            "# The true plant was external: [plant] model = \"external\", {key} = {value}, timeout_s = {:?}.\n\
+            "# The true plant was external: [plant] model = \"external\", {key} = {value}, timeout_s = {:?}, protocol = {}.\n\
              # The sections below are its nominal model (as a simulated plant); run them with --plant-command or\n\
              # --plant-connect to use an external plant again.\n{plant_model}",
-            spec.timeout_s
+            spec.timeout_s, spec.protocol
         );
     }
     let model = plant_model.find("[model]").map_or("", |i| &plant_model[i..]);
     format!(
         "[plant]                          # an external process (the external-plant protocol)\n\
-         model = \"external\"\n{key} = {value}\ntimeout_s = {:?}                  # seconds to wait for each answer\n\n{model}",
-        spec.timeout_s
+         model = \"external\"\n{key} = {value}\ntimeout_s = {:?}                  # seconds to wait for each answer\n\
+         protocol = {}                     # hello 1, or hello 2 (the plant answers with its capabilities)\n\n{model}",
+        spec.timeout_s, spec.protocol
     )
 }
 
