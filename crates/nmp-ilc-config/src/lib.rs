@@ -5,8 +5,8 @@
 //! validation, the [`Setup`] built once, one run of it ([`run()`]) with its histories ([`history`]) and report
 //! types ([`report`]), and the failure vocabulary with its exit codes ([`Failure`]).
 //!
-//! The numerics live in the `nmp_ilc` library; this crate reads configs (and the files they name), never
-//! writes output files, and has no terminal or plotting dependencies.
+//! The numerics live in the `nmp_ilc` library; this crate reads configs (and the files they name, with one
+//! table of size caps: [`files`]), never writes output files, and has no terminal or plotting dependencies.
 //!
 //! The modules are layered without import cycles (`scripts/module-graph crates/nmp-ilc-config/src` checks):
 //! `messages` <- `config::schema` <- [`equations`], [`external`] <- `config::setup` <- [`rig`] and the rest of
@@ -18,6 +18,7 @@ pub mod config;
 pub mod equations;
 pub mod external;
 mod failure;
+pub mod files;
 pub mod history;
 mod messages;
 pub mod report;

@@ -18,7 +18,7 @@ mod validate;
 #[cfg(test)]
 mod tests;
 
-use anyhow::{Context, Result, bail};
+use anyhow::{Context, Result};
 
 pub use crate::messages::{after_number, approx, bracketed, short};
 pub use presets::{PRESETS, preset};
@@ -30,29 +30,14 @@ pub use setup::{DynController, LawKeys, RobustnessKeys, Setup};
 pub use to_toml::to_toml;
 pub use validate::{MAX_HISTORY_BYTES, Overrides, history_bytes, set_stop_below, validate, validate_with, warnings};
 
-/// The largest config file read \[bytes\].
-pub const MAX_CONFIG_BYTES: u64 = 1 << 20;
+/// The largest config file read \[bytes\] (the table: [`crate::files::InputKind::max_bytes`]).
+pub const MAX_CONFIG_BYTES: u64 = crate::files::InputKind::Config.max_bytes();
 
 /// Reads a config file: only a regular file (a FIFO or a device would block or never end), at most
-/// [`MAX_CONFIG_BYTES`], UTF-8 text.
+/// [`MAX_CONFIG_BYTES`], UTF-8 text ([`crate::files::read_input`]).
 pub fn read_config_file(path: &std::path::Path) -> Result<String> {
-    use std::io::Read;
-    let shown = path.display();
-    let meta = std::fs::metadata(path).with_context(|| format!("cannot read config file {shown}"))?;
-    if !meta.is_file() {
-        bail!("config file {shown} is not a regular file (a directory, FIFO or device cannot be a config)");
-    }
-    if meta.len() > MAX_CONFIG_BYTES {
-        bail!("config file {shown} has {} bytes: at most {MAX_CONFIG_BYTES} are read", meta.len());
-    }
-    let mut bytes = Vec::new();
-    std::fs::File::open(path)
-        .and_then(|f| f.take(MAX_CONFIG_BYTES + 1).read_to_end(&mut bytes))
-        .with_context(|| format!("cannot read config file {shown}"))?;
-    if bytes.len() as u64 > MAX_CONFIG_BYTES {
-        bail!("config file {shown} has more than {MAX_CONFIG_BYTES} bytes");
-    }
-    utf8(bytes, &shown.to_string())
+    let bytes = crate::files::read_input(path, crate::files::InputKind::Config)?;
+    utf8(bytes, &path.display().to_string())
 }
 
 fn utf8(bytes: Vec<u8>, origin: &str) -> Result<String> {
