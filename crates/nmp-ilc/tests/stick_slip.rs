@@ -391,3 +391,68 @@ fn the_switched_step_allocates_nothing_after_the_first() {
     assert_eq!(allocations() - before, 0, "allocations in 2999 switched steps");
     assert!(events >= 2, "the cart stuck and slipped: {events} switches");
 }
+
+/// Exact Coulomb friction on a coordinate of any mass-matrix plant: eq. (2) written in the equations format
+/// with `F_c sgn(x')` on x (`with_coulomb_friction`, switched) and the Fig. 9 disturbance and viscous term in
+/// its forces sticks, breaks away and slides as the hand-written cart-pole (`CartPole`'s contact) under the
+/// same input, through the simulated plant's event hook: states equal to 1e-9 over 4 s of stick-slip. A
+/// first-order plant, an unknown coordinate and a bad level are refused naming the key.
+#[test]
+fn coulomb_friction_on_a_coordinate_of_an_equations_plant_is_the_cart_poles() {
+    let sigma = CartPoleParameters::PAPER;
+    let spec = EquationsSpec {
+        disturbance: Some(vec!["0.5*sin(2*pi*t) - 0.05*x_dot".into(), "0".into()]),
+        ..EquationsSpec::cart_pole(&sigma)
+    };
+    let equations = EquationsPlant::new(&spec, "plant", true)
+        .unwrap()
+        .with_coulomb_friction("x", 0.5, FrictionModel::Switched)
+        .unwrap();
+    assert_eq!(equations.coulomb_friction(), Some(("x", 0.5)));
+    let hand = CartPole::new(sigma, InputDisturbance::sine(0.5, 1.0).unwrap(), Friction::new(0.5, 0.05, 0.0).unwrap())
+        .unwrap();
+    let h = 1e-3;
+    // One switched step of each from the same state ([x, theta, x', theta'] for the equations, [x, x', theta,
+    // theta'] by hand), every step of a 4 s stick-slip run: the loop's own sensitivity (while the cart is stuck
+    // the pendulum is unstable, e^(q1 t)) does not enter.
+    let (mut zb, mut cb, mut wb) = (vec![0.0, 0.0, 0.02, 0.0], CoulombState::default(), Workspace::default());
+    let (mut ca, mut wa) = (CoulombState::default(), Workspace::default());
+    let (mut at_rest, mut worst) = (0, 0.0f64);
+    for i in 0..4000u64 {
+        let t = i as f64 * h;
+        // The paper design's feedback on the state and a push of the size of the Coulomb level.
+        let k = [137.8, 79.76547375818006, 226.97500951354908, 42.89992373855677];
+        let u = 0.8 * (3.0 * t).sin() + k.iter().zip(&zb).map(|(k, z)| k * z).sum::<f64>();
+        let mut za = vec![zb[0], zb[2], zb[1], zb[3]];
+        assert!(equations.switched_step(t, &mut za, &[u], h, &mut ca, &mut wa));
+        assert!(hand.switched_step(t, &mut zb, &[u], h, &mut cb, &mut wb));
+        for (p, q) in [(0, 0), (1, 2), (2, 1), (3, 3)] {
+            worst = worst.max((za[p] - zb[q]).abs());
+        }
+        assert_eq!(ca.mode, cb.mode, "t = {t}: the contact modes differ");
+        if zb[1] == 0.0 {
+            at_rest += 1;
+        }
+    }
+    eprintln!("equations vs hand-written stick-slip: largest one-step difference {worst:e}, {at_rest} samples at rest");
+    assert!(worst <= 1e-14, "{worst:e}");
+    assert!(at_rest > 100, "the cart stuck for {at_rest} samples");
+
+    let first_order = EquationsSpec {
+        form: EquationsForm::FirstOrder { states: vec!["x".into()], derivatives: vec!["u - x".into()] },
+        parameters: Vec::new(),
+        disturbance: None,
+        inputs: vec!["u".into()],
+        outputs: vec!["x".into()],
+        output_names: Vec::new(),
+        excursion: Vec::new(),
+    };
+    let plant = EquationsPlant::new(&first_order, "plant", true).unwrap();
+    let err = plant.with_coulomb_friction("x", 0.5, FrictionModel::Switched).unwrap_err().to_string();
+    assert!(err.contains("coulomb_friction") && err.contains("mass-matrix form"), "{err}");
+    let plant = EquationsPlant::new(&spec, "plant", true).unwrap();
+    let err = plant.clone().with_coulomb_friction("y", 0.5, FrictionModel::Switched).unwrap_err().to_string();
+    assert!(err.contains("\"y\" is not a coordinate") && err.contains("x, theta"), "{err}");
+    let err = plant.with_coulomb_friction("theta", -1.0, FrictionModel::Switched).unwrap_err().to_string();
+    assert!(err.contains("coulomb_friction level") && err.contains("-1"), "{err}");
+}

@@ -95,7 +95,15 @@ impl SmoothPlant for CartPole {
 
     /// Exact Coulomb friction (`FrictionModel::Switched`): the switched system of [`switched_coulomb_step`],
     /// as the paper's own simulation integrates it; the vector field (sgn at the RK4 stages) otherwise.
-    fn switched_step(&self, t_s: f64, z: &mut [f64], u: &[f64], step_s: f64, contact: &mut CoulombState) -> bool {
+    fn switched_step(
+        &self,
+        t_s: f64,
+        z: &mut [f64],
+        u: &[f64],
+        step_s: f64,
+        contact: &mut CoulombState,
+        _workspace: &mut Workspace<f64>,
+    ) -> bool {
         if !self.friction().is_switched() || z.len() != 4 || u.len() != 1 {
             return false;
         }

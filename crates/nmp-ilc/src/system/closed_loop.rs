@@ -272,7 +272,7 @@ impl<P: SmoothPlant> SampledPlant for SimulatedSmoothPlant<P> {
         let h = self.step_s / self.substeps as f64;
         for j in 0..self.substeps {
             let tj = t + j as f64 * h;
-            if !self.plant.switched_step(tj, &mut self.state, u, h, &mut self.contact) {
+            if !self.plant.switched_step(tj, &mut self.state, u, h, &mut self.contact, &mut self.workspace) {
                 self.rk4_step(tj, u, h).map_err(|e| e.at_time(t))?;
             }
         }

@@ -161,6 +161,8 @@ pub struct EquationsPlant {
     entries: Vec<(String, String)>,
     /// The same for the excursions.
     excursion_entries: Vec<(String, String)>,
+    /// Coulomb friction on one coordinate ([`EquationsPlant::with_coulomb_friction`]).
+    pub(super) coulomb: Option<super::equations_coulomb::CoordinateCoulomb>,
 }
 
 /// `plant.forces[1]` as the config writes it: `[plant] forces[1]`.
@@ -398,6 +400,7 @@ impl EquationsPlant {
             excursion,
             excursion_name,
             entries,
+            coulomb: None,
             excursion_entries,
         })
     }
@@ -487,6 +490,52 @@ impl EquationsPlant {
         Error::NonFiniteEquation { key, text, quantity, value, at: at.into() }
     }
 
+    /// Evaluates the equations at `(t_s, z, u)` into `ws.values`: the mass matrix (row-major) then the forces
+    /// and the disturbance's forces (mass-matrix form), or the derivatives then the disturbance's terms.
+    ///
+    /// # Errors
+    /// [`Error::NonFiniteState`] for a non-finite state; an error naming the first non-finite entry.
+    pub(super) fn evaluate<S: Scalar>(&self, t_s: f64, z: &[S], u: &[S], ws: &mut Workspace<S>) -> Result<()> {
+        let (n, m) = (self.names.len(), self.inputs.len());
+        if !z[..n].iter().all(|v| v.value().is_finite()) {
+            return Err(Error::NonFiniteState { t_s });
+        }
+        if ws.variables.len() != n + m + 1 {
+            ws.variables.resize(n + m + 1, S::constant(0.0));
+        }
+        for (v, &x) in ws.variables.iter_mut().zip(&z[..n]) {
+            *v = x;
+        }
+        for (v, &x) in ws.variables[n..n + m].iter_mut().zip(u) {
+            *v = x;
+        }
+        ws.variables[n + m] = S::constant(t_s);
+        if ws.values.len() != self.dynamics.outputs() {
+            ws.values.resize(self.dynamics.outputs(), S::constant(0.0));
+        }
+        self.dynamics.eval(&ws.variables, &mut ws.tape, &mut ws.values);
+        if let Some(i) = ws.values.iter().position(|v| !v.value().is_finite()) {
+            let at = if t_s.is_nan() { "the design point".to_string() } else { format!("t = {t_s:.3} s") };
+            return Err(self.non_finite(i, "value".into(), ws.values[i].value(), &at));
+        }
+        Ok(())
+    }
+
+    /// The number of coordinates (mass-matrix form), None for the first-order form.
+    pub(super) fn coordinate_count(&self) -> Option<usize> {
+        self.coordinates
+    }
+
+    /// Whether the equations have a disturbance (added to the forces).
+    pub(super) fn has_disturbance(&self) -> bool {
+        self.has_disturbance
+    }
+
+    /// The state names.
+    pub(super) fn names(&self) -> &[String] {
+        &self.names
+    }
+
     /// The number of equations (coordinates, or states in the first-order form).
     fn rows(&self) -> usize {
         self.coordinates.unwrap_or(self.names.len())
@@ -495,7 +544,7 @@ impl EquationsPlant {
 
 /// Solves `M x = rhs` in place by Gaussian elimination with partial pivoting (pivots chosen by value); the
 /// solution replaces `rhs`. `M` is `n x n`, row-major.
-fn solve_in_place<S: Scalar>(m: &mut [S], rhs: &mut [S], n: usize, t_s: f64) -> Result<()> {
+pub(super) fn solve_in_place<S: Scalar>(m: &mut [S], rhs: &mut [S], n: usize, t_s: f64) -> Result<()> {
     let scale = m.iter().fold(0.0f64, |a, v| a.max(v.value().abs()));
     if n == 2 {
         // Cramer's rule; the determinant's size against the entries' decides singularity as the pivots would.
@@ -574,28 +623,8 @@ impl SmoothPlant for EquationsPlant {
     }
 
     fn vector_field<S: Scalar>(&self, t_s: f64, z: &[S], u: &[S], dz: &mut [S], ws: &mut Workspace<S>) -> Result<()> {
-        let (n, m) = (self.names.len(), self.inputs.len());
-        if !z[..n].iter().all(|v| v.value().is_finite()) {
-            return Err(Error::NonFiniteState { t_s });
-        }
-        if ws.variables.len() != n + m + 1 {
-            ws.variables.resize(n + m + 1, S::constant(0.0));
-        }
-        for (v, &x) in ws.variables.iter_mut().zip(&z[..n]) {
-            *v = x;
-        }
-        for (v, &x) in ws.variables[n..n + m].iter_mut().zip(u) {
-            *v = x;
-        }
-        ws.variables[n + m] = S::constant(t_s);
-        if ws.values.len() != self.dynamics.outputs() {
-            ws.values.resize(self.dynamics.outputs(), S::constant(0.0));
-        }
-        self.dynamics.eval(&ws.variables, &mut ws.tape, &mut ws.values);
-        if let Some(i) = ws.values.iter().position(|v| !v.value().is_finite()) {
-            let at = if t_s.is_nan() { "the design point".to_string() } else { format!("t = {t_s:.3} s") };
-            return Err(self.non_finite(i, "value".into(), ws.values[i].value(), &at));
-        }
+        self.evaluate(t_s, z, u, ws)?;
+        let n = self.names.len();
         let rows = self.rows();
         match self.coordinates {
             Some(nq) => {
@@ -605,6 +634,10 @@ impl SmoothPlant for EquationsPlant {
                         let d = rest[nq + i];
                         rest[i] += d;
                     }
+                }
+                if let Some(c) = self.coulomb {
+                    // sgn at the stages: the smooth vector field (the design's, `friction_model = "sampled"`).
+                    rest[c.coordinate] -= S::constant(c.level) * z[nq + c.coordinate].sign();
                 }
                 solve_in_place(m, &mut rest[..nq], nq, t_s)?;
                 dz[..nq].copy_from_slice(&z[nq..n]);
@@ -620,6 +653,20 @@ impl SmoothPlant for EquationsPlant {
             }
         }
         Ok(())
+    }
+
+    /// Exact Coulomb friction on a coordinate ([`EquationsPlant::with_coulomb_friction`] with
+    /// `FrictionModel::Switched`): the switched system.
+    fn switched_step(
+        &self,
+        t_s: f64,
+        z: &mut [f64],
+        u: &[f64],
+        step_s: f64,
+        contact: &mut crate::plant::CoulombState,
+        workspace: &mut Workspace<f64>,
+    ) -> bool {
+        self.coulomb_step(t_s, z, u, step_s, contact, workspace)
     }
 
     fn tracked_output<S: Scalar>(&self, index: usize, z: &[S], ws: &mut Workspace<S>) -> S {

@@ -23,6 +23,7 @@ mod cart_pole;
 mod closed_loop;
 mod controller;
 mod equations;
+mod equations_coulomb;
 mod experiment;
 
 pub use cart_pole::CartPoleModel;
@@ -131,7 +132,7 @@ pub trait SmoothPlant: Clone + Send + Sync {
     /// located within the step); `contact` carries the contact's mode (and buffers) from one step to the next.
     /// Returns false for a smooth plant (the default), which the simulation integrates by RK4 of
     /// [`SmoothPlant::vector_field`]; only the true plant's simulation calls it (the design and the laws use
-    /// the vector field).
+    /// the vector field). `workspace` is the simulation's, free for the plant's use.
     fn switched_step(
         &self,
         _t_s: f64,
@@ -139,6 +140,7 @@ pub trait SmoothPlant: Clone + Send + Sync {
         _u: &[f64],
         _step_s: f64,
         _contact: &mut crate::plant::CoulombState,
+        _workspace: &mut Workspace<f64>,
     ) -> bool {
         false
     }
