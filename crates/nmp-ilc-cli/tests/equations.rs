@@ -381,3 +381,60 @@ fn a_plant_without_output_unit_prints_no_unit() {
     assert!(!text(&o).contains("output unit") && !text(&o).contains("[]"), "{}", text(&o));
     assert!(text(&o).contains(" final "), "{}", text(&o));
 }
+
+/// `[plant] coulomb_friction` on a coordinate of an equations plant: the run sticks and slips (the switched
+/// system differs from `friction_model = "sampled"`), config.toml writes the key and repeats the run; a
+/// first-order plant, an unknown coordinate, a bad level and an unknown sub-key are exit 2 naming the key.
+#[test]
+fn coulomb_friction_on_an_equations_coordinate_runs_and_bad_ones_are_named() {
+    let tmp = tempfile::tempdir().unwrap();
+    let body = "[plant]\ndisturbance = [\"0.5*sin(2*pi*t) - 0.05*x_dot\", \"0\"]\n\
+                coulomb_friction = { coordinate = \"x\", level = 0.5 }\n[simulation]\niterations = 3\n";
+    let cfg = write(tmp.path(), "cf.toml", body);
+    let (a, b, c) = (tmp.path().join("a"), tmp.path().join("b"), tmp.path().join("c"));
+    let o = run(&["run", "--preset", "cart-pole-equations", "--config", &cfg, "--out", a.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", text(&o));
+    let written = std::fs::read_to_string(a.join("config.toml")).unwrap();
+    assert!(written.contains("coulomb_friction = { coordinate = \"x\", level = 0.5 }"), "{written}");
+    let o = run(&["run", "--config", a.join("config.toml").to_str().unwrap(), "--out", b.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert_eq!(errors(&a.join("iterations.csv")), errors(&b.join("iterations.csv")), "config.toml repeats the run");
+    let sampled = write(
+        tmp.path(),
+        "s.toml",
+        &format!("{body}\n").replace("[simulation]", "friction_model = \"sampled\"\n[simulation]"),
+    );
+    let o = run(&["run", "--preset", "cart-pole-equations", "--config", &sampled, "--out", c.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", text(&o));
+    let (sw, sa) = (errors(&a.join("iterations.csv")), errors(&c.join("iterations.csv")));
+    assert!((sw[0] - sa[0]).abs() > 1e-6 * sw[0], "switched {sw:?} and sampled {sa:?} should differ");
+    let first_order = "[plant]\nmodel = \"equations\"\nstates = [\"x\"]\nderivatives = [\"u - x\"]\noutput = \"x\"\n\
+                       initial_state = [0.0]\ncoulomb_friction = { coordinate = \"x\", level = 0.5 }\n";
+    for (preset, body, needles) in [
+        ("paper", first_order, &["[plant] coulomb_friction", "mass-matrix form"][..]),
+        (
+            "cart-pole-equations",
+            "[plant]\ncoulomb_friction = { coordinate = \"y\", level = 0.5 }\n",
+            &["\"y\" is not a coordinate"][..],
+        ),
+        (
+            "cart-pole-equations",
+            "[plant]\ncoulomb_friction = { coordinate = \"x\", level = -2.0 }\n",
+            &["level", "-2"][..],
+        ),
+        (
+            "cart-pole-equations",
+            "[plant]\ncoulomb_friction = { coordinate = \"x\", level = 1.0, viscous = 2.0 }\n",
+            &["viscous"][..],
+        ),
+    ] {
+        let cfg = write(tmp.path(), "bad.toml", body);
+        let out = tmp.path().join("bad");
+        let o = run(&["run", "--preset", preset, "--config", &cfg, "--out", out.to_str().unwrap()]);
+        assert_eq!(o.status.code(), Some(2), "{body}: {}", text(&o));
+        for n in needles {
+            assert!(text(&o).contains(n), "{body}: should name {n}: {}", text(&o));
+        }
+        assert!(!out.join("iterations.csv").exists(), "{body}: nothing written");
+    }
+}

@@ -99,6 +99,16 @@ const GRAMMAR: &[(&str, &str, Kind)] = &[
     ("plant", "connect", Str(&["\"127.0.0.1:5000\"", "\"nohost\"", "\"\""])),
     ("plant", "timeout_s", Float(POSITIVE)),
     ("plant", "protocol", Int(&["1", "2", "0", "3"])),
+    (
+        "plant",
+        "coulomb_friction",
+        Str(&[
+            "{ coordinate = \"x\", level = 0.5 }",
+            "{ coordinate = \"nope\", level = 0.5 }",
+            "{ coordinate = \"x\", level = -1.0 }",
+            "{ coordinate = \"x\" }",
+        ]),
+    ),
     ("plant", "coordinates", Names),
     ("plant", "velocities", Names),
     ("plant", "states", Names),

@@ -61,6 +61,8 @@ pub struct PlantSection {
     /// A number (one input) or a list of one value per input.
     pub equilibrium_input: Option<NumberOrList>,
     pub friction_model: Option<String>,
+    /// An equations plant (mass-matrix form): exact Coulomb friction `level sgn(q')` on one coordinate.
+    pub coulomb_friction: Option<CoulombFrictionSection>,
     /// model = "external": the program and its arguments (the external-plant protocol over stdin/stdout).
     pub command: Option<Vec<String>>,
     /// model = "external": `HOST:PORT` of a plant listening on TCP (instead of `command`).
@@ -70,6 +72,17 @@ pub struct PlantSection {
     /// model = "external": the protocol of `hello`, 1 (default) or 2 (the plant answers with its
     /// capabilities).
     pub protocol: Option<i64>,
+}
+
+/// `[plant] coulomb_friction = { coordinate = "x", level = 0.5 }`: Coulomb friction on a coordinate of an
+/// equations plant in the mass-matrix form (`level` in the coordinate's force unit).
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CoulombFrictionSection {
+    /// The coordinate's name.
+    pub coordinate: String,
+    /// `F_c` (> 0).
+    pub level: f64,
 }
 
 impl PlantSection {

@@ -46,7 +46,7 @@ fn model_and_equilibrium(eq: &EquationsSetup) -> Result<(EquationsPlant, Vec<f64
 /// and the excursions at the equilibrium. The keys are the plant's where the model is the plant's.
 fn check_points(eq: &EquationsSetup, equilibrium_state: &[f64]) -> Result<()> {
     let (z0, u_eq) = (&eq.initial_state, &eq.equilibrium_input);
-    let plant = EquationsPlant::new(&eq.plant, "plant", true)?;
+    let plant = true_plant(eq)?;
     let model_section = if eq.model_has_own_equations { "model" } else { "plant" };
     let model = EquationsPlant::new(&eq.model, model_section, false)?;
     let initial = "the initial state (initial_state, equilibrium_input, t = 0)";
@@ -106,7 +106,7 @@ pub fn square_controller(
     eq: &EquationsSetup,
     shared: &nmp_ilc::CartPoleExperiment,
 ) -> Result<GeneralController<EquationsPlant>> {
-    EquationsPlant::new(&eq.plant, "plant", true)?;
+    true_plant(eq)?;
     let (model, equilibrium_state) = model_and_equilibrium(eq)?;
     let poles = output_pole_lists(eq, &model, &equilibrium_state, shared.controller.c0)?;
     Ok(GeneralController::square(
@@ -124,7 +124,7 @@ pub fn experiment(
     eq: &EquationsSetup,
     shared: &nmp_ilc::CartPoleExperiment,
 ) -> Result<GeneralExperiment<EquationsPlant, EquationsPlant>> {
-    let plant = EquationsPlant::new(&eq.plant, "plant", true)?;
+    let plant = true_plant(eq)?;
     let (model, equilibrium_state) = model_and_equilibrium(eq)?;
     let output_poles = output_pole_lists(eq, &model, &equilibrium_state, shared.controller.c0)?;
     let names = eq.model.resolved_output_names();
@@ -152,5 +152,21 @@ pub fn experiment(
         reference_delay_s: eq.reference_delay_s,
         output_references,
         simulation: shared.simulation,
+    })
+}
+
+/// The true plant of the setup, with its `[plant] coulomb_friction`.
+///
+/// # Errors
+/// The equations' errors; `[plant] coulomb_friction` on a first-order plant or an unknown coordinate, or a
+/// level that is not finite and > 0.
+pub fn true_plant(eq: &EquationsSetup) -> Result<EquationsPlant> {
+    let plant = EquationsPlant::new(&eq.plant, "plant", true)?;
+    let Some((coordinate, level)) = &eq.coulomb_friction else { return Ok(plant) };
+    plant.with_coulomb_friction(coordinate, *level, eq.friction_model).map_err(|e| {
+        anyhow::anyhow!(
+            "invalid [plant] coulomb_friction = {{ coordinate = {coordinate:?}, level = {} }}: {e}",
+            crate::messages::short(*level)
+        )
     })
 }

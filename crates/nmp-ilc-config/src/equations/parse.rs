@@ -5,7 +5,7 @@
 use std::collections::BTreeMap;
 
 use anyhow::{Context, Result, bail};
-use nmp_ilc::{EquationsForm, EquationsSpec};
+use nmp_ilc::{EquationsForm, EquationsSpec, FrictionModel};
 use num_complex::Complex64;
 
 use crate::config::schema::{ModelSection, NumberOrList, PlantSection};
@@ -44,6 +44,10 @@ pub struct EquationsSetup {
     /// `[reference.outputs.NAME]`: per-output overrides, by output name (checked against the outputs when
     /// the experiment is built).
     pub reference_outputs: Vec<(String, nmp_ilc::OutputReference)>,
+    /// `[plant] coulomb_friction`: the coordinate and the level of exact Coulomb friction (true plant only).
+    pub coulomb_friction: Option<(String, f64)>,
+    /// `[plant] friction_model`: how that friction is integrated (the switched system by default).
+    pub friction_model: FrictionModel,
 }
 
 impl PlantSection {
@@ -85,6 +89,7 @@ impl PlantSection {
             ("excursion", self.excursion.is_some()),
             ("equilibrium_state", self.equilibrium_state.is_some()),
             ("equilibrium_input", self.equilibrium_input.is_some()),
+            ("coulomb_friction", self.coulomb_friction.is_some()),
         ];
         given.into_iter().filter(|g| g.1).map(|g| g.0).collect()
     }
@@ -240,6 +245,8 @@ pub fn apply(plant: &PlantSection, model: &ModelSection, base: Option<&Equations
                 output_poles: None,
                 reference_delay_s: 0.0,
                 reference_outputs: Vec::new(),
+                coulomb_friction: None,
+                friction_model: FrictionModel::Switched,
             }
         }
         (None, Some(base)) => {
@@ -298,6 +305,14 @@ pub fn apply(plant: &PlantSection, model: &ModelSection, base: Option<&Equations
              states, derivatives), output, initial_state"
         ),
     };
+    if let Some(c) = &plant.coulomb_friction {
+        setup.coulomb_friction = Some((c.coordinate.clone(), c.level));
+    }
+    if let Some(name) = &plant.friction_model {
+        setup.friction_model = FrictionModel::from_name(name).with_context(|| {
+            format!("invalid [plant] friction_model = {name:?}: must be \"switched\" or \"sampled\"")
+        })?;
+    }
     if let Some(z) = &plant.equilibrium_state {
         setup.equilibrium_state = Some(z.clone());
     }

@@ -83,6 +83,13 @@ pub fn to_toml(eq: &EquationsSetup) -> String {
         [one] if !multi => out.push_str(&format!("equilibrium_input = {one:?}\n")),
         many => out.push_str(&format!("equilibrium_input = {}\n", toml_numbers(many))),
     }
+    if let Some((coordinate, level)) = &eq.coulomb_friction {
+        out.push_str(&format!(
+            "coulomb_friction = {{ coordinate = {coordinate:?}, level = {level:?} }}   # level sgn(q') on the coordinate, \
+             exact\nfriction_model = \"{}\"          # \"switched\" (stick/slip located) | \"sampled\" (sgn at the RK4 stages)\n",
+            eq.friction_model.name()
+        ));
+    }
     out.push_str("\n[model]                          # the controller's nominal model (no disturbance, no t)\n");
     if eq.model_has_own_equations {
         out.push_str(&toml_form(&eq.model.form));
