@@ -25,47 +25,56 @@ const NAMES: [&str; 4] = ["x_c", "x_c_dot", "theta", "theta_dot"];
 /// x_c' and theta' are the rates of x_c and theta.
 const RATE_PAIRS: [(usize, usize); 2] = [(0, 1), (2, 3)];
 
+/// The state, names, tracked output (x_c), excursion (|theta|) and rate pairs that every cart-pole of eq. (2)
+/// shares (`SmoothPlant` items; the impls differ in their forces and feedback coordinates).
+macro_rules! cart_pole_state {
+    () => {
+        fn state_dim(&self) -> usize {
+            4
+        }
+
+        fn state_names(&self) -> Vec<String> {
+            NAMES.iter().map(|s| s.to_string()).collect()
+        }
+    };
+}
+
+/// As `cart_pole_state`: the output side.
+macro_rules! cart_pole_output {
+    () => {
+        fn tracked_output<S: Scalar>(&self, _index: usize, z: &[S], _ws: &mut Workspace<S>) -> S {
+            z[0]
+        }
+
+        fn excursion(&self, z: &[f64], _ws: &mut Workspace<f64>) -> f64 {
+            z[2].abs()
+        }
+
+        fn excursion_name(&self) -> String {
+            "theta [rad]".to_string()
+        }
+
+        fn rate_pairs(&self) -> &[(usize, usize)] {
+            &RATE_PAIRS
+        }
+    };
+}
+
 /// The frictionless, undisturbed eq. (2): the nominal model.
 impl SmoothPlant for CartPoleParameters {
-    fn state_dim(&self) -> usize {
-        4
-    }
-
-    fn state_names(&self) -> Vec<String> {
-        NAMES.iter().map(|s| s.to_string()).collect()
-    }
+    cart_pole_state!();
 
     fn vector_field<S: Scalar>(&self, _t_s: f64, z: &[S], u: &[S], dz: &mut [S], _ws: &mut Workspace<S>) -> Result<()> {
         eq2(self, z, u[0], dz);
         Ok(())
     }
 
-    fn tracked_output<S: Scalar>(&self, _index: usize, z: &[S], _ws: &mut Workspace<S>) -> S {
-        z[0]
-    }
-
-    fn excursion(&self, z: &[f64], _ws: &mut Workspace<f64>) -> f64 {
-        z[2].abs()
-    }
-
-    fn excursion_name(&self) -> String {
-        "theta [rad]".to_string()
-    }
-
-    fn rate_pairs(&self) -> &[(usize, usize)] {
-        &RATE_PAIRS
-    }
+    cart_pole_output!();
 }
 
 /// Eq. (2) with the input disturbance d(t) and the friction of Fig. 9: `F = u + d(t) - F_fr(x_c')`.
 impl SmoothPlant for CartPole {
-    fn state_dim(&self) -> usize {
-        4
-    }
-
-    fn state_names(&self) -> Vec<String> {
-        NAMES.iter().map(|s| s.to_string()).collect()
-    }
+    cart_pole_state!();
 
     fn vector_field<S: Scalar>(&self, t_s: f64, z: &[S], u: &[S], dz: &mut [S], _ws: &mut Workspace<S>) -> Result<()> {
         let fr = self.friction();
@@ -77,21 +86,7 @@ impl SmoothPlant for CartPole {
         Ok(())
     }
 
-    fn tracked_output<S: Scalar>(&self, _index: usize, z: &[S], _ws: &mut Workspace<S>) -> S {
-        z[0]
-    }
-
-    fn excursion(&self, z: &[f64], _ws: &mut Workspace<f64>) -> f64 {
-        z[2].abs()
-    }
-
-    fn excursion_name(&self) -> String {
-        "theta [rad]".to_string()
-    }
-
-    fn rate_pairs(&self) -> &[(usize, usize)] {
-        &RATE_PAIRS
-    }
+    cart_pole_output!();
 
     /// Exact Coulomb friction (`FrictionModel::Switched`): the switched system of [`switched_coulomb_step`],
     /// as the paper's own simulation integrates it; the vector field (sgn at the RK4 stages) otherwise.
@@ -152,34 +147,14 @@ impl CartPoleModel {
 }
 
 impl SmoothPlant for CartPoleModel {
-    fn state_dim(&self) -> usize {
-        4
-    }
-
-    fn state_names(&self) -> Vec<String> {
-        NAMES.iter().map(|s| s.to_string()).collect()
-    }
+    cart_pole_state!();
 
     fn vector_field<S: Scalar>(&self, _t_s: f64, z: &[S], u: &[S], dz: &mut [S], _ws: &mut Workspace<S>) -> Result<()> {
         eq2(self.parameters(), z, u[0], dz);
         Ok(())
     }
 
-    fn tracked_output<S: Scalar>(&self, _index: usize, z: &[S], _ws: &mut Workspace<S>) -> S {
-        z[0]
-    }
-
-    fn excursion(&self, z: &[f64], _ws: &mut Workspace<f64>) -> f64 {
-        z[2].abs()
-    }
-
-    fn excursion_name(&self) -> String {
-        "theta [rad]".to_string()
-    }
-
-    fn rate_pairs(&self) -> &[(usize, usize)] {
-        &RATE_PAIRS
-    }
+    cart_pole_output!();
 
     fn has_feedback_coordinates(&self) -> bool {
         true
