@@ -20,7 +20,7 @@ use rustfft::FftPlanner;
 mod cart_pole_linear;
 #[path = "common/allocations.rs"]
 mod counting;
-use cart_pole_linear::cart_pole_linearization;
+use cart_pole_linear::{cart_pole_linearization, cart_pole_linearization_of};
 use counting::allocations;
 
 fn cx(re: f64, im: f64) -> Complex64 {
@@ -682,31 +682,7 @@ fn inversion_is_exact_for_repeated_and_complex_unstable_zeros_at_qt_40() {
 fn sampled_map_takes_the_true_plant_under_the_nominal_design() {
     // The cart-pole with m_c, m_p, l at +30 % under the nominal K and inversion (model mismatch).
     let (d, _) = cart_pole_design();
-    let p = CartPoleParameters::PAPER.scaled(1.3, 1.3, 1.3);
-    let (m_c, m_p, g, l) = (p.cart_mass_kg, p.pendulum_mass_kg, p.gravity_m_s2, p.pendulum_length_m);
-    let a = DMatrix::from_row_slice(
-        4,
-        4,
-        &[
-            0.0,
-            1.0,
-            0.0,
-            0.0,
-            0.0,
-            0.0,
-            -m_p * g / m_c,
-            0.0,
-            0.0,
-            0.0,
-            0.0,
-            1.0,
-            0.0,
-            0.0,
-            (m_c + m_p) * g / (l * m_c),
-            0.0,
-        ],
-    );
-    let b = DMatrix::from_row_slice(4, 1, &[0.0, 1.0 / m_c, 0.0, -1.0 / (l * m_c)]);
+    let (a, b, _) = cart_pole_linearization_of(&CartPoleParameters::PAPER.scaled(1.3, 1.3, 1.3));
     let map = SampledMap::with_sampled_feedback(&a, &b, d.gain(), d.c_y(), &d.inversion(), 1e-3).unwrap();
     let nominal = d.sampled_map(1e-3).unwrap();
     let (h_true, h_nominal) = (map.at_harmonic(2000, 1).unwrap(), nominal.at_harmonic(2000, 1).unwrap());

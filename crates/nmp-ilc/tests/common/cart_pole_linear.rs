@@ -6,7 +6,11 @@ use nmp_ilc::CartPoleParameters;
 
 /// (A, B, C_p) of eq. (2) at z = 0 with the paper's parameters.
 pub fn cart_pole_linearization() -> (DMatrix<f64>, DMatrix<f64>, DMatrix<f64>) {
-    let p = CartPoleParameters::PAPER;
+    cart_pole_linearization_of(&CartPoleParameters::PAPER)
+}
+
+/// (A, B, C_p) of eq. (2) at z = 0 with the parameters `p`.
+pub fn cart_pole_linearization_of(p: &CartPoleParameters) -> (DMatrix<f64>, DMatrix<f64>, DMatrix<f64>) {
     let (m_c, m_p, g, l) = (p.cart_mass_kg, p.pendulum_mass_kg, p.gravity_m_s2, p.pendulum_length_m);
     let a = DMatrix::from_row_slice(
         4,
