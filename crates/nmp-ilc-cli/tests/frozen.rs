@@ -89,16 +89,34 @@ enum Tolerance {
 }
 
 fn relative_difference(a: f64, b: f64) -> f64 {
-    // Equal values (infinities and zeros included) and two NaNs do not differ.
-    if a.total_cmp(&b).is_eq() || (a.is_nan() && b.is_nan()) || (a - b).abs() <= 0.0 {
+    // Equal values (infinities and zeros included) and two NaNs do not differ; nor do two subnormal numbers
+    // (below 2.2e-308 a float has fewer significant bits, the last of them rounding: a state decayed to 1e-322).
+    let subnormal = |x: f64| x.abs() < f64::MIN_POSITIVE;
+    if a.total_cmp(&b).is_eq() || (a.is_nan() && b.is_nan()) || (a - b).abs() <= 0.0 || (subnormal(a) && subnormal(b)) {
         return 0.0;
     }
     (a - b).abs() / a.abs().max(b.abs())
 }
 
-/// The words of a message without its numbers.
-fn words(message: &str) -> Vec<&str> {
-    message.split(|c: char| c.is_whitespace() || c == ',').filter(|w| w.parse::<f64>().is_err()).collect()
+/// The words of a message (its numbers replaced by `#`) and its numbers, in order.
+fn words(message: &str) -> (Vec<&str>, Vec<f64>) {
+    let (mut words, mut numbers) = (Vec::new(), Vec::new());
+    for w in message.split(|c: char| c.is_whitespace() || c == ',') {
+        match w.trim_matches(|c: char| "()[]{}:;\"'".contains(c)).parse::<f64>() {
+            Ok(x) => {
+                words.push("#");
+                numbers.push(x);
+            }
+            Err(_) => words.push(w),
+        }
+    }
+    (words, numbers)
+}
+
+/// Whether two messages say the same, their numbers within `tol` relative.
+fn same_message(frozen: &str, now: &str, tol: f64) -> bool {
+    let ((fw, fx), (nw, nx)) = (words(frozen), words(now));
+    fw == nw && fx.iter().zip(&nx).all(|(&a, &b)| relative_difference(a, b) <= tol)
 }
 
 /// Compares one cell; Err names what differs.
@@ -116,7 +134,7 @@ fn cell(frozen: &str, now: &str, column: &str, tolerance: Tolerance) -> Result<f
                     Err(format!("{column}: frozen {a:e}, now {b:e} (relative {d:e} > {tol:e})"))
                 }
             }
-            _ if column == "reason" && words(frozen) == words(now) => Ok(0.0),
+            _ if column == "reason" && same_message(frozen, now, tol) => Ok(0.0),
             _ if frozen == now => Ok(0.0),
             _ => Err(format!("{column}: frozen {frozen:?}, now {now:?}")),
         },
@@ -177,7 +195,7 @@ fn compare_json(what: &str, frozen: &serde_json::Value, now: &serde_json::Value,
                 failures.push(format!("{what}: frozen {a:e}, now {b:e} (relative {d:e})"));
             }
         }
-        (Value::String(f), Value::String(n)) if what.ends_with("reason") && words(f) == words(n) => {}
+        (Value::String(f), Value::String(n)) if what.ends_with("reason") && same_message(f, n, tol) => {}
         (f, n) if f == n => {}
         (f, n) => failures.push(format!("{what}: frozen {f}, now {n}")),
     }
@@ -322,7 +340,12 @@ fn compare_reproduces_its_frozen_laws() {
     let out = run_into(tmp.path(), "compare-paper", &["compare", "--preset", "paper"]);
     for file in ["compare-summary.csv", "compare.csv"] {
         let f = Csv::read(&frozen(&format!("campaigns/compare-paper-{file}")));
-        compare_csv(&format!("compare paper {file}"), &f, &Csv::read(&out.join(file)), all_relative(1e-9));
+        // The summary within 1e-9. Per iteration, the laws that reach the discretization floor (model-inverse
+        // at once: ye_rms 1.5e-6 against an output of 0.1 m; harmonic-inverse's xe_max 2e-7) differ there by
+        // up to 2e-9 relative, 1e-15 in absolute terms: the rounding of the feedback gain the general design
+        // computes (K_phi = K_(15) to rounding, tests/one_stack.rs), amplified by the error's cancellation.
+        let tol = if file == "compare.csv" { 1e-8 } else { 1e-9 };
+        compare_csv(&format!("compare paper {file}"), &f, &Csv::read(&out.join(file)), all_relative(tol));
     }
     let ten = tmp.path().join("ten.toml");
     std::fs::write(&ten, "[simulation]\niterations = 10\n").unwrap();
@@ -390,7 +413,7 @@ fn the_comparison_catches_a_changed_value() {
         }
     };
     let frozen = csv("iteration,xe_rms_m,reason\n0,1.0,left at t = 1.5 s\n");
-    let same = csv("iteration,error_rms,reason\n0,1.0000000000001,left at t = 1.50000001 s\n");
+    let same = csv("iteration,error_rms,reason\n0,1.0000000000001,left at t = 1.5000000000001 s\n");
     compare_csv("renamed", &frozen, &same, all_relative(1e-9));
     let moved = csv("iteration,error_rms,reason\n0,1.00000001,left at t = 1.5 s\n");
     let caught = std::panic::catch_unwind(|| compare_csv("moved", &frozen, &moved, all_relative(1e-9)));
@@ -399,4 +422,7 @@ fn the_comparison_catches_a_changed_value() {
     let caught = std::panic::catch_unwind(|| compare_csv("drawn", &frozen, &drawn, |_, _| Tolerance::Exact));
     assert!(caught.is_err(), "0 and 0.0 passed as byte-identical");
     assert!(cell("a", "b", "reason", Tolerance::Relative(1.0)).is_err());
+    // A message's numbers within the tolerance, its words exactly.
+    assert!(cell("left at t = (1.5) s", "left at t = (1.50000001) s", "reason", Tolerance::Relative(1e-9)).is_err());
+    assert!(cell("left at t = 1.5 s", "left at t = 1.5 m", "reason", Tolerance::Relative(1e-9)).is_err());
 }

@@ -21,6 +21,7 @@ mod failure;
 pub mod files;
 pub mod history;
 mod messages;
+pub mod plants;
 pub mod report;
 pub mod rig;
 mod run;

@@ -116,68 +116,42 @@ pub fn validate(setup: &Setup) -> Result<()> {
 
 fn check_delay(setup: &Setup, e: &CartPoleExperiment) -> Result<()> {
     let d = setup.rig.delay_samples;
-    let result = match &setup.equations {
-        None => e.check_delay(d),
-        Some(eq) => crate::equations::experiment(eq, e)?.check_delay(d),
-    };
+    let result = setup.experiment_on(e)?.check_delay(d);
     result.map(|_| ()).map_err(|x| anyhow::anyhow!("invalid [rig] delay_samples = {d}: {x}"))
 }
 
 /// The (coordinate, rate) pairs of the plant whose rates a difference estimate replaces.
 pub fn rate_pairs(setup: &Setup) -> Vec<(usize, usize)> {
-    match &setup.equations {
-        None => nmp_ilc::SmoothPlant::rate_pairs(&setup.experiment.model).to_vec(),
-        Some(eq) => match nmp_ilc::EquationsPlant::new(&eq.plant, "plant", true) {
-            Ok(p) => nmp_ilc::SmoothPlant::rate_pairs(&p).to_vec(),
-            Err(_) => Vec::new(),
-        },
-    }
+    setup.one_experiment().map(|g| nmp_ilc::SmoothPlant::rate_pairs(&g.plant).to_vec()).unwrap_or_default()
 }
 
-/// The step API of `setup` with `spec` on `e`'s settings: the nominal maps delayed by the rig's delay,
-/// the input limit on the controller side (with the anti-windup projection).
+/// The step API of `setup` with `spec` on `e`'s settings: the nominal maps delayed by the rig's delay
+/// (none without a rig), the input limit on the controller side (with the anti-windup projection).
 ///
 /// # Errors
 /// Any invalid part.
 pub fn controller_on(setup: &Setup, spec: &LawSpec, e: &CartPoleExperiment) -> Result<DynController> {
     let d = setup.rig.delay_samples;
     let limits = setup.rig.limits_for(setup.channels())?;
-    let limit = |c: Box<dyn nmp_ilc::SampledController + Send>| -> Result<Box<dyn nmp_ilc::SampledController + Send>> {
-        Ok(match &limits {
-            Some(l) => Box::new(nmp_ilc::rig::InputLimited::with_limits(c, l)?),
-            None => c,
-        })
+    let g = setup.experiment_on(e)?;
+    g.validate()?;
+    let law = g.build_law_delayed(spec, setup.initial, d)?;
+    let feedback = g.sampled_controller()?;
+    let design = feedback.controller().design();
+    let mut inversion = design.inversion();
+    inversion.prepare(e.simulation.step_s)?;
+    let map = (design.b0(), design.rho());
+    let feedback: Box<dyn nmp_ilc::SampledController + Send> = match &limits {
+        Some(l) => Box::new(nmp_ilc::rig::InputLimited::with_limits(Box::new(feedback), l)?),
+        None => Box::new(feedback),
     };
-    let mut controller = match &setup.equations {
-        None => {
-            let law = e.build_law_delayed(spec, setup.initial, d)?;
-            let design = e.design()?;
-            nmp_ilc::LearningController::new(
-                limit(Box::new(e.sampled_controller()?))?,
-                law,
-                Box::new(design.inversion()) as Box<dyn nmp_ilc::StableInversion + Send>,
-                (design.b0(), design.rho()),
-                e.loop_settings(),
-            )?
-        }
-        Some(eq) => {
-            let g = crate::equations::experiment(eq, e)?;
-            g.validate()?;
-            let law = g.build_law_delayed(spec, setup.initial, d)?;
-            let feedback = g.sampled_controller()?;
-            let design = feedback.controller().design();
-            let mut inversion = design.inversion();
-            inversion.prepare(e.simulation.step_s)?;
-            let map = (design.b0(), design.rho());
-            nmp_ilc::LearningController::new(
-                limit(Box::new(feedback))?,
-                law,
-                Box::new(inversion) as Box<dyn nmp_ilc::StableInversion + Send>,
-                map,
-                g.loop_settings(),
-            )?
-        }
-    };
+    let mut controller = nmp_ilc::LearningController::new(
+        feedback,
+        law,
+        Box::new(inversion) as Box<dyn nmp_ilc::StableInversion + Send>,
+        map,
+        g.loop_settings(),
+    )?;
     controller.set_input_limits(limits.as_deref())?;
     Ok(controller)
 }
@@ -187,13 +161,9 @@ pub fn controller_on(setup: &Setup, spec: &LawSpec, e: &CartPoleExperiment) -> R
 /// # Errors
 /// Any invalid part.
 pub fn plant_on(setup: &Setup, e: &CartPoleExperiment) -> Result<RigPlant<Box<dyn nmp_ilc::SampledPlant + Send>>> {
-    let (plant, u_eq): (Box<dyn nmp_ilc::SampledPlant + Send>, Vec<f64>) = match &setup.equations {
-        None => (Box::new(e.simulated_plant()?), vec![0.0]),
-        Some(eq) => {
-            let g = crate::equations::experiment(eq, e)?;
-            (Box::new(g.simulated_plant()?), g.controller()?.equilibrium_input().to_vec())
-        }
-    };
+    let g = setup.experiment_on(e)?;
+    let u_eq = g.controller()?.equilibrium_input().to_vec();
+    let plant: Box<dyn nmp_ilc::SampledPlant + Send> = Box::new(g.simulated_plant()?);
     Ok(RigPlant::new(plant, setup.rig.clone(), &rate_pairs(setup), e.simulation.step_s, &u_eq)?)
 }
 
@@ -202,9 +172,6 @@ pub fn plant_on(setup: &Setup, e: &CartPoleExperiment) -> Result<RigPlant<Box<dy
 /// # Errors
 /// Any invalid part; a run that diverges returns `Ok` with its stop reason.
 pub fn run_on(setup: &Setup, spec: &LawSpec, e: &CartPoleExperiment, observer: &mut dyn Observer) -> Result<RunReport> {
-    if setup.equations.is_none() {
-        e.validate()?;
-    }
     if setup.rig.delay_samples > 0 {
         check_delay(setup, e)?;
     }

@@ -242,6 +242,30 @@ impl CartPoleExperiment {
         }
     }
 
+    /// This experiment on the general path (the one stack): the true cart-pole under the general controller
+    /// designed on the nominal cart-pole in the paper's coordinates ([`crate::CartPoleModel`]: the feedback is
+    /// (15), the inversion (21), the model inverse (18)), about the origin with the one output pole `-c0`.
+    ///
+    /// # Errors
+    /// As [`CartPoleExperiment::true_plant`] and [`crate::CartPoleModel::new`].
+    pub fn general(&self) -> Result<crate::GeneralExperiment<CartPole, crate::CartPoleModel>> {
+        Ok(crate::GeneralExperiment {
+            plant: self.true_plant()?,
+            model: crate::CartPoleModel::new(self.model, self.controller.c0)?,
+            initial_state: self.plant.initial_state.to_vec(),
+            equilibrium_state: vec![0.0; 4],
+            equilibrium_input: vec![0.0],
+            output_poles: vec![vec![num_complex::Complex64::new(-self.controller.c0, 0.0)]],
+            rho: self.controller.rho,
+            learning_gain: self.controller.learning_gain,
+            wait_periods: self.controller.wait_periods,
+            reference: self.reference,
+            reference_delay_s: 0.0,
+            output_references: Vec::new(),
+            simulation: self.simulation,
+        })
+    }
+
     /// Loop settings.
     pub fn loop_settings(&self) -> LoopSettings {
         LoopSettings {

@@ -93,7 +93,7 @@ pub use plant::{
 };
 pub use reference::{OutputReference, PeriodicReference, ReferenceSample, ReferenceShape};
 pub use sampled::{Sample, SampledController, SampledPlant, SimulatedPlant};
-pub use scalar::{JET_CAPACITY, Jet, Scalar};
+pub use scalar::{Dual, JET_CAPACITY, Jet, Scalar};
 pub use simulation::{
     ClosedLoopSimulation, MAX_SUBSTEPS, PeriodRecord, RepetitiveProcess, SampledStateFeedback, SimulationSettings,
     rk4_step, samples_per_period,

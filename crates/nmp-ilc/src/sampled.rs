@@ -51,6 +51,9 @@ impl Sample {
 
     /// Sizes the sample for `channels` channels (allocates only when it grows).
     pub fn resize(&mut self, channels: usize) {
+        if self.control.len() == channels && self.output_error.len() == channels {
+            return;
+        }
         for v in [&mut self.control, &mut self.demanded, &mut self.output_error, &mut self.tracking_error] {
             v.resize(channels, 0.0);
         }

@@ -229,6 +229,14 @@ impl VectorStableInversion {
 impl StepCache {
     /// Two backward sweeps (see [`VectorStableInversion`]), no allocation.
     fn periodic_solution(&mut self, e_y: &[f64], m: usize, samples: usize, eps_out: &mut [f64]) -> Result<()> {
+        if self.f.nrows() == 1 && m == 1 {
+            return self.scalar_periodic_solution(e_y, samples, eps_out);
+        }
+        self.matrix_periodic_solution(e_y, m, samples, eps_out)
+    }
+
+    /// [`StepCache::periodic_solution`] in matrices (any k, m).
+    fn matrix_periodic_solution(&mut self, e_y: &[f64], m: usize, samples: usize, eps_out: &mut [f64]) -> Result<()> {
         let k = self.f.nrows();
         // Sweep 1 from eps_N = 0: acc = Σ_i F^i c_i.
         self.acc.iter_mut().for_each(|v| *v = 0.0);
@@ -263,6 +271,44 @@ impl StepCache {
             self.backward_step(e_y, m, samples, i);
             eps_out[i * k..(i + 1) * k].copy_from_slice(&self.acc);
         }
+        Ok(())
+    }
+
+    /// [`StepCache::periodic_solution`] for one unstable zero and one output (the paper's case): the same
+    /// sweeps in scalars, `eps_0 = acc / (1 - F^N)`, the operations in the same order.
+    fn scalar_periodic_solution(&mut self, e_y: &[f64], samples: usize, eps_out: &mut [f64]) -> Result<()> {
+        let (f, g0, g1) = (self.f[(0, 0)], self.g0[(0, 0)], self.g1[(0, 0)]);
+        let sweep = |mut acc: f64, eps_out: &mut [f64], record: bool| {
+            let mut next = e_y[0];
+            for i in (0..samples).rev() {
+                let here = e_y[i];
+                acc = 0.0 + f * acc + (g0 * here + g1 * next);
+                next = here;
+                if record {
+                    eps_out[i] = acc;
+                }
+            }
+            acc
+        };
+        let acc = sweep(0.0, eps_out, false);
+        let mut power = 1.0;
+        let (mut square, mut remaining) = (f, samples);
+        while remaining > 0 {
+            if remaining & 1 == 1 {
+                power *= square;
+            }
+            remaining >>= 1;
+            if remaining > 0 {
+                square *= square;
+            }
+        }
+        let system = 1.0 - power;
+        // The 1 x 1 case of `solve_in_place`'s pivot test.
+        if system.is_nan() || system == 0.0 {
+            return Err(Error::SingularMatrix { what: "I - F^N" });
+        }
+        sweep(acc / system, eps_out, true);
+        self.acc[0] = eps_out[0];
         Ok(())
     }
 
@@ -319,4 +365,28 @@ fn solve_in_place(a: &mut DMatrix<f64>, b: &mut [f64]) -> Result<()> {
         b[col] = v / a[(col, col)];
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The scalar sweeps of one zero and one output are the matrix sweeps' arithmetic: equal bit for bit.
+    #[test]
+    fn the_scalar_periodic_solution_is_the_matrix_one() {
+        let mut inversion = VectorStableInversion::new(
+            DMatrix::from_element(1, 1, 3.3),
+            DMatrix::from_element(1, 1, -0.7),
+            DMatrix::from_element(1, 1, 1.9),
+        )
+        .unwrap();
+        inversion.prepare(1e-3).unwrap();
+        let e_y: Vec<f64> = (0..997).map(|i| (0.013 * i as f64).sin() + 0.1 * (0.31 * i as f64).cos()).collect();
+        let cache = inversion.cache.as_mut().unwrap();
+        let (mut scalar, mut matrix) = (vec![0.0; e_y.len()], vec![0.0; e_y.len()]);
+        cache.periodic_solution(&e_y, 1, e_y.len(), &mut scalar).unwrap();
+        cache.matrix_periodic_solution(&e_y, 1, e_y.len(), &mut matrix).unwrap();
+        assert!(scalar.iter().zip(&matrix).all(|(a, b)| a.to_bits() == b.to_bits()));
+        assert!(scalar.iter().any(|&v| v != 0.0));
+    }
 }

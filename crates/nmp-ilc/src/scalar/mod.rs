@@ -1,4 +1,5 @@
-//! Scalars for generic evaluation: plain `f64` and truncated Taylor series ([`Jet`]).
+//! Scalars for generic evaluation: plain `f64`, truncated Taylor series ([`Jet`]) and their first-order case
+//! ([`Dual`]: a value and one derivative).
 //!
 //! [`Scalar`] is what the expression tape ([`crate::expr::Program`]) is evaluated over. A [`Jet`] carries the
 //! Taylor coefficients `c_0 .. c_order` of a function of one parameter `tau` at `tau = 0`; evaluating a program
@@ -153,8 +154,10 @@ impl Scalar for f64 {
     }
 }
 
+mod dual;
 mod jet;
 #[cfg(test)]
 mod tests;
 
+pub use dual::Dual;
 pub use jet::{JET_CAPACITY, Jet};

@@ -332,3 +332,54 @@ proptest! {
         assert_jet_eq(x.powi(3), x * x * x, 1e-12);
     }
 }
+
+/// Every function of a [`Dual`] against the first-order jet: the same value bit for bit (both are the f64
+/// operation) and the same derivative to rounding, at random points and directions.
+fn dual_matches_first_order_jet(name: &str, f: impl Fn(Dual) -> Dual, g: impl Fn(Jet) -> Jet, x: f64, dx: f64) {
+    let d = f(Dual::new(x, dx));
+    let j = g(Jet::from_coefficients(&[x, dx]));
+    let (dv, jv) = (d.value, j.coefficient(0));
+    assert!(dv.to_bits() == jv.to_bits() || (dv.is_nan() && jv.is_nan()), "{name}({x}): value {dv} vs {jv}");
+    let (dd, jd) = (d.derivative, j.coefficient(1));
+    if jd.is_nan() {
+        assert!(dd.is_nan() || !jd.is_finite(), "{name}({x}; {dx}): derivative {dd} vs {jd}");
+    } else {
+        assert!((dd - jd).abs() <= 1e-12 * (1.0 + jd.abs()), "{name}({x}; {dx}): derivative {dd} vs {jd}");
+    }
+}
+
+proptest! {
+    #[test]
+    fn duals_are_first_order_jets(x in -3.0f64..3.0, y in 0.05f64..3.0, dx in -2.0f64..2.0, dy in -2.0f64..2.0, n in -4i32..5) {
+        macro_rules! unary {
+            ($($f:ident),*) => { $( dual_matches_first_order_jet(stringify!($f), |a| a.$f(), |a| a.$f(), x, dx); )* };
+        }
+        unary!(sin, cos, tan, atan, sinh, cosh, tanh, exp, abs, sign, neg);
+        let u = x / 3.5;
+        dual_matches_first_order_jet("asin", |a| a.asin(), |a| a.asin(), u, dx);
+        dual_matches_first_order_jet("acos", |a| a.acos(), |a| a.acos(), u, dx);
+        dual_matches_first_order_jet("ln", |a| a.ln(), |a| a.ln(), y, dx);
+        dual_matches_first_order_jet("log10", |a| a.log10(), |a| a.log10(), y, dx);
+        dual_matches_first_order_jet("sqrt", |a| a.sqrt(), |a| a.sqrt(), y, dx);
+        dual_matches_first_order_jet("powi", |a| a.powi(n), |a| a.powi(n), y, dx);
+        let (p, q) = (Dual::new(y, dy), Jet::from_coefficients(&[y, dy]));
+        dual_matches_first_order_jet("powf", |a| a.powf(p), |a| a.powf(q), y, dx);
+        let (p, q) = (Dual::new(x, dy), Jet::from_coefficients(&[x, dy]));
+        dual_matches_first_order_jet("atan2", |a| a.atan2(p), |a| a.atan2(q), y, dx);
+        dual_matches_first_order_jet("min", |a| a.min(p), |a| a.min(q), y, dx);
+        dual_matches_first_order_jet("max", |a| a.max(p), |a| a.max(q), y, dx);
+        dual_matches_first_order_jet("mul", |a| a * p, |a| a * q, y, dx);
+        dual_matches_first_order_jet("div", |a| a / p, |a| a / q, y, dx);
+        dual_matches_first_order_jet("add", |a| a + p, |a| a + q, y, dx);
+        dual_matches_first_order_jet("sub", |a| a - p, |a| a - q, y, dx);
+    }
+}
+
+/// A constant stays a constant where the slope is not finite (sqrt at 0, ln at 0), as a jet of order 0.
+#[test]
+fn dual_constants_have_no_derivative_even_at_singular_points() {
+    assert_exact(Dual::constant(0.0).sqrt().derivative, 0.0);
+    assert_exact(Dual::constant(0.0).ln().derivative, 0.0);
+    assert!(Dual::new(0.0, 1.0).sqrt().derivative.is_infinite());
+    assert!(Dual::new(-1.0, 1.0).powf(Dual::constant(0.5)).derivative.is_nan());
+}

@@ -2,10 +2,14 @@
 //! "plant written in Rust" of the benchmarks. z = [x_c, x_c', theta, theta'].
 
 use super::{SmoothPlant, Workspace};
+use crate::design::StateFeedback;
 use crate::error::Result;
-use crate::normal_form::CartPoleNormalForm;
+use crate::model_inverse::ModelInverse;
+use crate::normal_form::{CartPoleNormalForm, NormalForm};
 use crate::plant::{CartPole, CartPoleParameters, CoulombState, switched_coulomb_step};
+use crate::reference::PeriodicReference;
 use crate::scalar::Scalar;
+use num_complex::Complex64;
 
 /// Eq. (2) with the total horizontal force `force` on the cart, generic over the scalar.
 fn eq2<S: Scalar>(sigma: &CartPoleParameters, z: &[S], force: S, dz: &mut [S]) {
@@ -78,10 +82,13 @@ impl SmoothPlant for CartPole {
 
     fn vector_field<S: Scalar>(&self, t_s: f64, z: &[S], u: &[S], dz: &mut [S], _ws: &mut Workspace<S>) -> Result<()> {
         let fr = self.friction();
-        let v = z[1];
-        let coulomb = if fr.smoothing_m_s() > 0.0 { (v / S::constant(fr.smoothing_m_s())).tanh() } else { v.sign() };
-        let friction = S::constant(fr.coulomb_n()) * coulomb + S::constant(fr.viscous_n_s_per_m()) * v;
-        let force = u[0] + S::constant(self.disturbance().force_n(t_s)) - friction;
+        let mut force = u[0] + S::constant(self.disturbance().force_n(t_s));
+        if fr.coulomb_n() != 0.0 || fr.viscous_n_s_per_m() != 0.0 {
+            let v = z[1];
+            let coulomb =
+                if fr.smoothing_m_s() > 0.0 { (v / S::constant(fr.smoothing_m_s())).tanh() } else { v.sign() };
+            force -= S::constant(fr.coulomb_n()) * coulomb + S::constant(fr.viscous_n_s_per_m()) * v;
+        }
         eq2(self.parameters(), z, force, dz);
         Ok(())
     }
@@ -158,6 +165,27 @@ impl SmoothPlant for CartPoleModel {
 
     fn has_feedback_coordinates(&self) -> bool {
         true
+    }
+
+    /// (18) by [`ModelInverse`] on the closed-form normal form under the paper's design (15), for the design
+    /// these coordinates are made for: the origin and the one output pole `-c0`.
+    fn periodic_model_inverse(
+        &self,
+        equilibrium_state: &[f64],
+        output_poles: &[Vec<Complex64>],
+        rho: f64,
+        reference: &PeriodicReference,
+        step_s: f64,
+    ) -> Option<Result<Vec<f64>>> {
+        let own = [vec![Complex64::new(-self.normal_form.c0(), 0.0)]];
+        if equilibrium_state.iter().any(|&v| v != 0.0) || output_poles != own {
+            return None;
+        }
+        let inverse = || -> Result<Vec<f64>> {
+            let design = StateFeedback::new(&self.normal_form.linearization(), rho)?;
+            Ok(ModelInverse::new(&self.normal_form, &design, reference, step_s)?.feedforward())
+        };
+        Some(inverse())
     }
 
     /// `x = xTw wTz(z)` of (5) with `wTz(z) = [c0 x_c + x_c', x_c, theta, x_c' cos(theta) + l theta']`, in the

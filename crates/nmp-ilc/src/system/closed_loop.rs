@@ -45,8 +45,10 @@ pub struct SampledGeneralFeedback<M> {
     reference_output: Vec<f64>,
     samples: usize,
     workspace: Workspace<f64>,
-    /// y(z) and u at the current sample (m each).
+    /// y(z) at the current sample (m values).
     outputs: Vec<f64>,
+    /// p(z) at the current sample (m values).
+    tracked: Vec<f64>,
 }
 
 impl<M: SmoothPlant> SampledGeneralFeedback<M> {
@@ -98,6 +100,7 @@ impl<M: SmoothPlant> SampledGeneralFeedback<M> {
             samples: n,
             workspace: Workspace::default(),
             outputs: vec![0.0; m],
+            tracked: vec![0.0; m],
         })
     }
 
@@ -141,23 +144,24 @@ impl<M: SmoothPlant> SampledController for SampledGeneralFeedback<M> {
         if v.len() != m {
             return Err(Error::LengthMismatch { what: "feedforward", expected: m, got: v.len() });
         }
-        if !z.iter().all(|x| x.is_finite()) {
-            return Err(Error::NonFiniteState { t_s: t });
-        }
         let excursion = self.controller.model().excursion(z, &mut self.workspace);
+        // Also refuses a non-finite state.
         check_region(t, z, excursion, self.max_excursion, &self.excursion_name)?;
         out.resize(m);
         self.controller.control(z, v, &mut out.control);
-        out.demanded.copy_from_slice(&out.control);
-        self.controller.redefined_outputs(z, &mut self.outputs).map_err(|e| e.at_time(t))?;
+        for (d, u) in out.demanded.iter_mut().zip(&out.control) {
+            *d = *u;
+        }
+        self.controller.outputs_at(z, &mut self.outputs, Some(&mut self.tracked)).map_err(|e| e.at_time(t))?;
         if sample.is_multiple_of(INPUT_GAIN_CHECK_SAMPLES as u64) {
             self.controller.check_decoupling(t, z, &out.control)?;
         }
         let i = (sample % self.samples as u64) as usize;
+        let (y_d, p_d) = (&self.reference_output[i * m..(i + 1) * m], &self.reference_position[i * m..(i + 1) * m]);
+        let p_eq = self.controller.equilibrium_outputs();
         for o in 0..m {
-            out.output_error[o] = self.outputs[o] - self.reference_output[i * m + o];
-            let p = self.controller.model().tracked_output(o, z, &mut self.workspace);
-            out.tracking_error[o] = p - self.controller.equilibrium_outputs()[o] - self.reference_position[i * m + o];
+            out.output_error[o] = self.outputs[o] - y_d[o];
+            out.tracking_error[o] = self.tracked[o] - p_eq[o] - p_d[o];
         }
         out.excursion = excursion;
         Ok(())
@@ -165,9 +169,6 @@ impl<M: SmoothPlant> SampledController for SampledGeneralFeedback<M> {
 
     fn check(&mut self, sample: u64, z: &[f64]) -> Result<()> {
         let t = sample as f64 * self.step_s;
-        if !z.iter().all(|x| x.is_finite()) {
-            return Err(Error::NonFiniteState { t_s: t });
-        }
         let excursion = self.controller.model().excursion(z, &mut self.workspace);
         check_region(t, z, excursion, self.max_excursion, &self.excursion_name)
     }
@@ -228,8 +229,18 @@ impl<P: SmoothPlant> SimulatedSmoothPlant<P> {
         &self.state
     }
 
-    /// One RK4 step of the true plant from `t_s` over `h` with `u` held.
+    /// One RK4 step of the true plant from `t_s` over `h` with `u` held: on stack arrays for up to 8 states
+    /// (the loops unrolled, no bounds checks), on the plant's buffers beyond.
     fn rk4_step(&mut self, t_s: f64, u: &[f64], h: f64) -> Result<()> {
+        macro_rules! fixed {
+            ($($n:literal)*) => {
+                match self.state.len() {
+                    $($n => return rk4_fixed::<P, $n>(&self.plant, &mut self.workspace, &mut self.state, t_s, u, h),)*
+                    _ => {}
+                }
+            };
+        }
+        fixed!(1 2 3 4 5 6 7 8);
         let [k1, k2, k3, k4] = &mut self.stages;
         let (plant, ws, z, trial) = (&self.plant, &mut self.workspace, &mut self.state, &mut self.trial);
         // The stages in the arithmetic of `crate::simulation::rk4_step`: z + (h/2) k, z + h k, then
@@ -252,6 +263,33 @@ impl<P: SmoothPlant> SimulatedSmoothPlant<P> {
         }
         Ok(())
     }
+}
+
+/// [`SimulatedSmoothPlant::rk4_step`] for `N` states, the same arithmetic: the stages `z + (h/2) k`,
+/// `z + h k`, then `z + h/6 (k1 + 2 (k2 + k3) + k4)`.
+#[inline]
+fn rk4_fixed<P: SmoothPlant, const N: usize>(
+    plant: &P,
+    ws: &mut Workspace<f64>,
+    state: &mut [f64],
+    t_s: f64,
+    u: &[f64],
+    h: f64,
+) -> Result<()> {
+    let Ok(z) = <[f64; N]>::try_from(&*state) else {
+        return Err(Error::LengthMismatch { what: "state", expected: N, got: state.len() });
+    };
+    let stage = |k: &[f64; N], scale: f64| -> [f64; N] { std::array::from_fn(|i| z[i] + scale * k[i]) };
+    let (mut k1, mut k2, mut k3, mut k4) = ([0.0; N], [0.0; N], [0.0; N], [0.0; N]);
+    plant.vector_field(t_s, &z, u, &mut k1, ws)?;
+    plant.vector_field(t_s + 0.5 * h, &stage(&k1, 0.5 * h), u, &mut k2, ws)?;
+    plant.vector_field(t_s + 0.5 * h, &stage(&k2, 0.5 * h), u, &mut k3, ws)?;
+    plant.vector_field(t_s + h, &stage(&k3, h), u, &mut k4, ws)?;
+    let sixth = h / 6.0;
+    for (i, zi) in state.iter_mut().enumerate() {
+        *zi = z[i] + sixth * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i]);
+    }
+    Ok(())
 }
 
 impl<P: SmoothPlant> SampledPlant for SimulatedSmoothPlant<P> {

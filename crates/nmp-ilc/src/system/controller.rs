@@ -6,10 +6,10 @@
 use nalgebra::DMatrix;
 use num_complex::Complex64;
 
-use super::{Linearization, OutputDerivatives, SmoothPlant, linearize};
+use super::{Linearization, OutputDerivatives, SmoothPlant, Workspace, linearize};
 use crate::error::{Error, Result};
 use crate::linear::{DesignSpec, LinearDesign, SquareDesignSpec};
-use crate::scalar::Jet;
+use crate::scalar::{Dual, Jet};
 
 /// The controller side of a general plant: the nominal model, its equilibrium, its linearization and
 /// design, and what the loop evaluates at every sample (the control and the redefined outputs).
@@ -35,6 +35,13 @@ pub struct GeneralController<M> {
     feedback_coordinates: bool,
     /// phi(z) of the current sample.
     phi: Vec<f64>,
+    /// The highest output derivative the redefined outputs need, `max r_i - 1`.
+    order: usize,
+    /// Whether the model's rate pairs give the outputs' rates (`order == 1` then needs no evaluation of f).
+    rate_pairs: bool,
+    /// The state as duals along its rates, for `order == 1`.
+    dual: Vec<Dual>,
+    dual_workspace: Workspace<Dual>,
 }
 
 impl<M: SmoothPlant> GeneralController<M> {
@@ -115,11 +122,13 @@ impl<M: SmoothPlant> GeneralController<M> {
             })
             .collect();
         let relative_degrees = design.relative_degrees().to_vec();
-        let mut ws = super::Workspace::<f64>::default();
+        let mut ws = Workspace::<f64>::default();
         let equilibrium_output =
             (0..model.output_dim()).map(|o| model.tracked_output(o, &equilibrium_state, &mut ws)).collect();
         let m = equilibrium_input.len();
         let n = equilibrium_state.len();
+        let order = relative_degrees.iter().copied().max().unwrap_or(1).saturating_sub(1);
+        let rate_pairs = super::valid_pairs(model.rate_pairs(), n);
         Ok(Self {
             model,
             equilibrium_state,
@@ -134,6 +143,10 @@ impl<M: SmoothPlant> GeneralController<M> {
             decoupling: vec![0.0; m * m],
             feedback_coordinates,
             phi: vec![0.0; n],
+            order,
+            rate_pairs,
+            dual: Vec::new(),
+            dual_workspace: Workspace::default(),
         })
     }
 
@@ -230,7 +243,42 @@ impl<M: SmoothPlant> GeneralController<M> {
     /// # Errors
     /// The model's errors (a singular mass matrix).
     pub fn redefined_outputs(&mut self, z: &[f64], y: &mut [f64]) -> Result<()> {
-        let order = self.relative_degrees.iter().copied().max().unwrap_or(1) - 1;
+        self.outputs_at(z, y, None)
+    }
+
+    /// [`GeneralController::redefined_outputs`] into `y`, and the tracked outputs `p_i(z)` into `tracked` when
+    /// given (m values each). With the model's rate pairs and relative degrees up to 2 (mechanical plants),
+    /// `p_i` and `p_i'` come from one [`Dual`] evaluation of each output (no jets, no evaluation of f): the
+    /// same numbers as [`OutputDerivatives::at`].
+    ///
+    /// # Errors
+    /// The model's errors (a singular mass matrix).
+    pub fn outputs_at(&mut self, z: &[f64], y: &mut [f64], mut tracked: Option<&mut [f64]>) -> Result<()> {
+        let order = self.order;
+        if order == 1 && self.rate_pairs {
+            // On the stack for up to 8 states.
+            let mut stack = [Dual::new(0.0, 0.0); 8];
+            let dual = if z.len() <= stack.len() {
+                &mut stack[..z.len()]
+            } else {
+                self.dual.resize(z.len(), Dual::new(0.0, 0.0));
+                &mut self.dual[..]
+            };
+            for (d, &v) in dual.iter_mut().zip(z) {
+                *d = Dual::new(v, 0.0);
+            }
+            for &(q, v) in self.model.rate_pairs() {
+                dual[q].derivative = z[v];
+            }
+            for (i, (yi, a)) in y.iter_mut().zip(&self.coefficients).enumerate() {
+                let p = self.model.tracked_output(i, dual, &mut self.dual_workspace);
+                *yi = -a[0] * self.equilibrium_output[i] + a[0] * p.value + a[1] * p.derivative;
+                if let Some(t) = tracked.as_deref_mut() {
+                    t[i] = p.value;
+                }
+            }
+            return Ok(());
+        }
         let d = self.derivatives.at(&self.model, 0.0, z, &self.equilibrium_input, order)?;
         for (i, (yi, a)) in y.iter_mut().zip(&self.coefficients).enumerate() {
             let mut acc = -a[0] * self.equilibrium_output[i];
@@ -238,6 +286,9 @@ impl<M: SmoothPlant> GeneralController<M> {
                 acc += a * p;
             }
             *yi = acc;
+            if let Some(t) = tracked.as_deref_mut() {
+                t[i] = d[i * (order + 1)];
+            }
         }
         Ok(())
     }
@@ -395,7 +446,6 @@ mod tests {
     }
 
     use crate::scalar::Scalar;
-    use crate::system::Workspace;
 
     /// K_phi = K_z / phi'(x_eq), so that the feedback's linearization is the design's; the control is linear
     /// in phi; a phi that does not vanish at the equilibrium or whose Jacobian is singular is refused.

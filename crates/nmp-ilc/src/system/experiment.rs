@@ -332,6 +332,13 @@ impl<P: SmoothPlant, M: SmoothPlant> GeneralExperiment<P, M> {
     /// # Errors
     /// [`Error::ModelInverseFailed`] if the nominal run stops.
     pub fn model_inverse_feedforward(&self) -> Result<Vec<f64>> {
+        if self.channels() == 1 {
+            let reference = self.reference()?;
+            let (z_eq, poles, h) = (&self.equilibrium_state, &self.output_poles, self.simulation.step_s);
+            if let Some(exact) = self.model.periodic_model_inverse(z_eq, poles, self.rho, &reference, h) {
+                return exact;
+            }
+        }
         let samples = samples_per_period(self.reference.period_s, self.simulation.step_s)?;
         let max_harmonic = (samples / 2).saturating_sub(1).min(HarmonicInverseSettings::default().max_harmonic);
         let settings = HarmonicInverseSettings { gamma: 1.0, max_harmonic };

@@ -35,7 +35,7 @@ pub use experiment::GeneralExperiment;
 use nalgebra::DMatrix;
 
 use crate::error::{Error, Result};
-use crate::scalar::{JET_CAPACITY, Jet, Scalar};
+use crate::scalar::{Dual, JET_CAPACITY, Jet, Scalar};
 
 /// Scratch buffers a plant may use while it evaluates its vector field (reused: no allocation per step
 /// once they have grown to size).
@@ -145,6 +145,22 @@ pub trait SmoothPlant: Clone + Send + Sync {
         false
     }
 
+    /// The exact periodic inverse `v_d` of this model (one period of samples at `step_s`, each held over its
+    /// step) under the general design with the output poles `output_poles` and the learning-map pole `rho`
+    /// [1/s] about the equilibrium `equilibrium_state`, for `reference`, when the model has it in closed form:
+    /// the cart-pole's normal form gives (18) ([`crate::ModelInverse`]). None (the default, and for a design
+    /// the closed form does not cover): the general path learns `v_d` on the simulated nominal model.
+    fn periodic_model_inverse(
+        &self,
+        _equilibrium_state: &[f64],
+        _output_poles: &[Vec<num_complex::Complex64>],
+        _rho: f64,
+        _reference: &crate::reference::PeriodicReference,
+        _step_s: f64,
+    ) -> Option<Result<Vec<f64>>> {
+        None
+    }
+
     /// Whether the plant supplies its own feedback coordinates ([`SmoothPlant::feedback_coordinates`]); when
     /// false (the default) the state feedback is linear in `z - z_eq`.
     fn has_feedback_coordinates(&self) -> bool {
@@ -161,6 +177,11 @@ pub trait SmoothPlant: Clone + Send + Sync {
             *o = zi - S::constant(ze);
         }
     }
+}
+
+/// Whether `pairs` are rate pairs a plant of `n` states can have (some, in range, distinct states).
+pub(crate) fn valid_pairs(pairs: &[(usize, usize)], n: usize) -> bool {
+    !pairs.is_empty() && pairs.iter().all(|&(q, v)| q < n && v < n && q != v)
 }
 
 /// `["u"]` for one, else `u1, u2, ..` (with `stem` for `u`).
@@ -285,6 +306,13 @@ pub struct OutputDerivatives {
     perturbed: Vec<f64>,
     workspace: Workspace<Jet>,
     out: Vec<f64>,
+    /// The first-order case (`order <= 1`, the loop's every sample): the state as duals along its rate.
+    dual: Vec<Dual>,
+    dual_workspace: Workspace<Dual>,
+    rates: Vec<f64>,
+    float_workspace: Workspace<f64>,
+    dual_input: Vec<Dual>,
+    dual_rates: Vec<Dual>,
 }
 
 /// Highest output derivative [`OutputDerivatives`] computes (the jets' capacity).
@@ -305,6 +333,9 @@ impl OutputDerivatives {
                 requirement: "output derivatives are computed up to order 7 (relative degree up to 7)",
             });
         }
+        if order <= 1 {
+            return self.first_order(plant, t_s, z, u, order);
+        }
         let n = z.len();
         self.z.clear();
         self.z.extend(z.iter().map(|&v| Jet::constant(v)));
@@ -313,7 +344,7 @@ impl OutputDerivatives {
         self.u.extend(u.iter().map(|&v| Jet::constant(v)));
         let u = &self.u;
         let pairs = plant.rate_pairs();
-        if !pairs.is_empty() && pairs.iter().all(|&(q, v)| q < n && v < n && q != v) {
+        if valid_pairs(pairs, n) {
             // q_(k+1) = v_k / (k + 1) for the pairs; the other states from f: order - 1 evaluations of f.
             for k in 0..order {
                 for &(q, v) in pairs {
@@ -351,6 +382,47 @@ impl OutputDerivatives {
         Ok(&self.out)
     }
 
+    /// [`OutputDerivatives::at`] for `order <= 1` without jets: `p_o(z)` in f64 and `p_o' = Dh_o(z) z'` by one
+    /// [`Dual`] evaluation along `z' = f(z, u)` (read from the rate pairs where the plant has them: no
+    /// evaluation of f). The same numbers as the jets' (a first-order jet's operations are a dual's).
+    fn first_order<P: SmoothPlant>(
+        &mut self,
+        plant: &P,
+        t_s: f64,
+        z: &[f64],
+        u: &[f64],
+        order: usize,
+    ) -> Result<&[f64]> {
+        self.out.clear();
+        let outputs = plant.output_dim();
+        if order == 0 {
+            for o in 0..outputs {
+                self.out.push(plant.tracked_output(o, z, &mut self.float_workspace));
+            }
+            return Ok(&self.out);
+        }
+        let n = z.len();
+        let pairs = plant.rate_pairs();
+        self.dual.clear();
+        if valid_pairs(pairs, n) {
+            // The outputs depend on the paired coordinates only, whose rates are states.
+            self.dual.extend(z.iter().map(|&v| Dual::constant(v)));
+            for &(q, v) in pairs {
+                self.dual[q].derivative = z[v];
+            }
+        } else {
+            self.rates.resize(n, 0.0);
+            plant.vector_field(t_s, z, u, &mut self.rates, &mut self.float_workspace)?;
+            self.dual.extend(z.iter().zip(&self.rates).map(|(&v, &r)| Dual::new(v, r)));
+        }
+        for o in 0..outputs {
+            let p = plant.tracked_output(o, &self.dual, &mut self.dual_workspace);
+            self.out.push(p.value);
+            self.out.push(p.derivative);
+        }
+        Ok(&self.out)
+    }
+
     /// The decoupling (input gain) matrix of the redefined outputs at z,
     /// `D(z)_ij = d y_i' / d u_j = d p_i^(r_i) / d u_j = L_(g_j) L_f^(r_i - 1) h_i`, row-major into `d`
     /// (m x m, `relative_degrees` one per output): central differences in u_j over `±1e-3 (1 + |u_j|)`
@@ -375,6 +447,11 @@ impl OutputDerivatives {
                 value: outputs as f64,
                 requirement: "one relative degree per tracked output, and an m x m decoupling matrix",
             });
+        }
+        let n = z.len();
+        let pairs = plant.rate_pairs();
+        if relative_degrees.iter().all(|&r| r == 2) && valid_pairs(pairs, n) {
+            return self.second_order_decoupling(plant, t_s, z, u, d);
         }
         let order = relative_degrees.iter().copied().max().unwrap_or(0);
         let mut perturbed = std::mem::take(&mut self.perturbed);
@@ -402,6 +479,46 @@ impl OutputDerivatives {
             perturbed[j] = u[j];
         }
         self.perturbed = perturbed;
+        result
+    }
+
+    /// [`OutputDerivatives::decoupling`] for relative degree 2 and outputs of the rate-paired coordinates q
+    /// only (mechanical plants), exactly: `p_i'' = D^2 h_i[q', q'] + Dh_i(q) q''` with `q'' = f_v(z, u)`, so
+    /// `D_ij = Dh_i(q) df_v/du_j`: per input one dual evaluation of f along `u_j`, then one of each output
+    /// along `df_v/du_j` (no jets, no differences).
+    fn second_order_decoupling<P: SmoothPlant>(
+        &mut self,
+        plant: &P,
+        t_s: f64,
+        z: &[f64],
+        u: &[f64],
+        d: &mut [f64],
+    ) -> Result<()> {
+        let (n, m) = (z.len(), u.len());
+        let pairs = plant.rate_pairs();
+        let mut state = std::mem::take(&mut self.dual);
+        let (mut input, mut rates) = (std::mem::take(&mut self.dual_input), std::mem::take(&mut self.dual_rates));
+        input.clear();
+        input.extend(u.iter().map(|&v| Dual::constant(v)));
+        rates.resize(n, Dual::constant(0.0));
+        let mut result = Ok(());
+        for j in 0..m {
+            state.clear();
+            state.extend(z.iter().map(|&v| Dual::constant(v)));
+            input[j].derivative = 1.0;
+            if let Err(e) = plant.vector_field(t_s, &state, &input, &mut rates, &mut self.dual_workspace) {
+                result = Err(e);
+                break;
+            }
+            input[j].derivative = 0.0;
+            for &(q, v) in pairs {
+                state[q].derivative = rates[v].derivative;
+            }
+            for (i, row) in d.chunks_exact_mut(m).enumerate() {
+                row[j] = plant.tracked_output(i, &state, &mut self.dual_workspace).derivative;
+            }
+        }
+        (self.dual, self.dual_input, self.dual_rates) = (state, input, rates);
         result
     }
 }
@@ -454,6 +571,57 @@ mod tests {
             for (x, y) in fast.iter().zip(&slow) {
                 assert_relative_eq!(x, y, max_relative = 1e-12, epsilon = 1e-12);
             }
+        }
+    }
+
+    /// Orders 0 and 1 (duals, with and without rate pairs) are the first coefficients of the jets' order 2.
+    #[test]
+    fn the_first_order_path_equals_the_jets() {
+        let sigma = CartPoleParameters::PAPER;
+        let mut d = OutputDerivatives::default();
+        for z in [[0.1, -0.2, 0.3, 0.4], [-0.5, 1.0, -0.2, 2.0]] {
+            let jets = d.at(&sigma, 0.0, &z, &[0.3], 2).unwrap().to_vec();
+            assert_eq!(d.at(&sigma, 0.0, &z, &[0.3], 0).unwrap(), &jets[..1]);
+            assert_eq!(d.at(&sigma, 0.0, &z, &[0.3], 1).unwrap(), &jets[..2]);
+            let jets = d.at(&NoPairs(sigma), 0.0, &z, &[0.3], 2).unwrap().to_vec();
+            assert_eq!(d.at(&NoPairs(sigma), 0.0, &z, &[0.3], 1).unwrap(), &jets[..2]);
+        }
+        // A nonlinear output without rate pairs: p = sin(theta) x_c, p' along f.
+        let spec =
+            crate::system::EquationsSpec { outputs: vec!["sin(theta) * x".into()], ..EquationsSpec::cart_pole(&sigma) };
+        let plant = EquationsPlant::new(&spec, "plant", false).unwrap();
+        let z = [0.1, -0.2, 0.3, 0.4];
+        let jets = d.at(&plant, 0.0, &z, &[0.3], 2).unwrap().to_vec();
+        let duals = d.at(&plant, 0.0, &z, &[0.3], 1).unwrap().to_vec();
+        assert_eq!(duals[0].to_bits(), jets[0].to_bits());
+        assert_relative_eq!(duals[1], jets[1], max_relative = 1e-15);
+        // z = [x, theta, x', theta'] in the equations' order.
+        assert_relative_eq!(duals[1], (-0.2f64).cos() * 0.4 * 0.1 + (-0.2f64).sin() * 0.3, max_relative = 1e-14);
+    }
+
+    /// The exact decoupling of relative degree 2 (duals) against the central differences of the jets' path,
+    /// for the cart-pole and a plant whose output is nonlinear in its coordinates.
+    #[test]
+    fn the_second_order_decoupling_equals_the_differences() {
+        let sigma = CartPoleParameters::PAPER;
+        let spec = crate::system::EquationsSpec {
+            outputs: vec!["x + 0.2 * sin(theta)".into()],
+            ..EquationsSpec::cart_pole(&sigma)
+        };
+        let plant = EquationsPlant::new(&spec, "plant", false).unwrap();
+        assert!(!plant.rate_pairs().is_empty());
+        let mut d = OutputDerivatives::default();
+        for z in [[0.1, -0.2, 0.3, 0.4], [-0.5, 1.0, -0.2, 2.0]] {
+            let (mut exact, mut differences) = ([0.0], [0.0]);
+            d.decoupling(&sigma, 0.0, &z, &[0.3], &[2], &mut exact).unwrap();
+            d.decoupling(&NoPairs(sigma), 0.0, &z, &[0.3], &[2], &mut differences).unwrap();
+            assert_relative_eq!(exact[0], differences[0], max_relative = 1e-9);
+            d.decoupling(&plant, 0.0, &z, &[0.3], &[2], &mut exact).unwrap();
+            // p = x + 0.2 sin(theta) (z = [x, theta, x', theta'] in the equations' order):
+            // D = (1 - 0.2 cos(theta) cos(theta) / l) / (m_c + m_p sin^2 theta).
+            let (s, c) = z[1].sin_cos();
+            let want = (1.0 - 0.2 * c * c / 0.352) / (1.378 + 0.051 * s * s);
+            assert_relative_eq!(exact[0], want, max_relative = 1e-12);
         }
     }
 

@@ -316,12 +316,41 @@ fn copy_sample(to: &mut crate::sampled::Sample, from: &crate::sampled::Sample) {
 pub(crate) fn write_sample(record: &mut PeriodRecord, i: usize, sample: &crate::sampled::Sample, v: &[f64], z: &[f64]) {
     let m = record.channels;
     let at = i * m..(i + 1) * m;
-    record.output_error[at.clone()].copy_from_slice(&sample.output_error);
-    record.tracking_error[at.clone()].copy_from_slice(&sample.tracking_error);
+    put(&mut record.output_error[at.clone()], &sample.output_error);
+    put(&mut record.tracking_error[at.clone()], &sample.tracking_error);
     record.excursion[i] = sample.excursion;
-    record.control[at.clone()].copy_from_slice(&sample.control);
-    record.feedforward[at.clone()].copy_from_slice(v);
-    record.demanded[at].copy_from_slice(&sample.demanded);
+    put(&mut record.control[at.clone()], &sample.control);
+    put(&mut record.feedforward[at.clone()], v);
+    put(&mut record.demanded[at], &sample.demanded);
     let n = record.state_dim;
-    record.states[i * n..(i + 1) * n].copy_from_slice(z);
+    put(&mut record.states[i * n..(i + 1) * n], z);
+}
+
+/// `to.copy_from_slice(from)` (equal lengths) as moves of a fixed-size array for up to 8 values: the slices
+/// of one sample hold a few values, for which a `memcpy` call costs more than the copy.
+#[inline]
+fn put(to: &mut [f64], from: &[f64]) {
+    fn fixed<const N: usize>(to: &mut [f64], from: &[f64]) -> bool {
+        match (<&mut [f64; N]>::try_from(to), <&[f64; N]>::try_from(from)) {
+            (Ok(to), Ok(from)) => {
+                *to = *from;
+                true
+            }
+            _ => false,
+        }
+    }
+    let done = match to.len() {
+        1 => fixed::<1>(to, from),
+        2 => fixed::<2>(to, from),
+        3 => fixed::<3>(to, from),
+        4 => fixed::<4>(to, from),
+        5 => fixed::<5>(to, from),
+        6 => fixed::<6>(to, from),
+        7 => fixed::<7>(to, from),
+        8 => fixed::<8>(to, from),
+        _ => false,
+    };
+    if !done {
+        to.copy_from_slice(from);
+    }
 }
