@@ -1,22 +1,18 @@
 //! The paper's experiments as data: a complete, plain description of one cart-pole learning run
 //! (true plant, nominal model, controller, reference, simulation), and its construction.
 
-use nalgebra::Vector4;
-
-use crate::design::{StateFeedback, StateFeedbackController};
-use crate::error::{Error, Result};
-use crate::inversion::PeriodicStableInversion;
-use crate::learning::spec::{LawInputs, build_law};
+use crate::design::StateFeedback;
+use crate::error::Result;
 use crate::learning::{
     InitialFeedforward, LawSpec, LearningController, LearningLaw, LearningLoop, LoopSettings, NominalMap,
-    NominalMapKind, NominalPlantMap, Observer, PaperLaw, RunReport, SampledLearningMap,
+    NominalMapKind, NominalPlantMap, Observer, PaperLaw, RunReport,
 };
+use crate::linear::VectorStableInversion;
 use crate::model_inverse::ModelInverse;
 use crate::normal_form::{CartPoleNormalForm, NormalForm};
 use crate::plant::{CartPole, CartPoleParameters, Friction, FrictionModel, InputDisturbance};
 use crate::reference::{PeriodicReference, ReferenceShape};
-use crate::sampled::SimulatedPlant;
-use crate::simulation::{ClosedLoopSimulation, SampledStateFeedback, SimulationSettings, samples_per_period};
+use crate::system::{CartPoleModel, SampledGeneralFeedback, SimulatedSmoothPlant};
 
 /// The true plant of an experiment: parameters, initial state, disturbance and friction.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -98,7 +94,7 @@ pub struct CartPoleExperiment {
 }
 
 /// The closed-loop simulation type of a cart-pole experiment.
-pub type CartPoleSimulation = ClosedLoopSimulation<CartPole, CartPoleNormalForm, 4>;
+pub type CartPoleSimulation = crate::GeneralClosedLoop<CartPole, crate::CartPoleModel>;
 
 impl CartPoleExperiment {
     /// The paper's nominal experiment (Sections 2-4): sigma = sigma_hat = [1.378, 0.051, 9.81, 0.352],
@@ -174,44 +170,28 @@ impl CartPoleExperiment {
         PeriodicReference::new(r.shape, r.period_s, r.peak_to_peak_m, r.transition_s)
     }
 
-    /// The closed-loop simulation, at t = 0 with the plant at z0.
+    /// The closed-loop simulation, at t = 0 with the plant at z0 (the general path's, [`Self::general`]).
     ///
     /// # Errors
     /// Any invalid parameter of the plant, the model, the design, the reference or the simulation.
     pub fn simulation(&self) -> Result<CartPoleSimulation> {
-        let controller = StateFeedbackController::new(self.nominal_model()?, self.controller.rho)?;
-        let settings = self.simulation_settings();
-        ClosedLoopSimulation::new(
-            self.true_plant()?,
-            controller,
-            &self.reference()?,
-            Vector4::from(self.plant.initial_state),
-            settings,
-        )
+        self.general()?.simulation()
     }
 
     /// The controller side alone (the nominal design and the reference), for a caller's own loop.
     ///
     /// # Errors
     /// Any invalid parameter of the model, the design, the reference or the sampling.
-    pub fn sampled_controller(&self) -> Result<SampledStateFeedback<CartPole, CartPoleNormalForm, 4>> {
-        let controller = StateFeedbackController::new(self.nominal_model()?, self.controller.rho)?;
-        let monitor = CartPole::new(self.model, InputDisturbance::NONE, Friction::NONE)?;
-        SampledStateFeedback::new(monitor, controller, &self.reference()?, &self.simulation_settings())
+    pub fn sampled_controller(&self) -> Result<SampledGeneralFeedback<CartPoleModel>> {
+        self.general()?.sampled_controller()
     }
 
     /// The true plant alone, simulated, at z0 (t = 0).
     ///
     /// # Errors
     /// Any invalid parameter of the true plant or the integration.
-    pub fn simulated_plant(&self) -> Result<SimulatedPlant<CartPole, 4>> {
-        crate::simulation::check_substeps(self.simulation.substeps)?;
-        let z0 = Vector4::from(self.plant.initial_state);
-        if let Some(&bad) = z0.iter().find(|v| !v.is_finite()) {
-            return Err(Error::InvalidParameter { name: "initial_state", value: bad, requirement: "must be finite" });
-        }
-        crate::error::positive("step_s", self.simulation.step_s)?;
-        Ok(SimulatedPlant::new(self.true_plant()?, z0, self.simulation.step_s, self.simulation.substeps))
+    pub fn simulated_plant(&self) -> Result<SimulatedSmoothPlant<CartPole>> {
+        self.general()?.simulated_plant()
     }
 
     /// The step API: the learning controller with `law`, fed one measurement per control period
@@ -222,24 +202,118 @@ impl CartPoleExperiment {
     pub fn learning_controller<L: LearningLaw>(
         &self,
         law: L,
-    ) -> Result<LearningController<SampledStateFeedback<CartPole, CartPoleNormalForm, 4>, L, PeriodicStableInversion>>
-    {
-        let design = self.design()?;
-        LearningController::new(
-            self.sampled_controller()?,
-            law,
-            design.inversion(),
-            (design.b0(), design.rho()),
-            self.loop_settings(),
-        )
+    ) -> Result<LearningController<SampledGeneralFeedback<CartPoleModel>, L, VectorStableInversion>> {
+        self.general()?.learning_controller(law)
     }
 
-    fn simulation_settings(&self) -> SimulationSettings {
-        SimulationSettings {
-            step_s: self.simulation.step_s,
-            substeps: self.simulation.substeps,
-            max_excursion: self.simulation.max_angle_rad,
+    /// Loop settings.
+    pub fn loop_settings(&self) -> LoopSettings {
+        LoopSettings {
+            iterations: self.simulation.iterations,
+            wait_periods: self.controller.wait_periods,
+            divergence_factor: self.simulation.divergence_factor,
+            stop_below_m: self.simulation.stop_below_m,
         }
+    }
+
+    /// Checks every part can be built, without running.
+    ///
+    /// # Errors
+    /// The first invalid parameter.
+    pub fn validate(&self) -> Result<()> {
+        self.general()?.validate()
+    }
+
+    /// The learning loop with the given law.
+    ///
+    /// # Errors
+    /// Any invalid parameter.
+    pub fn learning_loop<L: LearningLaw>(
+        &self,
+        law: L,
+    ) -> Result<LearningLoop<CartPoleSimulation, L, VectorStableInversion>> {
+        self.general()?.learning_loop(law)
+    }
+
+    /// Runs the experiment with the paper's law (24).
+    ///
+    /// # Errors
+    /// Invalid parameters only; a run that diverges returns `Ok` with [`RunReport::stop`] set.
+    pub fn run(&self, observer: &mut dyn Observer) -> Result<RunReport> {
+        self.validate()?;
+        Ok(self.learning_loop(PaperLaw::new(self.controller.learning_gain)?)?.run(observer))
+    }
+
+    /// The exact periodic inverse (18) of the nominal model under the nominal design, sampled at h.
+    ///
+    /// # Errors
+    /// As [`ModelInverse::new`], and any invalid parameter of the model, design or reference.
+    pub fn model_inverse(&self) -> Result<ModelInverse<4>> {
+        ModelInverse::new(&self.nominal_model()?, &self.design()?, &self.reference()?, self.simulation.step_s)
+    }
+
+    /// The nominal learning map of the given kind for this experiment's design and step (up to harmonic
+    /// `max_harmonic` for the sampled kind).
+    ///
+    /// # Errors
+    /// Any invalid parameter of the model or the design.
+    pub fn nominal_map(&self, kind: NominalMapKind, max_harmonic: usize) -> Result<NominalMap> {
+        self.general()?.nominal_map(kind, max_harmonic)
+    }
+
+    /// The nominal closed loop v -> e_y (no inversion) of the given kind, for the laws that act on e_y
+    /// (`norm-optimal`, `gradient`, `q-filtered`).
+    ///
+    /// # Errors
+    /// Any invalid parameter of the model or the design.
+    pub fn nominal_plant(&self, kind: NominalMapKind) -> Result<NominalPlantMap> {
+        self.general()?.nominal_plant(kind)
+    }
+
+    /// Builds the law `spec` for this experiment, starting from `initial` (the model inverse is computed
+    /// from the nominal model, never from the true plant).
+    ///
+    /// # Errors
+    /// [`crate::Error::InvalidParameter`] naming the config key of a bad law parameter; the errors of
+    /// [`CartPoleExperiment::model_inverse`] when it is needed.
+    pub fn build_law(&self, spec: &LawSpec, initial: InitialFeedforward) -> Result<Box<dyn LearningLaw + Send>> {
+        self.general()?.build_law(spec, initial)
+    }
+
+    /// As [`CartPoleExperiment::build_law`], with the nominal maps of the laws delayed by `delay_samples`
+    /// control periods (a rig's input delay, [`crate::rig::delayed_map`]).
+    ///
+    /// # Errors
+    /// As [`CartPoleExperiment::build_law`].
+    pub fn build_law_delayed(
+        &self,
+        spec: &LawSpec,
+        initial: InitialFeedforward,
+        delay_samples: usize,
+    ) -> Result<Box<dyn LearningLaw + Send>> {
+        self.general()?.build_law_delayed(spec, initial, delay_samples)
+    }
+
+    /// Checks that the sampled nominal loop stays stable with the input `delay_samples` late
+    /// ([`crate::rig::check_delayed_loop`]); returns its spectral radius.
+    ///
+    /// # Errors
+    /// [`crate::Error::DelayedLoopUnstable`]; any invalid parameter of the model or design.
+    pub fn check_delay(&self, delay_samples: usize) -> Result<f64> {
+        self.general()?.check_delay(delay_samples)
+    }
+
+    /// Runs the experiment with the law `spec` started from `initial`.
+    ///
+    /// # Errors
+    /// Invalid parameters only; a run that diverges returns `Ok` with [`RunReport::stop`] set.
+    pub fn run_with_law(
+        &self,
+        spec: &LawSpec,
+        initial: InitialFeedforward,
+        observer: &mut dyn Observer,
+    ) -> Result<RunReport> {
+        self.general()?.run_with_law(spec, initial, observer)
     }
 
     /// This experiment on the general path (the one stack): the true cart-pole under the general controller
@@ -264,158 +338,5 @@ impl CartPoleExperiment {
             output_references: Vec::new(),
             simulation: self.simulation,
         })
-    }
-
-    /// Loop settings.
-    pub fn loop_settings(&self) -> LoopSettings {
-        LoopSettings {
-            iterations: self.simulation.iterations,
-            wait_periods: self.controller.wait_periods,
-            divergence_factor: self.simulation.divergence_factor,
-            stop_below_m: self.simulation.stop_below_m,
-        }
-    }
-
-    /// Checks every part can be built, without running.
-    ///
-    /// # Errors
-    /// The first invalid parameter.
-    pub fn validate(&self) -> Result<()> {
-        self.simulation()?;
-        if self.simulation.iterations == 0 {
-            return Err(Error::InvalidParameter { name: "iterations", value: 0.0, requirement: "must be at least 1" });
-        }
-        Ok(())
-    }
-
-    /// The learning loop with the given law.
-    ///
-    /// # Errors
-    /// Any invalid parameter.
-    pub fn learning_loop<L: LearningLaw>(&self, law: L) -> Result<LearningLoop<CartPoleSimulation, L>> {
-        let design = self.design()?;
-        LearningLoop::new(
-            self.simulation()?,
-            design.inversion(),
-            law,
-            (design.b0(), design.rho()),
-            self.loop_settings(),
-        )
-    }
-
-    /// Runs the experiment with the paper's law (24).
-    ///
-    /// # Errors
-    /// Invalid parameters only; a run that diverges returns `Ok` with [`RunReport::stop`] set.
-    pub fn run(&self, observer: &mut dyn Observer) -> Result<RunReport> {
-        self.validate()?;
-        Ok(self.learning_loop(PaperLaw::new(self.controller.learning_gain)?)?.run(observer))
-    }
-
-    /// The exact periodic inverse (18) of the nominal model under the nominal design, sampled at h.
-    ///
-    /// # Errors
-    /// As [`ModelInverse::new`], and any invalid parameter of the model, design or reference.
-    pub fn model_inverse(&self) -> Result<ModelInverse<4>> {
-        ModelInverse::new(&self.nominal_model()?, &self.design()?, &self.reference()?, self.simulation.step_s)
-    }
-
-    /// The nominal learning map of the given kind for this experiment's design and step.
-    ///
-    /// # Errors
-    /// Any invalid parameter of the model or the design.
-    pub fn nominal_map(&self, kind: NominalMapKind) -> Result<NominalMap> {
-        Ok(match kind {
-            NominalMapKind::Continuous => NominalMap::Continuous,
-            NominalMapKind::Sampled => {
-                NominalMap::Sampled(SampledLearningMap::new(&self.design()?, self.simulation.step_s)?)
-            }
-        })
-    }
-
-    /// The nominal closed loop v -> e_y (no inversion) of the given kind, for the laws that act on e_y
-    /// (`norm-optimal`, `gradient`, `q-filtered`): the general design on the nominal parameters, which
-    /// equals the paper's (one unstable zero, the output pole at -c0).
-    ///
-    /// # Errors
-    /// Any invalid parameter of the model or the design.
-    pub fn nominal_plant(&self, kind: NominalMapKind) -> Result<NominalPlantMap> {
-        let poles = [num_complex::Complex64::new(-self.controller.c0, 0.0)];
-        let controller = crate::GeneralController::new(self.model, vec![0.0; 4], 0.0, &poles, self.controller.rho)?;
-        let design = controller.design();
-        Ok(match kind {
-            NominalMapKind::Continuous => NominalPlantMap::Continuous(std::sync::Arc::new(design.clone())),
-            NominalMapKind::Sampled => {
-                NominalPlantMap::Sampled(std::sync::Arc::new(design.sampled_map(self.simulation.step_s)?))
-            }
-        })
-    }
-
-    /// Builds the law `spec` for this experiment, starting from `initial` (the model inverse is computed
-    /// from the nominal model, never from the true plant).
-    ///
-    /// # Errors
-    /// [`crate::Error::InvalidParameter`] naming the config key of a bad law parameter; the errors of
-    /// [`CartPoleExperiment::model_inverse`] when it is needed.
-    pub fn build_law(&self, spec: &LawSpec, initial: InitialFeedforward) -> Result<Box<dyn LearningLaw + Send>> {
-        self.build_law_delayed(spec, initial, 0)
-    }
-
-    /// As [`CartPoleExperiment::build_law`], with the nominal maps of the laws delayed by `delay_samples`
-    /// control periods (a rig's input delay, [`crate::rig::delayed_map`]).
-    ///
-    /// # Errors
-    /// As [`CartPoleExperiment::build_law`].
-    pub fn build_law_delayed(
-        &self,
-        spec: &LawSpec,
-        initial: InitialFeedforward,
-        delay_samples: usize,
-    ) -> Result<Box<dyn LearningLaw + Send>> {
-        let h = self.simulation.step_s;
-        let samples = samples_per_period(self.reference.period_s, h)?;
-        let inputs = LawInputs {
-            samples,
-            model_inverse: &|| Ok(self.model_inverse()?.feedforward()),
-            nominal_map: &|kind, k| {
-                let design = self.design()?;
-                let context =
-                    crate::LearningContext { step_s: h, samples, b0: design.b0(), rho: design.rho(), channels: 1 };
-                crate::rig::delayed_map(self.nominal_map(kind)?, &context, k, delay_samples)
-            },
-            nominal_plant: &|kind| Ok(self.nominal_plant(kind)?.delayed(delay_samples as f64 * h)),
-            step_s: h,
-            b0: &|| Ok(self.design()?.b0()),
-        };
-        build_law(spec, initial, &inputs)
-    }
-
-    /// Checks that the sampled nominal loop stays stable with the input `delay_samples` late (the
-    /// linearised nominal model under the nominal feedback, [`crate::rig::check_delayed_loop`]); returns
-    /// its spectral radius.
-    ///
-    /// # Errors
-    /// [`crate::Error::DelayedLoopUnstable`]; any invalid parameter of the model or design.
-    pub fn check_delay(&self, delay_samples: usize) -> Result<f64> {
-        let poles = [num_complex::Complex64::new(-self.controller.c0, 0.0)];
-        let controller = crate::GeneralController::new(self.model, vec![0.0; 4], 0.0, &poles, self.controller.rho)?;
-        let lin = controller.linearization();
-        let gain = controller.design().gain();
-        crate::rig::check_delayed_loop(&lin.a, &lin.b, gain, self.simulation.step_s, delay_samples)
-    }
-
-    /// Runs the experiment with the law `spec` started from `initial`.
-    ///
-    /// # Errors
-    /// Invalid parameters only; a run that diverges returns `Ok` with [`RunReport::stop`] set.
-    pub fn run_with_law(
-        &self,
-        spec: &LawSpec,
-        initial: InitialFeedforward,
-        observer: &mut dyn Observer,
-    ) -> Result<RunReport> {
-        self.validate()?;
-        let law = self.build_law(spec, initial)?;
-        Ok(self.learning_loop(law)?.run(observer))
     }
 }

@@ -1,45 +1,41 @@
 //! # nmp-ilc
 //!
 //! Exact asymptotic output tracking of non-minimum-phase nonlinear systems by iterative learning control
-//! with periodic stable inversion (N. G. Kim, 2022), for the inverted pendulum on a cart and any plant that
-//! fits the same normal form.
+//! with periodic stable inversion (N. G. Kim, 2022): the paper's inverted pendulum on a cart, and any square
+//! plant (m inputs, m tracked outputs) given by its equations, on one path.
 //!
 //! The pieces, each in its module:
-//! - [`plant`]: the true plant, eq. (2), with input disturbance and friction (Fig. 9);
-//! - [`normal_form`]: output redefinition (4), transforms (5), linearization (7)-(8);
-//! - [`design`]: state feedback K (15), closed loop A_c (16b);
-//! - [`inversion`]: periodic stable inversion (21)/(30);
-//! - [`model_inverse`]: exact periodic inversion (18) of the nominal model;
+//! - [`system`]: the plant trait ([`SmoothPlant`]), any plant from its equations (a Rust trait or the text
+//!   format of [`expr`]), exact linearization and Lie derivatives, the general controller, the closed loop
+//!   and the experiment ([`GeneralExperiment`]): the one stack every run goes through;
+//! - [`linear`]: the closed-form design for any controllable square linearization (normal form, decoupling
+//!   matrix, feedback, vector stable inversion, sampled learning map);
+//! - [`plant`]: the paper's true plant, eq. (2), with input disturbance and friction (Fig. 9), and exact
+//!   Coulomb friction as a switched system;
+//! - [`normal_form`], [`design`], [`inversion`], [`model_inverse`]: the paper's closed forms (output
+//!   redefinition (4), transforms (5), linearization (7)-(8), K (15), inversion (21), the exact inverse (18)):
+//!   the oracles the general path is tested against, and the cart-pole model's coordinates;
 //! - [`reference`](mod@reference): periodic references with analytic derivatives;
-//! - [`simulation`]: the sampled closed loop, RK4 with the input held between samples;
-//! - [`sampled`]: the two sides of a sampled loop (controller side, plant side), as a rig sees them;
+//! - [`simulation`], [`sampled`]: the sampled loop's parts (one period, its record; the controller side and
+//!   the plant side, as a rig sees them);
 //! - [`learning`]: learning laws and Algorithm 1 as a state machine ([`LearningCore`]), driven by whole
 //!   periods ([`LearningLoop`]) or one measurement at a time (the step API, [`LearningController`]);
 //! - [`rig`]: what a real rig does to the signals (delay, quantization, noise, differenced rates, input limit);
-//! - [`experiment`]: the paper's experiments as data;
-//! - [`linear`]: the closed-form design for any controllable square linearization, m inputs and m outputs
-//!   (normal form, decoupling matrix, feedback, vector stable inversion, sampled learning map);
-//! - [`system`]: any plant from its equations, single-input or square (m inputs, m tracked outputs; a Rust
-//!   trait or the text format of [`expr`]),
-//!   exact linearization and Lie derivatives, the general controller, closed loop and experiment;
-//! - [`scalar`], [`expr`]: the scalar types (f64, Taylor jets) and the expression compiler behind them.
+//! - [`experiment`]: the paper's experiments as data ([`CartPoleExperiment::general`] puts them on the path);
+//! - [`scalar`], [`expr`]: the scalar types (f64, Taylor jets, duals) and the expression compiler behind them.
 //!
 //! The numerics never touch files: observers receive the records.
 //!
 //! ## Quick start
 //! ```
 //! use nmp_ilc::*;
-//! use nalgebra::Vector4;
 //! let sigma = CartPoleParameters::PAPER;
 //! let plant = CartPole::new(sigma, InputDisturbance::NONE, Friction::NONE)?;
-//! let controller = StateFeedbackController::new(CartPoleNormalForm::new(sigma, 10.0)?, 10.0)?;
-//! let design = *controller.feedback();
-//! let reference = PeriodicReference::new(ReferenceShape::SCurve, 2.0, 0.1, 0.5)?;
-//! let z0 = Vector4::new(0.13, -0.13, -0.1, 0.2);
-//! let sim = ClosedLoopSimulation::new(plant, controller, &reference, z0, SimulationSettings::default())?;
-//! let settings = LoopSettings { iterations: 5, ..LoopSettings::default() };
-//! let mut ilc = LearningLoop::new(sim, design.inversion(), PaperLaw::new(-8.0)?, (design.b0(), design.rho()), settings)?;
-//! let report = ilc.run(&mut NoObserver);
+//! // The nominal cart-pole in the paper's coordinates: the general design gives K of (15).
+//! let model = CartPoleModel::new(sigma, 10.0)?;
+//! let mut experiment = GeneralExperiment::paper_with(plant, model, vec![0.13, -0.13, -0.1, 0.2]);
+//! experiment.simulation.iterations = 5;
+//! let report = experiment.run_with_law(&LawSpec::default(), InitialFeedforward::Zero, &mut NoObserver)?;
 //! assert!(!report.diverged());
 //! assert!(report.iterations[4].xe_rms_m < report.iterations[0].xe_rms_m);
 //! # Ok::<(), nmp_ilc::Error>(())
@@ -92,12 +88,9 @@ pub use plant::{
     Plant, switched_coulomb_step,
 };
 pub use reference::{OutputReference, PeriodicReference, ReferenceSample, ReferenceShape};
-pub use sampled::{Sample, SampledController, SampledPlant, SimulatedPlant};
+pub use sampled::{Sample, SampledController, SampledPlant};
 pub use scalar::{Dual, JET_CAPACITY, Jet, Scalar};
-pub use simulation::{
-    ClosedLoopSimulation, MAX_SUBSTEPS, PeriodRecord, RepetitiveProcess, SampledStateFeedback, SimulationSettings,
-    rk4_step, samples_per_period,
-};
+pub use simulation::{MAX_SUBSTEPS, PeriodRecord, RepetitiveProcess, SimulationSettings, rk4_step, samples_per_period};
 pub use system::{
     CartPoleModel, EquationsForm, EquationsPlant, EquationsSpec, GeneralClosedLoop, GeneralController,
     GeneralExperiment, Linearization, OutputDerivatives, SmoothPlant, Workspace, linearize, linearize_at,

@@ -10,10 +10,7 @@
 //! The learning controller ([`crate::LearningController`]) owns a controller side and is fed
 //! measurements; [`crate::LearningLoop::run`] drives it against a plant side.
 
-use nalgebra::SVector;
-
 use crate::error::{Error, Result};
-use crate::plant::{CoulombMode, CoulombState, Plant};
 
 /// What the controller side computed at one sample: m values per channel (m = 1 for a single-input plant),
 /// channel j of a square plant being input j and tracked output j.
@@ -196,72 +193,6 @@ pub(crate) fn check_inputs(t_s: f64, z: &[f64], out: &Sample) -> Result<()> {
         if x.abs() > a.abs() || (x.is_nan() && !a.is_nan()) { (j, x) } else { (i, a) }
     });
     Err(Error::NonFiniteInput { t_s, input, value, state, state_value })
-}
-
-/// A simulated plant of the cart-pole path ([`Plant`]): its state, integrated over each control period
-/// in `substeps` steps with the input held (zero-order hold); exact Coulomb friction as a switched system.
-#[derive(Debug, Clone)]
-pub struct SimulatedPlant<P, const N: usize> {
-    plant: P,
-    state: SVector<f64, N>,
-    contact: CoulombState,
-    step_s: f64,
-    substeps: usize,
-}
-
-impl<P: Plant<N>, const N: usize> SimulatedPlant<P, N> {
-    /// `plant` at `initial_state` (t = 0), integrated at `step_s / substeps`.
-    pub fn new(plant: P, initial_state: SVector<f64, N>, step_s: f64, substeps: usize) -> Self {
-        Self { plant, state: initial_state, contact: CoulombState::default(), step_s, substeps: substeps.max(1) }
-    }
-
-    /// The true plant.
-    pub fn plant(&self) -> &P {
-        &self.plant
-    }
-
-    /// The current state.
-    pub fn state(&self) -> &SVector<f64, N> {
-        &self.state
-    }
-
-    /// The mode of the Coulomb contact ([`CoulombMode::Undecided`] before the first step).
-    pub fn contact_mode(&self) -> CoulombMode {
-        self.contact.mode
-    }
-
-    /// Integration steps per control period.
-    pub fn substeps(&self) -> usize {
-        self.substeps
-    }
-}
-
-impl<P: Plant<N>, const N: usize> SampledPlant for SimulatedPlant<P, N> {
-    fn state_dim(&self) -> usize {
-        N
-    }
-
-    fn measurement(&self) -> &[f64] {
-        self.state.as_slice()
-    }
-
-    fn hold(&mut self, sample: u64, u: &[f64]) -> Result<()> {
-        let &[u] = u else {
-            return Err(Error::LengthMismatch { what: "input", expected: 1, got: u.len() });
-        };
-        let (h, t) = (self.step_s, sample as f64 * self.step_s);
-        let mut z = self.state;
-        if self.substeps == 1 {
-            z = self.plant.advance(t, &z, u, h, &mut self.contact);
-        } else {
-            let hs = h / self.substeps as f64;
-            for s in 0..self.substeps {
-                z = self.plant.advance(t + s as f64 * hs, &z, u, hs, &mut self.contact);
-            }
-        }
-        self.state = z;
-        Ok(())
-    }
 }
 
 #[cfg(test)]

@@ -1,16 +1,11 @@
-//! Integration of the true plant under the sampled controller u = K x_hat + v (14), the input held
-//! between samples (zero-order hold), as on a real rig. The plant may be integrated in several steps per
-//! sample ([`SimulationSettings::substeps`]); exact Coulomb friction is integrated as a switched system by
-//! the plant ([`Plant::advance`]).
+//! What the sampled loop is made of: one period of the controller side on the plant side's measurements,
+//! the input held between samples (zero-order hold), as on a real rig ([`crate::GeneralClosedLoop`] is the
+//! simulated loop); the period's record; the integration settings and the RK4 step.
 
 use nalgebra::SVector;
 
-use crate::design::StateFeedbackController;
 use crate::error::{Error, Result, positive};
-use crate::normal_form::NormalForm;
-use crate::plant::{CoulombMode, Plant};
-use crate::reference::PeriodicReference;
-use crate::sampled::{Sample, SampledController, SampledPlant, SimulatedPlant, check_region};
+use crate::sampled::{Sample, SampledController, SampledPlant};
 
 /// One classical Runge-Kutta (RK4) step of `z' = f(t, z)` from `(t_s, z)` over `step_s`.
 ///
@@ -218,107 +213,6 @@ impl Default for SimulationSettings {
     }
 }
 
-/// The controller side of the cart-pole path: u = K x_hat + v (14) of the nominal design on the measured
-/// state, the redefined-output error (4), and the design-region check; `monitor` gives the tracked output
-/// and the excursion of a state (a plant of the same structure; its parameters are not used).
-#[derive(Debug, Clone)]
-pub struct SampledStateFeedback<P, M, const N: usize> {
-    monitor: P,
-    controller: StateFeedbackController<M, N>,
-    step_s: f64,
-    max_excursion: f64,
-    reference_position: Vec<f64>,
-    reference_output: Vec<f64>,
-}
-
-impl<P: Plant<N>, M: NormalForm<N>, const N: usize> SampledStateFeedback<P, M, N> {
-    /// The controller side tracking `reference`, sampled at `settings.step_s`.
-    ///
-    /// # Errors
-    /// [`Error::PeriodNotMultipleOfStep`] if T is not a whole number of steps; [`Error::InvalidParameter`]
-    /// for a bad step or limit.
-    pub fn new(
-        monitor: P,
-        controller: StateFeedbackController<M, N>,
-        reference: &PeriodicReference,
-        settings: &SimulationSettings,
-    ) -> Result<Self> {
-        let n = samples_per_period(reference.period_s(), settings.step_s)?;
-        positive("max_angle_rad", settings.max_excursion)?;
-        let h = settings.step_s;
-        let model = controller.model();
-        let (mut reference_position, mut reference_output) = (Vec::with_capacity(n), Vec::with_capacity(n));
-        for i in 0..n {
-            let r = reference.sample(i as f64 * h);
-            reference_position.push(r.position);
-            reference_output.push(model.desired_output(r.position, r.velocity));
-        }
-        Ok(Self {
-            monitor,
-            controller,
-            step_s: h,
-            max_excursion: settings.max_excursion,
-            reference_position,
-            reference_output,
-        })
-    }
-
-    /// The controller.
-    pub fn controller(&self) -> &StateFeedbackController<M, N> {
-        &self.controller
-    }
-
-    /// The desired physical output x_cd at the samples of one period \[m\].
-    pub fn reference_position(&self) -> &[f64] {
-        &self.reference_position
-    }
-
-    /// The desired redefined output y_d (4b) at the samples of one period.
-    pub fn reference_output(&self) -> &[f64] {
-        &self.reference_output
-    }
-}
-
-impl<P: Plant<N>, M: NormalForm<N>, const N: usize> SampledController for SampledStateFeedback<P, M, N> {
-    fn samples_per_period(&self) -> usize {
-        self.reference_output.len()
-    }
-
-    fn step_s(&self) -> f64 {
-        self.step_s
-    }
-
-    fn state_dim(&self) -> usize {
-        N
-    }
-
-    #[inline]
-    fn evaluate(&mut self, sample: u64, z: &[f64], v: &[f64], out: &mut Sample) -> Result<()> {
-        let t = sample as f64 * self.step_s;
-        let &[v] = v else {
-            return Err(Error::LengthMismatch { what: "feedforward", expected: 1, got: v.len() });
-        };
-        let z = SVector::<f64, N>::from_column_slice(z);
-        let excursion = self.monitor.excursion(&z);
-        check_region(t, z.as_slice(), excursion, self.max_excursion, self.monitor.excursion_name())?;
-        let i = (sample % self.reference_output.len() as u64) as usize;
-        let u = self.controller.control(&z, v);
-        out.resize(1);
-        out.control[0] = u;
-        out.demanded[0] = u;
-        out.output_error[0] = self.controller.model().output(&z) - self.reference_output[i];
-        out.tracking_error[0] = self.monitor.tracked_output(&z) - self.reference_position[i];
-        out.excursion = excursion;
-        Ok(())
-    }
-
-    fn check(&mut self, sample: u64, z: &[f64]) -> Result<()> {
-        let z = SVector::<f64, N>::from_column_slice(z);
-        let t = sample as f64 * self.step_s;
-        check_region(t, z.as_slice(), self.monitor.excursion(&z), self.max_excursion, self.monitor.excursion_name())
-    }
-}
-
 /// One period of a sampled loop: the controller side on the plant side's measurements, the input held.
 ///
 /// # Errors
@@ -359,85 +253,6 @@ pub(crate) fn run_sampled_period<C: SampledController, S: SampledPlant>(
     controller.check(first_sample + n as u64, plant.measurement())
 }
 
-/// The true plant `P` under the controller designed on the nominal model `M`, tracking a periodic
-/// reference; the plant runs without reset, its state carried from one period into the next: a
-/// [`SimulatedPlant`] and a [`SampledStateFeedback`].
-#[derive(Debug, Clone)]
-pub struct ClosedLoopSimulation<P, M, const N: usize> {
-    plant: SimulatedPlant<P, N>,
-    feedback: SampledStateFeedback<P, M, N>,
-    periods_done: u64,
-}
-
-impl<P: Plant<N> + Clone, M: NormalForm<N>, const N: usize> ClosedLoopSimulation<P, M, N> {
-    /// Starts the plant at `initial_state` at t = 0 (reference phase 0).
-    ///
-    /// # Errors
-    /// [`Error::PeriodNotMultipleOfStep`] if T is not a whole number of steps; [`Error::InvalidParameter`]
-    /// for a bad step, number of substeps (1 ..= [`MAX_SUBSTEPS`]), limit or initial state.
-    pub fn new(
-        plant: P,
-        controller: StateFeedbackController<M, N>,
-        reference: &PeriodicReference,
-        initial_state: SVector<f64, N>,
-        settings: SimulationSettings,
-    ) -> Result<Self> {
-        check_substeps(settings.substeps)?;
-        if let Some(&bad) = initial_state.iter().find(|v| !v.is_finite()) {
-            return Err(Error::InvalidParameter { name: "initial_state", value: bad, requirement: "must be finite" });
-        }
-        let feedback = SampledStateFeedback::new(plant.clone(), controller, reference, &settings)?;
-        Ok(Self {
-            plant: SimulatedPlant::new(plant, initial_state, settings.step_s, settings.substeps),
-            feedback,
-            periods_done: 0,
-        })
-    }
-}
-
-impl<P: Plant<N>, M: NormalForm<N>, const N: usize> ClosedLoopSimulation<P, M, N> {
-    /// The current plant state.
-    pub fn state(&self) -> &SVector<f64, N> {
-        self.plant.state()
-    }
-
-    /// Integration steps per control period.
-    pub fn substeps(&self) -> usize {
-        self.plant.substeps()
-    }
-
-    /// The mode of the plant's Coulomb contact at the current state ([`CoulombMode::Undecided`] before the
-    /// first step, and for plants without one).
-    pub fn contact_mode(&self) -> CoulombMode {
-        self.plant.contact_mode()
-    }
-
-    /// The controller.
-    pub fn controller(&self) -> &StateFeedbackController<M, N> {
-        self.feedback.controller()
-    }
-
-    /// The true plant.
-    pub fn plant(&self) -> &P {
-        self.plant.plant()
-    }
-
-    /// The desired physical output x_cd at the samples of one period \[m\].
-    pub fn reference_position(&self) -> &[f64] {
-        self.feedback.reference_position()
-    }
-
-    /// The desired redefined output y_d (4b) at the samples of one period.
-    pub fn reference_output(&self) -> &[f64] {
-        self.feedback.reference_output()
-    }
-
-    /// The two sides: the controller side and the simulated plant.
-    pub fn into_parts(self) -> (SampledStateFeedback<P, M, N>, SimulatedPlant<P, N>) {
-        (self.feedback, self.plant)
-    }
-}
-
 /// Checks a number of integration steps per control period.
 pub(crate) fn check_substeps(substeps: usize) -> Result<()> {
     if !(1..=MAX_SUBSTEPS).contains(&substeps) {
@@ -448,27 +263,6 @@ pub(crate) fn check_substeps(substeps: usize) -> Result<()> {
         });
     }
     Ok(())
-}
-
-impl<P: Plant<N>, M: NormalForm<N>, const N: usize> RepetitiveProcess for ClosedLoopSimulation<P, M, N> {
-    fn samples_per_period(&self) -> usize {
-        self.feedback.samples_per_period()
-    }
-
-    fn step_s(&self) -> f64 {
-        self.feedback.step_s
-    }
-
-    fn state_dim(&self) -> usize {
-        N
-    }
-
-    fn run_period(&mut self, feedforward: &[f64], record: &mut PeriodRecord) -> Result<()> {
-        let first = self.periods_done * self.feedback.samples_per_period() as u64;
-        run_sampled_period(&mut self.feedback, &mut self.plant, first, feedforward, record)?;
-        self.periods_done += 1;
-        Ok(())
-    }
 }
 
 #[cfg(test)]

@@ -183,7 +183,7 @@ fn rk4_with_held_input_is_converged_at_one_millisecond() {
     let v: Vec<f64> = (0..n).map(|i| 2.0 * (2.0 * std::f64::consts::PI * i as f64 / n as f64).sin()).collect();
     let mut record = PeriodRecord::default();
     sim.run_period(&v, &mut record).unwrap();
-    let z_end = *sim.state();
+    let z_end = Vector4::from_column_slice(sim.state());
     let u = record.control.clone();
     let z0 = Vector4::from_column_slice(record.state(0));
 
@@ -252,14 +252,16 @@ fn period_records_continue_in_time_without_reset() {
     experiment.plant.disturbance_frequency_hz = 0.3;
     let mut sim = experiment.simulation().unwrap();
     let plant = *sim.plant();
-    let model = *sim.controller().model();
+    let model = *sim.controller().model().normal_form();
+    let gain = *experiment.design().unwrap().gain();
+    let mut controller = sim.controller().clone();
     let reference = experiment.reference().unwrap();
     let (n, h) = (sim.samples_per_period(), sim.step_s());
     let period = n as f64 * h;
     let v: Vec<f64> = (0..n).map(|i| 0.3 * (2.0 * std::f64::consts::PI * i as f64 / n as f64).cos()).collect();
     let mut record = PeriodRecord::default();
     sim.run_period(&v, &mut record).unwrap();
-    let mut z = *sim.state();
+    let mut z = Vector4::from_column_slice(sim.state());
     sim.run_period(&v, &mut record).unwrap();
     assert_eq!(record.len(), n);
     assert_relative_eq!(record.start_time_s, period, max_relative = 1e-12);
@@ -270,8 +272,10 @@ fn period_records_continue_in_time_without_reset() {
         let t = period + i as f64 * h;
         assert_relative_eq!(record.time_s(i), t, max_relative = 1e-12);
         let r = reference.sample(t);
-        let u = sim.controller().control(&z, v[i]);
-        assert_relative_eq!(u, sim.controller().feedback().gain().dot(&model.to_normal(&z)) + v[i], epsilon = 1e-12);
+        let mut u = [0.0];
+        controller.control(z.as_slice(), &[v[i]], &mut u);
+        let u = u[0];
+        assert_relative_eq!(u, gain.dot(&model.to_normal(&z)) + v[i], epsilon = 1e-12);
         assert_relative_eq!(record.control[i], u, epsilon = 1e-12);
         assert_relative_eq!(record.feedforward[i], v[i], epsilon = 0.0);
         assert_relative_eq!(
@@ -280,8 +284,9 @@ fn period_records_continue_in_time_without_reset() {
             epsilon = 1e-12
         );
         assert_relative_eq!(record.tracking_error[i], z[0] - r.position, epsilon = 1e-12);
-        assert_relative_eq!(record.excursion[i], z[2], epsilon = 1e-12);
+        // The excursion is the magnitude that bounds the design region, |theta| for the cart-pole.
+        assert_relative_eq!(record.excursion[i], z[2].abs(), epsilon = 1e-12);
         z = rk4_step(|t, z| plant.derivative(t, z, u), t, &z, h);
     }
-    assert_relative_eq!(*sim.state(), z, epsilon = 1e-12);
+    assert_relative_eq!(Vector4::from_column_slice(sim.state()), z, epsilon = 1e-12);
 }

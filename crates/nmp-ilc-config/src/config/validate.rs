@@ -203,8 +203,7 @@ pub fn validate_with(setup: &Setup, overrides: &Overrides) -> Result<()> {
     }
     // learning_gain is checked by the laws that take it (paper, naive), through `setup.spec()` below.
     e.reference().map_err(|x| name_in("reference", x))?;
-    e.simulation().map_err(|x| name_in("simulation", x))?;
-    e.validate().map_err(|x| name_in("simulation", x))?;
+    // The start inside the design region before the loop is built (which refuses it by its time, t = 0).
     let t0 = e.plant.initial_state[2].abs();
     if t0 > e.simulation.max_angle_rad {
         bail!(
@@ -213,6 +212,8 @@ pub fn validate_with(setup: &Setup, overrides: &Overrides) -> Result<()> {
             short(e.simulation.max_angle_rad)
         );
     }
+    e.simulation().map_err(|x| name_in("simulation", x))?;
+    e.validate().map_err(|x| name_in("simulation", x))?;
     let spec = setup.spec()?;
     e.build_law(&spec, setup.initial).map_err(|x| name_in("controller", x))?;
     Ok(())

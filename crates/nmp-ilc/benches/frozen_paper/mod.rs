@@ -4,7 +4,7 @@
 //! The same formulas in the same order as the library: eq. (2) (`CartPoleParameters::vector_field`), RK4
 //! with the input held over each 1 ms step (`simulation::rk4_step`, one substep), the S-curve rectangular
 //! wave (`reference.rs`), the normal form xTz (`normal_form/cart_pole.rs`, corrected (5b)), the feedback K
-//! of (15) (`design.rs`), the sampled loop u = K xTz(z) + v (`SampledStateFeedback::evaluate`; the reference
+//! of (15) (`design.rs`), the sampled loop u = K xTz(z) + v (then `SampledStateFeedback::evaluate`, since replaced by the general path; the reference
 //! enters only through e_y and v, not the feedback), Algorithm 1 (n_k = 2 waiting periods, the third
 //! recorded, `learning/`), the periodic stable inversion (21) (`inversion.rs`) and the paper law (24)
 //! `v <- v + k_l psi`, k_l = -8. nalgebra's 4-vector products are written out in nalgebra's order

@@ -152,6 +152,8 @@ impl<M: SmoothPlant> SampledController for SampledGeneralFeedback<M> {
         for (d, u) in out.demanded.iter_mut().zip(&out.control) {
             *d = *u;
         }
+        // A huge but finite state can overflow u: say so before the model is evaluated at it.
+        crate::sampled::check_inputs(t, z, out)?;
         self.controller.outputs_at(z, &mut self.outputs, Some(&mut self.tracked)).map_err(|e| e.at_time(t))?;
         if sample.is_multiple_of(INPUT_GAIN_CHECK_SAMPLES as u64) {
             self.controller.check_decoupling(t, z, &out.control)?;

@@ -129,7 +129,7 @@ impl<M: SmoothPlant> GeneralController<M> {
         let n = equilibrium_state.len();
         let order = relative_degrees.iter().copied().max().unwrap_or(1).saturating_sub(1);
         let rate_pairs = super::valid_pairs(model.rate_pairs(), n);
-        Ok(Self {
+        let mut controller = Self {
             model,
             equilibrium_state,
             equilibrium_input,
@@ -147,7 +147,13 @@ impl<M: SmoothPlant> GeneralController<M> {
             rate_pairs,
             dual: Vec::new(),
             dual_workspace: Workspace::default(),
-        })
+        };
+        // Grow every buffer of the per-sample evaluations once (the loop's step then never allocates).
+        let (z_eq, u_eq) = (controller.equilibrium_state.clone(), controller.equilibrium_input.clone());
+        let mut y = vec![0.0; controller.outputs()];
+        controller.outputs_at(&z_eq, &mut y.clone(), Some(&mut y))?;
+        controller.decoupling_at(&z_eq, &u_eq)?;
+        Ok(controller)
     }
 
     /// The nominal model.
