@@ -6,10 +6,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, anyhow};
 use clap::Args;
-use nmp_ilc::{
-    CartPole, EquationsPlant, Friction, GeneralController, InputDisturbance, IterationRecord, LawSpec, Observer,
-    SampledMap, SmoothPlant, linearize_at, samples_per_period,
-};
+use nmp_ilc::{IterationRecord, LawSpec, Observer, SampledMap, linearize_at, samples_per_period};
 use num_complex::Complex64;
 use rayon::prelude::*;
 use rustfft::FftPlanner;
@@ -60,29 +57,21 @@ impl Observer for FirstError {
 }
 
 /// The true plant's sampled learning map under the nominal design (linearized at the nominal equilibrium,
-/// t = 0; the Coulomb term has no linearization and drops out, viscous friction stays).
+/// t = 0, exactly by jets: an exact Coulomb sign has no linearization and drops out, like the disturbance;
+/// viscous friction and a smoothed sign stay).
 fn true_map(setup: &Setup) -> Result<SampledMap> {
-    let e = &setup.experiment;
-    let h = e.simulation.step_s;
-    fn map_of<P: SmoothPlant, M: SmoothPlant>(truth: &P, c: &GeneralController<M>, h: f64) -> Result<SampledMap> {
-        let lin = linearize_at(truth, c.equilibrium_state(), c.equilibrium_input(), 0.0, false)?;
-        let d = c.design();
-        Ok(SampledMap::with_sampled_feedback(&lin.a, &lin.b, d.gain(), d.c_y(), &d.inversion(), h)?)
-    }
-    match setup.general()? {
-        Some(g) => map_of::<EquationsPlant, EquationsPlant>(&g.plant, &g.controller()?, h),
-        None => {
-            let poles = [Complex64::new(-e.controller.c0, 0.0)];
-            let c = GeneralController::new(e.model, vec![0.0; 4], 0.0, &poles, e.controller.rho)?;
-            let p = &e.plant;
-            let truth = CartPole::new(
-                p.parameters,
-                InputDisturbance::NONE,
-                Friction::new(0.0, p.viscous_friction_n_s_per_m, 0.0)?,
-            )?;
-            map_of(&truth, &c, h)
-        }
-    }
+    let g = setup.one_experiment()?;
+    let c = g.controller()?;
+    let lin = linearize_at(&g.plant, c.equilibrium_state(), c.equilibrium_input(), 0.0, false)?;
+    let d = c.design();
+    Ok(SampledMap::with_sampled_feedback(
+        &lin.a,
+        &lin.b,
+        d.gain(),
+        d.c_y(),
+        &d.inversion(),
+        setup.experiment.simulation.step_s,
+    )?)
 }
 
 fn analyze_case(case: &CampaignCase) -> Result<CaseAnalysis> {

@@ -218,18 +218,11 @@ pub fn design_summary(setup: &Setup) -> Result<DesignSummary> {
     }
 }
 
-/// One period of the reference of every tracked output (`reference`, the common one, for the cart-pole),
-/// sampled at the setup's step: m values per sample for a plant with m tracked outputs.
-pub fn reference_series(
-    setup: &Setup,
-    reference: &nmp_ilc::PeriodicReference,
-    samples: usize,
-) -> Result<ReferenceSeries> {
+/// One period of the reference of every tracked output, sampled at the setup's step: m values per sample for
+/// a plant with m tracked outputs.
+pub fn reference_series(setup: &Setup, samples: usize) -> Result<ReferenceSeries> {
     let h = setup.experiment.simulation.step_s;
-    match setup.general()? {
-        Some(g) => Ok(ReferenceSeries::sample_many(&g.references()?, h, samples)),
-        None => Ok(ReferenceSeries::sample(reference, h, samples)),
-    }
+    Ok(ReferenceSeries::sample_many(&setup.one_experiment()?.references()?, h, samples))
 }
 
 /// A general plant's names and units for the CSV headers and figures (None: the cart-pole of eq. (2)).

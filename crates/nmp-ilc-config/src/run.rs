@@ -71,7 +71,7 @@ pub fn prepare<'a>(setup: &'a Setup, name: &str) -> Result<PreparedRun<'a>, Fail
     let reference = experiment.reference().map_err(|e| Failure::BadInput(e.into()))?;
     let step_s = experiment.simulation.step_s;
     let n = nmp_ilc::samples_per_period(reference.period_s(), step_s).map_err(|e| Failure::BadInput(e.into()))?;
-    let series = reference_series(setup, &reference, n).map_err(Failure::BadInput)?;
+    let series = reference_series(setup, n).map_err(Failure::BadInput)?;
     let mut history = RunHistory::new(series);
     history.reserve(experiment.simulation.iterations, experiment.controller.wait_periods + 1, n);
     history.labels = plant_labels(setup);

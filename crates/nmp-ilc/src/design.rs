@@ -6,7 +6,7 @@ use num_complex::Complex64;
 
 use crate::error::{Error, Result, in_range, positive};
 use crate::inversion::PeriodicStableInversion;
-use crate::normal_form::{NormalForm, NormalFormLinearization};
+use crate::normal_form::NormalFormLinearization;
 
 /// The admissible range of the design rates c0 and rho and of the output poles' magnitudes, `[1e-6, 1e6]` 1/s:
 /// time constants from a microsecond to eleven days.
@@ -148,40 +148,6 @@ impl<const N: usize> StateFeedback<N> {
     /// The nominal learning map (23) `H(s) = b0 / (s + rho)` at `s = j omega`.
     pub fn learning_map(&self, omega_rad_s: f64) -> Complex64 {
         Complex64::new(self.b0, 0.0) / Complex64::new(self.rho, omega_rad_s)
-    }
-}
-
-/// The controller u = K x_hat + v (14), x_hat = xTz(sigma_hat, z), on a nominal normal-form model.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct StateFeedbackController<M, const N: usize> {
-    model: M,
-    feedback: StateFeedback<N>,
-}
-
-impl<M: NormalForm<N>, const N: usize> StateFeedbackController<M, N> {
-    /// Designs K for `model` (nominal parameters) with pole `rho`.
-    ///
-    /// # Errors
-    /// As [`StateFeedback::new`].
-    pub fn new(model: M, rho: f64) -> Result<Self> {
-        let feedback = StateFeedback::new(&model.linearization(), rho)?;
-        Ok(Self { model, feedback })
-    }
-
-    /// The nominal model.
-    pub fn model(&self) -> &M {
-        &self.model
-    }
-
-    /// The state-feedback design.
-    pub fn feedback(&self) -> &StateFeedback<N> {
-        &self.feedback
-    }
-
-    /// u = K xTz(sigma_hat, z) + v (14).
-    #[inline]
-    pub fn control(&self, z: &SVector<f64, N>, v: f64) -> f64 {
-        self.feedback.gain.dot(&self.model.to_normal(z)) + v
     }
 }
 

@@ -61,7 +61,7 @@ pub mod scalar;
 pub mod simulation;
 pub mod system;
 
-pub use design::{StateFeedback, StateFeedbackController};
+pub use design::StateFeedback;
 pub use error::{Error, Result, short_number};
 pub use experiment::{CartPoleExperiment, ControllerSpec, PlantSpec, ReferenceSpec, SimulationSpec};
 pub use expr::{ExprError, Program};

@@ -124,15 +124,7 @@ pub fn campaign_cases(
 
 /// Checks one case's true plant and simulation.
 fn check_case(setup: &Setup) -> Result<()> {
-    match setup.general()? {
-        Some(g) => {
-            g.simulation()?;
-        }
-        None => {
-            let e = &setup.experiment;
-            e.true_plant().and_then(|_| e.simulation()).and_then(|_| e.validate())?;
-        }
-    }
+    setup.one_experiment()?.validate()?;
     Ok(())
 }
 
