@@ -176,6 +176,44 @@ impl PlantBand {
             step: vec![Complex64::default(); bins],
         })
     }
+
+    /// A band law's start: single-channel, the band set up for the loop's N, v^0 = 0.
+    fn initialize(
+        law: &'static str,
+        band: &mut Option<Self>,
+        bins: usize,
+        context: &LearningContext,
+        feedforward: &mut [f64],
+    ) -> Result<()> {
+        super::basic::single_channel(law, context)?;
+        *band = Some(Self::new(context.samples, bins)?);
+        feedforward.fill(0.0);
+        Ok(())
+    }
+
+    /// A band law's update `V_m <- V_m + step(m, E_m)` at harmonics `0 ..= bins - 1` of e_y (the band rebuilt
+    /// if the loop's N changed).
+    fn update(
+        band: &mut Option<Self>,
+        bins: usize,
+        context: &LearningContext,
+        data: &IterationData<'_>,
+        feedforward: &mut [f64],
+        step: impl Fn(usize, Complex64) -> Complex64,
+    ) -> Result<()> {
+        check_data(context, data, feedforward)?;
+        let b = match band.take() {
+            Some(b) if b.spectrum.samples == context.samples => b,
+            _ => Self::new(context.samples, bins)?,
+        };
+        let b = band.insert(b);
+        b.spectrum.analyze(data.output_error, &mut b.error);
+        for (m, (s, e)) in b.step.iter_mut().zip(&b.error).enumerate() {
+            *s = step(m, *e);
+        }
+        b.spectrum.add_synthesis(&b.step, feedforward);
+        Ok(())
+    }
 }
 
 fn checked_table(plant: &[Complex64]) -> Result<f64> {
@@ -255,25 +293,12 @@ impl LearningLaw for NormOptimalLaw {
     }
 
     fn initialize(&mut self, context: &LearningContext, feedforward: &mut [f64]) -> Result<()> {
-        super::basic::single_channel(self.name(), context)?;
-        self.band = Some(PlantBand::new(context.samples, self.plant.len())?);
-        feedforward.fill(0.0);
-        Ok(())
+        PlantBand::initialize(self.name(), &mut self.band, self.plant.len(), context, feedforward)
     }
 
     fn update(&mut self, context: &LearningContext, data: &IterationData<'_>, feedforward: &mut [f64]) -> Result<()> {
-        check_data(context, data, feedforward)?;
-        let band = match self.band.take() {
-            Some(b) if b.spectrum.samples == context.samples => b,
-            _ => PlantBand::new(context.samples, self.plant.len())?,
-        };
-        let band = self.band.insert(band);
-        band.spectrum.analyze(data.output_error, &mut band.error);
-        for ((s, e), k) in band.step.iter_mut().zip(&band.error).zip(&self.gain) {
-            *s = -k * e;
-        }
-        band.spectrum.add_synthesis(&band.step, feedforward);
-        Ok(())
+        let gain = &self.gain;
+        PlantBand::update(&mut self.band, self.plant.len(), context, data, feedforward, |m, e| -gain[m] * e)
     }
 }
 
@@ -337,25 +362,12 @@ impl LearningLaw for GradientLaw {
     }
 
     fn initialize(&mut self, context: &LearningContext, feedforward: &mut [f64]) -> Result<()> {
-        super::basic::single_channel(self.name(), context)?;
-        self.band = Some(PlantBand::new(context.samples, self.plant.len())?);
-        feedforward.fill(0.0);
-        Ok(())
+        PlantBand::initialize(self.name(), &mut self.band, self.plant.len(), context, feedforward)
     }
 
     fn update(&mut self, context: &LearningContext, data: &IterationData<'_>, feedforward: &mut [f64]) -> Result<()> {
-        check_data(context, data, feedforward)?;
-        let band = match self.band.take() {
-            Some(b) if b.spectrum.samples == context.samples => b,
-            _ => PlantBand::new(context.samples, self.plant.len())?,
-        };
-        let band = self.band.insert(band);
-        band.spectrum.analyze(data.output_error, &mut band.error);
-        for ((s, e), g) in band.step.iter_mut().zip(&band.error).zip(&self.plant) {
-            *s = -self.gamma * g.conj() * e;
-        }
-        band.spectrum.add_synthesis(&band.step, feedforward);
-        Ok(())
+        let (gamma, plant) = (self.gamma, &self.plant);
+        PlantBand::update(&mut self.band, plant.len(), context, data, feedforward, |m, e| -gamma * plant[m].conj() * e)
     }
 }
 
