@@ -154,6 +154,7 @@ impl<const N: usize> StateFeedback<N> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::normal_form::NormalForm;
     use crate::{CartPoleNormalForm, CartPoleParameters};
     use approx::assert_relative_eq;
 

@@ -47,10 +47,16 @@ impl Sample {
     }
 
     /// Sizes the sample for `channels` channels (allocates only when it grows).
+    #[inline]
     pub fn resize(&mut self, channels: usize) {
         if self.control.len() == channels && self.output_error.len() == channels {
             return;
         }
+        self.resize_all(channels);
+    }
+
+    #[cold]
+    fn resize_all(&mut self, channels: usize) {
         for v in [&mut self.control, &mut self.demanded, &mut self.output_error, &mut self.tracking_error] {
             v.resize(channels, 0.0);
         }
@@ -168,15 +174,23 @@ impl<P: SampledPlant + ?Sized> SampledPlant for Box<P> {
 }
 
 /// Checks a measurement: finite, and the excursion within its limit.
+#[inline]
 pub(crate) fn check_region(t_s: f64, z: &[f64], excursion: f64, limit: f64, quantity: &str) -> Result<()> {
-    if !z.iter().all(|v| v.is_finite()) {
-        return Err(Error::NonFiniteState { t_s });
-    }
     // A NaN excursion (the expression not defined there) leaves the region too.
-    if excursion.is_nan() || excursion.abs() > limit {
-        return Err(Error::LeftDesignRegion { t_s, quantity: quantity.to_string(), value: excursion.abs(), limit });
+    if z.iter().all(|v| v.is_finite()) && !excursion.is_nan() && excursion.abs() <= limit {
+        return Ok(());
     }
-    Ok(())
+    Err(region_error(t_s, z, excursion, limit, quantity))
+}
+
+/// The error of [`check_region`] (out of line: the check itself is on every sample's path).
+#[cold]
+#[inline(never)]
+fn region_error(t_s: f64, z: &[f64], excursion: f64, limit: f64, quantity: &str) -> Error {
+    if !z.iter().all(|v| v.is_finite()) {
+        return Error::NonFiniteState { t_s };
+    }
+    Error::LeftDesignRegion { t_s, quantity: quantity.to_string(), value: excursion.abs(), limit }
 }
 
 /// Checks the inputs computed from the measurement `z` are finite (a huge but finite measurement can overflow
@@ -184,15 +198,25 @@ pub(crate) fn check_region(t_s: f64, z: &[f64], excursion: f64, limit: f64, quan
 ///
 /// # Errors
 /// [`Error::NonFiniteInput`] naming the first non-finite input and the largest entry of `z`.
+#[inline]
 pub(crate) fn check_inputs(t_s: f64, z: &[f64], out: &Sample) -> Result<()> {
-    let Some(input) = out.control.iter().zip(&out.demanded).position(|(u, d)| !(u.is_finite() && d.is_finite())) else {
+    if out.control.iter().zip(&out.demanded).all(|(u, d)| u.is_finite() && d.is_finite()) {
         return Ok(());
-    };
+    }
+    Err(input_error(t_s, z, out))
+}
+
+/// The error of [`check_inputs`] (out of line), for a sample with a non-finite input.
+#[cold]
+#[inline(never)]
+fn input_error(t_s: f64, z: &[f64], out: &Sample) -> Error {
+    let input = out.control.iter().zip(&out.demanded).position(|(u, d)| !(u.is_finite() && d.is_finite()));
+    let input = input.unwrap_or(0);
     let value = if out.demanded[input].is_finite() { out.control[input] } else { out.demanded[input] };
     let (state, state_value) = z.iter().enumerate().fold((0, 0.0_f64), |(i, a), (j, &x)| {
         if x.abs() > a.abs() || (x.is_nan() && !a.is_nan()) { (j, x) } else { (i, a) }
     });
-    Err(Error::NonFiniteInput { t_s, input, value, state, state_value })
+    Error::NonFiniteInput { t_s, input, value, state, state_value }
 }
 
 #[cfg(test)]

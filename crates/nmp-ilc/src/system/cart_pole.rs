@@ -11,17 +11,22 @@ use crate::reference::PeriodicReference;
 use crate::scalar::Scalar;
 use num_complex::Complex64;
 
-/// Eq. (2) with the total horizontal force `force` on the cart, generic over the scalar.
+/// Eq. (2) with the total horizontal force `force` on the cart, generic over the scalar (inlined into the
+/// RK4 stages: one length check up front, no bounds checks after it).
+#[inline(always)]
 fn eq2<S: Scalar>(sigma: &CartPoleParameters, z: &[S], force: S, dz: &mut [S]) {
+    let (Some(&[_, z1, z2, z3]), Some([d0, d1, d2, d3])) = (z.first_chunk::<4>(), dz.first_chunk_mut::<4>()) else {
+        panic!("the cart-pole has 4 states: z has {}, dz {}", z.len(), dz.len());
+    };
     let c = |v: f64| S::constant(v);
     let (m_c, m_p, g, l) = (sigma.cart_mass_kg, sigma.pendulum_mass_kg, sigma.gravity_m_s2, sigma.pendulum_length_m);
-    let (s, co) = (z[2].sin(), z[2].cos());
-    let w2 = z[3] * z[3];
+    let (s, co) = (z2.sin(), z2.cos());
+    let w2 = z3 * z3;
     let inv_m = S::constant(1.0) / (c(m_c) + c(m_p) * s * s);
-    dz[0] = z[1];
-    dz[1] = (c(-m_p * g) * s * co + c(m_p * l) * w2 * s + force) * inv_m;
-    dz[2] = z[3];
-    dz[3] = (c((m_c + m_p) * g / l) * s - c(m_p) * w2 * s * co - force * co / c(l)) * inv_m;
+    *d0 = z1;
+    *d1 = (c(-m_p * g) * s * co + c(m_p * l) * w2 * s + force) * inv_m;
+    *d2 = z3;
+    *d3 = (c((m_c + m_p) * g / l) * s - c(m_p) * w2 * s * co - force * co / c(l)) * inv_m;
 }
 
 const NAMES: [&str; 4] = ["x_c", "x_c_dot", "theta", "theta_dot"];
@@ -68,6 +73,7 @@ macro_rules! cart_pole_output {
 impl SmoothPlant for CartPoleParameters {
     cart_pole_state!();
 
+    #[inline(always)]
     fn vector_field<S: Scalar>(&self, _t_s: f64, z: &[S], u: &[S], dz: &mut [S], _ws: &mut Workspace<S>) -> Result<()> {
         eq2(self, z, u[0], dz);
         Ok(())
@@ -80,6 +86,7 @@ impl SmoothPlant for CartPoleParameters {
 impl SmoothPlant for CartPole {
     cart_pole_state!();
 
+    #[inline(always)]
     fn vector_field<S: Scalar>(&self, t_s: f64, z: &[S], u: &[S], dz: &mut [S], _ws: &mut Workspace<S>) -> Result<()> {
         let fr = self.friction();
         let mut force = u[0] + S::constant(self.disturbance().force_n(t_s));
@@ -97,6 +104,7 @@ impl SmoothPlant for CartPole {
 
     /// Exact Coulomb friction (`FrictionModel::Switched`): the switched system of [`switched_coulomb_step`],
     /// as the paper's own simulation integrates it; the vector field (sgn at the RK4 stages) otherwise.
+    #[inline]
     fn switched_step(
         &self,
         t_s: f64,
@@ -156,6 +164,7 @@ impl CartPoleModel {
 impl SmoothPlant for CartPoleModel {
     cart_pole_state!();
 
+    #[inline(always)]
     fn vector_field<S: Scalar>(&self, _t_s: f64, z: &[S], u: &[S], dz: &mut [S], _ws: &mut Workspace<S>) -> Result<()> {
         eq2(self.parameters(), z, u[0], dz);
         Ok(())
@@ -191,12 +200,16 @@ impl SmoothPlant for CartPoleModel {
     /// `x = xTw wTz(z)` of (5) with `wTz(z) = [c0 x_c + x_c', x_c, theta, x_c' cos(theta) + l theta']`, in the
     /// order of operations of [`CartPoleNormalForm::to_normal`](crate::NormalForm::to_normal) (the matrix
     /// product column by column). The equilibrium is the origin (z_eq is not used).
+    #[inline(always)]
     fn feedback_coordinates<S: Scalar>(&self, z: &[S], _z_eq: &[f64], out: &mut [S]) {
+        let (Some(&[z0, z1, z2, z3]), Some(out)) = (z.first_chunk::<4>(), out.first_chunk_mut::<4>()) else {
+            panic!("the cart-pole has 4 states: z has {}, phi {}", z.len(), out.len());
+        };
         let nf = &self.normal_form;
         let (c0, l) = (S::constant(nf.c0()), S::constant(self.parameters().pendulum_length_m));
-        let w = [c0 * z[0] + z[1], z[0], z[2], z[1] * z[2].cos() + l * z[3]];
+        let w = [c0 * z0 + z1, z0, z2, z1 * z2.cos() + l * z3];
         let m = nf.x_t_w();
-        for (i, o) in out.iter_mut().enumerate().take(4) {
+        for (i, o) in out.iter_mut().enumerate() {
             let mut acc = S::constant(m[(i, 0)]) * w[0];
             for (j, &wj) in w.iter().enumerate().skip(1) {
                 acc += S::constant(m[(i, j)]) * wj;

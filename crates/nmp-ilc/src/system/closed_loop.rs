@@ -139,6 +139,33 @@ impl<M: SmoothPlant> SampledController for SampledGeneralFeedback<M> {
     }
 
     fn evaluate(&mut self, sample: u64, z: &[f64], v: &[f64], out: &mut Sample) -> Result<()> {
+        // The body inlined for every state size up to 8: the loops over z unrolled, the controller's
+        // fixed-size kernels selected at compile time (the same arithmetic as for any other size).
+        macro_rules! fixed {
+            ($($n:literal)*) => {
+                match z.len() {
+                    $($n => if let Ok(z) = <&[f64; $n]>::try_from(z) {
+                        return self.evaluate_sized(sample, z, v, out);
+                    },)*
+                    _ => {}
+                }
+            };
+        }
+        fixed!(1 2 3 4 5 6 7 8);
+        self.evaluate_sized(sample, z, v, out)
+    }
+
+    fn check(&mut self, sample: u64, z: &[f64]) -> Result<()> {
+        let t = sample as f64 * self.step_s;
+        let excursion = self.controller.model().excursion(z, &mut self.workspace);
+        check_region(t, z, excursion, self.max_excursion, &self.excursion_name)
+    }
+}
+
+impl<M: SmoothPlant> SampledGeneralFeedback<M> {
+    /// [`SampledController::evaluate`], inlined where `z`'s length is known.
+    #[inline(always)]
+    fn evaluate_sized(&mut self, sample: u64, z: &[f64], v: &[f64], out: &mut Sample) -> Result<()> {
         let t = sample as f64 * self.step_s;
         let m = self.outputs.len();
         if v.len() != m {
@@ -167,12 +194,6 @@ impl<M: SmoothPlant> SampledController for SampledGeneralFeedback<M> {
         }
         out.excursion = excursion;
         Ok(())
-    }
-
-    fn check(&mut self, sample: u64, z: &[f64]) -> Result<()> {
-        let t = sample as f64 * self.step_s;
-        let excursion = self.controller.model().excursion(z, &mut self.workspace);
-        check_region(t, z, excursion, self.max_excursion, &self.excursion_name)
     }
 }
 

@@ -41,6 +41,9 @@ pub struct GeneralController<M> {
     rate_pairs: bool,
     /// The state as duals along its rates, for `order == 1`.
     dual: Vec<Dual>,
+    /// Per output `[-a_i0 p_i(z_eq), a_i0, a_i1]` when every output has relative degree 2 and the model has
+    /// rate pairs (the outputs from one dual evaluation, [`first_order_outputs_fixed`]); empty otherwise.
+    first_order: Vec<[f64; 3]>,
     dual_workspace: Workspace<Dual>,
 }
 
@@ -123,12 +126,17 @@ impl<M: SmoothPlant> GeneralController<M> {
             .collect();
         let relative_degrees = design.relative_degrees().to_vec();
         let mut ws = Workspace::<f64>::default();
-        let equilibrium_output =
+        let equilibrium_output: Vec<f64> =
             (0..model.output_dim()).map(|o| model.tracked_output(o, &equilibrium_state, &mut ws)).collect();
         let m = equilibrium_input.len();
         let n = equilibrium_state.len();
         let order = relative_degrees.iter().copied().max().unwrap_or(1).saturating_sub(1);
         let rate_pairs = super::valid_pairs(model.rate_pairs(), n);
+        let first_order = if order == 1 && rate_pairs && coefficients.iter().all(|a| a.len() == 2) {
+            coefficients.iter().zip(&equilibrium_output).map(|(a, &p)| [-a[0] * p, a[0], a[1]]).collect()
+        } else {
+            Vec::new()
+        };
         let mut controller = Self {
             model,
             equilibrium_state,
@@ -146,6 +154,7 @@ impl<M: SmoothPlant> GeneralController<M> {
             order,
             rate_pairs,
             dual: Vec::new(),
+            first_order,
             dual_workspace: Workspace::default(),
         };
         // Grow every buffer of the per-sample evaluations once (the loop's step then never allocates).
@@ -220,8 +229,27 @@ impl<M: SmoothPlant> GeneralController<M> {
 
     /// `u = u_eq + K (z - z_eq) + v` into `u` (m values; `v` m values), or `u = u_eq + K_phi phi(z) + v` when
     /// the model has feedback coordinates ([`SmoothPlant::feedback_coordinates`]).
-    #[inline]
+    #[inline(always)]
     pub fn control(&mut self, z: &[f64], v: &[f64], u: &mut [f64]) {
+        macro_rules! fixed {
+            ($($n:literal)*) => {
+                match (z.len(), self.equilibrium_state.len()) {
+                    $(($n, $n) => {
+                        if let (Ok(z), Ok(z_eq)) = (<&[f64; $n]>::try_from(z), <&[f64; $n]>::try_from(&self.equilibrium_state[..])) {
+                            return control_fixed::<M, $n>(&self.model, &self.gain, z, z_eq, &self.equilibrium_input, self.feedback_coordinates, v, u);
+                        }
+                    })*
+                    _ => {}
+                }
+            };
+        }
+        fixed!(1 2 3 4 5 6 7 8);
+        self.control_slices(z, v, u);
+    }
+
+    /// [`GeneralController::control`] on slices (any number of states; the same arithmetic as
+    /// [`control_fixed`]).
+    fn control_slices(&mut self, z: &[f64], v: &[f64], u: &mut [f64]) {
         let n = self.equilibrium_state.len();
         if self.feedback_coordinates {
             self.model.feedback_coordinates(z, &self.equilibrium_state, &mut self.phi);
@@ -259,7 +287,28 @@ impl<M: SmoothPlant> GeneralController<M> {
     ///
     /// # Errors
     /// The model's errors (a singular mass matrix).
-    pub fn outputs_at(&mut self, z: &[f64], y: &mut [f64], mut tracked: Option<&mut [f64]>) -> Result<()> {
+    #[inline(always)]
+    pub fn outputs_at(&mut self, z: &[f64], y: &mut [f64], tracked: Option<&mut [f64]>) -> Result<()> {
+        if !self.first_order.is_empty() {
+            macro_rules! fixed {
+                ($($n:literal)*) => {
+                    match z.len() {
+                        $($n => if let Ok(z) = <&[f64; $n]>::try_from(z) {
+                            first_order_outputs_fixed::<M, $n>(&self.model, &self.first_order, &mut self.dual_workspace, z, y, tracked);
+                            return Ok(());
+                        },)*
+                        _ => {}
+                    }
+                };
+            }
+            fixed!(1 2 3 4 5 6 7 8);
+        }
+        self.outputs_slices(z, y, tracked)
+    }
+
+    /// [`GeneralController::outputs_at`] on slices (any number of states; for `order == 1` with rate pairs
+    /// the same arithmetic as [`first_order_outputs_fixed`]).
+    fn outputs_slices(&mut self, z: &[f64], y: &mut [f64], mut tracked: Option<&mut [f64]>) -> Result<()> {
         let order = self.order;
         if order == 1 && self.rate_pairs {
             // On the stack for up to 8 states.
@@ -343,6 +392,62 @@ impl<M: SmoothPlant> GeneralController<M> {
     }
 }
 
+/// [`GeneralController::control`] for `N` states on arrays (the loops unrolled, no bounds checks): per input i,
+/// `u_i = (u_eq,i + v_i) + sum_j K_ij c_j` accumulated in j order, `c = phi(z)` or `z - z_eq`.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn control_fixed<M: SmoothPlant, const N: usize>(
+    model: &M,
+    gain: &[f64],
+    z: &[f64; N],
+    z_eq: &[f64; N],
+    equilibrium_input: &[f64],
+    feedback_coordinates: bool,
+    v: &[f64],
+    u: &mut [f64],
+) {
+    let mut c = [0.0; N];
+    if feedback_coordinates {
+        model.feedback_coordinates(z, z_eq, &mut c);
+    } else {
+        for ((c, zi), ze) in c.iter_mut().zip(z).zip(z_eq) {
+            *c = zi - ze;
+        }
+    }
+    for ((ui, vi), (ue, row)) in u.iter_mut().zip(v).zip(equilibrium_input.iter().zip(gain.chunks_exact(N))) {
+        let mut acc = ue + vi;
+        for (k, p) in row.iter().zip(&c) {
+            acc += k * p;
+        }
+        *ui = acc;
+    }
+}
+
+/// [`GeneralController::outputs_at`] for `N` states when every output has relative degree 2 and the model has
+/// rate pairs: `y_i = -a_i0 p_i(z_eq) + a_i0 p_i + a_i1 p_i'` from one [`Dual`] evaluation of each output along
+/// the rates (`first_order[i] = [-a_i0 p_i(z_eq), a_i0, a_i1]`).
+#[inline(always)]
+fn first_order_outputs_fixed<M: SmoothPlant, const N: usize>(
+    model: &M,
+    first_order: &[[f64; 3]],
+    workspace: &mut Workspace<Dual>,
+    z: &[f64; N],
+    y: &mut [f64],
+    mut tracked: Option<&mut [f64]>,
+) {
+    let mut dual = z.map(|v| Dual::new(v, 0.0));
+    for &(q, v) in model.rate_pairs() {
+        dual[q].derivative = z[v];
+    }
+    for (i, (yi, &[c, a0, a1])) in y.iter_mut().zip(first_order).enumerate() {
+        let p = model.tracked_output(i, &dual, workspace);
+        *yi = c + a0 * p.value + a1 * p.derivative;
+        if let Some(t) = tracked.as_deref_mut() {
+            t[i] = p.value;
+        }
+    }
+}
+
 /// `Dphi(z_eq)^-1` of the model's feedback coordinates, exactly (one jet per state); refuses a phi that does
 /// not vanish at z_eq or whose Jacobian there is singular.
 fn feedback_coordinates_inverse_jacobian<M: SmoothPlant>(model: &M, z_eq: &[f64]) -> Result<DMatrix<f64>> {
@@ -411,6 +516,42 @@ mod tests {
             GeneralController::square(diagonal(m), vec![0.0; m], vec![0.0; m], &vec![vec![]; m], 2.0).unwrap_err();
         assert!(matches!(err, Error::TooManyInputs { inputs: 9, max: 8 }), "{err}");
         assert!(err.to_string().contains("9 inputs") && err.to_string().contains("at most 8"), "{err}");
+    }
+
+    /// The fixed-size kernels [`GeneralController::control`] and [`GeneralController::outputs_at`] dispatch
+    /// to give the same bits as the slice versions they replace for up to 8 states: the cart-pole in its
+    /// feedback coordinates and in `z - z_eq` (about a non-zero equilibrium input).
+    #[test]
+    fn the_fixed_size_kernels_equal_the_slice_versions() {
+        let sigma = crate::plant::CartPoleParameters::PAPER;
+        let model = crate::system::CartPoleModel::new(sigma, 10.0).unwrap();
+        let poles = [num_complex::Complex64::new(-10.0, 0.0)];
+        let mut phi = GeneralController::new(model, vec![0.0; 4], 0.0, &poles, 10.0).unwrap();
+        let mut plain = GeneralController::new(sigma, vec![0.0; 4], 0.0, &poles, 10.0).unwrap();
+        assert!(!phi.first_order.is_empty() && !plain.first_order.is_empty());
+        for z in [[0.1, -0.2, 0.3, 0.4], [-0.5, 1.0, -0.2, 2.0], [1e-3, 7.0, -0.9, -3.5]] {
+            for c in [&mut phi as &mut dyn Kernels, &mut plain] {
+                let (fast, slow) = c.both(&z, &[0.37]);
+                assert_eq!(fast.map(f64::to_bits), slow.map(f64::to_bits), "{z:?}");
+            }
+        }
+    }
+
+    /// Both evaluations of a controller: `[u, y, p]` by the dispatching methods and by the slice versions.
+    trait Kernels {
+        fn both(&mut self, z: &[f64], v: &[f64]) -> ([f64; 3], [f64; 3]);
+    }
+
+    impl<M: SmoothPlant> Kernels for GeneralController<M> {
+        fn both(&mut self, z: &[f64], v: &[f64]) -> ([f64; 3], [f64; 3]) {
+            let (mut u, mut y, mut p) = ([0.0], [0.0], [0.0]);
+            self.control(z, v, &mut u);
+            self.outputs_at(z, &mut y, Some(&mut p)).unwrap();
+            let fast = [u[0], y[0], p[0]];
+            self.control_slices(z, v, &mut u);
+            self.outputs_slices(z, &mut y, Some(&mut p)).unwrap();
+            (fast, [u[0], y[0], p[0]])
+        }
     }
 
     /// `x' = -x + u`, output x, with feedback coordinates `phi(x) = a (x - x_eq) + b (x - x_eq)^2 + c`.

@@ -313,8 +313,23 @@ fn copy_sample(to: &mut crate::sampled::Sample, from: &crate::sampled::Sample) {
 }
 
 /// Writes sample `i` of a period record (m channels: `v` and the sample's vectors have m values).
+#[inline]
 pub(crate) fn write_sample(record: &mut PeriodRecord, i: usize, sample: &crate::sampled::Sample, v: &[f64], z: &[f64]) {
     let m = record.channels;
+    if let (1, [e], [x], [u], [f], [d]) =
+        (m, &sample.output_error[..], &sample.tracking_error[..], &sample.control[..], v, &sample.demanded[..])
+    {
+        // One channel: the same stores, without the slicing.
+        record.output_error[i] = *e;
+        record.tracking_error[i] = *x;
+        record.excursion[i] = sample.excursion;
+        record.control[i] = *u;
+        record.feedforward[i] = *f;
+        record.demanded[i] = *d;
+        let n = record.state_dim;
+        put(&mut record.states[i * n..(i + 1) * n], z);
+        return;
+    }
     let at = i * m..(i + 1) * m;
     put(&mut record.output_error[at.clone()], &sample.output_error);
     put(&mut record.tracking_error[at.clone()], &sample.tracking_error);
