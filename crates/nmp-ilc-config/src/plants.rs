@@ -48,7 +48,7 @@ macro_rules! one_of {
             fn output_names(&self) -> Vec<String> {
                 match self { $(Self::$variant(p) => p.output_names(),)* }
             }
-            #[inline]
+            #[inline(always)]
             fn vector_field<S: Scalar>(
                 &self,
                 t_s: f64,
@@ -59,11 +59,11 @@ macro_rules! one_of {
             ) -> nmp_ilc::Result<()> {
                 match self { $(Self::$variant(p) => p.vector_field(t_s, z, u, dz, workspace),)* }
             }
-            #[inline]
+            #[inline(always)]
             fn tracked_output<S: Scalar>(&self, index: usize, z: &[S], workspace: &mut Workspace<S>) -> S {
                 match self { $(Self::$variant(p) => p.tracked_output(index, z, workspace),)* }
             }
-            #[inline]
+            #[inline(always)]
             fn excursion(&self, z: &[f64], workspace: &mut Workspace<f64>) -> f64 {
                 match self { $(Self::$variant(p) => p.excursion(z, workspace),)* }
             }
@@ -73,11 +73,11 @@ macro_rules! one_of {
             fn non_finite_entry(&self, t_s: f64, z: &[f64], u: &[f64]) -> Option<Error> {
                 match self { $(Self::$variant(p) => p.non_finite_entry(t_s, z, u),)* }
             }
-            #[inline]
+            #[inline(always)]
             fn rate_pairs(&self) -> &[(usize, usize)] {
                 match self { $(Self::$variant(p) => p.rate_pairs(),)* }
             }
-            #[inline]
+            #[inline(always)]
             fn switched_step(
                 &self,
                 t_s: f64,
@@ -101,11 +101,11 @@ macro_rules! one_of {
                     $(Self::$variant(p) => p.periodic_model_inverse(equilibrium_state, output_poles, rho, reference, step_s),)*
                 }
             }
-            #[inline]
+            #[inline(always)]
             fn has_feedback_coordinates(&self) -> bool {
                 match self { $(Self::$variant(p) => p.has_feedback_coordinates(),)* }
             }
-            #[inline]
+            #[inline(always)]
             fn feedback_coordinates<S: Scalar>(&self, z: &[S], z_eq: &[f64], out: &mut [S]) {
                 match self { $(Self::$variant(p) => p.feedback_coordinates(z, z_eq, out),)* }
             }
