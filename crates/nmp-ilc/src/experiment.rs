@@ -134,7 +134,7 @@ impl CartPoleExperiment {
     /// The true plant.
     ///
     /// # Errors
-    /// [`Error::InvalidParameter`] for a bad parameter.
+    /// [`crate::Error::InvalidParameter`] for a bad parameter.
     pub fn true_plant(&self) -> Result<CartPole> {
         let p = &self.plant;
         CartPole::new(

@@ -4,7 +4,7 @@
 //!   feedback `u = K z + v` of the nominal design, the redefined-output error e_y (4) against the reference,
 //!   the tracking error and the design-region check. It knows nothing of the true plant.
 //! - [`SampledPlant`]: the plant side: a measurement now, and the input held for one control period
-//!   (zero-order hold). A simulation ([`SimulatedPlant`], [`crate::system::SimulatedSmoothPlant`]), a rig
+//!   (zero-order hold). A simulation ([`crate::system::SimulatedSmoothPlant`]), a rig
 //!   behind a driver, or an external process.
 //!
 //! The learning controller ([`crate::LearningController`]) owns a controller side and is fed
