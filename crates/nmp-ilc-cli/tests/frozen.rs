@@ -340,12 +340,20 @@ fn compare_reproduces_its_frozen_laws() {
     let out = run_into(tmp.path(), "compare-paper", &["compare", "--preset", "paper"]);
     for file in ["compare-summary.csv", "compare.csv"] {
         let f = Csv::read(&frozen(&format!("campaigns/compare-paper-{file}")));
-        // The summary within 1e-9. Per iteration, the laws that reach the discretization floor (model-inverse
-        // at once: ye_rms 1.5e-6 against an output of 0.1 m; harmonic-inverse's xe_max 2e-7) differ there by
-        // up to 2e-9 relative, 1e-15 in absolute terms: the rounding of the feedback gain the general design
-        // computes (K_phi = K_(15) to rounding, tests/one_stack.rs), amplified by the error's cancellation.
-        let tol = if file == "compare.csv" { 1e-8 } else { 1e-9 };
-        compare_csv(&format!("compare paper {file}"), &f, &Csv::read(&out.join(file)), all_relative(tol));
+        // The summary within 1e-9. Per iteration, the values at a floor differ by more: the errors of the laws
+        // that reach the discretization floor (model-inverse from the start, ye_rms 1.5e-6 against an output
+        // of 0.1 m; the converged xe_max of 2e-7 of harmonic-inverse, harmonic-newton and norm-optimal: up to
+        // 1.9e-9) and none's state decaying towards 1e-300 (u_max 2e-231: 8.8e-9): 1e-15 or less in absolute
+        // terms, the rounding of the feedback gain the general design computes (K_phi = K_(15) to rounding,
+        // tests/one_stack.rs), amplified by cancellation. Cells below 1e-5 (1e-4 of the output) within 1e-8,
+        // every other cell within 1e-9.
+        let csv = Csv::read(&out.join(file));
+        let at_floor = |value: &str| value.parse::<f64>().is_ok_and(|v| v.abs() < 1e-5);
+        compare_csv(&format!("compare paper {file}"), &f, &csv, |column, row| {
+            let c = f.column(column).unwrap_or(0);
+            let floor = file == "compare.csv" && at_floor(&row[c]);
+            Tolerance::Relative(if floor { 1e-8 } else { 1e-9 })
+        });
     }
     let ten = tmp.path().join("ten.toml");
     std::fs::write(&ten, "[simulation]\niterations = 10\n").unwrap();

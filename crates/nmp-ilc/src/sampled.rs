@@ -49,7 +49,8 @@ impl Sample {
     /// Sizes the sample for `channels` channels (allocates only when it grows).
     #[inline]
     pub fn resize(&mut self, channels: usize) {
-        if self.control.len() == channels && self.output_error.len() == channels {
+        let sized = |v: &Vec<f64>| v.len() == channels;
+        if sized(&self.control) && sized(&self.demanded) && sized(&self.output_error) && sized(&self.tracking_error) {
             return;
         }
         self.resize_all(channels);

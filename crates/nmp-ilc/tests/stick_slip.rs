@@ -132,11 +132,11 @@ fn the_cart_velocity_does_not_chatter() {
 }
 
 /// The old model, `friction_model = "sampled"`, gives the numbers of the versions before the switched
-/// model (||x_e||_T of the 30 iterations of the Fig. 9 nominal case, recorded before the change): bit for bit
-/// on the paper's own path, within 1e-9 relative on the one stack (the general design's gain equals (15) to
-/// rounding).
+/// model (||x_e||_T of the 30 iterations of the Fig. 9 nominal case, recorded then, bit for bit, on the
+/// paper's own path, since deleted) within 1e-9 relative on the one stack (the general design's gain equals
+/// (15) to rounding).
 #[test]
-fn the_sampled_model_reproduces_the_earlier_numbers_exactly() {
+fn the_sampled_model_reproduces_the_earlier_numbers() {
     const EARLIER: [u64; 30] = [
         0x3fb0f4001f01e79a,
         0x3f9e4bdbb81a5de0,

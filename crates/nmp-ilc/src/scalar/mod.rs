@@ -10,7 +10,7 @@
 
 use std::ops::{Add, AddAssign, Div, DivAssign, Mul, MulAssign, Neg, Sub, SubAssign};
 
-/// A number type that expressions can be evaluated over: `f64` or [`Jet`].
+/// A number type that expressions can be evaluated over: `f64`, [`Jet`] or [`Dual`].
 ///
 /// All functions follow `f64`'s semantics for the value (order-0 part); domain errors give NaN, never a panic.
 pub trait Scalar:

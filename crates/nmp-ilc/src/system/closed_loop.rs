@@ -90,6 +90,9 @@ impl<M: SmoothPlant> SampledGeneralFeedback<M> {
             }
         }
         let excursion_name = controller.model().excursion_name();
+        // The excursion's buffers grown once (the step then never allocates for them).
+        let mut workspace = Workspace::default();
+        controller.model().excursion(controller.equilibrium_state(), &mut workspace);
         Ok(Self {
             controller,
             step_s: h,
@@ -98,7 +101,7 @@ impl<M: SmoothPlant> SampledGeneralFeedback<M> {
             reference_position,
             reference_output,
             samples: n,
-            workspace: Workspace::default(),
+            workspace,
             outputs: vec![0.0; m],
             tracked: vec![0.0; m],
         })

@@ -157,11 +157,13 @@ impl<M: SmoothPlant> GeneralController<M> {
             first_order,
             dual_workspace: Workspace::default(),
         };
-        // Grow every buffer of the per-sample evaluations once (the loop's step then never allocates).
+        // Grow every buffer of the per-sample evaluations once (the loop's step then never allocates). Best
+        // effort: what these evaluations would refuse (a relative degree above 7 for the check, a model not
+        // defined at u_eq +- the check's step) is refused by the loop, where it matters, not by the design.
         let (z_eq, u_eq) = (controller.equilibrium_state.clone(), controller.equilibrium_input.clone());
         let mut y = vec![0.0; controller.outputs()];
-        controller.outputs_at(&z_eq, &mut y.clone(), Some(&mut y))?;
-        controller.decoupling_at(&z_eq, &u_eq)?;
+        let _ = controller.outputs_at(&z_eq, &mut y.clone(), Some(&mut y));
+        let _ = controller.decoupling_at(&z_eq, &u_eq);
         Ok(controller)
     }
 
@@ -310,7 +312,8 @@ impl<M: SmoothPlant> GeneralController<M> {
     /// the same arithmetic as [`first_order_outputs_fixed`]).
     fn outputs_slices(&mut self, z: &[f64], y: &mut [f64], mut tracked: Option<&mut [f64]>) -> Result<()> {
         let order = self.order;
-        if order == 1 && self.rate_pairs {
+        // Every output of relative degree 2 (a relative degree 1 beside them would have no a_i1).
+        if order == 1 && self.rate_pairs && self.coefficients.iter().all(|a| a.len() == 2) {
             // On the stack for up to 8 states.
             let mut stack = [Dual::new(0.0, 0.0); 8];
             let dual = if z.len() <= stack.len() {

@@ -323,17 +323,21 @@ impl<P: SmoothPlant, M: SmoothPlant> GeneralExperiment<P, M> {
         })
     }
 
-    /// v_d of the nominal model: learned on the simulated NOMINAL model (true plant = model, started at the
-    /// equilibrium) by \[`MODEL_INVERSE_ITERATIONS`\] iterations of the harmonic-inverse law on the sampled
-    /// nominal map, before the true plant is touched. (The cart-pole's exact periodic inversion (18) is
-    /// [`crate::ModelInverse`]; for a general plant the periodic boundary-value problem is solved by this
-    /// learning instead.)
+    /// v_d of the nominal model: the model's closed form where it has one
+    /// ([`SmoothPlant::periodic_model_inverse`]: the cart-pole's exact periodic inversion (18), for the
+    /// reference the loop tracks); otherwise learned on the simulated NOMINAL model (true plant = model,
+    /// started at the equilibrium) by \[`MODEL_INVERSE_ITERATIONS`\] iterations of the harmonic-inverse law on
+    /// the sampled nominal map, before the true plant is touched (the periodic boundary-value problem solved
+    /// by learning).
     ///
     /// # Errors
     /// [`Error::ModelInverseFailed`] if the nominal run stops.
     pub fn model_inverse_feedforward(&self) -> Result<Vec<f64>> {
         if self.channels() == 1 {
-            let reference = self.reference()?;
+            // The reference the loop tracks (the common one with the output's overrides).
+            let Some(reference) = self.references()?.into_iter().next() else {
+                return Err(Error::LengthMismatch { what: "references", expected: 1, got: 0 });
+            };
             let (z_eq, poles, h) = (&self.equilibrium_state, &self.output_poles, self.simulation.step_s);
             if let Some(exact) = self.model.periodic_model_inverse(z_eq, poles, self.rho, &reference, h) {
                 return exact;

@@ -384,7 +384,9 @@ impl OutputDerivatives {
 
     /// [`OutputDerivatives::at`] for `order <= 1` without jets: `p_o(z)` in f64 and `p_o' = Dh_o(z) z'` by one
     /// [`Dual`] evaluation along `z' = f(z, u)` (read from the rate pairs where the plant has them: no
-    /// evaluation of f). The same numbers as the jets' (a first-order jet's operations are a dual's).
+    /// evaluation of f). The same numbers as the jets' (a first-order jet's operations are a dual's), except
+    /// where a rate is 0 at a point where the output's slope is not finite (`sqrt(x)` at x = 0 at rest): the
+    /// jet's derivative is 0/0 there, the dual's 0 (a constant direction stays constant).
     fn first_order<P: SmoothPlant>(
         &mut self,
         plant: &P,
@@ -425,8 +427,10 @@ impl OutputDerivatives {
 
     /// The decoupling (input gain) matrix of the redefined outputs at z,
     /// `D(z)_ij = d y_i' / d u_j = d p_i^(r_i) / d u_j = L_(g_j) L_f^(r_i - 1) h_i`, row-major into `d`
-    /// (m x m, `relative_degrees` one per output): central differences in u_j over `±1e-3 (1 + |u_j|)`
-    /// (exact up to rounding for a plant affine in u). For one input, `d[0]` is `L_g L_f^(r-1) h`.
+    /// (m x m, `relative_degrees` one per output): for relative degree 2 and outputs of rate-paired
+    /// coordinates (mechanical plants) exactly, by duals (the tangent in u); otherwise central differences in
+    /// u_j over `±1e-3 (1 + |u_j|)` (exact up to rounding for a plant affine in u). For one input, `d[0]` is
+    /// `L_g L_f^(r-1) h`.
     ///
     /// # Errors
     /// [`Error::InvalidParameter`] (`relative_degrees`) for a count other than the plant's outputs or `d`
