@@ -201,6 +201,10 @@ fn region_error(t_s: f64, z: &[f64], excursion: f64, limit: f64, quantity: &str)
 /// [`Error::NonFiniteInput`] naming the first non-finite input and the largest entry of `z`.
 #[inline]
 pub(crate) fn check_inputs(t_s: f64, z: &[f64], out: &Sample) -> Result<()> {
+    if let ([u], [d]) = (&out.control[..], &out.demanded[..]) {
+        // One channel: the same test, without the loop.
+        return if u.is_finite() && d.is_finite() { Ok(()) } else { Err(input_error(t_s, z, out)) };
+    }
     if out.control.iter().zip(&out.demanded).all(|(u, d)| u.is_finite() && d.is_finite()) {
         return Ok(());
     }

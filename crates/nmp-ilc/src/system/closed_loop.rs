@@ -49,6 +49,8 @@ pub struct SampledGeneralFeedback<M> {
     outputs: Vec<f64>,
     /// p(z) at the current sample (m values).
     tracked: Vec<f64>,
+    /// The last sample evaluated and its index in the period ([`Self::index_in_period`]).
+    last_index: (u64, usize),
 }
 
 impl<M: SmoothPlant> SampledGeneralFeedback<M> {
@@ -104,6 +106,8 @@ impl<M: SmoothPlant> SampledGeneralFeedback<M> {
             workspace,
             outputs: vec![0.0; m],
             tracked: vec![0.0; m],
+            // No sample yet: the first one takes the division.
+            last_index: (u64::MAX, n - 1),
         })
     }
 
@@ -166,6 +170,19 @@ impl<M: SmoothPlant> SampledController for SampledGeneralFeedback<M> {
 }
 
 impl<M: SmoothPlant> SampledGeneralFeedback<M> {
+    /// `sample mod N`, without the division when the samples come in order (as in a period's loop).
+    #[inline(always)]
+    fn index_in_period(&mut self, sample: u64) -> usize {
+        let (last_sample, last_index) = self.last_index;
+        let i = if sample == last_sample.wrapping_add(1) && last_index + 1 < self.samples {
+            last_index + 1
+        } else {
+            (sample % self.samples as u64) as usize
+        };
+        self.last_index = (sample, i);
+        i
+    }
+
     /// [`SampledController::evaluate`], inlined where `z`'s length is known.
     #[inline(always)]
     fn evaluate_sized(&mut self, sample: u64, z: &[f64], v: &[f64], out: &mut Sample) -> Result<()> {
@@ -179,8 +196,10 @@ impl<M: SmoothPlant> SampledGeneralFeedback<M> {
         check_region(t, z, excursion, self.max_excursion, &self.excursion_name)?;
         out.resize(m);
         self.controller.control(z, v, &mut out.control);
-        for (d, u) in out.demanded.iter_mut().zip(&out.control) {
+        if let ([d], [u]) = (&mut out.demanded[..], &out.control[..]) {
             *d = *u;
+        } else {
+            out.demanded.copy_from_slice(&out.control);
         }
         // A huge but finite state can overflow u: say so before the model is evaluated at it.
         crate::sampled::check_inputs(t, z, out)?;
@@ -188,12 +207,29 @@ impl<M: SmoothPlant> SampledGeneralFeedback<M> {
         if sample.is_multiple_of(INPUT_GAIN_CHECK_SAMPLES as u64) {
             self.controller.check_decoupling(t, z, &out.control)?;
         }
-        let i = (sample % self.samples as u64) as usize;
-        let (y_d, p_d) = (&self.reference_output[i * m..(i + 1) * m], &self.reference_position[i * m..(i + 1) * m]);
+        let i = self.index_in_period(sample);
         let p_eq = self.controller.equilibrium_outputs();
-        for o in 0..m {
-            out.output_error[o] = self.outputs[o] - y_d[o];
-            out.tracking_error[o] = self.tracked[o] - p_eq[o] - p_d[o];
+        if let ([e], [x], [y], [p], [p_eq], Some(y_d), Some(p_d)) = (
+            &mut out.output_error[..],
+            &mut out.tracking_error[..],
+            &self.outputs[..],
+            &self.tracked[..],
+            p_eq,
+            self.reference_output.get(i),
+            self.reference_position.get(i),
+        ) {
+            // One channel: the same arithmetic, without the slicing.
+            *e = y - y_d;
+            *x = p - p_eq - p_d;
+            out.excursion = excursion;
+            return Ok(());
+        }
+        let (y_d, p_d) = (&self.reference_output[i * m..(i + 1) * m], &self.reference_position[i * m..(i + 1) * m]);
+        for ((e, y), y_d) in out.output_error.iter_mut().zip(&self.outputs).zip(y_d) {
+            *e = y - y_d;
+        }
+        for ((x, p), (p_eq, p_d)) in out.tracking_error.iter_mut().zip(&self.tracked).zip(p_eq.iter().zip(p_d)) {
+            *x = p - p_eq - p_d;
         }
         out.excursion = excursion;
         Ok(())
@@ -208,6 +244,8 @@ pub struct SimulatedSmoothPlant<P> {
     state: Vec<f64>,
     step_s: f64,
     substeps: usize,
+    /// The integration step `step_s / substeps` \[s\].
+    substep_s: f64,
     stages: [Vec<f64>; 4],
     trial: Vec<f64>,
     workspace: Workspace<f64>,
@@ -238,6 +276,7 @@ impl<P: SmoothPlant> SimulatedSmoothPlant<P> {
             state: initial_state,
             step_s,
             substeps,
+            substep_s: step_s / substeps as f64,
             stages: [vec![0.0; dim], vec![0.0; dim], vec![0.0; dim], vec![0.0; dim]],
             trial: vec![0.0; dim],
             workspace: Workspace::default(),
@@ -333,7 +372,7 @@ impl<P: SmoothPlant> SampledPlant for SimulatedSmoothPlant<P> {
         if u.len() != m {
             return Err(Error::LengthMismatch { what: "input", expected: m, got: u.len() });
         }
-        let h = self.step_s / self.substeps as f64;
+        let h = self.substep_s;
         for j in 0..self.substeps {
             let tj = t + j as f64 * h;
             if !self.plant.switched_step(tj, &mut self.state, u, h, &mut self.contact, &mut self.workspace) {
@@ -451,5 +490,38 @@ impl<P: SmoothPlant, M: SmoothPlant> RepetitiveProcess for GeneralClosedLoop<P, 
         run_sampled_period(&mut self.feedback, &mut self.plant, first, feedforward, record)?;
         self.periods_done += 1;
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::sampled::{Sample, SampledController};
+    use crate::{CartPoleParameters, GeneralExperiment};
+
+    /// The period index kept between samples gives what `sample mod N` gives, in order, out of order and
+    /// across periods (the step API may evaluate any sample).
+    #[test]
+    fn the_period_index_is_the_sample_mod_n_in_any_order() {
+        let sigma = CartPoleParameters::PAPER;
+        let e = GeneralExperiment::paper_with(sigma, sigma, vec![0.13, -0.13, -0.1, 0.2]);
+        let mut kept = e.sampled_controller().unwrap();
+        let n = kept.samples_per_period() as u64;
+        let z = [0.01, -0.02, 0.03, 0.01];
+        let order = [0, 1, 2, 7, 6, n - 1, n, n + 1, 3 * n - 1, 3 * n, 5, 5, 2 * n + 5];
+        let mut seen = Vec::new();
+        for sample in order {
+            let (mut a, mut b) = (Sample::new(1), Sample::new(1));
+            kept.evaluate(sample, &z, &[0.0], &mut a).unwrap();
+            let mut fresh = e.sampled_controller().unwrap();
+            fresh.evaluate(sample, &z, &[0.0], &mut b).unwrap();
+            assert_eq!(a.output_error, b.output_error, "sample {sample}");
+            assert_eq!(a.tracking_error, b.tracking_error, "sample {sample}");
+            seen.push(a.output_error[0]);
+        }
+        // The reference moves over the period (7 indices, 0 and N - 1 both at its rest): a wrong index
+        // would change the errors.
+        seen.sort_by(f64::total_cmp);
+        seen.dedup();
+        assert!(seen.len() >= 6, "{seen:?}");
     }
 }

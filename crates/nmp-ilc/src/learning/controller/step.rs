@@ -313,7 +313,7 @@ fn copy_sample(to: &mut crate::sampled::Sample, from: &crate::sampled::Sample) {
 }
 
 /// Writes sample `i` of a period record (m channels: `v` and the sample's vectors have m values).
-#[inline]
+#[inline(always)]
 pub(crate) fn write_sample(record: &mut PeriodRecord, i: usize, sample: &crate::sampled::Sample, v: &[f64], z: &[f64]) {
     let m = record.channels;
     if let (1, [e], [x], [u], [f], [d]) =
