@@ -20,6 +20,7 @@ pub mod external;
 mod failure;
 pub mod files;
 pub mod history;
+pub mod keys;
 mod messages;
 pub mod plants;
 pub mod report;
