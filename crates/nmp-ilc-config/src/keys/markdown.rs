@@ -24,7 +24,7 @@ pub fn reference_markdown() -> String {
          learning map b0/(s + rho), (24) the learning law.\n",
     );
     for table in TABLES {
-        out.push_str(&format!("\n## {}\n\n{}.\n\n", heading(table.name), table.doc));
+        out.push_str(&format!("\n## {}\n\n{}.\n\n", heading(table.name), capitalized(table.doc)));
         out.push_str("| key | type | unit | default | range | applies to | doc |\n");
         out.push_str("|---|---|---|---|---|---|---|\n");
         for key in keys_of(table.name) {
@@ -81,8 +81,9 @@ fn heading(table: &str) -> String {
 fn row(key: &ConfigKey) -> String {
     if key.kind == ValueKind::Law {
         let laws: Vec<String> = key.law_keys().iter().map(|(law, _)| format!("`{law}`")).collect();
+        let of = if laws.len() == 1 { "the law" } else { "the laws" };
         return format!(
-            "| `{}` | law key | per law | per law | per law | {} | a key of the laws {}: see [Law keys](#law-keys) |\n",
+            "| `{}` | law key | per law | per law | per law | {} | a key of {of} {}: see [Law keys](#law-keys) |\n",
             key.name,
             key.applies_to_text(),
             laws.join(", ")
@@ -112,6 +113,12 @@ fn law_kind(key: &LawKey) -> String {
         KeyKind::Choice(names) => ValueKind::Choice(names),
     };
     cell(&kind.describe())
+}
+
+/// `text` with its first letter in upper case.
+fn capitalized(text: &str) -> String {
+    let mut chars = text.chars();
+    chars.next().map(|c| c.to_uppercase().chain(chars).collect()).unwrap_or_default()
 }
 
 /// `text` for a table cell: `|` escaped, empty as `-`.

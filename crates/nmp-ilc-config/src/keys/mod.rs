@@ -178,8 +178,9 @@ impl ConfigKey {
             .collect()
     }
 
-    /// The one-line comment of the key in the commented config output: its doc with its unit in brackets;
-    /// for a law key the laws' description when they all describe it alike, else the laws taking it.
+    /// The one-line comment of the key in the commented config output: its doc with its unit in brackets
+    /// (an alias says so); for a law key the laws' description when they all describe it alike, else the
+    /// laws taking it.
     pub fn comment(&self) -> String {
         if self.kind == ValueKind::Law {
             let laws = self.law_keys();
@@ -191,7 +192,10 @@ impl ConfigKey {
                 _ => format!("a key of the laws {names}: see their descriptions"),
             };
         }
-        with_unit(self.doc, self.unit)
+        match self.alias_of {
+            Some(of) => with_unit(&format!("{} (alias of {of})", self.doc), self.unit),
+            None => with_unit(self.doc, self.unit),
+        }
     }
 
     /// The plants it applies to, as text (`any` for every plant).

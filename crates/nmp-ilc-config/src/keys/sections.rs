@@ -51,7 +51,7 @@ pub(super) const CONTROLLER: &[ConfigKey] = &[
         Choice(&LawSpec::ALL_NAMES),
         "",
         "\"paper\"",
-        "a name of LawSpec::DESCRIPTIONS",
+        "one of the names (see the law keys)",
         ANY,
         "the learning law: \"paper\" is (24), v <- v + k_l psi; the others are described with their keys",
     ),
@@ -130,7 +130,7 @@ pub(super) const REFERENCE: &[ConfigKey] = &[
         "peak_to_peak_m's",
         "as peak_to_peak_m",
         ANY,
-        "alias of peak_to_peak_m, in the tracked output's unit",
+        "the peak-to-peak amplitude, in the tracked output's unit",
     )
     .alias("peak_to_peak_m"),
     ConfigKey::new(
@@ -195,7 +195,7 @@ pub(super) const REFERENCE_OUTPUT: &[ConfigKey] = &[
         "peak_to_peak's",
         "as peak_to_peak",
         EQUATIONS_MODEL,
-        "alias of peak_to_peak",
+        "this output's peak-to-peak amplitude",
     )
     .alias("peak_to_peak"),
     ConfigKey::new(
@@ -280,7 +280,7 @@ pub(super) const SIMULATION: &[ConfigKey] = &[
         "max_angle_rad's",
         "as max_angle_rad",
         ANY,
-        "alias of max_angle_rad: the limit on the plant's excursion",
+        "the limit on the plant's excursion",
     )
     .alias("max_angle_rad"),
     ConfigKey::new(

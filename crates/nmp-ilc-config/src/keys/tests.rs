@@ -397,7 +397,7 @@ fn the_docs_reference_is_generated_from_the_table() {
          `NMP_ILC_BLESS=1 cargo test -p nmp-ilc-config keys` and commit it"
     );
     for table in TABLES {
-        assert!(text.contains(&format!("{}.", table.doc)), "{}", table.name);
+        assert!(text.contains(&format!("{}.", &table.doc[1..])), "{}", table.name);
     }
     for law in LawSpec::ALL_NAMES {
         assert!(text.contains(&format!("### `law = \"{law}\"`")), "{law}");
