@@ -300,14 +300,23 @@ const fn concat<const N: usize>(parts: &[&[ConfigKey]]) -> [ConfigKey; N] {
     out
 }
 
-/// The key `name` of `table` (a nested table as in [`TABLES`], e.g. `reference.outputs.NAME`).
+/// The key `name` of `table`: a table of [`TABLES`], or a nested table as a file names it
+/// (`reference.outputs.y` is `reference.outputs.NAME`).
 pub fn key(table: &str, name: &str) -> Option<&'static ConfigKey> {
-    KEYS.iter().find(|k| k.table == table && k.name == name)
+    KEYS.iter().find(|k| k.name == name && names_table(k.table, table))
 }
 
-/// The keys of `table`, in the table's order.
+/// The keys of `table` (as for [`key`]), in the table's order.
 pub fn keys_of(table: &str) -> impl Iterator<Item = &'static ConfigKey> + '_ {
-    KEYS.iter().filter(move |k| k.table == table)
+    KEYS.iter().filter(move |k| names_table(k.table, table))
+}
+
+/// Whether `table` is the table `pattern` of [`TABLES`] (its `NAME` standing for any one name).
+fn names_table(pattern: &str, table: &str) -> bool {
+    match pattern.strip_suffix("NAME") {
+        Some(prefix) => table.strip_prefix(prefix).is_some_and(|name| !name.is_empty() && !name.contains('.')),
+        None => pattern == table,
+    }
 }
 
 /// The one-line comment of `[table] name` for the commented config output ([`ConfigKey::comment`]); empty
