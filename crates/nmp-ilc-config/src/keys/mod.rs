@@ -187,7 +187,8 @@ impl ConfigKey {
             let names = laws.iter().map(|(law, _)| *law).collect::<Vec<_>>().join(", ");
             return match laws.first() {
                 Some((_, first)) if laws.iter().all(|(_, k)| k == first) => {
-                    format!("{} (laws {names})", law_key_comment(first))
+                    let of = if laws.len() == 1 { "law" } else { "laws" };
+                    format!("{} ({of} {names})", law_key_comment(first))
                 }
                 _ => format!("a key of the laws {names}: see their descriptions"),
             };

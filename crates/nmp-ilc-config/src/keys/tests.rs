@@ -384,6 +384,11 @@ fn comments_are_the_doc_with_its_unit() {
     let law = law_comment("gradient", "gamma").unwrap();
     assert!(law.contains("[(unit of v / unit of e_y)^2]") && law.contains("default 1 / max |G|^2"), "{law}");
     assert_eq!(law_comment("paper", "gamma"), None);
+    assert!(comment("controller", "weight").ends_with("(law norm-optimal)"));
+    // The commented config output writes a law key's comment as law_comment does.
+    let paper = crate::config::to_toml(&preset("paper").unwrap(), "paper");
+    let rate = law_comment("paper", "learning_rate").unwrap();
+    assert!(paper.lines().any(|l| l.starts_with("# learning_rate = ") && l.ends_with(&format!("# {rate}"))), "{paper}");
 }
 
 /// `docs/config-keys.md` is [`reference_markdown`]; `NMP_ILC_BLESS=1` writes it.
