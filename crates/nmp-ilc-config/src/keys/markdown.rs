@@ -3,7 +3,8 @@
 
 use nmp_ilc::{KeyKind, LawKey, LawSpec};
 
-use super::{ConfigKey, KEYS, TABLES, ValueKind, keys_of};
+use super::kind::{ConfigKey, ValueKind};
+use super::table::{KEYS, TABLES, keys_of};
 
 /// The path of the generated reference, from the workspace's root.
 pub const REFERENCE_PATH: &str = "docs/config-keys.md";

@@ -1,7 +1,7 @@
 //! The keys of `[plant]` (with its nested `coulomb_friction` table) and `[model]`.
 
-use super::ValueKind::{Choice, Integer, Real, RealOrReals, RealTable, Reals, Table, Text, TextRows, Texts};
-use super::{
+use super::kind::ValueKind::{Choice, Integer, Real, RealOrReals, RealTable, Reals, Table, Text, TextRows, Texts};
+use super::kind::{
     ANY, CART_POLE, CART_POLE_MODEL, ConfigKey, EQUATIONS, EQUATIONS_MODEL, EXTERNAL, PlantKind, SIMULATED, ValueKind,
 };
 

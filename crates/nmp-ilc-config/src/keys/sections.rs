@@ -3,8 +3,8 @@
 
 use nmp_ilc::{InitialFeedforward, LawSpec};
 
-use super::ValueKind::{Choice, Integer, Poles, Real, RealOrReals, Reals, Tables, Texts};
-use super::{ANY, ConfigKey, EQUATIONS_MODEL, SIMULATED};
+use super::kind::ValueKind::{Choice, Integer, Poles, Real, RealOrReals, Reals, Tables, Texts};
+use super::kind::{ANY, ConfigKey, EQUATIONS_MODEL, SIMULATED};
 
 /// The reference shapes' config names (`ReferenceShape::ALL`'s names; a unit test keeps them equal).
 pub(super) const SHAPE_NAMES: [&str; 5] = ["s-curve", "quintic", "cubic", "sine", "smooth"];
