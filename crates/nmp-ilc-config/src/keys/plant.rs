@@ -124,7 +124,8 @@ pub(super) const PLANT: &[ConfigKey] = &[
         "\"switched\"",
         "\"switched\" | \"sampled\"",
         SIMULATED,
-        "how the exact sgn of Coulomb friction is integrated: \"switched\" (stick/slip, the switches located) | \
+        "how the exact sgn of Coulomb friction (cart-pole: coulomb_friction_n > 0 with coulomb_smoothing_m_s = 0; \
+         equations: coulomb_friction) is integrated: \"switched\" (stick/slip, the switches located) | \
          \"sampled\" (sgn at the RK4 stages)",
     ),
     plant(

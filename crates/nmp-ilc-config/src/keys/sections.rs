@@ -268,7 +268,7 @@ pub(super) const SIMULATION: &[ConfigKey] = &[
         Real,
         "rad (cart-pole); the excursion's unit",
         "1",
-        "finite, > 0; cart-pole: at least |theta(0)|",
+        "finite, > 0; the initial state within it (cart-pole: |theta(0)| <= it)",
         ANY,
         "the run stops when |theta| (cart-pole) or any |[plant] excursion| exceeds this: the design region",
     ),
