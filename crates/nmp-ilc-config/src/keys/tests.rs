@@ -239,7 +239,9 @@ fn an_alias_is_its_keys_other_name_and_not_both() {
         assert_ne!(by_alias, preset(base).unwrap(), "[{}] {} changes the setup", k.table, k.name);
         let both = format!("{}{of} = 0.25\n", toml_with(k.table, k.name, "0.25", ""));
         let e = apply(&both, base).unwrap_err().to_string();
-        assert!(e.contains("alias"), "[{}] {} and {of} both given: {e}", k.table, k.name);
+        // The resolution's message, or serde's for a #[serde(alias)].
+        let refused = e.contains("alias") || e.contains("duplicate field");
+        assert!(refused, "[{}] {} and {of} both given: {e}", k.table, k.name);
     }
 }
 
