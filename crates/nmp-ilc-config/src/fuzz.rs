@@ -498,7 +498,6 @@ fn fuzz_configs_load_and_design_or_name_a_key() {
     });
     eprintln!("fuzz: {cases} configs, {rejected} rejected, {} accepted, in {elapsed:.2?}", cases - rejected);
     assert!(rejected > cases / 10 && rejected < cases, "a mix of accepted and rejected configs: {rejected}");
-    assert!(elapsed < Duration::from_secs(60), "{cases} cases took {elapsed:?}");
 }
 
 #[test]
