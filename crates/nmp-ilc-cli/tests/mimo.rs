@@ -273,10 +273,10 @@ fn sampled_square_map_is_d_over_jw_plus_rho_at_low_harmonics() {
             }
         }
         let max_harmonic = 10;
-        let map = g.square_nominal_map(nmp_ilc::NominalMapKind::Sampled, max_harmonic).unwrap();
-        let (samples, values) = match &map {
-            nmp_ilc::NominalMap::TabulatedSquare { samples, values } => (*samples, values.clone()),
-            other => panic!("{preset}: not a TabulatedSquare map: {other:?}"),
+        let map = g.nominal_map(nmp_ilc::NominalMapKind::Sampled, max_harmonic).unwrap();
+        let (samples, values) = match map.table() {
+            Some((samples, values)) => (samples, values.to_vec()),
+            None => panic!("{preset}: not a tabulated map: {map:?}"),
         };
         let h = g.simulation.step_s;
         let period = g.reference.period_s;

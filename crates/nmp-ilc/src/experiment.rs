@@ -4,8 +4,8 @@
 use crate::design::StateFeedback;
 use crate::error::Result;
 use crate::learning::{
-    InitialFeedforward, LawSpec, LearningController, LearningLaw, LearningLoop, LoopSettings, NominalMap,
-    NominalMapKind, NominalPlantMap, Observer, PaperLaw, RunReport,
+    HarmonicMap, InitialFeedforward, LawSpec, LearningController, LearningLaw, LearningLoop, LoopSettings,
+    NominalMapKind, Observer, PaperLaw, RunReport,
 };
 use crate::linear::VectorStableInversion;
 use crate::model_inverse::ModelInverse;
@@ -252,12 +252,12 @@ impl CartPoleExperiment {
         ModelInverse::new(&self.nominal_model()?, &self.design()?, &self.reference()?, self.simulation.step_s)
     }
 
-    /// The nominal learning map of the given kind for this experiment's design and step (up to harmonic
-    /// `max_harmonic` for the sampled kind).
+    /// The nominal learning map phi -> psi of the given kind for this experiment's design and step: (23)
+    /// `b0 / (j w + rho)`, or the sampled map tabulated up to harmonic `max_harmonic`.
     ///
     /// # Errors
     /// Any invalid parameter of the model or the design.
-    pub fn nominal_map(&self, kind: NominalMapKind, max_harmonic: usize) -> Result<NominalMap> {
+    pub fn nominal_map(&self, kind: NominalMapKind, max_harmonic: usize) -> Result<HarmonicMap> {
         self.general()?.nominal_map(kind, max_harmonic)
     }
 
@@ -266,7 +266,7 @@ impl CartPoleExperiment {
     ///
     /// # Errors
     /// Any invalid parameter of the model or the design.
-    pub fn nominal_plant(&self, kind: NominalMapKind) -> Result<NominalPlantMap> {
+    pub fn nominal_plant(&self, kind: NominalMapKind) -> Result<HarmonicMap> {
         self.general()?.nominal_plant(kind)
     }
 
@@ -281,7 +281,7 @@ impl CartPoleExperiment {
     }
 
     /// As [`CartPoleExperiment::build_law`], with the nominal maps of the laws delayed by `delay_samples`
-    /// control periods (a rig's input delay, [`crate::rig::delayed_map`]).
+    /// control periods (a rig's input delay: the factor `e^{-j w d h}`, [`HarmonicMap::delayed`]).
     ///
     /// # Errors
     /// As [`CartPoleExperiment::build_law`].

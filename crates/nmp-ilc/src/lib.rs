@@ -67,13 +67,13 @@ pub use experiment::{CartPoleExperiment, ControllerSpec, PlantSpec, ReferenceSpe
 pub use expr::{ExprError, Program};
 pub use inversion::{PeriodicStableInversion, StableInversion};
 pub use learning::{
-    Converged, GradientLaw, GradientSettings, HarmonicInverseLaw, HarmonicInverseSettings, HarmonicNewtonLaw,
-    HarmonicNewtonSettings, InitialFeedforward, IterationData, IterationMetrics, IterationRecord, KeyKind, KeyValue,
-    LawDescription, LawKey, LawSpec, LearningContext, LearningController, LearningCore, LearningGain, LearningLaw,
-    LearningLoop, LoopSettings, MAX_CHANNELS, ModelFreeLaw, ModelFreeSettings, ModelInverseLaw, NaiveLaw, NoLearning,
-    NoObserver, NominalMap, NominalMapKind, NominalPlantMap, NormOptimalLaw, NormOptimalSettings, Observer, PaperLaw,
-    Probe, QFilteredLaw, QFilteredSettings, RunReport, SampledLearningMap, Stop, StopReason, UpdateMode, UpdateStep,
-    WithInitialFeedforward, build_square_law,
+    Converged, GradientLaw, GradientSettings, HarmonicInverseLaw, HarmonicInverseSettings, HarmonicMap,
+    HarmonicNewtonLaw, HarmonicNewtonSettings, InitialFeedforward, IterationData, IterationMetrics, IterationRecord,
+    KeyKind, KeyValue, LawDescription, LawKey, LawSpec, LearningContext, LearningController, LearningCore,
+    LearningGain, LearningLaw, LearningLoop, LoopSettings, MAX_CHANNELS, ModelFreeLaw, ModelFreeSettings,
+    ModelInverseLaw, NaiveLaw, NoLearning, NoObserver, NominalMapKind, NormOptimalLaw, NormOptimalSettings, Observer,
+    PaperLaw, Probe, QFilteredLaw, QFilteredSettings, RunReport, SampledLearningMap, Stop, StopReason, UpdateMode,
+    UpdateStep, WithInitialFeedforward, build_square_law,
 };
 pub use linear::{
     Contraction, DesignSpec, LinearDesign, LinearNormalForm, SampledMap, SquareDesignSpec, VectorStableInversion,

@@ -13,8 +13,8 @@
 //!   `d` inputs in the delay line), whose stability [`crate::GeneralExperiment::validate`] and the CLI check.
 //!
 //! A delay of `d` samples multiplies the nominal learning map at harmonic k by `z^-d = e^{-j w_k d h}`
-//! ([`delay_factor`], [`delayed_map`], [`crate::NominalPlantMap::delayed`]); the experiments' `build_law_delayed`
-//! give the laws these maps.
+//! ([`delay_factor`]), a factor of either nominal map ([`crate::HarmonicMap::delayed`]); the experiments'
+//! `build_law_delayed` give the laws these maps.
 //!
 //! Everything is seeded: one generator (ChaCha8) per run, seeded from [`RigEffects::seed`], so the figures
 //! do not depend on the thread count. Per sample nothing allocates.
@@ -26,7 +26,6 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 
 use crate::error::{Error, Result};
-use crate::learning::{LearningContext, NominalMap};
 use crate::sampled::{Sample, SampledController, SampledPlant};
 
 /// The longest input delay accepted \[samples\] (the stability check's eigenvalues grow with it; 100 ms at
@@ -477,30 +476,6 @@ pub fn check_delayed_loop(
         return Err(Error::DelayedLoopUnstable { spectral_radius: radius, step_s, delay_samples });
     }
     Ok(radius)
-}
-
-/// The nominal learning map `map` with the input `delay_samples` late: `H(j w_k) e^{-j w_k d h}` at the
-/// harmonics `0 ..= max_harmonic` of the loop's period, tabulated (d = 0: `map` itself).
-///
-/// # Errors
-/// As [`NominalMap::harmonics`].
-pub fn delayed_map(
-    map: NominalMap,
-    context: &LearningContext,
-    max_harmonic: usize,
-    delay_samples: usize,
-) -> Result<NominalMap> {
-    if delay_samples == 0 {
-        return Ok(map);
-    }
-    let period = context.period_s();
-    let values: Vec<Complex64> = map
-        .harmonics(context, max_harmonic)?
-        .into_iter()
-        .enumerate()
-        .map(|(k, h)| h * delay_factor(2.0 * std::f64::consts::PI * k as f64 / period, delay_samples, context.step_s))
-        .collect();
-    Ok(NominalMap::Tabulated { samples: context.samples, values: values.into() })
 }
 
 #[cfg(test)]

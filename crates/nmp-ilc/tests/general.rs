@@ -111,7 +111,7 @@ fn the_standard_laws_work_on_a_general_plant_and_its_nominal_g_matches_the_cart_
         let (a, b) = (e.nominal_plant(kind).unwrap(), cart_pole.nominal_plant(kind).unwrap());
         for m in [0usize, 1, 7, 50] {
             let w = std::f64::consts::PI * m as f64;
-            let (ga, gb) = (a.at(w).unwrap(), b.at(w).unwrap());
+            let (ga, gb) = (a.scalar_at(w).unwrap(), b.scalar_at(w).unwrap());
             assert!((ga - gb).norm() < 1e-9 * gb.norm(), "{kind:?} {m}: {ga} vs {gb}");
         }
     }

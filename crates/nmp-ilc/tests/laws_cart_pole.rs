@@ -348,7 +348,7 @@ fn q_filtered_defaults_come_from_the_nominal_map_and_leave_the_textbook_floor() 
     let g = e.nominal_plant(NominalMapKind::Continuous).unwrap();
     // G(0) = -b0 / rho: the one real unstable zero flips the sign of b0 / rho.
     let d = e.design().unwrap();
-    let g0 = g.at(0.0).unwrap();
+    let g0 = g.scalar_at(0.0).unwrap();
     assert!((g0.re + d.b0() / d.rho()).abs() < 1e-12 && g0.im.abs() < 1e-15, "{g0}");
     let cutoff = g.first_sign_change_hz(2.0, 500.0).unwrap().expect("a sign change");
     assert!((cutoff - 0.59).abs() < 0.01, "{cutoff}");

@@ -99,7 +99,7 @@ const N: usize = 2000;
 fn harmonic_inverse_is_dead_beat_on_the_linear_loop() {
     let d = design();
     let settings = HarmonicInverseSettings { gamma: 1.0, max_harmonic: 50 };
-    let map = NominalMap::Sampled(SampledLearningMap::new(&d, H).unwrap());
+    let map = HarmonicMap::sampled_learning(SampledLearningMap::new(&d, H).unwrap());
     let law = HarmonicInverseLaw::with_map(settings, map).unwrap();
     let ye = run(LinearLoop::new(&d, 1.0, H, reference(N)), law, 3);
     // One iteration from e_y = -y_d to rounding level, and it stays there.
@@ -126,7 +126,7 @@ fn the_continuous_map_leaves_the_hold_delay_and_still_converges_fast() {
 fn newton_learns_a_wrong_input_gain_where_the_nominal_inverse_diverges() {
     let d = design();
     // The true input gain is 2.5 b0: the nominal dead-beat step overshoots by 1.5 at every harmonic.
-    let map = NominalMap::Sampled(SampledLearningMap::new(&d, H).unwrap());
+    let map = HarmonicMap::sampled_learning(SampledLearningMap::new(&d, H).unwrap());
     let hi =
         HarmonicInverseLaw::with_map(HarmonicInverseSettings { gamma: 1.0, max_harmonic: 50 }, map.clone()).unwrap();
     let ye = run(LinearLoop::new(&d, 2.5, H, reference(N)), hi, 6);

@@ -159,8 +159,8 @@ fn harmonic_inverse_with_the_exact_map_is_dead_beat() {
     let d = pvtol();
     let process = Process::new(|k| nominal(&d, k), 2);
     let settings = HarmonicInverseSettings { gamma: 1.0, max_harmonic: K };
-    let tabulated = NominalMap::tabulate_square(N, K, |k| Ok(nominal(&d, k))).unwrap();
-    for map in [tabulated, NominalMap::ContinuousSquare { decoupling: d.clone(), rho: RHO }] {
+    let tabulated = HarmonicMap::tabulate(N, K, |k| Ok(nominal(&d, k))).unwrap();
+    for map in [tabulated, HarmonicMap::continuous(d.clone(), RHO).unwrap()] {
         let mut law = HarmonicInverseLaw::with_map(settings, map).unwrap();
         let (norms, _) = process.run(&mut law, 3);
         assert!(norms[1] < 1e-10 * norms[0], "{norms:?}");
@@ -174,7 +174,7 @@ fn harmonic_newton_learns_a_coupled_model_error_that_breaks_harmonic_inverse() {
     // H_true = H_nom M: an eigenvalue of M near 2.5 makes |1 - lambda| > 1 for the nominal inverse.
     let mix = DMatrix::from_row_slice(2, 2, &[2.5, 0.3, -0.2, 0.5]).map(|x| Complex64::new(x, 0.0));
     let process = Process::new(|k| nominal(&d, k) * &mix, 2);
-    let map = NominalMap::ContinuousSquare { decoupling: d.clone(), rho: RHO };
+    let map = HarmonicMap::continuous(d.clone(), RHO).unwrap();
     let settings = HarmonicNewtonSettings { max_harmonic: K, ..HarmonicNewtonSettings::default() };
     let mut newton = HarmonicNewtonLaw::with_map(settings, map.clone()).unwrap();
     let (newton_norms, _) = process.run(&mut newton, 21);
@@ -193,10 +193,8 @@ fn one_channel_through_the_square_maps_is_the_scalar_law() {
     let d = DMatrix::from_element(1, 1, b0);
     let process = Process::new(|k| nominal(&d, k) * Complex64::from_polar(1.7, 0.9), 1);
     let settings = HarmonicNewtonSettings { max_harmonic: K, ..HarmonicNewtonSettings::default() };
-    let mut scalar = HarmonicNewtonLaw::with_map(settings, NominalMap::Continuous).unwrap();
-    let mut square =
-        HarmonicNewtonLaw::with_map(settings, NominalMap::ContinuousSquare { decoupling: d.clone(), rho: RHO })
-            .unwrap();
+    let mut scalar = HarmonicNewtonLaw::new(settings).unwrap();
+    let mut square = HarmonicNewtonLaw::with_map(settings, HarmonicMap::continuous(d.clone(), RHO).unwrap()).unwrap();
     let (a, _) = process.run(&mut scalar, 6);
     let (b, _) = process.run(&mut square, 6);
     for (x, y) in a.iter().zip(&b) {
@@ -278,6 +276,6 @@ fn learning_rate_and_learning_gain_are_validated_by_name() {
     };
     let e = build_square_law(&spec, None, &pvtol(), RHO, None).err().unwrap();
     assert!(e.to_string().contains("nominal_map"), "{e}");
-    let table = NominalMap::tabulate_square(N, K, |k| Ok(nominal(&pvtol(), k))).unwrap();
+    let table = HarmonicMap::tabulate(N, K, |k| Ok(nominal(&pvtol(), k))).unwrap();
     assert!(build_square_law(&spec, None, &pvtol(), RHO, Some(table)).is_ok());
 }

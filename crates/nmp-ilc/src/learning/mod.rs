@@ -15,6 +15,7 @@ mod controller;
 mod executor;
 mod harmonic;
 mod laws;
+mod map;
 pub(crate) mod spec;
 mod standard;
 
@@ -25,17 +26,17 @@ pub use executor::{
     Converged, IterationMetrics, IterationRecord, LearningLoop, LoopSettings, NoObserver, Observer, RunReport, Stop,
 };
 pub use harmonic::{
-    HarmonicInverseLaw, HarmonicInverseSettings, HarmonicNewtonLaw, HarmonicNewtonSettings, NominalMap,
-    SampledLearningMap,
+    HarmonicInverseLaw, HarmonicInverseSettings, HarmonicNewtonLaw, HarmonicNewtonSettings, SampledLearningMap,
 };
 pub use laws::PaperLaw;
+pub use map::HarmonicMap;
 pub use spec::{
     InitialFeedforward, KeyKind, KeyValue, LawDescription, LawKey, LawSpec, LearningGain, NominalMapKind,
     build_square_law,
 };
 pub use standard::{
-    GradientLaw, GradientSettings, ModelFreeLaw, ModelFreeSettings, NominalPlantMap, NormOptimalLaw,
-    NormOptimalSettings, QFilteredLaw, QFilteredSettings,
+    GradientLaw, GradientSettings, ModelFreeLaw, ModelFreeSettings, NormOptimalLaw, NormOptimalSettings, QFilteredLaw,
+    QFilteredSettings,
 };
 
 use crate::error::Result;

@@ -4,93 +4,17 @@
 //! All four act on the output error e_y (not on psi) of the closed loop v -> e_y, periodic over T, per
 //! harmonic `w_m = 2 pi m / T` (signals as in [`crate::HarmonicInverseLaw`]: `X_m = DFT(x)_m / N`). The
 //! nominal G is that loop's map, the all-pass factor of the NMP zeros included: `G(s) = b0 / (s + rho) A(s)`
-//! with `A = 1 / (1 + X (sI - Qu)^-1 P)` ([`crate::linear::LinearDesign::inverse_all_pass`]), or its sampled
-//! counterpart `C_y (zI - Phi)^-1 Gamma` ([`crate::SampledMap::plant_at`]). Since `|A| = 1`,
+//! with `A = 1 / (1 + X (sI - Qu)^-1 P)` ([`crate::HarmonicMap::continuous_all_pass`]), or its sampled
+//! counterpart `C_y (zI - Phi)^-1 Gamma` ([`crate::HarmonicMap::sampled_output`]). Since `|A| = 1`,
 //! `conj(G) E = conj(b0 / (j w + rho)) conj(A) E` and `conj(A) E` is the stable inversion's psi: `norm-optimal`
 //! and `gradient` use the inversion implicitly (a damped harmonic inverse and a low-passed paper law); only
 //! `q-filtered` and `model-free` are free of it.
-
-use std::sync::Arc;
 
 use num_complex::Complex64;
 
 use super::harmonic::Spectrum;
 use super::{IterationData, LearningContext, LearningLaw, UpdateStep, basic::check_len};
 use crate::error::{Error, Result, positive};
-use crate::linear::{LinearDesign, SampledMap};
-
-/// The nominal closed-loop map G: v -> e_y (no inversion), for the laws (L1)-(L3).
-#[derive(Debug, Clone)]
-pub enum NominalPlantMap {
-    /// `G(j w) = b0 / (j w + rho) A(j w)`, A the all-pass of the design's unstable zeros
-    /// (`nominal_map = "continuous"`).
-    Continuous(Arc<LinearDesign>),
-    /// `G_h(e^{j w h}) = C_y (zI - Phi)^-1 Gamma` of the sampled nominal loop (`nominal_map = "sampled"`).
-    Sampled(Arc<SampledMap>),
-    /// `map` with the input `delay_s` \[s\] late (a rig's delay of d samples, `delay_s = d h`):
-    /// `G(j w) e^{-j w delay_s}`.
-    Delayed {
-        /// The undelayed map.
-        map: Arc<NominalPlantMap>,
-        /// The delay \[s\].
-        delay_s: f64,
-    },
-}
-
-impl NominalPlantMap {
-    /// G at the frequency `omega_rad_s` \[rad/s\].
-    ///
-    /// # Errors
-    /// [`Error::SingularMatrix`] at a zero of the all-pass' inverse or a sampled pole on the unit circle.
-    pub fn at(&self, omega_rad_s: f64) -> Result<Complex64> {
-        match self {
-            Self::Continuous(d) => {
-                let inverse = d.inverse_all_pass(Complex64::new(0.0, omega_rad_s))?;
-                Ok(d.learning_map(omega_rad_s) / inverse)
-            }
-            Self::Sampled(m) => m.plant_at(Complex64::from_polar(1.0, omega_rad_s * m.step_s())),
-            Self::Delayed { map, delay_s } => {
-                Ok(map.at(omega_rad_s)? * Complex64::from_polar(1.0, -omega_rad_s * delay_s))
-            }
-        }
-    }
-
-    /// This map with the input `delay_s` \[s\] late (0: itself).
-    pub fn delayed(self, delay_s: f64) -> Self {
-        if delay_s == 0.0 { self } else { Self::Delayed { map: Arc::new(self), delay_s } }
-    }
-
-    /// G at harmonics `0 ..= max_harmonic` of the period `period_s` \[s\].
-    ///
-    /// # Errors
-    /// As [`NominalPlantMap::at`].
-    pub fn harmonics(&self, period_s: f64, max_harmonic: usize) -> Result<Vec<Complex64>> {
-        (0..=max_harmonic).map(|m| self.at(2.0 * std::f64::consts::PI * m as f64 / period_s)).collect()
-    }
-
-    /// The first frequency \[Hz\] above 0 where `Re(G / G(0))` changes sign, scanned in steps of `1 / (64 T)`
-    /// up to `max_hz`; `None` if it keeps its sign.
-    ///
-    /// # Errors
-    /// As [`NominalPlantMap::at`].
-    pub fn first_sign_change_hz(&self, period_s: f64, max_hz: f64) -> Result<Option<f64>> {
-        let g0 = self.at(0.0)?;
-        let df = 1.0 / (64.0 * period_s);
-        let steps = (max_hz / df).floor() as usize;
-        let mut previous = (0.0, 1.0);
-        for i in 1..=steps {
-            let f = i as f64 * df;
-            let r = (self.at(2.0 * std::f64::consts::PI * f)? / g0).re;
-            if r <= 0.0 {
-                // Linear interpolation between the last positive sample and this one.
-                let (f0, r0) = previous;
-                return Ok(Some(f0 + (f - f0) * r0 / (r0 - r)));
-            }
-            previous = (f, r);
-        }
-        Ok(None)
-    }
-}
 
 /// Parameters of [`NormOptimalLaw`] (config keys `weight`, `max_harmonic`).
 #[derive(Debug, Clone, Copy, PartialEq)]

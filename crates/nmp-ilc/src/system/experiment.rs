@@ -11,8 +11,8 @@ use crate::experiment::{ReferenceSpec, SimulationSpec};
 use crate::inversion::StableInversion;
 use crate::learning::spec::{LawInputs, build_law};
 use crate::learning::{
-    HarmonicInverseLaw, HarmonicInverseSettings, InitialFeedforward, LawSpec, LearningController, LearningLaw,
-    LearningLoop, LoopSettings, NoObserver, NominalMap, NominalMapKind, NominalPlantMap, Observer, RunReport,
+    HarmonicInverseLaw, HarmonicInverseSettings, HarmonicMap, InitialFeedforward, LawSpec, LearningController,
+    LearningLaw, LearningLoop, LoopSettings, NoObserver, NominalMapKind, Observer, RunReport,
 };
 use crate::linear::VectorStableInversion;
 use crate::reference::PeriodicReference;
@@ -247,26 +247,26 @@ impl<P: SmoothPlant, M: SmoothPlant> GeneralExperiment<P, M> {
         LearningLoop::new(sim, inversion, law, map, self.loop_settings())
     }
 
-    /// The nominal learning map of `kind` at harmonics `0 ..= max_harmonic`: the continuous b0/(s + rho) or the
-    /// sampled map of the linearized nominal loop under the zero-order hold (tabulated).
+    /// The nominal learning map phi -> psi of `kind` (m x m, m = 1 included): (23) the continuous
+    /// `D / (s + rho)` (`D = [b0]` for m = 1) or the sampled map of the linearized nominal loop under the
+    /// zero-order hold, tabulated at harmonics `0 ..= max_harmonic` of the reference's period.
     ///
     /// # Errors
     /// Any invalid part.
-    pub fn nominal_map(&self, kind: NominalMapKind, max_harmonic: usize) -> Result<NominalMap> {
-        if self.channels() > 1 {
-            return self.square_nominal_map(kind, max_harmonic);
-        }
-        Ok(match kind {
-            NominalMapKind::Continuous => NominalMap::Continuous,
+    pub fn nominal_map(&self, kind: NominalMapKind, max_harmonic: usize) -> Result<HarmonicMap> {
+        match kind {
+            NominalMapKind::Continuous => {
+                let controller = self.controller()?;
+                let d = controller.design();
+                HarmonicMap::continuous(d.decoupling().clone(), d.rho())
+            }
             NominalMapKind::Sampled => {
                 let h = self.simulation.step_s;
                 let map = self.sampled_map()?;
                 let samples = samples_per_period(self.reference.period_s, h)?;
-                let values: Vec<Complex64> =
-                    (0..=max_harmonic).map(|k| map.at_harmonic(samples, k)).collect::<Result<_>>()?;
-                NominalMap::Tabulated { samples, values: Arc::from(values) }
+                HarmonicMap::tabulate(samples, max_harmonic, |k| map.at_harmonic_matrix(samples, k))
             }
-        })
+        }
     }
 
     /// The sampled (zero-order hold) learning map of the linearized nominal loop under the nominal design and
@@ -287,39 +287,20 @@ impl<P: SmoothPlant, M: SmoothPlant> GeneralExperiment<P, M> {
         )
     }
 
-    /// The m x m nominal learning map of a square plant: `(sI + rho)^-1 D` ("continuous") or the sampled map
-    /// of the linearized nominal loop under the zero-order hold, tabulated at harmonics `0 ..= max_harmonic`.
-    ///
-    /// # Errors
-    /// Any invalid part.
-    pub fn square_nominal_map(&self, kind: NominalMapKind, max_harmonic: usize) -> Result<NominalMap> {
-        Ok(match kind {
-            NominalMapKind::Continuous => {
-                let controller = self.controller()?;
-                let d = controller.design();
-                NominalMap::ContinuousSquare { decoupling: d.decoupling().clone(), rho: d.rho() }
-            }
-            NominalMapKind::Sampled => {
-                let h = self.simulation.step_s;
-                let map = self.sampled_map()?;
-                let samples = samples_per_period(self.reference.period_s, h)?;
-                NominalMap::tabulate_square(samples, max_harmonic, |k| map.at_harmonic_matrix(samples, k))?
-            }
-        })
-    }
-
     /// The nominal closed loop v -> e_y (no inversion) of the given kind, for the laws that act on e_y
     /// (`norm-optimal`, `gradient`, `q-filtered`): `b0 / (s + rho) A(s)` or the sampled
     /// `C_y (zI - Phi)^-1 Gamma` of the nominal linearization under the nominal K.
     ///
     /// # Errors
     /// Any invalid part.
-    pub fn nominal_plant(&self, kind: NominalMapKind) -> Result<NominalPlantMap> {
+    pub fn nominal_plant(&self, kind: NominalMapKind) -> Result<HarmonicMap> {
         let controller = self.controller()?;
         let design = controller.design();
         Ok(match kind {
-            NominalMapKind::Continuous => NominalPlantMap::Continuous(Arc::new(design.clone())),
-            NominalMapKind::Sampled => NominalPlantMap::Sampled(Arc::new(design.sampled_map(self.simulation.step_s)?)),
+            NominalMapKind::Continuous => HarmonicMap::continuous_all_pass(Arc::new(design.clone())),
+            NominalMapKind::Sampled => {
+                HarmonicMap::sampled_output(Arc::new(design.sampled_map(self.simulation.step_s)?))
+            }
         })
     }
 
@@ -383,7 +364,7 @@ impl<P: SmoothPlant, M: SmoothPlant> GeneralExperiment<P, M> {
     }
 
     /// As [`GeneralExperiment::build_law`], with the nominal maps of the laws delayed by `delay_samples`
-    /// control periods (a rig's input delay, [`crate::rig::delayed_map`]).
+    /// control periods (a rig's input delay: the factor `e^{-j w d h}`, [`HarmonicMap::delayed`]).
     ///
     /// # Errors
     /// As [`GeneralExperiment::build_law`].
@@ -401,14 +382,8 @@ impl<P: SmoothPlant, M: SmoothPlant> GeneralExperiment<P, M> {
         let inputs = LawInputs {
             samples,
             model_inverse: &|| self.model_inverse_feedforward(),
-            nominal_map: &|kind, k| {
-                let controller = self.controller()?;
-                let design = controller.design();
-                let context =
-                    crate::LearningContext { step_s: h, samples, b0: design.b0(), rho: design.rho(), channels: 1 };
-                crate::rig::delayed_map(self.nominal_map(kind, k)?, &context, k, delay_samples)
-            },
-            nominal_plant: &|kind| Ok(self.nominal_plant(kind)?.delayed(delay_samples as f64 * h)),
+            nominal_map: &|kind, k| self.nominal_map(kind, k)?.delayed(delay_samples as f64 * h),
+            nominal_plant: &|kind| self.nominal_plant(kind)?.delayed(delay_samples as f64 * h),
             step_s: h,
             b0: &|| Ok(self.controller()?.design().b0()),
         };
@@ -427,7 +402,7 @@ impl<P: SmoothPlant, M: SmoothPlant> GeneralExperiment<P, M> {
             return Err(Error::InvalidParameter {
                 name: "delay_samples",
                 value: delay_samples as f64,
-                requirement: "must be 0 for a plant with several inputs (the delayed nominal maps are single-input)",
+                requirement: "must be 0 for a plant with several inputs (its laws are built without a delay)",
             });
         }
         if matches!(spec, LawSpec::ModelInverse) {
@@ -442,7 +417,7 @@ impl<P: SmoothPlant, M: SmoothPlant> GeneralExperiment<P, M> {
             _ => (0, NominalMapKind::Continuous),
         };
         let sampled = if kind == NominalMapKind::Sampled {
-            Some(self.square_nominal_map(NominalMapKind::Sampled, max_harmonic)?)
+            Some(self.nominal_map(NominalMapKind::Sampled, max_harmonic)?)
         } else {
             None
         };

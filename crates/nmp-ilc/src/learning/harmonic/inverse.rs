@@ -1,8 +1,8 @@
 //! `harmonic-inverse`: v^(k+1) = v^k + gamma H^-1 Psi per harmonic, H the nominal learning map.
 
-use super::{Band, NominalMap, check_band, gamma_checked, mat_vec, max_harmonic_checked};
+use super::{Band, check_band, gamma_checked, mat_vec, max_harmonic_checked};
 use crate::error::Result;
-use crate::learning::{IterationData, LearningContext, LearningLaw};
+use crate::learning::{HarmonicMap, IterationData, LearningContext, LearningLaw};
 
 /// Parameters of [`HarmonicInverseLaw`] (config keys `gamma`, `max_harmonic`).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -25,7 +25,8 @@ impl Default for HarmonicInverseSettings {
 /// Convergence: the linearized mismatch Phi_m = V_m - V_{d,m} (19b) obeys
 /// `Phi^{k+1}_m = (1 - gamma H_true(j w_m) / H(j w_m)) Phi^k_m`, so harmonic m contracts iff
 /// `|1 - gamma r_m| < 1`, `r_m = H_true / H`, i.e. `Re(r_m) > gamma |r_m|^2 / 2`. On the linearized nominal
-/// loop `r_m = 1` and gamma = 1 is dead-beat (one iteration) with [`NominalMap::Sampled`]; with the
+/// loop `r_m = 1` and gamma = 1 is dead-beat (one iteration) with the sampled map
+/// ([`HarmonicMap::sampled_learning`], [`HarmonicMap::tabulate`]); with the
 /// continuous (23) the hold's half-sample delay leaves `|1 - r_m| ~ w_m h / 2` (0.16 at m = 100, T = 2 s,
 /// h = 1 ms). Unlike (24), the rate does not degrade with frequency, but it has no margin against a model
 /// error that rotates the true map by more than 60 degrees or doubles it (gamma = 1): then the nominal
@@ -33,7 +34,7 @@ impl Default for HarmonicInverseSettings {
 ///
 /// Square plants (m inputs = m tracked outputs, [`LearningContext::channels`]): the signals are
 /// de-interleaved per channel and transformed, `Psi_m`, `V_m` are m-vectors and `H(j w_m)` is m x m
-/// ([`NominalMap::ContinuousSquare`] `D / (j w + rho)`, or [`NominalMap::TabulatedSquare`]):
+/// ([`HarmonicMap::continuous`] `D / (j w + rho)`, or [`HarmonicMap::tabulate`]):
 /// `V^{k+1}_m = V^k_m - gamma H_m^-1 Psi^k_m`, `Phi^{k+1}_m = (I - gamma H_m^-1 H_true,m) Phi^k_m`, which
 /// contracts iff every eigenvalue lambda of `H_m^-1 H_true,m` has `|1 - gamma lambda| < 1`. A singular
 /// `H_m` is refused at `initialize`.
@@ -43,12 +44,13 @@ impl Default for HarmonicInverseSettings {
 #[derive(Debug, Clone)]
 pub struct HarmonicInverseLaw {
     settings: HarmonicInverseSettings,
-    map: NominalMap,
+    map: Option<HarmonicMap>,
     band: Option<Band>,
 }
 
 impl HarmonicInverseLaw {
-    /// The law on the continuous nominal map (23).
+    /// The law on the continuous nominal map (23) `b0 / (j w + rho)` of the loop it runs in
+    /// ([`LearningContext`]'s b0, rho).
     ///
     /// # Errors
     /// [`Error::InvalidParameter`](crate::Error::InvalidParameter) (`gamma`, `max_harmonic`) for a bad parameter.
@@ -63,14 +65,18 @@ impl HarmonicInverseLaw {
     /// # Ok::<(), nmp_ilc::Error>(())
     /// ```
     pub fn new(settings: HarmonicInverseSettings) -> Result<Self> {
-        Self::with_map(settings, NominalMap::Continuous)
+        Self::checked(settings, None)
     }
 
     /// The law on a given nominal map.
     ///
     /// # Errors
     /// As [`HarmonicInverseLaw::new`].
-    pub fn with_map(settings: HarmonicInverseSettings, map: NominalMap) -> Result<Self> {
+    pub fn with_map(settings: HarmonicInverseSettings, map: HarmonicMap) -> Result<Self> {
+        Self::checked(settings, Some(map))
+    }
+
+    fn checked(settings: HarmonicInverseSettings, map: Option<HarmonicMap>) -> Result<Self> {
         gamma_checked(settings.gamma)?;
         max_harmonic_checked(settings.max_harmonic)?;
         Ok(Self { settings, map, band: None })
@@ -81,15 +87,16 @@ impl HarmonicInverseLaw {
         &self.settings
     }
 
-    /// The nominal map.
-    pub fn map(&self) -> &NominalMap {
-        &self.map
+    /// The nominal map given to [`HarmonicInverseLaw::with_map`]; `None` for [`HarmonicInverseLaw::new`]'s
+    /// (23) `b0 / (j w + rho)` of the loop it runs in.
+    pub fn map(&self) -> Option<&HarmonicMap> {
+        self.map.as_ref()
     }
 
     fn band(&mut self, context: &LearningContext) -> Result<&mut Band> {
         let band = match self.band.take() {
             Some(b) if b.fits(context) => b,
-            _ => Band::new(context, self.settings.max_harmonic, &self.map)?,
+            _ => Band::new(context, self.settings.max_harmonic, self.map.as_ref())?,
         };
         Ok(self.band.insert(band))
     }

@@ -12,11 +12,11 @@
 use std::fmt;
 use std::sync::Arc;
 
-use nalgebra::{DMatrix, Matrix3, Vector2};
+use nalgebra::{Matrix3, Vector2};
 use num_complex::Complex64;
 use rustfft::{Fft, FftPlanner};
 
-use super::{IterationData, LearningContext, basic::check_len};
+use super::{HarmonicMap, IterationData, LearningContext, basic::check_len};
 use crate::design::StateFeedback;
 use crate::error::{Error, Result, positive};
 use crate::inversion::PeriodicStableInversion;
@@ -90,177 +90,6 @@ impl SampledLearningMap {
         self.inversion.invert(&cos, self.step_s, &mut eta, &mut psi_c)?;
         self.inversion.invert(&sin, self.step_s, &mut eta, &mut psi_s)?;
         Ok(Complex64::new(psi_c[0], psi_s[0]) * plant)
-    }
-}
-
-/// The nominal learning map a harmonic law inverts.
-#[derive(Debug, Clone, PartialEq, Default)]
-pub enum NominalMap {
-    /// `H(j w_k) = b0 / (j w_k + rho)` (23), from the loop's [`LearningContext`] (config
-    /// `nominal_map = "continuous"`).
-    #[default]
-    Continuous,
-    /// The exact sampled map of the linearized nominal loop ([`SampledLearningMap`]; config
-    /// `nominal_map = "sampled"`): dead-beat on the linearized sampled loop.
-    Sampled(SampledLearningMap),
-    /// The map tabulated at harmonics `0, 1, ..` of a period of `samples` samples (e.g. the sampled map of a
-    /// general plant's linearized nominal loop, [`crate::linear::SampledMap`]); it must cover the law's
-    /// `max_harmonic`.
-    Tabulated {
-        /// Samples per period N the table was computed for.
-        samples: usize,
-        /// `H` at harmonics `0 ..= values.len() - 1`.
-        values: std::sync::Arc<[Complex64]>,
-    },
-    /// The continuous map of a square plant with m inputs, `H(j w_k) = D / (j w_k + rho)` (m x m), D the
-    /// decoupling matrix (config `nominal_map = "continuous"` for m >= 1; m = 1 with `D = [b0]` and the
-    /// loop's rho is [`NominalMap::Continuous`]).
-    ContinuousSquare {
-        /// D (m x m).
-        decoupling: DMatrix<f64>,
-        /// rho \[1/s\].
-        rho: f64,
-    },
-    /// An m x m map tabulated at harmonics `0, 1, ..` of a period of `samples` samples (e.g.
-    /// [`crate::linear::SampledMap::at_harmonic_matrix`]; config `nominal_map = "sampled"` for m >= 1).
-    TabulatedSquare {
-        /// Samples per period N the table was computed for.
-        samples: usize,
-        /// `H` (m x m) at harmonics `0 ..= values.len() - 1`.
-        values: std::sync::Arc<[DMatrix<Complex64>]>,
-    },
-}
-
-impl NominalMap {
-    /// The tabulated m x m map of a square plant from a function of the harmonic (e.g.
-    /// `|k| sampled_map.at_harmonic_matrix(samples, k)`), at harmonics `0 ..= max_harmonic`.
-    ///
-    /// # Errors
-    /// The function's errors; [`Error::DimensionMismatch`] if the matrices are not all m x m alike.
-    pub fn tabulate_square(
-        samples: usize,
-        max_harmonic: usize,
-        mut at: impl FnMut(usize) -> Result<DMatrix<Complex64>>,
-    ) -> Result<Self> {
-        let values: Vec<DMatrix<Complex64>> = (0..=max_harmonic).map(&mut at).collect::<Result<_>>()?;
-        let m = values[0].nrows();
-        for v in &values {
-            if v.nrows() != m || v.ncols() != m {
-                return Err(Error::DimensionMismatch {
-                    what: "tabulated nominal map",
-                    rows: v.nrows(),
-                    cols: v.ncols(),
-                    expected_rows: m,
-                    expected_cols: m,
-                });
-            }
-        }
-        Ok(Self::TabulatedSquare { samples, values: values.into() })
-    }
-
-    /// m of a square map (`Some(1)` for the single-input variants).
-    pub fn channels(&self) -> usize {
-        match self {
-            Self::Continuous | Self::Sampled(_) | Self::Tabulated { .. } => 1,
-            Self::ContinuousSquare { decoupling, .. } => decoupling.nrows(),
-            Self::TabulatedSquare { values, .. } => values.first().map_or(0, |v| v.nrows()),
-        }
-    }
-
-    /// `H` (m x m, m = [`LearningContext::channels`]) at harmonics `0 ..= max_harmonic` of the loop's period;
-    /// the single-input variants give 1 x 1 matrices (the numbers of [`NominalMap::harmonics`]).
-    ///
-    /// # Errors
-    /// As [`NominalMap::harmonics`]; [`Error::InvalidParameter`] (`nominal_map`) if the map's m is not the
-    /// loop's (in particular [`NominalMap::Continuous`] for m > 1: give D, [`NominalMap::ContinuousSquare`]).
-    pub fn harmonic_matrices(&self, context: &LearningContext, max_harmonic: usize) -> Result<Vec<DMatrix<Complex64>>> {
-        let m = self.channels();
-        if m != context.channels {
-            return Err(Error::InvalidParameter {
-                name: "nominal_map",
-                value: context.channels as f64,
-                requirement: "must have the loop's channels m (for m > 1 a square map: NominalMap::ContinuousSquare \
-                              from D, or NominalMap::TabulatedSquare)",
-            });
-        }
-        match self {
-            Self::Continuous | Self::Sampled(_) | Self::Tabulated { .. } => {
-                Ok(self.harmonics(context, max_harmonic)?.into_iter().map(|h| DMatrix::from_element(1, 1, h)).collect())
-            }
-            Self::ContinuousSquare { decoupling, rho } => {
-                let period = context.period_s();
-                Ok((0..=max_harmonic)
-                    .map(|k| {
-                        let w = 2.0 * std::f64::consts::PI * k as f64 / period;
-                        let den = Complex64::new(*rho, w);
-                        decoupling.map(|d| Complex64::new(d, 0.0) / den)
-                    })
-                    .collect())
-            }
-            Self::TabulatedSquare { samples, values } => {
-                if *samples != context.samples || values.len() <= max_harmonic {
-                    return Err(Error::InvalidParameter {
-                        name: "max_harmonic",
-                        value: max_harmonic as f64,
-                        requirement: "must be covered by the tabulated nominal map (same samples per period)",
-                    });
-                }
-                Ok(values[..=max_harmonic].to_vec())
-            }
-        }
-    }
-
-    /// `H` at harmonics `0 ..= max_harmonic` of the loop's period (single-input maps; a square map with
-    /// m = 1 gives its one entry).
-    ///
-    /// # Errors
-    /// [`Error::InvalidParameter`] (`step_s`) if a sampled map was built for another step;
-    /// [`Error::InvalidParameter`] (`nominal_map`) for a square map with m > 1 (use
-    /// [`NominalMap::harmonic_matrices`]).
-    pub fn harmonics(&self, context: &LearningContext, max_harmonic: usize) -> Result<Vec<Complex64>> {
-        let period = context.period_s();
-        match self {
-            Self::ContinuousSquare { .. } | Self::TabulatedSquare { .. } => {
-                if self.channels() != 1 {
-                    return Err(Error::InvalidParameter {
-                        name: "nominal_map",
-                        value: self.channels() as f64,
-                        requirement: "is a square map with m > 1: use harmonic_matrices",
-                    });
-                }
-                Ok(self
-                    .harmonic_matrices(&LearningContext { channels: 1, ..*context }, max_harmonic)?
-                    .into_iter()
-                    .map(|h| h[(0, 0)])
-                    .collect())
-            }
-            Self::Continuous => Ok((0..=max_harmonic)
-                .map(|k| {
-                    let w = 2.0 * std::f64::consts::PI * k as f64 / period;
-                    Complex64::new(context.b0, 0.0) / Complex64::new(context.rho, w)
-                })
-                .collect()),
-            Self::Sampled(map) => {
-                if (map.step_s - context.step_s).abs() > 1e-12 * context.step_s {
-                    return Err(Error::InvalidParameter {
-                        name: "step_s",
-                        value: context.step_s,
-                        requirement: "must equal the step the sampled learning map was built for",
-                    });
-                }
-                (0..=max_harmonic).map(|k| map.at_harmonic(context.samples, k)).collect()
-            }
-            Self::Tabulated { samples, values } => {
-                if *samples != context.samples || values.len() <= max_harmonic {
-                    return Err(Error::InvalidParameter {
-                        name: "max_harmonic",
-                        value: max_harmonic as f64,
-                        requirement: "must be covered by the tabulated nominal map (same samples per period)",
-                    });
-                }
-                Ok(values[..=max_harmonic].to_vec())
-            }
-        }
     }
 }
 
@@ -377,7 +206,8 @@ pub(super) struct Band {
 }
 
 impl Band {
-    fn new(context: &LearningContext, max_harmonic: usize, map: &NominalMap) -> Result<Self> {
+    /// The band for `map`, or for (23) `b0 / (j w + rho)` of the loop's context without one.
+    fn new(context: &LearningContext, max_harmonic: usize, map: Option<&HarmonicMap>) -> Result<Self> {
         let n = context.samples;
         if 2 * max_harmonic >= n {
             return Err(Error::InvalidParameter {
@@ -387,7 +217,23 @@ impl Band {
             });
         }
         let m = context.channels;
-        let matrices = map.harmonic_matrices(context, max_harmonic)?;
+        let of_loop;
+        let map = match map {
+            Some(map) => map,
+            None => {
+                of_loop = HarmonicMap::continuous_scalar(context.b0, context.rho)?;
+                &of_loop
+            }
+        };
+        if map.channels() != m {
+            return Err(Error::InvalidParameter {
+                name: "nominal_map",
+                value: m as f64,
+                requirement: "must have the loop's channels m (for m > 1 an m x m map: HarmonicMap::continuous \
+                              from D, or HarmonicMap::tabulate)",
+            });
+        }
+        let matrices = map.harmonics(n, context.step_s, max_harmonic)?;
         let mut nominal = Vec::with_capacity(matrices.len() * m * m);
         let mut nominal_inverse = Vec::with_capacity(matrices.len() * m * m);
         for h in &matrices {

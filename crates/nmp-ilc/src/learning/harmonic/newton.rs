@@ -3,9 +3,9 @@
 
 use num_complex::Complex64;
 
-use super::{Band, NominalMap, check_band, gamma_checked, mat_vec, max_harmonic_checked, solve, vec_norm};
+use super::{Band, check_band, gamma_checked, mat_vec, max_harmonic_checked, solve, vec_norm};
 use crate::error::{Error, Result, positive};
-use crate::learning::{IterationData, LearningContext, LearningLaw};
+use crate::learning::{HarmonicMap, IterationData, LearningContext, LearningLaw};
 
 /// Parameters of [`HarmonicNewtonLaw`] (config keys `gamma`, `max_harmonic`, `regularization`,
 /// `forgetting`, `max_step_ratio`, `backtracking`).
@@ -289,12 +289,12 @@ fn band_norm(bins: &[Complex64], m: usize) -> f64 {
 #[derive(Debug, Clone)]
 pub struct HarmonicNewtonLaw {
     settings: HarmonicNewtonSettings,
-    map: NominalMap,
+    map: Option<HarmonicMap>,
     estimator: Option<Estimator>,
 }
 
 impl HarmonicNewtonLaw {
-    /// The law with the continuous nominal map (23) as prior.
+    /// The law with the continuous nominal map (23) `b0 / (j w + rho)` of the loop it runs in as prior.
     ///
     /// # Errors
     /// [`Error::InvalidParameter`] naming the key (`gamma`, `max_harmonic`, `regularization`, `forgetting`,
@@ -310,14 +310,18 @@ impl HarmonicNewtonLaw {
     /// # Ok::<(), nmp_ilc::Error>(())
     /// ```
     pub fn new(settings: HarmonicNewtonSettings) -> Result<Self> {
-        Self::with_map(settings, NominalMap::Continuous)
+        Self::checked(settings, None)
     }
 
     /// The law with a given nominal map as prior.
     ///
     /// # Errors
     /// As [`HarmonicNewtonLaw::new`].
-    pub fn with_map(settings: HarmonicNewtonSettings, map: NominalMap) -> Result<Self> {
+    pub fn with_map(settings: HarmonicNewtonSettings, map: HarmonicMap) -> Result<Self> {
+        Self::checked(settings, Some(map))
+    }
+
+    fn checked(settings: HarmonicNewtonSettings, map: Option<HarmonicMap>) -> Result<Self> {
         gamma_checked(settings.gamma)?;
         max_harmonic_checked(settings.max_harmonic)?;
         positive("regularization", settings.regularization)?;
@@ -365,7 +369,7 @@ impl HarmonicNewtonLaw {
     fn estimator(&mut self, context: &LearningContext) -> Result<&mut Estimator> {
         let estimator = match self.estimator.take() {
             Some(e) if e.band.fits(context) => e,
-            _ => Estimator::new(Band::new(context, self.settings.max_harmonic, &self.map)?, context.samples),
+            _ => Estimator::new(Band::new(context, self.settings.max_harmonic, self.map.as_ref())?, context.samples),
         };
         Ok(self.estimator.insert(estimator))
     }

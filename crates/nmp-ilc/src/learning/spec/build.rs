@@ -1,8 +1,8 @@
 //! Building a law from its spec for an experiment's plant (one builder for every experiment type).
 
 use crate::error::{Error, Result, positive};
-use crate::learning::{GradientLaw, ModelFreeLaw, NominalPlantMap, NormOptimalLaw};
-use crate::learning::{HarmonicInverseLaw, HarmonicNewtonLaw, LearningLaw, ModelInverseLaw, NoLearning, NominalMap};
+use crate::learning::{GradientLaw, HarmonicMap, ModelFreeLaw, NormOptimalLaw};
+use crate::learning::{HarmonicInverseLaw, HarmonicNewtonLaw, LearningLaw, ModelInverseLaw, NoLearning};
 use crate::learning::{NaiveLaw, PaperLaw, WithInitialFeedforward};
 use crate::learning::{QFilteredLaw, QFilteredSettings};
 use nalgebra::DMatrix;
@@ -15,10 +15,10 @@ pub(crate) struct LawInputs<'a> {
     pub samples: usize,
     /// v_d of the nominal model (computed only when the law or the start needs it).
     pub model_inverse: &'a dyn Fn() -> Result<Vec<f64>>,
-    /// The nominal map of a kind, covering harmonics `0 ..= max_harmonic`.
-    pub nominal_map: &'a dyn Fn(NominalMapKind, usize) -> Result<NominalMap>,
+    /// The nominal learning map phi -> psi of a kind, covering harmonics `0 ..= max_harmonic`.
+    pub nominal_map: &'a dyn Fn(NominalMapKind, usize) -> Result<HarmonicMap>,
     /// The nominal closed loop v -> e_y (no inversion) of a kind.
-    pub nominal_plant: &'a dyn Fn(NominalMapKind) -> Result<NominalPlantMap>,
+    pub nominal_plant: &'a dyn Fn(NominalMapKind) -> Result<HarmonicMap>,
     /// Sample period h \[s\].
     pub step_s: f64,
     /// b0 of the nominal map b0 / (s + rho) (for `learning_rate`: k_l = kappa / b0).
@@ -41,7 +41,7 @@ pub(crate) fn build_law(
             requirement: "must be below N/2, the Nyquist harmonic of the samples per period T/h",
         });
     }
-    let period = inputs.samples as f64 * inputs.step_s;
+    let (n, h) = (inputs.samples, inputs.step_s);
     let needs_inverse = matches!(spec, LawSpec::ModelInverse) || initial == InitialFeedforward::ModelInverse;
     let inverse = if needs_inverse { Some((inputs.model_inverse)()?) } else { None };
     let law: Box<dyn LearningLaw + Send> = match *spec {
@@ -62,15 +62,15 @@ pub(crate) fn build_law(
             Box::new(HarmonicNewtonLaw::with_map(settings, (inputs.nominal_map)(nominal_map, settings.max_harmonic)?)?)
         }
         LawSpec::NormOptimal { settings, nominal_map } => {
-            let g = (inputs.nominal_plant)(nominal_map)?.harmonics(period, settings.max_harmonic)?;
+            let g = (inputs.nominal_plant)(nominal_map)?.scalar_harmonics(n, h, settings.max_harmonic)?;
             Box::new(NormOptimalLaw::new(settings, g)?)
         }
         LawSpec::Gradient { settings, nominal_map } => {
-            let g = (inputs.nominal_plant)(nominal_map)?.harmonics(period, settings.max_harmonic)?;
+            let g = (inputs.nominal_plant)(nominal_map)?.scalar_harmonics(n, h, settings.max_harmonic)?;
             Box::new(GradientLaw::new(settings, g)?)
         }
         LawSpec::QFiltered { settings, nominal_map } => {
-            let (gamma, cutoff_hz) = q_filter_defaults(&settings, nominal_map, inputs, period)?;
+            let (gamma, cutoff_hz) = q_filter_defaults(&settings, nominal_map, inputs, n as f64 * h)?;
             Box::new(QFilteredLaw::new(gamma, settings.order, cutoff_hz)?)
         }
         LawSpec::ModelFree { settings } => Box::new(ModelFreeLaw::new(settings)?),
@@ -87,9 +87,9 @@ pub(crate) fn build_law(
 /// - `none`; `paper` and `naive` with `learning_rate` kappa: `G = kappa D^-1` ([`PaperLaw::square`]); with
 ///   `learning_gain` k_l only for m = 1 (`G = k_l`);
 /// - `harmonic-inverse`, `harmonic-newton` on `nominal_map = "continuous"`
-///   ([`NominalMap::ContinuousSquare`] from D and rho) or `"sampled"`: `sampled` must then be the m x m
-///   table ([`NominalMap::TabulatedSquare`], e.g. [`NominalMap::tabulate_square`] of
-///   [`crate::linear::SampledMap::at_harmonic_matrix`]) covering `max_harmonic`.
+///   ([`HarmonicMap::continuous`] from D and rho) or `"sampled"`: `sampled` must then be the m x m map
+///   (e.g. [`HarmonicMap::tabulate`] of [`crate::linear::SampledMap::at_harmonic_matrix`]) covering
+///   `max_harmonic`.
 ///
 /// `initial` is v^0 (N m values, sample-major), `None` for v^0 = 0. `model-inverse` needs the model's v_d
 /// ([`ModelInverseLaw::new`]); the other laws need single-input maps: for m > 1 they are refused, for m = 1
@@ -115,7 +115,7 @@ pub fn build_square_law(
     initial: Option<Vec<f64>>,
     decoupling: &DMatrix<f64>,
     rho: f64,
-    sampled: Option<NominalMap>,
+    sampled: Option<HarmonicMap>,
 ) -> Result<Box<dyn LearningLaw + Send>> {
     spec.validate()?;
     positive("rho", rho)?;
@@ -132,15 +132,15 @@ pub fn build_square_law(
             }),
         }
     };
-    let map = |kind: NominalMapKind| -> Result<NominalMap> {
+    let map = |kind: NominalMapKind| -> Result<HarmonicMap> {
         match kind {
-            NominalMapKind::Continuous => Ok(NominalMap::ContinuousSquare { decoupling: decoupling.clone(), rho }),
+            NominalMapKind::Continuous => HarmonicMap::continuous(decoupling.clone(), rho),
             NominalMapKind::Sampled => match &sampled {
                 Some(map) if map.channels() == m => Ok(map.clone()),
                 _ => Err(Error::InvalidParameter {
                     name: "nominal_map",
                     value: m as f64,
-                    requirement: "\"sampled\" needs the table of the m x m sampled map (NominalMap::TabulatedSquare)",
+                    requirement: "\"sampled\" needs the m x m sampled map (HarmonicMap::tabulate)",
                 }),
             },
         }
@@ -190,7 +190,7 @@ pub(crate) fn q_filter_defaults(
         return Ok((g, f));
     }
     let map = (inputs.nominal_plant)(kind)?;
-    let g0 = map.at(0.0)?;
+    let g0 = map.scalar_at(0.0)?;
     let gamma = match settings.gamma {
         Some(g) => g,
         None => {
