@@ -5,6 +5,7 @@ use std::sync::Arc;
 use nalgebra::DMatrix;
 use num_complex::Complex64;
 
+use super::LearningContext;
 use super::harmonic::SampledLearningMap;
 use crate::error::{Error, Result, positive};
 use crate::linear::{LinearDesign, SampledMap};
@@ -43,10 +44,11 @@ enum Source {
 ///
 /// # Example
 /// ```
-/// use nmp_ilc::HarmonicMap;
+/// use nmp_ilc::{HarmonicMap, LearningContext};
 /// use num_complex::Complex64;
 /// // (23) with b0 = 0.5, rho = 4 [1/s], at harmonic 1 of a period of 100 samples of 10 ms (w = 2 pi rad/s).
-/// let map = HarmonicMap::continuous_scalar(0.5, 4.0)?;
+/// let context = LearningContext { step_s: 0.01, samples: 100, b0: 0.5, rho: 4.0, channels: 1 };
+/// let map = HarmonicMap::of_loop(&context)?;
 /// let h = map.scalar_at_harmonic(100, 0.01, 1)?;
 /// let w = 2.0 * std::f64::consts::PI;
 /// let want = Complex64::new(0.5, 0.0) / Complex64::new(4.0, w);
@@ -93,12 +95,13 @@ impl HarmonicMap {
         Ok(Self::from_source(Source::Continuous { decoupling, rho }))
     }
 
-    /// (23) `H(j w) = b0 / (j w + rho)`, the 1 x 1 [`HarmonicMap::continuous`] with `D = [b0]`.
+    /// (23) `H(j w) = b0 / (j w + rho)` of the loop, with the context's b0 and rho \[1/s\]: the 1 x 1
+    /// [`HarmonicMap::continuous`] with `D = [b0]` (the map of [`crate::HarmonicInverseLaw::new`]).
     ///
     /// # Errors
     /// As [`HarmonicMap::continuous`].
-    pub fn continuous_scalar(b0: f64, rho: f64) -> Result<Self> {
-        Self::continuous(DMatrix::from_element(1, 1, b0), rho)
+    pub fn of_loop(context: &LearningContext) -> Result<Self> {
+        Self::continuous(DMatrix::from_element(1, 1, context.b0), context.rho)
     }
 
     /// `G(j w) = A(j w) D / (j w + rho)` (m x m), the continuous closed loop v -> e_y of `design` with the
@@ -415,7 +418,8 @@ mod tests {
     #[test]
     fn the_one_channel_map_is_the_scalar_formula_23() {
         let (b0, rho) = (0.5, 4.0);
-        let map = HarmonicMap::continuous_scalar(b0, rho).unwrap();
+        let context = LearningContext { step_s: H, samples: N, b0, rho, channels: 1 };
+        let map = HarmonicMap::of_loop(&context).unwrap();
         assert_eq!(map.channels(), 1);
         let matrices = map.harmonics(N, H, 10).unwrap();
         for (k, (h, m)) in map.scalar_harmonics(N, H, 10).unwrap().iter().zip(&matrices).enumerate() {
@@ -471,12 +475,12 @@ mod tests {
         assert!(matches!(e, Error::DimensionMismatch { rows: 2, cols: 3, .. }), "{e}");
         let e = HarmonicMap::continuous(DMatrix::from_row_slice(2, 2, &[1.0, 0.0, f64::NAN, 1.0]), 1.0).unwrap_err();
         assert!(matches!(e, Error::NonFiniteEntry { row: 1, col: 0, .. }), "{e}");
-        let e = HarmonicMap::continuous_scalar(1.0, 0.0).unwrap_err();
+        let e = HarmonicMap::continuous(DMatrix::from_element(1, 1, 1.0), 0.0).unwrap_err();
         assert!(matches!(e, Error::InvalidParameter { name: "rho", value: 0.0, .. }), "{e}");
         assert!(matches!(HarmonicMap::tabulated(N, Vec::new()), Err(Error::DimensionMismatch { .. })));
         let mixed = vec![DMatrix::zeros(2, 2), DMatrix::zeros(1, 1)];
         assert!(matches!(HarmonicMap::tabulated(N, mixed), Err(Error::DimensionMismatch { rows: 1, .. })));
-        let map = HarmonicMap::continuous_scalar(1.0, 1.0).unwrap();
+        let map = HarmonicMap::continuous(DMatrix::from_element(1, 1, 1.0), 1.0).unwrap();
         assert!(matches!(map.at_harmonic(N, 0.0, 1), Err(Error::InvalidParameter { name: "step_s", .. })));
         assert!(matches!(map.at_harmonic(1, H, 0), Err(Error::InvalidHarmonic { samples: 1, .. })));
     }

@@ -221,7 +221,7 @@ impl Band {
         let map = match map {
             Some(map) => map,
             None => {
-                of_loop = HarmonicMap::continuous_scalar(context.b0, context.rho)?;
+                of_loop = HarmonicMap::of_loop(context)?;
                 &of_loop
             }
         };

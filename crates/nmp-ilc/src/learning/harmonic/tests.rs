@@ -96,7 +96,7 @@ fn newton_estimates_a_scaled_map_from_one_pair() {
     let target: Vec<f64> = (0..N).map(|i| harmonic(1, 0.2)[i] + 0.5 * harmonic(3, 1.0)[i] - 0.3).collect();
     let mut target_bins = vec![Complex64::default(); 9];
     spectrum.analyze(&target, &mut target_bins);
-    let nominal = HarmonicMap::continuous_scalar(CTX.b0, CTX.rho).unwrap().scalar_harmonics(N, CTX.step_s, 8).unwrap();
+    let nominal = HarmonicMap::of_loop(&CTX).unwrap().scalar_harmonics(N, CTX.step_s, 8).unwrap();
     // psi = ratio H (v - v_target), per harmonic.
     let psi_of = |v: &[f64], spectrum: &mut Spectrum| {
         let mut bins = vec![Complex64::default(); 9];
