@@ -481,8 +481,8 @@ fn an_external_two_input_plant_reproduces_the_simulated_run() {
     assert!(xe[2] < 0.1 * xe[0], "{xe:?}");
 }
 
-/// A rig delay on a plant with two inputs: refused with exit 2 naming delay_samples (the delayed nominal maps
-/// are single-input), not a panic.
+/// A rig delay on a plant with two inputs: refused with exit 2 naming delay_samples (a square plant's laws are
+/// built without a delay), not a panic.
 #[test]
 fn a_rig_delay_on_a_two_input_plant_is_refused() {
     let tmp = tempfile::tempdir().unwrap();
