@@ -6,7 +6,7 @@
 //!
 //! Square plants (m inputs, m tracked outputs, [`LearningContext::channels`]): the signals hold m values
 //! per sample, sample-major, and the nominal learning map is `H(s) = (sI + rho)^-1 D` (m x m, D the
-//! decoupling matrix). `paper` and `naive` (`G = kappa D^-1` per sample, [`PaperLaw::square`]),
+//! decoupling matrix; [`HarmonicMap`], the one map type of every model-based law, m = 1 included). `paper` and `naive` (`G = kappa D^-1` per sample, [`PaperLaw::square`]),
 //! `harmonic-inverse` and `harmonic-newton` (m x m per harmonic) handle any m; the other laws refuse
 //! m > 1 at `initialize` ([`crate::Error::SingleChannelLaw`]). [`build_square_law`] builds a law for m, D.
 
