@@ -273,10 +273,10 @@ fn sampled_square_map_is_d_over_jw_plus_rho_at_low_harmonics() {
             }
         }
         let max_harmonic = 10;
-        let map = g.square_nominal_map(nmp_ilc::NominalMapKind::Sampled, max_harmonic).unwrap();
-        let (samples, values) = match &map {
-            nmp_ilc::NominalMap::TabulatedSquare { samples, values } => (*samples, values.clone()),
-            other => panic!("{preset}: not a TabulatedSquare map: {other:?}"),
+        let map = g.nominal_map(nmp_ilc::NominalMapKind::Sampled, max_harmonic).unwrap();
+        let (samples, values) = match map.table() {
+            Some((samples, values)) => (samples, values.to_vec()),
+            None => panic!("{preset}: not a tabulated map: {map:?}"),
         };
         let h = g.simulation.step_s;
         let period = g.reference.period_s;
@@ -481,8 +481,8 @@ fn an_external_two_input_plant_reproduces_the_simulated_run() {
     assert!(xe[2] < 0.1 * xe[0], "{xe:?}");
 }
 
-/// A rig delay on a plant with two inputs: refused with exit 2 naming delay_samples (the delayed nominal maps
-/// are single-input), not a panic.
+/// A rig delay on a plant with two inputs: refused with exit 2 naming delay_samples (a square plant's laws are
+/// built without a delay), not a panic.
 #[test]
 fn a_rig_delay_on_a_two_input_plant_is_refused() {
     let tmp = tempfile::tempdir().unwrap();

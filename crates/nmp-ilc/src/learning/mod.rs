@@ -6,7 +6,7 @@
 //!
 //! Square plants (m inputs, m tracked outputs, [`LearningContext::channels`]): the signals hold m values
 //! per sample, sample-major, and the nominal learning map is `H(s) = (sI + rho)^-1 D` (m x m, D the
-//! decoupling matrix). `paper` and `naive` (`G = kappa D^-1` per sample, [`PaperLaw::square`]),
+//! decoupling matrix; [`HarmonicMap`], the one map type of every model-based law, m = 1 included). `paper` and `naive` (`G = kappa D^-1` per sample, [`PaperLaw::square`]),
 //! `harmonic-inverse` and `harmonic-newton` (m x m per harmonic) handle any m; the other laws refuse
 //! m > 1 at `initialize` ([`crate::Error::SingleChannelLaw`]). [`build_square_law`] builds a law for m, D.
 
@@ -15,6 +15,7 @@ mod controller;
 mod executor;
 mod harmonic;
 mod laws;
+mod map;
 pub(crate) mod spec;
 mod standard;
 
@@ -25,17 +26,17 @@ pub use executor::{
     Converged, IterationMetrics, IterationRecord, LearningLoop, LoopSettings, NoObserver, Observer, RunReport, Stop,
 };
 pub use harmonic::{
-    HarmonicInverseLaw, HarmonicInverseSettings, HarmonicNewtonLaw, HarmonicNewtonSettings, NominalMap,
-    SampledLearningMap,
+    HarmonicInverseLaw, HarmonicInverseSettings, HarmonicNewtonLaw, HarmonicNewtonSettings, SampledLearningMap,
 };
 pub use laws::PaperLaw;
+pub use map::HarmonicMap;
 pub use spec::{
     InitialFeedforward, KeyKind, KeyValue, LawDescription, LawKey, LawSpec, LearningGain, NominalMapKind,
     build_square_law,
 };
 pub use standard::{
-    GradientLaw, GradientSettings, ModelFreeLaw, ModelFreeSettings, NominalPlantMap, NormOptimalLaw,
-    NormOptimalSettings, QFilteredLaw, QFilteredSettings,
+    GradientLaw, GradientSettings, ModelFreeLaw, ModelFreeSettings, NormOptimalLaw, NormOptimalSettings, QFilteredLaw,
+    QFilteredSettings,
 };
 
 use crate::error::Result;
