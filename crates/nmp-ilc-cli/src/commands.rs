@@ -137,6 +137,10 @@ pub struct ConfigArgs {
     /// The preset to print.
     #[arg(long, value_name = "NAME", default_value = "paper", value_parser = presets())]
     pub preset: String,
+    /// Print the reference of every configuration key instead (Markdown: table, type, unit, default, range,
+    /// the plants it applies to; the learning laws' keys), as in docs/config-keys.md.
+    #[arg(long, conflicts_with = "preset")]
+    pub keys: bool,
 }
 
 /// Prints one line per iteration as the run goes, in the plant's units (output, input, excursion).
@@ -168,6 +172,10 @@ fn fixed_or_short(value: f64, decimals: usize) -> String {
 }
 
 pub fn config(args: &ConfigArgs) -> Result<(), Failure> {
+    if args.keys {
+        print!("{}", nmp_ilc_config::keys::reference_markdown());
+        return Ok(());
+    }
     let setup = config::preset(&args.preset).map_err(Failure::BadInput)?;
     print!("{}", config::to_toml(&setup, &format!("preset {:?}", args.preset)));
     Ok(())

@@ -56,6 +56,16 @@ fn paper_preset_writes_every_output() {
 }
 
 #[test]
+fn config_keys_prints_the_committed_reference() {
+    let o = run(&["config", "--keys"]);
+    assert!(o.status.success(), "{}", text(&o));
+    let committed =
+        std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("../../docs/config-keys.md")).unwrap();
+    assert_eq!(String::from_utf8_lossy(&o.stdout), committed);
+    assert!(committed.contains("| `pendulum_length_m` |") && committed.contains("## `[rig]`"));
+}
+
+#[test]
 fn printed_preset_round_trips_and_gives_the_same_numbers() {
     let tmp = tempfile::tempdir().unwrap();
     let o = run(&["config", "--preset", "paper"]);
