@@ -164,9 +164,7 @@ impl RunHistory {
 impl Observer for RunHistory {
     fn observe_period(&mut self, _iteration: usize, _period: usize, record: &PeriodRecord) {
         self.whole_run.channels = record.channels;
-        for i in 0..record.len() {
-            self.whole_run.t_s.push(record.time_s(i));
-        }
+        self.whole_run.t_s.extend((0..record.len()).map(|i| record.time_s(i)));
         self.whole_run.x_e_m.extend_from_slice(&record.tracking_error);
         self.whole_run.e_y.extend_from_slice(&record.output_error);
     }
@@ -177,19 +175,14 @@ impl Observer for RunHistory {
         let mut tr =
             IterationTrace { metrics: Some(record.metrics), channels: p.channels, ..IterationTrace::default() };
         let cart_pole = self.labels.is_none() && p.state_dim == 4;
-        tr.states = vec![Vec::with_capacity(n); p.state_dim];
-        for i in 0..n {
-            let z = p.state(i);
-            tr.t_s.push(i as f64 * p.step_s);
-            if cart_pole {
-                tr.x_c_m.push(z[0]);
-                tr.x_c_dot_m_s.push(z[1]);
-                tr.theta_rad.push(z[2]);
-                tr.theta_dot_rad_s.push(z[3]);
-            }
-            for (s, &v) in tr.states.iter_mut().zip(z) {
-                s.push(v);
-            }
+        tr.t_s = (0..n).map(|i| i as f64 * p.step_s).collect();
+        // One column per state (collected whole: no per-sample capacity checks).
+        tr.states = (0..p.state_dim).map(|j| (0..n).map(|i| p.state(i)[j]).collect()).collect();
+        if cart_pole {
+            tr.x_c_m = tr.states[0].clone();
+            tr.x_c_dot_m_s = tr.states[1].clone();
+            tr.theta_rad = tr.states[2].clone();
+            tr.theta_dot_rad_s = tr.states[3].clone();
         }
         let k = record.eta_components.max(1);
         tr.eta = (0..record.eta_components).map(|c| record.eta.iter().skip(c).step_by(k).copied().collect()).collect();
