@@ -22,11 +22,12 @@
 //!
 //! Every line is flushed at once; numbers are written with Rust's `{}` for f64 (they round-trip). A line
 //! with the wrong number of values, a value that is not a finite number, end of file, a plant that exits,
-//! or no answer within the timeout is an [`Error::PlantFailed`] naming the sample and the offending line. A
+//! or no answer within the timeout is an [`Error::PlantFailed`](nmp_ilc::PlantError::PlantFailed) naming the sample and the offending line. A
 //! plant out of step (lines sent unasked) is refused before an input if its line is already waiting, and at
 //! `bye` in any case: every line it sends from then until it closes its output is counted as one too many.
 //! A child process is killed and reaped when the plant is dropped before [`ExternalPlant::finish`].
 
+use nmp_ilc::PlantError;
 use std::io::{BufRead, BufReader, Read, Write};
 use std::net::{TcpStream, ToSocketAddrs};
 use std::process::{Child, Command, ExitStatus, Stdio};
@@ -122,7 +123,7 @@ impl ExternalSpec {
     /// Starts (or connects to) the plant and exchanges `hello`.
     ///
     /// # Errors
-    /// [`Error::PlantFailed`] at sample 0.
+    /// [`Error::PlantFailed`](nmp_ilc::PlantError::PlantFailed) at sample 0.
     pub fn open(&self, control_period_s: f64, names: &[String]) -> Result<ExternalPlant> {
         let timeout = Duration::try_from_secs_f64(self.timeout_s)
             .ok()
@@ -190,7 +191,7 @@ struct Hello<'a> {
 
 /// A plant failure at `sample`.
 fn failed(sample: u64, message: impl Into<String>) -> Error {
-    Error::PlantFailed { sample, message: message.into() }
+    Error::Plant(PlantError::PlantFailed { sample, message: message.into() })
 }
 
 /// Reads lines of at most [`MAX_LINE_BYTES`] and passes them on until end of file or an error. The channel
@@ -237,7 +238,7 @@ impl ExternalPlant {
     /// sends `hello` and reads its initial measurement.
     ///
     /// # Errors
-    /// [`Error::PlantFailed`] at sample 0: the program cannot be started, or its first answer is not a
+    /// [`Error::PlantFailed`](nmp_ilc::PlantError::PlantFailed) at sample 0: the program cannot be started, or its first answer is not a
     /// measurement of `names.len()` finite values within `timeout`.
     pub fn spawn(
         argv: &[String],
@@ -272,7 +273,7 @@ impl ExternalPlant {
     /// measurement.
     ///
     /// # Errors
-    /// [`Error::PlantFailed`] at sample 0: the address does not resolve, no connection within `timeout`, or
+    /// [`Error::PlantFailed`](nmp_ilc::PlantError::PlantFailed) at sample 0: the address does not resolve, no connection within `timeout`, or
     /// the first answer is not a measurement.
     pub fn connect(
         addr: &str,
@@ -485,7 +486,7 @@ impl ExternalPlant {
     /// the connection (TCP). A child that does not exit in time is killed.
     ///
     /// # Errors
-    /// [`Error::PlantFailed`] at `sample` if `bye` cannot be sent, the plant sends any line after the last
+    /// [`Error::PlantFailed`](nmp_ilc::PlantError::PlantFailed) at `sample` if `bye` cannot be sent, the plant sends any line after the last
     /// measurement asked for (until it closes its output), the child exits with a status other than 0, or it
     /// does not exit (close the connection) within the timeout.
     pub fn finish(mut self, sample: u64) -> Result<()> {

@@ -1,9 +1,10 @@
 //! Numbers and units in messages, and library errors named after the config's keys: the bottom layer of the
 //! crate (it depends on nothing else of it), re-exported as `config::{short, approx, after_number, bracketed}`.
 
+use nmp_ilc::InputError;
 pub(crate) fn name_error(section: &str, err: nmp_ilc::Error) -> anyhow::Error {
     match err {
-        nmp_ilc::Error::InvalidParameter { name, value, requirement } => {
+        nmp_ilc::Error::Input(InputError::InvalidParameter { name, value, requirement }) => {
             anyhow::anyhow!("invalid [{section}] {name} = {}: {requirement}", short(value))
         }
         other => anyhow::anyhow!("[{section}]: {other}"),

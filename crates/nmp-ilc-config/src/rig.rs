@@ -5,6 +5,7 @@
 //! [`run_on`]), and the section as TOML ([`to_toml`]).
 
 use anyhow::{Result, bail};
+use nmp_ilc::InputError;
 use nmp_ilc::rig::{RigEffects, RigPlant, VelocityEstimate};
 use nmp_ilc::{CartPoleExperiment, LawSpec, Observer, RunReport};
 
@@ -85,10 +86,10 @@ pub fn validate(setup: &Setup) -> Result<()> {
     let dim = setup.state_names().len();
     let h = setup.experiment.simulation.step_s;
     rig.validate(dim, h).map_err(|e| match e {
-        nmp_ilc::Error::InvalidParameter { name, value, requirement } => {
+        nmp_ilc::Error::Input(InputError::InvalidParameter { name, value, requirement }) => {
             anyhow::anyhow!("invalid [rig] {name} = {}: {requirement}", short(value))
         }
-        nmp_ilc::Error::LengthMismatch { what, got, .. } => anyhow::anyhow!(
+        nmp_ilc::Error::Input(InputError::LengthMismatch { what, got, .. }) => anyhow::anyhow!(
             "invalid [rig] {what}: has {got} values; the plant has {dim} states ({}): give one per state",
             setup.state_names().join(", ")
         ),

@@ -2,6 +2,7 @@
 //! +-30 % corners with disturbance and viscous friction, the same with the paper's exact Coulomb friction,
 //! and the model inverse under the zero-order hold.
 //! `cargo run --release -p nmp-ilc --example laws_compare`
+use nmp_ilc::RunError;
 use nmp_ilc::*;
 
 fn laws() -> Vec<(String, LawSpec, InitialFeedforward)> {
@@ -44,7 +45,7 @@ fn cell(r: &RunReport, threshold_m: f64) -> String {
     let min = r.best().map_or(f64::NAN, |m| m.xe_rms_m);
     let first = r.first_iteration_below(threshold_m).map_or("-".to_string(), |k| k.to_string());
     let stop = match &r.stop {
-        Some(s) if matches!(s.error, Error::LeftDesignRegion { .. }) => format!(" FELL@{}", s.iteration),
+        Some(s) if matches!(s.error, Error::Run(RunError::LeftDesignRegion { .. })) => format!(" FELL@{}", s.iteration),
         Some(s) => format!(" STOP@{}", s.iteration),
         None => String::new(),
     };

@@ -1,6 +1,7 @@
 //! Robustness campaigns as data: the +-spread corners of Fig. 9 and Monte Carlo draws of the true plant,
 //! with one outcome per case. Deterministic: sample `i` depends only on `(seed, i)`.
 
+use crate::error::InputError;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::StandardNormal;
@@ -37,12 +38,16 @@ pub struct Case {
 /// Checks a relative spread is in (0, 1).
 ///
 /// # Errors
-/// [`Error::InvalidParameter`] (`spread`) otherwise.
+/// [`Error::InvalidParameter`](crate::InputError::InvalidParameter) (`spread`) otherwise.
 pub fn check_spread(spread: f64) -> Result<f64> {
     if spread.is_finite() && spread > 0.0 && spread < 1.0 {
         Ok(spread)
     } else {
-        Err(Error::InvalidParameter { name: "spread", value: spread, requirement: "must be in (0, 1)" })
+        Err(Error::Input(InputError::InvalidParameter {
+            name: "spread",
+            value: spread,
+            requirement: "must be in (0, 1)",
+        }))
     }
 }
 
@@ -50,7 +55,7 @@ pub fn check_spread(spread: f64) -> Result<f64> {
 /// three parameters have eight).
 ///
 /// # Errors
-/// [`Error::InvalidParameter`] if the spread is not in (0, 1).
+/// [`Error::InvalidParameter`](crate::InputError::InvalidParameter) if the spread is not in (0, 1).
 ///
 /// # Example
 /// ```
@@ -93,7 +98,7 @@ pub const MAX_CORNER_PARAMETERS: usize = 10;
 /// fastest; for `["m_c", "m_p", "l"]` the same cases, names and order as [`corner_cases`].
 ///
 /// # Errors
-/// [`Error::InvalidParameter`] for a spread outside (0, 1), no names, more than
+/// [`Error::InvalidParameter`](crate::InputError::InvalidParameter) for a spread outside (0, 1), no names, more than
 /// [`MAX_CORNER_PARAMETERS`] or a name given twice.
 ///
 /// # Example
@@ -109,18 +114,18 @@ pub fn named_corner_cases(names: &[String], spread: f64) -> Result<Vec<NamedCase
     check_spread(spread)?;
     let k = names.len();
     if k == 0 || k > MAX_CORNER_PARAMETERS {
-        return Err(Error::InvalidParameter {
+        return Err(Error::Input(InputError::InvalidParameter {
             name: "parameters",
             value: k as f64,
             requirement: "must name 1 to 10 parameters of the true plant",
-        });
+        }));
     }
     if (1..k).any(|i| names[..i].contains(&names[i])) {
-        return Err(Error::InvalidParameter {
+        return Err(Error::Input(InputError::InvalidParameter {
             name: "parameters",
             value: k as f64,
             requirement: "must not name a parameter twice",
-        });
+        }));
     }
     let mut cases =
         vec![NamedCase { name: "nominal".into(), ratios: names.iter().map(|n| (n.clone(), 1.0)).collect() }];
@@ -210,7 +215,7 @@ impl SweepSpec {
     /// Checks the spread.
     ///
     /// # Errors
-    /// [`Error::InvalidParameter`] (`spread`).
+    /// [`Error::InvalidParameter`](crate::InputError::InvalidParameter) (`spread`).
     pub fn validate(&self) -> Result<()> {
         check_spread(self.spread).map(|_| ())
     }

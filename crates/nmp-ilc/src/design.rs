@@ -1,6 +1,7 @@
 //! State feedback K (15) and the closed-loop matrix A_c (16b), for any normal form with the block structure
 //! (8a): one unstable internal mode eta_1 coupled only to the output.
 
+use crate::error::{DesignError, InputError};
 use nalgebra::{SMatrix, SVector};
 use num_complex::Complex64;
 
@@ -48,9 +49,9 @@ impl<const N: usize> StateFeedback<N> {
     /// Designs K (15) for the linearization `lin` and the closed-loop pole `rho` [1/s] of the learning map.
     ///
     /// # Errors
-    /// [`Error::InvalidParameter`] if rho is outside [`RATE_RANGE`]; [`Error::NotNonMinimumPhase`] if q1 <= 0;
-    /// [`Error::UnobservableUnstableMode`] if p1 = 0; [`Error::NotNormalForm`] if eta_1 couples to eta_2;
-    /// [`Error::NonFiniteEntry`] if a gain is not finite.
+    /// [`Error::InvalidParameter`](crate::InputError::InvalidParameter) if rho is outside [`RATE_RANGE`]; [`Error::NotNonMinimumPhase`](crate::DesignError::NotNonMinimumPhase) if q1 <= 0;
+    /// [`Error::UnobservableUnstableMode`](crate::DesignError::UnobservableUnstableMode) if p1 = 0; [`Error::NotNormalForm`](crate::DesignError::NotNormalForm) if eta_1 couples to eta_2;
+    /// [`Error::NonFiniteEntry`](crate::InputError::NonFiniteEntry) if a gain is not finite.
     pub fn new(lin: &NormalFormLinearization<N>, rho: f64) -> Result<Self> {
         in_range("rho", rho, RATE_RANGE.0, RATE_RANGE.1, "must be in [1e-6, 1e6] 1/s")?;
         positive("b0", lin.b0)?;
@@ -59,16 +60,16 @@ impl<const N: usize> StateFeedback<N> {
         for j in 2..N {
             for (row, col) in [(1, j), (j, 1)] {
                 if a[(row, col)].abs() > 1e-12 * scale {
-                    return Err(Error::NotNormalForm { row, col, value: a[(row, col)] });
+                    return Err(Error::Design(DesignError::NotNormalForm { row, col, value: a[(row, col)] }));
                 }
             }
         }
         let (a0, s1, p1, q1, b0) = (lin.a0(), lin.s1(), lin.p1(), lin.q1(), lin.b0);
         if q1.is_nan() || q1 <= 0.0 {
-            return Err(Error::NotNonMinimumPhase { q1 });
+            return Err(Error::Design(DesignError::NotNonMinimumPhase { q1 }));
         }
         if p1 == 0.0 || !p1.is_finite() {
-            return Err(Error::UnobservableUnstableMode { p1 });
+            return Err(Error::Design(DesignError::UnobservableUnstableMode { p1 }));
         }
         let q_rho = rho + q1;
         let s1_bar = -2.0 * q1 * q_rho / p1;
@@ -81,7 +82,12 @@ impl<const N: usize> StateFeedback<N> {
             gain[j] = -a[(0, j)] / b0;
         }
         if let Some(col) = (0..N).find(|&j| !gain[j].is_finite()) {
-            return Err(Error::NonFiniteEntry { what: "feedback gain K", row: 0, col, value: gain[col] });
+            return Err(Error::Input(InputError::NonFiniteEntry {
+                what: "feedback gain K",
+                row: 0,
+                col,
+                value: gain[col],
+            }));
         }
         let mut closed_loop = *a;
         for j in 0..N {
@@ -103,7 +109,7 @@ impl<const N: usize> StateFeedback<N> {
     /// The eigenvalues of A_c, sorted by real part (a QR iteration with a bounded number of sweeps).
     ///
     /// # Errors
-    /// [`Error::NotConverged`] if the iteration does not converge (not for a design that [`StateFeedback::new`]
+    /// [`Error::NotConverged`](crate::DesignError::NotConverged) if the iteration does not converge (not for a design that [`StateFeedback::new`]
     /// accepted in practice).
     pub fn closed_loop_eigenvalues(&self) -> Result<Vec<Complex64>> {
         let m = nalgebra::DMatrix::from_fn(N, N, |i, j| self.closed_loop[(i, j)]);
@@ -172,13 +178,16 @@ mod tests {
         let nf = CartPoleNormalForm::new(CartPoleParameters::PAPER, 10.0).unwrap();
         assert!(matches!(
             StateFeedback::new(&nf.linearization(), 0.0),
-            Err(Error::InvalidParameter { name: "rho", .. })
+            Err(Error::Input(InputError::InvalidParameter { name: "rho", .. }))
         ));
         let mut lin = nf.linearization();
         lin.a[(1, 2)] = 0.5;
-        assert!(matches!(StateFeedback::new(&lin, 10.0), Err(Error::NotNormalForm { row: 1, col: 2, .. })));
+        assert!(matches!(
+            StateFeedback::new(&lin, 10.0),
+            Err(Error::Design(DesignError::NotNormalForm { row: 1, col: 2, .. }))
+        ));
         let mut lin = nf.linearization();
         lin.a[(1, 1)] = -1.0;
-        assert!(matches!(StateFeedback::new(&lin, 10.0), Err(Error::NotNonMinimumPhase { .. })));
+        assert!(matches!(StateFeedback::new(&lin, 10.0), Err(Error::Design(DesignError::NotNonMinimumPhase { .. }))));
     }
 }

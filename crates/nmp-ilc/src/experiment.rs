@@ -134,7 +134,7 @@ impl CartPoleExperiment {
     /// The true plant.
     ///
     /// # Errors
-    /// [`crate::Error::InvalidParameter`] for a bad parameter.
+    /// [`crate::Error::InvalidParameter`](crate::InputError::InvalidParameter) for a bad parameter.
     pub fn true_plant(&self) -> Result<CartPole> {
         let p = &self.plant;
         CartPole::new(
@@ -274,7 +274,7 @@ impl CartPoleExperiment {
     /// from the nominal model, never from the true plant).
     ///
     /// # Errors
-    /// [`crate::Error::InvalidParameter`] naming the config key of a bad law parameter; the errors of
+    /// [`crate::Error::InvalidParameter`](crate::InputError::InvalidParameter) naming the config key of a bad law parameter; the errors of
     /// [`CartPoleExperiment::model_inverse`] when it is needed.
     pub fn build_law(&self, spec: &LawSpec, initial: InitialFeedforward) -> Result<Box<dyn LearningLaw + Send>> {
         self.general()?.build_law(spec, initial)
@@ -298,7 +298,7 @@ impl CartPoleExperiment {
     /// ([`crate::rig::check_delayed_loop`]); returns its spectral radius.
     ///
     /// # Errors
-    /// [`crate::Error::DelayedLoopUnstable`]; any invalid parameter of the model or design.
+    /// [`crate::Error::DelayedLoopUnstable`](crate::DesignError::DelayedLoopUnstable); any invalid parameter of the model or design.
     pub fn check_delay(&self, delay_samples: usize) -> Result<f64> {
         self.general()?.check_delay(delay_samples)
     }

@@ -10,6 +10,7 @@
 //! Sampled signals are taken as piecewise linear between samples (periodically closed), and each step's
 //! integral is evaluated in closed form, so the result is exact for that interpolant up to rounding.
 
+use crate::error::InputError;
 use crate::error::{Error, Result, positive};
 
 /// A periodic stable inversion as the learning loop uses it: from one recorded period of e_y, the bounded
@@ -22,7 +23,7 @@ pub trait StableInversion {
     /// `solution_out` and psi into `psi_out`, for `e_y` sampled with step `step_s` over one period.
     ///
     /// # Errors
-    /// [`Error::LengthMismatch`] for buffers of the wrong size, [`Error::InvalidParameter`] for a bad step.
+    /// [`Error::LengthMismatch`](crate::InputError::LengthMismatch) for buffers of the wrong size, [`Error::InvalidParameter`](crate::InputError::InvalidParameter) for a bad step.
     fn invert(&mut self, e_y: &[f64], step_s: f64, solution_out: &mut [f64], psi_out: &mut [f64]) -> Result<()>;
 }
 
@@ -71,7 +72,7 @@ impl PeriodicStableInversion {
     /// `s1_bar` (see [`crate::StateFeedback::inversion`]).
     ///
     /// # Errors
-    /// [`Error::InvalidParameter`] if `q1` is not > 0 or a coefficient is not finite.
+    /// [`Error::InvalidParameter`](crate::InputError::InvalidParameter) if `q1` is not > 0 or a coefficient is not finite.
     pub fn new(q1: f64, p1_bar: f64, s1_bar: f64) -> Result<Self> {
         positive("q1", q1)?;
         crate::error::finite("p1_bar", p1_bar)?;
@@ -101,7 +102,7 @@ impl PeriodicStableInversion {
     /// The periodic solution `e_eta1+` at the samples of one period `e_y[i] = e_y(i h)`, i = 0..N-1.
     ///
     /// # Errors
-    /// [`Error::InvalidParameter`] if `step_s` is not > 0; [`Error::LengthMismatch`] if the buffers differ.
+    /// [`Error::InvalidParameter`](crate::InputError::InvalidParameter) if `step_s` is not > 0; [`Error::LengthMismatch`](crate::InputError::LengthMismatch) if the buffers differ.
     ///
     /// # Example
     /// ```
@@ -117,7 +118,11 @@ impl PeriodicStableInversion {
         positive("step_s", step_s)?;
         let n = e_y.len();
         if eta_out.len() != n {
-            return Err(Error::LengthMismatch { what: "e_eta1 buffer", expected: n, got: eta_out.len() });
+            return Err(Error::Input(InputError::LengthMismatch {
+                what: "e_eta1 buffer",
+                expected: n,
+                got: eta_out.len(),
+            }));
         }
         if n == 0 {
             return Ok(());
@@ -157,7 +162,11 @@ impl PeriodicStableInversion {
     /// As [`PeriodicStableInversion::periodic_solution`].
     pub fn invert(&self, e_y: &[f64], step_s: f64, eta_out: &mut [f64], psi_out: &mut [f64]) -> Result<()> {
         if psi_out.len() != e_y.len() {
-            return Err(Error::LengthMismatch { what: "psi buffer", expected: e_y.len(), got: psi_out.len() });
+            return Err(Error::Input(InputError::LengthMismatch {
+                what: "psi buffer",
+                expected: e_y.len(),
+                got: psi_out.len(),
+            }));
         }
         self.periodic_solution(e_y, step_s, eta_out)?;
         for ((psi, &y), &e) in psi_out.iter_mut().zip(e_y).zip(eta_out.iter()) {

@@ -62,7 +62,7 @@ pub mod simulation;
 pub mod system;
 
 pub use design::StateFeedback;
-pub use error::{Error, Result, short_number};
+pub use error::{DesignError, EquationsError, Error, InputError, LawError, PlantError, Result, RunError, short_number};
 pub use experiment::{CartPoleExperiment, ControllerSpec, PlantSpec, ReferenceSpec, SimulationSpec};
 pub use expr::{ExprError, Program};
 pub use inversion::{PeriodicStableInversion, StableInversion};

@@ -14,7 +14,7 @@
 //! where `(d/dt - A_eta)^{-1}_T` maps a T-periodic forcing to the unique T-periodic solution
 //! (`(j w_k I - A_eta)^{-1}` per harmonic; unique because A_eta has no eigenvalue on the imaginary axis).
 //! The map is a contraction when the nonlinear terms are small along the trajectory (small angles); it
-//! stops at a relative change below the tolerance and fails with [`Error::NotConverged`] after the cap.
+//! stops at a relative change below the tolerance and fails with [`Error::NotConverged`](crate::DesignError::NotConverged) after the cap.
 //!
 //! The signals live on a grid `oversampling` times finer than the loop's sample period h, so the desired
 //! input between samples is available. The loop holds u over `[t_i, t_i + h]` with the feedback sampled at
@@ -23,6 +23,7 @@
 //! `u_d` over the step to O(h^3), and the sampled loop tracks to O(h^2) instead of O(h)
 //! ([`HoldRule::Sample`], `v_i = v_d(t_i)`).
 
+use crate::error::{DesignError, InputError, RunError};
 use std::f64::consts::PI;
 
 use nalgebra::{SMatrix, SVector};
@@ -109,10 +110,10 @@ impl<const N: usize> ModelInverse<N> {
     /// The inverse with explicit numerical settings.
     ///
     /// # Errors
-    /// [`Error::PeriodNotMultipleOfStep`] if T is not a whole number of steps; [`Error::InvalidParameter`]
-    /// for bad settings; [`Error::SingularZeroDynamics`] if the linearized internal dynamics have a mode at
-    /// a harmonic of T; [`Error::NotConverged`] if the fixed-point iteration does not converge (the
-    /// reference is too large for the nonlinear terms); [`Error::NonFiniteState`] if the desired input is
+    /// [`Error::PeriodNotMultipleOfStep`](crate::InputError::PeriodNotMultipleOfStep) if T is not a whole number of steps; [`Error::InvalidParameter`](crate::InputError::InvalidParameter)
+    /// for bad settings; [`Error::SingularZeroDynamics`](crate::DesignError::SingularZeroDynamics) if the linearized internal dynamics have a mode at
+    /// a harmonic of T; [`Error::NotConverged`](crate::DesignError::NotConverged) if the fixed-point iteration does not converge (the
+    /// reference is too large for the nonlinear terms); [`Error::NonFiniteState`](crate::RunError::NonFiniteState) if the desired input is
     /// not finite.
     pub fn with_settings<M: NormalForm<N>>(
         model: &M,
@@ -124,26 +125,26 @@ impl<const N: usize> ModelInverse<N> {
         let samples = samples_per_period(reference.period_s(), step_s)?;
         let os = settings.oversampling;
         if os < 2 || !os.is_multiple_of(2) {
-            return Err(Error::InvalidParameter {
+            return Err(Error::Input(InputError::InvalidParameter {
                 name: "oversampling",
                 value: os as f64,
                 requirement: "must be even and >= 2",
-            });
+            }));
         }
         positive("tolerance", settings.tolerance)?;
         if settings.max_iterations == 0 {
-            return Err(Error::InvalidParameter {
+            return Err(Error::Input(InputError::InvalidParameter {
                 name: "max_iterations",
                 value: 0.0,
                 requirement: "must be at least 1",
-            });
+            }));
         }
         if N < 2 {
-            return Err(Error::InvalidParameter {
+            return Err(Error::Input(InputError::InvalidParameter {
                 name: "state_dim",
                 value: N as f64,
                 requirement: "the normal form needs an output and at least one internal state",
-            });
+            }));
         }
         let m = samples * os;
         let period = reference.period_s();
@@ -168,9 +169,11 @@ impl<const N: usize> ModelInverse<N> {
                 }
                 mat[(r, r)] += Complex64::new(0.0, omega);
             }
-            let inv = mat.try_inverse().ok_or(Error::SingularZeroDynamics { harmonic: k, omega_rad_s: omega })?;
+            let inv = mat
+                .try_inverse()
+                .ok_or(Error::Design(DesignError::SingularZeroDynamics { harmonic: k, omega_rad_s: omega }))?;
             if inv.iter().any(|z| !z.is_finite()) {
-                return Err(Error::SingularZeroDynamics { harmonic: k, omega_rad_s: omega });
+                return Err(Error::Design(DesignError::SingularZeroDynamics { harmonic: k, omega_rad_s: omega }));
             }
             solvers.push(inv);
         }
@@ -230,12 +233,12 @@ impl<const N: usize> ModelInverse<N> {
                 }
             }
             if !(change.is_finite() && size.is_finite()) {
-                return Err(Error::NotConverged {
+                return Err(Error::Design(DesignError::NotConverged {
                     what: "model inverse (periodic zero dynamics)",
                     iterations,
                     residual: f64::INFINITY,
                     tolerance: settings.tolerance,
-                });
+                }));
             }
             residual = if size > 0.0 { change / size } else { 0.0 };
             if residual <= settings.tolerance {
@@ -243,12 +246,12 @@ impl<const N: usize> ModelInverse<N> {
             }
         }
         if residual > settings.tolerance {
-            return Err(Error::NotConverged {
+            return Err(Error::Design(DesignError::NotConverged {
                 what: "model inverse (periodic zero dynamics)",
                 iterations,
                 residual,
                 tolerance: settings.tolerance,
-            });
+            }));
         }
 
         let gain = feedback.gain();
@@ -259,7 +262,7 @@ impl<const N: usize> ModelInverse<N> {
             let b = model.vector_field(x, 1.0)[0] - drift;
             let u = (y_rate[j] - drift) / b;
             if !u.is_finite() {
-                return Err(Error::NonFiniteState { t_s: j as f64 * dt });
+                return Err(Error::Run(RunError::NonFiniteState { t_s: j as f64 * dt }));
             }
             input.push(u);
             feedback_term.push(gain.dot(x));
@@ -419,16 +422,19 @@ mod tests {
             (ModelInverseSettings { tolerance: 0.0, ..d }, "tolerance"),
             (ModelInverseSettings { max_iterations: 0, ..d }, "max_iterations"),
         ] {
-            assert!(matches!(with(settings), Err(Error::InvalidParameter { name, .. }) if name == key), "{key}");
+            assert!(
+                matches!(with(settings), Err(Error::Input(InputError::InvalidParameter { name, .. })) if name == key),
+                "{key}"
+            );
         }
         assert!(matches!(
             ModelInverse::new(&model, &feedback, &reference, 0.003),
-            Err(Error::PeriodNotMultipleOfStep { .. })
+            Err(Error::Input(InputError::PeriodNotMultipleOfStep { .. }))
         ));
         // A mode on the imaginary axis (eta' = p y) has no unique periodic inverse: DC is singular.
         let marginal = Linear { a: Matrix2::new(1.0, 0.5, -2.0, 0.0), b: 0.8 };
         let e = ModelInverse::new(&marginal, &feedback, &reference, 0.01).unwrap_err();
-        assert!(matches!(e, Error::SingularZeroDynamics { harmonic: 0, .. }), "{e}");
+        assert!(matches!(e, Error::Design(DesignError::SingularZeroDynamics { harmonic: 0, .. })), "{e}");
     }
 
     #[test]
@@ -439,6 +445,12 @@ mod tests {
         let reference = PeriodicReference::new(ReferenceShape::SCurve, 2.0, 3.0, 0.2).unwrap();
         let settings = ModelInverseSettings { max_iterations: 30, ..ModelInverseSettings::default() };
         let err = ModelInverse::with_settings(&model, &feedback, &reference, 1e-3, settings).unwrap_err();
-        assert!(matches!(err, Error::NotConverged { .. } | Error::NonFiniteState { .. }), "{err}");
+        assert!(
+            matches!(
+                err,
+                Error::Design(DesignError::NotConverged { .. }) | Error::Run(RunError::NonFiniteState { .. })
+            ),
+            "{err}"
+        );
     }
 }

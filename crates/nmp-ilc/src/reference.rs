@@ -10,6 +10,7 @@
 //!
 //! The `sine` is `A/2 (1 - cos(2 pi t / T))`: it also starts at 0 with zero slope.
 
+use crate::error::InputError;
 use std::f64::consts::PI;
 
 use crate::error::{Error, Result, positive};
@@ -99,7 +100,7 @@ impl PeriodicReference {
     /// (ignored by `Sine`).
     ///
     /// # Errors
-    /// [`Error::InvalidParameter`] if T or the transition is not > 0, the amplitude is not finite, or the
+    /// [`Error::InvalidParameter`](crate::InputError::InvalidParameter) if T or the transition is not > 0, the amplitude is not finite, or the
     /// transition is longer than T/2.
     pub fn new(shape: ReferenceShape, period_s: f64, peak_to_peak_m: f64, transition_s: f64) -> Result<Self> {
         positive("period_s", period_s)?;
@@ -107,11 +108,11 @@ impl PeriodicReference {
         if shape != ReferenceShape::Sine {
             positive("transition_s", transition_s)?;
             if transition_s > 0.5 * period_s {
-                return Err(Error::InvalidParameter {
+                return Err(Error::Input(InputError::InvalidParameter {
                     name: "transition_s",
                     value: transition_s,
                     requirement: "must be at most half the period",
-                });
+                }));
             }
         }
         Ok(Self { shape, period_s, peak_to_peak_m, transition_s, delay_s: 0.0 })
@@ -121,7 +122,7 @@ impl PeriodicReference {
     /// quarter period behind the first: together a closed path).
     ///
     /// # Errors
-    /// [`Error::InvalidParameter`] (`delay_s`) unless finite.
+    /// [`Error::InvalidParameter`](crate::InputError::InvalidParameter) (`delay_s`) unless finite.
     pub fn delayed(mut self, delay_s: f64) -> Result<Self> {
         crate::error::finite("delay_s", delay_s)?;
         self.delay_s = delay_s;

@@ -19,6 +19,7 @@
 //! Everything is seeded: one generator (ChaCha8) per run, seeded from [`RigEffects::seed`], so the figures
 //! do not depend on the thread count. Per sample nothing allocates.
 
+use crate::error::{DesignError, InputError};
 use nalgebra::DMatrix;
 use num_complex::Complex64;
 use rand::SeedableRng;
@@ -95,15 +96,15 @@ impl RigEffects {
     /// The limit of each of `inputs` inputs (None: no limit).
     ///
     /// # Errors
-    /// [`Error::LengthMismatch`] (`input_limit`) for a list of limits of another length.
+    /// [`Error::LengthMismatch`](crate::InputError::LengthMismatch) (`input_limit`) for a list of limits of another length.
     pub fn limits_for(&self, inputs: usize) -> Result<Option<Vec<f64>>> {
         if !self.input_limits.is_empty() {
             if self.input_limits.len() != inputs {
-                return Err(Error::LengthMismatch {
+                return Err(Error::Input(InputError::LengthMismatch {
                     what: "input_limit",
                     expected: inputs,
                     got: self.input_limits.len(),
-                });
+                }));
             }
             return Ok(Some(self.input_limits.clone()));
         }
@@ -121,37 +122,41 @@ impl RigEffects {
     /// Checks the effects for a plant of `state_dim` states sampled at `step_s` \[s\].
     ///
     /// # Errors
-    /// [`Error::LengthMismatch`] for a quantization or noise list of another length than the state;
-    /// [`Error::InvalidParameter`] naming the key for a negative or non-finite value, a delay above
+    /// [`Error::LengthMismatch`](crate::InputError::LengthMismatch) for a quantization or noise list of another length than the state;
+    /// [`Error::InvalidParameter`](crate::InputError::InvalidParameter) naming the key for a negative or non-finite value, a delay above
     /// [`MAX_DELAY_SAMPLES`], a filter cut-off not in (0, 1 / (2 h)), a limit not positive.
     pub fn validate(&self, state_dim: usize, step_s: f64) -> Result<()> {
         if self.delay_samples > MAX_DELAY_SAMPLES {
-            return Err(Error::InvalidParameter {
+            return Err(Error::Input(InputError::InvalidParameter {
                 name: "delay_samples",
                 value: self.delay_samples as f64,
                 requirement: "must be at most 100",
-            });
+            }));
         }
         for (name, list) in [("quantization", &self.quantization), ("noise_std", &self.noise_std)] {
             if !list.is_empty() && list.len() != state_dim {
-                return Err(Error::LengthMismatch { what: name, expected: state_dim, got: list.len() });
+                return Err(Error::Input(InputError::LengthMismatch {
+                    what: name,
+                    expected: state_dim,
+                    got: list.len(),
+                }));
             }
             if let Some(&bad) = list.iter().find(|v| !(v.is_finite() && **v >= 0.0)) {
-                return Err(Error::InvalidParameter {
+                return Err(Error::Input(InputError::InvalidParameter {
                     name,
                     value: bad,
                     requirement: "must be finite and >= 0 (one value per state)",
-                });
+                }));
             }
         }
         if let Some(f) = self.velocity_filter_hz
             && !(f.is_finite() && f > 0.0 && f < 0.5 / step_s)
         {
-            return Err(Error::InvalidParameter {
+            return Err(Error::Input(InputError::InvalidParameter {
                 name: "velocity_filter_hz",
                 value: f,
                 requirement: "must be positive and below the Nyquist frequency 1 / (2 step_s)",
-            });
+            }));
         }
         for &l in self.input_limit.iter().chain(&self.input_limits) {
             crate::error::positive("input_limit", l)?;
@@ -171,7 +176,7 @@ impl<C: SampledController> InputLimited<C> {
     /// `inner` limited to |u_j| <= `limit` for every input (in the inputs' units).
     ///
     /// # Errors
-    /// [`Error::InvalidParameter`] (`input_limit`) unless the limit is positive and finite.
+    /// [`Error::InvalidParameter`](crate::InputError::InvalidParameter) (`input_limit`) unless the limit is positive and finite.
     pub fn new(inner: C, limit: f64) -> Result<Self> {
         let limits = vec![limit; inner.channels()];
         Self::with_limits(inner, &limits)
@@ -180,11 +185,15 @@ impl<C: SampledController> InputLimited<C> {
     /// `inner` limited to |u_j| <= `limits[j]`.
     ///
     /// # Errors
-    /// [`Error::InvalidParameter`] (`input_limit`) unless every limit is positive and finite;
-    /// [`Error::LengthMismatch`] unless there is one per input.
+    /// [`Error::InvalidParameter`](crate::InputError::InvalidParameter) (`input_limit`) unless every limit is positive and finite;
+    /// [`Error::LengthMismatch`](crate::InputError::LengthMismatch) unless there is one per input.
     pub fn with_limits(inner: C, limits: &[f64]) -> Result<Self> {
         if limits.len() != inner.channels() {
-            return Err(Error::LengthMismatch { what: "input_limit", expected: inner.channels(), got: limits.len() });
+            return Err(Error::Input(InputError::LengthMismatch {
+                what: "input_limit",
+                expected: inner.channels(),
+                got: limits.len(),
+            }));
         }
         for &l in limits {
             crate::error::positive("input_limit", l)?;
@@ -267,7 +276,7 @@ impl<P: SampledPlant> RigPlant<P> {
     /// at 0 (a rig starts at rest).
     ///
     /// # Errors
-    /// As [`RigEffects::validate`]; [`Error::InvalidParameter`] (`velocity_estimate`) for a difference
+    /// As [`RigEffects::validate`]; [`Error::InvalidParameter`](crate::InputError::InvalidParameter) (`velocity_estimate`) for a difference
     /// estimate on a plant without rate pairs, or a pair outside the state.
     pub fn new(
         plant: P,
@@ -286,11 +295,11 @@ impl<P: SampledPlant> RigPlant<P> {
         if effects.velocity_estimate == VelocityEstimate::Difference
             && (rate_pairs.is_empty() || rate_pairs.iter().any(|&(i, j)| i >= dim || j >= dim))
         {
-            return Err(Error::InvalidParameter {
+            return Err(Error::Input(InputError::InvalidParameter {
                 name: "velocity_estimate",
                 value: rate_pairs.len() as f64,
                 requirement: "\"difference\" needs the plant's rate pairs (coordinate, rate) inside its state",
-            });
+            }));
         }
         let filter = effects.velocity_filter_hz.map_or(1.0, |f| 1.0 - (-2.0 * std::f64::consts::PI * f * step_s).exp());
         let rng = ChaCha8Rng::seed_from_u64(effects.seed);
@@ -374,7 +383,7 @@ impl<P: SampledPlant> SampledPlant for RigPlant<P> {
     fn hold(&mut self, sample: u64, u: &[f64]) -> Result<()> {
         let m = self.inputs;
         if u.len() != m {
-            return Err(Error::LengthMismatch { what: "input", expected: m, got: u.len() });
+            return Err(Error::Input(InputError::LengthMismatch { what: "input", expected: m, got: u.len() }));
         }
         if self.delay_line.is_empty() {
             self.applied.copy_from_slice(u);
@@ -408,7 +417,7 @@ pub fn delay_factor(omega_rad_s: f64, delay_samples: usize, step_s: f64) -> Comp
 /// (d = 0: `Phi + Gamma K`). Below 1: stable. `gamma` is n x m, `gain` m x n (each w_i holds the m inputs).
 ///
 /// # Errors
-/// [`Error::LengthMismatch`] if the sizes disagree.
+/// [`Error::LengthMismatch`](crate::InputError::LengthMismatch) if the sizes disagree.
 pub fn delayed_loop_spectral_radius(
     phi: &DMatrix<f64>,
     gamma: &DMatrix<f64>,
@@ -418,7 +427,11 @@ pub fn delayed_loop_spectral_radius(
     let n = phi.nrows();
     let k = gamma.ncols();
     if phi.ncols() != n || gamma.nrows() != n || gain.shape() != (k, n) {
-        return Err(Error::LengthMismatch { what: "sampled loop", expected: n, got: gamma.nrows().min(gain.ncols()) });
+        return Err(Error::Input(InputError::LengthMismatch {
+            what: "sampled loop",
+            expected: n,
+            got: gamma.nrows().min(gain.ncols()),
+        }));
     }
     let d = delay_samples;
     let m = if d == 0 {
@@ -455,7 +468,7 @@ pub fn zero_order_hold(a: &DMatrix<f64>, b: &DMatrix<f64>, step_s: f64) -> (DMat
 /// \[s\]) stays stable with the input `delay_samples` late; returns its spectral radius.
 ///
 /// # Errors
-/// [`Error::DelayedLoopUnstable`] if it is not (radius >= 1).
+/// [`Error::DelayedLoopUnstable`](crate::DesignError::DelayedLoopUnstable) if it is not (radius >= 1).
 pub fn check_delayed_loop(
     a: &DMatrix<f64>,
     b: &DMatrix<f64>,
@@ -465,15 +478,23 @@ pub fn check_delayed_loop(
 ) -> Result<f64> {
     let finite = |m: &DMatrix<f64>| m.iter().all(|x| x.is_finite());
     if !(finite(a) && finite(b) && finite(gain) && step_s.is_finite()) {
-        return Err(Error::DelayedLoopUnstable { spectral_radius: f64::NAN, step_s, delay_samples });
+        return Err(Error::Design(DesignError::DelayedLoopUnstable {
+            spectral_radius: f64::NAN,
+            step_s,
+            delay_samples,
+        }));
     }
     let (phi, gamma) = zero_order_hold(a, b, step_s);
     if !(finite(&phi) && finite(&gamma)) {
-        return Err(Error::DelayedLoopUnstable { spectral_radius: f64::INFINITY, step_s, delay_samples });
+        return Err(Error::Design(DesignError::DelayedLoopUnstable {
+            spectral_radius: f64::INFINITY,
+            step_s,
+            delay_samples,
+        }));
     }
     let radius = delayed_loop_spectral_radius(&phi, &gamma, gain, delay_samples)?;
     if radius.is_nan() || radius >= 1.0 {
-        return Err(Error::DelayedLoopUnstable { spectral_radius: radius, step_s, delay_samples });
+        return Err(Error::Design(DesignError::DelayedLoopUnstable { spectral_radius: radius, step_s, delay_samples }));
     }
     Ok(radius)
 }
@@ -597,11 +618,11 @@ mod tests {
         let bad = RigEffects { velocity_filter_hz: Some(600.0), ..e_difference() };
         assert!(matches!(
             RigPlant::new(Signal::new(h), bad, &[(0, 1)], h, &[0.0]),
-            Err(Error::InvalidParameter { name: "velocity_filter_hz", .. })
+            Err(Error::Input(InputError::InvalidParameter { name: "velocity_filter_hz", .. }))
         ));
         assert!(matches!(
             RigPlant::new(Signal::new(h), e_difference(), &[], h, &[0.0]),
-            Err(Error::InvalidParameter { name: "velocity_estimate", .. })
+            Err(Error::Input(InputError::InvalidParameter { name: "velocity_estimate", .. }))
         ));
     }
 
@@ -614,19 +635,19 @@ mod tests {
         let check = |e: RigEffects| e.validate(3, 0.001).unwrap_err();
         assert!(matches!(
             check(RigEffects { quantization: vec![0.1], ..effects() }),
-            Error::LengthMismatch { what: "quantization", .. }
+            Error::Input(InputError::LengthMismatch { what: "quantization", .. })
         ));
         assert!(matches!(
             check(RigEffects { noise_std: vec![0.0, -1.0, 0.0], ..effects() }),
-            Error::InvalidParameter { name: "noise_std", .. }
+            Error::Input(InputError::InvalidParameter { name: "noise_std", .. })
         ));
         assert!(matches!(
             check(RigEffects { delay_samples: 101, ..effects() }),
-            Error::InvalidParameter { name: "delay_samples", .. }
+            Error::Input(InputError::InvalidParameter { name: "delay_samples", .. })
         ));
         assert!(matches!(
             check(RigEffects { input_limit: Some(0.0), ..effects() }),
-            Error::InvalidParameter { name: "input_limit", .. }
+            Error::Input(InputError::InvalidParameter { name: "input_limit", .. })
         ));
         assert!(effects().is_ideal());
         assert!(!RigEffects { input_limit: Some(1.0), ..effects() }.is_ideal());

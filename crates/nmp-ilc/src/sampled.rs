@@ -10,6 +10,7 @@
 //! The learning controller ([`crate::LearningController`]) owns a controller side and is fed
 //! measurements; [`crate::LearningLoop::run`] drives it against a plant side.
 
+use crate::error::RunError;
 use crate::error::{Error, Result};
 
 /// What the controller side computed at one sample: m values per channel (m = 1 for a single-input plant),
@@ -81,7 +82,7 @@ pub trait SampledController {
     /// state `z` with the feedforward `v` (m values), written into `out` (sized for m channels).
     ///
     /// # Errors
-    /// [`Error::LeftDesignRegion`] or [`Error::NonFiniteState`] when the measurement is outside the design
+    /// [`Error::LeftDesignRegion`](crate::RunError::LeftDesignRegion) or [`Error::NonFiniteState`](crate::RunError::NonFiniteState) when the measurement is outside the design
     /// region; the model's errors (a singular mass matrix, the input gain of y lost).
     fn evaluate(&mut self, sample: u64, z: &[f64], v: &[f64], out: &mut Sample) -> Result<()>;
     /// The design-region check alone (what [`SampledController::evaluate`] checks first); a period-level
@@ -189,16 +190,16 @@ pub(crate) fn check_region(t_s: f64, z: &[f64], excursion: f64, limit: f64, quan
 #[inline(never)]
 fn region_error(t_s: f64, z: &[f64], excursion: f64, limit: f64, quantity: &str) -> Error {
     if !z.iter().all(|v| v.is_finite()) {
-        return Error::NonFiniteState { t_s };
+        return Error::Run(RunError::NonFiniteState { t_s });
     }
-    Error::LeftDesignRegion { t_s, quantity: quantity.to_string(), value: excursion.abs(), limit }
+    Error::Run(RunError::LeftDesignRegion { t_s, quantity: quantity.to_string(), value: excursion.abs(), limit })
 }
 
 /// Checks the inputs computed from the measurement `z` are finite (a huge but finite measurement can overflow
 /// u = K z + v): the demanded inputs and the applied ones.
 ///
 /// # Errors
-/// [`Error::NonFiniteInput`] naming the first non-finite input and the largest entry of `z`.
+/// [`Error::NonFiniteInput`](crate::RunError::NonFiniteInput) naming the first non-finite input and the largest entry of `z`.
 #[inline]
 pub(crate) fn check_inputs(t_s: f64, z: &[f64], out: &Sample) -> Result<()> {
     if let ([u], [d]) = (&out.control[..], &out.demanded[..]) {
@@ -221,7 +222,7 @@ fn input_error(t_s: f64, z: &[f64], out: &Sample) -> Error {
     let (state, state_value) = z.iter().enumerate().fold((0, 0.0_f64), |(i, a), (j, &x)| {
         if x.abs() > a.abs() || (x.is_nan() && !a.is_nan()) { (j, x) } else { (i, a) }
     });
-    Error::NonFiniteInput { t_s, input, value, state, state_value }
+    Error::Run(RunError::NonFiniteInput { t_s, input, value, state, state_value })
 }
 
 #[cfg(test)]
@@ -231,7 +232,7 @@ mod tests {
     #[test]
     fn a_nan_excursion_leaves_the_design_region() {
         let err = check_region(0.25, &[0.0; 4], f64::NAN, 0.3, "sqrt(theta)").unwrap_err();
-        assert!(matches!(err, Error::LeftDesignRegion { .. }), "{err}");
+        assert!(matches!(err, Error::Run(RunError::LeftDesignRegion { .. })), "{err}");
         let text = err.to_string();
         assert!(text.contains("t = 0.250 s") && text.contains("sqrt(theta) is not finite"), "{text}");
         assert!(check_region(0.25, &[0.0; 4], f64::INFINITY, 0.3, "x").is_err());

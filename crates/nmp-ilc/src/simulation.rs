@@ -2,6 +2,7 @@
 //! the input held between samples (zero-order hold), as on a real rig ([`crate::GeneralClosedLoop`] is the
 //! simulated loop); the period's record; the integration settings and the RK4 step.
 
+use crate::error::InputError;
 use nalgebra::SVector;
 
 use crate::error::{Error, Result, positive};
@@ -39,24 +40,24 @@ pub const MAX_SAMPLES_PER_PERIOD: usize = 10_000_000;
 /// The number of steps in one period, checking that T is a whole multiple of h.
 ///
 /// # Errors
-/// [`Error::InvalidParameter`] if h or T is not > 0, [`Error::StepsPerPeriodOutOfRange`] for fewer than 2 or more
-/// than [`MAX_SAMPLES_PER_PERIOD`] steps, [`Error::PeriodNotMultipleOfStep`] if T / h is not a whole number.
+/// [`Error::InvalidParameter`](crate::InputError::InvalidParameter) if h or T is not > 0, [`Error::StepsPerPeriodOutOfRange`](crate::InputError::StepsPerPeriodOutOfRange) for fewer than 2 or more
+/// than [`MAX_SAMPLES_PER_PERIOD`] steps, [`Error::PeriodNotMultipleOfStep`](crate::InputError::PeriodNotMultipleOfStep) if T / h is not a whole number.
 pub fn samples_per_period(period_s: f64, step_s: f64) -> Result<usize> {
     positive("step_s", step_s)?;
     positive("period_s", period_s)?;
     let ratio = period_s / step_s;
     let n = ratio.round();
     if !(2.0..=MAX_SAMPLES_PER_PERIOD as f64).contains(&n) {
-        return Err(Error::StepsPerPeriodOutOfRange {
+        return Err(Error::Input(InputError::StepsPerPeriodOutOfRange {
             period_s,
             step_s,
             steps: ratio,
             min: 2,
             max: MAX_SAMPLES_PER_PERIOD,
-        });
+        }));
     }
     if (ratio - n).abs() > 1e-9 * ratio {
-        return Err(Error::PeriodNotMultipleOfStep { period_s, step_s, ratio });
+        return Err(Error::Input(InputError::PeriodNotMultipleOfStep { period_s, step_s, ratio }));
     }
     Ok(n as usize)
 }
@@ -187,8 +188,8 @@ pub trait RepetitiveProcess {
     /// and fills `record`; when it stops early, `record` holds the samples up to the stop.
     ///
     /// # Errors
-    /// [`Error::LeftDesignRegion`] or [`Error::NonFiniteState`] when the state leaves the design region;
-    /// [`Error::LengthMismatch`] if a buffer has the wrong size.
+    /// [`Error::LeftDesignRegion`](crate::RunError::LeftDesignRegion) or [`Error::NonFiniteState`](crate::RunError::NonFiniteState) when the state leaves the design region;
+    /// [`Error::LengthMismatch`](crate::InputError::LengthMismatch) if a buffer has the wrong size.
     fn run_period(&mut self, feedforward: &[f64], record: &mut PeriodRecord) -> Result<()>;
 }
 
@@ -229,7 +230,11 @@ pub(crate) fn run_sampled_period<C: SampledController, S: SampledPlant>(
     let m = controller.channels();
     if feedforward.len() != n * m {
         record.truncate(0);
-        return Err(Error::LengthMismatch { what: "feedforward", expected: n * m, got: feedforward.len() });
+        return Err(Error::Input(InputError::LengthMismatch {
+            what: "feedforward",
+            expected: n * m,
+            got: feedforward.len(),
+        }));
     }
     if record.len() != n || record.state_dim != dim || record.channels != m || record.states.len() != n * dim {
         *record = PeriodRecord::with_channels(n, dim, m);
@@ -256,11 +261,11 @@ pub(crate) fn run_sampled_period<C: SampledController, S: SampledPlant>(
 /// Checks a number of integration steps per control period.
 pub(crate) fn check_substeps(substeps: usize) -> Result<()> {
     if !(1..=MAX_SUBSTEPS).contains(&substeps) {
-        return Err(Error::InvalidParameter {
+        return Err(Error::Input(InputError::InvalidParameter {
             name: "substeps",
             value: substeps as f64,
             requirement: "must be an integer in 1 ..= 1000",
-        });
+        }));
     }
     Ok(())
 }
@@ -268,6 +273,7 @@ pub(crate) fn check_substeps(substeps: usize) -> Result<()> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::error::RunError;
     use crate::sampled::SampledPlant;
 
     /// A plant side that reports a cart position of 1e308 and records what it is held at.
@@ -297,7 +303,7 @@ mod tests {
         let mut plant = Huge { z: [1e308, 0.0, 0.0, 0.0], held: Vec::new() };
         let mut record = PeriodRecord::with_channels(n, 4, 1);
         let err = run_sampled_period(&mut controller, &mut plant, 0, &vec![0.0; n], &mut record).unwrap_err();
-        assert!(matches!(err, Error::NonFiniteInput { input: 0, state: 0, .. }), "{err}");
+        assert!(matches!(err, Error::Run(RunError::NonFiniteInput { input: 0, state: 0, .. })), "{err}");
         assert!(plant.held.is_empty() && record.is_empty(), "{:?}", plant.held);
         Ok(())
     }

@@ -2,6 +2,7 @@
 
 use nalgebra::SVector;
 use nmp_ilc::*;
+use nmp_ilc::{InputError, RunError};
 
 fn corner(ratios: (f64, f64, f64), coulomb_n: f64) -> CartPoleExperiment {
     let mut e = CartPoleExperiment::paper();
@@ -41,7 +42,7 @@ fn naive_ilc_diverges_and_the_loop_reports_it() {
     let report = run(&e, "naive");
     // The pendulum falls: a reported stop, not a crash, with the iterations before it kept.
     let stop = report.stop.as_ref().expect("naive must not converge");
-    assert!(matches!(stop.error, Error::LeftDesignRegion { .. }), "{}", stop.error);
+    assert!(matches!(stop.error, Error::Run(RunError::LeftDesignRegion { .. })), "{}", stop.error);
     assert!(report.iterations.len() >= 3);
     let xe: Vec<f64> = report.iterations.iter().map(|m| m.xe_rms_m).collect();
     assert!(xe.windows(2).all(|w| w[1] > w[0]), "grows every iteration: {xe:?}");
@@ -50,7 +51,7 @@ fn naive_ilc_diverges_and_the_loop_reports_it() {
     e.simulation.divergence_factor = Some(3.0);
     let report = run(&e, "naive");
     let stop = report.stop.expect("detected");
-    assert!(matches!(stop.error, Error::ErrorGrowth { factor: 3.0, .. }), "{}", stop.error);
+    assert!(matches!(stop.error, Error::Run(RunError::ErrorGrowth { factor: 3.0, .. })), "{}", stop.error);
     // The same holds for any gain sign: Re G changes sign along the harmonics.
     let spec = LawSpec::Naive { gain: LearningGain::Gain(8.0) };
     let report = CartPoleExperiment::paper().run_with_law(&spec, InitialFeedforward::Zero, &mut NoObserver).unwrap();
@@ -149,7 +150,7 @@ fn harmonic_newton_converges_at_1_3_where_the_paper_law_makes_the_pendulum_fall(
     let e = corner((1.3, 1.3, 1.3), 0.0);
     let paper = run(&e, "paper");
     let stop = paper.stop.expect("the paper's law falls at this corner");
-    assert!(matches!(stop.error, Error::LeftDesignRegion { .. }), "{}", stop.error);
+    assert!(matches!(stop.error, Error::Run(RunError::LeftDesignRegion { .. })), "{}", stop.error);
     let newton = run(&e, "harmonic-newton");
     assert!(newton.stop.is_none(), "{:?}", newton.stop);
     assert!(newton.first_iteration_below(1e-5).is_some_and(|k| k < 30), "{:?}", newton.iterations);
@@ -278,7 +279,10 @@ fn law_construction_validates_and_names_the_keys() {
     for (spec, key) in bad {
         for init in InitialFeedforward::ALL {
             let err = e.build_law(&spec, init).err().unwrap_or_else(|| panic!("{spec:?} accepted"));
-            assert!(matches!(err, Error::InvalidParameter { name, .. } if name == key), "{key}: {err}");
+            assert!(
+                matches!(err, Error::Input(InputError::InvalidParameter { name, .. }) if name == key),
+                "{key}: {err}"
+            );
             assert!(e.run_with_law(&spec, init, &mut NoObserver).is_err());
         }
         assert!(spec.keys().contains(&key), "{key} is not a key of {}", spec.name());

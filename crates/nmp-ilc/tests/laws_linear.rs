@@ -2,6 +2,7 @@
 //! `x' = A_c x + B v`, sampled with the zero-order hold, run at its exact periodic steady state.
 
 use nalgebra::{Matrix4, SMatrix, Vector4};
+use nmp_ilc::InputError;
 use nmp_ilc::*;
 
 /// The linearized closed loop (A_c, b B) with the hold, at its periodic steady state for every period
@@ -40,7 +41,11 @@ impl RepetitiveProcess for LinearLoop {
     fn run_period(&mut self, feedforward: &[f64], record: &mut PeriodRecord) -> Result<()> {
         let n = self.reference.len();
         if feedforward.len() != n {
-            return Err(Error::LengthMismatch { what: "feedforward", expected: n, got: feedforward.len() });
+            return Err(Error::Input(InputError::LengthMismatch {
+                what: "feedforward",
+                expected: n,
+                got: feedforward.len(),
+            }));
         }
         if record.len() != n {
             *record = PeriodRecord::with_capacity(n, 4);

@@ -1,6 +1,7 @@
 //! The learning laws for square plants (m inputs, m tracked outputs) on a synthetic exact linear loop in the
 //! harmonic domain: `Psi_k = H_true,k (V_k - V_d,k)` per harmonic, `H = (j w + rho)^-1 D`.
 
+use nmp_ilc::{DesignError, InputError, LawError};
 use std::f64::consts::PI;
 
 use nalgebra::DMatrix;
@@ -223,22 +224,22 @@ fn single_channel_laws_refuse_square_plants() {
     ];
     for law in &mut laws {
         let e = law.initialize(&ctx, &mut v).unwrap_err();
-        assert!(matches!(e, Error::SingleChannelLaw { channels: 2, .. }), "{e}");
+        assert!(matches!(e, Error::Law(LawError::SingleChannelLaw { channels: 2, .. })), "{e}");
         assert!(e.to_string().contains("single-input"), "{e}");
     }
     for name in ["norm-optimal", "gradient", "q-filtered", "model-free"] {
         let spec = LawSpec::from_name(name).unwrap();
         let e = build_square_law(&spec, None, &pvtol(), RHO, None).err().unwrap();
-        assert!(matches!(e, Error::SingleChannelLaw { channels: 2, .. }), "{name}: {e}");
+        assert!(matches!(e, Error::Law(LawError::SingleChannelLaw { channels: 2, .. })), "{name}: {e}");
     }
     // A scalar law in a two-channel loop, and a buffer of the wrong length.
     let e = PaperLaw::new(-8.0).unwrap().initialize(&ctx, &mut v).unwrap_err();
-    assert!(matches!(e, Error::ChannelMismatch { .. }), "{e}");
+    assert!(matches!(e, Error::Law(LawError::ChannelMismatch { .. })), "{e}");
     let mut short = vec![0.0; N];
     let e = PaperLaw::square(-1.0, &pvtol()).unwrap().initialize(&ctx, &mut short).unwrap_err();
-    assert!(matches!(e, Error::LengthMismatch { .. }), "{e}");
+    assert!(matches!(e, Error::Input(InputError::LengthMismatch { .. })), "{e}");
     let e = NoLearning.initialize(&ctx, &mut short).unwrap_err();
-    assert!(matches!(e, Error::LengthMismatch { .. }), "{e}");
+    assert!(matches!(e, Error::Input(InputError::LengthMismatch { .. })), "{e}");
     // The continuous scalar map cannot serve m = 2.
     let mut law = HarmonicInverseLaw::new(HarmonicInverseSettings { gamma: 1.0, max_harmonic: K }).unwrap();
     let e = law.initialize(&ctx, &mut v).unwrap_err();
@@ -254,7 +255,7 @@ fn learning_rate_and_learning_gain_are_validated_by_name() {
         (LawSpec::Paper { gain: LearningGain::Gain(0.0) }, "learning_gain"),
     ] {
         let e = spec.validate().unwrap_err();
-        assert!(matches!(e, Error::InvalidParameter { name, .. } if name == key), "{e}");
+        assert!(matches!(e, Error::Input(InputError::InvalidParameter { name, .. }) if name == key), "{e}");
     }
     assert!(LawSpec::Paper { gain: LearningGain::Rate(-4.0) }.validate().is_ok());
     let rate = LawSpec::from_keys("paper", &|k| (k == "learning_rate").then_some(KeyValue::Real(-4.0))).unwrap();
@@ -264,10 +265,13 @@ fn learning_rate_and_learning_gain_are_validated_by_name() {
     assert!(LawSpec::keys_of("paper").unwrap().contains(&"learning_rate"));
     // k_l is single-input only; a singular D and a bad kappa are errors.
     let e = build_square_law(&LawSpec::default(), None, &pvtol(), RHO, None).err().unwrap();
-    assert!(matches!(e, Error::InvalidParameter { name: "learning_gain", .. }), "{e}");
+    assert!(matches!(e, Error::Input(InputError::InvalidParameter { name: "learning_gain", .. })), "{e}");
     let singular = DMatrix::from_row_slice(2, 2, &[1.0, 2.0, 2.0, 4.0]);
-    assert!(matches!(PaperLaw::square(-1.0, &singular), Err(Error::SingularMatrix { .. })));
-    assert!(matches!(PaperLaw::square(0.0, &pvtol()), Err(Error::InvalidParameter { name: "learning_rate", .. })));
+    assert!(matches!(PaperLaw::square(-1.0, &singular), Err(Error::Design(DesignError::SingularMatrix { .. }))));
+    assert!(matches!(
+        PaperLaw::square(0.0, &pvtol()),
+        Err(Error::Input(InputError::InvalidParameter { name: "learning_rate", .. }))
+    ));
     assert!((LearningGain::Rate(-4.0).single_input(0.5).unwrap() + 8.0).abs() < 1e-15);
     // "sampled" needs the table.
     let spec = LawSpec::HarmonicInverse {

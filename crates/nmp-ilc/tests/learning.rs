@@ -4,6 +4,7 @@
 
 use approx::assert_relative_eq;
 use nalgebra::Vector4;
+use nmp_ilc::RunError;
 use nmp_ilc::{
     CartPoleExperiment, Error, LearningLoop, NoObserver, NormalForm, PaperLaw, PeriodRecord, PeriodicStableInversion,
     Plant, RepetitiveProcess, RunReport, rk4_step,
@@ -16,7 +17,12 @@ fn run(experiment: &CartPoleExperiment) -> RunReport {
 fn assert_reported_divergence(report: &RunReport, what: &str) {
     let stop = report.stop.as_ref().unwrap_or_else(|| panic!("{what}: no stop reported: {:?}", report.iterations));
     assert!(
-        matches!(stop.error, Error::LeftDesignRegion { .. } | Error::NonFiniteState { .. } | Error::ErrorGrowth { .. }),
+        matches!(
+            stop.error,
+            Error::Run(RunError::LeftDesignRegion { .. })
+                | Error::Run(RunError::NonFiniteState { .. })
+                | Error::Run(RunError::ErrorGrowth { .. })
+        ),
         "{what}: unexpected stop {stop:?}"
     );
     assert!(report.diverged());
@@ -77,7 +83,7 @@ fn wrong_sign_is_caught_by_the_divergence_factor() {
     assert_reported_divergence(&report, "k_l = +8, factor 3");
     let stop = report.stop.unwrap();
     match stop.error {
-        Error::ErrorGrowth { iteration, error_m, best_m, factor, .. } => {
+        Error::Run(RunError::ErrorGrowth { iteration, error_m, best_m, factor, .. }) => {
             assert_eq!(iteration, stop.iteration);
             assert!(error_m > factor * best_m);
             assert_relative_eq!(error_m, report.iterations.last().unwrap().xe_rms_m, max_relative = 1e-15);

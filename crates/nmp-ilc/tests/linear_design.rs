@@ -2,6 +2,7 @@
 //! The closed-form linear design (`nmp_ilc::linear`) against oracles: the cart-pole of the paper, a double
 //! inverted pendulum, random plants of known zeros, and the rejections.
 
+use nmp_ilc::{DesignError, InputError};
 use std::f64::consts::PI;
 
 use approx::assert_relative_eq;
@@ -731,15 +732,24 @@ fn minimum_phase_plant_has_psi_equal_to_e_y() {
 fn inversion_checks_its_arguments() {
     let one = DMatrix::from_element(1, 1, 1.0);
     let e = VectorStableInversion::new(DMatrix::from_element(1, 1, -1.0), one.clone(), one.clone()).unwrap_err();
-    assert!(matches!(e, Error::NotAntiStable { .. }), "{e}");
+    assert!(matches!(e, Error::Design(DesignError::NotAntiStable { .. })), "{e}");
     let e =
         VectorStableInversion::new(DMatrix::from_element(1, 1, 1.0), DMatrix::zeros(2, 1), one.clone()).unwrap_err();
-    assert!(matches!(e, Error::DimensionMismatch { what: "P", .. }), "{e}");
+    assert!(matches!(e, Error::Input(InputError::DimensionMismatch { what: "P", .. })), "{e}");
     let mut inv = VectorStableInversion::new(one.clone(), one.clone(), one).unwrap();
     let (mut eps, mut psi) = (vec![0.0; 10], vec![0.0; 10]);
-    assert!(matches!(inv.invert(&[0.0; 10], 0.0, &mut eps, &mut psi), Err(Error::InvalidParameter { .. })));
-    assert!(matches!(inv.invert(&[0.0; 10], 0.1, &mut eps[..9], &mut psi), Err(Error::LengthMismatch { .. })));
-    assert!(matches!(inv.invert(&[0.0; 10], 0.1, &mut eps, &mut psi[..3]), Err(Error::LengthMismatch { .. })));
+    assert!(matches!(
+        inv.invert(&[0.0; 10], 0.0, &mut eps, &mut psi),
+        Err(Error::Input(InputError::InvalidParameter { .. }))
+    ));
+    assert!(matches!(
+        inv.invert(&[0.0; 10], 0.1, &mut eps[..9], &mut psi),
+        Err(Error::Input(InputError::LengthMismatch { .. }))
+    ));
+    assert!(matches!(
+        inv.invert(&[0.0; 10], 0.1, &mut eps, &mut psi[..3]),
+        Err(Error::Input(InputError::LengthMismatch { .. }))
+    ));
 }
 
 // ---------------------------------------------------------------------------------------------------------
@@ -827,16 +837,19 @@ fn a_fast_cancelled_stable_zero_makes_the_sampled_loop_unstable() {
 fn sampled_map_rejects_bad_harmonics() {
     let (d, _) = cart_pole_design();
     let map = d.sampled_map(1e-3).unwrap();
-    assert!(matches!(map.at_harmonic(1, 0), Err(Error::InvalidHarmonic { samples: 1, harmonic: 0 })));
-    assert!(matches!(map.at_harmonic(10, 6), Err(Error::InvalidHarmonic { .. })));
+    assert!(matches!(
+        map.at_harmonic(1, 0),
+        Err(Error::Input(InputError::InvalidHarmonic { samples: 1, harmonic: 0 }))
+    ));
+    assert!(matches!(map.at_harmonic(10, 6), Err(Error::Input(InputError::InvalidHarmonic { .. }))));
     assert!(map.at_harmonic(10, 5).is_ok());
     let (_, b, _) = cart_pole_linearization();
     assert!(matches!(
         SampledMap::new(d.closed_loop(), &b, d.c_y(), &d.inversion(), -1.0),
-        Err(Error::InvalidParameter { name: "step_s", .. })
+        Err(Error::Input(InputError::InvalidParameter { name: "step_s", .. }))
     ));
     assert!(matches!(
         SampledMap::new(d.closed_loop(), &DMatrix::zeros(3, 1), d.c_y(), &d.inversion(), 1e-3),
-        Err(Error::DimensionMismatch { what: "B", .. })
+        Err(Error::Input(InputError::DimensionMismatch { what: "B", .. }))
     ));
 }

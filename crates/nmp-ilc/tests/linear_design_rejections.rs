@@ -4,6 +4,7 @@
 
 use approx::assert_relative_eq;
 use nalgebra::DMatrix;
+use nmp_ilc::{DesignError, InputError};
 use nmp_ilc::{DesignSpec, Error, LinearDesign};
 use num_complex::Complex64;
 
@@ -46,13 +47,15 @@ fn zeros_on_the_imaginary_axis_are_rejected() {
     // (s^2 + 1) / (s^3 + 2 s^2 + 3 s + 1): zeros +-j.
     let (a, b, c) = canonical(&[1.0, 0.0, 1.0], &[1.0, 3.0, 2.0]);
     let e = LinearDesign::new(&a, &b, &c, &spec(&[])).unwrap_err();
-    assert!(matches!(e, Error::ZeroNearImaginaryAxis { .. }), "{e}");
+    assert!(matches!(e, Error::Design(DesignError::ZeroNearImaginaryAxis { .. })), "{e}");
     assert!(e.to_string().contains("too close to the imaginary axis"), "{e}");
     // (s - 1e-7) / (s^2 + s + 1): a zero at 1e-7.
     let (a, b, c) = canonical(&[-1e-7, 1.0], &[1.0, 1.0]);
     let e = LinearDesign::new(&a, &b, &c, &spec(&[])).unwrap_err();
     match e {
-        Error::ZeroNearImaginaryAxis { re, .. } => assert_relative_eq!(re, 1e-7, max_relative = 1e-6),
+        Error::Design(DesignError::ZeroNearImaginaryAxis { re, .. }) => {
+            assert_relative_eq!(re, 1e-7, max_relative = 1e-6)
+        }
         other => panic!("{other}"),
     }
 }
@@ -63,9 +66,12 @@ fn undefined_relative_degree_is_rejected() {
     let b = DMatrix::from_row_slice(3, 1, &[1.0, 0.0, 0.0]);
     let c = DMatrix::from_row_slice(1, 3, &[0.0, 1.0, 1.0]);
     let e = LinearDesign::new(&a, &b, &c, &spec(&[])).unwrap_err();
-    assert!(matches!(e, Error::UndefinedRelativeDegree { states: 3, .. }), "{e}");
+    assert!(matches!(e, Error::Design(DesignError::UndefinedRelativeDegree { states: 3, .. })), "{e}");
     assert!(e.to_string().contains("undefined relative degree"), "{e}");
-    assert!(matches!(nmp_ilc::relative_degree(&a, &b, &c), Err(Error::UndefinedRelativeDegree { .. })));
+    assert!(matches!(
+        nmp_ilc::relative_degree(&a, &b, &c),
+        Err(Error::Design(DesignError::UndefinedRelativeDegree { .. }))
+    ));
 }
 
 #[test]
@@ -74,7 +80,7 @@ fn uncontrollable_pairs_are_rejected() {
     let b = DMatrix::from_row_slice(3, 1, &[1.0, 1.0, 0.0]);
     let c = DMatrix::from_row_slice(1, 3, &[1.0, 1.0, 1.0]);
     let e = LinearDesign::new(&a, &b, &c, &spec(&[])).unwrap_err();
-    assert!(matches!(e, Error::Uncontrollable { controllable: 2, states: 3, .. }), "{e}");
+    assert!(matches!(e, Error::Design(DesignError::Uncontrollable { controllable: 2, states: 3, .. })), "{e}");
     assert!(e.to_string().contains("dimension 2 of 3"), "{e}");
 }
 
@@ -82,17 +88,20 @@ fn uncontrollable_pairs_are_rejected() {
 fn bad_output_poles_are_rejected() {
     let (a, b, c) = cart_pole_linearization();
     let e = LinearDesign::new(&a, &b, &c, &spec(&[cx(1.0, 0.0)])).unwrap_err();
-    assert!(matches!(e, Error::OutputPoleNotStable { .. }), "{e}");
+    assert!(matches!(e, Error::Design(DesignError::OutputPoleNotStable { .. })), "{e}");
     let e = LinearDesign::new(&a, &b, &c, &spec(&[cx(0.0, 0.0)])).unwrap_err();
-    assert!(matches!(e, Error::OutputPoleNotStable { .. }), "{e}");
+    assert!(matches!(e, Error::Design(DesignError::OutputPoleNotStable { .. })), "{e}");
     let e = LinearDesign::new(&a, &b, &c, &spec(&[cx(f64::NAN, 0.0)])).unwrap_err();
-    assert!(matches!(e, Error::OutputPoleNotStable { .. }), "{e}");
+    assert!(matches!(e, Error::Design(DesignError::OutputPoleNotStable { .. })), "{e}");
     let e = LinearDesign::new(&a, &b, &c, &spec(&[])).unwrap_err();
-    assert!(matches!(e, Error::OutputPoleCount { relative_degree: 2, expected: 1, got: 0 }), "{e}");
+    assert!(
+        matches!(e, Error::Design(DesignError::OutputPoleCount { relative_degree: 2, expected: 1, got: 0 })),
+        "{e}"
+    );
     // r = 3: two poles, one complex without its conjugate.
     let (a, b, c) = canonical(&[1.0, -1.0], &[1.0, 2.0, 3.0, 1.0]);
     let e = LinearDesign::new(&a, &b, &c, &spec(&[cx(-1.0, 1.0), cx(-2.0, 0.0)])).unwrap_err();
-    assert!(matches!(e, Error::OutputPolesNotConjugate { .. }), "{e}");
+    assert!(matches!(e, Error::Design(DesignError::OutputPolesNotConjugate { .. })), "{e}");
     assert!(LinearDesign::new(&a, &b, &c, &spec(&[cx(-1.0, 1.0), cx(-1.0, -1.0)])).is_ok());
     assert!(LinearDesign::new(&a, &b, &c, &DesignSpec::repeated_output_pole(3, 4.0, 10.0)).is_ok());
 }
@@ -103,22 +112,22 @@ fn non_finite_and_misshapen_arguments_are_rejected() {
     let mut bad = a.clone();
     bad[(2, 1)] = f64::NAN;
     let e = LinearDesign::new(&bad, &b, &c, &spec(&[cx(-10.0, 0.0)])).unwrap_err();
-    assert!(matches!(e, Error::NonFiniteEntry { what: "A", row: 2, col: 1, .. }), "{e}");
+    assert!(matches!(e, Error::Input(InputError::NonFiniteEntry { what: "A", row: 2, col: 1, .. })), "{e}");
     let mut bad = b.clone();
     bad[(0, 0)] = f64::INFINITY;
     let e = LinearDesign::new(&a, &bad, &c, &spec(&[cx(-10.0, 0.0)])).unwrap_err();
-    assert!(matches!(e, Error::NonFiniteEntry { what: "B", .. }), "{e}");
+    assert!(matches!(e, Error::Input(InputError::NonFiniteEntry { what: "B", .. })), "{e}");
     let e = LinearDesign::new(&a, &DMatrix::zeros(3, 1), &c, &spec(&[cx(-10.0, 0.0)])).unwrap_err();
-    assert!(matches!(e, Error::DimensionMismatch { what: "B", rows: 3, .. }), "{e}");
+    assert!(matches!(e, Error::Input(InputError::DimensionMismatch { what: "B", rows: 3, .. })), "{e}");
     let e = LinearDesign::new(&a, &DMatrix::zeros(4, 2), &c, &spec(&[cx(-10.0, 0.0)])).unwrap_err();
-    assert!(matches!(e, Error::UnsupportedInputCount { inputs: 2 }), "{e}");
+    assert!(matches!(e, Error::Design(DesignError::UnsupportedInputCount { inputs: 2 })), "{e}");
     let e = LinearDesign::new(&a, &b, &DMatrix::zeros(1, 3), &spec(&[cx(-10.0, 0.0)])).unwrap_err();
-    assert!(matches!(e, Error::DimensionMismatch { what: "C_p", .. }), "{e}");
+    assert!(matches!(e, Error::Input(InputError::DimensionMismatch { what: "C_p", .. })), "{e}");
     let e = LinearDesign::new(&DMatrix::zeros(4, 3), &b, &c, &spec(&[cx(-10.0, 0.0)])).unwrap_err();
-    assert!(matches!(e, Error::DimensionMismatch { what: "A", .. }), "{e}");
+    assert!(matches!(e, Error::Input(InputError::DimensionMismatch { what: "A", .. })), "{e}");
     let e = LinearDesign::new(&a, &b, &c, &DesignSpec { output_poles: vec![cx(-10.0, 0.0)], rho: 0.0 }).unwrap_err();
-    assert!(matches!(e, Error::InvalidParameter { name: "rho", .. }), "{e}");
+    assert!(matches!(e, Error::Input(InputError::InvalidParameter { name: "rho", .. })), "{e}");
     let e =
         LinearDesign::new(&DMatrix::zeros(0, 0), &DMatrix::zeros(0, 1), &DMatrix::zeros(1, 0), &spec(&[])).unwrap_err();
-    assert!(matches!(e, Error::DimensionMismatch { .. }), "{e}");
+    assert!(matches!(e, Error::Input(InputError::DimensionMismatch { .. })), "{e}");
 }

@@ -3,6 +3,7 @@
 //! identity psi / v = D / (s + rho), the vector inversion per harmonic, and the rejections; on the linearized
 //! planar VTOL and quadruple tank and on random square plants with known zeros (m = 2, 3).
 
+use nmp_ilc::{DesignError, InputError};
 use std::f64::consts::PI;
 
 use nalgebra::DMatrix;
@@ -313,9 +314,9 @@ fn pvtol_design() {
         let direct = map.plant_matrix_at(Complex64::from_polar(1.0, w * h)).unwrap();
         assert!((&g - &direct).norm() < 1e-12 * g.norm());
     }
-    assert!(matches!(map.at_harmonic(samples, 1), Err(Error::DimensionMismatch { .. })));
-    assert!(matches!(map.plant_at(cx(1.0, 0.0)), Err(Error::DimensionMismatch { .. })));
-    assert!(matches!(d.inverse_all_pass(cx(0.0, 1.0)), Err(Error::DimensionMismatch { .. })));
+    assert!(matches!(map.at_harmonic(samples, 1), Err(Error::Input(InputError::DimensionMismatch { .. }))));
+    assert!(matches!(map.plant_at(cx(1.0, 0.0)), Err(Error::Input(InputError::DimensionMismatch { .. }))));
+    assert!(matches!(d.inverse_all_pass(cx(0.0, 1.0)), Err(Error::Input(InputError::DimensionMismatch { .. }))));
     // The per-harmonic error update of v <- v + kappa D^-1 psi: about (1 + kappa / (j w + rho)) I.
     let kappa = -4.0;
     for k in [0usize, 1, 5] {
@@ -525,7 +526,7 @@ fn quadruple_tank_with_gamma1_zero_is_rejected() {
     let rs = relative_degrees(&a, &b, &c).unwrap();
     assert_eq!(rs, vec![2, 1]);
     let e = LinearDesign::square(&a, &b, &c, &SquareDesignSpec::repeated_output_pole(&rs, 1.0, 0.1)).unwrap_err();
-    let Error::SingularDecoupling { size, entries, condition, .. } = &e else { panic!("{e}") };
+    let Error::Design(DesignError::SingularDecoupling { size, entries, condition, .. }) = &e else { panic!("{e}") };
     assert_eq!(*size, 2);
     assert!(entries[0] == 0.0 && entries[2] == 0.0, "{entries:?}");
     assert!(condition.is_infinite() || *condition > 1e10);
@@ -544,13 +545,16 @@ fn shapes_and_pole_lists_are_checked() {
         &SquareDesignSpec::repeated_output_pole(&[2], 2.0, 5.0),
     )
     .unwrap_err();
-    assert!(matches!(e, Error::NonSquarePlant { inputs: 2, outputs: 1 }), "{e}");
+    assert!(matches!(e, Error::Design(DesignError::NonSquarePlant { inputs: 2, outputs: 1 })), "{e}");
     let e = LinearDesign::square(&a, &b, &c, &SquareDesignSpec::repeated_output_pole(&[2], 2.0, 5.0)).unwrap_err();
-    assert!(matches!(e, Error::OutputPoleLists { outputs: 2, lists: 1 }), "{e}");
+    assert!(matches!(e, Error::Design(DesignError::OutputPoleLists { outputs: 2, lists: 1 })), "{e}");
     let e = LinearDesign::square(&a, &b, &c, &SquareDesignSpec::repeated_output_pole(&[2, 1], 2.0, 5.0)).unwrap_err();
-    assert!(matches!(e, Error::OutputPoleCount { relative_degree: 2, expected: 1, got: 0 }), "{e}");
+    assert!(
+        matches!(e, Error::Design(DesignError::OutputPoleCount { relative_degree: 2, expected: 1, got: 0 })),
+        "{e}"
+    );
     let e = LinearDesign::square(&a, &b, &c, &SquareDesignSpec::repeated_output_pole(&[2, 2], 2.0, 0.0)).unwrap_err();
-    assert!(matches!(e, Error::InvalidParameter { name: "rho", .. }), "{e}");
+    assert!(matches!(e, Error::Input(InputError::InvalidParameter { name: "rho", .. })), "{e}");
     // More inputs than states.
     let e = LinearDesign::square(
         &DMatrix::zeros(1, 1),
@@ -559,16 +563,16 @@ fn shapes_and_pole_lists_are_checked() {
         &SquareDesignSpec::repeated_output_pole(&[1, 1], 2.0, 5.0),
     )
     .unwrap_err();
-    assert!(matches!(e, Error::DimensionMismatch { .. }), "{e}");
+    assert!(matches!(e, Error::Input(InputError::DimensionMismatch { .. })), "{e}");
     // The single-input entry point keeps its error for two columns of B.
     let e = LinearDesign::new(&a, &b, &c, &nmp_ilc::DesignSpec { output_poles: vec![], rho: 5.0 }).unwrap_err();
-    assert!(matches!(e, Error::UnsupportedInputCount { inputs: 2 }), "{e}");
+    assert!(matches!(e, Error::Design(DesignError::UnsupportedInputCount { inputs: 2 })), "{e}");
     // A rank-one D built on purpose: track x twice, D = [[0, eps], [0, eps]].
     let mut c2 = c.clone();
     c2[(1, 2)] = 0.0;
     c2[(1, 0)] = 1.0;
     let e = LinearDesign::square(&a, &b, &c2, &SquareDesignSpec::repeated_output_pole(&[2, 2], 2.0, 5.0)).unwrap_err();
-    let Error::SingularDecoupling { size: 2, entries, condition, .. } = &e else { panic!("{e}") };
+    let Error::Design(DesignError::SingularDecoupling { size: 2, entries, condition, .. }) = &e else { panic!("{e}") };
     assert_eq!(entries, &vec![0.0, 0.1, 0.0, 0.1]);
     assert!(condition.is_infinite(), "{e}");
 }

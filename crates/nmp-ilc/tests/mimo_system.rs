@@ -5,6 +5,7 @@
 
 use approx::assert_relative_eq;
 use nalgebra::DMatrix;
+use nmp_ilc::{DesignError, RunError};
 use nmp_ilc::{
     EquationsForm, EquationsPlant, EquationsSpec, Error, GeneralController, LinearDesign, OutputDerivatives, Result,
     Scalar, SmoothPlant, SquareDesignSpec, Workspace, linearize,
@@ -296,7 +297,7 @@ fn check_decoupling_flags_where_det_d_changes_sign() {
     c.check_decoupling(0.0, &[0.0, 0.0, -0.99], &[0.0, 0.0]).unwrap();
     let err = c.check_decoupling(1.25, &[0.0, 0.0, 1.5], &[0.0, 0.0]).unwrap_err();
     match &err {
-        Error::DecouplingLost { t_s, determinant, nominal } => {
+        Error::Run(RunError::DecouplingLost { t_s, determinant, nominal }) => {
             assert_relative_eq!(*t_s, 1.25);
             assert_relative_eq!(*determinant, 1.0 - 1.5 * 1.5, epsilon = 1e-9);
             assert_relative_eq!(*nominal, 1.0, epsilon = 1e-12);
@@ -305,7 +306,10 @@ fn check_decoupling_flags_where_det_d_changes_sign() {
     }
     assert!(err.to_string().contains("det D(z)"), "{err}");
     // At |q| = 1 exactly, D(z) is singular.
-    assert!(matches!(c.check_decoupling(0.0, &[0.0, 0.0, 1.0], &[0.0, 0.0]), Err(Error::DecouplingLost { .. })));
+    assert!(matches!(
+        c.check_decoupling(0.0, &[0.0, 0.0, 1.0], &[0.0, 0.0]),
+        Err(Error::Run(RunError::DecouplingLost { .. }))
+    ));
 }
 
 #[test]
@@ -355,12 +359,12 @@ fn non_square_plants_and_bad_inputs_are_rejected() {
         }
     }
     let err = GeneralController::square(Wide, vec![0.0; 2], vec![0.0; 2], &[vec![]], 5.0).unwrap_err();
-    assert!(matches!(err, Error::NonSquarePlant { inputs: 2, outputs: 1 }), "{err}");
+    assert!(matches!(err, Error::Design(DesignError::NonSquarePlant { inputs: 2, outputs: 1 })), "{err}");
     let err = GeneralController::square(Wide, vec![0.0; 2], vec![0.0, f64::NAN], &[vec![]], 5.0).unwrap_err();
     assert!(err.to_string().contains("equilibrium_input"), "{err}");
     let err = linearize(&Wide, &[0.0; 2], &[0.0]).unwrap_err();
     assert!(err.to_string().contains("equilibrium_input"), "{err}");
     // Not an equilibrium off hover.
     let plant = EquationsPlant::new(&pvtol(), "plant", true).unwrap();
-    assert!(matches!(linearize(&plant, &HOVER, &[0.9, 0.0]), Err(Error::NotAnEquilibrium { .. })));
+    assert!(matches!(linearize(&plant, &HOVER, &[0.9, 0.0]), Err(Error::Design(DesignError::NotAnEquilibrium { .. }))));
 }

@@ -1,6 +1,7 @@
 //! Rig effects on the learning: an input delay against delay-aware and delay-blind nominal maps, and the
 //! anti-windup projection under an input limit.
 
+use nmp_ilc::DesignError;
 use nmp_ilc::rig::{RigEffects, RigPlant};
 use nmp_ilc::{
     CartPoleExperiment, InitialFeedforward, LawSpec, LearningController, NoObserver, RunReport, SampledPlant,
@@ -50,7 +51,10 @@ fn an_unstable_delayed_loop_is_refused() {
     let e = CartPoleExperiment::paper();
     assert!(e.check_delay(1).unwrap() < 1.0);
     let err = e.check_delay(100).unwrap_err();
-    assert!(matches!(err, nmp_ilc::Error::DelayedLoopUnstable { delay_samples: 100, .. }), "{err}");
+    assert!(
+        matches!(err, nmp_ilc::Error::Design(DesignError::DelayedLoopUnstable { delay_samples: 100, .. })),
+        "{err}"
+    );
     assert!(err.to_string().contains("delay_samples"), "{err}");
 }
 

@@ -4,6 +4,7 @@
 
 use approx::assert_relative_eq;
 use nmp_ilc::*;
+use nmp_ilc::{InputError, RunError};
 
 #[path = "common/allocations.rs"]
 mod counting;
@@ -266,7 +267,7 @@ fn a_wrong_measurement_is_an_error_that_changes_nothing() {
     let e = CartPoleExperiment::paper();
     let mut controller = e.learning_controller(law(&e, "paper")).unwrap();
     let err = controller.step(&[0.0, 0.0]).unwrap_err();
-    assert!(matches!(err, Error::LengthMismatch { expected: 4, got: 2, .. }), "{err}");
+    assert!(matches!(err, Error::Input(InputError::LengthMismatch { expected: 4, got: 2, .. })), "{err}");
     assert_eq!(controller.samples_done(), 0);
     assert!(controller.is_learning());
 }
@@ -287,7 +288,7 @@ fn stop_reasons_are_not_errors_unless_something_failed() {
     let report = c.run_against(&mut e.simulated_plant().unwrap(), &mut NoObserver);
     let reason = report.reason.clone().unwrap();
     assert_eq!(reason.name(), "left-design-region");
-    assert!(matches!(reason.error().unwrap().error, Error::LeftDesignRegion { .. }));
+    assert!(matches!(reason.error().unwrap().error, Error::Run(RunError::LeftDesignRegion { .. })));
     assert!(report.stop.is_some());
 }
 
@@ -343,14 +344,16 @@ fn a_huge_measurement_stops_the_run_before_a_non_finite_input_is_applied() {
     let reason = report.reason.clone().unwrap();
     assert_eq!(reason.name(), "left-design-region", "{reason:?}");
     let error = &reason.error().unwrap().error;
-    let Error::NonFiniteInput { t_s, input: 0, value, state: 0, state_value } = *error else { panic!("{error:?}") };
+    let Error::Run(RunError::NonFiniteInput { t_s, input: 0, value, state: 0, state_value }) = *error else {
+        panic!("{error:?}")
+    };
     assert_relative_eq!(t_s, 5.0 * h, epsilon = 1e-12);
     assert!(!value.is_finite(), "{error}");
     assert_relative_eq!(state_value, 1e308);
     let message = error.to_string();
     assert!(message.contains("u[0]") && message.contains("z[0] = 1e308") && message.contains("too large"), "{message}");
     // From then on the step refuses the measurement again and keeps its last finite input.
-    assert!(matches!(controller.step(plant.measurement()), Err(Error::NonFiniteInput { .. })));
+    assert!(matches!(controller.step(plant.measurement()), Err(Error::Run(RunError::NonFiniteInput { .. }))));
     assert!(controller.last_control().iter().all(|u| u.is_finite()));
     assert_eq!(controller.last_control(), &plant.inputs[4..]);
 }
@@ -367,7 +370,7 @@ fn an_iteration_whose_errors_overflow_stops_as_diverged_and_is_not_the_best() {
     assert_eq!(reason.name(), "diverged", "{reason:?}");
     let error = &reason.error().unwrap().error;
     assert!(
-        matches!(error, Error::NonFiniteMetric { iteration: 0, metric: "xe_rms_m", value } if value.is_infinite()),
+        matches!(error, Error::Run(RunError::NonFiniteMetric { iteration: 0, metric: "xe_rms_m", value }) if value.is_infinite()),
         "{error:?}"
     );
     assert!(error.to_string().contains("xe_rms_m = inf at iteration 0"), "{error}");

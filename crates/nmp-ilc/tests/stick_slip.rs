@@ -4,6 +4,7 @@
 //! still available and unchanged.
 
 use nalgebra::Vector4;
+use nmp_ilc::InputError;
 use nmp_ilc::*;
 
 #[path = "common/allocations.rs"]
@@ -343,7 +344,7 @@ fn substeps_are_validated() {
         let mut e = fig9();
         e.simulation.substeps = bad;
         let err = e.validate().unwrap_err();
-        assert!(matches!(err, Error::InvalidParameter { name: "substeps", .. }), "{err}");
+        assert!(matches!(err, Error::Input(InputError::InvalidParameter { name: "substeps", .. })), "{err}");
     }
 }
 

@@ -2,6 +2,7 @@
 //! it ([`Overrides`], `--stop-below`), and the warnings.
 
 use anyhow::{Context, Result, bail};
+use nmp_ilc::{DesignError, InputError};
 use nmp_ilc::{KeyValue, ReferenceShape};
 
 use super::setup::Setup;
@@ -163,7 +164,7 @@ pub fn validate_with(setup: &Setup, overrides: &Overrides) -> Result<()> {
     e.true_plant().map_err(|x| name_in("plant", x))?;
     e.model.validate().map_err(|x| name_in("model", x))?;
     e.nominal_model().map_err(|x| match x {
-        nmp_ilc::Error::SingularTransform { c0, q1, .. } => anyhow::anyhow!(
+        nmp_ilc::Error::Design(DesignError::SingularTransform { c0, q1, .. }) => anyhow::anyhow!(
             "[controller] c0 = {} is (numerically) equal to q1 = sqrt(g/l) = {} of the model ([model] \
              gravity_m_s2 = {}, pendulum_length_m = {}): the transform xTw (5b) is singular; choose c0 away from q1",
             short(c0),
@@ -257,8 +258,8 @@ fn validate_equations(setup: &Setup) -> Result<()> {
     }
     let general = setup.general()?.context("not an equations setup")?;
     general.validate().map_err(|x| match x {
-        nmp_ilc::Error::InvalidParameter { .. } => name_error("controller", x),
-        nmp_ilc::Error::SampledLoopUnstable { .. } => anyhow::anyhow!(
+        nmp_ilc::Error::Input(InputError::InvalidParameter { .. }) => name_error("controller", x),
+        nmp_ilc::Error::Design(DesignError::SampledLoopUnstable { .. }) => anyhow::anyhow!(
             "[simulation] step_s = {} with [controller] rho = {} and the output poles: {x}",
             short(e.simulation.step_s),
             short(e.controller.rho)

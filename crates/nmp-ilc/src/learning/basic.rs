@@ -3,6 +3,7 @@
 
 use super::{IterationData, LearningContext, LearningLaw};
 use crate::error::{Error, Result};
+use crate::error::{InputError, LawError};
 
 /// `none`: no learning, `v^{k+1} = v^k` (with v^0 = 0: the state feedback (15) alone).
 ///
@@ -54,7 +55,7 @@ impl NaiveLaw {
     /// The law with gain `k_l`.
     ///
     /// # Errors
-    /// [`Error::InvalidParameter`] (`learning_gain`) if the gain is not finite or is zero.
+    /// [`Error::InvalidParameter`](crate::InputError::InvalidParameter) (`learning_gain`) if the gain is not finite or is zero.
     ///
     /// # Example
     /// ```
@@ -131,7 +132,7 @@ impl ModelInverseLaw {
     /// The law applying `feedforward` (one period of samples) at every iteration.
     ///
     /// # Errors
-    /// [`Error::InvalidParameter`] (`feedforward`) if it is empty or not finite.
+    /// [`Error::InvalidParameter`](crate::InputError::InvalidParameter) (`feedforward`) if it is empty or not finite.
     pub fn new(feedforward: Vec<f64>) -> Result<Self> {
         check_feedforward(&feedforward)?;
         Ok(Self { feedforward })
@@ -178,7 +179,7 @@ impl<L: LearningLaw> WithInitialFeedforward<L> {
     /// `law` started from `initial` (one period of samples).
     ///
     /// # Errors
-    /// [`Error::InvalidParameter`] (`feedforward`) if `initial` is empty or not finite.
+    /// [`Error::InvalidParameter`](crate::InputError::InvalidParameter) (`feedforward`) if `initial` is empty or not finite.
     pub fn new(law: L, initial: Vec<f64>) -> Result<Self> {
         check_feedforward(&initial)?;
         Ok(Self { law, initial })
@@ -239,21 +240,33 @@ impl<L: LearningLaw> LearningLaw for WithInitialFeedforward<L> {
 
 fn check_feedforward(v: &[f64]) -> Result<()> {
     if v.is_empty() {
-        return Err(Error::InvalidParameter { name: "feedforward", value: 0.0, requirement: "must not be empty" });
+        return Err(Error::Input(InputError::InvalidParameter {
+            name: "feedforward",
+            value: 0.0,
+            requirement: "must not be empty",
+        }));
     }
     if let Some(&bad) = v.iter().find(|x| !x.is_finite()) {
-        return Err(Error::InvalidParameter { name: "feedforward", value: bad, requirement: "must be finite" });
+        return Err(Error::Input(InputError::InvalidParameter {
+            name: "feedforward",
+            value: bad,
+            requirement: "must be finite",
+        }));
     }
     Ok(())
 }
 
-/// Refuses a loop with m > 1 channels ([`Error::SingleChannelLaw`]).
+/// Refuses a loop with m > 1 channels ([`Error::SingleChannelLaw`](crate::LawError::SingleChannelLaw)).
 pub(super) fn single_channel(law: &'static str, context: &LearningContext) -> Result<()> {
-    if context.channels == 1 { Ok(()) } else { Err(Error::SingleChannelLaw { law, channels: context.channels }) }
+    if context.channels == 1 {
+        Ok(())
+    } else {
+        Err(Error::Law(LawError::SingleChannelLaw { law, channels: context.channels }))
+    }
 }
 
 pub(super) fn check_len(what: &'static str, expected: usize, got: usize) -> Result<()> {
-    if expected == got { Ok(()) } else { Err(Error::LengthMismatch { what, expected, got }) }
+    if expected == got { Ok(()) } else { Err(Error::Input(InputError::LengthMismatch { what, expected, got })) }
 }
 
 #[cfg(test)]
@@ -286,10 +299,10 @@ mod tests {
         law.update(&CTX, &data(&[1.0; 3], &[1.0; 3]), &mut v).unwrap();
         assert_eq!(v, vec![1.0, 2.0, 3.0]);
         let mut short = vec![0.0; 2];
-        assert!(matches!(law.initialize(&CTX, &mut short), Err(Error::LengthMismatch { .. })));
+        assert!(matches!(law.initialize(&CTX, &mut short), Err(Error::Input(InputError::LengthMismatch { .. }))));
         assert!(matches!(
             ModelInverseLaw::new(vec![f64::NAN]),
-            Err(Error::InvalidParameter { name: "feedforward", .. })
+            Err(Error::Input(InputError::InvalidParameter { name: "feedforward", .. }))
         ));
         assert!(ModelInverseLaw::new(Vec::new()).is_err());
     }
@@ -309,7 +322,7 @@ mod tests {
     fn naive_gain_is_validated() {
         for bad in [0.0, f64::NAN, f64::INFINITY] {
             let e = NaiveLaw::new(bad).unwrap_err();
-            assert!(matches!(e, Error::InvalidParameter { name: "learning_gain", .. }), "{e}");
+            assert!(matches!(e, Error::Input(InputError::InvalidParameter { name: "learning_gain", .. })), "{e}");
         }
     }
 }

@@ -1,5 +1,6 @@
 //! The learning laws.
 
+use crate::error::{DesignError, InputError, LawError};
 use nalgebra::DMatrix;
 
 use super::{IterationData, LearningContext, LearningLaw};
@@ -46,7 +47,7 @@ impl PaperLaw {
     /// gain diverges (the run reports it).
     ///
     /// # Errors
-    /// [`Error::InvalidParameter`] (`learning_gain`) if the gain is not finite or is zero.
+    /// [`Error::InvalidParameter`](crate::InputError::InvalidParameter) (`learning_gain`) if the gain is not finite or is zero.
     pub fn new(learning_gain: f64) -> Result<Self> {
         Ok(Self { gain: GainMatrix::scalar(checked_gain(learning_gain, "must be non-zero (negative to converge)")?) })
     }
@@ -56,9 +57,9 @@ impl PaperLaw {
     /// [`PaperLaw::new`] with `k_l = kappa / b0`.
     ///
     /// # Errors
-    /// [`Error::InvalidParameter`] (`learning_rate`) if kappa is not finite or is zero;
-    /// [`Error::DimensionMismatch`] if D is not square or empty, [`Error::NonFiniteEntry`] for a non-finite
-    /// entry, [`Error::SingularMatrix`] if D is singular.
+    /// [`Error::InvalidParameter`](crate::InputError::InvalidParameter) (`learning_rate`) if kappa is not finite or is zero;
+    /// [`Error::DimensionMismatch`](crate::InputError::DimensionMismatch) if D is not square or empty, [`Error::NonFiniteEntry`](crate::InputError::NonFiniteEntry) for a non-finite
+    /// entry, [`Error::SingularMatrix`](crate::DesignError::SingularMatrix) if D is singular.
     pub fn square(learning_rate: f64, decoupling: &DMatrix<f64>) -> Result<Self> {
         Ok(Self { gain: GainMatrix::square(learning_rate, decoupling)? })
     }
@@ -134,7 +135,11 @@ impl GainMatrix {
         len: usize,
     ) -> Result<()> {
         if context.channels != self.channels {
-            return Err(Error::ChannelMismatch { law, law_channels: self.channels, channels: context.channels });
+            return Err(Error::Law(LawError::ChannelMismatch {
+                law,
+                law_channels: self.channels,
+                channels: context.channels,
+            }));
         }
         super::basic::check_len(what, context.samples.saturating_mul(self.channels), len)
     }
@@ -165,17 +170,23 @@ pub(crate) fn decoupling_inverse(decoupling: &DMatrix<f64>) -> Result<DMatrix<f6
     let (rows, cols) = decoupling.shape();
     if rows != cols || rows == 0 {
         let m = rows.max(1);
-        return Err(Error::DimensionMismatch { what: "D", rows, cols, expected_rows: m, expected_cols: m });
+        return Err(Error::Input(InputError::DimensionMismatch {
+            what: "D",
+            rows,
+            cols,
+            expected_rows: m,
+            expected_cols: m,
+        }));
     }
     for r in 0..rows {
         for c in 0..cols {
             let value = decoupling[(r, c)];
             if !value.is_finite() {
-                return Err(Error::NonFiniteEntry { what: "D", row: r, col: c, value });
+                return Err(Error::Input(InputError::NonFiniteEntry { what: "D", row: r, col: c, value }));
             }
         }
     }
-    let singular = Error::SingularMatrix { what: "the decoupling matrix D" };
+    let singular = Error::Design(DesignError::SingularMatrix { what: "the decoupling matrix D" });
     let scale = decoupling.amax();
     if scale == 0.0 {
         return Err(singular);
@@ -193,7 +204,11 @@ pub(crate) fn decoupling_inverse(decoupling: &DMatrix<f64>) -> Result<DMatrix<f6
 pub(super) fn checked_gain(learning_gain: f64, requirement: &'static str) -> Result<f64> {
     finite("learning_gain", learning_gain)?;
     if learning_gain == 0.0 {
-        return Err(Error::InvalidParameter { name: "learning_gain", value: learning_gain, requirement });
+        return Err(Error::Input(InputError::InvalidParameter {
+            name: "learning_gain",
+            value: learning_gain,
+            requirement,
+        }));
     }
     Ok(learning_gain)
 }
@@ -203,10 +218,10 @@ pub(super) fn checked_rate(learning_rate: f64) -> Result<f64> {
     if learning_rate.is_finite() && learning_rate != 0.0 {
         Ok(learning_rate)
     } else {
-        Err(Error::InvalidParameter {
+        Err(Error::Input(InputError::InvalidParameter {
             name: "learning_rate",
             value: learning_rate,
             requirement: "must be finite and non-zero (in (-2 rho, 0) to converge)",
-        })
+        }))
     }
 }

@@ -1,5 +1,6 @@
 //! [`HarmonicMap`]: the one per-harmonic m x m map of the linearized nominal loop, phi -> psi or v -> e_y.
 
+use crate::error::{DesignError, InputError};
 use std::sync::Arc;
 
 use nalgebra::DMatrix;
@@ -74,22 +75,22 @@ impl HarmonicMap {
     /// map phi -> psi (config `nominal_map = "continuous"` of the harmonic laws).
     ///
     /// # Errors
-    /// [`Error::DimensionMismatch`] if D is empty or not square; [`Error::NonFiniteEntry`] for a non-finite
-    /// entry of D; [`Error::InvalidParameter`] (`rho`) unless rho is finite and > 0.
+    /// [`Error::DimensionMismatch`](crate::InputError::DimensionMismatch) if D is empty or not square; [`Error::NonFiniteEntry`](crate::InputError::NonFiniteEntry) for a non-finite
+    /// entry of D; [`Error::InvalidParameter`](crate::InputError::InvalidParameter) (`rho`) unless rho is finite and > 0.
     pub fn continuous(decoupling: DMatrix<f64>, rho: f64) -> Result<Self> {
         let m = decoupling.nrows();
         if m == 0 || decoupling.ncols() != m {
-            return Err(Error::DimensionMismatch {
+            return Err(Error::Input(InputError::DimensionMismatch {
                 what: "the decoupling matrix D of the continuous map",
                 rows: m,
                 cols: decoupling.ncols(),
                 expected_rows: m.max(1),
                 expected_cols: m.max(1),
-            });
+            }));
         }
         if let Some((i, &value)) = decoupling.iter().enumerate().find(|(_, d)| !d.is_finite()) {
             // Column-major: entry i is (i % m, i / m).
-            return Err(Error::NonFiniteEntry { what: "D", row: i % m, col: i / m, value });
+            return Err(Error::Input(InputError::NonFiniteEntry { what: "D", row: i % m, col: i / m, value }));
         }
         positive("rho", rho)?;
         Ok(Self::from_source(Source::Continuous { decoupling, rho }))
@@ -129,7 +130,7 @@ impl HarmonicMap {
     /// a general plant's linearized nominal loop; config `nominal_map = "sampled"` of the harmonic laws).
     ///
     /// # Errors
-    /// The function's errors; [`Error::DimensionMismatch`] if the matrices are not all m x m alike (m >= 1).
+    /// The function's errors; [`Error::DimensionMismatch`](crate::InputError::DimensionMismatch) if the matrices are not all m x m alike (m >= 1).
     pub fn tabulate(
         samples: usize,
         max_harmonic: usize,
@@ -141,26 +142,26 @@ impl HarmonicMap {
     /// The map given at harmonics `0 ..= values.len() - 1` of a period of `samples` samples.
     ///
     /// # Errors
-    /// [`Error::DimensionMismatch`] if `values` is empty or its matrices are not all m x m alike (m >= 1).
+    /// [`Error::DimensionMismatch`](crate::InputError::DimensionMismatch) if `values` is empty or its matrices are not all m x m alike (m >= 1).
     pub fn tabulated(samples: usize, values: Vec<DMatrix<Complex64>>) -> Result<Self> {
         let Some(first) = values.first() else {
-            return Err(Error::DimensionMismatch {
+            return Err(Error::Input(InputError::DimensionMismatch {
                 what: "tabulated nominal map (no harmonics)",
                 rows: 0,
                 cols: 0,
                 expected_rows: 1,
                 expected_cols: 1,
-            });
+            }));
         };
         let m = first.nrows().max(1);
         if let Some(v) = values.iter().find(|v| v.nrows() != m || v.ncols() != m) {
-            return Err(Error::DimensionMismatch {
+            return Err(Error::Input(InputError::DimensionMismatch {
                 what: "tabulated nominal map",
                 rows: v.nrows(),
                 cols: v.ncols(),
                 expected_rows: m,
                 expected_cols: m,
-            });
+            }));
         }
         Ok(Self::from_source(Source::Tabulated { samples, values: values.into() }))
     }
@@ -169,7 +170,7 @@ impl HarmonicMap {
     /// is `delay_s = d h`; a delayed map delayed again adds the delays).
     ///
     /// # Errors
-    /// [`Error::InvalidParameter`] (`delay_s`) unless it is finite and >= 0.
+    /// [`Error::InvalidParameter`](crate::InputError::InvalidParameter) (`delay_s`) unless it is finite and >= 0.
     pub fn delayed(mut self, delay_s: f64) -> Result<Self> {
         crate::error::non_negative("delay_s", delay_s)?;
         self.delay_s += delay_s;
@@ -204,8 +205,8 @@ impl HarmonicMap {
     /// The map (m x m) at the frequency `omega_rad_s` \[rad/s\].
     ///
     /// # Errors
-    /// [`Error::InvalidParameter`] (`omega_rad_s`) for a tabulated or [`SampledLearningMap`] map (known at
-    /// harmonics only: [`HarmonicMap::at_harmonic`]); [`Error::SingularMatrix`] at a zero of the all-pass'
+    /// [`Error::InvalidParameter`](crate::InputError::InvalidParameter) (`omega_rad_s`) for a tabulated or [`SampledLearningMap`] map (known at
+    /// harmonics only: [`HarmonicMap::at_harmonic`]); [`Error::SingularMatrix`](crate::DesignError::SingularMatrix) at a zero of the all-pass'
     /// inverse or a sampled pole on the unit circle.
     pub fn at(&self, omega_rad_s: f64) -> Result<DMatrix<Complex64>> {
         let h = match &self.source {
@@ -220,7 +221,7 @@ impl HarmonicMap {
                 .inverse_all_pass_matrix(Complex64::new(0.0, omega_rad_s))?
                 .lu()
                 .solve(&design.learning_map_matrix(omega_rad_s))
-                .ok_or(Error::SingularMatrix { what: "A(j w)^-1" })?,
+                .ok_or(Error::Design(DesignError::SingularMatrix { what: "A(j w)^-1" }))?,
             Source::SampledOutput(map) => {
                 map.plant_matrix_at(Complex64::from_polar(1.0, omega_rad_s * map.step_s()))?
             }
@@ -232,7 +233,7 @@ impl HarmonicMap {
     /// The 1 x 1 map's value at the frequency `omega_rad_s` \[rad/s\].
     ///
     /// # Errors
-    /// As [`HarmonicMap::at`]; [`Error::InvalidParameter`] (`nominal_map`) for m > 1.
+    /// As [`HarmonicMap::at`]; [`Error::InvalidParameter`](crate::InputError::InvalidParameter) (`nominal_map`) for m > 1.
     pub fn scalar_at(&self, omega_rad_s: f64) -> Result<Complex64> {
         self.check_scalar()?;
         let h = match &self.source {
@@ -250,7 +251,7 @@ impl HarmonicMap {
     /// `w_k = 2 pi k / (N h)`.
     ///
     /// # Errors
-    /// [`Error::InvalidHarmonic`] for `samples < 2` or `harmonic > samples / 2`; [`Error::InvalidParameter`]
+    /// [`Error::InvalidHarmonic`](crate::InputError::InvalidHarmonic) for `samples < 2` or `harmonic > samples / 2`; [`Error::InvalidParameter`](crate::InputError::InvalidParameter)
     /// (`step_s`) unless it is finite and > 0, or it is not the step a [`SampledLearningMap`] was built for;
     /// (`max_harmonic`) for a table of another N or not covering the harmonic; as [`HarmonicMap::at`].
     pub fn at_harmonic(&self, samples: usize, step_s: f64, harmonic: usize) -> Result<DMatrix<Complex64>> {
@@ -269,7 +270,7 @@ impl HarmonicMap {
     /// The 1 x 1 map's value at harmonic `harmonic` of a period of `samples` samples of `step_s` \[s\].
     ///
     /// # Errors
-    /// As [`HarmonicMap::at_harmonic`]; [`Error::InvalidParameter`] (`nominal_map`) for m > 1.
+    /// As [`HarmonicMap::at_harmonic`]; [`Error::InvalidParameter`](crate::InputError::InvalidParameter) (`nominal_map`) for m > 1.
     pub fn scalar_at_harmonic(&self, samples: usize, step_s: f64, harmonic: usize) -> Result<Complex64> {
         self.check_scalar()?;
         let w = harmonic_omega(samples, step_s, harmonic)?;
@@ -327,11 +328,11 @@ impl HarmonicMap {
         if m == 1 {
             Ok(())
         } else {
-            Err(Error::InvalidParameter {
+            Err(Error::Input(InputError::InvalidParameter {
                 name: "nominal_map",
                 value: m as f64,
                 requirement: "is an m x m map with m != 1: evaluate it as a matrix (HarmonicMap::at_harmonic)",
-            })
+            }))
         }
     }
 
@@ -357,18 +358,18 @@ fn all_pass(design: &LinearDesign, omega_rad_s: f64) -> Result<Complex64> {
 }
 
 fn harmonics_only(omega_rad_s: f64) -> Error {
-    Error::InvalidParameter {
+    Error::Input(InputError::InvalidParameter {
         name: "omega_rad_s",
         value: omega_rad_s,
         requirement: "is not a harmonic: a tabulated or sampled learning map is known at the harmonics of its \
                       period only (HarmonicMap::at_harmonic)",
-    }
+    })
 }
 
 /// `w_k = 2 pi k / (N h)` \[rad/s\], the arguments checked.
 fn harmonic_omega(samples: usize, step_s: f64, harmonic: usize) -> Result<f64> {
     if samples < 2 || harmonic > samples / 2 {
-        return Err(Error::InvalidHarmonic { samples, harmonic });
+        return Err(Error::Input(InputError::InvalidHarmonic { samples, harmonic }));
     }
     positive("step_s", step_s)?;
     let period = samples as f64 * step_s;
@@ -377,11 +378,11 @@ fn harmonic_omega(samples: usize, step_s: f64, harmonic: usize) -> Result<f64> {
 
 fn sampled_learning(map: &SampledLearningMap, samples: usize, step_s: f64, harmonic: usize) -> Result<Complex64> {
     if (map.step_s() - step_s).abs() > 1e-12 * step_s {
-        return Err(Error::InvalidParameter {
+        return Err(Error::Input(InputError::InvalidParameter {
             name: "step_s",
             value: step_s,
             requirement: "must equal the step the sampled learning map was built for",
-        });
+        }));
     }
     map.at_harmonic(samples, harmonic)
 }
@@ -394,11 +395,11 @@ fn table(
 ) -> Result<&DMatrix<Complex64>> {
     match values.get(harmonic) {
         Some(v) if table_samples == samples => Ok(v),
-        _ => Err(Error::InvalidParameter {
+        _ => Err(Error::Input(InputError::InvalidParameter {
             name: "max_harmonic",
             value: harmonic as f64,
             requirement: "must be covered by the tabulated nominal map (same samples per period)",
-        }),
+        })),
     }
 }
 
@@ -443,7 +444,7 @@ mod tests {
         }
         // The scalar accessors refuse m = 2, by name.
         let e = map.scalar_at_harmonic(N, H, 1).unwrap_err();
-        assert!(matches!(e, Error::InvalidParameter { name: "nominal_map", value: 2.0, .. }), "{e}");
+        assert!(matches!(e, Error::Input(InputError::InvalidParameter { name: "nominal_map", value: 2.0, .. })), "{e}");
     }
 
     #[test]
@@ -461,27 +462,54 @@ mod tests {
             assert_eq!(map.scalar_at_harmonic(N, H, k).unwrap(), value);
         }
         // Known at its harmonics only, of its own N.
-        assert!(matches!(late.scalar_at(1.0), Err(Error::InvalidParameter { name: "omega_rad_s", .. })));
-        assert!(matches!(map.at_harmonic(2 * N, H, 1), Err(Error::InvalidParameter { name: "max_harmonic", .. })));
-        assert!(matches!(map.at_harmonic(N, H, 9), Err(Error::InvalidParameter { name: "max_harmonic", .. })));
-        assert!(matches!(map.at_harmonic(N, H, N), Err(Error::InvalidHarmonic { samples: N, harmonic: N })));
-        assert!(matches!(map.clone().delayed(-1.0), Err(Error::InvalidParameter { name: "delay_s", .. })));
-        assert!(matches!(map.delayed(f64::NAN), Err(Error::InvalidParameter { name: "delay_s", .. })));
+        assert!(matches!(
+            late.scalar_at(1.0),
+            Err(Error::Input(InputError::InvalidParameter { name: "omega_rad_s", .. }))
+        ));
+        assert!(matches!(
+            map.at_harmonic(2 * N, H, 1),
+            Err(Error::Input(InputError::InvalidParameter { name: "max_harmonic", .. }))
+        ));
+        assert!(matches!(
+            map.at_harmonic(N, H, 9),
+            Err(Error::Input(InputError::InvalidParameter { name: "max_harmonic", .. }))
+        ));
+        assert!(matches!(
+            map.at_harmonic(N, H, N),
+            Err(Error::Input(InputError::InvalidHarmonic { samples: N, harmonic: N }))
+        ));
+        assert!(matches!(
+            map.clone().delayed(-1.0),
+            Err(Error::Input(InputError::InvalidParameter { name: "delay_s", .. }))
+        ));
+        assert!(matches!(
+            map.delayed(f64::NAN),
+            Err(Error::Input(InputError::InvalidParameter { name: "delay_s", .. }))
+        ));
     }
 
     #[test]
     fn bad_sources_are_refused_with_their_numbers() {
         let e = HarmonicMap::continuous(DMatrix::zeros(2, 3), 1.0).unwrap_err();
-        assert!(matches!(e, Error::DimensionMismatch { rows: 2, cols: 3, .. }), "{e}");
+        assert!(matches!(e, Error::Input(InputError::DimensionMismatch { rows: 2, cols: 3, .. })), "{e}");
         let e = HarmonicMap::continuous(DMatrix::from_row_slice(2, 2, &[1.0, 0.0, f64::NAN, 1.0]), 1.0).unwrap_err();
-        assert!(matches!(e, Error::NonFiniteEntry { row: 1, col: 0, .. }), "{e}");
+        assert!(matches!(e, Error::Input(InputError::NonFiniteEntry { row: 1, col: 0, .. })), "{e}");
         let e = HarmonicMap::continuous(DMatrix::from_element(1, 1, 1.0), 0.0).unwrap_err();
-        assert!(matches!(e, Error::InvalidParameter { name: "rho", value: 0.0, .. }), "{e}");
-        assert!(matches!(HarmonicMap::tabulated(N, Vec::new()), Err(Error::DimensionMismatch { .. })));
+        assert!(matches!(e, Error::Input(InputError::InvalidParameter { name: "rho", value: 0.0, .. })), "{e}");
+        assert!(matches!(
+            HarmonicMap::tabulated(N, Vec::new()),
+            Err(Error::Input(InputError::DimensionMismatch { .. }))
+        ));
         let mixed = vec![DMatrix::zeros(2, 2), DMatrix::zeros(1, 1)];
-        assert!(matches!(HarmonicMap::tabulated(N, mixed), Err(Error::DimensionMismatch { rows: 1, .. })));
+        assert!(matches!(
+            HarmonicMap::tabulated(N, mixed),
+            Err(Error::Input(InputError::DimensionMismatch { rows: 1, .. }))
+        ));
         let map = HarmonicMap::continuous(DMatrix::from_element(1, 1, 1.0), 1.0).unwrap();
-        assert!(matches!(map.at_harmonic(N, 0.0, 1), Err(Error::InvalidParameter { name: "step_s", .. })));
-        assert!(matches!(map.at_harmonic(1, H, 0), Err(Error::InvalidHarmonic { samples: 1, .. })));
+        assert!(matches!(
+            map.at_harmonic(N, 0.0, 1),
+            Err(Error::Input(InputError::InvalidParameter { name: "step_s", .. }))
+        ));
+        assert!(matches!(map.at_harmonic(1, H, 0), Err(Error::Input(InputError::InvalidHarmonic { samples: 1, .. }))));
     }
 }

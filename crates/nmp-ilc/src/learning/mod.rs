@@ -8,8 +8,9 @@
 //! per sample, sample-major, and the nominal learning map is `H(s) = (sI + rho)^-1 D` (m x m, D the
 //! decoupling matrix; [`HarmonicMap`], the one map type of every model-based law, m = 1 included). `paper` and `naive` (`G = kappa D^-1` per sample, [`PaperLaw::square`]),
 //! `harmonic-inverse` and `harmonic-newton` (m x m per harmonic) handle any m; the other laws refuse
-//! m > 1 at `initialize` ([`crate::Error::SingleChannelLaw`]). [`build_square_law`] builds a law for m, D.
+//! m > 1 at `initialize` ([`crate::Error::SingleChannelLaw`](crate::LawError::SingleChannelLaw)). [`build_square_law`] builds a law for m, D.
 
+use crate::error::LawError;
 mod basic;
 mod controller;
 mod executor;
@@ -95,7 +96,7 @@ pub trait Probe {
     /// Applies `feedforward` (one period of samples) for `periods` >= 1 periods and returns e_y over the last.
     ///
     /// # Errors
-    /// The process's errors (the plant left the design region); [`crate::Error::LengthMismatch`] for a
+    /// The process's errors (the plant left the design region); [`crate::Error::LengthMismatch`](crate::InputError::LengthMismatch) for a
     /// feedforward of the wrong length.
     fn run(&mut self, feedforward: &[f64], periods: usize) -> Result<Vec<f64>>;
 }
@@ -149,7 +150,7 @@ pub trait LearningLaw {
     /// period. `data` is the iteration's, as in [`LearningLaw::begin_update`].
     ///
     /// # Errors
-    /// [`crate::Error::ProbeRequired`] for a law that never probes (the default); the law's errors.
+    /// [`crate::Error::ProbeRequired`](crate::LawError::ProbeRequired) for a law that never probes (the default); the law's errors.
     fn continue_update(
         &mut self,
         _context: &LearningContext,
@@ -158,7 +159,7 @@ pub trait LearningLaw {
         _feedforward: &mut [f64],
         _probe_feedforward: &mut [f64],
     ) -> Result<UpdateStep> {
-        Err(crate::Error::ProbeRequired { law: self.name() })
+        Err(crate::Error::Law(LawError::ProbeRequired { law: self.name() }))
     }
 
     /// The whole staged update with a blocking `probe` ([`LearningLaw::begin_update`], then

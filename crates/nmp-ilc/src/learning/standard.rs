@@ -10,6 +10,7 @@
 //! and `gradient` use the inversion implicitly (a damped harmonic inverse and a low-passed paper law); only
 //! `q-filtered` and `model-free` are free of it.
 
+use crate::error::{InputError, LawError};
 use num_complex::Complex64;
 
 use super::harmonic::Spectrum;
@@ -88,11 +89,11 @@ struct PlantBand {
 impl PlantBand {
     fn new(samples: usize, bins: usize) -> Result<Self> {
         if bins == 0 || 2 * (bins - 1) >= samples {
-            return Err(Error::InvalidParameter {
+            return Err(Error::Input(InputError::InvalidParameter {
                 name: "max_harmonic",
                 value: bins.saturating_sub(1) as f64,
                 requirement: "must be at least 1 and below N/2, the Nyquist harmonic of the loop's samples per period",
-            });
+            }));
         }
         Ok(Self {
             spectrum: Spectrum::new(samples),
@@ -142,18 +143,26 @@ impl PlantBand {
 
 fn checked_table(plant: &[Complex64]) -> Result<f64> {
     if plant.len() < 2 {
-        return Err(Error::InvalidParameter {
+        return Err(Error::Input(InputError::InvalidParameter {
             name: "max_harmonic",
             value: plant.len().saturating_sub(1) as f64,
             requirement: "must be at least 1",
-        });
+        }));
     }
     let max = plant.iter().map(|g| g.norm_sqr()).fold(0.0, f64::max);
     if let Some(bad) = plant.iter().find(|g| !g.is_finite()) {
-        return Err(Error::InvalidParameter { name: "nominal_map", value: bad.re, requirement: "must be finite" });
+        return Err(Error::Input(InputError::InvalidParameter {
+            name: "nominal_map",
+            value: bad.re,
+            requirement: "must be finite",
+        }));
     }
     if max <= 0.0 {
-        return Err(Error::InvalidParameter { name: "nominal_map", value: 0.0, requirement: "must not be zero" });
+        return Err(Error::Input(InputError::InvalidParameter {
+            name: "nominal_map",
+            value: 0.0,
+            requirement: "must not be zero",
+        }));
     }
     Ok(max)
 }
@@ -188,7 +197,7 @@ impl NormOptimalLaw {
     /// The law on `plant`, G at harmonics `0 ..= settings.max_harmonic` of the loop's period.
     ///
     /// # Errors
-    /// [`Error::InvalidParameter`] (`weight`, `max_harmonic`, `nominal_map`).
+    /// [`Error::InvalidParameter`](crate::InputError::InvalidParameter) (`weight`, `max_harmonic`, `nominal_map`).
     pub fn new(settings: NormOptimalSettings, plant: Vec<Complex64>) -> Result<Self> {
         positive("weight", settings.weight)?;
         check_len("nominal map (max_harmonic + 1 harmonics)", settings.max_harmonic.saturating_add(1), plant.len())?;
@@ -249,7 +258,7 @@ impl GradientLaw {
     /// The law on `plant`, G at harmonics `0 ..= settings.max_harmonic` of the loop's period.
     ///
     /// # Errors
-    /// [`Error::InvalidParameter`] (`gamma`, `max_harmonic`, `nominal_map`).
+    /// [`Error::InvalidParameter`](crate::InputError::InvalidParameter) (`gamma`, `max_harmonic`, `nominal_map`).
     pub fn new(settings: GradientSettings, plant: Vec<Complex64>) -> Result<Self> {
         if let Some(g) = settings.gamma {
             positive("gamma", g)?;
@@ -327,14 +336,14 @@ impl QFilteredLaw {
     /// resolved by the caller, e.g. [`crate::LawSpec`]'s build from the nominal map).
     ///
     /// # Errors
-    /// [`Error::InvalidParameter`] (`gamma`, `order`, `cutoff_hz`).
+    /// [`Error::InvalidParameter`](crate::InputError::InvalidParameter) (`gamma`, `order`, `cutoff_hz`).
     pub fn new(gamma: f64, order: usize, cutoff_hz: f64) -> Result<Self> {
         if !(gamma.is_finite() && gamma != 0.0) {
-            return Err(Error::InvalidParameter {
+            return Err(Error::Input(InputError::InvalidParameter {
                 name: "gamma",
                 value: gamma,
                 requirement: "must be finite and non-zero",
-            });
+            }));
         }
         check_order(order)?;
         positive("cutoff_hz", cutoff_hz)?;
@@ -366,7 +375,11 @@ pub(super) fn check_order(order: usize) -> Result<usize> {
     if (1..=QFilteredLaw::MAX_ORDER).contains(&order) {
         Ok(order)
     } else {
-        Err(Error::InvalidParameter { name: "order", value: order as f64, requirement: "must be in 1 ..= 16" })
+        Err(Error::Input(InputError::InvalidParameter {
+            name: "order",
+            value: order as f64,
+            requirement: "must be in 1 ..= 16",
+        }))
     }
 }
 
@@ -457,7 +470,7 @@ impl ModelFreeLaw {
     /// The law.
     ///
     /// # Errors
-    /// [`Error::InvalidParameter`] (`gamma`, `perturbation_scale`).
+    /// [`Error::InvalidParameter`](crate::InputError::InvalidParameter) (`gamma`, `perturbation_scale`).
     ///
     /// # Example
     /// ```
@@ -533,7 +546,7 @@ impl LearningLaw for ModelFreeLaw {
         _data: &IterationData<'_>,
         _feedforward: &mut [f64],
     ) -> Result<()> {
-        Err(Error::ProbeRequired { law: "model-free" })
+        Err(Error::Law(LawError::ProbeRequired { law: "model-free" }))
     }
 
     fn begin_update(
@@ -579,7 +592,7 @@ impl LearningLaw for ModelFreeLaw {
         let v = data.feedforward;
         check_len("probe output_error", e.len(), probe_error.len())?;
         match std::mem::take(&mut self.pending) {
-            ModelFreeStage::Idle => Err(Error::ProbeRequired { law: "model-free" }),
+            ModelFreeStage::Idle => Err(Error::Law(LawError::ProbeRequired { law: "model-free" })),
             ModelFreeStage::Adjoint { alpha, target } => {
                 let diff: Vec<f64> = probe_error.iter().zip(e).map(|(p, q)| (p - q) / alpha).collect();
                 let gradient = flip(&diff);
@@ -627,7 +640,7 @@ impl LearningLaw for ModelFreeLaw {
 }
 
 fn degenerate(iteration: usize, reason: String) -> Error {
-    Error::DegenerateProbe { law: "model-free", iteration, reason }
+    Error::Law(LawError::DegenerateProbe { law: "model-free", iteration, reason })
 }
 
 /// `out = v - gamma g`.

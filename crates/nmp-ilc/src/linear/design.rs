@@ -2,6 +2,7 @@
 //! the single-input case): `Qu Y + Y Qu^T = P P^T`, `X = P^T Y^-1`, `M = -rho I - X P`,
 //! `N = -X (rho I + Qu)`, and the state feedback K on the plant state.
 
+use crate::error::{DesignError, InputError};
 use nalgebra::{DMatrix, SymmetricEigen};
 use num_complex::Complex64;
 
@@ -100,9 +101,9 @@ impl LinearDesign {
     /// [`LinearDesign::square`] with m = 1.
     ///
     /// # Errors
-    /// [`Error::InvalidParameter`] (`rho`); the errors of [`LinearNormalForm::new`]
-    /// ([`Error::UnsupportedInputCount`] for more than one column of B: use [`LinearDesign::square`]);
-    /// [`Error::UnreachableUnstableZeros`] if Y is (numerically) singular.
+    /// [`Error::InvalidParameter`](crate::InputError::InvalidParameter) (`rho`); the errors of [`LinearNormalForm::new`]
+    /// ([`Error::UnsupportedInputCount`](crate::DesignError::UnsupportedInputCount) for more than one column of B: use [`LinearDesign::square`]);
+    /// [`Error::UnreachableUnstableZeros`](crate::DesignError::UnreachableUnstableZeros) if Y is (numerically) singular.
     pub fn new(a: &DMatrix<f64>, b: &DMatrix<f64>, c_p: &DMatrix<f64>, spec: &DesignSpec) -> Result<Self> {
         check_rho(spec.rho)?;
         check_plant(a, b, c_p)?;
@@ -112,8 +113,8 @@ impl LinearDesign {
     /// Designs K (m x n) and the inversion for a square plant `A` (n x n), `B` (n x m), `C_p` (m x n).
     ///
     /// # Errors
-    /// [`Error::InvalidParameter`] (`rho`); the errors of [`LinearNormalForm::square`] (among them
-    /// [`Error::NonSquarePlant`] and [`Error::SingularDecoupling`]); [`Error::UnreachableUnstableZeros`] if Y
+    /// [`Error::InvalidParameter`](crate::InputError::InvalidParameter) (`rho`); the errors of [`LinearNormalForm::square`] (among them
+    /// [`Error::NonSquarePlant`](crate::DesignError::NonSquarePlant) and [`Error::SingularDecoupling`](crate::DesignError::SingularDecoupling)); [`Error::UnreachableUnstableZeros`](crate::DesignError::UnreachableUnstableZeros) if Y
     /// is (numerically) singular.
     ///
     /// # Example
@@ -152,18 +153,20 @@ impl LinearDesign {
         let (x, m_gain, n_gain) = if k == 0 {
             (DMatrix::zeros(outputs, 0), DMatrix::identity(outputs, outputs) * -spec.rho, DMatrix::zeros(outputs, 0))
         } else {
-            let eig = SymmetricEigen::try_new(y.clone(), f64::EPSILON, 200 * k).ok_or(Error::NotConverged {
-                what: "eigenvalues of Y",
-                iterations: 200 * k,
-                residual: f64::NAN,
-                tolerance: f64::EPSILON,
-            })?;
+            let eig = SymmetricEigen::try_new(y.clone(), f64::EPSILON, 200 * k).ok_or(Error::Design(
+                DesignError::NotConverged {
+                    what: "eigenvalues of Y",
+                    iterations: 200 * k,
+                    residual: f64::NAN,
+                    tolerance: f64::EPSILON,
+                },
+            ))?;
             let (lo, hi) = (eig.eigenvalues.min(), eig.eigenvalues.max());
             let ratio = lo / hi;
             if ratio.is_nan() || ratio <= 1e-12 {
-                return Err(Error::UnreachableUnstableZeros { ratio });
+                return Err(Error::Design(DesignError::UnreachableUnstableZeros { ratio }));
             }
-            let chol = y.clone().cholesky().ok_or(Error::UnreachableUnstableZeros { ratio })?;
+            let chol = y.clone().cholesky().ok_or(Error::Design(DesignError::UnreachableUnstableZeros { ratio }))?;
             let x = chol.solve(p).transpose(); // X = P^T Y^-1 (Y symmetric)
             let m_gain = DMatrix::identity(outputs, outputs) * -spec.rho - &x * p;
             let n_gain = -(&x * (qu + DMatrix::identity(k, k) * spec.rho));
@@ -344,18 +347,18 @@ impl LinearDesign {
     /// The inversion's transfer function `A(s)^-1 = 1 + X (sI - Qu)^-1 P` (m = 1).
     ///
     /// # Errors
-    /// [`Error::SingularMatrix`] at an unstable zero `s = q_i`; [`Error::DimensionMismatch`] for m > 1 (use
+    /// [`Error::SingularMatrix`](crate::DesignError::SingularMatrix) at an unstable zero `s = q_i`; [`Error::DimensionMismatch`](crate::InputError::DimensionMismatch) for m > 1 (use
     /// [`LinearDesign::inverse_all_pass_matrix`]).
     pub fn inverse_all_pass(&self, s: Complex64) -> Result<Complex64> {
         let m = self.outputs();
         if m != 1 {
-            return Err(Error::DimensionMismatch {
+            return Err(Error::Input(InputError::DimensionMismatch {
                 what: "the scalar inverse all-pass (use inverse_all_pass_matrix)",
                 rows: m,
                 cols: m,
                 expected_rows: 1,
                 expected_cols: 1,
-            });
+            }));
         }
         Ok(self.inverse_all_pass_matrix(s)?[(0, 0)])
     }
@@ -363,7 +366,7 @@ impl LinearDesign {
     /// The inversion's transfer matrix `A(s)^-1 = I + X (sI - Qu)^-1 P` (m x m).
     ///
     /// # Errors
-    /// [`Error::SingularMatrix`] at an unstable zero `s = q_i`.
+    /// [`Error::SingularMatrix`](crate::DesignError::SingularMatrix) at an unstable zero `s = q_i`.
     pub fn inverse_all_pass_matrix(&self, s: Complex64) -> Result<DMatrix<Complex64>> {
         let (k, m) = (self.qu().nrows(), self.outputs());
         let mut result = DMatrix::<Complex64>::identity(m, m);
@@ -375,7 +378,7 @@ impl LinearDesign {
             lhs[(i, i)] += s;
         }
         let p = self.p().map(|v| Complex64::new(v, 0.0));
-        let sol = lhs.lu().solve(&p).ok_or(Error::SingularMatrix { what: "sI - Qu" })?;
+        let sol = lhs.lu().solve(&p).ok_or(Error::Design(DesignError::SingularMatrix { what: "sI - Qu" }))?;
         result += self.x.map(|v| Complex64::new(v, 0.0)) * sol;
         Ok(result)
     }
@@ -384,9 +387,11 @@ impl LinearDesign {
     /// closed loop `C_y (sI - A_cl)^-1 B = A(s) D / (s + rho)`.
     ///
     /// # Errors
-    /// [`Error::SingularMatrix`] at an unstable zero or a mirrored zero `s = -conj(q_i)`.
+    /// [`Error::SingularMatrix`](crate::DesignError::SingularMatrix) at an unstable zero or a mirrored zero `s = -conj(q_i)`.
     pub fn all_pass_matrix(&self, s: Complex64) -> Result<DMatrix<Complex64>> {
-        self.inverse_all_pass_matrix(s)?.try_inverse().ok_or(Error::SingularMatrix { what: "A(s)^-1" })
+        self.inverse_all_pass_matrix(s)?
+            .try_inverse()
+            .ok_or(Error::Design(DesignError::SingularMatrix { what: "A(s)^-1" }))
     }
 
     /// The sampled learning map of this loop as it runs: u = K z_i + v_i held over each step h
@@ -428,7 +433,10 @@ fn solve_lyapunov(qu: &DMatrix<f64>, rhs: &DMatrix<f64>) -> Result<DMatrix<f64>>
         }
     }
     let vec_r = DMatrix::from_column_slice(k * k, 1, rhs.as_slice());
-    let sol = big.lu().solve(&vec_r).ok_or(Error::SingularMatrix { what: "the Lyapunov operator of Qu" })?;
+    let sol = big
+        .lu()
+        .solve(&vec_r)
+        .ok_or(Error::Design(DesignError::SingularMatrix { what: "the Lyapunov operator of Qu" }))?;
     let y = DMatrix::from_column_slice(k, k, sol.as_slice());
     Ok((&y + y.transpose()) * 0.5)
 }

@@ -1,6 +1,7 @@
 //! The vector periodic stable inversion: `psi = e_y + X eps`, eps the bounded T-periodic solution of the
 //! anti-stable `eps' = Qu eps + P e_y`, computed backwards in time (the stable direction of Qu).
 
+use crate::error::{DesignError, InputError};
 use nalgebra::DMatrix;
 use num_complex::Complex64;
 
@@ -53,7 +54,7 @@ impl VectorStableInversion {
     /// The inversion for `Qu` (k x k, every eigenvalue Re > 1e-6), `P` (k x m), `X` (m x k).
     ///
     /// # Errors
-    /// [`Error::DimensionMismatch`]/[`Error::NonFiniteEntry`] for bad matrices, [`Error::NotAntiStable`] for
+    /// [`Error::DimensionMismatch`](crate::InputError::DimensionMismatch)/[`Error::NonFiniteEntry`](crate::InputError::NonFiniteEntry) for bad matrices, [`Error::NotAntiStable`](crate::DesignError::NotAntiStable) for
     /// an eigenvalue of Qu with `Re <= 1e-6`.
     ///
     /// # Example
@@ -75,7 +76,11 @@ impl VectorStableInversion {
         check_matrix("P", &p, k, m)?;
         check_matrix("X", &x, m, k)?;
         if let Some(q) = eigenvalues("eigenvalues of Qu", &qu)?.iter().find(|q| q.re <= IMAGINARY_AXIS_MARGIN) {
-            return Err(Error::NotAntiStable { re: q.re, im: q.im, margin: IMAGINARY_AXIS_MARGIN });
+            return Err(Error::Design(DesignError::NotAntiStable {
+                re: q.re,
+                im: q.im,
+                margin: IMAGINARY_AXIS_MARGIN,
+            }));
         }
         Ok(Self::from_parts(qu, p, x))
     }
@@ -112,7 +117,7 @@ impl VectorStableInversion {
     /// Computes and caches the step matrices F, G0, G1 for step h (allocates; a no-op if h is cached).
     ///
     /// # Errors
-    /// [`Error::InvalidParameter`] if `step_s` is not > 0 and finite, or `||Qu|| h` is absurdly large.
+    /// [`Error::InvalidParameter`](crate::InputError::InvalidParameter) if `step_s` is not > 0 and finite, or `||Qu|| h` is absurdly large.
     pub fn prepare(&mut self, step_s: f64) -> Result<()> {
         positive("step_s", step_s)?;
         if self.cache.as_ref().is_some_and(|c| c.step_s.to_bits() == step_s.to_bits()) {
@@ -153,7 +158,7 @@ impl VectorStableInversion {
     /// `e_y[i] = Y z^i` with `z^N = 1` is `psi[i] = D(z) Y z^i`.
     ///
     /// # Errors
-    /// As [`VectorStableInversion::prepare`]; [`Error::SingularMatrix`] if `I - z F` is singular.
+    /// As [`VectorStableInversion::prepare`]; [`Error::SingularMatrix`](crate::DesignError::SingularMatrix) if `I - z F` is singular.
     pub fn discrete_response(&self, z: Complex64, step_s: f64) -> Result<DMatrix<Complex64>> {
         positive("step_s", step_s)?;
         let owned;
@@ -174,7 +179,7 @@ impl VectorStableInversion {
         let rhs = cache.g0.map(|v| c(&v)) + cache.g1.map(|v| z * v);
         let mut d = DMatrix::<Complex64>::identity(m, m);
         if k > 0 {
-            let sol = lhs.lu().solve(&rhs).ok_or(Error::SingularMatrix { what: "I - z F" })?;
+            let sol = lhs.lu().solve(&rhs).ok_or(Error::Design(DesignError::SingularMatrix { what: "I - z F" }))?;
             d += self.x.map(|v| c(&v)) * sol;
         }
         Ok(d)
@@ -184,23 +189,31 @@ impl VectorStableInversion {
     /// and `psi = e_y + X eps` (N m values) for one period `e_y` (N m values, sample-major) at step h.
     ///
     /// # Errors
-    /// [`Error::InvalidParameter`] for a bad `step_s`; [`Error::LengthMismatch`] if the buffers disagree;
-    /// [`Error::SingularMatrix`] if `I - F^N` is singular (not for anti-stable Qu).
+    /// [`Error::InvalidParameter`](crate::InputError::InvalidParameter) for a bad `step_s`; [`Error::LengthMismatch`](crate::InputError::LengthMismatch) if the buffers disagree;
+    /// [`Error::SingularMatrix`](crate::DesignError::SingularMatrix) if `I - F^N` is singular (not for anti-stable Qu).
     pub fn invert(&mut self, e_y: &[f64], step_s: f64, eps_out: &mut [f64], psi_out: &mut [f64]) -> Result<()> {
         let (k, m) = (self.components(), self.outputs());
         if !e_y.len().is_multiple_of(m) {
-            return Err(Error::LengthMismatch {
+            return Err(Error::Input(InputError::LengthMismatch {
                 what: "e_y (a multiple of the outputs)",
                 expected: e_y.len() / m * m,
                 got: e_y.len(),
-            });
+            }));
         }
         let samples = e_y.len() / m;
         if psi_out.len() != e_y.len() {
-            return Err(Error::LengthMismatch { what: "psi buffer", expected: e_y.len(), got: psi_out.len() });
+            return Err(Error::Input(InputError::LengthMismatch {
+                what: "psi buffer",
+                expected: e_y.len(),
+                got: psi_out.len(),
+            }));
         }
         if eps_out.len() != samples * k {
-            return Err(Error::LengthMismatch { what: "eps buffer", expected: samples * k, got: eps_out.len() });
+            return Err(Error::Input(InputError::LengthMismatch {
+                what: "eps buffer",
+                expected: samples * k,
+                got: eps_out.len(),
+            }));
         }
         self.prepare(step_s)?;
         if samples == 0 {
@@ -208,7 +221,7 @@ impl VectorStableInversion {
         }
         let x = &self.x;
         let Some(cache) = self.cache.as_mut() else {
-            return Err(Error::SingularMatrix { what: "the inversion's step cache" });
+            return Err(Error::Design(DesignError::SingularMatrix { what: "the inversion's step cache" }));
         };
         if k > 0 {
             cache.periodic_solution(e_y, m, samples, eps_out)?;
@@ -305,7 +318,7 @@ impl StepCache {
         let system = 1.0 - power;
         // The 1 x 1 case of `solve_in_place`'s pivot test.
         if system.is_nan() || system == 0.0 {
-            return Err(Error::SingularMatrix { what: "I - F^N" });
+            return Err(Error::Design(DesignError::SingularMatrix { what: "I - F^N" }));
         }
         sweep(acc / system, eps_out, true);
         self.acc[0] = eps_out[0];
@@ -340,7 +353,7 @@ fn solve_in_place(a: &mut DMatrix<f64>, b: &mut [f64]) -> Result<()> {
             .map(|r| (r, a[(r, col)].abs()))
             .fold((col, -1.0), |best, cur| if cur.1 > best.1 { cur } else { best });
         if pivot.is_nan() || pivot <= 1e-14 * scale {
-            return Err(Error::SingularMatrix { what: "I - F^N" });
+            return Err(Error::Design(DesignError::SingularMatrix { what: "I - F^N" }));
         }
         if pivot_row != col {
             a.swap_rows(col, pivot_row);

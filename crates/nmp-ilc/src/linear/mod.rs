@@ -42,6 +42,7 @@
 //! # Ok::<(), nmp_ilc::Error>(())
 //! ```
 
+use crate::error::{DesignError, InputError};
 mod design;
 mod inversion;
 mod normal_form;
@@ -66,13 +67,13 @@ pub const IMAGINARY_AXIS_MARGIN: f64 = 1e-6;
 /// Checks the shape of `m` and that every entry is finite.
 pub(crate) fn check_matrix(what: &'static str, m: &DMatrix<f64>, rows: usize, cols: usize) -> Result<()> {
     if m.nrows() != rows || m.ncols() != cols {
-        return Err(Error::DimensionMismatch {
+        return Err(Error::Input(InputError::DimensionMismatch {
             what,
             rows: m.nrows(),
             cols: m.ncols(),
             expected_rows: rows,
             expected_cols: cols,
-        });
+        }));
     }
     check_finite(what, m)
 }
@@ -83,7 +84,7 @@ pub(crate) fn check_finite(what: &'static str, m: &DMatrix<f64>) -> Result<()> {
         for row in 0..m.nrows() {
             let value = m[(row, col)];
             if !value.is_finite() {
-                return Err(Error::NonFiniteEntry { what, row, col, value });
+                return Err(Error::Input(InputError::NonFiniteEntry { what, row, col, value }));
             }
         }
     }
@@ -106,7 +107,7 @@ pub(crate) fn sort_complex(values: &mut [Complex64]) {
 /// `Schur::complex_eigenvalues` gives NaN imaginary parts for such a block). `what` names the matrix in errors.
 ///
 /// # Errors
-/// [`Error::DimensionMismatch`] unless square; [`Error::NonFiniteEntry`]; [`Error::NotConverged`] if the
+/// [`Error::DimensionMismatch`](crate::InputError::DimensionMismatch) unless square; [`Error::NonFiniteEntry`](crate::InputError::NonFiniteEntry); [`Error::NotConverged`](crate::DesignError::NotConverged) if the
 /// QR iteration does not converge.
 ///
 /// # Example
@@ -121,7 +122,13 @@ pub(crate) fn sort_complex(values: &mut [Complex64]) {
 pub fn eigenvalues(what: &'static str, m: &DMatrix<f64>) -> Result<Vec<Complex64>> {
     let n = m.nrows();
     if m.ncols() != n {
-        return Err(Error::DimensionMismatch { what, rows: n, cols: m.ncols(), expected_rows: n, expected_cols: n });
+        return Err(Error::Input(InputError::DimensionMismatch {
+            what,
+            rows: n,
+            cols: m.ncols(),
+            expected_rows: n,
+            expected_cols: n,
+        }));
     }
     check_finite(what, m)?;
     if n == 0 {
@@ -138,7 +145,12 @@ pub fn eigenvalues(what: &'static str, m: &DMatrix<f64>) -> Result<Vec<Complex64
         let h = DMatrix::<f64>::identity(n, n) - &v * v.transpose() * (2.0 / v.norm_squared());
         schur = Schur::try_new(&h * m * &h, tolerance, 2 * iterations);
     }
-    let schur = schur.ok_or(Error::NotConverged { what, iterations, residual: f64::NAN, tolerance: f64::EPSILON })?;
+    let schur = schur.ok_or(Error::Design(DesignError::NotConverged {
+        what,
+        iterations,
+        residual: f64::NAN,
+        tolerance: f64::EPSILON,
+    }))?;
     // Not `schur.complex_eigenvalues()`: it takes `sqrt(-discriminant)` of every 2 x 2 block, assuming the
     // discriminant negative. The iteration decides that on the matrix scaled by its largest entry and then
     // scales T back; for a block with a discriminant at rounding level (a derogatory repeated real
@@ -147,7 +159,12 @@ pub fn eigenvalues(what: &'static str, m: &DMatrix<f64>) -> Result<Vec<Complex64
     let (_, t) = schur.unpack();
     let mut values = quasi_triangular_eigenvalues(&t);
     if let Some(v) = values.iter().find(|v| !(v.re.is_finite() && v.im.is_finite())) {
-        return Err(Error::NonFiniteEntry { what, row: 0, col: 0, value: if v.re.is_finite() { v.im } else { v.re } });
+        return Err(Error::Input(InputError::NonFiniteEntry {
+            what,
+            row: 0,
+            col: 0,
+            value: if v.re.is_finite() { v.im } else { v.re },
+        }));
     }
     sort_complex(&mut values);
     Ok(values)
@@ -195,8 +212,8 @@ pub(crate) fn norm1(m: &DMatrix<f64>) -> f64 {
 /// (Higham 2005): `A / 2^s` with `||A / 2^s||_1 <= 5.37`, `R = (V - U)^-1 (V + U)`, squared s times.
 ///
 /// # Errors
-/// [`Error::NonFiniteEntry`] for a non-finite entry, [`Error::InvalidParameter`] if `||A||_1 > 1e200`,
-/// [`Error::SingularMatrix`] if the Padé denominator is singular (not for finite A).
+/// [`Error::NonFiniteEntry`](crate::InputError::NonFiniteEntry) for a non-finite entry, [`Error::InvalidParameter`](crate::InputError::InvalidParameter) if `||A||_1 > 1e200`,
+/// [`Error::SingularMatrix`](crate::DesignError::SingularMatrix) if the Padé denominator is singular (not for finite A).
 pub(crate) fn expm(a: &DMatrix<f64>) -> Result<DMatrix<f64>> {
     const B: [f64; 14] = [
         64_764_752_532_480_000.0,
@@ -217,13 +234,13 @@ pub(crate) fn expm(a: &DMatrix<f64>) -> Result<DMatrix<f64>> {
     const THETA_13: f64 = 5.371_920_351_148_152;
     let n = a.nrows();
     if a.ncols() != n {
-        return Err(Error::DimensionMismatch {
+        return Err(Error::Input(InputError::DimensionMismatch {
             what: "exponent",
             rows: n,
             cols: a.ncols(),
             expected_rows: n,
             expected_cols: n,
-        });
+        }));
     }
     check_finite("exponent", a)?;
     if n == 0 {
@@ -231,11 +248,11 @@ pub(crate) fn expm(a: &DMatrix<f64>) -> Result<DMatrix<f64>> {
     }
     let norm = norm1(a);
     if norm > 1e200 {
-        return Err(Error::InvalidParameter {
+        return Err(Error::Input(InputError::InvalidParameter {
             name: "matrix exponent 1-norm",
             value: norm,
             requirement: "must be <= 1e200",
-        });
+        }));
     }
     // s <= log2(1e200 / 5.37) < 665: a bounded number of squarings.
     let s = if norm > THETA_13 { (norm / THETA_13).log2().ceil().max(0.0) as i32 } else { 0 };
@@ -247,8 +264,10 @@ pub(crate) fn expm(a: &DMatrix<f64>) -> Result<DMatrix<f64>> {
     let u_inner = &a6 * (&a6 * B[13] + &a4 * B[11] + &a2 * B[9]) + &a6 * B[7] + &a4 * B[5] + &a2 * B[3] + &id * B[1];
     let u = &a * u_inner;
     let v = &a6 * (&a6 * B[12] + &a4 * B[10] + &a2 * B[8]) + &a6 * B[6] + &a4 * B[4] + &a2 * B[2] + &id * B[0];
-    let mut r =
-        (&v - &u).lu().solve(&(&v + &u)).ok_or(Error::SingularMatrix { what: "the Padé denominator of expm" })?;
+    let mut r = (&v - &u)
+        .lu()
+        .solve(&(&v + &u))
+        .ok_or(Error::Design(DesignError::SingularMatrix { what: "the Padé denominator of expm" }))?;
     for _ in 0..s {
         r = &r * &r;
     }

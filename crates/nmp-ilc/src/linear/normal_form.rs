@@ -1,6 +1,7 @@
 //! Relative degree, controllability, output redefinition, the linear normal form and the split of its zero
 //! dynamics into unstable and stable parts (matrix sign function).
 
+use crate::error::{DesignError, InputError};
 use nalgebra::{DMatrix, SVD};
 use num_complex::Complex64;
 
@@ -17,11 +18,11 @@ pub const CONTROLLABILITY_TOLERANCE: f64 = 1e-10;
 pub const MAX_SIGN_ITERATIONS: usize = 100;
 
 /// Checks `A` (n x n, n >= 1), `B` (n x 1) and `C_p` (1 x n): shapes and finite entries (the single-input
-/// entry points; [`Error::UnsupportedInputCount`] for more columns of B).
+/// entry points; [`Error::UnsupportedInputCount`](crate::DesignError::UnsupportedInputCount) for more columns of B).
 pub(crate) fn check_plant(a: &DMatrix<f64>, b: &DMatrix<f64>, c_p: &DMatrix<f64>) -> Result<usize> {
     let n = check_state_matrix(a)?;
     if b.ncols() != 1 && b.nrows() == n {
-        return Err(Error::UnsupportedInputCount { inputs: b.ncols() });
+        return Err(Error::Design(DesignError::UnsupportedInputCount { inputs: b.ncols() }));
     }
     check_matrix("B", b, n, 1)?;
     check_matrix("C_p", c_p, 1, n)?;
@@ -29,25 +30,25 @@ pub(crate) fn check_plant(a: &DMatrix<f64>, b: &DMatrix<f64>, c_p: &DMatrix<f64>
 }
 
 /// Checks a square plant: `A` (n x n, n >= 1), `B` (n x m, m >= 1), `C_p` (m x n), finite entries; returns
-/// (n, m). [`Error::NonSquarePlant`] if C_p has not as many rows as B has columns,
-/// [`Error::DimensionMismatch`] if m > n.
+/// (n, m). [`Error::NonSquarePlant`](crate::DesignError::NonSquarePlant) if C_p has not as many rows as B has columns,
+/// [`Error::DimensionMismatch`](crate::InputError::DimensionMismatch) if m > n.
 pub(crate) fn check_square_plant(a: &DMatrix<f64>, b: &DMatrix<f64>, c_p: &DMatrix<f64>) -> Result<(usize, usize)> {
     let n = check_state_matrix(a)?;
     let m = b.ncols().max(1);
     check_matrix("B", b, n, m)?;
     if c_p.nrows() != m && c_p.ncols() == n {
-        return Err(Error::NonSquarePlant { inputs: m, outputs: c_p.nrows() });
+        return Err(Error::Design(DesignError::NonSquarePlant { inputs: m, outputs: c_p.nrows() }));
     }
     check_matrix("C_p", c_p, m, n)?;
     if m > n {
         // D = C_y B would have rank <= n < m; rejected here so that L ((n-m) x n) is never formed.
-        return Err(Error::DimensionMismatch {
+        return Err(Error::Input(InputError::DimensionMismatch {
             what: "B (more inputs than states)",
             rows: n,
             cols: m,
             expected_rows: n,
             expected_cols: n,
-        });
+        }));
     }
     Ok((n, m))
 }
@@ -55,13 +56,13 @@ pub(crate) fn check_square_plant(a: &DMatrix<f64>, b: &DMatrix<f64>, c_p: &DMatr
 fn check_state_matrix(a: &DMatrix<f64>) -> Result<usize> {
     let n = a.nrows();
     if n == 0 {
-        return Err(Error::DimensionMismatch {
+        return Err(Error::Input(InputError::DimensionMismatch {
             what: "A",
             rows: 0,
             cols: a.ncols(),
             expected_rows: 1,
             expected_cols: 1,
-        });
+        }));
     }
     check_matrix("A", a, n, n)?;
     Ok(n)
@@ -75,8 +76,8 @@ fn check_state_matrix(a: &DMatrix<f64>) -> Result<usize> {
 /// step, so nothing overflows.
 ///
 /// # Errors
-/// [`Error::DimensionMismatch`], [`Error::NonFiniteEntry`], [`Error::UnsupportedInputCount`] for bad
-/// arguments; [`Error::UndefinedRelativeDegree`] if no `k <= n` qualifies.
+/// [`Error::DimensionMismatch`](crate::InputError::DimensionMismatch), [`Error::NonFiniteEntry`](crate::InputError::NonFiniteEntry), [`Error::UnsupportedInputCount`](crate::DesignError::UnsupportedInputCount) for bad
+/// arguments; [`Error::UndefinedRelativeDegree`](crate::DesignError::UndefinedRelativeDegree) if no `k <= n` qualifies.
 ///
 /// # Example
 /// ```
@@ -99,8 +100,8 @@ pub fn relative_degree(a: &DMatrix<f64>, b: &DMatrix<f64>, c_p: &DMatrix<f64>) -
 /// n x m block), as [`relative_degree`] does for one input and one output (the same numbers for m = 1).
 ///
 /// # Errors
-/// [`Error::DimensionMismatch`], [`Error::NonFiniteEntry`] for bad arguments;
-/// [`Error::UndefinedRelativeDegree`] if some output has no `k <= n` that qualifies.
+/// [`Error::DimensionMismatch`](crate::InputError::DimensionMismatch), [`Error::NonFiniteEntry`](crate::InputError::NonFiniteEntry) for bad arguments;
+/// [`Error::UndefinedRelativeDegree`](crate::DesignError::UndefinedRelativeDegree) if some output has no `k <= n` that qualifies.
 ///
 /// # Example
 /// ```
@@ -121,7 +122,8 @@ pub fn relative_degrees(a: &DMatrix<f64>, b: &DMatrix<f64>, c_p: &DMatrix<f64>) 
 
 /// The relative degree of one output row `c` (1 x n) of `z' = A z + B u` (see [`relative_degrees`]).
 fn output_relative_degree(a: &DMatrix<f64>, b: &DMatrix<f64>, c: &DMatrix<f64>, n: usize) -> Result<usize> {
-    let undefined = Error::UndefinedRelativeDegree { states: n, tolerance: RELATIVE_DEGREE_TOLERANCE };
+    let undefined =
+        Error::Design(DesignError::UndefinedRelativeDegree { states: n, tolerance: RELATIVE_DEGREE_TOLERANCE });
     let norm_c = c.norm();
     if norm_c == 0.0 {
         return Err(undefined);
@@ -162,9 +164,14 @@ pub(crate) fn controllable_dimension(a: &DMatrix<f64>, b: &DMatrix<f64>) -> Resu
             break;
         }
         let svd = SVD::try_new(block.clone(), true, false, f64::EPSILON, 200 * n.max(block.ncols())).ok_or(
-            Error::NotConverged { what: "staircase SVD", iterations: 200 * n, residual: f64::NAN, tolerance: 0.0 },
+            Error::Design(DesignError::NotConverged {
+                what: "staircase SVD",
+                iterations: 200 * n,
+                residual: f64::NAN,
+                tolerance: 0.0,
+            }),
         )?;
-        let u = svd.u.as_ref().ok_or(Error::SingularMatrix { what: "staircase SVD" })?;
+        let u = svd.u.as_ref().ok_or(Error::Design(DesignError::SingularMatrix { what: "staircase SVD" }))?;
         let mut new = Vec::new();
         for (i, &sigma) in svd.singular_values.iter().enumerate() {
             if sigma > threshold && basis.len() + new.len() < n {
@@ -187,12 +194,12 @@ pub(crate) fn controllable_dimension(a: &DMatrix<f64>, b: &DMatrix<f64>) -> Resu
 /// Real coefficients `a_0 .. a_(r-2)` of the monic output polynomial with the given roots.
 ///
 /// # Errors
-/// [`Error::OutputPoleNotStable`] for a non-finite pole or `Re >= 0`; [`Error::OutputPolesNotConjugate`] if a
+/// [`Error::OutputPoleNotStable`](crate::DesignError::OutputPoleNotStable) for a non-finite pole or `Re >= 0`; [`Error::OutputPolesNotConjugate`](crate::DesignError::OutputPolesNotConjugate) if a
 /// complex pole has no conjugate partner (within `1e-9 (1 + |pole|)`).
 pub(crate) fn output_polynomial(poles: &[Complex64]) -> Result<Vec<f64>> {
     for p in poles {
         if !(p.re.is_finite() && p.im.is_finite()) || p.re >= 0.0 {
-            return Err(Error::OutputPoleNotStable { re: p.re, im: p.im });
+            return Err(Error::Design(DesignError::OutputPoleNotStable { re: p.re, im: p.im }));
         }
     }
     let mut used = vec![false; poles.len()];
@@ -207,7 +214,7 @@ pub(crate) fn output_polynomial(poles: &[Complex64]) -> Result<Vec<f64>> {
                 used[i] = true;
                 used[j] = true;
             }
-            None => return Err(Error::OutputPolesNotConjugate { re: p.re, im: p.im }),
+            None => return Err(Error::Design(DesignError::OutputPolesNotConjugate { re: p.re, im: p.im })),
         }
     }
     Ok(monic_from_roots(poles))
@@ -254,9 +261,9 @@ impl LinearNormalForm {
     /// of the redefined output: [`LinearNormalForm::square`] with m = 1.
     ///
     /// # Errors
-    /// Bad shapes or entries ([`Error::UnsupportedInputCount`] for more than one column of B),
-    /// [`Error::UndefinedRelativeDegree`], [`Error::Uncontrollable`], [`Error::OutputPoleCount`],
-    /// [`Error::OutputPoleNotStable`], [`Error::OutputPolesNotConjugate`], [`Error::ZeroNearImaginaryAxis`],
+    /// Bad shapes or entries ([`Error::UnsupportedInputCount`](crate::DesignError::UnsupportedInputCount) for more than one column of B),
+    /// [`Error::UndefinedRelativeDegree`](crate::DesignError::UndefinedRelativeDegree), [`Error::Uncontrollable`](crate::DesignError::Uncontrollable), [`Error::OutputPoleCount`](crate::DesignError::OutputPoleCount),
+    /// [`Error::OutputPoleNotStable`](crate::DesignError::OutputPoleNotStable), [`Error::OutputPolesNotConjugate`](crate::DesignError::OutputPolesNotConjugate), [`Error::ZeroNearImaginaryAxis`](crate::DesignError::ZeroNearImaginaryAxis),
     /// and the split's errors ([`ZeroDynamicsSplit::new`]).
     pub fn new(a: &DMatrix<f64>, b: &DMatrix<f64>, c_p: &DMatrix<f64>, output_poles: &[Complex64]) -> Result<Self> {
         check_plant(a, b, c_p)?;
@@ -267,11 +274,11 @@ impl LinearNormalForm {
     /// the `r_i - 1` output poles of its redefined output (`output_poles[i]`).
     ///
     /// # Errors
-    /// Bad shapes or entries, [`Error::NonSquarePlant`], [`Error::UndefinedRelativeDegree`],
-    /// [`Error::Uncontrollable`], [`Error::OutputPoleLists`], [`Error::OutputPoleCount`],
-    /// [`Error::OutputPoleNotStable`], [`Error::OutputPolesNotConjugate`], [`Error::SingularDecoupling`] if
+    /// Bad shapes or entries, [`Error::NonSquarePlant`](crate::DesignError::NonSquarePlant), [`Error::UndefinedRelativeDegree`](crate::DesignError::UndefinedRelativeDegree),
+    /// [`Error::Uncontrollable`](crate::DesignError::Uncontrollable), [`Error::OutputPoleLists`](crate::DesignError::OutputPoleLists), [`Error::OutputPoleCount`](crate::DesignError::OutputPoleCount),
+    /// [`Error::OutputPoleNotStable`](crate::DesignError::OutputPoleNotStable), [`Error::OutputPolesNotConjugate`](crate::DesignError::OutputPolesNotConjugate), [`Error::SingularDecoupling`](crate::DesignError::SingularDecoupling) if
     /// the row-scaled D has a condition number above [`DECOUPLING_CONDITION_LIMIT`],
-    /// [`Error::ZeroNearImaginaryAxis`], and the split's errors ([`ZeroDynamicsSplit::new`]).
+    /// [`Error::ZeroNearImaginaryAxis`](crate::DesignError::ZeroNearImaginaryAxis), and the split's errors ([`ZeroDynamicsSplit::new`]).
     pub fn square(
         a: &DMatrix<f64>,
         b: &DMatrix<f64>,
@@ -282,16 +289,24 @@ impl LinearNormalForm {
         let relative_degrees = relative_degrees(a, b, c_p)?;
         let controllable = controllable_dimension(a, b)?;
         if controllable < n {
-            return Err(Error::Uncontrollable { controllable, states: n, tolerance: CONTROLLABILITY_TOLERANCE });
+            return Err(Error::Design(DesignError::Uncontrollable {
+                controllable,
+                states: n,
+                tolerance: CONTROLLABILITY_TOLERANCE,
+            }));
         }
         if output_poles.len() != m {
-            return Err(Error::OutputPoleLists { outputs: m, lists: output_poles.len() });
+            return Err(Error::Design(DesignError::OutputPoleLists { outputs: m, lists: output_poles.len() }));
         }
         let mut output_coefficients = Vec::with_capacity(m);
         let mut c_y = DMatrix::zeros(m, n);
         for (i, (&r, poles)) in relative_degrees.iter().zip(output_poles).enumerate() {
             if poles.len() != r - 1 {
-                return Err(Error::OutputPoleCount { relative_degree: r, expected: r - 1, got: poles.len() });
+                return Err(Error::Design(DesignError::OutputPoleCount {
+                    relative_degree: r,
+                    expected: r - 1,
+                    got: poles.len(),
+                }));
             }
             let coefficients = output_polynomial(poles)?;
             // Row i of C_y = Σ_k a_i,k C_p,i A^k, a_i,(r_i-1) = 1.
@@ -324,7 +339,11 @@ impl LinearNormalForm {
         check_finite("Q", &q)?;
         let zeros = eigenvalues("eigenvalues of Q", &q)?;
         if let Some(z) = zeros.iter().find(|z| z.re.abs() < IMAGINARY_AXIS_MARGIN) {
-            return Err(Error::ZeroNearImaginaryAxis { re: z.re, im: z.im, margin: IMAGINARY_AXIS_MARGIN });
+            return Err(Error::Design(DesignError::ZeroNearImaginaryAxis {
+                re: z.re,
+                im: z.im,
+                margin: IMAGINARY_AXIS_MARGIN,
+            }));
         }
         let unstable = zeros.iter().filter(|z| z.re > 0.0).count();
         let split = ZeroDynamicsSplit::new(&q, &a21, unstable)?;
@@ -439,12 +458,14 @@ impl LinearNormalForm {
 fn invert_decoupling(d: &DMatrix<f64>) -> Result<(DMatrix<f64>, f64)> {
     let m = d.nrows();
     let singular_values = |x: &DMatrix<f64>| -> Result<(f64, f64)> {
-        let svd = SVD::try_new(x.clone(), false, false, f64::EPSILON, 200 * m).ok_or(Error::NotConverged {
-            what: "SVD of the decoupling matrix",
-            iterations: 200 * m,
-            residual: f64::NAN,
-            tolerance: f64::EPSILON,
-        })?;
+        let svd = SVD::try_new(x.clone(), false, false, f64::EPSILON, 200 * m).ok_or(Error::Design(
+            DesignError::NotConverged {
+                what: "SVD of the decoupling matrix",
+                iterations: 200 * m,
+                residual: f64::NAN,
+                tolerance: f64::EPSILON,
+            },
+        ))?;
         let sv = &svd.singular_values;
         Ok((sv.max(), sv.min()))
     };
@@ -459,13 +480,13 @@ fn invert_decoupling(d: &DMatrix<f64>) -> Result<(DMatrix<f64>, f64)> {
     }
     let (hi_s, lo_s) = singular_values(&scaled)?;
     let scaled_condition = if lo_s > 0.0 { hi_s / lo_s } else { f64::INFINITY };
-    let singular = Error::SingularDecoupling {
+    let singular = Error::Design(DesignError::SingularDecoupling {
         size: m,
         entries: d.transpose().as_slice().to_vec(),
         condition,
         scaled_condition,
         limit: DECOUPLING_CONDITION_LIMIT,
-    };
+    });
     if scaled_condition.is_nan() || scaled_condition > DECOUPLING_CONDITION_LIMIT {
         return Err(singular);
     }
@@ -498,20 +519,20 @@ impl ZeroDynamicsSplit {
     /// Re > 0 (cross-checked against `(d + trace S) / 2`).
     ///
     /// # Errors
-    /// [`Error::DimensionMismatch`]/[`Error::NonFiniteEntry`] for bad arguments; [`Error::NotConverged`] if the
-    /// Newton iteration does not reach `||S^2 - I||_1 <= 1e-8 ||S||_1^2`; [`Error::SingularMatrix`] if an
-    /// iterate is singular (an eigenvalue at 0); [`Error::SplitMismatch`] if the subspace dimensions disagree.
+    /// [`Error::DimensionMismatch`](crate::InputError::DimensionMismatch)/[`Error::NonFiniteEntry`](crate::InputError::NonFiniteEntry) for bad arguments; [`Error::NotConverged`](crate::DesignError::NotConverged) if the
+    /// Newton iteration does not reach `||S^2 - I||_1 <= 1e-8 ||S||_1^2`; [`Error::SingularMatrix`](crate::DesignError::SingularMatrix) if an
+    /// iterate is singular (an eigenvalue at 0); [`Error::SplitMismatch`](crate::DesignError::SplitMismatch) if the subspace dimensions disagree.
     pub fn new(q: &DMatrix<f64>, a21: &DMatrix<f64>, unstable: usize) -> Result<Self> {
         let d = q.nrows();
         check_matrix("Q", q, d, d)?;
         check_matrix("A21", a21, d, a21.ncols())?;
         if unstable > d {
-            return Err(Error::SplitMismatch { eigenvalues: unstable, sign_function: f64::NAN });
+            return Err(Error::Design(DesignError::SplitMismatch { eigenvalues: unstable, sign_function: f64::NAN }));
         }
         let s = sign_function(q)?;
         let trace_dim = (d as f64 + s.trace()) / 2.0;
         if (trace_dim - unstable as f64).abs() > 0.1 {
-            return Err(Error::SplitMismatch { eigenvalues: unstable, sign_function: trace_dim });
+            return Err(Error::Design(DesignError::SplitMismatch { eigenvalues: unstable, sign_function: trace_dim }));
         }
         let id = DMatrix::<f64>::identity(d, d);
         let w_u = row_space(&((&id + &s) * 0.5), unstable, trace_dim)?;
@@ -565,7 +586,8 @@ fn sign_function(q: &DMatrix<f64>) -> Result<DMatrix<f64>> {
     if d == 0 {
         return Ok(DMatrix::zeros(0, 0));
     }
-    let singular = Error::SingularMatrix { what: "a sign-function iterate (Q has an eigenvalue at 0)" };
+    let singular =
+        Error::Design(DesignError::SingularMatrix { what: "a sign-function iterate (Q has an eigenvalue at 0)" });
     let mut s = q.clone();
     let mut scaling = true;
     let mut converged_once = false;
@@ -592,12 +614,12 @@ fn sign_function(q: &DMatrix<f64>) -> Result<DMatrix<f64>> {
     }
     let residual = norm1(&(&s * &s - DMatrix::identity(d, d))) / norm1(&s).powi(2);
     if residual.is_nan() || residual > 1e-8 {
-        return Err(Error::NotConverged {
+        return Err(Error::Design(DesignError::NotConverged {
             what: "matrix sign function of Q",
             iterations: MAX_SIGN_ITERATIONS,
             residual: residual.max(change),
             tolerance: 1e-8,
-        });
+        }));
     }
     Ok(s)
 }
@@ -609,18 +631,21 @@ fn row_space(proj: &DMatrix<f64>, rank: usize, trace_dim: f64) -> Result<DMatrix
     if rank == 0 {
         return Ok(DMatrix::zeros(0, d));
     }
-    let svd = SVD::try_new(proj.clone(), false, true, f64::EPSILON, 200 * d).ok_or(Error::NotConverged {
-        what: "SVD of a spectral projector",
-        iterations: 200 * d,
-        residual: f64::NAN,
-        tolerance: f64::EPSILON,
-    })?;
+    let svd = SVD::try_new(proj.clone(), false, true, f64::EPSILON, 200 * d).ok_or(Error::Design(
+        DesignError::NotConverged {
+            what: "SVD of a spectral projector",
+            iterations: 200 * d,
+            residual: f64::NAN,
+            tolerance: f64::EPSILON,
+        },
+    ))?;
     let sv = &svd.singular_values;
     let gap_ok = sv[rank - 1] >= 0.5 && (rank == d || sv[rank] <= 1e-6 * sv[0]);
     if !gap_ok {
-        return Err(Error::SplitMismatch { eigenvalues: rank, sign_function: trace_dim });
+        return Err(Error::Design(DesignError::SplitMismatch { eigenvalues: rank, sign_function: trace_dim }));
     }
-    let v_t = svd.v_t.as_ref().ok_or(Error::SingularMatrix { what: "SVD of a spectral projector" })?;
+    let v_t =
+        svd.v_t.as_ref().ok_or(Error::Design(DesignError::SingularMatrix { what: "SVD of a spectral projector" }))?;
     Ok(v_t.rows(0, rank).into_owned())
 }
 

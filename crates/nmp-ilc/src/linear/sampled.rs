@@ -1,5 +1,6 @@
 //! The sampled (zero-order-hold) learning map of a linear closed loop followed by the sampled inversion.
 
+use crate::error::{DesignError, InputError};
 use nalgebra::{DMatrix, SVD, Schur};
 use num_complex::Complex64;
 
@@ -34,9 +35,9 @@ impl SampledMap {
     /// `exp([[A_cl, B], [0, 0]] h) = [[Phi, Gamma], [0, I]]`.
     ///
     /// # Errors
-    /// [`Error::DimensionMismatch`]/[`Error::NonFiniteEntry`] for bad matrices (A_cl n x n, B n x m,
-    /// C_y m x n, m outputs of the inversion), [`Error::InvalidParameter`] for `step_s`,
-    /// [`Error::NotConverged`] if the eigenvalues of Phi do not converge.
+    /// [`Error::DimensionMismatch`](crate::InputError::DimensionMismatch)/[`Error::NonFiniteEntry`](crate::InputError::NonFiniteEntry) for bad matrices (A_cl n x n, B n x m,
+    /// C_y m x n, m outputs of the inversion), [`Error::InvalidParameter`](crate::InputError::InvalidParameter) for `step_s`,
+    /// [`Error::NotConverged`](crate::DesignError::NotConverged) if the eigenvalues of Phi do not converge.
     pub fn new(
         a_cl: &DMatrix<f64>,
         b: &DMatrix<f64>,
@@ -113,9 +114,9 @@ impl SampledMap {
     /// `H_h` at harmonic `harmonic` of a period of `samples` samples (m = 1).
     ///
     /// # Errors
-    /// [`Error::InvalidHarmonic`] for `samples < 2` or `harmonic > samples / 2`; [`Error::SingularMatrix`]
+    /// [`Error::InvalidHarmonic`](crate::InputError::InvalidHarmonic) for `samples < 2` or `harmonic > samples / 2`; [`Error::SingularMatrix`](crate::DesignError::SingularMatrix)
     /// if `zI - Phi` is singular (a sampled pole on the unit circle at that harmonic);
-    /// [`Error::DimensionMismatch`] for m > 1 (use [`SampledMap::at_harmonic_matrix`]).
+    /// [`Error::DimensionMismatch`](crate::InputError::DimensionMismatch) for m > 1 (use [`SampledMap::at_harmonic_matrix`]).
     pub fn at_harmonic(&self, samples: usize, harmonic: usize) -> Result<Complex64> {
         self.check_scalar("the scalar sampled map (use at_harmonic_matrix)")?;
         Ok(self.at_harmonic_matrix(samples, harmonic)?[(0, 0)])
@@ -125,7 +126,7 @@ impl SampledMap {
     /// `v_i = V z^i` with `psi_i = H_h(z) V z^i`.
     ///
     /// # Errors
-    /// [`Error::InvalidHarmonic`] for `samples < 2` or `harmonic > samples / 2`; [`Error::SingularMatrix`]
+    /// [`Error::InvalidHarmonic`](crate::InputError::InvalidHarmonic) for `samples < 2` or `harmonic > samples / 2`; [`Error::SingularMatrix`](crate::DesignError::SingularMatrix)
     /// if `zI - Phi` is singular (a sampled pole on the unit circle at that harmonic).
     pub fn at_harmonic_matrix(&self, samples: usize, harmonic: usize) -> Result<DMatrix<Complex64>> {
         let z = harmonic_point(samples, harmonic)?;
@@ -155,7 +156,7 @@ impl SampledMap {
     /// `G_h(z) = C_y (zI - Phi)^-1 Gamma` at any z (`z = e^(j w h)` for the frequency w), m = 1.
     ///
     /// # Errors
-    /// [`Error::SingularMatrix`] if `zI - Phi` is singular; [`Error::DimensionMismatch`] for m > 1 (use
+    /// [`Error::SingularMatrix`](crate::DesignError::SingularMatrix) if `zI - Phi` is singular; [`Error::DimensionMismatch`](crate::InputError::DimensionMismatch) for m > 1 (use
     /// [`SampledMap::plant_matrix_at`]).
     pub fn plant_at(&self, z: Complex64) -> Result<Complex64> {
         self.check_scalar("the scalar sampled plant (use plant_matrix_at)")?;
@@ -165,7 +166,7 @@ impl SampledMap {
     /// `G_h(z) = C_y (zI - Phi)^-1 Gamma` (m x m) at any z.
     ///
     /// # Errors
-    /// [`Error::SingularMatrix`] if `zI - Phi` is singular.
+    /// [`Error::SingularMatrix`](crate::DesignError::SingularMatrix) if `zI - Phi` is singular.
     pub fn plant_matrix_at(&self, z: Complex64) -> Result<DMatrix<Complex64>> {
         let n = self.phi.nrows();
         let mut lhs = self.phi.map(|v| Complex64::new(-v, 0.0));
@@ -173,7 +174,7 @@ impl SampledMap {
             lhs[(i, i)] += z;
         }
         let gamma = self.gamma.map(|v| Complex64::new(v, 0.0));
-        let sol = lhs.lu().solve(&gamma).ok_or(Error::SingularMatrix { what: "zI - Phi" })?;
+        let sol = lhs.lu().solve(&gamma).ok_or(Error::Design(DesignError::SingularMatrix { what: "zI - Phi" }))?;
         Ok(self.c_y.map(|v| Complex64::new(v, 0.0)) * sol)
     }
 
@@ -185,8 +186,8 @@ impl SampledMap {
     /// radius (convergence) and largest singular value (the bound on the error's change per iteration).
     ///
     /// # Errors
-    /// As [`SampledMap::at_harmonic_matrix`]; [`Error::DimensionMismatch`] if `decoupling_inverse` is not
-    /// m x m; [`Error::NonFiniteEntry`] for a non-finite entry or kappa.
+    /// As [`SampledMap::at_harmonic_matrix`]; [`Error::DimensionMismatch`](crate::InputError::DimensionMismatch) if `decoupling_inverse` is not
+    /// m x m; [`Error::NonFiniteEntry`](crate::InputError::NonFiniteEntry) for a non-finite entry or kappa.
     pub fn error_update_at_harmonic(
         &self,
         samples: usize,
@@ -197,7 +198,7 @@ impl SampledMap {
         let m = self.outputs();
         check_matrix("D^-1", decoupling_inverse, m, m)?;
         if !kappa.is_finite() {
-            return Err(Error::NonFiniteEntry { what: "kappa", row: 0, col: 0, value: kappa });
+            return Err(Error::Input(InputError::NonFiniteEntry { what: "kappa", row: 0, col: 0, value: kappa }));
         }
         let h = self.at_harmonic_matrix(samples, harmonic)?;
         let d_inv = decoupling_inverse.map(|v| Complex64::new(v, 0.0));
@@ -209,7 +210,13 @@ impl SampledMap {
         if m == 1 {
             Ok(())
         } else {
-            Err(Error::DimensionMismatch { what, rows: m, cols: m, expected_rows: 1, expected_cols: 1 })
+            Err(Error::Input(InputError::DimensionMismatch {
+                what,
+                rows: m,
+                cols: m,
+                expected_rows: 1,
+                expected_cols: 1,
+            }))
         }
     }
 }
@@ -217,7 +224,7 @@ impl SampledMap {
 /// `z = e^(j 2 pi harmonic / samples)` after checking `samples >= 2` and `harmonic <= samples / 2`.
 fn harmonic_point(samples: usize, harmonic: usize) -> Result<Complex64> {
     if samples < 2 || harmonic > samples / 2 {
-        return Err(Error::InvalidHarmonic { samples, harmonic });
+        return Err(Error::Input(InputError::InvalidHarmonic { samples, harmonic }));
     }
     let theta = 2.0 * std::f64::consts::PI * harmonic as f64 / samples as f64;
     Ok(Complex64::from_polar(1.0, theta))
@@ -238,13 +245,13 @@ fn zoh(
     check_matrix("B", b, n, m)?;
     check_matrix("C_y", c_y, m, n)?;
     if inversion.outputs() != m {
-        return Err(Error::DimensionMismatch {
+        return Err(Error::Input(InputError::DimensionMismatch {
             what: "X of the inversion",
             rows: inversion.outputs(),
             cols: inversion.components(),
             expected_rows: m,
             expected_cols: inversion.components(),
-        });
+        }));
     }
     let mut aug = DMatrix::zeros(n + m, n + m);
     aug.view_mut((0, 0), (n, n)).copy_from(&(a * step_s));
@@ -268,36 +275,37 @@ impl Contraction {
     /// Measures `e` (square, complex; eigenvalues from a complex Schur form, singular values from an SVD).
     ///
     /// # Errors
-    /// [`Error::DimensionMismatch`] for a non-square `e`; [`Error::NonFiniteEntry`] for a non-finite entry;
-    /// [`Error::NotConverged`] if the Schur form or the SVD does not converge.
+    /// [`Error::DimensionMismatch`](crate::InputError::DimensionMismatch) for a non-square `e`; [`Error::NonFiniteEntry`](crate::InputError::NonFiniteEntry) for a non-finite entry;
+    /// [`Error::NotConverged`](crate::DesignError::NotConverged) if the Schur form or the SVD does not converge.
     pub fn of(e: &DMatrix<Complex64>) -> Result<Self> {
         let m = e.nrows();
         if e.ncols() != m {
-            return Err(Error::DimensionMismatch {
+            return Err(Error::Input(InputError::DimensionMismatch {
                 what: "per-harmonic update",
                 rows: m,
                 cols: e.ncols(),
                 expected_rows: m,
                 expected_cols: m,
-            });
+            }));
         }
         for (index, v) in e.iter().enumerate() {
             if !(v.re.is_finite() && v.im.is_finite()) {
                 let value = if v.re.is_finite() { v.im } else { v.re };
-                return Err(Error::NonFiniteEntry {
+                return Err(Error::Input(InputError::NonFiniteEntry {
                     what: "per-harmonic update",
                     row: index % m.max(1),
                     col: index / m.max(1),
                     value,
-                });
+                }));
             }
         }
         if m == 0 {
             return Ok(Self { spectral_radius: 0.0, largest_singular_value: 0.0 });
         }
         let iterations = 200 * m;
-        let not_converged =
-            |what| Error::NotConverged { what, iterations, residual: f64::NAN, tolerance: f64::EPSILON };
+        let not_converged = |what| {
+            Error::Design(DesignError::NotConverged { what, iterations, residual: f64::NAN, tolerance: f64::EPSILON })
+        };
         let schur = Schur::try_new(e.clone(), f64::EPSILON, iterations)
             .or_else(|| Schur::try_new(e.clone(), 1e-13, 2 * iterations))
             .ok_or(not_converged("Schur form of a per-harmonic update"))?;

@@ -1,5 +1,6 @@
 //! The cart-pole in normal form: wTz (5a), xTw (5b, corrected; see ERRATA), xTz (5c), and (8e)-(8l).
 
+use crate::error::DesignError;
 use nalgebra::{Matrix4, SVector, Vector4};
 
 use super::{NormalForm, NormalFormLinearization};
@@ -53,8 +54,8 @@ impl CartPoleNormalForm {
     /// The normal form for parameters `parameters` and output constant `c0` [1/s].
     ///
     /// # Errors
-    /// [`Error::InvalidParameter`] for a parameter outside [`CartPoleParameters::RANGE`] or c0 outside
-    /// [`RATE_RANGE`]; [`Error::SingularTransform`] when
+    /// [`Error::InvalidParameter`](crate::InputError::InvalidParameter) for a parameter outside [`CartPoleParameters::RANGE`] or c0 outside
+    /// [`RATE_RANGE`]; [`Error::SingularTransform`](crate::DesignError::SingularTransform) when
     /// `l c0^2 = g` (c0 = q1), where xTw (5b) is singular.
     pub fn new(parameters: CartPoleParameters, c0: f64) -> Result<Self> {
         let p = parameters.validate()?;
@@ -62,10 +63,10 @@ impl CartPoleNormalForm {
         let (g, l) = (p.gravity_m_s2, p.pendulum_length_m);
         let gap = l * c0 * c0 - g;
         if gap.abs() <= 1e-9 * g {
-            return Err(Error::SingularTransform { c0, q1: p.q1(), gap });
+            return Err(Error::Design(DesignError::SingularTransform { c0, q1: p.q1(), gap }));
         }
         let x_t_w = x_t_w(&p, c0);
-        let w_t_x = x_t_w.try_inverse().ok_or(Error::SingularTransform { c0, q1: p.q1(), gap })?;
+        let w_t_x = x_t_w.try_inverse().ok_or(Error::Design(DesignError::SingularTransform { c0, q1: p.q1(), gap }))?;
         Ok(Self { parameters: p, c0, x_t_w, w_t_x })
     }
 
@@ -246,7 +247,7 @@ mod tests {
     fn singular_transform_is_rejected() {
         let p = CartPoleParameters::PAPER;
         let e = CartPoleNormalForm::new(p, p.q1()).unwrap_err();
-        assert!(matches!(e, Error::SingularTransform { .. }), "{e}");
+        assert!(matches!(e, Error::Design(DesignError::SingularTransform { .. })), "{e}");
         assert!(CartPoleNormalForm::new(p, 0.0).is_err());
         assert!(CartPoleNormalForm::new(p, -1.0).is_err());
     }

@@ -30,7 +30,7 @@ impl CartPoleParameters {
     /// Checks every parameter is finite and within [`CartPoleParameters::RANGE`].
     ///
     /// # Errors
-    /// [`crate::Error::InvalidParameter`] naming the first bad parameter.
+    /// [`crate::Error::InvalidParameter`](crate::InputError::InvalidParameter) naming the first bad parameter.
     pub fn validate(&self) -> Result<Self> {
         let (lo, hi) = Self::RANGE;
         in_range("cart_mass_kg", self.cart_mass_kg, lo, hi, "must be in [1e-6, 1e6] kg")?;
@@ -116,7 +116,7 @@ impl CartPole {
     /// A cart-pole with the given (checked) parameters, disturbance and friction.
     ///
     /// # Errors
-    /// [`crate::Error::InvalidParameter`] if a parameter is not finite and > 0.
+    /// [`crate::Error::InvalidParameter`](crate::InputError::InvalidParameter) if a parameter is not finite and > 0.
     ///
     /// # Example
     /// ```

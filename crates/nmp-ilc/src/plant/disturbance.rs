@@ -17,7 +17,7 @@ impl InputDisturbance {
     /// `d(t) = amplitude_n sin(2 pi frequency_hz t)`.
     ///
     /// # Errors
-    /// [`crate::Error::InvalidParameter`] if the amplitude or the frequency is negative or not finite.
+    /// [`crate::Error::InvalidParameter`](crate::InputError::InvalidParameter) if the amplitude or the frequency is negative or not finite.
     pub fn sine(amplitude_n: f64, frequency_hz: f64) -> Result<Self> {
         non_negative("disturbance_amplitude_n", amplitude_n)?;
         non_negative("disturbance_frequency_hz", frequency_hz)?;
@@ -105,7 +105,7 @@ impl Friction {
     /// with the exact sign integrated as the switched system ([`FrictionModel::Switched`]).
     ///
     /// # Errors
-    /// [`crate::Error::InvalidParameter`] if any value is negative or not finite.
+    /// [`crate::Error::InvalidParameter`](crate::InputError::InvalidParameter) if any value is negative or not finite.
     pub fn new(coulomb_n: f64, viscous_n_s_per_m: f64, smoothing_m_s: f64) -> Result<Self> {
         non_negative("coulomb_friction_n", coulomb_n)?;
         non_negative("viscous_friction_n_s_per_m", viscous_n_s_per_m)?;

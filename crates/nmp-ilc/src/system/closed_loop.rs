@@ -2,6 +2,7 @@
 //! hold), the plant running without reset from one period into the next.
 
 use super::{GeneralController, SmoothPlant, Workspace};
+use crate::error::{EquationsError, InputError};
 use crate::error::{Error, Result, positive};
 use crate::plant::CoulombState;
 use crate::reference::PeriodicReference;
@@ -11,12 +12,16 @@ use crate::simulation::{PeriodRecord, RepetitiveProcess, SimulationSettings, run
 /// `[p_d, p_d', .., p_d^(order)]` of the reference at `t_s`.
 ///
 /// # Errors
-/// [`Error::ReferenceTooRough`] if the shape has no continuous derivative of that order.
+/// [`Error::ReferenceTooRough`](crate::InputError::ReferenceTooRough) if the shape has no continuous derivative of that order.
 pub(crate) fn reference_derivatives(reference: &PeriodicReference, t_s: f64, out: &mut [f64]) -> Result<()> {
     let order = out.len().saturating_sub(1);
     let continuity = reference.shape().continuity();
     if order > continuity {
-        return Err(Error::ReferenceTooRough { shape: reference.shape().name(), needed: order, has: continuity });
+        return Err(Error::Input(InputError::ReferenceTooRough {
+            shape: reference.shape().name(),
+            needed: order,
+            has: continuity,
+        }));
     }
     for (k, o) in out.iter_mut().enumerate() {
         *o = reference.derivative(t_s, k);
@@ -60,7 +65,7 @@ impl<M: SmoothPlant> SampledGeneralFeedback<M> {
     ///
     /// # Errors
     /// A bad step or limit; a reference too rough for its output's relative degree;
-    /// [`Error::LengthMismatch`] (`references`) unless there is one per output; references of different
+    /// [`Error::LengthMismatch`](crate::InputError::LengthMismatch) (`references`) unless there is one per output; references of different
     /// periods.
     pub fn new(
         controller: GeneralController<M>,
@@ -69,15 +74,19 @@ impl<M: SmoothPlant> SampledGeneralFeedback<M> {
     ) -> Result<Self> {
         let m = controller.outputs();
         if references.len() != m {
-            return Err(Error::LengthMismatch { what: "references", expected: m, got: references.len() });
+            return Err(Error::Input(InputError::LengthMismatch {
+                what: "references",
+                expected: m,
+                got: references.len(),
+            }));
         }
         let period_s = references[0].period_s();
         if let Some(r) = references.iter().find(|r| (r.period_s() - period_s).abs() > 1e-12 * period_s) {
-            return Err(Error::InvalidParameter {
+            return Err(Error::Input(InputError::InvalidParameter {
                 name: "period_s",
                 value: r.period_s(),
                 requirement: "must be the same for every output (one period T)",
-            });
+            }));
         }
         let n = samples_per_period(period_s, settings.step_s)?;
         positive("max_excursion", settings.max_excursion)?;
@@ -189,7 +198,7 @@ impl<M: SmoothPlant> SampledGeneralFeedback<M> {
         let t = sample as f64 * self.step_s;
         let m = self.outputs.len();
         if v.len() != m {
-            return Err(Error::LengthMismatch { what: "feedforward", expected: m, got: v.len() });
+            return Err(Error::Input(InputError::LengthMismatch { what: "feedforward", expected: m, got: v.len() }));
         }
         let excursion = self.controller.model().excursion(z, &mut self.workspace);
         // Also refuses a non-finite state.
@@ -263,13 +272,17 @@ impl<P: SmoothPlant> SimulatedSmoothPlant<P> {
         crate::simulation::check_substeps(substeps)?;
         let dim = plant.state_dim();
         if initial_state.len() != dim {
-            return Err(Error::InvalidEquations {
+            return Err(Error::Equations(EquationsError::InvalidEquations {
                 key: "initial_state".into(),
                 message: format!("has {} values; the plant has {dim} states", initial_state.len()),
-            });
+            }));
         }
         if let Some(&bad) = initial_state.iter().find(|v| !v.is_finite()) {
-            return Err(Error::InvalidParameter { name: "initial_state", value: bad, requirement: "must be finite" });
+            return Err(Error::Input(InputError::InvalidParameter {
+                name: "initial_state",
+                value: bad,
+                requirement: "must be finite",
+            }));
         }
         Ok(Self {
             plant,
@@ -342,7 +355,7 @@ fn rk4_fixed<P: SmoothPlant, const N: usize>(
     h: f64,
 ) -> Result<()> {
     let Ok(z) = <[f64; N]>::try_from(&*state) else {
-        return Err(Error::LengthMismatch { what: "state", expected: N, got: state.len() });
+        return Err(Error::Input(InputError::LengthMismatch { what: "state", expected: N, got: state.len() }));
     };
     let stage = |k: &[f64; N], scale: f64| -> [f64; N] { std::array::from_fn(|i| z[i] + scale * k[i]) };
     let (mut k1, mut k2, mut k3, mut k4) = ([0.0; N], [0.0; N], [0.0; N], [0.0; N]);
@@ -370,7 +383,7 @@ impl<P: SmoothPlant> SampledPlant for SimulatedSmoothPlant<P> {
         let t = sample as f64 * self.step_s;
         let m = self.plant.input_dim();
         if u.len() != m {
-            return Err(Error::LengthMismatch { what: "input", expected: m, got: u.len() });
+            return Err(Error::Input(InputError::LengthMismatch { what: "input", expected: m, got: u.len() }));
         }
         let h = self.substep_s;
         for j in 0..self.substeps {
@@ -412,14 +425,14 @@ impl<P: SmoothPlant, M: SmoothPlant> GeneralClosedLoop<P, M> {
         positive("max_excursion", settings.max_excursion)?;
         let dim = plant.state_dim();
         if initial_state.len() != dim || controller.model().state_dim() != dim {
-            return Err(Error::InvalidEquations {
+            return Err(Error::Equations(EquationsError::InvalidEquations {
                 key: "initial_state".into(),
                 message: format!(
                     "has {} values; the plant has {dim} states and the model {}",
                     initial_state.len(),
                     controller.model().state_dim()
                 ),
-            });
+            }));
         }
         let plant = SimulatedSmoothPlant::new(plant, initial_state, settings.step_s, settings.substeps)?;
         // The mass matrices must be regular at the initial state (plant and model).

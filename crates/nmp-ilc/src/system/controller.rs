@@ -3,6 +3,7 @@
 //! model's linearization, and the redefined outputs `y_i(z) = sum_k a_ik p_i^(k)(z)` from the exact Lie
 //! derivatives of the nominal model.
 
+use crate::error::{DesignError, InputError, RunError};
 use nalgebra::DMatrix;
 use num_complex::Complex64;
 
@@ -53,7 +54,7 @@ impl<M: SmoothPlant> GeneralController<M> {
     /// `-c0` must be given by the caller) and the learning-map pole `rho` [1/s] ([`LinearDesign::new`]).
     ///
     /// # Errors
-    /// [`Error::InvalidParameter`] (`equilibrium_input`) if not finite; [`Error::NotAnEquilibrium`]; the
+    /// [`Error::InvalidParameter`](crate::InputError::InvalidParameter) (`equilibrium_input`) if not finite; [`Error::NotAnEquilibrium`](crate::DesignError::NotAnEquilibrium); the
     /// design's errors ([`LinearDesign::new`]); the model's errors.
     pub fn new(
         model: M,
@@ -75,10 +76,10 @@ impl<M: SmoothPlant> GeneralController<M> {
     /// ([`LinearDesign::square`]). For m = 1 the design equals [`GeneralController::new`]'s.
     ///
     /// # Errors
-    /// [`Error::TooManyInputs`] for more than [`crate::MAX_CHANNELS`] inputs; [`Error::InvalidParameter`]
-    /// (`equilibrium_input`) for a non-finite value; [`Error::NotAnEquilibrium`];
-    /// [`Error::InvalidEquations`] for an input of the wrong length; the design's errors
-    /// ([`Error::NonSquarePlant`], [`Error::SingularDecoupling`], ...); the model's errors.
+    /// [`Error::TooManyInputs`](crate::DesignError::TooManyInputs) for more than [`crate::MAX_CHANNELS`] inputs; [`Error::InvalidParameter`](crate::InputError::InvalidParameter)
+    /// (`equilibrium_input`) for a non-finite value; [`Error::NotAnEquilibrium`](crate::DesignError::NotAnEquilibrium);
+    /// [`Error::InvalidEquations`](crate::EquationsError::InvalidEquations) for an input of the wrong length; the design's errors
+    /// ([`Error::NonSquarePlant`](crate::DesignError::NonSquarePlant), [`Error::SingularDecoupling`](crate::DesignError::SingularDecoupling), ...); the model's errors.
     pub fn square(
         model: M,
         equilibrium_state: Vec<f64>,
@@ -88,7 +89,7 @@ impl<M: SmoothPlant> GeneralController<M> {
     ) -> Result<Self> {
         let m = model.input_dim().max(equilibrium_input.len());
         if m > crate::MAX_CHANNELS {
-            return Err(Error::TooManyInputs { inputs: m, max: crate::MAX_CHANNELS });
+            return Err(Error::Design(DesignError::TooManyInputs { inputs: m, max: crate::MAX_CHANNELS }));
         }
         for &u in &equilibrium_input {
             crate::error::finite("equilibrium_input", u)?;
@@ -374,14 +375,14 @@ impl<M: SmoothPlant> GeneralController<M> {
     /// `1e-6 |det D|`.
     ///
     /// # Errors
-    /// [`Error::RelativeDegreeLost`] (m = 1), [`Error::DecouplingLost`] (m > 1); the model's errors.
+    /// [`Error::RelativeDegreeLost`](crate::RunError::RelativeDegreeLost) (m = 1), [`Error::DecouplingLost`](crate::RunError::DecouplingLost) (m > 1); the model's errors.
     pub fn check_decoupling(&mut self, t_s: f64, z: &[f64], u: &[f64]) -> Result<()> {
         let m = self.inputs();
         if m == 1 {
             let b0 = self.design.b0();
             let gain = self.decoupling_at(z, u)?[0];
             if gain * b0.signum() <= 1e-6 * b0.abs() || gain.is_nan() {
-                return Err(Error::RelativeDegreeLost { t_s, gain, nominal: b0 });
+                return Err(Error::Run(RunError::RelativeDegreeLost { t_s, gain, nominal: b0 }));
             }
             return Ok(());
         }
@@ -389,7 +390,7 @@ impl<M: SmoothPlant> GeneralController<M> {
         let d = self.decoupling_at(z, u)?;
         let determinant = DMatrix::from_row_slice(m, m, d).determinant();
         if determinant * nominal.signum() <= 1e-6 * nominal.abs() || determinant.is_nan() {
-            return Err(Error::DecouplingLost { t_s, determinant, nominal });
+            return Err(Error::Run(RunError::DecouplingLost { t_s, determinant, nominal }));
         }
         Ok(())
     }
@@ -470,21 +471,21 @@ fn feedback_coordinates_inverse_jacobian<M: SmoothPlant>(model: &M, z_eq: &[f64]
     let scale = jacobian.norm().max(1.0) * z_eq.iter().fold(1.0_f64, |a, v| a.max(v.abs()));
     let off = |x: f64| x.is_nan() || x.abs() > 1e-12 * scale;
     if let Some(i) = (0..n).find(|&i| off(phi[i].coefficient(0))) {
-        return Err(Error::InvalidParameter {
+        return Err(Error::Input(InputError::InvalidParameter {
             name: "feedback_coordinates",
             value: phi[i].coefficient(0),
             requirement: "phi(z_eq) must be 0: the feedback coordinates vanish at the equilibrium",
-        });
+        }));
     }
     let singular = jacobian.clone().singular_values();
     let rcond = singular.min() / singular.max();
-    jacobian.try_inverse().filter(|inv| inv.iter().all(|x| x.is_finite()) && rcond > 1e-12).ok_or(
-        Error::InvalidParameter {
+    jacobian.try_inverse().filter(|inv| inv.iter().all(|x| x.is_finite()) && rcond > 1e-12).ok_or(Error::Input(
+        InputError::InvalidParameter {
             name: "feedback_coordinates",
             value: rcond,
             requirement: "Dphi(z_eq) must be regular (reciprocal condition number above 1e-12)",
         },
-    )
+    ))
 }
 
 #[cfg(test)]
@@ -517,7 +518,7 @@ mod tests {
         let m = m + 1;
         let err =
             GeneralController::square(diagonal(m), vec![0.0; m], vec![0.0; m], &vec![vec![]; m], 2.0).unwrap_err();
-        assert!(matches!(err, Error::TooManyInputs { inputs: 9, max: 8 }), "{err}");
+        assert!(matches!(err, Error::Design(DesignError::TooManyInputs { inputs: 9, max: 8 })), "{err}");
         assert!(err.to_string().contains("9 inputs") && err.to_string().contains("at most 8"), "{err}");
     }
 

@@ -4,6 +4,7 @@
 //! allocation per step.
 
 use super::{SmoothPlant, Workspace};
+use crate::error::{EquationsError, RunError};
 use crate::error::{Error, Result};
 use crate::expr::Program;
 use crate::scalar::{Jet, Scalar};
@@ -125,19 +126,19 @@ impl EquationsSpec {
     /// These equations with parameter `name` set to `value`.
     ///
     /// # Errors
-    /// [`Error::InvalidEquations`] if there is no such parameter.
+    /// [`Error::InvalidEquations`](crate::EquationsError::InvalidEquations) if there is no such parameter.
     pub fn with_parameter(&self, name: &str, value: f64) -> Result<Self> {
         let mut spec = self.clone();
         match spec.parameters.iter_mut().find(|(n, _)| n == name) {
             Some(p) => p.1 = value,
             None => {
-                return Err(Error::InvalidEquations {
+                return Err(Error::Equations(EquationsError::InvalidEquations {
                     key: "parameters".into(),
                     message: format!(
                         "no parameter {name:?} (the plant's parameters: {})",
                         spec.parameters.iter().map(|p| p.0.as_str()).collect::<Vec<_>>().join(", ")
                     ),
-                });
+                }));
             }
         }
         Ok(spec)
@@ -181,7 +182,7 @@ fn is_name(s: &str) -> bool {
 }
 
 fn invalid(key: String, message: impl Into<String>) -> Error {
-    Error::InvalidEquations { key, message: message.into() }
+    Error::Equations(EquationsError::InvalidEquations { key, message: message.into() })
 }
 
 impl EquationsPlant {
@@ -189,8 +190,8 @@ impl EquationsPlant {
     /// (`true_plant = true`) includes the disturbance and may use `t`; the model may not use `t` anywhere.
     ///
     /// # Errors
-    /// [`Error::Expression`] for a syntax error or an unknown name (with the key and the column);
-    /// [`Error::InvalidEquations`] for wrong sizes, a reserved or repeated state name, bad or colliding input
+    /// [`Error::Expression`](crate::EquationsError::Expression) for a syntax error or an unknown name (with the key and the column);
+    /// [`Error::InvalidEquations`](crate::EquationsError::InvalidEquations) for wrong sizes, a reserved or repeated state name, bad or colliding input
     /// names (`inputs`), as many outputs as inputs not given (`outputs`), repeated output names
     /// (`output_names`), or `t` in the model.
     pub fn new(spec: &EquationsSpec, section: &str, true_plant: bool) -> Result<Self> {
@@ -325,7 +326,7 @@ impl EquationsPlant {
                 "parameters" => e.key = format!("{section}.parameters"),
                 _ => {}
             }
-            Error::Expression(e)
+            Error::Equations(EquationsError::Expression(e))
         };
         let dynamics = Program::compile(&outputs, &variables, &spec.parameters).map_err(keyed)?;
         if let Some(nq) = coordinates {
@@ -409,8 +410,8 @@ impl EquationsPlant {
     /// `(t_s, z, u)`, and with `jacobian` also its derivative in every state and input.
     ///
     /// # Errors
-    /// [`Error::NonFiniteEquation`] naming the first entry that is not, and `at` (e.g. `the equilibrium`);
-    /// [`Error::InvalidEquations`] for `z` or `u` of the wrong length.
+    /// [`Error::NonFiniteEquation`](crate::EquationsError::NonFiniteEquation) naming the first entry that is not, and `at` (e.g. `the equilibrium`);
+    /// [`Error::InvalidEquations`](crate::EquationsError::InvalidEquations) for `z` or `u` of the wrong length.
     pub fn check_finite(&self, t_s: f64, z: &[f64], u: &[f64], jacobian: bool, at: &str) -> Result<()> {
         let (n, m) = (self.names.len(), self.inputs.len());
         self.check_point(z, u)?;
@@ -435,7 +436,7 @@ impl EquationsPlant {
     /// Checks every excursion is finite at `z`.
     ///
     /// # Errors
-    /// [`Error::NonFiniteEquation`] naming the first excursion that is not, and `at`.
+    /// [`Error::NonFiniteEquation`](crate::EquationsError::NonFiniteEquation) naming the first excursion that is not, and `at`.
     pub fn check_excursion(&self, z: &[f64], at: &str) -> Result<()> {
         let Some(ex) = &self.excursion else { return Ok(()) };
         self.check_point(z, &vec![0.0; self.inputs.len()])?;
@@ -444,7 +445,13 @@ impl EquationsPlant {
         match out.iter().position(|v| !v.is_finite()) {
             Some(i) => {
                 let (key, text) = self.excursion_entries[i].clone();
-                Err(Error::NonFiniteEquation { key, text, quantity: "value".into(), value: out[i], at: at.into() })
+                Err(Error::Equations(EquationsError::NonFiniteEquation {
+                    key,
+                    text,
+                    quantity: "value".into(),
+                    value: out[i],
+                    at: at.into(),
+                }))
             }
             None => Ok(()),
         }
@@ -487,18 +494,18 @@ impl EquationsPlant {
 
     fn non_finite(&self, i: usize, quantity: String, value: f64, at: &str) -> Error {
         let (key, text) = self.entries[i].clone();
-        Error::NonFiniteEquation { key, text, quantity, value, at: at.into() }
+        Error::Equations(EquationsError::NonFiniteEquation { key, text, quantity, value, at: at.into() })
     }
 
     /// Evaluates the equations at `(t_s, z, u)` into `ws.values`: the mass matrix (row-major) then the forces
     /// and the disturbance's forces (mass-matrix form), or the derivatives then the disturbance's terms.
     ///
     /// # Errors
-    /// [`Error::NonFiniteState`] for a non-finite state; an error naming the first non-finite entry.
+    /// [`Error::NonFiniteState`](crate::RunError::NonFiniteState) for a non-finite state; an error naming the first non-finite entry.
     pub(super) fn evaluate<S: Scalar>(&self, t_s: f64, z: &[S], u: &[S], ws: &mut Workspace<S>) -> Result<()> {
         let (n, m) = (self.names.len(), self.inputs.len());
         if !z[..n].iter().all(|v| v.value().is_finite()) {
-            return Err(Error::NonFiniteState { t_s });
+            return Err(Error::Run(RunError::NonFiniteState { t_s }));
         }
         if ws.variables.len() != n + m + 1 {
             ws.variables.resize(n + m + 1, S::constant(0.0));
@@ -551,7 +558,11 @@ pub(super) fn solve_in_place<S: Scalar>(m: &mut [S], rhs: &mut [S], n: usize, t_
         let det = m[0] * m[3] - m[1] * m[2];
         let d = det.value().abs();
         if !(d > 1e-13 * scale * scale && d.is_finite()) {
-            return Err(Error::SingularMassMatrix { t_s, pivot: d / scale.max(f64::MIN_POSITIVE), scale });
+            return Err(Error::Equations(EquationsError::SingularMassMatrix {
+                t_s,
+                pivot: d / scale.max(f64::MIN_POSITIVE),
+                scale,
+            }));
         }
         let (r0, r1) = (rhs[0], rhs[1]);
         rhs[0] = (r0 * m[3] - m[1] * r1) / det;
@@ -568,7 +579,7 @@ pub(super) fn solve_in_place<S: Scalar>(m: &mut [S], rhs: &mut [S], n: usize, t_
             }
         }
         if !(best_abs > 1e-13 * scale && best_abs.is_finite()) {
-            return Err(Error::SingularMassMatrix { t_s, pivot: best_abs.max(0.0), scale });
+            return Err(Error::Equations(EquationsError::SingularMassMatrix { t_s, pivot: best_abs.max(0.0), scale }));
         }
         if best != col {
             for j in 0..n {
@@ -771,14 +782,14 @@ mod tests {
         let mut dz = [0.0; 4];
         let err = plant.vector_field(0.5, &[0.0; 4], &[0.0], &mut dz, &mut Workspace::default()).unwrap_err();
         let text = err.to_string();
-        assert!(matches!(err, Error::NonFiniteEquation { .. }), "{err}");
+        assert!(matches!(err, Error::Equations(EquationsError::NonFiniteEquation { .. })), "{err}");
         assert!(text.contains("[plant] disturbance[0] = \"0/0\"") && text.contains("t = 0.500 s"), "{text}");
         let err = plant.check_finite(0.0, &[0.0; 4], &[0.0], false, "the initial state").unwrap_err().to_string();
         assert!(err.contains("disturbance[0]") && err.contains("the initial state"), "{err}");
         // A non-finite state is reported as such.
         let model = EquationsPlant::new(&cart_pole_spec(), "model", false).unwrap();
         let err = model.vector_field(1.0, &[0.0, f64::NAN, 0.0, 0.0], &[0.0], &mut dz, &mut Workspace::default());
-        assert!(matches!(err, Err(Error::NonFiniteState { .. })), "{err:?}");
+        assert!(matches!(err, Err(Error::Run(RunError::NonFiniteState { .. }))), "{err:?}");
         // Forces that overflow: named with their value.
         let err = model.vector_field(1.0, &[0.0; 4], &[f64::INFINITY], &mut dz, &mut Workspace::default()).unwrap_err();
         assert!(err.to_string().contains("[model] forces[0]") && err.to_string().contains("inf"), "{err}");
@@ -846,6 +857,6 @@ mod tests {
         let plant = EquationsPlant::new(&spec, "model", false).unwrap();
         let mut dz = [0.0; 4];
         let err = plant.vector_field(0.5, &[0.0; 4], &[0.0], &mut dz, &mut Workspace::default()).unwrap_err();
-        assert!(matches!(err, Error::SingularMassMatrix { .. }), "{err}");
+        assert!(matches!(err, Error::Equations(EquationsError::SingularMassMatrix { .. })), "{err}");
     }
 }

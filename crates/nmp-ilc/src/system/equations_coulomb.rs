@@ -11,6 +11,7 @@
 //! refused. `friction_model = "sampled"` keeps `sgn(q_j')` in the vector field at the RK4 stages (the
 //! comparison mode, and what the design's jets see: its derivative is 0).
 
+use crate::error::{EquationsError, InputError};
 use std::cell::RefCell;
 
 use super::equations::solve_in_place;
@@ -36,30 +37,30 @@ impl EquationsPlant {
     /// plant: the design's nominal model has none.
     ///
     /// # Errors
-    /// [`Error::InvalidEquations`] (key `coulomb_friction`) for a first-order plant or a name that is not a
-    /// coordinate; [`Error::InvalidParameter`] for a level that is not finite and > 0.
+    /// [`Error::InvalidEquations`](crate::EquationsError::InvalidEquations) (key `coulomb_friction`) for a first-order plant or a name that is not a
+    /// coordinate; [`Error::InvalidParameter`](crate::InputError::InvalidParameter) for a level that is not finite and > 0.
     pub fn with_coulomb_friction(mut self, coordinate: &str, level: f64, model: FrictionModel) -> Result<Self> {
         let Some(nq) = self.coordinate_count() else {
-            return Err(Error::InvalidEquations {
+            return Err(Error::Equations(EquationsError::InvalidEquations {
                 key: "coulomb_friction".into(),
                 message: "needs the mass-matrix form (coordinates, velocities, mass_matrix, forces): a first-order \
                           plant has no generalized coordinate for the friction to act on"
                     .into(),
-            });
+            }));
         };
         let names = &self.names()[..nq];
         let Some(index) = names.iter().position(|n| n == coordinate) else {
-            return Err(Error::InvalidEquations {
+            return Err(Error::Equations(EquationsError::InvalidEquations {
                 key: "coulomb_friction".into(),
                 message: format!("{coordinate:?} is not a coordinate (the coordinates: {})", names.join(", ")),
-            });
+            }));
         };
         if !(level.is_finite() && level > 0.0) {
-            return Err(Error::InvalidParameter {
+            return Err(Error::Input(InputError::InvalidParameter {
                 name: "coulomb_friction level",
                 value: level,
                 requirement: "must be finite and > 0",
-            });
+            }));
         }
         self.coulomb = Some(CoordinateCoulomb { coordinate: index, level, switched: model == FrictionModel::Switched });
         Ok(self)

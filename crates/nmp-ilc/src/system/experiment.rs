@@ -1,6 +1,7 @@
 //! A complete learning run on any single-input plant, as data: the true plant, the nominal model, the
 //! equilibrium, the design choices, the reference and the simulation.
 
+use crate::error::{DesignError, InputError, LawError};
 use std::sync::Arc;
 
 use num_complex::Complex64;
@@ -129,7 +130,7 @@ impl<P: SmoothPlant, M: SmoothPlant> GeneralExperiment<P, M> {
     /// The reference of every tracked output: the common one with each output's overrides.
     ///
     /// # Errors
-    /// As [`PeriodicReference::new`]; [`Error::LengthMismatch`] (`output_references`) unless there are none
+    /// As [`PeriodicReference::new`]; [`Error::LengthMismatch`](crate::InputError::LengthMismatch) (`output_references`) unless there are none
     /// or one per output.
     pub fn references(&self) -> Result<Vec<PeriodicReference>> {
         let common = self.reference()?;
@@ -137,7 +138,7 @@ impl<P: SmoothPlant, M: SmoothPlant> GeneralExperiment<P, M> {
         match self.output_references.len() {
             0 => Ok(vec![common; m]),
             k if k == m => self.output_references.iter().map(|o| o.apply(&common)).collect(),
-            k => Err(Error::LengthMismatch { what: "output_references", expected: m, got: k }),
+            k => Err(Error::Input(InputError::LengthMismatch { what: "output_references", expected: m, got: k })),
         }
     }
 
@@ -215,17 +216,21 @@ impl<P: SmoothPlant, M: SmoothPlant> GeneralExperiment<P, M> {
     /// stable (a fast stable zero can become an unstable sampled pole), and at least one iteration.
     ///
     /// # Errors
-    /// [`Error::SampledLoopUnstable`]; any invalid part.
+    /// [`Error::SampledLoopUnstable`](crate::DesignError::SampledLoopUnstable); any invalid part.
     pub fn validate(&self) -> Result<()> {
         if self.simulation.iterations == 0 {
-            return Err(Error::InvalidParameter { name: "iterations", value: 0.0, requirement: "must be at least 1" });
+            return Err(Error::Input(InputError::InvalidParameter {
+                name: "iterations",
+                value: 0.0,
+                requirement: "must be at least 1",
+            }));
         }
         let map = self.sampled_map()?;
         if !map.is_stable() {
-            return Err(Error::SampledLoopUnstable {
+            return Err(Error::Design(DesignError::SampledLoopUnstable {
                 spectral_radius: map.spectral_radius(),
                 step_s: self.simulation.step_s,
-            });
+            }));
         }
         self.simulation()?;
         Ok(())
@@ -312,12 +317,12 @@ impl<P: SmoothPlant, M: SmoothPlant> GeneralExperiment<P, M> {
     /// by learning).
     ///
     /// # Errors
-    /// [`Error::ModelInverseFailed`] if the nominal run stops.
+    /// [`Error::ModelInverseFailed`](crate::LawError::ModelInverseFailed) if the nominal run stops.
     pub fn model_inverse_feedforward(&self) -> Result<Vec<f64>> {
         if self.channels() == 1 {
             // The reference the loop tracks (the common one with the output's overrides).
             let Some(reference) = self.references()?.into_iter().next() else {
-                return Err(Error::LengthMismatch { what: "references", expected: 1, got: 0 });
+                return Err(Error::Input(InputError::LengthMismatch { what: "references", expected: 1, got: 0 }));
             };
             let (z_eq, poles, h) = (&self.equilibrium_state, &self.output_poles, self.simulation.step_s);
             if let Some(exact) = self.model.periodic_model_inverse(z_eq, poles, self.rho, &reference, h) {
@@ -350,7 +355,7 @@ impl<P: SmoothPlant, M: SmoothPlant> GeneralExperiment<P, M> {
         };
         let report = nominal.learning_loop(law)?.run(&mut NoObserver);
         match report.stop {
-            Some(stop) => Err(Error::ModelInverseFailed { reason: stop.error.to_string() }),
+            Some(stop) => Err(Error::Law(LawError::ModelInverseFailed { reason: stop.error.to_string() })),
             None => Ok(report.final_feedforward),
         }
     }
@@ -358,7 +363,7 @@ impl<P: SmoothPlant, M: SmoothPlant> GeneralExperiment<P, M> {
     /// Builds the law `spec` started from `initial`.
     ///
     /// # Errors
-    /// [`Error::InvalidParameter`] naming a bad law parameter; [`Error::ModelInverseFailed`].
+    /// [`Error::InvalidParameter`](crate::InputError::InvalidParameter) naming a bad law parameter; [`Error::ModelInverseFailed`](crate::LawError::ModelInverseFailed).
     pub fn build_law(&self, spec: &LawSpec, initial: InitialFeedforward) -> Result<Box<dyn LearningLaw + Send>> {
         self.build_law_delayed(spec, initial, 0)
     }
@@ -399,11 +404,11 @@ impl<P: SmoothPlant, M: SmoothPlant> GeneralExperiment<P, M> {
         delay_samples: usize,
     ) -> Result<Box<dyn LearningLaw + Send>> {
         if delay_samples > 0 {
-            return Err(Error::InvalidParameter {
+            return Err(Error::Input(InputError::InvalidParameter {
                 name: "delay_samples",
                 value: delay_samples as f64,
                 requirement: "must be 0 for a plant with several inputs (its laws are built without a delay)",
-            });
+            }));
         }
         if matches!(spec, LawSpec::ModelInverse) {
             // No learning: v = v_d learned on the simulated nominal model, m inputs per sample.
@@ -432,7 +437,7 @@ impl<P: SmoothPlant, M: SmoothPlant> GeneralExperiment<P, M> {
     /// ([`crate::rig::check_delayed_loop`]); returns its spectral radius.
     ///
     /// # Errors
-    /// [`Error::DelayedLoopUnstable`]; any invalid part.
+    /// [`Error::DelayedLoopUnstable`](crate::DesignError::DelayedLoopUnstable); any invalid part.
     pub fn check_delay(&self, delay_samples: usize) -> Result<f64> {
         let controller = self.controller()?;
         let lin = controller.linearization();

@@ -19,6 +19,7 @@
 //! - [`GeneralClosedLoop`]: the true plant under that controller, RK4 with the input held between samples;
 //! - [`GeneralExperiment`]: a whole learning run on any plant, as data.
 
+use crate::error::{DesignError, EquationsError, InputError};
 mod cart_pole;
 mod closed_loop;
 mod controller;
@@ -88,7 +89,7 @@ pub trait SmoothPlant: Clone + Send + Sync {
     /// `dz = f(t, z, u)`, `u` the [`SmoothPlant::input_dim`] inputs.
     ///
     /// # Errors
-    /// [`Error::SingularMassMatrix`] (with `t_s`) where the plant's mass matrix is singular.
+    /// [`Error::SingularMassMatrix`](crate::EquationsError::SingularMassMatrix) (with `t_s`) where the plant's mass matrix is singular.
     fn vector_field<S: Scalar>(
         &self,
         t_s: f64,
@@ -207,7 +208,7 @@ pub struct Linearization {
 /// equilibrium: `|f_i(z_eq, u_eq)| <= 1e-8 (1 + sum_j |A_ij z_eq_j| + sum_j |B_ij u_eq_j|)`.
 ///
 /// # Errors
-/// [`Error::NotAnEquilibrium`] naming the state whose rate is not zero; [`Error::InvalidEquations`] for a
+/// [`Error::NotAnEquilibrium`](crate::DesignError::NotAnEquilibrium) naming the state whose rate is not zero; [`Error::InvalidEquations`](crate::EquationsError::InvalidEquations) for a
 /// state or input of the wrong length (`equilibrium_state`, `equilibrium_input`) or non-finite derivatives;
 /// the plant's own errors.
 pub fn linearize<P: SmoothPlant>(plant: &P, z_eq: &[f64], u_eq: &[f64]) -> Result<Linearization> {
@@ -230,16 +231,16 @@ pub fn linearize_at<P: SmoothPlant>(
     let n = plant.state_dim();
     let (m, outputs) = (plant.input_dim(), plant.output_dim());
     if z_eq.len() != n {
-        return Err(Error::InvalidEquations {
+        return Err(Error::Equations(EquationsError::InvalidEquations {
             key: "equilibrium_state".into(),
             message: format!("has {} values, the plant has {n} states", z_eq.len()),
-        });
+        }));
     }
     if u_eq.len() != m {
-        return Err(Error::InvalidEquations {
+        return Err(Error::Equations(EquationsError::InvalidEquations {
             key: "equilibrium_input".into(),
             message: format!("has {} values, the plant has {m} inputs", u_eq.len()),
-        });
+        }));
     }
     let mut ws = Workspace::<Jet>::default();
     let mut z: Vec<Jet> = z_eq.iter().map(|&v| Jet::constant(v)).collect();
@@ -271,10 +272,10 @@ pub fn linearize_at<P: SmoothPlant>(
         if let Some(e) = plant.non_finite_entry(t_s, z_eq, u_eq) {
             return Err(e);
         }
-        return Err(Error::InvalidEquations {
+        return Err(Error::Equations(EquationsError::InvalidEquations {
             key: "equilibrium_state".into(),
             message: "the plant's derivatives are not finite there".into(),
-        });
+        }));
     }
     let names = plant.state_names();
     for i in (0..n).filter(|_| check_equilibrium) {
@@ -284,10 +285,10 @@ pub fn linearize_at<P: SmoothPlant>(
             + (0..n).map(|j| (a[(i, j)] * z_eq[j]).abs()).sum::<f64>()
             + (0..m).map(|j| (b[(i, j)] * u_eq[j]).abs()).sum::<f64>();
         if residual.abs() > 1e-8 * scale || residual.is_nan() {
-            return Err(Error::NotAnEquilibrium {
+            return Err(Error::Design(DesignError::NotAnEquilibrium {
                 state: names.get(i).cloned().unwrap_or_else(|| format!("z{}", i + 1)),
                 rate: residual,
-            });
+            }));
         }
     }
     Ok(Linearization { a, b, c_p })
@@ -324,14 +325,14 @@ impl OutputDerivatives {
     /// `[p, p', .., p^(order)]`.
     ///
     /// # Errors
-    /// [`Error::InvalidParameter`] (`relative_degree`) above [`MAX_OUTPUT_DERIVATIVE`]; the plant's errors.
+    /// [`Error::InvalidParameter`](crate::InputError::InvalidParameter) (`relative_degree`) above [`MAX_OUTPUT_DERIVATIVE`]; the plant's errors.
     pub fn at<P: SmoothPlant>(&mut self, plant: &P, t_s: f64, z: &[f64], u: &[f64], order: usize) -> Result<&[f64]> {
         if order > MAX_OUTPUT_DERIVATIVE {
-            return Err(Error::InvalidParameter {
+            return Err(Error::Input(InputError::InvalidParameter {
                 name: "relative_degree",
                 value: order as f64,
                 requirement: "output derivatives are computed up to order 7 (relative degree up to 7)",
-            });
+            }));
         }
         if order <= 1 {
             return self.first_order(plant, t_s, z, u, order);
@@ -433,7 +434,7 @@ impl OutputDerivatives {
     /// `L_g L_f^(r-1) h`.
     ///
     /// # Errors
-    /// [`Error::InvalidParameter`] (`relative_degrees`) for a count other than the plant's outputs or `d`
+    /// [`Error::InvalidParameter`](crate::InputError::InvalidParameter) (`relative_degrees`) for a count other than the plant's outputs or `d`
     /// of the wrong size; as [`OutputDerivatives::at`].
     pub fn decoupling<P: SmoothPlant>(
         &mut self,
@@ -446,11 +447,11 @@ impl OutputDerivatives {
     ) -> Result<()> {
         let (m, outputs) = (u.len(), relative_degrees.len());
         if outputs != plant.output_dim() || d.len() != outputs * m {
-            return Err(Error::InvalidParameter {
+            return Err(Error::Input(InputError::InvalidParameter {
                 name: "relative_degrees",
                 value: outputs as f64,
                 requirement: "one relative degree per tracked output, and an m x m decoupling matrix",
-            });
+            }));
         }
         let n = z.len();
         let pairs = plant.rate_pairs();
@@ -543,7 +544,10 @@ mod tests {
         assert_relative_eq!(lin.b[(1, 0)], 1.0 / mc, max_relative = 1e-14);
         assert_relative_eq!(lin.b[(3, 0)], -1.0 / (l * mc), max_relative = 1e-14);
         assert_relative_eq!(lin.c_p[(0, 0)], 1.0);
-        assert!(matches!(linearize(&sigma, &[0.0, 0.0, 0.3, 0.0], &[0.0]), Err(Error::NotAnEquilibrium { .. })));
+        assert!(matches!(
+            linearize(&sigma, &[0.0, 0.0, 0.3, 0.0], &[0.0]),
+            Err(Error::Design(DesignError::NotAnEquilibrium { .. }))
+        ));
     }
 
     /// The cart-pole without its rate pairs: the generic Taylor path.

@@ -10,6 +10,7 @@
 //! double-buffered, v^{k+1} is swapped in at the first period boundary after it arrives, and every period that
 //! ran with the old v counts as one of the n_k wait periods of the next iteration (so n_k >= 1 is required).
 
+use crate::error::{InputError, PlantError, RunError};
 use std::sync::mpsc::{Receiver, SyncSender, TryRecvError, sync_channel};
 use std::thread::JoinHandle;
 
@@ -41,7 +42,7 @@ pub enum StopReason {
     /// The plant side failed (an external plant that sent a bad line, exited or did not answer).
     PlantFailed(Stop),
     /// ||x_e||_T grew above the divergence factor times the best so far, or a metric of the iteration is not
-    /// finite ([`Error::NonFiniteMetric`]).
+    /// finite ([`Error::NonFiniteMetric`](crate::RunError::NonFiniteMetric)).
     Diverged(Stop),
     /// The inversion or the learning law failed.
     LawFailed(Stop),
@@ -78,7 +79,7 @@ impl StopReason {
     fn of_process_error(iteration: usize, error: Error) -> Self {
         let stop = Stop { iteration, error };
         match stop.error {
-            Error::PlantFailed { .. } => Self::PlantFailed(stop),
+            Error::Plant(PlantError::PlantFailed { .. }) => Self::PlantFailed(stop),
             _ => Self::LeftDesignRegion(stop),
         }
     }
@@ -253,7 +254,7 @@ impl<L: LearningLaw, I: StableInversion> LearningCore<L, I> {
     /// A core with the update on the caller's thread; v^0 from the law.
     ///
     /// # Errors
-    /// [`Error::InvalidParameter`] for a bad divergence factor or tolerance; a law that cannot start stops
+    /// [`Error::InvalidParameter`](crate::InputError::InvalidParameter) for a bad divergence factor or tolerance; a law that cannot start stops
     /// the core at once ([`StopReason::LawFailed`]) instead.
     pub fn new(
         law: L,
@@ -265,11 +266,11 @@ impl<L: LearningLaw, I: StableInversion> LearningCore<L, I> {
         check_settings(&settings)?;
         let m = context.channels;
         if !(1..=MAX_CHANNELS).contains(&m) {
-            return Err(Error::InvalidParameter {
+            return Err(Error::Input(InputError::InvalidParameter {
                 name: "channels",
                 value: m as f64,
                 requirement: "must be 1 ..= 8 (inputs = tracked outputs of a square plant)",
-            });
+            }));
         }
         let n = context.samples;
         let components = inversion.components();
@@ -372,7 +373,7 @@ impl<L: LearningLaw, I: StableInversion> LearningCore<L, I> {
     /// the limit.
     ///
     /// # Errors
-    /// [`Error::InvalidParameter`] (`input_limit`) unless the limit is positive and finite.
+    /// [`Error::InvalidParameter`](crate::InputError::InvalidParameter) (`input_limit`) unless the limit is positive and finite.
     pub fn set_input_limit(&mut self, limit: Option<f64>) -> Result<()> {
         let limits = limit.map(|l| vec![l; self.context.channels]);
         self.set_input_limits(limits.as_deref())
@@ -381,16 +382,16 @@ impl<L: LearningLaw, I: StableInversion> LearningCore<L, I> {
     /// As [`LearningCore::set_input_limit`] with one limit per input (m values).
     ///
     /// # Errors
-    /// [`Error::InvalidParameter`] (`input_limit`) unless every limit is positive and finite;
-    /// [`Error::LengthMismatch`] unless there are m of them.
+    /// [`Error::InvalidParameter`](crate::InputError::InvalidParameter) (`input_limit`) unless every limit is positive and finite;
+    /// [`Error::LengthMismatch`](crate::InputError::LengthMismatch) unless there are m of them.
     pub fn set_input_limits(&mut self, limits: Option<&[f64]>) -> Result<()> {
         if let Some(ls) = limits {
             if ls.len() != self.context.channels {
-                return Err(Error::LengthMismatch {
+                return Err(Error::Input(InputError::LengthMismatch {
                     what: "input_limit",
                     expected: self.context.channels,
                     got: ls.len(),
-                });
+                }));
             }
             for &l in ls {
                 crate::error::positive("input_limit", l)?;
@@ -508,11 +509,11 @@ impl<L: LearningLaw, I: StableInversion> LearningCore<L, I> {
                     Err(TryRecvError::Empty) => return,
                     Err(TryRecvError::Disconnected) => {
                         self.update = Update::Idle;
-                        let error = Error::InvalidParameter {
+                        let error = Error::Input(InputError::InvalidParameter {
                             name: "update worker",
                             value: f64::NAN,
                             requirement: "stopped unexpectedly (its thread panicked)",
-                        };
+                        });
                         self.stop(StopReason::LawFailed(Stop { iteration: self.iteration, error }));
                         observer.observe_final(&self.report);
                         return;
@@ -542,11 +543,11 @@ impl<L: LearningLaw, I: StableInversion> LearningCore<L, I> {
                 if jobs.send((stage, buffers)).is_ok() {
                     self.update = Update::InFlight;
                 } else {
-                    let error = Error::InvalidParameter {
+                    let error = Error::Input(InputError::InvalidParameter {
                         name: "update worker",
                         value: f64::NAN,
                         requirement: "stopped unexpectedly (its thread panicked)",
-                    };
+                    });
                     self.stop(StopReason::LawFailed(Stop { iteration: self.iteration, error }));
                     observer.observe_final(&self.report);
                 }
@@ -616,13 +617,19 @@ impl<L: LearningLaw, I: StableInversion> LearningCore<L, I> {
             ("v_rms_n", metrics.v_rms_n),
         ];
         if let Some(&(metric, value)) = measured.iter().find(|(_, value)| !value.is_finite()) {
-            let error = Error::NonFiniteMetric { iteration: k, metric, value };
+            let error = Error::Run(RunError::NonFiniteMetric { iteration: k, metric, value });
             return Some(StopReason::Diverged(Stop { iteration: k, error }));
         }
         if let (Some(factor), Some((best_iteration, best_m))) = (self.settings.divergence_factor, self.best)
             && metrics.xe_rms_m > factor * best_m
         {
-            let error = Error::ErrorGrowth { iteration: k, error_m: metrics.xe_rms_m, best_m, best_iteration, factor };
+            let error = Error::Run(RunError::ErrorGrowth {
+                iteration: k,
+                error_m: metrics.xe_rms_m,
+                best_m,
+                best_iteration,
+                factor,
+            });
             return Some(StopReason::Diverged(Stop { iteration: k, error }));
         }
         if self.best.is_none_or(|(_, b)| metrics.xe_rms_m < b) {
@@ -684,16 +691,16 @@ impl<L: LearningLaw + Send + 'static, I: StableInversion + Send + 'static> Learn
     /// Moves the update to a worker thread (real-time mode).
     ///
     /// # Errors
-    /// [`Error::InvalidParameter`] (`wait_periods`) if n_k = 0: the period in which the update arrives
+    /// [`Error::InvalidParameter`](crate::InputError::InvalidParameter) (`wait_periods`) if n_k = 0: the period in which the update arrives
     /// late must count as a wait period.
     pub fn into_real_time(mut self) -> Result<Self> {
         if self.settings.wait_periods == 0 {
-            return Err(Error::InvalidParameter {
+            return Err(Error::Input(InputError::InvalidParameter {
                 name: "wait_periods",
                 value: 0.0,
                 requirement: "must be at least 1 in real-time mode (the period in which the update arrives late \
                               counts as a wait period)",
-            });
+            }));
         }
         let Engine::Inline { law, inversion } = std::mem::replace(&mut self.engine, Engine::Gone) else {
             return Ok(self);
@@ -713,14 +720,16 @@ impl<L: LearningLaw + Send + 'static, I: StableInversion + Send + 'static> Learn
                 }
                 (law, inversion)
             })
-            .map_err(|e| Error::InvalidParameter {
-                name: "update worker",
-                value: f64::NAN,
-                requirement: if e.kind() == std::io::ErrorKind::OutOfMemory {
-                    "could not be started (out of memory)"
-                } else {
-                    "could not be started (no thread)"
-                },
+            .map_err(|e| {
+                Error::Input(InputError::InvalidParameter {
+                    name: "update worker",
+                    value: f64::NAN,
+                    requirement: if e.kind() == std::io::ErrorKind::OutOfMemory {
+                        "could not be started (out of memory)"
+                    } else {
+                        "could not be started (no thread)"
+                    },
+                })
             })?;
         self.engine = Engine::Worker { jobs: Some(job_tx), replies: reply_rx, handle: Some(handle) };
         self.mode = UpdateMode::RealTime;
@@ -743,16 +752,20 @@ fn check_settings(settings: &LoopSettings) -> Result<()> {
     if let Some(t) = settings.stop_below_m
         && !(t.is_finite() && t > 0.0)
     {
-        return Err(Error::InvalidParameter { name: "stop_below_m", value: t, requirement: "must be finite and > 0" });
+        return Err(Error::Input(InputError::InvalidParameter {
+            name: "stop_below_m",
+            value: t,
+            requirement: "must be finite and > 0",
+        }));
     }
     if let Some(f) = settings.divergence_factor
         && !(f.is_finite() && f > 1.0)
     {
-        return Err(Error::InvalidParameter {
+        return Err(Error::Input(InputError::InvalidParameter {
             name: "divergence_factor",
             value: f,
             requirement: "must be finite and > 1",
-        });
+        }));
     }
     Ok(())
 }

@@ -3,6 +3,7 @@
 
 use super::{LearningCore, StopReason, UpdateMode};
 use crate::error::{Error, Result};
+use crate::error::{InputError, PlantError};
 use crate::inversion::StableInversion;
 use crate::learning::executor::{LoopSettings, NoObserver, Observer, RunReport};
 use crate::learning::{LearningContext, LearningLaw};
@@ -67,7 +68,7 @@ impl<C: SampledController, L: LearningLaw, I: StableInversion> LearningControlle
     /// anti-windup projection of v^{k+1} on ([`LearningCore::set_input_limit`]).
     ///
     /// # Errors
-    /// [`Error::InvalidParameter`] (`input_limit`) unless the limit is positive and finite.
+    /// [`Error::InvalidParameter`](crate::InputError::InvalidParameter) (`input_limit`) unless the limit is positive and finite.
     pub fn with_input_limit(self, limit: f64) -> Result<LearningController<crate::rig::InputLimited<C>, L, I>> {
         let limits = vec![limit; self.core.context.channels];
         self.with_input_limits(&limits)
@@ -170,8 +171,8 @@ impl<C: SampledController, L: LearningLaw, I: StableInversion> LearningControlle
     /// (m values, one for a single-input plant).
     ///
     /// # Errors
-    /// [`Error::LengthMismatch`] for a measurement of the wrong length (nothing changes); the controller
-    /// side's errors (left the design region), which also stop learning; [`Error::NonFiniteInput`] when the
+    /// [`Error::LengthMismatch`](crate::InputError::LengthMismatch) for a measurement of the wrong length (nothing changes); the controller
+    /// side's errors (left the design region), which also stop learning; [`Error::NonFiniteInput`](crate::RunError::NonFiniteInput) when the
     /// computed input is not finite (a measurement too large for the controller): it is not returned, learning
     /// stops ([`StopReason::LeftDesignRegion`]) and [`LearningController::last_control`] keeps the last
     /// finite input.
@@ -185,11 +186,11 @@ impl<C: SampledController, L: LearningLaw, I: StableInversion> LearningControlle
     /// As [`LearningController::step`].
     pub fn step_observed(&mut self, measurement: &[f64], observer: &mut dyn Observer) -> Result<&[f64]> {
         if measurement.len() != self.state_dim {
-            return Err(Error::LengthMismatch {
+            return Err(Error::Input(InputError::LengthMismatch {
                 what: "measurement",
                 expected: self.state_dim,
                 got: measurement.len(),
-            });
+            }));
         }
         self.core.poll(observer);
         let i = self.phase;
@@ -254,10 +255,14 @@ impl<C: SampledController, L: LearningLaw, I: StableInversion> LearningControlle
                 Err(error) => {
                     // Left the design region (learning has stopped), or a plant of the wrong size.
                     let error = match error {
-                        Error::LengthMismatch { expected, got, .. } => Error::PlantFailed {
-                            sample: self.sample,
-                            message: format!("the plant's measurement has {got} values, the model's state {expected}"),
-                        },
+                        Error::Input(InputError::LengthMismatch { expected, got, .. }) => {
+                            Error::Plant(PlantError::PlantFailed {
+                                sample: self.sample,
+                                message: format!(
+                                    "the plant's measurement has {got} values, the model's state {expected}"
+                                ),
+                            })
+                        }
                         other => other,
                     };
                     self.plant_failed(error, observer);

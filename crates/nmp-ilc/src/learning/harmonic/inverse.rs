@@ -53,7 +53,7 @@ impl HarmonicInverseLaw {
     /// ([`LearningContext`]'s b0, rho).
     ///
     /// # Errors
-    /// [`Error::InvalidParameter`](crate::Error::InvalidParameter) (`gamma`, `max_harmonic`) for a bad parameter.
+    /// [`Error::InvalidParameter`](crate::InputError::InvalidParameter) (`gamma`, `max_harmonic`) for a bad parameter.
     ///
     /// # Example
     /// ```

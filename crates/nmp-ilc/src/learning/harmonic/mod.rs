@@ -9,6 +9,7 @@
 //! mean of v) is included: a constant input offset, e.g. from friction or a biased model, is learned like
 //! any other harmonic, and `H(0) = b0 / rho` is well defined.
 
+use crate::error::{DesignError, InputError};
 use std::fmt;
 use std::sync::Arc;
 
@@ -41,7 +42,7 @@ impl SampledLearningMap {
     /// The sampled map of `design` at sample period `step_s`.
     ///
     /// # Errors
-    /// [`Error::InvalidParameter`] (`step_s`) if the step is not > 0.
+    /// [`Error::InvalidParameter`](crate::InputError::InvalidParameter) (`step_s`) if the step is not > 0.
     pub fn new<const N: usize>(design: &StateFeedback<N>, step_s: f64) -> Result<Self> {
         positive("step_s", step_s)?;
         let a = design.closed_loop();
@@ -65,18 +66,18 @@ impl SampledLearningMap {
     /// `H_h` at harmonic `harmonic` of a period of `samples` samples.
     ///
     /// # Errors
-    /// [`Error::InvalidHarmonic`] for `samples < 2` or `harmonic > samples / 2`; [`Error::InvalidParameter`]
+    /// [`Error::InvalidHarmonic`](crate::InputError::InvalidHarmonic) for `samples < 2` or `harmonic > samples / 2`; [`Error::InvalidParameter`](crate::InputError::InvalidParameter)
     /// (`samples`) above [`crate::simulation::MAX_SAMPLES_PER_PERIOD`]; as [`PeriodicStableInversion::invert`].
     pub fn at_harmonic(&self, samples: usize, harmonic: usize) -> Result<Complex64> {
         if samples < 2 || harmonic > samples / 2 {
-            return Err(Error::InvalidHarmonic { samples, harmonic });
+            return Err(Error::Input(InputError::InvalidHarmonic { samples, harmonic }));
         }
         if samples > crate::simulation::MAX_SAMPLES_PER_PERIOD {
-            return Err(Error::InvalidParameter {
+            return Err(Error::Input(InputError::InvalidParameter {
                 name: "samples",
                 value: samples as f64,
                 requirement: "must be at most MAX_SAMPLES_PER_PERIOD (1e7)",
-            });
+            }));
         }
         let theta = 2.0 * std::f64::consts::PI * harmonic as f64 / samples as f64;
         let z = Complex64::from_polar(1.0, theta);
@@ -210,11 +211,11 @@ impl Band {
     fn new(context: &LearningContext, max_harmonic: usize, map: Option<&HarmonicMap>) -> Result<Self> {
         let n = context.samples;
         if 2 * max_harmonic >= n {
-            return Err(Error::InvalidParameter {
+            return Err(Error::Input(InputError::InvalidParameter {
                 name: "max_harmonic",
                 value: max_harmonic as f64,
                 requirement: "must be below N/2, the Nyquist harmonic of the loop's samples per period",
-            });
+            }));
         }
         let m = context.channels;
         let of_loop;
@@ -226,12 +227,12 @@ impl Band {
             }
         };
         if map.channels() != m {
-            return Err(Error::InvalidParameter {
+            return Err(Error::Input(InputError::InvalidParameter {
                 name: "nominal_map",
                 value: m as f64,
                 requirement: "must have the loop's channels m (for m > 1 an m x m map: HarmonicMap::continuous \
                               from D, or HarmonicMap::tabulate)",
-            });
+            }));
         }
         let matrices = map.harmonics(n, context.step_s, max_harmonic)?;
         let mut nominal = Vec::with_capacity(matrices.len() * m * m);
@@ -241,11 +242,9 @@ impl Band {
             if m == 1 {
                 nominal_inverse.push(Complex64::new(1.0, 0.0) / h[(0, 0)]);
             } else {
-                let inverse = h
-                    .clone()
-                    .try_inverse()
-                    .filter(|i| i.iter().all(|x| x.is_finite()))
-                    .ok_or(Error::SingularMatrix { what: "the nominal learning map at a harmonic" })?;
+                let inverse = h.clone().try_inverse().filter(|i| i.iter().all(|x| x.is_finite())).ok_or(
+                    Error::Design(DesignError::SingularMatrix { what: "the nominal learning map at a harmonic" }),
+                )?;
                 nominal_inverse.extend((0..m * m).map(|x| inverse[(x / m, x % m)]));
             }
         }
@@ -337,7 +336,11 @@ pub(super) fn gamma_checked(gamma: f64) -> Result<f64> {
     if gamma.is_finite() && gamma > 0.0 && gamma <= 1.0 {
         Ok(gamma)
     } else {
-        Err(Error::InvalidParameter { name: "gamma", value: gamma, requirement: "must be in (0, 1]" })
+        Err(Error::Input(InputError::InvalidParameter {
+            name: "gamma",
+            value: gamma,
+            requirement: "must be in (0, 1]",
+        }))
     }
 }
 
@@ -345,7 +348,11 @@ pub(super) fn max_harmonic_checked(max_harmonic: usize) -> Result<usize> {
     if max_harmonic >= 1 {
         Ok(max_harmonic)
     } else {
-        Err(Error::InvalidParameter { name: "max_harmonic", value: 0.0, requirement: "must be at least 1" })
+        Err(Error::Input(InputError::InvalidParameter {
+            name: "max_harmonic",
+            value: 0.0,
+            requirement: "must be at least 1",
+        }))
     }
 }
 

@@ -1,6 +1,7 @@
 //! `harmonic-newton`: v^(k+1) = v^k + gamma H_est^-1 Psi per harmonic, H_est estimated from the iterations
 //! themselves (a regularized secant estimator with forgetting, a step bound and backtracking).
 
+use crate::error::InputError;
 use num_complex::Complex64;
 
 use super::{Band, check_band, gamma_checked, mat_vec, max_harmonic_checked, solve, vec_norm};
@@ -297,7 +298,7 @@ impl HarmonicNewtonLaw {
     /// The law with the continuous nominal map (23) `b0 / (j w + rho)` of the loop it runs in as prior.
     ///
     /// # Errors
-    /// [`Error::InvalidParameter`] naming the key (`gamma`, `max_harmonic`, `regularization`, `forgetting`,
+    /// [`Error::InvalidParameter`](crate::InputError::InvalidParameter) naming the key (`gamma`, `max_harmonic`, `regularization`, `forgetting`,
     /// `max_step_ratio`, `backtracking`) of a bad parameter.
     ///
     /// # Example
@@ -327,19 +328,27 @@ impl HarmonicNewtonLaw {
         positive("regularization", settings.regularization)?;
         let f = settings.forgetting;
         if !(f.is_finite() && f > 0.0 && f <= 1.0) {
-            return Err(Error::InvalidParameter { name: "forgetting", value: f, requirement: "must be in (0, 1]" });
+            return Err(Error::Input(InputError::InvalidParameter {
+                name: "forgetting",
+                value: f,
+                requirement: "must be in (0, 1]",
+            }));
         }
         let r = settings.max_step_ratio;
         if !(r.is_finite() && r >= 1.0) {
-            return Err(Error::InvalidParameter {
+            return Err(Error::Input(InputError::InvalidParameter {
                 name: "max_step_ratio",
                 value: r,
                 requirement: "must be finite and >= 1",
-            });
+            }));
         }
         let b = settings.backtracking;
         if !(b.is_finite() && b > 0.0 && b <= 1.0) {
-            return Err(Error::InvalidParameter { name: "backtracking", value: b, requirement: "must be in (0, 1]" });
+            return Err(Error::Input(InputError::InvalidParameter {
+                name: "backtracking",
+                value: b,
+                requirement: "must be in (0, 1]",
+            }));
         }
         Ok(Self { settings, map, estimator: None })
     }

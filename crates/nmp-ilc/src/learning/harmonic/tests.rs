@@ -1,5 +1,6 @@
 //! Unit tests of the harmonic laws.
 use super::*;
+use crate::error::InputError;
 use crate::learning::LearningLaw;
 use crate::{CartPoleNormalForm, CartPoleParameters, NormalForm};
 use approx::assert_relative_eq;
@@ -48,7 +49,7 @@ fn harmonic_inverse_divides_each_harmonic_by_the_nominal_map() {
 fn max_harmonic_must_be_below_nyquist() {
     let mut law = HarmonicInverseLaw::new(HarmonicInverseSettings { gamma: 1.0, max_harmonic: N / 2 }).unwrap();
     let e = law.initialize(&CTX, &mut [0.0; N]).unwrap_err();
-    assert!(matches!(e, Error::InvalidParameter { name: "max_harmonic", .. }), "{e}");
+    assert!(matches!(e, Error::Input(InputError::InvalidParameter { name: "max_harmonic", .. })), "{e}");
     let mut law = HarmonicInverseLaw::new(HarmonicInverseSettings { gamma: 1.0, max_harmonic: N / 2 - 1 }).unwrap();
     assert!(law.initialize(&CTX, &mut [0.0; N]).is_ok());
 }
@@ -60,7 +61,7 @@ fn parameters_are_validated_with_their_keys() {
         [(hi(0.0, 5), "gamma"), (hi(1.01, 5), "gamma"), (hi(f64::NAN, 5), "gamma"), (hi(1.0, 0), "max_harmonic")]
     {
         let e = bad.unwrap_err();
-        assert!(matches!(e, Error::InvalidParameter { name, .. } if name == key), "{e}");
+        assert!(matches!(e, Error::Input(InputError::InvalidParameter { name, .. }) if name == key), "{e}");
     }
     assert!(hi(1.0, 1).is_ok());
     let d = HarmonicNewtonSettings::default();
@@ -78,7 +79,7 @@ fn parameters_are_validated_with_their_keys() {
     ];
     for (settings, key) in cases {
         let e = HarmonicNewtonLaw::new(settings).unwrap_err();
-        assert!(matches!(e, Error::InvalidParameter { name, .. } if name == key), "{key}: {e}");
+        assert!(matches!(e, Error::Input(InputError::InvalidParameter { name, .. }) if name == key), "{key}: {e}");
         assert!(e.to_string().contains(key), "{e}");
     }
     assert!(HarmonicNewtonLaw::new(d).is_ok());

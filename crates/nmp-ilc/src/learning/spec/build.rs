@@ -1,6 +1,7 @@
 //! Building a law from its spec for an experiment's plant (one builder for every experiment type).
 
 use crate::error::{Error, Result, positive};
+use crate::error::{InputError, LawError};
 use crate::learning::{GradientLaw, HarmonicMap, ModelFreeLaw, NormOptimalLaw};
 use crate::learning::{HarmonicInverseLaw, HarmonicNewtonLaw, LearningLaw, ModelInverseLaw, NoLearning};
 use crate::learning::{NaiveLaw, PaperLaw, WithInitialFeedforward};
@@ -35,11 +36,11 @@ pub(crate) fn build_law(
     if let Some(k) = spec.max_harmonic()
         && k.saturating_mul(2) >= inputs.samples
     {
-        return Err(Error::InvalidParameter {
+        return Err(Error::Input(InputError::InvalidParameter {
             name: "max_harmonic",
             value: k as f64,
             requirement: "must be below N/2, the Nyquist harmonic of the samples per period T/h",
-        });
+        }));
     }
     let (n, h) = (inputs.samples, inputs.step_s);
     let needs_inverse = matches!(spec, LawSpec::ModelInverse) || initial == InitialFeedforward::ModelInverse;
@@ -96,7 +97,7 @@ pub(crate) fn build_law(
 /// they are built by the experiments.
 ///
 /// # Errors
-/// As [`LawSpec::validate`]; [`Error::SingleChannelLaw`] for another law and m > 1; [`Error::InvalidParameter`]
+/// As [`LawSpec::validate`]; [`Error::SingleChannelLaw`](crate::LawError::SingleChannelLaw) for another law and m > 1; [`Error::InvalidParameter`](crate::InputError::InvalidParameter)
 /// (`learning_gain`) for k_l with m > 1, (`nominal_map`) for `"sampled"` without a table of m x m maps,
 /// (`rho`) for rho not finite and > 0, (`law`) for `model-inverse` or another law with m = 1; as [`PaperLaw::square`] for D.
 ///
@@ -125,11 +126,11 @@ pub fn build_square_law(
         match gain {
             LearningGain::Rate(kappa) => crate::learning::laws::GainMatrix::square(kappa, decoupling),
             LearningGain::Gain(k) if m == 1 => Ok(crate::learning::laws::GainMatrix::scalar(k)),
-            LearningGain::Gain(k) => Err(Error::InvalidParameter {
+            LearningGain::Gain(k) => Err(Error::Input(InputError::InvalidParameter {
                 name: "learning_gain",
                 value: k,
                 requirement: "is for single-input plants: give learning_rate (kappa [1/s]) for m > 1",
-            }),
+            })),
         }
     };
     let map = |kind: NominalMapKind| -> Result<HarmonicMap> {
@@ -137,11 +138,11 @@ pub fn build_square_law(
             NominalMapKind::Continuous => HarmonicMap::continuous(decoupling.clone(), rho),
             NominalMapKind::Sampled => match &sampled {
                 Some(map) if map.channels() == m => Ok(map.clone()),
-                _ => Err(Error::InvalidParameter {
+                _ => Err(Error::Input(InputError::InvalidParameter {
                     name: "nominal_map",
                     value: m as f64,
                     requirement: "\"sampled\" needs the m x m sampled map (HarmonicMap::tabulate)",
-                }),
+                })),
             },
         }
     };
@@ -156,20 +157,20 @@ pub fn build_square_law(
             Box::new(HarmonicNewtonLaw::with_map(settings, map(nominal_map)?)?)
         }
         LawSpec::ModelInverse => {
-            return Err(Error::InvalidParameter {
+            return Err(Error::Input(InputError::InvalidParameter {
                 name: "law",
                 value: f64::NAN,
                 requirement: "\"model-inverse\" applies the nominal model's v_d, not a map of D: build it with \
                               ModelInverseLaw::new (GeneralExperiment::build_law does)",
-            });
+            }));
         }
-        _ if m > 1 => return Err(Error::SingleChannelLaw { law: spec.name(), channels: m }),
+        _ if m > 1 => return Err(Error::Law(LawError::SingleChannelLaw { law: spec.name(), channels: m })),
         _ => {
-            return Err(Error::InvalidParameter {
+            return Err(Error::Input(InputError::InvalidParameter {
                 name: "law",
                 value: f64::NAN,
                 requirement: "is built from its single-input maps by the experiment (build_law), not from D",
-            });
+            }));
         }
     };
     Ok(match initial {
@@ -196,12 +197,12 @@ pub(crate) fn q_filter_defaults(
         None => {
             let g = 1.0 / g0.re;
             if !(g.is_finite() && g != 0.0) {
-                return Err(Error::DegenerateNominalMap {
+                return Err(Error::Law(LawError::DegenerateNominalMap {
                     law: "q-filtered",
                     key: "gamma",
                     frequency_hz: 0.0,
                     value: g0.norm(),
-                });
+                }));
             }
             g
         }

@@ -1,5 +1,6 @@
 //! A law from the keys a config gives (kinds, ranges and defaults from the descriptions) and its checks.
 
+use crate::error::InputError;
 use crate::error::{Error, Result, positive};
 use crate::learning::standard::check_order;
 use crate::learning::{GradientSettings, ModelFreeLaw, ModelFreeSettings};
@@ -82,10 +83,14 @@ impl LawSpec {
     /// callers that keep k_l elsewhere pass it in).
     ///
     /// # Errors
-    /// [`Error::InvalidParameter`] naming a key whose value has the wrong kind or is out of range, or
+    /// [`Error::InvalidParameter`](crate::InputError::InvalidParameter) naming a key whose value has the wrong kind or is out of range, or
     /// `law` for an unknown name.
     pub fn from_keys(name: &str, value: &dyn Fn(&'static str) -> Option<KeyValue>) -> Result<Self> {
-        let unknown = Error::InvalidParameter { name: "law", value: f64::NAN, requirement: "unknown law name" };
+        let unknown = Error::Input(InputError::InvalidParameter {
+            name: "law",
+            value: f64::NAN,
+            requirement: "unknown law name",
+        });
         let mut spec = Self::from_name(name).ok_or(unknown)?;
         let real = |k: &'static str, d: f64| -> Result<f64> {
             match value(k) {
@@ -124,11 +129,11 @@ impl LawSpec {
                 };
                 *gain = match (value("learning_gain"), value("learning_rate")) {
                     (Some(_), Some(_)) => {
-                        return Err(Error::InvalidParameter {
+                        return Err(Error::Input(InputError::InvalidParameter {
                             name: "learning_rate",
                             value: real("learning_rate", f64::NAN)?,
                             requirement: "give learning_gain or learning_rate, not both",
-                        });
+                        }));
                     }
                     (_, Some(_)) => LearningGain::Rate(real("learning_rate", f64::NAN)?),
                     _ => LearningGain::Gain(real("learning_gain", default)?),
@@ -275,7 +280,7 @@ impl LawSpec {
     /// when the law is initialized).
     ///
     /// # Errors
-    /// [`crate::Error::InvalidParameter`] naming the config key of the first bad parameter.
+    /// [`crate::Error::InvalidParameter`](crate::InputError::InvalidParameter) naming the config key of the first bad parameter.
     pub fn validate(&self) -> Result<()> {
         match *self {
             Self::None | Self::ModelInverse => Ok(()),
@@ -296,11 +301,11 @@ impl LawSpec {
                 if let Some(g) = settings.gamma
                     && !(g.is_finite() && g != 0.0)
                 {
-                    return Err(Error::InvalidParameter {
+                    return Err(Error::Input(InputError::InvalidParameter {
                         name: "gamma",
                         value: g,
                         requirement: "must be finite and non-zero",
-                    });
+                    }));
                 }
                 check_order(settings.order)?;
                 if let Some(f) = settings.cutoff_hz {
@@ -314,13 +319,21 @@ impl LawSpec {
 }
 
 fn wrong_kind(key: &'static str) -> Error {
-    Error::InvalidParameter { name: key, value: f64::NAN, requirement: "has the wrong kind of value for this key" }
+    Error::Input(InputError::InvalidParameter {
+        name: key,
+        value: f64::NAN,
+        requirement: "has the wrong kind of value for this key",
+    })
 }
 
 fn at_least_one(max_harmonic: usize) -> Result<()> {
     if max_harmonic >= 1 {
         Ok(())
     } else {
-        Err(Error::InvalidParameter { name: "max_harmonic", value: 0.0, requirement: "must be at least 1" })
+        Err(Error::Input(InputError::InvalidParameter {
+            name: "max_harmonic",
+            value: 0.0,
+            requirement: "must be at least 1",
+        }))
     }
 }

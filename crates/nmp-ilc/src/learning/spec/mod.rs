@@ -3,6 +3,7 @@
 use super::{GradientSettings, ModelFreeSettings};
 use super::{HarmonicInverseSettings, HarmonicNewtonSettings, PaperLaw};
 use super::{NormOptimalSettings, QFilteredSettings};
+use crate::error::InputError;
 use crate::error::{Error, Result};
 
 /// Which nominal learning map a harmonic law inverts (config key `nominal_map`).
@@ -177,7 +178,7 @@ impl LearningGain {
     /// k_l for a single-input plant with decoupling gain `b0` (`Rate(kappa)`: `kappa / b0`).
     ///
     /// # Errors
-    /// [`Error::InvalidParameter`] (`learning_rate`) for a non-finite or zero kappa, or a k_l that is not
+    /// [`Error::InvalidParameter`](crate::InputError::InvalidParameter) (`learning_rate`) for a non-finite or zero kappa, or a k_l that is not
     /// finite and non-zero (b0 zero or not finite).
     pub fn single_input(&self, b0: f64) -> Result<f64> {
         match *self {
@@ -188,11 +189,11 @@ impl LearningGain {
                 if k.is_finite() && k != 0.0 {
                     Ok(k)
                 } else {
-                    Err(Error::InvalidParameter {
+                    Err(Error::Input(InputError::InvalidParameter {
                         name: "learning_rate",
                         value: kappa,
                         requirement: "gives no finite, non-zero k_l = kappa / b0 for this plant",
-                    })
+                    }))
                 }
             }
         }
@@ -201,7 +202,7 @@ impl LearningGain {
     /// Checks the value (finite, non-zero), naming its key.
     ///
     /// # Errors
-    /// [`Error::InvalidParameter`] (`learning_gain` or `learning_rate`).
+    /// [`Error::InvalidParameter`](crate::InputError::InvalidParameter) (`learning_gain` or `learning_rate`).
     pub fn validate(&self) -> Result<()> {
         match *self {
             Self::Gain(k) => super::laws::checked_gain(k, "must be non-zero (negative to converge)").map(|_| ()),
