@@ -64,36 +64,28 @@ fn true_map(setup: &Setup) -> Result<SampledMap> {
     let c = g.controller()?;
     let lin = linearize_at(&g.plant, c.equilibrium_state(), c.equilibrium_input(), 0.0, false)?;
     let d = c.design();
-    Ok(SampledMap::with_sampled_feedback(
-        &lin.a,
-        &lin.b,
-        d.gain(),
-        d.c_y(),
-        &d.inversion(),
-        setup.experiment.simulation.step_s,
-    )?)
+    Ok(SampledMap::with_sampled_feedback(&lin.a, &lin.b, d.gain(), d.c_y(), &d.inversion(), setup.simulation.step_s)?)
 }
 
 fn analyze_case(case: &CampaignCase) -> Result<CaseAnalysis> {
     let setup = &case.setup;
-    let e = &setup.experiment;
-    let samples = samples_per_period(e.reference.period_s, e.simulation.step_s)?;
+    let samples = samples_per_period(setup.reference.period_s, setup.simulation.step_s)?;
     let map = true_map(setup)?;
     let top = (samples / 2).saturating_sub(1);
     let values: Vec<Complex64> = (0..=top).map(|m| map.at_harmonic(samples, m)).collect::<nmp_ilc::Result<_>>()?;
-    let k_l = e.controller.learning_gain;
+    let k_l = setup.controller.learning_gain;
     let contraction: Vec<f64> = values.iter().map(|h| (1.0 + k_l * h).norm()).collect();
     // Iteration 0 (v = 0) on the true plant, then each harmonic of x_e scaled by its contraction per iteration.
     let mut one = setup.clone();
-    one.experiment.simulation.iterations = 1;
+    one.simulation.iterations = 1;
     let mut first = FirstError::default();
-    one.run_law_on(&LawSpec::None, &one.experiment, &mut first)?;
+    one.run_law(&LawSpec::None, &mut first)?;
     let x0 = first.0;
     let predicted_final_xe_rms_m = if x0.len() == samples {
         let mut buf: Vec<Complex64> = x0.iter().map(|&v| Complex64::new(v, 0.0)).collect();
         FftPlanner::<f64>::new().plan_fft_forward(samples).process(&mut buf);
         let n = samples as f64;
-        let steps = e.simulation.iterations.saturating_sub(1) as i32;
+        let steps = setup.simulation.iterations.saturating_sub(1) as i32;
         let mut energy = 0.0;
         for (m, b) in buf.iter().enumerate() {
             let k = m.min(samples - m);
@@ -136,8 +128,8 @@ fn gain_interval(map: &[Complex64]) -> Option<(f64, f64)> {
 }
 
 /// `--max-harmonic` must be in 1 ..= N/2 - 1 for the setup's N samples per period.
-fn check_max_harmonic(args: &AnalyzeArgs, e: &nmp_ilc::CartPoleExperiment) -> Result<(), Failure> {
-    let samples = samples_per_period(e.reference.period_s, e.simulation.step_s)
+fn check_max_harmonic(args: &AnalyzeArgs, setup: &Setup) -> Result<(), Failure> {
+    let samples = samples_per_period(setup.reference.period_s, setup.simulation.step_s)
         .map_err(|x| Failure::BadInput(anyhow!("[simulation] {x}")))?;
     if args.max_harmonic == 0 || 2 * args.max_harmonic >= samples {
         return Err(Failure::BadInput(anyhow!(
@@ -155,8 +147,7 @@ pub fn analyze(args: &AnalyzeArgs) -> Result<(), Failure> {
     if setup.channels() > 1 {
         return analyze_square(args, &setup, &name);
     }
-    let e = &setup.experiment;
-    check_max_harmonic(args, e)?;
+    check_max_harmonic(args, &setup)?;
     let spread = args.options.spread_for(&setup);
     // The corners of the uncertain parameters; the nominal case alone when there are none.
     let corners = !setup.robust_parameters().is_empty();
@@ -165,10 +156,10 @@ pub fn analyze(args: &AnalyzeArgs) -> Result<(), Failure> {
     let folder = output::OutputDir::lock(&out)?;
     println!(
         "nmp-ilc analyze: {name}, k_l = {}, {} cases, harmonics 0 ..= {} of T = {} s -> {}",
-        e.controller.learning_gain,
+        setup.controller.learning_gain,
         cases.len(),
         args.max_harmonic,
-        e.reference.period_s,
+        setup.reference.period_s,
         out.display()
     );
     let analyses: Vec<CaseAnalysis> = cases
@@ -176,7 +167,7 @@ pub fn analyze(args: &AnalyzeArgs) -> Result<(), Failure> {
         .map(|c| analyze_case(c).with_context(|| format!("case {}", c.name)))
         .collect::<Result<_>>()
         .map_err(Failure::BadInput)?;
-    let period = e.reference.period_s;
+    let period = setup.reference.period_s;
     let mh = args.max_harmonic;
     let rows = cases.iter().zip(&analyses).flat_map(|(c, a)| {
         (0..=mh).map(move |m| {
@@ -288,8 +279,7 @@ struct SquareAnalysis {
 
 fn analyze_square_case(case: &CampaignCase, kappa: f64, max_harmonic: usize) -> Result<SquareAnalysis> {
     let setup = &case.setup;
-    let e = &setup.experiment;
-    let samples = samples_per_period(e.reference.period_s, e.simulation.step_s)?;
+    let samples = samples_per_period(setup.reference.period_s, setup.simulation.step_s)?;
     let map = true_map(setup)?;
     let g = setup.general()?.context("a square plant is an equations plant")?;
     let controller = g.controller()?;
@@ -310,8 +300,7 @@ fn analyze_square_case(case: &CampaignCase, kappa: f64, max_harmonic: usize) -> 
 /// (`contraction`) and the largest singular value of `I + kappa H_true D^-1` and the entries of H_true;
 /// `analyze-summary.csv` with the worst harmonic.
 fn analyze_square(args: &AnalyzeArgs, setup: &Setup, name: &str) -> Result<(), Failure> {
-    let e = &setup.experiment;
-    check_max_harmonic(args, e)?;
+    check_max_harmonic(args, setup)?;
     let kappa = learning_rate_of(setup).map_err(Failure::BadInput)?;
     let spread = args.options.spread_for(setup);
     let corners = !setup.robust_parameters().is_empty();
@@ -323,7 +312,7 @@ fn analyze_square(args: &AnalyzeArgs, setup: &Setup, name: &str) -> Result<(), F
         "nmp-ilc analyze: {name}, {m} inputs, kappa = {kappa} 1/s, {} cases, harmonics 0 ..= {} of T = {} s -> {}",
         cases.len(),
         args.max_harmonic,
-        e.reference.period_s,
+        setup.reference.period_s,
         out.display()
     );
     let mh = args.max_harmonic;
@@ -332,7 +321,7 @@ fn analyze_square(args: &AnalyzeArgs, setup: &Setup, name: &str) -> Result<(), F
         .map(|c| analyze_square_case(c, kappa, mh).with_context(|| format!("case {}", c.name)))
         .collect::<Result<_>>()
         .map_err(Failure::BadInput)?;
-    let period = e.reference.period_s;
+    let period = setup.reference.period_s;
     let mut header: Vec<String> =
         ["case", "harmonic", "frequency_hz", "contraction", "largest_singular_value"].map(String::from).to_vec();
     for i in 1..=m {

@@ -190,12 +190,11 @@ pub fn run(args: &RunArgs) -> Result<(), Failure> {
             ..Default::default()
         };
     }
-    let experiment = &setup.experiment;
     let out = args.out.clone().unwrap_or_else(|| Path::new("results").join(&name));
     let prepared = nmp_ilc_config::prepare(&setup, &name)?;
     // Everything is checked: lock the folder for the whole command (a second command into it fails at once).
     let folder = output::OutputDir::lock(&out)?;
-    let units = match setup.equations.as_deref() {
+    let units = match setup.equations() {
         Some(eq) => (
             eq.output_unit.clone(),
             eq.input_unit.clone(),
@@ -207,10 +206,10 @@ pub fn run(args: &RunArgs) -> Result<(), Failure> {
         "nmp-ilc run: {name}, law {}{}, {} iterations x {} periods of {} s, h = {} s -> {}",
         setup.law,
         if setup.initial == nmp_ilc::InitialFeedforward::ModelInverse { " from the model inverse" } else { "" },
-        experiment.simulation.iterations,
-        experiment.controller.wait_periods + 1,
-        experiment.reference.period_s,
-        experiment.simulation.step_s,
+        setup.simulation.iterations,
+        setup.controller.wait_periods + 1,
+        setup.reference.period_s,
+        setup.simulation.step_s,
         out.display()
     );
     if let Some(spec) = &setup.external {

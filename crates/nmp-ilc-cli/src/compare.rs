@@ -69,7 +69,6 @@ pub fn compare(args: &CompareArgs) -> Result<(), Failure> {
     let spread = args.options.spread_for(&setup);
     let cases = crate::campaigns::campaign_cases(&setup, spread, args.corners, args.options.growth_factor)?;
     let out = args.out.clone().unwrap_or_else(|| Path::new("results").join(format!("{name}-compare")));
-    let base = cases[0].setup.experiment;
     let folder = output::OutputDir::lock(&out)?;
     let start_note =
         if setup.initial == InitialFeedforward::ModelInverse { ", each from v^0 = v_d (model inverse)" } else { "" };
@@ -77,7 +76,7 @@ pub fn compare(args: &CompareArgs) -> Result<(), Failure> {
         "nmp-ilc compare: {name}, {} laws x {} cases{start_note}, {} iterations -> {}",
         specs.len(),
         cases.len(),
-        base.simulation.iterations,
+        cases[0].setup.simulation.iterations,
         out.display()
     );
     let jobs: Vec<(usize, usize)> = (0..specs.len()).flat_map(|l| (0..cases.len()).map(move |c| (l, c))).collect();
@@ -86,7 +85,7 @@ pub fn compare(args: &CompareArgs) -> Result<(), Failure> {
         .par_iter()
         .map(|&(l, c)| {
             let case = &cases[c].setup;
-            case.run_law_on(&specs[l], &case.experiment, &mut NoObserver).map_err(Failure::BadInput)
+            case.run_law(&specs[l], &mut NoObserver).map_err(Failure::BadInput)
         })
         .collect::<Result<_, _>>()?;
     let wall_s = start.elapsed().as_secs_f64();
@@ -103,7 +102,7 @@ pub fn compare(args: &CompareArgs) -> Result<(), Failure> {
     });
     output::write_csv(&out.join("compare.csv"), &header, rows)?;
     let outcomes: Vec<Outcome> = reports.iter().map(Outcome::from).collect();
-    let ratio_names = crate::campaigns::ratio_columns(&cases[0].ratios, setup.equations.is_none());
+    let ratio_names = crate::campaigns::ratio_columns(&cases[0].ratios, setup.equations().is_none());
     let mut summary_header: Vec<&str> = vec!["law", "case"];
     summary_header.extend(ratio_names.iter().map(String::as_str));
     summary_header.extend([
@@ -166,7 +165,7 @@ pub fn compare(args: &CompareArgs) -> Result<(), Failure> {
         // The defaults a law computes from the nominal map, as built for the first case.
         let computes_defaults = matches!(spec, LawSpec::Gradient { .. } | LawSpec::QFiltered { .. });
         let resolved = computes_defaults
-            .then(|| setup.build_law_on(spec, &cases[0].setup.experiment).ok())
+            .then(|| cases[0].setup.build_law(spec).ok())
             .flatten()
             .map(|law| law.resolved_keys())
             .unwrap_or_default()

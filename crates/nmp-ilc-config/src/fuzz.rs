@@ -392,7 +392,8 @@ fn check(base: &Setup, bytes: &[u8]) -> Result<Option<String>, String> {
             c.design().gain().iter().copied().collect()
         }
         Ok(None) => {
-            let d = setup.experiment.design().map_err(|e| format!("accepted, but the design fails: {e}"))?;
+            let e = setup.cart_pole().ok_or("accepted, but neither an equations nor a cart-pole setup")?;
+            let d = e.design().map_err(|e| format!("accepted, but the design fails: {e}"))?;
             d.gain().iter().copied().collect()
         }
         Err(e) => return Err(format!("accepted, but the plant fails: {e:#}")),

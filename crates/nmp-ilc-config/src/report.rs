@@ -6,7 +6,7 @@ use anyhow::{Context, Result};
 use nmp_ilc::{IterationMetrics, RunReport};
 use serde::Serialize;
 
-use crate::config::Setup;
+use crate::config::{PlantSetup, Setup};
 use crate::history::{PlantLabels, ReferenceSeries};
 
 /// A float in CSV: shortest round-trip representation.
@@ -158,7 +158,6 @@ impl Summary {
 }
 
 pub fn design_summary(setup: &Setup) -> Result<DesignSummary> {
-    let e = &setup.experiment;
     let pair = |z: &num_complex::Complex64| [z.re, z.im];
     let general = |d: &nmp_ilc::LinearDesign, names: Vec<String>| {
         let mut poles: Vec<f64> = d.closed_loop_poles().iter().map(|p| p.re).collect();
@@ -175,10 +174,10 @@ pub fn design_summary(setup: &Setup) -> Result<DesignSummary> {
             ..DesignSummary::default()
         }
     };
-    match setup.general()? {
-        Some(g) => {
+    match &setup.plant {
+        PlantSetup::Equations(eq) => {
+            let g = setup.general()?.context("equations setup")?;
             let c = g.controller()?;
-            let eq = setup.equations.as_deref().context("equations setup")?;
             let d = c.design();
             let rows = |m: &nmp_ilc::DMatrix<f64>| -> Vec<Vec<f64>> {
                 m.row_iter().map(|r| r.iter().copied().collect()).collect()
@@ -196,7 +195,8 @@ pub fn design_summary(setup: &Setup) -> Result<DesignSummary> {
                 ..general(d, nmp_ilc::SmoothPlant::state_names(&g.model))
             })
         }
-        None => {
+        PlantSetup::CartPole { plant, model } => {
+            let e = setup.cart_pole_with(*plant, *model);
             let d = e.design()?;
             let eig: Vec<f64> = d.closed_loop_eigenvalues()?.iter().map(|l| l.re).collect();
             let poles = [num_complex::Complex64::new(-e.controller.c0, 0.0)];
@@ -221,13 +221,13 @@ pub fn design_summary(setup: &Setup) -> Result<DesignSummary> {
 /// One period of the reference of every tracked output, sampled at the setup's step: m values per sample for
 /// a plant with m tracked outputs.
 pub fn reference_series(setup: &Setup, samples: usize) -> Result<ReferenceSeries> {
-    let h = setup.experiment.simulation.step_s;
+    let h = setup.simulation.step_s;
     Ok(ReferenceSeries::sample_many(&setup.one_experiment()?.references()?, h, samples))
 }
 
 /// A general plant's names and units for the CSV headers and figures (None: the cart-pole of eq. (2)).
 pub fn plant_labels(setup: &Setup) -> Option<PlantLabels> {
-    setup.equations.as_deref().map(|eq| PlantLabels {
+    setup.equations().map(|eq| PlantLabels {
         state_names: eq.plant.state_names(),
         output: eq.plant.outputs.join(", "),
         output_unit: eq.output_unit.clone(),

@@ -1,12 +1,12 @@
 //! `[rig]`: what a real rig does to the signals (delay, quantization, noise, differenced rates, input
 //! limit), applied in simulation between the plant and the controller ([`nmp_ilc::rig`]): the section applied
 //! over the effects ([`RigSection::apply`]; the section's type is the schema's), checked against a setup's
-//! plant ([`validate`]), the step API and the plant through the rig ([`controller_on`], [`plant_on`],
-//! [`run_on`]), and the section as TOML ([`to_toml`]).
+//! plant ([`validate`]), the step API and the plant through the rig ([`controller`], [`plant`], [`run`]), and
+//! the section as TOML ([`to_toml`]).
 
 use anyhow::{Result, bail};
 use nmp_ilc::rig::{RigEffects, RigPlant, VelocityEstimate};
-use nmp_ilc::{CartPoleExperiment, LawSpec, Observer, RunReport};
+use nmp_ilc::{LawSpec, Observer, RunReport};
 
 pub use crate::config::schema::RigSection;
 use crate::config::setup::{DynController, Setup};
@@ -83,7 +83,7 @@ impl RigSection {
 pub fn validate(setup: &Setup) -> Result<()> {
     let rig = &setup.rig;
     let dim = setup.state_names().len();
-    let h = setup.experiment.simulation.step_s;
+    let h = setup.simulation.step_s;
     rig.validate(dim, h).map_err(|e| match e {
         nmp_ilc::Error::InvalidParameter { name, value, requirement } => {
             anyhow::anyhow!("invalid [rig] {name} = {}: {requirement}", short(value))
@@ -109,14 +109,14 @@ pub fn validate(setup: &Setup) -> Result<()> {
         );
     }
     if rig.delay_samples > 0 {
-        check_delay(setup, &setup.experiment)?;
+        check_delay(setup)?;
     }
     Ok(())
 }
 
-fn check_delay(setup: &Setup, e: &CartPoleExperiment) -> Result<()> {
+fn check_delay(setup: &Setup) -> Result<()> {
     let d = setup.rig.delay_samples;
-    let result = setup.experiment_on(e)?.check_delay(d);
+    let result = setup.one_experiment()?.check_delay(d);
     result.map(|_| ()).map_err(|x| anyhow::anyhow!("invalid [rig] delay_samples = {d}: {x}"))
 }
 
@@ -125,21 +125,21 @@ pub fn rate_pairs(setup: &Setup) -> Vec<(usize, usize)> {
     setup.one_experiment().map(|g| nmp_ilc::SmoothPlant::rate_pairs(&g.plant).to_vec()).unwrap_or_default()
 }
 
-/// The step API of `setup` with `spec` on `e`'s settings: the nominal maps delayed by the rig's delay
-/// (none without a rig), the input limit on the controller side (with the anti-windup projection).
+/// The step API of `setup` with `spec`: the nominal maps delayed by the rig's delay (none without a rig),
+/// the input limit on the controller side (with the anti-windup projection).
 ///
 /// # Errors
 /// Any invalid part.
-pub fn controller_on(setup: &Setup, spec: &LawSpec, e: &CartPoleExperiment) -> Result<DynController> {
+pub fn controller(setup: &Setup, spec: &LawSpec) -> Result<DynController> {
     let d = setup.rig.delay_samples;
     let limits = setup.rig.limits_for(setup.channels())?;
-    let g = setup.experiment_on(e)?;
+    let g = setup.one_experiment()?;
     g.validate()?;
     let law = g.build_law_delayed(spec, setup.initial, d)?;
     let feedback = g.sampled_controller()?;
     let design = feedback.controller().design();
     let mut inversion = design.inversion();
-    inversion.prepare(e.simulation.step_s)?;
+    inversion.prepare(setup.simulation.step_s)?;
     let map = (design.b0(), design.rho());
     let feedback: Box<dyn nmp_ilc::SampledController + Send> = match &limits {
         Some(l) => Box::new(nmp_ilc::rig::InputLimited::with_limits(Box::new(feedback), l)?),
@@ -156,27 +156,27 @@ pub fn controller_on(setup: &Setup, spec: &LawSpec, e: &CartPoleExperiment) -> R
     Ok(controller)
 }
 
-/// The simulated true plant of `setup` on `e`'s settings, seen through the rig's plant-side effects.
+/// The simulated true plant of `setup`, seen through the rig's plant-side effects.
 ///
 /// # Errors
 /// Any invalid part.
-pub fn plant_on(setup: &Setup, e: &CartPoleExperiment) -> Result<RigPlant<Box<dyn nmp_ilc::SampledPlant + Send>>> {
-    let g = setup.experiment_on(e)?;
+pub fn plant(setup: &Setup) -> Result<RigPlant<Box<dyn nmp_ilc::SampledPlant + Send>>> {
+    let g = setup.one_experiment()?;
     let u_eq = g.controller()?.equilibrium_input().to_vec();
     let plant: Box<dyn nmp_ilc::SampledPlant + Send> = Box::new(g.simulated_plant()?);
-    Ok(RigPlant::new(plant, setup.rig.clone(), &rate_pairs(setup), e.simulation.step_s, &u_eq)?)
+    Ok(RigPlant::new(plant, setup.rig.clone(), &rate_pairs(setup), setup.simulation.step_s, &u_eq)?)
 }
 
-/// Runs `spec` on `setup`'s plant with `e`'s settings through the rig, sample by sample.
+/// Runs `spec` on `setup`'s plant through the rig, sample by sample.
 ///
 /// # Errors
 /// Any invalid part; a run that diverges returns `Ok` with its stop reason.
-pub fn run_on(setup: &Setup, spec: &LawSpec, e: &CartPoleExperiment, observer: &mut dyn Observer) -> Result<RunReport> {
+pub fn run(setup: &Setup, spec: &LawSpec, observer: &mut dyn Observer) -> Result<RunReport> {
     if setup.rig.delay_samples > 0 {
-        check_delay(setup, e)?;
+        check_delay(setup)?;
     }
-    let mut controller = controller_on(setup, spec, e)?;
-    let mut plant = plant_on(setup, e)?;
+    let mut controller = controller(setup, spec)?;
+    let mut plant = plant(setup)?;
     Ok(controller.run_against(&mut plant, observer))
 }
 

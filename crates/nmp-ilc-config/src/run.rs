@@ -67,13 +67,14 @@ pub struct PreparedRun<'a> {
 ///
 /// Errors: [`Failure::BadInput`] for a reference or design that cannot be built.
 pub fn prepare<'a>(setup: &'a Setup, name: &str) -> Result<PreparedRun<'a>, Failure> {
-    let experiment = &setup.experiment;
-    let reference = experiment.reference().map_err(|e| Failure::BadInput(e.into()))?;
-    let step_s = experiment.simulation.step_s;
+    let r = &setup.reference;
+    let reference = nmp_ilc::PeriodicReference::new(r.shape, r.period_s, r.peak_to_peak_m, r.transition_s)
+        .map_err(|e| Failure::BadInput(e.into()))?;
+    let step_s = setup.simulation.step_s;
     let n = nmp_ilc::samples_per_period(reference.period_s(), step_s).map_err(|e| Failure::BadInput(e.into()))?;
     let series = reference_series(setup, n).map_err(Failure::BadInput)?;
     let mut history = RunHistory::new(series);
-    history.reserve(experiment.simulation.iterations, experiment.controller.wait_periods + 1, n);
+    history.reserve(setup.simulation.iterations, setup.controller.wait_periods + 1, n);
     history.labels = plant_labels(setup);
     Ok(PreparedRun { setup, name: name.to_string(), history })
 }
@@ -92,7 +93,6 @@ impl PreparedRun<'_> {
     /// [`RunOutput::failure`].
     pub fn run(self, observer: &mut dyn Observer) -> Result<RunOutput, Failure> {
         let PreparedRun { setup, name, mut history } = self;
-        let experiment = &setup.experiment;
         let start = Instant::now();
         let mut observers = (&mut history, observer);
         let (report, external) = match &setup.external {
@@ -100,7 +100,7 @@ impl PreparedRun<'_> {
             Some(spec) => {
                 let mut controller = setup.learning_controller().map_err(Failure::BadInput)?;
                 let mut plant = spec
-                    .open(experiment.simulation.step_s, &setup.state_names())
+                    .open(setup.simulation.step_s, &setup.state_names())
                     .map_err(|e| Failure::PlantFailed(format!("{e} (nothing was run; no results written)")))?;
                 let report = controller.run_against(&mut plant, &mut observers);
                 let samples = plant.measurements_read().saturating_sub(1);
@@ -115,7 +115,7 @@ impl PreparedRun<'_> {
             }
         };
         let compute_s = start.elapsed().as_secs_f64();
-        let iterations = experiment.simulation.iterations;
+        let iterations = setup.simulation.iterations;
         let summary = Summary::new(&name, setup.law, iterations, &report, compute_s, design_summary(setup)?);
         Ok(RunOutput { report, history, summary, compute_s, external })
     }

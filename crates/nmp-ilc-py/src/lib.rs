@@ -100,7 +100,7 @@ impl Config {
     /// `[simulation] iterations`, the iteration budget (settable, 1 ..= 1000000, within the 4 GiB history guard).
     #[getter]
     fn iterations(&self) -> usize {
-        self.setup.experiment.simulation.iterations
+        self.setup.simulation.iterations
     }
 
     #[setter]
@@ -112,7 +112,7 @@ impl Config {
         }
         // Validated as a config's value is (the history guard among the checks).
         let mut setup = self.setup.clone();
-        setup.experiment.simulation.iterations = n;
+        setup.simulation.iterations = n;
         config::validate(&setup).map_err(value_error)?;
         self.setup = setup;
         Ok(())
@@ -139,7 +139,7 @@ impl Config {
             "Config(name={:?}, law={:?}, iterations={}, states={:?})",
             self.name,
             self.setup.law,
-            self.setup.experiment.simulation.iterations,
+            self.setup.simulation.iterations,
             self.setup.state_names()
         )
     }

@@ -63,7 +63,12 @@ pub(super) fn with_growth(e: &CartPoleExperiment, factor: f64) -> CartPoleExperi
 
 /// Runs one case with the configured law, without keeping time histories.
 pub(super) fn run_case(setup: &Setup, e: &CartPoleExperiment) -> Result<RunReport, Failure> {
-    setup.run_on(e, &mut NoObserver).map_err(Failure::BadInput)
+    let case = Setup {
+        plant: nmp_ilc_config::config::PlantSetup::CartPole { plant: e.plant, model: e.model },
+        simulation: e.simulation,
+        ..setup.clone()
+    };
+    case.run(&mut NoObserver).map_err(Failure::BadInput)
 }
 
 /// Checks the true plant and the simulation of every case before anything is created (bad input: exit 2).
@@ -105,7 +110,7 @@ pub fn campaign_cases(
     if names.is_empty() && !corners {
         // The nominal case alone needs no uncertain parameters (a plant may have none).
         let mut case_setup = setup.clone();
-        case_setup.experiment.simulation.divergence_factor = Some(growth_factor);
+        case_setup.simulation.divergence_factor = Some(growth_factor);
         check_case(&case_setup).map_err(|e| bad(e.context("the case nominal")))?;
         return Ok(vec![CampaignCase { name: "nominal".into(), ratios: Vec::new(), setup: case_setup }]);
     }
@@ -115,7 +120,7 @@ pub fn campaign_cases(
     let mut out = Vec::with_capacity(take);
     for c in cases.into_iter().take(take) {
         let mut case_setup = setup.with_true_ratios(&c.ratios).map_err(bad)?;
-        case_setup.experiment.simulation.divergence_factor = Some(growth_factor);
+        case_setup.simulation.divergence_factor = Some(growth_factor);
         check_case(&case_setup).map_err(|e| bad(e.context(format!("the case {}", c.name))))?;
         out.push(CampaignCase { name: c.name, ratios: c.ratios, setup: case_setup });
     }

@@ -70,9 +70,10 @@ pub(super) fn recorded_campaign(rec: &SweepRecord) -> Result<(SweepSpec, SweepPl
     let paper = nmp_ilc_config::config::preset("paper")?;
     let setup =
         nmp_ilc_config::config::load_unchecked(&rec.config_toml, "config_toml", &paper).context("config_toml")?;
-    let plant = match &setup.equations {
-        None => SweepPlant::CartPole(Box::new(setup.experiment)),
-        Some(eq) => {
+    let plant = match (setup.equations(), setup.cart_pole()) {
+        (None, Some(e)) => SweepPlant::CartPole(Box::new(e)),
+        (None, None) => bail!("config_toml: neither a cart-pole nor an equations plant"),
+        (Some(eq), _) => {
             let values = rec
                 .vary
                 .iter()
@@ -82,7 +83,7 @@ pub(super) fn recorded_campaign(rec: &SweepRecord) -> Result<(SweepSpec, SweepPl
                 bail!("vary names no parameter");
             }
             let mut case_setup = setup.clone();
-            case_setup.experiment.simulation.divergence_factor = Some(rec.growth_factor);
+            case_setup.simulation.divergence_factor = Some(rec.growth_factor);
             SweepPlant::Named { setup: Box::new(case_setup), names: rec.vary.clone(), values }
         }
     };

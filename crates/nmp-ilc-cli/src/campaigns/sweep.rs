@@ -84,14 +84,14 @@ pub fn sweep(args: &SweepArgs) -> Result<(), Failure> {
     let (setup, name) = args.source.resolve()?;
     let setup = args.options.with_stop_below(setup)?;
     args.options.check()?;
-    let base = setup.experiment;
-    if setup.equations.is_some() && (args.vary_disturbance || args.vary_friction) {
+    let base = setup.cart_pole().unwrap_or_else(nmp_ilc::CartPoleExperiment::paper);
+    if setup.equations().is_some() && (args.vary_disturbance || args.vary_friction) {
         return Err(bad(anyhow::anyhow!(
             "--vary-disturbance and --vary-friction are cart-pole options; for an equations plant name the \
              parameters to draw with --vary"
         )));
     }
-    if setup.equations.is_none() && args.vary.is_some() {
+    if setup.equations().is_none() && args.vary.is_some() {
         return Err(bad(anyhow::anyhow!(
             "--vary names parameters of an equations plant; the cart-pole's sweep draws m_c, m_p, l (add \
              --vary-disturbance, --vary-friction)"
@@ -138,15 +138,15 @@ pub fn sweep(args: &SweepArgs) -> Result<(), Failure> {
         growth_factor: args.options.growth_factor,
         shard_index,
         shard_count,
-        config_toml: nmp_ilc_config::config::to_toml(&Setup { experiment: base, ..setup.clone() }, &name),
+        config_toml: nmp_ilc_config::config::to_toml(&Setup { simulation: base.simulation, ..setup.clone() }, &name),
     };
     let mut record = record;
-    let plant = match &setup.equations {
+    let plant = match setup.equations() {
         None => SweepPlant::CartPole(Box::new(base)),
         Some(eq) => {
             let names = args.vary.clone().unwrap_or_else(|| setup.robust_parameters());
             let mut case_setup = setup.clone();
-            case_setup.experiment.simulation.divergence_factor = Some(args.options.growth_factor);
+            case_setup.simulation.divergence_factor = Some(args.options.growth_factor);
             // Every corner of the box [1 - s, 1 + s]^k is checked now (as for the cart-pole below).
             campaign_cases(&case_setup, spec.spread, true, args.options.growth_factor)
                 .map_err(|f| match f {

@@ -26,7 +26,7 @@ pub use schema::{
     ConfigFile, ControllerSection, ModelSection, NumberOrList, OutputReferenceSection, PlantSection, ReferenceSection,
     RobustnessSection, SimulationSection, shape_names,
 };
-pub use setup::{DynController, LawKeys, RobustnessKeys, Setup};
+pub use setup::{DynController, LawKeys, PlantSetup, RobustnessKeys, Setup};
 pub use to_toml::to_toml;
 pub use validate::{MAX_HISTORY_BYTES, Overrides, history_bytes, set_stop_below, validate, validate_with, warnings};
 

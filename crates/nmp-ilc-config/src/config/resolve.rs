@@ -4,12 +4,12 @@
 
 use anyhow::{Context, Result, bail};
 use nmp_ilc::{
-    CartPoleExperiment, CartPoleParameters, FrictionModel, InitialFeedforward, KeyKind, KeyValue, LawSpec,
+    CartPoleExperiment, CartPoleParameters, FrictionModel, InitialFeedforward, KeyKind, KeyValue, LawSpec, PlantSpec,
     ReferenceShape,
 };
 
 use super::schema::{ConfigFile, Given, PlantSection, count, quoted, set, shape_names};
-use super::setup::Setup;
+use super::setup::{PlantSetup, Setup};
 use crate::messages::short;
 
 impl ConfigFile {
@@ -20,9 +20,11 @@ impl ConfigFile {
             let spec = self.plant.external()?;
             let file = Self { plant: PlantSection::default(), ..self.clone() };
             let mut setup = file.apply(base)?;
-            if setup.equations.is_none() {
-                let (m, b) = (&self.model, &base.experiment.model);
-                setup.experiment.model = CartPoleParameters {
+            if let (PlantSetup::CartPole { model, .. }, PlantSetup::CartPole { model: b, .. }) =
+                (&mut setup.plant, &base.plant)
+            {
+                let m = &self.model;
+                *model = CartPoleParameters {
                     cart_mass_kg: m.cart_mass_kg.unwrap_or(b.cart_mass_kg),
                     pendulum_mass_kg: m.pendulum_mass_kg.unwrap_or(b.pendulum_mass_kg),
                     gravity_m_s2: m.gravity_m_s2.unwrap_or(b.gravity_m_s2),
@@ -90,7 +92,7 @@ impl ConfigFile {
             }
         }
         let equations_plant = match self.plant.model.as_deref() {
-            None => setup.equations.is_some(),
+            None => setup.equations().is_some(),
             Some("equations") => true,
             Some("cart-pole") => false,
             Some(other) => {
@@ -98,7 +100,7 @@ impl ConfigFile {
             }
         };
         if equations_plant {
-            let base = if self.plant.model.is_some() { None } else { setup.equations.as_deref() };
+            let base = if self.plant.model.is_some() { None } else { setup.equations() };
             let mut eq = crate::equations::apply(&self.plant, &self.model, base)?;
             if let Some(poles) = &c.output_poles {
                 if c.c0.is_some() {
@@ -108,7 +110,7 @@ impl ConfigFile {
             } else if c.c0.is_some() {
                 eq.output_poles = None;
             }
-            setup.equations = Some(Box::new(eq));
+            setup.plant = PlantSetup::Equations(Box::new(eq));
         } else {
             if let Some(key) = self.plant.equations_keys_given().first() {
                 bail!("[plant] {key} is a key of model = \"equations\" (this config's plant is the cart-pole)");
@@ -119,7 +121,11 @@ impl ConfigFile {
             if c.output_poles.is_some() {
                 bail!("[controller] output_poles is for equations plants; the cart-pole takes c0");
             }
-            setup.equations = None;
+            if setup.equations().is_some() {
+                // From an equations base: the paper's cart-pole, under this file's keys.
+                let paper = CartPoleExperiment::paper();
+                setup.plant = PlantSetup::CartPole { plant: paper.plant, model: paper.model };
+            }
         }
         if let Some(names) = &self.robustness.parameters {
             setup.robustness.parameters = Some(names.clone());
@@ -127,14 +133,17 @@ impl ConfigFile {
         if let Some(spread) = self.robustness.spread {
             setup.robustness.spread = Some(spread);
         }
-        setup.experiment = self.apply_experiment(&setup.experiment, equations_plant)?;
+        if let PlantSetup::CartPole { plant, model } = &mut setup.plant {
+            self.apply_cart_pole(plant, model)?;
+        }
+        self.apply_shared(&mut setup)?;
         self.rig.apply(&mut setup.rig)?;
         if !equations_plant && (self.reference.delay_s.is_some() || self.reference.outputs.is_some()) {
             bail!(
                 "[reference] delay_s and [reference.outputs.NAME] are for equations plants (the cart-pole's reference starts at t = 0)"
             );
         }
-        if let Some(eq) = setup.equations.as_deref_mut() {
+        if let PlantSetup::Equations(eq) = &mut setup.plant {
             self.apply_output_references(eq)?;
         }
         Ok(setup)
@@ -166,30 +175,30 @@ impl ConfigFile {
         Ok(())
     }
 
-    fn apply_experiment(&self, base: &CartPoleExperiment, equations_plant: bool) -> Result<CartPoleExperiment> {
-        let mut e = *base;
+    /// `[plant]` and `[model]` over the cart-pole's `plant` (the model: `[model]` over the resolved plant's values).
+    fn apply_cart_pole(&self, plant: &mut PlantSpec, model: &mut CartPoleParameters) -> Result<()> {
         let p = &self.plant;
-        if !equations_plant && let Some(z) = &p.initial_state {
+        if let Some(z) = &p.initial_state {
             let z: [f64; 4] = z.as_slice().try_into().map_err(|_| {
                 anyhow::anyhow!(
                     "invalid [plant] initial_state: {} values, the cart-pole has 4 (x_c, x_c', theta, theta')",
                     z.len()
                 )
             })?;
-            e.plant.initial_state = z;
+            plant.initial_state = z;
         }
-        let pp = &mut e.plant.parameters;
+        let pp = &mut plant.parameters;
         set(&mut pp.cart_mass_kg, p.cart_mass_kg);
         set(&mut pp.pendulum_mass_kg, p.pendulum_mass_kg);
         set(&mut pp.gravity_m_s2, p.gravity_m_s2);
         set(&mut pp.pendulum_length_m, p.pendulum_length_m);
-        set(&mut e.plant.disturbance_amplitude_n, p.disturbance_amplitude_n);
-        set(&mut e.plant.disturbance_frequency_hz, p.disturbance_frequency_hz);
-        set(&mut e.plant.coulomb_friction_n, p.coulomb_friction_n);
-        set(&mut e.plant.viscous_friction_n_s_per_m, p.viscous_friction_n_s_per_m);
-        set(&mut e.plant.coulomb_smoothing_m_s, p.coulomb_smoothing_m_s);
+        set(&mut plant.disturbance_amplitude_n, p.disturbance_amplitude_n);
+        set(&mut plant.disturbance_frequency_hz, p.disturbance_frequency_hz);
+        set(&mut plant.coulomb_friction_n, p.coulomb_friction_n);
+        set(&mut plant.viscous_friction_n_s_per_m, p.viscous_friction_n_s_per_m);
+        set(&mut plant.coulomb_smoothing_m_s, p.coulomb_smoothing_m_s);
         if let Some(name) = &p.friction_model {
-            e.plant.friction_model = FrictionModel::from_name(name).with_context(|| {
+            plant.friction_model = FrictionModel::from_name(name).with_context(|| {
                 format!(
                     "invalid [plant] friction_model = {name:?}: must be one of {}",
                     quoted(&FrictionModel::ALL_NAMES)
@@ -197,13 +206,18 @@ impl ConfigFile {
             })?;
         }
         let m = &self.model;
-        let plant = e.plant.parameters;
-        e.model = CartPoleParameters {
+        let plant = plant.parameters;
+        *model = CartPoleParameters {
             cart_mass_kg: m.cart_mass_kg.unwrap_or(plant.cart_mass_kg),
             pendulum_mass_kg: m.pendulum_mass_kg.unwrap_or(plant.pendulum_mass_kg),
             gravity_m_s2: m.gravity_m_s2.unwrap_or(plant.gravity_m_s2),
             pendulum_length_m: m.pendulum_length_m.unwrap_or(plant.pendulum_length_m),
         };
+        Ok(())
+    }
+
+    /// `[controller]`'s design keys, `[reference]` and `[simulation]` over the setup's shared settings.
+    fn apply_shared(&self, e: &mut Setup) -> Result<()> {
         let c = &self.controller;
         set(&mut e.controller.c0, c.c0);
         set(&mut e.controller.rho, c.rho);
@@ -241,7 +255,7 @@ impl ConfigFile {
         if let Some(t) = s.stop_below_m {
             e.simulation.stop_below_m = Some(t);
         }
-        Ok(e)
+        Ok(())
     }
 }
 

@@ -1,10 +1,14 @@
-//! The resolved setup: the experiment, the learning law and its start, built once from a config; its law, its
-//! plant's names and sizes, its uncertain parameters. Running it is `config::running`'s (over the rig's).
+//! The resolved setup: the shared settings (controller, reference, simulation), one plant configuration
+//! ([`PlantSetup`]: the cart-pole or equations), the learning law and its start, built once from a config; its
+//! law, its plant's names and sizes, its uncertain parameters. Running it is `config::running`'s (over the rig's).
 
 use std::collections::BTreeMap;
 
 use anyhow::{Context, Result, bail};
-use nmp_ilc::{CartPoleExperiment, InitialFeedforward, KeyValue, LawSpec};
+use nmp_ilc::{
+    CartPoleExperiment, CartPoleParameters, ControllerSpec, InitialFeedforward, KeyValue, LawSpec, PlantSpec,
+    ReferenceSpec, SimulationSpec,
+};
 
 use super::schema::quoted;
 use crate::messages::name_error;
@@ -19,14 +23,33 @@ pub struct RobustnessKeys {
     pub spread: Option<f64>,
 }
 
-/// A resolved setup: the experiment, the learning law and its start.
-///
-/// For an equations plant, `equations` holds the plant and model; `experiment` then carries only the
-/// controller, reference and simulation settings (its cart-pole plant and model are unused).
+/// The plant of a setup and its nominal model: the one value that says which kind of plant it is.
+#[derive(Debug, Clone, PartialEq)]
+pub enum PlantSetup {
+    /// The cart-pole of eq. (2): the true plant (parameters, initial state, disturbance, friction) and the
+    /// nominal parameters sigma_hat the controller is designed on.
+    CartPole {
+        /// The true plant.
+        plant: PlantSpec,
+        /// The nominal parameters.
+        model: CartPoleParameters,
+    },
+    /// A plant and its model from their equations (`[plant] model = "equations"`; boxed: it is large).
+    Equations(Box<crate::equations::EquationsSetup>),
+}
+
+/// A resolved setup: the shared settings, the plant configuration, the learning law and its start.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Setup {
-    pub experiment: CartPoleExperiment,
-    pub equations: Option<Box<crate::equations::EquationsSetup>>,
+    /// The plant and its nominal model.
+    pub plant: PlantSetup,
+    /// The controller's design settings (`c0` is the cart-pole's, and an equations plant's without
+    /// `output_poles`).
+    pub controller: ControllerSpec,
+    /// The reference.
+    pub reference: ReferenceSpec,
+    /// The simulation and run-length settings.
+    pub simulation: SimulationSpec,
     pub robustness: RobustnessKeys,
     pub law: &'static str,
     pub keys: LawKeys,
@@ -47,17 +70,47 @@ pub type DynController = nmp_ilc::LearningController<
 >;
 
 impl Setup {
-    /// The paper's law (24) on `experiment`, from v = 0.
+    /// The paper's law (24) on the cart-pole `experiment`, from v = 0.
     pub fn paper_law(experiment: CartPoleExperiment) -> Self {
+        let CartPoleExperiment { plant, model, controller, reference, simulation } = experiment;
         Self {
-            experiment,
-            equations: None,
+            plant: PlantSetup::CartPole { plant, model },
+            controller,
+            reference,
+            simulation,
             robustness: RobustnessKeys::default(),
             law: "paper",
             keys: LawKeys::default(),
             initial: InitialFeedforward::Zero,
             external: None,
             rig: nmp_ilc::rig::RigEffects::default(),
+        }
+    }
+
+    /// The equations of an equations setup.
+    pub fn equations(&self) -> Option<&crate::equations::EquationsSetup> {
+        match &self.plant {
+            PlantSetup::Equations(eq) => Some(eq),
+            PlantSetup::CartPole { .. } => None,
+        }
+    }
+
+    /// The complete cart-pole experiment of a cart-pole setup (its plant and model with the shared settings).
+    pub fn cart_pole(&self) -> Option<CartPoleExperiment> {
+        match &self.plant {
+            PlantSetup::CartPole { plant, model } => Some(self.cart_pole_with(*plant, *model)),
+            PlantSetup::Equations(_) => None,
+        }
+    }
+
+    /// The cart-pole experiment of `plant` and `model` with this setup's shared settings.
+    pub fn cart_pole_with(&self, plant: PlantSpec, model: CartPoleParameters) -> CartPoleExperiment {
+        CartPoleExperiment {
+            plant,
+            model,
+            controller: self.controller,
+            reference: self.reference,
+            simulation: self.simulation,
         }
     }
 
@@ -74,16 +127,15 @@ impl Setup {
             bail!("unknown law {name:?}: must be one of {}", quoted(&LawSpec::ALL_NAMES))
         };
         // The default highest harmonic is 200, or the highest below Nyquist for coarse steps.
-        let nyquist_cap =
-            nmp_ilc::samples_per_period(self.experiment.reference.period_s, self.experiment.simulation.step_s)
-                .ok()
-                .filter(|&n| n >= 4)
-                .map(|n| n / 2 - 1);
+        let nyquist_cap = nmp_ilc::samples_per_period(self.reference.period_s, self.simulation.step_s)
+            .ok()
+            .filter(|&n| n >= 4)
+            .map(|n| n / 2 - 1);
         let value = |key: &'static str| -> Option<KeyValue> {
             match key {
                 // learning_rate, where given, replaces learning_gain.
                 "learning_gain" if self.keys.contains_key("learning_rate") => None,
-                "learning_gain" => Some(KeyValue::Real(self.experiment.controller.learning_gain)),
+                "learning_gain" => Some(KeyValue::Real(self.controller.learning_gain)),
                 "gamma" if name != self.law => None,
                 "max_harmonic" if !self.keys.contains_key(key) => {
                     let d = default.max_harmonic()?;
@@ -97,9 +149,9 @@ impl Setup {
 
     /// The names of the measured state, in order (`x_c x_c_dot theta theta_dot` for the cart-pole).
     pub fn state_names(&self) -> Vec<String> {
-        match &self.equations {
-            None => nmp_ilc::SmoothPlant::state_names(&self.experiment.model),
-            Some(eq) => eq.model.state_names(),
+        match &self.plant {
+            PlantSetup::CartPole { model, .. } => nmp_ilc::SmoothPlant::state_names(model),
+            PlantSetup::Equations(eq) => eq.model.state_names(),
         }
     }
 
@@ -107,36 +159,43 @@ impl Setup {
     pub fn general(
         &self,
     ) -> Result<Option<nmp_ilc::GeneralExperiment<nmp_ilc::EquationsPlant, nmp_ilc::EquationsPlant>>> {
-        self.equations.as_ref().map(|eq| crate::equations::experiment(eq, &self.experiment)).transpose()
+        self.equations()
+            .map(|eq| crate::equations::experiment(eq, &self.controller, &self.reference, &self.simulation))
+            .transpose()
     }
 
     /// m: the plant's inputs (= tracked outputs); 1 for the cart-pole and single-input equations.
     pub fn channels(&self) -> usize {
-        self.equations.as_deref().map_or(1, |eq| eq.plant.inputs.len().max(1))
+        match &self.plant {
+            PlantSetup::CartPole { .. } => 1,
+            PlantSetup::Equations(eq) => eq.plant.inputs.len().max(1),
+        }
     }
 
     /// The tracked output's unit (`m` for the cart-pole; empty when the plant gives none).
     pub fn output_unit(&self) -> String {
-        match &self.equations {
-            None => "m".to_string(),
-            Some(eq) => eq.output_unit.clone(),
+        match &self.plant {
+            PlantSetup::CartPole { .. } => "m".to_string(),
+            PlantSetup::Equations(eq) => eq.output_unit.clone(),
         }
     }
 
     /// Names of the uncertain parameters of robustness and compare --corners.
     pub fn robust_parameters(&self) -> Vec<String> {
-        match (&self.robustness.parameters, &self.equations) {
+        match (&self.robustness.parameters, &self.plant) {
             (Some(p), _) => p.clone(),
-            (None, None) => ["m_c", "m_p", "l"].iter().map(|s| s.to_string()).collect(),
-            (None, Some(eq)) => eq.plant.parameters.iter().map(|p| p.0.clone()).filter(|n| n != "g").take(3).collect(),
+            (None, PlantSetup::CartPole { .. }) => ["m_c", "m_p", "l"].iter().map(|s| s.to_string()).collect(),
+            (None, PlantSetup::Equations(eq)) => {
+                eq.plant.parameters.iter().map(|p| p.0.clone()).filter(|n| n != "g").take(3).collect()
+            }
         }
     }
 
     /// This setup with the TRUE plant's named parameters scaled by the ratios (the model is left nominal).
     pub fn with_true_ratios(&self, ratios: &[(String, f64)]) -> Result<Self> {
         let mut s = self.clone();
-        match &mut s.equations {
-            None => {
+        match &mut s.plant {
+            PlantSetup::CartPole { plant, .. } => {
                 let mut r = nmp_ilc::campaign::ParameterRatios::NOMINAL;
                 for (name, ratio) in ratios {
                     match name.as_str() {
@@ -148,9 +207,9 @@ impl Setup {
                         ),
                     }
                 }
-                s.experiment = s.experiment.with_true_ratios(r);
+                plant.parameters = plant.parameters.scaled(r.cart_mass, r.pendulum_mass, r.pendulum_length);
             }
-            Some(eq) => {
+            PlantSetup::Equations(eq) => {
                 for (name, ratio) in ratios {
                     let base = eq.plant.parameter(name).with_context(|| {
                         format!(

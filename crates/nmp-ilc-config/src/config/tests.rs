@@ -88,12 +88,12 @@ fn law_keys_are_checked_and_misplaced_ones_rejected() {
 #[allow(clippy::float_cmp)] // exact values, parsed from the text
 fn friction_model_and_substeps_are_parsed_validated_and_round_trip() {
     let base = preset("paper-fig9").unwrap();
-    assert_eq!(base.experiment.plant.friction_model, FrictionModel::Switched);
-    assert_eq!(base.experiment.simulation.substeps, 1);
+    assert_eq!(base.cart_pole().unwrap().plant.friction_model, FrictionModel::Switched);
+    assert_eq!(base.simulation.substeps, 1);
     let parse = |t: &str| ConfigFile::parse(t, "f").unwrap().apply(&base);
     let s = parse("[plant]\nfriction_model = \"sampled\"\n[simulation]\nsubsteps = 8\n").unwrap();
-    assert_eq!(s.experiment.plant.friction_model, FrictionModel::Sampled);
-    assert_eq!(s.experiment.simulation.substeps, 8);
+    assert_eq!(s.cart_pole().unwrap().plant.friction_model, FrictionModel::Sampled);
+    assert_eq!(s.simulation.substeps, 8);
     assert!(validate(&s).is_ok());
     let text = to_toml(&s, "x");
     assert!(text.contains("friction_model = \"sampled\"") && text.contains("substeps = 8"), "{text}");
@@ -167,7 +167,7 @@ fn standard_law_keys_are_parsed_validated_and_round_trip() {
 #[allow(clippy::float_cmp)] // exact values, parsed from the text
 fn missing_model_keys_take_the_plant_value() {
     let cfg = ConfigFile::parse("[plant]\npendulum_length_m = 0.5\n[model]\ncart_mass_kg = 2.0\n", "f").unwrap();
-    let e = cfg.apply(&preset("paper").unwrap()).unwrap().experiment;
+    let e = cfg.apply(&preset("paper").unwrap()).unwrap().cart_pole().unwrap();
     assert_eq!(e.model.pendulum_length_m, 0.5);
     assert_eq!(e.model.cart_mass_kg, 2.0);
 }

@@ -1,22 +1,21 @@
 //! A setup as a complete, commented TOML file (`nmp-ilc config`, and the config.toml of every run).
 
-use nmp_ilc::{CartPoleExperiment, KeyValue, LawSpec};
+use nmp_ilc::{CartPoleParameters, KeyValue, LawSpec, PlantSpec};
 
 use super::schema::shape_names;
-use super::setup::Setup;
+use super::setup::{PlantSetup, Setup};
 
 /// The experiment as a complete, commented TOML file (`nmp-ilc config`, and `config.toml` of a run).
 pub fn to_toml(setup: &Setup, title: &str) -> String {
-    let e = &setup.experiment;
-    let (plant_model, c0_line) = match &setup.equations {
-        None => (
-            cart_pole_toml(e),
+    let (plant_model, c0_line) = match &setup.plant {
+        PlantSetup::CartPole { plant, model } => (
+            cart_pole_toml(plant, model),
             format!(
                 "c0 = {:?}                        # output redefinition y = c0 x_c + x_c' (4) [1/s]; must differ from sqrt(g/l)",
-                e.controller.c0
+                setup.controller.c0
             ),
         ),
-        Some(eq) => (
+        PlantSetup::Equations(eq) => (
             crate::equations::to_toml(eq),
             match &eq.output_poles {
                 Some(p) if p.len() == 1 => format!(
@@ -27,13 +26,15 @@ pub fn to_toml(setup: &Setup, title: &str) -> String {
                     "output_poles = {}   # per output, the roots of y_i's polynomial (r_i - 1 of them)",
                     crate::equations::pole_lists_toml(p, &eq.plant.resolved_output_names())
                 ),
-                None => format!("c0 = {:?}                        # r - 1 output poles at -c0 [1/s]", e.controller.c0),
+                None => {
+                    format!("c0 = {:?}                        # r - 1 output poles at -c0 [1/s]", setup.controller.c0)
+                }
             },
         ),
     };
     let plant_model = match &setup.external {
         None => plant_model,
-        Some(spec) => external_toml(spec, setup.equations.is_some(), &plant_model),
+        Some(spec) => external_toml(spec, setup.equations().is_some(), &plant_model),
     };
     let robustness = match (&setup.robustness.parameters, setup.robustness.spread) {
         (None, None) => String::new(),
@@ -80,39 +81,39 @@ iterations = {it}
 max_angle_rad = {ma:?}              # the run stops when |excursion| (|theta| for the cart-pole) exceeds this
 {stop}{robustness}{rig}"#,
         rig = crate::rig::to_toml(&setup.rig, &setup.state_names()),
-        stop = match e.simulation.stop_below_m {
+        stop = match setup.simulation.stop_below_m {
             Some(t) =>
                 format!("stop_below_m = {t:?}               # stop a case, converged, once ||x_e||_T is below this\n"),
             None => "# stop_below_m = 1e-4             # stop a case, converged, once ||x_e||_T is below this\n".into(),
         },
-        rho = e.controller.rho,
+        rho = setup.controller.rho,
         learning_map = if setup.channels() > 1 { "(sI + rho)^-1 D" } else { "b0/(s + rho)" },
         kl_line = if setup.keys.contains_key("learning_rate") {
             format!(
                 "# learning_gain = {:?}          # (learning_rate below is given instead)",
-                e.controller.learning_gain
+                setup.controller.learning_gain
             )
         } else {
             format!(
                 "learning_gain = {:?}             # k_l of v <- v + k_l psi (24); negative",
-                e.controller.learning_gain
+                setup.controller.learning_gain
             )
         },
         reference_outputs = reference_outputs_toml(setup),
-        nk = e.controller.wait_periods,
+        nk = setup.controller.wait_periods,
         law = setup.law,
         law_names = LawSpec::ALL_NAMES.iter().map(|n| format!("{n:?}")).collect::<Vec<_>>().join(" | "),
         shape_names = shape_names(" | "),
         init = setup.initial.name(),
         law_keys = law_keys_toml(setup),
-        shape = e.reference.shape.name(),
-        t = e.reference.period_s,
-        a = e.reference.peak_to_peak_m,
-        tau = e.reference.transition_s,
-        h = e.simulation.step_s,
-        ss = e.simulation.substeps,
-        it = e.simulation.iterations,
-        ma = e.simulation.max_angle_rad,
+        shape = setup.reference.shape.name(),
+        t = setup.reference.period_s,
+        a = setup.reference.peak_to_peak_m,
+        tau = setup.reference.transition_s,
+        h = setup.simulation.step_s,
+        ss = setup.simulation.substeps,
+        it = setup.simulation.iterations,
+        ma = setup.simulation.max_angle_rad,
     )
 }
 
@@ -149,8 +150,7 @@ fn toml_string(text: &str) -> String {
 }
 
 /// `[plant]` and `[model]` of the cart-pole, as TOML.
-fn cart_pole_toml(e: &CartPoleExperiment) -> String {
-    let p = &e.plant;
+fn cart_pole_toml(p: &PlantSpec, model: &CartPoleParameters) -> String {
     let z = p.initial_state;
     format!(
         r#"[plant]                          # the true plant, eq. (2)
@@ -187,16 +187,16 @@ pendulum_length_m = {nl:?}
         fv = p.viscous_friction_n_s_per_m,
         fs = p.coulomb_smoothing_m_s,
         fm = p.friction_model.name(),
-        nmc = e.model.cart_mass_kg,
-        nmp = e.model.pendulum_mass_kg,
-        ng = e.model.gravity_m_s2,
-        nl = e.model.pendulum_length_m,
+        nmc = model.cart_mass_kg,
+        nmp = model.pendulum_mass_kg,
+        ng = model.gravity_m_s2,
+        nl = model.pendulum_length_m,
     )
 }
 
 /// `[reference] delay_s` and the `[reference.outputs.NAME]` tables of an equations setup (empty if none).
 fn reference_outputs_toml(setup: &Setup) -> String {
-    let Some(eq) = setup.equations.as_deref() else { return String::new() };
+    let Some(eq) = setup.equations() else { return String::new() };
     let mut out = String::new();
     if eq.reference_delay_s.abs() > 0.0 {
         out.push_str(&format!(

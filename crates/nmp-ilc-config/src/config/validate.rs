@@ -4,7 +4,7 @@
 use anyhow::{Context, Result, bail};
 use nmp_ilc::{KeyValue, ReferenceShape};
 
-use super::setup::Setup;
+use super::setup::{PlantSetup, Setup};
 use crate::messages::{approx, name_error, short};
 
 /// Most bytes of history a run may keep (the whole-run record and the traces of every iteration).
@@ -34,14 +34,14 @@ impl Overrides {
             if !(1..=1_000_000).contains(&n) {
                 bail!("invalid --iterations {n}: must be in 1 ..= 1000000");
             }
-            setup.experiment.simulation.iterations = n;
+            setup.simulation.iterations = n;
         }
         Ok(())
     }
 
     /// How messages name the iteration count of `setup`: `--iterations N` or `[simulation] iterations = N`.
     pub fn iterations_label(&self, setup: &Setup) -> String {
-        let n = setup.experiment.simulation.iterations;
+        let n = setup.simulation.iterations;
         if self.iterations.is_some() { format!("--iterations {n}") } else { format!("[simulation] iterations = {n}") }
     }
 }
@@ -49,8 +49,7 @@ impl Overrides {
 /// The checks shared by every plant: the reference against the step, the run's size. Each message names the
 /// keys involved, with their values as written.
 fn validate_common(setup: &Setup, overrides: &Overrides) -> Result<()> {
-    let e = &setup.experiment;
-    let (r, sim) = (&e.reference, &e.simulation);
+    let (r, sim) = (&setup.reference, &setup.simulation);
     let (t, h) = (r.period_s, sim.step_s);
     if !(t.is_finite() && t > 0.0 && t <= 1e6) {
         bail!("invalid [reference] period_s = {}: must be in (0, 1e6] s", short(t));
@@ -111,13 +110,13 @@ fn validate_common(setup: &Setup, overrides: &Overrides) -> Result<()> {
         bail!("invalid [simulation] max_angle_rad = {}: must be finite and > 0", short(m));
     }
     let n = ratio.round();
-    let bytes = history_bytes(sim.iterations, e.controller.wait_periods, n);
+    let bytes = history_bytes(sim.iterations, setup.controller.wait_periods, n);
     if bytes > MAX_HISTORY_BYTES {
         bail!(
             "[controller] wait_periods = {} with {} and {} steps per period ([reference] period_s / [simulation] \
              step_s) makes the run keep {} GiB of time histories (in memory and in its CSV files): at most {} GiB; \
              use fewer iterations, fewer waiting periods or a coarser step",
-            e.controller.wait_periods,
+            setup.controller.wait_periods,
             overrides.iterations_label(setup),
             n,
             approx(bytes / (1u64 << 30) as f64),
@@ -136,10 +135,15 @@ pub fn validate(setup: &Setup) -> Result<()> {
 pub fn validate_with(setup: &Setup, overrides: &Overrides) -> Result<()> {
     validate_common(setup, overrides)?;
     crate::rig::validate(setup)?;
-    if setup.equations.is_some() {
-        return validate_equations(setup);
+    match &setup.plant {
+        PlantSetup::CartPole { plant, model } => validate_cart_pole(setup, &setup.cart_pole_with(*plant, *model)),
+        PlantSetup::Equations(eq) => validate_equations(setup, eq),
     }
-    let e = &setup.experiment;
+}
+
+/// Checks a cart-pole setup `e`: the plant and model, the design and the sampled loop, the reference, the
+/// start, the simulation and the law.
+fn validate_cart_pole(setup: &Setup, e: &nmp_ilc::CartPoleExperiment) -> Result<()> {
     let name_in = name_error;
     e.plant.parameters.validate().map_err(|x| name_in("plant", x))?;
     if let Some(bad) = e.plant.initial_state.iter().find(|v| !v.is_finite()) {
@@ -221,21 +225,23 @@ pub fn validate_with(setup: &Setup, overrides: &Overrides) -> Result<()> {
 
 /// Checks an equations setup: the plant and model compile, the design exists and the sampled loop is
 /// stable, the reference, simulation and law are valid.
-fn validate_equations(setup: &Setup) -> Result<()> {
-    let e = &setup.experiment;
+fn validate_equations(setup: &Setup, eq: &crate::equations::EquationsSetup) -> Result<()> {
     let (lo, hi) = nmp_ilc::design::RATE_RANGE;
-    let c0_used = setup.equations.as_ref().is_some_and(|eq| eq.output_poles.is_none());
-    for (key, value, used) in [("c0", e.controller.c0, c0_used), ("rho", e.controller.rho, true)] {
+    let c0_used = eq.output_poles.is_none();
+    for (key, value, used) in [("c0", setup.controller.c0, c0_used), ("rho", setup.controller.rho, true)] {
         if used && !(value.is_finite() && (lo..=hi).contains(&value)) {
             bail!("invalid [controller] {key} = {}: must be in [1e-6, 1e6] 1/s", short(value));
         }
     }
-    e.reference().map_err(|x| name_error("reference", x))?;
-    nmp_ilc::samples_per_period(e.reference.period_s, e.simulation.step_s).map_err(|x| name_error("simulation", x))?;
-    if let Some(eq) = setup.equations.as_deref().filter(|eq| eq.plant.inputs.len() > 1) {
+    let r = &setup.reference;
+    nmp_ilc::PeriodicReference::new(r.shape, r.period_s, r.peak_to_peak_m, r.transition_s)
+        .map_err(|x| name_error("reference", x))?;
+    nmp_ilc::samples_per_period(setup.reference.period_s, setup.simulation.step_s)
+        .map_err(|x| name_error("simulation", x))?;
+    if eq.plant.inputs.len() > 1 {
         // A multi-input plant: the equations, the equilibrium and the square design (the learning core runs
         // one channel; running such a plant needs the multi-channel core).
-        crate::equations::square_controller(eq, e).map_err(|x| {
+        crate::equations::square_controller(eq, &setup.controller).map_err(|x| {
             anyhow::anyhow!(
                 "[plant] equations, outputs = [{}], equilibrium_state, equilibrium_input and [controller] \
                  c0/output_poles, rho: {x:#}",
@@ -260,12 +266,12 @@ fn validate_equations(setup: &Setup) -> Result<()> {
         nmp_ilc::Error::InvalidParameter { .. } => name_error("controller", x),
         nmp_ilc::Error::SampledLoopUnstable { .. } => anyhow::anyhow!(
             "[simulation] step_s = {} with [controller] rho = {} and the output poles: {x}",
-            short(e.simulation.step_s),
-            short(e.controller.rho)
+            short(setup.simulation.step_s),
+            short(setup.controller.rho)
         ),
         other => anyhow::anyhow!(
             "[plant] equations, output = {:?}, equilibrium_state and [controller] c0/output_poles, rho: {other}",
-            setup.equations.as_ref().map_or(String::new(), |eq| eq.model.outputs.join(", "))
+            eq.model.outputs.join(", ")
         ),
     })?;
     let spec = setup.spec()?;
@@ -279,64 +285,21 @@ pub fn set_stop_below(setup: &mut Setup, tolerance: Option<f64>) -> Result<()> {
         if !(t.is_finite() && t > 0.0) {
             bail!("invalid --stop-below {}: must be finite and > 0", short(t));
         }
-        setup.experiment.simulation.stop_below_m = Some(t);
+        setup.simulation.stop_below_m = Some(t);
     }
     Ok(())
 }
 
 /// Values that are valid but unlikely to do what the user wants, as warning lines.
 pub fn warnings(setup: &Setup) -> Vec<String> {
-    let e = &setup.experiment;
+    let e = match &setup.plant {
+        PlantSetup::CartPole { plant, model } => setup.cart_pole_with(*plant, *model),
+        PlantSetup::Equations(eq) => return equations_warnings(setup, eq),
+    };
     let mut w = Vec::new();
-    if let Some(eq) = setup.equations.as_deref() {
-        w.extend(crate::equations::warnings(eq));
-        if let Ok(Some(g)) = setup.general()
-            && let Ok(c) = g.controller()
-        {
-            let d = c.design();
-            let bound = -2.0 * d.rho() / d.b0();
-            let (lo, hi) = if bound < 0.0 { (bound, 0.0) } else { (0.0, bound) };
-            let k_l = e.controller.learning_gain;
-            let kappa = match setup.keys.get("learning_rate") {
-                Some(KeyValue::Real(k)) => Some(*k),
-                _ => None,
-            };
-            if let Some(kappa) = kappa {
-                if matches!(setup.law, "paper") && !(-2.0 * d.rho() < kappa && kappa < 0.0) {
-                    w.push(format!(
-                        "[controller] learning_rate = {} is outside (-2 rho, 0) = ({}, 0), where the paper law \
-                         contracts every harmonic of every output of the nominal model: expect divergence",
-                        short(kappa),
-                        approx(-2.0 * d.rho())
-                    ));
-                }
-            } else if matches!(setup.law, "paper") && !(lo < k_l && k_l < hi) {
-                w.push(format!(
-                    "[controller] learning_gain = {} is outside ({}, {}) = -2 rho / b0 .. 0 (b0 = {}), where (24) \
-                     contracts every harmonic of the nominal model: expect divergence",
-                    short(k_l),
-                    approx(lo),
-                    approx(hi),
-                    approx(d.b0())
-                ));
-            }
-            let slowest = d.slowest_pole_rate();
-            let wait_s = e.controller.wait_periods as f64 * e.reference.period_s;
-            if wait_s < 5.0 / slowest {
-                w.push(format!(
-                    "[controller] wait_periods x period_s = {} s is shorter than 5 time constants of the slowest \
-                     closed-loop pole ({} 1/s: {} s): the recorded period may not be the steady state",
-                    short(wait_s),
-                    approx(slowest),
-                    approx(5.0 / slowest)
-                ));
-            }
-        }
-        return w;
-    }
     if let Ok(d) = e.design() {
         let bound = -2.0 * d.rho() / d.b0();
-        let k_l = e.controller.learning_gain;
+        let k_l = setup.controller.learning_gain;
         if matches!(setup.law, "paper") && !(bound < k_l && k_l < 0.0) {
             w.push(format!(
                 "[controller] learning_gain = {} is outside ({}, 0), where (24) contracts every harmonic of the \
@@ -345,8 +308,8 @@ pub fn warnings(setup: &Setup) -> Vec<String> {
                 approx(bound)
             ));
         }
-        let slowest = d.q1().min(d.rho()).min(e.controller.c0);
-        let wait_s = e.controller.wait_periods as f64 * e.reference.period_s;
+        let slowest = d.q1().min(d.rho()).min(setup.controller.c0);
+        let wait_s = setup.controller.wait_periods as f64 * setup.reference.period_s;
         if wait_s < 5.0 / slowest {
             w.push(format!(
                 "[controller] wait_periods x period_s = {} s is shorter than 5 time constants of the slowest \
@@ -356,7 +319,7 @@ pub fn warnings(setup: &Setup) -> Vec<String> {
             ));
         }
     }
-    let (a, f, t) = (e.plant.disturbance_amplitude_n, e.plant.disturbance_frequency_hz, e.reference.period_s);
+    let (a, f, t) = (e.plant.disturbance_amplitude_n, e.plant.disturbance_frequency_hz, setup.reference.period_s);
     if a > 0.0 && ((f * t) - (f * t).round()).abs() > 1e-9 * (f * t).max(1.0) {
         w.push(format!(
             "[plant] disturbance_frequency_hz = {}: f T = {} is not a whole number, so d(t) is not T-periodic and \
@@ -365,12 +328,61 @@ pub fn warnings(setup: &Setup) -> Vec<String> {
             short(f * t)
         ));
     }
-    if e.reference.shape != ReferenceShape::Sine && e.reference.transition_s < 10.0 * e.simulation.step_s {
+    if setup.reference.shape != ReferenceShape::Sine && setup.reference.transition_s < 10.0 * setup.simulation.step_s {
         w.push(format!(
             "[reference] transition_s = {} s spans fewer than 10 steps of {} s: the reference is barely resolved",
-            short(e.reference.transition_s),
-            short(e.simulation.step_s)
+            short(setup.reference.transition_s),
+            short(setup.simulation.step_s)
         ));
+    }
+    w
+}
+
+/// The warnings of an equations setup.
+fn equations_warnings(setup: &Setup, eq: &crate::equations::EquationsSetup) -> Vec<String> {
+    let mut w = Vec::new();
+    w.extend(crate::equations::warnings(eq));
+    if let Ok(Some(g)) = setup.general()
+        && let Ok(c) = g.controller()
+    {
+        let d = c.design();
+        let bound = -2.0 * d.rho() / d.b0();
+        let (lo, hi) = if bound < 0.0 { (bound, 0.0) } else { (0.0, bound) };
+        let k_l = setup.controller.learning_gain;
+        let kappa = match setup.keys.get("learning_rate") {
+            Some(KeyValue::Real(k)) => Some(*k),
+            _ => None,
+        };
+        if let Some(kappa) = kappa {
+            if matches!(setup.law, "paper") && !(-2.0 * d.rho() < kappa && kappa < 0.0) {
+                w.push(format!(
+                    "[controller] learning_rate = {} is outside (-2 rho, 0) = ({}, 0), where the paper law \
+                     contracts every harmonic of every output of the nominal model: expect divergence",
+                    short(kappa),
+                    approx(-2.0 * d.rho())
+                ));
+            }
+        } else if matches!(setup.law, "paper") && !(lo < k_l && k_l < hi) {
+            w.push(format!(
+                "[controller] learning_gain = {} is outside ({}, {}) = -2 rho / b0 .. 0 (b0 = {}), where (24) \
+                 contracts every harmonic of the nominal model: expect divergence",
+                short(k_l),
+                approx(lo),
+                approx(hi),
+                approx(d.b0())
+            ));
+        }
+        let slowest = d.slowest_pole_rate();
+        let wait_s = setup.controller.wait_periods as f64 * setup.reference.period_s;
+        if wait_s < 5.0 / slowest {
+            w.push(format!(
+                "[controller] wait_periods x period_s = {} s is shorter than 5 time constants of the slowest \
+                 closed-loop pole ({} 1/s: {} s): the recorded period may not be the steady state",
+                short(wait_s),
+                approx(slowest),
+                approx(5.0 / slowest)
+            ));
+        }
     }
     w
 }

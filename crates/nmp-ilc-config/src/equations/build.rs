@@ -104,29 +104,25 @@ fn output_pole_lists(
 /// ([`GeneralController::square`]): the equations, the equilibrium and the design checked.
 pub fn square_controller(
     eq: &EquationsSetup,
-    shared: &nmp_ilc::CartPoleExperiment,
+    controller: &nmp_ilc::ControllerSpec,
 ) -> Result<GeneralController<EquationsPlant>> {
     true_plant(eq)?;
     let (model, equilibrium_state) = model_and_equilibrium(eq)?;
-    let poles = output_pole_lists(eq, &model, &equilibrium_state, shared.controller.c0)?;
-    Ok(GeneralController::square(
-        model,
-        equilibrium_state,
-        eq.equilibrium_input.clone(),
-        &poles,
-        shared.controller.rho,
-    )?)
+    let poles = output_pole_lists(eq, &model, &equilibrium_state, controller.c0)?;
+    Ok(GeneralController::square(model, equilibrium_state, eq.equilibrium_input.clone(), &poles, controller.rho)?)
 }
 
-/// The plant and model compiled, and the general experiment built from the setup's other sections (m
+/// The plant and model compiled, and the general experiment built with the setup's shared settings (m
 /// inputs and tracked outputs; one reference per output: `[reference]` with `[reference.outputs.NAME]`).
 pub fn experiment(
     eq: &EquationsSetup,
-    shared: &nmp_ilc::CartPoleExperiment,
+    controller: &nmp_ilc::ControllerSpec,
+    reference: &nmp_ilc::ReferenceSpec,
+    simulation: &nmp_ilc::SimulationSpec,
 ) -> Result<GeneralExperiment<EquationsPlant, EquationsPlant>> {
     let plant = true_plant(eq)?;
     let (model, equilibrium_state) = model_and_equilibrium(eq)?;
-    let output_poles = output_pole_lists(eq, &model, &equilibrium_state, shared.controller.c0)?;
+    let output_poles = output_pole_lists(eq, &model, &equilibrium_state, controller.c0)?;
     let names = eq.model.resolved_output_names();
     let mut output_references = Vec::new();
     if !eq.reference_outputs.is_empty() {
@@ -145,13 +141,13 @@ pub fn experiment(
         equilibrium_state,
         equilibrium_input: eq.equilibrium_input.clone(),
         output_poles,
-        rho: shared.controller.rho,
-        learning_gain: shared.controller.learning_gain,
-        wait_periods: shared.controller.wait_periods,
-        reference: shared.reference,
+        rho: controller.rho,
+        learning_gain: controller.learning_gain,
+        wait_periods: controller.wait_periods,
+        reference: *reference,
         reference_delay_s: eq.reference_delay_s,
         output_references,
-        simulation: shared.simulation,
+        simulation: *simulation,
     })
 }
 

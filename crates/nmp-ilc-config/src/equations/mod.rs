@@ -28,18 +28,18 @@ mod tests {
     fn the_multi_input_presets_round_trip_and_design() {
         for (name, m) in [("pvtol", 2), ("quadruple-tank", 2)] {
             let setup = crate::config::preset(name).unwrap();
-            let eq = setup.equations.as_deref().unwrap();
+            let eq = setup.equations().unwrap();
             assert_eq!((eq.plant.inputs.len(), eq.equilibrium_input.len()), (m, m), "{name}");
-            let c = super::square_controller(eq, &setup.experiment).unwrap();
+            let c = super::square_controller(eq, &setup.controller).unwrap();
             assert_eq!(c.outputs(), m);
             let text = crate::config::to_toml(&setup, name);
             let again = apply(&text).unwrap_or_else(|e| panic!("{name}: {e:#}\n{text}"));
-            assert_eq!(again.equations, setup.equations, "{name}");
-            let g = super::experiment(eq, &setup.experiment).unwrap();
+            assert_eq!(again.plant, setup.plant, "{name}");
+            let g = super::experiment(eq, &setup.controller, &setup.reference, &setup.simulation).unwrap();
             assert_eq!((g.channels(), g.references().unwrap().len()), (m, m), "{name}");
         }
         let pvtol = crate::config::preset("pvtol").unwrap();
-        let eq = pvtol.equations.as_deref().unwrap();
+        let eq = pvtol.equations().unwrap();
         assert_eq!(eq.output_poles, Some(vec![vec![Complex64::new(-2.0, 0.0)]; 2]));
     }
 
@@ -74,7 +74,7 @@ mod tests {
         // One input: a bare number and the single-input keys as today.
         let one = crate::equations::preset_text("cart-pole-equations").unwrap();
         let s = apply(&format!("{one}equilibrium_input = 0.0\n")).unwrap();
-        assert_eq!(s.equations.unwrap().equilibrium_input, vec![0.0]);
+        assert_eq!(s.equations().unwrap().equilibrium_input, vec![0.0]);
     }
 
     /// furuta-rig.toml repeats furuta.toml's text (after their header comments), then adds the step and the rig.
