@@ -102,7 +102,7 @@ pub fn compare(args: &CompareArgs) -> Result<(), Failure> {
     });
     output::write_csv(&out.join("compare.csv"), &header, rows)?;
     let outcomes: Vec<Outcome> = reports.iter().map(Outcome::from).collect();
-    let ratio_names = crate::campaigns::ratio_columns(&cases[0].ratios, setup.equations().is_none());
+    let ratio_names = crate::campaigns::ratio_columns(&setup, &cases[0].ratios);
     let mut summary_header: Vec<&str> = vec!["law", "case"];
     summary_header.extend(ratio_names.iter().map(String::as_str));
     summary_header.extend([

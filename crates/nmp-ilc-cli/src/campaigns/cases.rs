@@ -5,7 +5,6 @@
 use anyhow::Result;
 use clap::Args;
 use nmp_ilc::campaign::{self, Outcome};
-use nmp_ilc::{CartPoleExperiment, NoObserver, RunReport};
 
 use crate::output::num;
 use nmp_ilc_config::Failure;
@@ -55,38 +54,6 @@ impl CampaignOptions {
     }
 }
 
-pub(super) fn with_growth(e: &CartPoleExperiment, factor: f64) -> CartPoleExperiment {
-    let mut e = *e;
-    e.simulation.divergence_factor = Some(factor);
-    e
-}
-
-/// Runs one case with the configured law, without keeping time histories.
-pub(super) fn run_case(setup: &Setup, e: &CartPoleExperiment) -> Result<RunReport, Failure> {
-    let case = Setup {
-        plant: nmp_ilc_config::config::PlantSetup::CartPole { plant: e.plant, model: e.model },
-        simulation: e.simulation,
-        ..setup.clone()
-    };
-    case.run(&mut NoObserver).map_err(Failure::BadInput)
-}
-
-/// Checks the true plant and the simulation of every case before anything is created (bad input: exit 2).
-pub fn check_cases(cases: impl IntoIterator<Item = CartPoleExperiment>) -> Result<(), Failure> {
-    for e in cases {
-        let r = &e.plant.parameters;
-        let what = format!(
-            "the case m_c = {} kg, m_p = {} kg, l = {} m",
-            r.cart_mass_kg, r.pendulum_mass_kg, r.pendulum_length_m
-        );
-        e.true_plant()
-            .and_then(|_| e.simulation())
-            .and_then(|_| e.validate())
-            .map_err(|x| Failure::BadInput(anyhow::Error::from(x).context(what)))?;
-    }
-    Ok(())
-}
-
 /// One case of a corner campaign: its name, the ratios of its true parameters and its resolved setup.
 #[derive(Debug, Clone)]
 pub struct CampaignCase {
@@ -133,18 +100,10 @@ fn check_case(setup: &Setup) -> Result<()> {
     Ok(())
 }
 
-/// The ratio columns of the summaries: the cart-pole keeps `cart_mass_ratio`, `pendulum_mass_ratio`,
-/// `pendulum_length_ratio`; other parameters are `<name>_ratio`.
-pub fn ratio_columns(ratios: &[(String, f64)], cart_pole: bool) -> Vec<String> {
-    ratios
-        .iter()
-        .map(|(n, _)| match (cart_pole, n.as_str()) {
-            (true, "m_c") => "cart_mass_ratio".to_string(),
-            (true, "m_p") => "pendulum_mass_ratio".to_string(),
-            (true, "l") => "pendulum_length_ratio".to_string(),
-            (_, other) => format!("{other}_ratio"),
-        })
-        .collect()
+/// The ratio columns of the summaries, as the setup's plant names them ([`Setup::ratio_column`]: the
+/// cart-pole's `cart_mass_ratio`, `pendulum_mass_ratio`, `pendulum_length_ratio`; `<name>_ratio` otherwise).
+pub fn ratio_columns(setup: &Setup, ratios: &[(String, f64)]) -> Vec<String> {
+    ratios.iter().map(|(n, _)| setup.ratio_column(n)).collect()
 }
 
 /// An optional iteration as a CSV field (empty for none).

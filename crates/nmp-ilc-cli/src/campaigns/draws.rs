@@ -1,142 +1,144 @@
-//! What a sweep draws: the cart-pole's m_c, m_p, l (and optionally disturbance and friction) or named
-//! parameters of an equations plant, each sample's plant from (seed, index) alone, and the drawn columns of
-//! samples.csv.
+//! What a sweep draws: named parameters of the true plant, each in its slot of the sample's random stream
+//! (the parameters named by `--vary`, or a plant's fixed draws: the cart-pole's m_c, m_p, l and, when asked,
+//! its disturbance and friction), each sample's setup from (seed, index) alone, and the drawn columns of
+//! samples.csv with the scatter figure's panels: one path for every plant kind, its names and columns the
+//! plant's table ([`nmp_ilc_config::config::NamedParameter`]).
 
-use anyhow::Result;
-use nmp_ilc::campaign::{Draw, SweepSpec};
-use nmp_ilc::{CartPoleExperiment, NoObserver, RunReport};
+use anyhow::{Context, Result, bail};
+use nmp_ilc::campaign::SweepSpec;
 
-use super::cases::run_case;
 use crate::output::num;
-use nmp_ilc_config::Failure;
-use nmp_ilc_config::config::Setup;
+use nmp_ilc_config::config::{NamedParameter, Setup, SweepDraw};
 
-/// What a sweep draws: the cart-pole's m_c, m_p, l (and optionally disturbance and friction), or named
-/// parameters of an equations plant (each sample's true value = the config's value x its drawn ratio).
+/// A parameter a sweep draws, and its slot in the sample's random stream.
 #[derive(Debug, Clone)]
-pub(super) enum SweepPlant {
-    CartPole(Box<CartPoleExperiment>),
-    Named { setup: Box<Setup>, names: Vec<String>, values: Vec<f64> },
+struct Drawn {
+    parameter: NamedParameter,
+    slot: usize,
 }
 
-/// One sample's plant, ready to run.
-pub(super) enum SweepCase {
-    CartPole(Box<CartPoleExperiment>),
-    Named(Box<Setup>),
+/// What a sweep draws, over the setup whose true parameters the draws scale.
+#[derive(Debug, Clone)]
+pub(super) struct SweepDraws {
+    setup: Box<Setup>,
+    drawn: Vec<Drawn>,
+    /// The drawn parameters of the two scatter panels (indices into `drawn`).
+    scatter: [usize; 2],
 }
 
-impl SweepPlant {
-    pub(super) fn header(&self, spec: &SweepSpec) -> Vec<String> {
-        match self {
-            Self::CartPole(_) => sample_header(spec).into_iter().map(String::from).collect(),
-            Self::Named { names, .. } => {
-                let mut h = vec!["sample".to_string()];
-                h.extend(names.iter().cloned());
-                h.extend(names.iter().map(|n| format!("{n}_ratio")));
-                h.extend(RESULT_COLUMNS.iter().map(|c| c.to_string()));
-                h
-            }
+impl SweepDraws {
+    /// The draws of a sweep over `setup`: a plant whose table fixes its draws (the cart-pole) draws those in
+    /// their slots (its table's rows), with its disturbance and friction parameters when asked; another draws
+    /// the parameters `vary` names (else its `[robustness] parameters`), in slots 0, 1, ... in the order named.
+    ///
+    /// # Errors
+    /// `vary` for a plant with fixed draws; the disturbance or friction for a plant without them; no name,
+    /// or a name that is not a parameter of the plant.
+    pub(super) fn new(setup: Setup, vary: Option<&[String]>, disturbance: bool, friction: bool) -> Result<Self> {
+        let table = setup.plant.named_parameters();
+        let has = |d: SweepDraw| table.iter().any(|p| p.sweep == d);
+        if (disturbance && !has(SweepDraw::Disturbance)) || (friction && !has(SweepDraw::Friction)) {
+            bail!(
+                "--vary-disturbance and --vary-friction are cart-pole options; for an equations plant name the \
+                 parameters to draw with --vary"
+            );
         }
+        let drawn: Vec<Drawn> = if has(SweepDraw::Always) {
+            if vary.is_some() {
+                bail!(
+                    "--vary names parameters of an equations plant; the cart-pole's sweep draws m_c, m_p, l (add \
+                     --vary-disturbance, --vary-friction)"
+                );
+            }
+            let wanted = |d: SweepDraw| match d {
+                SweepDraw::Always => true,
+                SweepDraw::Disturbance => disturbance,
+                SweepDraw::Friction => friction,
+                SweepDraw::Named => false,
+            };
+            table
+                .iter()
+                .enumerate()
+                .filter(|(_, p)| wanted(p.sweep))
+                .map(|(slot, p)| Drawn { parameter: p.clone(), slot })
+                .collect()
+        } else {
+            let names = vary.map_or_else(|| setup.robust_parameters(), <[String]>::to_vec);
+            if names.is_empty() {
+                bail!("--vary names no parameter");
+            }
+            names
+                .iter()
+                .enumerate()
+                .map(|(slot, n)| {
+                    let parameter = table.iter().find(|p| &p.name == n).cloned().with_context(|| {
+                        format!(
+                            "invalid --vary {n:?}: not a parameter of the plant ({})",
+                            table.iter().map(|p| p.name.as_str()).collect::<Vec<_>>().join(", ")
+                        )
+                    })?;
+                    Ok(Drawn { parameter, slot })
+                })
+                .collect::<Result<_>>()?
+        };
+        let last = drawn.len().saturating_sub(1);
+        let panel =
+            |k: usize| drawn.iter().position(|d| d.parameter.scatter_panel == Some(k)).unwrap_or_else(|| k.min(last));
+        let scatter = [panel(0), panel(1)];
+        Ok(Self { setup: Box::new(setup), drawn, scatter })
     }
 
-    /// The drawn fields of sample `i`, its two plotted ratios and its plant.
-    pub(super) fn sample(&self, spec: &SweepSpec, i: u64) -> Result<(Vec<String>, [f64; 2], SweepCase)> {
-        match self {
-            Self::CartPole(base) => {
-                let draw = spec.draw(i);
-                let e = spec.apply(base, &draw);
-                let ratios = [draw.ratios.pendulum_length, draw.ratios.cart_mass];
-                Ok((drawn_fields(spec, &e, &draw), ratios, SweepCase::CartPole(Box::new(e))))
-            }
-            Self::Named { setup, names, values } => {
-                let r = spec.draw_ratios(i, names.len());
-                let named: Vec<(String, f64)> = names.iter().cloned().zip(r.iter().copied()).collect();
-                let case = setup.with_true_ratios(&named)?;
-                let mut f = vec![i.to_string()];
-                f.extend(values.iter().zip(&r).map(|(v, x)| num(v * x)));
-                f.extend(r.iter().map(|x| num(*x)));
-                let plotted = [r[0], *r.get(1).unwrap_or(&r[0])];
-                Ok((f, plotted, SweepCase::Named(Box::new(case))))
-            }
-        }
+    /// The names drawn.
+    pub(super) fn names(&self) -> Vec<String> {
+        self.drawn.iter().map(|d| d.parameter.name.clone()).collect()
     }
 
-    pub(super) fn run(setup: &Setup, case: &SweepCase) -> Result<RunReport, Failure> {
-        match case {
-            SweepCase::CartPole(e) => run_case(setup, e),
-            SweepCase::Named(s) => s.run(&mut NoObserver).map_err(Failure::BadInput),
-        }
+    /// The names `--vary` gave (recorded in sweep.json): none for a plant's fixed draws.
+    pub(super) fn vary(&self) -> Vec<String> {
+        self.drawn.iter().filter(|d| d.parameter.sweep == SweepDraw::Named).map(|d| d.parameter.name.clone()).collect()
     }
 
-    /// The scatter plot's captions and axis labels.
+    /// The header of samples.csv: `sample`, the drawn true values, the ratios samples.csv keeps, the results.
+    pub(super) fn header(&self) -> Vec<String> {
+        let mut h = vec!["sample".to_string()];
+        h.extend(self.drawn.iter().map(|d| d.parameter.value_column.clone()));
+        h.extend(self.in_samples().map(|d| d.parameter.ratio_column.clone()));
+        h.extend(RESULT_COLUMNS.iter().map(|c| c.to_string()));
+        h
+    }
+
+    /// The drawn fields of sample `i` (a function of (seed, i) alone), its two plotted ratios and its setup.
+    ///
+    /// # Errors
+    /// As [`Setup::with_true_ratios`].
+    pub(super) fn sample(&self, spec: &SweepSpec, i: u64) -> Result<(Vec<String>, [f64; 2], Setup)> {
+        let slots = self.drawn.iter().map(|d| d.slot + 1).max().unwrap_or(0);
+        let r = spec.draw_ratios(i, slots);
+        let ratio = |d: &Drawn| r[d.slot];
+        let named: Vec<(String, f64)> = self.drawn.iter().map(|d| (d.parameter.name.clone(), ratio(d))).collect();
+        let case = self.setup.with_true_ratios(&named)?;
+        let mut f = vec![i.to_string()];
+        f.extend(self.drawn.iter().map(|d| num(d.parameter.value * ratio(d))));
+        f.extend(self.in_samples().map(|d| num(ratio(d))));
+        let plotted = self.scatter.map(|k| ratio(&self.drawn[k]));
+        Ok((f, plotted, case))
+    }
+
+    /// The ratio columns of the two scatter panels.
+    pub(super) fn scatter_columns(&self) -> [String; 2] {
+        self.scatter.map(|k| self.drawn[k].parameter.ratio_column.clone())
+    }
+
+    /// The scatter panels' captions and axis labels.
     pub(super) fn labels(&self) -> [(String, String); 2] {
-        match self {
-            Self::CartPole(_) => {
-                [("Pendulum length".into(), "l / l_nominal".into()), ("Cart mass".into(), "m_c / m_c,nominal".into())]
-            }
-            Self::Named { names, .. } => {
-                let second = names.get(1).unwrap_or(&names[0]);
-                [(names[0].clone(), format!("{} / nominal", names[0])), (second.clone(), format!("{second} / nominal"))]
-            }
-        }
+        self.scatter.map(|k| (self.drawn[k].parameter.caption.clone(), self.drawn[k].parameter.axis.clone()))
     }
-}
 
-/// The scatter labels of a samples.csv header: the cart-pole's, or a named sweep's first two ratios.
-pub(super) fn labels_from_header(header: &[&str]) -> [(String, String); 2] {
-    let names: Vec<String> = header
-        .iter()
-        .filter_map(|h| h.strip_suffix("_ratio"))
-        .filter(|n| !matches!(*n, "cart_mass" | "pendulum_length"))
-        .map(String::from)
-        .collect();
-    if names.is_empty() || header.contains(&"pendulum_length_ratio") {
-        return SweepPlant::CartPole(Box::new(CartPoleExperiment::paper())).labels();
+    fn in_samples(&self) -> impl Iterator<Item = &Drawn> {
+        self.drawn.iter().filter(|d| d.parameter.ratio_in_samples)
     }
-    SweepPlant::Named { setup: Box::new(Setup::paper_law(CartPoleExperiment::paper())), names, values: Vec::new() }
-        .labels()
 }
 
 /// The result columns of samples.csv, after the drawn ones.
 const RESULT_COLUMNS: [&str; 6] =
     ["final_xe_rms_m", "min_xe_rms_m", "first_below_1e-3", "first_below_1e-4", "diverged", "reason"];
-
-fn sample_header(spec: &SweepSpec) -> Vec<&'static str> {
-    let mut h = vec!["sample", "cart_mass_kg", "pendulum_mass_kg", "pendulum_length_m"];
-    if spec.vary_disturbance {
-        h.push("disturbance_amplitude_n");
-    }
-    if spec.vary_friction {
-        h.extend(["coulomb_friction_n", "viscous_friction_n_s_per_m"]);
-    }
-    h.extend([
-        "cart_mass_ratio",
-        "pendulum_length_ratio",
-        "final_xe_rms_m",
-        "min_xe_rms_m",
-        "first_below_1e-3",
-        "first_below_1e-4",
-        "diverged",
-        "reason",
-    ]);
-    h
-}
-
-/// The drawn columns of a sample's row (index, true parameters, ratios): a function of (seed, index) alone.
-fn drawn_fields(spec: &SweepSpec, e: &CartPoleExperiment, d: &Draw) -> Vec<String> {
-    let p = &e.plant;
-    let mut f = vec![
-        d.index.to_string(),
-        num(p.parameters.cart_mass_kg),
-        num(p.parameters.pendulum_mass_kg),
-        num(p.parameters.pendulum_length_m),
-    ];
-    if spec.vary_disturbance {
-        f.push(num(p.disturbance_amplitude_n));
-    }
-    if spec.vary_friction {
-        f.extend([num(p.coulomb_friction_n), num(p.viscous_friction_n_s_per_m)]);
-    }
-    f.extend([num(d.ratios.cart_mass), num(d.ratios.pendulum_length)]);
-    f
-}

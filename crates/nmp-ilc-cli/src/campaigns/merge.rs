@@ -8,7 +8,7 @@ use anyhow::Context;
 use clap::Args;
 use nmp_ilc::campaign::SweepSpec;
 
-use super::draws::{SweepPlant, labels_from_header};
+use super::draws::SweepDraws;
 use super::samples::{SampleRow, SweepRecord, check_resumed_row, read_samples, recorded_campaign, write_sweep_outputs};
 use crate::output;
 use nmp_ilc_config::Failure;
@@ -39,7 +39,7 @@ pub fn merge(args: &MergeArgs) -> Result<(), Failure> {
     let mut rows: BTreeMap<u64, SampleRow> = BTreeMap::new();
     let mut origin: BTreeMap<u64, &Path> = BTreeMap::new();
     let mut shards = std::collections::BTreeSet::new();
-    let mut campaign: Option<(SweepSpec, SweepPlant)> = None;
+    let mut campaign: Option<(SweepSpec, SweepDraws)> = None;
     for dir in &args.dirs {
         let text = std::fs::read_to_string(dir.join("sweep.json"))
             .with_context(|| format!("{}: no sweep.json (not a sweep folder?)", dir.display()))
@@ -47,37 +47,38 @@ pub fn merge(args: &MergeArgs) -> Result<(), Failure> {
         let rec: SweepRecord = serde_json::from_str(&text)
             .with_context(|| format!("{}: unreadable sweep.json", dir.display()))
             .map_err(bad)?;
-        let csv_path = dir.join("samples.csv");
-        let (header, part) = read_samples(&csv_path).map_err(bad)?;
-        match &first {
-            None => first = Some((rec.clone(), header.clone())),
-            Some((r0, h0)) => {
-                if let Some(key) = r0.first_difference(&rec) {
-                    return Err(bad(anyhow::anyhow!(
-                        "{}: a different campaign than {}: sweep.json differs in {key}",
-                        dir.display(),
-                        args.dirs[0].display()
-                    )));
-                }
-                if *h0 != header {
-                    return Err(bad(anyhow::anyhow!(
-                        "{}: a different campaign than {}: samples.csv has other columns",
-                        dir.display(),
-                        args.dirs[0].display()
-                    )));
-                }
-            }
+        if let Some((r0, _)) = &first
+            && let Some(key) = r0.first_difference(&rec)
+        {
+            return Err(bad(anyhow::anyhow!(
+                "{}: a different campaign than {}: sweep.json differs in {key}",
+                dir.display(),
+                args.dirs[0].display()
+            )));
         }
         if campaign.is_none() {
             campaign =
                 Some(recorded_campaign(&rec).with_context(|| format!("{}/sweep.json", dir.display())).map_err(bad)?);
         }
-        let Some((spec, plant)) = campaign.as_ref() else {
+        let Some((spec, draws)) = campaign.as_ref() else {
             return Err(bad(anyhow::anyhow!("{}: no campaign read", dir.display())));
         };
+        let csv_path = dir.join("samples.csv");
+        let (header, part) = read_samples(&csv_path, &draws.scatter_columns()).map_err(bad)?;
+        match &first {
+            None => first = Some((rec.clone(), header.clone())),
+            Some((_, h0)) if *h0 != header => {
+                return Err(bad(anyhow::anyhow!(
+                    "{}: a different campaign than {}: samples.csv has other columns",
+                    dir.display(),
+                    args.dirs[0].display()
+                )));
+            }
+            Some(_) => {}
+        }
         shards.insert((rec.shard_index, rec.shard_count));
         for r in part {
-            check_resumed_row(&header, spec, plant, rec.samples, (rec.shard_index, rec.shard_count), &r)
+            check_resumed_row(&header, spec, draws, rec.samples, (rec.shard_index, rec.shard_count), &r)
                 .with_context(|| format!("{}", csv_path.display()))
                 .map_err(bad)?;
             let (index, line) = (r.index, r.line);
@@ -95,7 +96,8 @@ pub fn merge(args: &MergeArgs) -> Result<(), Failure> {
     let Some((rec, header)) = first else { return Err(bad(anyhow::anyhow!("no folders to merge"))) };
     let folder = output::OutputDir::lock(&args.out)?;
     let header: Vec<&str> = header.iter().map(String::as_str).collect();
-    let labels = labels_from_header(&header);
+    let Some((_, draws)) = campaign.as_ref() else { return Err(bad(anyhow::anyhow!("no campaign read"))) };
+    let labels = draws.labels();
     write_sweep_outputs(&args.out, &header, &rows, rec.samples, &labels)?;
     let merged = SweepRecord { shard_index: 1, shard_count: 1, ..rec.clone() };
     output::write_json(&args.out.join("sweep.json"), &merged)?;

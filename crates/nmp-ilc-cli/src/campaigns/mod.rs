@@ -13,8 +13,8 @@ mod samples;
 mod sweep;
 
 pub use cases::{
-    CampaignCase, CampaignOptions, DEFAULT_SPREAD, campaign_cases, check_cases, finite, opt, outcome_text,
-    ratio_columns, table_number,
+    CampaignCase, CampaignOptions, DEFAULT_SPREAD, campaign_cases, finite, opt, outcome_text, ratio_columns,
+    table_number,
 };
 pub use merge::{MergeArgs, merge};
 pub use robustness::{ROBUSTNESS_PRESET, RobustnessArgs, robustness, robustness_help};

@@ -69,7 +69,7 @@ pub fn robustness(args: &RobustnessArgs) -> Result<(), Failure> {
         cases.par_iter().map(|c| c.setup.run(&mut NoObserver).map_err(Failure::BadInput)).collect::<Result<_, _>>()?;
     let wall_s = start.elapsed().as_secs_f64();
 
-    let ratio_names = ratio_columns(&cases[0].ratios, setup.equations().is_none());
+    let ratio_names = ratio_columns(&setup, &cases[0].ratios);
     let mut header: Vec<&str> = vec!["case"];
     header.extend(ratio_names.iter().map(String::as_str));
     header.extend(ITERATION_COLUMNS);

@@ -9,7 +9,7 @@ use nmp_ilc::campaign::{Distribution, Outcome, SweepSpec};
 use serde::{Deserialize, Serialize};
 
 use super::cases::{finite, opt};
-use super::draws::SweepPlant;
+use super::draws::SweepDraws;
 use crate::output::{self, plots};
 
 /// What identifies a campaign, stored as `sweep.json` beside `samples.csv` (for --resume and merge).
@@ -56,38 +56,18 @@ impl SweepRecord {
     }
 }
 
-/// The draws of a campaign recorded in sweep.json: its spec and its plant, from the stored config.
-pub(super) fn recorded_campaign(rec: &SweepRecord) -> Result<(SweepSpec, SweepPlant)> {
+/// The draws of a campaign recorded in sweep.json: its spec and its draws, from the stored config.
+pub(super) fn recorded_campaign(rec: &SweepRecord) -> Result<(SweepSpec, SweepDraws)> {
     let distribution = Distribution::from_name(&rec.distribution)
         .with_context(|| format!("distribution {:?} is not uniform or normal", rec.distribution))?;
-    let spec = SweepSpec {
-        spread: rec.spread,
-        distribution,
-        seed: rec.seed,
-        vary_disturbance: rec.vary_disturbance,
-        vary_friction: rec.vary_friction,
-    };
+    let spec = SweepSpec { spread: rec.spread, distribution, seed: rec.seed };
     let paper = nmp_ilc_config::config::preset("paper")?;
-    let setup =
+    let mut setup =
         nmp_ilc_config::config::load_unchecked(&rec.config_toml, "config_toml", &paper).context("config_toml")?;
-    let plant = match (setup.equations(), setup.cart_pole()) {
-        (None, Some(e)) => SweepPlant::CartPole(Box::new(e)),
-        (None, None) => bail!("config_toml: neither a cart-pole nor an equations plant"),
-        (Some(eq), _) => {
-            let values = rec
-                .vary
-                .iter()
-                .map(|n| eq.plant.parameter(n).with_context(|| format!("vary: {n:?} is not a parameter of the plant")))
-                .collect::<Result<Vec<f64>>>()?;
-            if values.is_empty() {
-                bail!("vary names no parameter");
-            }
-            let mut case_setup = setup.clone();
-            case_setup.simulation.divergence_factor = Some(rec.growth_factor);
-            SweepPlant::Named { setup: Box::new(case_setup), names: rec.vary.clone(), values }
-        }
-    };
-    Ok((spec, plant))
+    setup.simulation.divergence_factor = Some(rec.growth_factor);
+    let vary = (!rec.vary.is_empty()).then_some(&rec.vary[..]);
+    let draws = SweepDraws::new(setup, vary, rec.vary_disturbance, rec.vary_friction)?;
+    Ok((spec, draws))
 }
 
 /// One row of `samples.csv`.
@@ -99,11 +79,11 @@ pub(super) struct SampleRow {
     pub(super) fields: Vec<String>,
     pub(super) final_xe_rms_m: f64,
     pub(super) diverged: bool,
-    pub(super) ratio_l: f64,
-    pub(super) ratio_mc: f64,
+    /// The ratios of the scatter figure's two panels.
+    pub(super) plotted: [f64; 2],
 }
 
-pub(super) fn sample_row(mut f: Vec<String>, index: u64, ratios: [f64; 2], o: &Outcome) -> SampleRow {
+pub(super) fn sample_row(mut f: Vec<String>, index: u64, plotted: [f64; 2], o: &Outcome) -> SampleRow {
     f.extend([
         finite(o.final_xe_rms_m),
         finite(o.min_xe_rms_m),
@@ -112,15 +92,7 @@ pub(super) fn sample_row(mut f: Vec<String>, index: u64, ratios: [f64; 2], o: &O
         o.diverged.to_string(),
         o.reason.clone().unwrap_or_default(),
     ]);
-    SampleRow {
-        index,
-        line: 0,
-        fields: f,
-        final_xe_rms_m: o.final_xe_rms_m,
-        diverged: o.diverged,
-        ratio_l: ratios[0],
-        ratio_mc: ratios[1],
-    }
+    SampleRow { index, line: 0, fields: f, final_xe_rms_m: o.final_xe_rms_m, diverged: o.diverged, plotted }
 }
 
 /// Checks a row of a resumed `samples.csv` against the campaign: its index is one of the shard's samples,
@@ -128,7 +100,7 @@ pub(super) fn sample_row(mut f: Vec<String>, index: u64, ratios: [f64; 2], o: &O
 pub(super) fn check_resumed_row(
     header: &[String],
     spec: &SweepSpec,
-    plant: &SweepPlant,
+    draws: &SweepDraws,
     samples: u64,
     (shard_index, shard_count): (u64, u64),
     row: &SampleRow,
@@ -137,7 +109,7 @@ pub(super) fn check_resumed_row(
     if i >= samples || i % shard_count != shard_index - 1 {
         bail!("row {}: sample {i} is not one of the {samples} samples of shard {shard_index}/{shard_count}", row.line);
     }
-    let (expected, _, _) = plant.sample(spec, i)?;
+    let (expected, _, _) = draws.sample(spec, i)?;
     if row.fields.get(..expected.len()) != Some(&expected[..]) {
         let column = (0..expected.len())
             .find(|&k| row.fields.get(k) != Some(&expected[k]))
@@ -176,14 +148,8 @@ fn check_result_columns(header: &[String], row: &SampleRow) -> Result<()> {
     Ok(())
 }
 
-/// The column of the k-th drawn ratio of a named sweep (the first one again when there is one).
-fn nth_ratio(header: &[String], k: usize, path: &Path) -> Result<usize> {
-    let ratios: Vec<usize> = (0..header.len()).filter(|&i| header[i].ends_with("_ratio")).collect();
-    ratios.get(k).or(ratios.first()).copied().with_context(|| format!("{} has no ratio column", path.display()))
-}
-
-/// Reads a `samples.csv` back.
-pub(super) fn read_samples(path: &Path) -> Result<(Vec<String>, Vec<SampleRow>)> {
+/// Reads a `samples.csv` back, with the ratios of the scatter panels from the columns `plotted`.
+pub(super) fn read_samples(path: &Path, plotted: &[String; 2]) -> Result<(Vec<String>, Vec<SampleRow>)> {
     let mut r = csv::Reader::from_path(path).with_context(|| format!("cannot read {}", path.display()))?;
     let header: Vec<String> = r
         .headers()
@@ -194,13 +160,8 @@ pub(super) fn read_samples(path: &Path) -> Result<(Vec<String>, Vec<SampleRow>)>
     let col = |name: &str| {
         header.iter().position(|h| h == name).with_context(|| format!("{} has no column {name}", path.display()))
     };
-    let (ci, cf, cd, cl, cm) = (
-        col("sample")?,
-        col("final_xe_rms_m")?,
-        col("diverged")?,
-        col("pendulum_length_ratio").or_else(|_| nth_ratio(&header, 0, path))?,
-        col("cart_mass_ratio").or_else(|_| nth_ratio(&header, 1, path))?,
-    );
+    let (ci, cf, cd, c0, c1) =
+        (col("sample")?, col("final_xe_rms_m")?, col("diverged")?, col(&plotted[0])?, col(&plotted[1])?);
     let mut rows = Vec::new();
     for (line, rec) in r.records().enumerate() {
         let rec =
@@ -223,8 +184,7 @@ pub(super) fn read_samples(path: &Path) -> Result<(Vec<String>, Vec<SampleRow>)>
             fields: rec.iter().map(str::to_string).collect(),
             final_xe_rms_m: parse(cf)?,
             diverged: rec.get(cd) == Some("true"),
-            ratio_l: parse(cl)?,
-            ratio_mc: parse(cm)?,
+            plotted: [parse(c0)?, parse(c1)?],
         });
     }
     Ok((header, rows))
@@ -296,8 +256,8 @@ pub(super) fn write_sweep_outputs(
         .values()
         .map(|r| plots::SweepPoint {
             final_xe_rms_m: r.final_xe_rms_m,
-            pendulum_length_ratio: r.ratio_l,
-            cart_mass_ratio: r.ratio_mc,
+            pendulum_length_ratio: r.plotted[0],
+            cart_mass_ratio: r.plotted[1],
             diverged: r.diverged,
         })
         .collect();

@@ -11,17 +11,17 @@ use std::time::{Duration, Instant};
 use anyhow::{Context, Result, bail};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
-use nmp_ilc::campaign::{self, Distribution, Draw, Outcome, SweepSpec};
+use nmp_ilc::NoObserver;
+use nmp_ilc::campaign::{Distribution, Outcome, SweepSpec};
 
-use super::cases::{CampaignOptions, campaign_cases, check_cases, with_growth};
-use super::draws::SweepPlant;
+use super::cases::{CampaignOptions, campaign_cases};
+use super::draws::SweepDraws;
 use super::samples::{
     SampleRow, SweepRecord, check_resumed_row, read_samples, sample_row, summarize, write_samples, write_sweep_outputs,
 };
 use crate::commands::Source;
 use crate::output;
 use nmp_ilc_config::Failure;
-use nmp_ilc_config::config::Setup;
 
 /// `nmp-ilc sweep`.
 #[derive(Debug, Args)]
@@ -84,19 +84,10 @@ pub fn sweep(args: &SweepArgs) -> Result<(), Failure> {
     let (setup, name) = args.source.resolve()?;
     let setup = args.options.with_stop_below(setup)?;
     args.options.check()?;
-    let base = setup.cart_pole().unwrap_or_else(nmp_ilc::CartPoleExperiment::paper);
-    if setup.equations().is_some() && (args.vary_disturbance || args.vary_friction) {
-        return Err(bad(anyhow::anyhow!(
-            "--vary-disturbance and --vary-friction are cart-pole options; for an equations plant name the \
-             parameters to draw with --vary"
-        )));
-    }
-    if setup.equations().is_none() && args.vary.is_some() {
-        return Err(bad(anyhow::anyhow!(
-            "--vary names parameters of an equations plant; the cart-pole's sweep draws m_c, m_p, l (add \
-             --vary-disturbance, --vary-friction)"
-        )));
-    }
+    let mut base = setup.clone();
+    base.simulation.divergence_factor = Some(args.options.growth_factor);
+    let draws =
+        SweepDraws::new(base.clone(), args.vary.as_deref(), args.vary_disturbance, args.vary_friction).map_err(bad)?;
     let samples = args.samples.ok_or_else(|| bad(anyhow::anyhow!("--samples N is required")))?;
     if samples == 0 {
         return Err(bad(anyhow::anyhow!("invalid --samples 0: need at least one sample")));
@@ -118,83 +109,28 @@ pub fn sweep(args: &SweepArgs) -> Result<(), Failure> {
     {
         return Err(bad(anyhow::anyhow!("invalid --threads {k}: must be between 1 and {MAX_THREADS}")));
     }
-    let spec = SweepSpec {
-        spread: args.options.spread_for(&setup),
-        distribution,
-        seed: args.seed,
-        vary_disturbance: args.vary_disturbance,
-        vary_friction: args.vary_friction,
-    };
-    let base = with_growth(&base, args.options.growth_factor);
+    let spec = SweepSpec { spread: args.options.spread_for(&setup), distribution, seed: args.seed };
     let record = SweepRecord {
         name: name.clone(),
         samples,
         spread: spec.spread,
         distribution: distribution.name().into(),
         seed: spec.seed,
-        vary_disturbance: spec.vary_disturbance,
-        vary_friction: spec.vary_friction,
-        vary: Vec::new(),
+        vary_disturbance: args.vary_disturbance,
+        vary_friction: args.vary_friction,
+        vary: draws.vary(),
         growth_factor: args.options.growth_factor,
         shard_index,
         shard_count,
-        config_toml: nmp_ilc_config::config::to_toml(&Setup { simulation: base.simulation, ..setup.clone() }, &name),
+        config_toml: nmp_ilc_config::config::to_toml(&base, &name),
     };
-    let mut record = record;
-    let plant = match setup.equations() {
-        None => SweepPlant::CartPole(Box::new(base)),
-        Some(eq) => {
-            let names = args.vary.clone().unwrap_or_else(|| setup.robust_parameters());
-            let mut case_setup = setup.clone();
-            case_setup.simulation.divergence_factor = Some(args.options.growth_factor);
-            // Every corner of the box [1 - s, 1 + s]^k is checked now (as for the cart-pole below).
-            campaign_cases(&case_setup, spec.spread, true, args.options.growth_factor)
-                .map_err(|f| match f {
-                    Failure::BadInput(e) => bad(e.context("--vary")),
-                    other => other,
-                })
-                .and_then(|_| {
-                    if names.is_empty() { Err(bad(anyhow::anyhow!("--vary names no parameter"))) } else { Ok(()) }
-                })?;
-            let values = names
-                .iter()
-                .map(|n| {
-                    eq.plant.parameter(n).with_context(|| {
-                        format!(
-                            "invalid --vary {n:?}: not a parameter of the plant ({})",
-                            eq.plant.parameters.iter().map(|p| p.0.as_str()).collect::<Vec<_>>().join(", ")
-                        )
-                    })
-                })
-                .collect::<Result<Vec<f64>>>()
-                .map_err(bad)?;
-            let mut check = case_setup.clone();
-            check.robustness.parameters = Some(names.clone());
-            campaign_cases(&check, spec.spread, true, args.options.growth_factor)?;
-            record.vary = names.clone();
-            SweepPlant::Named { setup: Box::new(case_setup), names, values }
-        }
-    };
-    let record = record;
-    let header_owned = plant.header(&spec);
+    let header_owned = draws.header();
     let header: Vec<&str> = header_owned.iter().map(String::as_str).collect();
     // The draws can only land in the box [1 - s, 1 + s] of every ratio: check its corners now, so that no
     // sample fails as bad input once the campaign has started.
-    let (lo, hi) = (1.0 - spec.spread, 1.0 + spec.spread);
-    let extremes = (0..64u32).map(|bits| {
-        let pick = |k: u32| if bits & (1 << k) == 0 { lo } else { hi };
-        let draw = Draw {
-            index: 0,
-            ratios: campaign::ParameterRatios { cart_mass: pick(0), pendulum_mass: pick(1), pendulum_length: pick(2) },
-            disturbance_ratio: if spec.vary_disturbance { pick(3) } else { 1.0 },
-            coulomb_ratio: if spec.vary_friction { pick(4) } else { 1.0 },
-            viscous_ratio: if spec.vary_friction { pick(5) } else { 1.0 },
-        };
-        spec.apply(&base, &draw)
-    });
-    if matches!(plant, SweepPlant::CartPole(_)) {
-        check_cases(extremes)?;
-    }
+    let mut corners = base.clone();
+    corners.robustness.parameters = Some(draws.names());
+    campaign_cases(&corners, spec.spread, true, args.options.growth_factor)?;
     let threads = args.threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
@@ -228,12 +164,12 @@ pub fn sweep(args: &SweepArgs) -> Result<(), Failure> {
             )));
         }
         if dir.join("samples.csv").exists() {
-            let (h, rows) = read_samples(&dir.join("samples.csv")).map_err(bad)?;
+            let (h, rows) = read_samples(&dir.join("samples.csv"), &draws.scatter_columns()).map_err(bad)?;
             if h != header {
                 return Err(bad(anyhow::anyhow!("--resume {}: samples.csv has other columns", dir.display())));
             }
             for row in rows {
-                check_resumed_row(&h, &spec, &plant, samples, (shard_index, shard_count), &row)
+                check_resumed_row(&h, &spec, &draws, samples, (shard_index, shard_count), &row)
                     .with_context(|| {
                         format!(
                             "--resume {}: samples.csv does not belong to the campaign of sweep.json; start a new sweep \
@@ -283,7 +219,7 @@ pub fn sweep(args: &SweepArgs) -> Result<(), Failure> {
     let mut failure: Option<Failure> = None;
     let (tx, rx) = std::sync::mpsc::channel::<Result<SampleRow, Failure>>();
     std::thread::scope(|scope| {
-        let (spec, plant, setup, stop, pool) = (&spec, &plant, &setup, &stop, &pool);
+        let (spec, draws, stop, pool) = (&spec, &draws, &stop, &pool);
         let skip: std::collections::BTreeSet<u64> = done.keys().copied().collect();
         scope.spawn(move || {
             let halted = || output::interrupted() || stop.load(Ordering::SeqCst);
@@ -292,8 +228,9 @@ pub fn sweep(args: &SweepArgs) -> Result<(), Failure> {
                 if skip.contains(&i) {
                     return;
                 }
-                let row = plant.sample(spec, i).map_err(Failure::BadInput).and_then(|(fields, ratios, case)| {
-                    SweepPlant::run(setup, &case).map(|r| sample_row(fields, i, ratios, &Outcome::from(&r)))
+                let row = draws.sample(spec, i).map_err(Failure::BadInput).and_then(|(fields, plotted, case)| {
+                    let report = case.run(&mut NoObserver).map_err(Failure::BadInput)?;
+                    Ok(sample_row(fields, i, plotted, &Outcome::from(&report)))
                 });
                 let _ = tx.send(row);
             });
@@ -332,7 +269,7 @@ pub fn sweep(args: &SweepArgs) -> Result<(), Failure> {
     }
     progress.finish();
     let wall_s = start.elapsed().as_secs_f64();
-    write_sweep_outputs(&out, &header, &done, shard_total, &plant.labels())?;
+    write_sweep_outputs(&out, &header, &done, shard_total, &draws.labels())?;
     let s = summarize(&done, shard_total);
     let ran = done.len() as u64;
     if ran == shard_total {

@@ -3,10 +3,12 @@
 //!
 //! This module is the facade (the paths the CLI and the Python bindings use) and reads config files; its
 //! submodules are layered, each importing only from the ones before it (no import cycle: `scripts/module-graph`):
-//! `schema` (the tables as written) <- `setup` (the resolved [`Setup`]) <- `resolve` ([`ConfigFile::apply`]),
-//! `running` (running a setup) <- `validate`, `to_toml`, `presets`. Below `schema` is `crate::messages`;
+//! `schema` (the tables as written) <- `setup` (the resolved [`Setup`]) <- `parameters` (the true plant's named
+//! parameters), `resolve` ([`ConfigFile::apply`]), `running` (running a setup) <- `validate`, `to_toml`,
+//! `presets`. Below `schema` is `crate::messages`;
 //! `crate::equations` and `crate::external` sit between `schema` and `setup`, `crate::rig` on `setup`.
 
+mod parameters;
 mod presets;
 mod resolve;
 mod running;
@@ -21,6 +23,7 @@ mod tests;
 use anyhow::{Context, Result};
 
 pub use crate::messages::{after_number, approx, bracketed, short};
+pub use parameters::{CART_POLE_PARAMETERS, CartPoleParameter, NamedParameter, SweepDraw};
 pub use presets::{PRESETS, preset};
 pub use schema::{
     ConfigFile, ControllerSection, ModelSection, NumberOrList, OutputReferenceSection, PlantSection, ReferenceSection,

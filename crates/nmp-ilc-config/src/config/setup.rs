@@ -4,7 +4,7 @@
 
 use std::collections::BTreeMap;
 
-use anyhow::{Context, Result, bail};
+use anyhow::{Result, bail};
 use nmp_ilc::{
     CartPoleExperiment, CartPoleParameters, ControllerSpec, InitialFeedforward, KeyValue, LawSpec, PlantSpec,
     ReferenceSpec, SimulationSpec,
@@ -178,49 +178,5 @@ impl Setup {
             PlantSetup::CartPole { .. } => "m".to_string(),
             PlantSetup::Equations(eq) => eq.output_unit.clone(),
         }
-    }
-
-    /// Names of the uncertain parameters of robustness and compare --corners.
-    pub fn robust_parameters(&self) -> Vec<String> {
-        match (&self.robustness.parameters, &self.plant) {
-            (Some(p), _) => p.clone(),
-            (None, PlantSetup::CartPole { .. }) => ["m_c", "m_p", "l"].iter().map(|s| s.to_string()).collect(),
-            (None, PlantSetup::Equations(eq)) => {
-                eq.plant.parameters.iter().map(|p| p.0.clone()).filter(|n| n != "g").take(3).collect()
-            }
-        }
-    }
-
-    /// This setup with the TRUE plant's named parameters scaled by the ratios (the model is left nominal).
-    pub fn with_true_ratios(&self, ratios: &[(String, f64)]) -> Result<Self> {
-        let mut s = self.clone();
-        match &mut s.plant {
-            PlantSetup::CartPole { plant, .. } => {
-                let mut r = nmp_ilc::campaign::ParameterRatios::NOMINAL;
-                for (name, ratio) in ratios {
-                    match name.as_str() {
-                        "m_c" => r.cart_mass = *ratio,
-                        "m_p" => r.pendulum_mass = *ratio,
-                        "l" => r.pendulum_length = *ratio,
-                        other => bail!(
-                            "invalid [robustness] parameters: {other:?} is not a cart-pole parameter (m_c, m_p, l)"
-                        ),
-                    }
-                }
-                plant.parameters = plant.parameters.scaled(r.cart_mass, r.pendulum_mass, r.pendulum_length);
-            }
-            PlantSetup::Equations(eq) => {
-                for (name, ratio) in ratios {
-                    let base = eq.plant.parameter(name).with_context(|| {
-                        format!(
-                            "invalid [robustness] parameters: {name:?} is not a parameter of the plant ({})",
-                            eq.plant.parameters.iter().map(|p| p.0.as_str()).collect::<Vec<_>>().join(", ")
-                        )
-                    })?;
-                    eq.plant = eq.plant.with_parameter(name, base * ratio)?;
-                }
-            }
-        }
-        Ok(s)
     }
 }
