@@ -194,14 +194,7 @@ pub fn run(args: &RunArgs) -> Result<(), Failure> {
     let prepared = nmp_ilc_config::prepare(&setup, &name)?;
     // Everything is checked: lock the folder for the whole command (a second command into it fails at once).
     let folder = output::OutputDir::lock(&out)?;
-    let units = match setup.equations() {
-        Some(eq) => (
-            eq.output_unit.clone(),
-            eq.input_unit.clone(),
-            if eq.plant.excursion.is_empty() { "excursion".to_string() } else { eq.plant.excursion.join(", ") },
-        ),
-        None => ("m".to_string(), "N".to_string(), "theta".to_string()),
-    };
+    let units = setup.units();
     println!(
         "nmp-ilc run: {name}, law {}{}, {} iterations x {} periods of {} s, h = {} s -> {}",
         setup.law,

@@ -174,9 +174,19 @@ impl Setup {
 
     /// The tracked output's unit (`m` for the cart-pole; empty when the plant gives none).
     pub fn output_unit(&self) -> String {
+        self.units().0
+    }
+
+    /// The units of the tracked output and of the input, and what the excursion measures, for the printed
+    /// lines (`m`, `N`, `theta` for the cart-pole).
+    pub fn units(&self) -> (String, String, String) {
         match &self.plant {
-            PlantSetup::CartPole { .. } => "m".to_string(),
-            PlantSetup::Equations(eq) => eq.output_unit.clone(),
+            PlantSetup::CartPole { .. } => ("m".to_string(), "N".to_string(), "theta".to_string()),
+            PlantSetup::Equations(eq) => (
+                eq.output_unit.clone(),
+                eq.input_unit.clone(),
+                if eq.plant.excursion.is_empty() { "excursion".to_string() } else { eq.plant.excursion.join(", ") },
+            ),
         }
     }
 }
