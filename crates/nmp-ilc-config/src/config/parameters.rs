@@ -40,7 +40,7 @@ pub struct NamedParameter {
     /// Its panel in a sweep's scatter figure (the cart-pole's l first, m_c second); `None`: the panels show
     /// the first two parameters drawn.
     pub scatter_panel: Option<usize>,
-    /// The scatter panel's caption and axis label.
+    /// The scatter panel's caption.
     pub caption: String,
     /// The scatter panel's axis label.
     pub axis: String,
@@ -70,72 +70,67 @@ pub struct CartPoleParameter {
 /// The cart-pole's named parameters, in the slots of a sweep's random stream (slot k is row k): the masses and
 /// length of eq. (2), then d(t) = A sin(2 pi f t) and F_fr(v) = F_c sgn(v) + b v of Fig. 9.
 pub const CART_POLE_PARAMETERS: [CartPoleParameter; 6] = [
-    row("m_c", "cart_mass_kg", "cart_mass_ratio", true, SweepDraw::Always, Some(1), "Cart mass", "m_c / m_c,nominal"),
-    row(
-        "m_p",
-        "pendulum_mass_kg",
-        "pendulum_mass_ratio",
-        false,
-        SweepDraw::Always,
-        None,
-        "Pendulum mass",
-        "m_p / m_p,nominal",
-    ),
-    row(
-        "l",
-        "pendulum_length_m",
-        "pendulum_length_ratio",
-        true,
-        SweepDraw::Always,
-        Some(0),
-        "Pendulum length",
-        "l / l_nominal",
-    ),
-    row(
-        "A",
-        "disturbance_amplitude_n",
-        "disturbance_amplitude_ratio",
-        false,
-        SweepDraw::Disturbance,
-        None,
-        "Disturbance amplitude",
-        "A / A_nominal",
-    ),
-    row(
-        "F_c",
-        "coulomb_friction_n",
-        "coulomb_friction_ratio",
-        false,
-        SweepDraw::Friction,
-        None,
-        "Coulomb friction",
-        "F_c / F_c,nominal",
-    ),
-    row(
-        "b",
-        "viscous_friction_n_s_per_m",
-        "viscous_friction_ratio",
-        false,
-        SweepDraw::Friction,
-        None,
-        "Viscous friction",
-        "b / b_nominal",
-    ),
+    CartPoleParameter {
+        name: "m_c",
+        value_column: "cart_mass_kg",
+        ratio_column: "cart_mass_ratio",
+        ratio_in_samples: true,
+        sweep: SweepDraw::Always,
+        scatter_panel: Some(1),
+        caption: "Cart mass",
+        axis: "m_c / m_c,nominal",
+    },
+    CartPoleParameter {
+        name: "m_p",
+        value_column: "pendulum_mass_kg",
+        ratio_column: "pendulum_mass_ratio",
+        ratio_in_samples: false,
+        sweep: SweepDraw::Always,
+        scatter_panel: None,
+        caption: "Pendulum mass",
+        axis: "m_p / m_p,nominal",
+    },
+    CartPoleParameter {
+        name: "l",
+        value_column: "pendulum_length_m",
+        ratio_column: "pendulum_length_ratio",
+        ratio_in_samples: true,
+        sweep: SweepDraw::Always,
+        scatter_panel: Some(0),
+        caption: "Pendulum length",
+        axis: "l / l_nominal",
+    },
+    CartPoleParameter {
+        name: "A",
+        value_column: "disturbance_amplitude_n",
+        ratio_column: "disturbance_amplitude_ratio",
+        ratio_in_samples: false,
+        sweep: SweepDraw::Disturbance,
+        scatter_panel: None,
+        caption: "Disturbance amplitude",
+        axis: "A / A_nominal",
+    },
+    CartPoleParameter {
+        name: "F_c",
+        value_column: "coulomb_friction_n",
+        ratio_column: "coulomb_friction_ratio",
+        ratio_in_samples: false,
+        sweep: SweepDraw::Friction,
+        scatter_panel: None,
+        caption: "Coulomb friction",
+        axis: "F_c / F_c,nominal",
+    },
+    CartPoleParameter {
+        name: "b",
+        value_column: "viscous_friction_n_s_per_m",
+        ratio_column: "viscous_friction_ratio",
+        ratio_in_samples: false,
+        sweep: SweepDraw::Friction,
+        scatter_panel: None,
+        caption: "Viscous friction",
+        axis: "b / b_nominal",
+    },
 ];
-
-#[allow(clippy::too_many_arguments)] // a table row, written in one line
-const fn row(
-    name: &'static str,
-    value_column: &'static str,
-    ratio_column: &'static str,
-    ratio_in_samples: bool,
-    sweep: SweepDraw,
-    scatter_panel: Option<usize>,
-    caption: &'static str,
-    axis: &'static str,
-) -> CartPoleParameter {
-    CartPoleParameter { name, value_column, ratio_column, ratio_in_samples, sweep, scatter_panel, caption, axis }
-}
 
 impl PlantSetup {
     /// The true plant's named parameters, in its table's order (the cart-pole's: [`CART_POLE_PARAMETERS`]).
