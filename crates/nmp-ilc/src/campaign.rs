@@ -1,5 +1,6 @@
-//! Robustness campaigns as data: the +-spread corners of Fig. 9 and Monte Carlo draws of the true plant,
-//! with one outcome per case. Deterministic: sample `i` depends only on `(seed, i)`.
+//! Robustness campaigns as data, over named parameters of the true plant: the +-spread corners (Fig. 9's of
+//! m_c, m_p, l) and the Monte Carlo draws (each parameter in a fixed slot of its sample's random stream), with
+//! one outcome per case. Deterministic: sample `i` depends only on `(seed, i)`.
 
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
