@@ -5,7 +5,6 @@
 use anyhow::Result;
 use clap::Args;
 use nmp_ilc::campaign::{self, Outcome};
-use nmp_ilc::{CartPoleExperiment, NoObserver, RunReport};
 
 use crate::output::num;
 use nmp_ilc_config::Failure;
@@ -55,33 +54,6 @@ impl CampaignOptions {
     }
 }
 
-pub(super) fn with_growth(e: &CartPoleExperiment, factor: f64) -> CartPoleExperiment {
-    let mut e = *e;
-    e.simulation.divergence_factor = Some(factor);
-    e
-}
-
-/// Runs one case with the configured law, without keeping time histories.
-pub(super) fn run_case(setup: &Setup, e: &CartPoleExperiment) -> Result<RunReport, Failure> {
-    setup.run_on(e, &mut NoObserver).map_err(Failure::BadInput)
-}
-
-/// Checks the true plant and the simulation of every case before anything is created (bad input: exit 2).
-pub fn check_cases(cases: impl IntoIterator<Item = CartPoleExperiment>) -> Result<(), Failure> {
-    for e in cases {
-        let r = &e.plant.parameters;
-        let what = format!(
-            "the case m_c = {} kg, m_p = {} kg, l = {} m",
-            r.cart_mass_kg, r.pendulum_mass_kg, r.pendulum_length_m
-        );
-        e.true_plant()
-            .and_then(|_| e.simulation())
-            .and_then(|_| e.validate())
-            .map_err(|x| Failure::BadInput(anyhow::Error::from(x).context(what)))?;
-    }
-    Ok(())
-}
-
 /// One case of a corner campaign: its name, the ratios of its true parameters and its resolved setup.
 #[derive(Debug, Clone)]
 pub struct CampaignCase {
@@ -105,7 +77,7 @@ pub fn campaign_cases(
     if names.is_empty() && !corners {
         // The nominal case alone needs no uncertain parameters (a plant may have none).
         let mut case_setup = setup.clone();
-        case_setup.experiment.simulation.divergence_factor = Some(growth_factor);
+        case_setup.simulation.divergence_factor = Some(growth_factor);
         check_case(&case_setup).map_err(|e| bad(e.context("the case nominal")))?;
         return Ok(vec![CampaignCase { name: "nominal".into(), ratios: Vec::new(), setup: case_setup }]);
     }
@@ -115,7 +87,7 @@ pub fn campaign_cases(
     let mut out = Vec::with_capacity(take);
     for c in cases.into_iter().take(take) {
         let mut case_setup = setup.with_true_ratios(&c.ratios).map_err(bad)?;
-        case_setup.experiment.simulation.divergence_factor = Some(growth_factor);
+        case_setup.simulation.divergence_factor = Some(growth_factor);
         check_case(&case_setup).map_err(|e| bad(e.context(format!("the case {}", c.name))))?;
         out.push(CampaignCase { name: c.name, ratios: c.ratios, setup: case_setup });
     }
@@ -128,18 +100,10 @@ fn check_case(setup: &Setup) -> Result<()> {
     Ok(())
 }
 
-/// The ratio columns of the summaries: the cart-pole keeps `cart_mass_ratio`, `pendulum_mass_ratio`,
-/// `pendulum_length_ratio`; other parameters are `<name>_ratio`.
-pub fn ratio_columns(ratios: &[(String, f64)], cart_pole: bool) -> Vec<String> {
-    ratios
-        .iter()
-        .map(|(n, _)| match (cart_pole, n.as_str()) {
-            (true, "m_c") => "cart_mass_ratio".to_string(),
-            (true, "m_p") => "pendulum_mass_ratio".to_string(),
-            (true, "l") => "pendulum_length_ratio".to_string(),
-            (_, other) => format!("{other}_ratio"),
-        })
-        .collect()
+/// The ratio columns of the summaries, as the setup's plant names them ([`Setup::ratio_column`]: the
+/// cart-pole's `cart_mass_ratio`, `pendulum_mass_ratio`, `pendulum_length_ratio`; `<name>_ratio` otherwise).
+pub fn ratio_columns(setup: &Setup, ratios: &[(String, f64)]) -> Vec<String> {
+    ratios.iter().map(|(n, _)| setup.ratio_column(n)).collect()
 }
 
 /// An optional iteration as a CSV field (empty for none).
