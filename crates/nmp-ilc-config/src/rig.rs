@@ -186,29 +186,27 @@ pub fn to_toml(rig: &RigEffects, state_names: &[String]) -> String {
     let list = |v: &[f64]| format!("[{}]", v.iter().map(|x| format!("{x:?}")).collect::<Vec<_>>().join(", "));
     let names = state_names.join(", ");
     let opt = |v: Option<f64>| v.map_or_else(|| "# ".to_string(), |_| String::new());
-    let body = format!(
-        r#"seed = {seed}                        # seed of the measurement noise (one generator per run)
-delay_samples = {d}               # the input reaches the plant this many control periods late
-quantization = {q}   # one step per state ({names}); 0 = exact (encoder counts)
-noise_std = {n}      # white Gaussian noise, one standard deviation per state ({names})
-velocity_estimate = "{v}"   # "measured" | "difference" (backward difference of the measured positions)
-{fo}velocity_filter_hz = {f:?}      # first-order low-pass on the differenced rates [Hz], below 1 / (2 step_s); 0 = none
-{lo}input_limit = {l}             # |u| saturates here (the input's unit; 0 = no limit; a list: one per input); the feedforward is kept feasible
-"#,
-        seed = rig.seed,
-        d = rig.delay_samples,
-        q = list(&rig.quantization),
-        n = list(&rig.noise_std),
-        v = rig.velocity_estimate.name(),
-        fo = opt(rig.velocity_filter_hz),
-        f = rig.velocity_filter_hz.unwrap_or(50.0),
-        lo = if rig.input_limits.is_empty() { opt(rig.input_limit) } else { String::new() },
-        l = if rig.input_limits.is_empty() {
-            format!("{:?}", rig.input_limit.unwrap_or(10.0))
-        } else {
-            list(&rig.input_limits)
-        },
-    );
+    let line = |key: &str, value: String| crate::keys::commented_line("rig", key, &value);
+    let limit = if rig.input_limits.is_empty() {
+        format!("{}{}", opt(rig.input_limit), line("input_limit", format!("{:?}", rig.input_limit.unwrap_or(10.0))))
+    } else {
+        line("input_limit", list(&rig.input_limits))
+    };
+    let body = [
+        line("seed", rig.seed.to_string()),
+        line("delay_samples", rig.delay_samples.to_string()),
+        format!("{}; the states: {names}", line("quantization", list(&rig.quantization))),
+        format!("{}; the states: {names}", line("noise_std", list(&rig.noise_std))),
+        line("velocity_estimate", format!("{:?}", rig.velocity_estimate.name())),
+        format!(
+            "{}{}",
+            opt(rig.velocity_filter_hz),
+            line("velocity_filter_hz", format!("{:?}", rig.velocity_filter_hz.unwrap_or(50.0)))
+        ),
+        limit,
+    ]
+    .map(|l| format!("{l}\n"))
+    .concat();
     if rig.is_ideal() && rig.velocity_filter_hz.is_none() && rig.seed == 0 {
         let commented: String = body.lines().map(|l| format!("# {}\n", l.trim_start_matches("# "))).collect();
         format!(

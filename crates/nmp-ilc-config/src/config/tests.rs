@@ -60,9 +60,11 @@ fn every_reference_shape_is_listed_in_errors_and_the_printed_config() {
         .unwrap_err();
     let err = format!("{err:#}");
     let toml = to_toml(&preset("paper").unwrap(), "paper");
+    let shape_line = toml.lines().find(|l| l.starts_with("shape = ")).unwrap();
+    let comment = shape_line.split_once('#').unwrap().1;
     for shape in ReferenceShape::ALL {
         assert!(err.contains(&format!("\"{}\"", shape.name())), "{err}");
-        assert!(toml.contains(&format!("| \"{}\"", shape.name())) || toml.contains(&format!("# \"{}\"", shape.name())));
+        assert!(comment.contains(&format!("\"{}\"", shape.name())), "{shape_line}");
     }
     assert!(err.contains("\"smooth\""), "{err}");
 }
@@ -170,4 +172,44 @@ fn missing_model_keys_take_the_plant_value() {
     let e = cfg.apply(&preset("paper").unwrap()).unwrap().cart_pole().unwrap();
     assert_eq!(e.model.pendulum_length_m, 0.5);
     assert_eq!(e.model.cart_mass_kg, 2.0);
+}
+
+/// The commented config output takes its comments from the key table: in every preset's output, each line
+/// `key = value  # comment` of a table key carries that key's comment (the plant-specific lines, such as the
+/// initial state's names and units, add to it or replace it).
+#[test]
+fn the_config_output_comments_come_from_the_key_table() {
+    let mut checked = 0;
+    for name in PRESETS {
+        let setup = preset(name).unwrap();
+        let text = to_toml(&setup, name);
+        let mut table = String::new();
+        for line in text.lines() {
+            let line = line.strip_prefix("# ").unwrap_or(line);
+            if let Some(t) = line.strip_prefix('[').and_then(|l| l.split(']').next()) {
+                table = t.to_string();
+                continue;
+            }
+            let (Some((key, _)), Some((_, comment))) = (line.split_once(" = "), line.split_once("# ")) else {
+                continue;
+            };
+            let key = key.trim();
+            // A law key: as the configured law describes it.
+            let from_table = match crate::keys::key(&table, key) {
+                Some(k) if k.kind == crate::keys::ValueKind::Law => {
+                    crate::keys::law_comment(setup.law, key).unwrap_or_default()
+                }
+                _ => crate::keys::comment(&table, key),
+            };
+            // The initial state names the plant's states; learning_gain is a note where learning_rate is given.
+            let replaced =
+                key == "initial_state" || (key == "learning_gain" && setup.keys.contains_key("learning_rate"));
+            if from_table.is_empty() || replaced {
+                continue;
+            }
+            assert!(comment.starts_with(&from_table), "{name}: [{table}] {key}: {comment:?} vs {from_table:?}");
+            checked += 1;
+        }
+    }
+    assert!(checked > 20 * PRESETS.len(), "{checked} lines checked");
 }

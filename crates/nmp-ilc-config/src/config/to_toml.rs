@@ -1,34 +1,28 @@
 //! A setup as a complete, commented TOML file (`nmp-ilc config`, and the config.toml of every run).
 
-use nmp_ilc::{CartPoleParameters, KeyValue, LawSpec, PlantSpec};
+use nmp_ilc::{CartPoleParameters, KeyValue, PlantSpec};
 
-use super::schema::shape_names;
 use super::setup::{PlantSetup, Setup};
+use crate::keys::commented_line;
 
 /// The experiment as a complete, commented TOML file (`nmp-ilc config`, and `config.toml` of a run).
 pub fn to_toml(setup: &Setup, title: &str) -> String {
     let (plant_model, c0_line) = match &setup.plant {
-        PlantSetup::CartPole { plant, model } => (
-            cart_pole_toml(plant, model),
-            format!(
-                "c0 = {:?}                        # output redefinition y = c0 x_c + x_c' (4) [1/s]; must differ from sqrt(g/l)",
-                setup.controller.c0
-            ),
-        ),
+        PlantSetup::CartPole { plant, model } => {
+            (cart_pole_toml(plant, model), commented_line("controller", "c0", &format!("{:?}", setup.controller.c0)))
+        }
         PlantSetup::Equations(eq) => (
             crate::equations::to_toml(eq),
             match &eq.output_poles {
-                Some(p) if p.len() == 1 => format!(
-                    "output_poles = {}   # roots of y's polynomial (r - 1 of them)",
-                    crate::equations::poles_toml(&p[0])
-                ),
-                Some(p) => format!(
-                    "output_poles = {}   # per output, the roots of y_i's polynomial (r_i - 1 of them)",
-                    crate::equations::pole_lists_toml(p, &eq.plant.resolved_output_names())
-                ),
-                None => {
-                    format!("c0 = {:?}                        # r - 1 output poles at -c0 [1/s]", setup.controller.c0)
+                Some(p) if p.len() == 1 => {
+                    commented_line("controller", "output_poles", &crate::equations::poles_toml(&p[0]))
                 }
+                Some(p) => commented_line(
+                    "controller",
+                    "output_poles",
+                    &crate::equations::pole_lists_toml(p, &eq.plant.resolved_output_names()),
+                ),
+                None => commented_line("controller", "c0", &format!("{:?}", setup.controller.c0)),
             },
         ),
     };
@@ -62,58 +56,52 @@ pub fn to_toml(setup: &Setup, title: &str) -> String {
 {plant_model}
 [controller]
 {c0_line}
-rho = {rho:?}                       # closed-loop pole of the learning map {learning_map} (15), (23) [1/s]
+{rho}
 {kl_line}
-wait_periods = {nk}                 # n_k: periods waited before the recorded one (Algorithm 1)
-law = "{law}"                  # {law_names}
-initial_feedforward = "{init}"       # v^0: "zero" | "model-inverse" (v_d of the nominal model, eq. (18))
+{nk}
+{law}
+{init}
 {law_keys}
 [reference]
-shape = "{shape}"                # {shape_names}
-period_s = {t:?}                  # T [s]
-peak_to_peak_m = {a:?}
-transition_s = {tau:?}              # rise/fall time [s], at most T/2; not used by "sine"
+{shape}
+{t}
+{a}
+{tau}
 {reference_outputs}
 [simulation]
-step_s = {h:?}                  # control (sample) period [s]; T must be a whole number of periods
-substeps = {ss}                    # RK4 steps per control period (u held over the period): integration step step_s / substeps
-iterations = {it}
-max_angle_rad = {ma:?}              # the run stops when |excursion| (|theta| for the cart-pole) exceeds this
+{h}
+{ss}
+{it}
+{ma}
 {stop}{robustness}{rig}"#,
         rig = crate::rig::to_toml(&setup.rig, &setup.state_names()),
         stop = match setup.simulation.stop_below_m {
-            Some(t) =>
-                format!("stop_below_m = {t:?}               # stop a case, converged, once ||x_e||_T is below this\n"),
-            None => "# stop_below_m = 1e-4             # stop a case, converged, once ||x_e||_T is below this\n".into(),
+            Some(t) => format!("{}\n", commented_line("simulation", "stop_below_m", &format!("{t:?}"))),
+            // Unset (no tolerance): a placeholder value, commented out.
+            None => format!("# {}\n", commented_line("simulation", "stop_below_m", "1e-4")),
         },
-        rho = setup.controller.rho,
-        learning_map = if setup.channels() > 1 { "(sI + rho)^-1 D" } else { "b0/(s + rho)" },
+        rho = commented_line("controller", "rho", &format!("{:?}", setup.controller.rho)),
         kl_line = if setup.keys.contains_key("learning_rate") {
             format!(
                 "# learning_gain = {:?}          # (learning_rate below is given instead)",
                 setup.controller.learning_gain
             )
         } else {
-            format!(
-                "learning_gain = {:?}             # k_l of v <- v + k_l psi (24); negative",
-                setup.controller.learning_gain
-            )
+            commented_line("controller", "learning_gain", &format!("{:?}", setup.controller.learning_gain))
         },
         reference_outputs = reference_outputs_toml(setup),
-        nk = setup.controller.wait_periods,
-        law = setup.law,
-        law_names = LawSpec::ALL_NAMES.iter().map(|n| format!("{n:?}")).collect::<Vec<_>>().join(" | "),
-        shape_names = shape_names(" | "),
-        init = setup.initial.name(),
+        nk = commented_line("controller", "wait_periods", &setup.controller.wait_periods.to_string()),
+        law = commented_line("controller", "law", &format!("{:?}", setup.law)),
+        init = commented_line("controller", "initial_feedforward", &format!("{:?}", setup.initial.name())),
         law_keys = law_keys_toml(setup),
-        shape = setup.reference.shape.name(),
-        t = setup.reference.period_s,
-        a = setup.reference.peak_to_peak_m,
-        tau = setup.reference.transition_s,
-        h = setup.simulation.step_s,
-        ss = setup.simulation.substeps,
-        it = setup.simulation.iterations,
-        ma = setup.simulation.max_angle_rad,
+        shape = commented_line("reference", "shape", &format!("{:?}", setup.reference.shape.name())),
+        t = commented_line("reference", "period_s", &format!("{:?}", setup.reference.period_s)),
+        a = commented_line("reference", "peak_to_peak_m", &format!("{:?}", setup.reference.peak_to_peak_m)),
+        tau = commented_line("reference", "transition_s", &format!("{:?}", setup.reference.transition_s)),
+        h = commented_line("simulation", "step_s", &format!("{:?}", setup.simulation.step_s)),
+        ss = commented_line("simulation", "substeps", &setup.simulation.substeps.to_string()),
+        it = commented_line("simulation", "iterations", &setup.simulation.iterations.to_string()),
+        ma = commented_line("simulation", "max_angle_rad", &format!("{:?}", setup.simulation.max_angle_rad)),
     )
 }
 
@@ -149,48 +137,47 @@ fn toml_string(text: &str) -> String {
     toml::Value::String(text.to_string()).to_string()
 }
 
-/// `[plant]` and `[model]` of the cart-pole, as TOML.
+/// `[plant]` and `[model]` of the cart-pole, as TOML (the comments from the key table; the initial state's
+/// names the cart-pole's states and units).
 fn cart_pole_toml(p: &PlantSpec, model: &CartPoleParameters) -> String {
     let z = p.initial_state;
+    let line = |table: &str, key: &str, value: f64| commented_line(table, key, &format!("{value:?}"));
+    let parameters = |table: &str, s: &CartPoleParameters| {
+        [
+            line(table, "cart_mass_kg", s.cart_mass_kg),
+            line(table, "pendulum_mass_kg", s.pendulum_mass_kg),
+            line(table, "gravity_m_s2", s.gravity_m_s2),
+            line(table, "pendulum_length_m", s.pendulum_length_m),
+        ]
+        .join("\n")
+    };
     format!(
         r#"[plant]                          # the true plant, eq. (2)
-cart_mass_kg = {mc:?}
-pendulum_mass_kg = {mp:?}
-gravity_m_s2 = {g:?}
-pendulum_length_m = {l:?}
+{plant_parameters}
 initial_state = [{z0:?}, {z1:?}, {z2:?}, {z3:?}]   # x_c [m], x_c' [m/s], theta [rad], theta' [rad/s]
-disturbance_amplitude_n = {da:?}              # d(t) = A sin(2 pi f t), added to the force on the cart
-disturbance_frequency_hz = {df:?}
-coulomb_friction_n = {fc:?}                   # F_fr(v) = F_c sgn(v) + b v, opposing the motion
-viscous_friction_n_s_per_m = {fv:?}
-coulomb_smoothing_m_s = {fs:?}                # 0: exact sgn; > 0: tanh(v / eps), smooth, integrated as it is
-friction_model = "{fm}"          # exact sgn as: "switched" (stick/slip, switches located) | "sampled" (sgn at the RK4 stages)
+{da}
+{df}
+{fc}
+{fv}
+{fs}
+{fm}
 
 [model]                          # nominal parameters used by the controller; a missing key takes the plant's value
-cart_mass_kg = {nmc:?}
-pendulum_mass_kg = {nmp:?}
-gravity_m_s2 = {ng:?}
-pendulum_length_m = {nl:?}
+{model_parameters}
 
 "#,
-        mc = p.parameters.cart_mass_kg,
-        mp = p.parameters.pendulum_mass_kg,
-        g = p.parameters.gravity_m_s2,
-        l = p.parameters.pendulum_length_m,
+        plant_parameters = parameters("plant", &p.parameters),
         z0 = z[0],
         z1 = z[1],
         z2 = z[2],
         z3 = z[3],
-        da = p.disturbance_amplitude_n,
-        df = p.disturbance_frequency_hz,
-        fc = p.coulomb_friction_n,
-        fv = p.viscous_friction_n_s_per_m,
-        fs = p.coulomb_smoothing_m_s,
-        fm = p.friction_model.name(),
-        nmc = model.cart_mass_kg,
-        nmp = model.pendulum_mass_kg,
-        ng = model.gravity_m_s2,
-        nl = model.pendulum_length_m,
+        da = line("plant", "disturbance_amplitude_n", p.disturbance_amplitude_n),
+        df = line("plant", "disturbance_frequency_hz", p.disturbance_frequency_hz),
+        fc = line("plant", "coulomb_friction_n", p.coulomb_friction_n),
+        fv = line("plant", "viscous_friction_n_s_per_m", p.viscous_friction_n_s_per_m),
+        fs = line("plant", "coulomb_smoothing_m_s", p.coulomb_smoothing_m_s),
+        fm = commented_line("plant", "friction_model", &format!("{:?}", p.friction_model.name())),
+        model_parameters = parameters("model", model),
     )
 }
 
@@ -199,26 +186,23 @@ fn reference_outputs_toml(setup: &Setup) -> String {
     let Some(eq) = setup.equations() else { return String::new() };
     let mut out = String::new();
     if eq.reference_delay_s.abs() > 0.0 {
-        out.push_str(&format!(
-            "delay_s = {:?}                   # every output's reference is r(t - delay_s) [s]\n",
-            eq.reference_delay_s
-        ));
+        out.push_str(&format!("{}\n", commented_line("reference", "delay_s", &format!("{:?}", eq.reference_delay_s))));
     }
     for (name, o) in &eq.reference_outputs {
-        out.push_str(&format!("\n[reference.outputs.{name}]          # what differs for output {name}\n"));
+        let table = format!("reference.outputs.{name}");
+        out.push_str(&format!("\n[{table}]          # what differs for output {name}\n"));
+        let mut line = |key: &str, value: String| out.push_str(&format!("{}\n", commented_line(&table, key, &value)));
         if let Some(shape) = o.shape {
-            out.push_str(&format!("shape = {:?}\n", shape.name()));
+            line("shape", format!("{:?}", shape.name()));
         }
         if let Some(a) = o.peak_to_peak {
-            out.push_str(&format!("peak_to_peak = {a:?}\n"));
+            line("peak_to_peak", format!("{a:?}"));
         }
         if let Some(t) = o.transition_s {
-            out.push_str(&format!("transition_s = {t:?}\n"));
+            line("transition_s", format!("{t:?}"));
         }
         if let Some(d) = o.delay_s {
-            out.push_str(&format!(
-                "delay_s = {d:?}                   # this output's reference is r(t - delay_s) [s]\n"
-            ));
+            line("delay_s", format!("{d:?}"));
         }
     }
     out
@@ -231,12 +215,13 @@ fn law_keys_toml(setup: &Setup) -> String {
     let Ok(spec) = setup.spec() else { return out };
     let description = spec.description();
     for (name, value) in spec.key_values() {
-        let Some(key) = description.keys.iter().find(|k| k.name == name) else { continue };
+        if !description.keys.iter().any(|k| k.name == name) {
+            continue;
+        }
         if name == "learning_gain" {
             continue; // written with the controller's keys
         }
-        let unit = if key.unit.is_empty() { String::new() } else { format!(" [{}]", key.unit) };
-        let comment = format!("{}{unit}; {}; default {}", key.doc, key.range, key.default);
+        let comment = crate::keys::law_comment(setup.law, name).unwrap_or_default();
         let (prefix, text) = match value {
             Some(KeyValue::Real(x)) => ("", format!("{x:?}")),
             Some(KeyValue::Count(n)) => ("", n.to_string()),

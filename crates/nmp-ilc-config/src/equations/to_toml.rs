@@ -5,6 +5,7 @@ use nmp_ilc::EquationsForm;
 use num_complex::Complex64;
 
 use super::parse::EquationsSetup;
+use crate::keys::commented_line;
 
 fn toml_strings(v: &[String]) -> String {
     format!("[{}]", v.iter().map(|s| format!("{s:?}")).collect::<Vec<_>>().join(", "))
@@ -18,18 +19,25 @@ fn toml_parameters(p: &[(String, f64)]) -> String {
     format!("{{ {} }}", p.iter().map(|(k, v)| format!("{k} = {v:?}")).collect::<Vec<_>>().join(", "))
 }
 
-fn toml_form(form: &EquationsForm) -> String {
+/// The equations of `form` as the lines of `table` (`plant` or `model`), commented from the key table.
+fn toml_form(form: &EquationsForm, table: &str) -> String {
     match form {
         EquationsForm::MassMatrix { coordinates, velocities, mass_matrix, forces } => format!(
-            "coordinates = {}        # generalized coordinates q\nvelocities = {}        # their rates q'; the state is [q, q']\nmass_matrix = [{}]   # M(q) q'' = F\nforces = {}\n",
-            toml_strings(coordinates),
-            toml_strings(velocities),
-            mass_matrix.iter().map(|r| toml_strings(r)).collect::<Vec<_>>().join(", "),
-            toml_strings(forces)
+            "{}\n{}\n{}\n{}\n",
+            commented_line(table, "coordinates", &toml_strings(coordinates)),
+            commented_line(table, "velocities", &toml_strings(velocities)),
+            commented_line(
+                table,
+                "mass_matrix",
+                &format!("[{}]", mass_matrix.iter().map(|r| toml_strings(r)).collect::<Vec<_>>().join(", "))
+            ),
+            commented_line(table, "forces", &toml_strings(forces)),
         ),
-        EquationsForm::FirstOrder { states, derivatives } => {
-            format!("states = {}\nderivatives = {}\n", toml_strings(states), toml_strings(derivatives))
-        }
+        EquationsForm::FirstOrder { states, derivatives } => format!(
+            "{}\n{}\n",
+            commented_line(table, "states", &toml_strings(states)),
+            commented_line(table, "derivatives", &toml_strings(derivatives))
+        ),
     }
 }
 
@@ -39,13 +47,10 @@ pub fn to_toml(eq: &EquationsSetup) -> String {
     let mut out = String::from(
         "[plant]                          # the true plant, in the equations format\nmodel = \"equations\"\n",
     );
-    out.push_str(&toml_form(&p.form));
+    out.push_str(&toml_form(&p.form, "plant"));
     out.push_str(&format!("parameters = {}\n", toml_parameters(&p.parameters)));
     if let Some(d) = &p.disturbance {
-        out.push_str(&format!(
-            "disturbance = {}   # added to the forces of the TRUE plant only; may use t\n",
-            toml_strings(d)
-        ));
+        out.push_str(&format!("{}\n", commented_line("plant", "disturbance", &toml_strings(d))));
     }
     let multi = p.inputs.len() > 1 || p.outputs.len() > 1;
     if multi || p.inputs != ["u"] {
@@ -54,9 +59,9 @@ pub fn to_toml(eq: &EquationsSetup) -> String {
     if let [one] = p.outputs.as_slice()
         && !multi
     {
-        out.push_str(&format!("output = {one:?}                     # the tracked output\n"));
+        out.push_str(&format!("{}\n", commented_line("plant", "output", &format!("{one:?}"))));
     } else {
-        out.push_str(&format!("outputs = {}   # the tracked outputs, one per input\n", toml_strings(&p.outputs)));
+        out.push_str(&format!("{}\n", commented_line("plant", "outputs", &toml_strings(&p.outputs))));
     }
     if !p.output_names.is_empty() {
         out.push_str(&format!("output_names = {}\n", toml_strings(&p.output_names)));
@@ -71,10 +76,7 @@ pub fn to_toml(eq: &EquationsSetup) -> String {
     } else if !eq.input_unit.is_empty() {
         out.push_str(&format!("input_unit = {:?}\n", eq.input_unit));
     }
-    out.push_str(&format!(
-        "excursion = {}                 # the run stops when any |.| exceeds [simulation] max_excursion\n",
-        toml_strings(&p.excursion)
-    ));
+    out.push_str(&format!("{}\n", commented_line("plant", "excursion", &toml_strings(&p.excursion))));
     out.push_str(&format!("initial_state = {}   # {}\n", toml_numbers(&eq.initial_state), p.state_names().join(", ")));
     if let Some(z) = &eq.equilibrium_state {
         out.push_str(&format!("equilibrium_state = {}\n", toml_numbers(z)));
@@ -92,7 +94,7 @@ pub fn to_toml(eq: &EquationsSetup) -> String {
     }
     out.push_str("\n[model]                          # the controller's nominal model (no disturbance, no t)\n");
     if eq.model_has_own_equations {
-        out.push_str(&toml_form(&eq.model.form));
+        out.push_str(&toml_form(&eq.model.form, "model"));
         match eq.model.outputs.as_slice() {
             [one] if !multi => out.push_str(&format!("output = {one:?}\n")),
             many => out.push_str(&format!("outputs = {}\n", toml_strings(many))),
@@ -105,10 +107,7 @@ pub fn to_toml(eq: &EquationsSetup) -> String {
         .filter(|(k, v)| eq.model_has_own_equations || p.parameter(k).is_none_or(|pv| pv.to_bits() != v.to_bits()))
         .cloned()
         .collect();
-    out.push_str(&format!(
-        "parameters = {}   # a missing parameter takes the plant's value\n",
-        toml_parameters(&overrides)
-    ));
+    out.push_str(&format!("{}\n", commented_line("model", "parameters", &toml_parameters(&overrides))));
     out
 }
 

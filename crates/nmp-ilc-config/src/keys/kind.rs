@@ -163,7 +163,7 @@ impl ConfigKey {
     }
 
     /// The one-line comment of the key in the commented config output: its doc with its unit in brackets
-    /// (an alias says so); for a law key the laws' description when they all describe it alike, else the
+    /// (an alias says so), and a choice's names where the doc does not list them; for a law key the laws' description when they all describe it alike, else the
     /// laws taking it.
     pub fn comment(&self) -> String {
         if self.kind == ValueKind::Law {
@@ -177,9 +177,16 @@ impl ConfigKey {
                 _ => format!("a key of the laws {names}: see their descriptions"),
             };
         }
-        match self.alias_of {
+        let doc = match self.alias_of {
             Some(of) => with_unit(&format!("{} (alias of {of})", self.doc), self.unit),
             None => with_unit(self.doc, self.unit),
+        };
+        match self.kind {
+            // The names to choose from, unless the doc lists them already.
+            ValueKind::Choice(names) if !names.iter().all(|n| self.doc.contains(&format!("\"{n}\""))) => {
+                format!("{doc}: {}", names.iter().map(|n| format!("{n:?}")).collect::<Vec<_>>().join(" | "))
+            }
+            _ => doc,
         }
     }
 

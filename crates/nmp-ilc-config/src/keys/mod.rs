@@ -26,4 +26,4 @@ pub use kind::{
     SIMULATED, ValueKind,
 };
 pub use markdown::{REFERENCE_PATH, reference_markdown};
-pub use table::{KEYS, TABLES, comment, key, keys_of, law_comment};
+pub use table::{KEYS, TABLES, comment, commented_line, key, keys_of, law_comment};

@@ -105,6 +105,16 @@ pub fn comment(table: &str, name: &str) -> String {
     key(table, name).map(ConfigKey::comment).unwrap_or_default()
 }
 
+/// `name = value` followed by the key's [`comment`] (from column 33, at least one space after the value): a
+/// line of the commented config output. Without a comment (an unknown key), the line alone.
+pub fn commented_line(table: &str, name: &str, value: &str) -> String {
+    let line = format!("{name} = {value}");
+    match comment(table, name) {
+        c if c.is_empty() => line,
+        c => format!("{line}{}# {c}", " ".repeat(32usize.saturating_sub(line.len()).max(1))),
+    }
+}
+
 /// The comment of the law key `name` for the law `law` (`doc [unit]; range; default default`, from
 /// [`LawSpec::DESCRIPTIONS`]); `None` if the law does not take the key.
 pub fn law_comment(law: &str, name: &str) -> Option<String> {

@@ -372,7 +372,14 @@ fn comments_are_the_doc_with_its_unit() {
     let c0 = comment("controller", "c0");
     assert!(c0.contains("y = c0 x_c + x_c' (4)") && c0.ends_with("[1/s]"), "{c0}");
     assert_eq!(comment("reference", "period_s"), "T, the period the learning repeats over [s]");
-    assert_eq!(comment("controller", "law"), key("controller", "law").unwrap().doc);
+    let law = comment("controller", "law");
+    assert!(
+        law.starts_with(key("controller", "law").unwrap().doc) && law.contains("| \"harmonic-inverse\" |"),
+        "{law}"
+    );
+    // A choice whose doc lists its names already is not repeated.
+    let init = comment("controller", "initial_feedforward");
+    assert_eq!(init.matches("\"model-inverse\"").count(), 1, "{init}");
     let rate = comment("controller", "learning_rate");
     assert!(rate.starts_with("kappa") && rate.contains("[1/s]") && rate.ends_with("(laws naive, paper)"), "{rate}");
     let gamma = comment("controller", "gamma");
