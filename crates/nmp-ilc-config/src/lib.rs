@@ -9,8 +9,8 @@
 //! table of size caps: [`files`]), never writes output files, and has no terminal or plotting dependencies.
 //!
 //! The modules are layered without import cycles (`scripts/module-graph crates/nmp-ilc-config/src` checks):
-//! `messages` <- `config::schema` <- [`equations`], [`external`] <- `config::setup` <- [`rig`] and the rest of
-//! [`config`] <- [`report`] <- `run`.
+//! [`keys`] <- `messages` <- `config::schema` <- [`equations`], [`external`] <- `config::setup` <- [`rig`] and
+//! the rest of [`config`] <- [`report`] <- `run`.
 #![forbid(unsafe_code)]
 #![allow(missing_docs)]
 

@@ -1,11 +1,35 @@
 //! Numbers and units in messages, and library errors named after the config's keys: the bottom layer of the
-//! crate (it depends on nothing else of it), re-exported as `config::{short, approx, after_number, bracketed}`.
+//! crate (it depends only on the key table, `crate::keys`), re-exported as `config::{short, approx,
+//! after_number, bracketed}`.
 
 use nmp_ilc::InputError;
+
+/// The library's fields whose config key the key table cannot tell by name alone (another name, or a name
+/// that several tables have): `(field, table, key)`. Every other field is the key of its name in the one
+/// table of [`crate::keys::KEYS`] that has it.
+const FIELD_KEYS: &[(&str, &str, &str)] =
+    &[("coulomb_friction level", "plant.coulomb_friction", "level"), ("parameters", "robustness", "parameters")];
+
+/// The `(table, key)` of the library's field `field` ([`FIELD_KEYS`], else the key of that name in the one
+/// table of the key table that has it, a nested `NAME` table aside: `transition_s` is `[reference]`'s);
+/// `None` when no table or several have it (`cart_mass_kg`: `[plant]` and `[model]`).
+pub(crate) fn field_key(field: &str) -> Option<(&'static str, &'static str)> {
+    if let Some((_, table, key)) = FIELD_KEYS.iter().find(|(f, _, _)| *f == field) {
+        return Some((table, key));
+    }
+    let mut tables = crate::keys::KEYS.iter().filter(|k| k.name == field && !k.table.ends_with(".NAME"));
+    let first = tables.next()?;
+    if tables.any(|k| k.table != first.table) { None } else { Some((first.table, first.name)) }
+}
+
+/// A library error named after the config: an invalid parameter as `invalid [table] key = value:
+/// requirement`, the table and key from [`field_key`] (`section` when the field does not tell: a parameter
+/// of `[plant]` or `[model]`), anything else prefixed with `[section]`.
 pub(crate) fn name_error(section: &str, err: nmp_ilc::Error) -> anyhow::Error {
     match err {
         nmp_ilc::Error::Input(InputError::InvalidParameter { name, value, requirement }) => {
-            anyhow::anyhow!("invalid [{section}] {name} = {}: {requirement}", short(value))
+            let (table, key) = field_key(name).unwrap_or((section, name));
+            anyhow::anyhow!("invalid [{table}] {key} = {}: {requirement}", short(value))
         }
         other => anyhow::anyhow!("[{section}]: {other}"),
     }

@@ -115,8 +115,18 @@ impl ConfigFile {
             if let Some(key) = self.plant.equations_keys_given().first() {
                 bail!("[plant] {key} is a key of model = \"equations\" (this config's plant is the cart-pole)");
             }
-            if self.model.equations_given() {
-                bail!("[model] parameters/equations are keys of model = \"equations\" (this plant is the cart-pole)");
+            let model_keys = self.model.equations_keys_given();
+            if !model_keys.is_empty() {
+                let are = if model_keys.len() == 1 { "is a key" } else { "are keys" };
+                bail!(
+                    "[model] {} {are} of model = \"equations\" (this plant is the cart-pole; its [model] keys are {})",
+                    model_keys.join(", "),
+                    crate::keys::keys_of("model")
+                        .filter(|k| k.applies_to.contains(&crate::keys::PlantKind::CartPole))
+                        .map(|k| k.name)
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                );
             }
             if c.output_poles.is_some() {
                 bail!("[controller] output_poles is for equations plants; the cart-pole takes c0");
@@ -129,6 +139,13 @@ impl ConfigFile {
         }
         if let Some(names) = &self.robustness.parameters {
             setup.robustness.parameters = Some(names.clone());
+        } else if let Some(names) = &setup.robustness.parameters {
+            // The base's names, where this file replaced the plant (`[plant] model`) with one that lacks some
+            // of them, were never the file's: the new plant's defaults (they are checked at validation).
+            let known = setup.plant.named_parameters();
+            if !names.iter().all(|n| known.iter().any(|p| &p.name == n)) {
+                setup.robustness.parameters = None;
+            }
         }
         if let Some(spread) = self.robustness.spread {
             setup.robustness.spread = Some(spread);

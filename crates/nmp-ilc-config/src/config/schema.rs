@@ -10,14 +10,54 @@ use serde::Deserialize;
 
 use crate::messages::short;
 
-/// A number, or a list of numbers (e.g. `equilibrium_input = 0.0` or `[1.0, 0.0]`).
-#[derive(Debug, Clone, PartialEq, Deserialize)]
-#[serde(untagged)]
+/// A number, or a list of numbers (e.g. `equilibrium_input = 0.0` or `[1.0, 0.0]`); another type is an error
+/// that says what is expected (`a number, or a list of numbers, one per input`).
+#[derive(Debug, Clone, PartialEq)]
 pub enum NumberOrList {
     /// One value.
     One(f64),
     /// One value per entry.
     Many(Vec<f64>),
+}
+
+/// What a [`NumberOrList`] holds, for its errors.
+const NUMBER_OR_LIST: &str = "a number, or a list of numbers, one per input";
+
+impl<'de> Deserialize<'de> for NumberOrList {
+    fn deserialize<D: serde::Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+        struct Visitor;
+        impl<'de> serde::de::Visitor<'de> for Visitor {
+            type Value = NumberOrList;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str(NUMBER_OR_LIST)
+            }
+            fn visit_f64<E: serde::de::Error>(self, v: f64) -> Result<Self::Value, E> {
+                Ok(NumberOrList::One(v))
+            }
+            fn visit_i64<E: serde::de::Error>(self, v: i64) -> Result<Self::Value, E> {
+                Ok(NumberOrList::One(v as f64))
+            }
+            fn visit_u64<E: serde::de::Error>(self, v: u64) -> Result<Self::Value, E> {
+                Ok(NumberOrList::One(v as f64))
+            }
+            fn visit_seq<A: serde::de::SeqAccess<'de>>(self, mut seq: A) -> Result<Self::Value, A::Error> {
+                let mut values = Vec::new();
+                loop {
+                    match seq.next_element::<f64>() {
+                        Ok(Some(v)) => values.push(v),
+                        Ok(None) => return Ok(NumberOrList::Many(values)),
+                        Err(e) => {
+                            return Err(serde::de::Error::custom(format!(
+                                "entry {}: {e}; expected {NUMBER_OR_LIST}",
+                                values.len()
+                            )));
+                        }
+                    }
+                }
+            }
+        }
+        deserializer.deserialize_any(Visitor)
+    }
 }
 
 /// `[plant]`: the true plant.
@@ -136,18 +176,24 @@ impl ModelSection {
         .collect()
     }
 
-    /// Whether any equations key is given.
-    pub(super) fn equations_given(&self) -> bool {
-        self.parameters.is_some()
-            || self.coordinates.is_some()
-            || self.velocities.is_some()
-            || self.states.is_some()
-            || self.derivatives.is_some()
-            || self.mass_matrix.is_some()
-            || self.forces.is_some()
-            || self.output.is_some()
-            || self.outputs.is_some()
-            || self.inputs.is_some()
+    /// The equations keys given, in the table's order.
+    pub(super) fn equations_keys_given(&self) -> Vec<&'static str> {
+        [
+            ("parameters", self.parameters.is_some()),
+            ("coordinates", self.coordinates.is_some()),
+            ("velocities", self.velocities.is_some()),
+            ("states", self.states.is_some()),
+            ("derivatives", self.derivatives.is_some()),
+            ("mass_matrix", self.mass_matrix.is_some()),
+            ("forces", self.forces.is_some()),
+            ("output", self.output.is_some()),
+            ("outputs", self.outputs.is_some()),
+            ("inputs", self.inputs.is_some()),
+        ]
+        .into_iter()
+        .filter(|g| g.1)
+        .map(|g| g.0)
+        .collect()
     }
 }
 

@@ -171,3 +171,119 @@ fn missing_model_keys_take_the_plant_value() {
     assert_eq!(e.model.pendulum_length_m, 0.5);
     assert_eq!(e.model.cart_mass_kg, 2.0);
 }
+
+/// `body` over the preset `base`, loaded and validated: the error's text (`{:#}`, with its context).
+fn load_error(base: &str, body: &str) -> String {
+    let base = preset(base).unwrap();
+    format!("{:#}", load(body, "f.toml", &base).unwrap_err())
+}
+
+#[test]
+fn library_errors_name_the_table_of_their_key() {
+    // The library's fields by the key table: transition_s is [reference]'s, step_s [simulation]'s, rho
+    // [controller]'s; a field of two tables (cart_mass_kg: [plant], [model]) takes the caller's section.
+    assert_eq!(crate::messages::field_key("transition_s"), Some(("reference", "transition_s")));
+    assert_eq!(crate::messages::field_key("step_s"), Some(("simulation", "step_s")));
+    assert_eq!(crate::messages::field_key("iterations"), Some(("simulation", "iterations")));
+    assert_eq!(crate::messages::field_key("rho"), Some(("controller", "rho")));
+    assert_eq!(crate::messages::field_key("spread"), Some(("robustness", "spread")));
+    assert_eq!(crate::messages::field_key("coulomb_friction level"), Some(("plant.coulomb_friction", "level")));
+    assert_eq!(crate::messages::field_key("cart_mass_kg"), None);
+    assert_eq!(crate::messages::field_key("b0"), None);
+    // A sine has no transition, but an output's s-curve takes the common transition_s: it is [reference]'s.
+    let err = load_error(
+        "furuta",
+        "[reference]\nshape = \"sine\"\ntransition_s = 0.0\n[reference.outputs.theta]\nshape = \"s-curve\"\n",
+    );
+    assert!(
+        err.contains(
+            "invalid [reference] transition_s = 0 (the transition of [reference.outputs.theta] shape = \"s-curve\")"
+        ),
+        "{err}"
+    );
+    assert!(!err.contains("[controller]"), "{err}");
+}
+
+#[test]
+fn each_output_transition_is_checked_against_the_step_and_the_period() {
+    let err = load_error("furuta", "[simulation]\nstep_s = 0.001\n[reference.outputs.theta]\ntransition_s = 0.0001\n");
+    assert!(err.contains("[reference.outputs.theta] transition_s = 0.0001 is shorter than one step"), "{err}");
+    assert!(err.contains("[simulation] step_s = 0.001"), "{err}");
+    let err = load_error("furuta", "[reference.outputs.theta]\ntransition_s = 1.5\n");
+    assert!(err.contains("[reference.outputs.theta] transition_s = 1.5 must be at most half of [reference] period_s"));
+    // The same as the common value, which is checked likewise.
+    let err = load_error("furuta", "[simulation]\nstep_s = 0.001\n[reference]\ntransition_s = 0.0001\n");
+    assert!(err.contains("[reference] transition_s = 0.0001 is shorter than one step"), "{err}");
+    // Fewer than 10 steps: a warning for the output's value, as for the common one.
+    let base = preset("furuta").unwrap();
+    let s =
+        load("[simulation]\nstep_s = 0.001\n[reference.outputs.theta]\ntransition_s = 0.005\n", "f", &base).unwrap();
+    let w = warnings(&s).join("\n");
+    assert!(w.contains("[reference.outputs.theta] transition_s = 0.005 s spans fewer than 10 steps of 0.001 s"), "{w}");
+    let s = load("[simulation]\nstep_s = 0.001\n[reference]\ntransition_s = 0.005\n", "f", &base).unwrap();
+    let w = warnings(&s).join("\n");
+    assert!(w.contains("[reference] transition_s = 0.005 s spans fewer than 10 steps"), "{w}");
+    for name in PRESETS {
+        let w = warnings(&preset(name).unwrap());
+        assert!(w.iter().all(|w| !w.contains("transition_s")), "{name}: {w:?}");
+    }
+}
+
+#[test]
+fn robustness_is_checked_at_load() {
+    let err = load_error("furuta", "[robustness]\nspread = 5.0\n");
+    assert!(err.contains("invalid [robustness] spread = 5: must be in (0, 1)"), "{err}");
+    let err = load_error("paper", "[robustness]\nspread = 0.0\n");
+    assert!(err.contains("invalid [robustness] spread = 0"), "{err}");
+    let err = load_error("furuta", "[robustness]\nparameters = [\"nope\"]\n");
+    assert!(err.contains("invalid [robustness] parameters = [\"nope\"]: \"nope\" is not a parameter"), "{err}");
+    assert!(err.contains("m_r") && err.contains("L_p"), "the plant's parameters are listed: {err}");
+    let err = load_error("paper", "[robustness]\nparameters = [\"l\", \"m_c\", \"l\"]\n");
+    assert!(err.contains("invalid [robustness] parameters = [\"l\", \"m_c\", \"l\"]: \"l\" is named twice"), "{err}");
+    // What a campaign can use still loads: no names (the nominal case alone), g, the cart-pole's A.
+    for body in ["[robustness]\nparameters = []\n", "[robustness]\nparameters = [\"A\", \"l\"]\nspread = 0.99\n"] {
+        load(body, "f", &preset("paper").unwrap()).unwrap();
+    }
+    load("[robustness]\nparameters = [\"g\"]\n", "f", &preset("furuta").unwrap()).unwrap();
+    // A preset's names do not follow a plant the file replaces: the new plant's defaults.
+    let new_plant = "[plant]\nmodel = \"equations\"\nstates = [\"x\", \"v\"]\nderivatives = [\"v\", \"k*x + u\"]\n\
+                     parameters = { k = 1.0 }\noutput = \"x - v\"\ninitial_state = [0.0, 0.0]\n";
+    let s = load(new_plant, "f", &preset("furuta").unwrap()).unwrap();
+    assert_eq!(s.robustness.parameters, None);
+    assert_eq!(s.robust_parameters(), ["k"]);
+    // ... and every config a run writes loads again.
+    for name in PRESETS {
+        let s = preset(name).unwrap();
+        validate(&s).unwrap_or_else(|e| panic!("{name}: {e:#}"));
+        load(&to_toml(&s, name), "config.toml", &preset("paper").unwrap()).unwrap_or_else(|e| panic!("{name}: {e:#}"));
+    }
+}
+
+#[test]
+fn a_model_key_of_another_plant_is_named() {
+    let err = load_error("paper", "[model]\nstates = [\"a\"]\n");
+    assert!(err.contains("[model] states is a key of model = \"equations\" (this plant is the cart-pole"), "{err}");
+    assert!(err.contains("cart_mass_kg, pendulum_mass_kg, gravity_m_s2, pendulum_length_m"), "{err}");
+    let err = load_error("paper", "[model]\nparameters = { k = 1.0 }\ninputs = [\"u\"]\n");
+    assert!(err.contains("[model] parameters, inputs are keys of model = \"equations\""), "{err}");
+}
+
+#[test]
+fn a_number_or_list_of_the_wrong_type_says_what_it_takes() {
+    for (value, what) in [("\"x\"", "string \"x\""), ("true", "boolean"), ("{ a = 1 }", "map")] {
+        let err = ConfigFile::parse(&format!("[plant]\nequilibrium_input = {value}\n"), "f.toml").unwrap_err();
+        let err = err.to_string();
+        assert!(err.contains("[plant] equilibrium_input"), "{err}");
+        assert!(err.contains(what) && err.contains("a number, or a list of numbers, one per input"), "{err}");
+        assert!(!err.contains("untagged"), "{err}");
+    }
+    let err = ConfigFile::parse("[plant]\nequilibrium_input = [1.0, \"x\"]\n", "f.toml").unwrap_err().to_string();
+    assert!(err.contains("[plant] equilibrium_input") && err.contains("entry 1"), "{err}");
+    assert!(err.contains("a number, or a list of numbers, one per input"), "{err}");
+    for (value, parsed) in [("2", NumberOrList::One(2.0)), ("-0.5", NumberOrList::One(-0.5))] {
+        let file = ConfigFile::parse(&format!("[plant]\nequilibrium_input = {value}\n"), "f").unwrap();
+        assert_eq!(file.plant.equilibrium_input, Some(parsed));
+    }
+    let file = ConfigFile::parse("[plant]\nequilibrium_input = [1, 0.5]\n", "f").unwrap();
+    assert_eq!(file.plant.equilibrium_input, Some(NumberOrList::Many(vec![1.0, 0.5])));
+}

@@ -81,25 +81,7 @@ fn validate_common(setup: &Setup, overrides: &Overrides) -> Result<()> {
         bail!("invalid [reference] peak_to_peak_m = {}: must be finite, |.| <= 1e6", short(a));
     }
     if r.shape != nmp_ilc::ReferenceShape::Sine {
-        let tau = r.transition_s;
-        if !(tau.is_finite() && tau > 0.0) {
-            bail!("invalid [reference] transition_s = {}: must be finite and > 0", short(tau));
-        }
-        if tau > 0.5 * t {
-            bail!(
-                "[reference] transition_s = {} must be at most half of [reference] period_s = {}",
-                short(tau),
-                short(t)
-            );
-        }
-        if tau < h {
-            bail!(
-                "[reference] transition_s = {} is shorter than one step, [simulation] step_s = {}: the reference \
-                 cannot be sampled",
-                short(tau),
-                short(h)
-            );
-        }
+        check_transition("[reference] transition_s", "", r.transition_s, t, h)?;
     }
     if let Some(t) = sim.stop_below_m
         && !(t.is_finite() && t > 0.0)
@@ -127,6 +109,77 @@ fn validate_common(setup: &Setup, overrides: &Overrides) -> Result<()> {
     Ok(())
 }
 
+/// Checks a transition time `tau` (the key `key`, then `context` after its value) against the period `t` and
+/// the step `h`: finite and > 0, at most half the period, at least one step.
+fn check_transition(key: &str, context: &str, tau: f64, t: f64, h: f64) -> Result<()> {
+    if !(tau.is_finite() && tau > 0.0) {
+        bail!("invalid {key} = {}{context}: must be finite and > 0", short(tau));
+    }
+    if tau > 0.5 * t {
+        bail!("{key} = {}{context} must be at most half of [reference] period_s = {}", short(tau), short(t));
+    }
+    if tau < h {
+        bail!(
+            "{key} = {}{context} is shorter than one step, [simulation] step_s = {}: the reference cannot be sampled",
+            short(tau),
+            short(h)
+        );
+    }
+    Ok(())
+}
+
+/// The transitions of an equations plant's per-output references (`[reference.outputs.NAME]`) that the
+/// common checks have not seen, each as `(key, context, value)`: the output's own `transition_s`, or the
+/// common `[reference] transition_s` where the output's shape has a transition and the common one (a sine)
+/// has none.
+fn output_transitions(setup: &Setup) -> Vec<(String, String, f64)> {
+    let Some(eq) = setup.equations() else { return Vec::new() };
+    let r = &setup.reference;
+    eq.reference_outputs
+        .iter()
+        .filter_map(|(name, o)| {
+            let shape = o.shape.unwrap_or(r.shape);
+            if shape == ReferenceShape::Sine {
+                return None;
+            }
+            match o.transition_s {
+                Some(tau) => Some((format!("[reference.outputs.{name}] transition_s"), String::new(), tau)),
+                None if r.shape == ReferenceShape::Sine => Some((
+                    "[reference] transition_s".to_string(),
+                    format!(" (the transition of [reference.outputs.{name}] shape = {:?})", shape.name()),
+                    r.transition_s,
+                )),
+                None => None,
+            }
+        })
+        .collect()
+}
+
+/// `[robustness]`: the spread in (0, 1) and each parameter a parameter of the true plant, named once. An
+/// empty list (the nominal case alone) and any number of names are left to the campaigns (a sweep's
+/// `--vary` replaces the list).
+fn validate_robustness(setup: &Setup) -> Result<()> {
+    if let Some(spread) = setup.robustness.spread {
+        nmp_ilc::campaign::check_spread(spread).map_err(|e| name_error("robustness", e))?;
+    }
+    let Some(names) = &setup.robustness.parameters else { return Ok(()) };
+    let list = names.iter().map(|n| format!("{n:?}")).collect::<Vec<_>>().join(", ");
+    let known = setup.plant.named_parameters();
+    for (i, name) in names.iter().enumerate() {
+        if !known.iter().any(|p| &p.name == name) {
+            let known = known.iter().map(|p| p.name.as_str()).collect::<Vec<_>>().join(", ");
+            bail!(
+                "invalid [robustness] parameters = [{list}]: {name:?} is not a parameter of the true plant ({})",
+                if known.is_empty() { "it has none" } else { &known }
+            );
+        }
+        if names[..i].contains(name) {
+            bail!("invalid [robustness] parameters = [{list}]: {name:?} is named twice");
+        }
+    }
+    Ok(())
+}
+
 /// Checks every value of a resolved setup, naming the section and key of the first bad one.
 pub fn validate(setup: &Setup) -> Result<()> {
     validate_with(setup, &Overrides::default())
@@ -135,11 +188,16 @@ pub fn validate(setup: &Setup) -> Result<()> {
 /// [`validate`] of a setup with command-line `overrides` applied: their messages name the flags.
 pub fn validate_with(setup: &Setup, overrides: &Overrides) -> Result<()> {
     validate_common(setup, overrides)?;
+    let (t, h) = (setup.reference.period_s, setup.simulation.step_s);
+    for (key, context, tau) in output_transitions(setup) {
+        check_transition(&key, &context, tau, t, h)?;
+    }
     crate::rig::validate(setup)?;
     match &setup.plant {
-        PlantSetup::CartPole { plant, model } => validate_cart_pole(setup, &setup.cart_pole_with(*plant, *model)),
-        PlantSetup::Equations(eq) => validate_equations(setup, eq),
+        PlantSetup::CartPole { plant, model } => validate_cart_pole(setup, &setup.cart_pole_with(*plant, *model))?,
+        PlantSetup::Equations(eq) => validate_equations(setup, eq)?,
     }
+    validate_robustness(setup)
 }
 
 /// Checks a cart-pole setup `e`: the plant and model, the design and the sampled loop, the reference, the
@@ -329,20 +387,34 @@ pub fn warnings(setup: &Setup) -> Vec<String> {
             short(f * t)
         ));
     }
-    if setup.reference.shape != ReferenceShape::Sine && setup.reference.transition_s < 10.0 * setup.simulation.step_s {
-        w.push(format!(
-            "[reference] transition_s = {} s spans fewer than 10 steps of {} s: the reference is barely resolved",
-            short(setup.reference.transition_s),
-            short(setup.simulation.step_s)
-        ));
-    }
+    w.extend(transition_warnings(setup));
     w
+}
+
+/// A transition of fewer than 10 steps (the common one and every output's), as warning lines.
+fn transition_warnings(setup: &Setup) -> Vec<String> {
+    let (r, h) = (&setup.reference, setup.simulation.step_s);
+    let common = (r.shape != ReferenceShape::Sine)
+        .then(|| ("[reference] transition_s".to_string(), String::new(), r.transition_s));
+    common
+        .into_iter()
+        .chain(output_transitions(setup))
+        .filter(|(_, _, tau)| *tau < 10.0 * h)
+        .map(|(key, context, tau)| {
+            format!(
+                "{key} = {} s{context} spans fewer than 10 steps of {} s: the reference is barely resolved",
+                short(tau),
+                short(h)
+            )
+        })
+        .collect()
 }
 
 /// The warnings of an equations setup.
 fn equations_warnings(setup: &Setup, eq: &crate::equations::EquationsSetup) -> Vec<String> {
     let mut w = Vec::new();
     w.extend(crate::equations::warnings(eq));
+    w.extend(transition_warnings(setup));
     if let Ok(Some(g)) = setup.general()
         && let Ok(c) = g.controller()
     {
