@@ -230,3 +230,51 @@ fn a_sampled_loop_that_is_unstable_at_the_step_is_bad_input() {
     rejected("run", "[controller]\nrho = 1e5\nc0 = 1e5\n", &[], &["c0 = 100000", "rho = 100000", "step_s = 0.001"]);
     rejected("run", "[controller]\nrho = 1e6\n", &[], &["rho = 1000000", "spectral radius"]);
 }
+
+#[test]
+fn a_bad_value_names_its_own_table() {
+    let furuta = &["--preset", "furuta"][..];
+    // The common transition of a sine, taken by an output's s-curve: [reference]'s key, not [controller]'s.
+    rejected(
+        "run",
+        "[reference]\nshape = \"sine\"\ntransition_s = 0.0\n[reference.outputs.theta]\nshape = \"s-curve\"\n",
+        furuta,
+        &["invalid [reference] transition_s = 0", "[reference.outputs.theta] shape = \"s-curve\""],
+    );
+    // An output's transition against the step, as the common one.
+    rejected(
+        "run",
+        "[simulation]\nstep_s = 0.001\n[reference.outputs.theta]\ntransition_s = 0.0001\n",
+        furuta,
+        &["[reference.outputs.theta] transition_s = 0.0001 is shorter than one step", "step_s = 0.001"],
+    );
+    // [model] names the key given.
+    rejected("run", "[model]\nstates = [\"a\"]\n", &[], &["[model] states is a key of model = \"equations\""]);
+    // A number or a list, and nothing else.
+    rejected(
+        "run",
+        "[plant]\nequilibrium_input = \"x\"\n",
+        furuta,
+        &["[plant] equilibrium_input", "\"x\"", "a number, or a list of numbers, one per input"],
+    );
+}
+
+#[test]
+fn robustness_values_are_checked_by_every_command() {
+    let furuta = &["--preset", "furuta"][..];
+    for command in ["run", "robustness"] {
+        rejected(command, "[robustness]\nspread = 5.0\n", furuta, &["invalid [robustness] spread = 5", "(0, 1)"]);
+        rejected(
+            command,
+            "[robustness]\nparameters = [\"nope\"]\n",
+            furuta,
+            &["invalid [robustness] parameters = [\"nope\"]", "\"nope\" is not a parameter", "m_p"],
+        );
+        rejected(
+            command,
+            "[robustness]\nparameters = [\"m_p\", \"m_p\"]\n",
+            furuta,
+            &["[robustness] parameters", "\"m_p\" is named twice"],
+        );
+    }
+}

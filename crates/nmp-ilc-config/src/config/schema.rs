@@ -42,18 +42,33 @@ impl<'de> Deserialize<'de> for NumberOrList {
             }
             fn visit_seq<A: serde::de::SeqAccess<'de>>(self, mut seq: A) -> Result<Self::Value, A::Error> {
                 let mut values = Vec::new();
-                loop {
-                    match seq.next_element::<f64>() {
-                        Ok(Some(v)) => values.push(v),
-                        Ok(None) => return Ok(NumberOrList::Many(values)),
-                        Err(e) => {
-                            return Err(serde::de::Error::custom(format!(
-                                "entry {}: {e}; expected {NUMBER_OR_LIST}",
-                                values.len()
-                            )));
-                        }
-                    }
+                while let Some(ListNumber(v)) = seq.next_element()? {
+                    values.push(v);
                 }
+                Ok(NumberOrList::Many(values))
+            }
+        }
+        /// An entry of the list, whose error says what the list holds.
+        struct ListNumber(f64);
+        impl<'de> Deserialize<'de> for ListNumber {
+            fn deserialize<D: serde::Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+                deserializer.deserialize_any(Entry)
+            }
+        }
+        struct Entry;
+        impl serde::de::Visitor<'_> for Entry {
+            type Value = ListNumber;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                write!(f, "{NUMBER_OR_LIST} (a number in the list)")
+            }
+            fn visit_f64<E: serde::de::Error>(self, v: f64) -> Result<Self::Value, E> {
+                Ok(ListNumber(v))
+            }
+            fn visit_i64<E: serde::de::Error>(self, v: i64) -> Result<Self::Value, E> {
+                Ok(ListNumber(v as f64))
+            }
+            fn visit_u64<E: serde::de::Error>(self, v: u64) -> Result<Self::Value, E> {
+                Ok(ListNumber(v as f64))
             }
         }
         deserializer.deserialize_any(Visitor)

@@ -278,8 +278,8 @@ fn a_number_or_list_of_the_wrong_type_says_what_it_takes() {
         assert!(!err.contains("untagged"), "{err}");
     }
     let err = ConfigFile::parse("[plant]\nequilibrium_input = [1.0, \"x\"]\n", "f.toml").unwrap_err().to_string();
-    assert!(err.contains("[plant] equilibrium_input") && err.contains("entry 1"), "{err}");
-    assert!(err.contains("a number, or a list of numbers, one per input"), "{err}");
+    assert!(err.contains("[plant] equilibrium_input") && err.contains("string \"x\""), "{err}");
+    assert!(err.contains("a number, or a list of numbers, one per input (a number in the list)"), "{err}");
     for (value, parsed) in [("2", NumberOrList::One(2.0)), ("-0.5", NumberOrList::One(-0.5))] {
         let file = ConfigFile::parse(&format!("[plant]\nequilibrium_input = {value}\n"), "f").unwrap();
         assert_eq!(file.plant.equilibrium_input, Some(parsed));
