@@ -116,8 +116,66 @@ macro_rules! one_of {
 one_of!(TruePlant { CartPole, Equations });
 one_of!(NominalModel { CartPole, Equations });
 
-/// The experiment every command runs.
+impl From<CartPole> for TruePlant {
+    fn from(plant: CartPole) -> Self {
+        Self::CartPole(plant)
+    }
+}
+
+impl From<EquationsPlant> for TruePlant {
+    fn from(plant: EquationsPlant) -> Self {
+        Self::Equations(Box::new(plant))
+    }
+}
+
+impl From<CartPoleModel> for NominalModel {
+    fn from(model: CartPoleModel) -> Self {
+        Self::CartPole(Box::new(model))
+    }
+}
+
+impl From<EquationsPlant> for NominalModel {
+    fn from(model: EquationsPlant) -> Self {
+        Self::Equations(Box::new(model))
+    }
+}
+
+/// The experiment of any kind, as one type (for what keeps it, such as a campaign's case or `analyze`).
 pub type Experiment = nmp_ilc::GeneralExperiment<TruePlant, NominalModel>;
+
+/// Work done on a setup's experiment with its plant and model of their own types (`CartPole` and
+/// `CartPoleModel`, or `EquationsPlant`): [`crate::config::Setup::with_experiment`] builds the experiment once
+/// and calls [`ExperimentTask::run`], so the simulation is compiled for the kind (no dispatch on the kind in
+/// the vector field) and no command forks on it.
+pub trait ExperimentTask {
+    /// What the task gives.
+    type Output;
+
+    /// Does the task on `experiment`.
+    ///
+    /// # Errors
+    /// The task's.
+    fn run<P, M>(self, experiment: nmp_ilc::GeneralExperiment<P, M>) -> anyhow::Result<Self::Output>
+    where
+        P: SmoothPlant + Into<TruePlant> + 'static,
+        M: SmoothPlant + Into<NominalModel> + 'static;
+}
+
+/// The task that gives the experiment as the one type [`Experiment`].
+#[derive(Debug, Clone, Copy)]
+pub struct AsOneType;
+
+impl ExperimentTask for AsOneType {
+    type Output = Experiment;
+
+    fn run<P, M>(self, experiment: nmp_ilc::GeneralExperiment<P, M>) -> anyhow::Result<Experiment>
+    where
+        P: SmoothPlant + Into<TruePlant> + 'static,
+        M: SmoothPlant + Into<NominalModel> + 'static,
+    {
+        Ok(wrap(experiment, Into::into, Into::into))
+    }
+}
 
 /// `experiment` with its plant and model wrapped in the configuration's kinds.
 pub fn wrap<P, M>(
@@ -165,7 +223,7 @@ mod tests {
     #[test]
     fn the_wrapped_plants_are_their_variants() {
         let e = nmp_ilc::CartPoleExperiment::paper();
-        let g = wrap(e.general().unwrap(), TruePlant::CartPole, |m| NominalModel::CartPole(Box::new(m)));
+        let g = AsOneType.run(e.general().unwrap()).unwrap();
         let (plant, model) = (e.true_plant().unwrap(), nmp_ilc::CartPoleModel::new(e.model, 10.0).unwrap());
         let z = [0.1, -0.2, 0.3, 0.4];
         let (mut a, mut b) = ([0.0; 4], [0.0; 4]);

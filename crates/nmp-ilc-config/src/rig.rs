@@ -1,17 +1,18 @@
 //! `[rig]`: what a real rig does to the signals (delay, quantization, noise, differenced rates, input
 //! limit), applied in simulation between the plant and the controller ([`nmp_ilc::rig`]): the section applied
 //! over the effects ([`RigSection::apply`]; the section's type is the schema's), checked against a setup's
-//! plant ([`validate`]), the step API and the plant through the rig ([`controller`], [`plant`], [`run`]), and
+//! plant ([`validate`]), the step API and the plant through the rig ([`Setup::learning_controller`], [`run`]), and
 //! the section as TOML ([`to_toml`]).
 
 use anyhow::{Result, bail};
 use nmp_ilc::InputError;
 use nmp_ilc::rig::{RigEffects, RigPlant, VelocityEstimate};
-use nmp_ilc::{LawSpec, Observer, RunReport};
+use nmp_ilc::{GeneralExperiment, LawSpec, Observer, RunReport, SmoothPlant};
 
 pub use crate::config::schema::RigSection;
 use crate::config::setup::{DynController, Setup};
 use crate::messages::short;
+use crate::plants::{ExperimentTask, NominalModel, TruePlant};
 
 impl RigSection {
     /// Applies the given keys over `rig`.
@@ -103,38 +104,71 @@ pub fn validate(setup: &Setup) -> Result<()> {
             if got == 1 { "" } else { "s" }
         );
     }
-    if rig.velocity_estimate == VelocityEstimate::Difference && rate_pairs(setup).is_empty() {
-        bail!(
-            "invalid [rig] velocity_estimate = \"difference\": the plant declares no rates (its equations give no \
-             coordinate whose derivative is a state)"
-        );
-    }
-    if rig.delay_samples > 0 {
-        check_delay(setup)?;
+    if rig.velocity_estimate == VelocityEstimate::Difference || rig.delay_samples > 0 {
+        setup.with_experiment(CheckAgainstPlant(rig))?;
     }
     Ok(())
 }
 
-fn check_delay(setup: &Setup) -> Result<()> {
-    let d = setup.rig.delay_samples;
-    let result = setup.one_experiment()?.check_delay(d);
-    result.map(|_| ()).map_err(|x| anyhow::anyhow!("invalid [rig] delay_samples = {d}: {x}"))
+/// The checks of the rig that need the experiment: a difference estimate needs rates; a delay keeps the
+/// sampled loop stable.
+struct CheckAgainstPlant<'a>(&'a RigEffects);
+
+impl ExperimentTask for CheckAgainstPlant<'_> {
+    type Output = ();
+
+    fn run<P, M>(self, g: GeneralExperiment<P, M>) -> Result<()>
+    where
+        P: SmoothPlant + Into<TruePlant> + 'static,
+        M: SmoothPlant + Into<NominalModel> + 'static,
+    {
+        if self.0.velocity_estimate == VelocityEstimate::Difference && g.plant.rate_pairs().is_empty() {
+            bail!(
+                "invalid [rig] velocity_estimate = \"difference\": the plant declares no rates (its equations give \
+                 no coordinate whose derivative is a state)"
+            );
+        }
+        check_delay(&g, self.0.delay_samples)
+    }
 }
 
-/// The (coordinate, rate) pairs of the plant whose rates a difference estimate replaces.
-pub fn rate_pairs(setup: &Setup) -> Vec<(usize, usize)> {
-    setup.one_experiment().map(|g| nmp_ilc::SmoothPlant::rate_pairs(&g.plant).to_vec()).unwrap_or_default()
+/// A delay of `d` samples keeps the delayed sampled loop stable (nothing to check for 0).
+fn check_delay<P: SmoothPlant, M: SmoothPlant>(g: &GeneralExperiment<P, M>, d: usize) -> Result<()> {
+    if d == 0 {
+        return Ok(());
+    }
+    g.check_delay(d).map(|_| ()).map_err(|x| anyhow::anyhow!("invalid [rig] delay_samples = {d}: {x}"))
 }
 
-/// The step API of `setup` with `spec`: the nominal maps delayed by the rig's delay (none without a rig),
-/// the input limit on the controller side (with the anti-windup projection).
-///
-/// # Errors
-/// Any invalid part.
-pub fn controller(setup: &Setup, spec: &LawSpec) -> Result<DynController> {
+/// The step API of a setup with a law: the nominal maps delayed by the rig's delay (none without a rig), the
+/// input limit on the controller side (with the anti-windup projection); see [`Setup::learning_controller`].
+pub(crate) struct ControllerTask<'a> {
+    /// The setup (its rig, step and initial feedforward).
+    pub setup: &'a Setup,
+    /// The law.
+    pub spec: &'a LawSpec,
+}
+
+impl ExperimentTask for ControllerTask<'_> {
+    type Output = DynController;
+
+    fn run<P, M>(self, g: GeneralExperiment<P, M>) -> Result<DynController>
+    where
+        P: SmoothPlant + Into<TruePlant> + 'static,
+        M: SmoothPlant + Into<NominalModel> + 'static,
+    {
+        controller(self.setup, &g, self.spec)
+    }
+}
+
+/// The step API of `setup` on its experiment `g` with `spec` (see [`ControllerTask`]).
+fn controller<P: SmoothPlant + 'static, M: SmoothPlant + 'static>(
+    setup: &Setup,
+    g: &GeneralExperiment<P, M>,
+    spec: &LawSpec,
+) -> Result<DynController> {
     let d = setup.rig.delay_samples;
     let limits = setup.rig.limits_for(setup.channels())?;
-    let g = setup.one_experiment()?;
     g.validate()?;
     let law = g.build_law_delayed(spec, setup.initial, d)?;
     let feedback = g.sampled_controller()?;
@@ -157,28 +191,38 @@ pub fn controller(setup: &Setup, spec: &LawSpec) -> Result<DynController> {
     Ok(controller)
 }
 
-/// The simulated true plant of `setup`, seen through the rig's plant-side effects.
-///
-/// # Errors
-/// Any invalid part.
-pub fn plant(setup: &Setup) -> Result<RigPlant<Box<dyn nmp_ilc::SampledPlant + Send>>> {
-    let g = setup.one_experiment()?;
-    let u_eq = g.controller()?.equilibrium_input().to_vec();
-    let plant: Box<dyn nmp_ilc::SampledPlant + Send> = Box::new(g.simulated_plant()?);
-    Ok(RigPlant::new(plant, setup.rig.clone(), &rate_pairs(setup), setup.simulation.step_s, &u_eq)?)
-}
-
-/// Runs `spec` on `setup`'s plant through the rig, sample by sample.
+/// Runs `spec` on `setup`'s simulated true plant seen through the rig's plant-side effects, sample by sample,
+/// with the step API of [`controller`] (one experiment for both sides).
 ///
 /// # Errors
 /// Any invalid part; a run that diverges returns `Ok` with its stop reason.
 pub fn run(setup: &Setup, spec: &LawSpec, observer: &mut dyn Observer) -> Result<RunReport> {
-    if setup.rig.delay_samples > 0 {
-        check_delay(setup)?;
+    setup.with_experiment(RigRun { setup, spec, observer })
+}
+
+/// [`run`] on the experiment.
+struct RigRun<'a> {
+    setup: &'a Setup,
+    spec: &'a LawSpec,
+    observer: &'a mut dyn Observer,
+}
+
+impl ExperimentTask for RigRun<'_> {
+    type Output = RunReport;
+
+    fn run<P, M>(self, g: GeneralExperiment<P, M>) -> Result<RunReport>
+    where
+        P: SmoothPlant + Into<TruePlant> + 'static,
+        M: SmoothPlant + Into<NominalModel> + 'static,
+    {
+        let setup = self.setup;
+        check_delay(&g, setup.rig.delay_samples)?;
+        let mut controller = controller(setup, &g, self.spec)?;
+        let u_eq = g.controller()?.equilibrium_input().to_vec();
+        let rates = g.plant.rate_pairs().to_vec();
+        let mut plant = RigPlant::new(g.simulated_plant()?, setup.rig.clone(), &rates, setup.simulation.step_s, &u_eq)?;
+        Ok(controller.run_against(&mut plant, self.observer))
     }
-    let mut controller = controller(setup, spec)?;
-    let mut plant = plant(setup)?;
-    Ok(controller.run_against(&mut plant, observer))
 }
 
 /// `[rig]` as commented TOML (commented out when every effect is off).

@@ -400,7 +400,12 @@ impl Controller {
         };
         let result = self.with(|c| {
             if measurement.len() != c.state_dim() {
-                return Err(ilc::Error::LengthMismatch { what: "z", expected: c.state_dim(), got: measurement.len() });
+                return Err(ilc::InputError::LengthMismatch {
+                    what: "z",
+                    expected: c.state_dim(),
+                    got: measurement.len(),
+                }
+                .into());
             }
             // The step that closes a period runs the update (synchronous mode): without the GIL.
             let closing = !self.realtime && (c.samples_done() + 1) % c.samples_per_period() as u64 == 0;
@@ -411,7 +416,7 @@ impl Controller {
             }
         })?;
         let inputs = result.map_err(|e| match e {
-            ilc::Error::LengthMismatch { expected, got, .. } => {
+            ilc::Error::Input(ilc::InputError::LengthMismatch { expected, got, .. }) => {
                 PyValueError::new_err(format!("z has {got} values, expected state_dim = {expected}"))
             }
             other => {
