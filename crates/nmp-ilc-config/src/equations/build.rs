@@ -8,8 +8,9 @@ use num_complex::Complex64;
 
 use super::parse::EquationsSetup;
 
-/// The model compiled and checked against the setup: `(model, z_eq)`.
-fn model_and_equilibrium(eq: &EquationsSetup) -> Result<(EquationsPlant, Vec<f64>)> {
+/// The model compiled (once; its keys named as the plant's where the model is the plant's equations) and
+/// checked against the setup and the true `plant`: `(model, z_eq)`.
+fn model_and_equilibrium(eq: &EquationsSetup, plant: &EquationsPlant) -> Result<(EquationsPlant, Vec<f64>)> {
     let m = eq.plant.inputs.len();
     if m > nmp_ilc::MAX_CHANNELS {
         bail!(
@@ -17,7 +18,8 @@ fn model_and_equilibrium(eq: &EquationsSetup) -> Result<(EquationsPlant, Vec<f64
             nmp_ilc::MAX_CHANNELS
         );
     }
-    let model = EquationsPlant::new(&eq.model, "model", false)?;
+    let model_section = if eq.model_has_own_equations { "model" } else { "plant" };
+    let model = EquationsPlant::new(&eq.model, model_section, false)?;
     let n = nmp_ilc::SmoothPlant::state_dim(&model);
     let equilibrium_state = eq.equilibrium_state.clone().unwrap_or_else(|| vec![0.0; n]);
     if equilibrium_state.len() != n {
@@ -37,18 +39,20 @@ fn model_and_equilibrium(eq: &EquationsSetup) -> Result<(EquationsPlant, Vec<f64
     if eq.equilibrium_input.len() != m {
         bail!("invalid [plant] equilibrium_input: {} values for {m} inputs", eq.equilibrium_input.len());
     }
-    check_points(eq, &equilibrium_state)?;
+    check_points(eq, plant, &model, &equilibrium_state)?;
     Ok((model, equilibrium_state))
 }
 
 /// The equations finite where the run starts and the design linearizes: the true plant's entries (with its
 /// disturbance, at t = 0) and excursions at the initial state, the model's entries and their derivatives
 /// and the excursions at the equilibrium. The keys are the plant's where the model is the plant's.
-fn check_points(eq: &EquationsSetup, equilibrium_state: &[f64]) -> Result<()> {
+fn check_points(
+    eq: &EquationsSetup,
+    plant: &EquationsPlant,
+    model: &EquationsPlant,
+    equilibrium_state: &[f64],
+) -> Result<()> {
     let (z0, u_eq) = (&eq.initial_state, &eq.equilibrium_input);
-    let plant = true_plant(eq)?;
-    let model_section = if eq.model_has_own_equations { "model" } else { "plant" };
-    let model = EquationsPlant::new(&eq.model, model_section, false)?;
     let initial = "the initial state (initial_state, equilibrium_input, t = 0)";
     let equilibrium = "the equilibrium (equilibrium_state, equilibrium_input)";
     model.check_finite(0.0, equilibrium_state, u_eq, true, equilibrium)?;
@@ -106,8 +110,8 @@ pub fn square_controller(
     eq: &EquationsSetup,
     controller: &nmp_ilc::ControllerSpec,
 ) -> Result<GeneralController<EquationsPlant>> {
-    true_plant(eq)?;
-    let (model, equilibrium_state) = model_and_equilibrium(eq)?;
+    let plant = true_plant(eq)?;
+    let (model, equilibrium_state) = model_and_equilibrium(eq, &plant)?;
     let poles = output_pole_lists(eq, &model, &equilibrium_state, controller.c0)?;
     Ok(GeneralController::square(model, equilibrium_state, eq.equilibrium_input.clone(), &poles, controller.rho)?)
 }
@@ -121,7 +125,7 @@ pub fn experiment(
     simulation: &nmp_ilc::SimulationSpec,
 ) -> Result<GeneralExperiment<EquationsPlant, EquationsPlant>> {
     let plant = true_plant(eq)?;
-    let (model, equilibrium_state) = model_and_equilibrium(eq)?;
+    let (model, equilibrium_state) = model_and_equilibrium(eq, &plant)?;
     let output_poles = output_pole_lists(eq, &model, &equilibrium_state, controller.c0)?;
     let names = eq.model.resolved_output_names();
     let mut output_references = Vec::new();
