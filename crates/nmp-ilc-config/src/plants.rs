@@ -161,6 +161,20 @@ pub trait ExperimentTask {
         M: SmoothPlant + Into<NominalModel> + 'static;
 }
 
+/// Does `task` on an experiment of the one type with its plant and model taken back to their own types (the
+/// simulation compiled for the kind, as [`crate::config::Setup::with_experiment`] does from a setup).
+///
+/// # Errors
+/// The task's.
+pub fn on_own_types<T: ExperimentTask>(experiment: Experiment, task: T) -> anyhow::Result<T::Output> {
+    let (plant, model, rest) = split(experiment);
+    match (plant, model) {
+        (TruePlant::CartPole(p), NominalModel::CartPole(m)) => task.run(join(rest, p, *m)),
+        (TruePlant::Equations(p), NominalModel::Equations(m)) => task.run(join(rest, *p, *m)),
+        (p, m) => task.run(join(rest, p, m)),
+    }
+}
+
 /// The task that gives the experiment as the one type [`Experiment`].
 #[derive(Debug, Clone, Copy)]
 pub struct AsOneType;
@@ -173,19 +187,16 @@ impl ExperimentTask for AsOneType {
         P: SmoothPlant + Into<TruePlant> + 'static,
         M: SmoothPlant + Into<NominalModel> + 'static,
     {
-        Ok(wrap(experiment, Into::into, Into::into))
+        let (plant, model, rest) = split(experiment);
+        Ok(join(rest, plant.into(), model.into()))
     }
 }
 
-/// `experiment` with its plant and model wrapped in the configuration's kinds.
-pub fn wrap<P, M>(
-    experiment: nmp_ilc::GeneralExperiment<P, M>,
-    plant: impl FnOnce(P) -> TruePlant,
-    model: impl FnOnce(M) -> NominalModel,
-) -> Experiment {
+/// `experiment` taken apart: its plant, its model and the rest (the settings).
+fn split<P, M>(experiment: nmp_ilc::GeneralExperiment<P, M>) -> (P, M, nmp_ilc::GeneralExperiment<(), ()>) {
     let nmp_ilc::GeneralExperiment {
-        plant: p,
-        model: m,
+        plant,
+        model,
         initial_state,
         equilibrium_state,
         equilibrium_input,
@@ -198,9 +209,44 @@ pub fn wrap<P, M>(
         output_references,
         simulation,
     } = experiment;
+    let rest = nmp_ilc::GeneralExperiment {
+        plant: (),
+        model: (),
+        initial_state,
+        equilibrium_state,
+        equilibrium_input,
+        output_poles,
+        rho,
+        learning_gain,
+        wait_periods,
+        reference,
+        reference_delay_s,
+        output_references,
+        simulation,
+    };
+    (plant, model, rest)
+}
+
+/// The settings `rest` with `plant` and `model`: the inverse of [`split`].
+fn join<P, M>(rest: nmp_ilc::GeneralExperiment<(), ()>, plant: P, model: M) -> nmp_ilc::GeneralExperiment<P, M> {
+    let nmp_ilc::GeneralExperiment {
+        plant: (),
+        model: (),
+        initial_state,
+        equilibrium_state,
+        equilibrium_input,
+        output_poles,
+        rho,
+        learning_gain,
+        wait_periods,
+        reference,
+        reference_delay_s,
+        output_references,
+        simulation,
+    } = rest;
     nmp_ilc::GeneralExperiment {
-        plant: plant(p),
-        model: model(m),
+        plant,
+        model,
         initial_state,
         equilibrium_state,
         equilibrium_input,

@@ -220,9 +220,9 @@ pub fn design_summary(setup: &Setup) -> Result<DesignSummary> {
 
 /// One period of the reference of every tracked output, sampled at the setup's step: m values per sample for
 /// a plant with m tracked outputs.
-pub fn reference_series(setup: &Setup, samples: usize) -> Result<ReferenceSeries> {
-    let h = setup.simulation.step_s;
-    Ok(ReferenceSeries::sample_many(&setup.one_experiment()?.references()?, h, samples))
+pub fn reference_series(experiment: &crate::plants::Experiment, samples: usize) -> Result<ReferenceSeries> {
+    let h = experiment.simulation.step_s;
+    Ok(ReferenceSeries::sample_many(&experiment.references()?, h, samples))
 }
 
 /// A general plant's names and units for the CSV headers and figures (None: the cart-pole of eq. (2)).

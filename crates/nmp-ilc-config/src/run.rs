@@ -9,6 +9,7 @@ use nmp_ilc::{Observer, RunReport, StopReason};
 use crate::config::Setup;
 use crate::failure::Failure;
 use crate::history::RunHistory;
+use crate::plants::Experiment;
 use crate::report::{Summary, design_summary, plant_labels, reference_series};
 
 /// What one run produced.
@@ -61,6 +62,8 @@ pub struct PreparedRun<'a> {
     setup: &'a Setup,
     name: String,
     history: RunHistory,
+    /// The setup's experiment, built once for the reference and the run.
+    experiment: Experiment,
 }
 
 /// Prepares a run of `setup` named `name` (the preset or the config file's stem, for summary.json).
@@ -72,11 +75,12 @@ pub fn prepare<'a>(setup: &'a Setup, name: &str) -> Result<PreparedRun<'a>, Fail
         .map_err(|e| Failure::BadInput(e.into()))?;
     let step_s = setup.simulation.step_s;
     let n = nmp_ilc::samples_per_period(reference.period_s(), step_s).map_err(|e| Failure::BadInput(e.into()))?;
-    let series = reference_series(setup, n).map_err(Failure::BadInput)?;
+    let experiment = setup.one_experiment().map_err(Failure::BadInput)?;
+    let series = reference_series(&experiment, n).map_err(Failure::BadInput)?;
     let mut history = RunHistory::new(series);
     history.reserve(setup.simulation.iterations, setup.controller.wait_periods + 1, n);
     history.labels = plant_labels(setup);
-    Ok(PreparedRun { setup, name: name.to_string(), history })
+    Ok(PreparedRun { setup, name: name.to_string(), history, experiment })
 }
 
 /// [`prepare`] then [`PreparedRun::run`].
@@ -92,13 +96,13 @@ impl PreparedRun<'_> {
     /// an external plant that cannot be started (nothing was run). A run that stops early is not an error: see
     /// [`RunOutput::failure`].
     pub fn run(self, observer: &mut dyn Observer) -> Result<RunOutput, Failure> {
-        let PreparedRun { setup, name, mut history } = self;
+        let PreparedRun { setup, name, mut history, experiment } = self;
         let start = Instant::now();
         let mut observers = (&mut history, observer);
         let (report, external) = match &setup.external {
-            None => (setup.run(&mut observers).map_err(Failure::BadInput)?, None),
+            None => (setup.run_on(experiment, &mut observers).map_err(Failure::BadInput)?, None),
             Some(spec) => {
-                let mut controller = setup.learning_controller().map_err(Failure::BadInput)?;
+                let mut controller = setup.learning_controller_on(experiment).map_err(Failure::BadInput)?;
                 let mut plant = spec
                     .open(setup.simulation.step_s, &setup.state_names())
                     .map_err(|e| Failure::PlantFailed(format!("{e} (nothing was run; no results written)")))?;

@@ -7,7 +7,7 @@ use anyhow::Result;
 use nmp_ilc::{GeneralExperiment, InitialFeedforward, LawSpec, Observer, RunReport, SmoothPlant};
 
 use super::setup::{DynController, PlantSetup, Setup};
-use crate::plants::{AsOneType, Experiment, ExperimentTask, NominalModel, TruePlant};
+use crate::plants::{AsOneType, Experiment, ExperimentTask, NominalModel, TruePlant, on_own_types};
 
 impl Setup {
     /// Does `task` on the experiment of this setup: its plant and model with its controller, reference and
@@ -76,6 +76,28 @@ impl Setup {
     pub fn run(&self, observer: &mut dyn Observer) -> Result<RunReport> {
         self.run_law(&self.spec()?, observer)
     }
+
+    /// Runs the configured law on `experiment`, this setup's experiment built already (through the rig, which
+    /// builds its own, when it has effects).
+    ///
+    /// # Errors
+    /// As [`Setup::run_law`].
+    pub fn run_on(&self, experiment: Experiment, observer: &mut dyn Observer) -> Result<RunReport> {
+        let spec = self.spec()?;
+        if !self.rig.is_ideal() {
+            return crate::rig::run(self, &spec, observer);
+        }
+        on_own_types(experiment, RunLaw { spec: &spec, initial: self.initial, observer })
+    }
+
+    /// The step API of this setup ([`Setup::learning_controller`]) on `experiment`, built already.
+    ///
+    /// # Errors
+    /// A part that cannot be built.
+    pub fn learning_controller_on(&self, experiment: Experiment) -> Result<DynController> {
+        let spec = self.spec()?;
+        on_own_types(experiment, crate::rig::ControllerTask { setup: self, spec: &spec })
+    }
 }
 
 /// Runs a law on the ideal simulated plant (no rig effects).
@@ -129,11 +151,11 @@ impl ExperimentTask for SimulatedPlant {
 
 #[cfg(test)]
 mod tests {
-    use super::*;
     use crate::config::preset;
 
     /// The run on the plant's own types (`with_experiment`) is the run on the one type (`one_experiment`, the
-    /// enum of the kinds) to the bit, for the cart-pole, an equations plant and a square plant.
+    /// enum of the kinds) and on the one type taken back (`run_on`) to the bit, for the cart-pole, an
+    /// equations plant and a square plant.
     #[test]
     fn a_run_on_the_kinds_own_types_is_the_run_on_the_one_type() {
         for name in ["paper-fig9", "furuta", "quadruple-tank"] {
@@ -142,12 +164,15 @@ mod tests {
             let spec = setup.spec().unwrap();
             let own = setup.run_law(&spec, &mut nmp_ilc::NoObserver).unwrap();
             let one = setup.one_experiment().unwrap().run_with_law(&spec, setup.initial, &mut nmp_ilc::NoObserver);
-            let (own, one) = (own.iterations, one.unwrap().iterations);
-            assert_eq!(own.len(), 3, "{name}");
-            for (a, b) in own.iter().zip(&one) {
+            // The one type taken back to the kind's own types.
+            let back = setup.run_on(setup.one_experiment().unwrap(), &mut nmp_ilc::NoObserver).unwrap();
+            let (own, one, back) = (own.iterations, one.unwrap().iterations, back.iterations);
+            assert_eq!((own.len(), back.len()), (3, 3), "{name}");
+            for ((a, b), c) in own.iter().zip(&one).zip(&back) {
                 let bits =
                     |m: &nmp_ilc::IterationMetrics| [m.xe_rms_m, m.ye_rms, m.u_max_n, m.v_rms_n].map(f64::to_bits);
                 assert_eq!(bits(a), bits(b), "{name}: iteration {}", a.iteration);
+                assert_eq!(bits(a), bits(c), "{name}: iteration {}", a.iteration);
             }
         }
     }
