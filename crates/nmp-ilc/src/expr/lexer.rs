@@ -1,6 +1,6 @@
 //! Tokens of the expression language, with 1-based character columns.
 
-use super::Fail;
+use super::error::Fail;
 
 /// What a token is.
 #[derive(Clone, Debug, PartialEq)]

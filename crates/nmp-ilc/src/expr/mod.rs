@@ -34,71 +34,21 @@
 //! # Ok::<(), nmp_ilc::ExprError>(())
 //! ```
 
+mod error;
 mod lexer;
+mod limits;
 mod parser;
 mod tape;
+
+pub use error::ExprError;
+pub use limits::{MAX_DEPTH, MAX_SOURCE_CHARS, MAX_TAPE_LEN};
 
 use std::collections::HashMap;
 
 use crate::scalar::Scalar;
+use error::Fail;
 use parser::{Binding, Parser, Scope};
 use tape::{Builder, Func, Instr};
-
-/// The longest source text of one output, in characters.
-pub const MAX_SOURCE_CHARS: usize = 10_000;
-/// The deepest nesting of parentheses, unary signs and exponents.
-pub const MAX_DEPTH: usize = 200;
-/// The most instructions one program's tape may hold (before dead-code removal).
-pub const MAX_TAPE_LEN: usize = 1 << 20;
-
-/// Why a program did not compile.
-///
-/// Displayed as `key: message`, e.g.
-/// `plant.forces[1]: unknown name "m_q" at column 5 (known: x, theta, x_dot, theta_dot, u, t, m_c, m_p, pi)`.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("{key}: {message}")]
-pub struct ExprError {
-    /// Which text is wrong: the output's key, or `variables` / `parameters` for a bad name list.
-    pub key: String,
-    /// What is wrong, complete (it includes the column when there is one).
-    pub message: String,
-    /// The 1-based column (in characters) where the problem is, when it is in the text.
-    pub position: Option<usize>,
-}
-
-/// An error before it knows its key.
-#[derive(Debug, Clone, PartialEq)]
-pub(crate) struct Fail {
-    message: String,
-    position: Option<usize>,
-    note: Option<String>,
-}
-
-impl Fail {
-    fn new(message: impl Into<String>) -> Fail {
-        Fail { message: message.into(), position: None, note: None }
-    }
-
-    fn at(message: impl Into<String>, column: usize) -> Fail {
-        Fail { message: message.into(), position: Some(column), note: None }
-    }
-
-    fn with_note(mut self, note: String) -> Fail {
-        self.note = Some(note);
-        self
-    }
-
-    fn keyed(self, key: &str) -> ExprError {
-        let mut message = self.message;
-        if let Some(col) = self.position {
-            message.push_str(&format!(" at column {col}"));
-        }
-        if let Some(note) = self.note {
-            message.push_str(&format!(" ({note})"));
-        }
-        ExprError { key: key.to_string(), message, position: self.position }
-    }
-}
 
 /// One compiled set of expressions sharing one tape (common subexpressions shared across all outputs).
 ///

@@ -11,9 +11,10 @@
 
 use std::collections::HashMap;
 
+use super::error::Fail;
 use super::lexer::{Tok, Token};
+use super::limits::MAX_DEPTH;
 use super::tape::{BinOp, Builder, Func, Val, function_names};
-use super::{Fail, MAX_DEPTH};
 
 /// What a name stands for.
 #[derive(Clone, Copy, Debug)]

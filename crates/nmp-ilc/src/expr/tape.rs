@@ -2,7 +2,8 @@
 
 use std::collections::HashMap;
 
-use super::{Fail, MAX_TAPE_LEN};
+use super::error::Fail;
+use super::limits::MAX_TAPE_LEN;
 use crate::scalar::Scalar;
 
 /// A function of one argument.

@@ -4,7 +4,7 @@
 
 use std::ops::{Add, AddAssign, Div, DivAssign, Mul, MulAssign, Neg, Sub, SubAssign};
 
-use super::{Scalar, sign_f64};
+use super::number::{Scalar, sign_f64};
 
 /// `value + derivative eps` with `eps^2 = 0`: `f(Dual(a, da)) = Dual(f(a), f'(a) da)`.
 ///

@@ -5,7 +5,7 @@
 
 use std::ops::{Add, AddAssign, Div, DivAssign, Mul, MulAssign, Neg, Sub, SubAssign};
 
-use super::{Scalar, sign_f64};
+use super::number::{Scalar, sign_f64};
 
 /// How many Taylor coefficients a [`Jet`] holds: orders 0 to `JET_CAPACITY - 1` = 7.
 pub const JET_CAPACITY: usize = 8;

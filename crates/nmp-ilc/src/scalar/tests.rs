@@ -3,6 +3,7 @@
 use super::*;
 use approx::assert_relative_eq;
 use proptest::prelude::*;
+use std::ops::Neg;
 
 const FACT: [f64; 8] = [1.0, 1.0, 2.0, 6.0, 24.0, 120.0, 720.0, 5040.0];
 
