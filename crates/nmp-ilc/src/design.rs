@@ -9,9 +9,8 @@ use crate::error::{Error, Result, in_range, positive};
 use crate::inversion::PeriodicStableInversion;
 use crate::normal_form::NormalFormLinearization;
 
-/// The admissible range of the design rates c0 and rho and of the output poles' magnitudes, `[1e-6, 1e6]` 1/s:
-/// time constants from a microsecond to eleven days.
-pub const RATE_RANGE: (f64, f64) = (1e-6, 1e6);
+// The admissible range of the design rates, defined with the general design.
+pub use crate::linear::RATE_RANGE;
 
 /// The state-feedback design of (15) and its closed loop (16b).
 ///

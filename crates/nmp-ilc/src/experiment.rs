@@ -12,7 +12,9 @@ use crate::model_inverse::ModelInverse;
 use crate::normal_form::{CartPoleNormalForm, NormalForm};
 use crate::plant::{CartPole, CartPoleParameters, Friction, FrictionModel, InputDisturbance};
 use crate::reference::{PeriodicReference, ReferenceShape};
-use crate::system::{CartPoleModel, SampledGeneralFeedback, SimulatedSmoothPlant};
+use crate::system::{
+    CartPoleModel, GeneralClosedLoop, GeneralExperiment, SampledGeneralFeedback, SimulatedSmoothPlant,
+};
 
 /// The true plant of an experiment: parameters, initial state, disturbance and friction.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -94,7 +96,7 @@ pub struct CartPoleExperiment {
 }
 
 /// The closed-loop simulation type of a cart-pole experiment.
-pub type CartPoleSimulation = crate::GeneralClosedLoop<CartPole, crate::CartPoleModel>;
+pub type CartPoleSimulation = GeneralClosedLoop<CartPole, CartPoleModel>;
 
 impl CartPoleExperiment {
     /// The paper's nominal experiment (Sections 2-4): sigma = sigma_hat = [1.378, 0.051, 9.81, 0.352],
@@ -322,10 +324,10 @@ impl CartPoleExperiment {
     ///
     /// # Errors
     /// As [`CartPoleExperiment::true_plant`] and [`crate::CartPoleModel::new`].
-    pub fn general(&self) -> Result<crate::GeneralExperiment<CartPole, crate::CartPoleModel>> {
-        Ok(crate::GeneralExperiment {
+    pub fn general(&self) -> Result<GeneralExperiment<CartPole, CartPoleModel>> {
+        Ok(GeneralExperiment {
             plant: self.true_plant()?,
-            model: crate::CartPoleModel::new(self.model, self.controller.c0)?,
+            model: CartPoleModel::new(self.model, self.controller.c0)?,
             initial_state: self.plant.initial_state.to_vec(),
             equilibrium_state: vec![0.0; 4],
             equilibrium_input: vec![0.0],

@@ -159,7 +159,7 @@ pub trait LearningLaw {
         _feedforward: &mut [f64],
         _probe_feedforward: &mut [f64],
     ) -> Result<UpdateStep> {
-        Err(crate::Error::Law(LawError::ProbeRequired { law: self.name() }))
+        Err(crate::error::Error::Law(LawError::ProbeRequired { law: self.name() }))
     }
 
     /// The whole staged update with a blocking `probe` ([`LearningLaw::begin_update`], then

@@ -7,10 +7,14 @@ use nalgebra::{DMatrix, SymmetricEigen};
 use num_complex::Complex64;
 
 use super::inversion::VectorStableInversion;
+use super::matrix::sort_complex;
 use super::normal_form::{LinearNormalForm, check_plant, check_square_plant};
 use super::sampled::SampledMap;
-use super::sort_complex;
 use crate::error::{Error, Result};
+
+/// The admissible range of the design rates c0 and rho and of the output poles' magnitudes, `[1e-6, 1e6]` 1/s:
+/// time constants from a microsecond to eleven days.
+pub const RATE_RANGE: (f64, f64) = (1e-6, 1e6);
 
 /// What the designer chooses for a single-input plant: the output poles and the learning-map pole rho
 /// (the m = 1 case of [`SquareDesignSpec`]).
@@ -177,7 +181,7 @@ impl LinearDesign {
         // K = D^-1 (M C_y + N U - C_y A).
         let gain = normal_form.decoupling_inverse() * (&m_gain * c_y + &n_gain * &unstable_coordinates - c_y * a);
         let closed_loop = a + b * &gain;
-        super::check_finite("A + B K", &closed_loop)?;
+        super::matrix::check_finite("A + B K", &closed_loop)?;
         Ok(Self {
             a: a.clone(),
             b: b.clone(),
@@ -405,13 +409,7 @@ impl LinearDesign {
 }
 
 fn check_rho(rho: f64) -> Result<f64> {
-    crate::error::in_range(
-        "rho",
-        rho,
-        crate::design::RATE_RANGE.0,
-        crate::design::RATE_RANGE.1,
-        "must be in [1e-6, 1e6] 1/s",
-    )
+    crate::error::in_range("rho", rho, RATE_RANGE.0, RATE_RANGE.1, "must be in [1e-6, 1e6] 1/s")
 }
 
 /// Solves `Qu Y + Y Qu^T = R` by the vectorised (Kronecker) system `(I ⊗ Qu + Qu ⊗ I) vec Y = vec R`,

@@ -5,7 +5,7 @@ use crate::error::{DesignError, InputError};
 use nalgebra::DMatrix;
 use num_complex::Complex64;
 
-use super::{IMAGINARY_AXIS_MARGIN, check_matrix, eigenvalues, expm};
+use super::matrix::{IMAGINARY_AXIS_MARGIN, check_matrix, eigenvalues, expm};
 use crate::error::{Error, Result, positive};
 
 /// The periodic stable inversion `psi = e_y + X eps`, `eps' = Qu eps + P e_y`, all eigenvalues of Qu with

@@ -5,7 +5,7 @@ use crate::error::{DesignError, InputError};
 use nalgebra::{DMatrix, SVD};
 use num_complex::Complex64;
 
-use super::{IMAGINARY_AXIS_MARGIN, check_finite, check_matrix, eigenvalues, monic_from_roots, norm1};
+use super::matrix::{IMAGINARY_AXIS_MARGIN, check_finite, check_matrix, eigenvalues, monic_from_roots, norm1};
 use crate::error::{Error, Result};
 
 /// Relative tolerance of the relative-degree test: `|C_p A^(k-1) B| > 1e-10 ||C_p|| ||A^(k-1) B||`.

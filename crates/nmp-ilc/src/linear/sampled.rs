@@ -5,7 +5,7 @@ use nalgebra::{DMatrix, SVD, Schur};
 use num_complex::Complex64;
 
 use super::inversion::VectorStableInversion;
-use super::{check_matrix, eigenvalues, expm};
+use super::matrix::{check_matrix, eigenvalues, expm};
 use crate::error::{Error, Result, positive};
 
 /// The sampled learning map `H_h(z) = D(z) C_y (zI - Phi)^-1 Gamma` from the held `v_i` (m inputs) to the

@@ -4,8 +4,8 @@ use crate::error::DesignError;
 use nalgebra::{Matrix4, SVector, Vector4};
 
 use super::{NormalForm, NormalFormLinearization};
-use crate::design::RATE_RANGE;
 use crate::error::{Error, Result};
+use crate::linear::RATE_RANGE;
 use crate::plant::CartPoleParameters;
 
 /// The blocks of A (8a) for the cart-pole, in closed form (corrected (8h)-(8k)).

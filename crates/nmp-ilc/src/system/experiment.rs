@@ -412,7 +412,7 @@ impl<P: SmoothPlant, M: SmoothPlant> GeneralExperiment<P, M> {
         }
         if matches!(spec, LawSpec::ModelInverse) {
             // No learning: v = v_d learned on the simulated nominal model, m inputs per sample.
-            return Ok(Box::new(crate::ModelInverseLaw::new(self.model_inverse_feedforward()?)?));
+            return Ok(Box::new(crate::learning::ModelInverseLaw::new(self.model_inverse_feedforward()?)?));
         }
         let controller = self.controller()?;
         let design = controller.design();
