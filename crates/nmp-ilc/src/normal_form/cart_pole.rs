@@ -3,7 +3,7 @@
 use crate::error::DesignError;
 use nalgebra::{Matrix4, SVector, Vector4};
 
-use super::{NormalForm, NormalFormLinearization};
+use super::model::{NormalForm, NormalFormLinearization};
 use crate::error::{Error, Result};
 use crate::linear::RATE_RANGE;
 use crate::plant::CartPoleParameters;

@@ -2,7 +2,9 @@
 
 use nalgebra::SVector;
 
-use super::{CoulombContact, CoulombState, Friction, InputDisturbance, Plant, switched_coulomb_step};
+use super::coulomb::{CoulombContact, CoulombState, switched_coulomb_step};
+use super::disturbance::{Friction, InputDisturbance};
+use super::dynamics::Plant;
 use crate::error::{Result, in_range};
 
 /// Physical parameters sigma = [m_c, m_p, g, l] (1b), unchecked; [`CartPoleParameters::validate`] checks them.
