@@ -247,7 +247,7 @@ pub(crate) fn run_sampled_period<C: SampledController, S: SampledPlant>(
         let sample = first_sample + i as u64;
         let result = controller.evaluate(sample, plant.measurement(), v, &mut out).and_then(|()| {
             crate::sampled::check_inputs(sample as f64 * h, plant.measurement(), &out)?;
-            crate::learning::write_sample(record, i, &out, v, plant.measurement());
+            write_sample(record, i, &out, v, plant.measurement());
             plant.hold(sample, &out.control)
         });
         if let Err(e) = result {
@@ -256,6 +256,64 @@ pub(crate) fn run_sampled_period<C: SampledController, S: SampledPlant>(
         }
     }
     controller.check(first_sample + n as u64, plant.measurement())
+}
+
+/// Writes sample `i` of a period record (m channels: `v` and the sample's vectors have m values).
+#[inline(always)]
+pub(crate) fn write_sample(record: &mut PeriodRecord, i: usize, sample: &crate::sampled::Sample, v: &[f64], z: &[f64]) {
+    let m = record.channels;
+    if let (1, [e], [x], [u], [f], [d]) =
+        (m, &sample.output_error[..], &sample.tracking_error[..], &sample.control[..], v, &sample.demanded[..])
+    {
+        // One channel: the same stores, without the slicing.
+        record.output_error[i] = *e;
+        record.tracking_error[i] = *x;
+        record.excursion[i] = sample.excursion;
+        record.control[i] = *u;
+        record.feedforward[i] = *f;
+        record.demanded[i] = *d;
+        let n = record.state_dim;
+        put(&mut record.states[i * n..(i + 1) * n], z);
+        return;
+    }
+    let at = i * m..(i + 1) * m;
+    put(&mut record.output_error[at.clone()], &sample.output_error);
+    put(&mut record.tracking_error[at.clone()], &sample.tracking_error);
+    record.excursion[i] = sample.excursion;
+    put(&mut record.control[at.clone()], &sample.control);
+    put(&mut record.feedforward[at.clone()], v);
+    put(&mut record.demanded[at], &sample.demanded);
+    let n = record.state_dim;
+    put(&mut record.states[i * n..(i + 1) * n], z);
+}
+
+/// `to.copy_from_slice(from)` (equal lengths) as moves of a fixed-size array for up to 8 values: the slices
+/// of one sample hold a few values, for which a `memcpy` call costs more than the copy.
+#[inline]
+fn put(to: &mut [f64], from: &[f64]) {
+    fn fixed<const N: usize>(to: &mut [f64], from: &[f64]) -> bool {
+        match (<&mut [f64; N]>::try_from(to), <&[f64; N]>::try_from(from)) {
+            (Ok(to), Ok(from)) => {
+                *to = *from;
+                true
+            }
+            _ => false,
+        }
+    }
+    let done = match to.len() {
+        1 => fixed::<1>(to, from),
+        2 => fixed::<2>(to, from),
+        3 => fixed::<3>(to, from),
+        4 => fixed::<4>(to, from),
+        5 => fixed::<5>(to, from),
+        6 => fixed::<6>(to, from),
+        7 => fixed::<7>(to, from),
+        8 => fixed::<8>(to, from),
+        _ => false,
+    };
+    if !done {
+        to.copy_from_slice(from);
+    }
 }
 
 /// Checks a number of integration steps per control period.

@@ -21,7 +21,6 @@ pub(crate) mod spec;
 mod standard;
 
 pub use basic::{ModelInverseLaw, NaiveLaw, NoLearning, WithInitialFeedforward};
-pub(crate) use controller::write_sample;
 pub use controller::{LearningController, LearningCore, MAX_CHANNELS, StopReason, UpdateMode};
 pub use executor::{
     Converged, IterationMetrics, IterationRecord, LearningLoop, LoopSettings, NoObserver, Observer, RunReport, Stop,

@@ -773,4 +773,4 @@ fn check_settings(settings: &LoopSettings) -> Result<()> {
 mod step;
 
 pub use step::LearningController;
-pub(crate) use step::{project_feasible, write_sample};
+pub(crate) use step::project_feasible;
