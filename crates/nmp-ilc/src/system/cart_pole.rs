@@ -1,7 +1,7 @@
 //! The cart-pole of eq. (2) as a [`SmoothPlant`], written in Rust: the general path's oracle and the
 //! "plant written in Rust" of the benchmarks. z = [x_c, x_c', theta, theta'].
 
-use super::{SmoothPlant, Workspace};
+use super::smooth_plant::{SmoothPlant, Workspace};
 use crate::design::StateFeedback;
 use crate::error::Result;
 use crate::model_inverse::ModelInverse;

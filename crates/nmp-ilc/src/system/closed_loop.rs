@@ -1,7 +1,8 @@
 //! A general plant under the general controller, RK4 with the input held between samples (zero-order
 //! hold), the plant running without reset from one period into the next.
 
-use super::{GeneralController, SmoothPlant, Workspace};
+use super::controller::GeneralController;
+use super::smooth_plant::{SmoothPlant, Workspace};
 use crate::error::{EquationsError, InputError};
 use crate::error::{Error, Result, positive};
 use crate::plant::CoulombState;

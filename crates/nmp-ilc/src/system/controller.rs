@@ -7,7 +7,8 @@ use crate::error::{DesignError, InputError, RunError};
 use nalgebra::DMatrix;
 use num_complex::Complex64;
 
-use super::{Linearization, OutputDerivatives, SmoothPlant, Workspace, linearize};
+use super::linearization::{Linearization, OutputDerivatives, linearize};
+use super::smooth_plant::{SmoothPlant, Workspace};
 use crate::error::{Error, Result};
 use crate::linear::{DesignSpec, LinearDesign, SquareDesignSpec};
 use crate::scalar::{Dual, Jet};
@@ -132,7 +133,7 @@ impl<M: SmoothPlant> GeneralController<M> {
         let m = equilibrium_input.len();
         let n = equilibrium_state.len();
         let order = relative_degrees.iter().copied().max().unwrap_or(1).saturating_sub(1);
-        let rate_pairs = super::valid_pairs(model.rate_pairs(), n);
+        let rate_pairs = super::smooth_plant::valid_pairs(model.rate_pairs(), n);
         let first_order = if order == 1 && rate_pairs && coefficients.iter().all(|a| a.len() == 2) {
             coefficients.iter().zip(&equilibrium_output).map(|(a, &p)| [-a[0] * p, a[0], a[1]]).collect()
         } else {

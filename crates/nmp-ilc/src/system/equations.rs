@@ -3,7 +3,7 @@
 //! entry an expression compiled once into one shared tape ([`Program`]) and evaluated without parsing or
 //! allocation per step.
 
-use super::{SmoothPlant, Workspace};
+use super::smooth_plant::{SmoothPlant, Workspace};
 use crate::error::{EquationsError, RunError};
 use crate::error::{Error, Result};
 use crate::expr::Program;
@@ -163,7 +163,18 @@ pub struct EquationsPlant {
     /// The same for the excursions.
     excursion_entries: Vec<(String, String)>,
     /// Coulomb friction on one coordinate ([`EquationsPlant::with_coulomb_friction`]).
-    pub(super) coulomb: Option<super::equations_coulomb::CoordinateCoulomb>,
+    pub(super) coulomb: Option<CoordinateCoulomb>,
+}
+
+/// Coulomb friction on one coordinate of an [`EquationsPlant`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(super) struct CoordinateCoulomb {
+    /// Index of the coordinate (its velocity is state `nq + coordinate`).
+    pub coordinate: usize,
+    /// `F_c` (> 0), in the coordinate's force unit.
+    pub level: f64,
+    /// The switched system (else sgn at the RK4 stages).
+    pub switched: bool,
 }
 
 /// `plant.forces[1]` as the config writes it: `[plant] forces[1]`.

@@ -14,21 +14,10 @@
 use crate::error::{EquationsError, InputError};
 use std::cell::RefCell;
 
-use super::equations::solve_in_place;
-use super::{EquationsPlant, Workspace};
+use super::equations::{CoordinateCoulomb, EquationsPlant, solve_in_place};
+use super::smooth_plant::Workspace;
 use crate::error::{Error, Result};
 use crate::plant::{CoulombContact, CoulombState, FrictionModel, switched_coulomb_step};
-
-/// Coulomb friction on one coordinate of an [`EquationsPlant`].
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub(super) struct CoordinateCoulomb {
-    /// Index of the coordinate (its velocity is state `nq + coordinate`).
-    pub coordinate: usize,
-    /// `F_c` (> 0), in the coordinate's force unit.
-    pub level: f64,
-    /// The switched system (else sgn at the RK4 stages).
-    pub switched: bool,
-}
 
 impl EquationsPlant {
     /// This plant with Coulomb friction `level sgn(q')` on `coordinate` (a name of the mass-matrix form's
@@ -71,7 +60,7 @@ impl EquationsPlant {
         self.coulomb.map(|c| (self.names()[c.coordinate].as_str(), c.level))
     }
 
-    /// One switched step (the event hook of [`super::SmoothPlant::switched_step`]); false without exact
+    /// One switched step (the event hook of [`crate::system::SmoothPlant::switched_step`]); false without exact
     /// Coulomb friction.
     pub(super) fn coulomb_step(
         &self,
