@@ -13,8 +13,13 @@ use crate::normal_form::{CartPoleNormalForm, NormalForm};
 use crate::plant::{CartPole, CartPoleParameters, Friction, FrictionModel, InputDisturbance};
 use crate::reference::{PeriodicReference, ReferenceShape};
 use crate::system::{
-    CartPoleModel, GeneralClosedLoop, GeneralExperiment, SampledGeneralFeedback, SimulatedSmoothPlant,
+    CartPoleModel, GeneralClosedLoop, GeneralExperiment, SampledGeneralFeedback, SimulatedSmoothPlant, SmoothPlant,
 };
+use num_complex::Complex64;
+
+// The reference and the simulation of an experiment, defined with what they describe.
+pub use crate::reference::ReferenceSpec;
+pub use crate::simulation::SimulationSpec;
 
 /// The true plant of an experiment: parameters, initial state, disturbance and friction.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -48,36 +53,6 @@ pub struct ControllerSpec {
     pub learning_gain: f64,
     /// n_k of Algorithm 1.
     pub wait_periods: usize,
-}
-
-/// The reference.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct ReferenceSpec {
-    /// Shape.
-    pub shape: ReferenceShape,
-    /// T \[s\].
-    pub period_s: f64,
-    /// Peak-to-peak amplitude \[m\].
-    pub peak_to_peak_m: f64,
-    /// Transition time \[s\] (rectangular shapes).
-    pub transition_s: f64,
-}
-
-/// Integration and run-length settings.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct SimulationSpec {
-    /// Control (sample) period h \[s\].
-    pub step_s: f64,
-    /// Integration steps per control period (>= 1), u held over the period.
-    pub substeps: usize,
-    /// Iterations.
-    pub iterations: usize,
-    /// |theta| limit \[rad\] of the design region.
-    pub max_angle_rad: f64,
-    /// Stop when ||x_e||_T grows above this factor times the best so far (None: never).
-    pub divergence_factor: Option<f64>,
-    /// Stop, converged, once ||x_e||_T falls below this tolerance \[m\] (None: run every iteration).
-    pub stop_below_m: Option<f64>,
 }
 
 /// A complete cart-pole experiment.
@@ -331,7 +306,7 @@ impl CartPoleExperiment {
             initial_state: self.plant.initial_state.to_vec(),
             equilibrium_state: vec![0.0; 4],
             equilibrium_input: vec![0.0],
-            output_poles: vec![vec![num_complex::Complex64::new(-self.controller.c0, 0.0)]],
+            output_poles: vec![vec![Complex64::new(-self.controller.c0, 0.0)]],
             rho: self.controller.rho,
             learning_gain: self.controller.learning_gain,
             wait_periods: self.controller.wait_periods,
@@ -340,5 +315,42 @@ impl CartPoleExperiment {
             output_references: Vec::new(),
             simulation: self.simulation,
         })
+    }
+}
+
+/// The paper's experiment on any plant.
+impl<P: SmoothPlant, M: SmoothPlant> GeneralExperiment<P, M> {
+    /// The paper's controller, reference and simulation (Section 4: one output pole at -10, rho = 10,
+    /// k_l = -8, n_k = 2, the S-curve reference, h = 1 ms, 30 iterations) on `plant` and `model`, from
+    /// `initial_state`, about the equilibrium z = 0, u = 0.
+    ///
+    /// # Example
+    /// ```
+    /// use nmp_ilc::*;
+    /// let sigma = CartPoleParameters::PAPER;
+    /// let mut e = GeneralExperiment::paper_with(sigma, sigma, vec![0.13, -0.13, -0.1, 0.2]);
+    /// e.simulation.iterations = 3;
+    /// let r = e.run_with_law(&LawSpec::default(), InitialFeedforward::Zero, &mut NoObserver)?;
+    /// assert!(r.iterations[2].xe_rms_m < r.iterations[0].xe_rms_m);
+    /// # Ok::<(), nmp_ilc::Error>(())
+    /// ```
+    pub fn paper_with(plant: P, model: M, initial_state: Vec<f64>) -> Self {
+        let paper = CartPoleExperiment::paper();
+        let n = model.state_dim();
+        Self {
+            plant,
+            model,
+            initial_state,
+            equilibrium_state: vec![0.0; n],
+            equilibrium_input: vec![0.0],
+            output_poles: vec![vec![Complex64::new(-paper.controller.c0, 0.0)]],
+            rho: paper.controller.rho,
+            learning_gain: paper.controller.learning_gain,
+            wait_periods: paper.controller.wait_periods,
+            reference: paper.reference,
+            reference_delay_s: 0.0,
+            output_references: Vec::new(),
+            simulation: paper.simulation,
+        }
     }
 }

@@ -348,6 +348,19 @@ impl OutputReference {
     }
 }
 
+/// The reference.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ReferenceSpec {
+    /// Shape.
+    pub shape: ReferenceShape,
+    /// T \[s\].
+    pub period_s: f64,
+    /// Peak-to-peak amplitude \[m\].
+    pub peak_to_peak_m: f64,
+    /// Transition time \[s\] (rectangular shapes).
+    pub transition_s: f64,
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

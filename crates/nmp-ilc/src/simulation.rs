@@ -214,6 +214,23 @@ impl Default for SimulationSettings {
     }
 }
 
+/// Integration and run-length settings.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SimulationSpec {
+    /// Control (sample) period h \[s\].
+    pub step_s: f64,
+    /// Integration steps per control period (>= 1), u held over the period.
+    pub substeps: usize,
+    /// Iterations.
+    pub iterations: usize,
+    /// |theta| limit \[rad\] of the design region.
+    pub max_angle_rad: f64,
+    /// Stop when ||x_e||_T grows above this factor times the best so far (None: never).
+    pub divergence_factor: Option<f64>,
+    /// Stop, converged, once ||x_e||_T falls below this tolerance \[m\] (None: run every iteration).
+    pub stop_below_m: Option<f64>,
+}
+
 /// One period of a sampled loop: the controller side on the plant side's measurements, the input held.
 ///
 /// # Errors

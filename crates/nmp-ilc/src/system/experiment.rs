@@ -8,7 +8,6 @@ use num_complex::Complex64;
 
 use super::{GeneralClosedLoop, GeneralController, SampledGeneralFeedback, SimulatedSmoothPlant, SmoothPlant};
 use crate::error::{Error, Result};
-use crate::experiment::{ReferenceSpec, SimulationSpec};
 use crate::inversion::StableInversion;
 use crate::learning::spec::{LawInputs, build_law};
 use crate::learning::{
@@ -16,8 +15,8 @@ use crate::learning::{
     LearningLaw, LearningLoop, LoopSettings, NoObserver, NominalMapKind, Observer, RunReport,
 };
 use crate::linear::VectorStableInversion;
-use crate::reference::PeriodicReference;
-use crate::simulation::{SimulationSettings, samples_per_period};
+use crate::reference::{PeriodicReference, ReferenceSpec};
+use crate::simulation::{SimulationSettings, SimulationSpec, samples_per_period};
 
 impl StableInversion for VectorStableInversion {
     fn components(&self) -> usize {
@@ -65,40 +64,6 @@ pub struct GeneralExperiment<P, M> {
 }
 
 impl<P: SmoothPlant, M: SmoothPlant> GeneralExperiment<P, M> {
-    /// The paper's controller, reference and simulation (Section 4: one output pole at -10, rho = 10,
-    /// k_l = -8, n_k = 2, the S-curve reference, h = 1 ms, 30 iterations) on `plant` and `model`, from
-    /// `initial_state`, about the equilibrium z = 0, u = 0.
-    ///
-    /// # Example
-    /// ```
-    /// use nmp_ilc::*;
-    /// let sigma = CartPoleParameters::PAPER;
-    /// let mut e = GeneralExperiment::paper_with(sigma, sigma, vec![0.13, -0.13, -0.1, 0.2]);
-    /// e.simulation.iterations = 3;
-    /// let r = e.run_with_law(&LawSpec::default(), InitialFeedforward::Zero, &mut NoObserver)?;
-    /// assert!(r.iterations[2].xe_rms_m < r.iterations[0].xe_rms_m);
-    /// # Ok::<(), nmp_ilc::Error>(())
-    /// ```
-    pub fn paper_with(plant: P, model: M, initial_state: Vec<f64>) -> Self {
-        let paper = crate::experiment::CartPoleExperiment::paper();
-        let n = model.state_dim();
-        Self {
-            plant,
-            model,
-            initial_state,
-            equilibrium_state: vec![0.0; n],
-            equilibrium_input: vec![0.0],
-            output_poles: vec![vec![Complex64::new(-paper.controller.c0, 0.0)]],
-            rho: paper.controller.rho,
-            learning_gain: paper.controller.learning_gain,
-            wait_periods: paper.controller.wait_periods,
-            reference: paper.reference,
-            reference_delay_s: 0.0,
-            output_references: Vec::new(),
-            simulation: paper.simulation,
-        }
-    }
-
     /// The controller on the nominal model.
     ///
     /// # Errors
