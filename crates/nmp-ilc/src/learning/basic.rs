@@ -1,7 +1,7 @@
 //! The reference laws: no learning, the classical ILC without inversion, the exact-model feedforward, and
 //! an adapter that starts any law from a given feedforward.
 
-use super::{IterationData, LearningContext, LearningLaw};
+use super::interface::{IterationData, LearningContext, LearningLaw, check_len};
 use crate::error::{Error, Result};
 use crate::error::{InputError, LawError};
 
@@ -218,7 +218,7 @@ impl<L: LearningLaw> LearningLaw for WithInitialFeedforward<L> {
         data: &IterationData<'_>,
         feedforward: &mut [f64],
         probe_feedforward: &mut [f64],
-    ) -> Result<super::UpdateStep> {
+    ) -> Result<super::interface::UpdateStep> {
         self.law.begin_update(context, data, feedforward, probe_feedforward)
     }
 
@@ -229,7 +229,7 @@ impl<L: LearningLaw> LearningLaw for WithInitialFeedforward<L> {
         probe_error: &[f64],
         feedforward: &mut [f64],
         probe_feedforward: &mut [f64],
-    ) -> Result<super::UpdateStep> {
+    ) -> Result<super::interface::UpdateStep> {
         self.law.continue_update(context, data, probe_error, feedforward, probe_feedforward)
     }
 
@@ -263,10 +263,6 @@ pub(super) fn single_channel(law: &'static str, context: &LearningContext) -> Re
     } else {
         Err(Error::Law(LawError::SingleChannelLaw { law, channels: context.channels }))
     }
-}
-
-pub(super) fn check_len(what: &'static str, expected: usize, got: usize) -> Result<()> {
-    if expected == got { Ok(()) } else { Err(Error::Input(InputError::LengthMismatch { what, expected, got })) }
 }
 
 #[cfg(test)]

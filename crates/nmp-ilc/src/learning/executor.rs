@@ -1,11 +1,69 @@
-//! The executor of Algorithm 1.
+//! What a run of Algorithm 1 is set with and reports: the loop settings, the per-iteration metrics and
+//! records, the observers, the run report and why the run stopped.
 
-use super::controller::{LearningCore, StopReason};
-use super::{LearningContext, LearningLaw};
-use crate::error::InputError;
-use crate::error::{Error, Result};
-use crate::inversion::{PeriodicStableInversion, StableInversion};
-use crate::simulation::{PeriodRecord, RepetitiveProcess};
+use crate::error::{Error, PlantError};
+use crate::simulation::PeriodRecord;
+
+/// Most channels (inputs = tracked outputs) of a square plant the learning core takes.
+pub const MAX_CHANNELS: usize = 8;
+
+/// Why learning stopped: not an error (a converged run, a spent budget), or the error that ended it.
+#[derive(Debug, Clone, PartialEq)]
+pub enum StopReason {
+    /// ||x_e||_T fell below [`LoopSettings::stop_below_m`].
+    Converged(Converged),
+    /// Every iteration of the budget ran; v^K is the final feedforward.
+    IterationBudget {
+        /// The iterations run.
+        iterations: usize,
+    },
+    /// The measured state left the design region (or became non-finite), or the model failed on it.
+    LeftDesignRegion(Stop),
+    /// The plant side failed (an external plant that sent a bad line, exited or did not answer).
+    PlantFailed(Stop),
+    /// ||x_e||_T grew above the divergence factor times the best so far, or a metric of the iteration is not
+    /// finite ([`Error::NonFiniteMetric`](crate::RunError::NonFiniteMetric)).
+    Diverged(Stop),
+    /// The inversion or the learning law failed.
+    LawFailed(Stop),
+    /// An observer (or the caller, [`LearningController::request_stop`](crate::learning::LearningController::request_stop)) asked to stop.
+    Requested {
+        /// The iterations completed.
+        iterations: usize,
+    },
+}
+
+impl StopReason {
+    /// The error that ended the run, if it was one.
+    pub fn error(&self) -> Option<&Stop> {
+        match self {
+            Self::LeftDesignRegion(s) | Self::PlantFailed(s) | Self::Diverged(s) | Self::LawFailed(s) => Some(s),
+            _ => None,
+        }
+    }
+
+    /// A short name: `converged`, `budget`, `left-design-region`, `plant-failed`, `diverged`, `law-failed`,
+    /// `requested`.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Self::Converged(_) => "converged",
+            Self::IterationBudget { .. } => "budget",
+            Self::LeftDesignRegion(_) => "left-design-region",
+            Self::PlantFailed(_) => "plant-failed",
+            Self::Diverged(_) => "diverged",
+            Self::LawFailed(_) => "law-failed",
+            Self::Requested { .. } => "requested",
+        }
+    }
+
+    pub(super) fn of_process_error(iteration: usize, error: Error) -> Self {
+        let stop = Stop { iteration, error };
+        match stop.error {
+            Error::Plant(PlantError::PlantFailed { .. }) => Self::PlantFailed(stop),
+            _ => Self::LeftDesignRegion(stop),
+        }
+    }
+}
 
 /// Settings of the learning loop.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -53,14 +111,14 @@ pub struct IterationMetrics {
     /// m: the channels (tracked outputs).
     pub channels: usize,
     /// ||x_e,j||_T of each tracked output j < m (the rest 0).
-    pub xe_rms_outputs: [f64; crate::learning::controller::MAX_CHANNELS],
+    pub xe_rms_outputs: [f64; MAX_CHANNELS],
 }
 
 impl IterationMetrics {
     pub(crate) fn from_record(iteration: usize, record: &PeriodRecord, psi: &[f64]) -> Self {
         let m = record.channels.max(1);
         let xe_rms_m = vector_rms(&record.tracking_error, m);
-        let mut xe_rms_outputs = [0.0; crate::learning::controller::MAX_CHANNELS];
+        let mut xe_rms_outputs = [0.0; MAX_CHANNELS];
         if m > 1 {
             for (j, o) in xe_rms_outputs.iter_mut().enumerate().take(m) {
                 *o = channel_rms(&record.tracking_error, m, j);
@@ -268,103 +326,6 @@ impl<O: Observer + ?Sized> Observer for &mut O {
     }
     fn should_stop(&mut self) -> bool {
         (**self).should_stop()
-    }
-}
-
-/// Algorithm 1: the plant starts where the process is, v^0 from the law (0 by default); iteration k applies
-/// v^k for n_k + 1 periods, records the last, computes psi^k by (21) and v^{k+1} by the law.
-#[derive(Debug, Clone)]
-pub struct LearningLoop<P, L, I = PeriodicStableInversion> {
-    process: P,
-    inversion: I,
-    law: L,
-    context: LearningContext,
-    settings: LoopSettings,
-}
-
-impl<P: RepetitiveProcess, L: LearningLaw, I: StableInversion> LearningLoop<P, L, I> {
-    /// A loop over `process` with the stable inversion `inversion` (of the nominal design) and `law`;
-    /// `b0`, `rho` describe the nominal learning map (23) for laws that use it.
-    ///
-    /// # Errors
-    /// [`Error::InvalidParameter`](crate::InputError::InvalidParameter) if the divergence factor is not > 1 or the tolerance not > 0.
-    pub fn new(process: P, inversion: I, law: L, learning_map: (f64, f64), settings: LoopSettings) -> Result<Self> {
-        if let Some(t) = settings.stop_below_m
-            && !(t.is_finite() && t > 0.0)
-        {
-            return Err(Error::Input(InputError::InvalidParameter {
-                name: "stop_below_m",
-                value: t,
-                requirement: "must be finite and > 0",
-            }));
-        }
-        if let Some(f) = settings.divergence_factor
-            && !(f.is_finite() && f > 1.0)
-        {
-            return Err(Error::Input(InputError::InvalidParameter {
-                name: "divergence_factor",
-                value: f,
-                requirement: "must be finite and > 1",
-            }));
-        }
-        let context = LearningContext {
-            step_s: process.step_s(),
-            samples: process.samples_per_period(),
-            b0: learning_map.0,
-            rho: learning_map.1,
-            channels: process.channels(),
-        };
-        Ok(Self { process, inversion, law, context, settings })
-    }
-
-    /// The process (e.g. to read the final plant state).
-    pub fn process(&self) -> &P {
-        &self.process
-    }
-
-    /// The learning law.
-    pub fn law(&self) -> &L {
-        &self.law
-    }
-
-    /// What the law sees of the loop.
-    pub fn context(&self) -> &LearningContext {
-        &self.context
-    }
-
-    /// Runs all iterations, or until the process leaves the design region or the error diverges; what was
-    /// computed so far is kept in the report. A thin driver: whole periods of the process fed to the same
-    /// [`LearningCore`] that [`crate::LearningController`] feeds sample by sample.
-    pub fn run(&mut self, observer: &mut dyn Observer) -> RunReport {
-        let dim = self.process.state_dim();
-        let mut core = match LearningCore::new(&mut self.law, &mut self.inversion, self.context, self.settings, dim) {
-            Ok(core) => core,
-            Err(error) => {
-                // The settings were checked in `new`; kept for a loop whose fields were changed since.
-                let stop = Stop { iteration: 0, error };
-                let report = RunReport {
-                    iterations: Vec::new(),
-                    stop: Some(stop.clone()),
-                    converged: None,
-                    final_feedforward: Vec::new(),
-                    periods: Vec::new(),
-                    reason: Some(StopReason::LawFailed(stop)),
-                };
-                observer.observe_final(&report);
-                return report;
-            }
-        };
-        if !core.is_learning() {
-            observer.observe_final(core.report());
-        }
-        while core.is_learning() {
-            let (feedforward, record) = core.period_buffers();
-            match self.process.run_period(feedforward, record) {
-                Ok(()) => core.end_of_period(observer),
-                Err(error) => core.process_failed(error, observer),
-            }
-        }
-        core.finish(observer)
     }
 }
 

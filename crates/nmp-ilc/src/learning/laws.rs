@@ -3,7 +3,7 @@
 use crate::error::{DesignError, InputError, LawError};
 use nalgebra::DMatrix;
 
-use super::{IterationData, LearningContext, LearningLaw};
+use super::interface::{IterationData, LearningContext, LearningLaw};
 use crate::error::{Error, Result, finite};
 
 /// The paper's update (24), per sample: `v^{k+1}_i = v^k_i + G psi^k_i`, with `G = k_l` for a single-input
@@ -141,12 +141,12 @@ impl GainMatrix {
                 channels: context.channels,
             }));
         }
-        super::basic::check_len(what, context.samples.saturating_mul(self.channels), len)
+        super::interface::check_len(what, context.samples.saturating_mul(self.channels), len)
     }
 
     /// `v_i += G s_i` per sample (m = 1: `v += g s`), after checking the lengths agree.
     pub(super) fn apply(&self, feedforward: &mut [f64], what: &'static str, signal: &[f64]) -> Result<()> {
-        super::basic::check_len(what, feedforward.len(), signal.len())?;
+        super::interface::check_len(what, feedforward.len(), signal.len())?;
         let m = self.channels;
         if m == 1 {
             let gain = self.values[0];

@@ -6,8 +6,8 @@ use std::sync::Arc;
 use nalgebra::DMatrix;
 use num_complex::Complex64;
 
-use super::LearningContext;
-use super::harmonic::SampledLearningMap;
+use super::interface::LearningContext;
+use super::sampled_map::SampledLearningMap;
 use crate::error::{Error, Result, positive};
 use crate::linear::{LinearDesign, SampledMap};
 

@@ -14,7 +14,7 @@ use crate::error::{InputError, LawError};
 use num_complex::Complex64;
 
 use super::harmonic::Spectrum;
-use super::{IterationData, LearningContext, LearningLaw, UpdateStep, basic::check_len};
+use super::interface::{IterationData, LearningContext, LearningLaw, UpdateStep, check_len};
 use crate::error::{Error, Result, positive};
 
 /// Parameters of [`NormOptimalLaw`] (config keys `weight`, `max_harmonic`).

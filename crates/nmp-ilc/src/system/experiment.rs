@@ -6,7 +6,9 @@ use std::sync::Arc;
 
 use num_complex::Complex64;
 
-use super::{GeneralClosedLoop, GeneralController, SampledGeneralFeedback, SimulatedSmoothPlant, SmoothPlant};
+use super::closed_loop::{GeneralClosedLoop, SampledGeneralFeedback, SimulatedSmoothPlant};
+use super::controller::GeneralController;
+use super::smooth_plant::SmoothPlant;
 use crate::error::{Error, Result};
 use crate::inversion::StableInversion;
 use crate::learning::spec::{LawInputs, build_law};

@@ -10,12 +10,14 @@
 //! double-buffered, v^{k+1} is swapped in at the first period boundary after it arrives, and every period that
 //! ran with the old v counts as one of the n_k wait periods of the next iteration (so n_k >= 1 is required).
 
-use crate::error::{InputError, PlantError, RunError};
+use crate::error::{InputError, RunError};
 use std::sync::mpsc::{Receiver, SyncSender, TryRecvError, sync_channel};
 use std::thread::JoinHandle;
 
-use super::executor::{Converged, IterationMetrics, IterationRecord, LoopSettings, Observer, RunReport, Stop};
-use super::{IterationData, LearningContext, LearningLaw, UpdateStep};
+use super::executor::{
+    Converged, IterationMetrics, IterationRecord, LoopSettings, MAX_CHANNELS, Observer, RunReport, Stop, StopReason,
+};
+use super::interface::{IterationData, LearningContext, LearningLaw, UpdateStep};
 use crate::error::{Error, Result};
 use crate::inversion::StableInversion;
 use crate::simulation::PeriodRecord;
@@ -23,67 +25,6 @@ use crate::simulation::PeriodRecord;
 /// The report's rows are reserved for at most this many iterations (about 90 MB), so that `step` does not
 /// allocate within them; a longer run grows its report (amortized) past it.
 pub const MAX_RESERVED_ITERATIONS: usize = 1 << 20;
-
-/// Most channels (inputs = tracked outputs) of a square plant the learning core takes.
-pub const MAX_CHANNELS: usize = 8;
-
-/// Why learning stopped: not an error (a converged run, a spent budget), or the error that ended it.
-#[derive(Debug, Clone, PartialEq)]
-pub enum StopReason {
-    /// ||x_e||_T fell below [`LoopSettings::stop_below_m`].
-    Converged(Converged),
-    /// Every iteration of the budget ran; v^K is the final feedforward.
-    IterationBudget {
-        /// The iterations run.
-        iterations: usize,
-    },
-    /// The measured state left the design region (or became non-finite), or the model failed on it.
-    LeftDesignRegion(Stop),
-    /// The plant side failed (an external plant that sent a bad line, exited or did not answer).
-    PlantFailed(Stop),
-    /// ||x_e||_T grew above the divergence factor times the best so far, or a metric of the iteration is not
-    /// finite ([`Error::NonFiniteMetric`](crate::RunError::NonFiniteMetric)).
-    Diverged(Stop),
-    /// The inversion or the learning law failed.
-    LawFailed(Stop),
-    /// An observer (or the caller, [`LearningController::request_stop`]) asked to stop.
-    Requested {
-        /// The iterations completed.
-        iterations: usize,
-    },
-}
-
-impl StopReason {
-    /// The error that ended the run, if it was one.
-    pub fn error(&self) -> Option<&Stop> {
-        match self {
-            Self::LeftDesignRegion(s) | Self::PlantFailed(s) | Self::Diverged(s) | Self::LawFailed(s) => Some(s),
-            _ => None,
-        }
-    }
-
-    /// A short name: `converged`, `budget`, `left-design-region`, `plant-failed`, `diverged`, `law-failed`,
-    /// `requested`.
-    pub fn name(&self) -> &'static str {
-        match self {
-            Self::Converged(_) => "converged",
-            Self::IterationBudget { .. } => "budget",
-            Self::LeftDesignRegion(_) => "left-design-region",
-            Self::PlantFailed(_) => "plant-failed",
-            Self::Diverged(_) => "diverged",
-            Self::LawFailed(_) => "law-failed",
-            Self::Requested { .. } => "requested",
-        }
-    }
-
-    fn of_process_error(iteration: usize, error: Error) -> Self {
-        let stop = Stop { iteration, error };
-        match stop.error {
-            Error::Plant(PlantError::PlantFailed { .. }) => Self::PlantFailed(stop),
-            _ => Self::LeftDesignRegion(stop),
-        }
-    }
-}
 
 /// When the update of v runs.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]

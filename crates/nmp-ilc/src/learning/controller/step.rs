@@ -1,12 +1,12 @@
 //! The step API: [`LearningController`] drives the [`LearningCore`] sample by sample from measurements (a
 //! rig's driver, a simulator, an external process), and the per-sample record it writes.
 
-use super::{LearningCore, StopReason, UpdateMode};
+use super::{LearningCore, UpdateMode};
 use crate::error::{Error, Result};
 use crate::error::{InputError, PlantError};
 use crate::inversion::StableInversion;
-use crate::learning::executor::{LoopSettings, NoObserver, Observer, RunReport};
-use crate::learning::{LearningContext, LearningLaw};
+use crate::learning::executor::{LoopSettings, NoObserver, Observer, RunReport, StopReason};
+use crate::learning::interface::{LearningContext, LearningLaw};
 use crate::sampled::{SampledController, SampledPlant};
 use crate::simulation::{PeriodRecord, write_sample};
 

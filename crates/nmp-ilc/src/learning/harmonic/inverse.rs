@@ -2,7 +2,8 @@
 
 use super::{Band, check_band, gamma_checked, mat_vec, max_harmonic_checked};
 use crate::error::Result;
-use crate::learning::{HarmonicMap, IterationData, LearningContext, LearningLaw};
+use crate::learning::interface::{IterationData, LearningContext, LearningLaw};
+use crate::learning::map::HarmonicMap;
 
 /// Parameters of [`HarmonicInverseLaw`] (config keys `gamma`, `max_harmonic`).
 #[derive(Debug, Clone, Copy, PartialEq)]

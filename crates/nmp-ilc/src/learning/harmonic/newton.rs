@@ -6,7 +6,8 @@ use num_complex::Complex64;
 
 use super::{Band, check_band, gamma_checked, mat_vec, max_harmonic_checked, solve, vec_norm};
 use crate::error::{Error, Result, positive};
-use crate::learning::{HarmonicMap, IterationData, LearningContext, LearningLaw};
+use crate::learning::interface::{IterationData, LearningContext, LearningLaw};
+use crate::learning::map::HarmonicMap;
 
 /// Parameters of [`HarmonicNewtonLaw`] (config keys `gamma`, `max_harmonic`, `regularization`,
 /// `forgetting`, `max_step_ratio`, `backtracking`).

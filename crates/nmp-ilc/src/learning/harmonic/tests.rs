@@ -1,7 +1,8 @@
 //! Unit tests of the harmonic laws.
 use super::*;
+use crate::design::StateFeedback;
 use crate::error::InputError;
-use crate::learning::LearningLaw;
+use crate::learning::{LearningLaw, SampledLearningMap};
 use crate::{CartPoleNormalForm, CartPoleParameters, NormalForm};
 use approx::assert_relative_eq;
 use std::f64::consts::PI;

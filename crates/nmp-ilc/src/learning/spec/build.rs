@@ -2,10 +2,14 @@
 
 use crate::error::{Error, Result, positive};
 use crate::error::{InputError, LawError};
-use crate::learning::{GradientLaw, HarmonicMap, ModelFreeLaw, NormOptimalLaw};
-use crate::learning::{HarmonicInverseLaw, HarmonicNewtonLaw, LearningLaw, ModelInverseLaw, NoLearning};
-use crate::learning::{NaiveLaw, PaperLaw, WithInitialFeedforward};
-use crate::learning::{QFilteredLaw, QFilteredSettings};
+use crate::learning::basic::{ModelInverseLaw, NoLearning};
+use crate::learning::basic::{NaiveLaw, WithInitialFeedforward};
+use crate::learning::harmonic::{HarmonicInverseLaw, HarmonicNewtonLaw};
+use crate::learning::interface::LearningLaw;
+use crate::learning::laws::PaperLaw;
+use crate::learning::map::HarmonicMap;
+use crate::learning::standard::{GradientLaw, ModelFreeLaw, NormOptimalLaw};
+use crate::learning::standard::{QFilteredLaw, QFilteredSettings};
 use nalgebra::DMatrix;
 
 use super::{InitialFeedforward, LawSpec, LearningGain, NominalMapKind};

@@ -2,11 +2,13 @@
 
 use crate::error::InputError;
 use crate::error::{Error, Result, positive};
+use crate::learning::basic::NaiveLaw;
+use crate::learning::harmonic::{HarmonicInverseLaw, HarmonicNewtonLaw};
+use crate::learning::harmonic::{HarmonicInverseSettings, HarmonicNewtonSettings};
+use crate::learning::laws::PaperLaw;
 use crate::learning::standard::check_order;
-use crate::learning::{GradientSettings, ModelFreeLaw, ModelFreeSettings};
-use crate::learning::{HarmonicInverseLaw, HarmonicNewtonLaw};
-use crate::learning::{HarmonicInverseSettings, HarmonicNewtonSettings, NaiveLaw, PaperLaw};
-use crate::learning::{NormOptimalSettings, QFilteredSettings};
+use crate::learning::standard::{GradientSettings, ModelFreeLaw, ModelFreeSettings};
+use crate::learning::standard::{NormOptimalSettings, QFilteredSettings};
 
 use super::{KeyValue, LawDescription, LawKey, LawSpec, LearningGain, NominalMapKind};
 

@@ -1,8 +1,8 @@
 //! The learning laws as plain data (what a config names), validated when a law is built from them.
 
-use super::{GradientSettings, ModelFreeSettings};
-use super::{HarmonicInverseSettings, HarmonicNewtonSettings, PaperLaw};
-use super::{NormOptimalSettings, QFilteredSettings};
+use super::harmonic::{HarmonicInverseSettings, HarmonicNewtonSettings};
+use super::laws::PaperLaw;
+use super::standard::{GradientSettings, ModelFreeSettings, NormOptimalSettings, QFilteredSettings};
 use crate::error::InputError;
 use crate::error::{Error, Result};
 
