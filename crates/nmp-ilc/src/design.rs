@@ -9,7 +9,8 @@ use crate::error::{Error, Result, in_range, positive};
 use crate::inversion::PeriodicStableInversion;
 use crate::normal_form::NormalFormLinearization;
 
-// The admissible range of the design rates, defined with the general design.
+// The admissible range of the design rates, defined with the general design (documented here too).
+#[doc(inline)]
 pub use crate::linear::RATE_RANGE;
 
 /// The state-feedback design of (15) and its closed loop (16b).

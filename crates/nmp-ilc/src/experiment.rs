@@ -17,8 +17,10 @@ use crate::system::{
 };
 use num_complex::Complex64;
 
-// The reference and the simulation of an experiment, defined with what they describe.
+// The reference and the simulation of an experiment, defined with what they describe (documented here too).
+#[doc(inline)]
 pub use crate::reference::ReferenceSpec;
+#[doc(inline)]
 pub use crate::simulation::SimulationSpec;
 
 /// The true plant of an experiment: parameters, initial state, disturbance and friction.

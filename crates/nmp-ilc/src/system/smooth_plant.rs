@@ -21,7 +21,7 @@ pub struct Workspace<S> {
 ///
 /// Implement [`SmoothPlant::vector_field`] and [`SmoothPlant::tracked_output`] once with `S: Scalar`
 /// arithmetic (`S::constant`, `+ - * /`, `sin`, ...): the crate evaluates them on `f64` to simulate and on
-/// [`Jet`]s to differentiate.
+/// [`Jet`](crate::scalar::Jet)s to differentiate.
 pub trait SmoothPlant: Clone + Send + Sync {
     /// Number of states n.
     fn state_dim(&self) -> usize;
