@@ -77,7 +77,7 @@ impl<M: SmoothPlant> GeneralController<M> {
     /// ([`LinearDesign::square`]). For m = 1 the design equals [`GeneralController::new`]'s.
     ///
     /// # Errors
-    /// [`Error::TooManyInputs`](crate::DesignError::TooManyInputs) for more than [`crate::learning::MAX_CHANNELS`] inputs; [`Error::InvalidParameter`](crate::InputError::InvalidParameter)
+    /// [`Error::TooManyInputs`](crate::DesignError::TooManyInputs) for more than [`crate::MAX_CHANNELS`] inputs; [`Error::InvalidParameter`](crate::InputError::InvalidParameter)
     /// (`equilibrium_input`) for a non-finite value; [`Error::NotAnEquilibrium`](crate::DesignError::NotAnEquilibrium);
     /// [`Error::InvalidEquations`](crate::EquationsError::InvalidEquations) for an input of the wrong length; the design's errors
     /// ([`Error::NonSquarePlant`](crate::DesignError::NonSquarePlant), [`Error::SingularDecoupling`](crate::DesignError::SingularDecoupling), ...); the model's errors.
@@ -514,7 +514,7 @@ mod tests {
 
     #[test]
     fn more_inputs_than_channels_are_refused_at_the_design() {
-        let m = crate::learning::MAX_CHANNELS;
+        let m = crate::MAX_CHANNELS;
         assert!(GeneralController::square(diagonal(m), vec![0.0; m], vec![0.0; m], &vec![vec![]; m], 2.0).is_ok());
         let m = m + 1;
         let err =
