@@ -37,15 +37,15 @@ impl Source {
     /// [`Source::resolve`] with command-line `overrides` set before the setup is validated.
     pub fn resolve_with(&self, overrides: &config::Overrides) -> Result<(Setup, String), Failure> {
         let preset_name = self.preset.clone().unwrap_or_else(|| "paper".to_string());
-        let mut setup = config::preset(&preset_name).map_err(Failure::BadInput)?;
+        let mut setup = config::preset(&preset_name).map_err(Failure::from)?;
         let mut name = preset_name;
         if let Some(path) = &self.config {
-            let text = config::read_config_file(path).map_err(Failure::BadInput)?;
-            setup = config::load_unchecked(&text, &path.display().to_string(), &setup).map_err(Failure::BadInput)?;
+            let text = config::read_config_file(path).map_err(Failure::from)?;
+            setup = config::load_unchecked(&text, &path.display().to_string(), &setup).map_err(Failure::from)?;
             name = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or(name);
         }
-        overrides.apply(&mut setup).map_err(Failure::BadInput)?;
-        config::validate_with(&setup, overrides).map_err(Failure::BadInput)?;
+        overrides.apply(&mut setup).map_err(Failure::from)?;
+        config::validate_with(&setup, overrides).map_err(Failure::from)?;
         for w in config::warnings(&setup) {
             eprintln!("warning: {w}");
         }
@@ -126,7 +126,7 @@ impl RunArgs {
             ..spec
         };
         spec.validate(["--plant-command", "--plant-connect", "--plant-timeout-s", "--plant-protocol"])
-            .map_err(Failure::BadInput)?;
+            .map_err(Failure::from)?;
         Ok(Some(spec))
     }
 }
@@ -176,7 +176,7 @@ pub fn config(args: &ConfigArgs) -> Result<(), Failure> {
         print!("{}", nmp_ilc_config::keys::reference_markdown());
         return Ok(());
     }
-    let setup = config::preset(&args.preset).map_err(Failure::BadInput)?;
+    let setup = config::preset(&args.preset).map_err(Failure::from)?;
     print!("{}", config::to_toml(&setup, &format!("preset {:?}", args.preset)));
     Ok(())
 }
@@ -184,7 +184,7 @@ pub fn config(args: &ConfigArgs) -> Result<(), Failure> {
 pub fn run(args: &RunArgs) -> Result<(), Failure> {
     let overrides = config::Overrides { iterations: args.iterations };
     let (mut setup, name) = args.source.resolve_with(&overrides)?;
-    config::set_stop_below(&mut setup, args.stop_below).map_err(Failure::BadInput)?;
+    config::set_stop_below(&mut setup, args.stop_below).map_err(Failure::from)?;
     setup.external = args.external(setup.external.as_ref())?;
     if setup.external.is_some() && setup.rig.affects_plant() {
         // The plant's own delay, quantization, noise and rate estimate are its own: only the DAC limit stays.

@@ -63,7 +63,7 @@ pub fn compare(args: &CompareArgs) -> Result<(), Failure> {
     }
     let mut specs = Vec::new();
     for n in &names {
-        let spec = setup.spec_of(n).map_err(bad)?;
+        let spec = setup.spec_of(n).map_err(Failure::from)?;
         specs.push(spec);
     }
     let spread = args.options.spread_for(&setup);
@@ -85,7 +85,7 @@ pub fn compare(args: &CompareArgs) -> Result<(), Failure> {
         .par_iter()
         .map(|&(l, c)| {
             let case = &cases[c].setup;
-            case.run_law(&specs[l], &mut NoObserver).map_err(Failure::BadInput)
+            case.run_law(&specs[l], &mut NoObserver).map_err(Failure::from)
         })
         .collect::<Result<_, _>>()?;
     let wall_s = start.elapsed().as_secs_f64();

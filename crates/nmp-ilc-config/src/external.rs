@@ -36,6 +36,8 @@ use std::time::{Duration, Instant};
 
 use nmp_ilc::{Error, Result, SampledPlant};
 
+pub use crate::error::ExternalPlantError;
+
 /// The protocol versions the tool speaks (`[plant] protocol`; 1 by default).
 pub const PROTOCOL_VERSIONS: [u32; 2] = [1, 2];
 
@@ -80,32 +82,27 @@ impl ExternalSpec {
     /// timeout, protocol) name the values in the messages.
     ///
     /// # Errors
-    /// A message naming the key and the value.
-    pub fn validate(&self, keys: [&str; 4]) -> anyhow::Result<()> {
-        let [command_key, connect_key, timeout_key, protocol_key] = keys;
+    /// The [`ExternalPlantError`] naming the key and the value.
+    pub fn validate(&self, keys: [&str; 4]) -> std::result::Result<(), ExternalPlantError> {
+        let [command_key, connect_key, timeout_key, protocol_key] = keys.map(str::to_string);
         if !PROTOCOL_VERSIONS.contains(&self.protocol) {
-            anyhow::bail!(
-                "invalid {protocol_key} {}: must be 1 (hello 1) or 2 (hello 2, the plant answers with its capabilities)",
-                self.protocol
-            );
+            return Err(ExternalPlantError::InvalidProtocol { key: protocol_key, protocol: self.protocol });
         }
         match &self.source {
             PlantSource::Command(argv) if argv.is_empty() || argv[0].is_empty() => {
-                anyhow::bail!("invalid {command_key}: the command is empty (give the program and its arguments)")
+                return Err(ExternalPlantError::EmptyCommand { key: command_key });
             }
             PlantSource::Connect(addr)
                 if addr.rsplit_once(':').is_none_or(|(host, port)| host.is_empty() || port.parse::<u16>().is_err()) =>
             {
-                anyhow::bail!(
-                    "invalid {connect_key} {addr:?}: must be HOST:PORT with a port in 0 ..= 65535 (e.g. 127.0.0.1:5000)"
-                )
+                return Err(ExternalPlantError::InvalidAddress { key: connect_key, address: addr.clone() });
             }
             _ => {}
         }
         let t = self.timeout_s;
         // At least a microsecond: below, the answer timeout is no timeout at all.
         if !(t.is_finite() && (1e-6..=MAX_TIMEOUT_S).contains(&t)) {
-            anyhow::bail!("invalid {timeout_key} {}: must be in [1e-6, 1e6] s", crate::messages::short(t));
+            return Err(ExternalPlantError::InvalidTimeout { key: timeout_key, timeout_s: t });
         }
         Ok(())
     }
@@ -123,16 +120,24 @@ impl ExternalSpec {
     /// Starts (or connects to) the plant and exchanges `hello`.
     ///
     /// # Errors
-    /// [`Error::PlantFailed`](nmp_ilc::PlantError::PlantFailed) at sample 0.
-    pub fn open(&self, control_period_s: f64, names: &[String]) -> Result<ExternalPlant> {
-        let timeout = Duration::try_from_secs_f64(self.timeout_s)
-            .ok()
-            .filter(|t| !t.is_zero())
-            .ok_or_else(|| failed(0, format!("invalid plant timeout {} s: must be finite and > 0", self.timeout_s)))?;
+    /// [`ExternalPlantError::NotStarted`] with the library's [`Error::PlantFailed`](nmp_ilc::PlantError::PlantFailed)
+    /// at sample 0.
+    pub fn open(
+        &self,
+        control_period_s: f64,
+        names: &[String],
+    ) -> std::result::Result<ExternalPlant, ExternalPlantError> {
+        let timeout = Duration::try_from_secs_f64(self.timeout_s).ok().filter(|t| !t.is_zero()).ok_or_else(|| {
+            ExternalPlantError::NotStarted(failed(
+                0,
+                format!("invalid plant timeout {} s: must be finite and > 0", self.timeout_s),
+            ))
+        })?;
         match &self.source {
             PlantSource::Command(argv) => ExternalPlant::spawn(argv, control_period_s, names, timeout, self.protocol),
             PlantSource::Connect(addr) => ExternalPlant::connect(addr, control_period_s, names, timeout, self.protocol),
         }
+        .map_err(ExternalPlantError::NotStarted)
     }
 }
 

@@ -1,6 +1,8 @@
 //! [`Failure`]: how a command failed, the one vocabulary and exit-code map of every front end (re-exported
 //! at the crate's root).
 
+use crate::error::{ConfigError, ExternalPlantError};
+
 /// How a command failed: the same vocabulary and exit codes for every front end.
 #[derive(Debug)]
 pub enum Failure {
@@ -26,6 +28,30 @@ impl Failure {
             Failure::Diverged(_) => 3,
             Failure::PlantFailed(_) => 4,
             Failure::Interrupted => 130,
+        }
+    }
+}
+
+/// A configuration error is bad input (exit 2); an external plant's error goes by [`ExternalPlantError`]'s
+/// map.
+impl From<ConfigError> for Failure {
+    fn from(e: ConfigError) -> Self {
+        match e {
+            ConfigError::External(e) => e.into(),
+            other => Failure::BadInput(other.into()),
+        }
+    }
+}
+
+/// An external plant's spec refused is bad input (exit 2); a plant that could not be started is a plant
+/// failure (exit 4: nothing was run).
+impl From<ExternalPlantError> for Failure {
+    fn from(e: ExternalPlantError) -> Self {
+        match e {
+            ExternalPlantError::NotStarted(_) => {
+                Failure::PlantFailed(format!("{e} (nothing was run; no results written)"))
+            }
+            spec => Failure::BadInput(spec.into()),
         }
     }
 }

@@ -8,7 +8,7 @@
 use std::io::Read;
 use std::path::{Path, PathBuf};
 
-use anyhow::{Context, Result, bail};
+use crate::error::{ConfigError, Result};
 
 /// What an input file is, with its size cap.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -59,20 +59,19 @@ fn cap_words(bytes: u64) -> String {
 /// A message naming the file and what is wrong: missing or unreadable, not a regular file, over the cap.
 pub fn read_input(path: &Path, kind: InputKind) -> Result<Vec<u8>> {
     let (noun, cap) = (kind.noun(), kind.max_bytes());
-    let shown = path.display();
-    let meta = std::fs::metadata(path).with_context(|| format!("cannot read {noun} {shown}"))?;
+    let unreadable = |source| ConfigError::Unreadable { noun, path: path.to_path_buf(), source };
+    let meta = std::fs::metadata(path).map_err(unreadable)?;
     if !meta.is_file() {
-        bail!("{noun} {shown} is not a regular file (a directory, FIFO or device cannot be a {noun})");
+        return Err(ConfigError::NotARegularFile { noun, path: path.to_path_buf() });
     }
     if meta.len() > cap {
-        bail!("{noun} {shown} has {} bytes: at most {cap} ({}) are read", meta.len(), cap_words(cap));
+        let (bytes, cap_words) = (meta.len(), cap_words(cap));
+        return Err(ConfigError::TooLarge { noun, path: path.to_path_buf(), bytes, cap, cap_words });
     }
     let mut bytes = Vec::new();
-    std::fs::File::open(path)
-        .and_then(|f| f.take(cap + 1).read_to_end(&mut bytes))
-        .with_context(|| format!("cannot read {noun} {shown}"))?;
+    std::fs::File::open(path).and_then(|f| f.take(cap + 1).read_to_end(&mut bytes)).map_err(unreadable)?;
     if bytes.len() as u64 > cap {
-        bail!("{noun} {shown} has more than {cap} bytes ({})", cap_words(cap));
+        return Err(ConfigError::GrewTooLarge { noun, path: path.to_path_buf(), cap, cap_words: cap_words(cap) });
     }
     Ok(bytes)
 }
@@ -100,7 +99,7 @@ mod tests {
         let err = read_input(&dir, InputKind::Data).unwrap_err().to_string();
         assert!(err.contains("data file") && err.contains("not a regular file"), "{err}");
         let missing = dir.join("missing.csv");
-        let err = format!("{:#}", read_input(&missing, InputKind::Data).unwrap_err());
+        let err = read_input(&missing, InputKind::Data).unwrap_err().message();
         assert!(err.contains("cannot read data file") && err.contains("missing.csv"), "{err}");
         let big = dir.join("big.toml");
         std::fs::write(&big, vec![b'#'; (1 << 20) + 1]).unwrap();

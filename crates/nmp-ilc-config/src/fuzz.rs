@@ -384,7 +384,7 @@ fn long_number(message: &str) -> bool {
 fn check(base: &Setup, bytes: &[u8]) -> Result<Option<String>, String> {
     let setup = match config::load_bytes(bytes, "fuzz.toml", base) {
         Ok(s) => s,
-        Err(e) => return Ok(Some(format!("{e:#}"))),
+        Err(e) => return Ok(Some(e.message())),
     };
     let gains: Vec<f64> = match setup.general() {
         Ok(Some(g)) => {
@@ -396,7 +396,7 @@ fn check(base: &Setup, bytes: &[u8]) -> Result<Option<String>, String> {
             let d = e.design().map_err(|e| format!("accepted, but the design fails: {e}"))?;
             d.gain().iter().copied().collect()
         }
-        Err(e) => return Err(format!("accepted, but the plant fails: {e:#}")),
+        Err(e) => return Err(format!("accepted, but the plant fails: {}", e.message())),
     };
     if gains.iter().all(|k| k.is_finite()) { Ok(None) } else { Err(format!("accepted with gains {gains:?}")) }
 }

@@ -1,8 +1,10 @@
 //! Numbers and units in messages, and library errors named after the config's keys: the bottom layer of the
-//! crate (it depends only on the key table, `crate::keys`), re-exported as `config::{short, approx,
+//! crate (it depends only on the key table, `crate::keys`, and the errors, `crate::error`), re-exported as `config::{short, approx,
 //! after_number, bracketed}`.
 
 use nmp_ilc::InputError;
+
+use crate::error::ConfigError;
 
 /// The library's fields whose config key the key table cannot tell by name alone (another name, or a name
 /// that several tables have): `(field, table, key)`. Every other field is the key of its name in the one
@@ -25,13 +27,13 @@ pub(crate) fn field_key(field: &str) -> Option<(&'static str, &'static str)> {
 /// A library error named after the config: an invalid parameter as `invalid [table] key = value:
 /// requirement`, the table and key from [`field_key`] (`section` when the field does not tell: a parameter
 /// of `[plant]` or `[model]`), anything else prefixed with `[section]`.
-pub(crate) fn name_error(section: &str, err: nmp_ilc::Error) -> anyhow::Error {
+pub(crate) fn name_error(section: &str, err: nmp_ilc::Error) -> ConfigError {
     match err {
         nmp_ilc::Error::Input(InputError::InvalidParameter { name, value, requirement }) => {
             let (table, key) = field_key(name).unwrap_or((section, name));
-            anyhow::anyhow!("invalid [{table}] {key} = {}: {requirement}", short(value))
+            ConfigError::invalid(table, key, short(value), requirement)
         }
-        other => anyhow::anyhow!("[{section}]: {other}"),
+        other => ConfigError::in_table(section, other),
     }
 }
 

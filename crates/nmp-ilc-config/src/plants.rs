@@ -155,7 +155,7 @@ pub trait ExperimentTask {
     ///
     /// # Errors
     /// The task's.
-    fn run<P, M>(self, experiment: nmp_ilc::GeneralExperiment<P, M>) -> anyhow::Result<Self::Output>
+    fn run<P, M>(self, experiment: nmp_ilc::GeneralExperiment<P, M>) -> crate::error::Result<Self::Output>
     where
         P: SmoothPlant + Into<TruePlant> + 'static,
         M: SmoothPlant + Into<NominalModel> + 'static;
@@ -168,7 +168,7 @@ pub struct AsOneType;
 impl ExperimentTask for AsOneType {
     type Output = Experiment;
 
-    fn run<P, M>(self, experiment: nmp_ilc::GeneralExperiment<P, M>) -> anyhow::Result<Experiment>
+    fn run<P, M>(self, experiment: nmp_ilc::GeneralExperiment<P, M>) -> crate::error::Result<Experiment>
     where
         P: SmoothPlant + Into<TruePlant> + 'static,
         M: SmoothPlant + Into<NominalModel> + 'static,

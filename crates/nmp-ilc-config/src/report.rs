@@ -2,7 +2,7 @@
 //! columns of iterations.csv ([`ITERATION_COLUMNS`], [`iteration_row`]), and the setup's names, units and
 //! reference series for the histories and figures.
 
-use anyhow::{Context, Result};
+use crate::error::{ConfigError, Result};
 use nmp_ilc::{IterationMetrics, RunReport};
 use serde::Serialize;
 
@@ -176,7 +176,7 @@ pub fn design_summary(setup: &Setup) -> Result<DesignSummary> {
     };
     match &setup.plant {
         PlantSetup::Equations(eq) => {
-            let g = setup.general()?.context("equations setup")?;
+            let g = setup.general()?.ok_or_else(|| ConfigError::Message("equations setup".into()))?;
             let c = g.controller()?;
             let d = c.design();
             let rows = |m: &nmp_ilc::DMatrix<f64>| -> Vec<Vec<f64>> {

@@ -4,7 +4,7 @@
 //! plant ([`validate`]), the step API and the plant through the rig ([`Setup::learning_controller`], [`run`]), and
 //! the section as TOML ([`to_toml`]).
 
-use anyhow::{Result, bail};
+use crate::error::{ConfigError, Result};
 use nmp_ilc::InputError;
 use nmp_ilc::rig::{RigEffects, RigPlant, VelocityEstimate};
 use nmp_ilc::{GeneralExperiment, LawSpec, Observer, RunReport, SmoothPlant};
@@ -22,16 +22,14 @@ impl RigSection {
     pub fn apply(&self, rig: &mut RigEffects) -> Result<()> {
         if let Some(s) = self.seed {
             if s < 0 {
-                bail!("invalid [rig] seed = {s}: must be an integer >= 0");
+                return Err(ConfigError::invalid("rig", "seed", s, "must be an integer >= 0"));
             }
             rig.seed = s as u64;
         }
         if let Some(d) = self.delay_samples {
             if !(0..=nmp_ilc::rig::MAX_DELAY_SAMPLES as i64).contains(&d) {
-                bail!(
-                    "invalid [rig] delay_samples = {d}: must be an integer in 0 ..= {}",
-                    nmp_ilc::rig::MAX_DELAY_SAMPLES
-                );
+                let requirement = format!("must be an integer in 0 ..= {}", nmp_ilc::rig::MAX_DELAY_SAMPLES);
+                return Err(ConfigError::invalid("rig", "delay_samples", d, requirement));
             }
             rig.delay_samples = d as usize;
         }
@@ -43,7 +41,7 @@ impl RigSection {
         }
         if let Some(v) = &self.velocity_estimate {
             rig.velocity_estimate = VelocityEstimate::from_name(v).ok_or_else(|| {
-                anyhow::anyhow!("invalid [rig] velocity_estimate = {v:?}: must be \"measured\" or \"difference\"")
+                ConfigError::unknown_name("rig", "velocity_estimate", v, &["measured", "difference"], false)
             })?;
         }
         // 0 turns the filter or the limit off (so that a file can switch off a preset's).
@@ -64,15 +62,19 @@ impl RigSection {
                 let values: Option<Vec<f64>> =
                     list.iter().map(|v| v.as_float().or_else(|| v.as_integer().map(|i| i as f64))).collect();
                 let values = values.ok_or_else(|| {
-                    anyhow::anyhow!("invalid [rig] input_limit: a list must hold numbers, one limit per input")
+                    ConfigError::invalid_entries("rig", "input_limit", "a list must hold numbers, one limit per input")
                 })?;
                 if let Some(bad) = values.iter().find(|l| !(l.is_finite() && **l > 0.0)) {
-                    bail!("invalid [rig] input_limit = {}: each limit must be finite and > 0", short(*bad));
+                    let requirement = "each limit must be finite and > 0";
+                    return Err(ConfigError::invalid("rig", "input_limit", short(*bad), requirement));
                 }
                 rig.input_limit = None;
                 rig.input_limits = values;
             }
-            Some(other) => bail!("invalid [rig] input_limit = {other}: a number, or a list of one number per input"),
+            Some(other) => {
+                let requirement = "a number, or a list of one number per input";
+                return Err(ConfigError::invalid("rig", "input_limit", other, requirement));
+            }
         }
         Ok(())
     }
@@ -88,21 +90,22 @@ pub fn validate(setup: &Setup) -> Result<()> {
     let h = setup.simulation.step_s;
     rig.validate(dim, h).map_err(|e| match e {
         nmp_ilc::Error::Input(InputError::InvalidParameter { name, value, requirement }) => {
-            anyhow::anyhow!("invalid [rig] {name} = {}: {requirement}", short(value))
+            ConfigError::invalid("rig", name, short(value), requirement)
         }
-        nmp_ilc::Error::Input(InputError::LengthMismatch { what, got, .. }) => anyhow::anyhow!(
-            "invalid [rig] {what}: has {got} values; the plant has {dim} states ({}): give one per state",
-            setup.state_names().join(", ")
+        nmp_ilc::Error::Input(InputError::LengthMismatch { what, got, .. }) => ConfigError::invalid_entries(
+            "rig",
+            what,
+            format!(
+                "has {got} values; the plant has {dim} states ({}): give one per state",
+                setup.state_names().join(", ")
+            ),
         ),
-        other => anyhow::anyhow!("[rig]: {other}"),
+        other => ConfigError::in_table("rig", other),
     })?;
     let inputs = setup.channels();
     if !rig.input_limits.is_empty() && rig.input_limits.len() != inputs {
         let got = rig.input_limits.len();
-        bail!(
-            "[rig] input_limit has {got} value{}, expected {inputs} (one per input)",
-            if got == 1 { "" } else { "s" }
-        );
+        return Err(ConfigError::WrongCount { table: "rig", key: "input_limit", got, expected: inputs, per: "input" });
     }
     if rig.velocity_estimate == VelocityEstimate::Difference || rig.delay_samples > 0 {
         setup.with_experiment(CheckAgainstPlant(rig))?;
@@ -123,10 +126,12 @@ impl ExperimentTask for CheckAgainstPlant<'_> {
         M: SmoothPlant + Into<NominalModel> + 'static,
     {
         if self.0.velocity_estimate == VelocityEstimate::Difference && g.plant.rate_pairs().is_empty() {
-            bail!(
-                "invalid [rig] velocity_estimate = \"difference\": the plant declares no rates (its equations give \
-                 no coordinate whose derivative is a state)"
-            );
+            return Err(ConfigError::invalid(
+                "rig",
+                "velocity_estimate",
+                "\"difference\"",
+                "the plant declares no rates (its equations give no coordinate whose derivative is a state)",
+            ));
         }
         check_delay(&g, self.0.delay_samples)
     }
@@ -137,7 +142,12 @@ fn check_delay<P: SmoothPlant, M: SmoothPlant>(g: &GeneralExperiment<P, M>, d: u
     if d == 0 {
         return Ok(());
     }
-    g.check_delay(d).map(|_| ()).map_err(|x| anyhow::anyhow!("invalid [rig] delay_samples = {d}: {x}"))
+    g.check_delay(d).map(|_| ()).map_err(|source| ConfigError::InvalidWith {
+        table: "rig",
+        key: "delay_samples",
+        value: d.to_string(),
+        source,
+    })
 }
 
 /// The step API of a setup with a law: the nominal maps delayed by the rig's delay (none without a rig), the

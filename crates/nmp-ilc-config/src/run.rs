@@ -72,7 +72,7 @@ pub fn prepare<'a>(setup: &'a Setup, name: &str) -> Result<PreparedRun<'a>, Fail
         .map_err(|e| Failure::BadInput(e.into()))?;
     let step_s = setup.simulation.step_s;
     let n = nmp_ilc::samples_per_period(reference.period_s(), step_s).map_err(|e| Failure::BadInput(e.into()))?;
-    let series = reference_series(setup, n).map_err(Failure::BadInput)?;
+    let series = reference_series(setup, n)?;
     let mut history = RunHistory::new(series);
     history.reserve(setup.simulation.iterations, setup.controller.wait_periods + 1, n);
     history.labels = plant_labels(setup);
@@ -96,12 +96,11 @@ impl PreparedRun<'_> {
         let start = Instant::now();
         let mut observers = (&mut history, observer);
         let (report, external) = match &setup.external {
-            None => (setup.run(&mut observers).map_err(Failure::BadInput)?, None),
+            None => (setup.run(&mut observers)?, None),
             Some(spec) => {
-                let mut controller = setup.learning_controller().map_err(Failure::BadInput)?;
-                let mut plant = spec
-                    .open(setup.simulation.step_s, &setup.state_names())
-                    .map_err(|e| Failure::PlantFailed(format!("{e} (nothing was run; no results written)")))?;
+                let mut controller = setup.learning_controller()?;
+                // Not started: a plant failure (exit 4), "... (nothing was run; no results written)".
+                let mut plant = spec.open(setup.simulation.step_s, &setup.state_names())?;
                 let report = controller.run_against(&mut plant, &mut observers);
                 let samples = plant.measurements_read().saturating_sub(1);
                 let capabilities = plant.capabilities().to_vec();

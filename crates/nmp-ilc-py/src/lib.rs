@@ -21,8 +21,9 @@ pyo3::create_exception!(
      RunResult of `run` (None when raised by `Controller.step`)."
 );
 
-fn value_error(e: anyhow::Error) -> PyErr {
-    PyValueError::new_err(format!("{e:#}"))
+/// Bad input as a ValueError: the message with its source chain (`{:#}`), e.g. a config error's.
+fn value_error(e: impl Into<anyhow::Error>) -> PyErr {
+    PyValueError::new_err(format!("{:#}", e.into()))
 }
 
 /// A front end's failure as a Python exception: bad input is a ValueError, anything else a RuntimeError.

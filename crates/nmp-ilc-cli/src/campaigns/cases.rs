@@ -36,7 +36,7 @@ impl CampaignOptions {
 
     /// The setup with --stop-below applied.
     pub fn with_stop_below(&self, mut setup: Setup) -> Result<Setup, Failure> {
-        nmp_ilc_config::config::set_stop_below(&mut setup, self.stop_below).map_err(Failure::BadInput)?;
+        nmp_ilc_config::config::set_stop_below(&mut setup, self.stop_below).map_err(Failure::from)?;
         Ok(setup)
     }
 
@@ -86,7 +86,7 @@ pub fn campaign_cases(
     let take = if corners { cases.len() } else { 1 };
     let mut out = Vec::with_capacity(take);
     for c in cases.into_iter().take(take) {
-        let mut case_setup = setup.with_true_ratios(&c.ratios).map_err(bad)?;
+        let mut case_setup = setup.with_true_ratios(&c.ratios).map_err(Failure::from)?;
         case_setup.simulation.divergence_factor = Some(growth_factor);
         check_case(&case_setup).map_err(|e| bad(e.context(format!("the case {}", c.name))))?;
         out.push(CampaignCase { name: c.name, ratios: c.ratios, setup: case_setup });

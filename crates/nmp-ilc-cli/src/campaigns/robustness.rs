@@ -66,7 +66,7 @@ pub fn robustness(args: &RobustnessArgs) -> Result<(), Failure> {
     );
     let start = Instant::now();
     let reports: Vec<RunReport> =
-        cases.par_iter().map(|c| c.setup.run(&mut NoObserver).map_err(Failure::BadInput)).collect::<Result<_, _>>()?;
+        cases.par_iter().map(|c| c.setup.run(&mut NoObserver).map_err(Failure::from)).collect::<Result<_, _>>()?;
     let wall_s = start.elapsed().as_secs_f64();
 
     let ratio_names = ratio_columns(&setup, &cases[0].ratios);

@@ -229,7 +229,7 @@ pub fn sweep(args: &SweepArgs) -> Result<(), Failure> {
                     return;
                 }
                 let row = draws.sample(spec, i).map_err(Failure::BadInput).and_then(|(fields, plotted, case)| {
-                    let report = case.run(&mut NoObserver).map_err(Failure::BadInput)?;
+                    let report = case.run(&mut NoObserver).map_err(Failure::from)?;
                     Ok(sample_row(fields, i, plotted, &Outcome::from(&report)))
                 });
                 let _ = tx.send(row);

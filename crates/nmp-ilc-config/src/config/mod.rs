@@ -20,7 +20,7 @@ mod validate;
 #[cfg(test)]
 mod tests;
 
-use anyhow::{Context, Result};
+pub use crate::error::{ConfigError, Result};
 
 pub use crate::messages::{after_number, approx, bracketed, short};
 pub use parameters::{CART_POLE_PARAMETERS, CartPoleParameter, NamedParameter, SweepDraw};
@@ -44,12 +44,8 @@ pub fn read_config_file(path: &std::path::Path) -> Result<String> {
 }
 
 fn utf8(bytes: Vec<u8>, origin: &str) -> Result<String> {
-    String::from_utf8(bytes).map_err(|e| {
-        anyhow::anyhow!(
-            "config file {origin} is not UTF-8 text (invalid byte at offset {})",
-            e.utf8_error().valid_up_to()
-        )
-    })
+    String::from_utf8(bytes)
+        .map_err(|e| ConfigError::NotUtf8 { origin: origin.to_string(), offset: e.utf8_error().valid_up_to() })
 }
 
 /// Parses `text` (named `origin` in errors), applies it over `base` and validates the result: what `--config`
@@ -63,7 +59,7 @@ pub fn load(text: &str, origin: &str, base: &Setup) -> Result<Setup> {
 /// [`load`] without the validation: for the commands, whose command-line overrides (e.g. `--iterations`) apply
 /// before the whole setup is checked ([`validate_with`]).
 pub fn load_unchecked(text: &str, origin: &str, base: &Setup) -> Result<Setup> {
-    ConfigFile::parse(text, origin)?.apply(base).with_context(|| format!("in config file {origin}"))
+    ConfigFile::parse(text, origin)?.apply(base).map_err(|e| e.in_config_file(origin))
 }
 
 /// [`load`] on the bytes of a file (checked for UTF-8 first), in process: what the fuzz tests call.

@@ -4,7 +4,7 @@
 //! ([`Setup::with_true_ratios`]): one path for every kind. The cart-pole's names and columns are a table
 //! ([`CART_POLE_PARAMETERS`]); an equations plant's are its parameters' own names.
 
-use anyhow::{Result, bail};
+use crate::error::{ConfigError, Result};
 
 use super::setup::{PlantSetup, Setup};
 
@@ -188,8 +188,8 @@ impl PlantSetup {
     pub fn set_parameter(&mut self, name: &str, value: f64) -> Result<()> {
         let known = self.named_parameters();
         if !known.iter().any(|p| p.name == name) {
-            let names = known.iter().map(|p| p.name.as_str()).collect::<Vec<_>>().join(", ");
-            bail!("{name:?} is not a parameter of the plant ({names})");
+            let known = known.into_iter().map(|p| p.name).collect();
+            return Err(ConfigError::NotAParameter { key: None, name: name.to_string(), known });
         }
         match self {
             Self::CartPole { plant, .. } => match name {
@@ -199,7 +199,11 @@ impl PlantSetup {
                 "A" => plant.disturbance_amplitude_n = value,
                 "F_c" => plant.coulomb_friction_n = value,
                 "b" => plant.viscous_friction_n_s_per_m = value,
-                other => bail!("{other:?}: a row of the cart-pole's table without its field"),
+                other => {
+                    return Err(ConfigError::Message(format!(
+                        "{other:?}: a row of the cart-pole's table without its field"
+                    )));
+                }
             },
             Self::Equations(eq) => eq.plant = eq.plant.with_parameter(name, value)?,
         }
@@ -226,11 +230,15 @@ impl Setup {
         let parameters = self.plant.named_parameters();
         for (name, ratio) in ratios {
             if !(ratio.is_finite() && *ratio > 0.0) {
-                bail!("invalid ratio {ratio} of parameter {name:?}: must be finite and > 0");
+                return Err(ConfigError::InvalidRatio { name: name.clone(), ratio: *ratio });
             }
             let Some(p) = parameters.iter().find(|p| &p.name == name) else {
-                let names = parameters.iter().map(|p| p.name.as_str()).collect::<Vec<_>>().join(", ");
-                bail!("invalid [robustness] parameters: {name:?} is not a parameter of the plant ({names})");
+                let known = parameters.iter().map(|p| p.name.clone()).collect();
+                return Err(ConfigError::NotAParameter {
+                    key: Some("[robustness] parameters"),
+                    name: name.clone(),
+                    known,
+                });
             };
             s.plant.set_parameter(name, p.value * ratio)?;
         }

@@ -1,6 +1,6 @@
 //! The named presets.
 
-use anyhow::{Context, Result, bail};
+use crate::error::{ConfigError, Result};
 use nmp_ilc::CartPoleExperiment;
 
 use super::schema::ConfigFile;
@@ -10,7 +10,9 @@ use super::setup::Setup;
 pub fn preset(name: &str) -> Result<Setup> {
     if let Some(text) = crate::equations::preset_text(name) {
         let base = Setup::paper_law(CartPoleExperiment::paper());
-        return ConfigFile::parse(text, name)?.apply(&base).with_context(|| format!("preset {name}"));
+        return ConfigFile::parse(text, name)?
+            .apply(&base)
+            .map_err(|e| ConfigError::InPreset { name: name.to_string(), source: Box::new(e) });
     }
     preset_experiment(name).map(Setup::paper_law)
 }
@@ -34,7 +36,7 @@ fn preset_experiment(name: &str) -> Result<CartPoleExperiment> {
             e.plant.coulomb_friction_n = 0.0;
             Ok(e)
         }
-        other => bail!("unknown preset {other:?}; available: {}", PRESETS.join(", ")),
+        other => Err(ConfigError::UnknownPreset { name: other.to_string(), available: PRESETS.to_vec() }),
     }
 }
 

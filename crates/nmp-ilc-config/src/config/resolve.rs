@@ -2,13 +2,13 @@
 //! the base's other keys, a complete one replaces the plant, `[model]` takes missing keys from `[plant]`,
 //! parameters merge by name; `model = "external"` keeps the base's nominal model.
 
-use anyhow::{Context, Result, bail};
+use crate::error::{ConfigError, Result};
 use nmp_ilc::{
     CartPoleExperiment, CartPoleParameters, FrictionModel, InitialFeedforward, KeyKind, KeyValue, LawSpec, PlantSpec,
     ReferenceShape,
 };
 
-use super::schema::{ConfigFile, Given, PlantSection, count, quoted, set, shape_names};
+use super::schema::{ConfigFile, Given, PlantSection, count, set, unknown_shape};
 use super::setup::{PlantSetup, Setup};
 use crate::messages::short;
 
@@ -35,7 +35,12 @@ impl ConfigFile {
             return Ok(setup);
         }
         if let Some(key) = self.plant.external_keys_given().first() {
-            bail!("[plant] {key} is a key of model = \"external\" (this config's plant is simulated)");
+            return Err(ConfigError::KeyOfOtherKind {
+                table: "plant",
+                keys: vec![key.to_string()],
+                kind: "model = \"external\"",
+                note: " (this config's plant is simulated)".into(),
+            });
         }
         let mut setup = base.clone();
         if self.plant.model.is_some() {
@@ -43,25 +48,32 @@ impl ConfigFile {
         }
         let c = &self.controller;
         if let Some(name) = &c.law {
-            setup.law = LawSpec::ALL_NAMES.into_iter().find(|n| n == name).with_context(|| {
-                format!("invalid [controller] law = {name:?}: must be one of {}", quoted(&LawSpec::ALL_NAMES))
-            })?;
+            setup.law = LawSpec::ALL_NAMES
+                .into_iter()
+                .find(|n| n == name)
+                .ok_or_else(|| ConfigError::unknown_name("controller", "law", name, &LawSpec::ALL_NAMES, true))?;
         }
         if let Some(name) = &c.initial_feedforward {
-            setup.initial = InitialFeedforward::from_name(name).with_context(|| {
-                format!(
-                    "invalid [controller] initial_feedforward = {name:?}: must be one of {}",
-                    quoted(&InitialFeedforward::ALL_NAMES)
+            setup.initial = InitialFeedforward::from_name(name).ok_or_else(|| {
+                ConfigError::unknown_name(
+                    "controller",
+                    "initial_feedforward",
+                    name,
+                    &InitialFeedforward::ALL_NAMES,
+                    true,
                 )
             })?;
         }
         // The law keys, parsed by their descriptions (LawSpec::DESCRIPTIONS: kind, range).
         // learning_gain (k_l) and learning_rate (kappa): a file gives either, and it replaces the preset's other.
         if c.learning_gain.is_some() && c.learning_rate.is_some() {
-            bail!(
-                "[controller] gives both learning_gain (k_l, single input) and learning_rate (kappa = k_l b0 [1/s]): \
-                 give one"
-            );
+            return Err(ConfigError::ConflictingKeys {
+                table: "controller".into(),
+                first: "learning_gain",
+                second: "learning_rate",
+                alias: false,
+                hint: "",
+            });
         }
         if c.learning_gain.is_some() {
             setup.keys.remove("learning_rate");
@@ -71,12 +83,19 @@ impl ConfigFile {
             let value = match (key.kind, given) {
                 (KeyKind::Real, Given::Real(x)) => KeyValue::Real(x),
                 (KeyKind::Count, Given::Count(n)) => KeyValue::Count(count("controller", key.name, n, 1)?),
-                (KeyKind::Choice(names), Given::Text(t)) => {
-                    KeyValue::Choice(names.iter().copied().find(|n| *n == t).with_context(|| {
-                        format!("invalid [controller] {} = {t:?}: must be one of {}", key.name, quoted(names))
-                    })?)
+                (KeyKind::Choice(names), Given::Text(t)) => KeyValue::Choice(
+                    names
+                        .iter()
+                        .copied()
+                        .find(|n| *n == t)
+                        .ok_or_else(|| ConfigError::unknown_name("controller", key.name, t, names, true))?,
+                ),
+                _ => {
+                    return Err(ConfigError::Message(format!(
+                        "[controller] {}: the config field has another kind than its description",
+                        key.name
+                    )));
                 }
-                _ => bail!("[controller] {}: the config field has another kind than its description", key.name),
             };
             setup.keys.insert(key.name, value);
         }
@@ -84,11 +103,15 @@ impl ConfigFile {
         let accepted = LawSpec::keys_of(setup.law).unwrap_or(&[]);
         for (key, given) in self.controller.law_keys_given() {
             if given && !accepted.contains(&key) {
-                bail!(
-                    "[controller] {key} is not a key of law {:?} (its keys: {})",
-                    setup.law,
-                    if accepted.is_empty() { "none".to_string() } else { accepted.join(", ") }
-                );
+                return Err(ConfigError::NotAKeyOf {
+                    table: "controller",
+                    key: key.to_string(),
+                    owner: format!("law {:?}", setup.law),
+                    note: format!(
+                        " (its keys: {})",
+                        if accepted.is_empty() { "none".into() } else { accepted.join(", ") }
+                    ),
+                });
             }
         }
         let equations_plant = match self.plant.model.as_deref() {
@@ -96,7 +119,13 @@ impl ConfigFile {
             Some("equations") => true,
             Some("cart-pole") => false,
             Some(other) => {
-                bail!("invalid [plant] model = {other:?}: must be \"cart-pole\", \"equations\" or \"external\"")
+                return Err(ConfigError::unknown_name(
+                    "plant",
+                    "model",
+                    other,
+                    &["cart-pole", "equations", "external"],
+                    false,
+                ));
             }
         };
         if equations_plant {
@@ -104,7 +133,13 @@ impl ConfigFile {
             let mut eq = crate::equations::apply(&self.plant, &self.model, base)?;
             if let Some(poles) = &c.output_poles {
                 if c.c0.is_some() {
-                    bail!("[controller] gives both c0 and output_poles: give one (c0 puts r - 1 poles at -c0)");
+                    return Err(ConfigError::ConflictingKeys {
+                        table: "controller".into(),
+                        first: "c0",
+                        second: "output_poles",
+                        alias: false,
+                        hint: " (c0 puts r - 1 poles at -c0)",
+                    });
                 }
                 eq.output_poles = Some(crate::equations::parse_output_pole_lists(poles, &eq.plant)?);
             } else if c.c0.is_some() {
@@ -113,23 +148,31 @@ impl ConfigFile {
             setup.plant = PlantSetup::Equations(Box::new(eq));
         } else {
             if let Some(key) = self.plant.equations_keys_given().first() {
-                bail!("[plant] {key} is a key of model = \"equations\" (this config's plant is the cart-pole)");
+                return Err(ConfigError::KeyOfOtherKind {
+                    table: "plant",
+                    keys: vec![key.to_string()],
+                    kind: "model = \"equations\"",
+                    note: " (this config's plant is the cart-pole)".into(),
+                });
             }
             let model_keys = self.model.equations_keys_given();
             if !model_keys.is_empty() {
-                let are = if model_keys.len() == 1 { "is a key" } else { "are keys" };
-                bail!(
-                    "[model] {} {are} of model = \"equations\" (this plant is the cart-pole; its [model] keys are {})",
-                    model_keys.join(", "),
-                    crate::keys::keys_of("model")
-                        .filter(|k| k.applies_to.contains(&crate::keys::PlantKind::CartPole))
-                        .map(|k| k.name)
-                        .collect::<Vec<_>>()
-                        .join(", ")
-                );
+                let own = crate::keys::keys_of("model")
+                    .filter(|k| k.applies_to.contains(&crate::keys::PlantKind::CartPole))
+                    .map(|k| k.name)
+                    .collect::<Vec<_>>();
+                return Err(ConfigError::KeyOfOtherKind {
+                    table: "model",
+                    keys: model_keys.iter().map(|k| k.to_string()).collect(),
+                    kind: "model = \"equations\"",
+                    note: format!(" (this plant is the cart-pole; its [model] keys are {})", own.join(", ")),
+                });
             }
             if c.output_poles.is_some() {
-                bail!("[controller] output_poles is for equations plants; the cart-pole takes c0");
+                return Err(ConfigError::ForEquationsPlants {
+                    keys: vec!["[controller] output_poles"],
+                    note: "; the cart-pole takes c0",
+                });
             }
             if setup.equations().is_some() {
                 // From an equations base: the paper's cart-pole, under this file's keys.
@@ -156,9 +199,10 @@ impl ConfigFile {
         self.apply_shared(&mut setup)?;
         self.rig.apply(&mut setup.rig)?;
         if !equations_plant && (self.reference.delay_s.is_some() || self.reference.outputs.is_some()) {
-            bail!(
-                "[reference] delay_s and [reference.outputs.NAME] are for equations plants (the cart-pole's reference starts at t = 0)"
-            );
+            return Err(ConfigError::ForEquationsPlants {
+                keys: vec!["[reference] delay_s", "[reference.outputs.NAME]"],
+                note: " (the cart-pole's reference starts at t = 0)",
+            });
         }
         if let PlantSetup::Equations(eq) = &mut setup.plant {
             self.apply_output_references(eq)?;
@@ -170,7 +214,7 @@ impl ConfigFile {
     fn apply_output_references(&self, eq: &mut crate::equations::EquationsSetup) -> Result<()> {
         if let Some(d) = self.reference.delay_s {
             if !(d.is_finite() && d.abs() <= 1e6) {
-                bail!("invalid [reference] delay_s = {}: must be finite, |.| <= 1e6 s", short(d));
+                return Err(ConfigError::invalid("reference", "delay_s", short(d), "must be finite, |.| <= 1e6 s"));
             }
             eq.reference_delay_s = d;
         }
@@ -197,9 +241,10 @@ impl ConfigFile {
         let p = &self.plant;
         if let Some(z) = &p.initial_state {
             let z: [f64; 4] = z.as_slice().try_into().map_err(|_| {
-                anyhow::anyhow!(
-                    "invalid [plant] initial_state: {} values, the cart-pole has 4 (x_c, x_c', theta, theta')",
-                    z.len()
+                ConfigError::invalid_entries(
+                    "plant",
+                    "initial_state",
+                    format!("{} values, the cart-pole has 4 (x_c, x_c', theta, theta')", z.len()),
                 )
             })?;
             plant.initial_state = z;
@@ -215,11 +260,8 @@ impl ConfigFile {
         set(&mut plant.viscous_friction_n_s_per_m, p.viscous_friction_n_s_per_m);
         set(&mut plant.coulomb_smoothing_m_s, p.coulomb_smoothing_m_s);
         if let Some(name) = &p.friction_model {
-            plant.friction_model = FrictionModel::from_name(name).with_context(|| {
-                format!(
-                    "invalid [plant] friction_model = {name:?}: must be one of {}",
-                    quoted(&FrictionModel::ALL_NAMES)
-                )
+            plant.friction_model = FrictionModel::from_name(name).ok_or_else(|| {
+                ConfigError::unknown_name("plant", "friction_model", name, &FrictionModel::ALL_NAMES, true)
             })?;
         }
         let m = &self.model;
@@ -244,25 +286,36 @@ impl ConfigFile {
         }
         let r = &self.reference;
         if let Some(name) = &r.shape {
-            e.reference.shape = ReferenceShape::from_name(name).with_context(|| {
-                format!("invalid [reference] shape = {name:?}: must be one of {}", shape_names(", "))
-            })?;
+            e.reference.shape = ReferenceShape::from_name(name).ok_or_else(|| unknown_shape("reference", name))?;
         }
         set(&mut e.reference.period_s, r.period_s);
         if r.peak_to_peak.is_some() && r.peak_to_peak_m.is_some() {
-            bail!("[reference] gives both peak_to_peak and its alias peak_to_peak_m: give one");
+            return Err(ConfigError::ConflictingKeys {
+                table: "reference".into(),
+                first: "peak_to_peak",
+                second: "peak_to_peak_m",
+                alias: true,
+                hint: "",
+            });
         }
         set(&mut e.reference.peak_to_peak_m, r.peak_to_peak_m.or(r.peak_to_peak));
         set(&mut e.reference.transition_s, r.transition_s);
         let s = &self.simulation;
         set(&mut e.simulation.step_s, s.step_s);
         if s.max_excursion.is_some() && s.max_angle_rad.is_some() {
-            bail!("[simulation] gives both max_excursion and its alias max_angle_rad: give one");
+            return Err(ConfigError::ConflictingKeys {
+                table: "simulation".into(),
+                first: "max_excursion",
+                second: "max_angle_rad",
+                alias: true,
+                hint: "",
+            });
         }
         set(&mut e.simulation.max_angle_rad, s.max_angle_rad.or(s.max_excursion));
         if let Some(n) = s.substeps {
             if !(1..=nmp_ilc::MAX_SUBSTEPS as i64).contains(&n) {
-                bail!("invalid [simulation] substeps = {n}: must be an integer in 1 ..= {}", nmp_ilc::MAX_SUBSTEPS);
+                let requirement = format!("must be an integer in 1 ..= {}", nmp_ilc::MAX_SUBSTEPS);
+                return Err(ConfigError::invalid("simulation", "substeps", n, requirement));
             }
             e.simulation.substeps = n as usize;
         }
@@ -289,18 +342,27 @@ impl PlantSection {
             others.push("friction_model");
         }
         if let Some(key) = others.first() {
-            bail!(
-                "[plant] {key} is not a key of model = \"external\" (the external plant is its own; its keys are \
-                 command, connect, timeout_s; the nominal model is [model], over the preset's)"
-            );
+            return Err(ConfigError::NotAKeyOf {
+                table: "plant",
+                key: key.to_string(),
+                owner: "model = \"external\"".into(),
+                note: " (the external plant is its own; its keys are command, connect, timeout_s; the nominal model \
+                       is [model], over the preset's)"
+                    .into(),
+            });
         }
         let source = match (&self.command, &self.connect) {
             (Some(argv), None) => crate::external::PlantSource::Command(argv.clone()),
             (None, Some(addr)) => crate::external::PlantSource::Connect(addr.clone()),
-            (Some(_), Some(_)) => bail!("[plant] command and [plant] connect are both given: give one"),
-            (None, None) => bail!(
-                "[plant] model = \"external\" needs command = [\"PROGRAM\", \"ARGS\"...] or connect = \"HOST:PORT\""
-            ),
+            (Some(_), Some(_)) => {
+                return Err(ConfigError::BothGiven { table: "plant", first: "command", second: "connect", hint: "" });
+            }
+            (None, None) => {
+                return Err(ConfigError::MissingKeys {
+                    model: "external",
+                    needs: "command = [\"PROGRAM\", \"ARGS\"...] or connect = \"HOST:PORT\"",
+                });
+            }
         };
         let protocol = match self.protocol {
             None => crate::external::DEFAULT_PROTOCOL,
@@ -312,10 +374,12 @@ impl PlantSection {
             protocol,
         };
         if let Some(p) = self.protocol.filter(|_| !crate::external::PROTOCOL_VERSIONS.contains(&protocol)) {
-            bail!(
-                "invalid [plant] protocol = {p}: must be 1 (hello 1) or 2 (hello 2, the plant answers with its \
-                 capabilities)"
-            );
+            return Err(ConfigError::invalid(
+                "plant",
+                "protocol",
+                p,
+                "must be 1 (hello 1) or 2 (hello 2, the plant answers with its capabilities)",
+            ));
         }
         spec.validate(["[plant] command", "[plant] connect =", "[plant] timeout_s =", "[plant] protocol ="])?;
         Ok(spec)

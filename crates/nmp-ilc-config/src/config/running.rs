@@ -3,7 +3,7 @@
 //! Each builds the experiment of the general path once, through [`Setup::with_experiment`], with the plant and
 //! model of their own types.
 
-use anyhow::Result;
+use crate::error::Result;
 use nmp_ilc::{GeneralExperiment, InitialFeedforward, LawSpec, Observer, RunReport, SmoothPlant};
 
 use super::setup::{DynController, PlantSetup, Setup};
@@ -129,7 +129,6 @@ impl ExperimentTask for SimulatedPlant {
 
 #[cfg(test)]
 mod tests {
-    use super::*;
     use crate::config::preset;
 
     /// The run on the plant's own types (`with_experiment`) is the run on the one type (`one_experiment`, the

@@ -4,7 +4,7 @@
 
 use std::collections::BTreeMap;
 
-use anyhow::{Context, Result, bail};
+use crate::error::{ConfigError, Result};
 use nmp_ilc::{LawSpec, ReferenceShape};
 use serde::Deserialize;
 
@@ -273,39 +273,44 @@ pub struct OutputReferenceSection {
 impl OutputReferenceSection {
     /// The overrides, checked (the ranges are checked again when the references are built).
     pub fn parse(&self, name: &str) -> Result<nmp_ilc::OutputReference> {
-        let key = |k: &str| format!("[reference.outputs.{name}] {k}");
+        let table = format!("reference.outputs.{name}");
         if let Some(t) = self.period_s {
-            bail!(
-                "{} = {} is not allowed: one period T ([reference] period_s) for all outputs",
-                key("period_s"),
-                short(t)
-            );
+            return Err(ConfigError::Refused {
+                table,
+                key: "period_s".into(),
+                value: short(t),
+                note: String::new(),
+                reason: "is not allowed: one period T ([reference] period_s) for all outputs".into(),
+            });
         }
         if self.peak_to_peak.is_some() && self.peak_to_peak_m.is_some() {
-            bail!("{} gives both peak_to_peak and its alias peak_to_peak_m: give one", key(""));
+            return Err(ConfigError::ConflictingKeys {
+                table,
+                first: "peak_to_peak",
+                second: "peak_to_peak_m",
+                alias: true,
+                hint: "",
+            });
         }
-        let shape =
-            match &self.shape {
-                None => None,
-                Some(s) => Some(ReferenceShape::from_name(s).with_context(|| {
-                    format!("invalid {} = {s:?}: must be one of {}", key("shape"), shape_names(", "))
-                })?),
-            };
+        let shape = match &self.shape {
+            None => None,
+            Some(s) => Some(ReferenceShape::from_name(s).ok_or_else(|| unknown_shape(&table, s))?),
+        };
         let peak_to_peak = self.peak_to_peak.or(self.peak_to_peak_m);
         if let Some(a) = peak_to_peak
             && !(a.is_finite() && a.abs() <= 1e6)
         {
-            bail!("invalid {} = {}: must be finite, |.| <= 1e6", key("peak_to_peak"), short(a));
+            return Err(ConfigError::invalid(table, "peak_to_peak", short(a), "must be finite, |.| <= 1e6"));
         }
         if let Some(t) = self.transition_s
             && !(t.is_finite() && t > 0.0)
         {
-            bail!("invalid {} = {}: must be finite and > 0", key("transition_s"), short(t));
+            return Err(ConfigError::invalid(table, "transition_s", short(t), "must be finite and > 0"));
         }
         if let Some(d) = self.delay_s
             && !(d.is_finite() && d.abs() <= 1e6)
         {
-            bail!("invalid {} = {}: must be finite, |.| <= 1e6 s", key("delay_s"), short(d));
+            return Err(ConfigError::invalid(table, "delay_s", short(d), "must be finite, |.| <= 1e6 s"));
         }
         Ok(nmp_ilc::OutputReference { shape, peak_to_peak, transition_s: self.transition_s, delay_s: self.delay_s })
     }
@@ -381,10 +386,8 @@ impl ConfigFile {
     pub fn parse(text: &str, origin: &str) -> Result<Self> {
         toml::from_str(text).map_err(|e| {
             let message = shorten_numbers(&e.to_string());
-            match e.span().and_then(|span| key_at(text, span.start)) {
-                Some(key) => anyhow::anyhow!("{origin}: {key}: {}", message.trim_end()),
-                None => anyhow::anyhow!("{origin}: {}", message.trim_end()),
-            }
+            let key = e.span().and_then(|span| key_at(text, span.start));
+            ConfigError::Parse { origin: origin.to_string(), key, message: message.trim_end().to_string() }
         })
     }
 }
@@ -436,8 +439,10 @@ pub fn shape_names(sep: &str) -> String {
     ReferenceShape::ALL.iter().map(|s| format!("{:?}", s.name())).collect::<Vec<_>>().join(sep)
 }
 
-pub(super) fn quoted(names: &[&str]) -> String {
-    names.iter().map(|n| format!("{n:?}")).collect::<Vec<_>>().join(", ")
+/// `invalid [table] shape = "name": must be one of` the shapes.
+pub(crate) fn unknown_shape(table: &str, name: &str) -> ConfigError {
+    let names: Vec<&str> = ReferenceShape::ALL.iter().map(|s| s.name()).collect();
+    ConfigError::unknown_name(table, "shape", name, &names, true)
 }
 
 pub(super) fn set<T: Copy>(target: &mut T, value: Option<T>) {
@@ -448,7 +453,7 @@ pub(super) fn set<T: Copy>(target: &mut T, value: Option<T>) {
 
 pub(super) fn count(section: &str, key: &str, value: i64, min: i64) -> Result<usize> {
     if value < min || value > 1_000_000 {
-        bail!("invalid [{section}] {key} = {value}: must be an integer in {min} ..= 1000000");
+        return Err(ConfigError::invalid(section, key, value, format!("must be an integer in {min} ..= 1000000")));
     }
     Ok(value as usize)
 }

@@ -4,13 +4,12 @@
 
 use std::collections::BTreeMap;
 
-use anyhow::{Result, bail};
+use crate::error::{ConfigError, Result};
 use nmp_ilc::{
     CartPoleExperiment, CartPoleParameters, ControllerSpec, InitialFeedforward, KeyValue, LawSpec, PlantSpec,
     ReferenceSpec, SimulationSpec,
 };
 
-use super::schema::quoted;
 use crate::messages::name_error;
 
 /// The law-specific keys given in `[controller]` (a missing key takes the law's default).
@@ -124,7 +123,10 @@ impl Setup {
     /// in every law that takes them and apply to all of them (e.g. `max_harmonic` in `compare`).
     pub fn spec_of(&self, name: &str) -> Result<LawSpec> {
         let Some(default) = LawSpec::from_name(name) else {
-            bail!("unknown law {name:?}: must be one of {}", quoted(&LawSpec::ALL_NAMES))
+            return Err(ConfigError::UnknownLaw {
+                name: name.to_string(),
+                choices: LawSpec::ALL_NAMES.iter().map(|n| n.to_string()).collect(),
+            });
         };
         // The default highest harmonic is 200, or the highest below Nyquist for coarse steps.
         let nyquist_cap = nmp_ilc::samples_per_period(self.reference.period_s, self.simulation.step_s)

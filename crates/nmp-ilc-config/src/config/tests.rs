@@ -58,7 +58,7 @@ fn every_reference_shape_is_listed_in_errors_and_the_printed_config() {
     let err = ConfigFile::parse("[reference]\nshape = \"square\"\n", "f.toml")
         .and_then(|c| c.apply(&preset("paper").unwrap()))
         .unwrap_err();
-    let err = format!("{err:#}");
+    let err = err.message();
     let toml = to_toml(&preset("paper").unwrap(), "paper");
     let shape_line = toml.lines().find(|l| l.starts_with("shape = ")).unwrap();
     let comment = shape_line.split_once('#').unwrap().1;
@@ -214,10 +214,10 @@ fn the_config_output_comments_come_from_the_key_table() {
     assert!(checked > 20 * PRESETS.len(), "{checked} lines checked");
 }
 
-/// `body` over the preset `base`, loaded and validated: the error's text (`{:#}`, with its context).
+/// `body` over the preset `base`, loaded and validated: the error's text (`ConfigError::message`, with its context).
 fn load_error(base: &str, body: &str) -> String {
     let base = preset(base).unwrap();
-    format!("{:#}", load(body, "f.toml", &base).unwrap_err())
+    load(body, "f.toml", &base).unwrap_err().message()
 }
 
 #[test]
@@ -296,8 +296,9 @@ fn robustness_is_checked_at_load() {
     // ... and every config a run writes loads again.
     for name in PRESETS {
         let s = preset(name).unwrap();
-        validate(&s).unwrap_or_else(|e| panic!("{name}: {e:#}"));
-        load(&to_toml(&s, name), "config.toml", &preset("paper").unwrap()).unwrap_or_else(|e| panic!("{name}: {e:#}"));
+        validate(&s).unwrap_or_else(|e| panic!("{name}: {}", e.message()));
+        load(&to_toml(&s, name), "config.toml", &preset("paper").unwrap())
+            .unwrap_or_else(|e| panic!("{name}: {}", e.message()));
     }
 }
 

@@ -1,7 +1,7 @@
 //! One validation of a resolved setup (every command and front end), the command-line values applied before
 //! it ([`Overrides`], `--stop-below`), and the warnings.
 
-use anyhow::{Context, Result, bail};
+use crate::error::{ConfigError, Result};
 use nmp_ilc::{DesignError, InputError};
 use nmp_ilc::{KeyValue, ReferenceShape};
 
@@ -33,7 +33,11 @@ impl Overrides {
     pub fn apply(&self, setup: &mut Setup) -> Result<()> {
         if let Some(n) = self.iterations {
             if !(1..=1_000_000).contains(&n) {
-                bail!("invalid --iterations {n}: must be in 1 ..= 1000000");
+                return Err(ConfigError::InvalidOption {
+                    option: "--iterations",
+                    value: n.to_string(),
+                    requirement: "must be in 1 ..= 1000000",
+                });
             }
             setup.simulation.iterations = n;
         }
@@ -53,83 +57,81 @@ fn validate_common(setup: &Setup, overrides: &Overrides) -> Result<()> {
     let (r, sim) = (&setup.reference, &setup.simulation);
     let (t, h) = (r.period_s, sim.step_s);
     if !(t.is_finite() && t > 0.0 && t <= 1e6) {
-        bail!("invalid [reference] period_s = {}: must be in (0, 1e6] s", short(t));
+        return Err(ConfigError::invalid("reference", "period_s", short(t), "must be in (0, 1e6] s"));
     }
     if !(h.is_finite() && h > 0.0) {
-        bail!("invalid [simulation] step_s = {}: must be finite and > 0", short(h));
+        return Err(ConfigError::invalid("simulation", "step_s", short(h), "must be finite and > 0"));
     }
     let ratio = t / h;
     let max = nmp_ilc::simulation::MAX_SAMPLES_PER_PERIOD;
     if !(2.0..=max as f64).contains(&ratio.round()) {
-        bail!(
-            "[reference] period_s = {} and [simulation] step_s = {} give {} steps per period: must be 2 ..= {max}",
-            short(t),
-            short(h),
-            short(ratio)
-        );
+        return Err(ConfigError::StepsPerPeriod { period_s: t, step_s: h, steps: ratio, max });
     }
     if (ratio - ratio.round()).abs() > 1e-9 * ratio {
-        bail!(
-            "[reference] period_s = {} is not a whole number of [simulation] step_s = {} ({} steps)",
-            short(t),
-            short(h),
-            short(ratio)
-        );
+        return Err(ConfigError::PeriodNotWhole { period_s: t, step_s: h, steps: ratio });
     }
     let a = r.peak_to_peak_m;
     if !(a.is_finite() && a.abs() <= 1e6) {
-        bail!("invalid [reference] peak_to_peak_m = {}: must be finite, |.| <= 1e6", short(a));
+        return Err(ConfigError::invalid("reference", "peak_to_peak_m", short(a), "must be finite, |.| <= 1e6"));
     }
     if r.shape != nmp_ilc::ReferenceShape::Sine {
-        check_transition("[reference] transition_s", "", r.transition_s, t, h)?;
+        check_transition("reference", "", r.transition_s, t, h)?;
     }
     if let Some(t) = sim.stop_below_m
         && !(t.is_finite() && t > 0.0)
     {
-        bail!("invalid [simulation] stop_below_m = {}: must be finite and > 0", short(t));
+        return Err(ConfigError::invalid("simulation", "stop_below_m", short(t), "must be finite and > 0"));
     }
     let m = sim.max_angle_rad;
     if !(m.is_finite() && m > 0.0) {
-        bail!("invalid [simulation] max_angle_rad = {}: must be finite and > 0", short(m));
+        return Err(ConfigError::invalid("simulation", "max_angle_rad", short(m), "must be finite and > 0"));
     }
     let n = ratio.round();
     let bytes = history_bytes(sim.iterations, setup.controller.wait_periods, n);
     if bytes > MAX_HISTORY_BYTES {
-        bail!(
-            "[controller] wait_periods = {} with {} and {} steps per period ([reference] period_s / [simulation] \
-             step_s) makes the run keep {} GiB of time histories (in memory and in its CSV files): at most {} GiB; \
-             use fewer iterations, fewer waiting periods or a coarser step",
-            setup.controller.wait_periods,
-            overrides.iterations_label(setup),
-            n,
-            approx(bytes / (1u64 << 30) as f64),
-            MAX_HISTORY_BYTES / (1u64 << 30) as f64
-        );
+        return Err(ConfigError::HistoryTooLarge {
+            wait_periods: setup.controller.wait_periods,
+            iterations: overrides.iterations_label(setup),
+            steps: n,
+            gib: approx(bytes / (1u64 << 30) as f64),
+            max_gib: MAX_HISTORY_BYTES / (1u64 << 30) as f64,
+        });
     }
     Ok(())
 }
 
-/// Checks a transition time `tau` (the key `key`, then `context` after its value) against the period `t` and
-/// the step `h`: finite and > 0, at most half the period, at least one step.
-fn check_transition(key: &str, context: &str, tau: f64, t: f64, h: f64) -> Result<()> {
+/// Checks a transition time `tau` (`transition_s` of the table `table`, then `context` after its value)
+/// against the period `t` and the step `h`: finite and > 0, at most half the period, at least one step.
+fn check_transition(table: &str, context: &str, tau: f64, t: f64, h: f64) -> Result<()> {
+    let refused = |reason: String| ConfigError::Refused {
+        table: table.to_string(),
+        key: "transition_s".into(),
+        value: short(tau),
+        note: context.to_string(),
+        reason,
+    };
     if !(tau.is_finite() && tau > 0.0) {
-        bail!("invalid {key} = {}{context}: must be finite and > 0", short(tau));
+        return Err(ConfigError::invalid(
+            table,
+            "transition_s",
+            format!("{}{context}", short(tau)),
+            "must be finite and > 0",
+        ));
     }
     if tau > 0.5 * t {
-        bail!("{key} = {}{context} must be at most half of [reference] period_s = {}", short(tau), short(t));
+        return Err(refused(format!("must be at most half of [reference] period_s = {}", short(t))));
     }
     if tau < h {
-        bail!(
-            "{key} = {}{context} is shorter than one step, [simulation] step_s = {}: the reference cannot be sampled",
-            short(tau),
+        return Err(refused(format!(
+            "is shorter than one step, [simulation] step_s = {}: the reference cannot be sampled",
             short(h)
-        );
+        )));
     }
     Ok(())
 }
 
 /// The transitions of an equations plant's per-output references (`[reference.outputs.NAME]`) that the
-/// common checks have not seen, each as `(key, context, value)`: the output's own `transition_s`, or the
+/// common checks have not seen, each as `(table, context, value)`: the output's own `transition_s`, or the
 /// common `[reference] transition_s` where the output's shape has a transition and the common one (a sine)
 /// has none.
 fn output_transitions(setup: &Setup) -> Vec<(String, String, f64)> {
@@ -143,9 +145,9 @@ fn output_transitions(setup: &Setup) -> Vec<(String, String, f64)> {
                 return None;
             }
             match o.transition_s {
-                Some(tau) => Some((format!("[reference.outputs.{name}] transition_s"), String::new(), tau)),
+                Some(tau) => Some((format!("reference.outputs.{name}"), String::new(), tau)),
                 None if r.shape == ReferenceShape::Sine => Some((
-                    "[reference] transition_s".to_string(),
+                    "reference".to_string(),
                     format!(" (the transition of [reference.outputs.{name}] shape = {:?})", shape.name()),
                     r.transition_s,
                 )),
@@ -168,13 +170,23 @@ fn validate_robustness(setup: &Setup) -> Result<()> {
     for (i, name) in names.iter().enumerate() {
         if !known.iter().any(|p| &p.name == name) {
             let known = known.iter().map(|p| p.name.as_str()).collect::<Vec<_>>().join(", ");
-            bail!(
-                "invalid [robustness] parameters = [{list}]: {name:?} is not a parameter of the true plant ({})",
-                if known.is_empty() { "it has none" } else { &known }
-            );
+            return Err(ConfigError::invalid(
+                "robustness",
+                "parameters",
+                format!("[{list}]"),
+                format!(
+                    "{name:?} is not a parameter of the true plant ({})",
+                    if known.is_empty() { "it has none" } else { &known }
+                ),
+            ));
         }
         if names[..i].contains(name) {
-            bail!("invalid [robustness] parameters = [{list}]: {name:?} is named twice");
+            return Err(ConfigError::invalid(
+                "robustness",
+                "parameters",
+                format!("[{list}]"),
+                format!("{name:?} is named twice"),
+            ));
         }
     }
     Ok(())
@@ -189,8 +201,8 @@ pub fn validate(setup: &Setup) -> Result<()> {
 pub fn validate_with(setup: &Setup, overrides: &Overrides) -> Result<()> {
     validate_common(setup, overrides)?;
     let (t, h) = (setup.reference.period_s, setup.simulation.step_s);
-    for (key, context, tau) in output_transitions(setup) {
-        check_transition(&key, &context, tau, t, h)?;
+    for (table, context, tau) in output_transitions(setup) {
+        check_transition(&table, &context, tau, t, h)?;
     }
     crate::rig::validate(setup)?;
     match &setup.plant {
@@ -206,7 +218,7 @@ fn validate_cart_pole(setup: &Setup, e: &nmp_ilc::CartPoleExperiment) -> Result<
     let name_in = name_error;
     e.plant.parameters.validate().map_err(|x| name_in("plant", x))?;
     if let Some(bad) = e.plant.initial_state.iter().find(|v| !v.is_finite()) {
-        bail!("invalid [plant] initial_state: {bad} is not finite");
+        return Err(ConfigError::invalid_entries("plant", "initial_state", format!("{bad} is not finite")));
     }
     let pl = &e.plant;
     for (key, value) in [
@@ -217,28 +229,34 @@ fn validate_cart_pole(setup: &Setup, e: &nmp_ilc::CartPoleExperiment) -> Result<
         ("coulomb_smoothing_m_s", pl.coulomb_smoothing_m_s),
     ] {
         if !(value.is_finite() && (0.0..=1e6).contains(&value)) {
-            bail!("invalid [plant] {key} = {}: must be in [0, 1e6]", short(value));
+            return Err(ConfigError::invalid("plant", key, short(value), "must be in [0, 1e6]"));
         }
     }
     if let Some(bad) = e.plant.initial_state.iter().find(|v| v.abs() > 1e6) {
-        bail!("invalid [plant] initial_state: {} is outside [-1e6, 1e6]", short(*bad));
+        let requirement = format!("{} is outside [-1e6, 1e6]", short(*bad));
+        return Err(ConfigError::invalid_entries("plant", "initial_state", requirement));
     }
     e.true_plant().map_err(|x| name_in("plant", x))?;
     e.model.validate().map_err(|x| name_in("model", x))?;
     e.nominal_model().map_err(|x| match x {
-        nmp_ilc::Error::Design(DesignError::SingularTransform { c0, q1, .. }) => anyhow::anyhow!(
-            "[controller] c0 = {} is (numerically) equal to q1 = sqrt(g/l) = {} of the model ([model] \
-             gravity_m_s2 = {}, pendulum_length_m = {}): the transform xTw (5b) is singular; choose c0 away from q1",
-            short(c0),
-            short(q1),
-            short(e.model.gravity_m_s2),
-            short(e.model.pendulum_length_m)
-        ),
+        nmp_ilc::Error::Design(DesignError::SingularTransform { c0, q1, .. }) => ConfigError::Refused {
+            table: "controller".into(),
+            key: "c0".into(),
+            value: short(c0),
+            note: String::new(),
+            reason: format!(
+                "is (numerically) equal to q1 = sqrt(g/l) = {} of the model ([model] gravity_m_s2 = {}, \
+                 pendulum_length_m = {}): the transform xTw (5b) is singular; choose c0 away from q1",
+                short(q1),
+                short(e.model.gravity_m_s2),
+                short(e.model.pendulum_length_m)
+            ),
+        },
         other => name_in("controller", other),
     })?;
     let design = e.design().map_err(|x| name_in("controller", x))?;
     if let Some(bad) = design.gain().iter().find(|k| !k.is_finite()) {
-        bail!("[model] and [controller] c0, rho give a feedback gain {} that is not finite", short(*bad));
+        return Err(ConfigError::NonFiniteGain { gain: *bad });
     }
     // The sampled (zero-order hold) nominal loop must be stable at this step, as for an equations plant.
     let poles = [num_complex::Complex64::new(-e.controller.c0, 0.0)];
@@ -255,25 +273,24 @@ fn validate_cart_pole(setup: &Setup, e: &nmp_ilc::CartPoleExperiment) -> Result<
     )
     .map_err(|x| name_in("controller", x))?;
     if !map.is_stable() {
-        bail!(
-            "[controller] c0 = {}, rho = {} with [simulation] step_s = {}: the sampled closed loop (input held over \
-             each step) has spectral radius {} >= 1; choose slower poles or a shorter step",
-            short(e.controller.c0),
-            short(e.controller.rho),
-            short(e.simulation.step_s),
-            short(map.spectral_radius())
-        );
+        return Err(ConfigError::SampledLoopUnstable {
+            c0: e.controller.c0,
+            rho: e.controller.rho,
+            step_s: e.simulation.step_s,
+            spectral_radius: map.spectral_radius(),
+        });
     }
     // learning_gain is checked by the laws that take it (paper, naive), through `setup.spec()` below.
     e.reference().map_err(|x| name_in("reference", x))?;
     // The start inside the design region before the loop is built (which refuses it by its time, t = 0).
     let t0 = e.plant.initial_state[2].abs();
     if t0 > e.simulation.max_angle_rad {
-        bail!(
-            "invalid [plant] initial_state: |theta0| = {} rad is beyond [simulation] max_angle_rad = {}",
+        let requirement = format!(
+            "|theta0| = {} rad is beyond [simulation] max_angle_rad = {}",
             short(t0),
             short(e.simulation.max_angle_rad)
         );
+        return Err(ConfigError::invalid_entries("plant", "initial_state", requirement));
     }
     e.simulation().map_err(|x| name_in("simulation", x))?;
     e.validate().map_err(|x| name_in("simulation", x))?;
@@ -289,7 +306,7 @@ fn validate_equations(setup: &Setup, eq: &crate::equations::EquationsSetup) -> R
     let c0_used = eq.output_poles.is_none();
     for (key, value, used) in [("c0", setup.controller.c0, c0_used), ("rho", setup.controller.rho, true)] {
         if used && !(value.is_finite() && (lo..=hi).contains(&value)) {
-            bail!("invalid [controller] {key} = {}: must be in [1e-6, 1e6] 1/s", short(value));
+            return Err(ConfigError::invalid("controller", key, short(value), "must be in [1e-6, 1e6] 1/s"));
         }
     }
     let r = &setup.reference;
@@ -300,38 +317,39 @@ fn validate_equations(setup: &Setup, eq: &crate::equations::EquationsSetup) -> R
     if eq.plant.inputs.len() > 1 {
         // A multi-input plant: the equations, the equilibrium and the square design (the learning core runs
         // one channel; running such a plant needs the multi-channel core).
-        crate::equations::square_controller(eq, &setup.controller).map_err(|x| {
-            anyhow::anyhow!(
-                "[plant] equations, outputs = [{}], equilibrium_state, equilibrium_input and [controller] \
-                 c0/output_poles, rho: {x:#}",
-                eq.model.outputs.join(", ")
-            )
-        })?;
+        crate::equations::square_controller(eq, &setup.controller)
+            .map_err(|x| ConfigError::SquareDesign { outputs: eq.model.outputs.clone(), source: Box::new(x) })?;
         // k_l is a single-input gain: refuse it here (before anything runs) rather than when the law is built.
         let spec = setup.spec()?;
         if let Some((_, Some(KeyValue::Real(k)))) = spec.key_values().into_iter().find(|(n, _)| *n == "learning_gain") {
-            bail!(
-                "invalid [controller] learning_gain = {}: it is for single-input plants; this plant has {} inputs \
-                 ({}): give [controller] learning_rate (kappa [1/s]) instead",
-                short(k),
+            let requirement = format!(
+                "it is for single-input plants; this plant has {} inputs ({}): give [controller] learning_rate \
+                 (kappa [1/s]) instead",
                 eq.plant.inputs.len(),
                 eq.plant.inputs.join(", ")
             );
+            return Err(ConfigError::invalid("controller", "learning_gain", short(k), requirement));
         }
         return Ok(());
     }
-    let general = setup.general()?.context("not an equations setup")?;
+    let general = setup.general()?.ok_or_else(|| ConfigError::Message("not an equations setup".into()))?;
     general.validate().map_err(|x| match x {
         nmp_ilc::Error::Input(InputError::InvalidParameter { .. }) => name_error("controller", x),
-        nmp_ilc::Error::Design(DesignError::SampledLoopUnstable { .. }) => anyhow::anyhow!(
-            "[simulation] step_s = {} with [controller] rho = {} and the output poles: {x}",
-            short(setup.simulation.step_s),
-            short(setup.controller.rho)
-        ),
-        other => anyhow::anyhow!(
-            "[plant] equations, output = {:?}, equilibrium_state and [controller] c0/output_poles, rho: {other}",
-            eq.model.outputs.join(", ")
-        ),
+        nmp_ilc::Error::Design(DesignError::SampledLoopUnstable { .. }) => ConfigError::AtKeys {
+            keys: format!(
+                "[simulation] step_s = {} with [controller] rho = {} and the output poles",
+                short(setup.simulation.step_s),
+                short(setup.controller.rho)
+            ),
+            source: x,
+        },
+        other => ConfigError::AtKeys {
+            keys: format!(
+                "[plant] equations, output = {:?}, equilibrium_state and [controller] c0/output_poles, rho",
+                eq.model.outputs.join(", ")
+            ),
+            source: other,
+        },
     })?;
     let spec = setup.spec()?;
     general.build_law(&spec, setup.initial).map_err(|x| name_error("controller", x))?;
@@ -342,7 +360,11 @@ fn validate_equations(setup: &Setup, eq: &crate::equations::EquationsSetup) -> R
 pub fn set_stop_below(setup: &mut Setup, tolerance: Option<f64>) -> Result<()> {
     if let Some(t) = tolerance {
         if !(t.is_finite() && t > 0.0) {
-            bail!("invalid --stop-below {}: must be finite and > 0", short(t));
+            return Err(ConfigError::InvalidOption {
+                option: "--stop-below",
+                value: short(t),
+                requirement: "must be finite and > 0",
+            });
         }
         setup.simulation.stop_below_m = Some(t);
     }
@@ -394,15 +416,14 @@ pub fn warnings(setup: &Setup) -> Vec<String> {
 /// A transition of fewer than 10 steps (the common one and every output's), as warning lines.
 fn transition_warnings(setup: &Setup) -> Vec<String> {
     let (r, h) = (&setup.reference, setup.simulation.step_s);
-    let common = (r.shape != ReferenceShape::Sine)
-        .then(|| ("[reference] transition_s".to_string(), String::new(), r.transition_s));
+    let common = (r.shape != ReferenceShape::Sine).then(|| ("reference".to_string(), String::new(), r.transition_s));
     common
         .into_iter()
         .chain(output_transitions(setup))
         .filter(|(_, _, tau)| *tau < 10.0 * h)
-        .map(|(key, context, tau)| {
+        .map(|(table, context, tau)| {
             format!(
-                "{key} = {} s{context} spans fewer than 10 steps of {} s: the reference is barely resolved",
+                "[{table}] transition_s = {} s{context} spans fewer than 10 steps of {} s: the reference is barely resolved",
                 short(tau),
                 short(h)
             )

@@ -2,7 +2,7 @@
 //! linearizes, the output poles, the square controller of a multi-input plant and the general experiment
 //! built with the setup's other sections; the warnings about the equations.
 
-use anyhow::{Context, Result, bail};
+use crate::error::{ConfigError, Result};
 use nmp_ilc::{EquationsPlant, GeneralController, GeneralExperiment, linearize, relative_degree, relative_degrees};
 use num_complex::Complex64;
 
@@ -12,30 +12,30 @@ use super::parse::EquationsSetup;
 fn model_and_equilibrium(eq: &EquationsSetup) -> Result<(EquationsPlant, Vec<f64>)> {
     let m = eq.plant.inputs.len();
     if m > nmp_ilc::MAX_CHANNELS {
-        bail!(
-            "invalid [plant] inputs: {m} inputs: at most {} inputs (= tracked outputs) are supported",
-            nmp_ilc::MAX_CHANNELS
-        );
+        let requirement =
+            format!("{m} inputs: at most {} inputs (= tracked outputs) are supported", nmp_ilc::MAX_CHANNELS);
+        return Err(ConfigError::invalid_entries("plant", "inputs", requirement));
     }
     let model = EquationsPlant::new(&eq.model, "model", false)?;
     let n = nmp_ilc::SmoothPlant::state_dim(&model);
     let equilibrium_state = eq.equilibrium_state.clone().unwrap_or_else(|| vec![0.0; n]);
     if equilibrium_state.len() != n {
-        bail!("invalid [plant] equilibrium_state: {} values for {n} states", equilibrium_state.len());
+        let requirement = format!("{} values for {n} states", equilibrium_state.len());
+        return Err(ConfigError::invalid_entries("plant", "equilibrium_state", requirement));
     }
     if eq.initial_state.len() != n {
-        bail!(
-            "invalid [plant] initial_state: {} values for {n} states ({})",
-            eq.initial_state.len(),
-            eq.plant.state_names().join(", ")
-        );
+        let requirement =
+            format!("{} values for {n} states ({})", eq.initial_state.len(), eq.plant.state_names().join(", "));
+        return Err(ConfigError::invalid_entries("plant", "initial_state", requirement));
     }
     if let Some(bad) = eq.initial_state.iter().chain(&equilibrium_state).find(|v| !v.is_finite()) {
-        bail!("invalid [plant] initial_state or equilibrium_state: {bad} is not finite");
+        let requirement = format!("{bad} is not finite");
+        return Err(ConfigError::invalid_entries("plant", "initial_state or equilibrium_state", requirement));
     }
     let m = eq.model.inputs.len();
     if eq.equilibrium_input.len() != m {
-        bail!("invalid [plant] equilibrium_input: {} values for {m} inputs", eq.equilibrium_input.len());
+        let requirement = format!("{} values for {m} inputs", eq.equilibrium_input.len());
+        return Err(ConfigError::invalid_entries("plant", "equilibrium_input", requirement));
     }
     check_points(eq, &equilibrium_state)?;
     Ok((model, equilibrium_state))
@@ -86,16 +86,17 @@ fn output_pole_lists(
     if let Some(p) = &eq.output_poles {
         return Ok(p.clone());
     }
+    let at_keys = |keys: String| move |source| ConfigError::AtKeys { keys, source };
     let lin = linearize(model, equilibrium_state, &eq.equilibrium_input)
-        .with_context(|| "[plant] equations linearized at equilibrium_state, equilibrium_input")?;
+        .map_err(at_keys("[plant] equations linearized at equilibrium_state, equilibrium_input".into()))?;
     let degrees = if eq.model.outputs.len() == 1 {
         vec![
             relative_degree(&lin.a, &lin.b, &lin.c_p)
-                .with_context(|| format!("[plant] output = {:?} (of the model)", eq.model.outputs[0]))?,
+                .map_err(at_keys(format!("[plant] output = {:?} (of the model)", eq.model.outputs[0])))?,
         ]
     } else {
         relative_degrees(&lin.a, &lin.b, &lin.c_p)
-            .with_context(|| format!("[plant] outputs = [{}] (of the model)", eq.model.outputs.join(", ")))?
+            .map_err(at_keys(format!("[plant] outputs = [{}] (of the model)", eq.model.outputs.join(", "))))?
     };
     Ok(degrees.iter().map(|&r| vec![Complex64::new(-c0, 0.0); r.saturating_sub(1)]).collect())
 }
@@ -129,7 +130,11 @@ pub fn experiment(
         output_references = vec![nmp_ilc::OutputReference::default(); names.len()];
         for (name, overrides) in &eq.reference_outputs {
             let Some(i) = names.iter().position(|n| n == name) else {
-                bail!("[reference.outputs.{name}]: no tracked output {name:?} (the outputs: {})", names.join(", "));
+                return Err(ConfigError::UnknownOutput {
+                    table: format!("reference.outputs.{name}"),
+                    name: name.clone(),
+                    outputs: names.clone(),
+                });
             };
             output_references[i] = *overrides;
         }
@@ -159,10 +164,10 @@ pub fn experiment(
 pub fn true_plant(eq: &EquationsSetup) -> Result<EquationsPlant> {
     let plant = EquationsPlant::new(&eq.plant, "plant", true)?;
     let Some((coordinate, level)) = &eq.coulomb_friction else { return Ok(plant) };
-    plant.with_coulomb_friction(coordinate, *level, eq.friction_model).map_err(|e| {
-        anyhow::anyhow!(
-            "invalid [plant] coulomb_friction = {{ coordinate = {coordinate:?}, level = {} }}: {e}",
-            crate::messages::short(*level)
-        )
+    plant.with_coulomb_friction(coordinate, *level, eq.friction_model).map_err(|source| ConfigError::InvalidWith {
+        table: "plant",
+        key: "coulomb_friction",
+        value: format!("{{ coordinate = {coordinate:?}, level = {} }}", crate::messages::short(*level)),
+        source,
     })
 }

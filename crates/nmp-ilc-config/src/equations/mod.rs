@@ -18,7 +18,7 @@ mod tests {
     use nalgebra::DMatrix;
     use num_complex::Complex64;
 
-    fn apply(text: &str) -> anyhow::Result<crate::config::Setup> {
+    fn apply(text: &str) -> crate::error::Result<crate::config::Setup> {
         let base = crate::config::Setup::paper_law(nmp_ilc::CartPoleExperiment::paper());
         crate::config::ConfigFile::parse(text, "test")?.apply(&base)
     }
@@ -33,7 +33,7 @@ mod tests {
             let c = super::square_controller(eq, &setup.controller).unwrap();
             assert_eq!(c.outputs(), m);
             let text = crate::config::to_toml(&setup, name);
-            let again = apply(&text).unwrap_or_else(|e| panic!("{name}: {e:#}\n{text}"));
+            let again = apply(&text).unwrap_or_else(|e| panic!("{name}: {}\n{text}", e.message()));
             assert_eq!(again.plant, setup.plant, "{name}");
             let g = super::experiment(eq, &setup.controller, &setup.reference, &setup.simulation).unwrap();
             assert_eq!((g.channels(), g.references().unwrap().len()), (m, m), "{name}");

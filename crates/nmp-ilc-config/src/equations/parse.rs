@@ -4,7 +4,7 @@
 
 use std::collections::BTreeMap;
 
-use anyhow::{Context, Result, bail};
+use crate::error::{ConfigError, Result};
 use nmp_ilc::{EquationsForm, EquationsSpec, FrictionModel};
 use num_complex::Complex64;
 
@@ -96,7 +96,7 @@ impl PlantSection {
 }
 
 fn form_of(
-    section: &str,
+    section: &'static str,
     coordinates: &Option<Vec<String>>,
     velocities: &Option<Vec<String>>,
     mass_matrix: &Option<Vec<Vec<String>>>,
@@ -109,15 +109,16 @@ fn form_of(
     if second.iter().any(|&g| g) && first.iter().any(|&g| g) {
         let a = ["coordinates", "velocities", "mass_matrix", "forces"][second.iter().position(|&g| g).unwrap_or(0)];
         let b = ["states", "derivatives"][first.iter().position(|&g| g).unwrap_or(0)];
-        bail!(
-            "[{section}] {a} and [{section}] {b} are keys of two forms, the mass-matrix form (coordinates, \
-             velocities, mass_matrix, forces) and the first-order form (states, derivatives): use one"
-        );
+        return Err(ConfigError::MixedForms { table: section, first: a, second: b });
     }
     if second.iter().any(|&g| g) {
         let names = ["coordinates", "velocities", "mass_matrix", "forces"];
         if let Some(i) = second.iter().position(|&g| !g) {
-            bail!("[{section}] {} is missing (the mass-matrix form needs {})", names[i], names.join(", "));
+            return Err(ConfigError::MissingKey {
+                table: section,
+                key: names[i].into(),
+                detail: format!(" (the mass-matrix form needs {})", names.join(", ")),
+            });
         }
         return Ok(Some(EquationsForm::MassMatrix {
             coordinates: coordinates.clone().unwrap_or_default(),
@@ -128,10 +129,11 @@ fn form_of(
     }
     if first.iter().any(|&g| g) {
         if let Some(i) = first.iter().position(|&g| !g) {
-            bail!(
-                "[{section}] {} is missing (the first-order form needs states and derivatives)",
-                ["states", "derivatives"][i]
-            );
+            return Err(ConfigError::MissingKey {
+                table: section,
+                key: ["states", "derivatives"][i].into(),
+                detail: " (the first-order form needs states and derivatives)".into(),
+            });
         }
         return Ok(Some(EquationsForm::FirstOrder {
             states: states.clone().unwrap_or_default(),
@@ -142,16 +144,27 @@ fn form_of(
 }
 
 /// `output` (one) or `outputs` (several) of `[section]`, not both.
-fn outputs_of(section: &str, output: &Option<String>, outputs: &Option<Vec<String>>) -> Result<Option<Vec<String>>> {
+fn outputs_of(
+    section: &'static str,
+    output: &Option<String>,
+    outputs: &Option<Vec<String>>,
+) -> Result<Option<Vec<String>>> {
     match (output, outputs) {
-        (Some(_), Some(_)) => bail!(
-            "[{section}] output and [{section}] outputs are both given: give one (output for one tracked output, \
-             outputs for several)"
-        ),
+        (Some(_), Some(_)) => Err(ConfigError::BothGiven {
+            table: section,
+            first: "output",
+            second: "outputs",
+            hint: " (output for one tracked output, outputs for several)",
+        }),
         (Some(o), None) => Ok(Some(vec![o.clone()])),
         (None, Some(o)) => Ok(Some(o.clone())),
         (None, None) => Ok(None),
     }
+}
+
+/// A library error about a parameter of `[table]` (`[plant] <the library's message>`).
+fn parameter_in(table: &'static str, error: nmp_ilc::Error) -> ConfigError {
+    ConfigError::ParameterIn { table, error }
 }
 
 fn parameters_of(map: &Option<BTreeMap<String, f64>>) -> Vec<(String, f64)> {
@@ -162,13 +175,20 @@ fn parameters_of(map: &Option<BTreeMap<String, f64>>) -> Vec<(String, f64)> {
 /// equations).
 pub fn apply(plant: &PlantSection, model: &ModelSection, base: Option<&EquationsSetup>) -> Result<EquationsSetup> {
     if let Some(key) = plant.cart_pole_keys_given().first() {
-        bail!(
-            "[plant] {key} is a key of the cart-pole model; an equations plant (model = \"equations\") takes its \
-             parameters in [plant] parameters"
-        );
+        return Err(ConfigError::KeyOfOtherKind {
+            table: "plant",
+            keys: vec![key.to_string()],
+            kind: "the cart-pole model",
+            note: "; an equations plant (model = \"equations\") takes its parameters in [plant] parameters".into(),
+        });
     }
     if let Some(key) = model.cart_pole_keys_given().first() {
-        bail!("[model] {key} is a key of the cart-pole model; an equations model takes [model] parameters");
+        return Err(ConfigError::KeyOfOtherKind {
+            table: "model",
+            keys: vec![key.to_string()],
+            kind: "the cart-pole model",
+            note: "; an equations model takes [model] parameters".into(),
+        });
     }
     // Some (not all) form keys of the base's form: a partial override of the base's equations, whose other form
     // keys and other plant keys stay. All the keys of a form (or the other form) start a new plant.
@@ -217,11 +237,17 @@ pub fn apply(plant: &PlantSection, model: &ModelSection, base: Option<&Equations
     };
     let mut setup = match (form, base) {
         (Some(form), _) => {
-            let outputs = outputs_of("plant", &plant.output, &plant.outputs)?.with_context(|| {
-                format!("[plant] output is missing (the tracked output; outputs = [..] for several){whole}")
+            let outputs =
+                outputs_of("plant", &plant.output, &plant.outputs)?.ok_or_else(|| ConfigError::MissingKey {
+                    table: "plant",
+                    key: "output".into(),
+                    detail: format!(" (the tracked output; outputs = [..] for several){whole}"),
+                })?;
+            let initial_state = plant.initial_state.clone().ok_or_else(|| ConfigError::MissingKey {
+                table: "plant",
+                key: "initial_state".into(),
+                detail: whole.into(),
             })?;
-            let initial_state =
-                plant.initial_state.clone().with_context(|| format!("[plant] initial_state is missing{whole}"))?;
             let spec = EquationsSpec {
                 form,
                 parameters: parameters_of(&plant.parameters),
@@ -262,7 +288,8 @@ pub fn apply(plant: &PlantSection, model: &ModelSection, base: Option<&Equations
                     // New equations may take new parameters: merged by name, the file's winning.
                     if partial.is_some() && s.plant.parameter(name).is_none() {
                         if s.plant.inputs.contains(name) {
-                            bail!("invalid [plant] parameters: {name:?} is an input of the plant, not a parameter");
+                            let requirement = format!("{name:?} is an input of the plant, not a parameter");
+                            return Err(ConfigError::invalid_entries("plant", "parameters", requirement));
                         }
                         s.plant.parameters.push((name.clone(), *value));
                         if !s.model_has_own_equations {
@@ -270,9 +297,9 @@ pub fn apply(plant: &PlantSection, model: &ModelSection, base: Option<&Equations
                         }
                         continue;
                     }
-                    s.plant = s.plant.with_parameter(name, *value).map_err(|e| anyhow::anyhow!("[plant] {e}"))?;
+                    s.plant = s.plant.with_parameter(name, *value).map_err(|error| parameter_in("plant", error))?;
                     if !s.model_has_own_equations && s.model.parameter(name).is_some() {
-                        s.model = s.model.with_parameter(name, *value).map_err(|e| anyhow::anyhow!("[model] {e}"))?;
+                        s.model = s.model.with_parameter(name, *value).map_err(|error| parameter_in("model", error))?;
                     }
                 }
             }
@@ -300,17 +327,20 @@ pub fn apply(plant: &PlantSection, model: &ModelSection, base: Option<&Equations
             }
             s
         }
-        (None, None) => bail!(
-            "[plant] model = \"equations\" needs the equations: coordinates, velocities, mass_matrix, forces (or \
-             states, derivatives), output, initial_state"
-        ),
+        (None, None) => {
+            return Err(ConfigError::MissingKeys {
+                model: "equations",
+                needs: "the equations: coordinates, velocities, mass_matrix, forces (or states, derivatives), output, \
+                        initial_state",
+            });
+        }
     };
     if let Some(c) = &plant.coulomb_friction {
         setup.coulomb_friction = Some((c.coordinate.clone(), c.level));
     }
     if let Some(name) = &plant.friction_model {
-        setup.friction_model = FrictionModel::from_name(name).with_context(|| {
-            format!("invalid [plant] friction_model = {name:?}: must be \"switched\" or \"sampled\"")
+        setup.friction_model = FrictionModel::from_name(name).ok_or_else(|| {
+            ConfigError::unknown_name("plant", "friction_model", name, &["switched", "sampled"], false)
         })?;
     }
     if let Some(z) = &plant.equilibrium_state {
@@ -320,19 +350,20 @@ pub fn apply(plant: &PlantSection, model: &ModelSection, base: Option<&Equations
     let input_list = setup.plant.inputs.join(", ");
     match &plant.equilibrium_input {
         Some(NumberOrList::One(u)) if m == 1 => setup.equilibrium_input = vec![*u],
-        Some(NumberOrList::One(u)) => bail!(
-            "invalid [plant] equilibrium_input = {}: the plant has {m} inputs ({input_list}): give a list of {m} values",
-            short(*u)
-        ),
+        Some(NumberOrList::One(u)) => {
+            let requirement = format!("the plant has {m} inputs ({input_list}): give a list of {m} values");
+            return Err(ConfigError::invalid("plant", "equilibrium_input", short(*u), requirement));
+        }
         Some(NumberOrList::Many(u)) if u.len() == m => setup.equilibrium_input = u.clone(),
         Some(NumberOrList::Many(u)) => {
-            bail!("invalid [plant] equilibrium_input: {} values for {m} inputs ({input_list})", u.len())
+            let requirement = format!("{} values for {m} inputs ({input_list})", u.len());
+            return Err(ConfigError::invalid_entries("plant", "equilibrium_input", requirement));
         }
         None if setup.equilibrium_input.len() != m => setup.equilibrium_input = vec![0.0; m],
         None => {}
     }
     if let Some(bad) = setup.equilibrium_input.iter().find(|u| !u.is_finite()) {
-        bail!("invalid [plant] equilibrium_input = {bad}: must be finite");
+        return Err(ConfigError::invalid("plant", "equilibrium_input", bad, "must be finite"));
     }
     let outputs = setup.plant.outputs.len();
     for (one, list, value, values, count) in [
@@ -345,16 +376,20 @@ pub fn apply(plant: &PlantSection, model: &ModelSection, base: Option<&Equations
             (&mut setup.input_unit, &mut setup.input_units)
         };
         match (value, values) {
-            (Some(_), Some(_)) => bail!("[plant] {one} and [plant] {list} are both given: give one"),
+            (Some(_), Some(_)) => {
+                return Err(ConfigError::BothGiven { table: "plant", first: one, second: list, hint: "" });
+            }
             (Some(_), None) if count != 1 => {
-                bail!("[plant] {one} is for one {}; this plant has {count}: give {list} = [..]", &one[..one.len() - 5])
+                let entry = one.strip_suffix("_unit").unwrap_or(one);
+                return Err(ConfigError::ForOne { table: "plant", key: one, entry, count, list });
             }
             (Some(u), None) => {
                 *unit = u.clone();
                 units.clear();
             }
             (None, Some(list_values)) if list_values.len() != count => {
-                bail!("invalid [plant] {list}: {} units for {count} entries", list_values.len())
+                let requirement = format!("{} units for {count} entries", list_values.len());
+                return Err(ConfigError::invalid_entries("plant", list, requirement));
             }
             (None, Some(list_values)) => {
                 *unit = list_values.first().cloned().unwrap_or_default();
@@ -415,52 +450,54 @@ pub fn apply(plant: &PlantSection, model: &ModelSection, base: Option<&Equations
         };
         setup.model_has_own_equations = true;
         if setup.model.inputs != setup.plant.inputs {
-            bail!(
-                "invalid [model] inputs = [{}]: the model's inputs must be the plant's ([{}])",
-                setup.model.inputs.join(", "),
-                input_list
-            );
+            return Err(ConfigError::invalid(
+                "model",
+                "inputs",
+                format!("[{}]", setup.model.inputs.join(", ")),
+                format!("the model's inputs must be the plant's ([{input_list}])"),
+            ));
         }
     } else if model.output.is_some() || model.outputs.is_some() || model.inputs.is_some() {
-        bail!(
-            "[model] output, outputs and inputs are only taken with whole model equations (coordinates, ... or \
-             states, ...)"
-        );
+        return Err(ConfigError::ModelKeysWithoutEquations);
     }
     if setup.plant.outputs.len() != m {
-        bail!(
-            "invalid [plant] outputs: {} tracked outputs for {m} inputs ({input_list}): give as many inputs as \
-             outputs",
+        let requirement = format!(
+            "{} tracked outputs for {m} inputs ({input_list}): give as many inputs as outputs",
             setup.plant.outputs.len()
         );
+        return Err(ConfigError::invalid_entries("plant", "outputs", requirement));
     }
     if let Some(p) = &model.parameters {
         for (name, value) in p {
             if setup.model_has_own_equations && setup.model.parameter(name).is_none() {
                 if setup.model.inputs.contains(name) {
-                    bail!("invalid [model] parameters: {name:?} is an input of the model, not a parameter");
+                    let requirement = format!("{name:?} is an input of the model, not a parameter");
+                    return Err(ConfigError::invalid_entries("model", "parameters", requirement));
                 }
                 setup.model.parameters.push((name.clone(), *value));
             } else {
-                setup.model = setup.model.with_parameter(name, *value).map_err(|e| anyhow::anyhow!("[model] {e}"))?;
+                setup.model = setup.model.with_parameter(name, *value).map_err(|error| parameter_in("model", error))?;
             }
         }
     }
     for (section, spec) in [("plant", &setup.plant), ("model", &setup.model)] {
         if let Some((name, value)) = spec.parameters.iter().find(|(_, v)| !(v.is_finite() && v.abs() <= MAX_PARAMETER))
         {
-            bail!("invalid [{section}] parameters.{name} = {}: must be finite with |.| <= 1e12", short(*value));
+            let requirement = "must be finite with |.| <= 1e12";
+            return Err(ConfigError::invalid(section, format!("parameters.{name}"), short(*value), requirement));
         }
     }
     for (key, values) in
         [("initial_state", Some(&setup.initial_state)), ("equilibrium_state", setup.equilibrium_state.as_ref())]
     {
         if let Some(bad) = values.into_iter().flatten().find(|v| !(v.is_finite() && v.abs() <= 1e6)) {
-            bail!("invalid [plant] {key}: {} must be finite with |.| <= 1e6", short(*bad));
+            let requirement = format!("{} must be finite with |.| <= 1e6", short(*bad));
+            return Err(ConfigError::invalid_entries("plant", key, requirement));
         }
     }
     if let Some(bad) = setup.equilibrium_input.iter().find(|u| !(u.is_finite() && u.abs() <= 1e6)) {
-        bail!("invalid [plant] equilibrium_input = {}: must be finite with |.| <= 1e6", short(*bad));
+        let requirement = "must be finite with |.| <= 1e6";
+        return Err(ConfigError::invalid("plant", "equilibrium_input", short(*bad), requirement));
     }
     Ok(setup)
 }
@@ -474,36 +511,43 @@ pub fn parse_output_pole_lists(value: &toml::Value, spec: &EquationsSpec) -> Res
         toml::Value::Array(list) if names.len() == 1 => Ok(vec![parse_poles("output_poles", list)?]),
         toml::Value::Table(table) if names.len() > 1 => {
             if let Some(unknown) = table.keys().find(|k| !names.contains(k)) {
-                bail!(
-                    "invalid [controller] output_poles.{unknown}: no tracked output {unknown:?} (the outputs: {})",
-                    names.join(", ")
-                );
+                return Err(ConfigError::invalid_entries(
+                    "controller",
+                    format!("output_poles.{unknown}"),
+                    format!("no tracked output {unknown:?} (the outputs: {})", names.join(", ")),
+                ));
             }
             names
                 .iter()
                 .map(|name| match table.get(name) {
                     Some(toml::Value::Array(list)) => parse_poles(&format!("output_poles.{name}"), list),
-                    Some(other) => bail!(
-                        "invalid [controller] output_poles.{name}: a {} where a list of poles belongs",
-                        other.type_str()
-                    ),
-                    None => bail!(
-                        "[controller] output_poles.{name} is missing: the table needs a list for every output ({})",
-                        names.join(", ")
-                    ),
+                    Some(other) => Err(ConfigError::invalid_entries(
+                        "controller",
+                        format!("output_poles.{name}"),
+                        format!("a {} where a list of poles belongs", other.type_str()),
+                    )),
+                    None => Err(ConfigError::MissingKey {
+                        table: "controller",
+                        key: format!("output_poles.{name}"),
+                        detail: format!(": the table needs a list for every output ({})", names.join(", ")),
+                    }),
                 })
                 .collect()
         }
         other if names.len() == 1 => {
-            bail!("invalid [controller] output_poles: a {} where a list of poles belongs", other.type_str())
+            let requirement = format!("a {} where a list of poles belongs", other.type_str());
+            Err(ConfigError::invalid_entries("controller", "output_poles", requirement))
         }
-        other => bail!(
-            "invalid [controller] output_poles: a {} where a table of pole lists by output name belongs ({} \
-             outputs: e.g. output_poles = {{ {} }})",
-            other.type_str(),
-            names.len(),
-            names.iter().map(|n| format!("{n} = [-2.0]")).collect::<Vec<_>>().join(", ")
-        ),
+        other => Err(ConfigError::invalid_entries(
+            "controller",
+            "output_poles",
+            format!(
+                "a {} where a table of pole lists by output name belongs ({} outputs: e.g. output_poles = {{ {} }})",
+                other.type_str(),
+                names.len(),
+                names.iter().map(|n| format!("{n} = [-2.0]")).collect::<Vec<_>>().join(", ")
+            ),
+        )),
     }
 }
 
@@ -522,23 +566,29 @@ fn parse_poles(key: &str, values: &[toml::Value]) -> Result<Vec<Complex64>> {
         .map(|(i, v)| match v {
             toml::Value::Array(pair) if pair.len() == 2 => match (number(&pair[0]), number(&pair[1])) {
                 (Some(re), Some(im)) => Ok(Complex64::new(re, im)),
-                _ => bail!("invalid [controller] {key}[{i}]: a pair [re, im] must hold two numbers"),
+                _ => Err(ConfigError::invalid_entries(
+                    "controller",
+                    format!("{key}[{i}]"),
+                    "a pair [re, im] must hold two numbers",
+                )),
             },
-            other => number(other).map(|re| Complex64::new(re, 0.0)).with_context(|| {
-                format!(
-                    "invalid [controller] {key}[{i}]: a {} where a number or a pair [re, im] belongs",
-                    other.type_str()
+            other => number(other).map(|re| Complex64::new(re, 0.0)).ok_or_else(|| {
+                ConfigError::invalid_entries(
+                    "controller",
+                    format!("{key}[{i}]"),
+                    format!("a {} where a number or a pair [re, im] belongs", other.type_str()),
                 )
             }),
         })
         .collect::<Result<_>>()?;
     let (lo, hi) = nmp_ilc::design::RATE_RANGE;
     if let Some((i, p)) = poles.iter().enumerate().find(|(_, p)| !(p.re < 0.0 && (lo..=hi).contains(&p.norm()))) {
-        bail!(
-            "invalid [controller] {key}[{i}] = {} + {}i: must have Re < 0 and a magnitude in [1e-6, 1e6] 1/s",
-            short(p.re),
-            short(p.im)
-        );
+        return Err(ConfigError::invalid(
+            "controller",
+            format!("{key}[{i}]"),
+            format!("{} + {}i", short(p.re), short(p.im)),
+            "must have Re < 0 and a magnitude in [1e-6, 1e6] 1/s",
+        ));
     }
     Ok(poles)
 }

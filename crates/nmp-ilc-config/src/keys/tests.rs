@@ -200,7 +200,7 @@ fn every_key_parses_with_a_value_of_its_kind_and_not_with_another() {
                 Ok(_) => {}
                 // A nested table's example gives one of its keys: the others are missing, not unknown.
                 Err(e) if k.table.contains('.') && e.to_string().contains("missing field") => {}
-                Err(e) => panic!("[{}] {} = {value}: {e:#}\n{text}", k.table, k.name),
+                Err(e) => panic!("[{}] {} = {value}: {}\n{text}", k.table, k.name, e.message()),
             }
         }
         let text = toml_with(k.table, k.name, wrong(k.kind, k.name), "");
@@ -224,7 +224,7 @@ fn every_key_parses_with_a_value_of_its_kind_and_not_with_another() {
     assert!(e.contains("unknown field"), "{e}");
 }
 
-fn apply(text: &str, base: &str) -> anyhow::Result<Setup> {
+fn apply(text: &str, base: &str) -> crate::error::Result<Setup> {
     ConfigFile::parse(text, "test")?.apply(&preset(base)?)
 }
 
@@ -268,7 +268,7 @@ fn a_key_is_refused_for_the_plants_it_does_not_apply_to() {
                 _ => "",
             };
             let result = apply(&toml_with(k.table, k.name, value, extra), base);
-            let message = result.as_ref().err().map(|e| format!("{e:#}")).unwrap_or_default();
+            let message = result.as_ref().err().map(|e| e.message()).unwrap_or_default();
             if k.applies_to.contains(&kind) {
                 // An external plant takes the model keys of its nominal model's kind only (the base's).
                 let external = kind == PlantKind::External;
