@@ -397,7 +397,7 @@ pub enum ConfigError {
         table: String,
         /// The library's error.
         #[source]
-        source: nmp_ilc::Error,
+        source: Box<nmp_ilc::Error>,
     },
     /// A library error about a value: `invalid [table] key = value: message`.
     #[error("invalid [{table}] {key} = {value}")]
@@ -410,7 +410,7 @@ pub enum ConfigError {
         value: String,
         /// The library's error.
         #[source]
-        source: nmp_ilc::Error,
+        source: Box<nmp_ilc::Error>,
     },
     /// A library error about several keys together: `keys: message` (`[plant] equations linearized at
     /// equilibrium_state, equilibrium_input: ...`).
@@ -420,7 +420,7 @@ pub enum ConfigError {
         keys: String,
         /// The library's error.
         #[source]
-        source: nmp_ilc::Error,
+        source: Box<nmp_ilc::Error>,
     },
     /// A library error naming a parameter of an equations table: `[table] message` (the library's message
     /// starts with the parameter; no `:` between).
@@ -429,7 +429,7 @@ pub enum ConfigError {
         /// The table (`plant`, `model`).
         table: &'static str,
         /// The library's error (its text is part of this message, hence not a `#[source]`).
-        error: nmp_ilc::Error,
+        error: Box<nmp_ilc::Error>,
     },
     /// The square design of a multi-input equations plant failed: `[plant] equations, outputs = [..], ...:
     /// message`.
@@ -582,7 +582,7 @@ impl ConfigError {
 
     /// The library error `source` met in `[table]`.
     pub fn in_table(table: impl Into<String>, source: nmp_ilc::Error) -> Self {
-        Self::InTable { table: table.into(), source }
+        Self::InTable { table: table.into(), source: Box::new(source) }
     }
 
     /// This error in the config file `origin`.
@@ -698,8 +698,8 @@ mod tests {
         );
         assert!(
             std::error::Error::source(&e)
-                .and_then(|s| s.downcast_ref::<nmp_ilc::Error>())
-                .is_some_and(|s| matches!(s, nmp_ilc::Error::Design(nmp_ilc::DesignError::SingularTransform { .. }))),
+                .and_then(|s| s.downcast_ref::<Box<nmp_ilc::Error>>())
+                .is_some_and(|s| matches!(**s, nmp_ilc::Error::Design(nmp_ilc::DesignError::SingularTransform { .. }))),
             "{e:?}"
         );
         assert!(e.message().starts_with("[controller]: c0 = "), "{}", e.message());

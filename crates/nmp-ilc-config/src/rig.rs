@@ -146,7 +146,7 @@ fn check_delay<P: SmoothPlant, M: SmoothPlant>(g: &GeneralExperiment<P, M>, d: u
         table: "rig",
         key: "delay_samples",
         value: d.to_string(),
-        source,
+        source: Box::new(source),
     })
 }
 
@@ -202,7 +202,7 @@ fn controller<P: SmoothPlant + 'static, M: SmoothPlant + 'static>(
 }
 
 /// Runs `spec` on `setup`'s simulated true plant seen through the rig's plant-side effects, sample by sample,
-/// with the step API of [`controller`] (one experiment for both sides).
+/// with the step API of `controller` (one experiment for both sides).
 ///
 /// # Errors
 /// Any invalid part; a run that diverges returns `Ok` with its stop reason.

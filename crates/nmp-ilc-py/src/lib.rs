@@ -371,7 +371,7 @@ impl Controller {
     fn new(cfg: &Config, realtime: bool) -> PyResult<Self> {
         let mut c = cfg.setup.learning_controller().map_err(value_error)?;
         if realtime {
-            c = c.real_time().map_err(|e| value_error(e.into()))?;
+            c = c.real_time().map_err(value_error)?;
         }
         Ok(Self { inner: Mutex::new(c), realtime })
     }

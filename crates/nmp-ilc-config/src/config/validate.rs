@@ -341,14 +341,14 @@ fn validate_equations(setup: &Setup, eq: &crate::equations::EquationsSetup) -> R
                 short(setup.simulation.step_s),
                 short(setup.controller.rho)
             ),
-            source: x,
+            source: Box::new(x),
         },
         other => ConfigError::AtKeys {
             keys: format!(
                 "[plant] equations, output = {:?}, equilibrium_state and [controller] c0/output_poles, rho",
                 eq.model.outputs.join(", ")
             ),
-            source: other,
+            source: Box::new(other),
         },
     })?;
     let spec = setup.spec()?;

@@ -86,7 +86,7 @@ fn output_pole_lists(
     if let Some(p) = &eq.output_poles {
         return Ok(p.clone());
     }
-    let at_keys = |keys: String| move |source| ConfigError::AtKeys { keys, source };
+    let at_keys = |keys: String| move |source| ConfigError::AtKeys { keys, source: Box::new(source) };
     let lin = linearize(model, equilibrium_state, &eq.equilibrium_input)
         .map_err(at_keys("[plant] equations linearized at equilibrium_state, equilibrium_input".into()))?;
     let degrees = if eq.model.outputs.len() == 1 {
@@ -168,6 +168,6 @@ pub fn true_plant(eq: &EquationsSetup) -> Result<EquationsPlant> {
         table: "plant",
         key: "coulomb_friction",
         value: format!("{{ coordinate = {coordinate:?}, level = {} }}", crate::messages::short(*level)),
-        source,
+        source: Box::new(source),
     })
 }

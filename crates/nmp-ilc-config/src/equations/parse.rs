@@ -164,7 +164,7 @@ fn outputs_of(
 
 /// A library error about a parameter of `[table]` (`[plant] <the library's message>`).
 fn parameter_in(table: &'static str, error: nmp_ilc::Error) -> ConfigError {
-    ConfigError::ParameterIn { table, error }
+    ConfigError::ParameterIn { table, error: Box::new(error) }
 }
 
 fn parameters_of(map: &Option<BTreeMap<String, f64>>) -> Vec<(String, f64)> {
