@@ -155,7 +155,7 @@ pub trait ExperimentTask {
     ///
     /// # Errors
     /// The task's.
-    fn run<P, M>(self, experiment: nmp_ilc::GeneralExperiment<P, M>) -> anyhow::Result<Self::Output>
+    fn run<P, M>(self, experiment: nmp_ilc::GeneralExperiment<P, M>) -> crate::error::Result<Self::Output>
     where
         P: SmoothPlant + Into<TruePlant> + 'static,
         M: SmoothPlant + Into<NominalModel> + 'static;
@@ -166,7 +166,7 @@ pub trait ExperimentTask {
 ///
 /// # Errors
 /// The task's.
-pub fn on_own_types<T: ExperimentTask>(experiment: Experiment, task: T) -> anyhow::Result<T::Output> {
+pub fn on_own_types<T: ExperimentTask>(experiment: Experiment, task: T) -> crate::error::Result<T::Output> {
     let (plant, model, rest) = split(experiment);
     match (plant, model) {
         (TruePlant::CartPole(p), NominalModel::CartPole(m)) => task.run(join(rest, p, *m)),
@@ -182,7 +182,7 @@ pub struct AsOneType;
 impl ExperimentTask for AsOneType {
     type Output = Experiment;
 
-    fn run<P, M>(self, experiment: nmp_ilc::GeneralExperiment<P, M>) -> anyhow::Result<Experiment>
+    fn run<P, M>(self, experiment: nmp_ilc::GeneralExperiment<P, M>) -> crate::error::Result<Experiment>
     where
         P: SmoothPlant + Into<TruePlant> + 'static,
         M: SmoothPlant + Into<NominalModel> + 'static,

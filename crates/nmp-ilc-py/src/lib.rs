@@ -21,8 +21,9 @@ pyo3::create_exception!(
      RunResult of `run` (None when raised by `Controller.step`)."
 );
 
-fn value_error(e: anyhow::Error) -> PyErr {
-    PyValueError::new_err(format!("{e:#}"))
+/// Bad input as a ValueError: the message with its source chain (`{:#}`), e.g. a config error's.
+fn value_error(e: impl Into<anyhow::Error>) -> PyErr {
+    PyValueError::new_err(format!("{:#}", e.into()))
 }
 
 /// A front end's failure as a Python exception: bad input is a ValueError, anything else a RuntimeError.
@@ -370,7 +371,7 @@ impl Controller {
     fn new(cfg: &Config, realtime: bool) -> PyResult<Self> {
         let mut c = cfg.setup.learning_controller().map_err(value_error)?;
         if realtime {
-            c = c.real_time().map_err(|e| value_error(e.into()))?;
+            c = c.real_time().map_err(value_error)?;
         }
         Ok(Self { inner: Mutex::new(c), realtime })
     }

@@ -3,7 +3,7 @@
 //! Each builds the experiment of the general path once, through [`Setup::with_experiment`], with the plant and
 //! model of their own types.
 
-use anyhow::Result;
+use crate::error::Result;
 use nmp_ilc::{GeneralExperiment, InitialFeedforward, LawSpec, Observer, RunReport, SmoothPlant};
 
 use super::setup::{DynController, PlantSetup, Setup};
