@@ -218,6 +218,7 @@ impl Default for SimulationSettings {
 ///
 /// # Errors
 /// The first error of either side; `record` then holds the samples before it.
+#[inline]
 pub(crate) fn run_sampled_period<C: SampledController, S: SampledPlant>(
     controller: &mut C,
     plant: &mut S,

@@ -343,6 +343,91 @@ impl<P: SmoothPlant> SimulatedSmoothPlant<P> {
     }
 }
 
+impl<P: SmoothPlant> SimulatedSmoothPlant<P> {
+    /// [`SampledPlant::hold`] on the state `z` of `N` values (the arithmetic of [`rk4_fixed`], without the
+    /// dispatch on the state size): `substeps` steps of `h = step_s / substeps` from `t = sample step_s`.
+    #[inline(always)]
+    fn hold_sized<const N: usize>(&mut self, z: &mut [f64; N], sample: u64, u: &[f64]) -> Result<()> {
+        let t = sample as f64 * self.step_s;
+        let m = self.plant.input_dim();
+        if u.len() != m {
+            return Err(Error::Input(InputError::LengthMismatch { what: "input", expected: m, got: u.len() }));
+        }
+        let h = self.substep_s;
+        for j in 0..self.substeps {
+            let tj = t + j as f64 * h;
+            if !self.plant.switched_step(tj, z, u, h, &mut self.contact, &mut self.workspace) {
+                rk4_fixed::<P, N>(&self.plant, &mut self.workspace, z, tj, u, h).map_err(|e| e.at_time(t))?;
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The controller side of a [`GeneralClosedLoop`] for `N` states: [`SampledGeneralFeedback`] with the
+/// measurement's size known at compile time, so that the period's loop inlines the whole sample.
+struct SizedFeedback<'a, M, const N: usize>(&'a mut SampledGeneralFeedback<M>);
+
+impl<M: SmoothPlant, const N: usize> SampledController for SizedFeedback<'_, M, N> {
+    #[inline(always)]
+    fn samples_per_period(&self) -> usize {
+        self.0.samples
+    }
+
+    #[inline(always)]
+    fn step_s(&self) -> f64 {
+        self.0.step_s
+    }
+
+    #[inline(always)]
+    fn state_dim(&self) -> usize {
+        self.0.state_dim()
+    }
+
+    #[inline(always)]
+    fn channels(&self) -> usize {
+        self.0.channels()
+    }
+
+    #[inline(always)]
+    fn evaluate(&mut self, sample: u64, z: &[f64], v: &[f64], out: &mut Sample) -> Result<()> {
+        match <&[f64; N]>::try_from(z) {
+            Ok(z) => self.0.evaluate_sized(sample, z, v, out),
+            Err(_) => self.0.evaluate(sample, z, v, out),
+        }
+    }
+
+    #[inline(always)]
+    fn check(&mut self, sample: u64, z: &[f64]) -> Result<()> {
+        self.0.check(sample, z)
+    }
+}
+
+/// The plant side of a [`GeneralClosedLoop`] for `N` states: the simulation with its state on the stack
+/// for the period (the sample's measurement and the RK4 step's start are then the same values, which lets
+/// the compiler share what the feedback and the first RK4 stage both compute from them, e.g. cos(theta)).
+struct SizedPlant<'a, P, const N: usize> {
+    simulation: &'a mut SimulatedSmoothPlant<P>,
+    z: [f64; N],
+}
+
+impl<P: SmoothPlant, const N: usize> SampledPlant for SizedPlant<'_, P, N> {
+    #[inline(always)]
+    fn state_dim(&self) -> usize {
+        N
+    }
+
+    #[inline(always)]
+    fn measurement(&self) -> &[f64] {
+        &self.z
+    }
+
+    #[inline(always)]
+    fn hold(&mut self, sample: u64, u: &[f64]) -> Result<()> {
+        self.simulation.hold_sized(&mut self.z, sample, u)
+    }
+}
+
 /// [`SimulatedSmoothPlant::rk4_step`] for `N` states, the same arithmetic: the stages `z + (h/2) k`,
 /// `z + h k`, then `z + h/6 (k1 + 2 (k2 + k3) + k4)`.
 #[inline]
@@ -500,6 +585,25 @@ impl<P: SmoothPlant, M: SmoothPlant> RepetitiveProcess for GeneralClosedLoop<P, 
 
     fn run_period(&mut self, feedforward: &[f64], record: &mut PeriodRecord) -> Result<()> {
         let first = self.periods_done * self.feedback.samples_per_period() as u64;
+        // Up to 8 states: the period's loop for the state size (no dispatch per sample), the state on the
+        // stack for the period and written back at its end (also when it stops early).
+        macro_rules! fixed {
+            ($($n:literal)*) => {
+                match self.plant.state.len() {
+                    $($n => if let Ok(&z) = <&[f64; $n]>::try_from(&self.plant.state[..]) {
+                        let mut plant = SizedPlant::<P, $n> { simulation: &mut self.plant, z };
+                        let mut feedback = SizedFeedback::<M, $n>(&mut self.feedback);
+                        let result = run_sampled_period(&mut feedback, &mut plant, first, feedforward, record);
+                        plant.simulation.state.copy_from_slice(&plant.z);
+                        result?;
+                        self.periods_done += 1;
+                        return Ok(());
+                    },)*
+                    _ => {}
+                }
+            };
+        }
+        fixed!(1 2 3 4 5 6 7 8);
         run_sampled_period(&mut self.feedback, &mut self.plant, first, feedforward, record)?;
         self.periods_done += 1;
         Ok(())
