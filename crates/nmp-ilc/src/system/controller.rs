@@ -418,6 +418,15 @@ fn control_fixed<M: SmoothPlant, const N: usize>(
             *c = zi - ze;
         }
     }
+    if let ([ui], [vi], [ue], Some(row)) = (&mut *u, v, equilibrium_input, gain.first_chunk::<N>()) {
+        // One input: the same sum, without the loop over the rows.
+        let mut acc = ue + vi;
+        for (k, p) in row.iter().zip(&c) {
+            acc += k * p;
+        }
+        *ui = acc;
+        return;
+    }
     for ((ui, vi), (ue, row)) in u.iter_mut().zip(v).zip(equilibrium_input.iter().zip(gain.chunks_exact(N))) {
         let mut acc = ue + vi;
         for (k, p) in row.iter().zip(&c) {
@@ -442,6 +451,15 @@ fn first_order_outputs_fixed<M: SmoothPlant, const N: usize>(
     let mut dual = z.map(|v| Dual::new(v, 0.0));
     for &(q, v) in model.rate_pairs() {
         dual[q].derivative = z[v];
+    }
+    if let ([yi], [[c, a0, a1]]) = (&mut *y, first_order) {
+        // One output: the same arithmetic, without the loop.
+        let p = model.tracked_output(0, &dual, workspace);
+        *yi = c + a0 * p.value + a1 * p.derivative;
+        if let Some(t) = tracked {
+            t[0] = p.value;
+        }
+        return;
     }
     for (i, (yi, &[c, a0, a1])) in y.iter_mut().zip(first_order).enumerate() {
         let p = model.tracked_output(i, &dual, workspace);
