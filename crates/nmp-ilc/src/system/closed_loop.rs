@@ -403,9 +403,9 @@ impl<M: SmoothPlant, const N: usize> SampledController for SizedFeedback<'_, M, 
     }
 }
 
-/// The plant side of a [`GeneralClosedLoop`] for `N` states: the simulation with its state on the stack
-/// for the period (the sample's measurement and the RK4 step's start are then the same values, which lets
-/// the compiler share what the feedback and the first RK4 stage both compute from them, e.g. cos(theta)).
+/// The plant side of a [`GeneralClosedLoop`] for `N` states: the simulation with its state copied to the
+/// stack for the period (written back at its end) and stepped by [`rk4_fixed`] without the dispatch on the
+/// state size.
 struct SizedPlant<'a, P, const N: usize> {
     simulation: &'a mut SimulatedSmoothPlant<P>,
     z: [f64; N],
