@@ -138,7 +138,7 @@ pub struct ConfigArgs {
     #[arg(long, value_name = "NAME", default_value = "paper", value_parser = presets())]
     pub preset: String,
     /// Print the reference of every configuration key instead (Markdown: table, type, unit, default, range,
-    /// the plants it applies to; the learning laws' keys), as in docs/config-keys.md.
+    /// the plants it applies to; the learning laws' keys), as in docs/book/src/configuration-reference.md.
     #[arg(long, conflicts_with = "preset")]
     pub keys: bool,
 }

@@ -347,11 +347,11 @@ fn bad_flags_exit_2_with_a_message() {
         assert_eq!(o.status.code(), Some(2), "{args:?}: {}", text(&o));
         assert!(text(&o).contains(expected), "{args:?}: {}", text(&o));
     }
-    // The README quotes the timeout message as the program prints it (its line break aside).
-    let readme = std::fs::read_to_string(root().join("README.md")).unwrap().replace('\n', " ");
+    // The book quotes the timeout message as the program prints it (its line break aside).
+    let readme = std::fs::read_to_string(root().join("docs/book/src/external-plants.md")).unwrap().replace('\n', " ");
     assert!(
         readme.contains("`invalid --plant-timeout-s 0: must be in [1e-6, 1e6] s`"),
-        "README quotes another message"
+        "the book quotes another message"
     );
 }
 

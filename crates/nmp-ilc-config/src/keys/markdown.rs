@@ -1,4 +1,4 @@
-//! The docs' reference of the config keys (`docs/config-keys.md`), generated from the key table and the law
+//! The docs' reference of the config keys (`docs/book/src/configuration-reference.md`), generated from the key table and the law
 //! descriptions.
 
 use nmp_ilc::{KeyKind, LawKey, LawSpec};
@@ -7,11 +7,11 @@ use super::kind::{ConfigKey, ValueKind};
 use super::table::{KEYS, TABLES, keys_of};
 
 /// The path of the generated reference, from the workspace's root.
-pub const REFERENCE_PATH: &str = "docs/config-keys.md";
+pub const REFERENCE_PATH: &str = "docs/book/src/configuration-reference.md";
 
 /// The docs' reference of every config key: one section per table, a markdown table key | type | unit |
 /// default | range | applies to | doc (aliases noted), then the law keys per law from
-/// [`LawSpec::DESCRIPTIONS`] (`docs/config-keys.md` is this text; a unit test keeps the two equal).
+/// [`LawSpec::DESCRIPTIONS`] (`docs/book/src/configuration-reference.md` is this text; a unit test keeps the two equal).
 pub fn reference_markdown() -> String {
     let mut out = String::from(
         "# Configuration keys\n\n\

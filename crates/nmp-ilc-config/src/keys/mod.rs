@@ -2,7 +2,7 @@
 //! value's kind, unit, default, range, the plants it applies to and its doc ([`KEYS`]), like the law
 //! descriptions ([`nmp_ilc::LawSpec::DESCRIPTIONS`]), which it references for the law keys rather than
 //! repeating them. The one-line comments of the commented `config` output ([`comment`], [`law_comment`]) and
-//! the docs' reference `docs/config-keys.md` ([`reference_markdown`]) come from it; unit tests check it
+//! the docs' reference `docs/book/src/configuration-reference.md` ([`reference_markdown`]) come from it; unit tests check it
 //! against the serde schema both ways (every field has an entry, every entry is a field) and the kinds
 //! against [`crate::config::ConfigFile::parse`].
 //!

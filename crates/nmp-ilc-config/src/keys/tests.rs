@@ -1,5 +1,5 @@
 //! The key table against the serde schema (both ways), the parser (each kind), the resolution (the plants a
-//! key applies to), the `paper` preset (the defaults) and `docs/config-keys.md` (the reference).
+//! key applies to), the `paper` preset (the defaults) and `docs/book/src/configuration-reference.md` (the reference).
 
 use std::collections::BTreeMap;
 use std::fmt;
@@ -400,7 +400,7 @@ fn comments_are_the_doc_with_its_unit() {
     assert!(paper.lines().any(|l| l.starts_with("# learning_rate = ") && l.ends_with(&format!("# {rate}"))), "{paper}");
 }
 
-/// `docs/config-keys.md` is [`reference_markdown`]; `NMP_ILC_BLESS=1` writes it.
+/// `docs/book/src/configuration-reference.md` is [`reference_markdown`]; `NMP_ILC_BLESS=1` writes it.
 #[test]
 fn the_docs_reference_is_generated_from_the_table() {
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../..").join(REFERENCE_PATH);
