@@ -95,3 +95,18 @@ pub use system::{
     CartPoleModel, EquationsForm, EquationsPlant, EquationsSpec, GeneralClosedLoop, GeneralController,
     GeneralExperiment, Linearization, OutputDerivatives, SmoothPlant, Workspace, linearize, linearize_at,
 };
+
+// The book's Rust examples (docs/book) are doctests of this crate: `cargo test --doc -p nmp-ilc` compiles and
+// runs every ```rust block of these chapters and of the README.
+/// The README's Rust example.
+#[cfg(doctest)]
+#[doc = include_str!("../../../README.md")]
+pub struct ReadmeExamples;
+/// The book's chapter "The library".
+#[cfg(doctest)]
+#[doc = include_str!("../../../docs/book/src/library.md")]
+pub struct BookLibraryChapter;
+/// The book's chapter "The step API".
+#[cfg(doctest)]
+#[doc = include_str!("../../../docs/book/src/step-api.md")]
+pub struct BookStepApiChapter;
