@@ -5,10 +5,12 @@
 //!   temporary folder, so that the examples after it can pass it to `--config`;
 //! - a ```` ```sh ```` block whose first line that is not a comment starts with `nmp-ilc ` is run line by line
 //!   (a line ending in `\` goes on on the next; blank and comment lines are skipped) by `sh -c` in that folder,
-//!   with the directory of the built `nmp-ilc` first on `PATH` and the repository's `examples/` linked into the
-//!   folder (so `python3 examples/plants/cart_pole.py` works). Blocks that do not start with `nmp-ilc ` (a
-//!   Slurm script, `pip install`, `cargo ...`) and ```` ```text ````/```` ```console ```` blocks (printed output)
-//!   are not run.
+//!   with the directory of the built `nmp-ilc` first on `PATH` and the repository's `examples/` and `docs/`
+//!   linked into the folder (so `python3 examples/plants/cart_pole.py` and `--config docs/book/src/data/...`
+//!   work). Blocks that do not start with `nmp-ilc ` (`pip install`, `cargo ...`), ```` ```bash ```` blocks (a
+//!   Slurm script) and ```` ```text ````/```` ```console ```` blocks (printed output) are not run.
+//!
+//! The README's examples (its tour of the commands) run the same way.
 //!
 //! Each line must exit 0, or N where the line ends in the comment `# exit N`.
 //!
@@ -148,36 +150,36 @@ fn with_few_iterations(text: &str) -> String {
     out.join("\n") + "\n"
 }
 
-/// The line at reduced size (see the module doc); `dir` receives the reduced config files.
-fn reduced(line: &str, dir: &Path, count: &mut usize) -> String {
+/// The line at reduced size (see the module doc); `dir` receives the reduced config files, one per config file
+/// (so that the commands of one campaign, e.g. the shards of a sweep, keep one config name).
+fn reduced(line: &str, dir: &Path) -> String {
     let Some(rest) = line.strip_prefix("nmp-ilc ") else { return line.to_string() };
     let command = rest.split_whitespace().next().unwrap_or("");
     let mut line = line.to_string();
-    if let Some(l) = replace_argument(&line, "--samples", |n| n.parse::<usize>().map_or(n.into(), |n| n.min(SAMPLES).to_string())) {
+    let few = |n: &str, most: usize| n.parse::<usize>().map_or(n.into(), |n: usize| n.min(most).to_string());
+    if let Some(l) = replace_argument(&line, "--samples", |n| few(n, SAMPLES)) {
         line = l;
     }
     match command {
-        "run" => match replace_argument(&line, "--iterations", |n| {
-            n.parse::<usize>().map_or(n.into(), |n| n.min(ITERATIONS).to_string())
-        }) {
+        "run" => match replace_argument(&line, "--iterations", |n| few(n, ITERATIONS)) {
             Some(l) => line = l,
             None => line = line.replacen("nmp-ilc run", &format!("nmp-ilc run --iterations {ITERATIONS}"), 1),
         },
         "robustness" | "sweep" | "compare" | "analyze" => {
-            *count += 1;
-            let name = format!("book-reduced-{count}.toml");
             match replace_argument(&line, "--config", |file| {
                 let text = std::fs::read_to_string(dir.join(file))
                     .unwrap_or_else(|e| panic!("{file}, given to --config in the book: {e}"));
+                let stem = Path::new(file).file_stem().unwrap().to_string_lossy();
+                let name = format!("{stem}-reduced.toml");
                 std::fs::write(dir.join(&name), with_few_iterations(&text)).unwrap();
-                name.clone()
+                name
             }) {
                 Some(l) => line = l,
                 None => {
-                    std::fs::write(dir.join(&name), with_few_iterations("")).unwrap();
+                    std::fs::write(dir.join("book-reduced.toml"), with_few_iterations("")).unwrap();
                     line = line.replacen(
                         &format!("nmp-ilc {command}"),
-                        &format!("nmp-ilc {command} --config {name}"),
+                        &format!("nmp-ilc {command} --config book-reduced.toml"),
                         1,
                     );
                 }
@@ -188,7 +190,7 @@ fn reduced(line: &str, dir: &Path, count: &mut usize) -> String {
     line
 }
 
-/// The chapters of the book, in file-name order.
+/// The README, then the chapters of the book in file-name order.
 fn chapters() -> Vec<PathBuf> {
     let mut files: Vec<PathBuf> = std::fs::read_dir(root().join("docs/book/src"))
         .unwrap()
@@ -196,20 +198,22 @@ fn chapters() -> Vec<PathBuf> {
         .filter(|p| p.extension().is_some_and(|e| e == "md"))
         .collect();
     files.sort();
+    files.insert(0, root().join("README.md"));
     files
 }
 
 #[test]
 fn the_reduction_rules() {
     let dir = tempfile::tempdir().unwrap();
-    let mut n = 0;
-    assert_eq!(reduced("nmp-ilc run --preset furuta", dir.path(), &mut n), "nmp-ilc run --iterations 2 --preset furuta");
-    assert_eq!(reduced("nmp-ilc run --iterations 17 --out a", dir.path(), &mut n), "nmp-ilc run --iterations 2 --out a");
+    assert_eq!(reduced("nmp-ilc run --preset furuta", dir.path()), "nmp-ilc run --iterations 2 --preset furuta");
+    assert_eq!(reduced("nmp-ilc run --iterations 17 --out a", dir.path()), "nmp-ilc run --iterations 2 --out a");
     assert_eq!(
-        reduced("nmp-ilc sweep --samples 200 --out m", dir.path(), &mut n),
-        "nmp-ilc sweep --config book-reduced-1.toml --samples 3 --out m"
+        reduced("nmp-ilc sweep --samples 200 --out m", dir.path()),
+        "nmp-ilc sweep --config book-reduced.toml --samples 3 --out m"
     );
-    assert_eq!(std::fs::read_to_string(dir.path().join("book-reduced-1.toml")).unwrap(), "[simulation]\niterations = 2\n");
+    assert_eq!(std::fs::read_to_string(dir.path().join("book-reduced.toml")).unwrap(), "[simulation]\niterations = 2\n");
+    std::fs::write(dir.path().join("eps.toml"), "[plant]\nx = 1\n").unwrap();
+    assert_eq!(reduced("nmp-ilc compare --config eps.toml", dir.path()), "nmp-ilc compare --config eps-reduced.toml");
     assert_eq!(with_few_iterations("[plant]\nx = 1\n[simulation]\niterations = 30\nsubsteps = 8\n").lines().count(), 5);
     assert!(with_few_iterations("[simulation]\nsubsteps = 8\n").contains("substeps = 8\niterations = 2"));
     assert_eq!(expected_exit("nmp-ilc run --config bad.toml   # exit 2"), 2);
@@ -230,12 +234,12 @@ fn the_books_shell_examples_run() {
         }
         let dir = tempfile::tempdir().unwrap();
         std::os::unix::fs::symlink(root().join("examples"), dir.path().join("examples")).unwrap();
-        let mut count = 0;
+        std::os::unix::fs::symlink(root().join("docs"), dir.path().join("docs")).unwrap();
         for step in steps {
             match step {
                 Step::File { name, text } => std::fs::write(dir.path().join(name), text).unwrap(),
                 Step::Line { line, exit } => {
-                    let run = reduced(&line, dir.path(), &mut count);
+                    let run = reduced(&line, dir.path());
                     let started = std::time::Instant::now();
                     let o = Command::new("sh")
                         .arg("-c")
