@@ -211,7 +211,10 @@ fn the_reduction_rules() {
         reduced("nmp-ilc sweep --samples 200 --out m", dir.path()),
         "nmp-ilc sweep --config book-reduced.toml --samples 3 --out m"
     );
-    assert_eq!(std::fs::read_to_string(dir.path().join("book-reduced.toml")).unwrap(), "[simulation]\niterations = 2\n");
+    assert_eq!(
+        std::fs::read_to_string(dir.path().join("book-reduced.toml")).unwrap(),
+        "[simulation]\niterations = 2\n"
+    );
     std::fs::write(dir.path().join("eps.toml"), "[plant]\nx = 1\n").unwrap();
     assert_eq!(reduced("nmp-ilc compare --config eps.toml", dir.path()), "nmp-ilc compare --config eps-reduced.toml");
     assert_eq!(with_few_iterations("[plant]\nx = 1\n[simulation]\niterations = 30\nsubsteps = 8\n").lines().count(), 5);

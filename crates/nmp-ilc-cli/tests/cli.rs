@@ -59,8 +59,10 @@ fn paper_preset_writes_every_output() {
 fn config_keys_prints_the_committed_reference() {
     let o = run(&["config", "--keys"]);
     assert!(o.status.success(), "{}", text(&o));
-    let committed =
-        std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("../../docs/book/src/configuration-reference.md")).unwrap();
+    let committed = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../../docs/book/src/configuration-reference.md"),
+    )
+    .unwrap();
     assert_eq!(String::from_utf8_lossy(&o.stdout), committed);
     assert!(committed.contains("| `pendulum_length_m` |") && committed.contains("## `[rig]`"));
 }
