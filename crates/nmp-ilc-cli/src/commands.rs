@@ -249,7 +249,12 @@ fn write_run(out: &Path, name: &str, setup: &Setup, result: &RunOutput) -> Resul
     output::write_iterations(out, &result.report, &output_names)?;
     output::write_json(&out.join("summary.json"), &result.summary)?;
     output::write_time_histories(out, history)?;
-    output::plots::write_all(out, history)?;
+    // A run that stopped during iteration 0 has no recorded period to draw: its figures would be empty axes.
+    if result.report.iterations.is_empty() {
+        println!("no figures: the run stopped during iteration 0 (whole-run.csv has the samples up to the stop)");
+    } else {
+        output::plots::write_all(out, history)?;
+    }
     Ok(())
 }
 

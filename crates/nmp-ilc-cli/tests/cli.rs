@@ -185,6 +185,35 @@ fn a_diverging_run_exits_3_and_keeps_what_it_had() {
 }
 
 #[test]
+fn a_run_that_stops_during_iteration_0_writes_its_results_but_no_figure() {
+    let tmp = tempfile::tempdir().unwrap();
+    // The pendulum starts falling fast: the run leaves the design region during iteration 0.
+    let cfg = write_config(
+        tmp.path(),
+        "[plant]\ninitial_state = [0.0, 0.0, 0.0, 3.0]\n[simulation]\nmax_angle_rad = 0.2\niterations = 3\n",
+    );
+    let out = tmp.path().join("out");
+    let o = run(&["run", "--config", &cfg, "--out", out.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(3), "{}", text(&o));
+    assert!(text(&o).contains("no figures: the run stopped during iteration 0"), "{}", text(&o));
+    for file in ["summary.json", "iterations.csv", "whole-run.csv", "config.toml"] {
+        assert!(out.join(file).is_file(), "{file} is written");
+    }
+    let figures: Vec<_> = std::fs::read_dir(&out)
+        .unwrap()
+        .filter_map(|e| e.ok().map(|e| e.file_name().to_string_lossy().into_owned()))
+        .filter(|n| n.ends_with(".svg") || n.ends_with(".png"))
+        .collect();
+    assert!(figures.is_empty(), "figures after a stop during iteration 0: {figures:?}");
+    // The same config with a start that stays in the region draws them.
+    let cfg = write_config(tmp.path(), "[simulation]\niterations = 1\n");
+    let out = tmp.path().join("out-ok");
+    let o = run(&["run", "--config", &cfg, "--out", out.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o));
+    assert!(out.join("fig5-error.svg").is_file());
+}
+
+#[test]
 fn each_law_validates_only_the_keys_it_uses() {
     // learning_gain is not a key of harmonic-newton: 0 there is not an error; it is for paper and naive.
     let tmp = tempfile::tempdir().unwrap();
