@@ -145,20 +145,23 @@ pub struct ConfigArgs {
 
 /// Prints one line per iteration as the run goes, in the plant's units (output, input, excursion).
 struct Progress {
-    units: (String, String, String),
+    units: (String, String, Option<String>),
 }
 
 impl Observer for Progress {
     fn observe_iteration(&mut self, r: &IterationRecord<'_>) {
         let m = r.metrics;
         let (out, input, excursion) = &self.units;
+        // The excursion only where the plant defines one (else its maximum is a meaningless 0).
+        let excursion = excursion
+            .as_ref()
+            .map_or(String::new(), |e| format!("  max|{e}| = {}", fixed_or_short(m.theta_max_rad, 4)));
         println!(
-            "k = {:3}  ||x_e||_T = {:.3e}{}  ||y_e||_T = {:.3e}  max|{excursion}| = {}  max|u| = {}{}",
+            "k = {:3}  ||x_e||_T = {:.3e}{}  ||y_e||_T = {:.3e}{excursion}  max|u| = {}{}",
             m.iteration,
             m.xe_rms_m,
             config::after_number(out),
             m.ye_rms,
-            fixed_or_short(m.theta_max_rad, 4),
             fixed_or_short(m.u_max_n, 3),
             config::after_number(input)
         );

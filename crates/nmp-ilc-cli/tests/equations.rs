@@ -370,6 +370,8 @@ fn a_plant_without_output_unit_prints_no_unit() {
     let log = text(&o);
     assert!(!log.contains("output unit"), "{log}");
     assert!(log.contains("below 1e-3: ") && log.contains(" at iteration 0 -> "), "{log}");
+    // No excursion defined: the progress lines leave it out (it would print max|excursion| = 0.0000).
+    assert!(!log.contains("max|excursion|") && log.contains("  max|u| = "), "{log}");
     // The robustness table's columns: no unit, no empty brackets.
     let body = std::fs::read_to_string(&cfg)
         .unwrap()

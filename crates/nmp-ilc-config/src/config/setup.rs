@@ -180,14 +180,14 @@ impl Setup {
     }
 
     /// The units of the tracked output and of the input, and what the excursion measures, for the printed
-    /// lines (`m`, `N`, `theta` for the cart-pole).
-    pub fn units(&self) -> (String, String, String) {
+    /// lines (`m`, `N`, `theta` for the cart-pole; no excursion for a plant whose equations define none).
+    pub fn units(&self) -> (String, String, Option<String>) {
         match &self.plant {
-            PlantSetup::CartPole { .. } => ("m".to_string(), "N".to_string(), "theta".to_string()),
+            PlantSetup::CartPole { .. } => ("m".to_string(), "N".to_string(), Some("theta".to_string())),
             PlantSetup::Equations(eq) => (
                 eq.output_unit.clone(),
                 eq.input_unit.clone(),
-                if eq.plant.excursion.is_empty() { "excursion".to_string() } else { eq.plant.excursion.join(", ") },
+                (!eq.plant.excursion.is_empty()).then(|| eq.plant.excursion.join(", ")),
             ),
         }
     }
