@@ -345,15 +345,22 @@ impl<P: SmoothPlant> SimulatedSmoothPlant<P> {
 }
 
 impl<P: SmoothPlant> SimulatedSmoothPlant<P> {
+    /// `u` has one value per input of the plant.
+    #[inline(always)]
+    fn check_input(&self, u: &[f64]) -> Result<()> {
+        let m = self.plant.input_dim();
+        if u.len() != m {
+            return Err(Error::Input(InputError::LengthMismatch { what: "input", expected: m, got: u.len() }));
+        }
+        Ok(())
+    }
+
     /// [`SampledPlant::hold`] on the state `z` of `N` values (the arithmetic of [`rk4_fixed`], without the
     /// dispatch on the state size): `substeps` steps of `h = step_s / substeps` from `t = sample step_s`.
     #[inline(always)]
     fn hold_sized<const N: usize>(&mut self, z: &mut [f64; N], sample: u64, u: &[f64]) -> Result<()> {
         let t = sample as f64 * self.step_s;
-        let m = self.plant.input_dim();
-        if u.len() != m {
-            return Err(Error::Input(InputError::LengthMismatch { what: "input", expected: m, got: u.len() }));
-        }
+        self.check_input(u)?;
         let h = self.substep_s;
         for j in 0..self.substeps {
             let tj = t + j as f64 * h;
@@ -467,10 +474,7 @@ impl<P: SmoothPlant> SampledPlant for SimulatedSmoothPlant<P> {
 
     fn hold(&mut self, sample: u64, u: &[f64]) -> Result<()> {
         let t = sample as f64 * self.step_s;
-        let m = self.plant.input_dim();
-        if u.len() != m {
-            return Err(Error::Input(InputError::LengthMismatch { what: "input", expected: m, got: u.len() }));
-        }
+        self.check_input(u)?;
         let h = self.substep_s;
         for j in 0..self.substeps {
             let tj = t + j as f64 * h;
