@@ -281,7 +281,7 @@ fn analyze_square_case(case: &CampaignCase, kappa: f64, max_harmonic: usize) -> 
     let setup = &case.setup;
     let samples = samples_per_period(setup.reference.period_s, setup.simulation.step_s)?;
     let map = true_map(setup)?;
-    let g = setup.general()?.context("a square plant is an equations plant")?;
+    let g = setup.one_experiment()?;
     let controller = g.controller()?;
     let d_inverse = controller.design().decoupling_inverse().clone();
     let mut maps = Vec::with_capacity(max_harmonic + 1);

@@ -260,7 +260,7 @@ fn sampled_square_map_is_d_over_jw_plus_rho_at_low_harmonics() {
         [("pvtol", [[0.0, 0.1], [1.0, 0.0]]), ("quadruple-tank", [[0.048221, 0.0], [0.0, 0.034956]])];
     for (preset, want_d) in cases {
         let setup = nmp_ilc_config::config::preset(preset).unwrap();
-        let g = setup.general().unwrap().unwrap_or_else(|| panic!("{preset}: a general experiment"));
+        let g = setup.one_experiment().unwrap();
         assert_eq!(g.channels(), 2, "{preset}");
         let controller = g.controller().unwrap();
         let design = controller.design();

@@ -386,15 +386,10 @@ fn check(base: &Setup, bytes: &[u8]) -> Result<Option<String>, String> {
         Ok(s) => s,
         Err(e) => return Ok(Some(e.message())),
     };
-    let gains: Vec<f64> = match setup.general() {
-        Ok(Some(g)) => {
+    let gains: Vec<f64> = match setup.one_experiment() {
+        Ok(g) => {
             let c = g.controller().map_err(|e| format!("accepted, but the controller fails: {e}"))?;
             c.design().gain().iter().copied().collect()
-        }
-        Ok(None) => {
-            let e = setup.cart_pole().ok_or("accepted, but neither an equations nor a cart-pole setup")?;
-            let d = e.design().map_err(|e| format!("accepted, but the design fails: {e}"))?;
-            d.gain().iter().copied().collect()
         }
         Err(e) => return Err(format!("accepted, but the plant fails: {}", e.message())),
     };

@@ -2,12 +2,13 @@
 //! columns of iterations.csv ([`ITERATION_COLUMNS`], [`iteration_row`]), and the setup's names, units and
 //! reference series for the histories and figures.
 
-use crate::error::{ConfigError, Result};
+use crate::error::Result;
 use nmp_ilc::{IterationMetrics, RunReport};
 use serde::Serialize;
 
-use crate::config::{PlantSetup, Setup};
+use crate::config::Setup;
 use crate::history::{PlantLabels, ReferenceSeries};
+use crate::plants::{ExperimentTask, NominalModel, TruePlant};
 
 /// A float in CSV: shortest round-trip representation.
 pub fn num(x: f64) -> String {
@@ -158,63 +159,64 @@ impl Summary {
 }
 
 pub fn design_summary(setup: &Setup) -> Result<DesignSummary> {
-    let pair = |z: &num_complex::Complex64| [z.re, z.im];
-    let general = |d: &nmp_ilc::LinearDesign, names: Vec<String>| {
+    let (output_unit, input_unit, _) = setup.units();
+    let output = plant_labels(setup).map_or_else(|| "x_c".to_string(), |labels| labels.output);
+    let general = DesignSummary { output, output_unit, input_unit, ..setup.with_experiment(ModelDesign)? };
+    let Some(e) = setup.cart_pole() else {
+        return Ok(general);
+    };
+    // The paper's closed forms of the same design (Section 3): q1, b0 [1/kg], K of (15) on x, the
+    // eigenvalues of A - B K, s1_bar and p1_bar of (21).
+    let d = e.design()?;
+    Ok(DesignSummary {
+        q1_rad_s: Some(d.q1()),
+        b0_per_kg: Some(d.b0()),
+        feedback_gain_k: Some(d.gain().iter().copied().collect()),
+        closed_loop_eigenvalues_re: d.closed_loop_eigenvalues()?.iter().map(|l| l.re).collect(),
+        s1_bar: Some(d.s1_bar()),
+        p1_bar: Some(d.p1_bar()),
+        ..general
+    })
+}
+
+/// The design of an experiment's nominal model on the one stack, for any plant: the closed-loop poles
+/// (sorted), b0, rho, the relative degree, K on z - z_eq, the zeros, and for a square plant (m > 1) the
+/// decoupling matrix, the relative degrees, K as a matrix and the names. The labels are the caller's.
+struct ModelDesign;
+
+impl ExperimentTask for ModelDesign {
+    type Output = DesignSummary;
+
+    fn run<P, M>(self, experiment: nmp_ilc::GeneralExperiment<P, M>) -> Result<DesignSummary>
+    where
+        P: nmp_ilc::SmoothPlant + Into<TruePlant> + 'static,
+        M: nmp_ilc::SmoothPlant + Into<NominalModel> + 'static,
+    {
+        let pair = |z: &num_complex::Complex64| [z.re, z.im];
+        let rows = |m: &nmp_ilc::DMatrix<f64>| -> Vec<Vec<f64>> {
+            m.row_iter().map(|r| r.iter().copied().collect()).collect()
+        };
+        let controller = experiment.controller()?;
+        let d = controller.design();
         let mut poles: Vec<f64> = d.closed_loop_poles().iter().map(|p| p.re).collect();
         poles.sort_by(f64::total_cmp);
-        DesignSummary {
+        let square = controller.inputs() > 1;
+        Ok(DesignSummary {
             closed_loop_eigenvalues_re: poles,
             b0: d.b0(),
             rho: d.rho(),
             relative_degree: d.relative_degree(),
             feedback_gain_on_state: d.gain().iter().copied().collect(),
-            state_names: names,
+            state_names: experiment.model.state_names(),
             zeros: d.zeros().iter().map(pair).collect(),
             unstable_zeros: d.unstable_zeros().iter().map(pair).collect(),
+            decoupling_matrix: square.then(|| rows(d.decoupling())),
+            relative_degrees: square.then(|| d.relative_degrees().to_vec()),
+            feedback_gain_matrix: square.then(|| rows(d.gains())),
+            output_names: square.then(|| experiment.model.output_names()),
+            input_names: square.then(|| experiment.model.input_names()),
             ..DesignSummary::default()
-        }
-    };
-    match &setup.plant {
-        PlantSetup::Equations(eq) => {
-            let g = setup.general()?.ok_or_else(|| ConfigError::Message("equations setup".into()))?;
-            let c = g.controller()?;
-            let d = c.design();
-            let rows = |m: &nmp_ilc::DMatrix<f64>| -> Vec<Vec<f64>> {
-                m.row_iter().map(|r| r.iter().copied().collect()).collect()
-            };
-            let square = eq.plant.inputs.len() > 1;
-            Ok(DesignSummary {
-                output: eq.plant.outputs.join(", "),
-                output_unit: eq.output_unit.clone(),
-                input_unit: eq.input_unit.clone(),
-                decoupling_matrix: square.then(|| rows(d.decoupling())),
-                relative_degrees: square.then(|| d.relative_degrees().to_vec()),
-                feedback_gain_matrix: square.then(|| rows(d.gains())),
-                output_names: square.then(|| eq.plant.resolved_output_names()),
-                input_names: square.then(|| eq.plant.inputs.clone()),
-                ..general(d, nmp_ilc::SmoothPlant::state_names(&g.model))
-            })
-        }
-        PlantSetup::CartPole { plant, model } => {
-            let e = setup.cart_pole_with(*plant, *model);
-            let d = e.design()?;
-            let eig: Vec<f64> = d.closed_loop_eigenvalues()?.iter().map(|l| l.re).collect();
-            let poles = [num_complex::Complex64::new(-e.controller.c0, 0.0)];
-            let c = nmp_ilc::GeneralController::new(e.model, vec![0.0; 4], 0.0, &poles, e.controller.rho)?;
-            let names = nmp_ilc::SmoothPlant::state_names(&e.model);
-            Ok(DesignSummary {
-                q1_rad_s: Some(d.q1()),
-                b0_per_kg: Some(d.b0()),
-                feedback_gain_k: Some(d.gain().iter().copied().collect()),
-                closed_loop_eigenvalues_re: eig,
-                s1_bar: Some(d.s1_bar()),
-                p1_bar: Some(d.p1_bar()),
-                output: "x_c".into(),
-                output_unit: "m".into(),
-                input_unit: "N".into(),
-                ..general(c.design(), names)
-            })
-        }
+        })
     }
 }
 

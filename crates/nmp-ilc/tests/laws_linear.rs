@@ -100,11 +100,18 @@ fn run<L: LearningLaw>(process: LinearLoop, law: L, iterations: usize) -> Vec<f6
 const H: f64 = 1e-3;
 const N: usize = 2000;
 
+/// The closed-form sampled learning map of the paper's design ([`SampledLearningMap`]) tabulated at the
+/// harmonics `0 ..= max_harmonic` of a period of N samples.
+fn sampled_learning_map(d: &StateFeedback<4>, max_harmonic: usize) -> HarmonicMap {
+    let map = SampledLearningMap::new(d, H).unwrap();
+    HarmonicMap::tabulate(N, max_harmonic, |k| Ok(DMatrix::from_element(1, 1, map.at_harmonic(N, k)?))).unwrap()
+}
+
 #[test]
 fn harmonic_inverse_is_dead_beat_on_the_linear_loop() {
     let d = design();
     let settings = HarmonicInverseSettings { gamma: 1.0, max_harmonic: 50 };
-    let map = HarmonicMap::sampled_learning(SampledLearningMap::new(&d, H).unwrap());
+    let map = sampled_learning_map(&d, 50);
     let law = HarmonicInverseLaw::with_map(settings, map).unwrap();
     let ye = run(LinearLoop::new(&d, 1.0, H, reference(N)), law, 3);
     // One iteration from e_y = -y_d to rounding level, and it stays there.
@@ -131,7 +138,7 @@ fn the_continuous_map_leaves_the_hold_delay_and_still_converges_fast() {
 fn newton_learns_a_wrong_input_gain_where_the_nominal_inverse_diverges() {
     let d = design();
     // The true input gain is 2.5 b0: the nominal dead-beat step overshoots by 1.5 at every harmonic.
-    let map = HarmonicMap::sampled_learning(SampledLearningMap::new(&d, H).unwrap());
+    let map = sampled_learning_map(&d, 50);
     let hi =
         HarmonicInverseLaw::with_map(HarmonicInverseSettings { gamma: 1.0, max_harmonic: 50 }, map.clone()).unwrap();
     let ye = run(LinearLoop::new(&d, 2.5, H, reference(N)), hi, 6);

@@ -157,15 +157,6 @@ impl Setup {
         }
     }
 
-    /// The general experiment of an equations setup.
-    pub fn general(
-        &self,
-    ) -> Result<Option<nmp_ilc::GeneralExperiment<nmp_ilc::EquationsPlant, nmp_ilc::EquationsPlant>>> {
-        self.equations()
-            .map(|eq| crate::equations::experiment(eq, &self.controller, &self.reference, &self.simulation))
-            .transpose()
-    }
-
     /// m: the plant's inputs (= tracked outputs); 1 for the cart-pole and single-input equations.
     pub fn channels(&self) -> usize {
         match &self.plant {

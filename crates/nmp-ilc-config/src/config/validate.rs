@@ -332,7 +332,7 @@ fn validate_equations(setup: &Setup, eq: &crate::equations::EquationsSetup) -> R
         }
         return Ok(());
     }
-    let general = setup.general()?.ok_or_else(|| ConfigError::Message("not an equations setup".into()))?;
+    let general = setup.one_experiment()?;
     general.validate().map_err(|x| match x {
         nmp_ilc::Error::Input(InputError::InvalidParameter { .. }) => name_error("controller", x),
         nmp_ilc::Error::Design(DesignError::SampledLoopUnstable { .. }) => ConfigError::AtKeys {
@@ -436,7 +436,7 @@ fn equations_warnings(setup: &Setup, eq: &crate::equations::EquationsSetup) -> V
     let mut w = Vec::new();
     w.extend(crate::equations::warnings(eq));
     w.extend(transition_warnings(setup));
-    if let Ok(Some(g)) = setup.general()
+    if let Ok(g) = setup.one_experiment()
         && let Ok(c) = g.controller()
     {
         let d = c.design();

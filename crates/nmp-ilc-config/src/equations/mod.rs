@@ -94,7 +94,7 @@ mod tests {
     fn every_preset_has_the_learning_map_b0_over_s_plus_rho() {
         for name in ["cart-pole-equations", "furuta", "double-cart-pole"] {
             let setup = crate::config::preset(name).unwrap();
-            let g = setup.general().unwrap().unwrap();
+            let g = setup.one_experiment().unwrap();
             let c = g.controller().unwrap();
             let d = c.design();
             let (a, b) = (d.closed_loop(), &c.linearization().b);

@@ -7,7 +7,6 @@ use nalgebra::DMatrix;
 use num_complex::Complex64;
 
 use super::interface::LearningContext;
-use super::sampled_map::SampledLearningMap;
 use crate::error::{Error, Result, positive};
 use crate::linear::{LinearDesign, SampledMap};
 
@@ -18,8 +17,6 @@ enum Source {
     Continuous { decoupling: DMatrix<f64>, rho: f64 },
     /// `A(j w) D / (j w + rho)`, A the all-pass of the design's unstable zeros.
     AllPass(Arc<LinearDesign>),
-    /// The cart-pole's sampled phi -> psi map (m = 1), known at harmonics only.
-    SampledLearning(SampledLearningMap),
     /// `G_h(e^{j w h}) = C_y (zI - Phi)^-1 Gamma` of the sampled loop.
     SampledOutput(Arc<SampledMap>),
     /// Values at harmonics `0 ..= values.len() - 1` of a period of `samples` samples.
@@ -31,15 +28,14 @@ enum Source {
 ///
 /// - phi -> psi, the learning map H the harmonic laws invert (`harmonic-inverse`, `harmonic-newton`):
 ///   (23) `H(j w) = D / (j w + rho)` (`D = [b0]` for m = 1; [`HarmonicMap::continuous`]) or the sampled
-///   map of the linearized loop ([`HarmonicMap::sampled_learning`], [`HarmonicMap::tabulate`]);
+///   map of the linearized loop ([`HarmonicMap::tabulate`]);
 /// - v -> e_y, the closed loop G of `norm-optimal`, `gradient`, `q-filtered`:
 ///   `G(j w) = A(j w) D / (j w + rho)`, A the all-pass of the design's unstable zeros
 ///   ([`HarmonicMap::continuous_all_pass`]), or the sampled `C_y (zI - Phi)^-1 Gamma`
 ///   ([`HarmonicMap::sampled_output`]).
 ///
 /// It is evaluated at a frequency w \[rad/s\] ([`HarmonicMap::at`]) or at harmonic k of a period of N samples
-/// of h seconds, `w_k = 2 pi k / (N h)` ([`HarmonicMap::at_harmonic`]; a table and the cart-pole's sampled
-/// map are known there only). m = 1 is a 1 x 1 map with scalar accessors ([`HarmonicMap::scalar_at`],
+/// of h seconds, `w_k = 2 pi k / (N h)` ([`HarmonicMap::at_harmonic`]; a table is known there only). m = 1 is a 1 x 1 map with scalar accessors ([`HarmonicMap::scalar_at`],
 /// [`HarmonicMap::scalar_harmonics`]) for the single-channel laws. An input delay d \[s\] (a rig's delay of
 /// `d / h` samples) is a factor of any map, `H(j w) e^{-j w d}` ([`HarmonicMap::delayed`]).
 ///
@@ -112,12 +108,6 @@ impl HarmonicMap {
         Self::from_source(Source::AllPass(design))
     }
 
-    /// The cart-pole's exact sampled learning map phi -> psi (m = 1, [`SampledLearningMap`]), known at the
-    /// harmonics of a period only.
-    pub fn sampled_learning(map: SampledLearningMap) -> Self {
-        Self::from_source(Source::SampledLearning(map))
-    }
-
     /// `G_h(e^{j w h}) = C_y (zI - Phi)^-1 Gamma` (m x m), the sampled closed loop v -> e_y of the linearized
     /// nominal loop under the zero-order hold ([`SampledMap::plant_matrix_at`]; config
     /// `nominal_map = "sampled"` of the laws on e_y).
@@ -187,7 +177,6 @@ impl HarmonicMap {
         match &self.source {
             Source::Continuous { decoupling, .. } => decoupling.nrows(),
             Source::AllPass(design) => design.outputs(),
-            Source::SampledLearning(_) => 1,
             Source::SampledOutput(map) => map.outputs(),
             Source::Tabulated { values, .. } => values.first().map_or(0, |v| v.nrows()),
         }
@@ -205,7 +194,7 @@ impl HarmonicMap {
     /// The map (m x m) at the frequency `omega_rad_s` \[rad/s\].
     ///
     /// # Errors
-    /// [`Error::InvalidParameter`](crate::InputError::InvalidParameter) (`omega_rad_s`) for a tabulated or [`SampledLearningMap`] map (known at
+    /// [`Error::InvalidParameter`](crate::InputError::InvalidParameter) (`omega_rad_s`) for a tabulated map (known at
     /// harmonics only: [`HarmonicMap::at_harmonic`]); [`Error::SingularMatrix`](crate::DesignError::SingularMatrix) at a zero of the all-pass'
     /// inverse or a sampled pole on the unit circle.
     pub fn at(&self, omega_rad_s: f64) -> Result<DMatrix<Complex64>> {
@@ -225,7 +214,7 @@ impl HarmonicMap {
             Source::SampledOutput(map) => {
                 map.plant_matrix_at(Complex64::from_polar(1.0, omega_rad_s * map.step_s()))?
             }
-            Source::SampledLearning(_) | Source::Tabulated { .. } => return Err(harmonics_only(omega_rad_s)),
+            Source::Tabulated { .. } => return Err(harmonics_only(omega_rad_s)),
         };
         Ok(self.delay_matrix(h, omega_rad_s))
     }
@@ -242,7 +231,7 @@ impl HarmonicMap {
             }
             Source::AllPass(design) => all_pass(design, omega_rad_s)?,
             Source::SampledOutput(map) => map.plant_at(Complex64::from_polar(1.0, omega_rad_s * map.step_s()))?,
-            Source::SampledLearning(_) | Source::Tabulated { .. } => return Err(harmonics_only(omega_rad_s)),
+            Source::Tabulated { .. } => return Err(harmonics_only(omega_rad_s)),
         };
         Ok(self.delay_scalar(h, omega_rad_s))
     }
@@ -252,14 +241,11 @@ impl HarmonicMap {
     ///
     /// # Errors
     /// [`Error::InvalidHarmonic`](crate::InputError::InvalidHarmonic) for `samples < 2` or `harmonic > samples / 2`; [`Error::InvalidParameter`](crate::InputError::InvalidParameter)
-    /// (`step_s`) unless it is finite and > 0, or it is not the step a [`SampledLearningMap`] was built for;
+    /// (`step_s`) unless it is finite and > 0;
     /// (`max_harmonic`) for a table of another N or not covering the harmonic; as [`HarmonicMap::at`].
     pub fn at_harmonic(&self, samples: usize, step_s: f64, harmonic: usize) -> Result<DMatrix<Complex64>> {
         let w = harmonic_omega(samples, step_s, harmonic)?;
         match &self.source {
-            Source::SampledLearning(map) => {
-                Ok(self.delay_matrix(DMatrix::from_element(1, 1, sampled_learning(map, samples, step_s, harmonic)?), w))
-            }
             Source::Tabulated { samples: n, values } => {
                 Ok(self.delay_matrix(table(*n, values, samples, harmonic)?.clone(), w))
             }
@@ -275,7 +261,6 @@ impl HarmonicMap {
         self.check_scalar()?;
         let w = harmonic_omega(samples, step_s, harmonic)?;
         match &self.source {
-            Source::SampledLearning(map) => Ok(self.delay_scalar(sampled_learning(map, samples, step_s, harmonic)?, w)),
             Source::Tabulated { samples: n, values } => {
                 Ok(self.delay_scalar(table(*n, values, samples, harmonic)?[(0, 0)], w))
             }
@@ -374,17 +359,6 @@ fn harmonic_omega(samples: usize, step_s: f64, harmonic: usize) -> Result<f64> {
     positive("step_s", step_s)?;
     let period = samples as f64 * step_s;
     Ok(2.0 * std::f64::consts::PI * harmonic as f64 / period)
-}
-
-fn sampled_learning(map: &SampledLearningMap, samples: usize, step_s: f64, harmonic: usize) -> Result<Complex64> {
-    if (map.step_s() - step_s).abs() > 1e-12 * step_s {
-        return Err(Error::Input(InputError::InvalidParameter {
-            name: "step_s",
-            value: step_s,
-            requirement: "must equal the step the sampled learning map was built for",
-        }));
-    }
-    map.at_harmonic(samples, harmonic)
 }
 
 fn table(

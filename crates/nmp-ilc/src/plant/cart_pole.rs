@@ -112,6 +112,8 @@ pub struct CartPole {
     parameters: CartPoleParameters,
     disturbance: InputDisturbance,
     friction: Friction,
+    /// Whether d(t) or F_fr act at all (false: the force on the cart is u, checked once, not at every stage).
+    forced: bool,
 }
 
 impl CartPole {
@@ -130,7 +132,9 @@ impl CartPole {
     /// # Ok::<(), nmp_ilc::Error>(())
     /// ```
     pub fn new(parameters: CartPoleParameters, disturbance: InputDisturbance, friction: Friction) -> Result<Self> {
-        Ok(Self { parameters: parameters.validate()?, disturbance, friction })
+        let forced =
+            disturbance.amplitude_n() != 0.0 || friction.coulomb_n() != 0.0 || friction.viscous_n_s_per_m() != 0.0;
+        Ok(Self { parameters: parameters.validate()?, disturbance, friction, forced })
     }
 
     /// The physical parameters.
@@ -146,6 +150,12 @@ impl CartPole {
     /// The friction model.
     pub fn friction(&self) -> &Friction {
         &self.friction
+    }
+
+    /// Whether a disturbance or a friction acts (the force on the cart is more than u).
+    #[inline]
+    pub fn is_forced(&self) -> bool {
+        self.forced
     }
 }
 

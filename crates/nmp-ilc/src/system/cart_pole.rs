@@ -88,6 +88,11 @@ impl SmoothPlant for CartPole {
 
     #[inline(always)]
     fn vector_field<S: Scalar>(&self, t_s: f64, z: &[S], u: &[S], dz: &mut [S], _ws: &mut Workspace<S>) -> Result<()> {
+        if !self.is_forced() {
+            // F = u: d(t) = 0 and no friction (the same arithmetic as below but the additions of zeros).
+            eq2(self.parameters(), z, u[0], dz);
+            return Ok(());
+        }
         let fr = self.friction();
         let mut force = u[0] + S::constant(self.disturbance().force_n(t_s));
         if fr.coulomb_n() != 0.0 || fr.viscous_n_s_per_m() != 0.0 {

@@ -27,7 +27,7 @@ impl Default for HarmonicInverseSettings {
 /// `Phi^{k+1}_m = (1 - gamma H_true(j w_m) / H(j w_m)) Phi^k_m`, so harmonic m contracts iff
 /// `|1 - gamma r_m| < 1`, `r_m = H_true / H`, i.e. `Re(r_m) > gamma |r_m|^2 / 2`. On the linearized nominal
 /// loop `r_m = 1` and gamma = 1 is dead-beat (one iteration) with the sampled map
-/// ([`HarmonicMap::sampled_learning`], [`HarmonicMap::tabulate`]); with the
+/// ([`HarmonicMap::tabulate`] of the linearized loop's sampled map); with the
 /// continuous (23) the hold's half-sample delay leaves `|1 - r_m| ~ w_m h / 2` (0.16 at m = 100, T = 2 s,
 /// h = 1 ms). Unlike (24), the rate does not degrade with frequency, but it has no margin against a model
 /// error that rotates the true map by more than 60 degrees or doubles it (gamma = 1): then the nominal

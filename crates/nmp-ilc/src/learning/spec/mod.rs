@@ -13,7 +13,8 @@ pub enum NominalMapKind {
     #[default]
     Continuous,
     /// `"sampled"`: the exact map of the linearized nominal loop under the zero-order hold and the loop's
-    /// inversion ([`crate::SampledLearningMap`]).
+    /// inversion, tabulated at the harmonics ([`crate::SampledMap`]; [`crate::SampledLearningMap`] is its closed
+    /// form for the paper's cart-pole design).
     Sampled,
 }
 
