@@ -39,7 +39,7 @@ struct CaseAnalysis {
     /// |1 + k_l H_true|.
     contraction: Vec<f64>,
     /// ||x_e||_T predicted after the last iteration.
-    predicted_final_xe_rms_m: f64,
+    predicted_final_error_rms: f64,
     /// Spectral radius of the sampled true loop under the nominal design.
     spectral_radius: f64,
 }
@@ -81,7 +81,7 @@ fn analyze_case(case: &CampaignCase) -> Result<CaseAnalysis> {
     let mut first = FirstError::default();
     one.run_law(&LawSpec::None, &mut first)?;
     let x0 = first.0;
-    let predicted_final_xe_rms_m = if x0.len() == samples {
+    let predicted_final_error_rms = if x0.len() == samples {
         let mut buf: Vec<Complex64> = x0.iter().map(|&v| Complex64::new(v, 0.0)).collect();
         FftPlanner::<f64>::new().plan_fft_forward(samples).process(&mut buf);
         let n = samples as f64;
@@ -96,7 +96,7 @@ fn analyze_case(case: &CampaignCase) -> Result<CaseAnalysis> {
     } else {
         f64::NAN
     };
-    Ok(CaseAnalysis { map: values, contraction, predicted_final_xe_rms_m, spectral_radius: map.spectral_radius() })
+    Ok(CaseAnalysis { map: values, contraction, predicted_final_error_rms, spectral_radius: map.spectral_radius() })
 }
 
 /// The leading columns of analyze-summary.csv, single-input and square.
@@ -197,7 +197,7 @@ pub fn analyze(args: &AnalyzeArgs) -> Result<(), Failure> {
             let unstable = a.spectral_radius >= 1.0;
             let predicted = if unstable || max >= 1.0 { "diverges" } else { "converges" };
             let gains = gain_interval(&a.map[..=mh]);
-            printed.push((c.name.clone(), predicted, max, worst, growing, gains, a.predicted_final_xe_rms_m));
+            printed.push((c.name.clone(), predicted, max, worst, growing, gains, a.predicted_final_error_rms));
             vec![
                 c.name.clone(),
                 predicted.to_string(),
@@ -206,13 +206,13 @@ pub fn analyze(args: &AnalyzeArgs) -> Result<(), Failure> {
                 growing.map_or(String::new(), |g| g.to_string()),
                 gains.map_or(String::new(), |g| num(g.0)),
                 gains.map_or(String::new(), |g| num(g.1)),
-                if a.predicted_final_xe_rms_m.is_finite() { num(a.predicted_final_xe_rms_m) } else { String::new() },
+                if a.predicted_final_error_rms.is_finite() { num(a.predicted_final_error_rms) } else { String::new() },
             ]
         })
         .collect();
     output::write_csv(
         &out.join("analyze-summary.csv"),
-        &[&SUMMARY_COLUMNS[..], &["gain_low", "gain_high", "predicted_final_xe_rms_m"]].concat(),
+        &[&SUMMARY_COLUMNS[..], &["gain_low", "gain_high", "predicted_final_error_rms"]].concat(),
         summary_rows,
     )?;
     output::write_atomic(&out.join("config.toml"), nmp_ilc_config::config::to_toml(&cases[0].setup, &name).as_bytes())?;

@@ -155,14 +155,14 @@ impl Observer for Progress {
         // The excursion only where the plant defines one (else its maximum is a meaningless 0).
         let excursion = excursion
             .as_ref()
-            .map_or(String::new(), |e| format!("  max|{e}| = {}", fixed_or_short(m.theta_max_rad, 4)));
+            .map_or(String::new(), |e| format!("  max|{e}| = {}", fixed_or_short(m.excursion_max, 4)));
         println!(
             "k = {:3}  ||x_e||_T = {:.3e}{}  ||y_e||_T = {:.3e}{excursion}  max|u| = {}{}",
             m.iteration,
-            m.xe_rms_m,
+            m.error_rms,
             config::after_number(out),
-            m.ye_rms,
-            fixed_or_short(m.u_max_n, 3),
+            m.redefined_error_rms,
+            fixed_or_short(m.input_max, 3),
             config::after_number(input)
         );
     }
@@ -268,7 +268,7 @@ fn print_summary(report: &RunReport, compute_s: f64, out: &Path, unit: &str, wha
     if let (Some(first), Some(last)) = (report.iterations.first(), report.iterations.last()) {
         println!(
             "||x_e||_T: {:.3e}{unit} at iteration 0 -> {:.3e}{unit} at iteration {}",
-            first.xe_rms_m, last.xe_rms_m, last.iteration
+            first.error_rms, last.error_rms, last.iteration
         );
     }
     println!(
@@ -283,7 +283,7 @@ fn print_summary(report: &RunReport, compute_s: f64, out: &Path, unit: &str, wha
     if let Some(c) = &report.converged {
         println!(
             "converged at iteration {}: ||x_e||_T = {:.3e} is below the tolerance {:e}",
-            c.iteration, c.xe_rms_m, c.tolerance_m
+            c.iteration, c.error_rms, c.tolerance_m
         );
     }
     println!("results and figures in {}", out.display());

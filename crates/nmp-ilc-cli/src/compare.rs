@@ -106,8 +106,8 @@ pub fn compare(args: &CompareArgs) -> Result<(), Failure> {
     let mut summary_header: Vec<&str> = vec!["law", "case"];
     summary_header.extend(ratio_names.iter().map(String::as_str));
     summary_header.extend([
-        "final_xe_rms_m",
-        "min_xe_rms_m",
+        "final_error_rms",
+        "min_error_rms",
         "first_below_1e-3",
         "first_below_1e-4",
         "first_below_1e-6",
@@ -120,8 +120,8 @@ pub fn compare(args: &CompareArgs) -> Result<(), Failure> {
         let mut row = vec![names[l].to_string(), cases[c].name.clone()];
         row.extend(cases[c].ratios.iter().map(|x| num(x.1)));
         row.extend([
-            finite(o.final_xe_rms_m),
-            finite(o.min_xe_rms_m),
+            finite(o.final_error_rms),
+            finite(o.min_error_rms),
             opt(o.first_below_1e3),
             opt(o.first_below_1e4),
             opt(o.first_below_1e6),
@@ -141,7 +141,7 @@ pub fn compare(args: &CompareArgs) -> Result<(), Failure> {
                     let r = &reports[l * cases.len() + c];
                     plots::Curve {
                         label: names[l].to_string(),
-                        points: r.iterations.iter().map(|m| (m.iteration as f64, m.xe_rms_m)).collect(),
+                        points: r.iterations.iter().map(|m| (m.iteration as f64, m.error_rms)).collect(),
                         stopped: r.diverged(),
                     }
                 })
@@ -185,8 +185,8 @@ pub fn compare(args: &CompareArgs) -> Result<(), Failure> {
             "{:<17} {:<24} {:>11} {:>11} {:>5} {:>5} {:>5} {:>6} {:>6}  {}",
             names[l],
             cases[c].name,
-            crate::campaigns::table_number(o.final_xe_rms_m),
-            crate::campaigns::table_number(o.min_xe_rms_m),
+            crate::campaigns::table_number(o.final_error_rms),
+            crate::campaigns::table_number(o.min_error_rms),
             fmt_k(o.first_below_1e3),
             fmt_k(o.first_below_1e4),
             fmt_k(o.first_below_1e6),

@@ -53,7 +53,7 @@ fn fig9_runs_every_corner_and_reports_the_diverging_ones() {
     assert_eq!(
         lines.next(),
         Some(
-            "case,cart_mass_ratio,pendulum_mass_ratio,pendulum_length_ratio,final_xe_rms_m,min_xe_rms_m,min_iteration,diverged,stopped_iteration,reason,converged_iteration"
+            "case,cart_mass_ratio,pendulum_mass_ratio,pendulum_length_ratio,final_error_rms,min_error_rms,min_iteration,diverged,stopped_iteration,reason,converged_iteration"
         )
     );
     let rows: Vec<Vec<String>> = lines
@@ -294,8 +294,8 @@ fn merge_refuses_foreign_and_damaged_shards_naming_them() {
         std::fs::write(dir.join("samples.csv"), body.join("\n") + "\n").unwrap();
         dir
     };
-    let nan = edited("nan", "final_xe_rms_m", "NaN");
-    let inf = edited("inf", "min_xe_rms_m", "inf");
+    let nan = edited("nan", "final_error_rms", "NaN");
+    let inf = edited("inf", "min_error_rms", "inf");
     let below = edited("below", "first_below_1e-3", "1.5");
     let div = edited("div", "diverged", "maybe");
     let draw = edited("draw", "cart_mass_kg", "1.5");
@@ -312,8 +312,8 @@ fn merge_refuses_foreign_and_damaged_shards_naming_them() {
     let csv = |dir: &Path| format!("{}/samples.csv", p(dir));
     let cases: Vec<(PathBuf, Vec<String>)> = vec![
         (d("s2"), vec![s2.clone(), "sample 1 (row 2) is also in".into(), p(&d("s2")).into()]),
-        (nan.clone(), vec![csv(&nan), "row 2, column final_xe_rms_m: \"NaN\" is not a finite number".into()]),
-        (inf.clone(), vec![csv(&inf), "row 2, column min_xe_rms_m: \"inf\"".into()]),
+        (nan.clone(), vec![csv(&nan), "row 2, column final_error_rms: \"NaN\" is not a finite number".into()]),
+        (inf.clone(), vec![csv(&inf), "row 2, column min_error_rms: \"inf\"".into()]),
         (below.clone(), vec![csv(&below), "row 2, column first_below_1e-3".into()]),
         (div.clone(), vec![csv(&div), "row 2, column diverged: \"maybe\" is not true or false".into()]),
         (draw.clone(), vec![csv(&draw), "row 2, column cart_mass_kg: the drawn values of sample 1".into()]),

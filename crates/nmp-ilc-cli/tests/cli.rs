@@ -39,7 +39,9 @@ fn paper_preset_writes_every_output() {
     let mut lines = csv.lines();
     assert_eq!(
         lines.next(),
-        Some("iteration,xe_rms_m,ye_rms,xe_max_m,theta_max_rad,u_max_n,v_rms_n,psi_rms,saturated_fraction")
+        Some(
+            "iteration,error_rms,redefined_error_rms,error_max,excursion_max,input_max,feedforward_rms,psi_rms,saturated_fraction"
+        )
     );
     let xe: Vec<f64> = lines.map(|l| l.split(',').nth(1).unwrap().parse().unwrap()).collect();
     assert_eq!(xe.len(), 30);

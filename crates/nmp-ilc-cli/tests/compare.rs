@@ -17,7 +17,7 @@ fn all_laws_on_the_paper_preset() {
     let o = run(&["compare", "--out", out.to_str().unwrap()]);
     assert!(o.status.success(), "{}", text(&o));
     let header = std::fs::read_to_string(out.join("compare-summary.csv")).unwrap();
-    assert!(header.starts_with("law,case,cart_mass_ratio,pendulum_mass_ratio,pendulum_length_ratio,final_xe_rms_m,min_xe_rms_m,first_below_1e-3,first_below_1e-4,first_below_1e-6,diverged,reason,periods_to_1e-4,periods_to_1e-6\n"));
+    assert!(header.starts_with("law,case,cart_mass_ratio,pendulum_mass_ratio,pendulum_length_ratio,final_error_rms,min_error_rms,first_below_1e-3,first_below_1e-4,first_below_1e-6,diverged,reason,periods_to_1e-4,periods_to_1e-6\n"));
     let summary = rows(&out.join("compare-summary.csv"));
     assert_eq!(summary.len(), 10);
     let get = |law: &str| summary.iter().find(|r| r[0] == law).unwrap().clone();

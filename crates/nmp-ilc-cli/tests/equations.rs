@@ -5,12 +5,12 @@ use std::path::Path;
 mod common;
 use common::{run, text, write};
 
-/// The `xe_rms_m` column of an iterations.csv.
+/// The `error_rms` column of an iterations.csv.
 fn errors(path: &Path) -> Vec<f64> {
     let text = std::fs::read_to_string(path).unwrap();
     let mut lines = text.lines();
     let header: Vec<&str> = lines.next().unwrap().split(',').collect();
-    let col = header.iter().position(|h| *h == "xe_rms_m").unwrap();
+    let col = header.iter().position(|h| *h == "error_rms").unwrap();
     lines.map(|l| l.split(',').nth(col).unwrap().parse().unwrap()).collect()
 }
 
@@ -167,7 +167,7 @@ fn robustness_takes_named_parameters() {
     let o = run(&["robustness", "--preset", "double-cart-pole", "--config", &cfg, "--out", out.to_str().unwrap()]);
     assert!(o.status.success(), "{}", text(&o));
     let summary = std::fs::read_to_string(out.join("robustness-summary.csv")).unwrap();
-    assert!(summary.starts_with("case,m_c_ratio,l_1_ratio,final_xe_rms_m"), "{summary}");
+    assert!(summary.starts_with("case,m_c_ratio,l_1_ratio,final_error_rms"), "{summary}");
     assert_eq!(summary.lines().count(), 1 + 5);
     let cfg = write(tmp.path(), "bad.toml", "[robustness]\nparameters = [\"m_q\"]\n");
     let out = tmp.path().join("bad");
@@ -218,7 +218,7 @@ fn sweep_draws_named_parameters_and_shards_merge_to_the_same_campaign() {
     let o = sweep(&["--vary", "m_c,l_2"], &dir("all"));
     assert!(o.status.success(), "{}", text(&o));
     let all = std::fs::read_to_string(tmp.path().join("all/samples.csv")).unwrap();
-    assert!(all.starts_with("sample,m_c,l_2,m_c_ratio,l_2_ratio,final_xe_rms_m"), "{all}");
+    assert!(all.starts_with("sample,m_c,l_2,m_c_ratio,l_2_ratio,final_error_rms"), "{all}");
     assert_eq!(all.lines().count(), 7);
     for (i, s) in ["1/2", "2/2"].iter().enumerate() {
         let o = sweep(&["--vary", "m_c,l_2", "--shard", s], &dir(&format!("s{i}")));

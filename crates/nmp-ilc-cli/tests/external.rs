@@ -390,7 +390,7 @@ fn a_huge_measurement_stops_with_exit_3_and_the_plant_never_gets_a_non_finite_in
             "left-design-region",
             "the measurement is too large for the controller (its largest entry is z[0] = 1e308)",
         ),
-        ("1e160", "diverged", "xe_rms_m = inf at iteration 0 is not finite"),
+        ("1e160", "diverged", "error_rms = inf at iteration 0 is not finite"),
     ] {
         let out = tmp.path().join(value);
         let plant = wild_plant(tmp.path(), value);

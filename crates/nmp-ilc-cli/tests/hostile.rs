@@ -217,7 +217,7 @@ fn stop_below_reports_converged_and_is_checked() {
     assert!(summary["reason"].is_null());
     let k = summary["converged_iteration"].as_u64().unwrap();
     assert_eq!(summary["iterations"].as_u64(), Some(k + 1));
-    assert!(summary["final_xe_rms_m"].as_f64().unwrap() < 1e-3);
+    assert!(summary["final_error_rms"].as_f64().unwrap() < 1e-3);
     let config = std::fs::read_to_string(out.join("config.toml")).unwrap();
     assert!(config.contains("stop_below_m = 0.001"), "{config}");
     rejected("run", "[simulation]\nstop_below_m = -1.0\n", &[], &["[simulation] stop_below_m = -1"]);

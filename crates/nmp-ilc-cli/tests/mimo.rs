@@ -58,18 +58,21 @@ fn both_presets_learn_100x_with_per_output_columns_and_figures() {
         assert!(o.status.success(), "{preset}: {}", text(&o));
         let it = Table::read(&out.join("iterations.csv"));
         assert_eq!(it.rows.len(), 30, "{preset}");
-        let xe = it.col("xe_rms_m");
+        let xe = it.col("error_rms");
         eprintln!("{preset}: ||x_e||_T {:e} -> {:e}", xe[0], xe[29]);
         assert!(xe[29] < xe[0] / 100.0, "{preset}: {:e} -> {:e}", xe[0], xe[29]);
         // Exactly the two per-output columns.
-        let per: Vec<&String> = it.header.iter().filter(|h| h.starts_with("xe_rms_") && *h != "xe_rms_m").collect();
-        let want: Vec<String> = outputs.iter().map(|n| format!("xe_rms_{n}")).collect();
+        let per: Vec<&String> = it.header.iter().filter(|h| h.starts_with("error_rms_") && *h != "error_rms").collect();
+        let want: Vec<String> = outputs.iter().map(|n| format!("error_rms_{n}")).collect();
         assert_eq!(per, want.iter().collect::<Vec<_>>(), "{preset}: {:?}", it.header);
         let (a, b) = (it.col(&want[0]), it.col(&want[1]));
         for k in 0..30 {
             let sum = a[k] * a[k] + b[k] * b[k];
             let m2 = xe[k] * xe[k];
-            assert!((m2 - sum).abs() <= 1e-9 * m2, "{preset} iteration {k}: xe_rms_m^2 {m2:e}, sum of squares {sum:e}");
+            assert!(
+                (m2 - sum).abs() <= 1e-9 * m2,
+                "{preset} iteration {k}: error_rms^2 {m2:e}, sum of squares {sum:e}"
+            );
         }
         let tr = std::fs::read_to_string(out.join("traces.csv")).unwrap();
         let header: Vec<&str> = tr.lines().next().unwrap().split(',').collect();
@@ -110,7 +113,7 @@ fn model_error_cases_converge_under_harmonic_newton() {
         let it = Table::read(&out.join("iterations.csv"));
         assert_eq!(it.rows.len(), 20, "{preset}");
         for n in outputs {
-            let e = it.col(&format!("xe_rms_{n}"));
+            let e = it.col(&format!("error_rms_{n}"));
             eprintln!("{preset} {n}: {:e} -> {:e}", e[0], e[19]);
             assert!(e[19] < 1e-5 * p2p, "{preset} {n}: {e:?}");
         }
@@ -244,7 +247,7 @@ fn the_model_inverse_tracks_a_two_input_plant_from_the_start() {
     let o = run(&["run", "--preset", "pvtol", "--config", &cfg, "--iterations", "3", "--out", out.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(0), "{}", text(&o));
     let t = Table::read(&out.join("iterations.csv"));
-    for name in ["xe_rms_x", "xe_rms_y"] {
+    for name in ["error_rms_x", "error_rms_y"] {
         let e = t.col(name);
         assert!(e[0] < 1e-5, "{name}: {e:?}");
         assert!(e.iter().all(|&x| (x - e[0]).abs() <= 1e-12 * e[0]), "{name} changed without learning: {e:?}");
@@ -308,12 +311,12 @@ fn sampled_square_map_is_d_over_jw_plus_rho_at_low_harmonics() {
 /// The columns every iterations.csv had before the multi-input work.
 const ITERATION_COLUMNS: [&str; 9] = [
     "iteration",
-    "xe_rms_m",
-    "ye_rms",
-    "xe_max_m",
-    "theta_max_rad",
-    "u_max_n",
-    "v_rms_n",
+    "error_rms",
+    "redefined_error_rms",
+    "error_max",
+    "excursion_max",
+    "input_max",
+    "feedforward_rms",
     "psi_rms",
     "saturated_fraction",
 ];
@@ -471,13 +474,13 @@ fn an_external_two_input_plant_reproduces_the_simulated_run() {
     let (ta, tb) = (Table::read(&a.join("iterations.csv")), Table::read(&b.join("iterations.csv")));
     assert_eq!(ta.header, tb.header);
     assert_eq!((ta.rows.len(), tb.rows.len()), (3, 3));
-    for name in ["xe_rms_m", "xe_rms_h1", "xe_rms_h2", "u_max_n", "v_rms_n"] {
+    for name in ["error_rms", "error_rms_h1", "error_rms_h2", "input_max", "feedforward_rms"] {
         for (x, y) in ta.col(name).iter().zip(tb.col(name)) {
             assert!((x - y).abs() <= 1e-9 * x.abs().max(y.abs()), "{name}: {x:e} vs {y:e}");
         }
     }
     // The learning went on: iteration 2 is well below iteration 0.
-    let xe = tb.col("xe_rms_m");
+    let xe = tb.col("error_rms");
     assert!(xe[2] < 0.1 * xe[0], "{xe:?}");
 }
 

@@ -18,13 +18,13 @@ fn ip02_runs_and_converges_through_its_rig() {
     assert!(o.status.success(), "{}", text(&o));
     let csv = std::fs::read_to_string(out.join("iterations.csv")).unwrap();
     let header = csv.lines().next().unwrap();
-    for c in ["iteration", "xe_rms_m", "saturated_fraction"] {
+    for c in ["iteration", "error_rms", "saturated_fraction"] {
         assert!(header.split(',').any(|h| h == c), "{header}");
     }
-    let e = column(&csv, "xe_rms_m");
+    let e = column(&csv, "error_rms");
     assert_eq!(e.len(), 8);
     assert!(e[7] < 0.01 * e[0], "converges: {e:?}");
-    assert!(column(&csv, "u_max_n").iter().all(|&u| u <= 10.0), "|V| <= 10");
+    assert!(column(&csv, "input_max").iter().all(|&u| u <= 10.0), "|V| <= 10");
 }
 
 #[test]
@@ -65,7 +65,7 @@ fn noise_is_reproducible_by_seed_and_limits_are_reported() {
     let (a, b, c) = (case(1, "a"), case(1, "b"), case(2, "c"));
     assert_eq!(a, b, "same seed, same run");
     assert_ne!(a, c, "another seed, another noise");
-    let u = column(&a, "u_max_n");
+    let u = column(&a, "input_max");
     assert!(u.iter().all(|&u| u <= 4.5), "{u:?}");
     let s = column(&a, "saturated_fraction");
     assert!(s.iter().all(|f| (0.0..=1.0).contains(f)), "{s:?}");

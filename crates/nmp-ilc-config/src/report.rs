@@ -17,12 +17,12 @@ pub fn num(x: f64) -> String {
 /// The columns of `iterations.csv`, shared with the robustness and compare tables.
 pub const ITERATION_COLUMNS: [&str; 9] = [
     "iteration",
-    "xe_rms_m",
-    "ye_rms",
-    "xe_max_m",
-    "theta_max_rad",
-    "u_max_n",
-    "v_rms_n",
+    "error_rms",
+    "redefined_error_rms",
+    "error_max",
+    "excursion_max",
+    "input_max",
+    "feedforward_rms",
     "psi_rms",
     "saturated_fraction",
 ];
@@ -31,12 +31,12 @@ pub const ITERATION_COLUMNS: [&str; 9] = [
 pub fn iteration_row(m: &IterationMetrics) -> Vec<String> {
     vec![
         m.iteration.to_string(),
-        num(m.xe_rms_m),
-        num(m.ye_rms),
-        num(m.xe_max_m),
-        num(m.theta_max_rad),
-        num(m.u_max_n),
-        num(m.v_rms_n),
+        num(m.error_rms),
+        num(m.redefined_error_rms),
+        num(m.error_max),
+        num(m.excursion_max),
+        num(m.input_max),
+        num(m.feedforward_rms),
         num(m.psi_rms),
         num(m.saturated_fraction),
     ]
@@ -49,11 +49,11 @@ pub struct Summary {
     pub law: String,
     pub iterations: usize,
     pub iterations_requested: usize,
-    pub final_xe_rms_m: Option<f64>,
-    pub final_ye_rms: Option<f64>,
+    pub final_error_rms: Option<f64>,
+    pub final_redefined_error_rms: Option<f64>,
     /// The last iteration's fraction of samples whose demanded |u| exceeded `[rig] input_limit` (0 without).
     pub final_saturated_fraction: Option<f64>,
-    pub min_xe_rms_m: Option<f64>,
+    pub min_error_rms: Option<f64>,
     pub min_iteration: Option<usize>,
     pub diverged: bool,
     pub reason: Option<String>,
@@ -71,7 +71,55 @@ pub struct Summary {
     #[serde(rename = "first_iteration_below_1e-5")]
     pub first_below_1e5: Option<usize>,
     pub compute_s: f64,
+    /// The units of the results, where the plant declares them ([`Units`]).
+    pub units: Units,
     pub design: DesignSummary,
+}
+
+/// The units of the results in summary.json (`units`) and iterations.csv: `error` of `error_rms`,
+/// `error_max` and the summary's `final_error_rms`, `min_error_rms`; `redefined_error` of
+/// `redefined_error_rms`; `excursion` of `excursion_max`; `input` of `input_max` and `feedforward_rms`. A unit
+/// the plant does not declare is left out (the cart-pole's: m, m/s, rad, N; an equations plant's
+/// `output_unit` and `input_unit`, one for all its outputs or inputs; none for its excursion).
+#[derive(Debug, Clone, Default, PartialEq, Serialize)]
+pub struct Units {
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub error: Option<String>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub redefined_error: Option<String>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub excursion: Option<String>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub input: Option<String>,
+}
+
+impl Units {
+    /// The units of `setup`'s results.
+    pub fn of(setup: &Setup) -> Self {
+        match &setup.plant {
+            PlantSetup::CartPole { .. } => Self {
+                error: Some("m".into()),
+                redefined_error: Some("m/s".into()),
+                excursion: Some("rad".into()),
+                input: Some("N".into()),
+            },
+            PlantSetup::Equations(eq) => {
+                // One unit for the vector norm: the common unit of every output (input), if any.
+                let common = |one: &str, each: &[String]| match each.split_first() {
+                    None => (!one.is_empty()).then(|| one.to_string()),
+                    Some((first, rest)) => {
+                        (!first.is_empty() && rest.iter().all(|u| u == first)).then(|| first.clone())
+                    }
+                };
+                Self {
+                    error: common(&eq.output_unit, &eq.output_units),
+                    redefined_error: None,
+                    excursion: None,
+                    input: common(&eq.input_unit, &eq.input_units),
+                }
+            }
+        }
+    }
 }
 
 /// The design's numbers, for the record. The cart-pole keeps its fields (q1, K on the normal-form state x,
@@ -129,6 +177,7 @@ impl Summary {
         requested: usize,
         report: &RunReport,
         compute_s: f64,
+        units: Units,
         design: DesignSummary,
     ) -> Self {
         let best = report.best();
@@ -137,10 +186,10 @@ impl Summary {
             law: law.to_string(),
             iterations: report.iterations.len(),
             iterations_requested: requested,
-            final_xe_rms_m: report.final_xe_rms_m(),
-            final_ye_rms: report.iterations.last().map(|m| m.ye_rms),
+            final_error_rms: report.final_error_rms(),
+            final_redefined_error_rms: report.iterations.last().map(|m| m.redefined_error_rms),
             final_saturated_fraction: report.iterations.last().map(|m| m.saturated_fraction),
-            min_xe_rms_m: best.map(|m| m.xe_rms_m),
+            min_error_rms: best.map(|m| m.error_rms),
             min_iteration: best.map(|m| m.iteration),
             diverged: report.diverged(),
             reason: report.stop.as_ref().map(|s| s.error.to_string()),
@@ -152,6 +201,7 @@ impl Summary {
             first_below_1e4: report.first_iteration_below(1e-4),
             first_below_1e5: report.first_iteration_below(1e-5),
             compute_s,
+            units,
             design,
         }
     }

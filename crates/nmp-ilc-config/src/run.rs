@@ -10,7 +10,7 @@ use crate::config::Setup;
 use crate::failure::Failure;
 use crate::history::RunHistory;
 use crate::plants::Experiment;
-use crate::report::{Summary, design_summary, plant_labels, reference_series};
+use crate::report::{Summary, Units, design_summary, plant_labels, reference_series};
 
 /// What one run produced.
 #[derive(Debug)]
@@ -119,7 +119,8 @@ impl PreparedRun<'_> {
         };
         let compute_s = start.elapsed().as_secs_f64();
         let iterations = setup.simulation.iterations;
-        let summary = Summary::new(&name, setup.law, iterations, &report, compute_s, design_summary(setup)?);
+        let summary =
+            Summary::new(&name, setup.law, iterations, &report, compute_s, Units::of(setup), design_summary(setup)?);
         Ok(RunOutput { report, history, summary, compute_s, external })
     }
 }

@@ -246,12 +246,12 @@ impl RunResult {
             let values: Vec<String> = rows.iter().map(|r| r[c].clone()).collect();
             d.set_item(name, column(py, &values))?;
         }
-        // A square plant: xe_rms_<name> per tracked output, as iterations.csv.
+        // A square plant: error_rms_<name> per tracked output, as iterations.csv.
         let names = self.history.labels.as_ref().map_or(Vec::new(), |l| l.output_names.clone());
         if names.len() > 1 {
             for (j, name) in names.iter().enumerate() {
-                let values: Vec<f64> = self.report.iterations.iter().map(|m| m.xe_rms_output(j)).collect();
-                d.set_item(format!("xe_rms_{name}"), PyArray1::from_vec(py, values))?;
+                let values: Vec<f64> = self.report.iterations.iter().map(|m| m.error_rms_output(j)).collect();
+                d.set_item(format!("error_rms_{name}"), PyArray1::from_vec(py, values))?;
             }
         }
         Ok(d)
@@ -297,9 +297,9 @@ impl RunResult {
 
     fn __repr__(&self) -> String {
         format!(
-            "RunResult(iterations={}, final_xe_rms_m={}, stop_reason={})",
+            "RunResult(iterations={}, final_error_rms={}, stop_reason={})",
             self.report.iterations.len(),
-            self.report.final_xe_rms_m().map_or("None".to_string(), |x| format!("{x:e}")),
+            self.report.final_error_rms().map_or("None".to_string(), |x| format!("{x:e}")),
             self.report.reason.as_ref().map_or("None".to_string(), |r| format!("{:?}", r.name())),
         )
     }

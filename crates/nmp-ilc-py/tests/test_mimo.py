@@ -45,10 +45,10 @@ def test_run_of_a_two_input_preset_names_every_output_and_input():
     cfg.iterations = 3
     r = nmp_ilc.run(cfg)
     it = r.iterations
-    assert set(["xe_rms_m", "xe_rms_x", "xe_rms_y"]) <= set(it)
-    # xe_rms_m is the vector norm: its square is the sum of the per-output squares.
-    assert np.allclose(it["xe_rms_m"] ** 2, it["xe_rms_x"] ** 2 + it["xe_rms_y"] ** 2, rtol=1e-9)
-    assert it["xe_rms_m"][2] < it["xe_rms_m"][0]
+    assert set(["error_rms", "error_rms_x", "error_rms_y"]) <= set(it)
+    # error_rms is the vector norm: its square is the sum of the per-output squares.
+    assert np.allclose(it["error_rms"] ** 2, it["error_rms_x"] ** 2 + it["error_rms_y"] ** 2, rtol=1e-9)
+    assert it["error_rms"][2] < it["error_rms"][0]
     tr = r.traces(-1)
     for name in ["x_e_x", "x_e_y", "e_y_x", "e_y_y", "u_thrust", "u_moment", "v_thrust", "v_moment", "psi_x",
                  "psi_y", "eps_1"]:

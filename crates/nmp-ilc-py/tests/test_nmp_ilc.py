@@ -61,9 +61,9 @@ def test_step_api_with_a_python_plant_reproduces_run():
     assert ctrl.stop_reason == "budget"
     history = ctrl.history()
     assert [row["iteration"] for row in history] == [0, 1, 2, 3, 4]
-    expected = res.iterations["xe_rms_m"]
+    expected = res.iterations["error_rms"]
     assert len(expected) == 5
-    got = np.array([row["xe_rms_m"] for row in history])
+    got = np.array([row["error_rms"] for row in history])
     np.testing.assert_allclose(got, expected, rtol=1e-9, atol=0)
     # Learning happened: the error fell.
     assert got[-1] < 0.2 * got[0]
@@ -72,12 +72,12 @@ def test_step_api_with_a_python_plant_reproduces_run():
 def test_iterations_summary_traces():
     res = nmp_ilc.run(nmp_ilc.Config.from_toml(FIVE))
     it = res.iterations
-    assert list(it)[:3] == ["iteration", "xe_rms_m", "ye_rms"]
+    assert list(it)[:3] == ["iteration", "error_rms", "redefined_error_rms"]
     assert it["iteration"].dtype == np.int64 and list(it["iteration"]) == [0, 1, 2, 3, 4]
     assert all(isinstance(v, np.ndarray) and v.shape == (5,) for v in it.values())
     s = res.summary
     assert s["iterations"] == 5 and s["preset"] == "paper" and s["law"] == "paper"
-    assert s["diverged"] is False and s["final_xe_rms_m"] == it["xe_rms_m"][-1]
+    assert s["diverged"] is False and s["final_error_rms"] == it["error_rms"][-1]
     assert "unstable_zeros" in s["design"]
     tr = res.traces(4)
     assert list(tr)[:3] == ["t_s", "x_c_m", "x_c_dot_m_s"] and "e_eta1" in tr
@@ -145,7 +145,7 @@ def test_diverged_run_raises_with_the_partial_result():
     assert isinstance(res, nmp_ilc.RunResult)
     assert res.stop_reason == "left-design-region"
     assert res.summary["diverged"] is True
-    assert len(res.iterations["xe_rms_m"]) == len(res) >= 1
+    assert len(res.iterations["error_rms"]) == len(res) >= 1
     assert issubclass(nmp_ilc.DivergedError, RuntimeError)
 
 
@@ -167,7 +167,7 @@ def test_realtime_mode_learns_and_refuses_no_wait_periods():
     assert ctrl.realtime
     drive(ctrl, paper_plant(ctrl), as_array=True)
     assert ctrl.iteration == 3 and ctrl.stop_reason == "budget"
-    xe = [row["xe_rms_m"] for row in ctrl.history()]
+    xe = [row["error_rms"] for row in ctrl.history()]
     assert xe[-1] < xe[0]
     no_wait = nmp_ilc.Config.from_toml("[controller]\nwait_periods = 0\n")
     nmp_ilc.Controller(no_wait)  # synchronous: fine

@@ -166,7 +166,7 @@ fn baseline(c: &mut Criterion) {
     group.bench_function("paper on the general path (30 iterations)", |b| {
         b.iter(|| {
             let report = general.run_with_law(&law, zero, &mut nmp_ilc::NoObserver).expect("valid");
-            black_box(report.final_xe_rms_m())
+            black_box(report.final_error_rms())
         })
     });
     group.finish();

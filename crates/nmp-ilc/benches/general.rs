@@ -14,14 +14,14 @@ fn general_path(c: &mut Criterion) {
     group.sample_size(10);
     let hand = CartPoleExperiment::paper();
     group.bench_function("hand-written cart-pole (30 iterations)", |b| {
-        b.iter(|| black_box(hand.run(&mut NoObserver).expect("valid").final_xe_rms_m()))
+        b.iter(|| black_box(hand.run(&mut NoObserver).expect("valid").final_error_rms()))
     });
     let sigma = CartPoleParameters::PAPER;
     let rust = GeneralExperiment::paper_with(sigma, sigma, vec![0.13, -0.13, -0.1, 0.2]);
     group.bench_function("Rust SmoothPlant cart-pole (30 iterations)", |b| {
         b.iter(|| {
             let r = rust.run_with_law(&LawSpec::default(), InitialFeedforward::Zero, &mut NoObserver).expect("valid");
-            black_box(r.final_xe_rms_m())
+            black_box(r.final_error_rms())
         })
     });
     let plant = EquationsPlant::new(&EquationsSpec::cart_pole(&sigma), "plant", true).expect("valid equations");
@@ -29,7 +29,7 @@ fn general_path(c: &mut Criterion) {
     group.bench_function("equations cart-pole (30 iterations)", |b| {
         b.iter(|| {
             let r = eq.run_with_law(&LawSpec::default(), InitialFeedforward::Zero, &mut NoObserver).expect("valid");
-            black_box(r.final_xe_rms_m())
+            black_box(r.final_error_rms())
         })
     });
     group.finish();

@@ -12,7 +12,7 @@ fn paper_preset(c: &mut Criterion) {
     group.bench_function("full preset (30 iterations)", |b| {
         b.iter(|| {
             let report = experiment.run(&mut NoObserver).expect("valid preset");
-            black_box(report.final_xe_rms_m())
+            black_box(report.final_error_rms())
         })
     });
     group.bench_function("one period (2000 steps)", |b| {

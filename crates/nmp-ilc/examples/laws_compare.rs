@@ -41,8 +41,8 @@ fn corner(c: (f64, f64, f64), coulomb_n: f64) -> CartPoleExperiment {
 }
 
 fn cell(r: &RunReport, threshold_m: f64) -> String {
-    let fin = r.final_xe_rms_m().unwrap_or(f64::NAN);
-    let min = r.best().map_or(f64::NAN, |m| m.xe_rms_m);
+    let fin = r.final_error_rms().unwrap_or(f64::NAN);
+    let min = r.best().map_or(f64::NAN, |m| m.error_rms);
     let first = r.first_iteration_below(threshold_m).map_or("-".to_string(), |k| k.to_string());
     let stop = match &r.stop {
         Some(s) if matches!(s.error, Error::Run(RunError::LeftDesignRegion { .. })) => format!(" FELL@{}", s.iteration),
@@ -77,12 +77,12 @@ fn main() -> Result<()> {
     e.simulation.iterations = 30;
     for (n, spec, init) in laws() {
         let r = e.run_with_law(&spec, init, &mut NoObserver)?;
-        let xs: Vec<String> = r.iterations.iter().take(11).map(|m| format!("{:.1e}", m.xe_rms_m)).collect();
+        let xs: Vec<String> = r.iterations.iter().take(11).map(|m| format!("{:.1e}", m.error_rms)).collect();
         println!(
             "{n:22} k=0..10: {}  | final {} | first <= 1e-6: {:?}",
             xs.join(" "),
             cell(&r, 1e-6),
-            r.iterations.iter().find(|m| m.xe_rms_m <= 1e-6).map(|m| m.iteration)
+            r.iterations.iter().find(|m| m.error_rms <= 1e-6).map(|m| m.iteration)
         );
     }
     table("Corners, disturbance 0.5 N at 1 Hz, viscous 0.05 N s/m, no Coulomb", 0.0, 1e-5)?;
@@ -97,7 +97,7 @@ fn main() -> Result<()> {
         let mut line = format!("h = {h:e} s:");
         for rule in [HoldRule::Sample, HoldRule::Midpoint, HoldRule::Average] {
             let r = e.learning_loop(ModelInverseLaw::new(inverse.feedforward_with(rule))?)?.run(&mut NoObserver);
-            line += &format!("  {rule:?} {:.2e}", r.iterations[1].xe_rms_m);
+            line += &format!("  {rule:?} {:.2e}", r.iterations[1].error_rms);
         }
         let eta1 = inverse.desired_states().iter().fold(0.0f64, |m, x| m.max(x[1].abs()));
         println!("{line}  (fixed point: {} iterations, max |eta_1| = {eta1:.3})", inverse.iterations());

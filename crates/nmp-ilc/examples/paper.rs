@@ -14,7 +14,10 @@ fn main() -> Result<()> {
     let report = ilc.run(&mut NoObserver);
     let dt = t.elapsed();
     for m in &report.iterations {
-        println!("{:3} {:.3e} {:.3e} {:.3e} {:.3}", m.iteration, m.xe_rms_m, m.ye_rms, m.theta_max_rad, m.u_max_n);
+        println!(
+            "{:3} {:.3e} {:.3e} {:.3e} {:.3}",
+            m.iteration, m.error_rms, m.redefined_error_rms, m.excursion_max, m.input_max
+        );
     }
     println!("stop: {:?}; {:?}", report.stop, dt);
     Ok(())

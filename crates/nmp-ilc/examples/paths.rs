@@ -9,13 +9,13 @@ mod frozen_paper;
 
 #[inline(never)]
 fn run_hand() -> f64 {
-    CartPoleExperiment::paper().run(&mut NoObserver).expect("valid").final_xe_rms_m().unwrap_or(f64::NAN)
+    CartPoleExperiment::paper().run(&mut NoObserver).expect("valid").final_error_rms().unwrap_or(f64::NAN)
 }
 
 #[inline(never)]
 fn run_general<P: SmoothPlant>(e: &GeneralExperiment<P, P>) -> f64 {
     let r = e.run_with_law(&LawSpec::default(), InitialFeedforward::Zero, &mut NoObserver).expect("valid");
-    r.final_xe_rms_m().unwrap_or(f64::NAN)
+    r.final_error_rms().unwrap_or(f64::NAN)
 }
 
 #[inline(never)]
@@ -26,7 +26,7 @@ fn run_rust(e: &GeneralExperiment<CartPoleParameters, CartPoleParameters>) -> f6
 #[inline(never)]
 fn run_one_stack(e: &GeneralExperiment<CartPole, CartPoleModel>) -> f64 {
     let r = e.run_with_law(&LawSpec::default(), InitialFeedforward::Zero, &mut NoObserver).expect("valid");
-    r.final_xe_rms_m().unwrap_or(f64::NAN)
+    r.final_error_rms().unwrap_or(f64::NAN)
 }
 
 #[inline(never)]

@@ -169,17 +169,17 @@ impl SweepSpec {
 pub struct Outcome {
     /// Iterations completed.
     pub iterations: usize,
-    /// ||x_e||_T of the last completed iteration \[m\].
-    pub final_xe_rms_m: f64,
-    /// The smallest ||x_e||_T \[m\].
-    pub min_xe_rms_m: f64,
+    /// ||x_e||_T of the last completed iteration (the output's unit).
+    pub final_error_rms: f64,
+    /// The smallest ||x_e||_T (the output's unit).
+    pub min_error_rms: f64,
     /// Its iteration.
     pub min_iteration: usize,
-    /// First iteration below 1e-3 m.
+    /// First iteration below 1e-3 (the output's unit).
     pub first_below_1e3: Option<usize>,
-    /// First iteration below 1e-4 m.
+    /// First iteration below 1e-4 (the output's unit).
     pub first_below_1e4: Option<usize>,
-    /// First iteration below 1e-6 m.
+    /// First iteration below 1e-6 (the output's unit).
     pub first_below_1e6: Option<usize>,
     /// Whether the run stopped early.
     pub diverged: bool,
@@ -196,8 +196,8 @@ impl From<&RunReport> for Outcome {
         let best = r.best();
         Self {
             iterations: r.iterations.len(),
-            final_xe_rms_m: r.final_xe_rms_m().unwrap_or(f64::NAN),
-            min_xe_rms_m: best.map_or(f64::NAN, |m| m.xe_rms_m),
+            final_error_rms: r.final_error_rms().unwrap_or(f64::NAN),
+            min_error_rms: best.map_or(f64::NAN, |m| m.error_rms),
             min_iteration: best.map_or(0, |m| m.iteration),
             first_below_1e3: r.first_iteration_below(1e-3),
             first_below_1e4: r.first_iteration_below(1e-4),

@@ -529,7 +529,7 @@ pub enum RunError {
     NonFiniteMetric {
         /// The iteration k.
         iteration: usize,
-        /// Which metric (e.g. `xe_rms_m`).
+        /// Which metric (e.g. `error_rms`).
         metric: &'static str,
         /// Its value (NaN or infinite).
         value: f64,

@@ -333,7 +333,7 @@ impl<P: SmoothPlant, M: SmoothPlant> GeneralExperiment<P, M> {
     /// let mut e = GeneralExperiment::paper_with(sigma, sigma, vec![0.13, -0.13, -0.1, 0.2]);
     /// e.simulation.iterations = 3;
     /// let r = e.run_with_law(&LawSpec::default(), InitialFeedforward::Zero, &mut NoObserver)?;
-    /// assert!(r.iterations[2].xe_rms_m < r.iterations[0].xe_rms_m);
+    /// assert!(r.iterations[2].error_rms < r.iterations[0].error_rms);
     /// # Ok::<(), nmp_ilc::Error>(())
     /// ```
     pub fn paper_with(plant: P, model: M, initial_state: Vec<f64>) -> Self {

@@ -37,7 +37,7 @@
 //! experiment.simulation.iterations = 5;
 //! let report = experiment.run_with_law(&LawSpec::default(), InitialFeedforward::Zero, &mut NoObserver)?;
 //! assert!(!report.diverged());
-//! assert!(report.iterations[4].xe_rms_m < report.iterations[0].xe_rms_m);
+//! assert!(report.iterations[4].error_rms < report.iterations[0].error_rms);
 //! # Ok::<(), nmp_ilc::Error>(())
 //! ```
 #![forbid(unsafe_code)]

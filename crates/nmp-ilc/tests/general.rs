@@ -31,11 +31,18 @@ fn equations_cart_pole_tracks_the_paper_within_one_percent_at_every_iteration() 
     assert!(ours.stop.is_none(), "{:?}", ours.stop);
     assert_eq!(ours.iterations.len(), paper.iterations.len());
     for (a, b) in ours.iterations.iter().zip(&paper.iterations) {
-        let rel = (a.xe_rms_m - b.xe_rms_m).abs() / b.xe_rms_m;
-        assert!(rel < 0.01, "iteration {}: {} vs paper {} ({:.3} %)", a.iteration, a.xe_rms_m, b.xe_rms_m, 100.0 * rel);
+        let rel = (a.error_rms - b.error_rms).abs() / b.error_rms;
+        assert!(
+            rel < 0.01,
+            "iteration {}: {} vs paper {} ({:.3} %)",
+            a.iteration,
+            a.error_rms,
+            b.error_rms,
+            100.0 * rel
+        );
     }
     // The paper law falls by far more than 100x here, as in the paper.
-    assert!(ours.iterations[29].xe_rms_m < 2e-4);
+    assert!(ours.iterations[29].error_rms < 2e-4);
 }
 
 #[test]
@@ -49,8 +56,8 @@ fn the_rust_plant_and_the_equations_plant_give_the_same_run() {
     let a = rust.run_with_law(&LawSpec::default(), InitialFeedforward::Zero, &mut NoObserver).unwrap();
     let b = eq.run_with_law(&LawSpec::default(), InitialFeedforward::Zero, &mut NoObserver).unwrap();
     for (x, y) in a.iterations.iter().zip(&b.iterations) {
-        assert_relative_eq!(x.xe_rms_m, y.xe_rms_m, max_relative = 1e-9);
-        assert_relative_eq!(x.ye_rms, y.ye_rms, max_relative = 1e-9);
+        assert_relative_eq!(x.error_rms, y.error_rms, max_relative = 1e-9);
+        assert_relative_eq!(x.redefined_error_rms, y.redefined_error_rms, max_relative = 1e-9);
     }
 }
 
@@ -83,9 +90,9 @@ fn model_inverse_and_harmonic_laws_work_on_a_general_plant() {
     let newton = LawSpec::HarmonicNewton { settings: HarmonicNewtonSettings::default(), nominal_map: sampled };
     let report = e.run_with_law(&newton, InitialFeedforward::Zero, &mut NoObserver).unwrap();
     assert!(report.stop.is_none());
-    assert!(report.iterations[2].xe_rms_m < 1e-5, "{:?}", report.iterations);
+    assert!(report.iterations[2].error_rms < 1e-5, "{:?}", report.iterations);
     let report = e.run_with_law(&LawSpec::ModelInverse, InitialFeedforward::Zero, &mut NoObserver).unwrap();
-    assert!(report.iterations[0].xe_rms_m < 1e-5, "{:?}", report.iterations);
+    assert!(report.iterations[0].error_rms < 1e-5, "{:?}", report.iterations);
 }
 
 #[test]
@@ -99,7 +106,7 @@ fn a_disturbed_true_plant_differs_from_the_model_and_is_learned() {
     e.simulation.iterations = 10;
     let r = e.run_with_law(&LawSpec::default(), InitialFeedforward::Zero, &mut NoObserver).unwrap();
     assert!(r.stop.is_none());
-    assert!(r.iterations[9].xe_rms_m < 0.2 * r.iterations[0].xe_rms_m);
+    assert!(r.iterations[9].error_rms < 0.2 * r.iterations[0].error_rms);
 }
 
 #[test]
@@ -120,7 +127,7 @@ fn the_standard_laws_work_on_a_general_plant_and_its_nominal_g_matches_the_cart_
         let spec = LawSpec::from_name(name).unwrap();
         let r = e.run_with_law(&spec, InitialFeedforward::Zero, &mut NoObserver).unwrap();
         assert!(r.stop.is_none(), "{name}: {:?}", r.stop);
-        let best = r.best().unwrap().xe_rms_m;
+        let best = r.best().unwrap().error_rms;
         assert!(best < below, "{name}: {:?}", r.iterations);
     }
 }

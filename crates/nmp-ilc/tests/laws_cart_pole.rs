@@ -44,7 +44,7 @@ fn naive_ilc_diverges_and_the_loop_reports_it() {
     let stop = report.stop.as_ref().expect("naive must not converge");
     assert!(matches!(stop.error, Error::Run(RunError::LeftDesignRegion { .. })), "{}", stop.error);
     assert!(report.iterations.len() >= 3);
-    let xe: Vec<f64> = report.iterations.iter().map(|m| m.xe_rms_m).collect();
+    let xe: Vec<f64> = report.iterations.iter().map(|m| m.error_rms).collect();
     assert!(xe.windows(2).all(|w| w[1] > w[0]), "grows every iteration: {xe:?}");
     // With a divergence factor the loop stops on the growth itself.
     let mut e = e;
@@ -55,7 +55,7 @@ fn naive_ilc_diverges_and_the_loop_reports_it() {
     // The same holds for any gain sign: Re G changes sign along the harmonics.
     let spec = LawSpec::Naive { gain: LearningGain::Gain(8.0) };
     let report = CartPoleExperiment::paper().run_with_law(&spec, InitialFeedforward::Zero, &mut NoObserver).unwrap();
-    assert!(report.stop.is_some() || report.final_xe_rms_m().unwrap() > report.iterations[0].xe_rms_m);
+    assert!(report.stop.is_some() || report.final_error_rms().unwrap() > report.iterations[0].error_rms);
 }
 
 #[test]
@@ -64,7 +64,7 @@ fn model_inverse_tracks_the_nominal_plant_without_learning() {
     let report = run(&e, "model-inverse");
     assert!(report.stop.is_none());
     for m in &report.iterations {
-        assert!(m.xe_rms_m < 1e-5, "iteration {}: {:e}", m.iteration, m.xe_rms_m);
+        assert!(m.error_rms < 1e-5, "iteration {}: {:e}", m.iteration, m.error_rms);
     }
     // No learning: the feedforward is the model inverse's.
     assert_eq!(report.final_feedforward, e.model_inverse().unwrap().feedforward());
@@ -77,7 +77,7 @@ fn the_midpoint_rule_makes_the_held_inverse_second_order() {
         e.simulation.step_s = h;
         e.simulation.iterations = 2;
         let v = e.model_inverse().unwrap().feedforward_with(rule);
-        e.learning_loop(ModelInverseLaw::new(v).unwrap()).unwrap().run(&mut NoObserver).iterations[1].xe_rms_m
+        e.learning_loop(ModelInverseLaw::new(v).unwrap()).unwrap().run(&mut NoObserver).iterations[1].error_rms
     };
     let (sample_1, sample_2) = (xe(1e-3, HoldRule::Sample), xe(2e-3, HoldRule::Sample));
     let (mid_1, mid_2) = (xe(1e-3, HoldRule::Midpoint), xe(2e-3, HoldRule::Midpoint));
@@ -137,12 +137,12 @@ fn harmonic_laws_reach_1e_6_within_10_iterations_on_the_paper_preset() {
     e.simulation.iterations = 10;
     for name in ["harmonic-inverse", "harmonic-newton"] {
         let report = run(&e, name);
-        let k = report.iterations.iter().find(|m| m.xe_rms_m <= 1e-6).map(|m| m.iteration);
+        let k = report.iterations.iter().find(|m| m.error_rms <= 1e-6).map(|m| m.iteration);
         assert!(k.is_some_and(|k| k <= 3), "{name}: {:?}", report.iterations);
-        assert!(report.final_xe_rms_m().unwrap() <= 1e-6, "{name}");
+        assert!(report.final_error_rms().unwrap() <= 1e-6, "{name}");
     }
     // The paper's law after the same 10 iterations, for scale.
-    assert!(run(&e, "paper").final_xe_rms_m().unwrap() > 1e-4);
+    assert!(run(&e, "paper").final_error_rms().unwrap() > 1e-4);
 }
 
 #[test]
@@ -154,7 +154,7 @@ fn harmonic_newton_converges_at_1_3_where_the_paper_law_makes_the_pendulum_fall(
     let newton = run(&e, "harmonic-newton");
     assert!(newton.stop.is_none(), "{:?}", newton.stop);
     assert!(newton.first_iteration_below(1e-5).is_some_and(|k| k < 30), "{:?}", newton.iterations);
-    assert!(newton.final_xe_rms_m().unwrap() < 1e-6);
+    assert!(newton.final_error_rms().unwrap() < 1e-6);
 }
 
 #[test]
@@ -208,7 +208,7 @@ fn exact_coulomb_friction_makes_the_steady_state_depend_on_the_history() {
             .into_iter()
             .map(|learn| {
                 let law = Replay { law: e.build_law(&spec, InitialFeedforward::Zero).unwrap(), learn, saved: vec![] };
-                e.learning_loop(law).unwrap().run(&mut NoObserver).final_xe_rms_m().unwrap()
+                e.learning_loop(law).unwrap().run(&mut NoObserver).final_error_rms().unwrap()
             })
             .collect();
         let (lo, hi) = settled.iter().fold((f64::INFINITY, 0.0f64), |(l, h), &x| (l.min(x), h.max(x)));
@@ -230,7 +230,7 @@ fn harmonic_newton_stays_bounded_under_exact_coulomb_friction() {
     for c in corners() {
         let r = run(&corner(c, 0.5), "harmonic-newton");
         assert!(r.stop.is_none(), "{c:?}: {:?}", r.stop);
-        assert!(r.iterations.iter().skip(5).all(|m| m.xe_rms_m < 1e-2), "{c:?}: {:?}", r.iterations);
+        assert!(r.iterations.iter().skip(5).all(|m| m.error_rms < 1e-2), "{c:?}: {:?}", r.iterations);
     }
 }
 
@@ -315,7 +315,7 @@ fn laws_and_experiments_run_in_parallel() {
     let results: Vec<(String, f64)> = std::thread::scope(|s| {
         let handles: Vec<_> = LawSpec::ALL_NAMES
             .iter()
-            .map(|name| s.spawn(move || (name.to_string(), run(e, name).iterations[0].xe_rms_m)))
+            .map(|name| s.spawn(move || (name.to_string(), run(e, name).iterations[0].error_rms)))
             .collect();
         handles.into_iter().map(|h| h.join().unwrap()).collect()
     });
@@ -324,7 +324,7 @@ fn laws_and_experiments_run_in_parallel() {
     let law = e.build_law(&law("harmonic-newton"), InitialFeedforward::ModelInverse).unwrap();
     let e = *e;
     let report = std::thread::spawn(move || e.learning_loop(law).unwrap().run(&mut NoObserver)).join().unwrap();
-    assert!(report.iterations[0].xe_rms_m < 1e-5, "starts from the model inverse");
+    assert!(report.iterations[0].error_rms < 1e-5, "starts from the model inverse");
 }
 
 // ---- The standard laws on the paper preset. ----
@@ -335,7 +335,7 @@ fn norm_optimal_on_the_paper_preset_is_below_1e_6_within_3_iterations() {
     e.simulation.iterations = 4;
     let report = run(&e, "norm-optimal");
     assert!(report.stop.is_none(), "{:?}", report.stop);
-    let xe: Vec<f64> = report.iterations.iter().map(|m| m.xe_rms_m).collect();
+    let xe: Vec<f64> = report.iterations.iter().map(|m| m.error_rms).collect();
     // Linear theory (continuous G): 7.3e-5 m at iteration 1, 1.1e-7 m at 2; the nonlinear plant and the hold
     // leave 9.0e-5 and 4.7e-7.
     assert!(xe[1] < 1.5e-4, "{xe:?}");
@@ -358,7 +358,7 @@ fn q_filtered_defaults_come_from_the_nominal_map_and_leave_the_textbook_floor() 
     assert!((cutoff - 0.59).abs() < 0.01, "{cutoff}");
     let report = run(&e, "q-filtered");
     assert!(report.stop.is_none(), "{:?}", report.stop);
-    let best = report.best().unwrap().xe_rms_m;
+    let best = report.best().unwrap().error_rms;
     assert!(best > 5e-3 && best < 3e-2, "a floor near 1e-2 m: {best}");
 }
 
@@ -370,7 +370,7 @@ fn gradient_and_model_free_converge_on_the_paper_preset_and_probes_count_as_peri
     let model_free = run(&e, "model-free");
     for r in [&gradient, &model_free] {
         assert!(r.stop.is_none(), "{:?}", r.stop);
-        assert!(r.final_xe_rms_m().unwrap() < 1e-4, "{:?}", r.iterations.last());
+        assert!(r.final_error_rms().unwrap() < 1e-4, "{:?}", r.iterations.last());
     }
     // gradient: 3 periods an iteration; model-free: 3 more for the adjoint probe, 3 more once (line search).
     assert_eq!(gradient.periods[13], 42);

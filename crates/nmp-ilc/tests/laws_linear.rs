@@ -94,7 +94,7 @@ fn run<L: LearningLaw>(process: LinearLoop, law: L, iterations: usize) -> Vec<f6
     let mut ilc = LearningLoop::new(process, d.inversion(), law, (d.b0(), d.rho()), settings).unwrap();
     let report = ilc.run(&mut NoObserver);
     assert!(report.stop.is_none(), "{:?}", report.stop);
-    report.iterations.iter().map(|m| m.ye_rms).collect()
+    report.iterations.iter().map(|m| m.redefined_error_rms).collect()
 }
 
 const H: f64 = 1e-3;

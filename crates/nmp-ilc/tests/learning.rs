@@ -42,7 +42,7 @@ fn paper_preset_converges_monotonically() {
     let report = run(&CartPoleExperiment::paper());
     assert!(report.stop.is_none(), "stop: {:?}", report.stop);
     assert_eq!(report.iterations.len(), 30);
-    let xe: Vec<f64> = report.iterations.iter().map(|m| m.xe_rms_m).collect();
+    let xe: Vec<f64> = report.iterations.iter().map(|m| m.error_rms).collect();
     println!("paper preset: ||x_e||_T k=0: {:.4e}, k=29: {:.4e} m", xe[0], xe[29]);
     for k in 1..xe.len() {
         assert!(xe[k] < xe[k - 1], "||x_e||_T rose at iteration {k}: {:e} -> {:e}", xe[k - 1], xe[k]);
@@ -52,7 +52,7 @@ fn paper_preset_converges_monotonically() {
     // of duty 1/2 with S-curve transitions) moves, so ||x_e||_T is the RMS of the reference.
     assert_relative_eq!(xe[0], 0.0670, max_relative = 0.01);
     assert_eq!(report.final_feedforward.len(), 2000);
-    assert!(report.iterations[29].theta_max_rad < 0.2);
+    assert!(report.iterations[29].excursion_max < 0.2);
 }
 
 /// k_l = +8 (the wrong sign): the feedforward grows until the pendulum leaves the design region; the
@@ -67,8 +67,8 @@ fn wrong_sign_of_the_learning_gain_diverges_and_is_reported() {
     assert_reported_divergence(&report, "k_l = +8");
     assert!(report.iterations.len() < 60);
     // It got worse, not better, before stopping.
-    let first = report.iterations[0].xe_rms_m;
-    assert!(report.iterations.iter().skip(1).all(|m| m.xe_rms_m > first) || report.iterations.len() == 1);
+    let first = report.iterations[0].error_rms;
+    assert!(report.iterations.iter().skip(1).all(|m| m.error_rms > first) || report.iterations.len() == 1);
 }
 
 /// The same with a divergence factor: the growth is caught as ErrorGrowth before the plant falls.
@@ -86,7 +86,7 @@ fn wrong_sign_is_caught_by_the_divergence_factor() {
         Error::Run(RunError::ErrorGrowth { iteration, error_m, best_m, factor, .. }) => {
             assert_eq!(iteration, stop.iteration);
             assert!(error_m > factor * best_m);
-            assert_relative_eq!(error_m, report.iterations.last().unwrap().xe_rms_m, max_relative = 1e-15);
+            assert_relative_eq!(error_m, report.iterations.last().unwrap().error_rms, max_relative = 1e-15);
         }
         ref e => panic!("expected ErrorGrowth, got {e:?}"),
     }
@@ -112,7 +112,7 @@ fn inversion_with_p1_instead_of_p1_bar_diverges() {
     )
     .unwrap();
     let report = ilc.run(&mut NoObserver);
-    let xe: Vec<f64> = report.iterations.iter().map(|m| m.xe_rms_m).collect();
+    let xe: Vec<f64> = report.iterations.iter().map(|m| m.error_rms).collect();
     println!(
         "p1 instead of p1_bar: ||x_e||_T {:?}, stop {:?}",
         xe.iter().map(|v| format!("{v:.3e}")).collect::<Vec<_>>(),
@@ -132,7 +132,16 @@ fn runs_are_deterministic() {
     assert_eq!(a.iterations.len(), 3);
     for (x, y) in a.iterations.iter().zip(&b.iterations) {
         let bits = |m: &nmp_ilc::IterationMetrics| {
-            [m.xe_rms_m, m.ye_rms, m.xe_max_m, m.theta_max_rad, m.u_max_n, m.v_rms_n, m.psi_rms].map(f64::to_bits)
+            [
+                m.error_rms,
+                m.redefined_error_rms,
+                m.error_max,
+                m.excursion_max,
+                m.input_max,
+                m.feedforward_rms,
+                m.psi_rms,
+            ]
+            .map(f64::to_bits)
         };
         assert_eq!(bits(x), bits(y));
     }
@@ -159,7 +168,7 @@ fn closed_loop_is_converged_in_the_sample_period() {
         let report = run(&e);
         assert!(report.stop.is_none());
         assert_eq!(report.iterations.len(), 3);
-        report.iterations.iter().map(|m| m.xe_rms_m).collect::<Vec<f64>>()
+        report.iterations.iter().map(|m| m.error_rms).collect::<Vec<f64>>()
     };
     let (coarse, half, fine) = (with_step(1e-3), with_step(0.5e-3), with_step(0.125e-3));
     for k in 0..3 {

@@ -139,7 +139,8 @@ fn the_general_inversion_is_the_papers_21() {
 }
 
 /// Runs the paper law on `plant` with the nominal model in the paper's coordinates on the general path and
-/// holds every column of every iteration to the frozen iterations.csv of `preset` (the paper's own path) within
+/// holds every column of every iteration to the frozen iterations.csv of `preset` (the paper's own path; its columns
+/// under their names before issue 17, or today's) within
 /// `tolerance` relative; returns the largest relative difference.
 fn reproduces_frozen(plant: CartPole, preset: &str, tolerance: f64) -> f64 {
     let sigma = CartPoleParameters::PAPER;
@@ -159,12 +160,12 @@ fn reproduces_frozen(plant: CartPole, preset: &str, tolerance: f64) -> f64 {
         for (name, &frozen) in header.iter().zip(row) {
             let now = match *name {
                 "iteration" => m.iteration as f64,
-                "xe_rms_m" => m.xe_rms_m,
-                "ye_rms" => m.ye_rms,
-                "xe_max_m" => m.xe_max_m,
-                "theta_max_rad" => m.theta_max_rad,
-                "u_max_n" => m.u_max_n,
-                "v_rms_n" => m.v_rms_n,
+                "xe_rms_m" | "error_rms" => m.error_rms,
+                "ye_rms" | "redefined_error_rms" => m.redefined_error_rms,
+                "xe_max_m" | "error_max" => m.error_max,
+                "theta_max_rad" | "excursion_max" => m.excursion_max,
+                "u_max_n" | "input_max" => m.input_max,
+                "v_rms_n" | "feedforward_rms" => m.feedforward_rms,
                 "psi_rms" => m.psi_rms,
                 "saturated_fraction" => m.saturated_fraction,
                 other => panic!("unexpected column {other}"),

@@ -28,7 +28,7 @@ fn run_delayed(spec: &LawSpec, delay: usize, assumed: usize, iterations: usize) 
 }
 
 fn errors(r: &RunReport) -> Vec<f64> {
-    r.iterations.iter().map(|m| m.xe_rms_m).collect()
+    r.iterations.iter().map(|m| m.error_rms).collect()
 }
 
 #[test]
@@ -91,7 +91,7 @@ fn the_input_limit_keeps_the_demanded_input_feasible_after_the_projection() {
     let (without, v_without) = run(false);
     let sat = |r: &RunReport| r.iterations.iter().map(|m| m.saturated_fraction).collect::<Vec<_>>();
     println!("with {:?} v_max {v_with}\nwithout {:?} v_max {v_without}", sat(&with), sat(&without));
-    assert!(with.iterations.iter().all(|m| m.u_max_n <= 4.5 + 1e-12));
+    assert!(with.iterations.iter().all(|m| m.input_max <= 4.5 + 1e-12));
     assert!(sat(&with).iter().any(|&f| f > 0.0), "the limit is reached");
     let last = |r: &RunReport| r.iterations.last().unwrap().saturated_fraction;
     assert!(last(&with) < last(&without), "{} vs {}", last(&with), last(&without));

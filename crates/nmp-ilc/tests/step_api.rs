@@ -20,7 +20,16 @@ fn pinned_paper_iterations() -> Vec<Vec<f64>> {
 }
 
 fn row(m: &IterationMetrics) -> [f64; 8] {
-    [m.iteration as f64, m.xe_rms_m, m.ye_rms, m.xe_max_m, m.theta_max_rad, m.u_max_n, m.v_rms_n, m.psi_rms]
+    [
+        m.iteration as f64,
+        m.error_rms,
+        m.redefined_error_rms,
+        m.error_max,
+        m.excursion_max,
+        m.input_max,
+        m.feedforward_rms,
+        m.psi_rms,
+    ]
 }
 
 fn assert_matches_pinned(report: &RunReport) {
@@ -85,7 +94,7 @@ fn general_plants_step_as_they_loop() {
     let mut controller = short.learning_controller(short.build_law(&spec, InitialFeedforward::Zero).unwrap()).unwrap();
     let report = controller.run_against(&mut short.simulated_plant().unwrap(), &mut NoObserver);
     assert_eq!(report.iterations, looped.iterations);
-    assert!(report.iterations[4].xe_rms_m < 1e-2 * report.iterations[0].xe_rms_m);
+    assert!(report.iterations[4].error_rms < 1e-2 * report.iterations[0].error_rms);
 }
 
 /// Steps `iterations` iterations and returns the allocations made inside `step` (on this thread).
@@ -144,8 +153,8 @@ fn real_time_step_never_allocates_on_the_callers_thread_and_converges() {
         let sync = e.learning_loop(law(&e, name)).unwrap().run(&mut NoObserver);
         // One wait period of each iteration runs v^k while v^{k+1} is computed: a slightly different transient,
         // the same contraction.
-        let (rt, sy) = (report.iterations[7].xe_rms_m, sync.iterations[7].xe_rms_m);
-        assert!(rt < 0.05 * report.iterations[0].xe_rms_m, "{name}: real-time {rt:e}");
+        let (rt, sy) = (report.iterations[7].error_rms, sync.iterations[7].error_rms);
+        assert!(rt < 0.05 * report.iterations[0].error_rms, "{name}: real-time {rt:e}");
         if name == "paper" {
             assert!((rt / sy - 1.0).abs() < 0.5, "real-time {rt:e} vs synchronous {sy:e}");
         }
@@ -370,9 +379,9 @@ fn an_iteration_whose_errors_overflow_stops_as_diverged_and_is_not_the_best() {
     assert_eq!(reason.name(), "diverged", "{reason:?}");
     let error = &reason.error().unwrap().error;
     assert!(
-        matches!(error, Error::Run(RunError::NonFiniteMetric { iteration: 0, metric: "xe_rms_m", value }) if value.is_infinite()),
+        matches!(error, Error::Run(RunError::NonFiniteMetric { iteration: 0, metric: "error_rms", value }) if value.is_infinite()),
         "{error:?}"
     );
-    assert!(error.to_string().contains("xe_rms_m = inf at iteration 0"), "{error}");
+    assert!(error.to_string().contains("error_rms = inf at iteration 0"), "{error}");
     assert_eq!(report.iterations.len(), 1);
 }

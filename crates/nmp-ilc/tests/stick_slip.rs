@@ -23,7 +23,7 @@ fn fig9() -> CartPoleExperiment {
 }
 
 fn xe(report: &RunReport) -> Vec<f64> {
-    report.iterations.iter().map(|m| m.xe_rms_m).collect()
+    report.iterations.iter().map(|m| m.error_rms).collect()
 }
 
 fn run_with(e: &CartPoleExperiment, observer: &mut dyn Observer) -> RunReport {

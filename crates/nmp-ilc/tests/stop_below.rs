@@ -11,7 +11,7 @@ fn a_run_stops_converged_at_the_first_iteration_below_the_tolerance() {
     let report = e.run(&mut NoObserver).unwrap();
     let c = report.converged.expect("converged");
     assert_eq!(c.iteration, first);
-    assert!(c.xe_rms_m < 1e-3 && c.tolerance_m.to_bits() == 1e-3f64.to_bits(), "{c:?}");
+    assert!(c.error_rms < 1e-3 && c.tolerance_m.to_bits() == 1e-3f64.to_bits(), "{c:?}");
     assert!(!report.diverged() && report.stop.is_none());
     assert_eq!(report.iterations.len(), first + 1);
     // The iterations it ran are the full run's, bit for bit.

@@ -141,4 +141,4 @@ impl SweepDraws {
 
 /// The result columns of samples.csv, after the drawn ones.
 const RESULT_COLUMNS: [&str; 6] =
-    ["final_xe_rms_m", "min_xe_rms_m", "first_below_1e-3", "first_below_1e-4", "diverged", "reason"];
+    ["final_error_rms", "min_error_rms", "first_below_1e-3", "first_below_1e-4", "diverged", "reason"];

@@ -86,8 +86,8 @@ pub fn robustness(args: &RobustnessArgs) -> Result<(), Failure> {
     let mut summary_header: Vec<&str> = vec!["case"];
     summary_header.extend(ratio_names.iter().map(String::as_str));
     summary_header.extend([
-        "final_xe_rms_m",
-        "min_xe_rms_m",
+        "final_error_rms",
+        "min_error_rms",
         "min_iteration",
         "diverged",
         "stopped_iteration",
@@ -98,8 +98,8 @@ pub fn robustness(args: &RobustnessArgs) -> Result<(), Failure> {
         let mut row = vec![c.name.clone()];
         row.extend(c.ratios.iter().map(|x| num(x.1)));
         row.extend([
-            finite(o.final_xe_rms_m),
-            finite(o.min_xe_rms_m),
+            finite(o.final_error_rms),
+            finite(o.min_error_rms),
             if o.iterations == 0 { String::new() } else { o.min_iteration.to_string() },
             o.diverged.to_string(),
             opt(o.stopped_iteration),
@@ -116,7 +116,7 @@ pub fn robustness(args: &RobustnessArgs) -> Result<(), Failure> {
         .zip(&reports)
         .map(|(c, r)| plots::Curve {
             label: c.name.clone(),
-            points: r.iterations.iter().map(|m| (m.iteration as f64, m.xe_rms_m)).collect(),
+            points: r.iterations.iter().map(|m| (m.iteration as f64, m.error_rms)).collect(),
             stopped: r.diverged(),
         })
         .collect();
@@ -142,8 +142,8 @@ pub fn robustness(args: &RobustnessArgs) -> Result<(), Failure> {
         }
         println!(
             "{line} {:>12} {:>12} {:>5}  {}",
-            table_number(o.final_xe_rms_m),
-            table_number(o.min_xe_rms_m),
+            table_number(o.final_error_rms),
+            table_number(o.min_error_rms),
             if o.iterations == 0 { "-".to_string() } else { o.min_iteration.to_string() },
             outcome_text(o)
         );

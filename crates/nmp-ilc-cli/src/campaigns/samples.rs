@@ -31,9 +31,34 @@ pub struct SweepRecord {
 }
 
 impl SweepRecord {
+    /// Whether `other` records the same campaign and shard. A config_toml written by an older version (its keys
+    /// under their old names, `peak_to_peak_m`, other comments) is the same config when it reads as the same
+    /// setup: both are compared as this version writes them.
+    pub(super) fn same_as(&self, other: &Self) -> bool {
+        self == other || self.current() == other.current()
+    }
+
+    /// This record with its config_toml as this version writes the setup it reads as (unchanged when it does
+    /// not read: the comparison then sees the text).
+    fn current(&self) -> Self {
+        let paper = nmp_ilc_config::config::preset("paper");
+        let setup = paper.and_then(|p| nmp_ilc_config::config::load_unchecked(&self.config_toml, "config_toml", &p));
+        match setup {
+            Ok(setup) => Self { config_toml: nmp_ilc_config::config::to_toml(&setup, &self.name), ..self.clone() },
+            Err(_) => self.clone(),
+        }
+    }
+
     /// The first setting (key of sweep.json) in which two shards' campaigns differ, with both values; `None`
-    /// for shards of one campaign.
+    /// for shards of one campaign (their config_toml compared as for [`SweepRecord::same_as`]).
     pub(super) fn first_difference(&self, other: &Self) -> Option<String> {
+        if self.config_toml == other.config_toml {
+            return self.first_difference_as_written(other);
+        }
+        self.current().first_difference_as_written(&other.current())
+    }
+
+    fn first_difference_as_written(&self, other: &Self) -> Option<String> {
         let show = |v: &serde_json::Value| {
             let t = v.to_string();
             if t.chars().count() > 60 { format!("{}...", t.chars().take(60).collect::<String>()) } else { t }
@@ -77,7 +102,7 @@ pub(super) struct SampleRow {
     /// Its line in samples.csv (the header is line 1).
     pub(super) line: usize,
     pub(super) fields: Vec<String>,
-    pub(super) final_xe_rms_m: f64,
+    pub(super) final_error_rms: f64,
     pub(super) diverged: bool,
     /// The ratios of the scatter figure's two panels.
     pub(super) plotted: [f64; 2],
@@ -85,14 +110,14 @@ pub(super) struct SampleRow {
 
 pub(super) fn sample_row(mut f: Vec<String>, index: u64, plotted: [f64; 2], o: &Outcome) -> SampleRow {
     f.extend([
-        finite(o.final_xe_rms_m),
-        finite(o.min_xe_rms_m),
+        finite(o.final_error_rms),
+        finite(o.min_error_rms),
         opt(o.first_below_1e3),
         opt(o.first_below_1e4),
         o.diverged.to_string(),
         o.reason.clone().unwrap_or_default(),
     ]);
-    SampleRow { index, line: 0, fields: f, final_xe_rms_m: o.final_xe_rms_m, diverged: o.diverged, plotted }
+    SampleRow { index, line: 0, fields: f, final_error_rms: o.final_error_rms, diverged: o.diverged, plotted }
 }
 
 /// Checks a row of a resumed `samples.csv` against the campaign: its index is one of the shard's samples,
@@ -125,13 +150,13 @@ pub(super) fn check_resumed_row(
     check_result_columns(header, row)
 }
 
-/// The result columns of a row read back: final_xe_rms_m and min_xe_rms_m finite numbers (or empty: no
+/// The result columns of a row read back: final_error_rms and min_error_rms finite numbers (or empty: no
 /// iteration completed), first_below_* whole numbers or empty, diverged true or false.
 fn check_result_columns(header: &[String], row: &SampleRow) -> Result<()> {
     for (k, name) in header.iter().enumerate() {
         let v = row.fields.get(k).map_or("", String::as_str);
         let ok = match name.as_str() {
-            "final_xe_rms_m" | "min_xe_rms_m" => v.is_empty() || v.parse::<f64>().is_ok_and(f64::is_finite),
+            "final_error_rms" | "min_error_rms" => v.is_empty() || v.parse::<f64>().is_ok_and(f64::is_finite),
             "first_below_1e-3" | "first_below_1e-4" => v.is_empty() || v.parse::<usize>().is_ok(),
             "diverged" => matches!(v, "true" | "false"),
             _ => true,
@@ -139,7 +164,7 @@ fn check_result_columns(header: &[String], row: &SampleRow) -> Result<()> {
         if !ok {
             let want = match name.as_str() {
                 "diverged" => "true or false",
-                "final_xe_rms_m" | "min_xe_rms_m" => "a finite number or empty",
+                "final_error_rms" | "min_error_rms" => "a finite number or empty",
                 _ => "a whole number or empty",
             };
             bail!("row {}, column {name}: {v:?} is not {want}", row.line);
@@ -148,20 +173,22 @@ fn check_result_columns(header: &[String], row: &SampleRow) -> Result<()> {
     Ok(())
 }
 
-/// Reads a `samples.csv` back, with the ratios of the scatter panels from the columns `plotted`.
+/// Reads a `samples.csv` back, with the ratios of the scatter panels from the columns `plotted`; the header
+/// under today's names ([`nmp_ilc_config::names`]), whichever version wrote the file.
 pub(super) fn read_samples(path: &Path, plotted: &[String; 2]) -> Result<(Vec<String>, Vec<SampleRow>)> {
     let mut r = csv::Reader::from_path(path).with_context(|| format!("cannot read {}", path.display()))?;
-    let header: Vec<String> = r
-        .headers()
-        .with_context(|| format!("{}: cannot read its header line (not a samples.csv?)", path.display()))?
-        .iter()
-        .map(str::to_string)
-        .collect();
+    // The columns under today's names (a folder of an older version has `final_xe_rms_m`, ...).
+    let header: Vec<String> = nmp_ilc_config::names::current_header(
+        &r.headers()
+            .with_context(|| format!("{}: cannot read its header line (not a samples.csv?)", path.display()))?
+            .iter()
+            .collect::<Vec<_>>(),
+    );
     let col = |name: &str| {
         header.iter().position(|h| h == name).with_context(|| format!("{} has no column {name}", path.display()))
     };
     let (ci, cf, cd, c0, c1) =
-        (col("sample")?, col("final_xe_rms_m")?, col("diverged")?, col(&plotted[0])?, col(&plotted[1])?);
+        (col("sample")?, col("final_error_rms")?, col("diverged")?, col(&plotted[0])?, col(&plotted[1])?);
     let mut rows = Vec::new();
     for (line, rec) in r.records().enumerate() {
         let rec =
@@ -182,7 +209,7 @@ pub(super) fn read_samples(path: &Path, plotted: &[String; 2]) -> Result<(Vec<St
                 .with_context(|| format!("{}: bad sample index in row {}", path.display(), line + 2))?,
             line: line + 2,
             fields: rec.iter().map(str::to_string).collect(),
-            final_xe_rms_m: parse(cf)?,
+            final_error_rms: parse(cf)?,
             diverged: rec.get(cd) == Some("true"),
             plotted: [parse(c0)?, parse(c1)?],
         });
@@ -204,9 +231,9 @@ pub(super) struct SweepSummary {
     pub(super) fraction_below_1e4: f64,
     pub(super) fraction_diverged: f64,
     pub(super) percentiles_of: &'static str,
-    pub(super) final_xe_rms_m_p5: Option<f64>,
-    pub(super) final_xe_rms_m_p50: Option<f64>,
-    pub(super) final_xe_rms_m_p95: Option<f64>,
+    pub(super) final_error_rms_p5: Option<f64>,
+    pub(super) final_error_rms_p50: Option<f64>,
+    pub(super) final_error_rms_p95: Option<f64>,
     pub(super) complete: bool,
     pub(super) samples_expected: u64,
 }
@@ -226,17 +253,17 @@ pub(super) fn summarize(rows: &BTreeMap<u64, SampleRow>, expected: u64) -> Sweep
         if n == 0 { 0.0 } else { rows.values().filter(|r| f(r)).count() as f64 / n as f64 }
     };
     let mut finals: Vec<f64> =
-        rows.values().filter(|r| !r.diverged && r.final_xe_rms_m.is_finite()).map(|r| r.final_xe_rms_m).collect();
+        rows.values().filter(|r| !r.diverged && r.final_error_rms.is_finite()).map(|r| r.final_error_rms).collect();
     finals.sort_by(f64::total_cmp);
     SweepSummary {
         count: n,
-        fraction_below_1e3: frac(&|r| !r.diverged && r.final_xe_rms_m < 1e-3),
-        fraction_below_1e4: frac(&|r| !r.diverged && r.final_xe_rms_m < 1e-4),
+        fraction_below_1e3: frac(&|r| !r.diverged && r.final_error_rms < 1e-3),
+        fraction_below_1e4: frac(&|r| !r.diverged && r.final_error_rms < 1e-4),
         fraction_diverged: frac(&|r| r.diverged),
-        percentiles_of: "final_xe_rms_m of the samples that did not diverge",
-        final_xe_rms_m_p5: percentile(&finals, 5.0),
-        final_xe_rms_m_p50: percentile(&finals, 50.0),
-        final_xe_rms_m_p95: percentile(&finals, 95.0),
+        percentiles_of: "final_error_rms of the samples that did not diverge",
+        final_error_rms_p5: percentile(&finals, 5.0),
+        final_error_rms_p50: percentile(&finals, 50.0),
+        final_error_rms_p95: percentile(&finals, 95.0),
         complete: n as u64 == expected,
         samples_expected: expected,
     }
@@ -255,7 +282,7 @@ pub(super) fn write_sweep_outputs(
     let points: Vec<plots::SweepPoint> = rows
         .values()
         .map(|r| plots::SweepPoint {
-            final_xe_rms_m: r.final_xe_rms_m,
+            final_error_rms: r.final_error_rms,
             pendulum_length_ratio: r.plotted[0],
             cart_mass_ratio: r.plotted[1],
             diverged: r.diverged,

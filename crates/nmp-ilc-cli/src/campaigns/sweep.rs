@@ -156,7 +156,7 @@ pub fn sweep(args: &SweepArgs) -> Result<(), Failure> {
         let previous: SweepRecord = serde_json::from_str(&text)
             .with_context(|| format!("--resume {}: unreadable sweep.json", dir.display()))
             .map_err(bad)?;
-        if previous != record {
+        if !previous.same_as(&record) {
             return Err(bad(anyhow::anyhow!(
                 "--resume {}: that sweep was started with other settings (seed, spread, samples, shard, flags or config); \
                  give the same arguments as the interrupted run",
@@ -283,7 +283,7 @@ pub fn sweep(args: &SweepArgs) -> Result<(), Failure> {
         100.0 * s.fraction_below_1e3,
         100.0 * s.fraction_below_1e4,
         100.0 * s.fraction_diverged,
-        s.final_xe_rms_m_p50.map_or("n/a".into(), |v| format!("{v:.3e}{unit}"))
+        s.final_error_rms_p50.map_or("n/a".into(), |v| format!("{v:.3e}{unit}"))
     );
     println!(
         "wall time {wall_s:.2} s ({:.1} samples/s); results in {}",

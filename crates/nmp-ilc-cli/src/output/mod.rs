@@ -75,15 +75,18 @@ where
 }
 
 /// Writes `iterations.csv`: [`ITERATION_COLUMNS`], and for a plant with m > 1 tracked outputs one column
-/// `xe_rms_<name>` per output (`output_names`; none for one output).
+/// `error_rms_<name>` per output (`output_names`; none for one output).
 pub fn write_iterations(dir: &Path, report: &RunReport, output_names: &[String]) -> Result<()> {
-    let extra: Vec<String> =
-        if output_names.len() > 1 { output_names.iter().map(|n| format!("xe_rms_{n}")).collect() } else { Vec::new() };
+    let extra: Vec<String> = if output_names.len() > 1 {
+        output_names.iter().map(|n| format!("error_rms_{n}")).collect()
+    } else {
+        Vec::new()
+    };
     let mut header: Vec<&str> = ITERATION_COLUMNS.to_vec();
     header.extend(extra.iter().map(String::as_str));
     let rows = report.iterations.iter().map(|m| {
         let mut row = iteration_row(m);
-        row.extend((0..extra.len()).map(|j| num(m.xe_rms_output(j))));
+        row.extend((0..extra.len()).map(|j| num(m.error_rms_output(j))));
         row
     });
     write_csv(&dir.join("iterations.csv"), &header, rows)

@@ -169,8 +169,9 @@ mod tests {
             let (own, one, back) = (own.iterations, one.unwrap().iterations, back.iterations);
             assert_eq!((own.len(), back.len()), (3, 3), "{name}");
             for ((a, b), c) in own.iter().zip(&one).zip(&back) {
-                let bits =
-                    |m: &nmp_ilc::IterationMetrics| [m.xe_rms_m, m.ye_rms, m.u_max_n, m.v_rms_n].map(f64::to_bits);
+                let bits = |m: &nmp_ilc::IterationMetrics| {
+                    [m.error_rms, m.redefined_error_rms, m.input_max, m.feedforward_rms].map(f64::to_bits)
+                };
                 assert_eq!(bits(a), bits(b), "{name}: iteration {}", a.iteration);
                 assert_eq!(bits(a), bits(c), "{name}: iteration {}", a.iteration);
             }

@@ -246,9 +246,10 @@ pub struct ControllerSection {
 pub struct ReferenceSection {
     pub shape: Option<String>,
     pub period_s: Option<f64>,
-    pub peak_to_peak_m: Option<f64>,
-    /// Alias of `peak_to_peak_m`, in the tracked output's unit.
+    /// The peak-to-peak amplitude, in the tracked output's unit.
     pub peak_to_peak: Option<f64>,
+    /// Alias of `peak_to_peak` (its name before issue 17).
+    pub peak_to_peak_m: Option<f64>,
     pub transition_s: Option<f64>,
     /// Every output's reference is r(t - delay_s) \[s\] (default 0).
     pub delay_s: Option<f64>,
@@ -262,7 +263,7 @@ pub struct ReferenceSection {
 pub struct OutputReferenceSection {
     pub shape: Option<String>,
     pub peak_to_peak: Option<f64>,
-    /// Alias of `peak_to_peak`.
+    /// Alias of `peak_to_peak` (as in `[reference]`).
     pub peak_to_peak_m: Option<f64>,
     pub transition_s: Option<f64>,
     pub delay_s: Option<f64>,
@@ -323,9 +324,10 @@ pub struct SimulationSection {
     pub step_s: Option<f64>,
     pub substeps: Option<i64>,
     pub iterations: Option<i64>,
-    pub max_angle_rad: Option<f64>,
-    /// Alias of `max_angle_rad`: the limit on the plant's excursion.
+    /// The limit on the plant's excursion (the design region).
     pub max_excursion: Option<f64>,
+    /// Alias of `max_excursion` (its name before issue 17).
+    pub max_angle_rad: Option<f64>,
     /// Stop a case, converged, once ||x_e||_T falls below this \[output unit\].
     pub stop_below_m: Option<f64>,
 }

@@ -96,12 +96,12 @@ pub fn to_toml(setup: &Setup, title: &str) -> String {
         law_keys = law_keys_toml(setup),
         shape = commented_line("reference", "shape", &format!("{:?}", setup.reference.shape.name())),
         t = commented_line("reference", "period_s", &format!("{:?}", setup.reference.period_s)),
-        a = commented_line("reference", "peak_to_peak_m", &format!("{:?}", setup.reference.peak_to_peak_m)),
+        a = commented_line("reference", "peak_to_peak", &format!("{:?}", setup.reference.peak_to_peak_m)),
         tau = commented_line("reference", "transition_s", &format!("{:?}", setup.reference.transition_s)),
         h = commented_line("simulation", "step_s", &format!("{:?}", setup.simulation.step_s)),
         ss = commented_line("simulation", "substeps", &setup.simulation.substeps.to_string()),
         it = commented_line("simulation", "iterations", &setup.simulation.iterations.to_string()),
-        ma = commented_line("simulation", "max_angle_rad", &format!("{:?}", setup.simulation.max_angle_rad)),
+        ma = commented_line("simulation", "max_excursion", &format!("{:?}", setup.simulation.max_angle_rad)),
     )
 }
 

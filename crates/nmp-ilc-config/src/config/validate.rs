@@ -72,7 +72,7 @@ fn validate_common(setup: &Setup, overrides: &Overrides) -> Result<()> {
     }
     let a = r.peak_to_peak_m;
     if !(a.is_finite() && a.abs() <= 1e6) {
-        return Err(ConfigError::invalid("reference", "peak_to_peak_m", short(a), "must be finite, |.| <= 1e6"));
+        return Err(ConfigError::invalid("reference", "peak_to_peak", short(a), "must be finite, |.| <= 1e6"));
     }
     if r.shape != nmp_ilc::ReferenceShape::Sine {
         check_transition("reference", "", r.transition_s, t, h)?;
@@ -84,7 +84,7 @@ fn validate_common(setup: &Setup, overrides: &Overrides) -> Result<()> {
     }
     let m = sim.max_angle_rad;
     if !(m.is_finite() && m > 0.0) {
-        return Err(ConfigError::invalid("simulation", "max_angle_rad", short(m), "must be finite and > 0"));
+        return Err(ConfigError::invalid("simulation", "max_excursion", short(m), "must be finite and > 0"));
     }
     let n = ratio.round();
     let bytes = history_bytes(sim.iterations, setup.controller.wait_periods, n);
@@ -286,7 +286,7 @@ fn validate_cart_pole(setup: &Setup, e: &nmp_ilc::CartPoleExperiment) -> Result<
     let t0 = e.plant.initial_state[2].abs();
     if t0 > e.simulation.max_angle_rad {
         let requirement = format!(
-            "|theta0| = {} rad is beyond [simulation] max_angle_rad = {}",
+            "|theta0| = {} rad is beyond [simulation] max_excursion = {}",
             short(t0),
             short(e.simulation.max_angle_rad)
         );

@@ -67,7 +67,7 @@ pub(super) const PLANT: &[ConfigKey] = &[
         Reals,
         "cart-pole: m, m/s, rad, rad/s; equations: the states' units",
         "[0.13, -0.13, -0.1, 0.2]; equations: the preset's, required by a new plant",
-        "one per state (the cart-pole: 4); finite, |.| <= 1e6; cart-pole: |theta| <= [simulation] max_angle_rad",
+        "one per state (the cart-pole: 4); finite, |.| <= 1e6; cart-pole: |theta| <= [simulation] max_excursion",
         SIMULATED,
         "z(0): the cart-pole's [x_c, x_c', theta, theta']; an equations plant's states in order (the coordinates, \
          then the velocities)",

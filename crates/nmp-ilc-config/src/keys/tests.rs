@@ -388,8 +388,12 @@ fn comments_are_the_doc_with_its_unit() {
     assert_eq!(key("reference.outputs.y", "delay_s"), key("reference.outputs.NAME", "delay_s"));
     assert!(key("reference.outputs.y", "delay_s").is_some() && key("reference.outputs.", "delay_s").is_none());
     assert!(key("reference.outputs.a.b", "delay_s").is_none() && key("reference", "level").is_none());
-    let alias = comment("simulation", "max_excursion");
-    assert_eq!(alias, "the limit on the plant's excursion (alias of max_angle_rad) [the excursion's unit]");
+    let alias = comment("simulation", "max_angle_rad");
+    assert_eq!(
+        alias,
+        "the limit on the plant's excursion under its name before issue 17 (alias of max_excursion) [the \
+         excursion's unit (rad for the cart-pole)]"
+    );
     let law = law_comment("gradient", "gamma").unwrap();
     assert!(law.contains("[(unit of v / unit of e_y)^2]") && law.contains("default 1 / max |G|^2"), "{law}");
     assert_eq!(law_comment("paper", "gamma"), None);

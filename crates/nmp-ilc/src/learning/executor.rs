@@ -86,23 +86,24 @@ impl Default for LoopSettings {
 
 /// The per-iteration figures of merit, over the recorded period of iteration k (v^k applied). With m > 1
 /// channels a norm is over the vector, `||x||_T = sqrt(mean over the period of sum_j x_j^2)` (with mixed
-/// units only a summary; [`IterationMetrics::xe_rms_output`] gives each output's).
+/// units only a summary; [`IterationMetrics::error_rms_output`] gives each output's).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct IterationMetrics {
     /// k.
     pub iteration: usize,
-    /// ||x_e||_T: RMS of x_c - x_cd \[m\] (of the tracked outputs' errors p - p_d).
-    pub xe_rms_m: f64,
-    /// ||e_y||_T: RMS of y - y_d.
-    pub ye_rms: f64,
-    /// max |x_e| \[m\] (over the outputs).
-    pub xe_max_m: f64,
-    /// max |theta| \[rad\] (the plant's excursion).
-    pub theta_max_rad: f64,
-    /// max |u| \[N\] (the largest |u_j|).
-    pub u_max_n: f64,
-    /// ||v^k||_T \[N\].
-    pub v_rms_n: f64,
+    /// ||x_e||_T: RMS of the tracking error p - p_d of the tracked outputs, in the output's unit (the
+    /// cart-pole's x_c - x_cd \[m\]).
+    pub error_rms: f64,
+    /// ||e_y||_T: RMS of the redefined output's error y - y_d (the cart-pole's \[m/s\]).
+    pub redefined_error_rms: f64,
+    /// max |x_e| over the outputs, in the output's unit.
+    pub error_max: f64,
+    /// The largest |excursion| of the plant (the cart-pole's |theta| \[rad\]; 0 for a plant that defines none).
+    pub excursion_max: f64,
+    /// max |u|, the largest |u_j|, in the input's unit (the cart-pole's \[N\]).
+    pub input_max: f64,
+    /// ||v^k||_T, the feedforward, in the input's unit.
+    pub feedforward_rms: f64,
     /// ||psi^k||_T.
     pub psi_rms: f64,
     /// Fraction of the recorded period's samples (of every input) where the demanded |u| exceeded the input
@@ -111,39 +112,39 @@ pub struct IterationMetrics {
     /// m: the channels (tracked outputs).
     pub channels: usize,
     /// ||x_e,j||_T of each tracked output j < m (the rest 0).
-    pub xe_rms_outputs: [f64; MAX_CHANNELS],
+    pub error_rms_outputs: [f64; MAX_CHANNELS],
 }
 
 impl IterationMetrics {
     pub(crate) fn from_record(iteration: usize, record: &PeriodRecord, psi: &[f64]) -> Self {
         let m = record.channels.max(1);
-        let xe_rms_m = vector_rms(&record.tracking_error, m);
-        let mut xe_rms_outputs = [0.0; MAX_CHANNELS];
+        let error_rms = vector_rms(&record.tracking_error, m);
+        let mut error_rms_outputs = [0.0; MAX_CHANNELS];
         if m > 1 {
-            for (j, o) in xe_rms_outputs.iter_mut().enumerate().take(m) {
+            for (j, o) in error_rms_outputs.iter_mut().enumerate().take(m) {
                 *o = channel_rms(&record.tracking_error, m, j);
             }
         } else {
-            xe_rms_outputs[0] = xe_rms_m;
+            error_rms_outputs[0] = error_rms;
         }
         Self {
             iteration,
-            xe_rms_m,
-            ye_rms: vector_rms(&record.output_error, m),
-            xe_max_m: max_abs(&record.tracking_error),
-            theta_max_rad: max_abs(&record.excursion),
-            u_max_n: max_abs(&record.control),
-            v_rms_n: vector_rms(&record.feedforward, m),
+            error_rms,
+            redefined_error_rms: vector_rms(&record.output_error, m),
+            error_max: max_abs(&record.tracking_error),
+            excursion_max: max_abs(&record.excursion),
+            input_max: max_abs(&record.control),
+            feedforward_rms: vector_rms(&record.feedforward, m),
             psi_rms: vector_rms(psi, m),
             saturated_fraction: saturated_fraction(&record.control, &record.demanded),
             channels: m,
-            xe_rms_outputs,
+            error_rms_outputs,
         }
     }
 
     /// ||x_e,j||_T of tracked output j (j < m).
-    pub fn xe_rms_output(&self, j: usize) -> f64 {
-        self.xe_rms_outputs.get(j).copied().unwrap_or(0.0)
+    pub fn error_rms_output(&self, j: usize) -> f64 {
+        self.error_rms_outputs.get(j).copied().unwrap_or(0.0)
     }
 }
 
@@ -221,9 +222,9 @@ pub struct Stop {
 pub struct Converged {
     /// The iteration whose ||x_e||_T fell below the tolerance (its v^k is the final feedforward).
     pub iteration: usize,
-    /// Its ||x_e||_T \[m\].
-    pub xe_rms_m: f64,
-    /// The tolerance \[m\].
+    /// Its ||x_e||_T (the output's unit).
+    pub error_rms: f64,
+    /// The tolerance (the output's unit).
     pub tolerance_m: f64,
 }
 
@@ -253,24 +254,24 @@ impl RunReport {
     }
 
     /// ||x_e||_T of the last completed iteration.
-    pub fn final_xe_rms_m(&self) -> Option<f64> {
-        self.iterations.last().map(|m| m.xe_rms_m)
+    pub fn final_error_rms(&self) -> Option<f64> {
+        self.iterations.last().map(|m| m.error_rms)
     }
 
     /// The first iteration with ||x_e||_T below `threshold_m`.
     pub fn first_iteration_below(&self, threshold_m: f64) -> Option<usize> {
-        self.iterations.iter().find(|m| m.xe_rms_m < threshold_m).map(|m| m.iteration)
+        self.iterations.iter().find(|m| m.error_rms < threshold_m).map(|m| m.iteration)
     }
 
     /// Plant periods of operation until ||x_e||_T first went below `threshold_m` (waiting and probe periods
     /// included, up to the end of that iteration's recorded period).
     pub fn periods_to(&self, threshold_m: f64) -> Option<usize> {
-        self.iterations.iter().zip(&self.periods).find(|(m, _)| m.xe_rms_m < threshold_m).map(|(_, &p)| p)
+        self.iterations.iter().zip(&self.periods).find(|(m, _)| m.error_rms < threshold_m).map(|(_, &p)| p)
     }
 
     /// The iteration with the smallest ||x_e||_T.
     pub fn best(&self) -> Option<IterationMetrics> {
-        self.iterations.iter().copied().min_by(|a, b| a.xe_rms_m.total_cmp(&b.xe_rms_m))
+        self.iterations.iter().copied().min_by(|a, b| a.error_rms.total_cmp(&b.error_rms))
     }
 }
 

@@ -118,6 +118,6 @@ pub fn write_all(dir: &Path, h: &RunHistory, l: &PlantLabels) -> Result<()> {
         points: metrics.iter().map(|m| (m.iteration as f64, f(m))).collect(),
         stopped: false,
     };
-    let curves = [curve(format!("‖x_e‖_T{ou}"), |m| m.xe_rms_m), curve("‖e_y‖_T".into(), |m| m.ye_rms)];
+    let curves = [curve(format!("‖x_e‖_T{ou}"), |m| m.error_rms), curve("‖e_y‖_T".into(), |m| m.redefined_error_rms)];
     log_curves(dir, "convergence", "Convergence: RMS errors over the recorded period", "RMS over one period", &curves)
 }

@@ -163,7 +163,7 @@ pub fn fig_input(dir: &Path, h: &RunHistory, unit: &str) -> Result<()> {
         &format!("max |u|{unit}"),
         &[Curve {
             label: "max |u|".to_string(),
-            points: metrics.iter().map(|m| (m.iteration as f64, m.u_max_n)).collect(),
+            points: metrics.iter().map(|m| (m.iteration as f64, m.input_max)).collect(),
             stopped: false,
         }],
     );
@@ -216,7 +216,7 @@ pub fn convergence(dir: &Path, h: &RunHistory) -> Result<()> {
         points: metrics.iter().map(|m| (m.iteration as f64, f(m))).collect(),
         stopped: false,
     };
-    let curves = [curve("‖x_e‖_T [m]", |m| m.xe_rms_m), curve("‖e_y‖_T [m/s]", |m| m.ye_rms)];
+    let curves = [curve("‖x_e‖_T [m]", |m| m.error_rms), curve("‖e_y‖_T [m/s]", |m| m.redefined_error_rms)];
     log_curves(dir, "convergence", "Convergence: RMS errors over the recorded period", "RMS over one period", &curves)
 }
 
@@ -368,16 +368,16 @@ mod tests {
             let mut tr = IterationTrace {
                 metrics: Some(nmp_ilc::IterationMetrics {
                     iteration: k,
-                    xe_rms_m: if k == 2 { 0.0 } else { 0.05 * a },
-                    ye_rms: 0.3 * a,
-                    xe_max_m: 0.1 * a,
-                    theta_max_rad: 0.1,
-                    u_max_n: 1.0,
-                    v_rms_n: 1.0,
+                    error_rms: if k == 2 { 0.0 } else { 0.05 * a },
+                    redefined_error_rms: 0.3 * a,
+                    error_max: 0.1 * a,
+                    excursion_max: 0.1,
+                    input_max: 1.0,
+                    feedforward_rms: 1.0,
                     psi_rms: a,
                     saturated_fraction: 0.0,
                     channels: 1,
-                    xe_rms_outputs: [0.0; 8],
+                    error_rms_outputs: [0.0; 8],
                 }),
                 ..IterationTrace::default()
             };
@@ -497,7 +497,7 @@ mod tests {
                 let diverged = mismatch > 0.26 && uniform() < 0.7;
                 let xe = 1e-6 * (14.0 * mismatch).exp() * 10f64.powf(1.5 * uniform());
                 SweepPoint {
-                    final_xe_rms_m: if diverged { f64::INFINITY } else { xe },
+                    final_error_rms: if diverged { f64::INFINITY } else { xe },
                     pendulum_length_ratio: l,
                     cart_mass_ratio: mc,
                     diverged,
@@ -524,7 +524,7 @@ mod tests {
     #[test]
     fn degenerate_sweeps_still_draw() {
         let point = |x: f64, diverged: bool| SweepPoint {
-            final_xe_rms_m: x,
+            final_error_rms: x,
             pendulum_length_ratio: 1.0,
             cart_mass_ratio: 1.0,
             diverged,

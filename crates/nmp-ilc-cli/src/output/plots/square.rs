@@ -123,17 +123,17 @@ pub fn write_all(dir: &Path, h: &RunHistory, l: &PlantLabels) -> Result<()> {
     let metrics: Vec<_> = h.iterations.iter().filter_map(|t| t.metrics).collect();
     let mut curves = vec![Curve {
         label: "‖x_e‖_T (all outputs)".into(),
-        points: metrics.iter().map(|mm| (mm.iteration as f64, mm.xe_rms_m)).collect(),
+        points: metrics.iter().map(|mm| (mm.iteration as f64, mm.error_rms)).collect(),
         stopped: false,
     }];
     curves.extend((0..m).map(|j| Curve {
         label: format!("‖x_e‖_T of {}{}", name(j), out_unit(j)),
-        points: metrics.iter().map(|mm| (mm.iteration as f64, mm.xe_rms_output(j))).collect(),
+        points: metrics.iter().map(|mm| (mm.iteration as f64, mm.error_rms_output(j))).collect(),
         stopped: false,
     }));
     curves.push(Curve {
         label: "‖e_y‖_T".into(),
-        points: metrics.iter().map(|mm| (mm.iteration as f64, mm.ye_rms)).collect(),
+        points: metrics.iter().map(|mm| (mm.iteration as f64, mm.redefined_error_rms)).collect(),
         stopped: false,
     });
     log_curves(dir, "convergence", "Convergence: RMS errors over the recorded period", "RMS over one period", &curves)

@@ -14,7 +14,7 @@ use crate::output::render::save;
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SweepPoint {
     /// ||x_e||_T of the sample's last iteration \[m\].
-    pub final_xe_rms_m: f64,
+    pub final_error_rms: f64,
     /// True over nominal pendulum length, l / l_nominal.
     pub pendulum_length_ratio: f64,
     /// True over nominal cart mass, m_c / m_c,nominal.
@@ -50,7 +50,7 @@ fn sweep_histogram(dir: &Path, points: &[SweepPoint]) -> Result<()> {
     let total = points.len();
     let diverged = points.iter().filter(|p| p.diverged).count();
     let values: Vec<f64> =
-        points.iter().filter(|p| !p.diverged && positive(p.final_xe_rms_m)).map(|p| p.final_xe_rms_m).collect();
+        points.iter().filter(|p| !p.diverged && positive(p.final_error_rms)).map(|p| p.final_error_rms).collect();
     let skipped = total - diverged - values.len();
     let hist = log_histogram(&values);
     let (color, alpha) = (PALETTE[0], 0.55);
@@ -112,18 +112,22 @@ fn diverged_note(diverged: usize, total: usize) -> String {
 
 /// `sweep-scatter.{svg,png}`: two side-by-side panels, against l / l_nominal and m_c / m_c,nominal.
 fn sweep_scatter(dir: &Path, points: &[SweepPoint], labels: [(&str, &str); 2]) -> Result<()> {
-    let converged = |p: &&SweepPoint| !p.diverged && positive(p.final_xe_rms_m);
-    let (t0, t1) = bounds(points.iter().filter(converged).map(|p| p.final_xe_rms_m.log10()))
+    let converged = |p: &&SweepPoint| !p.diverged && positive(p.final_error_rms);
+    let (t0, t1) = bounds(points.iter().filter(converged).map(|p| p.final_error_rms.log10()))
         .map_or((-3.0, 0.0), |(a, b)| log_span(a, b));
     // The diverged samples go in a band above the data, with no tick labels.
     let any_diverged = points.iter().any(|p| p.diverged);
     let band = if any_diverged { 0.1 * (t1 - t0) } else { 0.0 };
     let band_y = 10f64.powf(t1 + 0.5 * band);
-    let skipped = points.iter().filter(|p| !p.diverged && !positive(p.final_xe_rms_m)).count();
+    let skipped = points.iter().filter(|p| !p.diverged && !positive(p.final_error_rms)).count();
 
     let panel = |caption: &str, x_desc: &str, ratio: fn(&SweepPoint) -> f64, with_legend: bool| {
-        let ok: Vec<(f64, f64)> =
-            points.iter().filter(converged).map(|p| (ratio(p), p.final_xe_rms_m)).filter(|q| q.0.is_finite()).collect();
+        let ok: Vec<(f64, f64)> = points
+            .iter()
+            .filter(converged)
+            .map(|p| (ratio(p), p.final_error_rms))
+            .filter(|q| q.0.is_finite())
+            .collect();
         let bad: Vec<(f64, f64)> =
             points.iter().filter(|p| p.diverged).map(|p| (ratio(p), band_y)).filter(|q| q.0.is_finite()).collect();
         let x_range = bounds(ok.iter().chain(&bad).map(|q| q.0)).map(|(a, b)| {

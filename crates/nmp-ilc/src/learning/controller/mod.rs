@@ -552,34 +552,34 @@ impl<L: LearningLaw, I: StableInversion> LearningCore<L, I> {
         let k = metrics.iteration;
         // Non-finite errors cannot be compared (nor become the best): the run diverged.
         let measured = [
-            ("xe_rms_m", metrics.xe_rms_m),
-            ("ye_rms", metrics.ye_rms),
+            ("error_rms", metrics.error_rms),
+            ("redefined_error_rms", metrics.redefined_error_rms),
             ("psi_rms", metrics.psi_rms),
-            ("v_rms_n", metrics.v_rms_n),
+            ("feedforward_rms", metrics.feedforward_rms),
         ];
         if let Some(&(metric, value)) = measured.iter().find(|(_, value)| !value.is_finite()) {
             let error = Error::Run(RunError::NonFiniteMetric { iteration: k, metric, value });
             return Some(StopReason::Diverged(Stop { iteration: k, error }));
         }
         if let (Some(factor), Some((best_iteration, best_m))) = (self.settings.divergence_factor, self.best)
-            && metrics.xe_rms_m > factor * best_m
+            && metrics.error_rms > factor * best_m
         {
             let error = Error::Run(RunError::ErrorGrowth {
                 iteration: k,
-                error_m: metrics.xe_rms_m,
+                error_m: metrics.error_rms,
                 best_m,
                 best_iteration,
                 factor,
             });
             return Some(StopReason::Diverged(Stop { iteration: k, error }));
         }
-        if self.best.is_none_or(|(_, b)| metrics.xe_rms_m < b) {
-            self.best = Some((k, metrics.xe_rms_m));
+        if self.best.is_none_or(|(_, b)| metrics.error_rms < b) {
+            self.best = Some((k, metrics.error_rms));
         }
         if let Some(tolerance_m) = self.settings.stop_below_m
-            && metrics.xe_rms_m < tolerance_m
+            && metrics.error_rms < tolerance_m
         {
-            return Some(StopReason::Converged(Converged { iteration: k, xe_rms_m: metrics.xe_rms_m, tolerance_m }));
+            return Some(StopReason::Converged(Converged { iteration: k, error_rms: metrics.error_rms, tolerance_m }));
         }
         if self.stop_requested || observer.should_stop() {
             return Some(StopReason::Requested { iterations: k + 1 });
