@@ -10,30 +10,15 @@
 //!   within 1e-9 (1e-6 with Coulomb friction); `compare` within 1e-9 but harmonic-newton at Coulomb corners
 //!   (same outcome, first iteration below each tolerance within one); `analyze` within 1e-9.
 //!
-//! Columns renamed since the freeze are looked up through [`RENAMED`] (the values must not change).
+//! Columns renamed since the freeze (issue 17) are looked up through the one rename table,
+//! [`nmp_ilc_config::names`] (the values must not change).
 mod common;
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use common::{run, text};
-
-/// Old column or key name -> new name (issue 17's plant-neutral names), for files frozen before a rename.
-const RENAMED: [(&str, &str); 13] = [
-    ("xe_rms_m", "error_rms"),
-    ("ye_rms", "redefined_error_rms"),
-    ("xe_max_m", "error_max"),
-    ("theta_max_rad", "excursion_max"),
-    ("u_max_n", "input_max"),
-    ("v_rms_n", "feedforward_rms"),
-    ("final_xe_rms_m", "final_error_rms"),
-    ("min_xe_rms_m", "min_error_rms"),
-    ("predicted_final_xe_rms_m", "predicted_final_error_rms"),
-    ("final_ye_rms", "final_redefined_error_rms"),
-    ("xe_rms_h1", "error_rms_h1"),
-    ("xe_rms_h2", "error_rms_h2"),
-    ("xe_rms_x", "error_rms_x"),
-];
+use nmp_ilc_config::names::current_name;
 
 fn frozen(name: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/frozen").join(name)
@@ -62,8 +47,8 @@ impl Csv {
 
     /// The column `name` of a frozen file in this (newer) file: the same name or its rename.
     fn column(&self, name: &str) -> Option<usize> {
-        let renamed = RENAMED.iter().find(|(old, _)| *old == name).map(|(_, new)| *new);
-        self.header.iter().position(|h| h == name || Some(h.as_str()) == renamed)
+        let renamed = current_name(name);
+        self.header.iter().position(|h| h == name || *h == renamed)
     }
 
     /// Rows sorted by the text of column 0 read as a number (a sweep's rows arrive in completion order).
@@ -166,7 +151,7 @@ fn compare_csv(what: &str, frozen: &Csv, now: &Csv, tolerance: impl Fn(&str, &[S
     worst
 }
 
-/// The numbers and strings of a frozen summary.json against today's (keys looked up through [`RENAMED`]),
+/// The numbers and strings of a frozen summary.json against today's (keys looked up through [`current_name`]),
 /// numbers within `tol` relative (or 1e-12 apart: eigenvalues' imaginary parts near zero), but the compute time.
 fn compare_json(what: &str, frozen: &serde_json::Value, now: &serde_json::Value, tol: f64, failures: &mut Vec<String>) {
     use serde_json::Value;
@@ -176,8 +161,7 @@ fn compare_json(what: &str, frozen: &serde_json::Value, now: &serde_json::Value,
                 if key == "compute_s" {
                     continue;
                 }
-                let renamed = RENAMED.iter().find(|(old, _)| old == key).map(|(_, new)| *new);
-                match n.get(key).or_else(|| renamed.and_then(|r| n.get(r))) {
+                match n.get(key).or_else(|| n.get(current_name(key).as_ref())) {
                     Some(nv) => compare_json(&format!("{what}.{key}"), fv, nv, tol, failures),
                     None => failures.push(format!("{what}.{key}: missing now")),
                 }
@@ -262,10 +246,11 @@ fn rig_presets_reproduce_their_frozen_runs() {
 
         let out = run_into(tmp.path(), preset, &["run", "--preset", preset]);
         let (f, n) = (read_json(&frozen(&format!("run/{preset}-summary.json"))), read_json(&out.join("summary.json")));
-        let number =
-            |v: &serde_json::Value, old: &str, new: &str| v.get(old).or_else(|| v.get(new)).and_then(|x| x.as_f64());
-        for (old, new) in [("final_xe_rms_m", "final_error_rms"), ("min_xe_rms_m", "min_error_rms")] {
-            let (a, b) = (number(&f, old, new).unwrap(), number(&n, old, new).unwrap());
+        let number = |v: &serde_json::Value, old: &str| {
+            v.get(old).or_else(|| v.get(current_name(old).as_ref())).and_then(|x| x.as_f64())
+        };
+        for old in ["final_xe_rms_m", "min_xe_rms_m"] {
+            let (a, b) = (number(&f, old).unwrap(), number(&n, old).unwrap());
             assert!(relative_difference(a, b) <= 0.2, "{preset} {old}: frozen {a:e}, now {b:e} (more than 20 % apart)");
         }
         let below = |v: &serde_json::Value| v["first_iteration_below_1e-3"].as_f64();
@@ -323,7 +308,7 @@ fn sweeps_reproduce_their_frozen_samples() {
         let out = run_into(tmp.path(), name, &all);
         let f = Csv::read(&frozen(&format!("campaigns/{name}-samples.csv"))).sorted_by_first_column();
         let n = Csv::read(&out.join("samples.csv")).sorted_by_first_column();
-        let first_result = f.header.iter().position(|h| h == "final_xe_rms_m").expect("a result column");
+        let first_result = f.header.iter().position(|h| current_name(h) == "final_error_rms").expect("a result column");
         let drawn: Vec<String> = f.header[..first_result].to_vec();
         compare_csv(name, &f, &n, |column, _| {
             if drawn.iter().any(|d| d == column) { Tolerance::Exact } else { Tolerance::Relative(tol) }

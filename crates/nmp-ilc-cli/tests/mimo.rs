@@ -332,7 +332,9 @@ fn single_input_presets_reproduce_the_pre_multi_input_numbers() {
         let out = tmp.path().join(preset);
         let o = run(&["run", "--preset", preset, "--iterations", "30", "--out", out.to_str().unwrap()]);
         assert!(o.status.success(), "{preset}: {}", text(&o));
-        let old = Table::read(&data.join(format!("{preset}_iterations.csv")));
+        let mut old = Table::read(&data.join(format!("{preset}_iterations.csv")));
+        // Written before issue 17's names: its columns read through the rename table.
+        old.header = nmp_ilc_config::names::current_header(&old.header);
         let new = Table::read(&out.join("iterations.csv"));
         assert_eq!(old.header, ITERATION_COLUMNS.to_vec(), "{preset}: the reference file's columns");
         assert_eq!(old.rows.len(), 30, "{preset}");
