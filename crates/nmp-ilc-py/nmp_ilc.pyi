@@ -56,6 +56,13 @@ class RunResult:
 def run(cfg: Config) -> RunResult:
     """Runs the experiment (the GIL released); DivergedError if it left the design region."""
 
+RENAMED_COLUMNS: Dict[str, str]
+"""Old name -> new name of every column and summary key renamed by issue 17 (``xe_rms_m`` -> ``error_rms``)."""
+
+def current_name(name: str) -> str:
+    """Today's name of a column or summary key written before issue 17 (``xe_rms_h1`` -> ``error_rms_h1``);
+    any other name unchanged."""
+
 class Controller:
     """The step API: ``step(z)`` once per control period returns the input to hold until the next call
     (a float; a list of m floats for a plant with m > 1 inputs)."""

@@ -23,7 +23,8 @@ pub struct CompareArgs {
     /// norm-optimal, gradient, q-filtered, model-free.
     #[arg(long, value_name = "A,B,...", value_delimiter = ',')]
     pub laws: Option<Vec<String>>,
-    /// Also run the 8 corners of the true m_c, m_p, l at +-spread.
+    /// Also run the corners of the true plant's uncertain parameters at +-spread (`[robustness] parameters`;
+    /// the cart-pole's 8 corners of m_c, m_p, l).
     #[arg(long)]
     pub corners: bool,
     #[command(flatten)]

@@ -10,9 +10,9 @@ use nmp_ilc_cli::{Failure, analyze, campaigns, commands, compare};
 
 use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
 
-/// Exact asymptotic output tracking of non-minimum-phase systems by iterative learning control with
-/// periodic stable inversion (N. G. Kim, 2022): the paper's inverted pendulum on a cart, any plant from its
-/// equations (single-input or square), an external process as the true plant.
+/// Iterative learning control with periodic stable inversion for non-minimum-phase plants (exact asymptotic
+/// output tracking, N. G. Kim, 2022): any plant from its equations (single-input or square), or an external
+/// process as the true plant; the paper's cart-pole and other plants as presets.
 #[derive(Debug, Parser)]
 #[command(name = "nmp-ilc", version, about, long_about = None)]
 struct Cli {
@@ -26,11 +26,12 @@ enum Command {
     Run(commands::RunArgs),
     /// Print a preset as a complete, commented TOML config file to start from.
     Config(commands::ConfigArgs),
-    /// Fig. 9 at every corner: the nominal case and the corners of the uncertain parameters at +-spread
-    /// (`[robustness] parameters`; m_c, m_p, l for the cart-pole), in parallel.
+    /// The paper's Fig. 9 for any plant: the nominal case and the corners of the true plant's uncertain
+    /// parameters at +-spread (`[robustness] parameters`; the cart-pole's m_c, m_p, l by default), in parallel.
     Robustness(campaigns::RobustnessArgs),
-    /// A Monte Carlo campaign over the true plant's uncertain parameters (m_c, m_p, l for the cart-pole; and
-    /// optionally disturbance and friction), in parallel and in shards.
+    /// A Monte Carlo campaign over the true plant's uncertain parameters (`--vary` or `[robustness]
+    /// parameters`; the cart-pole's m_c, m_p, l, optionally its disturbance and friction), in parallel and in
+    /// shards.
     Sweep(campaigns::SweepArgs),
     /// Merge the folders of sharded sweeps into one campaign.
     Merge(campaigns::MergeArgs),

@@ -517,8 +517,29 @@ impl Controller {
 }
 
 /// Iterative learning control of non-minimum-phase plants with stable inversion.
+/// Today's name of a column or summary key written before issue 17 (`xe_rms_m` -> `error_rms`,
+/// `xe_rms_h1` -> `error_rms_h1`); any other name unchanged. The one rename table of the tool
+/// (`nmp_ilc_config::names`), for reading older files.
+#[pyfunction]
+fn current_name(name: &str) -> String {
+    ilc_config::names::current_name(name).into_owned()
+}
+
 #[pymodule]
 mod nmp_ilc {
     #[pymodule_export]
-    use super::{Config, Controller, DivergedError, RunResult, run};
+    use super::{Config, Controller, DivergedError, RunResult, current_name, run};
+
+    use pyo3::prelude::*;
+    use pyo3::types::PyDict;
+
+    /// `RENAMED_COLUMNS`: old name -> new name of every renamed column and summary key (issue 17).
+    #[pymodule_init]
+    fn init(m: &Bound<'_, PyModule>) -> PyResult<()> {
+        let renamed = PyDict::new(m.py());
+        for (old, new) in ilc_config::names::RENAMED_COLUMNS {
+            renamed.set_item(*old, *new)?;
+        }
+        m.add("RENAMED_COLUMNS", renamed)
+    }
 }

@@ -79,6 +79,7 @@ def test_iterations_summary_traces():
     assert s["iterations"] == 5 and s["preset"] == "paper" and s["law"] == "paper"
     assert s["diverged"] is False and s["final_error_rms"] == it["error_rms"][-1]
     assert "unstable_zeros" in s["design"]
+    assert s["units"] == {"error": "m", "redefined_error": "m/s", "excursion": "rad", "input": "N"}
     tr = res.traces(4)
     assert list(tr)[:3] == ["t_s", "x_c_m", "x_c_dot_m_s"] and "e_eta1" in tr
     assert all(v.shape == (2000,) for v in tr.values())

@@ -45,10 +45,10 @@ pub struct SweepArgs {
     /// Worker threads (default: all cores).
     #[arg(long, value_name = "K")]
     pub threads: Option<usize>,
-    /// Also draw the disturbance amplitude around the config's value.
+    /// Also draw the disturbance amplitude around the config's value (the cart-pole).
     #[arg(long)]
     pub vary_disturbance: bool,
-    /// Also draw the Coulomb and viscous friction coefficients around the config's values.
+    /// Also draw the Coulomb and viscous friction coefficients around the config's values (the cart-pole).
     #[arg(long)]
     pub vary_friction: bool,
     /// The true plant's parameters to draw, comma-separated (an equations plant; default its
