@@ -47,9 +47,12 @@ const KEYS: &[(&str, &str, &[&str])] = &[
     ("controller", "law", &["\"paper\"", "\"naive\"", "\"harmonic-inverse\"", "\"none\""]),
     ("reference", "shape", &["\"sine\"", "\"quintic\"", "\"cubic\""]),
     ("reference", "period_s", &["2.0", "1.0", "4.0"]),
+    ("reference", "peak_to_peak", &["0.1", "1.0", "-0.1"]),
+    // The old names (aliases): a value under either name, a conflict when both are given.
     ("reference", "peak_to_peak_m", &["0.1", "1.0", "-0.1"]),
     ("reference", "transition_s", &["0.5", "0.1", "0.05"]),
     ("simulation", "substeps", &["1", "4"]),
+    ("simulation", "max_excursion", &["1.0", "0.05"]),
     ("simulation", "max_angle_rad", &["1.0", "0.05"]),
 ];
 
