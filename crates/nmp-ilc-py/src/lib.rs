@@ -246,12 +246,12 @@ impl RunResult {
             let values: Vec<String> = rows.iter().map(|r| r[c].clone()).collect();
             d.set_item(name, column(py, &values))?;
         }
-        // A square plant: xe_rms_<name> per tracked output, as iterations.csv.
+        // A square plant: error_rms_<name> per tracked output, as iterations.csv.
         let names = self.history.labels.as_ref().map_or(Vec::new(), |l| l.output_names.clone());
         if names.len() > 1 {
             for (j, name) in names.iter().enumerate() {
-                let values: Vec<f64> = self.report.iterations.iter().map(|m| m.xe_rms_output(j)).collect();
-                d.set_item(format!("xe_rms_{name}"), PyArray1::from_vec(py, values))?;
+                let values: Vec<f64> = self.report.iterations.iter().map(|m| m.error_rms_output(j)).collect();
+                d.set_item(format!("error_rms_{name}"), PyArray1::from_vec(py, values))?;
             }
         }
         Ok(d)
@@ -297,9 +297,9 @@ impl RunResult {
 
     fn __repr__(&self) -> String {
         format!(
-            "RunResult(iterations={}, final_xe_rms_m={}, stop_reason={})",
+            "RunResult(iterations={}, final_error_rms={}, stop_reason={})",
             self.report.iterations.len(),
-            self.report.final_xe_rms_m().map_or("None".to_string(), |x| format!("{x:e}")),
+            self.report.final_error_rms().map_or("None".to_string(), |x| format!("{x:e}")),
             self.report.reason.as_ref().map_or("None".to_string(), |r| format!("{:?}", r.name())),
         )
     }
@@ -517,8 +517,29 @@ impl Controller {
 }
 
 /// Iterative learning control of non-minimum-phase plants with stable inversion.
+/// Today's name of a column or summary key written before issue 17 (`xe_rms_m` -> `error_rms`,
+/// `xe_rms_h1` -> `error_rms_h1`); any other name unchanged. The one rename table of the tool
+/// (`nmp_ilc_config::names`), for reading older files.
+#[pyfunction]
+fn current_name(name: &str) -> String {
+    ilc_config::names::current_name(name).into_owned()
+}
+
 #[pymodule]
 mod nmp_ilc {
     #[pymodule_export]
-    use super::{Config, Controller, DivergedError, RunResult, run};
+    use super::{Config, Controller, DivergedError, RunResult, current_name, run};
+
+    use pyo3::prelude::*;
+    use pyo3::types::PyDict;
+
+    /// `RENAMED_COLUMNS`: old name -> new name of every renamed column and summary key (issue 17).
+    #[pymodule_init]
+    fn init(m: &Bound<'_, PyModule>) -> PyResult<()> {
+        let renamed = PyDict::new(m.py());
+        for (old, new) in ilc_config::names::RENAMED_COLUMNS {
+            renamed.set_item(*old, *new)?;
+        }
+        m.add("RENAMED_COLUMNS", renamed)
+    }
 }
