@@ -6,7 +6,7 @@ use crate::error::Result;
 use nmp_ilc::{IterationMetrics, RunReport};
 use serde::Serialize;
 
-use crate::config::Setup;
+use crate::config::{PlantSetup, Setup};
 use crate::history::{PlantLabels, ReferenceSeries};
 use crate::plants::{ExperimentTask, NominalModel, TruePlant};
 

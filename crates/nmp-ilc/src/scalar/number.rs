@@ -78,6 +78,32 @@ pub(super) fn sign_f64(x: f64) -> f64 {
     }
 }
 
+thread_local! {
+    /// The last angle whose sine and cosine were evaluated through [`Scalar`] on this thread (its bits) and
+    /// the two values; NaN at first (sin and cos of NaN are NaN).
+    static LAST_SIN_COS: std::cell::Cell<(u64, f64, f64)> =
+        const { std::cell::Cell::new((f64::NAN.to_bits(), f64::NAN, f64::NAN)) };
+}
+
+/// `(x.sin(), x.cos())`, taken from the last evaluation on this thread when `x` is the same angle (bit for
+/// bit), computed together otherwise. The simulation meets the same angle twice in a row: the controller's
+/// feedback coordinates and the first RK4 stage of the hold both evaluate at the measured state, and an
+/// equations tape evaluates `sin(theta)` and `cos(theta)` one after the other. The values are those of
+/// `f64::sin` and `f64::cos`, so nothing depends on whether the memo hits (test
+/// `the_sine_and_cosine_memo_gives_the_functions_bits`).
+#[inline]
+pub(crate) fn sin_cos(x: f64) -> (f64, f64) {
+    LAST_SIN_COS.with(|last| {
+        let (bits, s, c) = last.get();
+        if bits == x.to_bits() {
+            return (s, c);
+        }
+        let (s, c) = (f64::sin(x), f64::cos(x));
+        last.set((x.to_bits(), s, c));
+        (s, c)
+    })
+}
+
 impl Scalar for f64 {
     fn constant(c: f64) -> Self {
         c
@@ -85,11 +111,13 @@ impl Scalar for f64 {
     fn value(&self) -> f64 {
         *self
     }
+    #[inline]
     fn sin(self) -> Self {
-        f64::sin(self)
+        sin_cos(self).0
     }
+    #[inline]
     fn cos(self) -> Self {
-        f64::cos(self)
+        sin_cos(self).1
     }
     fn tan(self) -> Self {
         f64::tan(self)

@@ -384,3 +384,48 @@ fn dual_constants_have_no_derivative_even_at_singular_points() {
     assert!(Dual::new(0.0, 1.0).sqrt().derivative.is_infinite());
     assert!(Dual::new(-1.0, 1.0).powf(Dual::constant(0.5)).derivative.is_nan());
 }
+
+/// The memo behind `Scalar::sin` and `Scalar::cos` for f64: hit or miss, the values are `f64::sin` and
+/// `f64::cos` bit for bit (computed here one by one, out of the compiler's sight), for any angle, repeated
+/// or not, and for the special values.
+fn assert_memo_bits(x: f64) {
+    if x.is_nan() {
+        let (s, c) = super::number::sin_cos(x);
+        assert!(s.is_nan() && c.is_nan(), "{x}");
+        return;
+    }
+    let (s, c) = (std::hint::black_box(x).sin(), std::hint::black_box(x).cos());
+    for _ in 0..2 {
+        // The first round may miss, the second hits on x.
+        let (ms, mc) = (Scalar::sin(x), Scalar::cos(x));
+        assert_eq!((ms.to_bits(), mc.to_bits()), (s.to_bits(), c.to_bits()), "x = {x:e}");
+        let (ms, mc) = super::number::sin_cos(x);
+        assert_eq!((ms.to_bits(), mc.to_bits()), (s.to_bits(), c.to_bits()), "x = {x:e}");
+    }
+}
+
+#[test]
+fn the_sine_and_cosine_memo_gives_the_functions_bits_at_special_values() {
+    let nan_payload = f64::from_bits(f64::NAN.to_bits() ^ 1);
+    for x in [0.0, -0.0, 1e-300, -1e-300, 1.0, -1.0, 1e22, f64::MAX, f64::INFINITY, f64::NEG_INFINITY] {
+        assert_memo_bits(x);
+    }
+    // NaN in, NaN out, whatever the payload (the memo starts on the default NaN).
+    for x in [f64::NAN, nan_payload] {
+        let (s, c) = super::number::sin_cos(x);
+        assert!(s.is_nan() && c.is_nan(), "{x}");
+    }
+    // Alternating angles: every call a miss.
+    for k in 0..100 {
+        assert_memo_bits(if k % 2 == 0 { 0.3 } else { -0.3 } * k as f64);
+    }
+}
+
+proptest! {
+    #[test]
+    fn the_sine_and_cosine_memo_gives_the_functions_bits(x in proptest::num::f64::ANY, y in -10.0f64..10.0) {
+        assert_memo_bits(x);
+        assert_memo_bits(y);
+        assert_memo_bits(x);
+    }
+}
