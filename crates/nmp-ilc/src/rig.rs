@@ -232,6 +232,10 @@ impl<C: SampledController> SampledController for InputLimited<C> {
     fn channels(&self) -> usize {
         self.inner.channels()
     }
+    /// Clamping keeps a finite input finite: the inner controller's check holds for the limited input.
+    fn checks_inputs(&self) -> bool {
+        self.inner.checks_inputs()
+    }
     fn evaluate(&mut self, sample: u64, z: &[f64], v: &[f64], out: &mut Sample) -> Result<()> {
         self.inner.evaluate(sample, z, v, out)?;
         for ((u, &d), &l) in out.control.iter_mut().zip(&out.demanded).zip(&self.limits) {

@@ -93,6 +93,12 @@ pub trait SampledController {
     fn check(&mut self, _sample: u64, _z: &[f64]) -> Result<()> {
         Ok(())
     }
+    /// Whether [`SampledController::evaluate`] itself refuses a sample whose control or demanded input is
+    /// not finite ([`Error::NonFiniteInput`](crate::RunError::NonFiniteInput)); a period-level driver then
+    /// does not check it again. `false` (the default): the driver checks.
+    fn checks_inputs(&self) -> bool {
+        false
+    }
 }
 
 /// The plant side of a sampled loop: one measurement per control period, the input held in between.
@@ -128,6 +134,9 @@ impl<C: SampledController + ?Sized> SampledController for &mut C {
     fn check(&mut self, sample: u64, z: &[f64]) -> Result<()> {
         (**self).check(sample, z)
     }
+    fn checks_inputs(&self) -> bool {
+        (**self).checks_inputs()
+    }
 }
 
 impl<C: SampledController + ?Sized> SampledController for Box<C> {
@@ -148,6 +157,9 @@ impl<C: SampledController + ?Sized> SampledController for Box<C> {
     }
     fn check(&mut self, sample: u64, z: &[f64]) -> Result<()> {
         (**self).check(sample, z)
+    }
+    fn checks_inputs(&self) -> bool {
+        (**self).checks_inputs()
     }
 }
 

@@ -261,10 +261,13 @@ pub(crate) fn run_sampled_period<C: SampledController, S: SampledPlant>(
     record.start_time_s = first_sample as f64 * h;
     record.step_s = h;
     let mut out = Sample::new(m);
+    let checked = controller.checks_inputs();
     for (i, v) in feedforward.chunks_exact(m).enumerate() {
         let sample = first_sample + i as u64;
         let result = controller.evaluate(sample, plant.measurement(), v, &mut out).and_then(|()| {
-            crate::sampled::check_inputs(sample as f64 * h, plant.measurement(), &out)?;
+            if !checked {
+                crate::sampled::check_inputs(sample as f64 * h, plant.measurement(), &out)?;
+            }
             write_sample(record, i, &out, v, plant.measurement());
             plant.hold(sample, &out.control)
         });
@@ -382,5 +385,40 @@ mod tests {
         assert!(matches!(err, Error::Run(RunError::NonFiniteInput { input: 0, state: 0, .. })), "{err}");
         assert!(plant.held.is_empty() && record.is_empty(), "{:?}", plant.held);
         Ok(())
+    }
+
+    /// A controller side that does not check its inputs (the default of `checks_inputs`): u = NaN from
+    /// sample 3 on.
+    struct Careless;
+
+    impl crate::sampled::SampledController for Careless {
+        fn samples_per_period(&self) -> usize {
+            10
+        }
+        fn step_s(&self) -> f64 {
+            0.01
+        }
+        fn state_dim(&self) -> usize {
+            4
+        }
+        fn evaluate(&mut self, sample: u64, _z: &[f64], v: &[f64], out: &mut crate::sampled::Sample) -> Result<()> {
+            let u = if sample >= 3 { f64::NAN } else { v[0] };
+            out.control[0] = u;
+            out.demanded[0] = u;
+            Ok(())
+        }
+    }
+
+    #[test]
+    fn the_period_driver_checks_the_inputs_of_a_controller_that_does_not() {
+        use crate::sampled::SampledController;
+        assert!(!Careless.checks_inputs());
+        let mut plant = Huge { z: [0.0; 4], held: Vec::new() };
+        let mut record = PeriodRecord::with_channels(10, 4, 1);
+        let err = run_sampled_period(&mut Careless, &mut plant, 0, &[0.5; 10], &mut record).unwrap_err();
+        assert!(matches!(err, Error::Run(RunError::NonFiniteInput { input: 0, .. })), "{err}");
+        // Samples 0, 1, 2 were held and recorded, the NaN never.
+        assert_eq!(plant.held, [0.5; 3]);
+        assert_eq!(record.len(), 3);
     }
 }

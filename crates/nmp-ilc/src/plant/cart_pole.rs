@@ -114,6 +114,8 @@ pub struct CartPole {
     friction: Friction,
     /// Whether d(t) or F_fr act at all (false: the force on the cart is u, checked once, not at every stage).
     forced: bool,
+    /// Whether the exact Coulomb friction makes it a switched system ([`Friction::is_switched`], checked once).
+    switched: bool,
 }
 
 impl CartPole {
@@ -134,7 +136,8 @@ impl CartPole {
     pub fn new(parameters: CartPoleParameters, disturbance: InputDisturbance, friction: Friction) -> Result<Self> {
         let forced =
             disturbance.amplitude_n() != 0.0 || friction.coulomb_n() != 0.0 || friction.viscous_n_s_per_m() != 0.0;
-        Ok(Self { parameters: parameters.validate()?, disturbance, friction, forced })
+        let switched = friction.is_switched();
+        Ok(Self { parameters: parameters.validate()?, disturbance, friction, forced, switched })
     }
 
     /// The physical parameters.
@@ -156,6 +159,12 @@ impl CartPole {
     #[inline]
     pub fn is_forced(&self) -> bool {
         self.forced
+    }
+
+    /// Whether it is integrated as a switched system (exact Coulomb friction, [`Friction::is_switched`]).
+    #[inline]
+    pub fn is_switched(&self) -> bool {
+        self.switched
     }
 }
 

@@ -119,7 +119,7 @@ impl SmoothPlant for CartPole {
         contact: &mut CoulombState,
         _workspace: &mut Workspace<f64>,
     ) -> bool {
-        if !self.friction().is_switched() || z.len() != 4 || u.len() != 1 {
+        if !self.is_switched() || z.len() != 4 || u.len() != 1 {
             return false;
         }
         switched_coulomb_step(self, t_s, z, u, step_s, contact);

@@ -177,6 +177,11 @@ impl<M: SmoothPlant> SampledController for SampledGeneralFeedback<M> {
         let excursion = self.controller.model().excursion(z, &mut self.workspace);
         check_region(t, z, excursion, self.max_excursion, &self.excursion_name)
     }
+
+    /// [`SampledGeneralFeedback::evaluate`] refuses a non-finite control (before the model is evaluated).
+    fn checks_inputs(&self) -> bool {
+        true
+    }
 }
 
 impl<M: SmoothPlant> SampledGeneralFeedback<M> {
@@ -408,6 +413,11 @@ impl<M: SmoothPlant, const N: usize> SampledController for SizedFeedback<'_, M, 
     #[inline(always)]
     fn check(&mut self, sample: u64, z: &[f64]) -> Result<()> {
         self.0.check(sample, z)
+    }
+
+    #[inline(always)]
+    fn checks_inputs(&self) -> bool {
+        self.0.checks_inputs()
     }
 }
 
