@@ -194,71 +194,13 @@ impl ExperimentTask for AsOneType {
 
 /// `experiment` taken apart: its plant, its model and the rest (the settings).
 fn split<P, M>(experiment: nmp_ilc::GeneralExperiment<P, M>) -> (P, M, nmp_ilc::GeneralExperiment<(), ()>) {
-    let nmp_ilc::GeneralExperiment {
-        plant,
-        model,
-        initial_state,
-        equilibrium_state,
-        equilibrium_input,
-        output_poles,
-        rho,
-        learning_gain,
-        wait_periods,
-        reference,
-        reference_delay_s,
-        output_references,
-        simulation,
-    } = experiment;
-    let rest = nmp_ilc::GeneralExperiment {
-        plant: (),
-        model: (),
-        initial_state,
-        equilibrium_state,
-        equilibrium_input,
-        output_poles,
-        rho,
-        learning_gain,
-        wait_periods,
-        reference,
-        reference_delay_s,
-        output_references,
-        simulation,
-    };
+    let (rest, plant, model) = experiment.replace_parts((), ());
     (plant, model, rest)
 }
 
 /// The settings `rest` with `plant` and `model`: the inverse of [`split`].
 fn join<P, M>(rest: nmp_ilc::GeneralExperiment<(), ()>, plant: P, model: M) -> nmp_ilc::GeneralExperiment<P, M> {
-    let nmp_ilc::GeneralExperiment {
-        plant: (),
-        model: (),
-        initial_state,
-        equilibrium_state,
-        equilibrium_input,
-        output_poles,
-        rho,
-        learning_gain,
-        wait_periods,
-        reference,
-        reference_delay_s,
-        output_references,
-        simulation,
-    } = rest;
-    nmp_ilc::GeneralExperiment {
-        plant,
-        model,
-        initial_state,
-        equilibrium_state,
-        equilibrium_input,
-        output_poles,
-        rho,
-        learning_gain,
-        wait_periods,
-        reference,
-        reference_delay_s,
-        output_references,
-        simulation,
-    }
+    rest.replace_parts(plant, model).0
 }
 
 #[cfg(test)]

@@ -115,53 +115,36 @@ pub trait SampledPlant {
     fn hold(&mut self, sample: u64, u: &[f64]) -> Result<()>;
 }
 
-impl<C: SampledController + ?Sized> SampledController for &mut C {
-    fn samples_per_period(&self) -> usize {
-        (**self).samples_per_period()
-    }
-    fn step_s(&self) -> f64 {
-        (**self).step_s()
-    }
-    fn state_dim(&self) -> usize {
-        (**self).state_dim()
-    }
-    fn channels(&self) -> usize {
-        (**self).channels()
-    }
-    fn evaluate(&mut self, sample: u64, z: &[f64], v: &[f64], out: &mut Sample) -> Result<()> {
-        (**self).evaluate(sample, z, v, out)
-    }
-    fn check(&mut self, sample: u64, z: &[f64]) -> Result<()> {
-        (**self).check(sample, z)
-    }
-    fn checks_inputs(&self) -> bool {
-        (**self).checks_inputs()
-    }
+/// A controller behind a pointer (`&mut C`, `Box<C>`) is the controller.
+macro_rules! pointer_controller {
+    ($($pointer:ty),*) => {$(
+        impl<C: SampledController + ?Sized> SampledController for $pointer {
+            fn samples_per_period(&self) -> usize {
+                (**self).samples_per_period()
+            }
+            fn step_s(&self) -> f64 {
+                (**self).step_s()
+            }
+            fn state_dim(&self) -> usize {
+                (**self).state_dim()
+            }
+            fn channels(&self) -> usize {
+                (**self).channels()
+            }
+            fn evaluate(&mut self, sample: u64, z: &[f64], v: &[f64], out: &mut Sample) -> Result<()> {
+                (**self).evaluate(sample, z, v, out)
+            }
+            fn check(&mut self, sample: u64, z: &[f64]) -> Result<()> {
+                (**self).check(sample, z)
+            }
+            fn checks_inputs(&self) -> bool {
+                (**self).checks_inputs()
+            }
+        }
+    )*};
 }
 
-impl<C: SampledController + ?Sized> SampledController for Box<C> {
-    fn samples_per_period(&self) -> usize {
-        (**self).samples_per_period()
-    }
-    fn step_s(&self) -> f64 {
-        (**self).step_s()
-    }
-    fn state_dim(&self) -> usize {
-        (**self).state_dim()
-    }
-    fn channels(&self) -> usize {
-        (**self).channels()
-    }
-    fn evaluate(&mut self, sample: u64, z: &[f64], v: &[f64], out: &mut Sample) -> Result<()> {
-        (**self).evaluate(sample, z, v, out)
-    }
-    fn check(&mut self, sample: u64, z: &[f64]) -> Result<()> {
-        (**self).check(sample, z)
-    }
-    fn checks_inputs(&self) -> bool {
-        (**self).checks_inputs()
-    }
-}
+pointer_controller!(&mut C, Box<C>);
 
 impl<P: SampledPlant + ?Sized> SampledPlant for &mut P {
     fn state_dim(&self) -> usize {

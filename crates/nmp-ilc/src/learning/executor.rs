@@ -84,6 +84,35 @@ impl Default for LoopSettings {
     }
 }
 
+impl LoopSettings {
+    /// Checks the stops: a tolerance finite and > 0, a divergence factor finite and > 1.
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`](crate::InputError::InvalidParameter) naming `stop_below_m` or
+    /// `divergence_factor`.
+    pub fn validate(&self) -> crate::error::Result<()> {
+        if let Some(t) = self.stop_below_m
+            && !(t.is_finite() && t > 0.0)
+        {
+            return Err(Error::Input(crate::error::InputError::InvalidParameter {
+                name: "stop_below_m",
+                value: t,
+                requirement: "must be finite and > 0",
+            }));
+        }
+        if let Some(f) = self.divergence_factor
+            && !(f.is_finite() && f > 1.0)
+        {
+            return Err(Error::Input(crate::error::InputError::InvalidParameter {
+                name: "divergence_factor",
+                value: f,
+                requirement: "must be finite and > 1",
+            }));
+        }
+        Ok(())
+    }
+}
+
 /// The per-iteration figures of merit, over the recorded period of iteration k (v^k applied). With m > 1
 /// channels a norm is over the vector, `||x||_T = sqrt(mean over the period of sum_j x_j^2)` (with mixed
 /// units only a summary; [`IterationMetrics::error_rms_output`] gives each output's).

@@ -4,8 +4,7 @@
 use super::controller::LearningCore;
 use super::executor::{LoopSettings, Observer, RunReport, Stop, StopReason};
 use super::interface::{LearningContext, LearningLaw};
-use crate::error::InputError;
-use crate::error::{Error, Result};
+use crate::error::Result;
 use crate::inversion::{PeriodicStableInversion, StableInversion};
 use crate::simulation::RepetitiveProcess;
 
@@ -27,24 +26,7 @@ impl<P: RepetitiveProcess, L: LearningLaw, I: StableInversion> LearningLoop<P, L
     /// # Errors
     /// [`Error::InvalidParameter`](crate::InputError::InvalidParameter) if the divergence factor is not > 1 or the tolerance not > 0.
     pub fn new(process: P, inversion: I, law: L, learning_map: (f64, f64), settings: LoopSettings) -> Result<Self> {
-        if let Some(t) = settings.stop_below_m
-            && !(t.is_finite() && t > 0.0)
-        {
-            return Err(Error::Input(InputError::InvalidParameter {
-                name: "stop_below_m",
-                value: t,
-                requirement: "must be finite and > 0",
-            }));
-        }
-        if let Some(f) = settings.divergence_factor
-            && !(f.is_finite() && f > 1.0)
-        {
-            return Err(Error::Input(InputError::InvalidParameter {
-                name: "divergence_factor",
-                value: f,
-                requirement: "must be finite and > 1",
-            }));
-        }
+        settings.validate()?;
         let context = LearningContext {
             step_s: process.step_s(),
             samples: process.samples_per_period(),

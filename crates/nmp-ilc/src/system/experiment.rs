@@ -65,6 +65,53 @@ pub struct GeneralExperiment<P, M> {
     pub simulation: SimulationSpec,
 }
 
+impl<P, M> GeneralExperiment<P, M> {
+    /// The same settings with `plant` and `model` in place of this experiment's, which come back beside it
+    /// (to take an experiment to other plant and model types and back).
+    ///
+    /// ```
+    /// use nmp_ilc::*;
+    /// let sigma = CartPoleParameters::PAPER;
+    /// let e = GeneralExperiment::paper_with(sigma, sigma, vec![0.1, 0.0, 0.0, 0.0]);
+    /// let (settings, plant, model) = e.clone().replace_parts((), ());
+    /// let back = settings.replace_parts(plant, model).0;
+    /// assert_eq!(back.initial_state, e.initial_state);
+    /// ```
+    pub fn replace_parts<P2, M2>(self, plant: P2, model: M2) -> (GeneralExperiment<P2, M2>, P, M) {
+        let GeneralExperiment {
+            plant: old_plant,
+            model: old_model,
+            initial_state,
+            equilibrium_state,
+            equilibrium_input,
+            output_poles,
+            rho,
+            learning_gain,
+            wait_periods,
+            reference,
+            reference_delay_s,
+            output_references,
+            simulation,
+        } = self;
+        let experiment = GeneralExperiment {
+            plant,
+            model,
+            initial_state,
+            equilibrium_state,
+            equilibrium_input,
+            output_poles,
+            rho,
+            learning_gain,
+            wait_periods,
+            reference,
+            reference_delay_s,
+            output_references,
+            simulation,
+        };
+        (experiment, old_plant, old_model)
+    }
+}
+
 impl<P: SmoothPlant, M: SmoothPlant> GeneralExperiment<P, M> {
     /// The controller on the nominal model.
     ///

@@ -204,7 +204,7 @@ impl<L: LearningLaw, I: StableInversion> LearningCore<L, I> {
         settings: LoopSettings,
         state_dim: usize,
     ) -> Result<Self> {
-        check_settings(&settings)?;
+        settings.validate()?;
         let m = context.channels;
         if !(1..=MAX_CHANNELS).contains(&m) {
             return Err(Error::Input(InputError::InvalidParameter {
@@ -687,28 +687,6 @@ impl<L, I> Drop for LearningCore<L, I> {
             }
         }
     }
-}
-
-fn check_settings(settings: &LoopSettings) -> Result<()> {
-    if let Some(t) = settings.stop_below_m
-        && !(t.is_finite() && t > 0.0)
-    {
-        return Err(Error::Input(InputError::InvalidParameter {
-            name: "stop_below_m",
-            value: t,
-            requirement: "must be finite and > 0",
-        }));
-    }
-    if let Some(f) = settings.divergence_factor
-        && !(f.is_finite() && f > 1.0)
-    {
-        return Err(Error::Input(InputError::InvalidParameter {
-            name: "divergence_factor",
-            value: f,
-            requirement: "must be finite and > 1",
-        }));
-    }
-    Ok(())
 }
 
 mod step;
