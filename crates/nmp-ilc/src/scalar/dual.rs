@@ -96,6 +96,10 @@ impl Scalar for Dual {
         let (s, c) = self.value.sin_cos();
         Dual::chain(c, -s, self.derivative)
     }
+    fn sin_cos(self) -> (Self, Self) {
+        let (s, c) = self.value.sin_cos();
+        (Dual::chain(s, c, self.derivative), Dual::chain(c, -s, self.derivative))
+    }
     fn tan(self) -> Self {
         let t = self.value.tan();
         Dual::chain(t, 1.0 + t * t, self.derivative)

@@ -385,6 +385,10 @@ impl Scalar for Jet {
         self.sin_cos().1
     }
 
+    fn sin_cos(self) -> (Self, Self) {
+        Jet::sin_cos(self)
+    }
+
     fn tan(self) -> Self {
         self.tan_like(self.coefficients[0].tan(), 1.0)
     }

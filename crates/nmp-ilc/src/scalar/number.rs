@@ -27,6 +27,10 @@ pub trait Scalar:
     fn sin(self) -> Self;
     /// Cosine.
     fn cos(self) -> Self;
+    /// Sine and cosine of one angle, `(self.sin(), self.cos())` (evaluated once where the type can share it).
+    fn sin_cos(self) -> (Self, Self) {
+        (self.sin(), self.cos())
+    }
     /// Tangent.
     fn tan(self) -> Self;
     /// Arcsine (NaN outside [-1, 1]).
@@ -118,6 +122,10 @@ impl Scalar for f64 {
     #[inline]
     fn cos(self) -> Self {
         sin_cos(self).1
+    }
+    #[inline]
+    fn sin_cos(self) -> (Self, Self) {
+        sin_cos(self)
     }
     fn tan(self) -> Self {
         f64::tan(self)

@@ -20,7 +20,7 @@ fn eq2<S: Scalar>(sigma: &CartPoleParameters, z: &[S], force: S, dz: &mut [S]) {
     };
     let c = |v: f64| S::constant(v);
     let (m_c, m_p, g, l) = (sigma.cart_mass_kg, sigma.pendulum_mass_kg, sigma.gravity_m_s2, sigma.pendulum_length_m);
-    let (s, co) = (z2.sin(), z2.cos());
+    let (s, co) = z2.sin_cos();
     let w2 = z3 * z3;
     let inv_m = S::constant(1.0) / (c(m_c) + c(m_p) * s * s);
     *d0 = z1;
