@@ -248,8 +248,7 @@ pub fn run(args: &RunArgs) -> Result<(), Failure> {
 fn write_run(out: &Path, name: &str, setup: &Setup, result: &RunOutput) -> Result<()> {
     let history = &result.history;
     output::write_atomic(&out.join("config.toml"), config::to_toml(setup, name).as_bytes())?;
-    let output_names = history.labels.as_ref().map_or(Vec::new(), |l| l.output_names.clone());
-    output::write_iterations(out, &result.report, &output_names)?;
+    output::write_iterations(out, &result.report, &history.labels.output_names)?;
     output::write_json(&out.join("summary.json"), &result.summary)?;
     output::write_time_histories(out, history)?;
     // A run that stopped during iteration 0 has no recorded period to draw: its figures would be empty axes.

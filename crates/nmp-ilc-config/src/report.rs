@@ -6,8 +6,8 @@ use crate::error::Result;
 use nmp_ilc::{IterationMetrics, RunReport};
 use serde::Serialize;
 
-use crate::config::{PlantSetup, Setup};
-use crate::history::{PlantLabels, ReferenceSeries};
+use crate::config::Setup;
+use crate::history::{FigureLabels, PlantLabels, ReferenceSeries};
 use crate::plants::{ExperimentTask, NominalModel, TruePlant};
 
 /// A float in CSV: shortest round-trip representation.
@@ -95,30 +95,24 @@ pub struct Units {
 }
 
 impl Units {
-    /// The units of `setup`'s results.
+    /// The units of `setup`'s results (from its [`plant_labels`]).
     pub fn of(setup: &Setup) -> Self {
-        match &setup.plant {
-            PlantSetup::CartPole { .. } => Self {
-                error: Some("m".into()),
-                redefined_error: Some("m/s".into()),
-                excursion: Some("rad".into()),
-                input: Some("N".into()),
-            },
-            PlantSetup::Equations(eq) => {
-                // One unit for the vector norm: the common unit of every output (input), if any.
-                let common = |one: &str, each: &[String]| match each.split_first() {
-                    None => (!one.is_empty()).then(|| one.to_string()),
-                    Some((first, rest)) => {
-                        (!first.is_empty() && rest.iter().all(|u| u == first)).then(|| first.clone())
-                    }
-                };
-                Self {
-                    error: common(&eq.output_unit, &eq.output_units),
-                    redefined_error: None,
-                    excursion: None,
-                    input: common(&eq.input_unit, &eq.input_units),
-                }
-            }
+        Self::from_labels(&plant_labels(setup))
+    }
+
+    /// The units of the results of a plant named by `labels`: one unit for a vector norm, the common unit of
+    /// every output (input), if any.
+    pub fn from_labels(labels: &PlantLabels) -> Self {
+        let common = |each: &[String]| match each.split_first() {
+            Some((first, rest)) if !first.is_empty() && rest.iter().all(|u| u == first) => Some(first.clone()),
+            _ => None,
+        };
+        let known = |u: &str| (!u.is_empty()).then(|| u.to_string());
+        Self {
+            error: common(&labels.output_units),
+            redefined_error: known(&labels.redefined_error_unit),
+            excursion: known(&labels.excursion_unit),
+            input: common(&labels.input_units),
         }
     }
 }
@@ -210,7 +204,7 @@ impl Summary {
 
 pub fn design_summary(setup: &Setup) -> Result<DesignSummary> {
     let (output_unit, input_unit, _) = setup.units();
-    let output = plant_labels(setup).map_or_else(|| "x_c".to_string(), |labels| labels.output);
+    let output = plant_labels(setup).output;
     let general = DesignSummary { output, output_unit, input_unit, ..setup.with_experiment(ModelDesign)? };
     let Some(e) = setup.cart_pole() else {
         return Ok(general);
@@ -277,21 +271,82 @@ pub fn reference_series(experiment: &crate::plants::Experiment, samples: usize) 
     Ok(ReferenceSeries::sample_many(&experiment.references()?, h, samples))
 }
 
-/// A general plant's names and units for the CSV headers and figures (None: the cart-pole of eq. (2)).
-pub fn plant_labels(setup: &Setup) -> Option<PlantLabels> {
-    setup.equations().map(|eq| PlantLabels {
-        state_names: eq.plant.state_names(),
+/// The plant's names and units for the CSV headers and figures, for every setup: the one place that tells the
+/// cart-pole of eq. (2) (its states x_c, x_c_dot, theta, theta_dot in m, m/s, rad, rad/s; output x_c \[m\], its
+/// rate the state x_c_dot; input u \[N\]; excursion theta \[rad\]; the paper's figure names) from a plant in
+/// the equations format. The equations format declares no state units: a state that is a tracked output has
+/// the output's unit, and in the mass-matrix form its velocity that unit per second; the others are unknown.
+pub fn plant_labels(setup: &Setup) -> PlantLabels {
+    let Some(eq) = setup.equations() else {
+        let s = |v: &str| v.to_string();
+        return PlantLabels {
+            state_names: setup.state_names(),
+            state_units: ["m", "m/s", "rad", "rad/s"].map(s).to_vec(),
+            output: s("x_c"),
+            output_unit: s("m"),
+            input_unit: s("N"),
+            excursion: s("theta"),
+            excursion_unit: s("rad"),
+            redefined_error_unit: s("m/s"),
+            output_names: vec![s("x_c")],
+            output_expressions: vec![s("x_c")],
+            input_names: vec![s("u")],
+            output_units: vec![s("m")],
+            input_units: vec![s("N")],
+            output_states: vec![Some(0)],
+            rate_states: vec![Some(1)],
+            figures: FigureLabels {
+                outputs: s("cart"),
+                states: s("pendulum"),
+                outputs_title: s("Cart position (top) and velocity (bottom) per iteration"),
+                states_title: s("Pendulum angle (top) and angular velocity (bottom) per iteration"),
+                state_captions: ["Cart position", "Cart velocity", "Pendulum angle", "Pendulum angular velocity"]
+                    .map(s)
+                    .to_vec(),
+                numbered: true,
+                about_equilibrium: false,
+            },
+        };
+    };
+    let state_names = eq.plant.state_names();
+    let output_units = if eq.output_units.is_empty() { vec![eq.output_unit.clone()] } else { eq.output_units.clone() };
+    let coordinates = match &eq.plant.form {
+        nmp_ilc::EquationsForm::MassMatrix { coordinates, .. } => coordinates.len(),
+        nmp_ilc::EquationsForm::FirstOrder { .. } => 0,
+    };
+    let output_states: Vec<Option<usize>> =
+        eq.plant.outputs.iter().map(|o| state_names.iter().position(|n| n == o.trim())).collect();
+    let rate_states: Vec<Option<usize>> =
+        output_states.iter().map(|s| s.filter(|&i| i < coordinates).map(|i| i + coordinates)).collect();
+    let mut state_units = vec![String::new(); state_names.len()];
+    for (j, unit) in output_units.iter().enumerate().filter(|(_, u)| !u.is_empty()) {
+        if let Some(i) = output_states.get(j).copied().flatten() {
+            state_units[i] = unit.clone();
+        }
+        if let Some(i) = rate_states.get(j).copied().flatten() {
+            state_units[i] = format!("{unit}/s");
+        }
+    }
+    PlantLabels {
+        state_names,
+        state_units,
         output: eq.plant.outputs.join(", "),
         output_unit: eq.output_unit.clone(),
         input_unit: eq.input_unit.clone(),
         excursion: eq.plant.excursion.join(", "),
+        excursion_unit: String::new(),
+        redefined_error_unit: String::new(),
         output_names: if eq.plant.outputs.len() > 1 {
             eq.plant.resolved_output_names()
         } else {
             eq.plant.outputs.clone()
         },
+        output_expressions: eq.plant.outputs.iter().map(|o| o.trim().to_string()).collect(),
         input_names: eq.plant.inputs.clone(),
-        output_units: if eq.output_units.is_empty() { vec![eq.output_unit.clone()] } else { eq.output_units.clone() },
+        output_units,
         input_units: if eq.input_units.is_empty() { vec![eq.input_unit.clone()] } else { eq.input_units.clone() },
-    })
+        output_states,
+        rate_states,
+        figures: FigureLabels::default(),
+    }
 }

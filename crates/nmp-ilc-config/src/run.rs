@@ -77,9 +77,8 @@ pub fn prepare<'a>(setup: &'a Setup, name: &str) -> Result<PreparedRun<'a>, Fail
     let n = nmp_ilc::samples_per_period(reference.period_s(), step_s).map_err(|e| Failure::BadInput(e.into()))?;
     let experiment = setup.one_experiment()?;
     let series = reference_series(&experiment, n)?;
-    let mut history = RunHistory::new(series);
+    let mut history = RunHistory::new(series, plant_labels(setup));
     history.reserve(setup.simulation.iterations, setup.controller.wait_periods + 1, n);
-    history.labels = plant_labels(setup);
     Ok(PreparedRun { setup, name: name.to_string(), history, experiment })
 }
 

@@ -170,61 +170,16 @@ fn iteration_dict<'py>(py: Python<'py>, m: &ilc::IterationMetrics) -> PyResult<B
 }
 
 /// The columns of traces.csv (without `iteration`) for the recorded period of iteration `k`, named as
-/// `output::write_time_histories` names them.
+/// traces.csv names them ([`RunHistory::trace_columns`]).
 fn trace_columns(h: &RunHistory, k: usize) -> Vec<(String, Vec<f64>)> {
-    let tr = &h.iterations[k];
-    let cart_pole = h.labels.is_none() && h.iterations.iter().all(|t| t.x_c_m.len() == t.t_s.len());
-    let mut cols = vec![("t_s".to_string(), tr.t_s.clone())];
-    if cart_pole {
-        for (name, v) in [
-            ("x_c_m", &tr.x_c_m),
-            ("x_c_dot_m_s", &tr.x_c_dot_m_s),
-            ("theta_rad", &tr.theta_rad),
-            ("theta_dot_rad_s", &tr.theta_dot_rad_s),
-            ("x_e_m", &tr.x_e_m),
-            ("e_y", &tr.e_y),
-            ("u_n", &tr.u_n),
-            ("v_n", &tr.v_n),
-            ("psi", &tr.psi),
-            ("e_eta1", &tr.e_eta1),
-        ] {
-            cols.push((name.to_string(), v.clone()));
-        }
-        return cols;
-    }
-    let names: Vec<String> = match &h.labels {
-        Some(l) => l.state_names.clone(),
-        None => (1..=tr.states.len()).map(|i| format!("z{i}")).collect(),
-    };
-    for (name, s) in names.into_iter().zip(&tr.states) {
-        cols.push((name, s.clone()));
-    }
-    let m = h.labels.as_ref().map_or(1, |l| l.channels());
-    if m > 1 {
-        // A square plant: one column per output (x_e, e_y, psi) and per input (u, v), as traces.csv.
-        let pick = |x: &[f64], j: usize| -> Vec<f64> { x.iter().skip(j).step_by(m).copied().collect() };
-        if let Some(l) = &h.labels {
-            for (prefix, v, names) in [
-                ("x_e", &tr.x_e_m, &l.output_names),
-                ("e_y", &tr.e_y, &l.output_names),
-                ("u", &tr.u_n, &l.input_names),
-                ("v", &tr.v_n, &l.input_names),
-                ("psi", &tr.psi, &l.output_names),
-            ] {
-                for (j, name) in names.iter().enumerate() {
-                    cols.push((format!("{prefix}_{name}"), pick(v, j)));
-                }
-            }
-        }
-    } else {
-        for (name, v) in [("x_e", &tr.x_e_m), ("e_y", &tr.e_y), ("u", &tr.u_n), ("v", &tr.v_n), ("psi", &tr.psi)] {
-            cols.push((name.to_string(), v.clone()));
-        }
-    }
-    for (c, e) in tr.eta.iter().enumerate() {
-        cols.push((format!("eps_{}", c + 1), e.clone()));
-    }
-    cols
+    h.trace_columns(k)
+        .unwrap_or_default()
+        .into_iter()
+        .map(|c| {
+            let v = c.to_vec();
+            (c.name, v)
+        })
+        .collect()
 }
 
 /// What `nmp_ilc.run` returns: what `nmp-ilc run` writes, as Python objects.
@@ -247,7 +202,7 @@ impl RunResult {
             d.set_item(name, column(py, &values))?;
         }
         // A square plant: error_rms_<name> per tracked output, as iterations.csv.
-        let names = self.history.labels.as_ref().map_or(Vec::new(), |l| l.output_names.clone());
+        let names = &self.history.labels.output_names;
         if names.len() > 1 {
             for (j, name) in names.iter().enumerate() {
                 let values: Vec<f64> = self.report.iterations.iter().map(|m| m.error_rms_output(j)).collect();

@@ -81,9 +81,9 @@ def test_iterations_summary_traces():
     assert "unstable_zeros" in s["design"]
     assert s["units"] == {"error": "m", "redefined_error": "m/s", "excursion": "rad", "input": "N"}
     tr = res.traces(4)
-    assert list(tr)[:3] == ["t_s", "x_c_m", "x_c_dot_m_s"] and "e_eta1" in tr
+    assert list(tr) == ["t_s", "x_c", "x_c_dot", "theta", "theta_dot", "x_e", "e_y", "u", "v", "psi", "eps_1"]
     assert all(v.shape == (2000,) for v in tr.values())
-    np.testing.assert_array_equal(res.traces(-1)["u_n"], tr["u_n"])
+    np.testing.assert_array_equal(res.traces(-1)["u"], tr["u"])
     assert res.stop_reason == "budget" and len(res) == 5 and res.final_feedforward.shape == (2000,)
     with pytest.raises(IndexError):
         res.traces(5)

@@ -4,7 +4,7 @@
 
 use plotters::style::RGBColor;
 
-use super::history::{IterationTrace, RunHistory};
+use nmp_ilc_config::history::{IterationTrace, RunHistory};
 
 /// Width of every figure \[px\] (SVG and PNG alike).
 pub(super) const WIDTH: u32 = 1400;
@@ -199,38 +199,47 @@ pub(super) struct Figure {
 }
 
 /// The panel of one signal of every iteration (gradient colours, early light to late dark), with an
-/// optional reference drawn on top as a thick dashed black line.
+/// optional reference drawn on top as a thick dashed black line. Its key is the figure's
+/// ([`iteration_legend`]): the same in every panel.
 pub(super) fn iteration_panel(
     h: &RunHistory,
     caption: &str,
     y_desc: &str,
-    signal: &dyn Fn(&IterationTrace) -> &Vec<f64>,
-    reference: Option<(&str, &Vec<f64>)>,
+    signal: &dyn Fn(&IterationTrace) -> Vec<f64>,
+    reference: Option<Vec<f64>>,
 ) -> Panel {
     let n = h.iterations.len();
     let mut series = Vec::with_capacity(n + 1);
-    let mut legend = Vec::new();
-    let label = |k: usize| h.iterations[k].metrics.map_or(k, |m| m.iteration);
     let mut x_range = time_range(&h.reference.t_s);
     for (k, tr) in h.iterations.iter().enumerate() {
         let color = gradient(if n > 1 { k as f64 / (n - 1) as f64 } else { 1.0 });
-        series.push(Series::line(points(&tr.t_s, signal(tr)), color, 2));
+        series.push(Series::line(points(&tr.t_s, &signal(tr)), color, 2));
         if x_range.is_none() {
             x_range = time_range(&tr.t_s);
         }
     }
-    if let Some((name, y)) = reference {
-        legend.push((name.to_string(), Glyph::Line { color: REFERENCE, width: 3, dashed: true }));
-        series.push(Series::line(points(&h.reference.t_s, y), REFERENCE, 3).dashed());
+    if let Some(y) = reference {
+        series.push(Series::line(points(&h.reference.t_s, &y), REFERENCE, 3).dashed());
     }
-    // The colour key of the gradient: a swatch per step, first to last iteration.
+    Panel { caption: caption.to_string(), y_desc: y_desc.to_string(), x_range, series, ..Panel::time() }
+}
+
+/// The key of [`iteration_panel`]s, for the figure's legend strip: the reference (if `reference`), then a
+/// swatch of the gradient per step, first to last iteration.
+pub(super) fn iteration_legend(h: &RunHistory, reference: bool) -> Vec<(String, Glyph)> {
+    let n = h.iterations.len();
+    let label = |k: usize| h.iterations.get(k).and_then(|t| t.metrics).map_or(k, |m| m.iteration);
+    let mut legend = Vec::new();
+    if reference {
+        legend.push(("reference".to_string(), Glyph::Line { color: REFERENCE, width: 3, dashed: true }));
+    }
     let steps = n.min(6);
     for j in 0..steps {
         let k = if steps > 1 { j * (n - 1) / (steps - 1) } else { n - 1 };
         let f = if n > 1 { k as f64 / (n - 1) as f64 } else { 1.0 };
         legend.push((format!("iteration {}", label(k)), Glyph::Bar { color: gradient(f), alpha: 1.0 }));
     }
-    Panel { caption: caption.to_string(), y_desc: y_desc.to_string(), x_range, series, legend, ..Panel::time() }
+    legend
 }
 
 /// The colour of fraction `f` (0 = first iteration, 1 = last) of the iteration gradient.

@@ -19,7 +19,7 @@ use serde::Serialize;
 
 pub use folder::{OutputDir, finish_on_interrupt, interrupted};
 use folder::{SESSION, TEMP_COUNTER, TEMP_MARK, TEMPS, list_in_manifest, lock};
-use nmp_ilc_config::history::{self, RunHistory};
+use nmp_ilc_config::history::{Column, RunHistory};
 pub use nmp_ilc_config::report::{ITERATION_COLUMNS, iteration_row, num};
 
 /// Writes `bytes` to `path` atomically: a temporary sibling file, flushed, then renamed over `path`.
@@ -92,138 +92,38 @@ pub fn write_iterations(dir: &Path, report: &RunReport, output_names: &[String])
     write_csv(&dir.join("iterations.csv"), &header, rows)
 }
 
-/// Writes the time histories behind the figures: `reference.csv`, `traces.csv` (the recorded period of
-/// every iteration), `whole-run.csv` (x_e and e_y at every sample).
+/// Writes the time histories behind the figures, for every plant, with the columns the history names
+/// ([`RunHistory::reference_columns`], [`RunHistory::trace_columns`], [`RunHistory::whole_run_columns`]):
+/// `reference.csv` (one period of the reference), `traces.csv` (the recorded period of every iteration, after
+/// a column `iteration`), `whole-run.csv` (x_e and e_y at every sample). A value a column lacks is empty.
 pub fn write_time_histories(dir: &Path, h: &RunHistory) -> Result<()> {
-    let cart_pole_traces = h.iterations.iter().all(|t| t.x_c_m.len() == t.t_s.len());
-    match &h.labels {
-        Some(labels) => return write_general_time_histories(dir, h, labels),
-        None if !cart_pole_traces => {
-            let names = (1..=h.iterations.first().map_or(0, |t| t.states.len())).map(|i| format!("z{i}")).collect();
-            let labels = history::PlantLabels { state_names: names, ..history::PlantLabels::default() };
-            return write_general_time_histories(dir, h, &labels);
+    write_columns(&dir.join("reference.csv"), &h.reference_columns())?;
+    let mut header: Vec<String> = vec!["iteration".into()];
+    header.extend(h.trace_column_names());
+    let mut w = csv::Writer::from_writer(Vec::new());
+    w.write_record(&header)?;
+    for k in 0..h.iterations.len() {
+        let cols = h.trace_columns(k).unwrap_or_default();
+        let rows = cols.first().map_or(0, Column::len);
+        for i in 0..rows {
+            let row = std::iter::once(k.to_string()).chain(cols.iter().map(|c| c.get(i).map_or(String::new(), num)));
+            w.write_record(row)?;
         }
-        None => {}
     }
-    let r = &h.reference;
-    write_csv(
-        &dir.join("reference.csv"),
-        &["t_s", "x_cd_m", "x_cd_dot_m_s", "x_cd_ddot_m_s2"],
-        (0..r.t_s.len())
-            .map(|i| [num(r.t_s[i]), num(r.position_m[i]), num(r.velocity_m_s[i]), num(r.acceleration_m_s2[i])]),
-    )?;
-    let header = [
-        "iteration",
-        "t_s",
-        "x_c_m",
-        "x_c_dot_m_s",
-        "theta_rad",
-        "theta_dot_rad_s",
-        "x_e_m",
-        "e_y",
-        "u_n",
-        "v_n",
-        "psi",
-        "e_eta1",
-    ];
-    let rows = h.iterations.iter().enumerate().flat_map(|(k, tr)| {
-        (0..tr.t_s.len()).map(move |i| {
-            [
-                k.to_string(),
-                num(tr.t_s[i]),
-                num(tr.x_c_m[i]),
-                num(tr.x_c_dot_m_s[i]),
-                num(tr.theta_rad[i]),
-                num(tr.theta_dot_rad_s[i]),
-                num(tr.x_e_m[i]),
-                num(tr.e_y[i]),
-                num(tr.u_n[i]),
-                num(tr.v_n[i]),
-                num(tr.psi[i]),
-                num(tr.e_eta1[i]),
-            ]
-        })
-    });
-    write_csv(&dir.join("traces.csv"), &header, rows)?;
-    let w = &h.whole_run;
-    write_csv(
-        &dir.join("whole-run.csv"),
-        &["t_s", "x_e_m", "e_y"],
-        (0..w.t_s.len()).map(|i| [num(w.t_s[i]), num(w.x_e_m[i]), num(w.e_y[i])]),
-    )
+    let bytes = w.into_inner().map_err(|e| anyhow::anyhow!("csv: {e}"))?;
+    write_atomic(&dir.join("traces.csv"), &bytes)?;
+    write_columns(&dir.join("whole-run.csv"), &h.whole_run_columns())
 }
 
-/// [`write_time_histories`] for a general plant: the states by name, eps_1 .. eps_k; with m > 1 channels one
-/// column per output (`x_e_<name>`, `e_y_<name>`, `psi_<name>`) and per input (`u_<input>`, `v_<input>`).
-fn write_general_time_histories(dir: &Path, h: &RunHistory, labels: &history::PlantLabels) -> Result<()> {
-    let r = &h.reference;
-    let m = labels.channels();
-    if m > 1 {
-        let mut header: Vec<String> = vec!["t_s".into()];
-        for name in &labels.output_names {
-            header.extend([format!("p_d_{name}"), format!("p_d_dot_{name}"), format!("p_d_ddot_{name}")]);
-        }
-        let header_refs: Vec<&str> = header.iter().map(String::as_str).collect();
-        let rows = (0..r.t_s.len()).map(|i| {
-            let mut row = vec![num(r.t_s[i])];
-            for j in 0..m {
-                let at = |v: &Vec<f64>| v.get(i * m + j).map_or(String::new(), |x| num(*x));
-                row.extend([at(&r.position_m), at(&r.velocity_m_s), at(&r.acceleration_m_s2)]);
-            }
-            row
-        });
-        write_csv(&dir.join("reference.csv"), &header_refs, rows)?;
-    } else {
-        write_csv(
-            &dir.join("reference.csv"),
-            &["t_s", "p_d", "p_d_dot", "p_d_ddot"],
-            (0..r.t_s.len())
-                .map(|i| [num(r.t_s[i]), num(r.position_m[i]), num(r.velocity_m_s[i]), num(r.acceleration_m_s2[i])]),
-        )?;
-    }
-    let components = h.iterations.iter().map(|t| t.eta.len()).max().unwrap_or(0);
-    let mut header: Vec<String> = vec!["iteration".into(), "t_s".into()];
-    header.extend(labels.state_names.iter().cloned());
-    if m > 1 {
-        header.extend(labels.output_names.iter().map(|n| format!("x_e_{n}")));
-        header.extend(labels.output_names.iter().map(|n| format!("e_y_{n}")));
-        header.extend(labels.input_names.iter().map(|n| format!("u_{n}")));
-        header.extend(labels.input_names.iter().map(|n| format!("v_{n}")));
-        header.extend(labels.output_names.iter().map(|n| format!("psi_{n}")));
-    } else {
-        header.extend(["x_e", "e_y", "u", "v", "psi"].map(String::from));
-    }
-    header.extend((1..=components).map(|c| format!("eps_{c}")));
-    let header_refs: Vec<&str> = header.iter().map(String::as_str).collect();
-    let rows = h.iterations.iter().enumerate().flat_map(|(k, tr)| {
-        (0..tr.t_s.len()).map(move |i| {
-            let mut row = vec![k.to_string(), num(tr.t_s[i])];
-            row.extend(tr.states.iter().map(|s| num(s[i])));
-            for signal in [&tr.x_e_m, &tr.e_y, &tr.u_n, &tr.v_n, &tr.psi] {
-                row.extend((0..m).map(|j| signal.get(i * m + j).map_or(String::new(), |x| num(*x))));
-            }
-            row.extend((0..components).map(|c| tr.eta.get(c).map_or(String::new(), |e| num(e[i]))));
-            row
-        })
-    });
-    write_csv(&dir.join("traces.csv"), &header_refs, rows)?;
-    let w = &h.whole_run;
-    let mut header: Vec<String> = vec!["t_s".into()];
-    if m > 1 {
-        header.extend(labels.output_names.iter().map(|n| format!("x_e_{n}")));
-        header.extend(labels.output_names.iter().map(|n| format!("e_y_{n}")));
-    } else {
-        header.extend(["x_e", "e_y"].map(String::from));
-    }
-    let header_refs: Vec<&str> = header.iter().map(String::as_str).collect();
-    let rows = (0..w.t_s.len()).map(|i| {
-        let mut row = vec![num(w.t_s[i])];
-        for signal in [&w.x_e_m, &w.e_y] {
-            row.extend((0..m).map(|j| signal.get(i * m + j).map_or(String::new(), |x| num(*x))));
-        }
-        row
-    });
-    write_csv(&dir.join("whole-run.csv"), &header_refs, rows)
+/// Writes `columns` as a CSV, one row per value of the first column.
+fn write_columns(path: &Path, columns: &[Column<'_>]) -> Result<()> {
+    let header: Vec<&str> = columns.iter().map(|c| c.name.as_str()).collect();
+    let rows = columns.first().map_or(0, Column::len);
+    write_csv(
+        path,
+        &header,
+        (0..rows).map(|i| columns.iter().map(move |c| c.get(i).map_or(String::new(), num)).collect::<Vec<_>>()),
+    )
 }
 
 /// Writes a JSON value atomically.

@@ -1,20 +1,20 @@
 //! The figures of a run (the paper's figs. 4-8, the input, a convergence plot) and of the campaigns, each
 //! written as `<name>.svg` and `<name>.png`. The figure model is in [`super::figure`], its layout and rendering
-//! in `super::layout` and `super::render`. Here: the cart-pole's figures of a run and the campaigns' curves; a
-//! general plant's figures are in `general`, a square plant's in `square`, a sweep's in `sweep`.
+//! in `super::layout` and `super::render`. Here: the campaigns' curves; a run's figures, one set for every
+//! plant, are in `run`, a sweep's in `sweep`.
 
 use std::path::Path;
 
 use anyhow::Result;
 
 use super::figure::*;
-use super::history::RunHistory;
 use super::render::save;
+use nmp_ilc_config::history::{IterationTrace, RunHistory};
 
-mod general;
-mod square;
+mod run;
 mod sweep;
 
+pub use run::{figure_names, write_all};
 pub use sweep::{SweepPoint, sweep_figures_named};
 
 /// One curve of [`log_curves`]: `(x, y)` points (y <= 0 or non-finite points are skipped).
@@ -26,198 +26,6 @@ pub struct Curve {
     pub points: Vec<(f64, f64)>,
     /// Whether the run behind the curve was stopped (diverged): a cross marks its last point.
     pub stopped: bool,
-}
-
-/// Writes every figure of a run into `dir` (created if missing): `fig4-reference`, `fig5-error`,
-/// `fig6-cart`, `fig7-pendulum`, `fig8-inversion-feedforward` and `convergence`, each as `.svg` and `.png`.
-pub fn write_all(dir: &Path, h: &RunHistory) -> Result<()> {
-    if let Some(labels) = &h.labels {
-        if labels.channels() > 1 {
-            return square::write_all(dir, h, labels);
-        }
-        return general::write_all(dir, h, labels);
-    }
-    fig4_reference(dir, h)?;
-    fig5_error(dir, h)?;
-    fig6_cart(dir, h)?;
-    fig7_pendulum(dir, h)?;
-    fig8_inversion_feedforward(dir, h)?;
-    fig_input(dir, h, " [N]")?;
-    convergence(dir, h)
-}
-
-/// Fig. 4: the desired trajectory x_cd, x_cd', x_cd'' over one period (`fig4-reference.{svg,png}`).
-pub fn fig4_reference(dir: &Path, h: &RunHistory) -> Result<()> {
-    let r = &h.reference;
-    let x_range = time_range(&r.t_s);
-    let panel = |caption: &str, y_desc: &str, y: &[f64]| Panel {
-        caption: caption.to_string(),
-        y_desc: y_desc.to_string(),
-        x_range,
-        series: vec![Series::line(points(&r.t_s, y), PALETTE[0], 3)],
-        ..Panel::time()
-    };
-    let fig = Figure {
-        legend: Vec::new(),
-        columns: 1,
-        share_y: false,
-        title: format!("Fig. 4  Desired trajectory over one period (T = {} s)", fmt_short(period(h))),
-        height: 1300,
-        panels: vec![
-            panel("Desired cart position", "x_cd [m]", &r.position_m),
-            panel("Desired cart velocity", "x_cd' [m/s]", &r.velocity_m_s),
-            panel("Desired cart acceleration", "x_cd'' [m/s²]", &r.acceleration_m_s2),
-        ],
-    };
-    save(dir, "fig4-reference", &fig)
-}
-
-/// Fig. 5: x_e and e_y = y - y_d over the whole run (`fig5-error.{svg,png}`), drawn as a min/max envelope.
-pub fn fig5_error(dir: &Path, h: &RunHistory) -> Result<()> {
-    let w = &h.whole_run;
-    let x_range = time_range(&w.t_s);
-    let panel = |caption: &str, y_desc: &str, y: &[f64]| Panel {
-        caption: caption.to_string(),
-        y_desc: y_desc.to_string(),
-        x_range,
-        series: vec![Series::line(envelope(&points(&w.t_s, y), WHOLE_RUN_BUCKETS), PALETTE[0], 2)],
-        ..Panel::time()
-    };
-    let fig = Figure {
-        legend: Vec::new(),
-        columns: 1,
-        share_y: false,
-        title: format!("Fig. 5  Tracking errors over the whole run ({})", plural(h.iterations.len(), "iteration")),
-        height: 1300,
-        panels: vec![
-            panel("Cart position error x_e = x_c − x_cd", "x_e [m]", &w.x_e_m),
-            panel("Output (redefined) error e_y = y − y_d", "e_y [m/s]", &w.e_y),
-            per_period_panel(h, "Per-period RMS ‖x_e‖ of every period (log axis)", "‖x_e‖ per period [m]"),
-        ],
-    };
-    save(dir, "fig5-error", &fig)
-}
-
-/// Fig. 6: cart position and velocity per iteration, with the reference (`fig6-cart.{svg,png}`).
-pub fn fig6_cart(dir: &Path, h: &RunHistory) -> Result<()> {
-    let r = &h.reference;
-    let fig = Figure {
-        legend: Vec::new(),
-        columns: 1,
-        share_y: false,
-        title: "Fig. 6  Cart position (top) and velocity (bottom) per iteration".to_string(),
-        height: 1000,
-        panels: vec![
-            iteration_panel(h, "Cart position x_c", "x_c [m]", &|t| &t.x_c_m, Some(("reference x_cd", &r.position_m))),
-            iteration_panel(
-                h,
-                "Cart velocity x_c'",
-                "x_c' [m/s]",
-                &|t| &t.x_c_dot_m_s,
-                Some(("reference x_cd'", &r.velocity_m_s)),
-            ),
-        ],
-    };
-    save(dir, "fig6-cart", &fig)
-}
-
-/// Fig. 7: pendulum angle and angular velocity per iteration (`fig7-pendulum.{svg,png}`).
-pub fn fig7_pendulum(dir: &Path, h: &RunHistory) -> Result<()> {
-    let fig = Figure {
-        legend: Vec::new(),
-        columns: 1,
-        share_y: false,
-        title: "Fig. 7  Pendulum angle (top) and angular velocity (bottom) per iteration".to_string(),
-        height: 1000,
-        panels: vec![
-            iteration_panel(h, "Pendulum angle θ", "θ [rad]", &|t| &t.theta_rad, None),
-            iteration_panel(h, "Pendulum angular velocity θ'", "θ' [rad/s]", &|t| &t.theta_dot_rad_s, None),
-        ],
-    };
-    save(dir, "fig7-pendulum", &fig)
-}
-
-/// Fig. 8: the stable inversion e_eta1+ and the feedforward input v per iteration
-/// (`fig8-inversion-feedforward.{svg,png}`).
-pub fn fig8_inversion_feedforward(dir: &Path, h: &RunHistory) -> Result<()> {
-    let fig = Figure {
-        legend: Vec::new(),
-        columns: 1,
-        share_y: false,
-        title: "Fig. 8  Stable inversion (top) and feedforward input (bottom) per iteration".to_string(),
-        height: 1000,
-        panels: vec![
-            iteration_panel(h, "Stable inversion ē_η1+ (bounded, T-periodic)", "ē_η1+", &|t| &t.e_eta1, None),
-            iteration_panel(h, "Feedforward input v", "v [N]", &|t| &t.v_n, None),
-        ],
-    };
-    save(dir, "fig8-inversion-feedforward", &fig)
-}
-
-/// The applied input u per iteration (what to check against the actuator limit) and max |u| per iteration
-/// (`fig-input.{svg,png}`).
-pub fn fig_input(dir: &Path, h: &RunHistory, unit: &str) -> Result<()> {
-    let metrics: Vec<_> = h.iterations.iter().filter_map(|t| t.metrics).collect();
-    let mut max_u = curves_panel(
-        "max |u| over the recorded period, per iteration".to_string(),
-        &format!("max |u|{unit}"),
-        &[Curve {
-            label: "max |u|".to_string(),
-            points: metrics.iter().map(|m| (m.iteration as f64, m.input_max)).collect(),
-            stopped: false,
-        }],
-    );
-    max_u.log_y = false;
-    max_u.legend.clear();
-    let fig = Figure {
-        legend: Vec::new(),
-        columns: 1,
-        share_y: false,
-        title: "Applied input u = u_sf + v per iteration (check it against the actuator limit)".to_string(),
-        height: 1000,
-        panels: vec![
-            iteration_panel(h, "Applied input u over the recorded period", &format!("u{unit}"), &|t| &t.u_n, None),
-            max_u,
-        ],
-    };
-    save(dir, "fig-input", &fig)
-}
-
-/// The RMS of x_e over each period of the whole run, at the period's mid time, on a log axis.
-fn per_period_panel(h: &RunHistory, caption: &str, y_desc: &str) -> Panel {
-    let w = &h.whole_run;
-    let n = h.reference.t_s.len().saturating_sub(1).max(1);
-    let pts: Vec<(f64, f64)> = w
-        .x_e_m
-        .chunks(n)
-        .zip(w.t_s.chunks(n))
-        .map(|(x, t)| {
-            let rms = (x.iter().map(|v| v * v).sum::<f64>() / x.len() as f64).sqrt();
-            ((t[0] + t[t.len() - 1]) / 2.0, rms)
-        })
-        .filter(|&(t, y)| t.is_finite() && y.is_finite() && y > 0.0)
-        .collect();
-    let marker = if pts.len() > 100 { 2 } else { 4 };
-    Panel {
-        caption: caption.to_string(),
-        y_desc: y_desc.to_string(),
-        x_range: time_range(&w.t_s),
-        log_y: true,
-        series: vec![Series { marker, ..Series::line(pts, PALETTE[0], 2) }],
-        ..Panel::time()
-    }
-}
-
-/// ||x_e||_T and ||e_y||_T per iteration on a log axis (`convergence.{svg,png}`).
-pub fn convergence(dir: &Path, h: &RunHistory) -> Result<()> {
-    let metrics: Vec<_> = h.iterations.iter().filter_map(|t| t.metrics).collect();
-    let curve = |label: &str, f: fn(&nmp_ilc::IterationMetrics) -> f64| Curve {
-        label: label.to_string(),
-        points: metrics.iter().map(|m| (m.iteration as f64, f(m))).collect(),
-        stopped: false,
-    };
-    let curves = [curve("‖x_e‖_T [m]", |m| m.error_rms), curve("‖e_y‖_T [m/s]", |m| m.redefined_error_rms)];
-    log_curves(dir, "convergence", "Convergence: RMS errors over the recorded period", "RMS over one period", &curves)
 }
 
 /// A log-y plot of `curves` against "iteration" (`<name>.{svg,png}`): one colour per curve (12 colours,
@@ -346,8 +154,31 @@ mod tests {
     use super::sweep::{log_histogram, sweep_figures};
     use super::*;
     use crate::output::layout::{Frame, LinearTicks, fmt_iteration, fmt_log, pixel_envelope};
-    use nmp_ilc_config::history::{IterationTrace, ReferenceSeries, WholeRun};
+    use nmp_ilc_config::history::{FigureLabels, PlantLabels, ReferenceSeries, WholeRun};
     use std::fs;
+
+    /// Labels like the cart-pole's (the names of the paper's figures).
+    fn cart_pole_labels() -> PlantLabels {
+        let s = |v: &str| v.to_string();
+        PlantLabels {
+            state_names: ["x_c", "x_c_dot", "theta", "theta_dot"].map(s).to_vec(),
+            state_units: ["m", "m/s", "rad", "rad/s"].map(s).to_vec(),
+            output_names: vec![s("x_c")],
+            output_expressions: vec![s("x_c")],
+            input_names: vec![s("u")],
+            output_units: vec![s("m")],
+            input_units: vec![s("N")],
+            output_states: vec![Some(0)],
+            rate_states: vec![Some(1)],
+            figures: FigureLabels {
+                outputs: s("cart"),
+                states: s("pendulum"),
+                numbered: true,
+                ..FigureLabels::default()
+            },
+            ..PlantLabels::default()
+        }
+    }
 
     fn synthetic(iterations: usize, whole: usize) -> RunHistory {
         let h = 0.01;
@@ -358,11 +189,11 @@ mod tests {
         for i in 0..=n {
             let t = i as f64 * h;
             reference.t_s.push(t);
-            reference.position_m.push(0.1 * (w * t).sin());
-            reference.velocity_m_s.push(0.1 * w * (w * t).cos());
-            reference.acceleration_m_s2.push(-0.1 * w * w * (w * t).sin());
+            reference.position.push(0.1 * (w * t).sin());
+            reference.velocity.push(0.1 * w * (w * t).cos());
+            reference.acceleration.push(-0.1 * w * w * (w * t).sin());
         }
-        let mut hist = RunHistory::new(reference);
+        let mut hist = RunHistory::new(reference, cart_pole_labels());
         for k in 0..iterations {
             let a = 0.5f64.powi(k as i32);
             let mut tr = IterationTrace {
@@ -379,22 +210,25 @@ mod tests {
                     channels: 1,
                     error_rms_outputs: [0.0; 8],
                 }),
+                states: vec![Vec::new(); 4],
+                eps: vec![Vec::new()],
+                channels: 1,
                 ..IterationTrace::default()
             };
             for i in 0..n {
                 let t = i as f64 * h;
                 let e = a * 0.05 * (3.0 * w * t).sin();
                 tr.t_s.push(t);
-                tr.x_c_m.push(0.1 * (w * t).sin() + e);
-                tr.x_c_dot_m_s.push(0.1 * w * (w * t).cos() + 3.0 * w * e);
-                tr.theta_rad.push(-0.05 * (w * t).sin());
-                tr.theta_dot_rad_s.push(-0.05 * w * (w * t).cos());
+                tr.states[0].push(0.1 * (w * t).sin() + e);
+                tr.states[1].push(0.1 * w * (w * t).cos() + 3.0 * w * e);
+                tr.states[2].push(-0.05 * (w * t).sin());
+                tr.states[3].push(-0.05 * w * (w * t).cos());
                 tr.e_y.push(e);
-                tr.x_e_m.push(e);
-                tr.u_n.push((w * t).sin());
-                tr.v_n.push((1.0 - a) * (w * t).sin());
+                tr.x_e.push(e);
+                tr.u.push((w * t).sin());
+                tr.v.push((1.0 - a) * (w * t).sin());
                 tr.psi.push(e);
-                tr.e_eta1.push(a * (w * t).cos());
+                tr.eps[0].push(a * (w * t).cos());
             }
             hist.iterations.push(tr);
         }
@@ -403,7 +237,7 @@ mod tests {
             let t = i as f64 * h;
             let e = 0.1 * (-t / 20.0).exp() * (w * t).sin() + if i == whole / 2 { 0.05 } else { 0.0 };
             run.t_s.push(t);
-            run.x_e_m.push(e);
+            run.x_e.push(e);
             run.e_y.push(2.0 * e);
         }
         hist.whole_run = run;
@@ -450,16 +284,19 @@ mod tests {
     #[test]
     fn degenerate_histories_still_draw() {
         let dir = tempfile::tempdir().unwrap();
-        write_all(dir.path(), &RunHistory::default()).unwrap();
+        write_all(dir.path(), &RunHistory::new(ReferenceSeries::default(), cart_pole_labels())).unwrap();
         check_dir(dir.path(), &ALL);
+        let plain = tempfile::tempdir().unwrap();
+        write_all(plain.path(), &RunHistory::default()).unwrap();
+        check_dir(plain.path(), &["fig6-output", "fig7-states"]);
         let one = tempfile::tempdir().unwrap();
         let mut h = synthetic(1, 10);
         let tr = &mut h.iterations[0];
-        tr.x_c_m[3] = f64::NAN;
-        tr.x_c_dot_m_s[4] = f64::INFINITY;
-        tr.theta_rad.iter_mut().enumerate().for_each(|(i, v)| *v = if i % 2 == 0 { 1e300 } else { -1e300 });
-        tr.theta_dot_rad_s.iter_mut().enumerate().for_each(|(i, v)| *v = 1.0 + i as f64 * 1e-17);
-        tr.e_eta1.iter_mut().for_each(|v| *v = 0.0);
+        tr.x_e[3] = f64::NAN;
+        tr.states[1][4] = f64::INFINITY;
+        tr.states[2].iter_mut().enumerate().for_each(|(i, v)| *v = if i % 2 == 0 { 1e300 } else { -1e300 });
+        tr.states[3].iter_mut().enumerate().for_each(|(i, v)| *v = 1.0 + i as f64 * 1e-17);
+        tr.eps[0].iter_mut().for_each(|v| *v = 0.0);
         write_all(one.path(), &h).unwrap();
         check_dir(one.path(), &ALL);
     }
