@@ -22,8 +22,17 @@ struct Drawn {
 pub(super) struct SweepDraws {
     setup: Box<Setup>,
     drawn: Vec<Drawn>,
-    /// The drawn parameters of the two scatter panels (indices into `drawn`).
-    scatter: [usize; 2],
+    /// The drawn parameters of the scatter figure's panels, one per drawn parameter (indices into `drawn`;
+    /// a plant's own panel order first, e.g. the cart-pole's l, m_c).
+    scatter: Vec<usize>,
+}
+
+/// Where a scatter panel's x values are in samples.csv: `column` divided by `scale` (a ratio column with
+/// scale 1, or the drawn value over the nominal one).
+#[derive(Debug, Clone, PartialEq)]
+pub(super) struct ScatterColumn {
+    pub(super) column: String,
+    pub(super) scale: f64,
 }
 
 impl SweepDraws {
@@ -81,10 +90,8 @@ impl SweepDraws {
                 })
                 .collect::<Result<_>>()?
         };
-        let last = drawn.len().saturating_sub(1);
-        let panel =
-            |k: usize| drawn.iter().position(|d| d.parameter.scatter_panel == Some(k)).unwrap_or_else(|| k.min(last));
-        let scatter = [panel(0), panel(1)];
+        let mut scatter: Vec<usize> = (0..drawn.len()).collect();
+        scatter.sort_by_key(|&k| drawn[k].parameter.scatter_panel.unwrap_or(usize::MAX));
         Ok(Self { setup: Box::new(setup), drawn, scatter })
     }
 
@@ -107,11 +114,12 @@ impl SweepDraws {
         h
     }
 
-    /// The drawn fields of sample `i` (a function of (seed, i) alone), its two plotted ratios and its setup.
+    /// The drawn fields of sample `i` (a function of (seed, i) alone), its plotted ratios (one per scatter
+    /// panel) and its setup.
     ///
     /// # Errors
     /// As [`Setup::with_true_ratios`].
-    pub(super) fn sample(&self, spec: &SweepSpec, i: u64) -> Result<(Vec<String>, [f64; 2], Setup)> {
+    pub(super) fn sample(&self, spec: &SweepSpec, i: u64) -> Result<(Vec<String>, Vec<f64>, Setup)> {
         let slots = self.drawn.iter().map(|d| d.slot + 1).max().unwrap_or(0);
         let r = spec.draw_ratios(i, slots);
         let ratio = |d: &Drawn| r[d.slot];
@@ -120,18 +128,44 @@ impl SweepDraws {
         let mut f = vec![i.to_string()];
         f.extend(self.drawn.iter().map(|d| num(d.parameter.value * ratio(d))));
         f.extend(self.in_samples().map(|d| num(ratio(d))));
-        let plotted = self.scatter.map(|k| ratio(&self.drawn[k]));
+        let plotted = self
+            .scatter
+            .iter()
+            .map(|&k| {
+                let d = &self.drawn[k];
+                if d.parameter.ratio_in_samples || d.parameter.value != 0.0 { ratio(d) } else { 0.0 }
+            })
+            .collect();
         Ok((f, plotted, case))
     }
 
-    /// The ratio columns of the two scatter panels.
-    pub(super) fn scatter_columns(&self) -> [String; 2] {
-        self.scatter.map(|k| self.drawn[k].parameter.ratio_column.clone())
+    /// Where samples.csv has the x values of each scatter panel: the ratio column, else the drawn value over
+    /// the nominal one (the value itself for a nominal 0, which every draw keeps).
+    pub(super) fn scatter_columns(&self) -> Vec<ScatterColumn> {
+        self.scatter
+            .iter()
+            .map(|&k| {
+                let p = &self.drawn[k].parameter;
+                if p.ratio_in_samples {
+                    ScatterColumn { column: p.ratio_column.clone(), scale: 1.0 }
+                } else {
+                    let scale = if p.value == 0.0 { 1.0 } else { p.value };
+                    ScatterColumn { column: p.value_column.clone(), scale }
+                }
+            })
+            .collect()
     }
 
-    /// The scatter panels' captions and axis labels.
-    pub(super) fn labels(&self) -> [(String, String); 2] {
-        self.scatter.map(|k| (self.drawn[k].parameter.caption.clone(), self.drawn[k].parameter.axis.clone()))
+    /// The scatter panels' captions and axis labels, one per drawn parameter.
+    pub(super) fn labels(&self) -> Vec<(String, String)> {
+        self.scatter
+            .iter()
+            .map(|&k| {
+                let p = &self.drawn[k].parameter;
+                let axis = if p.ratio_in_samples || p.value != 0.0 { p.axis.clone() } else { p.value_column.clone() };
+                (p.caption.clone(), axis)
+            })
+            .collect()
     }
 
     fn in_samples(&self) -> impl Iterator<Item = &Drawn> {

@@ -111,7 +111,7 @@ pub fn robustness(args: &RobustnessArgs) -> Result<(), Failure> {
     output::write_csv(&out.join("robustness-summary.csv"), &summary_header, summary_rows)?;
     let resolved = &cases[0].setup;
     output::write_atomic(&out.join("config.toml"), nmp_ilc_config::config::to_toml(resolved, &name).as_bytes())?;
-    let curves: Vec<plots::Curve> = cases
+    let mut curves: Vec<plots::Curve> = cases
         .iter()
         .zip(&reports)
         .map(|(c, r)| plots::Curve {
@@ -120,11 +120,34 @@ pub fn robustness(args: &RobustnessArgs) -> Result<(), Failure> {
             stopped: r.diverged(),
         })
         .collect();
+    // Cases whose errors coincide within 5 % (the paper's m_p +- corners: m_p barely moves the loop) would hide each
+    // other: each group is drawn side by side, its curves shifted by 0.15 iteration apart, and the caption
+    // says so.
+    let groups = plots::coinciding(&curves, 0.05);
+    for group in &groups {
+        let mid = (group.len() - 1) as f64 / 2.0;
+        for (g, &i) in group.iter().enumerate() {
+            let shift = 0.15 * (g as f64 - mid);
+            curves[i].points.iter_mut().for_each(|p| p.0 += shift);
+        }
+    }
+    let caption = if groups.is_empty() {
+        String::new()
+    } else {
+        let example = groups[0].iter().map(|&i| curves[i].label.as_str()).collect::<Vec<_>>().join(" = ");
+        let what = if groups.len() == 1 {
+            "1 group of cases".to_string()
+        } else {
+            format!("{} groups of cases", groups.len())
+        };
+        format!("{what} coincide within 5 % (as {example}): drawn 0.15 iteration apart")
+    };
     let unit = nmp_ilc_config::config::bracketed(&setup.output_unit());
-    plots::log_curves(
+    plots::log_curves_captioned(
         &out,
         "fig9-robustness",
         &format!("||x_e||_T per iteration, true {} at +-{:.0} % ({name})", parameters.join(", "), 100.0 * spread),
+        &caption,
         &format!("||x_e||_T{unit}"),
         &curves,
     )?;

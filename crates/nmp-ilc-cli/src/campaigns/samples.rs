@@ -9,7 +9,7 @@ use nmp_ilc::campaign::{Distribution, Outcome, SweepSpec};
 use serde::{Deserialize, Serialize};
 
 use super::cases::{finite, opt};
-use super::draws::SweepDraws;
+use super::draws::{ScatterColumn, SweepDraws};
 use crate::output::{self, plots};
 
 /// What identifies a campaign, stored as `sweep.json` beside `samples.csv` (for --resume and merge).
@@ -104,11 +104,11 @@ pub(super) struct SampleRow {
     pub(super) fields: Vec<String>,
     pub(super) final_error_rms: f64,
     pub(super) diverged: bool,
-    /// The ratios of the scatter figure's two panels.
-    pub(super) plotted: [f64; 2],
+    /// The x values of the scatter figure's panels (one per drawn parameter).
+    pub(super) plotted: Vec<f64>,
 }
 
-pub(super) fn sample_row(mut f: Vec<String>, index: u64, plotted: [f64; 2], o: &Outcome) -> SampleRow {
+pub(super) fn sample_row(mut f: Vec<String>, index: u64, plotted: Vec<f64>, o: &Outcome) -> SampleRow {
     f.extend([
         finite(o.final_error_rms),
         finite(o.min_error_rms),
@@ -173,9 +173,9 @@ fn check_result_columns(header: &[String], row: &SampleRow) -> Result<()> {
     Ok(())
 }
 
-/// Reads a `samples.csv` back, with the ratios of the scatter panels from the columns `plotted`; the header
+/// Reads a `samples.csv` back, with the x values of the scatter panels from the columns `plotted`; the header
 /// under today's names ([`nmp_ilc_config::names`]), whichever version wrote the file.
-pub(super) fn read_samples(path: &Path, plotted: &[String; 2]) -> Result<(Vec<String>, Vec<SampleRow>)> {
+pub(super) fn read_samples(path: &Path, plotted: &[ScatterColumn]) -> Result<(Vec<String>, Vec<SampleRow>)> {
     let mut r = csv::Reader::from_path(path).with_context(|| format!("cannot read {}", path.display()))?;
     // The columns under today's names (a folder of an older version has `final_xe_rms_m`, ...).
     let header: Vec<String> = nmp_ilc_config::names::current_header(
@@ -187,8 +187,8 @@ pub(super) fn read_samples(path: &Path, plotted: &[String; 2]) -> Result<(Vec<St
     let col = |name: &str| {
         header.iter().position(|h| h == name).with_context(|| format!("{} has no column {name}", path.display()))
     };
-    let (ci, cf, cd, c0, c1) =
-        (col("sample")?, col("final_error_rms")?, col("diverged")?, col(&plotted[0])?, col(&plotted[1])?);
+    let (ci, cf, cd) = (col("sample")?, col("final_error_rms")?, col("diverged")?);
+    let panels: Vec<(usize, f64)> = plotted.iter().map(|p| Ok((col(&p.column)?, p.scale))).collect::<Result<_>>()?;
     let mut rows = Vec::new();
     for (line, rec) in r.records().enumerate() {
         let rec =
@@ -211,7 +211,7 @@ pub(super) fn read_samples(path: &Path, plotted: &[String; 2]) -> Result<(Vec<St
             fields: rec.iter().map(str::to_string).collect(),
             final_error_rms: parse(cf)?,
             diverged: rec.get(cd) == Some("true"),
-            plotted: [parse(c0)?, parse(c1)?],
+            plotted: panels.iter().map(|&(c, scale)| Ok(parse(c)? / scale)).collect::<Result<_>>()?,
         });
     }
     Ok((header, rows))
@@ -274,7 +274,7 @@ pub(super) fn write_sweep_outputs(
     header: &[&str],
     rows: &BTreeMap<u64, SampleRow>,
     expected: u64,
-    labels: &[(String, String); 2],
+    labels: &[(String, String)],
 ) -> Result<()> {
     write_samples(dir, header, rows)?;
     let summary = summarize(rows, expected);
@@ -283,12 +283,10 @@ pub(super) fn write_sweep_outputs(
         .values()
         .map(|r| plots::SweepPoint {
             final_error_rms: r.final_error_rms,
-            pendulum_length_ratio: r.plotted[0],
-            cart_mass_ratio: r.plotted[1],
+            ratios: r.plotted.clone(),
             diverged: r.diverged,
         })
         .collect();
-    let labels = [(labels[0].0.as_str(), labels[0].1.as_str()), (labels[1].0.as_str(), labels[1].1.as_str())];
     plots::sweep_figures_named(dir, &points, labels)?;
     Ok(())
 }

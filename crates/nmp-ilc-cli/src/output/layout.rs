@@ -1,7 +1,9 @@
 //! Where a figure's data go, before anything is drawn: the data-to-pixel [`Frame`] of each panel, its x and y
 //! ranges and ticks (linear, log, integer), long series reduced to a min/max envelope per pixel column and
 //! simplified (so spikes survive and files stay small), and the legend placed in the corner where it covers no
-//! data, or above the data (the y range is extended) when every corner is taken.
+//! data, or (every corner taken) moved below the panels by the renderer: a range is never widened for a
+//! legend. A log axis is padded by at most a factor 2 beyond the data at each end and ticked at powers of ten,
+//! or at 1-2-5 (or 1 .. 9) times them where a range holds fewer than two powers ([`log_ticks`]).
 
 use anyhow::{Result, anyhow};
 use plotters::coord::Shift;
@@ -23,7 +25,7 @@ pub(super) fn y_label_area(fig: &Figure) -> Result<u32> {
     for p in &fig.panels {
         let (t0, t1) = y_bounds(p);
         let labels: Vec<String> = if p.log_y {
-            log_ticks(t0, t1).into_iter().map(fmt_log).collect()
+            log_ticks(t0, t1).bold.into_iter().map(fmt_log).collect()
         } else if p.integer_y {
             LinearTicks::new(t0, t1, Y_LABELS).values.into_iter().map(fmt_iteration).collect()
         } else {
@@ -111,6 +113,7 @@ pub(super) fn chart_builder<'a, 'b, DB: DrawingBackend>(
 pub(super) struct Layout {
     pub(super) frame: Frame,
     pub(super) drawn: Vec<Vec<(f64, f64)>>,
+    /// The legend's corner: None for no legend, or for one that would cover data in every corner.
     pub(super) legend: Option<Corner>,
 }
 
@@ -123,8 +126,7 @@ pub(super) fn layout_panel<DB: DrawingBackend>(
     let (w, h) = builder.build_cartesian_2d(0f64..1f64, 0f64..1f64).map_err(de)?.plotting_area().dim_in_pixel();
     let (x0, x1) = x_bounds(p);
     let (t0, t1) = y_bounds(p);
-    let mut frame =
-        Frame { x0, x1, t0, t1, w: f64::from(w.max(1)), h: f64::from(h.max(1)), log: p.log_y, log_x: p.log_x };
+    let frame = Frame { x0, x1, t0, t1, w: f64::from(w.max(1)), h: f64::from(h.max(1)), log: p.log_y, log_x: p.log_x };
 
     // What is drawn: the drawable points; the lines reduced to a min/max envelope per pixel column.
     let drawn: Vec<Vec<(f64, f64)>> = p
@@ -136,7 +138,7 @@ pub(super) fn layout_panel<DB: DrawingBackend>(
         })
         .collect();
 
-    let legend = if p.legend.is_empty() { None } else { Some(place_legend(p, &drawn, &mut frame)?) };
+    let legend = if p.legend.is_empty() { None } else { place_legend(p, &drawn, &frame)? };
     Ok(Layout { frame, drawn, legend })
 }
 
@@ -187,12 +189,16 @@ pub(super) fn y_bounds(p: &Panel) -> (f64, f64) {
     }
 }
 
-/// A log10 range around `[a, b]` with a little padding, snapped to whole decades when it would otherwise
-/// hold fewer than two powers of ten (a hair beyond, so rounding keeps the end labels).
+/// A log10 range around `[a, b]`: padded by 4 % of the span (at least 0.05 decades), widened where needed
+/// so that [`log_ticks`] labels at least two values, but never by more than log10(2.2) decades at an end (a
+/// range within a factor 3 of the data).
 pub(super) fn log_span(a: f64, b: f64) -> (f64, f64) {
-    let pad = (0.04 * (b - a)).max(0.05);
-    let (lo, hi) = (a - pad, b + pad);
-    if hi.floor() - lo.ceil() >= 1.0 { (lo, hi) } else { (lo.floor() - 1e-9, hi.ceil().max(lo.floor() + 1.0) + 1e-9) }
+    const MOST: f64 = 0.342; // log10(2.2)
+    let mut pad = (0.04 * (b - a)).clamp(0.05, MOST);
+    while log_ticks(a - pad, b + pad).bold.len() < 2 && pad < MOST {
+        pad = (pad + 0.02).min(MOST);
+    }
+    (a - pad, b + pad)
 }
 
 /// A log axis range `[lo, hi]` (log10) that plotters can draw: ends within +-300 (normal numbers), at most
@@ -212,10 +218,48 @@ pub(super) fn bounds(values: impl Iterator<Item = f64>) -> Option<(f64, f64)> {
     })
 }
 
-/// The powers of ten in `[10^t0, 10^t1]`.
-pub(super) fn log_ticks(t0: f64, t1: f64) -> Vec<f64> {
-    let (a, b) = (t0.ceil() as i32, t1.floor() as i32);
-    (a..=b).map(|e| 10f64.powi(e)).collect()
+/// The ticks of a log axis over `[10^t0, 10^t1]`.
+#[derive(Debug, Clone, PartialEq)]
+pub(super) struct LogTicks {
+    /// Labelled, with a grid line: the powers of ten (every k-th over many decades) where the range holds at
+    /// least two, else 1, 2, 5 times them, else 1 .. 9 times them.
+    pub(super) bold: Vec<f64>,
+    /// Light grid lines: 1 .. 9 times the powers of ten, where the labels are powers of ten.
+    pub(super) light: Vec<f64>,
+}
+
+/// The values `mantissa * 10^e` in `[10^t0, 10^t1]` for each of `mantissas`.
+fn log_values(t0: f64, t1: f64, mantissas: &[f64]) -> Vec<f64> {
+    if !(t0.is_finite() && t1.is_finite() && t1 > t0) {
+        return Vec::new();
+    }
+    let (lo, hi) = (t0.floor().max(-400.0) as i32, t1.ceil().min(400.0) as i32);
+    let mut out = Vec::new();
+    for e in lo..=hi {
+        for &m in mantissas {
+            let t = m.log10() + f64::from(e);
+            if t >= t0 - 1e-9 && t <= t1 + 1e-9 {
+                out.push(m * 10f64.powi(e));
+            }
+        }
+    }
+    out
+}
+
+/// The ticks of a log axis over `[10^t0, 10^t1]` ([`LogTicks`]).
+pub(super) fn log_ticks(t0: f64, t1: f64) -> LogTicks {
+    let decades = log_values(t0, t1, &[1.0]);
+    if decades.len() >= 2 {
+        let every = decades.len().div_ceil(Y_LABELS).max(1);
+        let bold: Vec<f64> = decades.iter().copied().step_by(every).collect();
+        let light = if every == 1 { log_values(t0, t1, &[2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0]) } else { decades };
+        return LogTicks { bold, light };
+    }
+    let one_two_five = log_values(t0, t1, &[1.0, 2.0, 5.0]);
+    if one_two_five.len() >= 2 {
+        return LogTicks { bold: one_two_five, light: log_values(t0, t1, &[3.0, 4.0, 6.0, 7.0, 8.0, 9.0]) };
+    }
+    LogTicks { bold: log_values(t0, t1, &[1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0]), light: Vec::new() }
 }
 
 /// The tick values plotters draws on a linear axis, and how to print them alike.
@@ -260,15 +304,14 @@ impl LinearTicks {
     }
 }
 
-/// `10ⁿ` for a power of ten, else a short scientific form.
+/// `10ⁿ` for a power of ten, `m·10ⁿ` for a one-digit multiple of one (the ticks of [`log_ticks`]), else a
+/// short scientific form.
 pub(super) fn fmt_log(v: f64) -> String {
     if !(v.is_finite() && v > 0.0) {
         return String::new();
     }
-    let e = v.log10().round();
-    if (v / 10f64.powf(e) - 1.0).abs() < 1e-6 {
-        const SUP: [char; 10] = ['⁰', '¹', '²', '³', '⁴', '⁵', '⁶', '⁷', '⁸', '⁹'];
-        let e = e as i64;
+    const SUP: [char; 10] = ['⁰', '¹', '²', '³', '⁴', '⁵', '⁶', '⁷', '⁸', '⁹'];
+    let power = |e: i64| {
         let mut s = String::from("10");
         if e < 0 {
             s.push('⁻');
@@ -277,6 +320,15 @@ pub(super) fn fmt_log(v: f64) -> String {
             s.push(c.to_digit(10).map_or(c, |d| SUP[d as usize]));
         }
         s
+    };
+    let e = v.log10().floor();
+    let m = v / 10f64.powf(e);
+    let digit = m.round();
+    if (m - digit).abs() < 1e-6 * m && (1.0..10.0).contains(&digit) {
+        let digit = digit as i64;
+        if digit == 1 { power(e as i64) } else { format!("{digit}·{}", power(e as i64)) }
+    } else if (m - 10.0).abs() < 1e-5 {
+        power(e as i64 + 1)
     } else {
         format!("{v:.0e}")
     }
@@ -430,49 +482,31 @@ pub(super) fn legend_size(entries: &[(String, Glyph)]) -> Result<(f64, f64)> {
     Ok((w, h))
 }
 
-/// Picks the legend position that covers the least of the drawn data; if every position covers some,
-/// extends the y range upwards so the data stays below an upper-right legend.
-pub(super) fn place_legend(p: &Panel, drawn: &[Vec<(f64, f64)>], frame: &mut Frame) -> Result<Corner> {
+/// The first legend position that covers none of the drawn data (points, segments, fills), or None when
+/// every position covers some: the renderer then moves the legend below the panels.
+pub(super) fn place_legend(p: &Panel, drawn: &[Vec<(f64, f64)>], frame: &Frame) -> Result<Option<Corner>> {
     let size = legend_size(&p.legend)?;
     let px: Vec<Vec<(f64, f64)>> = drawn.iter().map(|s| s.iter().filter_map(|&q| frame.px(q)).collect()).collect();
-    let mut best = (usize::MAX, Corner::UpperRight);
     for corner in Corner::ALL {
         let r = corner.rect(size, frame);
         let r = [r[0] - 4.0, r[1] - 4.0, r[2] + 4.0, r[3] + 4.0];
-        let hits: usize = p
-            .series
-            .iter()
-            .zip(&px)
-            .map(|(s, pts)| {
-                let pad = f64::from(s.marker) + 2.0;
-                let r = [r[0] - pad, r[1] - pad, r[2] + pad, r[3] + pad];
-                let points = pts.iter().filter(|q| inside(**q, &r)).count();
-                let segments =
-                    if s.width == 0 { 0 } else { pts.windows(2).filter(|w| segment_hits(w[0], w[1], &r)).count() };
-                // A fill covers its bounding box (the histogram's bars are boxes).
-                let covered = s.fill
-                    && bounds(pts.iter().map(|q| q.0))
-                        .zip(bounds(pts.iter().map(|q| q.1)))
-                        .is_some_and(|((x0, x1), (y0, y1))| x0 < r[2] && x1 > r[0] && y0 < r[3] && y1 > r[1]);
-                points + segments + usize::from(covered)
-            })
-            .sum();
-        if hits < best.0 {
-            best = (hits, corner);
-        }
-        if hits == 0 {
-            break;
+        let hit = p.series.iter().zip(&px).any(|(s, pts)| {
+            let pad = f64::from(s.marker) + 2.0;
+            let r = [r[0] - pad, r[1] - pad, r[2] + pad, r[3] + pad];
+            let points = pts.iter().any(|q| inside(*q, &r));
+            let segments = s.width > 0 && pts.windows(2).any(|w| segment_hits(w[0], w[1], &r));
+            // A fill covers its bounding box (the histogram's bars are boxes).
+            let covered = s.fill
+                && bounds(pts.iter().map(|q| q.0))
+                    .zip(bounds(pts.iter().map(|q| q.1)))
+                    .is_some_and(|((x0, x1), (y0, y1))| x0 < r[2] && x1 > r[0] && y0 < r[3] && y1 > r[1]);
+            points || segments || covered
+        });
+        if !hit {
+            return Ok(Some(corner));
         }
     }
-    if best.0 == 0 {
-        return Ok(best.1);
-    }
-    let need = size.1 + 14.0;
-    if need < 0.5 * frame.h {
-        frame.t1 = frame.t0 + (frame.t1 - frame.t0) * frame.h / (frame.h - need);
-        return Ok(Corner::UpperRight);
-    }
-    Ok(best.1)
+    Ok(None)
 }
 
 pub(super) fn inside((x, y): (f64, f64), r: &[f64; 4]) -> bool {

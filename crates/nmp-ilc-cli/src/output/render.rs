@@ -1,6 +1,7 @@
 //! A [`Figure`] drawn: rendered twice by one generic routine, to SVG and to PNG, the figure legend in a strip
-//! below the panels, each panel's mesh, series and legend. Every file is written whole or not at all: it is
-//! drawn to a hidden temporary sibling, then renamed ([`save`]).
+//! below the panels, each panel's mesh, series and legend (a panel's legend that would cover data in every
+//! corner joins the figure's legend below the panels). Every file is written whole or not at all: it is drawn
+//! to a hidden temporary sibling, then renamed ([`save`]).
 
 use std::fs;
 use std::path::Path;
@@ -54,19 +55,36 @@ pub(super) fn save(dir: &Path, name: &str, fig: &Figure) -> Result<()> {
     let size = (WIDTH, fig.height);
 
     let svg_path = dir.join(format!("{name}.svg"));
+    let mut fig = fig.clone();
     let mut svg = String::new();
-    {
-        let root = SVGBackend::with_string(&mut svg, size).into_drawing_area();
-        render(&root, fig, Target::SVG).and_then(|()| root.present().map_err(de))
+    // Every panel legend that finds no free corner moves to the figure's legend, which shrinks the panels: so
+    // again until none moves (each round moves at least one, so at most one round per panel).
+    for _ in 0..=fig.panels.len() {
+        svg.clear();
+        let moved = {
+            let root = SVGBackend::with_string(&mut svg, size).into_drawing_area();
+            render(&root, &fig, Target::SVG).and_then(|moved| root.present().map_err(de).map(|()| moved))
+        }
+        .with_context(|| format!("cannot draw {}", svg_path.display()))?;
+        if moved.is_empty() {
+            break;
+        }
+        for i in moved {
+            for entry in std::mem::take(&mut fig.panels[i].legend) {
+                if !fig.legend.iter().any(|e| e.0 == entry.0) {
+                    fig.legend.push(entry);
+                }
+            }
+        }
     }
-    .with_context(|| format!("cannot draw {}", svg_path.display()))?;
+    let fig = &fig;
     super::write_via_temp(&svg_path, "", |tmp| fs::write(tmp, svg.as_bytes()).map_err(anyhow::Error::from))?;
 
     // BitMapBackend picks the image format from the extension: the temporary name ends in ".png".
     let png_path = dir.join(format!("{name}.png"));
     super::write_via_temp(&png_path, ".png", |tmp| {
         let root = BitMapBackend::new(tmp, size).into_drawing_area();
-        render(&root, fig, Target::PNG).and_then(|()| root.present().map_err(de))
+        render(&root, fig, Target::PNG).and_then(|_| root.present().map_err(de))
     })
 }
 
@@ -90,7 +108,12 @@ impl Target {
     const PNG: Target = Target { legend_dy: -4, split_paths: true };
 }
 
-pub(super) fn render<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, fig: &Figure, target: Target) -> Result<()> {
+/// Draws `fig` on `root`; returns the panels whose legend found no free corner (drawn without it).
+pub(super) fn render<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    fig: &Figure,
+    target: Target,
+) -> Result<Vec<usize>> {
     root.fill(&WHITE).map_err(de)?;
     let body = root.margin(10, 0, 0, 0).titled(&fig.title, (FONT, TITLE_PX)).map_err(de)?;
     let body = if fig.legend.is_empty() {
@@ -122,10 +145,16 @@ pub(super) fn render<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, fig: &Fi
             (layout.frame.t0, layout.frame.t1) = (t0, t1);
         }
     }
+    let moved = laid_out
+        .iter()
+        .enumerate()
+        .filter(|(_, (_, panel, layout))| !panel.legend.is_empty() && layout.legend.is_none())
+        .map(|(i, _)| i)
+        .collect();
     for (inner, panel, layout) in laid_out {
         draw_panel(&inner, panel, y_area, layout, target)?;
     }
-    Ok(())
+    Ok(moved)
 }
 
 /// The figure legend's entries in rows that fit the width, each entry with its x offset \[px\].
@@ -163,8 +192,15 @@ pub(super) fn draw_figure_legend<DB: DrawingBackend>(
                 Glyph::Cross(color) => {
                     strip.draw(&Cross::new((*x + g / 2, y), 8, color.stroke_width(3))).map_err(de)?;
                 }
-                Glyph::Line { color, width, .. } => {
+                Glyph::Line { color, width, dashed: false } => {
                     strip.draw(&PathElement::new(vec![(*x, y), (*x + g, y)], color.stroke_width(width))).map_err(de)?;
+                }
+                Glyph::Line { color, width, dashed: true } => {
+                    let d = g / 5;
+                    for (a, b) in [(0, d), (2 * d, 3 * d), (4 * d, g)] {
+                        let segment = vec![(*x + a, y), (*x + b, y)];
+                        strip.draw(&PathElement::new(segment, color.stroke_width(width))).map_err(de)?;
+                    }
                 }
                 Glyph::Marker { color, marker, alpha } => {
                     strip.draw(&Circle::new((*x + g / 2, y), marker.max(3), color.mix(alpha).filled())).map_err(de)?;
@@ -227,7 +263,11 @@ pub(super) fn draw_panel<DB: DrawingBackend>(
         }
     };
     let (xs, ys) = (frame.x0..frame.x1, frame.t0..frame.t1);
-    let pow = |r: std::ops::Range<f64>| (10f64.powf(r.start)..10f64.powf(r.end)).log_scale();
+    // A log axis ticked where `log_ticks` says (plotters' own log ticks are powers of ten only).
+    let pow = |r: std::ops::Range<f64>| {
+        let ticks = log_ticks(r.start, r.end);
+        (10f64.powf(r.start)..10f64.powf(r.end)).log_scale().with_key_points(ticks.bold).with_light_points(ticks.light)
+    };
     match (p.log_x, p.log_y) {
         (false, false) => {
             let mut chart = builder.build_cartesian_2d(xs, ys).map_err(de)?;

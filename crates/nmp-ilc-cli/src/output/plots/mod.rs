@@ -32,15 +32,52 @@ pub struct Curve {
 /// then repeated), markers at the points, and a cross at the last point of every stopped curve
 /// ("diverged: stopped here" in the legend). Non-positive and non-finite values are skipped.
 pub fn log_curves(dir: &Path, name: &str, title: &str, y_label: &str, curves: &[Curve]) -> Result<()> {
+    log_curves_captioned(dir, name, title, "", y_label, curves)
+}
+
+/// [`log_curves`] with a caption above the panel (empty for none).
+pub fn log_curves_captioned(
+    dir: &Path,
+    name: &str,
+    title: &str,
+    caption: &str,
+    y_label: &str,
+    curves: &[Curve],
+) -> Result<()> {
     let fig = Figure {
         legend: Vec::new(),
         columns: 1,
         share_y: false,
         title: title.to_string(),
         height: 900,
-        panels: vec![curves_panel(String::new(), y_label, curves)],
+        panels: vec![curves_panel(caption.to_string(), y_label, curves)],
     };
     save(dir, name, &fig)
+}
+
+/// Groups of curves whose values agree within `relative` at every common x (indices into `curves`, groups
+/// of two or more, in order).
+pub fn coinciding(curves: &[Curve], relative: f64) -> Vec<Vec<usize>> {
+    let same = |a: &Curve, b: &Curve| {
+        a.points.len() == b.points.len()
+            && a.points
+                .iter()
+                .zip(&b.points)
+                .all(|(p, q)| (p.0 - q.0).abs() < 1e-9 && (p.1 - q.1).abs() <= relative * p.1.abs().max(q.1.abs()))
+    };
+    let mut grouped = vec![false; curves.len()];
+    let mut groups = Vec::new();
+    for i in 0..curves.len() {
+        if grouped[i] {
+            continue;
+        }
+        let group: Vec<usize> = (i..curves.len()).filter(|&j| !grouped[j] && same(&curves[i], &curves[j])).collect();
+        if group.len() > 1 {
+            group.iter().for_each(|&j| grouped[j] = true);
+            groups.push(group);
+        }
+    }
+    groups
 }
 
 /// Like [`log_curves`], one panel per `(caption, curves)`: three panels to a row (one row for up to three
@@ -333,12 +370,7 @@ mod tests {
                 let mismatch = (l - 1.0).abs() + 0.5 * (mc - 1.0).abs();
                 let diverged = mismatch > 0.26 && uniform() < 0.7;
                 let xe = 1e-6 * (14.0 * mismatch).exp() * 10f64.powf(1.5 * uniform());
-                SweepPoint {
-                    final_error_rms: if diverged { f64::INFINITY } else { xe },
-                    pendulum_length_ratio: l,
-                    cart_mass_ratio: mc,
-                    diverged,
-                }
+                SweepPoint { final_error_rms: if diverged { f64::INFINITY } else { xe }, ratios: vec![l, mc], diverged }
             })
             .collect()
     }
@@ -360,12 +392,7 @@ mod tests {
 
     #[test]
     fn degenerate_sweeps_still_draw() {
-        let point = |x: f64, diverged: bool| SweepPoint {
-            final_error_rms: x,
-            pendulum_length_ratio: 1.0,
-            cart_mass_ratio: 1.0,
-            diverged,
-        };
+        let point = |x: f64, diverged: bool| SweepPoint { final_error_rms: x, ratios: vec![1.0, 1.0], diverged };
         let cases: Vec<Vec<SweepPoint>> = vec![
             Vec::new(),
             vec![point(1e-4, false)],
@@ -373,7 +400,8 @@ mod tests {
             vec![point(3e-5, false); 50],
             vec![point(f64::NAN, false), point(f64::INFINITY, false), point(0.0, false), point(-1.0, false)],
             vec![point(1e-300, false), point(1e300, false), point(f64::MIN_POSITIVE, false), point(1.0, true)],
-            vec![SweepPoint { pendulum_length_ratio: f64::NAN, cart_mass_ratio: f64::INFINITY, ..point(1e-3, false) }],
+            vec![SweepPoint { ratios: vec![f64::NAN, f64::INFINITY], ..point(1e-3, false) }],
+            vec![SweepPoint { ratios: Vec::new(), ..point(1e-3, false) }],
         ];
         for points in cases {
             let dir = tempfile::tempdir().unwrap();

@@ -11,14 +11,13 @@ use crate::output::layout::{bounds, log_span};
 use crate::output::render::save;
 
 /// One sample of a Monte Carlo sweep.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct SweepPoint {
     /// ||x_e||_T of the sample's last iteration \[m\].
     pub final_error_rms: f64,
-    /// True over nominal pendulum length, l / l_nominal.
-    pub pendulum_length_ratio: f64,
-    /// True over nominal cart mass, m_c / m_c,nominal.
-    pub cart_mass_ratio: f64,
+    /// True over nominal value of every drawn parameter, one per scatter panel (the cart-pole's l, m_c, m_p
+    /// first).
+    pub ratios: Vec<f64>,
     /// Whether the sample's run diverged.
     pub diverged: bool,
 }
@@ -26,16 +25,18 @@ pub struct SweepPoint {
 /// Writes `sweep-histogram.{svg,png}` and `sweep-scatter.{svg,png}` into `dir` (created if missing).
 ///
 /// The histogram shows the final ||x_e||_T of the samples that did not diverge, in logarithmic bins; the
-/// scatter plot shows it against the pendulum-length and cart-mass ratios, with the diverged samples as
+/// scatter plot shows it against the ratio of every drawn parameter (a panel each), with the diverged samples as
 /// crosses in a band at the top (above a dashed line). Final values that are not positive and finite are left out (and counted).
 #[cfg(test)]
 pub fn sweep_figures(dir: &Path, points: &[SweepPoint]) -> Result<()> {
-    sweep_figures_named(dir, points, [("Pendulum length", "l / l_nominal"), ("Cart mass", "m_c / m_c,nominal")])
+    let labels = [("Pendulum length", "l / l_nominal"), ("Cart mass", "m_c / m_c,nominal")]
+        .map(|(c, a)| (c.to_string(), a.to_string()));
+    sweep_figures_named(dir, points, &labels)
 }
 
-/// [`sweep_figures`] with the scatter panels' captions and axis labels (a general plant's two first drawn
-/// parameters in `pendulum_length_ratio` and `cart_mass_ratio`).
-pub fn sweep_figures_named(dir: &Path, points: &[SweepPoint], labels: [(&str, &str); 2]) -> Result<()> {
+/// [`sweep_figures`] with the scatter panels' captions and axis labels, one per entry of
+/// [`SweepPoint::ratios`].
+pub fn sweep_figures_named(dir: &Path, points: &[SweepPoint], labels: &[(String, String)]) -> Result<()> {
     sweep_histogram(dir, points)?;
     sweep_scatter(dir, points, labels)
 }
@@ -110,8 +111,8 @@ fn diverged_note(diverged: usize, total: usize) -> String {
     }
 }
 
-/// `sweep-scatter.{svg,png}`: two side-by-side panels, against l / l_nominal and m_c / m_c,nominal.
-fn sweep_scatter(dir: &Path, points: &[SweepPoint], labels: [(&str, &str); 2]) -> Result<()> {
+/// `sweep-scatter.{svg,png}`: a panel per drawn parameter (three to a row), against its ratio.
+fn sweep_scatter(dir: &Path, points: &[SweepPoint], labels: &[(String, String)]) -> Result<()> {
     let converged = |p: &&SweepPoint| !p.diverged && positive(p.final_error_rms);
     let (t0, t1) = bounds(points.iter().filter(converged).map(|p| p.final_error_rms.log10()))
         .map_or((-3.0, 0.0), |(a, b)| log_span(a, b));
@@ -121,7 +122,8 @@ fn sweep_scatter(dir: &Path, points: &[SweepPoint], labels: [(&str, &str); 2]) -
     let band_y = 10f64.powf(t1 + 0.5 * band);
     let skipped = points.iter().filter(|p| !p.diverged && !positive(p.final_error_rms)).count();
 
-    let panel = |caption: &str, x_desc: &str, ratio: fn(&SweepPoint) -> f64, with_legend: bool| {
+    let panel = |caption: &str, x_desc: &str, k: usize, with_legend: bool| {
+        let ratio = |p: &SweepPoint| p.ratios.get(k).copied().unwrap_or(f64::NAN);
         let ok: Vec<(f64, f64)> = points
             .iter()
             .filter(converged)
@@ -180,13 +182,10 @@ fn sweep_scatter(dir: &Path, points: &[SweepPoint], labels: [(&str, &str); 2]) -
             "Sweep: final ‖x_e‖_T against the plant mismatch ({})",
             diverged_note(points.iter().filter(|p| p.diverged).count(), points.len()).replace(", not shown", "")
         ),
-        columns: 2,
+        columns: labels.len().clamp(1, 3),
         share_y: true,
-        height: 800,
-        panels: vec![
-            panel(labels[0].0, labels[0].1, |p| p.pendulum_length_ratio, true),
-            panel(labels[1].0, labels[1].1, |p| p.cart_mass_ratio, false),
-        ],
+        height: 800 + 400 * (labels.len().max(1).div_ceil(3) as u32 - 1),
+        panels: labels.iter().enumerate().map(|(k, (caption, axis))| panel(caption, axis, k, k == 0)).collect(),
     };
     save(dir, "sweep-scatter", &fig)
 }
