@@ -156,6 +156,11 @@ impl SweepDraws {
             .collect()
     }
 
+    /// The unit of the tracking error ||x_e||_T (the tracked output's; empty for a unitless plant).
+    pub(super) fn error_unit(&self) -> String {
+        self.setup.output_unit()
+    }
+
     /// The scatter panels' captions and axis labels, one per drawn parameter.
     pub(super) fn labels(&self) -> Vec<(String, String)> {
         self.scatter

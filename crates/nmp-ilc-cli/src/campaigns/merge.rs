@@ -98,7 +98,7 @@ pub fn merge(args: &MergeArgs) -> Result<(), Failure> {
     let header: Vec<&str> = header.iter().map(String::as_str).collect();
     let Some((_, draws)) = campaign.as_ref() else { return Err(bad(anyhow::anyhow!("no campaign read"))) };
     let labels = draws.labels();
-    write_sweep_outputs(&args.out, &header, &rows, rec.samples, &labels)?;
+    write_sweep_outputs(&args.out, &header, &rows, rec.samples, &labels, &draws.error_unit())?;
     let merged = SweepRecord { shard_index: 1, shard_count: 1, ..rec.clone() };
     output::write_json(&args.out.join("sweep.json"), &merged)?;
     folder.finish()?;

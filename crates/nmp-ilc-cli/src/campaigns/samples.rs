@@ -275,6 +275,7 @@ pub(super) fn write_sweep_outputs(
     rows: &BTreeMap<u64, SampleRow>,
     expected: u64,
     labels: &[(String, String)],
+    error_unit: &str,
 ) -> Result<()> {
     write_samples(dir, header, rows)?;
     let summary = summarize(rows, expected);
@@ -287,7 +288,7 @@ pub(super) fn write_sweep_outputs(
             diverged: r.diverged,
         })
         .collect();
-    plots::sweep_figures_named(dir, &points, labels)?;
+    plots::sweep_figures_named(dir, &points, labels, error_unit)?;
     Ok(())
 }
 

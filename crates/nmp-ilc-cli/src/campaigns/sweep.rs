@@ -269,7 +269,7 @@ pub fn sweep(args: &SweepArgs) -> Result<(), Failure> {
     }
     progress.finish();
     let wall_s = start.elapsed().as_secs_f64();
-    write_sweep_outputs(&out, &header, &done, shard_total, &draws.labels())?;
+    write_sweep_outputs(&out, &header, &done, shard_total, &draws.labels(), &draws.error_unit())?;
     let s = summarize(&done, shard_total);
     let ran = done.len() as u64;
     if ran == shard_total {

@@ -172,14 +172,9 @@ impl Setup {
 
     /// The units of the tracked output and of the input, and what the excursion measures, for the printed
     /// lines (`m`, `N`, `theta` for the cart-pole; no excursion for a plant whose equations define none).
+    /// From the plant's labels ([`crate::report::plant_labels`], the one place that knows each kind's).
     pub fn units(&self) -> (String, String, Option<String>) {
-        match &self.plant {
-            PlantSetup::CartPole { .. } => ("m".to_string(), "N".to_string(), Some("theta".to_string())),
-            PlantSetup::Equations(eq) => (
-                eq.output_unit.clone(),
-                eq.input_unit.clone(),
-                (!eq.plant.excursion.is_empty()).then(|| eq.plant.excursion.join(", ")),
-            ),
-        }
+        let labels = crate::report::plant_labels(self);
+        (labels.output_unit, labels.input_unit, (!labels.excursion.is_empty()).then_some(labels.excursion))
     }
 }

@@ -31,14 +31,20 @@ pub struct SweepPoint {
 pub fn sweep_figures(dir: &Path, points: &[SweepPoint]) -> Result<()> {
     let labels = [("Pendulum length", "l / l_nominal"), ("Cart mass", "m_c / m_c,nominal")]
         .map(|(c, a)| (c.to_string(), a.to_string()));
-    sweep_figures_named(dir, points, &labels)
+    sweep_figures_named(dir, points, &labels, "m")
 }
 
 /// [`sweep_figures`] with the scatter panels' captions and axis labels, one per entry of
-/// [`SweepPoint::ratios`].
-pub fn sweep_figures_named(dir: &Path, points: &[SweepPoint], labels: &[(String, String)]) -> Result<()> {
-    sweep_histogram(dir, points)?;
-    sweep_scatter(dir, points, labels)
+/// [`SweepPoint::ratios`], and the unit of the tracking error (empty: none).
+pub fn sweep_figures_named(
+    dir: &Path,
+    points: &[SweepPoint],
+    labels: &[(String, String)],
+    error_unit: &str,
+) -> Result<()> {
+    let axis = format!("final ‖x_e‖_T{}", nmp_ilc_config::config::bracketed(error_unit));
+    sweep_histogram(dir, points, &axis)?;
+    sweep_scatter(dir, points, labels, &axis)
 }
 
 /// Whether a value can be drawn on a log axis.
@@ -47,7 +53,7 @@ fn positive(v: f64) -> bool {
 }
 
 /// `sweep-histogram.{svg,png}`.
-fn sweep_histogram(dir: &Path, points: &[SweepPoint]) -> Result<()> {
+fn sweep_histogram(dir: &Path, points: &[SweepPoint], axis: &str) -> Result<()> {
     let total = points.len();
     let diverged = points.iter().filter(|p| p.diverged).count();
     let values: Vec<f64> =
@@ -83,11 +89,7 @@ fn sweep_histogram(dir: &Path, points: &[SweepPoint]) -> Result<()> {
         height: 800,
         panels: vec![Panel {
             caption,
-            x_desc: if hist.bins.is_empty() {
-                "final ‖x_e‖_T [m]".to_string()
-            } else {
-                format!("final ‖x_e‖_T [m]   ({})", hist.bin_note())
-            },
+            x_desc: if hist.bins.is_empty() { axis.to_string() } else { format!("{axis}   ({})", hist.bin_note()) },
             y_desc: "samples".to_string(),
             log_x: true,
             integer_y: true,
@@ -112,7 +114,7 @@ fn diverged_note(diverged: usize, total: usize) -> String {
 }
 
 /// `sweep-scatter.{svg,png}`: a panel per drawn parameter (three to a row), against its ratio.
-fn sweep_scatter(dir: &Path, points: &[SweepPoint], labels: &[(String, String)]) -> Result<()> {
+fn sweep_scatter(dir: &Path, points: &[SweepPoint], labels: &[(String, String)], axis: &str) -> Result<()> {
     let converged = |p: &&SweepPoint| !p.diverged && positive(p.final_error_rms);
     let (t0, t1) = bounds(points.iter().filter(converged).map(|p| p.final_error_rms.log10()))
         .map_or((-3.0, 0.0), |(a, b)| log_span(a, b));
@@ -166,7 +168,7 @@ fn sweep_scatter(dir: &Path, points: &[SweepPoint], labels: &[(String, String)])
         Panel {
             caption: caption.to_string(),
             x_desc: x_desc.to_string(),
-            y_desc: "final ‖x_e‖_T [m]".to_string(),
+            y_desc: axis.to_string(),
             log_y: true,
             x_range,
             y_range: Some((t0, t1 + band)),
