@@ -9,41 +9,17 @@ use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 
+mod bare_loop;
 mod frozen_paper;
 
-use frozen_paper::{PAPER, Parameters, STEP_S, State, dot4, rk4_step, vector_field};
-
-/// The paper design's gain on the state, K^T D(xTz)(0): u = k . z stabilises the upright cart-pole (the
-/// closed-loop eigenvalues of the linearisation are -rho, -q1, -q1, -c0).
-const BARE_GAIN: State = [137.8, 79.76547375818006, 226.97500951354908, 42.89992373855677];
-
-/// The bare loop's 180 000 steps, as 30 blocks of 6000 (the paper's 30 iterations of 3 periods): each block
-/// starts from z0, since a state left to decay for 180 s under a stabilising feedback reaches subnormal
-/// numbers (the slowest pole is -q1 = -5.28 1/s) and would time the floating-point unit's slow path.
-const BARE_BLOCKS: usize = 30;
-/// Steps per block of the bare loop.
-const BARE_BLOCK_STEPS: usize = 6000;
+use bare_loop::{BARE_BLOCK_STEPS, BARE_GAIN, bare_loop};
+use frozen_paper::{PAPER, STEP_S, dot4, rk4_step, vector_field};
 
 /// The committed per-iteration results of today's library path (`run --preset paper`).
 const FROZEN_CSV: &str = "../nmp-ilc-cli/tests/data/frozen/run/paper-iterations.csv";
 
 /// Largest relative difference allowed between the frozen copy and the committed CSV.
 const TOLERANCE: f64 = 1e-9;
-
-/// RK4 of eq. (2) at h = 1 ms with u = k . z held over each step; returns the sum of the blocks' final
-/// cart positions (so that nothing is optimised away).
-fn bare_loop(p: &Parameters, k: &State, z0: &State) -> f64 {
-    let mut total = 0.0;
-    for _ in 0..BARE_BLOCKS {
-        let mut z = *z0;
-        for _ in 0..BARE_BLOCK_STEPS {
-            let u = dot4(k, &z);
-            z = rk4_step(|z| vector_field(p, z, u), &z, STEP_S);
-        }
-        total += z[0];
-    }
-    total
-}
 
 /// The committed CSV's rows: for each iteration, the columns named by [`frozen_paper::Metrics::NAMES`].
 fn frozen_rows() -> Vec<[f64; 8]> {

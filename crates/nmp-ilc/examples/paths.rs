@@ -1,11 +1,15 @@
 //! Runs the paper preset through each path (hand-written, Rust `SmoothPlant`, equations, the one stack: the
-//! general path in the paper's coordinates; `paths [all|frozen|hand|rust|equations|one-stack] [REPEATS]`; frozen is benches/frozen_paper): for
+//! general path in the paper's coordinates; `paths [all|bare|frozen|hand|rust|equations|one-stack] [REPEATS]`; frozen is benches/frozen_paper): for
 //! `valgrind --tool=callgrind` (then `callgrind_annotate --inclusive=yes`, lines `paths::run_*`), which counts instructions whatever the load.
 use nmp_ilc::*;
 
 #[path = "../benches/frozen_paper/mod.rs"]
 #[allow(dead_code)]
 mod frozen_paper;
+
+#[path = "../benches/bare_loop/mod.rs"]
+#[allow(dead_code)]
+mod bare_loop;
 
 #[inline(never)]
 fn run_hand() -> f64 {
@@ -44,6 +48,12 @@ fn main() -> Result<()> {
     let which = std::env::args().nth(1).unwrap_or_else(|| "all".to_string());
     let repeats: usize = std::env::args().nth(2).and_then(|a| a.parse().ok()).unwrap_or(1);
     for _ in 0..repeats {
+        if matches!(which.as_str(), "all" | "bare") {
+            let start = std::time::Instant::now();
+            let p = &frozen_paper::PAPER;
+            let total = bare_loop::bare_loop(p, &bare_loop::BARE_GAIN, &frozen_paper::INITIAL_STATE);
+            println!("bare {total:.6e} in {:.1} ms", start.elapsed().as_secs_f64() * 1e3);
+        }
         if matches!(which.as_str(), "all" | "frozen") {
             println!("frozen {:.6e}", frozen_paper::run().final_xe_rms_m().unwrap_or(f64::NAN));
         }
