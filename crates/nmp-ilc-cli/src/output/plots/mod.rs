@@ -191,30 +191,12 @@ mod tests {
     use super::sweep::{log_histogram, sweep_figures};
     use super::*;
     use crate::output::layout::{Frame, LinearTicks, fmt_iteration, fmt_log, pixel_envelope};
-    use nmp_ilc_config::history::{FigureLabels, PlantLabels, ReferenceSeries, WholeRun};
+    use nmp_ilc_config::history::{PlantLabels, ReferenceSeries, WholeRun};
     use std::fs;
 
-    /// Labels like the cart-pole's (the names of the paper's figures).
+    /// The cart-pole's labels (the names of the paper's figures), as a run of the paper preset makes them.
     fn cart_pole_labels() -> PlantLabels {
-        let s = |v: &str| v.to_string();
-        PlantLabels {
-            state_names: ["x_c", "x_c_dot", "theta", "theta_dot"].map(s).to_vec(),
-            state_units: ["m", "m/s", "rad", "rad/s"].map(s).to_vec(),
-            output_names: vec![s("x_c")],
-            output_expressions: vec![s("x_c")],
-            input_names: vec![s("u")],
-            output_units: vec![s("m")],
-            input_units: vec![s("N")],
-            output_states: vec![Some(0)],
-            rate_states: vec![Some(1)],
-            figures: FigureLabels {
-                outputs: s("cart"),
-                states: s("pendulum"),
-                numbered: true,
-                ..FigureLabels::default()
-            },
-            ..PlantLabels::default()
-        }
+        nmp_ilc_config::report::plant_labels(&nmp_ilc_config::config::preset("paper").expect("the paper preset"))
     }
 
     fn synthetic(iterations: usize, whole: usize) -> RunHistory {
