@@ -40,8 +40,7 @@ impl Source {
         let mut setup = config::preset(&preset_name).map_err(Failure::from)?;
         let mut name = preset_name;
         if let Some(path) = &self.config {
-            let text = config::read_config_file(path).map_err(Failure::from)?;
-            setup = config::load_unchecked(&text, &path.display().to_string(), &setup).map_err(Failure::from)?;
+            setup = config::load_file_unchecked(path, &setup).map_err(Failure::from)?;
             name = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or(name);
         }
         overrides.apply(&mut setup).map_err(Failure::from)?;
@@ -209,7 +208,7 @@ pub fn run(args: &RunArgs) -> Result<(), Failure> {
     println!(
         "nmp-ilc run: {name}, law {}{}, {} iterations x {} periods of {} s, h = {} s -> {}",
         setup.law,
-        if setup.initial == nmp_ilc::InitialFeedforward::ModelInverse { " from the model inverse" } else { "" },
+        setup.start_description().map(|s| format!(" {s}")).unwrap_or_default(),
         setup.simulation.iterations,
         setup.controller.wait_periods + 1,
         setup.reference.period_s,

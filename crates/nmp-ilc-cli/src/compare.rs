@@ -6,7 +6,7 @@ use std::time::Instant;
 use anyhow::anyhow;
 use clap::Args;
 use nmp_ilc::campaign::Outcome;
-use nmp_ilc::{InitialFeedforward, LawSpec, NoObserver, RunReport};
+use nmp_ilc::{LawSpec, NoObserver, RunReport};
 use rayon::prelude::*;
 
 use crate::campaigns::{CampaignOptions, finite, opt, outcome_text};
@@ -71,8 +71,7 @@ pub fn compare(args: &CompareArgs) -> Result<(), Failure> {
     let cases = crate::campaigns::campaign_cases(&setup, spread, args.corners, args.options.growth_factor)?;
     let out = args.out.clone().unwrap_or_else(|| Path::new("results").join(format!("{name}-compare")));
     let folder = output::OutputDir::lock(&out)?;
-    let start_note =
-        if setup.initial == InitialFeedforward::ModelInverse { ", each from v^0 = v_d (model inverse)" } else { "" };
+    let start_note = setup.start_description().map(|s| format!(", each {s}")).unwrap_or_default();
     println!(
         "nmp-ilc compare: {name}, {} laws x {} cases{start_note}, {} iterations -> {}",
         specs.len(),

@@ -379,6 +379,51 @@ pub enum ConfigError {
         /// The cap in words.
         cap_words: String,
     },
+    /// A data file a config refers to whose content is wrong: the file, and the row (1-based, the header is
+    /// row 1) and column where it is known.
+    #[error("[{table}] {key}: data file {}{}: {problem}", .path.display(), at_row_column(*.row, .column.as_deref()))]
+    BadDataFile {
+        /// The table of the key that names the file.
+        table: &'static str,
+        /// The key (`initial_feedforward`).
+        key: &'static str,
+        /// The file as read (absolute).
+        path: PathBuf,
+        /// The row (1-based; the header is row 1; a data file of at most 64 MiB has fewer than 2^32 rows).
+        row: Option<u32>,
+        /// The column by name.
+        column: Option<String>,
+        /// What is wrong.
+        problem: String,
+    },
+    /// A file that a key names and that cannot be read: `[table] key: ` and why (the source: missing, not a
+    /// regular file, over the cap).
+    #[error("[{table}] {key}")]
+    ReferencedFile {
+        /// The table of the key.
+        table: &'static str,
+        /// The key.
+        key: &'static str,
+        /// Why the file cannot be read.
+        #[source]
+        source: Box<ConfigError>,
+    },
+    /// A file a campaign was started with that has changed since (its SHA-256 differs): resuming or merging
+    /// would mix results of two inputs.
+    #[error(
+        "{key}: file {} has changed since the campaign started (SHA-256 {now}, was {then}): restore it or start a new campaign",
+        .path.display()
+    )]
+    ChangedFile {
+        /// The key that names it (`[controller] initial_feedforward`).
+        key: String,
+        /// The file.
+        path: PathBuf,
+        /// Its SHA-256 when the campaign started.
+        then: String,
+        /// Its SHA-256 now (or `unreadable`).
+        now: String,
+    },
     /// A config file that is not UTF-8 text.
     #[error("config file {origin} is not UTF-8 text (invalid byte at offset {offset})")]
     NotUtf8 {
@@ -540,6 +585,16 @@ fn name_list(names: &[String], one_of: bool) -> String {
 }
 
 /// `invalid key: ` before a message, or nothing.
+/// ` (row 3, column v)`, ` (row 3)`, ` (column v)` or nothing.
+fn at_row_column(row: Option<u32>, column: Option<&str>) -> String {
+    match (row, column) {
+        (Some(r), Some(c)) => format!(" (row {r}, column {c})"),
+        (Some(r), None) => format!(" (row {r})"),
+        (None, Some(c)) => format!(" (column {c})"),
+        (None, None) => String::new(),
+    }
+}
+
 fn key_prefix(key: Option<&str>) -> String {
     key.map(|k| format!("invalid {k}: ")).unwrap_or_default()
 }

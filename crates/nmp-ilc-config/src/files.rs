@@ -86,6 +86,82 @@ pub fn resolve_relative(base: Option<&Path>, path: &Path) -> PathBuf {
     }
 }
 
+/// A file a config refers to, as it was read: the key that names it, its absolute path (what the output's
+/// config.toml writes) and its SHA-256 (what a campaign's sweep.json keeps, so that `--resume` and `merge`
+/// refuse a file that has changed).
+#[derive(Debug, Clone, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub struct InputFile {
+    /// The key, as messages name it (`[controller] initial_feedforward`).
+    pub key: String,
+    /// The absolute path.
+    pub path: PathBuf,
+    /// The SHA-256 of its bytes, lowercase hex.
+    pub sha256: String,
+}
+
+impl InputFile {
+    /// Checks that the file still has the bytes it had when it was recorded (hashed as it streams: no cap).
+    ///
+    /// # Errors
+    /// [`ConfigError::ChangedFile`] if its SHA-256 differs or it can no longer be read as a regular file
+    /// (`now` then says `unreadable`).
+    pub fn check_unchanged(&self) -> Result<()> {
+        let now = file_sha256(&self.path).unwrap_or_else(|_| "unreadable".into());
+        if now == self.sha256 {
+            return Ok(());
+        }
+        Err(ConfigError::ChangedFile { key: self.key.clone(), path: self.path.clone(), then: self.sha256.clone(), now })
+    }
+}
+
+/// The SHA-256 of `bytes`, lowercase hex (64 characters).
+pub fn sha256_hex(bytes: &[u8]) -> String {
+    use sha2::Digest;
+    hex(&sha2::Sha256::digest(bytes))
+}
+
+/// The SHA-256 of the regular file `path`, read in blocks.
+fn file_sha256(path: &Path) -> std::io::Result<String> {
+    use sha2::Digest;
+    if !std::fs::metadata(path)?.is_file() {
+        return Err(std::io::Error::other("not a regular file"));
+    }
+    let (mut hasher, mut file, mut block) = (sha2::Sha256::new(), std::fs::File::open(path)?, vec![0u8; 1 << 16]);
+    loop {
+        match file.read(&mut block)? {
+            0 => return Ok(hex(&hasher.finalize())),
+            n => hasher.update(&block[..n]),
+        }
+    }
+}
+
+fn hex(digest: &[u8]) -> String {
+    digest.iter().map(|b| format!("{b:02x}")).collect()
+}
+
+/// Reads the file that `[table] key = written` names: `written` resolved against `folder` (the config file's,
+/// [`resolve_relative`]) and made absolute, read as an input of `kind` ([`read_input`]); returns the record
+/// and the bytes.
+///
+/// # Errors
+/// An empty path ([`ConfigError::InvalidValue`] naming the key); as [`read_input`].
+pub fn read_referenced(
+    folder: Option<&Path>,
+    table: &'static str,
+    key: &'static str,
+    written: &str,
+    kind: InputKind,
+) -> Result<(InputFile, Vec<u8>)> {
+    if written.trim().is_empty() {
+        return Err(ConfigError::invalid(table, key, "\"\"", "the file path is empty"));
+    }
+    let resolved = resolve_relative(folder, Path::new(written));
+    let path = std::path::absolute(&resolved).unwrap_or(resolved);
+    let bytes = read_input(&path, kind).map_err(|e| ConfigError::ReferencedFile { table, key, source: Box::new(e) })?;
+    let record = InputFile { key: format!("[{table}] {key}"), path, sha256: sha256_hex(&bytes) };
+    Ok((record, bytes))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -106,6 +182,27 @@ mod tests {
         let err = read_input(&big, InputKind::Config).unwrap_err().to_string();
         assert!(err.contains("1048577 bytes") && err.contains("(1 MiB)"), "{err}");
         assert_eq!(read_input(&big, InputKind::Data).unwrap().len(), (1 << 20) + 1);
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    /// The digest is SHA-256 (the FIPS 180-2 test vector), and a changed file is refused naming both digests.
+    #[test]
+    fn referenced_files_are_recorded_absolute_with_their_digest() {
+        assert_eq!(sha256_hex(b"abc"), "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad");
+        let dir = std::env::temp_dir().join(format!("nmp-ilc-referenced-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        std::fs::write(dir.join("v.csv"), "t_s,v\n").unwrap();
+        let (record, bytes) = read_referenced(Some(&dir), "controller", "k", "v.csv", InputKind::Data).unwrap();
+        assert!(record.path.is_absolute() && record.path.ends_with("v.csv"), "{record:?}");
+        assert_eq!((record.key.as_str(), bytes.as_slice()), ("[controller] k", &b"t_s,v\n"[..]));
+        record.check_unchanged().unwrap();
+        std::fs::write(dir.join("v.csv"), "t_s,v\n0,1\n").unwrap();
+        let e = record.check_unchanged().unwrap_err().to_string();
+        assert!(e.contains("has changed") && e.contains(&record.sha256) && e.contains("[controller] k"), "{e}");
+        let e = read_referenced(Some(&dir), "controller", "k", " ", InputKind::Data).unwrap_err().to_string();
+        assert!(e.contains("[controller] k") && e.contains("empty"), "{e}");
+        let e = read_referenced(Some(&dir), "controller", "k", "no.csv", InputKind::Data).unwrap_err().message();
+        assert!(e.starts_with("[controller] k: cannot read data file") && e.contains("no.csv"), "{e}");
         std::fs::remove_dir_all(&dir).unwrap();
     }
 

@@ -20,6 +20,7 @@ pub mod equations;
 mod error;
 pub mod external;
 mod failure;
+pub mod feedforward;
 pub mod files;
 pub mod history;
 pub mod keys;

@@ -180,7 +180,7 @@ fn controller<P: SmoothPlant + 'static, M: SmoothPlant + 'static>(
     let d = setup.rig.delay_samples;
     let limits = setup.rig.limits_for(setup.channels())?;
     g.validate()?;
-    let law = g.build_law_delayed(spec, setup.initial, d)?;
+    let law = g.build_law_delayed(spec, setup.initial.clone(), d)?;
     let feedback = g.sampled_controller()?;
     let design = feedback.controller().design();
     let mut inversion = design.inversion();

@@ -65,20 +65,24 @@ impl Config {
         config::PRESETS.to_vec()
     }
 
-    /// A TOML config (the text of a config file); its keys override `preset`.
+    /// A TOML config (the text of a config file); its keys override `preset`. File paths in it are relative to
+    /// the working folder.
     #[staticmethod]
     #[pyo3(signature = (text, preset = "paper"))]
     fn from_toml(text: &str, preset: &str) -> PyResult<Self> {
         Self::from_text(text, "<toml>", preset, preset.to_string())
     }
 
-    /// A TOML config file; its keys override `preset`.
+    /// A TOML config file; its keys override `preset`. File paths in it are relative to its folder.
     #[staticmethod]
     #[pyo3(signature = (path, preset = "paper"))]
     fn from_file(path: PathBuf, preset: &str) -> PyResult<Self> {
-        let text = config::read_config_file(&path).map_err(value_error)?;
         let name = path.file_stem().map_or_else(|| preset.to_string(), |s| s.to_string_lossy().into_owned());
-        Self::from_text(&text, &path.display().to_string(), preset, name)
+        let base = config::preset(preset).map_err(value_error)?;
+        // Relative file paths in the config are its folder's.
+        let setup = config::load_file_unchecked(&path, &base).map_err(value_error)?;
+        config::validate(&setup).map_err(value_error)?;
+        Ok(Self { setup, name })
     }
 
     /// The complete config as TOML (what `nmp-ilc config` prints; `Config.from_toml` reads it back).

@@ -106,6 +106,23 @@ def test_config_round_trip_file_and_presets(tmp_path):
         cfg.iterations = 0
 
 
+def test_a_feedforward_file_beside_the_config_file_starts_the_run(tmp_path):
+    first = nmp_ilc.run(nmp_ilc.Config.from_toml(FIVE))
+    last = first.traces(-1)
+    folder = tmp_path / "configs"
+    folder.mkdir()
+    rows = "".join(f"{float(t)!r},{float(v)!r}\n" for t, v in zip(last["t_s"], last["v"]))
+    (folder / "v.csv").write_text("t_s,v\n" + rows)
+    (folder / "more.toml").write_text('[controller]\ninitial_feedforward = { file = "v.csv" }\n')
+    cfg = nmp_ilc.Config.from_file(folder / "more.toml")
+    assert f'file = "{folder / "v.csv"}"' in cfg.to_toml()
+    cfg.iterations = 1
+    np.testing.assert_array_equal(nmp_ilc.run(cfg).traces(0)["v"], last["v"])
+    # From text, a relative path is the working folder's: here there is no such file.
+    with pytest.raises(ValueError, match="initial_feedforward: cannot read data file"):
+        nmp_ilc.Config.from_toml('[controller]\ninitial_feedforward = { file = "no-such-v.csv" }\n')
+
+
 def test_general_plant_traces_are_named_by_state():
     cfg = nmp_ilc.Config.preset("furuta")
     cfg.iterations = 2

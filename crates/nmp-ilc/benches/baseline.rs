@@ -141,7 +141,7 @@ fn baseline(c: &mut Criterion) {
     let (law, zero) = (nmp_ilc::LawSpec::default(), nmp_ilc::InitialFeedforward::Zero);
     group.bench_function("paper on the general path (30 iterations)", |b| {
         b.iter(|| {
-            let report = general.run_with_law(&law, zero, &mut nmp_ilc::NoObserver).expect("valid");
+            let report = general.run_with_law(&law, zero.clone(), &mut nmp_ilc::NoObserver).expect("valid");
             black_box(report.final_error_rms())
         })
     });

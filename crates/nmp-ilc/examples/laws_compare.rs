@@ -64,7 +64,7 @@ fn table(title: &str, coulomb_n: f64, threshold_m: f64) -> Result<()> {
         let e = corner(c, coulomb_n);
         print!("| ({}, {}, {}) |", c.0, c.1, c.2);
         for (_, spec, init) in &laws {
-            print!(" {} |", cell(&e.run_with_law(spec, *init, &mut NoObserver)?, threshold_m));
+            print!(" {} |", cell(&e.run_with_law(spec, init.clone(), &mut NoObserver)?, threshold_m));
         }
         println!();
     }

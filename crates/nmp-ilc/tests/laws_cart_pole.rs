@@ -162,7 +162,7 @@ fn harmonic_newton_converges_at_every_corner_with_disturbance_and_viscous_fricti
     for c in corners() {
         let e = corner(c, 0.0);
         for init in InitialFeedforward::ALL {
-            let r = e.run_with_law(&law("harmonic-newton"), init, &mut NoObserver).unwrap();
+            let r = e.run_with_law(&law("harmonic-newton"), init.clone(), &mut NoObserver).unwrap();
             assert!(r.stop.is_none(), "{c:?} {init:?}: {:?}", r.stop);
             let k = r.first_iteration_below(1e-5);
             assert!(k.is_some_and(|k| k < 30), "{c:?} {init:?}: {:?}", r.iterations);
@@ -278,7 +278,7 @@ fn law_construction_validates_and_names_the_keys() {
     ];
     for (spec, key) in bad {
         for init in InitialFeedforward::ALL {
-            let err = e.build_law(&spec, init).err().unwrap_or_else(|| panic!("{spec:?} accepted"));
+            let err = e.build_law(&spec, init.clone()).err().unwrap_or_else(|| panic!("{spec:?} accepted"));
             assert!(
                 matches!(err, Error::Input(InputError::InvalidParameter { name, .. }) if name == key),
                 "{key}: {err}"

@@ -47,6 +47,7 @@ pub fn merge(args: &MergeArgs) -> Result<(), Failure> {
         let rec: SweepRecord = serde_json::from_str(&text)
             .with_context(|| format!("{}: unreadable sweep.json", dir.display()))
             .map_err(bad)?;
+        rec.check_files().with_context(|| format!("{}/sweep.json", dir.display())).map_err(bad)?;
         if let Some((r0, _)) = &first
             && let Some(key) = r0.first_difference(&rec)
         {

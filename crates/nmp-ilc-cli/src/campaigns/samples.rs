@@ -28,9 +28,21 @@ pub struct SweepRecord {
     pub shard_index: u64,
     pub shard_count: u64,
     pub config_toml: String,
+    /// The files the config refers to, with their SHA-256: `--resume` and `merge` refuse a file that has
+    /// changed since (absent: none).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub files: Vec<nmp_ilc_config::files::InputFile>,
 }
 
 impl SweepRecord {
+    /// Checks that every file the campaign was started with still has its bytes (`--resume`, `merge`).
+    ///
+    /// # Errors
+    /// The first changed file, naming its key, path and both digests.
+    pub(super) fn check_files(&self) -> nmp_ilc_config::config::Result<()> {
+        self.files.iter().try_for_each(nmp_ilc_config::files::InputFile::check_unchanged)
+    }
+
     /// Whether `other` records the same campaign and shard. A config_toml written by an older version (its keys
     /// under their old names, `peak_to_peak_m`, other comments) is the same config when it reads as the same
     /// setup: both are compared as this version writes them.

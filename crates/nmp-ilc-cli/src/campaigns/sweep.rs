@@ -123,6 +123,7 @@ pub fn sweep(args: &SweepArgs) -> Result<(), Failure> {
         shard_index,
         shard_count,
         config_toml: nmp_ilc_config::config::to_toml(&base, &name),
+        files: base.files.clone(),
     };
     let header_owned = draws.header();
     let header: Vec<&str> = header_owned.iter().map(String::as_str).collect();
@@ -156,6 +157,7 @@ pub fn sweep(args: &SweepArgs) -> Result<(), Failure> {
         let previous: SweepRecord = serde_json::from_str(&text)
             .with_context(|| format!("--resume {}: unreadable sweep.json", dir.display()))
             .map_err(bad)?;
+        previous.check_files().with_context(|| format!("--resume {}", dir.display())).map_err(bad)?;
         if !previous.same_as(&record) {
             return Err(bad(anyhow::anyhow!(
                 "--resume {}: that sweep was started with other settings (seed, spread, samples, shard, flags or config); \

@@ -25,9 +25,10 @@ pub use crate::error::{ConfigError, Result};
 pub use crate::messages::{after_number, approx, bracketed, short};
 pub use parameters::{CART_POLE_PARAMETERS, CartPoleParameter, NamedParameter, SweepDraw};
 pub use presets::{PRESETS, preset};
+pub use resolve::INITIAL_FEEDFORWARD_KEY;
 pub use schema::{
-    ConfigFile, ControllerSection, ModelSection, NumberOrList, OutputReferenceSection, PlantSection, ReferenceSection,
-    RobustnessSection, SimulationSection, shape_names,
+    ConfigFile, ControllerSection, ModelSection, NameOrFile, NumberOrList, OutputReferenceSection, PlantSection,
+    ReferenceSection, RobustnessSection, SimulationSection, shape_names,
 };
 pub use setup::{DynController, LawKeys, PlantSetup, RobustnessKeys, Setup};
 pub use to_toml::to_toml;
@@ -60,6 +61,15 @@ pub fn load(text: &str, origin: &str, base: &Setup) -> Result<Setup> {
 /// before the whole setup is checked ([`validate_with`]).
 pub fn load_unchecked(text: &str, origin: &str, base: &Setup) -> Result<Setup> {
     ConfigFile::parse(text, origin)?.apply(base).map_err(|e| e.in_config_file(origin))
+}
+
+/// Reads the config file `path` ([`read_config_file`]) and applies it over `base`, its relative file paths
+/// taken from its folder, without the validation (as [`load_unchecked`]).
+pub fn load_file_unchecked(path: &std::path::Path, base: &Setup) -> Result<Setup> {
+    let text = read_config_file(path)?;
+    let origin = path.display().to_string();
+    let folder = path.parent().map(|p| if p.as_os_str().is_empty() { std::path::Path::new(".") } else { p });
+    ConfigFile::parse(&text, &origin)?.in_folder(folder).apply(base).map_err(|e| e.in_config_file(&origin))
 }
 
 /// [`load`] on the bytes of a file (checked for UTF-8 first), in process: what the fuzz tests call.

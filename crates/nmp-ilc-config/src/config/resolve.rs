@@ -8,9 +8,12 @@ use nmp_ilc::{
     ReferenceShape,
 };
 
-use super::schema::{ConfigFile, Given, PlantSection, count, set, unknown_shape};
+use super::schema::{ConfigFile, Given, NameOrFile, PlantSection, count, set, unknown_shape};
 use super::setup::{PlantSetup, Setup};
 use crate::messages::short;
+
+/// How [`Setup::files`] names the file of `[controller] initial_feedforward = { file = .. }`.
+pub const INITIAL_FEEDFORWARD_KEY: &str = "[controller] initial_feedforward";
 
 impl ConfigFile {
     /// Applies the file over `base`; a missing `[model]` key takes the (resolved) plant's value.
@@ -53,16 +56,23 @@ impl ConfigFile {
                 .find(|n| n == name)
                 .ok_or_else(|| ConfigError::unknown_name("controller", "law", name, &LawSpec::ALL_NAMES, true))?;
         }
-        if let Some(name) = &c.initial_feedforward {
-            setup.initial = InitialFeedforward::from_name(name).ok_or_else(|| {
-                ConfigError::unknown_name(
-                    "controller",
-                    "initial_feedforward",
-                    name,
-                    &InitialFeedforward::ALL_NAMES,
-                    true,
-                )
-            })?;
+        // A feedforward file is read here and turned into samples once the step and the inputs are resolved.
+        let mut feedforward_file = None;
+        match &c.initial_feedforward {
+            Some(NameOrFile::Name(name)) => {
+                setup.initial = InitialFeedforward::from_name(name).ok_or_else(|| {
+                    let mut choices = InitialFeedforward::ALL_NAMES.to_vec();
+                    choices.push("{ file = \"v.csv\" }");
+                    ConfigError::unknown_name("controller", "initial_feedforward", name, &choices, true)
+                })?;
+                setup.files.retain(|f| f.key != INITIAL_FEEDFORWARD_KEY);
+            }
+            Some(NameOrFile::File(written)) => {
+                let (table, key, kind) = ("controller", "initial_feedforward", crate::files::InputKind::Data);
+                feedforward_file =
+                    Some(crate::files::read_referenced(self.folder.as_deref(), table, key, written, kind)?);
+            }
+            None => {}
         }
         // The law keys, parsed by their descriptions (LawSpec::DESCRIPTIONS: kind, range).
         // learning_gain (k_l) and learning_rate (kappa): a file gives either, and it replaces the preset's other.
@@ -206,6 +216,16 @@ impl ConfigFile {
         }
         if let PlantSetup::Equations(eq) = &mut setup.plant {
             self.apply_output_references(eq)?;
+        }
+        if let Some((record, bytes)) = feedforward_file {
+            let step_s = setup.simulation.step_s;
+            let samples = nmp_ilc::samples_per_period(setup.reference.period_s, step_s)?;
+            let inputs = crate::report::plant_labels(&setup).input_names;
+            let named = ("controller", "initial_feedforward", record.path.as_path());
+            let v = crate::feedforward::read_feedforward(&bytes, named, &inputs, samples, step_s)?;
+            setup.initial = InitialFeedforward::Samples(v.into());
+            setup.files.retain(|f| f.key != record.key);
+            setup.files.push(record);
         }
         Ok(setup)
     }

@@ -40,7 +40,7 @@ impl Setup {
         if !self.rig.is_ideal() {
             return crate::rig::run(self, spec, observer);
         }
-        self.with_experiment(RunLaw { spec, initial: self.initial, observer })
+        self.with_experiment(RunLaw { spec, initial: self.initial.clone(), observer })
     }
 
     /// Builds `spec` from v^0 = 0 on this setup (to read the defaults it resolves from the nominal map).
@@ -87,7 +87,7 @@ impl Setup {
         if !self.rig.is_ideal() {
             return crate::rig::run(self, &spec, observer);
         }
-        on_own_types(experiment, RunLaw { spec: &spec, initial: self.initial, observer })
+        on_own_types(experiment, RunLaw { spec: &spec, initial: self.initial.clone(), observer })
     }
 
     /// The step API of this setup ([`Setup::learning_controller`]) on `experiment`, built already.
@@ -163,7 +163,8 @@ mod tests {
             setup.simulation.iterations = 3;
             let spec = setup.spec().unwrap();
             let own = setup.run_law(&spec, &mut nmp_ilc::NoObserver).unwrap();
-            let one = setup.one_experiment().unwrap().run_with_law(&spec, setup.initial, &mut nmp_ilc::NoObserver);
+            let one =
+                setup.one_experiment().unwrap().run_with_law(&spec, setup.initial.clone(), &mut nmp_ilc::NoObserver);
             // The one type taken back to the kind's own types.
             let back = setup.run_on(setup.one_experiment().unwrap(), &mut nmp_ilc::NoObserver).unwrap();
             let (own, one, back) = (own.iterations, one.unwrap().iterations, back.iterations);

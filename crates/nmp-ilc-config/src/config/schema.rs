@@ -212,6 +212,48 @@ impl ModelSection {
     }
 }
 
+/// A choice by name, or a file: `"model-inverse"` or `{ file = "v.csv" }` (e.g. `initial_feedforward`); another
+/// type, or a table with another key, is an error that says what is expected.
+#[derive(Debug, Clone, PartialEq)]
+pub enum NameOrFile {
+    /// A name.
+    Name(String),
+    /// A file's path as written (relative paths are the config file's folder's).
+    File(String),
+}
+
+/// What a [`NameOrFile`] holds, for its errors.
+const NAME_OR_FILE: &str = "a name, or a table { file = \"path\" }";
+
+impl<'de> Deserialize<'de> for NameOrFile {
+    fn deserialize<D: serde::Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+        struct Visitor;
+        impl<'de> serde::de::Visitor<'de> for Visitor {
+            type Value = NameOrFile;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str(NAME_OR_FILE)
+            }
+            fn visit_str<E: serde::de::Error>(self, v: &str) -> Result<Self::Value, E> {
+                Ok(NameOrFile::Name(v.to_string()))
+            }
+            fn visit_map<A: serde::de::MapAccess<'de>>(self, mut map: A) -> Result<Self::Value, A::Error> {
+                let mut file = None;
+                while let Some(key) = map.next_key::<String>()? {
+                    if key != "file" {
+                        return Err(serde::de::Error::unknown_field(&key, &["file"]));
+                    }
+                    if file.is_some() {
+                        return Err(serde::de::Error::duplicate_field("file"));
+                    }
+                    file = Some(map.next_value::<String>()?);
+                }
+                file.map(NameOrFile::File).ok_or_else(|| serde::de::Error::missing_field("file"))
+            }
+        }
+        deserializer.deserialize_any(Visitor)
+    }
+}
+
 /// `[controller]`.
 #[derive(Debug, Clone, Default, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -223,7 +265,8 @@ pub struct ControllerSection {
     pub learning_rate: Option<f64>,
     pub wait_periods: Option<i64>,
     pub law: Option<String>,
-    pub initial_feedforward: Option<String>,
+    /// `"zero"`, `"model-inverse"` or `{ file = "v.csv" }` (one period of v, [`crate::feedforward`]).
+    pub initial_feedforward: Option<NameOrFile>,
     pub gamma: Option<f64>,
     pub max_harmonic: Option<i64>,
     pub regularization: Option<f64>,
@@ -381,9 +424,19 @@ pub struct ConfigFile {
     pub robustness: RobustnessSection,
     #[serde(default)]
     pub rig: RigSection,
+    /// The folder that relative file paths in this config are relative to: the config file's (None: the
+    /// working folder, for a config given as text).
+    #[serde(skip)]
+    pub folder: Option<std::path::PathBuf>,
 }
 
 impl ConfigFile {
+    /// This config with relative file paths taken from `folder` (the config file's).
+    pub fn in_folder(mut self, folder: Option<&std::path::Path>) -> Self {
+        self.folder = folder.map(std::path::Path::to_path_buf);
+        self
+    }
+
     /// Parses TOML text; `origin` names the file in errors.
     pub fn parse(text: &str, origin: &str) -> Result<Self> {
         toml::from_str(text).map_err(|e| {

@@ -58,6 +58,8 @@ pub struct Setup {
     pub external: Option<crate::external::ExternalSpec>,
     /// `[rig]`: what a real rig does to the signals (default: the ideal plant).
     pub rig: nmp_ilc::rig::RigEffects,
+    /// The files the config refers to, as they were read (absolute paths, SHA-256), in key order.
+    pub files: Vec<crate::files::InputFile>,
 }
 
 /// A learning controller built at run time (any plant, any law): the step API behind `run --plant-command`
@@ -83,6 +85,25 @@ impl Setup {
             initial: InitialFeedforward::Zero,
             external: None,
             rig: nmp_ilc::rig::RigEffects::default(),
+            files: Vec::new(),
+        }
+    }
+
+    /// The file that `key` (`[controller] initial_feedforward`) names, if the config gives one.
+    pub fn file(&self, key: &str) -> Option<&crate::files::InputFile> {
+        self.files.iter().find(|f| f.key == key)
+    }
+
+    /// Where the feedforward starts, for the printed header: `from the model inverse`, `from the feedforward
+    /// in FILE`, or None for v^0 = 0.
+    pub fn start_description(&self) -> Option<String> {
+        match &self.initial {
+            InitialFeedforward::Zero => None,
+            InitialFeedforward::ModelInverse => Some("from the model inverse".into()),
+            InitialFeedforward::Samples(_) => Some(match self.file(super::INITIAL_FEEDFORWARD_KEY) {
+                Some(file) => format!("from the feedforward in {}", file.path.display()),
+                None => "from a given feedforward".into(),
+            }),
         }
     }
 

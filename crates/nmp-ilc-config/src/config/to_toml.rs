@@ -92,7 +92,15 @@ pub fn to_toml(setup: &Setup, title: &str) -> String {
         reference_outputs = reference_outputs_toml(setup),
         nk = commented_line("controller", "wait_periods", &setup.controller.wait_periods.to_string()),
         law = commented_line("controller", "law", &format!("{:?}", setup.law)),
-        init = commented_line("controller", "initial_feedforward", &format!("{:?}", setup.initial.name())),
+        init = match setup.file(super::INITIAL_FEEDFORWARD_KEY) {
+            // The file by its absolute path: the written config repeats the run from any folder.
+            Some(file) => commented_line(
+                "controller",
+                "initial_feedforward",
+                &format!("{{ file = {} }}", toml_string(&file.path.display().to_string())),
+            ),
+            None => commented_line("controller", "initial_feedforward", &format!("{:?}", setup.initial.name())),
+        },
         law_keys = law_keys_toml(setup),
         shape = commented_line("reference", "shape", &format!("{:?}", setup.reference.shape.name())),
         t = commented_line("reference", "period_s", &format!("{:?}", setup.reference.period_s)),

@@ -295,7 +295,7 @@ fn validate_cart_pole(setup: &Setup, e: &nmp_ilc::CartPoleExperiment) -> Result<
     e.simulation().map_err(|x| name_in("simulation", x))?;
     e.validate().map_err(|x| name_in("simulation", x))?;
     let spec = setup.spec()?;
-    e.build_law(&spec, setup.initial).map_err(|x| name_in("controller", x))?;
+    e.build_law(&spec, setup.initial.clone()).map_err(|x| name_in("controller", x))?;
     Ok(())
 }
 
@@ -352,7 +352,7 @@ fn validate_equations(setup: &Setup, eq: &crate::equations::EquationsSetup) -> R
         },
     })?;
     let spec = setup.spec()?;
-    general.build_law(&spec, setup.initial).map_err(|x| name_error("controller", x))?;
+    general.build_law(&spec, setup.initial.clone()).map_err(|x| name_error("controller", x))?;
     Ok(())
 }
 

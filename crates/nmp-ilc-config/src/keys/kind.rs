@@ -54,6 +54,8 @@ pub enum ValueKind {
     Text,
     /// One of the names (a string).
     Choice(&'static [&'static str]),
+    /// One of the names, or a file: `{ file = "path" }` (a path relative to the config file's folder).
+    ChoiceOrFile(&'static [&'static str]),
     /// A list of numbers.
     Reals,
     /// A list of strings.
@@ -85,6 +87,10 @@ impl ValueKind {
             Self::Choice(names) => {
                 format!("one of {}", names.iter().map(|n| format!("{n:?}")).collect::<Vec<_>>().join(", "))
             }
+            Self::ChoiceOrFile(names) => format!(
+                "one of {}, or {{ file = \"path\" }}",
+                names.iter().map(|n| format!("{n:?}")).collect::<Vec<_>>().join(", ")
+            ),
             Self::Reals => "list of reals".into(),
             Self::Texts => "list of strings".into(),
             Self::TextRows => "list of lists of strings".into(),

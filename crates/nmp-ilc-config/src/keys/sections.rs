@@ -3,7 +3,7 @@
 
 use nmp_ilc::{InitialFeedforward, LawSpec};
 
-use super::kind::ValueKind::{Choice, Integer, Poles, Real, RealOrReals, Reals, Tables, Texts};
+use super::kind::ValueKind::{Choice, ChoiceOrFile, Integer, Poles, Real, RealOrReals, Reals, Tables, Texts};
 use super::kind::{ANY, ConfigKey, EQUATIONS_MODEL, SIMULATED};
 
 /// The reference shapes' config names (`ReferenceShape::ALL`'s names; a unit test keeps them equal).
@@ -58,12 +58,14 @@ pub(super) const CONTROLLER: &[ConfigKey] = &[
     ConfigKey::new(
         "controller",
         "initial_feedforward",
-        Choice(&InitialFeedforward::ALL_NAMES),
+        ChoiceOrFile(&InitialFeedforward::ALL_NAMES),
         "",
         "\"zero\"",
-        "\"zero\" | \"model-inverse\"",
+        "\"zero\" | \"model-inverse\" | { file = \"v.csv\" }",
         ANY,
-        "v^0: \"zero\" (Algorithm 1, S1) | \"model-inverse\" (v_d of the nominal model, eq. (18))",
+        "v^0: \"zero\" (Algorithm 1, S1) | \"model-inverse\" (v_d of the nominal model, eq. (18)) | { file = \"v.csv\" }: \
+         one period at the control step, columns t_s and v (v_<input> for several inputs), e.g. a run's traces.csv \
+         (its last iteration); a relative path is the config file's folder's",
     ),
     ConfigKey::law("gamma"),
     ConfigKey::law("max_harmonic"),

@@ -163,6 +163,10 @@ fn examples(kind: ValueKind, name: &str) -> Vec<String> {
         ValueKind::Integer => vec!["2".into()],
         ValueKind::Text => vec!["\"x\"".into()],
         ValueKind::Choice(names) => names.iter().map(|n| format!("{n:?}")).collect(),
+        // A file parses whatever it names (it is read when the config is applied).
+        ValueKind::ChoiceOrFile(names) => {
+            names.iter().map(|n| format!("{n:?}")).chain(["{ file = \"v.csv\" }".to_string()]).collect()
+        }
         ValueKind::Reals => vec!["[0.0, 1.5]".into(), "[]".into()],
         ValueKind::Texts => vec!["[\"x\", \"y\"]".into()],
         ValueKind::TextRows => vec!["[[\"1\", \"0\"], [\"0\", \"1\"]]".into()],
@@ -180,7 +184,8 @@ fn wrong(kind: ValueKind, name: &str) -> &'static str {
     match kind {
         ValueKind::Real | ValueKind::RealOrReals => "\"x\"",
         ValueKind::Integer => "1.5",
-        ValueKind::Text | ValueKind::Choice(_) | ValueKind::Table(_) | ValueKind::Tables(_) => "1.0",
+        ValueKind::Text | ValueKind::Choice(_) | ValueKind::ChoiceOrFile(_) => "1.0",
+        ValueKind::Table(_) | ValueKind::Tables(_) => "1.0",
         ValueKind::Reals | ValueKind::Texts | ValueKind::TextRows => "1.0",
         ValueKind::RealTable => "[1.0]",
         ValueKind::Poles => "\"x\"",

@@ -34,6 +34,7 @@ pub use laws::PaperLaw;
 pub use learning_loop::LearningLoop;
 pub use map::HarmonicMap;
 pub use sampled_map::SampledLearningMap;
+pub(crate) use spec::given_samples;
 pub use spec::{
     InitialFeedforward, KeyKind, KeyValue, LawDescription, LawKey, LawSpec, LearningGain, NominalMapKind,
     build_square_law,

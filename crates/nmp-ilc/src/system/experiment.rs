@@ -424,9 +424,15 @@ impl<P: SmoothPlant, M: SmoothPlant> GeneralExperiment<P, M> {
                 requirement: "must be 0 for a plant with several inputs (its laws are built without a delay)",
             }));
         }
+        let samples = crate::samples_per_period(self.reference.period_s, self.simulation.step_s)?;
+        let given = crate::learning::given_samples(&initial, samples, self.channels())?;
         if matches!(spec, LawSpec::ModelInverse) {
             // No learning: v = v_d learned on the simulated nominal model, m inputs per sample.
-            return Ok(Box::new(crate::learning::ModelInverseLaw::new(self.model_inverse_feedforward()?)?));
+            let law = Box::new(crate::learning::ModelInverseLaw::new(self.model_inverse_feedforward()?)?);
+            return Ok(match given {
+                Some(v0) => Box::new(crate::WithInitialFeedforward::new(law, v0)?),
+                None => law,
+            });
         }
         let controller = self.controller()?;
         let design = controller.design();
@@ -443,6 +449,7 @@ impl<P: SmoothPlant, M: SmoothPlant> GeneralExperiment<P, M> {
         let v0 = match initial {
             InitialFeedforward::Zero => None,
             InitialFeedforward::ModelInverse => Some(self.model_inverse_feedforward()?),
+            InitialFeedforward::Samples(_) => given,
         };
         crate::learning::build_square_law(spec, v0, design.decoupling(), design.rho(), sampled)
     }

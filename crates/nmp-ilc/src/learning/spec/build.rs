@@ -49,6 +49,7 @@ pub(crate) fn build_law(
     let (n, h) = (inputs.samples, inputs.step_s);
     let needs_inverse = matches!(spec, LawSpec::ModelInverse) || initial == InitialFeedforward::ModelInverse;
     let inverse = if needs_inverse { Some((inputs.model_inverse)()?) } else { None };
+    let given = given_samples(&initial, n, 1)?;
     let law: Box<dyn LearningLaw + Send> = match *spec {
         LawSpec::None => Box::new(NoLearning),
         LawSpec::Naive { gain } => Box::new(NaiveLaw::new(gain.single_input((inputs.b0)()?)?)?),
@@ -58,7 +59,11 @@ pub(crate) fn build_law(
                 Some(v) => v,
                 None => (inputs.model_inverse)()?,
             };
-            return Ok(Box::new(ModelInverseLaw::new(v_d)?));
+            let law = Box::new(ModelInverseLaw::new(v_d)?);
+            return Ok(match given {
+                Some(v0) => Box::new(WithInitialFeedforward::new(law, v0)?),
+                None => law,
+            });
         }
         LawSpec::HarmonicInverse { settings, nominal_map } => {
             Box::new(HarmonicInverseLaw::with_map(settings, (inputs.nominal_map)(nominal_map, settings.max_harmonic)?)?)
@@ -80,10 +85,24 @@ pub(crate) fn build_law(
         }
         LawSpec::ModelFree { settings } => Box::new(ModelFreeLaw::new(settings)?),
     };
-    Ok(match inverse {
+    Ok(match given.or(inverse) {
         Some(v0) => Box::new(WithInitialFeedforward::new(law, v0)?),
         None => law,
     })
+}
+
+/// The samples of an [`InitialFeedforward::Samples`] start, checked to be one period of `samples` samples of
+/// `inputs` values each; None for the other starts.
+///
+/// # Errors
+/// [`Error::LengthMismatch`](crate::InputError::LengthMismatch) (`initial feedforward`) for another length.
+pub(crate) fn given_samples(initial: &InitialFeedforward, samples: usize, inputs: usize) -> Result<Option<Vec<f64>>> {
+    let InitialFeedforward::Samples(v) = initial else { return Ok(None) };
+    let expected = samples.saturating_mul(inputs);
+    if v.len() != expected {
+        return Err(Error::Input(InputError::LengthMismatch { what: "initial feedforward", expected, got: v.len() }));
+    }
+    Ok(Some(v.to_vec()))
 }
 
 /// Builds the law `spec` for a square plant with m = `decoupling.nrows()` inputs and tracked outputs, whose

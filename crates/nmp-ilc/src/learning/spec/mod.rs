@@ -39,26 +39,32 @@ impl NominalMapKind {
 }
 
 /// Where the feedforward starts (config key `initial_feedforward`).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+#[derive(Debug, Clone, PartialEq, Default)]
 pub enum InitialFeedforward {
     /// `"zero"` (default): v^0 = 0, Algorithm 1 (S1).
     #[default]
     Zero,
     /// `"model-inverse"`: v^0 = v_d of the nominal model's exact periodic inverse (18).
     ModelInverse,
+    /// v^0 given: one period of samples at the control step, `m` values per sample (input-major within a
+    /// sample: `v[k m + j]` is input j at t = k h), e.g. a feedforward learned before (config:
+    /// `initial_feedforward = { file = "v.csv" }`). Its length must be the experiment's samples per period
+    /// times m (checked when the law is built).
+    Samples(std::sync::Arc<[f64]>),
 }
 
 impl InitialFeedforward {
-    /// All choices.
+    /// The choices that have a config name.
     pub const ALL: [Self; 2] = [Self::Zero, Self::ModelInverse];
     /// All config names.
     pub const ALL_NAMES: [&'static str; 2] = ["zero", "model-inverse"];
 
-    /// The config name.
+    /// The config name (`"file"` for given samples, whose key is a table `{ file = .. }`).
     pub fn name(&self) -> &'static str {
         match self {
             Self::Zero => "zero",
             Self::ModelInverse => "model-inverse",
+            Self::Samples(_) => "file",
         }
     }
 
@@ -487,4 +493,5 @@ mod keys;
 mod tests;
 
 pub use build::build_square_law;
+pub(crate) use build::given_samples;
 pub(crate) use build::{LawInputs, build_law};
