@@ -1,8 +1,8 @@
-//! The records of a sweep: `sweep.json` (what identifies a campaign, for --resume and merge), the rows of
-//! `samples.csv` written, read back and checked against a re-draw, and `sweep-summary.json` with the figures.
+//! The records of a sweep: `sweep.json` (what identifies a campaign, for --resume and merge), and the rows of
+//! `samples.csv` as written, read back one at a time and checked against a re-draw.
 
-use std::collections::BTreeMap;
-use std::path::Path;
+use std::io::Read;
+use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
 use nmp_ilc::campaign::{Distribution, Outcome, SweepSpec};
@@ -10,7 +10,7 @@ use serde::{Deserialize, Serialize};
 
 use super::cases::{finite, opt};
 use super::draws::{ScatterColumn, SweepDraws};
-use crate::output::{self, plots};
+use crate::output;
 
 /// What identifies a campaign, stored as `sweep.json` beside `samples.csv` (for --resume and merge).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -173,135 +173,108 @@ fn check_result_columns(header: &[String], row: &SampleRow) -> Result<()> {
     Ok(())
 }
 
-/// Reads a `samples.csv` back, with the x values of the scatter panels from the columns `plotted`; the header
-/// under today's names ([`nmp_ilc_config::names`]), whichever version wrote the file.
-pub(super) fn read_samples(path: &Path, plotted: &[ScatterColumn]) -> Result<(Vec<String>, Vec<SampleRow>)> {
-    let mut r = csv::Reader::from_path(path).with_context(|| format!("cannot read {}", path.display()))?;
-    // The columns under today's names (a folder of an older version has `final_xe_rms_m`, ...).
-    let header: Vec<String> = nmp_ilc_config::names::current_header(
-        &r.headers()
+/// The rows of a `samples.csv`, read one at a time (in constant memory), with the x values of the scatter
+/// panels from the columns `plotted`; the header under today's names ([`nmp_ilc_config::names`]), whichever
+/// version wrote the file.
+pub(super) struct SamplesReader {
+    path: PathBuf,
+    header: Vec<String>,
+    /// Whether the header is written under today's names.
+    current: bool,
+    reader: csv::Reader<std::io::Take<std::fs::File>>,
+    columns: (usize, usize, usize),
+    panels: Vec<(usize, f64)>,
+    record: csv::StringRecord,
+    line: usize,
+}
+
+impl SamplesReader {
+    /// Opens `path`, reading its first `length` bytes (all of it for `None`), and reads its header.
+    pub(super) fn open(path: &Path, plotted: &[ScatterColumn], length: Option<u64>) -> Result<Self> {
+        let file = std::fs::File::open(path).with_context(|| format!("cannot read {}", path.display()))?;
+        let mut reader = csv::Reader::from_reader(file.take(length.unwrap_or(u64::MAX)));
+        let written: Vec<String> = reader
+            .headers()
             .with_context(|| format!("{}: cannot read its header line (not a samples.csv?)", path.display()))?
             .iter()
-            .collect::<Vec<_>>(),
-    );
-    let col = |name: &str| {
-        header.iter().position(|h| h == name).with_context(|| format!("{} has no column {name}", path.display()))
-    };
-    let (ci, cf, cd) = (col("sample")?, col("final_error_rms")?, col("diverged")?);
-    let panels: Vec<(usize, f64)> = plotted.iter().map(|p| Ok((col(&p.column)?, p.scale))).collect::<Result<_>>()?;
-    let mut rows = Vec::new();
-    for (line, rec) in r.records().enumerate() {
-        let rec =
-            rec.with_context(|| format!("{}: malformed row {} (not a samples.csv?)", path.display(), line + 2))?;
+            .map(str::to_string)
+            .collect();
+        // The columns under today's names (a folder of an older version has `final_xe_rms_m`, ...).
+        let header = nmp_ilc_config::names::current_header(&written.iter().map(String::as_str).collect::<Vec<_>>());
+        let col = |name: &str| {
+            header.iter().position(|h| h == name).with_context(|| format!("{} has no column {name}", path.display()))
+        };
+        let columns = (col("sample")?, col("final_error_rms")?, col("diverged")?);
+        let panels: Vec<(usize, f64)> =
+            plotted.iter().map(|p| Ok((col(&p.column)?, p.scale))).collect::<Result<_>>()?;
+        Ok(Self {
+            path: path.to_path_buf(),
+            current: header == written,
+            header,
+            reader,
+            columns,
+            panels,
+            record: csv::StringRecord::new(),
+            line: 1,
+        })
+    }
+
+    /// The header, under today's names.
+    pub(super) fn header(&self) -> &[String] {
+        &self.header
+    }
+
+    /// Whether the file's header is written under today's names.
+    pub(super) fn header_is_current(&self) -> bool {
+        self.current
+    }
+
+    /// The next row, `None` at the end.
+    pub(super) fn next_row(&mut self) -> Result<Option<SampleRow>> {
+        let path = &self.path;
+        let more = self
+            .reader
+            .read_record(&mut self.record)
+            .with_context(|| format!("{}: malformed row {} (not a samples.csv?)", path.display(), self.line + 1))?;
+        if !more {
+            return Ok(None);
+        }
+        self.line += 1;
+        let (line, rec) = (self.line, &self.record);
         let parse = |c: usize| -> Result<f64> {
             match rec.get(c).unwrap_or("") {
                 "" => Ok(f64::NAN), // a case that completed no iteration
-                field => {
-                    field.parse::<f64>().with_context(|| format!("{}: bad number in row {}", path.display(), line + 2))
-                }
+                field => field.parse::<f64>().with_context(|| format!("{}: bad number in row {line}", path.display())),
             }
         };
-        rows.push(SampleRow {
+        let (ci, cf, cd) = self.columns;
+        Ok(Some(SampleRow {
             index: rec
                 .get(ci)
                 .unwrap_or("")
                 .parse()
-                .with_context(|| format!("{}: bad sample index in row {}", path.display(), line + 2))?,
-            line: line + 2,
+                .with_context(|| format!("{}: bad sample index in row {line}", path.display()))?,
+            line,
             fields: rec.iter().map(str::to_string).collect(),
             final_error_rms: parse(cf)?,
             diverged: rec.get(cd) == Some("true"),
-            plotted: panels.iter().map(|&(c, scale)| Ok(parse(c)? / scale)).collect::<Result<_>>()?,
-        });
-    }
-    Ok((header, rows))
-}
-
-pub(super) fn write_samples(dir: &Path, header: &[&str], rows: &BTreeMap<u64, SampleRow>) -> Result<()> {
-    output::write_csv(&dir.join("samples.csv"), header, rows.values().map(|r| r.fields.clone()))
-}
-
-/// `sweep-summary.json`.
-#[derive(Debug, Serialize)]
-pub(super) struct SweepSummary {
-    pub(super) count: usize,
-    #[serde(rename = "fraction_below_1e-3")]
-    pub(super) fraction_below_1e3: f64,
-    #[serde(rename = "fraction_below_1e-4")]
-    pub(super) fraction_below_1e4: f64,
-    pub(super) fraction_diverged: f64,
-    pub(super) percentiles_of: &'static str,
-    pub(super) final_error_rms_p5: Option<f64>,
-    pub(super) final_error_rms_p50: Option<f64>,
-    pub(super) final_error_rms_p95: Option<f64>,
-    pub(super) complete: bool,
-    pub(super) samples_expected: u64,
-}
-
-fn percentile(sorted: &[f64], p: f64) -> Option<f64> {
-    if sorted.is_empty() {
-        return None;
-    }
-    let pos = p / 100.0 * (sorted.len() - 1) as f64;
-    let (lo, hi) = (pos.floor() as usize, pos.ceil() as usize);
-    Some(sorted[lo] + (sorted[hi] - sorted[lo]) * (pos - lo as f64))
-}
-
-pub(super) fn summarize(rows: &BTreeMap<u64, SampleRow>, expected: u64) -> SweepSummary {
-    let n = rows.len();
-    let frac = |f: &dyn Fn(&SampleRow) -> bool| {
-        if n == 0 { 0.0 } else { rows.values().filter(|r| f(r)).count() as f64 / n as f64 }
-    };
-    let mut finals: Vec<f64> =
-        rows.values().filter(|r| !r.diverged && r.final_error_rms.is_finite()).map(|r| r.final_error_rms).collect();
-    finals.sort_by(f64::total_cmp);
-    SweepSummary {
-        count: n,
-        fraction_below_1e3: frac(&|r| !r.diverged && r.final_error_rms < 1e-3),
-        fraction_below_1e4: frac(&|r| !r.diverged && r.final_error_rms < 1e-4),
-        fraction_diverged: frac(&|r| r.diverged),
-        percentiles_of: "final_error_rms of the samples that did not diverge",
-        final_error_rms_p5: percentile(&finals, 5.0),
-        final_error_rms_p50: percentile(&finals, 50.0),
-        final_error_rms_p95: percentile(&finals, 95.0),
-        complete: n as u64 == expected,
-        samples_expected: expected,
+            plotted: self.panels.iter().map(|&(c, scale)| Ok(parse(c)? / scale)).collect::<Result<_>>()?,
+        }))
     }
 }
 
-pub(super) fn write_sweep_outputs(
-    dir: &Path,
-    header: &[&str],
-    rows: &BTreeMap<u64, SampleRow>,
-    expected: u64,
-    labels: &[(String, String)],
-    error_unit: &str,
-) -> Result<()> {
-    write_samples(dir, header, rows)?;
-    let summary = summarize(rows, expected);
-    output::write_json(&dir.join("sweep-summary.json"), &summary)?;
-    let points: Vec<plots::SweepPoint> = rows
-        .values()
-        .map(|r| plots::SweepPoint {
-            final_error_rms: r.final_error_rms,
-            ratios: r.plotted.clone(),
-            diverged: r.diverged,
-        })
-        .collect();
-    plots::sweep_figures_named(dir, &points, labels, error_unit)?;
-    Ok(())
+/// Writes `sweep.json` into `dir`: the one place that writes it (a sweep before its first sample, a merge).
+pub(super) fn write_sweep_record(dir: &Path, record: &SweepRecord) -> Result<()> {
+    output::write_json(&dir.join("sweep.json"), record)
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn percentiles_interpolate() {
-        let v = [1.0, 2.0, 3.0, 4.0, 5.0];
-        assert_eq!(percentile(&v, 50.0), Some(3.0));
-        assert_eq!(percentile(&v, 0.0), Some(1.0));
-        assert!((percentile(&v, 95.0).unwrap() - 4.8).abs() < 1e-12);
-        assert_eq!(percentile(&[], 50.0), None);
-    }
+/// A row as samples.csv holds it: its fields as CSV, with the newline.
+pub(super) fn csv_line<I>(fields: I) -> Result<Vec<u8>>
+where
+    I: IntoIterator,
+    I::Item: AsRef<[u8]>,
+{
+    let mut w = csv::Writer::from_writer(Vec::with_capacity(256));
+    w.write_record(fields)?;
+    w.into_inner().map_err(|e| anyhow::anyhow!("csv: {e}"))
 }

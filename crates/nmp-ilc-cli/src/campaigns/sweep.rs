@@ -8,17 +8,18 @@ use std::sync::Mutex;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
 
-use anyhow::{Context, Result, bail};
+use anyhow::Context;
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use nmp_ilc::NoObserver;
 use nmp_ilc::campaign::{Distribution, Outcome, SweepSpec};
 
 use super::cases::{CampaignOptions, campaign_cases};
+use super::checkpoint::{Reorder, SamplesFile, Window};
 use super::draws::SweepDraws;
-use super::samples::{
-    SampleRow, SweepRecord, check_resumed_row, read_samples, sample_row, summarize, write_samples, write_sweep_outputs,
-};
+use super::resume::{Campaign, Resumed, resume};
+use super::samples::{SampleRow, SweepRecord, sample_row, write_sweep_record};
+use super::shards::resolve_shard;
 use crate::commands::Source;
 use crate::output;
 use nmp_ilc_config::Failure;
@@ -39,9 +40,20 @@ pub struct SweepArgs {
     /// Seed: sample i depends only on (seed, i).
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
-    /// Run only shard I of N (1-based): the samples i with i mod N = I - 1.
-    #[arg(long, value_name = "I/N")]
+    /// Run only shard I of N (1-based): the samples i with i mod N = I - 1. `auto/N` reads I from the
+    /// scheduler: SLURM_ARRAY_TASK_ID (a Slurm array of N tasks from 0 or 1), PARALLEL_SEQ (GNU parallel,
+    /// 1-based), JOB_COMPLETION_INDEX (Kubernetes indexed jobs, 0-based) or NMP_ILC_SHARD_INDEX (1-based
+    /// unless --shard-base; HTCondor: $(Process) with --shard-base 0).
+    #[arg(long, value_name = "I/N|auto/N")]
     pub shard: Option<String>,
+    /// With --shard auto/N: the variable's value for shard 1 (0 or 1); needed for a Slurm array that is not
+    /// the whole campaign (a resubmitted subset), so that a task id always means the same shard.
+    #[arg(long, value_name = "B")]
+    pub shard_base: Option<u64>,
+    /// With --shard auto/N: the variable that numbers the shards, when several are set (GNU parallel inside
+    /// a Slurm task), or one nmp-ilc does not know (with --shard-base).
+    #[arg(long, value_name = "NAME")]
+    pub shard_from: Option<String>,
     /// Worker threads (default: all cores).
     #[arg(long, value_name = "K")]
     pub threads: Option<usize>,
@@ -63,23 +75,46 @@ pub struct SweepArgs {
     pub resume: Option<PathBuf>,
 }
 
-/// Parses `I/N` with 1 <= I <= N.
-pub fn parse_shard(text: &str) -> Result<(u64, u64)> {
-    let (i, n) = text.split_once('/').with_context(|| format!("invalid --shard {text:?}: expected I/N, e.g. 2/8"))?;
-    let i: u64 = i.trim().parse().with_context(|| format!("invalid --shard {text:?}: I is not a whole number"))?;
-    let n: u64 = n.trim().parse().with_context(|| format!("invalid --shard {text:?}: N is not a whole number"))?;
-    if n == 0 || i == 0 || i > n {
-        bail!("invalid --shard {text:?}: need 1 <= I <= N");
-    }
-    Ok((i, n))
-}
-
 /// Most worker threads a sweep starts.
 const MAX_THREADS: usize = 512;
 /// The most samples a sweep takes (`--samples`): 1e9, already years of computing at ~100 samples/s.
 pub const MAX_SAMPLES: u64 = 1_000_000_000;
 
+/// How a sweep checkpoints, and what it tells a caller in-process (tests, tools); the command uses the
+/// default: a checkpoint every 2 s, nobody told.
+pub struct SweepControl<'a> {
+    /// The time between checkpoints (`Duration::ZERO`: after every sample).
+    pub checkpoint_every: Duration,
+    /// Called after each checkpoint with the path of samples.csv.
+    pub on_checkpoint: Option<&'a mut dyn FnMut(&Path)>,
+}
+
+impl Default for SweepControl<'_> {
+    fn default() -> Self {
+        Self { checkpoint_every: Duration::from_secs(2), on_checkpoint: None }
+    }
+}
+
+/// What a sweep wrote into samples.csv.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct SweepStats {
+    /// The bytes this command wrote into samples.csv: its header, a rewrite of an older version's file on
+    /// --resume, the rows appended.
+    pub bytes_written: u64,
+    /// The length of samples.csv at the end.
+    pub file_bytes: u64,
+    /// The checkpoints made (before the last one at the end).
+    pub checkpoints: u64,
+    /// The most rows that waited at once in the reorder buffer for an earlier sample.
+    pub most_waiting: usize,
+}
+
 pub fn sweep(args: &SweepArgs) -> Result<(), Failure> {
+    sweep_with(args, &mut SweepControl::default()).map(|_| ())
+}
+
+/// [`sweep`], checkpointing as `control` says; what it wrote.
+pub fn sweep_with(args: &SweepArgs, control: &mut SweepControl<'_>) -> Result<SweepStats, Failure> {
     let bad = |e: anyhow::Error| Failure::BadInput(e);
     let (setup, name) = args.source.resolve()?;
     let setup = args.options.with_stop_below(setup)?;
@@ -100,10 +135,9 @@ pub fn sweep(args: &SweepArgs) -> Result<(), Failure> {
     let distribution = Distribution::from_name(&args.distribution).ok_or_else(|| {
         bad(anyhow::anyhow!("invalid --distribution {:?}: must be uniform or normal", args.distribution))
     })?;
-    let (shard_index, shard_count) = match &args.shard {
-        Some(s) => parse_shard(s).map_err(bad)?,
-        None => (1, 1),
-    };
+    let env = |name: &str| std::env::var_os(name).map(|v| v.to_string_lossy().into_owned());
+    let shard = resolve_shard(args.shard.as_deref(), args.shard_base, args.shard_from.as_deref(), &env).map_err(bad)?;
+    let (shard_index, shard_count) = (shard.index, shard.count);
     if let Some(k) = args.threads
         && !(1..=MAX_THREADS).contains(&k)
     {
@@ -137,7 +171,6 @@ pub fn sweep(args: &SweepArgs) -> Result<(), Failure> {
         .build()
         .context("cannot start worker threads")
         .map_err(Failure::Other)?;
-    let mut done: BTreeMap<u64, SampleRow> = BTreeMap::new();
     let out = args
         .resume
         .clone()
@@ -147,9 +180,14 @@ pub fn sweep(args: &SweepArgs) -> Result<(), Failure> {
     {
         return Err(bad(anyhow::anyhow!("--resume {}: no sweep.json there (not a sweep folder?)", dir.display())));
     }
+    // The shard's samples, i = shard_index - 1 + j * shard_count (j its position in the shard), counted and
+    // visited without listing them all.
+    let first = shard_index - 1;
+    let shard_total = if first < samples { (samples - 1 - first) / shard_count + 1 } else { 0 };
     // Everything is checked: lock the folder for the whole campaign.
     let folder = output::OutputDir::lock(&out)?;
-    if let Some(dir) = &args.resume {
+    let samples_csv = out.join("samples.csv");
+    let resumed = if let Some(dir) = &args.resume {
         let text = std::fs::read_to_string(dir.join("sweep.json"))
             .with_context(|| format!("--resume {}: cannot read sweep.json", dir.display()))
             .map_err(bad)?;
@@ -163,46 +201,29 @@ pub fn sweep(args: &SweepArgs) -> Result<(), Failure> {
                 dir.display()
             )));
         }
-        if dir.join("samples.csv").exists() {
-            let (h, rows) = read_samples(&dir.join("samples.csv"), &draws.scatter_columns()).map_err(bad)?;
-            if h != header {
-                return Err(bad(anyhow::anyhow!("--resume {}: samples.csv has other columns", dir.display())));
-            }
-            for row in rows {
-                check_resumed_row(&h, &spec, &draws, samples, (shard_index, shard_count), &row)
-                    .with_context(|| {
-                        format!(
-                            "--resume {}: samples.csv does not belong to the campaign of sweep.json; start a new sweep \
-                             (without --resume) or use another folder",
-                            dir.display()
-                        )
-                    })
-                    .map_err(bad)?;
-                let index = row.index;
-                if done.insert(index, row).is_some() {
-                    return Err(bad(anyhow::anyhow!(
-                        "--resume {}: samples.csv holds sample {index} twice",
-                        dir.display()
-                    )));
-                }
-            }
-        }
+        let campaign = Campaign { spec: &spec, draws: &draws, samples, shard: (shard_index, shard_count) };
+        let resumed = resume(dir, &header, &campaign)?;
+        write_sweep_record(&out, &record)?;
+        resumed
     } else {
         // A new campaign: the earlier files go now, and its settings and an empty samples.csv are written
         // before the first sample, so the folder never pairs one campaign's settings with another's samples.
         folder.remove_previous()?;
-    }
-    output::write_json(&out.join("sweep.json"), &record)?;
-    write_samples(&out, &header, &done)?;
-
-    // The shard's samples, i = shard_index - 1 + j * shard_count, counted and visited without listing them all.
-    let first = shard_index - 1;
-    let shard_total = if first < samples { (samples - 1 - first) / shard_count + 1 } else { 0 };
-    let already = done.len() as u64;
+        write_sweep_record(&out, &record)?;
+        Resumed { file: SamplesFile::create(&samples_csv, &header)?, pending: BTreeMap::new() }
+    };
+    let already = resumed.done();
+    let Resumed { mut file, pending } = resumed;
+    // Positions 0..next are in samples.csv; `pending` holds rows of an older version's file further on.
+    let next = file.tally().count();
+    let skip: std::collections::BTreeSet<u64> = pending.keys().copied().collect();
+    let mut reorder = Reorder::new(next, pending);
+    let window = Window::new(next, REORDER_ROWS_PER_THREAD * threads as u64);
     let to_run = shard_total - already;
     output::finish_on_interrupt();
+    let from = shard.source.as_ref().map_or_else(String::new, |s| format!(" from {s}"));
     println!(
-        "nmp-ilc sweep: {name}, {} samples ({} in shard {shard_index}/{shard_count}, {} to run), spread +-{:.0} % {}, seed {}, {threads} threads -> {}",
+        "nmp-ilc sweep: {name}, {} samples ({} in shard {shard_index}/{shard_count}{from}, {} to run), spread +-{:.0} % {}, seed {}, {threads} threads -> {}",
         samples,
         shard_total,
         to_run,
@@ -213,69 +234,89 @@ pub fn sweep(args: &SweepArgs) -> Result<(), Failure> {
     );
     let progress = Progress::new(to_run);
     let start = Instant::now();
-    // Workers send each finished sample to this thread, which checkpoints samples.csv every few seconds
-    // (no barrier between samples, so both cores stay busy). A failed checkpoint stops the workers at once.
+    // Workers send each finished sample to this thread, which appends the rows to samples.csv in index order
+    // and checkpoints it every few seconds (no barrier between samples, so both cores stay busy). A failed
+    // checkpoint stops the workers at once.
     let stop = AtomicBool::new(false);
     let mut failure: Option<Failure> = None;
-    let (tx, rx) = std::sync::mpsc::channel::<Result<SampleRow, Failure>>();
+    let (mut checkpoints, mut most_waiting) = (0u64, 0usize);
+    let (tx, rx) = std::sync::mpsc::channel::<(u64, Result<SampleRow, Failure>)>();
     std::thread::scope(|scope| {
-        let (spec, draws, stop, pool) = (&spec, &draws, &stop, &pool);
-        let skip: std::collections::BTreeSet<u64> = done.keys().copied().collect();
+        let (spec, draws, stop, pool, window, skip) = (&spec, &draws, &stop, &pool, &window, &skip);
         scope.spawn(move || {
             let halted = || output::interrupted() || stop.load(Ordering::SeqCst);
-            for_each_index(pool, shard_total, &halted, |j| {
-                let i = first + j * shard_count;
-                if skip.contains(&i) {
+            for_each_index(pool, shard_total - next, &halted, |k| {
+                let j = next + k;
+                if skip.contains(&j) || !window.enter(j, &halted) {
                     return;
                 }
+                let i = first + j * shard_count;
                 let row = draws.sample(spec, i).map_err(Failure::BadInput).and_then(|(fields, plotted, case)| {
                     let report = case.run(&mut NoObserver).map_err(Failure::from)?;
                     Ok(sample_row(fields, i, plotted, &Outcome::from(&report)))
                 });
-                let _ = tx.send(row);
+                let _ = tx.send((j, row));
             });
             drop(tx);
         });
         let mut last_checkpoint = Instant::now();
-        for message in rx {
+        for (j, message) in rx {
             match message {
                 Ok(row) => {
-                    done.insert(row.index, row);
+                    reorder.insert(j, row);
+                    most_waiting = most_waiting.max(reorder.waiting());
                     progress.tick();
-                    if last_checkpoint.elapsed() >= Duration::from_secs(2) {
-                        if let Err(e) = write_samples(&out, &header, &done) {
-                            stop.store(true, Ordering::SeqCst);
-                            failure = Some(Failure::Other(e.context(format!(
-                                "checkpoint failed: the sweep stopped; {}/samples.csv keeps the samples of the \
-                                 last checkpoint, continue with --resume {} once the folder is writable",
-                                out.display(),
-                                out.display()
-                            ))));
-                            break;
+                    let mut append = || -> anyhow::Result<()> {
+                        while let Some(row) = reorder.pop_ready() {
+                            file.push(&row)?;
                         }
-                        last_checkpoint = Instant::now();
+                        window.advance(reorder.next());
+                        if last_checkpoint.elapsed() >= control.checkpoint_every {
+                            file.checkpoint()?;
+                            checkpoints += 1;
+                            if let Some(f) = control.on_checkpoint.as_mut() {
+                                f(&samples_csv);
+                            }
+                            last_checkpoint = Instant::now();
+                        }
+                        Ok(())
+                    };
+                    if let Err(e) = append() {
+                        stop.store(true, Ordering::SeqCst);
+                        window.wake();
+                        failure = Some(Failure::Other(e.context(format!(
+                            "checkpoint failed: the sweep stopped; {}/samples.csv keeps the samples of the \
+                             last checkpoint, continue with --resume {} once the folder is writable",
+                            out.display(),
+                            out.display()
+                        ))));
+                        break;
                     }
                 }
                 Err(f) => {
                     stop.store(true, Ordering::SeqCst);
+                    window.wake();
                     failure.get_or_insert(f);
                 }
             }
         }
     });
+    progress.finish();
     if let Some(f) = failure {
-        progress.finish();
+        // The rows appended so far are kept (a failed checkpoint fails again here, harmlessly).
+        let _ = file.checkpoint();
         return Err(f);
     }
-    progress.finish();
     let wall_s = start.elapsed().as_secs_f64();
-    write_sweep_outputs(&out, &header, &done, shard_total, &draws.labels(), &draws.error_unit())?;
-    let s = summarize(&done, shard_total);
-    let ran = done.len() as u64;
+    let file_bytes = file.length();
+    let (tally, bytes_written) = file.finish().map_err(Failure::Other)?;
+    let s = tally
+        .write_outputs(&out, shard_total, &draws.scatter_columns(), &draws.labels(), &draws.error_unit())
+        .map_err(Failure::Other)?;
+    let ran = tally.count();
     if ran == shard_total {
         folder.finish()?;
     }
-    let ran = done.len() as u64;
     let unit = nmp_ilc_config::config::after_number(&setup.output_unit());
     println!(
         "---\n{} samples: {:.1} % below 1e-3{unit}, {:.1} % below 1e-4{unit}, {:.1} % diverged; median final error {}",
@@ -287,7 +328,7 @@ pub fn sweep(args: &SweepArgs) -> Result<(), Failure> {
     );
     println!(
         "wall time {wall_s:.2} s ({:.1} samples/s); results in {}",
-        (ran - already) as f64 / wall_s.max(1e-9),
+        ran.saturating_sub(already) as f64 / wall_s.max(1e-9),
         out.display()
     );
     if ran < shard_total {
@@ -306,8 +347,11 @@ pub fn sweep(args: &SweepArgs) -> Result<(), Failure> {
         );
         return Err(Failure::Interrupted);
     }
-    Ok(())
+    Ok(SweepStats { bytes_written, file_bytes, checkpoints, most_waiting })
 }
+
+/// The reorder buffer's capacity per worker thread: rows finished ahead of an earlier sample still running.
+const REORDER_ROWS_PER_THREAD: u64 = 32;
 
 /// Calls `f(j)` for j = 0, 1, ..., total - 1 on the pool's threads, each taking the next index from a shared
 /// counter, until `halted()` says stop. Once it does, every worker ends after its current `f`: the indices
@@ -379,14 +423,6 @@ impl Progress {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn shards_parse() {
-        assert_eq!(parse_shard("2/8").unwrap(), (2, 8));
-        for bad in ["3/2", "0/2", "1/0", "a/b", "12", "1/2/3"] {
-            assert!(parse_shard(bad).is_err(), "{bad}");
-        }
-    }
 
     /// A halt ends the workers at once, however many indices are left (2^64 - 1 here: visiting them would
     /// never end).

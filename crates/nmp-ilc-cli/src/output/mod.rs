@@ -58,6 +58,20 @@ pub fn write_via_temp(path: &Path, suffix: &str, write: impl FnOnce(&Path) -> Re
     result.with_context(|| format!("cannot write {}", path.display()))
 }
 
+/// Continues `path`, a file already in the locked output folder, in place (a resumed sweep appends to its
+/// samples.csv): listed in the manifest and kept as one of this command's files (no-op outside the folder).
+pub fn adopt(path: &Path) -> Result<()> {
+    let name = path.file_name().with_context(|| format!("{} has no file name", path.display()))?;
+    let name = name.to_string_lossy().into_owned();
+    list_in_manifest(path, &name)?;
+    if let Some(s) = lock(&SESSION).as_mut()
+        && path.parent() == Some(s.dir.as_path())
+    {
+        s.written.insert(name);
+    }
+    Ok(())
+}
+
 /// Builds a CSV in memory from a header and rows, then writes it atomically.
 pub fn write_csv<R, I>(path: &Path, header: &[&str], rows: I) -> Result<()>
 where

@@ -22,6 +22,19 @@ pub struct SweepPoint {
     pub diverged: bool,
 }
 
+/// What the sweep figures show: the counts of the whole campaign, its final errors walked (twice: the histogram's
+/// range, then its counts; the campaign may be too large to hold them) and the scatter plot's samples.
+pub struct SweepSamples<'a> {
+    /// The samples of the campaign.
+    pub total: u64,
+    /// How many of them diverged.
+    pub diverged: u64,
+    /// Calls its argument with the final ||x_e||_T of every sample that did not diverge (finite ones).
+    pub finals: &'a dyn Fn(&mut dyn FnMut(f64)) -> Result<()>,
+    /// The samples of the scatter plot: all of a small campaign, else the first ones by index.
+    pub points: &'a [SweepPoint],
+}
+
 /// Writes `sweep-histogram.{svg,png}` and `sweep-scatter.{svg,png}` into `dir` (created if missing).
 ///
 /// The histogram shows the final ||x_e||_T of the samples that did not diverge, in logarithmic bins; the
@@ -31,20 +44,26 @@ pub struct SweepPoint {
 pub fn sweep_figures(dir: &Path, points: &[SweepPoint]) -> Result<()> {
     let labels = [("Pendulum length", "l / l_nominal"), ("Cart mass", "m_c / m_c,nominal")]
         .map(|(c, a)| (c.to_string(), a.to_string()));
-    sweep_figures_named(dir, points, &labels, "m")
+    let finals = |f: &mut dyn FnMut(f64)| -> Result<()> {
+        points.iter().filter(|p| !p.diverged && p.final_error_rms.is_finite()).for_each(|p| f(p.final_error_rms));
+        Ok(())
+    };
+    let diverged = points.iter().filter(|p| p.diverged).count() as u64;
+    let samples = SweepSamples { total: points.len() as u64, diverged, finals: &finals, points };
+    sweep_figures_named(dir, &samples, &labels, "m")
 }
 
-/// [`sweep_figures`] with the scatter panels' captions and axis labels, one per entry of
+/// [`sweep_figures`] of `samples`, with the scatter panels' captions and axis labels, one per entry of
 /// [`SweepPoint::ratios`], and the unit of the tracking error (empty: none).
 pub fn sweep_figures_named(
     dir: &Path,
-    points: &[SweepPoint],
+    samples: &SweepSamples<'_>,
     labels: &[(String, String)],
     error_unit: &str,
 ) -> Result<()> {
     let axis = format!("final ‖x_e‖_T{}", nmp_ilc_config::config::bracketed(error_unit));
-    sweep_histogram(dir, points, &axis)?;
-    sweep_scatter(dir, points, labels, &axis)
+    sweep_histogram(dir, samples, &axis)?;
+    sweep_scatter(dir, samples, labels, &axis)
 }
 
 /// Whether a value can be drawn on a log axis.
@@ -53,13 +72,11 @@ fn positive(v: f64) -> bool {
 }
 
 /// `sweep-histogram.{svg,png}`.
-fn sweep_histogram(dir: &Path, points: &[SweepPoint], axis: &str) -> Result<()> {
-    let total = points.len();
-    let diverged = points.iter().filter(|p| p.diverged).count();
-    let values: Vec<f64> =
-        points.iter().filter(|p| !p.diverged && positive(p.final_error_rms)).map(|p| p.final_error_rms).collect();
-    let skipped = total - diverged - values.len();
-    let hist = log_histogram(&values);
+fn sweep_histogram(dir: &Path, samples: &SweepSamples<'_>, axis: &str) -> Result<()> {
+    let (total, diverged) = (samples.total as usize, samples.diverged as usize);
+    let hist = log_histogram_of(samples.finals)?;
+    let shown: usize = hist.bins.iter().map(|b| b.2).sum();
+    let skipped = total - diverged - shown;
     let (color, alpha) = (PALETTE[0], 0.55);
     let series: Vec<Series> =
         hist.bins.iter().filter(|b| b.2 > 0).map(|&(lo, hi, n)| Series::bar(lo, hi, n as f64, color, alpha)).collect();
@@ -69,14 +86,14 @@ fn sweep_histogram(dir: &Path, points: &[SweepPoint], axis: &str) -> Result<()> 
         _ => None,
     };
     let mut legend = Vec::new();
-    if !values.is_empty() {
-        legend.push((plural(values.len(), "non-diverged sample"), Glyph::Bar { color, alpha }));
+    if shown > 0 {
+        legend.push((plural(shown, "non-diverged sample"), Glyph::Bar { color, alpha }));
     }
     if skipped > 0 {
-        let what = if values.is_empty() { "non-diverged sample" } else { "more non-diverged sample" };
+        let what = if shown == 0 { "non-diverged sample" } else { "more non-diverged sample" };
         legend.push((format!("{} without a positive final value (not shown)", plural(skipped, what)), Glyph::Text));
     }
-    let caption = match (total, values.len()) {
+    let caption = match (total, shown) {
         (0, _) => "no samples".to_string(),
         (_, 0) => "no non-diverged sample to show".to_string(),
         _ => String::new(),
@@ -114,7 +131,8 @@ fn diverged_note(diverged: usize, total: usize) -> String {
 }
 
 /// `sweep-scatter.{svg,png}`: a panel per drawn parameter (three to a row), against its ratio.
-fn sweep_scatter(dir: &Path, points: &[SweepPoint], labels: &[(String, String)], axis: &str) -> Result<()> {
+fn sweep_scatter(dir: &Path, samples: &SweepSamples<'_>, labels: &[(String, String)], axis: &str) -> Result<()> {
+    let points = samples.points;
     let converged = |p: &&SweepPoint| !p.diverged && positive(p.final_error_rms);
     let (t0, t1) = bounds(points.iter().filter(converged).map(|p| p.final_error_rms.log10()))
         .map_or((-3.0, 0.0), |(a, b)| log_span(a, b));
@@ -178,12 +196,13 @@ fn sweep_scatter(dir: &Path, points: &[SweepPoint], labels: &[(String, String)],
             ..Panel::time()
         }
     };
+    let mut note = diverged_note(samples.diverged as usize, samples.total as usize).replace(", not shown", "");
+    if (points.len() as u64) < samples.total {
+        note.push_str(&format!("; the first {} samples shown", points.len()));
+    }
     let fig = Figure {
         legend: Vec::new(),
-        title: format!(
-            "Sweep: final ‖x_e‖_T against the plant mismatch ({})",
-            diverged_note(points.iter().filter(|p| p.diverged).count(), points.len()).replace(", not shown", "")
-        ),
+        title: format!("Sweep: final ‖x_e‖_T against the plant mismatch ({note})"),
         columns: labels.len().clamp(1, 3),
         share_y: true,
         height: 800 + 400 * (labels.len().max(1).div_ceil(3) as u32 - 1),
@@ -213,11 +232,26 @@ impl LogHistogram {
 
 /// Bins the positive finite `values` (the others are skipped): 5 bins per decade, fewer (down to one per
 /// many decades) when the values span so many decades that there would be more than 60 bins.
+#[cfg(test)]
 pub(super) fn log_histogram(values: &[f64]) -> LogHistogram {
+    let each = |f: &mut dyn FnMut(f64)| -> Result<()> {
+        values.iter().for_each(|&v| f(v));
+        Ok(())
+    };
+    log_histogram_of(&each).unwrap_or_else(|_| LogHistogram { per_decade: 5.0, bins: Vec::new() })
+}
+
+/// [`log_histogram`] of the values `each` walks (twice: their range, then the counts).
+fn log_histogram_of(each: &dyn Fn(&mut dyn FnMut(f64)) -> Result<()>) -> Result<LogHistogram> {
     const MAX_BINS: f64 = 60.0;
-    let logs: Vec<f64> = values.iter().copied().filter(|&v| positive(v)).map(f64::log10).collect();
-    let Some((a, b)) = bounds(logs.iter().copied()) else {
-        return LogHistogram { per_decade: 5.0, bins: Vec::new() };
+    let mut range: Option<(f64, f64)> = None;
+    each(&mut |v| {
+        if positive(v) {
+            range = bounds(range.into_iter().flat_map(|(a, b)| [a, b]).chain([v.log10()]));
+        }
+    })?;
+    let Some((a, b)) = range else {
+        return Ok(LogHistogram { per_decade: 5.0, bins: Vec::new() });
     };
     let per_decade =
         [5.0, 2.0, 1.0, 0.5, 0.2, 0.1, 0.05, 0.02, 0.01].into_iter().find(|&p| (b - a) * p <= MAX_BINS).unwrap_or(0.01);
@@ -225,12 +259,14 @@ pub(super) fn log_histogram(values: &[f64]) -> LogHistogram {
     let index = |l: f64| (l * per_decade + 1e-9).floor() as i64;
     let (k0, k1) = (index(a), index(b));
     let mut counts = vec![0usize; (k1 - k0 + 1) as usize];
-    for &l in &logs {
-        if let Some(c) = usize::try_from(index(l) - k0).ok().and_then(|i| counts.get_mut(i)) {
+    each(&mut |v| {
+        if positive(v)
+            && let Some(c) = usize::try_from(index(v.log10()) - k0).ok().and_then(|i| counts.get_mut(i))
+        {
             *c += 1;
         }
-    }
+    })?;
     let edge = |k: i64| 10f64.powf(k as f64 / per_decade);
     let bins = counts.into_iter().zip(k0..).map(|(n, k)| (edge(k), edge(k + 1), n)).collect();
-    LogHistogram { per_decade, bins }
+    Ok(LogHistogram { per_decade, bins })
 }
