@@ -216,7 +216,9 @@ fn shard_auto_takes_the_index_from_the_scheduler() {
     .unwrap();
     assert!(o.status.success(), "{}", text(&o));
     assert_eq!(read(&d("condor").join("samples.csv")), given);
-    let refused: Vec<(Vec<&str>, Vec<(&str, &str)>, Vec<&str>)> = vec![
+    // (more arguments, the variables set, what the message names)
+    type Case<'a> = (Vec<&'a str>, Vec<(&'a str, &'a str)>, Vec<&'a str>);
+    let refused: Vec<Case<'_>> = vec![
         (vec![], vec![], vec!["SLURM_ARRAY_TASK_ID", "PARALLEL_SEQ", "JOB_COMPLETION_INDEX", "NMP_ILC_SHARD_INDEX"]),
         (vec![], vec![("SLURM_ARRAY_TASK_ID", "1"), ("PARALLEL_SEQ", "2")], vec!["--shard-from", "PARALLEL_SEQ=\"2\""]),
         (

@@ -210,7 +210,7 @@ pub(super) fn percentile(sorted: &[f64], p: f64) -> Option<f64> {
 /// The values at the 0-based `ranks` of the values `each` walks, sorted by [`f64::total_cmp`], exactly and in
 /// constant memory: a radix selection on the 64-bit order-preserving key, 16 bits per walk (four walks).
 /// Every rank must be below the number of values.
-fn select_ranks(each: &dyn Fn(&mut dyn FnMut(f64)) -> Result<()>, ranks: &[u64]) -> Result<Vec<f64>> {
+fn select_ranks(each: &plots::Walk<'_>, ranks: &[u64]) -> Result<Vec<f64>> {
     const SIGN: u64 = 1 << 63;
     let key = |v: f64| {
         let b = v.to_bits();

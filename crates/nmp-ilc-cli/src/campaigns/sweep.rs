@@ -240,6 +240,14 @@ pub fn sweep_with(args: &SweepArgs, control: &mut SweepControl<'_>) -> Result<Sw
     let stop = AtomicBool::new(false);
     let mut failure: Option<Failure> = None;
     let (mut checkpoints, mut most_waiting) = (0u64, 0usize);
+    let checkpoint_failed = |e: anyhow::Error| {
+        Failure::Other(e.context(format!(
+            "checkpoint failed: the sweep stopped; {}/samples.csv keeps the samples of the last checkpoint, \
+             continue with --resume {} once the folder is writable",
+            out.display(),
+            out.display()
+        )))
+    };
     let (tx, rx) = std::sync::mpsc::channel::<(u64, Result<SampleRow, Failure>)>();
     std::thread::scope(|scope| {
         let (spec, draws, stop, pool, window, skip) = (&spec, &draws, &stop, &pool, &window, &skip);
@@ -284,12 +292,7 @@ pub fn sweep_with(args: &SweepArgs, control: &mut SweepControl<'_>) -> Result<Sw
                     if let Err(e) = append() {
                         stop.store(true, Ordering::SeqCst);
                         window.wake();
-                        failure = Some(Failure::Other(e.context(format!(
-                            "checkpoint failed: the sweep stopped; {}/samples.csv keeps the samples of the \
-                             last checkpoint, continue with --resume {} once the folder is writable",
-                            out.display(),
-                            out.display()
-                        ))));
+                        failure = Some(checkpoint_failed(e));
                         break;
                     }
                 }
@@ -309,7 +312,7 @@ pub fn sweep_with(args: &SweepArgs, control: &mut SweepControl<'_>) -> Result<Sw
     }
     let wall_s = start.elapsed().as_secs_f64();
     let file_bytes = file.length();
-    let (tally, bytes_written) = file.finish().map_err(Failure::Other)?;
+    let (tally, bytes_written) = file.finish().map_err(checkpoint_failed)?;
     let s = tally
         .write_outputs(&out, shard_total, &draws.scatter_columns(), &draws.labels(), &draws.error_unit())
         .map_err(Failure::Other)?;

@@ -1,5 +1,7 @@
 //! Files: every output is written whole (to a temporary file in the same folder, then renamed) or not at all,
-//! into an output folder locked for the whole command ([`OutputDir`]).
+//! into an output folder locked for the whole command ([`OutputDir`]). The one exception is a sweep's
+//! samples.csv, appended in order and fsynced at each checkpoint (`campaigns::checkpoint`; [`adopt`] keeps a
+//! resumed one as this command's file).
 
 pub mod figure;
 pub mod plots;

@@ -15,7 +15,7 @@ mod run;
 mod sweep;
 
 pub use run::{figure_names, write_all};
-pub use sweep::{SweepPoint, SweepSamples, sweep_figures_named};
+pub use sweep::{SweepPoint, SweepSamples, Walk, sweep_figures_named};
 
 /// One curve of [`log_curves`]: `(x, y)` points (y <= 0 or non-finite points are skipped).
 #[derive(Debug, Clone, Default)]

@@ -22,6 +22,9 @@ pub struct SweepPoint {
     pub diverged: bool,
 }
 
+/// A walk over values: calls its argument with each value in turn (it may be walked several times).
+pub type Walk<'a> = dyn Fn(&mut dyn FnMut(f64)) -> Result<()> + 'a;
+
 /// What the sweep figures show: the counts of the whole campaign, its final errors walked (twice: the histogram's
 /// range, then its counts; the campaign may be too large to hold them) and the scatter plot's samples.
 pub struct SweepSamples<'a> {
@@ -30,7 +33,7 @@ pub struct SweepSamples<'a> {
     /// How many of them diverged.
     pub diverged: u64,
     /// Calls its argument with the final ||x_e||_T of every sample that did not diverge (finite ones).
-    pub finals: &'a dyn Fn(&mut dyn FnMut(f64)) -> Result<()>,
+    pub finals: &'a Walk<'a>,
     /// The samples of the scatter plot: all of a small campaign, else the first ones by index.
     pub points: &'a [SweepPoint],
 }
@@ -242,7 +245,7 @@ pub(super) fn log_histogram(values: &[f64]) -> LogHistogram {
 }
 
 /// [`log_histogram`] of the values `each` walks (twice: their range, then the counts).
-fn log_histogram_of(each: &dyn Fn(&mut dyn FnMut(f64)) -> Result<()>) -> Result<LogHistogram> {
+fn log_histogram_of(each: &Walk<'_>) -> Result<LogHistogram> {
     const MAX_BINS: f64 = 60.0;
     let mut range: Option<(f64, f64)> = None;
     each(&mut |v| {
