@@ -151,7 +151,7 @@ pub fn analyze(args: &AnalyzeArgs) -> Result<(), Failure> {
     let spread = args.options.spread_for(&setup);
     // The corners of the uncertain parameters; the nominal case alone when there are none.
     let corners = !setup.robust_parameters().is_empty();
-    let cases = campaign_cases(&setup, spread, corners, args.options.growth_factor)?;
+    let cases = campaign_cases(&setup, spread, corners, args.options.growth_factor_for(&setup))?;
     let out = args.out.clone().unwrap_or_else(|| Path::new("results").join(format!("{name}-analyze")));
     let folder = output::OutputDir::lock(&out)?;
     println!(
@@ -304,7 +304,7 @@ fn analyze_square(args: &AnalyzeArgs, setup: &Setup, name: &str) -> Result<(), F
     let kappa = learning_rate_of(setup).map_err(Failure::BadInput)?;
     let spread = args.options.spread_for(setup);
     let corners = !setup.robust_parameters().is_empty();
-    let cases = campaign_cases(setup, spread, corners, args.options.growth_factor)?;
+    let cases = campaign_cases(setup, spread, corners, args.options.growth_factor_for(setup))?;
     let out = args.out.clone().unwrap_or_else(|| Path::new("results").join(format!("{name}-analyze")));
     let folder = output::OutputDir::lock(&out)?;
     let m = setup.channels();

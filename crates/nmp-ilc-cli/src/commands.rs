@@ -66,6 +66,10 @@ pub struct RunArgs {
     /// Stop, converged, once ||x_e||_T falls below TOL (over `[simulation] stop_below_m`).
     #[arg(long, value_name = "TOL", allow_negative_numbers = true)]
     pub stop_below: Option<f64>,
+    /// Stop, diverged (exit 3), once ||x_e||_T exceeds FACTOR times its best iteration's (over `[simulation]
+    /// growth_factor`; default 100).
+    #[arg(long, value_name = "FACTOR", allow_negative_numbers = true)]
+    pub growth_factor: Option<f64>,
     /// Run against an external plant: start CMD (split as a shell would, with quotes) and speak the
     /// external-plant protocol over its stdin/stdout; the config's `[model]` is the nominal model.
     #[arg(long, value_name = "CMD", conflicts_with = "plant_connect")]
@@ -184,7 +188,7 @@ pub fn config(args: &ConfigArgs) -> Result<(), Failure> {
 }
 
 pub fn run(args: &RunArgs) -> Result<(), Failure> {
-    let overrides = config::Overrides { iterations: args.iterations };
+    let overrides = config::Overrides { iterations: args.iterations, growth_factor: args.growth_factor };
     let (mut setup, name) = args.source.resolve_with(&overrides)?;
     config::set_stop_below(&mut setup, args.stop_below).map_err(Failure::from)?;
     setup.external = args.external(setup.external.as_ref())?;
@@ -217,6 +221,9 @@ pub fn run(args: &RunArgs) -> Result<(), Failure> {
     );
     if let Some(spec) = &setup.external {
         println!("plant: external, {} (timeout {} s)", spec.describe(), spec.timeout_s);
+    }
+    if let Some(line) = default_gain_line(&setup) {
+        println!("{line}");
     }
     let result = prepared.run(&mut Progress { units })?;
     if let Some(plant) = &result.external
@@ -285,6 +292,19 @@ fn print_summary(report: &RunReport, compute_s: f64, out: &Path, unit: &str, wha
         );
     }
     println!("results and figures in {}", out.display());
+}
+
+/// The header line that states a defaulted gain: a config that brought its own plant and gave none takes
+/// `learning_rate = -rho` for the paper and naive laws.
+pub fn default_gain_line(setup: &Setup) -> Option<String> {
+    let uses_rate = matches!(setup.law, "paper" | "naive");
+    let Some(nmp_ilc::KeyValue::Real(kappa)) = setup.keys.get("learning_rate") else { return None };
+    (setup.gain_from_rho && uses_rate).then(|| {
+        format!(
+            "gain: learning_rate = {kappa} 1/s, the default -rho for a config with its own plant (dead-beat at DC; \
+             give [controller] learning_gain or learning_rate to choose another)"
+        )
+    })
 }
 
 #[cfg(test)]

@@ -65,10 +65,13 @@ pub fn compare(args: &CompareArgs) -> Result<(), Failure> {
     let mut specs = Vec::new();
     for n in &names {
         let spec = setup.spec_of(n).map_err(Failure::from)?;
+        // A gain that makes the nominal loop grow is refused for every law that takes it, not only the
+        // configured one.
+        nmp_ilc_config::config::check_gain_of(&setup, n).map_err(Failure::from)?;
         specs.push(spec);
     }
     let spread = args.options.spread_for(&setup);
-    let cases = crate::campaigns::campaign_cases(&setup, spread, args.corners, args.options.growth_factor)?;
+    let cases = crate::campaigns::campaign_cases(&setup, spread, args.corners, args.options.growth_factor_for(&setup))?;
     let out = args.out.clone().unwrap_or_else(|| Path::new("results").join(format!("{name}-compare")));
     let folder = output::OutputDir::lock(&out)?;
     let start_note = setup.start_description().map(|s| format!(", each {s}")).unwrap_or_default();

@@ -167,7 +167,9 @@ fn command_line_iterations_replace_the_config_before_it_is_checked() {
 #[test]
 fn a_diverging_run_exits_3_and_keeps_what_it_had() {
     let tmp = tempfile::tempdir().unwrap();
-    let cfg = write_config(tmp.path(), "[controller]\nlearning_gain = 8.0\n[simulation]\niterations = 60\n");
+    // k_l = -60: past the contraction bound -2 rho / b0 = -27.6 (warned; the wrong sign or 10 x the bound is
+    // refused before the run), so the pendulum falls out of the design region.
+    let cfg = write_config(tmp.path(), "[controller]\nlearning_gain = -60.0\n[simulation]\niterations = 60\n");
     let out = tmp.path().join("out");
     let o = run(&["run", "--config", &cfg, "--out", out.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(3), "{}", text(&o));

@@ -99,8 +99,17 @@ fn words(message: &str) -> (Vec<&str>, Vec<f64>) {
 }
 
 /// Whether two messages say the same, their numbers within `tol` relative.
+/// Messages reworded since the freeze (CHANGELOG), as (frozen, today's) text: applied to a frozen message
+/// before its words are compared (its numbers are compared as they are).
+const REWORDED: [(&str, &str); 2] = [
+    // Issue 22: the growth message no longer calls the error's unit `m` (the library knows no unit).
+    (" m at iteration ", " (the output's unit) at iteration "),
+    (" m (iteration ", " (iteration "),
+];
+
 fn same_message(frozen: &str, now: &str, tol: f64) -> bool {
-    let ((fw, fx), (nw, nx)) = (words(frozen), words(now));
+    let frozen = REWORDED.iter().fold(frozen.to_string(), |text, (old, new)| text.replace(old, new));
+    let ((fw, fx), (nw, nx)) = (words(&frozen), words(now));
     fw == nw && fx.iter().zip(&nx).all(|(&a, &b)| relative_difference(a, b) <= tol)
 }
 

@@ -111,7 +111,7 @@ fn a_command_over_an_earlier_folder_leaves_only_its_own_files_and_never_the_user
     assert!(o.status.success(), "{}", text(&o));
     assert!(out.join("compare.csv").exists() && !out.join("traces.csv").exists());
     let cfg = tmp.path().join("div.toml");
-    std::fs::write(&cfg, "[controller]\nlearning_gain = 8.0\n[simulation]\niterations = 60\n").unwrap();
+    std::fs::write(&cfg, "[controller]\nlearning_gain = -60.0\n[simulation]\niterations = 60\n").unwrap();
     let o = run(&["run", "--config", p(&cfg), "--out", p(&out)]);
     assert_eq!(o.status.code(), Some(3), "{}", text(&o));
     assert_eq!(names(&out), expected);

@@ -81,7 +81,11 @@ fn an_excursion_that_turns_nan_during_the_run_stops_it() {
 #[test]
 fn a_state_that_overflows_names_the_entry_not_a_singular_mass_matrix() {
     let tmp = tempfile::tempdir().unwrap();
-    let cfg = write(tmp.path(), "c.toml", &cart_pole("learning_gain = -8.0", "learning_gain = -1e300"));
+    // v^0 = 1e300 N from a feedforward file (a gain that large is refused before the run).
+    let huge: String = (0..2000).map(|k| format!("{:?},1e300\n", k as f64 * 1e-3)).collect();
+    write(tmp.path(), "huge.csv", &format!("t_s,v\n{huge}"));
+    let start = "initial_feedforward = { file = \"huge.csv\" }";
+    let cfg = write(tmp.path(), "c.toml", &cart_pole("initial_feedforward = \"zero\"", start));
     let out = tmp.path().join("out");
     let o = run(&["run", "--config", &cfg, "--iterations", "2", "--out", out.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(3), "{}", text(&o));

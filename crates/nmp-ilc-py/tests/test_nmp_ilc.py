@@ -156,7 +156,7 @@ def test_step_with_the_wrong_length_raises_value_error():
 
 
 def test_diverged_run_raises_with_the_partial_result():
-    cfg = nmp_ilc.Config.from_toml("[controller]\nlearning_gain = -300.0\n[simulation]\niterations = 10\n")
+    cfg = nmp_ilc.Config.from_toml("[controller]\nlearning_gain = -150.0\n[simulation]\niterations = 10\n")
     with pytest.raises(nmp_ilc.DivergedError, match="design region") as info:
         nmp_ilc.run(cfg)
     res = info.value.result

@@ -506,15 +506,15 @@ pub enum RunError {
     },
     /// The tracking error grew by more than the allowed factor over the best iteration so far.
     #[error(
-        "diverging: ||x_e||_T = {error_m:e} m at iteration {iteration} is more than {factor} x the best \
-         {best_m:e} m (iteration {best_iteration})"
+        "diverging: ||x_e||_T = {error_m:e} (the output's unit) at iteration {iteration} is more than {factor} x \
+         the best {best_m:e} (iteration {best_iteration})"
     )]
     ErrorGrowth {
         /// Iteration at which the growth was detected.
         iteration: usize,
-        /// Its RMS tracking error \[m\].
+        /// Its RMS tracking error \[the output's unit: m for the cart-pole\].
         error_m: f64,
-        /// Best RMS tracking error so far \[m\].
+        /// Best RMS tracking error so far \[the output's unit\].
         best_m: f64,
         /// Iteration of the best error.
         best_iteration: usize,

@@ -17,9 +17,10 @@ pub struct CampaignOptions {
     /// or `[robustness] spread`).
     #[arg(long, allow_negative_numbers = true)]
     pub spread: Option<f64>,
-    /// A case diverges when ||x_e||_T exceeds this factor times its best iteration.
-    #[arg(long, value_name = "FACTOR", default_value_t = 100.0)]
-    pub growth_factor: f64,
+    /// A case diverges when ||x_e||_T exceeds this factor times its best iteration (over `[simulation]
+    /// growth_factor`; default 100).
+    #[arg(long, value_name = "FACTOR", allow_negative_numbers = true)]
+    pub growth_factor: Option<f64>,
     /// Stop a case, converged, once its ||x_e||_T falls below TOL (over `[simulation] stop_below_m`).
     #[arg(long, value_name = "TOL", allow_negative_numbers = true)]
     pub stop_below: Option<f64>,
@@ -34,6 +35,13 @@ impl CampaignOptions {
         self.spread.or(setup.robustness.spread).unwrap_or(DEFAULT_SPREAD)
     }
 
+    /// The growth factor: --growth-factor, else `[simulation] growth_factor` of `setup`, else 100.
+    pub fn growth_factor_for(&self, setup: &Setup) -> f64 {
+        self.growth_factor
+            .or(setup.simulation.divergence_factor)
+            .unwrap_or(nmp_ilc_config::config::DEFAULT_GROWTH_FACTOR)
+    }
+
     /// The setup with --stop-below applied.
     pub fn with_stop_below(&self, mut setup: Setup) -> Result<Setup, Failure> {
         nmp_ilc_config::config::set_stop_below(&mut setup, self.stop_below).map_err(Failure::from)?;
@@ -44,11 +52,10 @@ impl CampaignOptions {
         if let Some(spread) = self.spread {
             campaign::check_spread(spread).map_err(|e| Failure::BadInput(anyhow::anyhow!("invalid --spread: {e}")))?;
         }
-        if !(self.growth_factor.is_finite() && self.growth_factor > 1.0) {
-            return Err(Failure::BadInput(anyhow::anyhow!(
-                "invalid --growth-factor {}: must be finite and > 1",
-                self.growth_factor
-            )));
+        if let Some(g) = self.growth_factor
+            && let Err(requirement) = nmp_ilc_config::config::check_growth_factor(g)
+        {
+            return Err(Failure::BadInput(anyhow::anyhow!("invalid --growth-factor {g}: {requirement}")));
         }
         Ok(())
     }

@@ -50,7 +50,7 @@ pub fn robustness(args: &RobustnessArgs) -> Result<(), Failure> {
     let setup = args.options.with_stop_below(setup)?;
     args.options.check()?;
     let spread = args.options.spread_for(&setup);
-    let cases = campaign_cases(&setup, spread, true, args.options.growth_factor)?;
+    let cases = campaign_cases(&setup, spread, true, args.options.growth_factor_for(&setup))?;
     let out = args.out.clone().unwrap_or_else(|| Path::new("results").join(format!("{name}-robustness")));
     let folder = output::OutputDir::lock(&out)?;
     let parameters = setup.robust_parameters();

@@ -120,7 +120,8 @@ pub fn sweep_with(args: &SweepArgs, control: &mut SweepControl<'_>) -> Result<Sw
     let setup = args.options.with_stop_below(setup)?;
     args.options.check()?;
     let mut base = setup.clone();
-    base.simulation.divergence_factor = Some(args.options.growth_factor);
+    let growth_factor = args.options.growth_factor_for(&setup);
+    base.simulation.divergence_factor = Some(growth_factor);
     let draws =
         SweepDraws::new(base.clone(), args.vary.as_deref(), args.vary_disturbance, args.vary_friction).map_err(bad)?;
     let samples = args.samples.ok_or_else(|| bad(anyhow::anyhow!("--samples N is required")))?;
@@ -153,7 +154,7 @@ pub fn sweep_with(args: &SweepArgs, control: &mut SweepControl<'_>) -> Result<Sw
         vary_disturbance: args.vary_disturbance,
         vary_friction: args.vary_friction,
         vary: draws.vary(),
-        growth_factor: args.options.growth_factor,
+        growth_factor,
         shard_index,
         shard_count,
         config_toml: nmp_ilc_config::config::to_toml(&base, &name),
@@ -165,7 +166,7 @@ pub fn sweep_with(args: &SweepArgs, control: &mut SweepControl<'_>) -> Result<Sw
     // sample fails as bad input once the campaign has started.
     let mut corners = base.clone();
     corners.robustness.parameters = Some(draws.names());
-    campaign_cases(&corners, spec.spread, true, args.options.growth_factor)?;
+    campaign_cases(&corners, spec.spread, true, growth_factor)?;
     let threads = args.threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)

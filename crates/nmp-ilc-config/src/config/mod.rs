@@ -25,14 +25,16 @@ pub use crate::error::{ConfigError, Result};
 pub use crate::messages::{after_number, approx, bracketed, short};
 pub use parameters::{CART_POLE_PARAMETERS, CartPoleParameter, NamedParameter, SweepDraw};
 pub use presets::{PRESETS, preset};
-pub use resolve::INITIAL_FEEDFORWARD_KEY;
+pub use resolve::{DEFAULT_GROWTH_FACTOR, INITIAL_FEEDFORWARD_KEY, check_growth_factor};
 pub use schema::{
     ConfigFile, ControllerSection, ModelSection, NameOrFile, NumberOrList, OutputReferenceSection, PlantSection,
     ReferenceSection, RobustnessSection, SimulationSection, shape_names,
 };
 pub use setup::{DynController, LawKeys, PlantSetup, RobustnessKeys, Setup};
 pub use to_toml::to_toml;
-pub use validate::{MAX_HISTORY_BYTES, Overrides, history_bytes, set_stop_below, validate, validate_with, warnings};
+pub use validate::{
+    MAX_HISTORY_BYTES, Overrides, check_gain_of, history_bytes, set_stop_below, validate, validate_with, warnings,
+};
 
 /// The largest config file read \[bytes\] (the table: [`crate::files::InputKind::max_bytes`]).
 pub const MAX_CONFIG_BYTES: u64 = crate::files::InputKind::Config.max_bytes();

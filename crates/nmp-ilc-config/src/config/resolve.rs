@@ -217,6 +217,20 @@ impl ConfigFile {
         if let PlantSetup::Equations(eq) = &mut setup.plant {
             self.apply_output_references(eq)?;
         }
+        // A config that brings its own plant (a complete equations form, or the cart-pole over an equations
+        // base) inherits no gain: the paper and naive laws then take learning_rate kappa = -rho (dead-beat at
+        // DC, the middle of the contraction interval (-2 rho, 0); the sign through D^-1).
+        let replaces_plant = match self.plant.model.as_deref() {
+            Some("equations") => true,
+            Some("cart-pole") => base.equations().is_some(),
+            _ => false,
+        };
+        if c.learning_gain.is_some() || c.learning_rate.is_some() {
+            setup.gain_from_rho = false;
+        } else if replaces_plant {
+            setup.keys.insert("learning_rate", KeyValue::Real(-setup.controller.rho));
+            setup.gain_from_rho = true;
+        }
         if let Some((record, bytes)) = feedforward_file {
             let step_s = setup.simulation.step_s;
             let samples = nmp_ilc::samples_per_period(setup.reference.period_s, step_s)?;
@@ -345,8 +359,21 @@ impl ConfigFile {
         if let Some(t) = s.stop_below_m {
             e.simulation.stop_below_m = Some(t);
         }
+        if let Some(g) = s.growth_factor {
+            check_growth_factor(g).map_err(|r| ConfigError::invalid("simulation", "growth_factor", short(g), r))?;
+            e.simulation.divergence_factor = Some(g);
+        }
         Ok(())
     }
+}
+
+/// The default of `[simulation] growth_factor` (and `--growth-factor`): a run stops, diverged, once its
+/// ||x_e||_T exceeds 100 times its best iteration's.
+pub const DEFAULT_GROWTH_FACTOR: f64 = 100.0;
+
+/// Checks a growth factor: finite and > 1 (the requirement as text when it is not).
+pub fn check_growth_factor(factor: f64) -> std::result::Result<(), &'static str> {
+    if factor.is_finite() && factor > 1.0 { Ok(()) } else { Err("must be finite and > 1") }
 }
 
 impl PlantSection {

@@ -373,6 +373,8 @@ pub struct SimulationSection {
     pub max_angle_rad: Option<f64>,
     /// Stop a case, converged, once ||x_e||_T falls below this \[output unit\].
     pub stop_below_m: Option<f64>,
+    /// Stop, diverged, once ||x_e||_T exceeds this factor times its best iteration's.
+    pub growth_factor: Option<f64>,
 }
 
 /// `[robustness]`: the uncertain parameters of `robustness` and `compare --corners`.

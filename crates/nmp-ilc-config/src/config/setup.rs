@@ -60,6 +60,9 @@ pub struct Setup {
     pub rig: nmp_ilc::rig::RigEffects,
     /// The files the config refers to, as they were read (absolute paths, SHA-256), in key order.
     pub files: Vec<crate::files::InputFile>,
+    /// Whether the paper and naive laws' gain is the default `learning_rate = -rho` of a config that brought
+    /// its own plant and gave no gain (stated in the run's header).
+    pub gain_from_rho: bool,
 }
 
 /// A learning controller built at run time (any plant, any law): the step API behind `run --plant-command`
@@ -72,8 +75,10 @@ pub type DynController = nmp_ilc::LearningController<
 
 impl Setup {
     /// The paper's law (24) on the cart-pole `experiment`, from v = 0.
+    /// The run stops, diverged, at [`super::DEFAULT_GROWTH_FACTOR`] unless `experiment` sets another factor.
     pub fn paper_law(experiment: CartPoleExperiment) -> Self {
-        let CartPoleExperiment { plant, model, controller, reference, simulation } = experiment;
+        let CartPoleExperiment { plant, model, controller, reference, mut simulation } = experiment;
+        simulation.divergence_factor = simulation.divergence_factor.or(Some(super::DEFAULT_GROWTH_FACTOR));
         Self {
             plant: PlantSetup::CartPole { plant, model },
             controller,
@@ -86,6 +91,7 @@ impl Setup {
             external: None,
             rig: nmp_ilc::rig::RigEffects::default(),
             files: Vec::new(),
+            gain_from_rho: false,
         }
     }
 

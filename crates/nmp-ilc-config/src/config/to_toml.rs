@@ -73,7 +73,13 @@ pub fn to_toml(setup: &Setup, title: &str) -> String {
 {ss}
 {it}
 {ma}
+{growth}
 {stop}{robustness}{rig}"#,
+        growth = commented_line(
+            "simulation",
+            "growth_factor",
+            &format!("{:?}", setup.simulation.divergence_factor.unwrap_or(super::DEFAULT_GROWTH_FACTOR))
+        ),
         rig = crate::rig::to_toml(&setup.rig, &setup.state_names()),
         stop = match setup.simulation.stop_below_m {
             Some(t) => format!("{}\n", commented_line("simulation", "stop_below_m", &format!("{t:?}"))),

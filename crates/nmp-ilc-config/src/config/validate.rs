@@ -26,6 +26,8 @@ pub fn history_bytes(iterations: usize, wait_periods: usize, samples_per_period:
 pub struct Overrides {
     /// `--iterations`, over `[simulation] iterations`.
     pub iterations: Option<usize>,
+    /// `--growth-factor`, over `[simulation] growth_factor`.
+    pub growth_factor: Option<f64>,
 }
 
 impl Overrides {
@@ -40,6 +42,14 @@ impl Overrides {
                 });
             }
             setup.simulation.iterations = n;
+        }
+        if let Some(g) = self.growth_factor {
+            super::check_growth_factor(g).map_err(|requirement| ConfigError::InvalidOption {
+                option: "--growth-factor",
+                value: short(g),
+                requirement,
+            })?;
+            setup.simulation.divergence_factor = Some(g);
         }
         Ok(())
     }
@@ -296,7 +306,7 @@ fn validate_cart_pole(setup: &Setup, e: &nmp_ilc::CartPoleExperiment) -> Result<
     e.validate().map_err(|x| name_in("simulation", x))?;
     let spec = setup.spec()?;
     e.build_law(&spec, setup.initial.clone()).map_err(|x| name_in("controller", x))?;
-    Ok(())
+    check_gain(&spec, design.b0(), design.rho())
 }
 
 /// Checks an equations setup: the plant and model compile, the design exists and the sampled loop is
@@ -353,6 +363,82 @@ fn validate_equations(setup: &Setup, eq: &crate::equations::EquationsSetup) -> R
     })?;
     let spec = setup.spec()?;
     general.build_law(&spec, setup.initial.clone()).map_err(|x| name_error("controller", x))?;
+    let design = general.controller().map_err(|x| name_error("controller", x))?.design().clone();
+    check_gain(&spec, design.b0(), design.rho())
+}
+
+/// The gain of the paper and naive laws against the contraction of the nominal loop, for the law `name` of
+/// `setup` (for `compare`, which runs laws besides the configured one).
+///
+/// # Errors
+/// As [`check_gain`]; the errors of building the design.
+pub fn check_gain_of(setup: &Setup, name: &str) -> Result<()> {
+    let spec = setup.spec_of(name)?;
+    if !matches!(spec, nmp_ilc::LawSpec::Paper { .. } | nmp_ilc::LawSpec::Naive { .. }) {
+        return Ok(());
+    }
+    let general = setup.one_experiment()?;
+    let controller = general.controller().map_err(|x| name_error("controller", x))?;
+    check_gain(&spec, controller.design().b0(), controller.design().rho())
+}
+
+/// How far past the contraction bound a gain is refused (inside it, it is warned).
+const REFUSED_BEYOND_BOUND: f64 = 10.0;
+
+/// The paper and naive laws' update v <- v + k_l psi on the nominal learning map psi = b0 / (s + rho) e_y
+/// scales every harmonic of the error by 1 + k_l b0 / (j w + rho), of modulus < 1 at every w exactly when
+/// kappa = k_l b0 lies in (-2 rho, 0) (with `learning_rate`, kappa is given and k_l = kappa / b0; for m > 1
+/// G = kappa D^-1 makes every channel's map the same). A gain of the wrong sign makes DC grow: refused. A
+/// gain of the right sign beyond the bound is warned ([`warnings`]) and refused beyond 10 times it.
+///
+/// # Errors
+/// [`ConfigError::Refused`] naming `learning_gain` or `learning_rate`, the value, the sign or bound it needs.
+fn check_gain(spec: &nmp_ilc::LawSpec, b0: f64, rho: f64) -> Result<()> {
+    let gain = match spec {
+        nmp_ilc::LawSpec::Paper { gain } | nmp_ilc::LawSpec::Naive { gain } => *gain,
+        _ => return Ok(()),
+    };
+    let (key, value, kappa, interval) = match gain {
+        nmp_ilc::LearningGain::Gain(k_l) => {
+            let bound = -2.0 * rho / b0;
+            let (lo, hi) = if bound < 0.0 { (bound, 0.0) } else { (0.0, bound) };
+            (
+                "learning_gain",
+                k_l,
+                k_l * b0,
+                format!("({}, {}) = -2 rho / b0 .. 0 (b0 = {})", approx(lo), approx(hi), approx(b0)),
+            )
+        }
+        nmp_ilc::LearningGain::Rate(kappa) => {
+            ("learning_rate", kappa, kappa, format!("({}, 0) = (-2 rho, 0)", approx(-2.0 * rho)))
+        }
+    };
+    let refuse = |reason: String| ConfigError::Refused {
+        table: "controller".into(),
+        key: key.into(),
+        value: short(value),
+        note: String::new(),
+        reason,
+    };
+    if kappa > 0.0 {
+        let needs = if key == "learning_gain" {
+            format!("the sign opposite to b0 = {} ({})", approx(b0), if b0 > 0.0 { "negative" } else { "positive" })
+        } else {
+            "a negative kappa".to_string()
+        };
+        return Err(refuse(format!(
+            "makes the error's DC component grow on the nominal model (|1 + kappa / rho| > 1 with kappa = {}): \
+             it needs {needs}, within {interval}",
+            approx(kappa)
+        )));
+    }
+    if kappa < -2.0 * rho * REFUSED_BEYOND_BOUND {
+        return Err(refuse(format!(
+            "is more than {REFUSED_BEYOND_BOUND} x beyond the interval {interval} where the law contracts every \
+             harmonic of the nominal model: the first update would multiply the error by up to {}",
+            approx((1.0 + kappa / rho).abs())
+        )));
+    }
     Ok(())
 }
 

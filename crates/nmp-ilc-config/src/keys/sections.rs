@@ -295,6 +295,17 @@ pub(super) const SIMULATION: &[ConfigKey] = &[
         ANY,
         "stop a case, converged, once ||x_e||_T falls below this (--stop-below replaces it)",
     ),
+    ConfigKey::new(
+        "simulation",
+        "growth_factor",
+        Real,
+        "",
+        "100",
+        "finite, > 1",
+        ANY,
+        "stop, diverged (exit 3), once ||x_e||_T exceeds this factor times its best iteration's (--growth-factor \
+         replaces it; every command, Python and the step API)",
+    ),
 ];
 
 /// `[robustness]`: the uncertain parameters of `robustness` and `compare --corners`.
