@@ -205,6 +205,8 @@ pub struct RunHistory {
     pub whole_run: WholeRun,
     /// The plant's names and units.
     pub labels: PlantLabels,
+    /// Buffers laid out by [`RunHistory::reserve`] (their pages touched), taken by the iterations' traces.
+    spare: Vec<Vec<f64>>,
 }
 
 /// One named column of a time-history CSV: every `stride`-th value of a series from `offset` (one channel
@@ -265,16 +267,31 @@ impl RunHistory {
         }
     }
 
-    /// Reserves room for `iterations` iterations of `periods` periods of `samples` samples each, so that the
-    /// run does not grow (and copy) its histories while it is timed.
+    /// Reserves room for `iterations` iterations of `periods` periods of `samples` samples each (the whole run
+    /// and the traces of the recorded periods: t_s, the states of the labels, x_e, e_y, u, v, psi and one
+    /// inversion component each), so that the run neither grows (and copies) its histories nor touches their
+    /// pages for the first time while it is timed.
     pub fn reserve(&mut self, iterations: usize, periods: usize, samples: usize) {
+        let m = self.channels();
         let total = iterations.saturating_mul(periods).saturating_mul(samples);
-        for v in [&mut self.whole_run.t_s, &mut self.whole_run.x_e, &mut self.whole_run.e_y] {
-            // Touch the pages now (resize, then clear keeps the capacity), not during the timed run.
-            v.resize(v.len() + total, 0.0);
-            v.truncate(v.len() - total);
+        touch(&mut self.whole_run.t_s, total);
+        for v in [&mut self.whole_run.x_e, &mut self.whole_run.e_y] {
+            touch(v, total.saturating_mul(m));
         }
         self.iterations.reserve(iterations);
+        let per_trace = self.labels.state_names.len() + 7;
+        let buffers = iterations.saturating_mul(per_trace).min(MAX_SPARE_BUFFERS);
+        self.spare.reserve(buffers);
+        for _ in 0..buffers {
+            let mut v = Vec::new();
+            touch(&mut v, samples.saturating_mul(m));
+            self.spare.push(v);
+        }
+    }
+
+    /// An empty buffer for a trace: a reserved one while there are any.
+    fn buffer(&mut self) -> Vec<f64> {
+        self.spare.pop().unwrap_or_default()
     }
 
     /// Names per channel: `base` for one channel, `base_<name>` for each of m > 1.
@@ -368,6 +385,22 @@ impl RunHistory {
     }
 }
 
+/// Most buffers [`RunHistory::reserve`] lays out for the traces (about 16 MB for periods of 2000 samples);
+/// the traces of a longer run allocate their own past them.
+const MAX_SPARE_BUFFERS: usize = 1024;
+
+/// Grows `v`'s capacity by `extra` values and touches their pages (resize, then truncate keeps the capacity).
+fn touch(v: &mut Vec<f64>, extra: usize) {
+    v.resize(v.len() + extra, 0.0);
+    v.truncate(v.len() - extra);
+}
+
+/// `values` into an empty `buffer`.
+fn filled(mut buffer: Vec<f64>, values: &[f64]) -> Vec<f64> {
+    buffer.extend_from_slice(values);
+    buffer
+}
+
 impl Observer for RunHistory {
     fn observe_period(&mut self, _iteration: usize, _period: usize, record: &PeriodRecord) {
         self.whole_run.channels = record.channels;
@@ -379,22 +412,31 @@ impl Observer for RunHistory {
     fn observe_iteration(&mut self, record: &IterationRecord<'_>) {
         let p = record.period;
         let n = p.len();
-        // One column per state (collected whole: no per-sample capacity checks).
-        let states = (0..p.state_dim).map(|j| (0..n).map(|i| p.state(i)[j]).collect()).collect();
-        let k = record.eta_components.max(1);
-        let eps = (0..record.eta_components).map(|c| record.eta.iter().skip(c).step_by(k).copied().collect()).collect();
-        self.iterations.push(IterationTrace {
+        // One column per state, one per inversion component (the interleaved values taken apart).
+        let column = |buffer: Vec<f64>, values: &[f64], j: usize, stride: usize| {
+            let mut buffer = buffer;
+            buffer.extend(values.chunks_exact(stride).map(|row| row[j]));
+            buffer
+        };
+        let dim = p.state_dim;
+        let states = (0..dim).map(|j| column(self.buffer(), &p.states[..n * dim], j, dim)).collect();
+        let k = record.eta_components;
+        let eps = (0..k).map(|c| column(self.buffer(), record.eta, c, k)).collect();
+        let mut t_s = self.buffer();
+        t_s.extend((0..n).map(|i| i as f64 * p.step_s));
+        let trace = IterationTrace {
             metrics: Some(record.metrics),
-            t_s: (0..n).map(|i| i as f64 * p.step_s).collect(),
+            t_s,
             states,
-            x_e: p.tracking_error.clone(),
-            e_y: p.output_error.clone(),
-            u: p.control.clone(),
-            v: p.feedforward.clone(),
-            psi: record.psi.to_vec(),
+            x_e: filled(self.buffer(), &p.tracking_error),
+            e_y: filled(self.buffer(), &p.output_error),
+            u: filled(self.buffer(), &p.control),
+            v: filled(self.buffer(), &p.feedforward),
+            psi: filled(self.buffer(), record.psi),
             eps,
             channels: p.channels,
-        });
+        };
+        self.iterations.push(trace);
     }
 
     fn observe_final(&mut self, _report: &RunReport) {}

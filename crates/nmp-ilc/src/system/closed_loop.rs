@@ -473,6 +473,96 @@ fn rk4_fixed<P: SmoothPlant, const N: usize>(
     Ok(())
 }
 
+/// One period of a single-channel loop (one input, one tracked output) for `N` states: what
+/// [`run_sampled_period`] does over [`SizedFeedback`] and [`SizedPlant`], the same arithmetic and the same
+/// checks in the same order (so the same errors at the same samples), with the state on the stack and the
+/// record's signals sliced once for the period instead of a [`Sample`] per sample. Per sample i at
+/// `t = (first + i) h`: the design-region check on `z`, `u = u_eq + K phi(z) + v_i` (or `K (z - z_eq)`),
+/// refused unless finite, `y(z)` and `p(z)`, the input gain every [`INPUT_GAIN_CHECK_SAMPLES`] samples,
+/// `e_y = y - y_d,i`, `x_e = p - p_eq - p_d,i`, the record, and the hold of u; at the end, the region check
+/// on the state that ends the period. The caller checked `feedforward` has N values and the plant one input.
+///
+/// # Errors
+/// The first error of either side; `record` then holds the samples before it.
+fn one_channel_period<P: SmoothPlant, M: SmoothPlant, const N: usize>(
+    plant: &mut SimulatedSmoothPlant<P>,
+    feedback: &mut SampledGeneralFeedback<M>,
+    z: &mut [f64; N],
+    first: u64,
+    feedforward: &[f64],
+    record: &mut PeriodRecord,
+) -> Result<()> {
+    let n = feedback.samples;
+    if record.len() != n || record.state_dim != N || record.channels != 1 || record.states.len() != n * N {
+        *record = PeriodRecord::with_channels(n, N, 1);
+    }
+    let h = feedback.step_s;
+    record.start_time_s = first as f64 * h;
+    record.step_s = h;
+    let stopped = one_channel_samples(plant, feedback, z, first, feedforward, record);
+    if let Err((i, error)) = stopped {
+        record.truncate(i);
+        return Err(error);
+    }
+    feedback.check(first + n as u64, z)
+}
+
+/// The samples of [`one_channel_period`]; an error comes with the index of the sample it stopped at.
+#[inline(always)]
+fn one_channel_samples<P: SmoothPlant, M: SmoothPlant, const N: usize>(
+    plant: &mut SimulatedSmoothPlant<P>,
+    feedback: &mut SampledGeneralFeedback<M>,
+    z: &mut [f64; N],
+    first: u64,
+    feedforward: &[f64],
+    record: &mut PeriodRecord,
+) -> std::result::Result<(), (usize, Error)> {
+    let n = feedback.samples;
+    let h = feedback.step_s;
+    let p_eq = feedback.controller.equilibrium_outputs().first().copied().unwrap_or(0.0);
+    let PeriodRecord {
+        output_error, tracking_error, excursion, control, feedforward: applied, demanded, states, ..
+    } = record;
+    // Every signal exactly one period long: the stores below need no bounds checks.
+    let signals = (&mut output_error[..n], &mut tracking_error[..n], &mut excursion[..n], &mut control[..n]);
+    let (output_error, tracking_error, excursion, control) = signals;
+    let (applied, demanded, states) = (&mut applied[..n], &mut demanded[..n], &mut states[..n * N]);
+    let (y_d, p_d, feedforward) =
+        (&feedback.reference_output[..n], &feedback.reference_position[..n], &feedforward[..n]);
+    for i in 0..n {
+        let sample = first + i as u64;
+        let t = sample as f64 * h;
+        let v = feedforward[i];
+        let at = |error: Error| (i, error);
+        // The controller side ([`SampledGeneralFeedback::evaluate`]).
+        let ex = feedback.controller.model().excursion(z, &mut feedback.workspace);
+        check_region(t, z, ex, feedback.max_excursion, &feedback.excursion_name).map_err(at)?;
+        let mut u = [0.0];
+        feedback.controller.control(z, &[v], &mut u);
+        if !u[0].is_finite() {
+            let sample = Sample { control: u.to_vec(), demanded: u.to_vec(), ..Sample::new(1) };
+            crate::sampled::check_inputs(t, z, &sample).map_err(at)?;
+        }
+        let (mut y, mut p) = ([0.0], [0.0]);
+        feedback.controller.outputs_at(z, &mut y, Some(&mut p)).map_err(|e| at(e.at_time(t)))?;
+        if sample.is_multiple_of(INPUT_GAIN_CHECK_SAMPLES as u64) {
+            feedback.controller.check_decoupling(t, z, &u).map_err(at)?;
+        }
+        // The record ([`crate::simulation::write_sample`]).
+        output_error[i] = y[0] - y_d[i];
+        tracking_error[i] = p[0] - p_eq - p_d[i];
+        excursion[i] = ex;
+        control[i] = u[0];
+        applied[i] = v;
+        demanded[i] = u[0];
+        states[i * N..(i + 1) * N].copy_from_slice(z);
+        // The plant side ([`SampledPlant::hold`]).
+        plant.hold_sized(z, sample, &u).map_err(at)?;
+    }
+    feedback.last_index = (first + n as u64 - 1, n - 1);
+    Ok(())
+}
+
 impl<P: SmoothPlant> SampledPlant for SimulatedSmoothPlant<P> {
     fn state_dim(&self) -> usize {
         self.state.len()
@@ -602,10 +692,22 @@ impl<P: SmoothPlant, M: SmoothPlant> RepetitiveProcess for GeneralClosedLoop<P, 
         let first = self.periods_done * self.feedback.samples_per_period() as u64;
         // Up to 8 states: the period's loop for the state size (no dispatch per sample), the state on the
         // stack for the period and written back at its end (also when it stops early).
+        // One channel (every single-input plant): the period's kernel, [`one_channel_period`].
+        let one_channel = self.feedback.channels() == 1
+            && self.plant.plant.input_dim() == 1
+            && feedforward.len() == self.feedback.samples_per_period();
         macro_rules! fixed {
             ($($n:literal)*) => {
                 match self.plant.state.len() {
                     $($n => if let Ok(&z) = <&[f64; $n]>::try_from(&self.plant.state[..]) {
+                        if one_channel {
+                            let mut z = z;
+                            let result = one_channel_period(&mut self.plant, &mut self.feedback, &mut z, first, feedforward, record);
+                            self.plant.state.copy_from_slice(&z);
+                            result?;
+                            self.periods_done += 1;
+                            return Ok(());
+                        }
                         let mut plant = SizedPlant::<P, $n> { simulation: &mut self.plant, z };
                         let mut feedback = SizedFeedback::<M, $n>(&mut self.feedback);
                         let result = run_sampled_period(&mut feedback, &mut plant, first, feedforward, record);
