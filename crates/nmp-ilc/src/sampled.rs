@@ -173,8 +173,11 @@ impl<P: SampledPlant + ?Sized> SampledPlant for Box<P> {
 /// Checks a measurement: finite, and the excursion within its limit.
 #[inline]
 pub(crate) fn check_region(t_s: f64, z: &[f64], excursion: f64, limit: f64, quantity: &str) -> Result<()> {
-    // A NaN excursion (the expression not defined there) leaves the region too.
-    if z.iter().all(|v| v.is_finite()) && !excursion.is_nan() && excursion.abs() <= limit {
+    // Every `v - v` is 0 for a finite v and NaN otherwise (inf - inf, NaN): their sum is 0 exactly when every
+    // value is finite, one test without a branch per value. A NaN excursion (the expression not defined
+    // there) leaves the region too.
+    let finite = z.iter().fold(0.0, |sum, &v| sum + (v - v)) == 0.0;
+    if finite && !excursion.is_nan() && excursion.abs() <= limit {
         return Ok(());
     }
     Err(region_error(t_s, z, excursion, limit, quantity))

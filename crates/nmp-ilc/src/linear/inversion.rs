@@ -226,6 +226,14 @@ impl VectorStableInversion {
         if k > 0 {
             cache.periodic_solution(e_y, m, samples, eps_out)?;
         }
+        if (k, m) == (1, 1) {
+            // One zero, one output: the same sums, psi_i = e_y,i + x eps_i, without the index arithmetic.
+            let x = x[(0, 0)];
+            for ((psi, &e), &eps) in psi_out.iter_mut().zip(e_y).zip(eps_out.iter()) {
+                *psi = e + x * eps;
+            }
+            return Ok(());
+        }
         for i in 0..samples {
             for o in 0..m {
                 let mut v = e_y[i * m + o];

@@ -105,6 +105,42 @@ impl CartPoleParameters {
     }
 }
 
+/// The parameter combinations of eq. (2), each computed once as the vector field would compute it (the same
+/// bits): `M(z) = m_c + m_p sin^2 theta`, `x_c'' = (-m_p g sin cos + m_p l theta'^2 sin + F) / M`,
+/// `theta'' = ((m_c + m_p) g / l sin - m_p theta'^2 sin cos - F cos / l) / M`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Eq2Terms {
+    /// m_c.
+    pub cart_mass: f64,
+    /// m_p.
+    pub pendulum_mass: f64,
+    /// -m_p g.
+    pub minus_pendulum_weight: f64,
+    /// m_p l.
+    pub pendulum_moment: f64,
+    /// (m_c + m_p) g / l.
+    pub gravity_term: f64,
+    /// l.
+    pub length: f64,
+}
+
+impl Eq2Terms {
+    /// The terms of `sigma`.
+    #[inline(always)]
+    pub(crate) fn new(sigma: &CartPoleParameters) -> Self {
+        let (m_c, m_p, g, l) =
+            (sigma.cart_mass_kg, sigma.pendulum_mass_kg, sigma.gravity_m_s2, sigma.pendulum_length_m);
+        Self {
+            cart_mass: m_c,
+            pendulum_mass: m_p,
+            minus_pendulum_weight: -m_p * g,
+            pendulum_moment: m_p * l,
+            gravity_term: (m_c + m_p) * g / l,
+            length: l,
+        }
+    }
+}
+
 /// The true cart-pole plant: parameters, input disturbance and friction (Fig. 9).
 /// The force on the cart is `u + d(t) - F_fr(x_c')`.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -116,6 +152,8 @@ pub struct CartPole {
     forced: bool,
     /// Whether the exact Coulomb friction makes it a switched system ([`Friction::is_switched`], checked once).
     switched: bool,
+    /// Eq. (2)'s parameter combinations, computed once.
+    terms: Eq2Terms,
 }
 
 impl CartPole {
@@ -137,7 +175,14 @@ impl CartPole {
         let forced =
             disturbance.amplitude_n() != 0.0 || friction.coulomb_n() != 0.0 || friction.viscous_n_s_per_m() != 0.0;
         let switched = friction.is_switched();
-        Ok(Self { parameters: parameters.validate()?, disturbance, friction, forced, switched })
+        let parameters = parameters.validate()?;
+        Ok(Self { parameters, disturbance, friction, forced, switched, terms: Eq2Terms::new(&parameters) })
+    }
+
+    /// Eq. (2)'s parameter combinations.
+    #[inline]
+    pub(crate) fn terms(&self) -> &Eq2Terms {
+        &self.terms
     }
 
     /// The physical parameters.

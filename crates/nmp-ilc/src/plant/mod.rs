@@ -8,6 +8,7 @@ mod coulomb;
 mod disturbance;
 mod dynamics;
 
+pub(crate) use cart_pole::Eq2Terms;
 pub use cart_pole::{CartPole, CartPoleParameters};
 pub use coulomb::{
     BREAKAWAY_MARGIN, CoulombContact, CoulombMode, CoulombState, MAX_EVENTS_PER_STEP, switched_coulomb_step,

@@ -6,27 +6,26 @@ use crate::design::StateFeedback;
 use crate::error::Result;
 use crate::model_inverse::ModelInverse;
 use crate::normal_form::{CartPoleNormalForm, NormalForm};
-use crate::plant::{CartPole, CartPoleParameters, CoulombState, switched_coulomb_step};
+use crate::plant::{CartPole, CartPoleParameters, CoulombState, Eq2Terms, switched_coulomb_step};
 use crate::reference::PeriodicReference;
 use crate::scalar::Scalar;
 use num_complex::Complex64;
 
-/// Eq. (2) with the total horizontal force `force` on the cart, generic over the scalar (inlined into the
-/// RK4 stages: one length check up front, no bounds checks after it).
+/// Eq. (2) with the total horizontal force `force` on the cart, generic over the scalar, from the parameter
+/// combinations `k` (inlined into the RK4 stages: one length check up front, no bounds checks after it).
 #[inline(always)]
-fn eq2<S: Scalar>(sigma: &CartPoleParameters, z: &[S], force: S, dz: &mut [S]) {
+fn eq2<S: Scalar>(k: &Eq2Terms, z: &[S], force: S, dz: &mut [S]) {
     let (Some(&[_, z1, z2, z3]), Some([d0, d1, d2, d3])) = (z.first_chunk::<4>(), dz.first_chunk_mut::<4>()) else {
         panic!("the cart-pole has 4 states: z has {}, dz {}", z.len(), dz.len());
     };
     let c = |v: f64| S::constant(v);
-    let (m_c, m_p, g, l) = (sigma.cart_mass_kg, sigma.pendulum_mass_kg, sigma.gravity_m_s2, sigma.pendulum_length_m);
     let (s, co) = z2.sin_cos();
     let w2 = z3 * z3;
-    let inv_m = S::constant(1.0) / (c(m_c) + c(m_p) * s * s);
+    let inv_m = S::constant(1.0) / (c(k.cart_mass) + c(k.pendulum_mass) * s * s);
     *d0 = z1;
-    *d1 = (c(-m_p * g) * s * co + c(m_p * l) * w2 * s + force) * inv_m;
+    *d1 = (c(k.minus_pendulum_weight) * s * co + c(k.pendulum_moment) * w2 * s + force) * inv_m;
     *d2 = z3;
-    *d3 = (c((m_c + m_p) * g / l) * s - c(m_p) * w2 * s * co - force * co / c(l)) * inv_m;
+    *d3 = (c(k.gravity_term) * s - c(k.pendulum_mass) * w2 * s * co - force * co / c(k.length)) * inv_m;
 }
 
 const NAMES: [&str; 4] = ["x_c", "x_c_dot", "theta", "theta_dot"];
@@ -75,7 +74,7 @@ impl SmoothPlant for CartPoleParameters {
 
     #[inline(always)]
     fn vector_field<S: Scalar>(&self, _t_s: f64, z: &[S], u: &[S], dz: &mut [S], _ws: &mut Workspace<S>) -> Result<()> {
-        eq2(self, z, u[0], dz);
+        eq2(&Eq2Terms::new(self), z, u[0], dz);
         Ok(())
     }
 
@@ -90,7 +89,7 @@ impl SmoothPlant for CartPole {
     fn vector_field<S: Scalar>(&self, t_s: f64, z: &[S], u: &[S], dz: &mut [S], _ws: &mut Workspace<S>) -> Result<()> {
         if !self.is_forced() {
             // F = u: d(t) = 0 and no friction (the same arithmetic as below but the additions of zeros).
-            eq2(self.parameters(), z, u[0], dz);
+            eq2(self.terms(), z, u[0], dz);
             return Ok(());
         }
         let fr = self.friction();
@@ -101,7 +100,7 @@ impl SmoothPlant for CartPole {
                 if fr.smoothing_m_s() > 0.0 { (v / S::constant(fr.smoothing_m_s())).tanh() } else { v.sign() };
             force -= S::constant(fr.coulomb_n()) * coulomb + S::constant(fr.viscous_n_s_per_m()) * v;
         }
-        eq2(self.parameters(), z, force, dz);
+        eq2(self.terms(), z, force, dz);
         Ok(())
     }
 
@@ -171,7 +170,7 @@ impl SmoothPlant for CartPoleModel {
 
     #[inline(always)]
     fn vector_field<S: Scalar>(&self, _t_s: f64, z: &[S], u: &[S], dz: &mut [S], _ws: &mut Workspace<S>) -> Result<()> {
-        eq2(self.parameters(), z, u[0], dz);
+        eq2(&Eq2Terms::new(self.parameters()), z, u[0], dz);
         Ok(())
     }
 

@@ -366,6 +366,12 @@ impl<P: SmoothPlant> SimulatedSmoothPlant<P> {
     fn hold_sized<const N: usize>(&mut self, z: &mut [f64; N], sample: u64, u: &[f64]) -> Result<()> {
         let t = sample as f64 * self.step_s;
         self.check_input(u)?;
+        self.hold_from(z, t, u)
+    }
+
+    /// The substeps of [`SimulatedSmoothPlant::hold_sized`] from `t = sample step_s`, `u` checked.
+    #[inline(always)]
+    fn hold_from<const N: usize>(&mut self, z: &mut [f64; N], t: f64, u: &[f64]) -> Result<()> {
         let h = self.substep_s;
         for j in 0..self.substeps {
             let tj = t + j as f64 * h;
@@ -448,7 +454,7 @@ impl<P: SmoothPlant, const N: usize> SampledPlant for SizedPlant<'_, P, N> {
 
 /// [`SimulatedSmoothPlant::rk4_step`] for `N` states, the same arithmetic: the stages `z + (h/2) k`,
 /// `z + h k`, then `z + h/6 (k1 + 2 (k2 + k3) + k4)`.
-#[inline]
+#[inline(always)]
 fn rk4_fixed<P: SmoothPlant, const N: usize>(
     plant: &P,
     ws: &mut Workspace<f64>,
@@ -556,8 +562,8 @@ fn one_channel_samples<P: SmoothPlant, M: SmoothPlant, const N: usize>(
         applied[i] = v;
         demanded[i] = u[0];
         states[i * N..(i + 1) * N].copy_from_slice(z);
-        // The plant side ([`SampledPlant::hold`]).
-        plant.hold_sized(z, sample, &u).map_err(at)?;
+        // The plant side ([`SampledPlant::hold`]; both sides sample at `settings.step_s`, so its t is this t).
+        plant.hold_from(z, t, &u).map_err(at)?;
     }
     feedback.last_index = (first + n as u64 - 1, n - 1);
     Ok(())

@@ -232,6 +232,14 @@ impl<P: SmoothPlant, M: SmoothPlant> GeneralExperiment<P, M> {
     /// # Errors
     /// [`Error::SampledLoopUnstable`](crate::DesignError::SampledLoopUnstable); any invalid part.
     pub fn validate(&self) -> Result<()> {
+        self.validate_design()?;
+        self.simulation()?;
+        Ok(())
+    }
+
+    /// [`GeneralExperiment::validate`] before the simulation is built: the iterations and the sampled loop's
+    /// stability.
+    fn validate_design(&self) -> Result<()> {
         if self.simulation.iterations == 0 {
             return Err(Error::Input(InputError::InvalidParameter {
                 name: "iterations",
@@ -246,7 +254,6 @@ impl<P: SmoothPlant, M: SmoothPlant> GeneralExperiment<P, M> {
                 step_s: self.simulation.step_s,
             }));
         }
-        self.simulation()?;
         Ok(())
     }
 
@@ -258,7 +265,15 @@ impl<P: SmoothPlant, M: SmoothPlant> GeneralExperiment<P, M> {
         &self,
         law: L,
     ) -> Result<LearningLoop<GeneralClosedLoop<P, M>, L, VectorStableInversion>> {
-        let sim = self.simulation()?;
+        self.learning_loop_on(self.simulation()?, law)
+    }
+
+    /// [`GeneralExperiment::learning_loop`] on `sim`, this experiment's simulation built already.
+    fn learning_loop_on<L: LearningLaw>(
+        &self,
+        sim: GeneralClosedLoop<P, M>,
+        law: L,
+    ) -> Result<LearningLoop<GeneralClosedLoop<P, M>, L, VectorStableInversion>> {
         let design = sim.controller().design();
         let mut inversion = design.inversion();
         inversion.prepare(self.simulation.step_s)?;
@@ -469,8 +484,10 @@ impl<P: SmoothPlant, M: SmoothPlant> GeneralExperiment<P, M> {
         initial: InitialFeedforward,
         observer: &mut dyn Observer,
     ) -> Result<RunReport> {
-        self.validate()?;
+        // What `validate` checks, the simulation it builds kept for the run.
+        self.validate_design()?;
+        let sim = self.simulation()?;
         let law = self.build_law(spec, initial)?;
-        Ok(self.learning_loop(law)?.run(observer))
+        Ok(self.learning_loop_on(sim, law)?.run(observer))
     }
 }
