@@ -735,8 +735,57 @@ impl<P: SmoothPlant, M: SmoothPlant> RepetitiveProcess for GeneralClosedLoop<P, 
 
 #[cfg(test)]
 mod tests {
+    use super::{GeneralClosedLoop, SmoothPlant};
     use crate::sampled::{Sample, SampledController};
-    use crate::{CartPoleParameters, GeneralExperiment};
+    use crate::simulation::{PeriodRecord, RepetitiveProcess, run_sampled_period};
+    use crate::{CartPole, CartPoleModel, CartPoleParameters, Friction, GeneralExperiment, InputDisturbance};
+
+    /// Two periods of `fast` by its `run_period` (the one-channel kernel) and of `slow` by the generic driver on
+    /// the unsized sides (the path of more than 8 states): the same records (to the bit, `-0` included), the
+    /// same errors at the same sample, the same state after.
+    fn same_periods<P: SmoothPlant, M: SmoothPlant>(mut fast: GeneralClosedLoop<P, M>, v: &[f64]) -> bool {
+        let mut slow = fast.clone();
+        let n = fast.samples_per_period() as u64;
+        let mut stopped = false;
+        for period in 0..2 {
+            let (mut a, mut b) = (PeriodRecord::default(), PeriodRecord::default());
+            let fast_result = fast.run_period(v, &mut a);
+            let slow_result = run_sampled_period(&mut slow.feedback, &mut slow.plant, period * n, v, &mut b);
+            slow.periods_done += 1;
+            assert_eq!(fast_result, slow_result, "period {period}");
+            assert_eq!(format!("{a:?}"), format!("{b:?}"), "period {period}");
+            assert_eq!(format!("{:?}", fast.state()), format!("{:?}", slow.state()), "period {period}");
+            stopped |= fast_result.is_err();
+            if stopped {
+                break;
+            }
+        }
+        stopped
+    }
+
+    /// The one-channel kernel is the generic period: on the plant as the nominal model (feedback on z - z_eq),
+    /// on the one stack (feedback coordinates) with a disturbance and viscous and exact Coulomb friction (the
+    /// switched step), for a quiet feedforward, a pushing one, and one that throws the pendulum out of the
+    /// design region.
+    #[test]
+    fn the_one_channel_kernel_gives_the_generic_periods_bits_and_errors() {
+        let sigma = CartPoleParameters::PAPER;
+        let z0 = vec![0.13, -0.13, -0.1, 0.2];
+        let plain = GeneralExperiment::paper_with(sigma, sigma, z0.clone()).simulation().unwrap();
+        let forced =
+            CartPole::new(sigma, InputDisturbance::sine(0.5, 1.0).unwrap(), Friction::new(0.3, 0.05, 0.0).unwrap())
+                .unwrap();
+        let model = CartPoleModel::new(sigma, 10.0).unwrap();
+        let one_stack = GeneralExperiment::paper_with(forced, model, z0).simulation().unwrap();
+        let n = plain.samples_per_period();
+        for (amplitude, stops) in [(0.0, false), (2.0, false), (300.0, true)] {
+            // A steady push of 300 N throws the pendulum over; the others swing the cart.
+            let v: Vec<f64> =
+                (0..n).map(|i| if stops { amplitude } else { amplitude * (i as f64 * 0.01).sin() }).collect();
+            assert_eq!(same_periods(plain.clone(), &v), stops, "plain, amplitude {amplitude}");
+            assert_eq!(same_periods(one_stack.clone(), &v), stops, "one stack, amplitude {amplitude}");
+        }
+    }
 
     /// The period index kept between samples gives what `sample mod N` gives, in order, out of order and
     /// across periods (the step API may evaluate any sample).
