@@ -173,10 +173,10 @@ impl<P: SampledPlant + ?Sized> SampledPlant for Box<P> {
 /// Checks a measurement: finite, and the excursion within its limit.
 #[inline]
 pub(crate) fn check_region(t_s: f64, z: &[f64], excursion: f64, limit: f64, quantity: &str) -> Result<()> {
-    // Every `v - v` is 0 for a finite v and NaN otherwise (inf - inf, NaN): their sum is 0 exactly when every
+    // Every `0 v` is +-0 for a finite v and NaN otherwise (0 inf, 0 NaN): their sum is 0 exactly when every
     // value is finite, one test without a branch per value. A NaN excursion (the expression not defined
     // there) leaves the region too.
-    let finite = z.iter().fold(0.0, |sum, &v| sum + (v - v)) == 0.0;
+    let finite = z.iter().fold(0.0, |sum, &v| sum + 0.0 * v) == 0.0;
     if finite && !excursion.is_nan() && excursion.abs() <= limit {
         return Ok(());
     }
