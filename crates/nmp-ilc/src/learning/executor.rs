@@ -146,6 +146,9 @@ pub struct IterationMetrics {
 
 impl IterationMetrics {
     pub(crate) fn from_record(iteration: usize, record: &PeriodRecord, psi: &[f64]) -> Self {
+        if let Some(metrics) = Self::one_channel(iteration, record, psi) {
+            return metrics;
+        }
         let m = record.channels.max(1);
         let error_rms = vector_rms(&record.tracking_error, m);
         let mut error_rms_outputs = [0.0; MAX_CHANNELS];
@@ -169,6 +172,51 @@ impl IterationMetrics {
             channels: m,
             error_rms_outputs,
         }
+    }
+
+    /// [`IterationMetrics::from_record`] of a single-channel record whose signals all have the same length, in
+    /// one pass: every sum and maximum accumulated in the order of the separate passes ([`rms`], [`max_abs`],
+    /// [`saturated_fraction`]), so the same bits. None for any other record.
+    fn one_channel(iteration: usize, record: &PeriodRecord, psi: &[f64]) -> Option<Self> {
+        let n = record.tracking_error.len();
+        let p = record;
+        let signals = [&p.output_error, &p.excursion, &p.control, &p.feedforward, &p.demanded];
+        if p.channels > 1 || n == 0 || psi.len() != n || signals.iter().any(|s| s.len() != n) {
+            return None;
+        }
+        let larger = |m: f64, v: f64| if m.is_nan() || v.is_nan() { f64::NAN } else { m.max(v.abs()) };
+        let (mut x_e, mut e_y, mut v, mut psi_sum) = (-0.0, -0.0, -0.0, -0.0);
+        let (mut error_max, mut excursion_max, mut input_max, mut cut) = (0.0, 0.0, 0.0, 0usize);
+        let (tracking, output, feedforward) = (&p.tracking_error[..n], &p.output_error[..n], &p.feedforward[..n]);
+        let (excursion, control, demanded) = (&p.excursion[..n], &p.control[..n], &p.demanded[..n]);
+        for (i, &q) in psi.iter().enumerate() {
+            let (x, y, f, u) = (tracking[i], output[i], feedforward[i], control[i]);
+            x_e += x * x;
+            e_y += y * y;
+            v += f * f;
+            psi_sum += q * q;
+            error_max = larger(error_max, x);
+            excursion_max = larger(excursion_max, excursion[i]);
+            input_max = larger(input_max, u);
+            cut += usize::from(demanded[i].abs() > u.abs());
+        }
+        let rms_of = |sum: f64| (sum / n as f64).sqrt();
+        let error_rms = rms_of(x_e);
+        let mut error_rms_outputs = [0.0; MAX_CHANNELS];
+        error_rms_outputs[0] = error_rms;
+        Some(Self {
+            iteration,
+            error_rms,
+            redefined_error_rms: rms_of(e_y),
+            error_max,
+            excursion_max,
+            input_max,
+            feedforward_rms: rms_of(v),
+            psi_rms: rms_of(psi_sum),
+            saturated_fraction: cut as f64 / n as f64,
+            channels: 1,
+            error_rms_outputs,
+        })
     }
 
     /// ||x_e,j||_T of tracked output j (j < m).
