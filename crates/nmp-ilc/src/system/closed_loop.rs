@@ -366,6 +366,12 @@ impl<P: SmoothPlant> SimulatedSmoothPlant<P> {
     fn hold_sized<const N: usize>(&mut self, z: &mut [f64; N], sample: u64, u: &[f64]) -> Result<()> {
         let t = sample as f64 * self.step_s;
         self.check_input(u)?;
+        self.hold_from(z, t, u)
+    }
+
+    /// The substeps of [`SimulatedSmoothPlant::hold_sized`] from `t = sample step_s`, `u` checked.
+    #[inline(always)]
+    fn hold_from<const N: usize>(&mut self, z: &mut [f64; N], t: f64, u: &[f64]) -> Result<()> {
         let h = self.substep_s;
         for j in 0..self.substeps {
             let tj = t + j as f64 * h;
@@ -448,7 +454,7 @@ impl<P: SmoothPlant, const N: usize> SampledPlant for SizedPlant<'_, P, N> {
 
 /// [`SimulatedSmoothPlant::rk4_step`] for `N` states, the same arithmetic: the stages `z + (h/2) k`,
 /// `z + h k`, then `z + h/6 (k1 + 2 (k2 + k3) + k4)`.
-#[inline]
+#[inline(always)]
 fn rk4_fixed<P: SmoothPlant, const N: usize>(
     plant: &P,
     ws: &mut Workspace<f64>,
@@ -470,6 +476,96 @@ fn rk4_fixed<P: SmoothPlant, const N: usize>(
     for (i, zi) in state.iter_mut().enumerate() {
         *zi = z[i] + sixth * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i]);
     }
+    Ok(())
+}
+
+/// One period of a single-channel loop (one input, one tracked output) for `N` states: what
+/// [`run_sampled_period`] does over [`SizedFeedback`] and [`SizedPlant`], the same arithmetic and the same
+/// checks in the same order (so the same errors at the same samples), with the state on the stack and the
+/// record's signals sliced once for the period instead of a [`Sample`] per sample. Per sample i at
+/// `t = (first + i) h`: the design-region check on `z`, `u = u_eq + K phi(z) + v_i` (or `K (z - z_eq)`),
+/// refused unless finite, `y(z)` and `p(z)`, the input gain every [`INPUT_GAIN_CHECK_SAMPLES`] samples,
+/// `e_y = y - y_d,i`, `x_e = p - p_eq - p_d,i`, the record, and the hold of u; at the end, the region check
+/// on the state that ends the period. The caller checked `feedforward` has N values and the plant one input.
+///
+/// # Errors
+/// The first error of either side; `record` then holds the samples before it.
+fn one_channel_period<P: SmoothPlant, M: SmoothPlant, const N: usize>(
+    plant: &mut SimulatedSmoothPlant<P>,
+    feedback: &mut SampledGeneralFeedback<M>,
+    z: &mut [f64; N],
+    first: u64,
+    feedforward: &[f64],
+    record: &mut PeriodRecord,
+) -> Result<()> {
+    let n = feedback.samples;
+    if record.len() != n || record.state_dim != N || record.channels != 1 || record.states.len() != n * N {
+        *record = PeriodRecord::with_channels(n, N, 1);
+    }
+    let h = feedback.step_s;
+    record.start_time_s = first as f64 * h;
+    record.step_s = h;
+    let stopped = one_channel_samples(plant, feedback, z, first, feedforward, record);
+    if let Err((i, error)) = stopped {
+        record.truncate(i);
+        return Err(error);
+    }
+    feedback.check(first + n as u64, z)
+}
+
+/// The samples of [`one_channel_period`]; an error comes with the index of the sample it stopped at.
+#[inline(always)]
+fn one_channel_samples<P: SmoothPlant, M: SmoothPlant, const N: usize>(
+    plant: &mut SimulatedSmoothPlant<P>,
+    feedback: &mut SampledGeneralFeedback<M>,
+    z: &mut [f64; N],
+    first: u64,
+    feedforward: &[f64],
+    record: &mut PeriodRecord,
+) -> std::result::Result<(), (usize, Error)> {
+    let n = feedback.samples;
+    let h = feedback.step_s;
+    let p_eq = feedback.controller.equilibrium_outputs().first().copied().unwrap_or(0.0);
+    let PeriodRecord {
+        output_error, tracking_error, excursion, control, feedforward: applied, demanded, states, ..
+    } = record;
+    // Every signal exactly one period long: the stores below need no bounds checks.
+    let signals = (&mut output_error[..n], &mut tracking_error[..n], &mut excursion[..n], &mut control[..n]);
+    let (output_error, tracking_error, excursion, control) = signals;
+    let (applied, demanded, states) = (&mut applied[..n], &mut demanded[..n], &mut states[..n * N]);
+    let (y_d, p_d, feedforward) =
+        (&feedback.reference_output[..n], &feedback.reference_position[..n], &feedforward[..n]);
+    for i in 0..n {
+        let sample = first + i as u64;
+        let t = sample as f64 * h;
+        let v = feedforward[i];
+        let at = |error: Error| (i, error);
+        // The controller side ([`SampledGeneralFeedback::evaluate`]).
+        let ex = feedback.controller.model().excursion(z, &mut feedback.workspace);
+        check_region(t, z, ex, feedback.max_excursion, &feedback.excursion_name).map_err(at)?;
+        let mut u = [0.0];
+        feedback.controller.control(z, &[v], &mut u);
+        if !u[0].is_finite() {
+            let sample = Sample { control: u.to_vec(), demanded: u.to_vec(), ..Sample::new(1) };
+            crate::sampled::check_inputs(t, z, &sample).map_err(at)?;
+        }
+        let (mut y, mut p) = ([0.0], [0.0]);
+        feedback.controller.outputs_at(z, &mut y, Some(&mut p)).map_err(|e| at(e.at_time(t)))?;
+        if sample.is_multiple_of(INPUT_GAIN_CHECK_SAMPLES as u64) {
+            feedback.controller.check_decoupling(t, z, &u).map_err(at)?;
+        }
+        // The record ([`crate::simulation::write_sample`]).
+        output_error[i] = y[0] - y_d[i];
+        tracking_error[i] = p[0] - p_eq - p_d[i];
+        excursion[i] = ex;
+        control[i] = u[0];
+        applied[i] = v;
+        demanded[i] = u[0];
+        states[i * N..(i + 1) * N].copy_from_slice(z);
+        // The plant side ([`SampledPlant::hold`]; both sides sample at `settings.step_s`, so its t is this t).
+        plant.hold_from(z, t, &u).map_err(at)?;
+    }
+    feedback.last_index = (first + n as u64 - 1, n - 1);
     Ok(())
 }
 
@@ -602,10 +698,22 @@ impl<P: SmoothPlant, M: SmoothPlant> RepetitiveProcess for GeneralClosedLoop<P, 
         let first = self.periods_done * self.feedback.samples_per_period() as u64;
         // Up to 8 states: the period's loop for the state size (no dispatch per sample), the state on the
         // stack for the period and written back at its end (also when it stops early).
+        // One channel (every single-input plant): the period's kernel, [`one_channel_period`].
+        let one_channel = self.feedback.channels() == 1
+            && self.plant.plant.input_dim() == 1
+            && feedforward.len() == self.feedback.samples_per_period();
         macro_rules! fixed {
             ($($n:literal)*) => {
                 match self.plant.state.len() {
                     $($n => if let Ok(&z) = <&[f64; $n]>::try_from(&self.plant.state[..]) {
+                        if one_channel {
+                            let mut z = z;
+                            let result = one_channel_period(&mut self.plant, &mut self.feedback, &mut z, first, feedforward, record);
+                            self.plant.state.copy_from_slice(&z);
+                            result?;
+                            self.periods_done += 1;
+                            return Ok(());
+                        }
                         let mut plant = SizedPlant::<P, $n> { simulation: &mut self.plant, z };
                         let mut feedback = SizedFeedback::<M, $n>(&mut self.feedback);
                         let result = run_sampled_period(&mut feedback, &mut plant, first, feedforward, record);
@@ -627,8 +735,57 @@ impl<P: SmoothPlant, M: SmoothPlant> RepetitiveProcess for GeneralClosedLoop<P, 
 
 #[cfg(test)]
 mod tests {
+    use super::{GeneralClosedLoop, SmoothPlant};
     use crate::sampled::{Sample, SampledController};
-    use crate::{CartPoleParameters, GeneralExperiment};
+    use crate::simulation::{PeriodRecord, RepetitiveProcess, run_sampled_period};
+    use crate::{CartPole, CartPoleModel, CartPoleParameters, Friction, GeneralExperiment, InputDisturbance};
+
+    /// Two periods of `fast` by its `run_period` (the one-channel kernel) and of `slow` by the generic driver on
+    /// the unsized sides (the path of more than 8 states): the same records (to the bit, `-0` included), the
+    /// same errors at the same sample, the same state after.
+    fn same_periods<P: SmoothPlant, M: SmoothPlant>(mut fast: GeneralClosedLoop<P, M>, v: &[f64]) -> bool {
+        let mut slow = fast.clone();
+        let n = fast.samples_per_period() as u64;
+        let mut stopped = false;
+        for period in 0..2 {
+            let (mut a, mut b) = (PeriodRecord::default(), PeriodRecord::default());
+            let fast_result = fast.run_period(v, &mut a);
+            let slow_result = run_sampled_period(&mut slow.feedback, &mut slow.plant, period * n, v, &mut b);
+            slow.periods_done += 1;
+            assert_eq!(fast_result, slow_result, "period {period}");
+            assert_eq!(format!("{a:?}"), format!("{b:?}"), "period {period}");
+            assert_eq!(format!("{:?}", fast.state()), format!("{:?}", slow.state()), "period {period}");
+            stopped |= fast_result.is_err();
+            if stopped {
+                break;
+            }
+        }
+        stopped
+    }
+
+    /// The one-channel kernel is the generic period: on the plant as the nominal model (feedback on z - z_eq),
+    /// on the one stack (feedback coordinates) with a disturbance and viscous and exact Coulomb friction (the
+    /// switched step), for a quiet feedforward, a pushing one, and one that throws the pendulum out of the
+    /// design region.
+    #[test]
+    fn the_one_channel_kernel_gives_the_generic_periods_bits_and_errors() {
+        let sigma = CartPoleParameters::PAPER;
+        let z0 = vec![0.13, -0.13, -0.1, 0.2];
+        let plain = GeneralExperiment::paper_with(sigma, sigma, z0.clone()).simulation().unwrap();
+        let forced =
+            CartPole::new(sigma, InputDisturbance::sine(0.5, 1.0).unwrap(), Friction::new(0.3, 0.05, 0.0).unwrap())
+                .unwrap();
+        let model = CartPoleModel::new(sigma, 10.0).unwrap();
+        let one_stack = GeneralExperiment::paper_with(forced, model, z0).simulation().unwrap();
+        let n = plain.samples_per_period();
+        for (amplitude, stops) in [(0.0, false), (2.0, false), (300.0, true)] {
+            // A steady push of 300 N throws the pendulum over; the others swing the cart.
+            let v: Vec<f64> =
+                (0..n).map(|i| if stops { amplitude } else { amplitude * (i as f64 * 0.01).sin() }).collect();
+            assert_eq!(same_periods(plain.clone(), &v), stops, "plain, amplitude {amplitude}");
+            assert_eq!(same_periods(one_stack.clone(), &v), stops, "one stack, amplitude {amplitude}");
+        }
+    }
 
     /// The period index kept between samples gives what `sample mod N` gives, in order, out of order and
     /// across periods (the step API may evaluate any sample).
