@@ -62,9 +62,9 @@ typedef enum NmpIlcStopReason {
   NMP_ILC_STOP_REASON_REQUESTED = 7,
 } NmpIlcStopReason;
 
-// The controller behind `NmpIlcController *`. A handle may move between threads; `busy` makes a second
-// thread's call return [`NmpIlcStatus::InUse`] instead of racing the first; `stop` is set by
-// `nmp_ilc_request_stop` from any thread without touching `inner`.
+// A learning controller (opaque): made by `nmp_ilc_from_preset` or `nmp_ilc_from_toml`, freed by
+// `nmp_ilc_free`. It may move between threads; a call while another thread's call on it runs returns
+// [`NmpIlcStatus::InUse`]; `nmp_ilc_request_stop` is safe from any thread at any time.
 typedef struct NmpIlcController NmpIlcController;
 
 // How a controller is built; [`nmp_ilc_default_options`] gives the defaults with `size` set. A caller built
