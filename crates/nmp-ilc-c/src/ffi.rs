@@ -531,8 +531,7 @@ unsafe fn c_text<'a>(p: *const c_char, what: &str, cap: usize) -> Result<&'a str
     }
     // SAFETY: the `n` bytes before the NUL were read above; the caller keeps them alive during the call.
     let bytes = unsafe { std::slice::from_raw_parts(p.cast::<u8>(), n) };
-    std::str::from_utf8(bytes)
-        .map_err(|e| Fail::bad(format!("{what} is not UTF-8 (at byte {})", e.valid_up_to())))
+    std::str::from_utf8(bytes).map_err(|e| Fail::bad(format!("{what} is not UTF-8 (at byte {})", e.valid_up_to())))
 }
 
 /// Reads the caller's options: its `size` bytes over the defaults.

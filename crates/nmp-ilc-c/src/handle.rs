@@ -214,7 +214,10 @@ impl Inner {
             }
         }
         // The real-time worker's panic, met by this step: learning stopped, the input above is still good.
-        if was_learning && let Some(reason) = self.controller.stop_reason() && worker_panicked(reason) {
+        if was_learning
+            && let Some(reason) = self.controller.stop_reason()
+            && worker_panicked(reason)
+        {
             return Err(Fail { status: NmpIlcStatus::Panic, message: stop_message(reason) });
         }
         Ok(())
