@@ -557,3 +557,21 @@ fn the_real_time_workers_panic_comes_back_from_the_next_step() {
     assert!(drive(h, 100, |_| false).is_empty(), "steps go on after the worker's panic");
     free(h);
 }
+
+#[test]
+fn every_preset_builds_with_a_name_for_each_state_and_input() {
+    for &name in nmp_ilc_config::config::PRESETS {
+        let h = preset(name, false);
+        let (mut n, mut m) = (0, 0);
+        // SAFETY: live handle, outputs writable.
+        unsafe {
+            assert_eq!(nmp_ilc_state_dim(h, &mut n), NmpIlcStatus::Ok);
+            assert_eq!(nmp_ilc_input_dim(h, &mut m), NmpIlcStatus::Ok);
+        }
+        // SAFETY: a live handle, so its info is readable.
+        let info = unsafe { &(*h).info };
+        assert_eq!((info.state_names.len(), info.input_names.len()), (n, m), "{name}");
+        assert!(info.state_names.iter().chain(&info.input_names).all(|s| !s.is_empty()), "{name}");
+        free(h);
+    }
+}
