@@ -371,7 +371,8 @@ fn validate_equations(setup: &Setup, eq: &crate::equations::EquationsSetup) -> R
 /// `setup` (for `compare`, which runs laws besides the configured one).
 ///
 /// # Errors
-/// As [`check_gain`]; the errors of building the design.
+/// [`ConfigError::Refused`] naming `learning_gain` or `learning_rate` (a gain of the sign that makes DC grow, or
+/// more than 10 x beyond the contraction bound); the errors of building the design.
 pub fn check_gain_of(setup: &Setup, name: &str) -> Result<()> {
     let spec = setup.spec_of(name)?;
     if !matches!(spec, nmp_ilc::LawSpec::Paper { .. } | nmp_ilc::LawSpec::Naive { .. }) {
