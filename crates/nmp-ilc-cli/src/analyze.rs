@@ -154,7 +154,7 @@ pub fn analyze(args: &AnalyzeArgs) -> Result<(), Failure> {
     let cases = campaign_cases(&setup, spread, corners, args.options.growth_factor_for(&setup))?;
     let out = args.out.clone().unwrap_or_else(|| Path::new("results").join(format!("{name}-analyze")));
     let folder = output::OutputDir::lock(&out)?;
-    println!(
+    say!(
         "nmp-ilc analyze: {name}, k_l = {}, {} cases, harmonics 0 ..= {} of T = {} s -> {}",
         setup.controller.learning_gain,
         cases.len(),
@@ -235,21 +235,27 @@ pub fn analyze(args: &AnalyzeArgs) -> Result<(), Failure> {
         1.0,
     )?;
     folder.finish()?;
-    println!(
+    say!(
         "{:<24} {:>9} {:>8} {:>6} {:>8} {:>21} {:>12}",
-        "case", "predicted", "max", "at m", "grows m", "k_l interval", "final x_e"
+        "case",
+        "predicted",
+        "max",
+        "at m",
+        "grows m",
+        "k_l interval",
+        "final x_e"
     );
     for (case, predicted, max, worst, growing, gains, fin) in printed {
         let gains = gains.map_or("empty".to_string(), |g| {
             format!("({}, {})", nmp_ilc_config::config::approx(g.0), nmp_ilc_config::config::approx(g.1))
         });
-        println!(
+        say!(
             "{case:<24} {predicted:>9} {max:>8.4} {worst:>6} {:>8} {gains:>21} {:>12}",
             growing.map_or("-".to_string(), |g| g.to_string()),
             crate::campaigns::table_number(fin)
         );
     }
-    println!("---\nresults in {}", out.display());
+    say!("---\nresults in {}", out.display());
     Ok(())
 }
 
@@ -308,7 +314,7 @@ fn analyze_square(args: &AnalyzeArgs, setup: &Setup, name: &str) -> Result<(), F
     let out = args.out.clone().unwrap_or_else(|| Path::new("results").join(format!("{name}-analyze")));
     let folder = output::OutputDir::lock(&out)?;
     let m = setup.channels();
-    println!(
+    say!(
         "nmp-ilc analyze: {name}, {m} inputs, kappa = {kappa} 1/s, {} cases, harmonics 0 ..= {} of T = {} s -> {}",
         cases.len(),
         args.max_harmonic,
@@ -394,14 +400,14 @@ fn analyze_square(args: &AnalyzeArgs, setup: &Setup, name: &str) -> Result<(), F
         1.0,
     )?;
     folder.finish()?;
-    println!("{:<24} {:>9} {:>8} {:>6} {:>10} {:>8}", "case", "predicted", "max rho", "at m", "max sigma", "grows m");
+    say!("{:<24} {:>9} {:>8} {:>6} {:>10} {:>8}", "case", "predicted", "max rho", "at m", "max sigma", "grows m");
     for (case, predicted, max, worst, sigma, growing) in printed {
-        println!(
+        say!(
             "{case:<24} {predicted:>9} {max:>8.4} {worst:>6} {sigma:>10.4} {:>8}",
             growing.map_or("-".to_string(), |g| g.to_string())
         );
     }
-    println!("---\nresults in {}", out.display());
+    say!("---\nresults in {}", out.display());
     Ok(())
 }
 

@@ -159,7 +159,7 @@ impl Observer for Progress {
         let excursion = excursion
             .as_ref()
             .map_or(String::new(), |e| format!("  max|{e}| = {}", fixed_or_short(m.excursion_max, 4)));
-        println!(
+        say!(
             "k = {:3}  ||x_e||_T = {:.3e}{}  ||y_e||_T = {:.3e}{excursion}  max|u| = {}{}",
             m.iteration,
             m.error_rms,
@@ -179,11 +179,11 @@ fn fixed_or_short(value: f64, decimals: usize) -> String {
 
 pub fn config(args: &ConfigArgs) -> Result<(), Failure> {
     if args.keys {
-        print!("{}", nmp_ilc_config::keys::reference_markdown());
+        say_text!("{}", nmp_ilc_config::keys::reference_markdown());
         return Ok(());
     }
     let setup = config::preset(&args.preset).map_err(Failure::from)?;
-    print!("{}", config::to_toml(&setup, &format!("preset {:?}", args.preset)));
+    say_text!("{}", config::to_toml(&setup, &format!("preset {:?}", args.preset)));
     Ok(())
 }
 
@@ -209,7 +209,7 @@ pub fn run(args: &RunArgs) -> Result<(), Failure> {
     // Everything is checked: lock the folder for the whole command (a second command into it fails at once).
     let folder = output::OutputDir::lock(&out)?;
     let units = setup.units();
-    println!(
+    say!(
         "nmp-ilc run: {name}, law {}{}, {} iterations x {} periods of {} s, h = {} s -> {}",
         setup.law,
         setup.start_description().map(|s| format!(" {s}")).unwrap_or_default(),
@@ -220,21 +220,21 @@ pub fn run(args: &RunArgs) -> Result<(), Failure> {
         out.display()
     );
     if let Some(spec) = &setup.external {
-        println!("plant: external, {} (timeout {} s)", spec.describe(), spec.timeout_s);
+        say!("plant: external, {} (timeout {} s)", spec.describe(), spec.timeout_s);
     }
     if let Some(line) = default_gain_line(&setup) {
-        println!("{line}");
+        say!("{line}");
     }
     let result = prepared.run(&mut Progress { units })?;
     if let Some(plant) = &result.external
         && !plant.capabilities.is_empty()
     {
-        println!("plant: capabilities {} (none used by this version)", plant.capabilities.join(" "));
+        say!("plant: capabilities {} (none used by this version)", plant.capabilities.join(" "));
     }
     if let Some(plant) = &result.external
         && plant.samples > 0
     {
-        println!(
+        say!(
             "plant: {} samples in {:.3} s, {:.1} us per sample (round trip and controller step)",
             plant.samples,
             result.compute_s,
@@ -259,7 +259,7 @@ fn write_run(out: &Path, name: &str, setup: &Setup, result: &RunOutput) -> Resul
     output::write_time_histories(out, history)?;
     // A run that stopped during iteration 0 has no recorded period to draw: its figures would be empty axes.
     if result.report.iterations.is_empty() {
-        println!("no figures: the run stopped during iteration 0 (whole-run.csv has the samples up to the stop)");
+        say!("no figures: the run stopped during iteration 0 (whole-run.csv has the samples up to the stop)");
     } else {
         output::plots::write_all(out, history)?;
     }
@@ -269,29 +269,33 @@ fn write_run(out: &Path, name: &str, setup: &Setup, result: &RunOutput) -> Resul
 fn print_summary(report: &RunReport, compute_s: f64, out: &Path, unit: &str, what: &str) {
     let unit = &config::after_number(unit);
     let fmt = |x: Option<usize>| x.map_or("never".to_string(), |k| format!("iteration {k}"));
-    println!("---");
+    say!("---");
     if let (Some(first), Some(last)) = (report.iterations.first(), report.iterations.last()) {
-        println!(
+        say!(
             "||x_e||_T: {:.3e}{unit} at iteration 0 -> {:.3e}{unit} at iteration {}",
-            first.error_rms, last.error_rms, last.iteration
+            first.error_rms,
+            last.error_rms,
+            last.iteration
         );
     }
-    println!(
+    say!(
         "below 1e-3{unit}: {}; below 1e-4{unit}: {}",
         fmt(report.first_iteration_below(1e-3)),
         fmt(report.first_iteration_below(1e-4))
     );
-    println!("compute: {:.1} ms ({what})", compute_s * 1e3);
+    say!("compute: {:.1} ms ({what})", compute_s * 1e3);
     if let Some(stop) = &report.stop {
-        println!("STOPPED at iteration {}: {}", stop.iteration, stop.error);
+        say!("STOPPED at iteration {}: {}", stop.iteration, stop.error);
     }
     if let Some(c) = &report.converged {
-        println!(
+        say!(
             "converged at iteration {}: ||x_e||_T = {:.3e} is below the tolerance {:e}",
-            c.iteration, c.error_rms, c.tolerance_m
+            c.iteration,
+            c.error_rms,
+            c.tolerance_m
         );
     }
-    println!("results and figures in {}", out.display());
+    say!("results and figures in {}", out.display());
 }
 
 /// The header line that states a defaulted gain: a config that brought its own plant and gave none takes

@@ -75,7 +75,7 @@ pub fn compare(args: &CompareArgs) -> Result<(), Failure> {
     let out = args.out.clone().unwrap_or_else(|| Path::new("results").join(format!("{name}-compare")));
     let folder = output::OutputDir::lock(&out)?;
     let start_note = setup.start_description().map(|s| format!(", each {s}")).unwrap_or_default();
-    println!(
+    say!(
         "nmp-ilc compare: {name}, {} laws x {} cases{start_note}, {} iterations -> {}",
         specs.len(),
         cases.len(),
@@ -162,7 +162,7 @@ pub fn compare(args: &CompareArgs) -> Result<(), Failure> {
     folder.finish()?;
 
     let fmt_k = |x: Option<usize>| x.map_or("-".to_string(), |k| k.to_string());
-    println!("laws (update; converges when):");
+    say!("laws (update; converges when):");
     for spec in &specs {
         let d = spec.description();
         // The defaults a law computes from the nominal map, as built for the first case.
@@ -176,15 +176,23 @@ pub fn compare(args: &CompareArgs) -> Result<(), Failure> {
             .map(|(k, v)| format!("{k} = {}", nmp_ilc_config::config::approx(*v)))
             .collect::<Vec<_>>();
         let resolved = if resolved.is_empty() { String::new() } else { format!(" [{}]", resolved.join(", ")) };
-        println!("  {:<17} {}; {}{resolved}", d.name, d.update, d.convergence);
+        say!("  {:<17} {}; {}{resolved}", d.name, d.update, d.convergence);
     }
-    println!(
+    say!(
         "{:<17} {:<24} {:>11} {:>11} {:>5} {:>5} {:>5} {:>6} {:>6}  outcome",
-        "law", "case", "final", "min", "<1e-3", "<1e-4", "<1e-6", "T<1e-4", "T<1e-6"
+        "law",
+        "case",
+        "final",
+        "min",
+        "<1e-3",
+        "<1e-4",
+        "<1e-6",
+        "T<1e-4",
+        "T<1e-6"
     );
     for ((&(l, c), o), r) in jobs.iter().zip(&outcomes).zip(&reports) {
         let outcome = outcome_text(o);
-        println!(
+        say!(
             "{:<17} {:<24} {:>11} {:>11} {:>5} {:>5} {:>5} {:>6} {:>6}  {}",
             names[l],
             cases[c].name,
@@ -198,7 +206,7 @@ pub fn compare(args: &CompareArgs) -> Result<(), Failure> {
             outcome
         );
     }
-    println!("(T<1e-x: plant periods of operation until ||x_e||_T < 1e-x, waiting and probe periods included)");
-    println!("---\nwall time {wall_s:.2} s; results in {}", out.display());
+    say!("(T<1e-x: plant periods of operation until ||x_e||_T < 1e-x, waiting and probe periods included)");
+    say!("---\nwall time {wall_s:.2} s; results in {}", out.display());
     Ok(())
 }

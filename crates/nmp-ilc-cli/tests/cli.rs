@@ -257,3 +257,28 @@ fn tables_print_a_dash_for_a_case_that_diverged_at_iteration_0() {
         assert!(row.split_whitespace().any(|w| w == "-"), "{command}: {row}");
     }
 }
+
+/// `nmp-ilc run | head -1`: a stdout closed after the first line ends the printing, not the run (exit 0, every
+/// result written; it panicked on the broken pipe with exit 101 and wrote nothing).
+#[test]
+fn a_closed_stdout_ends_the_printing_not_the_run() {
+    use std::io::BufRead;
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("out");
+    let mut child = common::bin()
+        .args(["run", "--preset", "paper", "--iterations", "3", "--out", out.to_str().unwrap()])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut first = String::new();
+    std::io::BufReader::new(child.stdout.take().unwrap()).read_line(&mut first).unwrap();
+    assert!(first.starts_with("nmp-ilc run: paper"), "{first}");
+    // The reader is dropped: every later write of the child meets a closed pipe.
+    let o = child.wait_with_output().unwrap();
+    assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(!String::from_utf8_lossy(&o.stderr).contains("panicked"));
+    for file in ["iterations.csv", "summary.json", "traces.csv", "config.toml"] {
+        assert!(out.join(file).is_file(), "{file}");
+    }
+}

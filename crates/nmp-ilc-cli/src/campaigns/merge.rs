@@ -180,7 +180,7 @@ pub fn merge(args: &MergeArgs) -> Result<(), Failure> {
     folder.finish()?;
     let distinct: std::collections::BTreeSet<(u64, u64)> =
         shards.iter().map(|s| (s.record.shard_index, s.record.shard_count)).collect();
-    println!(
+    say!(
         "merged {} folders ({} shards): {} of {} samples -> {}",
         args.dirs.len(),
         distinct.len(),
@@ -189,7 +189,7 @@ pub fn merge(args: &MergeArgs) -> Result<(), Failure> {
         args.out.display()
     );
     if tally.count() < rec.samples {
-        println!("note: {} samples are missing (shards not run or interrupted)", rec.samples - tally.count());
+        say!("note: {} samples are missing (shards not run or interrupted)", rec.samples - tally.count());
     }
     Ok(())
 }

@@ -54,7 +54,7 @@ pub fn robustness(args: &RobustnessArgs) -> Result<(), Failure> {
     let out = args.out.clone().unwrap_or_else(|| Path::new("results").join(format!("{name}-robustness")));
     let folder = output::OutputDir::lock(&out)?;
     let parameters = setup.robust_parameters();
-    println!(
+    say!(
         "nmp-ilc robustness: {name}, law {}, {} cases (nominal + {} corners of {} at +-{:.0} %), {} iterations each -> {}",
         setup.law,
         cases.len(),
@@ -157,13 +157,13 @@ pub fn robustness(args: &RobustnessArgs) -> Result<(), Failure> {
     for p in &parameters {
         head.push_str(&format!(" {p:>6}"));
     }
-    println!("{head} {:>12} {:>12} {:>5}  outcome", format!("final{unit}"), format!("min{unit}"), "at k");
+    say!("{head} {:>12} {:>12} {:>5}  outcome", format!("final{unit}"), format!("min{unit}"), "at k");
     for (c, o) in cases.iter().zip(&outcomes) {
         let mut line = format!("{:<24}", c.name);
         for (_, r) in &c.ratios {
             line.push_str(&format!(" {r:>6.2}"));
         }
-        println!(
+        say!(
             "{line} {:>12} {:>12} {:>5}  {}",
             table_number(o.final_error_rms),
             table_number(o.min_error_rms),
@@ -172,11 +172,6 @@ pub fn robustness(args: &RobustnessArgs) -> Result<(), Failure> {
         );
     }
     let diverged = outcomes.iter().filter(|o| o.diverged).count();
-    println!(
-        "---\n{diverged} of {} cases diverged; wall time {:.2} s; results in {}",
-        cases.len(),
-        wall_s,
-        out.display()
-    );
+    say!("---\n{diverged} of {} cases diverged; wall time {:.2} s; results in {}", cases.len(), wall_s, out.display());
     Ok(())
 }

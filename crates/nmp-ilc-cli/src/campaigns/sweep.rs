@@ -225,7 +225,7 @@ pub fn sweep_with(args: &SweepArgs, control: &mut SweepControl<'_>) -> Result<Sw
     let to_run = shard_total - already;
     output::finish_on_interrupt();
     let from = shard.source.as_ref().map_or_else(String::new, |s| format!(" from {s}"));
-    println!(
+    say!(
         "nmp-ilc sweep: {name}, {} samples ({} in shard {shard_index}/{shard_count}{from}, {} to run), spread +-{:.0} % {}, seed {}, {threads} threads -> {}",
         samples,
         shard_total,
@@ -324,7 +324,7 @@ pub fn sweep_with(args: &SweepArgs, control: &mut SweepControl<'_>) -> Result<Sw
         folder.finish()?;
     }
     let unit = nmp_ilc_config::config::after_number(&setup.output_unit());
-    println!(
+    say!(
         "---\n{} samples: {:.1} % below 1e-3{unit}, {:.1} % below 1e-4{unit}, {:.1} % diverged; median final error {}",
         s.count,
         100.0 * s.fraction_below_1e3,
@@ -332,7 +332,7 @@ pub fn sweep_with(args: &SweepArgs, control: &mut SweepControl<'_>) -> Result<Sw
         100.0 * s.fraction_diverged,
         s.final_error_rms_p50.map_or("n/a".into(), |v| format!("{v:.3e}{unit}"))
     );
-    println!(
+    say!(
         "wall time {wall_s:.2} s ({:.1} samples/s); results in {}",
         ran.saturating_sub(already) as f64 / wall_s.max(1e-9),
         out.display()
@@ -346,7 +346,7 @@ pub fn sweep_with(args: &SweepArgs, control: &mut SweepControl<'_>) -> Result<Sw
             cmd.push("--resume".into());
             cmd.push(out.display().to_string());
         }
-        println!(
+        say!(
             "interrupted: {ran} of {shard_total} samples are in {}/samples.csv; resume with:\n  {}",
             out.display(),
             cmd.join(" ")
